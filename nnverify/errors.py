@@ -1,0 +1,58 @@
+"""Exception hierarchy of nnverify.
+
+Every error raised on purpose by the package derives from :class:`NNVerifyError`.
+The concrete classes also derive from the matching built-in exception, so code that
+catches ``ValueError`` or ``RuntimeError`` keeps working.
+"""
+
+from __future__ import annotations
+
+from typing import NoReturn
+
+__all__ = [
+    "InvalidInput",
+    "NNVerifyError",
+    "NotCertified",
+    "SolverFailure",
+    "check_argument",
+]
+
+
+class NNVerifyError(Exception):
+    """Root of every exception nnverify raises on purpose."""
+
+
+class InvalidInput(NNVerifyError, ValueError):
+    """The caller's input (file, array, argument) violates the documented format.
+
+    The message names the source (file path or argument name) and the offending entry.
+    The CLI turns this into exit code 2.
+    """
+
+
+class SolverFailure(NNVerifyError, RuntimeError):
+    """A numerical solver did not return a status that can be trusted (e.g. not OPTIMAL).
+
+    Attributes
+    ----------
+    status : str or None
+        The solver's own status string, when there is one.
+    """
+
+    def __init__(self, message: str, *, status: str | None = None) -> None:
+        super().__init__(message)
+        self.status = status
+
+
+class NotCertified(NNVerifyError, RuntimeError):
+    """A certificate failed its exact re-verification, so no verified answer can be given."""
+
+
+def check_argument(condition: bool, message: str, *args: object) -> None:
+    """Raise :class:`InvalidInput` with ``message.format(*args)`` unless ``condition`` holds."""
+    if not condition:
+        _fail(message.format(*args) if args else message)
+
+
+def _fail(message: str) -> NoReturn:
+    raise InvalidInput(message)

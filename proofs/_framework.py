@@ -1,0 +1,65 @@
+"""The proof-obligation framework shared by every module of :mod:`proofs`.
+
+A module states one claim of the paper (or one step of a proof) as the paper writes it,
+formalises it as a predicate and *decides* it by computation. It exposes ``OBLIGATIONS``, a list
+of :class:`Obligation`. ``Obligation.decide`` receives a :class:`Context` and returns a
+:class:`Verdict`; nothing here lets a verdict be written in by hand: ``Verdict.fails`` requires a
+counterexample that the module's exact ``recheck`` accepted, ``Verdict.holds_under`` a
+condition whose own proof was decided.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+VerdictKind = Literal["holds", "fails", "holds-under"]
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a decision procedure may use: a seed, a time budget and the quick flag."""
+
+    seed: int = 0
+    quick: bool = False
+    budget_seconds: float = 60.0
+
+    def rng(self, salt: int = 0) -> np.random.Generator:
+        return np.random.default_rng([self.seed, salt])
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """Outcome of one obligation (SPEC ``audit`` claim object, plus ``details``)."""
+
+    id: str
+    statement: str
+    verdict: VerdictKind
+    method: str
+    condition: str | None = None
+    counterexample: dict[str, Any] | None = None
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "id": self.id,
+            "statement": self.statement,
+            "verdict": self.verdict,
+            "condition": self.condition,
+            "counterexample": self.counterexample,
+            "method": self.method,
+            "details": self.details,
+        }
+
+
+@dataclass(frozen=True)
+class Obligation:
+    """One claim: its SPEC id, the paper's statement, and the procedure that decides it."""
+
+    id: str
+    statement: str
+    decide: Callable[[Context], Verdict]
+    paper_result: bool = False  # True for lemma1..prop2 (the paper's numbered results)
