@@ -4,7 +4,6 @@ Importing the package does nothing beyond defining names: no solver options are 
 is printed, heavy modules (cvxpy, scipy.spatial, matplotlib) load only when used.
 """
 
-from __future__ import annotations
 
 __version__ = "0.1.0"
 
