@@ -12,6 +12,7 @@ communication graph) are built by :func:`triangle_strip_graph` and :func:`henneb
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -27,6 +28,7 @@ from ._internal.graphs_rigidity import (
     rigidity_rank,
 )
 from .errors import InvalidInput, SolverFailure
+from .exact import JsonDecimal
 
 __all__ = [
     "Graph",
@@ -63,8 +65,8 @@ def _as_index(value: object, *, where: str) -> int:
         raise InvalidInput(f"{where} is {value!r}, not an integer")
     if isinstance(value, (int, np.integer)):
         return int(value)
-    if isinstance(value, str) and value.strip().lstrip("-").isdigit():
-        # JsonDecimal (exact JSON number text) of an integer literal
+    if isinstance(value, JsonDecimal) and re.fullmatch(r"-?[0-9]+", str(value)):
+        # the exact text of a JSON integer literal (system files)
         return int(value)
     raise InvalidInput(f"{where} is {value!r}, not an integer")
 
