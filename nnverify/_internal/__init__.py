@@ -1,0 +1,1 @@
+"""Private helpers of nnverify modules; not public API."""
