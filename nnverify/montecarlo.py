@@ -1,0 +1,369 @@
+"""The paper's Monte Carlo study (section IV), or the same study for a user's system.
+
+:func:`run_montecarlo` draws K samples (default 1000) with the design of
+:mod:`nnverify._internal.mc_design` (N in 3..7, agents on the unit circle with a rigid triangle
+strip graph, U_i = delta_i R(theta_i) {0, three unit directions of an equilateral triangle},
+sum_i delta_i = 1), simulates each closed loop -- consensus x' = Phi(-(L ⊗ I)x) of
+(eq:cl_nnc_x) or formation x' = Phi(-(B ⊗ I)D_z e) of (eq:cl_z_nnc) -- with the exact
+event-driven method of :mod:`nnverify.simulation` (float mode), evaluates the error norm
+||z(t)|| or ||e(t)|| on a common time grid from the piecewise solution, and collects:
+
+* statistics over time (:func:`error_statistics`): the 2.5-97.5 percentile band (the paper's
+  blue area), the min/max envelope (red area) and the mean;
+* per sample: the final error, the paper's bound (Proposition 1: delta = sum_i delta_i;
+  Proposition 2: delta / c_2), the corrected (proven) bound and the certified worst case
+  [lower, upper] of the error over the invariant set Psi (:mod:`nnverify.bounds_consensus`,
+  :mod:`nnverify.bounds_formation`);
+* counts of samples whose final error, or whose certified worst case, exceeds each bound -- the
+  two views side by side: what the simulations reached, what the invariant set allows.
+
+Sample k is seeded by ``SeedSequence(seed, spawn_key=(problem, k))``, so results are identical
+for any number of worker processes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from ._internal.mc_design import PROBLEM_CODES, StudyDesign, StudySample, draw_sample
+from ._internal.mc_sample import SampleConfig, SampleOutcome, UserSource, build_sample, run_sample
+from ._internal.mc_stats import ErrorStatistics, error_statistics, exceedance_counts
+from .errors import InvalidInput
+
+__all__ = [
+    "DEFAULT_SAMPLES",
+    "ErrorStatistics",
+    "MonteCarloResult",
+    "StudyDesign",
+    "StudySample",
+    "draw_sample",
+    "error_statistics",
+    "run_montecarlo",
+    "sample_system",
+    "user_source",
+]
+
+#: K of section IV.
+DEFAULT_SAMPLES = 1000
+#: Default horizon and grid size of the common time grid, per problem.
+DEFAULT_T_END = {"consensus": 12.0, "formation": 12.0}
+DEFAULT_GRID_POINTS = 241
+
+
+@dataclass
+class MonteCarloResult:
+    """Outcome of one Monte Carlo study (one problem).
+
+    Attributes
+    ----------
+    problem : {"consensus", "formation"}
+    seed : int
+        Master seed.
+    samples : int
+        K.
+    source : str
+        "paper" (section IV design) or the user's system file/name.
+    times : numpy.ndarray
+        The common grid, shape (n,).
+    curves : numpy.ndarray
+        Error norms on the grid, shape (K, n): ||z(t)|| (consensus) or ||e(t)|| (formation).
+    statistics : ErrorStatistics
+        Band, envelope and mean of ``curves``.
+    outcomes : list of SampleOutcome
+        Per-sample numbers, in sample order.
+    counts : dict
+        Exceedance counts (see :func:`_counts`).
+    design : dict
+        The design parameters (JSON).
+    method : str
+        How trajectories were computed.
+    workers : int
+    seconds : float
+        Wall time of the study.
+    version : str
+    """
+
+    problem: str
+    seed: int
+    samples: int
+    source: str
+    times: np.ndarray
+    curves: np.ndarray
+    statistics: ErrorStatistics
+    outcomes: list[SampleOutcome]
+    counts: dict[str, Any]
+    design: dict[str, Any]
+    method: str
+    workers: int
+    seconds: float
+    version: str = __version__
+    notes: list[str] = field(default_factory=list)
+
+    def column(self, name: str) -> np.ndarray:
+        """Per-sample values of an outcome field (``"final_error"``, ``"paper_bound"``, ...)."""
+        if not self.outcomes or not hasattr(self.outcomes[0], name):
+            raise InvalidInput(f"MonteCarloResult.column: unknown field {name!r}")
+        return np.array([np.nan if getattr(o, name) is None else getattr(o, name) for o in self.outcomes],
+                        dtype=float)
+
+    @property
+    def error_symbol(self) -> str:
+        return "||z||" if self.problem == "consensus" else "||e||"
+
+    def as_json(self, *, curves: bool = False, per_sample: bool = True) -> dict[str, Any]:
+        """JSON object: seed, samples, version, statistics, counts, per-sample numbers."""
+        out: dict[str, Any] = {
+            "problem": self.problem,
+            "seed": self.seed,
+            "samples": self.samples,
+            "version": self.version,
+            "source": self.source,
+            "method": self.method,
+            "workers": self.workers,
+            "seconds": self.seconds,
+            "design": self.design,
+            "error": self.error_symbol,
+            "counts": self.counts,
+            "statistics": self.statistics.as_json(),
+            "notes": self.notes,
+        }
+        if per_sample:
+            out["per_sample"] = [o.as_json() for o in self.outcomes]
+        if curves:
+            out["curves"] = self.curves.tolist()
+        return out
+
+
+def _check_int(value: Any, name: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < minimum:
+        raise InvalidInput(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _counts(outcomes: list[SampleOutcome]) -> dict[str, Any]:
+    """Exceedance counts of the two views (reached by simulation / allowed by Psi)."""
+
+    def col(name: str) -> np.ndarray:
+        return np.array([getattr(o, name) for o in outcomes], dtype=float)
+
+    final, paper, corr = col("final_error"), col("paper_bound"), col("corrected_bound")
+    lo, hi = col("worst_lower"), col("worst_upper")
+    return {
+        "samples": len(outcomes),
+        "reached_psi": int(sum(o.reached_psi for o in outcomes)),
+        "with_paper_bound": int(np.isfinite(paper).sum()),
+        "with_corrected_bound": int(np.isfinite(corr).sum()),
+        "with_worst_case_lower": int(np.isfinite(lo).sum()),
+        "with_worst_case_upper": int(np.isfinite(hi).sum()),
+        "final_exceeds_paper": exceedance_counts(final, paper),
+        "final_exceeds_corrected": exceedance_counts(final, corr),
+        "final_exceeds_worst_upper": exceedance_counts(final, hi),
+        "worst_lower_exceeds_paper": exceedance_counts(lo, paper),
+        "worst_upper_exceeds_paper": exceedance_counts(hi, paper),
+        "worst_lower_exceeds_corrected": exceedance_counts(lo, corr),
+        "max_final_error": float(np.nanmax(final)) if final.size else None,
+        "max_final_over_paper": _max_ratio(final, paper),
+        "max_worst_lower_over_paper": _max_ratio(lo, paper),
+        "max_final_over_worst_lower": _max_ratio(final, lo),
+    }
+
+
+def _max_ratio(a: np.ndarray, b: np.ndarray) -> float | None:
+    ok = np.isfinite(a) & np.isfinite(b) & (b > 0)
+    return float(np.max(a[ok] / b[ok])) if np.any(ok) else None
+
+
+def user_source(system: Any, problem: str, *, seed: int = 0, scale: float | None = None) -> UserSource:
+    """Random-initial-state source for a user's :class:`~nnverify.system.System`.
+
+    Consensus samples start at the file's ``x0`` (or 0) plus a uniform perturbation in
+    [-a, a]^(N m), a = ``scale`` (default: 1, or the spread of ``x0``). Formation samples start
+    near a realisation of the desired distances (the file's ``x0`` if ||e(x0)|| < c_1/2, else a
+    least-squares realisation found from a seeded random start), perturbed per agent and halved
+    until ||e(0)|| < 0.9 c_1, the region where Proposition 2 claims to apply.
+
+    Raises
+    ------
+    InvalidInput
+        Formation without distances, distances that cannot be realised, a bad scale.
+    """
+    from .system import System, formation_error
+    from .voronoi import delta
+
+    if not isinstance(system, System):
+        raise InvalidInput(f"user_source: expected an nnverify System, got {type(system).__name__}")
+    if problem not in PROBLEM_CODES:
+        raise InvalidInput(f"problem must be one of {sorted(PROBLEM_CODES)}, got {problem!r}")
+    deltas = tuple(float(delta(U, exact=False, certify=False).value) for U in system.action_sets)
+    n, m = system.n_agents, system.dimension
+    x_file = None if system.x0 is None else np.asarray(system.x0, dtype=float)
+    if problem == "consensus":
+        base = np.zeros((n, m)) if x_file is None else x_file
+        if scale is None:
+            spread = 0.0 if x_file is None else float(np.ptp(x_file))
+            scale = max(1.0, 0.25 * spread)
+    else:
+        if system.distances is None:
+            raise InvalidInput(f"{system.label}: a formation study needs 'distances' in the system file")
+        d2 = np.asarray(system.distances, dtype=float) ** 2
+        c1 = float(d2.min())
+        if x_file is not None and np.linalg.norm(formation_error(system, x_file)) < 0.5 * c1:
+            base = x_file
+        else:
+            base = _realise(system, seed)
+        if scale is None:
+            scale = 0.25 * float(np.sqrt(c1))
+    if not (math.isfinite(scale) and scale > 0):
+        raise InvalidInput(f"user_source: scale must be finite and > 0, got {scale!r}")
+    return UserSource(system=system, base=np.asarray(base, dtype=float), scale=float(scale), deltas=deltas)
+
+
+def _realise(system: Any, seed: int) -> np.ndarray:
+    """x with e(x) ~ 0 by least squares from seeded random starts (formation, no usable x0)."""
+    from scipy.optimize import least_squares
+
+    from .system import formation_error
+
+    n, m = system.n_agents, system.dimension
+    d = np.asarray(system.distances, dtype=float)
+    c1 = float(np.min(d**2))
+    rng = np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(99,)))
+    best = None
+    for _ in range(20):
+        x = rng.normal(scale=float(d.mean()), size=n * m)
+        sol = least_squares(lambda v: formation_error(system, v.reshape(n, m)), x, xtol=1e-14, ftol=1e-14,
+                            gtol=1e-14)
+        err = float(np.linalg.norm(sol.fun))
+        if best is None or err < best[0]:
+            best = (err, sol.x.reshape(n, m))
+        if err < 1e-9 * max(1.0, c1):
+            break
+    assert best is not None
+    if best[0] >= 0.5 * c1:
+        raise InvalidInput(
+            f"{system.label}: the desired distances could not be realised in R^{m} "
+            f"(best ||e|| = {best[0]:.3g} >= c_1/2 = {0.5 * c1:.3g}); give an x0 near the desired shape"
+        )
+    return best[1] - best[1].mean(axis=0)
+
+
+def sample_system(problem: str, index: int, *, seed: int = 0, system: Any = None,
+                  design: StudyDesign | None = None) -> tuple[Any, np.ndarray]:
+    """The system and initial state of sample ``index`` of a study (to plot or re-run it).
+
+    ``system`` is None for the paper's design, else a :class:`UserSource` from
+    :func:`user_source`.
+    """
+    _check_int(index, "index", 0)
+    _check_int(seed, "seed", 0)
+    S, x0, _ = build_sample("paper" if system is None else system, problem, index, seed, design or StudyDesign())
+    return S, x0
+
+
+def run_montecarlo(
+    problem: str = "consensus",
+    *,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    workers: int = 2,
+    system: Any = None,
+    design: StudyDesign | None = None,
+    t_end: float | None = None,
+    grid_points: int = DEFAULT_GRID_POINTS,
+    method: str = "event",
+    step: float | None = None,
+    bounds: bool = True,
+    progress: bool = False,
+) -> MonteCarloResult:
+    """Run the Monte Carlo study of section IV (or of a user's system) for one problem.
+
+    Parameters
+    ----------
+    problem : {"consensus", "formation"}
+    samples : int
+        K >= 1 (the paper: 1000).
+    seed : int
+        Master seed; sample k uses ``SeedSequence(seed, spawn_key=(problem code, k))``.
+    workers : int
+        Worker processes (results do not depend on it).
+    system : System or UserSource, optional
+        A user's system: samples are random initial states of it (see :func:`user_source`).
+    design : StudyDesign, optional
+        Free parameters of the paper's design.
+    t_end : float, optional
+        Horizon of the simulation and of the common grid (default per problem).
+    grid_points : int
+        n, points of the common grid on [0, t_end].
+    method : {"event", "sampled"}
+        Exact event-driven (default) or sampled-data simulation with period ``step``.
+    bounds : bool
+        Compute the per-sample bounds (paper, corrected, worst case).
+    progress : bool
+        Progress bar on stderr.
+
+    Returns
+    -------
+    MonteCarloResult
+
+    Raises
+    ------
+    InvalidInput
+        Unknown problem or method, non-positive samples/workers/horizon, a negative seed.
+    """
+    from ._internal.mc_pool import ordered_map
+    from ._internal.mc_progress import Progress
+    from .system import System
+
+    if problem not in PROBLEM_CODES:
+        raise InvalidInput(f"problem must be one of {sorted(PROBLEM_CODES)}, got {problem!r}")
+    K = _check_int(samples, "samples", 1)
+    seed = _check_int(seed, "seed", 0)
+    workers = _check_int(workers, "workers", 1)
+    npts = _check_int(grid_points, "grid_points", 2)
+    if method not in ("event", "sampled"):
+        raise InvalidInput(f"method must be 'event' or 'sampled', got {method!r}")
+    if method == "sampled" and (step is None or not (math.isfinite(step) and step > 0)):
+        raise InvalidInput(f"method 'sampled' needs a finite step > 0, got {step!r}")
+    T = DEFAULT_T_END[problem] if t_end is None else float(t_end)
+    if not (math.isfinite(T) and T > 0):
+        raise InvalidInput(f"t_end must be finite and > 0, got {t_end!r}")
+    design = StudyDesign() if design is None else design
+    if not isinstance(design, StudyDesign):
+        raise InvalidInput(f"design must be a StudyDesign, got {type(design).__name__}")
+    if system is None:
+        source: Any = "paper"
+        label = "paper"
+    elif isinstance(system, UserSource):
+        source, label = system, system.system.label
+    elif isinstance(system, System):
+        source = user_source(system, problem, seed=seed)
+        label = system.label
+    else:
+        raise InvalidInput(f"system must be an nnverify System or UserSource, got {type(system).__name__}")
+    grid = np.linspace(0.0, T, npts)
+    cfg = SampleConfig(grid=grid, t_end=T, method=method, step=step, bounds=bool(bounds), design=design)
+    tasks = [(source, problem, k, seed, cfg) for k in range(K)]
+    t0 = time.perf_counter()
+    with Progress(K, f"montecarlo {problem}", enabled=progress) as bar:
+        outcomes = ordered_map(run_sample, tasks, workers=workers, progress=bar)
+    seconds = time.perf_counter() - t0
+    curves = np.vstack([o.curve for o in outcomes])
+    stats = error_statistics(grid, curves)
+    notes = sorted({n for o in outcomes for n in o.notes})
+    design_json = design.as_json() if source == "paper" else {
+        "initial_states": "random around base state", "base": source.base.tolist(), "scale": source.scale}
+    meth = ("exact event-driven (float mode); error curves evaluated on the grid from the piecewise solution"
+            if method == "event" else f"sampled-data, zero-order hold, h = {step}")
+    return MonteCarloResult(
+        problem=problem, seed=seed, samples=K, source=label, times=grid, curves=curves, statistics=stats,
+        outcomes=outcomes, counts=_counts(outcomes), design=design_json, method=meth, workers=workers,
+        seconds=seconds, notes=notes,
+    )
+
+
