@@ -1,0 +1,182 @@
+"""Tests of the Monte Carlo study: design, seeding, statistics, worker independence, CLI errors."""
+
+from __future__ import annotations
+
+import importlib.util
+import io
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nnverify.errors import InvalidInput
+from nnverify.montecarlo import StudyDesign, draw_sample, error_statistics
+from nnverify._internal.mc_design import circle_points, sample_rng, triangle_actions
+from nnverify._internal.mc_progress import Progress
+from nnverify._internal.mc_stats import exceedance_counts
+
+HAVE_SIM = importlib.util.find_spec("nnverify.simulation") is not None
+needs_sim = pytest.mark.skipif(not HAVE_SIM, reason="nnverify.simulation not available yet")
+
+
+# --- design -------------------------------------------------------------------------------------
+@given(st.integers(0, 2**32), st.integers(0, 10_000), st.sampled_from(["consensus", "formation"]))
+def test_sample_follows_section_iv_design(seed, index, problem):
+    s = draw_sample(problem, index, seed=seed)
+    assert 3 <= s.n_agents <= 7
+    assert math.isclose(float(s.deltas.sum()), 1.0, rel_tol=0, abs_tol=1e-12)
+    assert np.all(s.deltas > 0)
+    assert np.all((s.thetas >= 0) & (s.thetas < 2 * np.pi))
+    assert len(s.edges) == 2 * s.n_agents - 3  # minimally rigid triangle strip
+    for P, d in zip(s.action_points, s.deltas):
+        assert P.shape == (4, 2)
+        assert np.allclose(P[0], 0)
+        assert np.allclose(np.linalg.norm(P[1:], axis=1), d)  # triangle of radius delta_i
+    assert np.allclose(np.linalg.norm(s.shape, axis=1), 1.0)
+    if problem == "formation":
+        i = np.array([e[0] for e in s.edges])
+        j = np.array([e[1] for e in s.edges])
+        assert np.allclose(np.linalg.norm(s.shape[i] - s.shape[j], axis=1), s.distances)
+        z = s.x0[i] - s.x0[j]
+        e0 = np.einsum("ij,ij->i", z, z) - s.distances**2
+        assert np.linalg.norm(e0) < np.min(s.distances**2)  # ||e(0)|| < c_1 of Prop. 2
+    else:
+        assert np.all(np.abs(s.x0 - s.shape) <= StudyDesign().perturbation)
+
+
+def test_samples_are_addressed_by_index_not_by_order():
+    a = draw_sample("consensus", 17, seed=5)
+    for k in range(5):
+        draw_sample("consensus", k, seed=5)
+    b = draw_sample("consensus", 17, seed=5)
+    assert np.array_equal(a.x0, b.x0) and np.array_equal(a.deltas, b.deltas)
+    c = draw_sample("consensus", 17, seed=6)
+    assert not np.array_equal(a.x0, c.x0)
+    d = draw_sample("formation", 17, seed=5)
+    assert not (a.n_agents == d.n_agents and np.array_equal(a.deltas, d.deltas))
+
+
+def test_sample_rng_matches_seedsequence_spawn():
+    # index-addressed derivation equals numpy's own spawn of the problem's child sequence
+    root = np.random.SeedSequence(entropy=123, spawn_key=(0,))
+    spawned = root.spawn(4)[3]
+    assert np.random.default_rng(spawned).random() == sample_rng(123, "consensus", 3).random()
+
+
+def test_triangle_actions_rotation():
+    P = triangle_actions(0.5, np.pi / 2)
+    # R(pi/2) (sin 0, cos 0) = R(pi/2) (0, 1) = (-1, 0)
+    assert np.allclose(P[1], [-0.5, 0.0])
+    assert np.allclose(circle_points(4)[1], [0.0, 1.0])
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: draw_sample("rendezvous", 0, seed=0),
+        lambda: draw_sample("consensus", -1, seed=0),
+        lambda: draw_sample("consensus", 0, seed=-3),
+        lambda: draw_sample("consensus", 0, seed=1.5),
+        lambda: StudyDesign(n_min=2),
+        lambda: StudyDesign(n_min=5, n_max=4),
+        lambda: StudyDesign(perturbation=float("nan")),
+        lambda: StudyDesign(start_fraction=1.5),
+        lambda: StudyDesign(graph="cycle"),
+        lambda: triangle_actions(0.0, 0.0),
+        lambda: triangle_actions(1.0, float("inf")),
+        lambda: circle_points(0),
+        lambda: error_statistics([0, 1], [[1.0, 2.0, 3.0]]),
+        lambda: error_statistics([1, 0], [[1.0, 2.0]]),
+        lambda: error_statistics([0, 1], [[1.0, float("nan")]]),
+        lambda: error_statistics([0, 1], [[1.0, 2.0]], band=(90, 10)),
+        lambda: exceedance_counts([1, 2], [1]),
+    ],
+)
+def test_bad_input_raises_invalid_input(call):
+    with pytest.raises(InvalidInput):
+        call()
+
+
+# --- statistics ---------------------------------------------------------------------------------
+def _percentile_by_hand(values: list[float], q: float) -> float:
+    """numpy's default ('linear') percentile, written out: rank (K-1) q/100, interpolate."""
+    v = sorted(values)
+    r = (len(v) - 1) * q / 100.0
+    lo = math.floor(r)
+    hi = min(lo + 1, len(v) - 1)
+    return v[lo] + (v[hi] - v[lo]) * (r - lo)
+
+
+@given(st.integers(1, 12), st.integers(2, 6), st.integers(0, 2**31))
+def test_statistics_agree_with_direct_computation(K, n, seed):
+    rng = np.random.default_rng(seed)
+    curves = rng.exponential(size=(K, n))
+    t = np.cumsum(rng.uniform(0.1, 1.0, size=n))
+    s = error_statistics(t, curves)
+    for j in range(n):
+        col = [float(curves[k, j]) for k in range(K)]
+        assert math.isclose(s.minimum[j], min(col)) and math.isclose(s.maximum[j], max(col))
+        assert math.isclose(s.mean[j], sum(col) / K, rel_tol=1e-12)
+        assert math.isclose(s.lower[j], _percentile_by_hand(col, 2.5), rel_tol=1e-12)
+        assert math.isclose(s.upper[j], _percentile_by_hand(col, 97.5), rel_tol=1e-12)
+        assert s.minimum[j] <= s.lower[j] <= s.median[j] <= s.upper[j] <= s.maximum[j]
+    # the band holds the central 95 %: at most ceil(2.5 % K) + 1 samples on either side
+    below = (curves < s.lower[None, :]).sum(axis=0)
+    assert np.all(below <= math.ceil(0.025 * K) + 1)
+    assert s.samples == K
+    js = s.as_json()
+    assert js["band_percentiles"] == [2.5, 97.5] and len(js["mean"]) == n
+
+
+def test_exceedance_counts_skip_missing_bounds():
+    assert exceedance_counts([1.0, 2.0, 3.0, 4.0], [0.5, None, float("nan"), 5.0]) == 1
+    assert exceedance_counts([1.0, 1.0], [1.0, 0.999]) == 1
+
+
+# --- progress bar -------------------------------------------------------------------------------
+def test_progress_on_a_pipe_prints_deciles():
+    buf = io.StringIO()
+    with Progress(50, "mc", stream=buf) as p:
+        for _ in range(50):
+            p.update()
+    lines = buf.getvalue().splitlines()
+    assert lines[0].startswith("mc 1/50 (2%)") and lines[-1].startswith("mc 50/50 (100%)")
+    assert 2 <= len(lines) <= 11
+    silent = io.StringIO()
+    with Progress(5, stream=silent, enabled=False) as p:
+        p.update(5)
+    assert silent.getvalue() == ""
+
+
+# --- CLI bad input ------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["montecarlo", "--samples", "0"],
+        ["montecarlo", "--samples", "many"],
+        ["montecarlo", "--seed", "-1"],
+        ["montecarlo", "--workers", "0"],
+        ["montecarlo", "--problem", "flocking"],
+        ["montecarlo", "--t-end", "nan"],
+        ["montecarlo", "--system", "/nonexistent/system.json", "--samples", "2"],
+    ],
+)
+def test_cli_bad_input_exits_2(argv, capsys):
+    from nnverify.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("nnverify: error:") and "Traceback" not in err
+
+
+def test_cli_formation_on_consensus_system_exits_2(tmp_path, capsys):
+    from nnverify.cli import main
+
+    f = tmp_path / "k3.json"
+    f.write_text(json.dumps({"dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2], [0, 2]],
+                             "actions": [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]}))
+    assert main(["montecarlo", "--system", str(f), "--problem", "formation", "--samples", "2"]) == 2
+    assert "distances" in capsys.readouterr().err
