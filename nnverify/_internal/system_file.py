@@ -44,7 +44,7 @@ def _parse_set(obj: Any, *, where: str, key_path: str) -> ActionSet:
         if "actions" not in obj:
             raise InvalidInput(f"{where}: {key_path} is an object without an 'actions' list")
         name = obj.get("name")
-        if name is not None and not isinstance(name, str):
+        if name is not None and (not isinstance(name, str) or isinstance(name, JsonDecimal)):
             raise InvalidInput(f"{where}: {key_path}.name must be a string")
         obj, path = obj["actions"], f"{key_path}.actions"
     try:
@@ -132,8 +132,8 @@ def load_system(path: str | Path):
             f"(one set per agent); {'both are' if has_a else 'neither is'} present"
         )
     name = data.get("name", Path(where).stem)
-    if name is not None and not isinstance(name, str):
-        raise InvalidInput(f"{where}: 'name' must be a string, got {json_repr(data['name'])}")
+    if name is not None and (not isinstance(name, str) or isinstance(name, JsonDecimal)):
+        raise InvalidInput(f"{where}: 'name' must be a string, got {json_repr(name) if not isinstance(name, JsonDecimal) else 'the number ' + str(name)}")
     n = _int(data["agents"], f"{where}: 'agents'")
     if n < 2:
         raise InvalidInput(f"{where}: 'agents' must be >= 2, got {n}")
@@ -214,9 +214,14 @@ def _api_number(c: Any, where: str, exact: bool) -> Any:
     if exact:
         if isinstance(c, np.integer):
             c = int(c)
+        if isinstance(c, Fraction):
+            return flint.fmpq(c.numerator, c.denominator)
         return parse_coordinate(c, where=where)
-    if isinstance(c, bool) or c is None or not isinstance(c, (int, float, np.integer, np.floating)):
+    if isinstance(c, bool) or c is None:
         raise InvalidInput(f"{where} is {json_repr(c)}, not a number")
+    if not isinstance(c, (int, float, np.integer, np.floating)):
+        # an exact entry mixed with floats: use its float value
+        c = to_float(_api_number(c, where, True))
     v = float(c)
     if not math.isfinite(v):
         raise InvalidInput(f"{where} is {c!r}, not a finite number")
