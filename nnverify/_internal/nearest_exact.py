@@ -35,8 +35,9 @@ _PREFILTER_MAX_ABS = 1e100
 def exact_sign(expr: Any) -> int:
     """Return the sign (-1, 0, 1) of a real constant, decided rigorously.
 
-    Rationals are decided directly.  Other sympy constants are evaluated with increasing
-    precision; a value whose magnitude clearly exceeds the evaluation error decides the sign.
+    Rationals are decided directly.  Other sympy constants are evaluated with sympy's strict
+    evaluation (which raises instead of returning digits it cannot guarantee); a guaranteed
+    nonzero value decides the sign.
     Otherwise equality with 0 is decided by ``equals`` / the minimal polynomial (for algebraic
     numbers the minimal polynomial is ``x`` exactly when the number is 0).
 
@@ -53,26 +54,35 @@ def exact_sign(expr: Any) -> int:
     e = to_sympy(expr)
     if e.is_Rational:
         return int(bool(e > 0)) - int(bool(e < 0))
-    for prec in (30, 60, 120, 240):
-        v = e.evalf(prec)
-        if v.is_Number and v != 0 and abs(v) > sp.Float(10) ** (-(prec // 2)):
-            return 1 if v > 0 else -1
-    zero = e.equals(0)
-    if zero is True:
+    v = _strict_eval(e, 600)
+    if v is not None and v != 0:
+        return 1 if v > 0 else -1
+    if e.equals(0) is True:
         return 0
     try:
         x = sp.Symbol("x")
-        mp = sp.minimal_polynomial(e, x)
-        if sp.Poly(mp, x).degree() == 1 and mp.subs(x, 0) == 0:
+        mp = sp.Poly(sp.minimal_polynomial(e, x), x)
+    except (NotImplementedError, ValueError, TypeError, sp.polys.polyerrors.PolynomialError,
+            sp.polys.polyerrors.NotAlgebraic):
+        mp = None
+    if mp is not None:
+        if mp.degree() == 1 and mp.eval(0) == 0:
             return 0
-        # algebraic and nonzero: separate it from 0 with more digits
-        for prec in (500, 1000, 2000):
-            v = e.evalf(prec)
-            if v.is_Number and v != 0 and abs(v) > sp.Float(10) ** (-(prec // 2)):
-                return 1 if v > 0 else -1
-    except (NotImplementedError, ValueError, TypeError, sp.polys.polyerrors.PolynomialError):
-        pass
-    raise NotCertified(f"cannot decide the sign of {e} exactly (it agrees with 0 to 120 digits)")
+        v = _strict_eval(e, 20000)  # algebraic and nonzero: enough digits separate it from 0
+        if v is not None and v != 0:
+            return 1 if v > 0 else -1
+    raise NotCertified(f"cannot decide the sign of {e} exactly (indistinguishable from 0 numerically, not provably 0)")
+
+
+def _strict_eval(e: Any, maxn: int):
+    """sympy value with a guaranteed 30 correct digits, or None when precision runs out."""
+    from sympy.core.evalf import PrecisionExhausted
+
+    try:
+        v = e.evalf(30, strict=True, maxn=maxn)
+    except PrecisionExhausted:
+        return None
+    return v if v.is_Number else None
 
 
 def float_candidates(points: np.ndarray, eta: np.ndarray) -> np.ndarray | None:
