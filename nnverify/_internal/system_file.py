@@ -351,4 +351,6 @@ def system_to_json(S: Any) -> dict[str, Any]:
 
 def save_system(S: Any, path: str | Path) -> None:
     """Write ``system_to_json(S)`` to ``path``."""
-    Path(path).write_text(json.dumps(system_to_json(S), indent=1) + "\n", encoding="utf-8")
+    obj = system_to_json(S)
+    body = ",\n".join(f" {json.dumps(k)}: {json.dumps(v)}" for k, v in obj.items())
+    Path(path).write_text("{\n" + body + "\n}\n", encoding="utf-8")
