@@ -1,0 +1,207 @@
+"""Per-agent cell data for the Psi worst case: V_U(0) as H-polytope, float and exact, and delta.
+
+Uses core-B's :mod:`nnverify.voronoi` (irredundant facets, exact delta) when it is available;
+otherwise it falls back on the raw description V_U(0) = {eta : <u, eta> <= ||u||^2 / 2, u in U}
+(valid, possibly redundant) and a brute-force vertex enumeration for delta. Exact numbers are
+``flint.fmpq`` for rational (and float, by their binary value) sets and sympy expressions for
+algebraic sets.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from typing import Any
+
+import flint
+import numpy as np
+
+from ..errors import InvalidInput
+from ..exact import fmpq_from_float, to_float
+
+
+@dataclass(frozen=True, eq=False)
+class CellData:
+    """The cell V_i = V_{U_i}(0) = {eta : A eta <= b} of one agent.
+
+    Attributes
+    ----------
+    A, b : ndarray
+        Float rows u_j and right-hand sides ||u_j||^2 / 2.
+    A_exact, b_exact : list
+        The same exactly (fmpq, or sympy for algebraic sets).
+    arithmetic : {"rational", "algebraic"}
+    delta : float
+        delta_i of (eq:bndVoronoi)/(eq:defCv): max ||eta|| over V_i.
+    delta_sq_exact : fmpq or sympy expression
+        delta_i^2 exactly (its closed form is :attr:`delta_exact`).
+    delta_sq_upper : flint.fmpq
+        A rational rho_i >= delta_i^2 (equal to delta_i^2 when that is rational), proven exactly.
+    U : ActionSet
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    A_exact: list
+    b_exact: list
+    arithmetic: str
+    delta: float
+    delta_sq_exact: Any
+    delta_sq_upper: Any
+    U: Any
+
+    @property
+    def delta_exact(self):
+        """delta_i as a sympy closed form, sqrt(delta_i^2)."""
+        return _sqrt_exact(self.delta_sq_exact)
+
+
+def _exact_rows(U) -> tuple[list[list[Any]], str]:
+    if U.exact_points is None:
+        return [[fmpq_from_float(float(c)) for c in row] for row in U.points], "rational"
+    if U.arithmetic == "rational":
+        return [list(row) for row in U.exact_points], "rational"
+    return U.sympy_points(), "algebraic"
+
+
+def _facet_indices(U) -> list[int] | None:
+    try:
+        from ..voronoi import cell_halfspaces
+    except ImportError:
+        return None
+    h = cell_halfspaces(U, exact=False)
+    return [int(k) for k in h.action_indices]
+
+
+def _delta_core_b(U):
+    """(delta float, delta^2 exact) from core-B's exact path, or None if it is not installed."""
+    try:
+        from ..voronoi import delta
+    except ImportError:
+        return None
+    res = delta(U, exact=True, certify=False)
+    return float(res.value), res.value_sq_exact
+
+
+def cell_data(U, *, where: str) -> CellData:
+    """Build :class:`CellData` for the action set ``U`` of one agent.
+
+    Raises
+    ------
+    InvalidInput
+        If U does not satisfy (A1) (unbounded cell) or is not an ActionSet.
+    """
+    from ..actionset import ActionSet
+
+    if not isinstance(U, ActionSet):
+        raise InvalidInput(f"{where}: expected an ActionSet, got {type(U).__name__}")
+    cached = U._cache.get("nnverify.wc_cells")
+    if cached is not None:
+        return cached
+    out = _cell_data(U, where=where)
+    U._cache["nnverify.wc_cells"] = out
+    return out
+
+
+def _cell_data(U, *, where: str) -> CellData:
+    if U.size < U.dimension + 2:
+        raise InvalidInput(f"{where}: {U.size} actions cannot satisfy (A1) in dimension {U.dimension} (unbounded cell)")
+    rows, arith = _exact_rows(U)
+    idx = _facet_indices(U)
+    if idx is None:
+        idx = list(range(1, U.size))
+    idx = [k for k in idx if k != 0]
+    A = np.array([U.points[k] for k in idx], dtype=float)
+    b = 0.5 * np.einsum("ij,ij->i", A, A)
+    A_ex = [rows[k] for k in idx]
+    if arith == "rational":
+        b_ex = [sum((c * c for c in r), flint.fmpq(0)) / 2 for r in A_ex]
+    else:
+        b_ex = [sum(c * c for c in r) / 2 for r in A_ex]
+    res = _delta_core_b(U)
+    if res is not None:
+        dval, d2 = res
+    else:
+        dval, d2 = _delta_fallback(A, b, A_ex, b_ex, arith, where=where)
+    rho = _delta_sq_upper(d2)
+    return CellData(A=A, b=b, A_exact=A_ex, b_exact=b_ex, arithmetic=arith, delta=dval,
+                    delta_sq_exact=d2, delta_sq_upper=rho, U=U)
+
+
+def _sqrt_exact(d2):
+    import sympy as sp
+
+    if isinstance(d2, flint.fmpq):
+        return sp.sqrt(sp.Rational(int(d2.p), int(d2.q)))
+    return sp.sqrt(d2)
+
+
+def _delta_sq_upper(d2):
+    """A rational rho >= delta^2, equal to it when delta^2 is rational (exact sign test)."""
+    if isinstance(d2, flint.fmpq):
+        return d2
+    import sympy as sp
+
+    d2 = sp.sympify(d2)
+    if d2.is_Rational:
+        return flint.fmpq(int(d2.p), int(d2.q))
+    rho = fmpq_from_float(float(sp.N(d2, 30)) * (1 + 1e-12) + 1e-300)
+    diff = sp.Rational(int(rho.p), int(rho.q)) - d2
+    if not bool(sp.N(diff, 60) > 0):
+        raise InvalidInput("internal: could not bound delta^2 above by a rational exactly")
+    return rho
+
+
+def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
+    """Max ||eta|| over {A eta <= b} by enumerating m-subsets of rows (small cells only)."""
+    K, m = A.shape
+    best, best_sub = -1.0, None
+    for sub in itertools.combinations(range(K), m):
+        M = A[list(sub)]
+        if abs(np.linalg.det(M)) < 1e-12 * max(1.0, np.abs(M).max() ** m):
+            continue
+        x = np.linalg.solve(M, b[list(sub)])
+        if np.all(A @ x <= b + 1e-9 * (1 + np.abs(b))):
+            nrm = float(x @ x)
+            if nrm > best:
+                best, best_sub = nrm, sub
+    if best_sub is None:
+        raise InvalidInput(f"{where}: the Voronoi cell V_U(0) has no vertex: (A1) fails")
+    # boundedness: every direction must be blocked; check with the float LP-free test that the
+    # rows positively span R^m (max over a few directions of the recession cone is 0)
+    _check_bounded(A, where=where)
+    if arith == "rational":
+        M = flint.fmpq_mat([A_ex[k] for k in best_sub])
+        x = M.solve(flint.fmpq_mat([[b_ex[k]] for k in best_sub]))
+        d2 = sum((x[i, 0] ** 2 for i in range(m)), flint.fmpq(0))
+        return float(np.sqrt(to_float(d2))), d2
+    import sympy as sp
+
+    M = sp.Matrix([A_ex[k] for k in best_sub])
+    x = M.LUsolve(sp.Matrix([b_ex[k] for k in best_sub]))
+    d2 = sp.simplify(sum(c ** 2 for c in x))
+    return float(np.sqrt(best)), d2
+
+
+def _check_bounded(A: np.ndarray, *, where: str) -> None:
+    """{eta : A eta <= b} is bounded iff its recession cone {d : A d <= 0} is {0}."""
+    m = A.shape[1]
+    if m == 1:
+        if not (np.any(A[:, 0] > 0) and np.any(A[:, 0] < 0)):
+            raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")
+        return
+    if m == 2:
+        ang = np.sort(np.arctan2(A[:, 1], A[:, 0]))
+        gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+        if gaps.max() >= np.pi - 1e-12:
+            raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded (or nearly): (A1) fails")
+        return
+    from scipy.optimize import linprog
+
+    for s in range(m):
+        for sign in (1.0, -1.0):
+            c = np.zeros(m)
+            c[s] = -sign
+            r = linprog(c, A_ub=A, b_ub=np.zeros(len(A)), bounds=[(-1, 1)] * m, method="highs")
+            if r.status == 0 and -r.fun > 1e-9:
+                raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")
