@@ -1,0 +1,182 @@
+"""Shared driver behind :func:`nnverify.polar.max_norm_polar` and :func:`nnverify.voronoi.delta`.
+
+Works on a constraint system ``<g_j, x> <= h_j`` (h_j > 0), i.e. the polar of
+Q = {g_j / h_j}; rows are given with their indices in the caller's numbering.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..errors import InvalidInput, NotCertified
+
+__all__ = ["CoreResult", "solve_exact", "solve_float"]
+
+
+@dataclass(frozen=True)
+class CoreResult:
+    value: float
+    value_sq_exact: Any
+    argmax: np.ndarray
+    argmax_exact: tuple | None
+    argmax_index: int
+    vertices: np.ndarray
+    vertices_exact: tuple | None
+    facets: tuple[tuple[int, ...], ...]
+    active: tuple[int, ...]
+    certificate: Any
+    method: str
+    float_agrees: bool | None
+    numeric_decisions: bool
+
+
+def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: float, where: str) -> CoreResult:
+    """Float path: hull of Q = G/h (Qhull, or the monotone chain in 2-D)."""
+    from .polar_exact import U53  # noqa: F401  (keeps the module family together)
+    from .polar_float import FloatUnbounded, float_hull
+
+    Q = Gf / hf[:, None]
+    try:
+        fh = float_hull(Q, atol=atol)
+    except FloatUnbounded as exc:
+        raise _unbounded(where, str(exc)) from None
+    V = fh.normals
+    nrm = np.einsum("ij,ij->i", V, V)
+    k = int(np.argmax(nrm))
+    idx = list(index)
+    facets = tuple(tuple(idx[j] for j in f) for f in fh.facets)
+    active = tuple(sorted(idx[j] for j in fh.hull_vertices))
+    return CoreResult(
+        value=float(np.sqrt(nrm[k])),
+        value_sq_exact=None,
+        argmax=V[k].copy(),
+        argmax_exact=None,
+        argmax_index=k,
+        vertices=V,
+        vertices_exact=None,
+        facets=facets,
+        active=active,
+        certificate=None,
+        method=fh.method,
+        float_agrees=None,
+        numeric_decisions=False,
+    )
+
+
+def _unbounded(where: str, msg: str):
+    from ..voronoi import UnboundedCell
+
+    if not msg.startswith("(A1) fails"):
+        msg = "(A1) fails: " + msg
+    return UnboundedCell(f"{where}: {msg}")
+
+
+def solve_exact(
+    G: Sequence[Sequence[Any]],
+    h: Sequence[Any],
+    index: Sequence[int],
+    *,
+    kind: str,
+    form: str,
+    certify: bool,
+    where: str,
+) -> CoreResult:
+    """Exact path: float-guided facets, exact verification, exact gift-wrapping closure."""
+    from .polar_arith import make_arith
+    from .polar_exact import ExactSystem, ExactUnbounded, argmax_norm, exact_hull
+
+    arith = make_arith(kind)
+    G = [tuple(arith.convert(c) for c in r) for r in G]
+    h = [arith.convert(c) for c in h]
+    m = len(G[0])
+    sys = ExactSystem(G, h, arith)
+    if sys.n == 0:
+        raise _unbounded(where, "(A1) fails: there is no non-zero point, the cell is all of R^m")
+    try:
+        res = exact_hull(sys)
+    except ExactUnbounded as exc:
+        raise _unbounded(where, str(exc)) from None
+    facets = res.facets
+    if m == 2:
+        facets = _ccw(facets, arith)
+    k, vsq, _ = argmax_norm(facets, arith)
+    idx = list(index)
+    V = np.array([f.normal_f for f in facets])
+    facet_sets = tuple(tuple(idx[j] for j in f.tight) for f in facets)
+    active = _active(facets, arith, m)
+    cert = None
+    if certify:
+        from ..certificates import PolarCertificate
+
+        faces = {
+            tuple(idx[t] for t in key): tuple((nrm, tuple(idx[t] for t in tg)) for nrm, tg in val)
+            for key, val in res.faces.items()
+        }
+        cert = PolarCertificate(
+            form=form,
+            dimension=m,
+            facets=tuple((f.normal, tuple(idx[t] for t in f.tight)) for f in facets),
+            faces=faces,
+            argmax=k,
+            value_sq=vsq,
+            arithmetic=kind,
+            numeric_decisions=bool(arith.numeric_decisions),
+        )
+    float_agrees = res.guide_rejected == 0 and res.wraps == 0
+    return CoreResult(
+        value=float(np.sqrt(arith.to_float(vsq))),
+        value_sq_exact=vsq,
+        argmax=V[k].copy(),
+        argmax_exact=facets[k].normal,
+        argmax_index=k,
+        vertices=V,
+        vertices_exact=tuple(f.normal for f in facets),
+        facets=facet_sets,
+        active=tuple(sorted(idx[j] for j in active)),
+        certificate=cert,
+        method=f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)",
+        float_agrees=float_agrees,
+        numeric_decisions=bool(arith.numeric_decisions),
+    )
+
+
+def _active(facets, arith, m: int) -> list[int]:
+    """Indices j whose q_j is a vertex of conv(Q): the normals of the facets through q_j span R^m."""
+    through: dict[int, list[int]] = {}
+    for k, f in enumerate(facets):
+        for j in f.tight:
+            through.setdefault(j, []).append(k)
+    out = []
+    for j, ks in through.items():
+        if len(ks) >= m and arith.rank([facets[k].normal for k in ks]) == m:
+            out.append(j)
+    return out
+
+
+def _ccw(facets, arith):
+    """Sort 2-D facet normals counter-clockwise by exact angle (starting at angle 0)."""
+    zero = arith.convert(0)
+
+    def half(v):
+        return 0 if (arith.sign(v[1]) > 0 or (arith.sign(v[1]) == 0 and arith.sign(v[0]) > 0)) else 1
+
+    def cmp(f1, f2):
+        a, b = f1.normal, f2.normal
+        h1, h2 = half(a), half(b)
+        if h1 != h2:
+            return h1 - h2
+        return -arith.sign(a[0] * b[1] - a[1] * b[0] + zero)
+
+    return sorted(facets, key=functools.cmp_to_key(cmp))
+
+
+def check_rows(rows: Any, *, where: str) -> None:
+    if not rows:
+        raise InvalidInput(f"{where}: no points given")
+
+
+_ = NotCertified
