@@ -1,0 +1,492 @@
+"""Hypothesis strategies for property-based tests of nearest-neighbor control.
+
+Use them in your own test suite to draw action sets U_i (satisfying (A1) or not, exact or
+float), connected graphs, (2-D, or d-D) rigid graphs, whole systems (consensus or formation)
+and initial states::
+
+    from hypothesis import given
+    from nnverify import strategies as nst
+
+    @given(nst.systems(problem="consensus", max_agents=5))
+    def test_something(S):
+        ...
+
+Conventions (those of ``hypothesis.extra.numpy``): every parameter is keyword-only; size
+bounds are ``min_*``/``max_*`` and are checked eagerly (a bad bound raises
+:class:`~nnverify.errors.InvalidInput` when the strategy is *built*, not when it is drawn);
+parameters documented as "value or strategy" also accept a Hypothesis strategy for that value.
+
+Numbers: coordinates are dyadic rationals k / 2^j (|k / 2^j| <= ``max_coordinate``,
+j <= ``denominator_bits``); they are exactly representable as floats, so an exact set and the
+float set drawn with the same choices denote *the same points*, which makes float-vs-exact
+comparisons meaningful. Everything shrinks towards few agents, few actions and small integers.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import flint
+import numpy as np
+
+try:
+    from hypothesis import strategies as st
+    from hypothesis.strategies import SearchStrategy
+except ImportError as exc:  # pragma: no cover
+    raise ImportError("nnverify.strategies needs Hypothesis (pip install hypothesis)") from exc
+
+from .actionset import ActionSet, action_set
+from .errors import InvalidInput
+from .graphs import Graph
+
+__all__ = ["action_sets", "connected_graphs", "initial_states", "rigid_graphs", "systems"]
+
+
+# --- argument checking ---------------------------------------------------------------------------
+def _int_arg(value: Any, name: str, minimum: int, *, strategy_ok: bool = True) -> SearchStrategy[int] | int:
+    if strategy_ok and isinstance(value, SearchStrategy):
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InvalidInput(f"{name} must be an integer{' or a strategy' if strategy_ok else ''}, got {value!r}")
+    if value < minimum:
+        raise InvalidInput(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+def _bounds(lo: Any, hi: Any, lo_name: str, hi_name: str, minimum: int) -> tuple[int, int]:
+    lo = _int_arg(lo, lo_name, minimum, strategy_ok=False)
+    hi = _int_arg(hi, hi_name, minimum, strategy_ok=False)
+    if lo > hi:
+        raise InvalidInput(f"{lo_name}={lo} must be <= {hi_name}={hi}")
+    return lo, hi
+
+
+def _choice(value: Any, name: str, allowed: tuple) -> SearchStrategy | Any:
+    if isinstance(value, SearchStrategy):
+        return value
+    if not any(value is a for a in allowed):
+        raise InvalidInput(f"{name} must be one of {allowed} (or a strategy), got {value!r}")
+    return value
+
+
+def _draw(draw, value: Any) -> Any:
+    return draw(value) if isinstance(value, SearchStrategy) else value
+
+
+# --- numbers ----------------------------------------------------------------------------------
+def _dyadic(max_coordinate: int, denominator_bits: int) -> SearchStrategy[flint.fmpq]:
+    @st.composite
+    def one(draw):
+        j = draw(st.integers(0, denominator_bits))
+        k = draw(st.integers(-max_coordinate * 2**j, max_coordinate * 2**j))
+        return flint.fmpq(k, 2**j)
+
+    return one()
+
+
+def _point(m: int, max_coordinate: int, bits: int) -> SearchStrategy[tuple]:
+    return st.tuples(*[_dyadic(max_coordinate, bits)] * m)
+
+
+def _dot(a, b):
+    return sum((x * y for x, y in zip(a, b)), flint.fmpq(0))
+
+
+def _det(rows: list[tuple]) -> flint.fmpq:
+    return flint.fmpq_mat([list(r) for r in rows]).det()
+
+
+# --- action sets ------------------------------------------------------------------------------
+def action_sets(
+    *,
+    dimension: int | SearchStrategy[int] = 2,
+    min_size: int = 2,
+    max_size: int = 8,
+    satisfies_a1: bool | None | SearchStrategy = True,
+    exact: bool | SearchStrategy[bool] = True,
+    max_coordinate: int = 4,
+    denominator_bits: int = 2,
+) -> SearchStrategy[ActionSet]:
+    """Finite action sets U = {0, u_1, ..., u_p} of (A1).
+
+    Parameters
+    ----------
+    dimension : int >= 1, or strategy
+        m.
+    min_size, max_size : int
+        Bounds on card(U), the number of distinct actions with zero included (min_size >= 1).
+        With ``satisfies_a1=True`` at least m + 2 actions are needed (a simplex around 0), and
+        the lower bound is raised to that.
+    satisfies_a1 : True, False, None, or strategy
+        True: 0 in int conv(U) (built constructively: a simplex with 0 in its interior, as a
+        strictly positive combination of m + 1 affinely independent points, plus free points).
+        False: every point lies in a closed half-space {u : <c, u> <= 0}, c != 0 (points on
+        its boundary hyperplane are allowed, so near-misses occur). None: unconstrained.
+    exact : bool or strategy
+        True: a rational :class:`ActionSet` (``arithmetic == "rational"``); False: the same
+        points as a float set.
+    max_coordinate : int >= 1
+        Bound on |coordinate| of the free points (the simplex may reach m * max_coordinate).
+    denominator_bits : int >= 0
+        Coordinates are k / 2^j with j <= denominator_bits.
+
+    Examples
+    --------
+    >>> from hypothesis import given
+    >>> @given(action_sets(dimension=2, satisfies_a1=True))
+    ... def test(U):
+    ...     assert U.size >= 4
+    >>> test()
+    """
+    dimension = _int_arg(dimension, "dimension", 1)
+    lo, hi = _bounds(min_size, max_size, "min_size", "max_size", 1)
+    satisfies_a1 = _choice(satisfies_a1, "satisfies_a1", (True, False, None))
+    exact = _choice(exact, "exact", (True, False))
+    K = _int_arg(max_coordinate, "max_coordinate", 1, strategy_ok=False)
+    bits = _int_arg(denominator_bits, "denominator_bits", 0, strategy_ok=False)
+    if satisfies_a1 is True and isinstance(dimension, int) and hi < dimension + 2:
+        raise InvalidInput(
+            f"max_size={hi} is too small for satisfies_a1=True in dimension {dimension}: (A1) needs "
+            f"at least m + 2 = {dimension + 2} actions (zero and a simplex around it)"
+        )
+
+    @st.composite
+    def build(draw):
+        m = _draw(draw, dimension)
+        if isinstance(m, bool) or not isinstance(m, int) or m < 1:
+            raise InvalidInput(f"dimension drew {m!r}; it must be an integer >= 1")
+        a1 = _draw(draw, satisfies_a1)
+        ex = _draw(draw, exact)
+        least = max(lo, m + 2) if a1 is True else lo
+        if least > hi:
+            raise InvalidInput(f"max_size={hi} is too small for (A1) in dimension {m} (needs {m + 2})")
+        size = draw(st.integers(least, hi))
+        zero = tuple(flint.fmpq(0) for _ in range(m))
+        pts: list[tuple] = [zero]
+        if a1 is True:
+            # w_1..w_m linearly independent, v_0 = -sum c_j w_j with c_j > 0: 0 is a strictly
+            # positive convex combination of the affinely independent v_0, w_1, ..., w_m
+            W = draw(st.lists(_point(m, K, bits), min_size=m, max_size=m).filter(lambda R: _det(R) != 0))
+            c = draw(st.lists(_dyadic(K, bits).filter(lambda q: q > 0), min_size=m, max_size=m))
+            v0 = tuple(-sum((cj * w[t] for cj, w in zip(c, W)), flint.fmpq(0)) for t in range(m))
+            pts += [tuple(w) for w in W] + [v0]
+        direction = None
+        if a1 is False:
+            direction = draw(_point(m, K, 0).filter(lambda p: any(x != 0 for x in p)))
+        attempts = 0
+        while len(pts) < size and attempts < 3 * size + 5:
+            attempts += 1
+            u = draw(_point(m, K, bits))
+            if direction is not None:
+                s = _dot(direction, u)
+                if s > 0:  # move u into {<c, u> <= 0} along -c by ceil(s / |c|^2) (|c|^2 integer)
+                    t = flint.fmpq((s / _dot(direction, direction)).ceil())
+                    u = tuple(x - t * cx for x, cx in zip(u, direction))
+            if u not in pts:
+                pts.append(u)
+        if len(pts) < lo:
+            # a small space of dyadic points is exhausted: add multiples k*b of a point b that
+            # is already allowed (they stay in the half-space when a1 is False)
+            if len(pts) > 1:
+                b = pts[1]
+            elif direction is not None:
+                b = tuple(-x for x in direction)
+            else:
+                b = tuple(flint.fmpq(1 if t == 0 else 0) for t in range(m))
+            k = 2
+            while len(pts) < lo:
+                cand = tuple(k * x for x in b)
+                if cand not in pts:
+                    pts.append(cand)
+                k += 1
+        rows = [list(p) for p in pts]
+        if ex:
+            return action_set(rows, exact=True)
+        return action_set(np.array([[int(x.p) / int(x.q) for x in r] for r in rows], dtype=float), exact=False)
+
+    return build()
+
+
+# --- graphs --------------------------------------------------------------------------------------
+def _relabel_orient(draw, n: int, edges: list[tuple[int, int]], random_orientation: bool) -> list[tuple[int, int]]:
+    perm = draw(st.permutations(range(n)))
+    out = [(perm[i], perm[j]) for i, j in edges]
+    if random_orientation:
+        flips = draw(st.lists(st.booleans(), min_size=len(out), max_size=len(out)))
+        out = [(j, i) if f else (i, j) for (i, j), f in zip(out, flips)]
+    return out
+
+
+def connected_graphs(
+    *,
+    min_agents: int = 2,
+    max_agents: int = 8,
+    max_extra_edges: int | None = None,
+    random_orientation: bool = True,
+) -> SearchStrategy[Graph]:
+    """Connected simple graphs with N in [min_agents, max_agents].
+
+    A random spanning tree (each new agent attaches to an earlier one) plus extra edges, with
+    agents relabelled by a random permutation and, optionally, each edge's orientation (which
+    fixes the sign of z_k) drawn at random. Shrinks towards paths/stars on few agents.
+
+    Parameters
+    ----------
+    min_agents, max_agents : int
+        2 <= min_agents <= max_agents.
+    max_extra_edges : int or None
+        Bound on the edges beyond the spanning tree (None: up to the complete graph).
+    random_orientation : bool
+    """
+    lo, hi = _bounds(min_agents, max_agents, "min_agents", "max_agents", 2)
+    if max_extra_edges is not None:
+        _int_arg(max_extra_edges, "max_extra_edges", 0, strategy_ok=False)
+    if not isinstance(random_orientation, bool):
+        raise InvalidInput(f"random_orientation must be a bool, got {random_orientation!r}")
+
+    @st.composite
+    def build(draw):
+        n = draw(st.integers(lo, hi))
+        edges = [(draw(st.integers(0, v - 1)), v) for v in range(1, n)]
+        present = {frozenset(e) for e in edges}
+        rest = [(i, j) for i in range(n) for j in range(i + 1, n) if frozenset((i, j)) not in present]
+        cap = len(rest) if max_extra_edges is None else min(len(rest), max_extra_edges)
+        if rest and cap:
+            edges += draw(st.lists(st.sampled_from(rest), unique=True, max_size=cap))
+        return Graph(n, _relabel_orient(draw, n, edges, random_orientation))
+
+    return build()
+
+
+def rigid_graphs(
+    *,
+    min_agents: int = 2,
+    max_agents: int = 8,
+    dim: int = 2,
+    minimal: bool = True,
+    random_orientation: bool = True,
+) -> SearchStrategy[Graph]:
+    """Generically rigid graphs in R^dim (Henneberg constructions), N in [min_agents, max_agents].
+
+    Starts from the complete graph on min(N, dim + 1) agents and adds agents one at a time by a
+    Henneberg type-I step (join the new agent to ``dim`` existing agents) or a type-II step
+    (remove an edge (a, b), join the new agent to a, b and dim - 1 others). Both steps preserve
+    generic rigidity, and with ``minimal=True`` the edge count stays dim*N - dim(dim+1)/2
+    (Laman's 2N - 3 in the plane). With ``minimal=False`` extra edges are added (adding edges
+    keeps rigidity). Agents are relabelled at random.
+
+    Parameters
+    ----------
+    min_agents, max_agents : int
+        2 <= min_agents <= max_agents.
+    dim : int >= 1
+    minimal : bool
+    random_orientation : bool
+    """
+    lo, hi = _bounds(min_agents, max_agents, "min_agents", "max_agents", 2)
+    d = _int_arg(dim, "dim", 1, strategy_ok=False)
+    for name, v in (("minimal", minimal), ("random_orientation", random_orientation)):
+        if not isinstance(v, bool):
+            raise InvalidInput(f"{name} must be a bool, got {v!r}")
+
+    @st.composite
+    def build(draw):
+        n = draw(st.integers(lo, hi))
+        k0 = min(n, d + 1)
+        edges = [(i, j) for i in range(k0) for j in range(i + 1, k0)]
+        for v in range(k0, n):
+            if draw(st.booleans()) and edges:  # type II: edge split
+                a, b = edges.pop(draw(st.integers(0, len(edges) - 1)))
+                others = [u for u in range(v) if u not in (a, b)]
+                extra = draw(st.lists(st.sampled_from(others), unique=True, min_size=d - 1, max_size=d - 1)) if d > 1 else []
+                edges += [(a, v), (b, v)] + [(u, v) for u in extra]
+            else:  # type I: vertex addition
+                nb = draw(st.lists(st.integers(0, v - 1), unique=True, min_size=d, max_size=d))
+                edges += [(u, v) for u in sorted(nb)]
+        if not minimal:
+            present = {frozenset(e) for e in edges}
+            rest = [(i, j) for i in range(n) for j in range(i + 1, n) if frozenset((i, j)) not in present]
+            if rest:
+                edges += draw(st.lists(st.sampled_from(rest), unique=True, max_size=len(rest)))
+        return Graph(n, _relabel_orient(draw, n, edges, random_orientation))
+
+    return build()
+
+
+# --- systems and states --------------------------------------------------------------------------
+def systems(
+    *,
+    problem: str = "consensus",
+    min_agents: int = 2,
+    max_agents: int = 6,
+    dimension: int = 2,
+    graphs: SearchStrategy[Graph] | None = None,
+    actions: SearchStrategy[ActionSet] | None = None,
+    shared_actions: bool | None = None,
+    exact: bool = True,
+    realizable: bool = True,
+    with_x0: bool = False,
+) -> SearchStrategy[Any]:
+    """Whole systems :class:`~nnverify.system.System` for the consensus or the formation law.
+
+    Parameters
+    ----------
+    problem : {"consensus", "formation"}
+        Formation systems carry desired distances d_k > 0.
+    min_agents, max_agents : int
+        Bounds on N (ignored when ``graphs`` is given).
+    dimension : int >= 1
+        m.
+    graphs : strategy of Graph or None
+        Default: :func:`connected_graphs` (consensus), :func:`rigid_graphs` in dimension m
+        (formation).
+    actions : strategy of ActionSet or None
+        Default: ``action_sets(dimension=m, satisfies_a1=True, exact=exact, max_size=7)``.
+    shared_actions : bool or None
+        True: one set for every agent; False: one drawn set per agent; None: either.
+    exact : bool
+        Exact rational action sets, distances and x0 (else floats of the same values).
+    realizable : bool
+        Formation only. True: d_k = ||p_i - p_j|| for a drawn configuration p with rational
+        coordinates (so a desired shape exists; d_k are square roots of rationals, exact as
+        sympy). False: arbitrary positive rational d_k (the shape may not exist).
+    with_x0 : bool
+        Attach an initial state drawn by :func:`initial_states` (formation: near the drawn
+        configuration when ``realizable``).
+    """
+    if problem not in ("consensus", "formation"):
+        raise InvalidInput(f"problem must be 'consensus' or 'formation', got {problem!r}")
+    lo, hi = _bounds(min_agents, max_agents, "min_agents", "max_agents", 2)
+    m = _int_arg(dimension, "dimension", 1, strategy_ok=False)
+    for name, v in (("exact", exact), ("realizable", realizable), ("with_x0", with_x0)):
+        if not isinstance(v, bool):
+            raise InvalidInput(f"{name} must be a bool, got {v!r}")
+    if shared_actions not in (True, False, None):
+        raise InvalidInput(f"shared_actions must be True, False or None, got {shared_actions!r}")
+    for name, v in (("graphs", graphs), ("actions", actions)):
+        if v is not None and not isinstance(v, SearchStrategy):
+            raise InvalidInput(f"{name} must be a Hypothesis strategy or None, got {type(v).__name__}")
+    if graphs is None:
+        graphs = (connected_graphs(min_agents=lo, max_agents=hi) if problem == "consensus"
+                  else rigid_graphs(min_agents=lo, max_agents=hi, dim=m))
+    if actions is None:
+        actions = action_sets(dimension=m, satisfies_a1=True, exact=exact, max_size=max(7, m + 2))
+
+    @st.composite
+    def build(draw):
+        from .system import make_system
+
+        G = draw(graphs)
+        shared = draw(st.booleans()) if shared_actions is None else shared_actions
+        if shared:
+            kw: dict[str, Any] = {"actions": draw(actions)}
+        else:
+            kw = {"agent_actions": [draw(actions) for _ in range(G.n_agents)]}
+        dim = (kw["actions"] if shared else kw["agent_actions"][0]).dimension
+        shape = None
+        if problem == "formation":
+            if realizable:
+                shape = draw(_configuration(G, dim))
+                d2 = [sum(((a - b) ** 2 for a, b in zip(shape[i], shape[j])), flint.fmpq(0)) for i, j in G.edges]
+                kw["distances"] = _sqrt_all(d2, exact)
+            else:
+                q = draw(st.lists(_dyadic(4, 2).filter(lambda v: v > 0), min_size=G.n_edges, max_size=G.n_edges))
+                kw["distances"] = q if exact else [int(v.p) / int(v.q) for v in q]
+        S = make_system(G, kw.pop("actions", None), **kw)
+        if with_x0:
+            x0 = draw(initial_states(S, exact=exact, center=shape, radius=1 if shape is not None else None))
+            S = S.with_x0(x0)
+        return S
+
+    return build()
+
+
+def _configuration(G: Graph, m: int) -> SearchStrategy[tuple]:
+    """Rational positions p (N x m) with p_i != p_j on every edge."""
+    def ok(P):
+        return all(P[i] != P[j] for i, j in G.edges)
+
+    return st.lists(_point(m, 4, 1), min_size=G.n_agents, max_size=G.n_agents).filter(ok).map(tuple)
+
+
+def _sqrt_all(d2: list[flint.fmpq], exact: bool) -> list[Any]:
+    if not exact:
+        return [float(np.sqrt(int(v.p) / int(v.q))) for v in d2]
+    import sympy as sp
+
+    return [sp.sqrt(sp.Rational(int(v.p), int(v.q))) for v in d2]
+
+
+def initial_states(
+    system: Any,
+    *,
+    exact: bool = False,
+    max_magnitude: int = 10,
+    center: Any = None,
+    radius: Any = None,
+    denominator_bits: int = 3,
+) -> SearchStrategy[Any]:
+    """Initial states x(0) of shape (N, m) for ``system``.
+
+    Parameters
+    ----------
+    system : System
+    exact : bool
+        True: a tuple of N tuples of ``fmpq`` (for the ``*_exact`` functions and the exact
+        simulator); False: a float ``numpy.ndarray`` (N, m) of the same kind of values.
+    max_magnitude : int >= 1
+        |coordinate| bound when ``center`` is None.
+    center : array-like (N, m) or None
+        Draw x = center + offset with |offset coordinates| <= ``radius``.
+    radius : number > 0 or None
+        Required with ``center``.
+    denominator_bits : int >= 0
+        Coordinates (offsets) are k / 2^j with j <= denominator_bits.
+    """
+    from .system import System
+
+    if not isinstance(system, System):
+        raise InvalidInput(f"system must be an nnverify System, got {type(system).__name__}")
+    if not isinstance(exact, bool):
+        raise InvalidInput(f"exact must be a bool, got {exact!r}")
+    K = _int_arg(max_magnitude, "max_magnitude", 1, strategy_ok=False)
+    bits = _int_arg(denominator_bits, "denominator_bits", 0, strategy_ok=False)
+    n, m = system.n_agents, system.dimension
+    base = None
+    if center is not None:
+        from .exact import to_fmpq
+
+        if radius is None:
+            raise InvalidInput("initial_states: radius is required with center")
+        rows = center.tolist() if isinstance(center, np.ndarray) else center
+        if len(rows) != n or any(len(r) != m for r in rows):
+            raise InvalidInput(f"initial_states: center must have shape (N, m) = ({n}, {m})")
+        base = [[to_fmpq(c) for c in r] for r in rows]
+        try:
+            r = to_fmpq(radius)
+        except InvalidInput:
+            raise InvalidInput(f"initial_states: radius must be a rational number > 0, got {radius!r}") from None
+        if not r > 0:
+            raise InvalidInput(f"initial_states: radius must be > 0, got {radius!r}")
+        K_off = r
+    elif radius is not None:
+        raise InvalidInput("initial_states: radius is only meaningful with center")
+
+    @st.composite
+    def build(draw):
+        if base is None:
+            rows = [[draw(_dyadic(K, bits)) for _ in range(m)] for _ in range(n)]
+        else:
+            rows = []
+            for i in range(n):
+                row = []
+                for t in range(m):
+                    j = draw(st.integers(0, bits))
+                    lim = int((K_off * 2**j).floor())
+                    row.append(base[i][t] + flint.fmpq(draw(st.integers(-lim, lim)), 2**j))
+                rows.append(row)
+        if exact:
+            return tuple(tuple(r) for r in rows)
+        return np.array([[int(c.p) / int(c.q) for c in r] for r in rows], dtype=float)
+
+    return build()
