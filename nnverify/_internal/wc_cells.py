@@ -10,6 +10,7 @@ algebraic sets.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -118,7 +119,9 @@ def _cell_data(U, *, where: str) -> CellData:
         b_ex = [sum((c * c for c in r), flint.fmpq(0)) / 2 for r in A_ex]
     else:
         b_ex = [sum(c * c for c in r) / 2 for r in A_ex]
-    res = _delta_core_b(U)
+    res = None
+    if arith != "rational" or math.comb(len(A), U.dimension) > 400:
+        res = _delta_core_b(U)
     if res is not None:
         dval, d2 = res
     else:
@@ -153,34 +156,46 @@ def _delta_sq_upper(d2):
 
 
 def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
-    """Max ||eta|| over {A eta <= b} by enumerating m-subsets of rows (small cells only)."""
+    """Max ||eta||^2 over {A eta <= b} by enumerating every m-subset of rows.
+
+    Every vertex is the solution of m independent active rows, so the enumeration is complete;
+    for rational cells each candidate is solved and checked for feasibility exactly (a float
+    solve only skips candidates violating a row by a wide margin), so delta^2 is exact.
+    """
+    _check_bounded(A, where=where)
     K, m = A.shape
-    best, best_sub = -1.0, None
+    scale = 1.0 + float(np.abs(b).max())
+    best_f, best_sub, best_q = -1.0, None, None
     for sub in itertools.combinations(range(K), m):
         M = A[list(sub)]
-        if abs(np.linalg.det(M)) < 1e-12 * max(1.0, np.abs(M).max() ** m):
+        try:
+            x = np.linalg.solve(M, b[list(sub)])
+            if np.linalg.cond(M) < 1e8 and np.any(A @ x > b + 1e-6 * scale * (1 + np.abs(x).max())):
+                continue
+        except np.linalg.LinAlgError:
+            pass
+        if arith != "rational":
+            if np.all(A @ x <= b + 1e-9 * scale) and float(x @ x) > best_f:
+                best_f, best_sub = float(x @ x), sub
             continue
-        x = np.linalg.solve(M, b[list(sub)])
-        if np.all(A @ x <= b + 1e-9 * (1 + np.abs(b))):
-            nrm = float(x @ x)
-            if nrm > best:
-                best, best_sub = nrm, sub
+        Me = flint.fmpq_mat([list(A_ex[k]) for k in sub])
+        if Me.rank() < m:
+            continue
+        xe = Me.solve(flint.fmpq_mat([[b_ex[k]] for k in sub]))
+        xs = [xe[i, 0] for i in range(m)]
+        if all(sum((r[i] * xs[i] for i in range(m)), flint.fmpq(0)) <= bb for r, bb in zip(A_ex, b_ex)):
+            q = sum((c * c for c in xs), flint.fmpq(0))
+            if best_q is None or q > best_q:
+                best_q, best_sub = q, sub
     if best_sub is None:
         raise InvalidInput(f"{where}: the Voronoi cell V_U(0) has no vertex: (A1) fails")
-    # boundedness: every direction must be blocked; check with the float LP-free test that the
-    # rows positively span R^m (max over a few directions of the recession cone is 0)
-    _check_bounded(A, where=where)
     if arith == "rational":
-        M = flint.fmpq_mat([A_ex[k] for k in best_sub])
-        x = M.solve(flint.fmpq_mat([[b_ex[k]] for k in best_sub]))
-        d2 = sum((x[i, 0] ** 2 for i in range(m)), flint.fmpq(0))
-        return float(np.sqrt(to_float(d2))), d2
+        return float(np.sqrt(to_float(best_q))), best_q
     import sympy as sp
 
     M = sp.Matrix([A_ex[k] for k in best_sub])
     x = M.LUsolve(sp.Matrix([b_ex[k] for k in best_sub]))
-    d2 = sp.simplify(sum(c ** 2 for c in x))
-    return float(np.sqrt(best)), d2
+    return float(np.sqrt(best_f)), sp.simplify(sum(c ** 2 for c in x))
 
 
 def _check_bounded(A: np.ndarray, *, where: str) -> None:

@@ -58,9 +58,9 @@ def _q(x: float, bits: int = 36) -> flint.fmpq:
 def cut_row_float(problem: PsiProblem, agent: int, c, s) -> np.ndarray:
     """The G row of the cut s - <c, w_agent> >= 0 (float)."""
     N, m, n = problem.n_agents, problem.dimension, problem.n
-    cf = np.array([float(ci.p) / float(ci.q) for ci in c])
+    cf = np.array([(int(ci.p) / int(ci.q)) for ci in c])
     r = np.zeros(n + 1)
-    r[0] = float(s.p) / float(s.q)
+    r[0] = (int(s.p) / int(s.q))
     if agent < N - 1:
         r[1 + agent * m: 1 + (agent + 1) * m] = -cf
     else:
@@ -248,23 +248,23 @@ def _float_residual(problem, sol, lam, Mu, nu, t, cuts) -> np.ndarray:
     G = problem.G
     if cuts:
         G = np.vstack([G] + [cut_row_float(problem, a, c, s)[None, :] for a, c, s in cuts])
-    lamf = np.array([float(x.p) / float(x.q) for x in lam])
+    lamf = np.array([(int(x.p) / int(x.q)) for x in lam])
     Muf = np.zeros((len(G), len(G)))
     for (p, q), v in Mu.items():
-        fv = float(v.p) / float(v.q)
+        fv = (int(v.p) / int(v.q))
         if p == q:
             Muf[p, p] = fv
         else:
             Muf[p, q] = Muf[q, p] = fv / 2
     S = np.zeros((n + 1, n + 1))
-    S[0, 0] = float(t.p) / float(t.q)
+    S[0, 0] = (int(t.p) / int(t.q))
     S[1:, 1:] -= problem.Q
     S[0, :] -= lamf @ G / 2
     S[:, 0] -= lamf @ G / 2
     S -= G.T @ Muf @ G
     balls = ball_matrices(problem)
     for i, c in enumerate(problem.cells):
-        nui = float(nu[i].p) / float(nu[i].q)
-        S[0, 0] -= nui * float(c.delta_sq_upper.p) / float(c.delta_sq_upper.q)
+        nui = (int(nu[i].p) / int(nu[i].q))
+        S[0, 0] -= nui * (int(c.delta_sq_upper.p) / int(c.delta_sq_upper.q))
         S[1:, 1:] += nui * balls[i]
     return S

@@ -14,17 +14,94 @@ from ..errors import SolverFailure
 from .wc_problem import PsiProblem
 
 
+_HIGHS = None
+
+
+def _highs():
+    """One quiet HiGHS instance per process (its constructor prints a banner on fd 1)."""
+    global _HIGHS
+    if _HIGHS is None:
+        import os
+        import sys
+
+        import highspy
+
+        sys.stdout.flush()
+        saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        try:
+            h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(devnull)
+        h.setOptionValue("output_flag", False)
+        _HIGHS = h
+    return _HIGHS
+
+
+class _LP:
+    """max c^T v over {v : G [1; v] >= 0}, the model kept loaded so that only c changes."""
+
+    _current: object = None
+
+    def __init__(self, G: np.ndarray):
+        self.G = G
+        self.n = G.shape[1] - 1
+
+    def _load(self) -> None:
+        import highspy
+        import scipy.sparse as sps
+
+        h = _highs()
+        inf = highspy.kHighsInf
+        K, n = len(self.G), self.n
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = n, K
+        lp.col_cost_ = np.zeros(n)
+        lp.col_lower_ = np.full(n, -inf)
+        lp.col_upper_ = np.full(n, inf)
+        lp.row_lower_ = -self.G[:, 0]
+        lp.row_upper_ = np.full(K, inf)
+        M = sps.csc_matrix(self.G[:, 1:])
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.start_ = M.indptr
+        lp.a_matrix_.index_ = M.indices
+        lp.a_matrix_.value_ = M.data
+        lp.sense_ = highspy.ObjSense.kMaximize
+        h.clearModel()
+        h.passModel(lp)
+        _LP._current = self
+
+    def argmax(self, c: np.ndarray) -> np.ndarray | None:
+        import highspy
+
+        if _LP._current is not self:
+            self._load()
+        h = _highs()
+        h.changeColsCost(self.n, np.arange(self.n, dtype=np.int32), np.asarray(c, dtype=float))
+        h.run()
+        st = h.getModelStatus()
+        if st == highspy.HighsModelStatus.kInfeasible:
+            return None
+        if st != highspy.HighsModelStatus.kOptimal:
+            raise SolverFailure(f"LP step of the Psi ascent: HiGHS status {h.modelStatusToString(st)}",
+                                status=h.modelStatusToString(st))
+        return np.array(h.getSolution().col_value, dtype=float)
+
+
+def _lp_for(problem: PsiProblem, extra: np.ndarray | None) -> _LP:
+    if extra is None or len(extra) == 0:
+        lp = problem._cache.get("lp")
+        if lp is None:
+            lp = problem._cache["lp"] = _LP(problem.G)
+        return lp
+    return _LP(np.vstack([problem.G, extra]))
+
+
 def _lp_argmax(problem: PsiProblem, c: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray | None:
     """argmax c^T v over P (and the extra rows g = E [1; v] >= 0); None if infeasible."""
-    from scipy.optimize import linprog
-
-    G = problem.G if extra is None or len(extra) == 0 else np.vstack([problem.G, extra])
-    res = linprog(-c, A_ub=-G[:, 1:], b_ub=G[:, 0], bounds=[(None, None)] * problem.n, method="highs")
-    if res.status == 2:
-        return None
-    if res.status != 0:
-        raise SolverFailure(f"LP step of the Psi ascent failed: {res.message}", status=str(res.status))
-    return np.asarray(res.x, dtype=float)
+    return _lp_for(problem, extra).argmax(c)
 
 
 def ascend(problem: PsiProblem, v: np.ndarray, *, max_iter: int = 30, extra: np.ndarray | None = None,

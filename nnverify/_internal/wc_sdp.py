@@ -77,7 +77,7 @@ def solve_relaxation(problem: PsiProblem, *, extra: np.ndarray | None = None, rl
     n = problem.n
     G = problem.G if extra is None or len(extra) == 0 else np.vstack([problem.G, extra])
     if rho is None:
-        rho = np.array([float(c.delta_sq_upper.p) / float(c.delta_sq_upper.q) for c in problem.cells])
+        rho = np.array([(int(c.delta_sq_upper.p) / int(c.delta_sq_upper.q)) for c in problem.cells])
     # scale so that the data are O(1): v = scale * u
     scale = float(max(np.sqrt(rho.max()), 1e-300))
     Gs = G.copy()
