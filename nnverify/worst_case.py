@@ -269,6 +269,7 @@ def psi_worst_case(
         if res["value_sq"] < best_upper_sq:
             best_upper_sq, method = res["value_sq"], "enumeration"
             certificate = {"kind": "enumeration", "bases": res["bases"], "vertices": res["vertices"]}
+        exact_v = res["v"]
         if (int(res["value_sq"].p) / int(res["value_sq"].q)) >= f_best:
             v_best, f_best = res["v_float"], (int(res["value_sq"].p) / int(res["value_sq"].q))
     elif mode in ("auto", "sdp") and P.n <= 120:
@@ -307,7 +308,13 @@ def psi_worst_case(
                 certificate = {"kind": "sdp", "tree": tree_certificate(root), "rlt": rlt}
 
     t1 = time.perf_counter()
-    wit = certify_witness(P, P.state_from_v(v_best))
+    wit = None
+    if use_enum:
+        from ._internal.wc_witness import certify_exact_v
+
+        wit = certify_exact_v(P, exact_v)
+    if wit is None:
+        wit = certify_witness(P, P.state_from_v(v_best))
     timings["witness"] = time.perf_counter() - t1
     lower_sq = wit["z_sq"]
     if lower_sq > best_upper_sq:

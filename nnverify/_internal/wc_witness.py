@@ -140,3 +140,30 @@ def certify_witness(problem: PsiProblem, x_float: np.ndarray) -> dict[str, Any]:
             return {"x": x, "x_float": np.array([[to_float(c) for c in r] for r in x]), "z_sq": zs,
                     "lower": sqrt_down(zs), "shrink": s}
     raise NotCertified("the candidate worst-case state could not be placed in Psi exactly")
+
+
+def certify_exact_v(problem: PsiProblem, v: list[flint.fmpq]) -> dict[str, Any] | None:
+    """Witness from an exact reduced point v: x_hat = -Lhat^{-1} v, x_N = 0 (exact).
+
+    Returns None when the state is not in Psi (then the caller falls back on rounding).
+    """
+    N, m = problem.n_agents, problem.dimension
+    Li = problem.Lhat_inv_exact
+    x = []
+    for a in range(N - 1):
+        row = []
+        for d in range(m):
+            s = flint.fmpq(0)
+            for b in range(N - 1):
+                q = Li[a, b]
+                if q != 0:
+                    s -= q * v[b * m + d]
+            row.append(s)
+        x.append(row)
+    x.append([flint.fmpq(0)] * m)
+    ok, _ = in_psi(problem, x)
+    if not ok:
+        return None
+    zs = z_norm_sq_exact(problem, x)
+    return {"x": x, "x_float": np.array([[to_float(c) for c in r] for r in x]), "z_sq": zs,
+            "lower": sqrt_down(zs), "shrink": flint.fmpq(1)}
