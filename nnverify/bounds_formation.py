@@ -1,0 +1,341 @@
+"""Bounds on the formation error of the nearest-neighbor formation law (Proposition 2).
+
+Closed loop (eq:cl_z_nnc): x' = Phi(-(B ⊗ I_m) D_z e), e_k = ||z_k||^2 - d_k^2. With
+r = ||e(x0)|| (or a given initial error) the error stays in {||e|| <= r} (J = ||e||^2/4 is
+non-increasing along Krasovskii solutions, ``proofs/prop2_steps.py``: ``prop2.sublevel``), and the
+steady states lie in Psi = {x : -(b_i ⊗ I) D_z e in int V_{U_i}(0) for all i}.
+
+:func:`formation_bounds` reports, for one system (SPEC ``bound``):
+
+* ``paper_bound`` = delta / c_2 as the proof of Proposition 2 states it (delta = sum_i delta_i,
+  c_1 = min_k d_k^2, c_2 = sqrt(sum_k (d_k^2 - c_1))), null when c_2 = 0 or r >= c_1;
+* ``corrected_bound``: a bound proven in ``proofs/prop2_corrected.py`` — the tree bound
+  sqrt(sum delta_i^2 / (lambda_2 (c_1 - r))) or, for minimally rigid frameworks, the certified
+  singular-value bound sqrt(sum delta_i^2) / s_lo (see :mod:`nnverify._internal.fb_cert`);
+  null with ``corrected_reason`` otherwise (e.g. over-braced graphs, whose self-stresses give
+  equilibria e = t w(x) in Psi whatever the action sets);
+* ``worst_case`` = {lower, upper} for sup ||e|| over Psi ∩ {||e|| <= r} (intersected with the
+  certified neighbourhood of the realisation p~ of d when the rigid bound is used): ``lower`` from
+  an optimised equilibrium re-checked exactly (``witness``), ``upper`` = min(r, refined corrected
+  bound).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import flint
+import numpy as np
+
+from .errors import InvalidInput
+
+__all__ = ["FormationBoundReport", "formation_bounds"]
+
+Effort = Literal["fast", "full"]
+_EFFORT = {"fast": {"starts": 1, "maxiter": 40, "stages": (0.25,)},
+           "full": {"starts": 4, "maxiter": 300, "stages": (0.05, 0.25, 1.0)}}
+
+
+@dataclass(frozen=True, eq=False)
+class FormationBoundReport:
+    """Result of :func:`formation_bounds`; ``as_json()`` gives the SPEC ``bound`` object.
+
+    Attributes
+    ----------
+    agents, edges, dimension : int
+        N, M, m.
+    lambda2 : float
+        Algebraic connectivity of L = B B^T.
+    delta_i : tuple of float
+        delta_i of (eq:bndVoronoi)/(eq:defCv), agent order.
+    initial_error : float
+        r (rounded up): ||e(x0)|| or the given initial error.
+    c1, c2 : float
+        c_1 = min_k d_k^2 and c_2 = sqrt(sum_k (d_k^2 - c_1)) of the proof of Proposition 2.
+    paper_bound : float or None
+        delta / c_2 (null with ``paper_reason``).
+    corrected_bound : float or None
+        Proven bound (null with ``corrected_reason``).
+    lower, upper : float or None
+        Certified enclosure of the worst case; ``upper_reason`` when upper is null (never here:
+        r itself is proven).
+    witness : ndarray (N, m) or None
+        Exactly verified state in Psi attaining ``lower``.
+    paper_bound_holds : bool or None
+        SPEC rule: False if lower > paper_bound (decided exactly), True if upper <= paper_bound.
+    certificate : object or None
+        :class:`~nnverify._internal.fb_cert.TreeCertificate` or ``RigidCertificate``.
+    extra : dict
+        Timings, the set the worst case is taken over, effort, etc.
+    """
+
+    agents: int
+    edges: int
+    dimension: int
+    lambda2: float
+    delta_i: tuple[float, ...]
+    initial_error: float
+    c1: float
+    c2: float
+    paper_bound: float | None
+    paper_reason: str | None
+    corrected_bound: float | None
+    corrected_reason: str | None
+    lower: float | None
+    upper: float | None
+    upper_reason: str | None
+    witness: np.ndarray | None
+    paper_bound_holds: bool | None
+    certificate: Any = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def gap(self) -> float | None:
+        """upper / lower (None when lower is 0 or missing)."""
+        if self.lower is None or self.upper is None or self.lower <= 0:
+            return None
+        return self.upper / self.lower
+
+    def as_json(self) -> dict[str, Any]:
+        """SPEC ``bound`` keys (plus version and extra information)."""
+        from . import __version__
+
+        wc: dict[str, Any] = {"lower": self.lower, "upper": self.upper}
+        if self.upper is None:
+            wc["reason"] = self.upper_reason
+        out: dict[str, Any] = {
+            "problem": "formation",
+            "agents": self.agents,
+            "edges": self.edges,
+            "dimension": self.dimension,
+            "lambda2": self.lambda2,
+            "delta_i": list(self.delta_i),
+            "paper_bound": self.paper_bound,
+            "corrected_bound": self.corrected_bound,
+            "worst_case": wc,
+            "witness": None if self.witness is None else self.witness.tolist(),
+            "paper_bound_holds": self.paper_bound_holds,
+            "version": __version__,
+        }
+        if self.corrected_bound is None:
+            out["corrected_reason"] = self.corrected_reason
+        if self.paper_bound is None:
+            out["paper_reason"] = self.paper_reason
+        out["initial_error"] = self.initial_error
+        out["c1"] = self.c1
+        out["c2"] = self.c2
+        out["gap"] = self.gap
+        out["extra"] = dict(self.extra)
+        return out
+
+
+def _check_system(S: Any):
+    from .system import System
+
+    if not isinstance(S, System):
+        raise InvalidInput(f"formation_bounds: expected an nnverify System, got {type(S).__name__}")
+    if S.distances is None:
+        raise InvalidInput(f"{S.label}: formation_bounds needs desired distances ('distances', one d_k per edge)")
+    return S
+
+
+def _initial_error_sq(S: Any, initial_error: Any) -> tuple[Any, list[Any] | None]:
+    """r^2 exactly and the exact flat x0 (or None)."""
+    from ._internal import fb_exact as X
+    from .exact import parse_coordinate
+
+    x0_exact = None
+    if S.x0 is not None:
+        rows = S.x0_exact if S.x0_exact is not None else S.x0.tolist()
+        x0_exact = [X.exact_num(parse_coordinate(c, where=f"{S.label}: x0") if not isinstance(c, float)
+                                else X.fmpq_from_float(c)) for row in rows for c in row]
+    if initial_error is not None:
+        if isinstance(initial_error, bool) or not isinstance(initial_error, (int, float, str, flint.fmpq, np.floating, np.integer)) and not hasattr(initial_error, "is_Number"):
+            raise InvalidInput(f"formation_bounds: initial_error must be a number, got {type(initial_error).__name__}")
+        v = float(initial_error) if isinstance(initial_error, np.floating) else initial_error
+        r = X.exact_num(parse_coordinate(v, where="formation_bounds: initial_error"))
+        if X.sign(r) < 0:
+            raise InvalidInput(f"formation_bounds: initial_error must be >= 0, got {initial_error!r}")
+        r_sq = X.mul(r, r)
+        return r_sq, x0_exact
+    if x0_exact is None:
+        raise InvalidInput(f"{S.label}: formation_bounds needs an initial state x0 in the system or initial_error=r")
+    d2 = [X.exact_num(v) for v in S.distances_squared_exact]
+    e, _, _ = X.error_and_force(S.n_agents, S.dimension, S.graph.edges, d2, x0_exact)
+    return X.sq_norm(e), x0_exact
+
+
+def _float_up_sqrt(q: Any) -> float:
+    from ._internal import fb_exact as X
+
+    with flint.ctx.workprec(128):
+        return X.float_up(X.arb_of(q).sqrt())
+
+
+def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "full",
+                     rng: np.random.Generator | int | None = 0) -> FormationBoundReport:
+    """Bound the steady-state formation error ||e|| of Proposition 2 for the system ``S``.
+
+    Parameters
+    ----------
+    S : System
+        A formation system (distances d_k given); its ``x0`` defines r = ||e(x0)||.
+    initial_error : number, optional
+        r, the initial error norm (exact decimal semantics for strings; a float is taken as its
+        binary value); overrides ``x0`` for r.
+    effort : {"fast", "full"}, keyword-only
+        Number of optimisation starts for the witness (fast: 2 starts, meant for Monte Carlo).
+    rng : Generator, int or None, keyword-only
+        Seed of the start points (default 0: deterministic).
+
+    Returns
+    -------
+    FormationBoundReport
+
+    Raises
+    ------
+    InvalidInput
+        Not a formation system, no x0 and no initial_error, a negative initial error, an action
+        set violating (A1).
+    NotCertified
+        If a certificate fails its independent re-check (a bug, never silently ignored).
+
+    Examples
+    --------
+    >>> from nnverify.graphs import path_graph
+    >>> from nnverify.system import make_system
+    >>> U = [[0, 0], ["1/10", 0], ["-1/10", 0], [0, "1/10"], [0, "-1/10"]]
+    >>> S = make_system(path_graph(3), U, distances=[1, 1], x0=[[0, 0], ["11/10", 0], ["21/10", 0]])
+    >>> rep = formation_bounds(S, effort="fast")
+    >>> rep.lower <= rep.upper <= rep.initial_error
+    True
+    """
+    from ._internal import fb_cert, fb_witness
+    from ._internal import fb_exact as X
+    from ._internal.fb_geom import FormationData
+    from ._internal.wc_cells import cell_data
+    from .graphs import lambda2 as graph_lambda2
+
+    t_start = time.perf_counter()
+    S = _check_system(S)
+    if effort not in _EFFORT:
+        raise InvalidInput(f"formation_bounds: effort must be 'fast' or 'full', got {effort!r}")
+    gen = np.random.default_rng(rng)
+    n, m, M = S.n_agents, S.dimension, S.n_edges
+    cells = [cell_data(U, where=f"{S.label}: action set of agent {i}") for i, U in enumerate(S.action_sets)]
+    d2 = [X.exact_num(v) for v in S.distances_squared_exact]
+    F = FormationData(n=n, m=m, tails=np.asarray(S.graph.tails), heads=np.asarray(S.graph.heads),
+                      B=np.asarray(S.incidence, dtype=float), d2=np.asarray(S.distances, dtype=float) ** 2)
+    r_sq, x0_exact = _initial_error_sq(S, initial_error)
+    r_up = _float_up_sqrt(r_sq)
+    r_float = float(np.sqrt(float(X.arb_of(r_sq).mid())))
+    lam2 = float(graph_lambda2(S.graph))
+    deltas = tuple(float(c.delta) for c in cells)
+    delta_sq_sum = sum((c.delta_sq_upper for c in cells), flint.fmpq(0))
+    timings: dict[str, float] = {}
+
+    # --- paper bound delta / c_2 ------------------------------------------------------------
+    c1_exact = d2[0]
+    for v in d2[1:]:
+        if X.diff_sign(v, c1_exact) < 0:
+            c1_exact = v
+    c2_sq_exact = flint.fmpq(0)
+    for v in d2:
+        c2_sq_exact = X.add(c2_sq_exact, X.sub(v, c1_exact))
+    c1 = float(X.arb_of(c1_exact).mid())
+    c2 = float(np.sqrt(max(float(X.arb_of(c2_sq_exact).mid()), 0.0)))
+    delta = float(sum(deltas))
+    paper_bound, paper_reason = None, None
+    r_lt_c1 = X.diff_sign(X.mul(c1_exact, c1_exact), r_sq) > 0
+    if X.sign(c2_sq_exact) == 0:
+        paper_reason = "c_2 = 0 (all desired distances d_k are equal): delta/c_2 is undefined"
+    elif not r_lt_c1:
+        paper_reason = f"the initial error r = {r_float:.6g} is not < c_1 = {c1:.6g}: Proposition 2 does not apply"
+    else:
+        paper_bound = delta / c2
+
+    # --- corrected bound ----------------------------------------------------------------------
+    t0 = time.perf_counter()
+    corrected, corrected_reason, refined, cert, set_desc = None, None, None, None, "Psi ∩ {||e|| <= r}"
+    anchor_q, anchor_f, anchor_radius = None, None, None
+    if M == n - 1:
+        cert, corrected_reason = fb_cert.tree_certificate(F, lam2, c1_exact, r_sq, delta_sq_sum)
+        if cert is not None:
+            corrected, refined = cert.bound, cert.refined
+    else:
+        start = S.x0 if S.x0 is not None else None
+        if start is None:
+            corrected_reason = ("no initial state x0: the rigid bound is certified on the neighbourhood of the "
+                                "realisation of d that x0 starts in")
+        else:
+            rc, corrected_reason = fb_cert.rigid_certificate(F, np.asarray(start, dtype=float), r_sq, delta_sq_sum,
+                                                             d2_exact=d2, x0_exact=x0_exact)
+            if rc is not None:
+                cert, corrected, refined = rc, rc.bound, rc.bound
+                anchor_q = rc.anchor
+                anchor_f = np.array([float(v) for v in rc.anchor])
+                anchor_radius = rc.rho_plus * (1 - 1e-9)
+                set_desc = "Psi ∩ {||e|| <= r} ∩ {dist(x, orbit of p~) < rho_+}"
+        if corrected_reason is not None and n * m - M < m * (m + 1) // 2:
+            corrected_reason = (f"over-braced graph (M = {M} > N m - m(m+1)/2 = {n * m - m * (m + 1) // 2}): every "
+                                "configuration has a self-stress w(x), and states with e = t w(x) are equilibria in Psi "
+                                "for any action sets, so no bound decreasing with delta_i holds; only r is proven")
+    timings["corrected"] = time.perf_counter() - t0
+
+    # --- witness --------------------------------------------------------------------------------
+    t0 = time.perf_counter()
+    if anchor_f is None:
+        base = np.asarray(S.x0, dtype=float).reshape(-1) if S.x0 is not None else None
+        if base is None:
+            base = gen.standard_normal(n * m)
+        from ._internal.fb_geom import gauss_newton_realisation
+
+        anchor_f, _res = gauss_newton_realisation(F, base)
+    opts = _EFFORT[effort]
+    extra_starts = [np.asarray(S.x0, dtype=float).reshape(-1)] if S.x0 is not None and effort == "full" else []
+    starts = fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts)
+    cand = fb_witness.optimise(F, cells, r_float, starts, margin=1e-3, maxiter=opts["maxiter"], centre=anchor_f, stages=opts["stages"],
+                               anchor=anchor_f if anchor_q is not None else None,
+                               anchor_radius=anchor_radius)
+    cand.append(anchor_f)
+    wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f, anchor=anchor_q,
+                                  anchor_radius=anchor_radius)
+    timings["witness"] = time.perf_counter() - t0
+
+    lower = wit.lower if wit is not None else None
+    upper = r_up if refined is None else min(r_up, refined)
+    holds = None
+    if paper_bound is not None:
+        if wit is not None and _exceeds_paper(wit.e_sq, c2_sq_exact, cells):
+            holds = False
+        elif upper <= paper_bound * (1 - 1e-12):
+            holds = True
+    timings["total"] = time.perf_counter() - t_start
+    extra = {
+        "effort": effort,
+        "set": set_desc,
+        "delta": delta,
+        "certificate": type(cert).__name__ if cert is not None else None,
+        "upper_source": "r (sublevel set of J)" if refined is None or refined >= r_up else "corrected bound (refined)",
+        "timings": timings,
+    }
+    if cert is not None and hasattr(cert, "rho_minus"):
+        extra.update({"rho_minus": cert.rho_minus, "rho_plus": cert.rho_plus, "sigma_lower": cert.s_lo,
+                      "x0_distance": cert.x0_distance})
+    return FormationBoundReport(
+        agents=n, edges=M, dimension=m, lambda2=lam2, delta_i=deltas, initial_error=r_up, c1=c1, c2=c2,
+        paper_bound=paper_bound, paper_reason=paper_reason, corrected_bound=corrected,
+        corrected_reason=None if corrected is not None else corrected_reason, lower=lower, upper=upper,
+        upper_reason=None, witness=None if wit is None else wit.x, paper_bound_holds=holds, certificate=cert,
+        extra=extra)
+
+
+def _exceeds_paper(e_sq: Any, c2_sq: Any, cells: list[Any]) -> bool:
+    """Exactly/rigorously: ||e||^2 c_2^2 > (sum_i delta_i)^2, using rho_i >= delta_i^2."""
+    from ._internal import fb_exact as X
+
+    with flint.ctx.workprec(256):
+        dsum = sum((flint.arb(c.delta_sq_upper).sqrt() for c in cells), flint.arb(0))
+        return bool(X.arb_of(e_sq) * X.arb_of(c2_sq) > dsum * dsum)
