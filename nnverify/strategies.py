@@ -24,6 +24,7 @@ comparisons meaningful. Everything shrinks towards few agents, few actions and s
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import flint
@@ -74,6 +75,7 @@ def _draw(draw, value: Any) -> Any:
 
 
 # --- numbers ----------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=256)
 def _dyadic(max_coordinate: int, denominator_bits: int) -> SearchStrategy[flint.fmpq]:
     @st.composite
     def one(draw):
@@ -84,6 +86,7 @@ def _dyadic(max_coordinate: int, denominator_bits: int) -> SearchStrategy[flint.
     return one()
 
 
+@functools.lru_cache(maxsize=256)
 def _point(m: int, max_coordinate: int, bits: int) -> SearchStrategy[tuple]:
     return st.tuples(*[_dyadic(max_coordinate, bits)] * m)
 
@@ -126,7 +129,9 @@ def action_sets(
         True: a rational :class:`ActionSet` (``arithmetic == "rational"``); False: the same
         points as a float set.
     max_coordinate : int >= 1
-        Bound on |coordinate| of the free points (the simplex may reach m * max_coordinate).
+        Bound on |coordinate| of the free points; the vertex v_0 of the simplex around 0 may
+        reach 2 * m * max_coordinate (and, when the dyadic space is too small to hold
+        ``min_size`` points, multiples of a drawn point are added).
     denominator_bits : int >= 0
         Coordinates are k / 2^j with j <= denominator_bits.
 
@@ -164,10 +169,10 @@ def action_sets(
         zero = tuple(flint.fmpq(0) for _ in range(m))
         pts: list[tuple] = [zero]
         if a1 is True:
-            # w_1..w_m linearly independent, v_0 = -sum c_j w_j with c_j > 0: 0 is a strictly
+            # w_1..w_m linearly independent, v_0 = -sum c_j w_j with c_j in {1, 2}: 0 is a strictly
             # positive convex combination of the affinely independent v_0, w_1, ..., w_m
             W = draw(st.lists(_point(m, K, bits), min_size=m, max_size=m).filter(lambda R: _det(R) != 0))
-            c = draw(st.lists(_dyadic(K, bits).filter(lambda q: q > 0), min_size=m, max_size=m))
+            c = draw(st.lists(st.integers(1, 2), min_size=m, max_size=m))
             v0 = tuple(-sum((cj * w[t] for cj, w in zip(c, W)), flint.fmpq(0)) for t in range(m))
             pts += [tuple(w) for w in W] + [v0]
         direction = None
