@@ -225,3 +225,19 @@ def test_strategy_valued_dimension_checked_at_draw():
 
     with pytest.raises(InvalidInput, match="dimension drew 0"):
         inner()
+
+
+def test_docs_example_runs():
+    """The copy-paste example of docs/strategies.md is real code that passes."""
+    import re
+    from pathlib import Path
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "strategies.md"
+    blocks = re.findall(r"```python\n(.*?)```", doc.read_text(), flags=re.S)
+    assert blocks, "no python example in docs/strategies.md"
+    namespace: dict = {}
+    exec(compile(blocks[0], str(doc), "exec"), namespace)
+    tests = [f for name, f in namespace.items() if name.startswith("test_") and callable(f)]
+    assert len(tests) == 2
+    for f in tests:
+        f()
