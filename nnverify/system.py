@@ -53,6 +53,8 @@ __all__ = [
     "formation_error_exact",
     "formation_request",
     "formation_request_exact",
+    "in_psi",
+    "in_psi_exact",
     "load_system",
     "lyapunov_J",
     "lyapunov_J_exact",
@@ -353,3 +355,42 @@ def continuous_consensus_velocity(S: System, x: Any) -> np.ndarray:
 def continuous_formation_velocity(S: System, x: Any) -> np.ndarray:
     """The unquantised formation law x' = -(B ⊗ I_m) D_z e; (..., N, m)."""
     return formation_request(S, x)
+
+
+def in_psi(S: System, x: Any, *, problem: str = "consensus", atol: float | None = None) -> np.ndarray | bool:
+    """Float membership of x in the invariant set Psi of the proofs of Props. 1 and 2.
+
+    Psi = {x : eta_i in int V_{U_i}(0) for every agent i}, eta the request of ``problem``:
+    every agent's nearest action is 0 and no other action ties with it (within ``tie_atol``).
+    Returns a bool (state (N, m)) or a bool array (batch (..., N, m)). For a decision that
+    does not depend on a tolerance use :func:`in_psi_exact`.
+    """
+    S = _check_system(S)
+    E = request(S, x, problem)
+    try:
+        from .nearest import select_with_ties
+    except ImportError:  # pragma: no cover
+        raise InvalidInput("in_psi needs nnverify.nearest") from None
+    flat = E.reshape(-1, S.n_agents, S.dimension)
+    ok = np.ones(flat.shape[:2], dtype=bool)
+    for i, U in enumerate(S.action_sets):
+        idx, tied = select_with_ties(U, flat[:, i, :], atol=atol)
+        ok[:, i] = (np.asarray(idx) == 0) & ~np.asarray(tied, dtype=bool)
+    res = ok.all(axis=1).reshape(E.shape[:-2])
+    return bool(res) if res.ndim == 0 else res
+
+
+def in_psi_exact(S: System, x_exact: Any, *, problem: str = "consensus") -> bool:
+    """Exact membership in Psi: phi_i(eta_i) = {0} for every agent, decided in exact arithmetic.
+
+    eta is :func:`consensus_request_exact` or :func:`formation_request_exact` of ``x_exact``;
+    phi_i of (phi_eq) is evaluated by :func:`nnverify.nearest.phi` with exact ties.
+    """
+    S = _check_system(S)
+    if problem == "consensus":
+        eta = consensus_request_exact(S, x_exact)
+    elif problem == "formation":
+        eta = formation_request_exact(S, x_exact)
+    else:
+        raise InvalidInput(f"problem must be 'consensus' or 'formation', got {problem!r}")
+    return all(p == (0,) for p in nn_phi_exact(S, eta))

@@ -28,6 +28,8 @@ from nnverify.system import (
     formation_error_exact,
     formation_request,
     formation_request_exact,
+    in_psi,
+    in_psi_exact,
     load_system,
     lyapunov_J,
     lyapunov_J_exact,
@@ -387,3 +389,49 @@ def test_examples_load(path):
     assert S.n_agents == data["agents"]
     if S.x0 is not None:
         assert np.all(np.isfinite(consensus_request(S, S.x0)))
+
+
+# --- Psi and large graphs ----------------------------------------------------------------------------
+def test_in_psi_float_and_exact():
+    S = make_system(path_graph(2), [[0], [1], [-1]])
+    # eta = (x_1 - x_0, x_0 - x_1); V_U(0) = [-1/2, 1/2]
+    assert in_psi(S, np.array([[0.0], [0.25]])) and in_psi_exact(S, [[0], [Fraction(1, 4)]])
+    assert not in_psi(S, np.array([[0.0], [0.5]]))  # on the boundary: 0 ties with -1/+1
+    assert not in_psi_exact(S, [[0], [Fraction(1, 2)]])
+    assert not in_psi_exact(S, [[0], [Fraction(3, 4)]])
+    batch = np.array([[[0.0], [0.25]], [[0.0], [0.75]]])
+    assert in_psi(S, batch).tolist() == [True, False]
+    T = make_system(path_graph(2), [[0], [1], [-1]], distances=[1])
+    # e = x^2 - 1 at z = x_0 - x_1; eta_0 = -z e
+    assert in_psi_exact(T, [[0], [1]], problem="formation")
+    assert not in_psi_exact(T, [[0], [2]], problem="formation")
+    with pytest.raises(InvalidInput, match="problem"):
+        in_psi_exact(T, [[0], [1]], problem="x")
+
+
+@settings(max_examples=30)
+@given(st.data())
+def test_in_psi_float_agrees_with_exact(data):
+    S, _ = data.draw(systems_and_states())
+    xq = [[data.draw(st.fractions(-1, 1, max_denominator=8)) for _ in range(S.dimension)] for _ in range(S.n_agents)]
+    xf = np.array([[float(c) for c in r] for r in xq])
+    exact = in_psi_exact(S, xq)
+    if in_psi(S, xf):
+        assert exact
+    # the float test may only err on the safe side (ties within tolerance); off ties they agree
+    eta = consensus_request(S, xf)
+    margins = []
+    for i, U in enumerate(S.action_sets):
+        d = np.sum((U.points - eta[i]) ** 2, axis=1)
+        margins.append(np.sort(d)[1] - np.sort(d)[0] if len(d) > 1 else np.inf)
+    if min(margins) > 1e-6:
+        assert in_psi(S, xf) == exact
+
+
+def test_large_graph_scatter_path():
+    S = make_system(cycle_graph(600), CROSS, distances=[1.0] * 600)
+    x = np.random.default_rng(0).normal(size=(2, 600, 2))
+    assert np.allclose(consensus_request(S, x), -(S.laplacian @ x))
+    z = edge_vectors(S, x[0])
+    e = formation_error(S, x[0])
+    assert np.allclose(formation_request(S, x[0]), -(S.incidence @ (z * e[:, None])))
