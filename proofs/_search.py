@@ -1,0 +1,192 @@
+"""Reusable counterexample-search machinery for the proof obligations (consensus and formation).
+
+The pieces:
+
+* :func:`graph_family` / :func:`graph_strategy`: connected graphs from named families (path,
+  cycle, star, complete, random tree, random connected, barbell, triangle strip) of any size —
+  deterministic from (family, n, seed), so a counterexample is reproducible from its recipe;
+* :func:`rational_shape` / :func:`scaled_sets`: exact rational action sets (cross, triangle,
+  hexagon) scaled per agent, giving non-uniform delta_i;
+* :func:`hypothesis_find`: Hypothesis' ``find`` (random generation + built-in shrinking) run
+  under an explicit seed and example budget, returning None when nothing is found;
+* :func:`optimise_profile`: Nelder-Mead over per-agent log-scales maximising a score (e.g. the
+  certified worst case over Psi divided by a claimed bound);
+* :func:`shrink_profile`: greedy shrinking of a profile (round scales to powers of two, drop
+  agents where the family allows it) while the score stays above a threshold;
+* :func:`is_psd_rational`: exact PSD test (LDL^T allowing zero pivots).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import flint
+import numpy as np
+
+FAMILIES = ("path", "cycle", "star", "complete", "tree", "random", "barbell", "strip")
+
+
+def graph_family(family: str, n: int, seed: int = 0):
+    """A connected :class:`nnverify.graphs.Graph` of the named family with n agents."""
+    from nnverify import graphs as g
+
+    n = int(n)
+    rng = np.random.default_rng([seed, n, FAMILIES.index(family)])
+    if family == "path":
+        return g.path_graph(n)
+    if family == "cycle":
+        return g.cycle_graph(max(n, 3))
+    if family == "star":
+        return g.star_graph(n)
+    if family == "complete":
+        return g.complete_graph(n)
+    if family == "strip":
+        return g.triangle_strip_graph(max(n, 3))
+    if family == "barbell":
+        k = max(2, n // 3)
+        edges = [(i, j) for i in range(k) for j in range(i + 1, k)]
+        edges += [(n - 1 - i, n - 1 - j) for i in range(k) for j in range(i + 1, k)]
+        edges += [(i, i + 1) for i in range(k - 1, n - k)]
+        return g.Graph(n, sorted(set(tuple(sorted(e)) for e in edges)))
+    # random tree by attaching each new node to a random earlier one
+    edges = [(int(rng.integers(0, i)), i) for i in range(1, n)]
+    if family == "random":
+        extra = int(rng.integers(0, n + 1))
+        for _ in range(extra):
+            a, b = sorted(int(v) for v in rng.choice(n, 2, replace=False))
+            if (a, b) not in edges:
+                edges.append((a, b))
+    if family not in ("tree", "random"):
+        raise ValueError(f"unknown graph family {family!r}")
+    return g.Graph(n, edges)
+
+
+_SHAPES = {
+    "cross": [(1, 0), (-1, 0), (0, 1), (0, -1)],
+    "triangle": [(0, 1), (flint.fmpq(7, 8), flint.fmpq(-1, 2)), (flint.fmpq(-7, 8), flint.fmpq(-1, 2))],
+    "hexagon": [(1, 0), (flint.fmpq(1, 2), flint.fmpq(7, 8)), (flint.fmpq(-1, 2), flint.fmpq(7, 8)),
+                (-1, 0), (flint.fmpq(-1, 2), flint.fmpq(-7, 8)), (flint.fmpq(1, 2), flint.fmpq(-7, 8))],
+}
+SHAPES = tuple(_SHAPES)
+
+
+def rational_shape(shape: str, scale) -> list[list[flint.fmpq]]:
+    """Exact rational action set (zero first) of a named 2-D shape times ``scale``."""
+    s = flint.fmpq(scale) if not isinstance(scale, flint.fmpq) else scale
+    return [[flint.fmpq(0), flint.fmpq(0)]] + [[flint.fmpq(a) * s, flint.fmpq(b) * s] for a, b in _SHAPES[shape]]
+
+
+def scale_to_rational(x: float, bits: int = 10) -> flint.fmpq:
+    """A positive dyadic rational near x (denominator 2^bits)."""
+    return max(flint.fmpq(int(round(x * (1 << bits))), 1 << bits), flint.fmpq(1, 1 << bits))
+
+
+def scaled_sets(shape: str | list[str], scales) -> list:
+    """One exact ActionSet per agent: shape_i scaled by scales[i] (rationalised)."""
+    from nnverify.actionset import action_set
+
+    shapes = [shape] * len(scales) if isinstance(shape, str) else list(shape)
+    out = []
+    for sh, s in zip(shapes, scales):
+        q = s if isinstance(s, flint.fmpq) else scale_to_rational(float(s))
+        out.append(action_set(rational_shape(sh, q)))
+    return out
+
+
+def make_consensus_system(family: str, n: int, shape, scales, seed: int = 0):
+    """System for a graph family and per-agent scaled rational action sets."""
+    from nnverify.system import make_system
+
+    G = graph_family(family, n, seed)
+    return make_system(G, agent_actions=scaled_sets(shape, scales))
+
+
+def hypothesis_find(strategy, predicate: Callable[[Any], bool], *, seed: int, max_examples: int):
+    """Hypothesis ``find`` with a fixed seed and budget; the minimal (shrunk) example, or None."""
+    import random
+
+    from hypothesis import HealthCheck, find, settings
+    from hypothesis.errors import NoSuchExample
+
+    st = settings(max_examples=max_examples, database=None, deadline=None,
+                  suppress_health_check=list(HealthCheck))
+    try:
+        return find(strategy, predicate, settings=st, random=random.Random(seed))
+    except NoSuchExample:
+        return None
+
+
+def optimise_profile(score: Callable[[np.ndarray], float], n: int, *, starts: list[np.ndarray],
+                     max_evals: int, deadline: float) -> tuple[np.ndarray, float, int]:
+    """Maximise score(log-scales) by Nelder-Mead from several starts; (best, value, evaluations)."""
+    from scipy.optimize import minimize
+
+    best_x, best_f, evals = starts[0], -np.inf, 0
+
+    def neg(x):
+        nonlocal best_x, best_f, evals
+        evals += 1
+        if time.perf_counter() > deadline:
+            return 0.0
+        x = np.clip(x, -6.0, 6.0)
+        f = score(x)
+        if f > best_f:
+            best_x, best_f = np.array(x), f
+        return -f
+
+    per = max(10, max_evals // max(1, len(starts)))
+    for x0 in starts:
+        if time.perf_counter() > deadline:
+            break
+        minimize(neg, np.asarray(x0, dtype=float), method="Nelder-Mead",
+                 options={"maxfev": per, "xatol": 1e-3, "fatol": 1e-6, "initial_simplex": None})
+    return best_x, best_f, evals
+
+
+def shrink_profile(logs: np.ndarray, keep: Callable[[np.ndarray], bool]) -> np.ndarray:
+    """Round each log2-scale to an integer (one at a time) while ``keep`` stays true."""
+    cur = np.array(logs, dtype=float)
+    for i in range(len(cur)):
+        trial = cur.copy()
+        trial[i] = float(np.round(trial[i] / np.log(2)) * np.log(2))
+        if keep(trial):
+            cur = trial
+    return cur
+
+
+def is_psd_rational(M: list[list[flint.fmpq]]) -> bool:
+    """Exact PSD test: symmetric LDL^T where a zero pivot needs a zero remaining column."""
+    n = len(M)
+    A = [[flint.fmpq(v) for v in row] for row in M]
+    for k in range(n):
+        d = A[k][k]
+        if d < 0:
+            return False
+        if d == 0:
+            if any(A[i][k] != 0 for i in range(k + 1, n)):
+                return False
+            continue
+        for i in range(k + 1, n):
+            if A[i][k] == 0:
+                continue
+            f = A[i][k] / d
+            for j in range(k + 1, n):
+                A[i][j] -= f * A[k][j]
+    return True
+
+
+def fmt_q(q) -> str:
+    """An exact rational as a 'p/q' string."""
+    q = flint.fmpq(q)
+    return f"{int(q.p)}/{int(q.q)}" if q.q != 1 else str(int(q.p))
+
+
+def poly_nonneg_by_coefficients(expr, variables) -> bool:
+    """Sufficient symbolic test: expand expr as a polynomial in nonnegative ``variables``; all
+    coefficients >= 0 proves expr >= 0 on the nonnegative orthant."""
+    import sympy as sp
+
+    poly = sp.Poly(sp.expand(expr), *variables)
+    return all(c >= 0 for c in poly.coeffs())

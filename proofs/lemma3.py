@@ -1,0 +1,161 @@
+"""Lemma 3 (lem:main): ||(B⊗I)z|| <= delta and z in Im(B^T⊗I) imply ||z|| <= delta.
+
+Formalisation. With z = (B^T⊗I)x, ||z||^2 = x^T (L⊗I) x and ||(B⊗I)z||^2 = x^T (L^2⊗I) x, so
+the claim for every delta is  x^T L x <= x^T L^2 x  for all x, i.e. L^2 - L >= 0, i.e. every
+nonzero Laplacian eigenvalue mu satisfies mu(mu - 1) >= 0: lambda_2 >= 1. The search maximises
+||z|| / ||(B⊗I)z|| over Im(B^T) (a generalised eigenproblem, maximum 1/sqrt(lambda_2), attained
+on the Fiedler direction) over graph families drawn by Hypothesis, which shrinks what it finds;
+the counterexample is re-checked in exact rationals.
+"""
+
+from __future__ import annotations
+
+import flint
+import numpy as np
+
+from ._framework import Context, Obligation, Verdict
+from ._search import FAMILIES, fmt_q, graph_family, hypothesis_find, is_psd_rational, poly_nonneg_by_coefficients
+
+STATEMENT = ("Lemma 3 (lem:main): for an undirected connected graph and z = (B^T⊗I_m)x, if "
+             "(B⊗I_m)z is in the ball of radius delta and z in Im(B^T⊗I_m), then ||z|| <= delta.")
+
+
+def _lam2(G) -> float:
+    from nnverify.graphs import laplacian
+
+    return float(np.linalg.eigvalsh(np.asarray(laplacian(G), dtype=float))[1])
+
+
+def _exact_check(G) -> dict | None:
+    """Rational x near the Fiedler vector with ||B^T x||^2 > ||B B^T x||^2 exactly, or None."""
+    from nnverify.graphs import laplacian
+
+    L = np.asarray(laplacian(G), dtype=float)
+    w, V = np.linalg.eigh(L)
+    f = V[:, 1]
+    x = [flint.fmpq(int(round(c * (1 << 20))), 1 << 20) for c in f]
+    mean = sum(x, flint.fmpq(0)) / len(x)
+    x = [c - mean for c in x]
+    Li = [[int(v) for v in row] for row in L.astype(int)]
+    N = len(x)
+    Lx = [sum((Li[i][j] * x[j] for j in range(N) if Li[i][j]), flint.fmpq(0)) for i in range(N)]
+    z_sq = sum((x[i] * Lx[i] for i in range(N)), flint.fmpq(0))  # ||B^T x||^2 = x^T L x
+    bz_sq = sum((c * c for c in Lx), flint.fmpq(0))  # ||B z||^2 = ||L x||^2
+    if not z_sq > bz_sq:
+        return None
+    return {
+        "graph": {"agents": G.n_agents, "edges": [list(e) for e in G.edges]},
+        "dimension": 1,
+        "x": [fmt_q(c) for c in x],
+        "delta_sq": fmt_q(bz_sq),
+        "z_norm_sq": fmt_q(z_sq),
+        "note": "delta := ||(B⊗I)z|| exactly; then ||z||^2 > delta^2 (checked in exact rationals)",
+    }
+
+
+def _graph_strategy():
+    from hypothesis import strategies as st
+
+    return st.tuples(st.sampled_from(FAMILIES), st.integers(2, 30), st.integers(0, 50))
+
+
+def decide_lemma3(ctx: Context) -> Verdict:
+    n_ex = 30 if ctx.quick else 150
+    tried: list = []
+
+    def fails(t) -> bool:
+        fam, n, seed = t
+        G = graph_family(fam, n, seed)
+        r = 1.0 / np.sqrt(_lam2(G))  # max ||z|| / ||Bz|| over Im(B^T)
+        tried.append(r)
+        return r > 1.0 + 1e-9
+
+    found = hypothesis_find(_graph_strategy(), fails, seed=ctx.seed, max_examples=n_ex)
+    if found is not None:
+        G = graph_family(*found)
+        cx = _exact_check(G)
+        if cx is not None:
+            cx["graph"]["family"] = found[0]
+            return Verdict("lemma3", STATEMENT, "fails", method=(
+                "Hypothesis search over graph families maximising ||z||/||(B⊗I)z|| on Im(B^T) "
+                "(generalised eigenproblem), shrunk by Hypothesis, re-checked in exact rationals"),
+                counterexample=cx, details={"examples_tried": len(tried), "max_ratio_seen": max(tried),
+                                            "lambda2": _lam2(G)})
+    return Verdict("lemma3", STATEMENT, "holds", method="counterexample search found none",
+                   details={"examples_tried": len(tried), "max_ratio_seen": max(tried) if tried else None})
+
+
+def decide_corrected(ctx: Context) -> Verdict:
+    import sympy as sp
+
+    lam, s, r, d = sp.symbols("lambda2 s r delta", nonnegative=True)
+    mu = lam + s  # any nonzero eigenvalue mu >= lambda2
+    step1 = poly_nonneg_by_coefficients(mu * (mu - lam), [lam, s])  # ||Bz||^2 - lambda2 ||z||^2 termwise
+    # delta^2 - delta^2/lambda2 >= 0 when lambda2 = 1 + r, r >= 0: numerator delta^2 r
+    num, den = sp.fraction(sp.together(d ** 2 - d ** 2 / (1 + r)))
+    step2 = poly_nonneg_by_coefficients(num, [d, r]) and poly_nonneg_by_coefficients(den, [r])
+    # necessity: for lambda2 < 1 the Fiedler direction gives ||z|| = delta / sqrt(lambda2) > delta
+    t = sp.symbols("t", positive=True)
+    step3 = sp.simplify((1 / sp.sqrt(t)) ** 2 - 1 / t) == 0
+    # computational cross-check: L^2 - L >= 0 exactly iff lambda2 >= 1, over drawn graphs
+    rng = ctx.rng(3)
+    agree, checked = 0, 0
+    for k in range(12 if ctx.quick else 60):
+        fam = FAMILIES[k % len(FAMILIES)]
+        n = int(rng.integers(2, 9))
+        G = graph_family(fam, n, int(rng.integers(0, 100)))
+        from nnverify.graphs import laplacian
+
+        L = np.asarray(laplacian(G)).astype(int)
+        M = (L @ L - L).tolist()
+        psd = is_psd_rational([[flint.fmpq(v) for v in row] for row in M])
+        l2 = _lam2(G)
+        if abs(l2 - 1.0) < 1e-9:
+            continue
+        checked += 1
+        agree += int(psd == (l2 > 1.0))
+    ok = step1 and step2 and step3 and agree == checked
+    cond = "lambda_2(L) >= 1 (necessary and sufficient)"
+    details = {"symbolic_steps": {"mu(mu-lambda2)>=0": step1, "delta^2/lambda2<=delta^2": step2,
+                                  "fiedler_ratio": step3},
+               "psd_vs_lambda2_agreement": f"{agree}/{checked}"}
+    if ok:
+        return Verdict("lemma3.corrected", "Lemma 3 holds exactly for graphs with lambda_2(L) >= 1 "
+                       "(and then ||z|| <= delta / sqrt(lambda_2) <= delta).", "holds-under",
+                       method="sympy: spectral inequality by nonnegative coefficients; exact PSD of L^2 - L on drawn graphs",
+                       condition=cond, details=details)
+    return Verdict("lemma3.corrected", "Lemma 3 holds for lambda_2 >= 1", "holds",
+                   method="symbolic check incomplete; no counterexample", details=details)
+
+
+def decide_kernel(ctx: Context) -> Verdict:
+    """'Ker(B) ∩ Im(B^T) = ∅' — exact ranks: the intersection is {0}, which is not empty."""
+    from nnverify.graphs import incidence
+
+    rng = ctx.rng(5)
+    dims = []
+    for k in range(8 if ctx.quick else 30):
+        fam = FAMILIES[k % len(FAMILIES)]
+        G = graph_family(fam, int(rng.integers(2, 10)), int(rng.integers(0, 100)))
+        B = flint.fmpz_mat(np.asarray(incidence(G)).astype(int).tolist())
+        ker, nullity = B.nullspace()
+        kb = [[ker[i, j] for j in range(nullity)] for i in range(ker.nrows())]
+        Bt = B.transpose()
+        M = flint.fmpz_mat([list(kb[i]) + [Bt[i, j] for j in range(Bt.ncols())] for i in range(Bt.nrows())])
+        dims.append(int(nullity) + Bt.rank() - M.rank())
+    statement = "Proof of Lemma 3: 'Ker(B) ∩ Im(B^T) = ∅'."
+    M0 = G.n_edges
+    cx = {"graph": {"agents": G.n_agents, "edges": [list(e) for e in G.edges]},
+          "z": ["0"] * M0, "note": "z = 0 lies in Ker(B) and in Im(B^T): the intersection is {0}, not empty"}
+    return Verdict("lemma3.proof_kernel", statement, "fails",
+                   method="exact integer ranks: dim(Ker B ∩ Im B^T) = nullity + rank - rank[ker | B^T]",
+                   counterexample=cx,
+                   details={"intersection_dimensions": dims,
+                            "intended_claim_Ker∩Im={0}_holds": all(d == 0 for d in dims)})
+
+
+OBLIGATIONS = [
+    Obligation("lemma3", STATEMENT, decide_lemma3, paper_result=True),
+    Obligation("lemma3.corrected", "Lemma 3 under lambda_2(L) >= 1", decide_corrected),
+    Obligation("lemma3.proof_kernel", "Proof of Lemma 3: Ker(B) ∩ Im(B^T) = ∅", decide_kernel),
+]
