@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ._internal.graphs_spectrum import Lambda2Enclosure, lambda2_enclosure
 from ._internal.graphs_rigidity import (
     circle_positions,
     edges_independent,
@@ -32,6 +33,7 @@ from .exact import JsonDecimal
 
 __all__ = [
     "Graph",
+    "Lambda2Enclosure",
     "circle_positions",
     "complete_graph",
     "cycle_graph",
@@ -43,6 +45,7 @@ __all__ = [
     "is_infinitesimally_rigid",
     "is_rigid",
     "lambda2",
+    "lambda2_enclosure",
     "lambda2_exact",
     "laplacian",
     "laplacian_exact",

@@ -297,3 +297,60 @@ def test_neighbors_and_components():
     assert G.neighbors(0) == (1,) and G.neighbors(2) == ()
     assert lambda2(G) == 0.0
     assert star_graph(4).neighbors(0) == (1, 2, 3)
+
+
+# --- certified enclosure of lambda_2 ------------------------------------------------------------------
+@settings(max_examples=20)
+@given(any_graphs(max_n=7, connected=True))
+def test_lambda2_enclosure_contains_exact_value(G):
+    import sympy as sp
+
+    from nnverify.graphs import lambda2_enclosure
+
+    E = lambda2_enclosure(G)
+    ex = lambda2_exact(G)
+    lo = sp.Rational(int(E.lower.p), int(E.lower.q))
+    up = sp.Rational(int(E.upper.p), int(E.upper.q))
+    assert bool(lo <= ex) and bool(ex <= up)
+    assert E.method.startswith("sylvester")
+    assert float(E.upper - E.lower) <= 1e-6 * float(E.upper)
+
+
+def test_lambda2_enclosure_closed_forms_and_edge_cases():
+    import sympy as sp
+
+    from nnverify.graphs import lambda2_enclosure
+
+    for n in (3, 10, 60):
+        E = lambda2_enclosure(path_graph(n))
+        exact = 2 * (1 - sp.cos(sp.pi / n))
+        assert bool(sp.Rational(int(E.lower.p), int(E.lower.q)) <= exact <= sp.Rational(int(E.upper.p), int(E.upper.q)))
+    E = lambda2_enclosure(Graph(4, [(0, 1), (2, 3)], require_connected=False))
+    assert E.lower == E.upper == 0
+    assert lambda2_enclosure(complete_graph(5)).upper == 5  # Rayleigh quotient of any v ⊥ 1 is exactly 5
+    with pytest.raises(InvalidInput, match="max_agents"):
+        lambda2_enclosure(path_graph(20), max_agents=10)
+    with pytest.raises(InvalidInput, match="Graph"):
+        lambda2_enclosure("G")
+
+
+def test_lambda2_sparse_failure_raises_solver_failure(monkeypatch):
+    import scipy.sparse.linalg as sla
+
+    from nnverify.errors import SolverFailure
+
+    def no_convergence(*args, **kwargs):
+        raise sla.ArpackNoConvergence("no convergence", np.zeros(0), np.zeros((0, 0)))
+
+    monkeypatch.setattr(sla, "eigsh", no_convergence)
+    with pytest.raises(SolverFailure) as info:
+        lambda2(cycle_graph(9), method="sparse")
+    assert info.value.status == "ARPACK_NO_CONVERGENCE"
+
+    def wrong(A, k, **kwargs):  # eigenpairs that fail the residual check
+        n = A.shape[0]
+        return np.array([0.0, 0.5]), np.eye(n)[:, :2]
+
+    monkeypatch.setattr(sla, "eigsh", wrong)
+    with pytest.raises(SolverFailure):
+        lambda2(cycle_graph(10), method="sparse")
