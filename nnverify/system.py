@@ -237,7 +237,15 @@ def _state(S: System, x: Any, name: str = "x") -> np.ndarray:
 
 
 def edge_vectors(S: System, x: Any) -> np.ndarray:
-    """z = (B^T ⊗ I_m) x: z_k = x_i - x_j for edge k = (i, j); shape (..., M, m)."""
+    """z = (B^T ⊗ I_m) x: z_k = x_i - x_j for edge k = (i, j); shape (..., M, m).
+
+    Examples
+    --------
+    >>> from nnverify.graphs import path_graph
+    >>> S = make_system(path_graph(3), [[0], [1], [-1]])
+    >>> edge_vectors(S, [[0.0], [1.0], [3.0]]).ravel().tolist()
+    [-1.0, -2.0]
+    """
     S = _check_system(S)
     X = _state(S, x)
     return X[..., S.graph.tails, :] - X[..., S.graph.heads, :]
@@ -261,13 +269,29 @@ def _squared_distances(S: System) -> np.ndarray:
 
 
 def formation_error(S: System, x: Any) -> np.ndarray:
-    """e of (eq:error_vec): e_k = ||z_k||^2 - d_k^2, shape (..., M)."""
+    """e of (eq:error_vec): e_k = ||z_k||^2 - d_k^2, shape (..., M).
+
+    Examples
+    --------
+    >>> from nnverify.graphs import path_graph
+    >>> S = make_system(path_graph(2), [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]], distances=[1])
+    >>> formation_error(S, [[0.0, 0.0], [2.0, 0.0]]).tolist()
+    [3.0]
+    """
     z = edge_vectors(S, x)
     return np.einsum("...km,...km->...k", z, z) - _squared_distances(S)
 
 
 def consensus_request(S: System, x: Any) -> np.ndarray:
-    """eta = -(L ⊗ I_m) x = -(B ⊗ I_m) z, the input the consensus law requests; (..., N, m)."""
+    """eta = -(L ⊗ I_m) x = -(B ⊗ I_m) z, the input the consensus law requests; (..., N, m).
+
+    Examples
+    --------
+    >>> from nnverify.graphs import path_graph
+    >>> S = make_system(path_graph(3), [[0], [1], [-1]])
+    >>> consensus_request(S, [[0.0], [1.0], [3.0]]).ravel().tolist()
+    [1.0, 1.0, -2.0]
+    """
     return -_scatter(S, edge_vectors(S, x))
 
 
@@ -288,7 +312,15 @@ def request(S: System, x: Any, problem: str = "consensus") -> np.ndarray:
 
 
 def lyapunov_V(S: System, x: Any) -> np.ndarray | float:
-    """V = 1/2 ||z||^2 = 1/2 x^T (L ⊗ I_m) x (consensus Lyapunov function); shape (...)."""
+    """V = 1/2 ||z||^2 = 1/2 x^T (L ⊗ I_m) x (consensus Lyapunov function); shape (...).
+
+    Examples
+    --------
+    >>> from nnverify.graphs import path_graph
+    >>> S = make_system(path_graph(3), [[0], [1], [-1]])
+    >>> lyapunov_V(S, [[0.0], [1.0], [3.0]])
+    2.5
+    """
     z = edge_vectors(S, x)
     v = 0.5 * np.einsum("...km,...km->...", z, z)
     return float(v) if np.ndim(v) == 0 else v
@@ -338,7 +370,15 @@ def _apply(S: System, idx: np.ndarray) -> np.ndarray:
 
 
 def nn_consensus_velocity(S: System, x: Any, *, atol: float | None = None) -> np.ndarray:
-    """x' = Phi(-(L ⊗ I_m) x) of (eq:cl_nnc_x), with the single-valued selection; (..., N, m)."""
+    """x' = Phi(-(L ⊗ I_m) x) of (eq:cl_nnc_x), with the single-valued selection; (..., N, m).
+
+    Examples
+    --------
+    >>> from nnverify.graphs import path_graph
+    >>> S = make_system(path_graph(3), [[0], [1], [-1]])
+    >>> nn_consensus_velocity(S, [[0.0], [1.0], [3.0]]).ravel().tolist()
+    [1.0, 1.0, -1.0]
+    """
     return _apply(S, nn_actions(S, consensus_request(S, x), atol=atol))
 
 
@@ -385,6 +425,14 @@ def in_psi_exact(S: System, x_exact: Any, *, problem: str = "consensus") -> bool
 
     eta is :func:`consensus_request_exact` or :func:`formation_request_exact` of ``x_exact``;
     phi_i of (phi_eq) is evaluated by :func:`nnverify.nearest.phi` with exact ties.
+
+    Examples
+    --------
+    >>> from fractions import Fraction
+    >>> from nnverify.graphs import path_graph
+    >>> S = make_system(path_graph(2), [[0], [1], [-1]])
+    >>> in_psi_exact(S, [[0], [Fraction(1, 4)]]), in_psi_exact(S, [[0], [Fraction(1, 2)]])
+    (True, False)
     """
     S = _check_system(S)
     if problem == "consensus":

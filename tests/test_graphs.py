@@ -354,3 +354,15 @@ def test_lambda2_sparse_failure_raises_solver_failure(monkeypatch):
     monkeypatch.setattr(sla, "eigsh", wrong)
     with pytest.raises(SolverFailure):
         lambda2(cycle_graph(10), method="sparse")
+
+
+def test_docstring_examples():
+    import doctest
+
+    import nnverify._internal.graphs_rigidity as rig
+    import nnverify.graphs as mod
+
+    for m in (mod, rig):
+        res = doctest.testmod(m)
+        assert res.failed == 0
+    assert doctest.testmod(mod).attempted >= 5

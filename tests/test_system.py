@@ -435,3 +435,12 @@ def test_large_graph_scatter_path():
     z = edge_vectors(S, x[0])
     e = formation_error(S, x[0])
     assert np.allclose(formation_request(S, x[0]), -(S.incidence @ (z * e[:, None])))
+
+
+def test_docstring_examples():
+    import doctest
+
+    import nnverify.system as mod
+
+    res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
+    assert res.attempted >= 7 and res.failed == 0

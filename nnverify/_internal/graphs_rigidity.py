@@ -102,7 +102,7 @@ def rigidity_matrix(G: "Graph", positions: Any) -> np.ndarray:
     --------
     >>> from nnverify.graphs import path_graph
     >>> rigidity_matrix(path_graph(2), [[0.0, 0.0], [1.0, 0.0]]).tolist()
-    [[-1.0, -0.0, 1.0, 0.0]]
+    [[-1.0, 0.0, 1.0, 0.0]]
     """
     G = _graph(G)
     rows = _rows(G, positions)
@@ -110,7 +110,7 @@ def rigidity_matrix(G: "Graph", positions: Any) -> np.ndarray:
         P = np.array([[float(c) if not isinstance(c, flint.fmpq) else int(c.p) / int(c.q) for c in r] for r in rows])
     except (TypeError, ValueError):
         raise InvalidInput("positions: entries must be real numbers") from None
-    return np.array(_matrix(G, P.tolist()), dtype=float).reshape(G.n_edges, -1)
+    return np.array(_matrix(G, P.tolist()), dtype=float).reshape(G.n_edges, -1) + 0.0  # no -0.0
 
 
 def _kind(rows: list[list[Any]], exact: bool | None) -> str:
