@@ -157,7 +157,7 @@ def decide(ctx: Context) -> Verdict:
     trials = 1 if ctx.quick else 2
     searched, failures = 0, []
     per_family: dict[str, dict[str, Any]] = {}
-    budget = min(ctx.budget_seconds, 5.0 if ctx.quick else 40.0)
+    budget = min(ctx.budget_seconds, 4.0 if ctx.quick else 30.0)
     for name, n, edges in fams:
         if time.perf_counter() - t0 > budget:
             break

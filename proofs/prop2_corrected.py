@@ -1,0 +1,176 @@
+"""The corrected formation bounds used by ``nnverify.bounds_formation`` (bounds-B).
+
+``prop2.corrected_tree`` -- trees (Ker B = {0}), r < c_1: in Psi ∩ {||e|| <= r},
+    ||e|| <= sqrt(sum_i delta_i^2 / (lambda_2 (c_1 - r))).
+  Proof. In Psi, ||y||^2 = sum_i ||y_i||^2 <= sum_i delta_i^2 for y = (B ⊗ I) D_z e (prop2.psi).
+  For a tree B has full column rank, the nonzero spectrum of B^T B equals that of L = B B^T, so
+  ||(B ⊗ I) v||^2 >= lambda_2 ||v||^2 for every v (checked exactly below: charpoly(L) =
+  x charpoly(B^T B)). Hence ||D_z e||^2 <= sum delta_i^2 / lambda_2, and
+  ||D_z e||^2 >= (c_1 - r) ||e||^2 (prop2.dze_lower_corrected).
+
+``prop2.corrected_rigid`` -- minimally rigid frameworks (N m - M = m(m+1)/2): with the certificate
+  of :mod:`nnverify._internal.fb_cert` (s^2 <= lambda_min(R R^T)(p~), Lam >= lambda_max(L),
+  eps = ||e(p~)||), every x with ||e(x)|| <= r and distance F(x) < rho_+ from the orbit of p~ has
+  F(x) <= rho_- and sigma_min(R(x)) >= s - sqrt(Lam) rho_- = s_lo, so in Psi
+  ||e|| <= ||R(x)^T e|| / s_lo <= sqrt(sum delta_i^2) / s_lo.
+  Proof. Let p' = g p~ be the point of the orbit nearest x and h = x - p'; h is orthogonal to the
+  orbit's tangent (the trivial motions), which is Ker R(p') (equal dimensions when R has full row
+  rank M = N m - m(m+1)/2), so ||R(p') h|| >= s ||h||. Exactly, e(p' + h) = e(p') + 2 R(p') h + q(h)
+  with q_k(h) = ||h_i - h_j||^2, ||q|| <= h^T (L ⊗ I) h <= Lam ||h||^2: ||e(x)|| >=
+  2 s rho - Lam rho^2 - eps with rho = ||h||, which exceeds r for rho_- < rho < rho_+; a path in the
+  sublevel set cannot cross that annulus. R is linear in x and ||R(h)|| <= ||R(h)||_F =
+  ||(B^T ⊗ I) h|| <= sqrt(Lam) ||h|| (Weyl). The identity for e(p' + h) is checked with sympy below.
+
+Decision: the symbolic steps with sympy, then a search -- many systems per family with
+formation_bounds' witness optimisation; a violation is certified when the exactly verified witness
+exceeds the (rigorously rounded up) bound; every certificate is re-checked independently.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from proofs._framework import Context, Obligation, Verdict
+
+TREE = ("Corrected bound (trees, r < c_1): in Psi ∩ {||e|| <= r}, "
+        "||e|| <= sqrt(sum_i delta_i^2 / (lambda_2 (c_1 - r))).")
+RIGID = ("Corrected bound (minimally rigid frameworks, certified neighbourhood of a realisation p~ of d): "
+         "in Psi, ||e|| <= sqrt(sum_i delta_i^2) / s_lo with s_lo = s - sqrt(Lam) rho_-.")
+
+
+def _charpoly_relation(n: int, edges: list[tuple[int, int]]) -> bool:
+    import sympy as sp
+
+    B = sp.zeros(n, len(edges))
+    for k, (i, j) in enumerate(edges):
+        B[i, k], B[j, k] = 1, -1
+    x = sp.Symbol("x")
+    return sp.expand((B * B.T).charpoly(x).as_expr() - x * (B.T * B).charpoly(x).as_expr()) == 0
+
+
+def _expansion_identity() -> bool:
+    """e_k(p + h) = e_k(p) + 2 <z_k(p), z_k(h)> + ||z_k(h)||^2 (one edge, m = 2 and 3)."""
+    import sympy as sp
+
+    ok = True
+    for m in (2, 3):
+        p = sp.symbols(f"p0:{2 * m}", real=True)
+        h = sp.symbols(f"h0:{2 * m}", real=True)
+        d = sp.Symbol("d", positive=True)
+        zp = [p[a] - p[m + a] for a in range(m)]
+        zh = [h[a] - h[m + a] for a in range(m)]
+        lhs = sum((zp[a] + zh[a]) ** 2 for a in range(m)) - d**2
+        rhs = (sum(c**2 for c in zp) - d**2) + 2 * sum(zp[a] * zh[a] for a in range(m)) + sum(c**2 for c in zh)
+        ok = ok and sp.expand(lhs - rhs) == 0
+    return ok
+
+
+def _random_tree(n: int, rng: np.random.Generator) -> list[tuple[int, int]]:
+    return [(int(rng.integers(0, v)), v) for v in range(1, n)]
+
+
+def _system(n, edges, rng, scale, noise):
+    from nnverify._internal.mc_design import triangle_actions
+    from nnverify.graphs import Graph
+    from nnverify.system import make_system
+
+    shape = rng.uniform(-1, 1, size=(n, 2)) if rng.uniform() < 0.5 else np.column_stack(
+        [np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)])
+    t = np.array([e[0] for e in edges])
+    h = np.array([e[1] for e in edges])
+    d = np.linalg.norm(shape[t] - shape[h], axis=1)
+    if np.min(d) < 0.2:
+        return None
+    deltas = scale * rng.dirichlet(np.ones(n))
+    acts = [triangle_actions(float(dl), float(th)) for dl, th in zip(deltas, rng.uniform(0, 2 * np.pi, n))]
+    x0 = shape + noise * rng.standard_normal(shape.shape)
+    return make_system(Graph(n, edges), agent_actions=acts, distances=d, x0=x0)
+
+
+def _search(ctx: Context, kind: str) -> dict:
+    from nnverify._internal import fb_cert
+    from nnverify._internal.fb_geom import FormationData
+    from nnverify.bounds_formation import formation_bounds
+
+    rng = ctx.rng(21 if kind == "tree" else 22)
+    t0 = time.perf_counter()
+    budget = 1.5 if ctx.quick else 12.0
+    stats = {"systems": 0, "certified": 0, "violations": 0, "max_lower_over_bound": 0.0, "graphs": set()}
+    violation = None
+    sizes = (3, 4, 5) if ctx.quick else (3, 4, 5, 6, 7)
+    while time.perf_counter() - t0 < budget:
+        n = int(rng.choice(sizes))
+        if kind == "tree":
+            edges = _random_tree(n, rng)
+        else:
+            edges = [(0, 1)]
+            for v in range(2, n):
+                a, b = sorted(int(t) for t in rng.choice(v, 2, replace=False))
+                edges += [(a, v), (b, v)]
+        S = _system(n, edges, rng, float(rng.choice([0.3, 0.1, 0.03])),
+                    float(rng.choice([0.02, 0.05, 0.1]) if kind == "tree" else rng.choice([0.002, 0.01, 0.03])))
+        if S is None:
+            continue
+        rep = formation_bounds(S, effort="fast" if ctx.quick else "full", rng=rng)
+        stats["systems"] += 1
+        cert = rep.certificate
+        want = fb_cert.TreeCertificate if kind == "tree" else fb_cert.RigidCertificate
+        if not isinstance(cert, want):
+            continue
+        stats["certified"] += 1
+        stats["graphs"].add((n, len(edges)))
+        F = FormationData(n=n, m=2, tails=np.asarray(S.graph.tails), heads=np.asarray(S.graph.heads),
+                          B=np.asarray(S.incidence, float), d2=np.asarray(S.distances) ** 2)
+        if kind == "tree":
+            fb_cert.verify_tree(F, cert)
+        else:
+            from nnverify._internal import fb_exact as X
+
+            d2 = [X.exact_num(v) for v in S.distances_squared_exact]
+            x0 = [X.fmpq_from_float(float(c)) for c in np.asarray(S.x0).reshape(-1)]
+            fb_cert.verify_rigid(F, cert, d2_exact=d2, x0_exact=x0)
+        if rep.lower is not None:
+            ratio = rep.lower / cert.bound
+            stats["max_lower_over_bound"] = max(stats["max_lower_over_bound"], ratio)
+            if rep.lower > cert.bound:
+                stats["violations"] += 1
+                violation = {"edges": edges, "distances": S.distances.tolist(), "x0": S.x0.tolist(),
+                             "witness": rep.witness.tolist(), "lower": rep.lower, "bound": cert.bound}
+    stats["graphs"] = sorted(stats["graphs"])
+    stats["seconds"] = round(time.perf_counter() - t0, 2)
+    stats["violation"] = violation
+    return stats
+
+
+def decide_tree(ctx: Context) -> Verdict:
+    sizes = range(2, 6 if ctx.quick else 8)
+    rng = ctx.rng(23)
+    spectral = all(_charpoly_relation(n, _random_tree(n, rng)) for n in sizes)
+    stats = _search(ctx, "tree")
+    ok = spectral and stats["violations"] == 0
+    return Verdict(id="prop2.corrected_tree", statement=TREE, verdict="holds" if ok else "fails",
+                   method=("proof in module docstring; sympy: charpoly(L) = x charpoly(B^T B) for random trees; "
+                           "uses prop2.psi and prop2.dze_lower_corrected; search: formation_bounds witnesses "
+                           "(exactly re-checked equilibria) never exceed the certified bound"),
+                   counterexample=stats["violation"],
+                   details={"spectral_relation": spectral, **{k: v for k, v in stats.items() if k != "violation"}})
+
+
+def decide_rigid(ctx: Context) -> Verdict:
+    ident = _expansion_identity()
+    stats = _search(ctx, "rigid")
+    ok = ident and stats["violations"] == 0 and stats["certified"] > 0
+    return Verdict(id="prop2.corrected_rigid", statement=RIGID, verdict="holds" if ok else "fails",
+                   method=("proof in module docstring; sympy: exact expansion of e(p + h); exact LDL^T "
+                           "certificates of s^2 and Lam, ball arithmetic for rho_-+, s_lo; search over "
+                           "Henneberg-type frameworks: exactly verified witnesses never exceed the bound"),
+                   counterexample=stats["violation"],
+                   details={"expansion_identity": ident, **{k: v for k, v in stats.items() if k != "violation"}})
+
+
+OBLIGATIONS = [
+    Obligation(id="prop2.corrected_tree", statement=TREE, decide=decide_tree),
+    Obligation(id="prop2.corrected_rigid", statement=RIGID, decide=decide_rigid),
+]
