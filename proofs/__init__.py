@@ -7,7 +7,17 @@ from __future__ import annotations
 
 import importlib
 
-MODULES: list[str] = []  # filled in as obligation modules land, e.g. "lemma1", "prop1"
+MODULES: list[str] = [
+    "lemma1",
+    "lemma2",
+    "lemma3",
+    "prop1",
+    "prop1_steps",
+    "prop2",
+    "prop2_steps",
+    "prop2_lemma3",
+    "prop2_corrected",
+]  # bounds-B appends its "prop2..." modules here
 
 
 def all_obligations():

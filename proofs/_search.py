@@ -103,17 +103,40 @@ def make_consensus_system(family: str, n: int, shape, scales, seed: int = 0):
     return make_system(G, agent_actions=scaled_sets(shape, scales))
 
 
-def hypothesis_find(strategy, predicate: Callable[[Any], bool], *, seed: int, max_examples: int):
-    """Hypothesis ``find`` with a fixed seed and budget; the minimal (shrunk) example, or None."""
+def hypothesis_find(strategy, predicate: Callable[[Any], bool], *, seed: int, max_examples: int,
+                    shrink_calls: int = 25):
+    """Hypothesis ``find`` with a fixed seed and budget; the minimal (shrunk) example, or None.
+
+    Shrinking is capped: after the first hit, at most ``shrink_calls`` further predicate calls
+    are made (later candidates are reported as not failing, so Hypothesis keeps the smallest
+    failing example seen so far).
+    """
     import random
 
     from hypothesis import HealthCheck, find, settings
     from hypothesis.errors import NoSuchExample
 
+    state = {"hit": None, "calls": 0}
+    memo: dict[str, bool] = {}
+
+    def capped(x):
+        key = repr(x)
+        if key in memo:  # Hypothesis replays examples; answers must be reproducible
+            return memo[key]
+        if state["hit"] is not None and state["calls"] - state["hit"] > shrink_calls:
+            memo[key] = False
+            return False
+        state["calls"] += 1
+        ok = bool(predicate(x))
+        if ok and state["hit"] is None:
+            state["hit"] = state["calls"]
+        memo[key] = ok
+        return ok
+
     st = settings(max_examples=max_examples, database=None, deadline=None,
                   suppress_health_check=list(HealthCheck))
     try:
-        return find(strategy, predicate, settings=st, random=random.Random(seed))
+        return find(strategy, capped, settings=st, random=random.Random(seed))
     except NoSuchExample:
         return None
 

@@ -97,7 +97,7 @@ def _recheck_paper(fam: str, n: int, shape: str, logs: np.ndarray) -> dict | Non
 
     S = make_consensus_system(fam, n, shape, np.exp(logs))
     P = psi_problem(S)
-    wc = psi_worst_case(S, mode="auto")
+    wc = psi_worst_case(S, mode="fast", restarts=6)
     s = 1 - flint.fmpq(1, 1024)
     x = [[c * s for c in row] for row in wc.witness_exact]
     eta = eta_exact(P, x)

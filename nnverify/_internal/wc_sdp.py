@@ -95,8 +95,12 @@ def solve_relaxation(problem: PsiProblem, *, extra: np.ndarray | None = None, rl
     ball_cons = [rho[i] / scale ** 2 - cp.trace(balls[i] @ X[1:, 1:]) >= 0 for i in range(problem.n_agents)]
     cons.extend(ball_cons)
     prob = cp.Problem(cp.Maximize(cp.trace(Qt @ X)), cons)
+    import warnings
+
     try:
-        prob.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():  # an inaccurate solve is rejected below by its status
+            warnings.simplefilter("ignore")
+            prob.solve(solver=cp.CLARABEL)
     except cp.error.SolverError as exc:
         raise SolverFailure(f"Clarabel failed on the Psi relaxation: {exc}", status="SOLVER_ERROR") from None
     if prob.status != cp.OPTIMAL:
