@@ -8,6 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from .errors import NotCertified
+
 __all__ = ["PolarCertificate", "verify_delta_certificate", "verify_polar_certificate"]
 
 
@@ -45,3 +47,359 @@ class PolarCertificate:
     value_sq: Any
     arithmetic: str
     numeric_decisions: bool = False
+
+
+# ---------------------------------------------------------------------------------------------
+# Independent verifier.  Written separately from the construction code in
+# nnverify/_internal/polar_*.py: it shares no function with it (only flint / sympy / numpy).
+# ---------------------------------------------------------------------------------------------
+
+_U = 2.0 ** -53
+
+
+class _Num:
+    """Exact arithmetic of the verifier: fmpq for rational data, sympy for algebraic data."""
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+        self.numeric = False
+
+    def zero(self):
+        import flint
+
+        if self.kind == "rational":
+            return flint.fmpq(0)
+        import sympy as sp
+
+        return sp.Integer(0)
+
+    def one(self):
+        return self.zero() + 1
+
+    def sign(self, x) -> int:
+        if self.kind == "rational":
+            return (x > 0) - (x < 0)
+        import sympy as sp
+
+        x = sp.nsimplify(x) if getattr(x, "is_Float", False) else sp.sympify(x)
+        if x.is_Rational:
+            return int(bool(x > 0)) - int(bool(x < 0))
+        v = x.evalf(40)
+        if v.is_Number and abs(v) > sp.Float("1e-25"):
+            return 1 if v > 0 else -1
+        try:
+            z = sp.Dummy("z")
+            poly = sp.Poly(sp.minimal_polynomial(x, z), z)
+            if poly.degree() == 1 and poly.nth(0) == 0:
+                return 0
+            alg = True
+        except Exception:  # noqa: BLE001 - not algebraic: numeric decision, flagged
+            alg = False
+        digits = 80
+        while digits <= (10 ** 6 if alg else 400):
+            v = x.evalf(digits)
+            if v.is_Number and abs(v) > sp.Float(10) ** (10 - digits):
+                if not alg:
+                    self.numeric = True
+                return 1 if v > 0 else -1
+            digits *= 3
+        self.numeric = True
+        return 0
+
+    def to_float(self, x) -> float:
+        if self.kind == "rational":
+            return int(x.p) / int(x.q)
+        return float(x.evalf(20))
+
+    def rank(self, rows) -> int:
+        """Rank by Gaussian elimination with exact pivot tests (flint's for rationals)."""
+        M = [list(r) for r in rows]
+        if not M:
+            return 0
+        if self.kind == "rational":
+            import flint
+
+            return flint.fmpq_mat(len(M), len(M[0]), [c for r in M for c in r]).rank()
+        ncol = len(M[0])
+        rk = 0
+        for c in range(ncol):
+            piv = next((i for i in range(rk, len(M)) if self.sign(M[i][c]) != 0), None)
+            if piv is None:
+                continue
+            M[rk], M[piv] = M[piv], M[rk]
+            p = M[rk][c]
+            for i in range(rk + 1, len(M)):
+                if self.sign(M[i][c]) != 0:
+                    f = M[i][c] / p
+                    M[i] = [self._s(M[i][k] - f * M[rk][k]) for k in range(ncol)]
+            rk += 1
+        return rk
+
+    def pivots(self, rows) -> list[int]:
+        """Pivot columns of the row echelon form (the coordinates kept in local charts)."""
+        M = [list(r) for r in rows]
+        if not M:
+            return []
+        ncol = len(M[0])
+        rk = 0
+        out = []
+        for c in range(ncol):
+            piv = next((i for i in range(rk, len(M)) if self.sign(M[i][c]) != 0), None)
+            if piv is None:
+                continue
+            M[rk], M[piv] = M[piv], M[rk]
+            p = M[rk][c]
+            for i in range(rk + 1, len(M)):
+                if self.sign(M[i][c]) != 0:
+                    f = M[i][c] / p
+                    M[i] = [self._s(M[i][k] - f * M[rk][k]) for k in range(ncol)]
+            out.append(c)
+            rk += 1
+        return out
+
+    def _s(self, x):
+        if self.kind == "rational":
+            return x
+        import sympy as sp
+
+        return sp.radsimp(sp.expand(x))
+
+
+class _Data:
+    """Constraints <g_j, x> <= h_j to be checked, with float images for the filter."""
+
+    def __init__(self, num: _Num, rows: dict[int, tuple], h: dict[int, Any]) -> None:
+        import numpy as np
+
+        self.num = num
+        self.keys = sorted(rows)
+        self.rows = rows
+        self.h = h
+        self.m = len(next(iter(rows.values())))
+        self.Gf = np.array([[num.to_float(c) for c in rows[j]] for j in self.keys], dtype=float).reshape(-1, self.m)
+        self.hf = np.array([num.to_float(h[j]) for j in self.keys], dtype=float)
+        self.pos = {j: i for i, j in enumerate(self.keys)}
+
+    def tight_set(self, a: tuple, where: str) -> tuple[int, ...]:
+        """The j with <a, g_j> = h_j; raises NotCertified if some <a, g_j> > h_j."""
+        import numpy as np
+
+        af = np.array([self.num.to_float(c) for c in a])
+        val = self.hf - self.Gf @ af
+        bound = (2 * self.m + 10) * _U * (np.abs(self.hf) + np.abs(self.Gf) @ np.abs(af)) + 1e-280
+        if np.any(val < -bound):
+            j = self.keys[int(np.flatnonzero(val < -bound)[0])]
+            raise NotCertified(f"{where}: point {j} lies strictly outside the claimed facet")
+        out = []
+        for i in np.flatnonzero(val <= bound).tolist():
+            j = self.keys[i]
+            s = self.h[j]
+            for gk, ak in zip(self.rows[j], a):
+                s = s - gk * ak
+            sg = self.num.sign(s)
+            if sg < 0:
+                raise NotCertified(f"{where}: point {j} lies strictly outside the claimed facet")
+            if sg == 0:
+                out.append(j)
+        return tuple(out)
+
+
+def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where: str) -> None:
+    """Verify that ``facets`` is the complete facet list of conv{g_j / h_j} of ``data``.
+
+    Each facet must (i) support every point (<a, g_j> <= h_j), (ii) have exactly the claimed
+    tight set, of rank m, normals pairwise distinct; (iii) every ridge of every facet must lie
+    in another listed facet.  Ridges of a facet with m tight points are its m sub-simplices;
+    ridges of a larger facet are the facets of conv(T_F) given in ``faces`` and verified
+    recursively in local coordinates.  In dimension 1 both end points must be listed.
+    """
+    m = data.m
+    if not facets:
+        raise NotCertified(f"{where}: the certificate lists no facet")
+    seen = set()
+    tights = []
+    for k, (a, T) in enumerate(facets):
+        if len(a) != m:
+            raise NotCertified(f"{where}: facet {k} has a normal of length {len(a)}, expected {m}")
+        key = tuple(a)
+        if key in seen:
+            raise NotCertified(f"{where}: facet {k} repeats the normal of an earlier facet")
+        seen.add(key)
+        got = data.tight_set(key, f"{where}: facet {k}")
+        if tuple(sorted(T)) != got:
+            raise NotCertified(f"{where}: facet {k}: claimed tight set {tuple(T)} but the exact tight set is {got}")
+        if num.rank([data.rows[j] for j in got]) != m:
+            raise NotCertified(f"{where}: facet {k}: its tight points do not span a hyperplane (rank < {m})")
+        tights.append(got)
+    if m == 1:
+        if len(facets) != 2 or num.sign(facets[0][0][0]) * num.sign(facets[1][0][0]) >= 0:
+            raise NotCertified(f"{where}: a segment needs exactly its two end points as facets")
+        return
+    owner: dict[int, set[int]] = {}
+    for k, T in enumerate(tights):
+        for j in T:
+            owner.setdefault(j, set()).add(k)
+    for k, T in enumerate(tights):
+        if len(T) == m:
+            ridges = [tuple(x for x in T if x != t) for t in T]
+        else:
+            ridges = _face_ridges(T, faces, q_of, num, memo, f"{where}: facet {k}")
+        for R in ridges:
+            others = set.intersection(*(owner.get(j, set()) for j in R)) - {k}
+            if not others:
+                raise NotCertified(f"{where}: facet {k}: the ridge on points {R} lies in no other listed facet")
+
+
+def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
+    """Facets (as point sets) of the face conv{q_t : t in T}, verified from ``faces``."""
+    T = tuple(sorted(T))
+    if T in memo:
+        return memo[T]
+    claimed = faces.get(T)
+    if claimed is None:
+        raise NotCertified(f"{where}: the non-simplicial face on points {T} has no facet list in the certificate")
+    q = {t: q_of(t) for t in T}
+    base = q[T[0]]
+    K = num.pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
+    cnt = num.zero() + len(T)
+    cen = [sum((q[t][k] for t in T), num.zero()) / cnt for k in K]
+    rows = {t: tuple(q[t][k] - c for k, c in zip(K, cen)) for t in T}
+    data = _Data(num, rows, {t: num.one() for t in T})
+    _check_family(data, [(tuple(b), tuple(S)) for b, S in claimed], faces, q_of, num, memo, f"{where} > face {T[:6]}...")
+    memo[T] = [tuple(sorted(S)) for _, S in claimed]
+    return memo[T]
+
+
+def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str = "points"):
+    """Independently re-check a :class:`PolarCertificate` in exact arithmetic.
+
+    Argument.  Let L be the listed facets.  Each F in L is checked to be a genuine facet of
+    conv(Q): its normal supports every q_j (<a_F, q_j> <= 1 exactly, by a filtered predicate:
+    float evaluation with a rigorous error bound, exact evaluation near 1) and its tight set has
+    affine dimension m - 1; normals are pairwise distinct.  For m >= 2, every ridge of every F
+    (its sub-simplices if F is a simplex, otherwise the facets of the (m-1)-polytope F, proven
+    complete by the same argument recursively in local coordinates) must lie in another listed
+    facet.  Through a ridge pass exactly two facets of conv(Q), so L is closed under adjacency
+    in the facet graph; that graph is connected (m >= 2), hence L is ALL facets.  (A plain
+    triangulated-boundary closure would not do: two copies of one simplex close up along every
+    ridge.)  All facets have the form <a, q> <= 1, so 0 is interior to conv(Q) and P is bounded;
+    its vertices are exactly the a_F, so max ||x|| over P is max ||a_F||.
+
+    Parameters
+    ----------
+    Q : sequence of rows or ActionSet
+        The points (form "points") or the action set (form "voronoi", q_j = 2u_j/||u_j||^2).
+    certificate : PolarCertificate
+
+    Returns
+    -------
+    fmpq or sympy expression
+        The exact value of max ||x||^2 over P.
+
+    Raises
+    ------
+    NotCertified
+        If any check fails.
+    """
+    from .actionset import ActionSet
+    from .errors import InvalidInput
+    from .exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
+
+    if not isinstance(certificate, PolarCertificate):
+        raise NotCertified(f"expected a PolarCertificate, got {type(certificate).__name__}")
+    if certificate.form != form:
+        raise NotCertified(f"the certificate is for form {certificate.form!r}, not {form!r}")
+    if form == "voronoi":
+        if not isinstance(Q, ActionSet):
+            raise InvalidInput("verify_delta_certificate: U must be an ActionSet")
+        if Q.exact_points is None:
+            pts = [[fmpq_from_float(float(c)) for c in r] for r in Q.points]
+        else:
+            pts = [list(r) for r in Q.exact_points]
+        index = list(range(1, len(pts)))
+    else:
+        pts = []
+        for i, r in enumerate(Q):
+            pts.append([fmpq_from_float(float(c)) if isinstance(c, float) else parse_coordinate(c, where=f"Q[{i}]") for c in r])
+        index = [i for i, r in enumerate(pts) if any(c != 0 for c in r)]
+    kind = "rational" if all(is_rational(c) for r in pts for c in r) else "algebraic"
+    if kind != certificate.arithmetic:
+        raise NotCertified(f"the certificate was built in {certificate.arithmetic} arithmetic, the data are {kind}")
+    num = _Num(kind)
+    conv = (lambda c: c) if kind == "rational" else to_sympy
+    if kind == "rational":
+        import flint
+
+        conv = lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)  # noqa: E731
+    rows = {j: tuple(conv(c) for c in pts[j]) for j in index}
+    if not rows:
+        raise NotCertified("there is no non-zero point, so the polar set is unbounded")
+    m = len(next(iter(rows.values())))
+    if certificate.dimension != m:
+        raise NotCertified(f"the certificate is for dimension {certificate.dimension}, the data have {m}")
+    if form == "voronoi":
+        h = {j: sum((c * c for c in r), num.zero()) / 2 for j, r in rows.items()}
+    else:
+        h = {j: num.one() for j in rows}
+    data = _Data(num, rows, h)
+    qcache: dict[int, tuple] = {}
+
+    def q_of(j: int) -> tuple:
+        v = qcache.get(j)
+        if v is None:
+            v = tuple(c / h[j] for c in rows[j])
+            qcache[j] = v
+        return v
+
+    facets = [(tuple(conv(c) for c in a), tuple(T)) for a, T in certificate.facets]
+    faces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in certificate.faces.items()}
+    _check_family(data, facets, faces, q_of, num, {}, "certificate")
+    best = None
+    for a, _ in facets:
+        v = sum((c * c for c in a), num.zero())
+        if best is None or num.sign(v - best) > 0:
+            best = v
+    if not (0 <= certificate.argmax < len(facets)):
+        raise NotCertified("the certificate's argmax index is out of range")
+    a_star = facets[certificate.argmax][0]
+    if num.sign(sum((c * c for c in a_star), num.zero()) - best) != 0:
+        raise NotCertified("the certificate's argmax is not a vertex of largest norm")
+    if num.sign(conv(certificate.value_sq) - best) != 0 if kind == "rational" else num.sign(to_sympy(certificate.value_sq) - best) != 0:
+        raise NotCertified("the certificate's value does not equal the largest squared norm of the vertices")
+    if num.numeric and not certificate.numeric_decisions:
+        raise NotCertified("a sign was decided only numerically (non-algebraic data) but the certificate is not flagged")
+    return best
+
+
+def verify_delta_certificate(U: Any, certificate: PolarCertificate):
+    """Exact delta^2 of (eq:bndVoronoi)/(eq:defCv) for U, re-verified from ``certificate``.
+
+    Independent of the code that built the certificate; see :func:`verify_polar_certificate`
+    for the argument (with q_j = 2 u_j / ||u_j||^2, i.e. constraints <u_j, x> <= ||u_j||^2/2).
+
+    Parameters
+    ----------
+    U : ActionSet or array_like
+    certificate : PolarCertificate
+        From ``nnverify.voronoi.delta(U, exact=True).certificate``.
+
+    Returns
+    -------
+    fmpq or sympy expression
+        delta^2, exactly.
+
+    Raises
+    ------
+    NotCertified
+        If the certificate does not prove delta.
+
+    Examples
+    --------
+    >>> from nnverify.voronoi import delta
+    >>> U = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]
+    >>> verify_delta_certificate(U, delta(U, exact=True).certificate)
+    1/2
+    """
+    from .actionset import action_set
+
+    return verify_polar_certificate(action_set(U), certificate, form="voronoi")

@@ -157,12 +157,15 @@ def max_norm_polar(
     if exact:
         rows, kind = _exact_rows(Q, where)
         keep = [i for i, r in enumerate(rows) if any(c != 0 for c in r)]
-        G = [rows[i] for i in keep]
+        from ._internal.polar_arith import make_arith
+
+        conv = make_arith(kind).convert
+        G = [tuple(conv(c) for c in rows[i]) for i in keep]
         if not G:
             from .voronoi import UnboundedCell
 
             raise UnboundedCell(f"{where}: (A1) fails: every point is 0, the polar set is all of R^m")
-        core = solve_exact(G, [1] * len(G), keep, kind=kind, form="points", certify=certify, where=where)
+        core = solve_exact(G, [conv(1)] * len(G), keep, kind=kind, form="points", certify=certify, where=where)
     else:
         Qf = _float_rows(Q, where)
         keep = np.flatnonzero(np.any(Qf != 0, axis=1))

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import flint
 import numpy as np
 
 from .errors import InvalidInput
@@ -116,13 +117,28 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
         hit = U._cache.get(key) or (U._cache.get(("voronoi", True)) if not certify else None)
         if hit is not None:
             return U, hit, _closed_form(hit.value_sq_exact)
+        from ._internal.polar_core import LazyRows
+
+        P = U.points[1:]
+        n = P.shape[0]
         if U.arithmetic == "algebraic":
-            rows, kind = U.sympy_points(), "algebraic"
+            kind = "algebraic"
+            rows = U.sympy_points()
+            G = [tuple(r) for r in rows[1:]]
+            h = [sum((c * c for c in r), 0 * r[0]) / 2 for r in G]
+            core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where)
         else:
-            rows, kind = U.exact_rational_points(), "rational"
-        G = rows[1:]
-        h = [sum((c * c for c in r), 0 * r[0]) / 2 for r in G]
-        core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where)
+            kind = "rational"
+            if U.exact_points is not None:
+                ex = U.exact_points
+                G = LazyRows(n, lambda j: tuple(ex[j + 1]))
+            else:
+                from .exact import fmpq_from_float
+
+                G = LazyRows(n, lambda j: tuple(fmpq_from_float(float(c)) for c in P[j]))
+            h = LazyRows(n, lambda j: sum((c * c for c in G[j]), flint.fmpq(0)) / 2)
+            hf = 0.5 * np.einsum("ij,ij->i", P, P)
+            core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where, Gf=P, hf=hf)
         U._cache[key] = core
         return U, core, _closed_form(core.value_sq_exact)
     tol = resolve(atol, "geometry_atol")

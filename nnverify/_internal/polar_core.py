@@ -12,9 +12,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..errors import InvalidInput, NotCertified
 
-__all__ = ["CoreResult", "solve_exact", "solve_float"]
+__all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
 
 
 @dataclass(frozen=True)
@@ -36,7 +35,6 @@ class CoreResult:
 
 def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: float, where: str) -> CoreResult:
     """Float path: hull of Q = G/h (Qhull, or the monotone chain in 2-D)."""
-    from .polar_exact import U53  # noqa: F401  (keeps the module family together)
     from .polar_float import FloatUnbounded, float_hull
 
     Q = Gf / hf[:, None]
@@ -84,16 +82,20 @@ def solve_exact(
     form: str,
     certify: bool,
     where: str,
+    Gf: np.ndarray | None = None,
+    hf: np.ndarray | None = None,
 ) -> CoreResult:
-    """Exact path: float-guided facets, exact verification, exact gift-wrapping closure."""
+    """Exact path: float-guided facets, exact verification, exact gift-wrapping closure.
+
+    ``G``, ``h`` hold numbers of the back-end's type (fmpq for "rational", sympy otherwise)
+    and may be lazy sequences (see :class:`LazyRows`).
+    """
     from .polar_arith import make_arith
     from .polar_exact import ExactSystem, ExactUnbounded, argmax_norm, exact_hull
 
     arith = make_arith(kind)
-    G = [tuple(arith.convert(c) for c in r) for r in G]
-    h = [arith.convert(c) for c in h]
-    m = len(G[0])
-    sys = ExactSystem(G, h, arith)
+    sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf)
+    m = sys.m
     if sys.n == 0:
         raise _unbounded(where, "(A1) fails: there is no non-zero point, the cell is all of R^m")
     try:
@@ -174,9 +176,22 @@ def _ccw(facets, arith):
     return sorted(facets, key=functools.cmp_to_key(cmp))
 
 
-def check_rows(rows: Any, *, where: str) -> None:
-    if not rows:
-        raise InvalidInput(f"{where}: no points given")
+class LazyRows:
+    """Read-only sequence whose item j is ``fn(j)``, computed on first access and cached."""
 
+    def __init__(self, n: int, fn) -> None:
+        self._n = n
+        self._fn = fn
+        self._cache: dict[int, Any] = {}
 
-_ = NotCertified
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, j: int):
+        v = self._cache.get(j)
+        if v is None:
+            if not 0 <= j < self._n:
+                raise IndexError(j)
+            v = self._fn(j)
+            self._cache[j] = v
+        return v

@@ -45,28 +45,47 @@ class Facet:
 class ExactSystem:
     """Constraints <g_j, x> <= h_j with exact data and a float image for filtered predicates."""
 
-    def __init__(self, G: Sequence[Sequence[Any]], h: Sequence[Any], arith) -> None:
+    def __init__(
+        self,
+        G: Sequence[Sequence[Any]],
+        h: Sequence[Any],
+        arith,
+        *,
+        Gf: np.ndarray | None = None,
+        hf: np.ndarray | None = None,
+    ) -> None:
+        """``G``, ``h``: exact rows (any indexable sequences; they may compute rows lazily).
+
+        ``Gf``, ``hf``: float images; if given they must be within 1 ulp of ``G`` and within
+        (m + 1) ulps of ``h`` entrywise (the filters' error bounds assume it).
+        """
         self.arith = arith
-        self.G = [tuple(r) for r in G]
-        self.h = list(h)
-        self.n = len(self.G)
-        self.m = len(self.G[0]) if self.G else 0
+        self.G = G
+        self.h = h
+        self.n = len(G)
         tf = arith.to_float
-        self.Gf = np.array([[tf(c) for c in r] for r in self.G], dtype=float).reshape(self.n, self.m)
-        self.hf = np.array([tf(c) for c in self.h], dtype=float)
+        if Gf is None:
+            Gf = np.array([[tf(c) for c in G[j]] for j in range(self.n)], dtype=float)
+            hf = np.array([tf(h[j]) for j in range(self.n)], dtype=float)
+        self.m = int(Gf.shape[1]) if Gf.ndim == 2 else len(G[0])
+        self.Gf = Gf.reshape(self.n, self.m)
+        self.hf = hf
         self.absG = np.abs(self.Gf)
         self.absh = np.abs(self.hf)
         self.c = (2 * self.m + 8) * U53
         self._q: dict[int, tuple] = {}
-        self._ints = None
-        if arith.kind == "rational":
-            ints = []
-            for r, hj in zip(self.G, self.h):
-                den = int(hj.q)
-                for c in r:
-                    den = _lcm(den, int(c.q))
-                ints.append((tuple(int(c.p) * (den // int(c.q)) for c in r), int(hj.p) * (den // int(hj.q))))
-            self._ints = ints
+        self._ints: dict[int, tuple] | None = {} if arith.kind == "rational" else None
+
+    def _int_row(self, j: int) -> tuple:
+        v = self._ints.get(j)
+        if v is None:
+            r, hj = self.G[j], self.h[j]
+            den = int(hj.q)
+            for c in r:
+                den = _lcm(den, int(c.q))
+            v = (tuple(int(c.p) * (den // int(c.q)) for c in r), int(hj.p) * (den // int(hj.q)))
+            self._ints[j] = v
+        return v
 
     # -- exact helpers -------------------------------------------------------------------
     def q(self, j: int) -> tuple:
@@ -81,7 +100,7 @@ class ExactSystem:
     def exact_slack_sign(self, j: int, a: tuple, a_int: tuple | None = None) -> int:
         if a_int is not None:
             num, den = a_int
-            gi, hi = self._ints[j]
+            gi, hi = self._int_row(j)
             return _sgn(hi * den - sum(x * y for x, y in zip(gi, num)))
         s = self.h[j]
         for gk, ak in zip(self.G[j], a):
@@ -242,6 +261,8 @@ class HullBuilder:
         if guide is None:
             guide = self._float_guide(sys)
         for cand in guide:
+            if cand and all(t in by_point for t in cand) and set.intersection(*(by_point[t] for t in cand)):
+                continue  # lies in a facet already found (e.g. one simplex of a triangulated facet)
             F = self._facet_from_candidate(sys, cand)
             if F is None:
                 self.guide_rejected += 1
