@@ -1,0 +1,100 @@
+"""Float linear programs behind :func:`nnverify.assumption.check_a1`, via HiGHS or cvxpy+Clarabel.
+
+Two programs, both always feasible, so only an OPTIMAL status is accepted:
+
+* the *separation LP*  ``max sum_j s_j  s.t. <c, u_j> + s_j <= 0,  0 <= s_j <= 1,  c free``.
+  Its optimum is 0 iff no c has <c, u_j> <= 0 for all j with one strict, i.e. (for rank U = m)
+  iff (A1) holds; when (A1) fails, scaling c shows the optimum is >= 1.  The verdict threshold
+  1/2 is therefore far from both outcomes.
+* the *support LP* ``max s  s.t. sum_j lambda_j u_j = s d, sum_j lambda_j = 1, lambda >= 0``:
+  the farthest point of conv(U) along d; a vertex solution uses at most m + 1 points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidInput, SolverFailure
+
+__all__ = ["SeparationLP", "separation_lp", "support_lp", "SOLVERS"]
+
+SOLVERS = ("highs", "cvxpy")
+
+
+@dataclass(frozen=True)
+class SeparationLP:
+    """Result of the separation LP: optimum, direction c, and the solver name."""
+
+    value: float
+    c: np.ndarray
+    solver: str
+
+
+def _check_solver(solver: str) -> None:
+    if solver not in SOLVERS:
+        raise InvalidInput(f"solver must be one of {SOLVERS + ('auto',)}, got {solver!r}")
+
+
+def separation_lp(points: np.ndarray, *, solver: str) -> SeparationLP:
+    """Solve the separation LP for the rows of ``points`` (nonzero actions), shape (k, m)."""
+    _check_solver(solver)
+    k, m = points.shape
+    scale = float(np.max(np.abs(points))) or 1.0
+    P = points / scale  # the LP is invariant under positive scaling of U
+    if solver == "highs":
+        from scipy.optimize import linprog
+
+        # variables (c_1..c_m, s_1..s_k); minimise -sum s
+        cost = np.concatenate([np.zeros(m), -np.ones(k)])
+        A = np.hstack([P, np.eye(k)])
+        bounds = [(None, None)] * m + [(0.0, 1.0)] * k
+        res = linprog(cost, A_ub=A, b_ub=np.zeros(k), bounds=bounds, method="highs")
+        if res.status != 0:
+            raise SolverFailure(f"HiGHS separation LP: {res.message}", status=str(res.status))
+        return SeparationLP(value=-float(res.fun), c=np.asarray(res.x[:m]), solver="highs")
+    import cvxpy as cp
+
+    c = cp.Variable(m)
+    s = cp.Variable(k)
+    prob = cp.Problem(cp.Maximize(cp.sum(s)), [P @ c + s <= 0, s >= 0, s <= 1])
+    _solve_cvxpy(prob, "separation LP")
+    return SeparationLP(value=float(prob.value), c=np.asarray(c.value, dtype=float), solver="cvxpy")
+
+
+def support_lp(points: np.ndarray, d: np.ndarray, *, solver: str) -> tuple[float, np.ndarray]:
+    """Farthest point of conv(rows) along ``d``: returns (s, lambda)."""
+    _check_solver(solver)
+    k, m = points.shape
+    scale = float(np.max(np.abs(points))) or 1.0
+    P = points / scale
+    if solver == "highs":
+        from scipy.optimize import linprog
+
+        cost = np.concatenate([np.zeros(k), [-1.0]])
+        A_eq = np.vstack([np.hstack([P.T, -d.reshape(m, 1)]), np.concatenate([np.ones(k), [0.0]])])
+        b_eq = np.concatenate([np.zeros(m), [1.0]])
+        bounds = [(0.0, None)] * k + [(None, None)]
+        res = linprog(cost, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs-ds")
+        if res.status != 0:
+            raise SolverFailure(f"HiGHS support LP: {res.message}", status=str(res.status))
+        return -float(res.fun) * scale, np.asarray(res.x[:k])
+    import cvxpy as cp
+
+    lam = cp.Variable(k)
+    s = cp.Variable()
+    prob = cp.Problem(cp.Maximize(s), [P.T @ lam == s * d, cp.sum(lam) == 1, lam >= 0])
+    _solve_cvxpy(prob, "support LP")
+    return float(s.value) * scale, np.asarray(lam.value, dtype=float)
+
+
+def _solve_cvxpy(prob, what: str) -> None:
+    import cvxpy as cp
+
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        raise SolverFailure(f"Clarabel {what}: {exc}", status="solver_error") from None
+    if prob.status != cp.OPTIMAL:
+        raise SolverFailure(f"Clarabel {what}: status {prob.status}", status=str(prob.status))

@@ -1,0 +1,192 @@
+"""Driver of :func:`nnverify.assumption.check_a1`: exact and float paths."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import NotCertified
+from .assumption_cert import (
+    SEPARATION_THRESHOLD, certify_holds, exact_spanning, float_holds, float_spanning, round_direction,
+)
+from .assumption_exact import ALGEBRAIC, RATIONAL, null_vector, positive_combination
+from .assumption_lp import separation_lp
+
+__all__ = ["EXACT_ONLY_MAX", "run_exact", "run_float"]
+
+# up to this many nonzero actions the exact simplex decides alone (no float LP)
+EXACT_ONLY_MAX = 24
+
+
+def _input_positions(U, V) -> tuple[int, ...]:
+    return tuple(U.input_indices[k][0] for k in V)
+
+
+def _unit(c) -> np.ndarray:
+    from ..exact import to_float
+
+    v = np.array([to_float(x) for x in c], dtype=float)
+    n = float(np.linalg.norm(v))
+    if not np.isfinite(n) or n == 0.0:
+        # an extremely small or large exact c: rescale by its largest entry first
+        big = max(abs(x) for x in v) if v.size else 0.0
+        if big == 0.0:
+            raise NotCertified("the exact separating direction has no usable float image")
+        v = v / big
+        n = float(np.linalg.norm(v))
+    return v / n
+
+
+def _margin(U, rows, holds: bool, exact: bool):
+    """(margin float, margin exact, polar certificate) through core-B's max_norm_polar."""
+    import sympy as sp
+
+    if not holds:
+        return 0.0, (sp.Integer(0) if exact else None), None
+    from ..polar import max_norm_polar
+    from ..voronoi import UnboundedCell
+
+    try:
+        res = max_norm_polar(rows, exact=exact, where=U.label)
+    except UnboundedCell as exc:
+        if exact:
+            raise NotCertified(f"{U.label}: (A1) was certified, but max_norm_polar reports an unbounded polar: {exc}") from None
+        return None
+    value = 1.0 / res.value
+    ex = sp.radsimp(1 / res.exact) if (exact and res.exact is not None) else None
+    return value, ex, (res.certificate if exact else res)
+
+
+def run_exact(U, *, solver: str, want_margin: bool, t0: float):
+    from ..assumption import A1Certificate, A1Result
+
+    m = U.dimension
+    F = ALGEBRAIC if U.arithmetic == "algebraic" else RATIONAL
+    rows_all = U.exact_points if U.exact_points is not None else U.exact_rational_points()
+    S = [rows_all[k] for k in range(1, U.size)]
+    P = np.asarray(U.points[1:], dtype=float)
+    timings: dict[str, float] = {}
+    method = "float-guided"
+    c = None
+    V = None
+    cert = None
+    if not S:
+        c, method = [F.one()] + [F.zero()] * (m - 1), "rank"
+    else:
+        c = null_vector(S, m, F)
+        if c is not None:
+            method = "rank"
+    if c is None and S and len(S) <= EXACT_ONLY_MAX:
+        # small sets: exact arithmetic alone is fast, and no LP solver (scipy) needs importing
+        te = time.perf_counter()
+        method = "exact-simplex"
+        status, sol = positive_combination(S, m, F)
+        if status == "separated":
+            c = sol
+        else:
+            cert = certify_holds(S, exact_spanning(S, list(range(len(S))), m, F), m, F)
+        timings["exact"] = time.perf_counter() - te
+    elif c is None and S:
+        tl = time.perf_counter()
+        lp = separation_lp(P, solver=solver)
+        looks_holds = lp.value < SEPARATION_THRESHOLD
+        if looks_holds:
+            W = float_spanning(P, solver=solver)
+            timings["lp"] = time.perf_counter() - tl
+            te = time.perf_counter()
+            cert = certify_holds(S, W, m, F)
+        else:
+            timings["lp"] = time.perf_counter() - tl
+            te = time.perf_counter()
+            c = round_direction(lp.c, S, P, m, F)
+        if cert is None and c is None:
+            # the floats' proposal did not verify: the exact simplex over all of U decides
+            method = "exact-simplex"
+            status, sol = positive_combination(S, m, F)
+            if status == "separated":
+                c = sol
+            else:
+                W = None
+                if not looks_holds:
+                    try:
+                        W = float_spanning(P, solver=solver)
+                    except Exception:  # noqa: BLE001 - only a proposal; the exact path follows
+                        W = None
+                cert = certify_holds(S, W, m, F) if W else None
+                if cert is None:
+                    cert = certify_holds(S, exact_spanning(S, list(range(len(S))), m, F), m, F)
+                if cert is None:  # pragma: no cover - exact_spanning returns a spanning set
+                    raise NotCertified(f"{U.label}: exact spanning subset search failed")
+        timings["exact"] = time.perf_counter() - te
+    holds = cert is not None
+    if holds:
+        Vs, lam, mini = cert
+        V = tuple(j + 1 for j in Vs)
+        certificate = A1Certificate(True, F.name, V, lam, tuple((v + 1, cv) for v, cv in mini), None, method)
+    else:
+        certificate = A1Certificate(False, F.name, (), (), (), tuple(c), method)
+    tm = time.perf_counter()
+    if want_margin:
+        mg = _margin(U, S, holds, exact=True)
+        margin, margin_exact, mcert = mg
+    else:
+        margin, margin_exact, mcert = (float("nan") if holds else 0.0), None, None
+    timings["margin"] = time.perf_counter() - tm
+    timings["total"] = time.perf_counter() - t0
+    return A1Result(
+        holds=holds, margin=margin, margin_exact=margin_exact,
+        spanning_subset=V if holds else None,
+        spanning_subset_input=_input_positions(U, V) if holds else None,
+        separating_direction=None if holds else _unit(c),
+        separating_direction_exact=None if holds else tuple(c),
+        certificate=certificate, exact=True, solver=solver, margin_certificate=mcert, timings=timings,
+    )
+
+
+def run_float(U, *, solver: str, want_margin: bool, atol: float, t0: float):
+    from ..assumption import A1Result
+
+    m = U.dimension
+    P = np.asarray(U.points[1:], dtype=float)
+    timings: dict[str, float] = {}
+    tl = time.perf_counter()
+    c = None
+    if P.shape[0] == 0:
+        c = np.eye(m)[0]
+    elif np.linalg.matrix_rank(P) < m:
+        c = np.linalg.svd(P)[2][-1]
+    else:
+        lp = separation_lp(P, solver=solver)
+        if lp.value >= SEPARATION_THRESHOLD:
+            c = lp.c / np.linalg.norm(lp.c)
+    holds = c is None
+    V = tuple(j + 1 for j in float_spanning(P, solver=solver)) if holds else None
+    if holds and not float_holds(P[[v - 1 for v in V]], solver=solver):  # pragma: no cover
+        raise NotCertified(f"{U.label}: float spanning subset search inconsistent")
+    timings["lp"] = time.perf_counter() - tl
+    tm = time.perf_counter()
+    margin = 0.0
+    if holds and want_margin:
+        mg = _margin(U, P, True, exact=False)
+        scale = float(np.max(np.linalg.norm(P, axis=1)))
+        if mg is None or mg[0] <= atol * scale:
+            # 0 is (numerically) on the boundary: (A1) fails on the float path; the facet of
+            # conv(U) nearest to 0 has normal argmax/|argmax| (<c, u_j> <= margin ~ 0)
+            holds, V = False, None
+            if mg is not None:
+                x = np.asarray(mg[2].argmax, dtype=float)
+                c = x / np.linalg.norm(x)
+            else:
+                c = np.linalg.svd(P)[2][-1]
+                c = c if np.max(P @ c) <= -np.min(P @ c) else -c
+        else:
+            margin = mg[0]
+    timings["margin"] = time.perf_counter() - tm
+    timings["total"] = time.perf_counter() - t0
+    return A1Result(
+        holds=holds, margin=margin if holds else 0.0, margin_exact=None,
+        spanning_subset=V, spanning_subset_input=_input_positions(U, V) if holds else None,
+        separating_direction=None if holds else np.asarray(c, dtype=float),
+        separating_direction_exact=None, certificate=None, exact=False, solver=solver, timings=timings,
+    )
