@@ -21,6 +21,7 @@ import numpy as np
 
 from ._internal.graphs_spectrum import Lambda2Enclosure, lambda2_enclosure
 from ._internal.graphs_rigidity import (
+    chord_distances,
     circle_positions,
     edges_independent,
     is_infinitesimally_rigid,
@@ -34,6 +35,7 @@ from .exact import JsonDecimal
 __all__ = [
     "Graph",
     "Lambda2Enclosure",
+    "chord_distances",
     "circle_positions",
     "complete_graph",
     "cycle_graph",

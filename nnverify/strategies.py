@@ -40,7 +40,7 @@ from .actionset import ActionSet, action_set
 from .errors import InvalidInput
 from .graphs import Graph
 
-__all__ = ["action_sets", "connected_graphs", "initial_states", "rigid_graphs", "systems"]
+__all__ = ["action_sets", "connected_graphs", "initial_states", "paper_action_sets", "rigid_graphs", "systems"]
 
 
 # --- argument checking ---------------------------------------------------------------------------
@@ -208,6 +208,61 @@ def action_sets(
         if ex:
             return action_set(rows, exact=True)
         return action_set(np.array([[int(x.p) / int(x.q) for x in r] for r in rows], dtype=float), exact=False)
+
+    return build()
+
+
+def paper_action_sets(
+    *,
+    min_delta: float = 0.05,
+    max_delta: float = 1.0,
+    exact: bool = False,
+) -> SearchStrategy[ActionSet]:
+    """The action sets of the paper's Monte Carlo study (section IV).
+
+    U_i = delta_i R(theta_i) {0, (sin 0, cos 0), (sin 2pi/3, cos 2pi/3), (sin 4pi/3, cos 4pi/3)}:
+    an equilateral triangle of directions, rotated by theta_i and scaled so that the Voronoi
+    bound of Lemma 1 is exactly delta_i (V_U(0) is the triangle with vertices at distance
+    delta_i from 0).
+
+    Parameters
+    ----------
+    min_delta, max_delta : float
+        0 < min_delta <= max_delta; delta_i is drawn in [min_delta, max_delta].
+    exact : bool
+        False: float set, theta uniform in [0, 2 pi). True: exact algebraic set (sympy), theta
+        a multiple of pi/12 and delta_i a dyadic rational k/64.
+    """
+    try:
+        lo, hi = float(min_delta), float(max_delta)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"min_delta and max_delta must be numbers, got {min_delta!r}, {max_delta!r}") from None
+    if not (0 < lo <= hi < float("inf")):
+        raise InvalidInput(f"need 0 < min_delta <= max_delta < inf, got min_delta={min_delta!r}, max_delta={max_delta!r}")
+    if not isinstance(exact, bool):
+        raise InvalidInput(f"exact must be a bool, got {exact!r}")
+    if exact and int(np.floor(hi * 64)) < int(np.ceil(lo * 64)):
+        raise InvalidInput(f"no dyadic k/64 lies in [min_delta, max_delta] = [{lo}, {hi}]")
+
+    @st.composite
+    def build(draw):
+        if not exact:
+            d = draw(st.floats(lo, hi, allow_nan=False))
+            th = draw(st.floats(0, 2 * np.pi, exclude_max=True, allow_nan=False))
+            a = np.array([0.0, 2 * np.pi / 3, 4 * np.pi / 3])
+            dirs = np.column_stack([np.sin(a), np.cos(a)])
+            R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+            return action_set(np.vstack([[0.0, 0.0], d * dirs @ R.T]), exact=False, name="paper triangle")
+        import sympy as sp
+
+        d = sp.Rational(draw(st.integers(int(np.ceil(lo * 64)), int(np.floor(hi * 64)))), 64)
+        th = sp.pi * draw(st.integers(0, 23)) / 12
+        pts = [[0, 0]]
+        for a in (sp.Integer(0), 2 * sp.pi / 3, 4 * sp.pi / 3):
+            u = (sp.sin(a), sp.cos(a))
+            pts.append([sp.nsimplify(d * (sp.cos(th) * u[0] - sp.sin(th) * u[1])),
+                        sp.nsimplify(d * (sp.sin(th) * u[0] + sp.cos(th) * u[1]))])
+        return action_set(pts, exact=True, name="paper triangle")
 
     return build()
 

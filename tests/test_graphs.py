@@ -366,3 +366,22 @@ def test_docstring_examples():
         res = doctest.testmod(m)
         assert res.failed == 0
     assert doctest.testmod(mod).attempted >= 5
+
+
+def test_chord_distances_match_circle_positions():
+    import sympy as sp
+
+    from nnverify.graphs import chord_distances
+
+    for n in (3, 5, 7):
+        G = triangle_strip_graph(n)
+        P = circle_positions(n, radius=2)
+        d = chord_distances(G, radius=2)
+        assert np.allclose(d, [np.linalg.norm(P[i] - P[j]) for i, j in G.edges])
+        ex = chord_distances(G, radius=2, exact=True)
+        assert np.allclose([float(v) for v in ex], d)
+    assert chord_distances(complete_graph(4), exact=True)[0] == sp.sqrt(2)
+    with pytest.raises(InvalidInput, match="radius"):
+        chord_distances(complete_graph(3), radius=0)
+    with pytest.raises(InvalidInput, match="radius"):
+        chord_distances(complete_graph(3), radius="-1", exact=True)

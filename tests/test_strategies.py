@@ -241,3 +241,42 @@ def test_docs_example_runs():
     assert len(tests) == 2
     for f in tests:
         f()
+
+
+@settings(max_examples=20)
+@given(nst.paper_action_sets(min_delta=0.1, max_delta=0.9))
+def test_paper_action_sets_float(U):
+    """The paper's rotated triangles: |u_j| = delta_i and delta of (eq:defCv) equals it."""
+    norms = np.linalg.norm(U.points[1:], axis=1)
+    assert U.size == 4 and np.allclose(norms, norms[0]) and 0.1 * (1 - 1e-12) <= norms[0] <= 0.9 * (1 + 1e-12)
+    voronoi = pytest.importorskip("nnverify.voronoi")
+    assert voronoi.delta(U).value == pytest.approx(norms[0], rel=1e-9)
+
+
+@settings(max_examples=8)
+@given(nst.paper_action_sets(min_delta=0.1, max_delta=0.9, exact=True))
+def test_paper_action_sets_exact(U):
+    import sympy as sp
+
+    assert U.arithmetic in ("algebraic", "rational") and U.size == 4
+    r2 = [sp.nsimplify(sum(sp.sympify(c) ** 2 for c in p)) for p in U.sympy_points()[1:]]
+    assert r2[0] == r2[1] == r2[2] and a1_exact_float(U)
+    voronoi = pytest.importorskip("nnverify.voronoi")
+    res = voronoi.delta(U, exact=True)
+    assert sp.simplify(res.exact ** 2 - r2[0]) == 0
+
+
+def a1_exact_float(U):
+    """(A1) for the triangles by angles: the three directions are 120 degrees apart."""
+    P = U.points[1:]
+    ang = np.sort(np.mod(np.arctan2(P[:, 1], P[:, 0]), 2 * np.pi))
+    gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * np.pi]]))
+    return bool(np.allclose(gaps, 2 * np.pi / 3))
+
+
+def test_paper_action_sets_bad_arguments():
+    for kw, frag in (({"min_delta": 0}, "0 < min_delta"), ({"min_delta": 2, "max_delta": 1}, "min_delta <= max_delta"),
+                     ({"exact": "y"}, "exact"), ({"min_delta": 0.001, "max_delta": 0.002, "exact": True}, "dyadic"),
+                     ({"max_delta": "x"}, "numbers")):
+        with pytest.raises(InvalidInput, match=frag):
+            nst.paper_action_sets(**kw)

@@ -24,6 +24,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..graphs import Graph
 
 __all__ = [
+    "chord_distances",
     "circle_positions",
     "edges_independent",
     "is_infinitesimally_rigid",
@@ -270,3 +271,43 @@ def circle_positions(
         den = 1 + t * t
         out.append((sign * r * (1 - t * t) / den, sign * r * 2 * t / den))
     return tuple(out)
+
+
+def chord_distances(G: "Graph", *, radius: Any = 1, exact: bool = False) -> Any:
+    """Desired distances of agents equally spaced on a circle (the paper's formation set-up).
+
+    For agents at p_k = r (cos(2 pi k / N), sin(2 pi k / N)), edge (i, j) has length
+    d_k = 2 r sin(pi |i - j| / N).
+
+    Parameters
+    ----------
+    G : Graph
+    radius : number > 0, keyword-only
+        r (a rational, int or numeric string when ``exact``).
+    exact : bool, keyword-only
+        False: float array (M,); True: tuple of sympy expressions (e.g. ``sqrt(3)``).
+
+    Examples
+    --------
+    >>> from nnverify.graphs import complete_graph
+    >>> chord_distances(complete_graph(3), exact=True)
+    (sqrt(3), sqrt(3), sqrt(3))
+    """
+    G = _graph(G)
+    n = G.n_agents
+    if not exact:
+        try:
+            r = float(radius)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"chord_distances: radius must be a number, got {radius!r}") from None
+        if not (r > 0 and math.isfinite(r)):
+            raise InvalidInput(f"chord_distances: radius must be finite and > 0, got {radius!r}")
+        return np.array([2 * r * math.sin(math.pi * abs(i - j) / n) for i, j in G.edges])
+    import sympy as sp
+
+    from ..exact import parse_coordinate
+
+    r = to_sympy(parse_coordinate(radius, where="chord_distances: radius"))
+    if not bool(r > 0):
+        raise InvalidInput(f"chord_distances: radius must be > 0, got {radius!r}")
+    return tuple(sp.nsimplify(2 * r * sp.sin(sp.pi * abs(i - j) / n)) for i, j in G.edges)
