@@ -171,7 +171,7 @@ def spectral_upper(problem) -> tuple[flint.fmpq, flint.fmpq]:
 
         lam2 = lambda2(Graph(N, problem.edges))
     for factor in (1 - 1e-9, 1 - 1e-6, 1 - 1e-3, 0.5, 0.1):
-        mu = flint.fmpq(int(lam2 * factor * (1 << 24)), 1 << 24)
+        mu = flint.fmpq(int(lam2 * factor * (1 << 48)), 1 << 48)
         if mu <= 0 or mu >= N:
             continue
         M = [[flint.fmpq(int(L[i, j]) + 1) - (mu if i == j else 0) for j in range(N)] for i in range(N)]
