@@ -295,7 +295,9 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         anchor_f, _res = gauss_newton_realisation(F, base)
     opts = _EFFORT[effort]
     extra_starts = [np.asarray(S.x0, dtype=float).reshape(-1)] if S.x0 is not None and effort == "full" else []
-    starts = fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts)
+    # rotated starts leave the certified neighbourhood as the witness check measures it (||x - p~||)
+    starts = fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts,
+                                    rotations=anchor_q is None)
     cand = fb_witness.optimise(F, cells, r_float, starts, margin=1e-3, maxiter=opts["maxiter"], centre=anchor_f, stages=opts["stages"],
                                anchor=anchor_f if anchor_q is not None else None,
                                anchor_radius=anchor_radius)

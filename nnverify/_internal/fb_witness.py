@@ -117,7 +117,7 @@ def _feasible(F: FormationData, Abig: np.ndarray, bbig: np.ndarray, r: float, x:
 
 
 def starts_near(F: FormationData, cells: list[Any], anchor: np.ndarray, r: float, count: int,
-                rng: np.random.Generator, extra: list[np.ndarray] = ()) -> list[np.ndarray]:
+                rng: np.random.Generator, extra: list[np.ndarray] = (), rotations: bool = True) -> list[np.ndarray]:
     """Feasible start points on rays from the realisation p~.
 
     Direction u in e-space: the right singular vectors of R(p~)^T with the smallest singular
@@ -126,15 +126,28 @@ def starts_near(F: FormationData, cells: list[Any], anchor: np.ndarray, r: float
     """
     Abig, bbig = _stack_cells(F, cells)
     out = [np.asarray(s, dtype=float).reshape(-1) for s in extra]
+    # the cells are not rotation invariant: also start from rotated copies of the realisation
+    bases = [anchor]
+    for _ in range(max(count - 1, 0) if rotations else 0):
+        Qm, _ = np.linalg.qr(rng.standard_normal((F.m, F.m)))
+        bases.append((anchor.reshape(F.n, F.m) @ Qm.T).reshape(-1))
+    for k, base in enumerate(bases):
+        out += _rays(F, Abig, bbig, base, r, 2 if k else 2 * count, rng)
+    return out
+
+
+def _rays(F: FormationData, Abig: np.ndarray, bbig: np.ndarray, anchor: np.ndarray, r: float, count: int,
+          rng: np.random.Generator) -> list[np.ndarray]:
+    out = []
     P = anchor.reshape(F.n, F.m)
     R = rigidity_matrix(F, P[F.tails] - P[F.heads])
     _, _, Vt = np.linalg.svd(R.T, full_matrices=False)
-    dirs = [sign * Vt[-1 - k] for k in range(min(count, Vt.shape[0])) for sign in (1.0, -1.0)]
-    while len(dirs) < 2 * count:
+    dirs = [sign * Vt[-1 - k] for k in range(min((count + 1) // 2, Vt.shape[0])) for sign in (1.0, -1.0)]
+    while len(dirs) < count:
         u = rng.standard_normal(F.n_edges)
         dirs.append(u / np.linalg.norm(u))
     pinv = np.linalg.pinv(2.0 * R)
-    for u in dirs[: 2 * count]:
+    for u in dirs[:count]:
         h = pinv @ (r * u)
         lo, hi = 0.0, 1.0
         if _feasible(F, Abig, bbig, r, anchor + h):
