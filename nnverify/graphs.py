@@ -152,14 +152,31 @@ class Graph:
         object.__setattr__(self, "edges", tuple(out))
         object.__setattr__(self, "_cache", {})
         if require_connected:
-            comps = self.components()
-            if len(comps) > 1:
-                lonely = comps[1]
+            reached = self._reachable_from_0()
+            if len(reached) < n:
+                lonely = next(a for a in range(n) if a not in reached)
                 raise InvalidInput(
-                    f"{where}: the graph is not connected: agent {lonely[0]} cannot be reached from "
-                    f"agent 0 ({len(comps)} components; unreachable agents {list(lonely)[:10]}); "
-                    "the paper assumes a connected graph"
+                    f"{where}: the graph is not connected: agent {lonely} cannot be reached from "
+                    f"agent 0 (only {len(reached)} of {n} agents can); the paper assumes a connected graph"
                 )
+
+    def _reachable_from_0(self) -> set[int]:
+        """Agents reachable from agent 0 (breadth-first search, O(M))."""
+        adj: dict[int, list[int]] = {}
+        for i, j in self.edges:
+            adj.setdefault(i, []).append(j)
+            adj.setdefault(j, []).append(i)
+        seen = {0}
+        frontier = [0]
+        while frontier:
+            nxt = []
+            for a in frontier:
+                for b in adj.get(a, ()):
+                    if b not in seen:
+                        seen.add(b)
+                        nxt.append(b)
+            frontier = nxt
+        return seen
 
     # --- basic structure -------------------------------------------------------------------
     @property
@@ -221,7 +238,7 @@ class Graph:
     @property
     def is_connected(self) -> bool:
         """True when every agent can be reached from agent 0."""
-        return len(self.components()) == 1
+        return len(self._reachable_from_0()) == self.n_agents
 
     def __repr__(self) -> str:
         return f"Graph(n_agents={self.n_agents}, edges={list(self.edges)!r})"

@@ -444,3 +444,18 @@ def test_docstring_examples():
 
     res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
     assert res.attempted >= 7 and res.failed == 0
+
+
+def test_pickle_round_trip():
+    import pickle
+
+    S = load_system(REPO / "examples" / "paper7_system.json")
+    T = pickle.loads(pickle.dumps(S))
+    assert T.graph == S.graph and T.x0_exact == S.x0_exact
+    assert lyapunov_V(T, T.x0) == lyapunov_V(S, S.x0)
+
+
+def test_huge_agent_count_fails_fast(tmp_path):
+    p = _write(tmp_path, _base(agents=10**9))
+    with pytest.raises(InvalidInput, match="agent 3 cannot be reached"):
+        load_system(p)
