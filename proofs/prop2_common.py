@@ -118,6 +118,8 @@ def exact_delta_sq(U: list[list[flint.fmpq]]) -> flint.fmpq:
     rows = cell_rows(U)
     if len(U[0]) != 2:
         raise ValueError("exact_delta_sq: 2-D action sets only")
+    if len(rows) < 3:
+        raise ValueError("unbounded Voronoi cell: fewer than 3 nonzero actions in 2-D, (A1) fails")
     best = None
     for (a, b), (c, d) in itertools.combinations(rows, 2):
         det = a[0] * c[1] - a[1] * c[0]
