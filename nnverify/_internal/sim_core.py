@@ -19,6 +19,7 @@ and eta'_p -= h_k, eta'_q += h_k.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 from typing import Any
 
@@ -26,14 +27,12 @@ Vec = list  # list of m scalars
 
 
 def dot(a: Sequence[Any], b: Sequence[Any]) -> Any:
-    s = a[0] * b[0]
-    for k in range(1, len(a)):
-        s = s + a[k] * b[k]
-    return s
+    """<a, b> (exact for fmpq, since 0 + fmpq is an fmpq)."""
+    return sum(map(operator.mul, a, b))
 
 
 def sub(a: Sequence[Any], b: Sequence[Any]) -> Vec:
-    return [a[k] - b[k] for k in range(len(a))]
+    return list(map(operator.sub, a, b))
 
 
 def axpy(alpha: Any, x: Sequence[Any], y: Sequence[Any]) -> Vec:

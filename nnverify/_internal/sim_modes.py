@@ -176,87 +176,164 @@ def _search_group(model, A, group, d0, resp, prefer, *, wtol, gtol, budget):
     choices = [_subsets(A[i]) for i in group]
     pref = [None if prefer is None else prefer[i] for i in group]
     pos = {i: r for r, i in enumerate(group)}
-    for combo in _ordered_combos(choices, pref):
+    start = tuple(pref[r] if pref[r] is not None and set(pref[r]) <= set(A[i]) else (A[i][-1],)
+                  for r, i in enumerate(group))
+    # 1. principal pivoting from the preferred supports: drop the most negative weight or add
+    #    the most violating action, one change at a time (cheap; usually a few steps)
+    def ev_of(cb):
+        return _evaluate(model, A, group, cb, d0, resp, wtol=wtol, gtol=gtol)
+
+    combo = start
+    seen = set()
+    best = start
+    for _ in range(8 * len(group) + 8):
+        if combo in seen:
+            break
+        seen.add(combo)
+        budget[0] -= 1
+        ev = ev_of(combo)
+        if ev is None:
+            break
+        wts, negs, viols = ev
+        if not negs and not viols:
+            return {i: (combo[r], wts[r]) for r, i in enumerate(group)}
+        best = combo
+        cand = [(sev, 0, r, a) for sev, r, a in negs] + [(sev, 1, r, a) for sev, r, a in viols]
+        sev, kind, r, a = max(cand)
+        new = list(combo)
+        if kind == 0:
+            if len(new[r]) == 1:
+                break
+            new[r] = tuple(b for b in new[r] if b != a)
+        else:
+            new[r] = tuple(sorted(set(new[r]) | {a}))
+        combo = tuple(new)
+    # 2. exhaustive search ordered by distance from the last pivoting candidate
+    for combo in _ordered_combos(choices, list(best)):
+        if combo in seen:
+            continue
         budget[0] -= 1
         if budget[0] < 0:
             raise SolverFailure(
                 f"sliding-mode search exceeded max_combinations for agents {group} tied at once; "
                 "the state is too degenerate to resolve"
             )
-        res = _try_support(model, A, group, pos, combo, d0, resp, wtol=wtol, gtol=gtol)
-        if res is not None:
-            wts, _ = res
-            return {i: (combo[r], wts[r]) for r, i in enumerate(group)}
+        ev = ev_of(combo)
+        if ev is not None and not ev[1] and not ev[2]:
+            return {i: (combo[r], ev[0][r]) for r, i in enumerate(group)}
     return None
 
 
 def _scale(tol: float, a: Any, b: Any, d: Any, exact: bool) -> Any:
+    """Float tolerance for <a - b, d> <= 0, relative to |a|_1 + |b|_1 and |d|_1 (0 when exact)."""
     if exact:
         return 0
-    na = sum(abs(float(v)) for v in a) + sum(abs(float(v)) for v in b)
-    nd = sum(abs(float(v)) for v in d)
-    return tol * (1.0 + na * nd)
+    na = sum(map(abs, a)) + sum(map(abs, b))
+    return tol * (1.0 + na * sum(map(abs, d)))
 
 
-def _try_support(model: Model, A, free, pos, combo, d0, resp, *, wtol: float, gtol: float):
+def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: float):
+    """Solve the sliding equations for the supports ``combo``; report what is violated.
+
+    Agent r's velocity is written u_i = s_0 + sum_{a in S_r, a != s_0} lam_a (a - s_0), which
+    builds sum(w) = 1 in; the unknowns are the lam (usually 1-3 of them).  Returns None if the
+    system is singular, else (weights per agent, negative weights [(severity, r, action)],
+    violated inequalities [(severity, r, action)]).
+    """
     exact = model.exact
     m = model.m
-    unknowns = [(j, a) for r, j in enumerate(free) for a in combo[r]]
-    nu = len(unknowns)
-    rows: list[list[Any]] = []
-    rhs: list[Any] = []
+    gset = {i: r for r, i in enumerate(free)}
+    # eta' on the group with every agent at its reference action s_0
+    dbase = {i: list(d0[i]) for i in free}
+    for r, i in enumerate(free):
+        for agent, v in resp[(i, combo[r][0])].items():
+            acc = dbase.get(agent)
+            if acc is not None:
+                for c in range(m):
+                    acc[c] = acc[c] + v[c]
+    var = [(r, a) for r in range(len(free)) for a in combo[r][1:]]
+    lam: list[Any] = []
+    vresp = []
+    if var:
+        for r, a in var:
+            i = free[r]
+            ra, r0 = resp[(i, a)], resp[(i, combo[r][0])]
+            vr = {}
+            for agent in ra.keys() | r0.keys():
+                if agent in gset:
+                    va = ra.get(agent)
+                    v0 = r0.get(agent)
+                    if va is None:
+                        vr[agent] = [-c for c in v0]
+                    elif v0 is None:
+                        vr[agent] = list(va)
+                    else:
+                        vr[agent] = [va[c] - v0[c] for c in range(m)]
+            vresp.append(vr)
+        rows, rhs = [], []
+        for r, a in var:
+            i = free[r]
+            nrm = sub(model.actions[i][a], model.actions[i][combo[r][0]])
+            rows.append([dot(nrm, vr[i]) if i in vr else 0 for vr in vresp])
+            rhs.append(-dot(nrm, dbase[i]))
+        if len(var) == 1:
+            piv = rows[0][0]
+            if exact:
+                if piv == 0:
+                    return None
+                lam = [rhs[0] / piv]
+            else:
+                if abs(piv) <= 1e-12 * (abs(rhs[0]) + 1e-300) and abs(piv) < 1e-300:
+                    return None
+                if piv == 0.0:
+                    return None
+                lam = [rhs[0] / piv]
+        else:
+            lam = solve_linear(rows, rhs, exact=exact, pivot_tol=1e-12)
+            if lam is None:
+                return None
+    # weights
+    weights: list[list[Any]] = [[1] for _ in free]
+    k = 0
+    for r in range(len(free)):
+        extra = len(combo[r]) - 1
+        if extra:
+            ls = lam[k:k + extra]
+            w0 = 1 - sum(ls[1:], ls[0])
+            weights[r] = [w0] + list(ls)
+            k += extra
+    negs = []
+    for r in range(len(free)):
+        if len(combo[r]) == 1:
+            continue
+        for a, v in zip(combo[r], weights[r]):
+            if (v < 0) if exact else (v < -wtol):
+                negs.append((float(-v), r, a))
+    if not exact:
+        # clip round-off; the equations stay satisfied to the tolerance
+        for r in range(len(free)):
+            if len(combo[r]) > 1:
+                ws = [max(float(v), 0.0) for v in weights[r]]
+                tot = sum(ws)
+                weights[r] = [v / tot for v in ws] if tot > 0 else ws
+    # eta' on the group
+    d = dbase
+    if var:
+        d = {i: list(v) for i, v in dbase.items()}
+        for lv, vr in zip(lam, vresp):
+            for agent, v in vr.items():
+                acc = d[agent]
+                for c in range(m):
+                    acc[c] = acc[c] + lv * v[c]
+    viols = []
     for r, i in enumerate(free):
         S = combo[r]
         s0 = model.actions[i][S[0]]
-        for a in S[1:]:
-            nrm = sub(model.actions[i][a], s0)
-            row = []
-            for (j, b) in unknowns:
-                ri = resp[(j, b)].get(i)
-                row.append(dot(nrm, ri) if ri is not None else 0)
-            rows.append(row)
-            rhs.append(-dot(nrm, d0[i]))
-        rows.append([1 if j == i else 0 for (j, _b) in unknowns])
-        rhs.append(1)
-    if nu == len(free):  # every free agent on a single action: nothing to solve
-        w = [1] * nu
-    else:
-        w = solve_linear(rows, rhs, exact=exact, pivot_tol=1e-12)
-        if w is None:
-            return None
-    # weights must be >= 0
-    if exact:
-        if any(v < 0 for v in w):
-            return None
-    else:
-        if any(v < -wtol for v in w):
-            return None
-        w = [max(v, 0.0) for v in w]
-    # eta' on the free agents
-    dfree = {}
-    for i in free:
-        acc = list(d0[i])
-        for (j, b), wv in zip(unknowns, w):
-            ri = resp[(j, b)].get(i)
-            if ri is not None:
-                acc = [acc[c] + wv * ri[c] for c in range(m)]
-        dfree[i] = acc
-    # the supports must be the maximisers of <a, eta'_i> over A_i
-    for r, i in enumerate(free):
-        S = combo[r]
-        s0 = model.actions[i][S[0]]
+        di = d[i]
         for a in A[i]:
             if a in S:
                 continue
-            g = dot(sub(model.actions[i][a], s0), dfree[i])
-            if exact:
-                if g > 0:
-                    return None
-            elif g > _scale(gtol, model.actions[i][a], s0, dfree[i], False):
-                return None
-    out = []
-    k = 0
-    for r in range(len(free)):
-        out.append(tuple(w[k:k + len(combo[r])]))
-        k += len(combo[r])
-    return out, dfree
+            g = dot(sub(model.actions[i][a], s0), di)
+            if (g > 0) if exact else (g > _scale(gtol, model.actions[i][a], s0, di, False)):
+                viols.append((float(g), r, a))
+    return [tuple(w) for w in weights], negs, viols

@@ -25,7 +25,24 @@ from ..errors import SolverFailure
 from .sim_modes import Mode
 
 
+_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
+_A = (
+    (),
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+_B5 = np.array((35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0))
+_B4 = np.array((5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40))
+RTOL = 1e-10  # relative local error target of the sliding-arc integrator
+
+
 class _Arc:
+    """The reduced (equivalent-control) ODE of one set of sliding supports, vectorised."""
+
     def __init__(self, model: Any, mode: Mode) -> None:
         self.model = model
         n, m = model.n, model.m
@@ -33,6 +50,11 @@ class _Arc:
         self.P = [np.array([[float(c) for c in a] for a in U], dtype=float) for U in model.actions]
         self.sq = [np.sum(P * P, axis=1) for P in self.P]
         self.edges = np.array(model.edges, dtype=int)
+        Bm = np.zeros((n, len(model.edges)))
+        for k, (p, q) in enumerate(model.edges):
+            Bm[p, k] = 1.0
+            Bm[q, k] = -1.0
+        self.B = Bm
         self.d2 = np.array([float(v) for v in model.d2], dtype=float)
         self.supports = mode.supports
         self.sliding = [i for i, s in enumerate(mode.supports) if len(s) > 1]
@@ -40,8 +62,7 @@ class _Arc:
         for i, s in enumerate(mode.supports):
             if len(s) == 1:
                 uf[i] = self.P[i][s[0]]
-        self.uf = uf.reshape(-1)
-        cols, crow, cval = [], [], []
+        cols, crow, cval, sums = [], [], [], []
         for i in self.sliding:
             s = mode.supports[i]
             for a in s:
@@ -53,13 +74,22 @@ class _Arc:
                 row[i * m:(i + 1) * m] = self.P[i][a] - self.P[i][s[0]]
                 crow.append(row)
                 cval.append(self.sq[i][a] - self.sq[i][s[0]])
+            sums.append(len(s))
         self.G = np.array(cols).T  # (Nm, nw)
+        self.GU = np.column_stack([self.G, uf.reshape(-1)])
+        self.uf = uf.reshape(-1)
         self.C = np.array(crow)  # (nc, Nm): rows e_i (x) (s_l - s_0)
         self.cval = np.array(cval)
-        sums = []
-        for i in self.sliding:
-            sums.append(len(mode.supports[i]))
-        self.sums = sums
+        nw = self.G.shape[1]
+        S = np.zeros((len(sums), nw))
+        k = 0
+        for r, cnt in enumerate(sums):
+            S[r, k:k + cnt] = 1.0
+            k += cnt
+        self.Ssum = S
+        self.nw = nw
+        # event bookkeeping: actions not in each agent's support
+        self.others = [[c for c in range(self.P[i].shape[0]) if c not in self.supports[i]] for i in range(n)]
 
     def zeta(self, x: np.ndarray):
         X = x.reshape(self.n, self.m)
@@ -69,72 +99,56 @@ class _Arc:
 
     def eta(self, x: np.ndarray) -> np.ndarray:
         Z, E = self.zeta(x)
-        W = E[:, None] * Z
-        eta = np.zeros((self.n, self.m))
-        np.add.at(eta, self.edges[:, 0], -W)
-        np.add.at(eta, self.edges[:, 1], W)
-        return eta
+        return -(self.B @ (E[:, None] * Z))
 
-    def hessian(self, x: np.ndarray) -> np.ndarray:
+    def hess_apply(self, x: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """H(x) V for the columns of V (Nm, K); H = hess J."""
         Z, E = self.zeta(x)
         n, m = self.n, self.m
-        H = np.zeros((n * m, n * m))
-        I = np.eye(m)
-        for k, (p, q) in enumerate(self.edges):
-            blk = E[k] * I + 2.0 * np.outer(Z[k], Z[k])
-            sp, sq_ = slice(p * m, (p + 1) * m), slice(q * m, (q + 1) * m)
-            H[sp, sp] += blk
-            H[sq_, sq_] += blk
-            H[sp, sq_] -= blk
-            H[sq_, sp] -= blk
-        return H
+        K = V.shape[1]
+        V3 = V.reshape(n, m, K)
+        Ve = V3[self.edges[:, 0]] - V3[self.edges[:, 1]]  # (M, m, K)
+        proj = np.einsum("km,kmj->kj", Z, Ve)  # <z_k, v_k>
+        Hk = E[:, None, None] * Ve + 2.0 * Z[:, :, None] * proj[:, None, :]
+        return (self.B @ Hk.reshape(Hk.shape[0], m * K)).reshape(n * m, K)
 
-    def weights(self, x: np.ndarray, H: np.ndarray | None = None) -> np.ndarray:
-        if H is None:
-            H = self.hessian(x)
-        CH = self.C @ H
-        A = CH @ self.G
-        rhs = -(CH @ self.uf)
-        nw = self.G.shape[1]
-        rows = [A]
-        r2 = []
-        k = 0
-        for cnt in self.sums:
-            row = np.zeros(nw)
-            row[k:k + cnt] = 1.0
-            r2.append(row)
-            k += cnt
-        # order rows agent by agent is irrelevant for a square solve
-        M = np.vstack(rows + [np.array(r2)])
-        b = np.concatenate([rhs, np.ones(len(self.sums))])
+    def weights(self, x: np.ndarray) -> np.ndarray:
+        HV = self.hess_apply(x, self.GU)
+        CH = self.C @ HV
+        M = np.vstack([CH[:, :-1], self.Ssum])
+        b = np.concatenate([-CH[:, -1], np.ones(self.Ssum.shape[0])])
         try:
-            w = np.linalg.solve(M, b)
+            return np.linalg.solve(M, b)
         except np.linalg.LinAlgError:
             raise SolverFailure("formation sliding: the equivalent-control system is singular "
                                 "(the sliding surfaces are not transversal here)") from None
-        return w
 
     def velocity(self, x: np.ndarray) -> np.ndarray:
         return self.uf + self.G @ self.weights(x)
 
     def project(self, x: np.ndarray) -> np.ndarray:
+        tol = 1e-14 * (1.0 + float(np.abs(self.cval).max(initial=0.0)))
         for _ in range(3):
-            g = 2.0 * (self.C @ self.eta(x).reshape(-1)) * -1.0 + self.cval  # 2<s0 - s_l, eta> + |s_l|^2 - |s0|^2
-            if np.max(np.abs(g), initial=0.0) <= 1e-15 * (1.0 + np.abs(self.cval).max(initial=0.0)):
+            g = -2.0 * (self.C @ self.eta(x).reshape(-1)) + self.cval  # 2<s0 - s_l, eta> + |s_l|^2 - |s0|^2
+            if float(np.abs(g).max(initial=0.0)) <= tol:
                 break
-            J = 2.0 * (self.C @ self.hessian(x))  # dg/dx = -2 C d(eta)/dx = 2 C H
+            J = 2.0 * self.hess_apply(x, self.C.T).T  # dg/dx = 2 C H (H symmetric)
             try:
                 x = x - J.T @ np.linalg.solve(J @ J.T, g)
             except np.linalg.LinAlgError:
                 break
         return x
 
-    def rk4(self, x: np.ndarray, h: float) -> np.ndarray:
-        k1 = self.velocity(x)
-        k2 = self.velocity(x + 0.5 * h * k1)
-        k3 = self.velocity(x + 0.5 * h * k2)
-        k4 = self.velocity(x + h * k3)
-        return self.project(x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4))
+    def dp5(self, x: np.ndarray, h: float, k1: np.ndarray | None = None):
+        """One Dormand-Prince 5(4) step: (x_new projected, error estimate, k1 at x_new)."""
+        ks = [self.velocity(x) if k1 is None else k1]
+        for s in range(1, 7):
+            xs = x + h * sum(a * k for a, k in zip(_A[s], ks))
+            ks.append(self.velocity(xs))
+        K = np.column_stack(ks)
+        xn = x + h * (K @ _B5)
+        err = h * (K @ (_B5 - _B4))
+        return self.project(xn), err
 
     def events(self, x: np.ndarray):
         """Event functions (positive inside the arc): weights and gaps to not-yet-tied actions."""
@@ -142,16 +156,14 @@ class _Arc:
         eta = self.eta(x)
         vals = [w]
         keys = [("w", j, -1) for j in range(w.size)]
-        gaps = []
         for i in range(self.n):
+            oth = self.others[i]
+            if not oth:
+                continue
             g = self.sq[i] - 2.0 * (self.P[i] @ eta[i])
-            s0 = self.supports[i][0]
-            for c in range(g.size):
-                if c in self.supports[i]:
-                    continue
-                gaps.append(g[c] - g[s0])
-                keys.append(("g", i, c))
-        return np.concatenate([w, np.array(gaps)]), keys
+            vals.append(g[oth] - g[self.supports[i][0]])
+            keys.extend(("g", i, c) for c in oth)
+        return np.concatenate(vals), keys
 
 
 def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any, tr: Any):
@@ -166,14 +178,20 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
     armed = f0 > 1e-9 * scale  # functions starting at ~0 (actions just left) are armed once positive
     steps = 0
     forced = [set() for _ in range(model.n)]
+    hv = arc.velocity(x)
+    h = opts.slide_step / max(float(np.linalg.norm(hv)), 1e-300) * 0.1 + 0.0
+    h = min(h, max(T - t, 0.0)) if math.isfinite(T) else h
     while True:
-        H = arc.hessian(x)
-        h = opts.slide_step / max(np.linalg.norm(H), 1e-300)
         done = False
         if t + h >= T:
             h = T - t
             done = True
-        x1 = arc.rk4(x, h)
+        x1, err = arc.dp5(x, h)
+        sc = 1e-12 + RTOL * np.maximum(np.abs(x), np.abs(x1))
+        en = float(np.max(np.abs(err) / sc)) if err.size else 0.0
+        if en > 1.0 and h > 1e-14 * (1.0 + t):
+            h *= max(0.2, 0.9 * en ** -0.2)
+            continue
         f1, _ = arc.events(x1)
         armed_now = armed | (f1 > 1e-9 * scale)
         hit = armed & (f1 <= 0.0)
@@ -188,7 +206,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
                 c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
                 if not (a < c < b):
                     c = 0.5 * (a + b)
-                xc = arc.rk4(x, c)
+                xc, _e = arc.dp5(x, c)
                 fcv, _ = arc.events(xc)
                 fc = float(np.min(np.where(armed, fcv, np.inf)))
                 if fc > 0.0:
@@ -221,6 +239,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             tr.status = "max_events"
             tr.message = f"formation sliding arc exceeded {opts.slide_max_steps} integration steps at t={t:.6g}"
             return t, _to_model(model, x), forced, True
+        h *= min(5.0, max(0.2, 0.9 * (en if en > 0 else 1e-10) ** -0.2))
 
 
 def _to_model(model: Any, x: np.ndarray) -> list:
