@@ -248,14 +248,17 @@ def edge_vectors(S: System, x: Any) -> np.ndarray:
     """
     S = _check_system(S)
     X = _state(S, x)
-    return X[..., S.graph.tails, :] - X[..., S.graph.heads, :]
+    return np.take(X, S.graph.tails, axis=-2) - np.take(X, S.graph.heads, axis=-2)
 
 
 def _scatter(S: System, w: np.ndarray) -> np.ndarray:
     """(B ⊗ I_m) w for edge vectors w of shape (..., M, m) -> (..., N, m)."""
     B = S.incidence
     if S.n_agents * S.n_edges <= 250_000:
-        return np.matmul(B, w)
+        if w.ndim == 2:
+            return B @ w
+        # one GEMM over the whole batch (batched matmul of tiny matrices is slow)
+        return np.moveaxis(np.tensordot(B, w, axes=([1], [-2])), 0, -2)
     out = np.zeros(w.shape[:-2] + (S.n_agents, S.dimension))
     np.add.at(out, (..., S.graph.tails, slice(None)), w)
     np.add.at(out, (..., S.graph.heads, slice(None)), -w)
