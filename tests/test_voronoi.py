@@ -263,6 +263,7 @@ def _peer_files(peer_dir):
     return sorted(p for p in peer_dir.glob("*.json") if p.name not in BIG)
 
 
+@pytest.mark.slow
 def test_peer_cases_float_vs_exact(peer_cases):
     from nnverify.certificates import verify_delta_certificate
 

@@ -1,0 +1,149 @@
+"""Tests of nnverify.certificates: the independent exact verifier accepts true certificates and
+rejects tampered ones."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import flint
+import numpy as np
+import pytest
+import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from nnverify.actionset import action_set, load_action_set
+from nnverify.certificates import PolarCertificate, verify_delta_certificate, verify_polar_certificate
+from nnverify.errors import NotCertified
+from nnverify.polar import max_norm_polar
+from nnverify.voronoi import delta
+
+
+def cross(m, a=1):
+    return [[0] * m] + [[s * a if k == i else 0 for k in range(m)] for i in range(m) for s in (1, -1)]
+
+
+@st.composite
+def rational_sets(draw):
+    m = draw(st.integers(2, 4))
+    n = draw(st.integers(0, 10))
+    extra = draw(st.lists(st.tuples(*[st.integers(-5, 5)] * m), min_size=n, max_size=n))
+    return cross(m, 6) + [list(p) for p in extra]
+
+
+@settings(max_examples=40)
+@given(rational_sets())
+def test_certificate_reverifies(pts):
+    U = action_set(pts)
+    res = delta(U, exact=True)
+    assert verify_delta_certificate(U, res.certificate) == res.value_sq_exact
+
+
+@settings(max_examples=25)
+@given(rational_sets(), st.data())
+def test_dropped_facet_rejected(pts, data):
+    U = action_set(pts)
+    cert = delta(U, exact=True).certificate
+    k = data.draw(st.integers(0, len(cert.facets) - 1))
+    facets = cert.facets[:k] + cert.facets[k + 1:]
+    bad = dataclasses.replace(cert, facets=facets, argmax=0)
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(U, bad)
+
+
+@settings(max_examples=25)
+@given(rational_sets(), st.data())
+def test_perturbed_normal_rejected(pts, data):
+    U = action_set(pts)
+    cert = delta(U, exact=True).certificate
+    k = data.draw(st.integers(0, len(cert.facets) - 1))
+    i = data.draw(st.integers(0, U.dimension - 1))
+    eps = flint.fmpq(data.draw(st.sampled_from([1, -1])), 10**data.draw(st.integers(3, 30)))
+    a, T = cert.facets[k]
+    a2 = tuple(c + eps if t == i else c for t, c in enumerate(a))
+    facets = cert.facets[:k] + ((a2, T),) + cert.facets[k + 1:]
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(U, dataclasses.replace(cert, facets=facets))
+
+
+def test_other_tampering_rejected():
+    U = action_set(cross(3) + [[flint.fmpq(3, 4)] * 3])
+    cert = delta(U, exact=True).certificate
+    # wrong value
+    with pytest.raises(NotCertified, match="value"):
+        verify_delta_certificate(U, dataclasses.replace(cert, value_sq=cert.value_sq + flint.fmpq(1, 10**40)))
+    # wrong argmax
+    others = [k for k, (a, _) in enumerate(cert.facets)
+              if sum((c * c for c in a), flint.fmpq(0)) != cert.value_sq]
+    with pytest.raises(NotCertified, match="argmax"):
+        verify_delta_certificate(U, dataclasses.replace(cert, argmax=others[0]))
+    # duplicated facet (a duplicate closes every ridge of a plain simplex complex)
+    with pytest.raises(NotCertified, match="repeats"):
+        verify_delta_certificate(U, dataclasses.replace(cert, facets=cert.facets + cert.facets[:1]))
+    # claimed tight set wrong
+    a, T = cert.facets[0]
+    with pytest.raises(NotCertified, match="tight"):
+        verify_delta_certificate(U, dataclasses.replace(cert, facets=((a, T[:-1]),) + cert.facets[1:]))
+    # certificate of another set
+    V = action_set(cross(3) + [[1, 1, 2]])
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(V, cert)
+    # wrong form / dimension / type
+    with pytest.raises(NotCertified):
+        verify_polar_certificate([[1, 0, 0]], cert, form="points")
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(U, "not a certificate")
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(action_set(cross(2)), cert)
+
+
+def test_half_of_a_polytope_is_not_enough():
+    # two antipodal facet lists of the octahedron's polar: the 4 facets with x3 > 0 are genuine
+    # and pairwise adjacent but not closed: rejected
+    U = action_set(cross(3))
+    cert = delta(U, exact=True).certificate
+    upper = tuple(f for f in cert.facets if f[0][2] > 0)
+    with pytest.raises(NotCertified, match="ridge"):
+        verify_delta_certificate(U, dataclasses.replace(cert, facets=upper, argmax=0))
+
+
+def test_non_simplicial_faces_required():
+    # cuboctahedron-type polar hull has non-simplicial facets (squares): dropping the face data
+    # leaves those ridges unproven
+    U = action_set(cross(3) + [[s1, s2, s3] for s1 in (1, -1) for s2 in (1, -1) for s3 in (1, -1)])
+    res = delta(U, exact=True)
+    assert verify_delta_certificate(U, res.certificate) == res.value_sq_exact
+    if res.certificate.faces:
+        with pytest.raises(NotCertified, match="no facet list"):
+            verify_delta_certificate(U, dataclasses.replace(res.certificate, faces={}))
+        key = next(iter(res.certificate.faces))
+        faces = dict(res.certificate.faces)
+        faces[key] = faces[key][:-1]
+        with pytest.raises(NotCertified):
+            verify_delta_certificate(U, dataclasses.replace(res.certificate, faces=faces))
+
+
+def test_polar_points_form_and_algebraic():
+    Q = [[1, 0], [-1, 0], [0, 1], [0, -1], [0, 0]]
+    r = max_norm_polar(Q, exact=True)
+    assert verify_polar_certificate(Q, r.certificate) == 2
+    h = sp.sqrt(3) / 2
+    U = action_set([[0, 0], [0, 1], [h, -sp.Rational(1, 2)], [-h, -sp.Rational(1, 2)]])
+    res = delta(U, exact=True)
+    assert res.certificate.arithmetic == "algebraic" and not res.certificate.numeric_decisions
+    assert sp.simplify(verify_delta_certificate(U, res.certificate) - 1) == 0
+
+
+def test_float_action_set_certificate():
+    rng = np.random.default_rng(3)
+    X = np.vstack([[0, 0, 0], rng.normal(size=(300, 3))])
+    res = delta(X, exact=True)
+    assert verify_delta_certificate(X, res.certificate) == res.value_sq_exact
+    assert res.value == pytest.approx(delta(X).value, rel=1e-12)
+
+
+def test_kkd_certificate(peer_cases):
+    U = load_action_set(peer_cases / "cdd_kkd18_4.json")
+    res = delta(U, exact=True)
+    assert isinstance(res.certificate, PolarCertificate)
+    assert verify_delta_certificate(U, res.certificate) == res.value_sq_exact
