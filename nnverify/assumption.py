@@ -78,7 +78,8 @@ class A1Result:
     holds : bool
         Whether (A1) holds: 0 in int conv(U).
     margin : float
-        Radius of the largest ball around 0 inside conv(U); 0.0 when (A1) fails.
+        Radius of the largest ball around 0 inside conv(U); 0.0 when (A1) fails; NaN when it
+        holds but was not computed (``margin=False``).
     margin_exact : sympy expression or None
         The margin exactly (exact path), e.g. ``1/2`` for the paper's triangle set.
     spanning_subset : tuple of int or None

@@ -100,7 +100,7 @@ def _check_holds(U, result, cert, pts, m) -> str | None:
         for w in V:
             if w != v and _sign(_ip(c, pts[w], a)) > 0:
                 return f"minimality direction for row {v} does not separate row {w}"
-    if not (result.margin > 0):
+    if not (result.margin > 0) and not np.isnan(result.margin):  # nan: margin not computed
         return "(A1) holds but the margin is not positive"
     return None
 
