@@ -107,6 +107,12 @@ def consistent_mode(model: Model, lin: Any, A: list[tuple[int, ...]], *, wtol: f
     u = [list(v) for v in u0]
     for i in free:
         sup, wts = chosen[i]
+        if len(sup) > 1:  # an action with weight 0 is tied but unused: not part of the slide
+            keep = [(a, w) for a, w in zip(sup, wts) if (w != 0 if exact else w > wtol)]
+            if not exact:
+                tot = sum(w for _, w in keep)
+                keep = [(a, w / tot) for a, w in keep]
+            sup, wts = tuple(a for a, _ in keep), tuple(w for _, w in keep)
         supports[i] = sup
         weights[i] = wts
         acc = [zero] * m
@@ -276,20 +282,11 @@ def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: floa
             nrm = sub(model.actions[i][a], model.actions[i][combo[r][0]])
             rows.append([dot(nrm, vr[i]) if i in vr else 0 for vr in vresp])
             rhs.append(-dot(nrm, dbase[i]))
-        if len(var) == 1:
-            piv = rows[0][0]
-            if exact:
-                if piv == 0:
-                    return None
-                lam = [rhs[0] / piv]
-            else:
-                if abs(piv) <= 1e-12 * (abs(rhs[0]) + 1e-300) and abs(piv) < 1e-300:
-                    return None
-                if piv == 0.0:
-                    return None
-                lam = [rhs[0] / piv]
-        else:
-            lam = solve_linear(rows, rhs, exact=exact, pivot_tol=1e-12)
+        lam = solve_linear(rows, rhs, exact=exact, pivot_tol=1e-12)
+        if lam is None:
+            # rank-deficient: the tied agents can also translate together (a direction of
+            # ker(L (x) I)); take the solution of least sum ||u_i||^2 (unique, deterministic)
+            lam = _least_norm(model, free, combo, var, rows, rhs)
             if lam is None:
                 return None
     # weights
@@ -337,3 +334,62 @@ def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: floa
             if (g > 0) if exact else (g > _scale(gtol, model.actions[i][a], s0, di, False)):
                 viols.append((float(g), r, a))
     return [tuple(w) for w in weights], negs, viols
+
+
+def _independent_rows(rows, rhs, *, exact: bool, tol: float = 1e-10):
+    """A maximal independent subset of the equations (None if they are inconsistent)."""
+    n = len(rows[0]) if rows else 0
+    basis: list[tuple[list[Any], Any, int]] = []  # reduced row, reduced rhs, pivot column
+    keep = []
+    for k, (row, b) in enumerate(zip(rows, rhs)):
+        r = list(row)
+        bb = b
+        for br, bb0, pc in basis:
+            f = r[pc]
+            if f != 0:
+                f = f / br[pc]
+                r = [r[c] - f * br[c] for c in range(n)]
+                bb = bb - f * bb0
+        scale = max((abs(v) for v in row), default=0) if not exact else 0
+        piv = None
+        for c in range(n):
+            if (r[c] != 0) if exact else (abs(r[c]) > tol * (1.0 + scale)):
+                piv = c
+                break
+        if piv is None:
+            if (bb != 0) if exact else (abs(bb) > 1e-9 * (1.0 + abs(b))):
+                return None
+            continue
+        basis.append((r, bb, piv))
+        keep.append(k)
+    return keep
+
+
+def _least_norm(model: Model, free, combo, var, rows, rhs):
+    """min sum_i ||u_i||^2 subject to the sliding equations (KKT system, exact or float)."""
+    exact = model.exact
+    keep = _independent_rows(rows, rhs, exact=exact)
+    if keep is None:
+        return None
+    nv = len(var)
+    # u_i = s0_i + sum_a lam_a (a - s0_i): Q = D^T D (block diagonal), q = D^T s0
+    dirs = []
+    for r, a in var:
+        i = free[r]
+        dirs.append((r, sub(model.actions[i][a], model.actions[i][combo[r][0]]), model.actions[i][combo[r][0]]))
+    zero = model.zero
+    Q = [[zero] * nv for _ in range(nv)]
+    q = [zero] * nv
+    for p1, (r1, d1, s01) in enumerate(dirs):
+        q[p1] = dot(d1, s01)
+        for p2, (r2, d2, _s) in enumerate(dirs):
+            if r1 == r2:
+                Q[p1][p2] = dot(d1, d2)
+    E = [rows[k] for k in keep]
+    f = [rhs[k] for k in keep]
+    ne = len(E)
+    K = [list(Q[p]) + [E[k][p] for k in range(ne)] for p in range(nv)]
+    K += [list(E[k]) + [zero] * ne for k in range(ne)]
+    b = [-v for v in q] + list(f)
+    sol = solve_linear(K, b, exact=exact, pivot_tol=1e-13)
+    return None if sol is None else sol[:nv]
