@@ -350,6 +350,6 @@ def load_action_set(path: str | Path) -> ActionSet:
     if "actions" not in data:
         raise InvalidInput(f"{where}: missing the required key 'actions'")
     name = data.get("name")
-    if name is not None and not isinstance(name, str):
+    if name is not None and (isinstance(name, JsonDecimal) or not isinstance(name, str)):
         raise InvalidInput(f"{where}: 'name' must be a string")
     return parse_action_set(data["actions"], where=where, name=name)

@@ -115,8 +115,12 @@ def json_repr(value: object) -> str:
         return "true"
     if value is False:
         return "false"
-    if isinstance(value, (list, dict)):
-        return type(value).__name__ if not isinstance(value, list) else "a list"
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, JsonDecimal):  # a JSON number: show its literal text, not a quoted str
+        return str(value)
     return repr(value)
 
 
