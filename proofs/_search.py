@@ -100,6 +100,8 @@ def make_consensus_system(family: str, n: int, shape, scales, seed: int = 0):
     from nnverify.system import make_system
 
     G = graph_family(family, n, seed)
+    scales = list(scales)
+    scales = (scales + scales[-1:] * G.n_agents)[: G.n_agents]  # families with a minimum size
     return make_system(G, agent_actions=scaled_sets(shape, scales))
 
 

@@ -107,7 +107,7 @@ def _recheck_paper(fam: str, n: int, shape: str, logs: np.ndarray) -> dict | Non
     if not interior or compare_sqrt_with_sum(z_sq, d2) != 1:
         return None
     return {
-        "graph": {"family": fam, "agents": n, "edges": [list(e) for e in S.graph.edges]},
+        "graph": {"family": fam, "agents": S.n_agents, "edges": [list(e) for e in S.graph.edges]},
         "action_sets": [[[fmt_q(c) for c in row] for row in U.exact_rational_points()] for U in S.action_sets],
         "delta_sq": [fmt_q(q) for q in d2],
         "state": [[fmt_q(c) for c in row] for row in x],
@@ -130,7 +130,7 @@ def _strictly_inside(U, eta) -> bool:
 
 def decide_prop1(ctx: Context) -> Verdict:
     t0 = time.perf_counter()
-    budget = 7.0 if ctx.quick else min(ctx.budget_seconds, 90.0)
+    budget = 7.0 if ctx.quick else min(ctx.budget_seconds, 45.0)
     deadline = t0 + budget
     # stage A: Hypothesis generation + shrinking
     seen: list[float] = []
@@ -190,7 +190,7 @@ def decide_corrected(ctx: Context) -> Verdict:
     sym2 = poly_nonneg_by_coefficients(sum((x + t) ** 2 for x, t in zip(a, g)) - sum(x ** 2 for x in a), list(a) + list(g))
     # search for counterexamples: maximise worst/corrected
     t0 = time.perf_counter()
-    budget = 3.0 if ctx.quick else min(ctx.budget_seconds, 45.0)
+    budget = 3.0 if ctx.quick else min(ctx.budget_seconds, 25.0)
     fams = ["path", "star", "complete"] if ctx.quick else list(FAMILIES)
     sizes = [4, 7] if ctx.quick else [3, 5, 7, 9]
     best = search_profiles(ratio_corrected, ctx, families=fams, sizes=sizes, shapes=["cross"],
