@@ -100,6 +100,8 @@ def parse_coordinate(value: object, *, where: str) -> ExactNumber:
         return fmpq_from_float(value)
     if isinstance(value, flint.fmpq):
         return value
+    if isinstance(value, Fraction):
+        return flint.fmpq(value.numerator, value.denominator)
     if isinstance(value, str):
         return _parse_string(value, where=where)
     sp = _sympy()
