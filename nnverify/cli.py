@@ -56,7 +56,9 @@ def _build_parser(selected: str | None) -> argparse.ArgumentParser:
 
 def _say_error(message: str) -> None:
     text = " ".join(str(message).split())
-    sys.stderr.write(textwrap.fill(f"nnverify: error: {text}", width=100) + "\n")
+    # never break inside a word: a file path must stay greppable on one line
+    sys.stderr.write(textwrap.fill(f"nnverify: error: {text}", width=100, break_on_hyphens=False,
+                                   break_long_words=False) + "\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
