@@ -183,10 +183,10 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
             rationalised |= any(_rational(c)[1] for row in xe for c in row)
         else:
             x_init = [[_rational(float(c))[0] for c in row] for row in xf]
-        T_model: Any = _rational(T)[0] if math.isfinite(T) else math.inf
+        T_model: Any = _rational(T)[0] if math.isfinite(T) else None
     else:
         x_init = xf.tolist()
-        T_model = T
+        T_model = T if math.isfinite(T) else None
     opts = EventOptions(
         t_end=T_model, max_events=int(max_events),
         tie_atol=0.0 if exact else tolerances.resolve(atol, "tie_atol"),

@@ -40,7 +40,7 @@ class Trace:
 
 @dataclass
 class EventOptions:
-    t_end: Any
+    t_end: Any  # None: no final time
     max_events: int
     tie_atol: float
     geometry_atol: float
@@ -104,20 +104,18 @@ def run(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
                 return tr
             continue
         tau, hits = _next_event(model, eta, mode, A, lin, opts)
-        if tau is None or t + tau >= opts.t_end:
-            dt = opts.t_end - t
-            if tau is None and all(all(c == 0 for c in di) for di in mode.d) and not math.isinf(float(opts.t_end)):
-                tr.message = "no further event: eta is constant (the agents translate together)"
-            if math.isinf(float(opts.t_end)):
+        infinite = opts.t_end is None
+        if tau is None or (not infinite and t + tau >= opts.t_end):
+            tr.modes.append(mode)
+            if infinite:  # no event ever again: eta is constant, the agents translate together
                 tr.status = "stationary"
-                tr.message = "no further event and t_end = inf: eta is constant from here on"
-                tr.modes.append(mode)
-                tr.times.append(opts.t_end)
+                tr.message = "no further event: eta is constant from here on (the agents translate together)"
+                tr.times.append(t)
                 tr.states.append([list(v) for v in x])
                 tr.kinds.append("t_end")
                 return tr
+            dt = opts.t_end - t
             x = [[x[i][c] + dt * mode.u[i][c] for c in range(model.m)] for i in range(model.n)]
-            tr.modes.append(mode)
             tr.times.append(opts.t_end)
             tr.states.append(x)
             tr.kinds.append("t_end")

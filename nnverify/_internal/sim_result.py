@@ -55,8 +55,6 @@ def assemble(S: Any, problem: str, model: Any, tr: Any, T: float, *, seed: int |
     from ..simulation import SimulationResult
 
     times = [_f(t) for t in tr.times]
-    if tr.status == "stationary":
-        times[-1] = math.inf
     states = np.array([[[_f(c) for c in v] for v in x] for x in tr.states], dtype=float)
     n, m = model.n, model.m
     K = len(tr.modes)
@@ -79,6 +77,4 @@ def assemble(S: Any, problem: str, model: Any, tr: Any, T: float, *, seed: int |
         exact_states=[[list(v) for v in x] for x in tr.states] if model.exact else None,
         message=tr.message, _system=S,
     )
-    if tr.status == "stationary":
-        res.times[-1] = res.times[-2] if len(res.times) > 1 else 0.0
     return res

@@ -131,15 +131,18 @@ def first_positive_root_exact(p: list[Any], *, bound: Any = None, bits: int = 20
     try:
         flint.ctx.prec = bits + 64
         for root, _mult in poly.complex_roots():
-            if isinstance(root, flint.acb):
-                continue  # non-real
-            if root > 0:
-                mid = root.mid().man_exp()
-                val = flint.fmpq(int(mid[0])) * (flint.fmpq(2) ** int(mid[1]) if mid[1] >= 0 else flint.fmpq(1, 2 ** (-int(mid[1]))))
-                if bound is not None and val > bound:
-                    continue
-                if best is None or val < best:
-                    best = val
+            if not root.imag.is_zero():  # flint returns real roots with an exactly zero imaginary part
+                continue
+            re = root.real
+            if not re > 0:  # certified comparison of the ball with 0 (0 is not a root here)
+                continue
+            man, exp = re.mid().man_exp()
+            man, exp = int(man), int(exp)
+            val = flint.fmpq(man * 2 ** exp) if exp >= 0 else flint.fmpq(man, 2 ** (-exp))
+            if bound is not None and val > bound:
+                continue
+            if best is None or val < best:
+                best = val
     finally:
         flint.ctx.prec = old
     return best

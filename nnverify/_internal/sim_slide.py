@@ -172,7 +172,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
     arc = _Arc(model, mode)
     x = np.array([[float(c) for c in v] for v in x_in], dtype=float).reshape(-1)
     t = float(t_in)
-    T = float(opts.t_end)
+    T = math.inf if opts.t_end is None else float(opts.t_end)
     f0, keys = arc.events(x)
     scale = 1.0 + float(np.abs(f0).max(initial=0.0))
     armed = f0 > 1e-9 * scale  # functions starting at ~0 (actions just left) are armed once positive
