@@ -40,7 +40,15 @@ from .actionset import ActionSet, action_set
 from .errors import InvalidInput
 from .graphs import Graph
 
-__all__ = ["action_sets", "connected_graphs", "initial_states", "paper_action_sets", "rigid_graphs", "systems"]
+__all__ = [
+    "action_sets",
+    "connected_graphs",
+    "consensus_psi_states",
+    "initial_states",
+    "paper_action_sets",
+    "rigid_graphs",
+    "systems",
+]
 
 
 # --- argument checking ---------------------------------------------------------------------------
@@ -548,5 +556,67 @@ def initial_states(
         if exact:
             return tuple(tuple(r) for r in rows)
         return np.array([[int(c.p) / int(c.q) for c in r] for r in rows], dtype=float)
+
+    return build()
+
+
+def consensus_psi_states(
+    system: Any,
+    *,
+    exact: bool = True,
+    boundary_bias: bool = True,
+    max_magnitude: int = 10,
+) -> SearchStrategy[Any]:
+    """States x in the consensus invariant set Psi of the proof of Proposition 1.
+
+    Psi = {x : eta_i = -((L ⊗ I_m) x)_i in int V_{U_i}(0) for every agent i}, i.e. every
+    agent's nearest action is 0 and is unique. These are the equilibria of (eq:cl_nnc_x) that a
+    bound on ||z|| must cover, and that random simulations rarely reach near the boundary of
+    Psi. In eta-coordinates Psi is the product of the open Voronoi cells intersected with the
+    zero-sum subspace; a state is drawn as eta = f s* a along a random zero-sum direction a, with
+    s* the exit parameter of the ray and f in (0, 1), then x solves L x = -eta exactly and is
+    translated along the consensus manifold. Every point of Psi can be drawn.
+
+    Parameters
+    ----------
+    system : System
+        Connected graph; action sets satisfying (A1) (otherwise the cells are unbounded and s*
+        is capped so that |eta| stays moderate).
+    exact : bool
+        True: tuple of N tuples of ``fmpq``, in Psi exactly (checked by construction for
+        rational sets; algebraic sets are re-checked with :func:`nnverify.system.in_psi_exact`).
+        False: the float rounding of such a state (near the boundary of Psi the rounding may
+        leave it).
+    boundary_bias : bool
+        Also draw f = 1 - 2^-40, states within a relative 1e-12 of the boundary of Psi.
+    max_magnitude : int >= 1
+        Bound on the translation coordinates and on the direction coordinates.
+    """
+    from ._internal.strategies_psi import check_consensus_system, state_in_psi
+
+    S = check_consensus_system(system)
+    for name, v in (("exact", exact), ("boundary_bias", boundary_bias)):
+        if not isinstance(v, bool):
+            raise InvalidInput(f"{name} must be a bool, got {v!r}")
+    K = _int_arg(max_magnitude, "max_magnitude", 1, strategy_ok=False)
+    n, m = S.n_agents, S.dimension
+    fracs = st.integers(1, 2**10 - 1).map(lambda k: flint.fmpq(k, 2**10))
+    if boundary_bias:
+        fracs = st.one_of(fracs, st.just(1 - flint.fmpq(1, 2**40)))
+    cap = flint.fmpq(K * 10)
+
+    @st.composite
+    def build(draw):
+        a = [[draw(_dyadic(K, 2)) for _ in range(m)] for _ in range(n)]
+        f = draw(fracs)
+        shift = [draw(_dyadic(K, 2)) for _ in range(m)]
+        x = state_in_psi(S, a, f, shift, cap=cap)
+        if x is None:  # pragma: no cover - exact re-check failed after retries (algebraic sets)
+            from hypothesis import reject
+
+            reject()
+        if exact:
+            return tuple(tuple(r) for r in x)
+        return np.array([[int(c.p) / int(c.q) for c in r] for r in x], dtype=float)
 
     return build()

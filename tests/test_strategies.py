@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import flint
 import numpy as np
@@ -280,3 +281,87 @@ def test_paper_action_sets_bad_arguments():
                      ({"max_delta": "x"}, "numbers")):
         with pytest.raises(InvalidInput, match=frag):
             nst.paper_action_sets(**kw)
+
+
+# --- states in the invariant set Psi ------------------------------------------------------------------
+@settings(max_examples=25)
+@given(st.data())
+def test_consensus_psi_states_are_in_psi(data):
+    from nnverify.system import in_psi, in_psi_exact
+
+    S = data.draw(nst.systems(problem="consensus", max_agents=5))
+    x = data.draw(nst.consensus_psi_states(S))
+    assert all(isinstance(c, flint.fmpq) for r in x for c in r)
+    assert in_psi_exact(S, x)
+    xf = data.draw(nst.consensus_psi_states(S, exact=False, boundary_bias=False))
+    assert isinstance(xf, np.ndarray) and xf.shape == (S.n_agents, S.dimension)
+    assert in_psi(S, xf)
+
+
+def test_psi_ray_limit_is_the_exact_boundary():
+    """eta = s* a leaves the open set Psi, (1 - 2^-40) s* a does not: s* is the exit point."""
+    from nnverify._internal.strategies_psi import state_in_psi
+    from nnverify.system import in_psi_exact, load_system
+
+    S = load_system(Path(__file__).resolve().parents[1] / "examples" / "cycle4_system.json")
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        a = [[flint.fmpq(int(v)) for v in row] for row in rng.integers(-5, 6, size=(4, 2))]
+        if all(c == 0 for r in a for c in r):
+            continue
+        zero = [flint.fmpq(0)] * 2
+        inside = state_in_psi(S, a, 1 - flint.fmpq(1, 2**40), zero, cap=flint.fmpq(100))
+        on = state_in_psi(S, a, flint.fmpq(1), zero, cap=flint.fmpq(100))
+        assert in_psi_exact(S, inside)
+        if sum(abs(c) for r in a for c in r) and any(a[i] != a[0] for i in range(4)):
+            assert not in_psi_exact(S, on)
+
+
+@settings(max_examples=5)
+@given(st.data())
+def test_consensus_psi_states_algebraic_sets(data):
+    from nnverify.system import in_psi_exact, load_system
+
+    S = load_system(Path(__file__).resolve().parents[1] / "examples" / "paper7_system.json")
+    assert S.action_sets[0].arithmetic == "algebraic"
+    assert in_psi_exact(S, data.draw(nst.consensus_psi_states(S)))
+
+
+@settings(max_examples=40)
+@given(st.data())
+def test_psi_states_respect_certified_worst_case(data):
+    """Cross-check with bounds-A: ||z|| at any drawn x in Psi is <= the certified upper bound."""
+    bc = pytest.importorskip("nnverify.bounds_consensus")
+    from nnverify.system import lyapunov_V_exact
+
+    S = _k3_system()
+    upper = _k3_upper(bc, S)
+    x = data.draw(nst.consensus_psi_states(S))
+    z2 = 2 * lyapunov_V_exact(S, x)
+    assert float(z2) <= upper**2 * (1 + 1e-12)
+
+
+_CACHE: dict = {}
+
+
+def _k3_system():
+    from nnverify.system import load_system
+
+    if "S" not in _CACHE:
+        _CACHE["S"] = load_system(Path(__file__).resolve().parents[1] / "examples" / "k3.json")
+    return _CACHE["S"]
+
+
+def _k3_upper(bc, S):
+    if "upper" not in _CACHE:
+        _CACHE["upper"] = bc.consensus_bounds(S).worst_case["upper"]
+    return _CACHE["upper"]
+
+
+def test_consensus_psi_states_bad_arguments():
+    S = make_system(path_graph(2), [[0], [1], [-1]])
+    for kw, frag in (({"exact": 1}, "exact"), ({"boundary_bias": None}, "boundary_bias"), ({"max_magnitude": 0}, "max_magnitude")):
+        with pytest.raises(InvalidInput, match=frag):
+            nst.consensus_psi_states(S, **kw)
+    with pytest.raises(InvalidInput, match="System"):
+        nst.consensus_psi_states("S")
