@@ -32,7 +32,7 @@ import numpy as np
 
 from . import __version__
 from ._internal.mc_design import PROBLEM_CODES, StudyDesign, StudySample, draw_sample
-from ._internal.mc_sample import SampleConfig, SampleOutcome, UserSource, build_sample, run_sample
+from ._internal.mc_sample import SampleConfig, SampleOutcome, UserSource, build_sample
 from ._internal.mc_stats import ErrorStatistics, error_statistics, exceedance_counts
 from .errors import InvalidInput
 
@@ -45,14 +45,20 @@ __all__ = [
     "draw_sample",
     "error_statistics",
     "run_montecarlo",
+    "run_studies",
     "sample_system",
     "user_source",
 ]
 
 #: K of section IV.
 DEFAULT_SAMPLES = 1000
-#: Default horizon and grid size of the common time grid, per problem.
-DEFAULT_T_END = {"consensus": 12.0, "formation": 12.0}
+#: Default simulation horizon (event-driven runs stop in Psi, sampled batches once all settled).
+DEFAULT_HORIZON = 400.0
+#: Default sampling period h of the sampled method.
+DEFAULT_STEP = 0.01
+#: The common grid ends when this fraction of the samples has settled (reached Psi or stopped).
+GRID_SETTLED_FRACTION = 0.99
+#: Default number of points of the common time grid.
 DEFAULT_GRID_POINTS = 241
 
 
@@ -104,6 +110,8 @@ class MonteCarloResult:
     seconds: float
     version: str = __version__
     notes: list[str] = field(default_factory=list)
+    validation: dict[str, Any] | None = None
+    horizon: float = math.nan
 
     def column(self, name: str) -> np.ndarray:
         """Per-sample values of an outcome field (``"final_error"``, ``"paper_bound"``, ...)."""
@@ -132,6 +140,8 @@ class MonteCarloResult:
             "counts": self.counts,
             "statistics": self.statistics.as_json(),
             "notes": self.notes,
+            "horizon": self.horizon if math.isfinite(self.horizon) else None,
+            "validation": self.validation,
         }
         if per_sample:
             out["per_sample"] = [o.as_json() for o in self.outcomes]
@@ -170,8 +180,14 @@ def _counts(outcomes: list[SampleOutcome]) -> dict[str, Any]:
         "max_final_error": float(np.nanmax(final)) if final.size else None,
         "max_final_over_paper": _max_ratio(final, paper),
         "max_worst_lower_over_paper": _max_ratio(lo, paper),
-        "max_final_over_worst_lower": _max_ratio(final, lo),
+        "max_final_over_worst_upper": _max_ratio(final, hi),
+        "median_final_over_worst_lower": _median_ratio(final, lo),
     }
+
+
+def _median_ratio(a: np.ndarray, b: np.ndarray) -> float | None:
+    ok = np.isfinite(a) & np.isfinite(b) & (b > 1e-12)
+    return float(np.median(a[ok] / b[ok])) if np.any(ok) else None
 
 
 def _max_ratio(a: np.ndarray, b: np.ndarray) -> float | None:
@@ -266,7 +282,70 @@ def sample_system(problem: str, index: int, *, seed: int = 0, system: Any = None
     return S, x0
 
 
-def run_montecarlo(
+def _tasks(source: Any, problem: str, K: int, seed: int, cfg: SampleConfig, design: StudyDesign,
+           indices: list[int] | None = None) -> list[tuple]:
+    """Fixed chunks (independent of the worker count, so results are too).
+
+    Event-driven: consecutive indices, 8 per chunk. Sampled: grouped by number of agents (one
+    batch shape), 100 per chunk, chunks ordered by their first index.
+    """
+    idx = list(range(K)) if indices is None else list(indices)
+    if cfg.method == "event":
+        return [(source, problem, tuple(idx[i : i + 8]), seed, cfg) for i in range(0, len(idx), 8)]
+    groups: dict[int, list[int]] = {}
+    for k in idx:
+        n = draw_sample(problem, k, seed=seed, design=design).n_agents if source == "paper" else 0
+        groups.setdefault(n, []).append(k)
+    chunks = [tuple(g[i : i + 100]) for g in groups.values() for i in range(0, len(g), 100)]
+    chunks.sort(key=lambda c: c[0])
+    return [(source, problem, c, seed, cfg) for c in chunks]
+
+
+def _settle_time(o: SampleOutcome) -> float:
+    return o.t_reached if o.t_reached is not None else float(o.knots_t[-1])
+
+
+def _grid_end(outcomes: list[SampleOutcome], quantile: float = GRID_SETTLED_FRACTION) -> float:
+    """Smallest 'round' time (2 significant digits) by which ``quantile`` of the samples settled.
+
+    A few samples with a tiny delta_i move very slowly (speed delta_i) and settle late; the grid
+    stops when 99 % have settled, and the study reports how many were still moving then (their
+    final errors are the true end values all the same).
+    """
+    ts = np.array([_settle_time(o) for o in outcomes])
+    t = float(np.quantile(ts, quantile, method="higher"))
+    t = max(t, 1e-3)
+    e = 10.0 ** (math.floor(math.log10(t)) - 1)
+    return float(math.ceil(t * 1.0001 / e) * e)
+
+
+def run_montecarlo(problem: str = "consensus", *, workers: int = 2, progress: bool = False,
+                   **kwargs: Any) -> MonteCarloResult:
+    """Run the Monte Carlo study of section IV (or of a user's system) for one problem.
+
+    Keyword arguments are those of :func:`_plan` (documented there): ``samples``, ``seed``,
+    ``system``, ``design``, ``t_end``, ``grid_points``, ``method``, ``step``, ``validate``,
+    ``bounds``, ``bound_effort``.
+
+    Returns
+    -------
+    MonteCarloResult
+
+    Raises
+    ------
+    InvalidInput
+        Unknown problem or method, non-positive samples/workers/horizon/step, a negative seed.
+
+    Examples
+    --------
+    >>> r = run_montecarlo("consensus", samples=2, workers=1, bounds=False)
+    >>> r.samples, r.curves.shape[0], r.counts["reached_psi"]
+    (2, 2, 2)
+    """
+    return run_studies([problem], workers=workers, progress=progress, **kwargs)[problem]
+
+
+def _plan(
     problem: str = "consensus",
     *,
     samples: int = DEFAULT_SAMPLES,
@@ -276,12 +355,13 @@ def run_montecarlo(
     design: StudyDesign | None = None,
     t_end: float | None = None,
     grid_points: int = DEFAULT_GRID_POINTS,
-    method: str = "event",
+    method: str = "auto",
     step: float | None = None,
+    validate: int | None = None,
     bounds: bool = True,
-    progress: bool = False,
-) -> MonteCarloResult:
-    """Run the Monte Carlo study of section IV (or of a user's system) for one problem.
+    bound_effort: str = "fast",
+) -> "_Plan":
+    """Validate the arguments of one study and cut it into tasks (see :func:`run_montecarlo`).
 
     Parameters
     ----------
@@ -297,27 +377,35 @@ def run_montecarlo(
     design : StudyDesign, optional
         Free parameters of the paper's design.
     t_end : float, optional
-        Horizon of the simulation and of the common grid (default per problem).
+        Simulation horizon (default :data:`DEFAULT_HORIZON`; event-driven runs stop in Psi
+        earlier). The common grid runs from 0 to the first round time after every sample
+        settled (or ``t_end``).
     grid_points : int
-        n, points of the common grid on [0, t_end].
-    method : {"event", "sampled"}
-        Exact event-driven (default) or sampled-data simulation with period ``step``.
+        n, points of the common grid.
+    method : {"auto", "event", "sampled"}
+        "event": the exact event-driven simulator (float mode); "sampled": zero-order hold with
+        period ``step`` (default :data:`DEFAULT_STEP`), batched per number of agents; "auto":
+        event for consensus, sampled for formation (the event-driven formation simulator
+        integrates sliding arcs numerically and is too slow for 1000 samples).
+    step : float, optional
+        Sampling period h of the sampled method.
+    validate : int, optional
+        With the sampled method: re-simulate this many samples (the first indices) with the
+        event-driven method and report the differences (default 4; 0 disables).
     bounds : bool
         Compute the per-sample bounds (paper, corrected, worst case).
-    progress : bool
-        Progress bar on stderr.
+    bound_effort : {"fast", "full"}
+        Worst-case engine effort per sample ("fast" is meant for Monte Carlo).
 
     Returns
     -------
-    MonteCarloResult
+    _Plan
 
     Raises
     ------
     InvalidInput
-        Unknown problem or method, non-positive samples/workers/horizon, a negative seed.
+        Unknown problem or method, non-positive samples/workers/horizon/step, a negative seed.
     """
-    from ._internal.mc_pool import ordered_map
-    from ._internal.mc_progress import Progress
     from .system import System
 
     if problem not in PROBLEM_CODES:
@@ -326,13 +414,24 @@ def run_montecarlo(
     seed = _check_int(seed, "seed", 0)
     workers = _check_int(workers, "workers", 1)
     npts = _check_int(grid_points, "grid_points", 2)
-    if method not in ("event", "sampled"):
-        raise InvalidInput(f"method must be 'event' or 'sampled', got {method!r}")
-    if method == "sampled" and (step is None or not (math.isfinite(step) and step > 0)):
-        raise InvalidInput(f"method 'sampled' needs a finite step > 0, got {step!r}")
-    T = DEFAULT_T_END[problem] if t_end is None else float(t_end)
-    if not (math.isfinite(T) and T > 0):
-        raise InvalidInput(f"t_end must be finite and > 0, got {t_end!r}")
+    if method not in ("auto", "event", "sampled"):
+        raise InvalidInput(f"method must be 'auto', 'event' or 'sampled', got {method!r}")
+    if method == "auto":
+        method = "event" if problem == "consensus" else "sampled"
+    if step is None:
+        step = DEFAULT_STEP
+    if isinstance(step, bool) or not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
+        raise InvalidInput(f"step must be finite and > 0, got {step!r}")
+    if bound_effort not in ("fast", "full"):
+        raise InvalidInput(f"bound_effort must be 'fast' or 'full', got {bound_effort!r}")
+    n_val = 4 if validate is None else _check_int(validate, "validate", 0)
+    if t_end is None:  # event-driven runs end in Psi (max_events guards Zeno); sampled runs need a cap
+        T = math.inf if method == "event" else DEFAULT_HORIZON
+    else:
+        T = t_end
+        if isinstance(T, bool) or not isinstance(T, (int, float)) or not (math.isfinite(T) and T > 0):
+            raise InvalidInput(f"t_end must be finite and > 0, got {t_end!r}")
+    T = float(T)
     design = StudyDesign() if design is None else design
     if not isinstance(design, StudyDesign):
         raise InvalidInput(f"design must be a StudyDesign, got {type(design).__name__}")
@@ -346,24 +445,129 @@ def run_montecarlo(
         label = system.label
     else:
         raise InvalidInput(f"system must be an nnverify System or UserSource, got {type(system).__name__}")
-    grid = np.linspace(0.0, T, npts)
-    cfg = SampleConfig(grid=grid, t_end=T, method=method, step=step, bounds=bool(bounds), design=design)
-    tasks = [(source, problem, k, seed, cfg) for k in range(K)]
-    t0 = time.perf_counter()
-    with Progress(K, f"montecarlo {problem}", enabled=progress) as bar:
-        outcomes = ordered_map(run_sample, tasks, workers=workers, progress=bar)
-    seconds = time.perf_counter() - t0
-    curves = np.vstack([o.curve for o in outcomes])
+    cfg = SampleConfig(t_end=T, method=method, step=float(step), bounds=bool(bounds), design=design,
+                       bound_effort=bound_effort)
+    tasks = _tasks(source, problem, K, seed, cfg, design)
+    val_tasks: list[tuple] = []
+    if method == "sampled" and n_val:
+        vcfg = SampleConfig(t_end=math.inf if t_end is None else T, method="event", bounds=False, design=design,
+                            delta_check_samples=0)
+        val_tasks = _tasks(source, problem, min(n_val, K), seed, vcfg, design)
+    return _Plan(problem=problem, K=K, seed=seed, workers=workers, npts=npts, T=T, step=float(step),
+                 method=method, source=source, label=label, design=design, tasks=tasks, val_tasks=val_tasks)
+
+
+@dataclass
+class _Plan:
+    problem: str
+    K: int
+    seed: int
+    workers: int
+    npts: int
+    T: float
+    step: float
+    method: str
+    source: Any
+    label: str
+    design: StudyDesign
+    tasks: list[tuple]
+    val_tasks: list[tuple]
+
+
+def _finish(plan: _Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcome], seconds: float) -> MonteCarloResult:
+    from ._internal.mc_sample import curve_on_grid
+
+    outcomes = sorted(outcomes, key=lambda o: o.index)
+    T, step = plan.T, plan.step
+    grid = np.linspace(0.0, min(_grid_end(outcomes), T), plan.npts)
+    moving = sum(1 for o in outcomes if _settle_time(o) > grid[-1])
+    curves = np.vstack([curve_on_grid(o, grid) for o in outcomes])
     stats = error_statistics(grid, curves)
     notes = sorted({n for o in outcomes for n in o.notes})
-    design_json = design.as_json() if source == "paper" else {
+    validation = None
+    if exact:
+        rows = []
+        for e in exact:
+            o = outcomes[e.index]
+            rows.append({
+                "index": e.index, "agents": e.n_agents, "final_event": e.final_error, "final_sampled": o.final_error,
+                "final_abs_diff": abs(e.final_error - o.final_error),
+                "curve_max_abs_diff": float(np.max(np.abs(curve_on_grid(e, grid) - curves[e.index]))),
+                "event_seconds": e.sim_seconds, "event_certified": e.certified,
+            })
+        validation = {"samples": rows, "max_final_abs_diff": max(r["final_abs_diff"] for r in rows),
+                      "max_curve_abs_diff": max(r["curve_max_abs_diff"] for r in rows), "step": float(step)}
+    source = plan.source
+    design_json = plan.design.as_json() if source == "paper" else {
         "initial_states": "random around base state", "base": source.base.tolist(), "scale": source.scale}
-    meth = ("exact event-driven (float mode); error curves evaluated on the grid from the piecewise solution"
-            if method == "event" else f"sampled-data, zero-order hold, h = {step}")
-    return MonteCarloResult(
-        problem=problem, seed=seed, samples=K, source=label, times=grid, curves=curves, statistics=stats,
-        outcomes=outcomes, counts=_counts(outcomes), design=design_json, method=meth, workers=workers,
-        seconds=seconds, notes=notes,
+    if plan.method == "event":
+        meth = ("exact event-driven (float mode); error curves evaluated exactly on the grid from the "
+                "piecewise-affine solution")
+    else:
+        meth = (f"sampled-data (zero-order hold, h = {step:g}), batched per number of agents; error curves "
+                "interpolated linearly between samples")
+    res = MonteCarloResult(
+        problem=plan.problem, seed=plan.seed, samples=plan.K, source=plan.label, times=grid, curves=curves,
+        statistics=stats, outcomes=outcomes, counts=_counts(outcomes), design=design_json, method=meth,
+        workers=plan.workers, seconds=seconds, notes=notes,
     )
+    res.validation = validation
+    res.horizon = T
+    res.counts["settled_after_grid_end"] = moving
+    res.counts["latest_settle_time"] = max(_settle_time(o) for o in outcomes)
+    return res
 
 
+def _cost(task: tuple) -> float:
+    cfg = task[4]
+    n = len(task[2])
+    if not cfg.bounds:  # validation runs: event-driven formation is the slowest per sample
+        return 20.0 * n
+    return (3.0 if task[1] == "formation" else 1.0) * n
+
+
+def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2, progress: bool = False,
+                **kwargs: Any) -> dict[str, MonteCarloResult]:
+    """Run several studies in one process pool (no idle tail between them).
+
+    Parameters
+    ----------
+    problems : sequence of {"consensus", "formation"}
+    workers : int
+    progress : bool
+    **kwargs
+        As :func:`run_montecarlo` (``system`` may be a mapping problem -> source).
+
+    Returns
+    -------
+    dict
+        problem -> MonteCarloResult, in the order given.
+    """
+    from ._internal.mc_pool import ordered_map
+    from ._internal.mc_progress import Progress
+    from ._internal.mc_sample import run_chunk
+
+    probs = list(problems)
+    if not probs or len(set(probs)) != len(probs):
+        raise InvalidInput(f"run_studies: problems must be distinct and non-empty, got {problems!r}")
+    systems = kwargs.pop("system", None)
+    plans = []
+    for p in probs:
+        sysp = systems.get(p) if isinstance(systems, dict) else systems
+        plans.append(_plan(p, workers=workers, system=sysp, **kwargs))
+    keyed = [(i, "val", t) for i, pl in enumerate(plans) for t in pl.val_tasks] + \
+            [(i, "run", t) for i, pl in enumerate(plans) for t in pl.tasks]
+    order = sorted(range(len(keyed)), key=lambda q: -_cost(keyed[q][2]))  # longest first
+    total = sum(pl.K for pl in plans)
+    t0 = time.perf_counter()
+    label = "montecarlo " + "+".join(probs)
+    with Progress(total, label, enabled=progress) as bar:
+        parts = ordered_map(run_chunk, [keyed[q][2] for q in order], workers=workers, progress=bar,
+                            weights=[0 if keyed[q][1] == "val" else len(keyed[q][2][2]) for q in order])
+    seconds = time.perf_counter() - t0
+    got: dict[tuple[int, str], list[SampleOutcome]] = {}
+    for q, part in zip(order, parts):
+        i, kind, _ = keyed[q]
+        got.setdefault((i, kind), []).extend(part)
+    return {pl.problem: _finish(pl, got.get((i, "val"), []), got.get((i, "run"), []), seconds)
+            for i, pl in enumerate(plans)}

@@ -19,20 +19,22 @@ import numpy as np
 from ..errors import InvalidInput, NNVerifyError
 from .mc_design import StudyDesign, draw_sample, sample_rng
 
-__all__ = ["SampleConfig", "SampleOutcome", "UserSource", "build_sample", "run_sample"]
+__all__ = ["SampleConfig", "SampleOutcome", "UserSource", "build_sample", "curve_on_grid", "run_chunk"]
 
 
 @dataclass(frozen=True)
 class SampleConfig:
     """Settings shared by every sample of a study (picklable)."""
 
-    grid: np.ndarray
     t_end: float
     method: str = "event"
     step: float | None = None
     bounds: bool = True
-    check_delta: bool = True
+    delta_check_samples: int = 100
     design: StudyDesign = field(default_factory=StudyDesign)
+    segment: float = 10.0
+    slide_step: float = 0.5
+    bound_effort: str = "fast"
 
 
 @dataclass(frozen=True)
@@ -66,7 +68,12 @@ class SampleOutcome:
     n_agents: int
     n_edges: int
     deltas: list[float]
-    curve: np.ndarray
+    edges: tuple[tuple[int, int], ...]
+    distances: np.ndarray | None
+    knots_t: np.ndarray
+    knots_x: np.ndarray | None
+    knots_v: np.ndarray | None
+    knots_err: np.ndarray | None
     initial_error: float
     final_error: float
     max_error: float
@@ -80,6 +87,9 @@ class SampleOutcome:
     worst_upper: float = math.nan
     lambda2: float = math.nan
     delta_deviation: float = math.nan
+    certified: bool = True
+    status: str = ""
+    n_events: int = 0
     sim_seconds: float = 0.0
     bound_seconds: float = 0.0
     notes: list[str] = field(default_factory=list)
@@ -104,6 +114,9 @@ class SampleOutcome:
             "corrected_bound": f(self.corrected_bound),
             "worst_case": {"lower": f(self.worst_lower), "upper": f(self.worst_upper)},
             "lambda2": f(self.lambda2),
+            "status": self.status,
+            "events": self.n_events,
+            "certified": self.certified,
             "delta_deviation": f(self.delta_deviation),
             "notes": list(self.notes),
         }
@@ -160,30 +173,136 @@ def build_sample(source: Any, problem: str, index: int, seed: int, design: Study
     raise InvalidInput(f"Monte Carlo source must be 'paper' or a UserSource, got {source!r}")
 
 
-def _curve(result: Any, grid: np.ndarray) -> np.ndarray:
-    f = getattr(result, "error_at", None)
-    if f is None:
-        raise InvalidInput("simulation result has no error_at(t); cannot evaluate the error on the grid")
-    try:
-        c = np.asarray(f(grid), dtype=float)
-        if c.shape == grid.shape:
-            return c
-    except (TypeError, ValueError):
-        pass
-    return np.array([float(f(float(t))) for t in grid])
+def curve_on_grid(o: SampleOutcome, grid: np.ndarray) -> np.ndarray:
+    """The error norm of outcome ``o`` at the times ``grid``.
+
+    Event-driven knots: x is affine between knots, so x(t) = x_k + (t - t_k) u_k is exact and the
+    error norm is computed from it (after the last knot x stays at the end state, in Psi).
+    Sampled-data knots: the error norms at the sampling instants, interpolated linearly (the
+    stated approximation of the sampled method); constant after the last knot.
+    """
+    T = o.knots_t
+    if o.knots_err is not None:
+        return np.interp(grid, T, o.knots_err)
+    X, V = o.knots_x, o.knots_v
+    k = np.clip(np.searchsorted(T, grid, side="right") - 1, 0, max(len(T) - 2, 0))
+    if len(T) >= 2:
+        dt = np.clip(grid - T[k], 0.0, None)
+        Xg = X[k] + dt[:, None, None] * V[k]
+        after = grid >= T[-1]
+        Xg[after] = X[-1]
+    else:
+        Xg = np.broadcast_to(X[-1], (grid.size,) + X.shape[1:])
+    i = np.array([e[0] for e in o.edges])
+    j = np.array([e[1] for e in o.edges])
+    Z = Xg[:, i, :] - Xg[:, j, :]
+    if o.problem == "consensus":
+        return np.sqrt(np.einsum("tkm,tkm->t", Z, Z))
+    E = np.einsum("tkm,tkm->tk", Z, Z) - np.asarray(o.distances) ** 2
+    return np.sqrt(np.einsum("tk,tk->t", E, E))
 
 
-def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome) -> None:
+def _initial_error(S: Any, x0: np.ndarray, problem: str) -> float:
+    from ..system import edge_vectors, formation_error
+
+    if problem == "consensus":
+        return float(np.linalg.norm(edge_vectors(S, x0)))
+    return float(np.linalg.norm(formation_error(S, x0)))
+
+
+def _outcome(S: Any, problem: str, index: int, meta: dict, e0: float, **kw: Any) -> SampleOutcome:
+    d = meta["deltas"]
+    return SampleOutcome(
+        index=int(index), problem=problem, n_agents=S.n_agents, n_edges=S.n_edges,
+        deltas=d if d is not None else [math.nan] * S.n_agents, edges=tuple(S.graph.edges),
+        distances=None if S.distances is None else np.asarray(S.distances, dtype=float), initial_error=e0, **kw,
+    )
+
+
+def _event(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: SampleConfig) -> SampleOutcome:
+    from ..simulation import simulate
+
+    e0 = _initial_error(S, x0, problem)
+    t0 = time.perf_counter()
+    res = simulate(S, x0, problem=problem, method="event", t_end=cfg.t_end, slide_step=cfg.slide_step)
+    t_reached = res.t_reached
+    return _outcome(
+        S, problem, index, meta, e0,
+        knots_t=np.asarray(res.times, dtype=float), knots_x=np.asarray(res.states, dtype=float),
+        knots_v=np.asarray(res.velocities, dtype=float), knots_err=None,
+        final_error=float(res.final_error), max_error=float(res.max_error), reached_psi=bool(res.reached_psi),
+        t_reached=None if t_reached is None else float(t_reached), switches=_count(res.switches),
+        sliding_intervals=_count(res.sliding_intervals), certified=bool(res.certified), status=str(res.status),
+        n_events=int(res.n_events), sim_seconds=time.perf_counter() - t0,
+    )
+
+
+def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str, cfg: SampleConfig) -> list[SampleOutcome]:
+    """Zero-order-hold runs of systems of one shape as one batch, in segments of ``cfg.segment``.
+
+    After each segment only the systems not yet in Psi (some action nonzero) are continued, so
+    the batch shrinks as samples settle; a system whose actions are all 0 at a sample stays there.
+    """
+    from ..simulation import batch_arrays, simulate_sampled_batch
+
+    t0 = time.perf_counter()
+    systems = [it[0] for it in items]
+    A = batch_arrays(systems, problem=problem)
+    n = len(items)
+    X = np.stack([it[1] for it in items]).astype(float)
+    h = float(cfg.step)
+    times: list[list[np.ndarray]] = [[] for _ in range(n)]
+    errs: list[list[np.ndarray]] = [[] for _ in range(n)]
+    switches = np.zeros(n, dtype=int)
+    t_reached = np.full(n, np.nan)
+    active = np.arange(n)
+    t_now = 0.0
+    while active.size and t_now < cfg.t_end - 1e-12:
+        seg = min(cfg.segment, cfg.t_end - t_now)
+        r = simulate_sampled_batch(
+            A["incidence"][active], A["actions"][active], X[active], step=h, t_end=seg, problem=problem,
+            distances=None if problem == "consensus" else A["distances"][active],
+        )
+        first = 0 if t_now == 0.0 else 1
+        for q, a in enumerate(active):
+            times[a].append(t_now + r.times[first:])
+            errs[a].append(r.errors[q, first:])
+        switches[active] += np.asarray(r.switches, dtype=int)
+        X[active] = r.final_state
+        tr = np.asarray(r.t_reached, dtype=float)
+        hit = np.isfinite(tr)
+        t_reached[active[hit]] = t_now + tr[hit]
+        t_now += float(r.times[-1])
+        active = active[~np.asarray(r.reached_psi, dtype=bool)]
+    per = (time.perf_counter() - t0) / max(n, 1)
+    out = []
+    for a, (S, x0, index, meta) in enumerate(items):
+        T = np.concatenate(times[a])
+        E = np.concatenate(errs[a])
+        reached = bool(np.isfinite(t_reached[a]))
+        if reached:  # after t_reached the state is constant: keep the knots up to there
+            keep = T <= t_reached[a] + 0.5 * h
+            T, E = T[keep], E[keep]
+        out.append(_outcome(
+            S, problem, index, meta, _initial_error(S, x0, problem), knots_t=T, knots_x=None, knots_v=None,
+            knots_err=E, final_error=float(E[-1]), max_error=float(E.max()), reached_psi=reached,
+            t_reached=float(t_reached[a]) if reached else None, switches=int(switches[a]), sliding_intervals=0,
+            certified=False, status="psi" if reached else "t_end", n_events=int(T.size), sim_seconds=per,
+        ))
+    return out
+
+
+def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effort: str) -> None:
     t0 = time.perf_counter()
     try:
         if problem == "consensus":
             from ..bounds_consensus import consensus_bounds
 
-            rep = consensus_bounds(S)
+            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto")
         else:
             from ..bounds_formation import formation_bounds
 
-            rep = formation_bounds(S, initial_error=initial_error)
+            rep = formation_bounds(S, initial_error=initial_error, effort=effort)
         j = rep.as_json() if hasattr(rep, "as_json") else dict(rep)
     except ImportError as exc:
         out.notes.append(f"bounds not computed: {exc}")
@@ -215,51 +334,28 @@ def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome) -> N
     out.lambda2 = num(j.get("lambda2"))
 
 
-def run_sample(task: tuple) -> SampleOutcome:
-    """Run one task ``(source, problem, index, seed, config)``; see the module docstring."""
-    source, problem, index, seed, cfg = task
-    from ..simulation import simulate
-    from ..system import edge_vectors, formation_error
+def run_chunk(task: tuple) -> list[SampleOutcome]:
+    """Run one task ``(source, problem, indices, seed, config)``; see the module docstring.
 
-    S, x0, meta = build_sample(source, problem, index, seed, cfg.design)
-    if problem == "consensus":
-        e0 = float(np.linalg.norm(edge_vectors(S, x0)))
+    Event-driven: each sample on its own. Sampled: the chunk's samples (all of one shape, as the
+    caller groups them) as one batch. Then the per-sample delta check and bounds.
+    """
+    source, problem, indices, seed, cfg = task
+    built = [build_sample(source, problem, k, seed, cfg.design) + (k,) for k in indices]
+    items = [(S, x0, k, meta) for S, x0, meta, k in built]
+    if cfg.method == "event":
+        outs = [_event(S, x0, problem, k, meta, cfg) for S, x0, k, meta in items]
     else:
-        e0 = float(np.linalg.norm(formation_error(S, x0)))
-    t0 = time.perf_counter()
-    kwargs: dict[str, Any] = {"problem": problem, "method": cfg.method, "t_end": cfg.t_end}
-    if cfg.step is not None:
-        kwargs["step"] = cfg.step
-    res = simulate(S, x0, **kwargs)
-    curve = _curve(res, cfg.grid)
-    sim_s = time.perf_counter() - t0
-    t_reached = getattr(res, "t_reached", None)
-    out = SampleOutcome(
-        index=int(index),
-        problem=problem,
-        n_agents=S.n_agents,
-        n_edges=S.n_edges,
-        deltas=meta["deltas"] if meta["deltas"] is not None else [math.nan] * S.n_agents,
-        curve=curve,
-        initial_error=e0,
-        final_error=float(res.final_error),
-        max_error=float(res.max_error),
-        reached_psi=bool(res.reached_psi),
-        t_reached=None if t_reached is None else float(t_reached),
-        switches=_count(getattr(res, "switches", 0)),
-        sliding_intervals=_count(getattr(res, "sliding_intervals", 0)),
-        sim_seconds=sim_s,
-    )
-    if source == "paper" and cfg.check_delta:
-        try:
-            from ..voronoi import delta
+        outs = _sampled_group(items, problem, cfg)
+    for (S, x0, k, meta), out in zip(items, outs):
+        if source == "paper" and k < cfg.delta_check_samples:
+            try:
+                from ..voronoi import delta
 
-            dev = 0.0
-            for U, d in zip(S.action_sets, meta["deltas"]):
-                dev = max(dev, abs(delta(U, exact=False, certify=False).value - d) / d)
-            out.delta_deviation = dev
-        except ImportError as exc:
-            out.notes.append(f"delta not checked: {exc}")
-    if cfg.bounds:
-        _bounds(S, problem, e0, out)
-    return out
+                out.delta_deviation = max(abs(delta(U, exact=False, certify=False).value - d) / d
+                                          for U, d in zip(S.action_sets, meta["deltas"]))
+            except ImportError as exc:
+                out.notes.append(f"delta not checked: {exc}")
+        if cfg.bounds:
+            _bounds(S, problem, out.initial_error, out, cfg.bound_effort)
+    return outs

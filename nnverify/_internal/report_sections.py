@@ -1,0 +1,205 @@
+"""Report sections that do not depend on the Monte Carlo runs: (A1)/delta, bounds, audit, reproduce.
+
+Each function appends blocks to a :class:`~.report_doc.Document` and returns the facts it
+established (for the summary and the exit code). Where a piece of nnverify is unavailable or
+fails, the section says so in the report -- no number is ever filled in.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import NNVerifyError
+from .report_doc import Document
+from .report_study import g
+
+__all__ = ["a1_delta_section", "audit_section", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
+
+
+def paper_triangle_sets() -> list[tuple[str, Any, Any]]:
+    """Exact triangle sets of section IV: (label, ActionSet, radius delta_i as sympy)."""
+    import sympy as sp
+
+    from ..actionset import parse_action_set
+
+    base = [("0", "0"), ("0", "1"), ("sqrt(3)/2", "-1/2"), ("-sqrt(3)/2", "-1/2")]
+    out = []
+    # theta = 0, delta = 1: the canonical set; theta with cos = 3/5, sin = 4/5 and delta = 3/10;
+    # theta = pi/4 (coordinates in Q(sqrt 2, sqrt 3)), delta = 1/7
+    cases = [("δ = 1, θ = 0", "1", "1", "0"), ("δ = 3/10, cos θ = 3/5, sin θ = 4/5", "3/10", "3/5", "4/5"),
+             ("δ = 1/7, θ = π/4", "1/7", "sqrt(2)/2", "sqrt(2)/2")]
+    for label, d, c, s in cases:
+        pts = [[f"({d})*(({c})*({x}) - ({s})*({y}))", f"({d})*(({s})*({x}) + ({c})*({y}))"] for x, y in base]
+        U = parse_action_set({"actions": pts}, where=f"section IV triangle set ({label})")
+        out.append((label, U, sp.sympify(d)))
+    return out
+
+
+def a1_delta_section(doc: Document, *, sets: list[tuple[str, Any, Any]], float_deviation: float | None,
+                     n_float_sets: int, voronoi_fig: Path | None, what: str) -> dict[str, Any]:
+    """(A1) by LP with certificate and the exact delta with its verified certificate, per set."""
+    doc.heading("(A1) and the Voronoi bound δ of the action sets", 1)
+    doc.para(
+        f"{what} For each set: (A1) (0 in int conv U, decided exactly for exact input; margin = radius of the "
+        "largest ball around 0 in conv U), and δ = max{‖x‖ : x ∈ V_U(0)} of (eq:bndVoronoi) exactly, with a "
+        "certificate re-verified by an independent exact checker."
+    )
+    rows, facts = [], {"a1_all": True, "delta_all_certified": True, "errors": []}
+    for label, U, expected in sets:
+        row = [label, str(U.size)]
+        try:
+            from ..assumption import check_a1
+
+            a1 = check_a1(U)
+            row += ["holds" if a1.holds else "FAILS", g(a1.margin)]
+            facts["a1_all"] &= bool(a1.holds)
+        except (ImportError, NNVerifyError) as exc:
+            row += ["not computed", "n/a"]
+            facts["a1_all"] = False
+            facts["errors"].append(f"(A1) for {label}: {exc}")
+        try:
+            from ..voronoi import delta
+
+            d = delta(U, exact=True, certify=True)
+            checked = "n/a"
+            try:
+                from ..certificates import verify_delta_certificate
+
+                val = verify_delta_certificate(U, d.certificate)
+                checked = "verified"
+                if expected is not None:
+                    import sympy as sp
+
+                    checked += "; = radius" if sp.simplify(sp.sympify(val) - expected) == 0 else "; ≠ radius"
+            except (ImportError, NNVerifyError) as exc:
+                checked = f"not verified ({type(exc).__name__})"
+                facts["delta_all_certified"] = False
+            row += [g(d.value, 12), str(d.exact) if d.exact is not None else "n/a", checked]
+        except (ImportError, NNVerifyError) as exc:
+            row += ["not computed", "n/a", "n/a"]
+            facts["delta_all_certified"] = False
+            facts["errors"].append(f"δ for {label}: {exc}")
+        rows.append(row)
+    doc.table(["set", "|U|", "(A1)", "margin", "δ (float)", "δ (exact)", "certificate"], rows,
+              caption="(A1) and δ, exact path")
+    if float_deviation is not None and math.isfinite(float_deviation):
+        doc.para(
+            f"Float check over all {n_float_sets} action sets drawn in the Monte Carlo study: the largest relative "
+            f"deviation |δ(U_i) − δ_i| / δ_i between nnverify.voronoi.delta and the drawn radius δ_i is "
+            f"{float_deviation:.2e}, confirming the section's claim that the triangle set's δ is its radius."
+        )
+    elif n_float_sets:
+        doc.para("The per-sample float check of δ against the drawn radius was not computed.")
+    if facts["errors"]:
+        doc.para("Not computed: " + "; ".join(facts["errors"]))
+    if voronoi_fig is not None:
+        doc.figure(voronoi_fig, "Voronoi cells V_{U_i}(0) (blue) of the action sets of one sample, the ball of "
+                   "radius δ_i (red, dashed) and the farthest cell vertex (red dot).")
+    return facts
+
+
+def system_bounds_section(doc: Document, reports: dict[str, Any]) -> None:
+    """Bounds of a user's system (the ``nnverify bound`` keys), one column per problem."""
+    doc.heading("Bounds", 1)
+    keys = ["agents", "edges", "dimension", "lambda2", "paper_bound", "corrected_bound", "worst_case",
+            "paper_bound_holds"]
+    rows = []
+    for k in keys:
+        row = [k]
+        for p, rep in reports.items():
+            j = rep if isinstance(rep, dict) else rep.as_json()
+            v = j.get(k)
+            if k == "worst_case" and isinstance(v, dict):
+                v = f"[{g(v.get('lower'))}, {g(v.get('upper'))}]"
+            row.append(g(v, 6) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v))
+        rows.append(row)
+    doc.table(["key"] + list(reports), rows, caption="certified bounds (SPEC 'bound' keys)")
+    for p, rep in reports.items():
+        j = rep if isinstance(rep, dict) else rep.as_json()
+        reasons = [f"{k}: {j[k]}" for k in ("corrected_reason",) if j.get(k)]
+        wc = j.get("worst_case") or {}
+        if wc.get("reason"):
+            reasons.append(f"worst case upper: {wc['reason']}")
+        if reasons:
+            doc.para(f"{p}: " + "; ".join(reasons))
+
+
+def audit_section(doc: Document, *, seed: int) -> dict[str, Any]:
+    """Run the quick audit (:func:`nnverify.audit.run_audit`) and tabulate its verdicts."""
+    doc.heading("The audit: every claim of the paper, decided by computation", 1)
+    t0 = time.perf_counter()
+    try:
+        from ..audit import run_audit
+
+        res = run_audit(seed=seed, quick=True)
+    except (ImportError, NNVerifyError) as exc:
+        doc.para(f"The audit was not run: {type(exc).__name__}: {exc}. No verdicts are reported.")
+        return {"ran": False, "fails": None, "seconds": time.perf_counter() - t0, "claims": []}
+    seconds = time.perf_counter() - t0
+    claims = res.get("claims", []) if isinstance(res, dict) else getattr(res, "claims", res)
+    items = []
+    for c in claims:
+        items.append(c.as_json() if hasattr(c, "as_json") else dict(c))
+    rows = []
+    for c in items:
+        ce = c.get("counterexample")
+        ce_s = "none" if ce is None else _short(ce)
+        rows.append([c.get("id", "?"), c.get("verdict", "?"), _short(c.get("condition") or "–", 120), ce_s,
+                     _short(c.get("method", ""), 90)])
+    doc.para(f"nnverify.audit.run_audit(quick=True, seed={seed}) decided {len(items)} claims in {seconds:.1f} s "
+             f"({sum(c.get('verdict') == 'fails' for c in items)} fail as stated, "
+             f"{sum(c.get('verdict') == 'holds-under' for c in items)} hold under a stated condition, "
+             f"{sum(c.get('verdict') == 'holds' for c in items)} hold). Counterexamples are re-checked exactly by "
+             "the audit; run `nnverify audit --json` for them in full.")
+    doc.table(["id", "verdict", "condition", "counterexample", "method"], rows, caption="audit verdicts")
+    return {"ran": True, "fails": [c.get("id") for c in items if c.get("verdict") == "fails"],
+            "seconds": seconds, "claims": items}
+
+
+def _short(v: Any, n: int = 80) -> str:
+    s = v if isinstance(v, str) else json.dumps(v, default=str)
+    s = " ".join(s.split())
+    return s if len(s) <= n else s[: n - 1] + "…"
+
+
+def reproduce_section(doc: Document, *, command: str, seed: int, samples: int, seconds: float,
+                      started: str) -> None:
+    """How to reproduce: command, seed, version, date, machine."""
+    from .. import __version__
+
+    doc.heading("How to reproduce", 1)
+    doc.code(command)
+    commit = _git_commit()
+    doc.table(["item", "value"], [
+        ["command", command], ["master seed", str(seed)], ["samples per study", str(samples)],
+        ["nnverify version", __version__], ["git commit", commit or "n/a"],
+        ["generated (UTC)", started], ["wall time", f"{seconds:.1f} s"],
+        ["python / numpy", f"{platform.python_version()} / {np.__version__}"],
+        ["machine", f"{platform.machine()}, {_cpus()} CPUs"],
+    ], caption="provenance")
+    doc.para("Sample k of each study is drawn from numpy.random.SeedSequence(seed, spawn_key=(problem, k)), so "
+             "the numbers above do not depend on the number of worker processes.")
+
+
+def _cpus() -> str:
+    import os
+
+    return str(os.cpu_count() or "?")
+
+
+def _git_commit() -> str | None:
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parents[2])
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None

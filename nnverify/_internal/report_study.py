@@ -1,0 +1,185 @@
+"""Report sections for Monte Carlo studies: figures, tables, findings (private).
+
+Every number printed here is read from a :class:`nnverify.montecarlo.MonteCarloResult` (or
+recomputed from it); nothing is typed in.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .report_doc import Document
+
+__all__ = ["bounds_table", "study_figures", "study_section", "trajectory_of"]
+
+
+def g(x: Any, digits: int = 4) -> str:
+    """Compact float for tables; 'n/a' for None/NaN."""
+    if x is None:
+        return "n/a"
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if not math.isfinite(v):
+        return "n/a" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    return f"{v:.{digits}g}"
+
+
+def _close(fig: Any) -> None:
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def trajectory_of(result: Any, n_agents: int | None, *, system_source: Any = None) -> tuple[int, Any, Any]:
+    """(index, system, simulation) of the first sample with ``n_agents`` agents (any if None)."""
+    from ..montecarlo import sample_system
+    from ..simulation import simulate
+
+    idx = 0
+    for o in result.outcomes:
+        if n_agents is None or o.n_agents == n_agents:
+            idx = o.index
+            break
+    S, x0 = sample_system(result.problem, idx, seed=result.seed, system=system_source)
+    sim = simulate(S, x0, problem=result.problem, t_end=float(result.times[-1]))
+    return idx, S, sim
+
+
+def study_figures(result: Any, out: Path, *, prefix: str, fig_numbers: tuple[int, int], traj_agents: int | None,
+                  system_source: Any = None, shape: Any = None) -> dict[str, Path]:
+    """Trajectory, statistics and per-sample figures of one study, written as PNG into ``out``."""
+    from ..figures import plot_bounds_per_sample, plot_error_statistics, plot_trajectory
+
+    paths: dict[str, Path] = {}
+    sym = result.error_symbol
+    idx, S, sim = trajectory_of(result, traj_agents, system_source=system_source)
+    if shape is None and result.problem == "formation" and system_source is None:
+        from .mc_design import draw_sample
+
+        shape = draw_sample(result.problem, idx, seed=result.seed).shape
+    p = out / f"fig{fig_numbers[0]}_{prefix}_trajectory.png"
+    _close(plot_trajectory(sim.times, sim.states, edges=S.graph.edges, shape=shape, path=p,
+                           title=f"{result.problem}, sample {idx}: N = {S.n_agents}, "
+                                 f"final {sym} = {sim.final_error:.3g}"))
+    paths["trajectory"] = p
+    paths["trajectory_index"] = idx  # type: ignore[assignment]
+    paper = result.column("paper_bound")
+    corr = result.column("corrected_bound")
+    lines: dict[str, float | None] = {}
+    if np.any(np.isfinite(paper)):
+        lo, hi = np.nanmin(paper), np.nanmax(paper)
+        lines["paper" + (f" ({g(lo)})" if math.isclose(lo, hi, rel_tol=1e-9) else f" (max {g(hi)})")] = \
+            float(hi) if math.isclose(lo, hi, rel_tol=1e-9) else float(np.nanmedian(paper))
+    if np.any(np.isfinite(corr)):
+        lines[f"corrected (median {g(np.nanmedian(corr))})"] = float(np.nanmedian(corr))
+    wl = result.column("worst_lower")
+    if np.any(np.isfinite(wl)):
+        lines[f"worst-case lower (max {g(np.nanmax(wl))})"] = float(np.nanmax(wl))
+    p = out / f"fig{fig_numbers[1]}_{prefix}_statistics.png"
+    _close(plot_error_statistics(result.statistics, ylabel=f"{sym}(t)", bounds=lines, path=p,
+                                 title=f"{result.problem}: {result.samples} samples, seed {result.seed}"))
+    paths["statistics"] = p
+    p = out / f"fig_{prefix}_bounds_per_sample.png"
+    _close(plot_bounds_per_sample(result.column("final_error"), paper=paper, corrected=corr,
+                                  worst_lower=wl, worst_upper=result.column("worst_upper"),
+                                  ylabel=f"final {sym}", path=p,
+                                  title=f"{result.problem}: simulated final error vs bounds, per sample"))
+    paths["per_sample"] = p
+    return paths
+
+
+def bounds_table(result: Any) -> tuple[list[str], list[list[str]]]:
+    """Per N: samples, lambda_2 range, final error, paper, corrected and worst-case ranges."""
+    header = ["N", "samples", "λ2", f"max final {result.error_symbol}", "paper bound", "corrected bound",
+              "worst case lower", "worst case upper"]
+    rows = []
+    n = np.array([o.n_agents for o in result.outcomes])
+
+    def rng_(a: np.ndarray) -> str:
+        a = a[np.isfinite(a)]
+        if a.size == 0:
+            return "n/a"
+        lo, hi = float(a.min()), float(a.max())
+        return g(lo) if math.isclose(lo, hi, rel_tol=1e-9) else f"{g(lo)} – {g(hi)}"
+
+    cols = {k: result.column(k) for k in ("lambda2", "final_error", "paper_bound", "corrected_bound",
+                                          "worst_lower", "worst_upper")}
+    for N in sorted(set(n.tolist())):
+        m = n == N
+        rows.append([str(N), str(int(m.sum())), rng_(cols["lambda2"][m]), g(np.nanmax(cols["final_error"][m])),
+                     rng_(cols["paper_bound"][m]), rng_(cols["corrected_bound"][m]),
+                     rng_(cols["worst_lower"][m]), rng_(cols["worst_upper"][m])])
+    return header, rows
+
+
+def _counts_rows(c: dict[str, Any]) -> list[list[str]]:
+    def frac(k: str, of: str) -> str:
+        return f"{c[k]} / {c[of]}"
+
+    return [
+        ["simulations: final error > paper bound", frac("final_exceeds_paper", "with_paper_bound")],
+        ["simulations: final error > corrected bound", frac("final_exceeds_corrected", "with_corrected_bound")],
+        ["simulations: final error > certified worst-case upper", frac("final_exceeds_worst_upper",
+                                                                        "with_worst_case_upper")],
+        ["invariant set: certified worst case (lower) > paper bound", frac("worst_lower_exceeds_paper",
+                                                                           "with_worst_case_lower")],
+        ["invariant set: paper bound not certified (upper > paper)", frac("worst_upper_exceeds_paper",
+                                                                          "with_worst_case_upper")],
+        ["invariant set: worst case (lower) > corrected bound", frac("worst_lower_exceeds_corrected",
+                                                                     "with_worst_case_lower")],
+        ["largest final error / paper bound", g(c["max_final_over_paper"])],
+        ["largest certified worst case / paper bound", g(c["max_worst_lower_over_paper"])],
+        ["largest final error / certified worst-case upper", g(c["max_final_over_worst_upper"])],
+        ["median final error / certified worst case (lower)", g(c["median_final_over_worst_lower"])],
+    ]
+
+
+def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: str, paper_fig: str) -> None:
+    """Append the 'simulation against bounds' section of one study."""
+    c = result.counts
+    sym = result.error_symbol
+    doc.heading(title, 1)
+    st = result.statistics
+    status = {}
+    for o in result.outcomes:
+        status[o.status] = status.get(o.status, 0) + 1
+    uncert = sum(1 for o in result.outcomes if not o.certified)
+    doc.para(
+        f"{result.samples} samples ({result.source}), master seed {result.seed}, {result.workers} workers, "
+        f"{result.seconds:.1f} s. Trajectories: {result.method}. "
+        f"{c['reached_psi']} of {result.samples} runs reached the invariant set Psi (every agent's action 0) "
+        f"before t = {g(result.times[-1])}; run end states: "
+        + ", ".join(f"{k or 'unknown'}: {v}" for k, v in sorted(status.items()))
+        + (f"; {uncert} runs contain numerically integrated sliding arcs (not certified)." if uncert else ".")
+    )
+    doc.para(
+        f"At t = {g(st.times[-1])}: the 2.5–97.5 percentile band of {sym} is [{g(st.lower[-1])}, "
+        f"{g(st.upper[-1])}], the envelope [{g(st.minimum[-1])}, {g(st.maximum[-1])}], the mean {g(st.mean[-1])} "
+        f"(at t = 0: mean {g(st.mean[0])}, max {g(st.maximum[0])})."
+    )
+    doc.figure(figs["trajectory"], f"{paper_fig[0]}: {result.problem} trajectory of sample "
+               f"{figs['trajectory_index']} (circles: start, squares: end; grey: graph at start and end).")
+    doc.figure(figs["statistics"], f"{paper_fig[1]}: statistics of {sym}(t) over {result.samples} samples: "
+               "blue = 2.5–97.5 percentile band (the paper's 95 % area), red = min/max envelope (100 % of the "
+               "data), line = mean; horizontal lines: bounds.")
+    doc.heading("Reached versus allowed", 2)
+    doc.para(
+        "Left of the comparison, what the simulations reached (final error); right, what the invariant set Psi "
+        "allows (the certified worst case of the error over Psi, an enclosure [lower, upper] whose lower end is "
+        "attained by a state checked exactly to lie in Psi). Random trajectories rarely end at the worst "
+        "equilibria, so a bound can be far above every simulation and still be violated inside Psi."
+    )
+    doc.table(["count", "value"], _counts_rows(c), caption=f"{result.problem}: exceedance counts")
+    h, rows = bounds_table(result)
+    doc.table(h, rows, caption=f"{result.problem}: bounds by number of agents N")
+    doc.figure(figs["per_sample"], f"{result.problem}: per sample, simulated final {sym} (dots) against the "
+               "paper's bound, the corrected bound and the certified worst-case enclosure over Psi; right: "
+               "ratios final error / bound (above the red line = bound exceeded).")
+    if result.notes:
+        doc.para("Notes from the runs (distinct messages): " + "; ".join(result.notes[:8]))

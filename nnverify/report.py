@@ -1,0 +1,379 @@
+"""Markdown + PDF reports: the reproduction of the paper's section IV, or the same for a system.
+
+:func:`write_report` with no system reproduces the paper into ``reports/paper/``: ``report.md``
+with the figures as PNG files beside it, and ``report.pdf``, one self-contained file with the
+same content (figures embedded, tables typeset). Sections: setup; (A1) and delta of the action
+sets; the bounds; simulation against bounds (the paper's Figures 1-4 and the per-sample view of
+what simulations reached versus what the invariant set Psi allows); the audit's verdicts
+(:func:`nnverify.audit.run_audit` with ``quick=True``); how to reproduce. A report for a user's
+system (``system=``) has the same structure.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InvalidInput
+
+__all__ = ["DEFAULT_OUT", "ReportResult", "write_report"]
+
+#: Where ``nnverify report`` writes the paper reproduction by default (relative to the cwd).
+DEFAULT_OUT = Path("reports") / "paper"
+
+
+@dataclass
+class ReportResult:
+    """What :func:`write_report` produced.
+
+    Attributes
+    ----------
+    out_dir, markdown, pdf : Path
+    figures : list of Path
+    pages : int
+        Pages of the PDF.
+    seconds : float
+        Wall time.
+    studies : dict
+        problem -> MonteCarloResult.
+    audit : dict
+        ``ran``, ``fails`` (ids of claims that fail as the paper states them), ``claims``.
+    violations : list of str
+        Everything that does not hold (drives the exit code).
+    """
+
+    out_dir: Path
+    markdown: Path
+    pdf: Path
+    figures: list[Path]
+    pages: int
+    seconds: float
+    studies: dict[str, Any]
+    audit: dict[str, Any]
+    violations: list[str] = field(default_factory=list)
+
+    @property
+    def holds(self) -> bool:
+        return not self.violations
+
+    def as_json(self) -> dict[str, Any]:
+        from . import __version__
+
+        first = next(iter(self.studies.values()), None)
+        return {
+            "out_dir": str(self.out_dir), "markdown": str(self.markdown), "pdf": str(self.pdf),
+            "figures": [str(p) for p in self.figures], "pages": self.pages, "seconds": self.seconds,
+            "seed": None if first is None else first.seed,
+            "samples": None if first is None else first.samples,
+            "version": __version__, "holds": self.holds, "violations": self.violations,
+            "counts": {p: r.counts for p, r in self.studies.items()},
+            "audit_fails": self.audit.get("fails"),
+        }
+
+
+def _setup_paper(doc: Any, studies: dict[str, Any]) -> None:
+    from ._internal.mc_design import StudyDesign
+
+    d = StudyDesign()
+    doc.heading("Setup", 1)
+    doc.para(
+        "Reproduction of the Monte Carlo study of section IV of Almuzakki and Jayawardhana, “Cooperative "
+        "Nearest-Neighbor Control of Multi-Agent Systems: Consensus and Formation Control Problems”. Each agent "
+        "x_i' = u_i applies the action of its finite set U_i nearest to what the continuous law requests: "
+        "consensus u = Φ(−(L⊗I)x) (eq:cl_nnc_x), formation u = Φ(−(B⊗I)D_z e) (eq:cl_z_nnc)."
+    )
+    rows = [
+        ["samples K per study", ", ".join(f"{p}: {r.samples}" for p, r in studies.items())],
+        ["number of agents N", f"uniform in {{{d.n_min}, …, {d.n_max}}}"],
+        ["initial positions", f"N equidistant points of the unit circle + perturbation (consensus: uniform in "
+                              f"[−{d.perturbation}, {d.perturbation}]² per agent; formation: uniform in a disc of "
+                              f"radius {d.perturbation}, halved until ‖e(0)‖ < {d.start_fraction} c_1)"],
+        ["communication graph", "triangle strip, edges (i, i+1), (i, i+2): minimally rigid in 2-D, M = 2N − 3"],
+        ["action sets U_i", "δ_i R(θ_i) {0, (sin 0, cos 0), (sin 2π/3, cos 2π/3), (sin 4π/3, cos 4π/3)}"],
+        ["θ_i", "uniform in [0, 2π)"],
+        ["δ_i", "Dirichlet(1, …, 1), so Σ_i δ_i = 1 (“the maximum error bound is 1”)"],
+        ["formation shape", "desired distances d_k of the N equidistant points on the circle of radius 1"],
+        ["simulation", next(iter(studies.values())).method if studies else "n/a"],
+        ["time grid", ", ".join(f"{p}: [0, {r.times[-1]:g}], {r.times.size} points" for p, r in studies.items())],
+        ["statistics", "2.5–97.5 percentile band, min/max envelope, mean of the error norm on the grid"],
+    ]
+    doc.table(["item", "choice"], rows, caption="Monte Carlo design (section IV, items 1–5)")
+
+
+def _bounds_paper(doc: Any, studies: dict[str, Any]) -> None:
+    doc.heading("The bounds", 1)
+    doc.para(
+        "Paper's bounds, as stated: Proposition 1, ‖z‖ → B_δ with δ = Σ_i δ_i (= 1 in this design); "
+        "Proposition 2, ‖e‖ ≤ δ / c_2 in Psi when ‖e(0)‖ < c_1 = min_k d_k², with c_2² = Σ_k (d_k² − c_1). "
+        "Corrected bound: the bound proven for the same system by nnverify (proof obligations in proofs/, "
+        "`nnverify bound` key corrected_bound). Worst case: a certified enclosure [lower, upper] of the largest "
+        "error over the invariant set Psi (for formation within the sublevel set ‖e‖ ≤ ‖e(0)‖); lower is "
+        "attained by a witness state checked exactly to lie in Psi, upper carries a certificate."
+    )
+    for p, r in studies.items():
+        c = r.counts
+        paper = r.column("paper_bound")
+        n_inf = int(np.sum(~np.isfinite(paper)))
+        doc.para(
+            f"{p}: paper bound available for {c['with_paper_bound']} of {r.samples} samples"
+            + (f" ({n_inf} without a finite value, e.g. c_2 = 0)" if n_inf else "")
+            + f"; corrected bound for {c['with_corrected_bound']}; certified worst case for "
+            f"{c['with_worst_case_lower']} (lower) and {c['with_worst_case_upper']} (upper)."
+        )
+
+
+def _summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[str, Any]) -> list[str]:
+    from ._cli.montecarlo import violations
+
+    doc.heading("Findings", 1)
+    items, bad = [], []
+    for p, r in studies.items():
+        c = r.counts
+        v = violations(c)
+        bad += [f"{p}: {s}" for s in v]
+        items.append(
+            f"**{p}**: the largest final {r.error_symbol} over {r.samples} simulations is "
+            f"{c['max_final_error']:.4g}; {c['final_exceeds_paper']} of {c['with_paper_bound']} exceed the paper's "
+            f"bound (largest ratio {_g(c['max_final_over_paper'])}). Over the invariant set, the certified worst "
+            f"case exceeds the paper's bound in {c['worst_lower_exceeds_paper']} of {c['with_worst_case_lower']} "
+            f"samples (largest ratio {_g(c['max_worst_lower_over_paper'])}); the median sample ends at "
+            f"{_g(c['median_final_over_worst_lower'])} of its certified worst case."
+        )
+    if audit.get("ran"):
+        f = audit.get("fails") or []
+        items.append(f"**audit**: {len(audit['claims'])} claims decided; fail as stated: "
+                     + (", ".join(f) if f else "none") + ".")
+        bad += [f"audit: claim {i} fails as stated" for i in f]
+    else:
+        items.append("**audit**: not run (see its section).")
+    if not a1.get("a1_all", True):
+        bad.append("(A1) fails or was not decided for some action set")
+    doc.bullets(items)
+    return bad
+
+
+def _g(x: Any) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.3g}"
+
+
+def write_report(
+    out_dir: str | Path | None = None,
+    *,
+    samples: int = 1000,
+    seed: int = 0,
+    system: str | Path | Any = None,
+    workers: int = 2,
+    audit: bool = True,
+    t_end: float | None = None,
+    grid_points: int = 241,
+    progress: bool = False,
+    command: str | None = None,
+) -> ReportResult:
+    """Write ``report.md`` (+ PNG figures) and ``report.pdf`` into ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path-like, optional
+        Output folder (created). Default :data:`DEFAULT_OUT` for the paper, ``reports/<name>``
+        for a system.
+    samples : int
+        K per study.
+    seed : int
+        Master seed.
+    system : path-like or System, optional
+        A user's system (file path or :class:`~nnverify.system.System`); None reproduces the paper.
+    workers : int
+        Worker processes of the Monte Carlo runs.
+    audit : bool
+        Run the quick audit (:func:`nnverify.audit.run_audit`) and include its verdicts.
+    t_end, grid_points
+        Horizon and grid of the studies (defaults of :func:`nnverify.montecarlo.run_montecarlo`).
+    progress : bool
+        Progress bars on stderr.
+    command : str, optional
+        The command line to print in "How to reproduce" (default: the equivalent CLI call).
+
+    Returns
+    -------
+    ReportResult
+
+    Raises
+    ------
+    InvalidInput
+        Bad arguments, an unreadable system file, an output path that is a file.
+    """
+    from . import montecarlo as mc
+    from ._internal.report_doc import Document
+    from ._internal.report_md import render_markdown
+    from ._internal.report_pdf import render_pdf
+    from ._internal.report_sections import (
+        a1_delta_section,
+        audit_section,
+        paper_triangle_sets,
+        reproduce_section,
+        system_bounds_section,
+    )
+    from ._internal.report_study import study_figures, study_section
+
+    t0 = time.perf_counter()
+    started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S")
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise InvalidInput(f"write_report: samples must be an integer >= 1, got {samples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InvalidInput(f"write_report: seed must be a non-negative integer, got {seed!r}")
+    S = None
+    if system is not None:
+        from .system import System, load_system
+
+        S = system if isinstance(system, System) else load_system(system)
+    if out_dir is None:
+        out = DEFAULT_OUT if S is None else Path("reports") / _slug(S.name or Path(str(S.source or "system")).stem)
+    else:
+        out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InvalidInput(f"write_report: output path {out} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    if command is None:
+        command = "nnverify report" + ("" if S is None else f" --system {S.source or '<system>'}") + \
+            (f" --out {out}" if out_dir is not None else "") + \
+            (f" --samples {samples}" if samples != 1000 else "") + (f" --seed {seed}" if seed else "")
+
+    problems = ["consensus", "formation"] if S is None or S.distances is not None else ["consensus"]
+    studies: dict[str, Any] = {}
+    sources: dict[str, Any] = {}
+    for p in problems:
+        src = None if S is None else mc.user_source(S, p, seed=seed)
+        sources[p] = src
+        studies[p] = mc.run_montecarlo(p, samples=samples, seed=seed, workers=workers, system=src, t_end=t_end,
+                                       grid_points=grid_points, progress=progress)
+
+    title = ("nnverify: reproduction of the Monte Carlo study (section IV) of the nearest-neighbor "
+             "consensus/formation letter") if S is None else f"nnverify report for system {S.label}"
+    doc = Document(title)
+    figures: list[Path] = []
+    pending = Document("")  # sections built before the findings are known
+    if S is None:
+        _setup_paper(pending, studies)
+        vfig = _voronoi_figure(out, studies["consensus"], None)
+        dev = np.nanmax(np.r_[[np.nan], [o.delta_deviation for r in studies.values() for o in r.outcomes]])
+        nsets = sum(o.n_agents for r in studies.values() for o in r.outcomes)
+        a1 = a1_delta_section(pending, sets=paper_triangle_sets(), float_deviation=float(dev), n_float_sets=nsets,
+                              voronoi_fig=vfig, what="Exact check of the section's triangle sets (scaled, "
+                              "rotated), then a float check of every set drawn.")
+        _bounds_paper(pending, studies)
+    else:
+        _setup_system(pending, S, studies)
+        vfig = _voronoi_figure(out, None, S)
+        a1 = a1_delta_section(pending, sets=[(f"U_{i + 1}", U, None) for i, U in enumerate(_distinct(S))],
+                              float_deviation=None, n_float_sets=0, voronoi_fig=vfig,
+                              what="The system's action sets (one row per distinct set).")
+        system_bounds_section(pending, _system_bounds(S, problems))
+    if vfig is not None:
+        figures.append(vfig)
+    names = {"consensus": (("Figure 1 analogue", "Figure 2 analogue"), (1, 2), 7),
+             "formation": (("Figure 3 analogue", "Figure 4 analogue"), (3, 4), 4)}
+    for p, r in studies.items():
+        labels, nums, n_traj = names[p]
+        figs = study_figures(r, out, prefix=p, fig_numbers=nums, traj_agents=n_traj if S is None else None,
+                             system_source=sources[p],
+                             shape=None if S is None or p == "consensus" else sources[p].base)
+        figures += [figs["trajectory"], figs["statistics"], figs["per_sample"]]
+        study_section(pending, r, figs, title=f"Simulation against bounds: {p}", paper_fig=labels)
+    aud = audit_section(pending, seed=seed) if audit else {"ran": False, "fails": None, "claims": []}
+    if not audit:
+        pending.heading("The audit", 1)
+        pending.para("Not run (audit=False / --no-audit).")
+    violations = _summary(doc, studies, aud, a1)
+    doc.blocks += pending.blocks
+    seconds = time.perf_counter() - t0
+    reproduce_section(doc, command=command, seed=seed, samples=samples, seconds=seconds, started=started)
+    md = out / "report.md"
+    md.write_text(render_markdown(doc, base=out), encoding="utf-8")
+    pdf = out / "report.pdf"
+    pages = render_pdf(doc, pdf)
+    return ReportResult(out_dir=out, markdown=md, pdf=pdf, figures=figures, pages=pages,
+                        seconds=time.perf_counter() - t0, studies=studies, audit=aud, violations=violations)
+
+
+def _slug(text: str) -> str:
+    s = "".join(c if c.isalnum() or c in "-_" else "-" for c in text).strip("-")
+    return s or "system"
+
+
+def _distinct(S: Any) -> list[Any]:
+    out: list[Any] = []
+    for U in S.action_sets:
+        if not any(U is V for V in out):
+            out.append(U)
+    return out
+
+
+def _setup_system(doc: Any, S: Any, studies: dict[str, Any]) -> None:
+    doc.heading("Setup", 1)
+    r0 = next(iter(studies.values()))
+    rows = [
+        ["system", S.label], ["agents N, edges M, dimension m", f"{S.n_agents}, {S.n_edges}, {S.dimension}"],
+        ["edges", ", ".join(f"({i},{j})" for i, j in S.graph.edges)],
+        ["action set sizes", ", ".join(str(U.size) for U in S.action_sets)],
+        ["distances d_k", "none (consensus only)" if S.distances is None
+         else ", ".join(f"{d:.4g}" for d in S.distances)],
+        ["initial states", "random: " + "; ".join(
+            f"{p}: around {'the file x0' if S.x0 is not None and p == 'consensus' else 'a realisation of d' if p == 'formation' else 'the origin'}"
+            f", scale {r.design.get('scale', 0):.3g}" for p, r in studies.items())],
+        ["samples K per study", str(r0.samples)], ["simulation", r0.method],
+    ]
+    doc.table(["item", "value"], rows, caption="system and Monte Carlo setup")
+
+
+def _system_bounds(S: Any, problems: list[str]) -> dict[str, Any]:
+    from .errors import NNVerifyError
+    from .system import formation_error
+
+    out: dict[str, Any] = {}
+    for p in problems:
+        try:
+            if p == "consensus":
+                from .bounds_consensus import consensus_bounds
+
+                out[p] = consensus_bounds(S)
+            else:
+                from .bounds_formation import formation_bounds
+
+                r = None
+                if S.x0 is not None:
+                    r = float(np.linalg.norm(formation_error(S, np.asarray(S.x0, dtype=float))))
+                out[p] = formation_bounds(S, initial_error=r)
+        except (ImportError, NNVerifyError) as exc:
+            out[p] = {"paper_bound": None, "corrected_bound": None,
+                      "corrected_reason": f"not computed: {type(exc).__name__}: {exc}"}
+    return out
+
+
+def _voronoi_figure(out: Path, study: Any, S: Any) -> Path | None:
+    import matplotlib.pyplot as plt
+
+    from .figures import plot_voronoi_cells
+
+    try:
+        if S is None:
+            from .montecarlo import sample_system
+
+            Ssys, _ = sample_system("consensus", 0, seed=study.seed)
+            sets = list(Ssys.action_sets)
+            labels = [f"U_{i + 1} (sample 0)" for i in range(len(sets))]
+        else:
+            sets = [U for U in _distinct(S) if U.dimension == 2]
+            labels = [f"U_{i + 1}" for i in range(len(sets))]
+            if not sets:
+                return None
+        p = out / "fig_voronoi_cells.png"
+        plt.close(plot_voronoi_cells(sets, labels=labels, path=p))
+        return p
+    except ImportError:
+        return None
