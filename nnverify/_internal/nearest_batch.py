@@ -20,6 +20,7 @@ __all__ = ["brute_select", "resolve_workers", "tree_select"]
 BRUTE_BLOCK = 1 << 18
 TREE_BLOCK = 1 << 16
 TIE_K = 8
+NARROW_P = 32  # up to this many actions the column-major kernel is used
 
 
 def resolve_workers(workers: int) -> int:
@@ -27,17 +28,45 @@ def resolve_workers(workers: int) -> int:
     return max(1, os.cpu_count() or 1) if workers == -1 else workers
 
 
-def _brute_block(points_t, nv, eta, atol, idx_out, tied_out) -> None:
-    d = eta @ points_t
-    d *= -2.0
+def _brute_block(points_m2t, nv, eta, atol, idx_out, tied_out) -> None:
+    """Row-major block: scores (r, p), reductions along rows (better for larger p)."""
+    d = eta @ points_m2t  # scores s = ||u||^2 - 2 <u, eta>: one matmul against -2 U^T, one add
     d += nv
     a = d.argmin(axis=1)
     rows = np.arange(a.shape[0])
-    thr = d[rows, a] + atol * (1.0 + np.einsum("ij,ij->i", eta, eta) + nv[a])
-    mask = d <= thr[:, None]
-    tied = np.count_nonzero(mask, axis=1) > 1
+    dmin = d[rows, a]
+    thr = dmin + atol * (1.0 + np.einsum("ij,ij->i", eta, eta) + nv[a])
+    # tie iff the best *other* score is within the tolerance: a min-reduction, no mask
+    d[rows, a] = np.inf
+    tied = d.min(axis=1) <= thr if d.shape[1] > 1 else np.zeros(a.shape[0], dtype=bool)
     if tied.any():
-        a[tied] = mask[tied].argmax(axis=1)  # first True = smallest tolerance-minimiser
+        t = np.flatnonzero(tied)
+        d[t, a[t]] = dmin[t]
+        a[t] = (d[t] <= thr[t, None]).argmax(axis=1)  # first True = smallest tolerance-minimiser
+    idx_out[:] = a
+    tied_out[:] = tied
+
+
+def _brute_block_narrow(points_m2, nv, eta, atol, idx_out, tied_out) -> None:
+    """Column-major block for small p: scores (p, r); p elementwise passes beat numpy's
+    reductions along a short last axis by 2-3x."""
+    p = points_m2.shape[0]
+    D = points_m2 @ eta.T
+    D += nv[:, None]
+    best = D[0].copy()
+    a = np.zeros(eta.shape[0], dtype=np.intp)
+    for k in range(1, p):
+        better = D[k] < best  # strict: equal scores keep the smaller index
+        a[better] = k
+        np.minimum(best, D[k], out=best)
+    thr = best + atol * (1.0 + np.einsum("ij,ij->i", eta, eta) + nv[a])
+    cnt = np.zeros(eta.shape[0], dtype=np.int32)
+    for k in range(p):
+        cnt += D[k] <= thr
+    tied = cnt > 1
+    if tied.any():
+        t = np.flatnonzero(tied)
+        a[t] = (D[:, t] <= thr[t]).argmax(axis=0)  # first True = smallest tolerance-minimiser
     idx_out[:] = a
     tied_out[:] = tied
 
@@ -57,13 +86,15 @@ def brute_select(points: np.ndarray, nv: np.ndarray, eta: np.ndarray, atol: floa
     n, p = eta.shape[0], points.shape[0]
     idx = np.empty(n, dtype=np.intp)
     tied = np.empty(n, dtype=bool)
-    points_t = np.ascontiguousarray(points.T)
+    narrow = p <= NARROW_P
+    points_m2t = np.ascontiguousarray(-2.0 * (points if narrow else points.T))
+    kernel = _brute_block_narrow if narrow else _brute_block
     rows = max(1, BRUTE_BLOCK // max(p, 1))
     blocks = [(s, min(n, s + rows)) for s in range(0, n, rows)]
 
     def run(b):
         s, e = b
-        _brute_block(points_t, nv, eta[s:e], atol, idx[s:e], tied[s:e])
+        kernel(points_m2t, nv, eta[s:e], atol, idx[s:e], tied[s:e])
 
     _parallel(blocks, run, workers)
     return idx, tied
@@ -77,20 +108,20 @@ def _scores(points, nv, eta, cand):
 def tree_select(tree, points: np.ndarray, nv: np.ndarray, eta: np.ndarray, atol: float, *,
                 workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """cKDTree k=2 query; rows whose two nearest are tolerance-tied get a k=8 query and, if the
-    8th is still tied, brute force over all points."""
+    8th is still tied, brute force over all points.  Off ties the tree's nearest point is the
+    unique float minimiser; on ties the scores of the candidates are recomputed as in the
+    brute-force kernel, so both kernels make the same decisions."""
     n, p = eta.shape[0], points.shape[0]
     idx = np.empty(n, dtype=np.intp)
     tied = np.zeros(n, dtype=bool)
     for s in range(0, n, TREE_BLOCK):
         e = eta[s:s + TREE_BLOCK]
-        _, cand = tree.query(e, k=2, workers=workers)
-        sc = _scores(points, nv, e, cand)
-        second = sc[:, 1] < sc[:, 0]
-        rows = np.arange(e.shape[0])
-        a = cand[rows, second.astype(np.intp)]
-        smin = np.minimum(sc[:, 0], sc[:, 1])
+        dist, cand = tree.query(e, k=2, workers=workers)
+        a = cand[:, 0]
+        # squared distances differ by the same amount as the scores ||u||^2 - 2<u, eta>
+        gap = dist[:, 1] ** 2 - dist[:, 0] ** 2
         tol = atol * (1.0 + np.einsum("ij,ij->i", e, e) + nv[a])
-        t = np.abs(sc[:, 1] - sc[:, 0]) <= tol
+        t = gap <= tol
         idx[s:s + e.shape[0]] = a
         if t.any():
             rt = np.flatnonzero(t)
