@@ -211,8 +211,8 @@ def is_rigid(
         return False
     for _ in range(int(trials)):
         P = gen.integers(-(2**20), 2**20 + 1, size=(G.n_agents, int(dim)))
-        q = [[flint.fmpq(int(c)) for c in r] for r in P]
-        if int(flint.fmpq_mat(_matrix(G, q)).rank()) == target:
+        q = [[int(c) for c in r] for r in P]
+        if int(flint.fmpz_mat(_matrix(G, q)).rank()) == target:
             return True
     return False
 
