@@ -68,6 +68,7 @@ def run_case(p: int, m: int, n: int, repeat: int, rng) -> dict:
     fresh = lambda: action_set(P, exact=False)  # noqa: E731 - a new set, so no cached tree
     t_a, (_, ia) = best(lambda _: cKDTree(P).query(eta, k=1), repeat)
     t_b, _ = best(lambda _: cKDTree(P).query(eta, k=1, workers=-1), repeat)
+    t_k2, _ = best(lambda _: cKDTree(P).query(eta, k=2), repeat)
     t_1, _ = best(lambda U: select_with_ties(U, eta, workers=1), repeat, fresh)
     t_n, (idx, tied) = best(lambda U: select_with_ties(U, eta), repeat, fresh)
     U = action_set(P, exact=False)
@@ -75,7 +76,7 @@ def run_case(p: int, m: int, n: int, repeat: int, rng) -> dict:
     assert np.array_equal(U.points, P)
     agree = bool(np.array_equal(idx[~tied], ia[~tied]))
     return {"p": p, "m": m, "n": n, "ties": int(tied.sum()), "ckdtree_1": t_a, "ckdtree_all": t_b,
-            "nnverify_1": t_1, "nnverify_all": t_n, "ratio_vs_default": t_n / t_a,
+            "ckdtree_k2_1": t_k2, "nnverify_1": t_1, "nnverify_all": t_n, "ratio_vs_default": t_n / t_a,
             "ratio_same_threads": t_n / t_b, "ratio_1thread": t_1 / t_a, "agree_off_ties": agree}
 
 
@@ -105,9 +106,10 @@ def main() -> None:
         "(tree build, tie detection and resolution included); baseline = `cKDTree(U).query(eta, k=1)` "
         "(tree build included), which returns no tie information. Ratios < 1: nnverify faster.",
         "",
-        "| m | p | ties found | cKDTree 1 thread s | cKDTree all cores s | nnverify 1 thread s | nnverify all cores s "
-        "| nnverify / cKDTree default | nnverify / cKDTree same threads | 1 thread / 1 thread | agree off ties |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| m | p | ties found | cKDTree 1 thread s | cKDTree all cores s | cKDTree k=2 s | nnverify 1 thread s "
+        "| nnverify all cores s | nnverify / cKDTree default | nnverify / cKDTree same threads | 1 thread / 1 thread "
+        "| agree off ties |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
@@ -117,7 +119,7 @@ def main() -> None:
     lines.append("")
     lines.append("Small p uses blocked brute force on ||u||^2 - 2<u, eta> (numpy, threads over blocks); "
                  "p > 128 uses a k=2 cKDTree query plus a tolerance test, with k=8 / brute-force "
-                 "resolution of the tied rows. The machine is shared with other jobs; the ratios are "
+                 "resolution of the tied rows (the `cKDTree k=2` column is the floor of that design). The machine is shared with other jobs; the ratios are "
                  "from one run and carry its noise.")
     (RESULTS / "phi.md").write_text("\n".join(lines) + "\n")
 

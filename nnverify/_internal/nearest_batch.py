@@ -51,13 +51,15 @@ def _brute_block_narrow(points_m2, nv, eta, atol, idx_out, tied_out) -> None:
     """Column-major block for small p: scores (p, r); p elementwise passes beat numpy's
     reductions along a short last axis by 2-3x."""
     p = points_m2.shape[0]
-    D = points_m2 @ eta.T
+    # einsum, not BLAS: a (p, m) x (m, r) product with tiny m makes OpenBLAS spin up threads,
+    # which costs 10x on a busy machine
+    D = np.einsum("pm,rm->pr", points_m2, eta)
     D += nv[:, None]
     best = D[0].copy()
     a = np.zeros(eta.shape[0], dtype=np.intp)
     for k in range(1, p):
         better = D[k] < best  # strict: equal scores keep the smaller index
-        a[better] = k
+        np.copyto(a, k, where=better)
         np.minimum(best, D[k], out=best)
     thr = best + atol * (1.0 + np.einsum("ij,ij->i", eta, eta) + nv[a])
     cnt = np.zeros(eta.shape[0], dtype=np.int32)
