@@ -10,19 +10,22 @@ from pathlib import Path
 
 import flint
 
-from nnverify.graphs import circle_positions, cycle_graph, complete_graph, triangle_strip_graph
+from nnverify.graphs import chord_distances, circle_positions, complete_graph, cycle_graph, triangle_strip_graph
 from nnverify.system import make_system, save_system
 
 HERE = Path(__file__).resolve().parent
 
 
-def paper_triangle(delta: str, theta: str) -> list[list[str]]:
+def paper_triangle(delta: str, theta: str) -> list[list[object]]:
     """delta * R(theta) {0, (sin a, cos a) for a = 0, 2pi/3, 4pi/3} (section IV); its delta is delta."""
-    pts = [[0, 0]]
-    for a in ("0", "2*pi/3", "4*pi/3"):
-        x = f"({delta})*(cos({theta})*sin({a}) - sin({theta})*cos({a}))"
-        y = f"({delta})*(sin({theta})*sin({a}) + cos({theta})*cos({a}))"
-        pts.append([x, y])
+    import sympy as sp
+
+    d, th = sp.sympify(delta), sp.sympify(theta)
+    pts: list[list[object]] = [[0, 0]]
+    for a in (sp.Integer(0), 2 * sp.pi / 3, 4 * sp.pi / 3):
+        x = d * (sp.cos(th) * sp.sin(a) - sp.sin(th) * sp.cos(a))
+        y = d * (sp.sin(th) * sp.sin(a) + sp.cos(th) * sp.cos(a))
+        pts.append([sp.radsimp(sp.expand(x)), sp.radsimp(sp.expand(y))])
     return pts
 
 
@@ -61,6 +64,17 @@ def main() -> None:
     S = make_system(G, [[c / 20 for c in r] for r in [[q(v) for v in row] for row in cross]],
                     distances=dist, x0=x0, name="strip5_formation")
     save_system(S, HERE / "strip5_formation.json")
+
+    # the paper's formation set-up (Fig. 3): 4 agents whose desired shape is the square
+    # inscribed in the unit circle, triangle strip (minimally rigid), rotated triangles with
+    # delta_i summing to 1, initial state near the circle
+    G = triangle_strip_graph(4)
+    x0 = [[c + q((-1) ** (k + j) * (k + 2), 50) for j, c in enumerate(p)]
+          for k, p in enumerate(circle_positions(4, exact=True))]
+    S = make_system(G, agent_actions=[paper_triangle(d, t) for d, t in
+                                      zip(["1/4", "1/5", "3/10", "1/4"], ["pi/12", "pi/2", "5*pi/6", "pi"])],
+                    distances=list(chord_distances(G, exact=True)), x0=x0, name="paper4_formation")
+    save_system(S, HERE / "paper4_formation.json")
 
 
 if __name__ == "__main__":
