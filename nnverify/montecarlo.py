@@ -163,11 +163,14 @@ def _counts(outcomes: list[SampleOutcome]) -> dict[str, Any]:
         return np.array([getattr(o, name) for o in outcomes], dtype=float)
 
     final, paper, corr = col("final_error"), col("paper_bound"), col("corrected_bound")
+    undefined = int(np.sum(np.isposinf(paper)))
+    paper = np.where(np.isposinf(paper), np.nan, paper)
     lo, hi = col("worst_lower"), col("worst_upper")
     return {
         "samples": len(outcomes),
         "reached_psi": int(sum(o.reached_psi for o in outcomes)),
         "with_paper_bound": int(np.isfinite(paper).sum()),
+        "paper_bound_undefined": undefined,
         "with_corrected_bound": int(np.isfinite(corr).sum()),
         "with_worst_case_lower": int(np.isfinite(lo).sum()),
         "with_worst_case_upper": int(np.isfinite(hi).sum()),

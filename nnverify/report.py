@@ -215,6 +215,8 @@ def write_report(
     from ._internal.report_sections import (
         a1_delta_section,
         audit_section,
+        compute_a1_delta,
+        compute_audit,
         paper_triangle_sets,
         reproduce_section,
         system_bounds_section,
@@ -244,14 +246,23 @@ def write_report(
             (f" --out {out}" if out_dir is not None else "") + \
             (f" --samples {samples}" if samples != 1000 else "") + (f" --seed {seed}" if seed else "")
 
+    from ._internal.mc_pool import SideJob
+
     problems = ["consensus", "formation"] if S is None or S.distances is not None else ["consensus"]
-    studies: dict[str, Any] = {}
-    sources: dict[str, Any] = {}
-    for p in problems:
-        src = None if S is None else mc.user_source(S, p, seed=seed)
-        sources[p] = src
-        studies[p] = mc.run_montecarlo(p, samples=samples, seed=seed, workers=workers, system=src, t_end=t_end,
-                                       grid_points=grid_points, progress=progress)
+    sources: dict[str, Any] = {p: None if S is None else mc.user_source(S, p, seed=seed) for p in problems}
+    a1_sets = paper_triangle_sets() if S is None else [(f"U_{i + 1}", U, None) for i, U in enumerate(_distinct(S))]
+
+    def side_work() -> tuple[dict, dict]:
+        a1f = compute_a1_delta(a1_sets)
+        au = compute_audit(seed) if audit else {"ran": False, "error": "disabled (--no-audit)", "claims": []}
+        return a1f, au
+
+    # the exact (A1)/delta checks and the audit are serial: they run in their own process while the
+    # Monte Carlo pool works
+    side = SideJob(side_work)
+    studies = mc.run_studies(problems, samples=samples, seed=seed, workers=workers, system=sources, t_end=t_end,
+                             grid_points=grid_points, progress=progress)
+    a1_facts, aud = side.result()
 
     title = ("nnverify: reproduction of the Monte Carlo study (section IV) of the nearest-neighbor "
              "consensus/formation letter") if S is None else f"nnverify report for system {S.label}"
@@ -262,17 +273,16 @@ def write_report(
         _setup_paper(pending, studies)
         vfig = _voronoi_figure(out, studies["consensus"], None)
         dev = np.nanmax(np.r_[[np.nan], [o.delta_deviation for r in studies.values() for o in r.outcomes]])
-        nsets = sum(o.n_agents for r in studies.values() for o in r.outcomes)
-        a1 = a1_delta_section(pending, sets=paper_triangle_sets(), float_deviation=float(dev), n_float_sets=nsets,
-                              voronoi_fig=vfig, what="Exact check of the section's triangle sets (scaled, "
-                              "rotated), then a float check of every set drawn.")
+        nsets = sum(o.n_agents for r in studies.values() for o in r.outcomes if math.isfinite(o.delta_deviation))
+        a1_delta_section(pending, a1_facts, float_deviation=float(dev), n_float_sets=nsets, voronoi_fig=vfig,
+                         what="Exact check of the section's triangle sets (scaled, rotated), then a float check "
+                         "of the sets drawn in the first samples of each study.")
         _bounds_paper(pending, studies)
     else:
         _setup_system(pending, S, studies)
         vfig = _voronoi_figure(out, None, S)
-        a1 = a1_delta_section(pending, sets=[(f"U_{i + 1}", U, None) for i, U in enumerate(_distinct(S))],
-                              float_deviation=None, n_float_sets=0, voronoi_fig=vfig,
-                              what="The system's action sets (one row per distinct set).")
+        a1_delta_section(pending, a1_facts, float_deviation=None, n_float_sets=0, voronoi_fig=vfig,
+                         what="The system's action sets (one row per distinct set).")
         system_bounds_section(pending, _system_bounds(S, problems))
     if vfig is not None:
         figures.append(vfig)
@@ -285,11 +295,8 @@ def write_report(
                              shape=None if S is None or p == "consensus" else sources[p].base)
         figures += [figs["trajectory"], figs["statistics"], figs["per_sample"]]
         study_section(pending, r, figs, title=f"Simulation against bounds: {p}", paper_fig=labels)
-    aud = audit_section(pending, seed=seed) if audit else {"ran": False, "fails": None, "claims": []}
-    if not audit:
-        pending.heading("The audit", 1)
-        pending.para("Not run (audit=False / --no-audit).")
-    violations = _summary(doc, studies, aud, a1)
+    audit_section(pending, aud, seed=seed)
+    violations = _summary(doc, studies, aud, a1_facts)
     doc.blocks += pending.blocks
     seconds = time.perf_counter() - t0
     reproduce_section(doc, command=command, seed=seed, samples=samples, seconds=seconds, started=started)

@@ -323,6 +323,15 @@ def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effo
     out.paper_bound = num(j.get("paper_bound"))
     if j.get("paper_bound") is not None and not math.isfinite(out.paper_bound):
         out.notes.append("paper bound is infinite/undefined for this sample")
+    if problem == "formation" and S.distances is not None:
+        d2 = np.asarray(S.distances, dtype=float) ** 2
+        c2sq = float(np.sum(d2 - d2.min()))
+        if c2sq <= 1e-9 * float(np.sum(d2)):
+            # all d_k equal (N = 3 on the circle): c_2 = 0 and delta / c_2 is undefined; a finite
+            # value here is float round-off in c_2, not a bound
+            out.notes.append("c_2 = 0 (all desired distances equal): the paper's bound delta/c_2 is undefined; "
+                             f"bounds_formation returned {j.get('paper_bound')!r} from round-off")
+            out.paper_bound = math.inf
     out.corrected_bound = num(j.get("corrected_bound"))
     if j.get("corrected_bound") is None and j.get("corrected_reason"):
         out.notes.append(f"no corrected bound: {j['corrected_reason']}")

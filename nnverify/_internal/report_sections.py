@@ -20,7 +20,7 @@ from ..errors import NNVerifyError
 from .report_doc import Document
 from .report_study import g
 
-__all__ = ["a1_delta_section", "audit_section", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
+__all__ = ["a1_delta_section", "audit_section", "compute_a1_delta", "compute_audit", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
 
 
 def paper_triangle_sets() -> list[tuple[str, Any, Any]]:
@@ -37,20 +37,18 @@ def paper_triangle_sets() -> list[tuple[str, Any, Any]]:
              ("δ = 1/7, θ = π/4", "1/7", "sqrt(2)/2", "sqrt(2)/2")]
     for label, d, c, s in cases:
         pts = [[f"({d})*(({c})*({x}) - ({s})*({y}))", f"({d})*(({s})*({x}) + ({c})*({y}))"] for x, y in base]
-        U = parse_action_set({"actions": pts}, where=f"section IV triangle set ({label})")
+        U = parse_action_set(pts, where=f"section IV triangle set ({label})")
         out.append((label, U, sp.sympify(d)))
     return out
 
 
-def a1_delta_section(doc: Document, *, sets: list[tuple[str, Any, Any]], float_deviation: float | None,
-                     n_float_sets: int, voronoi_fig: Path | None, what: str) -> dict[str, Any]:
-    """(A1) by LP with certificate and the exact delta with its verified certificate, per set."""
-    doc.heading("(A1) and the Voronoi bound δ of the action sets", 1)
-    doc.para(
-        f"{what} For each set: (A1) (0 in int conv U, decided exactly for exact input; margin = radius of the "
-        "largest ball around 0 in conv U), and δ = max{‖x‖ : x ∈ V_U(0)} of (eq:bndVoronoi) exactly, with a "
-        "certificate re-verified by an independent exact checker."
-    )
+def compute_a1_delta(sets: list[tuple[str, Any, Any]]) -> dict[str, Any]:
+    """(A1) and exact delta with verified certificate for each (label, ActionSet, expected delta).
+
+    Returns plain data (picklable; run in the side process of the report).
+    """
+    import sympy as sp
+
     rows, facts = [], {"a1_all": True, "delta_all_certified": True, "errors": []}
     for label, U, expected in sets:
         row = [label, str(U.size)]
@@ -67,17 +65,20 @@ def a1_delta_section(doc: Document, *, sets: list[tuple[str, Any, Any]], float_d
         try:
             from ..voronoi import delta
 
-            d = delta(U, exact=True, certify=True)
+            d = delta(U, exact=U.is_exact, certify=True)
             checked = "n/a"
             try:
                 from ..certificates import verify_delta_certificate
 
-                val = verify_delta_certificate(U, d.certificate)
+                val = sp.sympify(verify_delta_certificate(U, d.certificate))
                 checked = "verified"
-                if expected is not None:
-                    import sympy as sp
-
-                    checked += "; = radius" if sp.simplify(sp.sympify(val) - expected) == 0 else "; ≠ radius"
+                if expected is not None and d.exact is not None:
+                    # the verifier returns delta or delta^2 exactly; compare both with the radius
+                    e = sp.sympify(expected)
+                    same = sp.simplify(sp.sympify(d.exact) - e) == 0 and (
+                        sp.simplify(val - e) == 0 or sp.simplify(val - e**2) == 0)
+                    checked += "; δ = radius exactly" if same else "; δ ≠ radius"
+                    facts["delta_all_certified"] &= bool(same)
             except (ImportError, NNVerifyError) as exc:
                 checked = f"not verified ({type(exc).__name__})"
                 facts["delta_all_certified"] = False
@@ -87,13 +88,26 @@ def a1_delta_section(doc: Document, *, sets: list[tuple[str, Any, Any]], float_d
             facts["delta_all_certified"] = False
             facts["errors"].append(f"δ for {label}: {exc}")
         rows.append(row)
-    doc.table(["set", "|U|", "(A1)", "margin", "δ (float)", "δ (exact)", "certificate"], rows,
+    facts["rows"] = rows
+    return facts
+
+
+def a1_delta_section(doc: Document, facts: dict[str, Any], *, float_deviation: float | None, n_float_sets: int,
+                     voronoi_fig: Path | None, what: str) -> None:
+    """Render :func:`compute_a1_delta`'s table and the float check of the study's sets."""
+    doc.heading("(A1) and the Voronoi bound δ of the action sets", 1)
+    doc.para(
+        f"{what} For each set: (A1) (0 in int conv U, decided exactly for exact input; margin = radius of the "
+        "largest ball around 0 in conv U), and δ = max{‖x‖ : x ∈ V_U(0)} of (eq:bndVoronoi) exactly, with a "
+        "certificate re-verified by an independent exact checker."
+    )
+    doc.table(["set", "|U|", "(A1)", "margin", "δ (float)", "δ (exact)", "certificate"], facts["rows"],
               caption="(A1) and δ, exact path")
     if float_deviation is not None and math.isfinite(float_deviation):
         doc.para(
-            f"Float check over all {n_float_sets} action sets drawn in the Monte Carlo study: the largest relative "
+            f"Float check over {n_float_sets} action sets drawn in the Monte Carlo study: the largest relative "
             f"deviation |δ(U_i) − δ_i| / δ_i between nnverify.voronoi.delta and the drawn radius δ_i is "
-            f"{float_deviation:.2e}, confirming the section's claim that the triangle set's δ is its radius."
+            f"{float_deviation:.2e}, confirming the section's statement that the triangle set's δ is its radius."
         )
     elif n_float_sets:
         doc.para("The per-sample float check of δ against the drawn radius was not computed.")
@@ -102,7 +116,6 @@ def a1_delta_section(doc: Document, *, sets: list[tuple[str, Any, Any]], float_d
     if voronoi_fig is not None:
         doc.figure(voronoi_fig, "Voronoi cells V_{U_i}(0) (blue) of the action sets of one sample, the ball of "
                    "radius δ_i (red, dashed) and the farthest cell vertex (red dot).")
-    return facts
 
 
 def system_bounds_section(doc: Document, reports: dict[str, Any]) -> None:
@@ -131,36 +144,54 @@ def system_bounds_section(doc: Document, reports: dict[str, Any]) -> None:
             doc.para(f"{p}: " + "; ".join(reasons))
 
 
-def audit_section(doc: Document, *, seed: int) -> dict[str, Any]:
-    """Run the quick audit (:func:`nnverify.audit.run_audit`) and tabulate its verdicts."""
-    doc.heading("The audit: every claim of the paper, decided by computation", 1)
+def compute_audit(seed: int) -> dict[str, Any]:
+    """Run :func:`nnverify.audit.run_audit` (quick) and return plain JSON (picklable for a side process)."""
     t0 = time.perf_counter()
     try:
         from ..audit import run_audit
 
         res = run_audit(seed=seed, quick=True)
     except (ImportError, NNVerifyError) as exc:
-        doc.para(f"The audit was not run: {type(exc).__name__}: {exc}. No verdicts are reported.")
-        return {"ran": False, "fails": None, "seconds": time.perf_counter() - t0, "claims": []}
-    seconds = time.perf_counter() - t0
+        return {"ran": False, "error": f"{type(exc).__name__}: {exc}", "fails": None, "claims": [],
+                "seconds": time.perf_counter() - t0}
     claims = res.get("claims", []) if isinstance(res, dict) else getattr(res, "claims", res)
-    items = []
-    for c in claims:
-        items.append(c.as_json() if hasattr(c, "as_json") else dict(c))
+    items = [json.loads(json.dumps(c.as_json() if hasattr(c, "as_json") else dict(c), default=_plain))
+             for c in claims]
+    errors = getattr(res, "errors", None) or {}
+    return {"ran": True, "claims": items, "fails": [c.get("id") for c in items if c.get("verdict") == "fails"],
+            "errors": {str(k): str(v) for k, v in dict(errors).items()}, "seconds": time.perf_counter() - t0}
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (set, frozenset, tuple)):
+        return list(v)
+    return str(v)
+
+
+def audit_section(doc: Document, aud: dict[str, Any], *, seed: int) -> None:
+    """Tabulate the verdicts of :func:`compute_audit`."""
+    doc.heading("The audit: every claim of the paper, decided by computation", 1)
+    if not aud.get("ran"):
+        doc.para(f"The audit was not run ({aud.get('error', 'disabled')}). No verdicts are reported.")
+        return
+    items = aud["claims"]
     rows = []
     for c in items:
         ce = c.get("counterexample")
-        ce_s = "none" if ce is None else _short(ce)
-        rows.append([c.get("id", "?"), c.get("verdict", "?"), _short(c.get("condition") or "–", 120), ce_s,
-                     _short(c.get("method", ""), 90)])
-    doc.para(f"nnverify.audit.run_audit(quick=True, seed={seed}) decided {len(items)} claims in {seconds:.1f} s "
-             f"({sum(c.get('verdict') == 'fails' for c in items)} fail as stated, "
+        rows.append([c.get("id", "?"), c.get("verdict", "?"), _short(c.get("condition") or "–", 110),
+                     "none" if ce is None else _short(ce, 110), _short(c.get("method", ""), 90)])
+    doc.para(f"nnverify.audit.run_audit(quick=True, seed={seed}) decided {len(items)} claims in "
+             f"{aud['seconds']:.1f} s ({sum(c.get('verdict') == 'fails' for c in items)} fail as stated, "
              f"{sum(c.get('verdict') == 'holds-under' for c in items)} hold under a stated condition, "
-             f"{sum(c.get('verdict') == 'holds' for c in items)} hold). Counterexamples are re-checked exactly by "
-             "the audit; run `nnverify audit --json` for them in full.")
-    doc.table(["id", "verdict", "condition", "counterexample", "method"], rows, caption="audit verdicts")
-    return {"ran": True, "fails": [c.get("id") for c in items if c.get("verdict") == "fails"],
-            "seconds": seconds, "claims": items}
+             f"{sum(c.get('verdict') == 'holds' for c in items)} hold). Counterexamples were re-checked exactly by "
+             "the audit; `nnverify audit --json` prints them in full.")
+    doc.table(["id", "verdict", "condition", "counterexample (abridged)", "method (abridged)"], rows,
+              caption="audit verdicts")
+    if aud.get("errors"):
+        doc.para("Obligations that raised an error (no verdict from them): "
+                 + "; ".join(f"{k}: {v}" for k, v in aud["errors"].items()))
 
 
 def _short(v: Any, n: int = 80) -> str:

@@ -47,7 +47,7 @@ def trajectory_of(result: Any, n_agents: int | None, *, system_source: Any = Non
             idx = o.index
             break
     S, x0 = sample_system(result.problem, idx, seed=result.seed, system=system_source)
-    sim = simulate(S, x0, problem=result.problem, t_end=float(result.times[-1]))
+    sim = simulate(S, x0, problem=result.problem, t_end=math.inf, slide_step=0.5)
     return idx, S, sim
 
 
@@ -70,6 +70,7 @@ def study_figures(result: Any, out: Path, *, prefix: str, fig_numbers: tuple[int
     paths["trajectory"] = p
     paths["trajectory_index"] = idx  # type: ignore[assignment]
     paper = result.column("paper_bound")
+    paper = np.where(np.isinf(paper), np.nan, paper)  # undefined (c_2 = 0) is not drawn
     corr = result.column("corrected_bound")
     lines: dict[str, float | None] = {}
     if np.any(np.isfinite(paper)):
@@ -149,12 +150,15 @@ def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: st
     status = {}
     for o in result.outcomes:
         status[o.status] = status.get(o.status, 0) + 1
-    uncert = sum(1 for o in result.outcomes if not o.certified)
+    sampled = result.method.startswith("sampled")
+    uncert = 0 if sampled else sum(1 for o in result.outcomes if not o.certified)
     doc.para(
         f"{result.samples} samples ({result.source}), master seed {result.seed}, {result.workers} workers, "
         f"{result.seconds:.1f} s. Trajectories: {result.method}. "
-        f"{c['reached_psi']} of {result.samples} runs reached the invariant set Psi (every agent's action 0) "
-        f"before t = {g(result.times[-1])}; run end states: "
+        f"{c['reached_psi']} of {result.samples} runs reached the invariant set Psi (every agent's action 0); "
+        f"the common grid ends at t = {g(result.times[-1])}, when 99 % had settled "
+        f"({c.get('settled_after_grid_end', 0)} settled later, the latest at t = {g(c.get('latest_settle_time'))}; "
+        "their final errors are the end values all the same); run end states: "
         + ", ".join(f"{k or 'unknown'}: {v}" for k, v in sorted(status.items()))
         + (f"; {uncert} runs contain numerically integrated sliding arcs (not certified)." if uncert else ".")
     )
@@ -163,6 +167,23 @@ def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: st
         f"{g(st.upper[-1])}], the envelope [{g(st.minimum[-1])}, {g(st.maximum[-1])}], the mean {g(st.mean[-1])} "
         f"(at t = 0: mean {g(st.mean[0])}, max {g(st.maximum[0])})."
     )
+    v = getattr(result, "validation", None)
+    if v:
+        doc.para(
+            f"Sampled-data against exact: the first {len(v['samples'])} samples were also simulated with the "
+            f"event-driven method (formation sliding arcs integrated numerically, see nnverify.simulation). Largest "
+            f"difference of the final {sym}: {g(v['max_final_abs_diff'])}; largest difference of {sym}(t) on the grid: "
+            f"{g(v['max_curve_abs_diff'])} (h = {g(v['step'])})."
+        )
+        doc.table(["sample", "N", f"final {sym} (event)", f"final {sym} (sampled)", "|difference|",
+                   "max |curve difference|"],
+                  [[str(r["index"]), str(r["agents"]), g(r["final_event"], 6), g(r["final_sampled"], 6),
+                    g(r["final_abs_diff"]), g(r["curve_max_abs_diff"])] for r in v["samples"]],
+                  caption=f"{result.problem}: sampled-data vs event-driven")
+    if c.get("paper_bound_undefined"):
+        doc.para(f"For {c['paper_bound_undefined']} samples the paper's bound is undefined: all desired distances "
+                 "are equal (N = 3, the equilateral triangle), so c_2 = 0 and δ/c_2 has no value (audit claim "
+                 "prop2.c2_positive). They are left out of the paper-bound counts.")
     doc.figure(figs["trajectory"], f"{paper_fig[0]}: {result.problem} trajectory of sample "
                f"{figs['trajectory_index']} (circles: start, squares: end; grey: graph at start and end).")
     doc.figure(figs["statistics"], f"{paper_fig[1]}: statistics of {sym}(t) over {result.samples} samples: "
