@@ -143,7 +143,7 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
         return U, core, _closed_form(core.value_sq_exact)
     tol = resolve(atol, "geometry_atol")
     P = U.points[1:]
-    core = solve_float(P, 0.5 * np.einsum("ij,ij->i", P, P), idx, atol=tol, where=where)
+    core = solve_float(P, 0.5 * np.einsum("ij,ij->i", P, P), np.arange(1, U.size), atol=tol, where=where)
     return U, core, None
 
 

@@ -35,7 +35,7 @@ class CoreResult:
 
 def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: float, where: str) -> CoreResult:
     """Float path: hull of Q = G/h (Qhull, or the monotone chain in 2-D)."""
-    from .polar_float import FloatUnbounded, float_hull
+    from .polar_float import FloatUnbounded, LazyFacets, float_hull
 
     Q = Gf / hf[:, None]
     try:
@@ -45,9 +45,9 @@ def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: f
     V = fh.normals
     nrm = np.einsum("ij,ij->i", V, V)
     k = int(np.argmax(nrm))
-    idx = list(index)
-    facets = tuple(tuple(idx[j] for j in f) for f in fh.facets)
-    active = tuple(sorted(idx[j] for j in fh.hull_vertices))
+    idx = index if isinstance(index, np.ndarray) else np.asarray(index, dtype=np.intp)
+    facets = LazyFacets(fh, idx)
+    active = tuple(np.sort(idx[np.asarray(fh.hull_vertices, dtype=np.intp)]).tolist())
     return CoreResult(
         value=float(np.sqrt(nrm[k])),
         value_sq_exact=None,

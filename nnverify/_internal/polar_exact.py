@@ -303,14 +303,14 @@ class HullBuilder:
         return out
 
     def _float_guide(self, sys: ExactSystem) -> list[tuple[int, ...]]:
-        from .polar_float import float_hull
+        from .polar_float import facet_lists, float_hull
 
         Q = sys.Gf / sys.hf[:, None]
         try:
             fh = float_hull(Q, atol=0.0)
         except Exception:  # noqa: BLE001 - any float failure just means "no guide"
             return []
-        return list(fh.facets)
+        return list(facet_lists(fh))
 
     def _facet_from_candidate(self, sys: ExactSystem, cand: tuple[int, ...]) -> Facet | None:
         m = sys.m

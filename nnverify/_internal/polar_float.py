@@ -29,9 +29,11 @@ class FloatHull:
     ----------
     normals : ndarray (F, m)
         a_F with facet hyperplane {q : <a_F, q> = 1}; CCW order when m = 2.
-    facets : tuple of tuple of int
+    facets : tuple of tuple of int, or (simplices, labels) arrays
         For each facet, the indices j of the points of Q that Qhull / the chain put on it
-        (for m = 2 the two endpoints of the edge, in CCW order).
+        (for m = 2 the two endpoints of the edge, in CCW order).  Qhull results hold the
+        raw form ``(simplices, labels)`` (labels: merged facet of each simplex, or None when
+        no simplices merge); use :func:`facet_lists` to get tuples.
     simplices : tuple of tuple of int
         Qhull's triangulated boundary (m indices each), or the edges when m = 2.
     hull_vertices : tuple of int
@@ -46,8 +48,54 @@ class FloatHull:
     method: str
 
 
+def facet_lists(fh: "FloatHull", index: np.ndarray | None = None) -> tuple[tuple[int, ...], ...]:
+    """The facets of ``fh`` as tuples, optionally renumbered through ``index``."""
+    f = fh.facets
+    if isinstance(f, tuple) and (not f or isinstance(f[0], tuple)):
+        if index is None:
+            return f
+        return tuple(tuple(index[list(t)].tolist()) for t in f)
+    simplices, inv = f
+    n_f = len(fh.normals)
+    if inv is None and m_is_2(fh):
+        vals = (simplices if index is None else index[simplices]).tolist()
+        return tuple(tuple(v) for v in vals)
+    if inv is None:
+        S = np.sort(simplices, axis=1)
+        vals = (S if index is None else index[S]).tolist()
+        return tuple(tuple(v) for v in vals)
+    m = simplices.shape[1]
+    big = int(simplices.max()) + 1
+    pairs = np.unique(inv.repeat(m).astype(np.int64) * big + simplices.reshape(-1))
+    lab = pairs // big
+    pts = pairs % big
+    cuts = np.searchsorted(lab, np.arange(1, n_f))
+    vals = (pts if index is None else index[pts]).tolist()
+    b = [0, *cuts.tolist(), len(vals)]
+    return tuple(tuple(vals[b[k]:b[k + 1]]) for k in range(len(b) - 1))
+
+
+def m_is_2(fh: "FloatHull") -> bool:
+    return fh.normals.shape[1] == 2
+
+
 def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def hull2d(Q: np.ndarray) -> np.ndarray:
+    """Strictly convex hull of 2-D points, counter-clockwise, as indices into ``Q``.
+
+    Qhull (its 2-D vertices come counter-clockwise); the monotone chain when Qhull refuses
+    (e.g. collinear input).  A vectorised numpy quickhull was tried and measured slower than
+    Qhull at every size (see benchmarks/results/delta.md), so it is not used.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return np.asarray(ConvexHull(Q).vertices, dtype=np.intp)
+    except QhullError:
+        return monotone_chain(Q)
 
 
 def monotone_chain(Q: np.ndarray) -> np.ndarray:
@@ -133,23 +181,28 @@ def float_hull(Q: np.ndarray, *, atol: float) -> FloatHull:
         normals = np.array([[1.0 / Q[hi, 0]], [1.0 / Q[lo, 0]]])
         return FloatHull(normals, ((hi,), (lo,)), ((hi,), (lo,)), (hi, lo), "interval")
     if m == 2:
-        hv = monotone_chain(Q)
+        hv = hull2d(Q)
         if hv.shape[0] < 3:
             raise FloatUnbounded("(A1) fails: the actions are collinear, conv(U) has empty interior")
-        A = Q[hv]
-        B = np.roll(A, -1, axis=0)
-        det = A[:, 0] * B[:, 1] - A[:, 1] * B[:, 0]
-        edge = np.sqrt(((B - A) ** 2).sum(axis=1))
-        if np.any(det <= atol * scale * edge):
-            k = int(np.argmin(det))
+        nxt = np.empty_like(hv)
+        nxt[:-1] = hv[1:]
+        nxt[-1] = hv[0]
+        ax, ay = Q[hv, 0], Q[hv, 1]
+        bx, by = Q[nxt, 0], Q[nxt, 1]
+        det = ax * by - ay * bx
+        dx, dy = bx - ax, by - ay
+        # 0 is interior iff it is strictly left of every CCW edge (distance det/|edge| > 0)
+        bad = det <= atol * scale * np.sqrt(dx * dx + dy * dy)
+        if bad.any():
+            k = int(np.argmax(bad))
             raise FloatUnbounded(
                 f"(A1) fails: 0 is not interior to conv(U) (a hull edge through points {int(hv[k])} and "
-                f"{int(hv[(k + 1) % len(hv)])} passes through or beyond 0)"
+                f"{int(nxt[k])} passes through or beyond 0)"
             )
-        normals = np.column_stack([(B[:, 1] - A[:, 1]) / det, (A[:, 0] - B[:, 0]) / det])
-        hvl = hv.tolist()
-        facets = tuple((hvl[k], hvl[(k + 1) % len(hvl)]) for k in range(len(hvl)))
-        return FloatHull(normals, facets, facets, tuple(hvl), "monotone-chain")
+        normals = np.empty((hv.shape[0], 2))
+        normals[:, 0] = dy / det
+        normals[:, 1] = -dx / det
+        return FloatHull(normals, (np.stack([hv, nxt], axis=1), None), (), hv, "qhull-2d")
     return _qhull(Q, atol=atol, scale=scale)
 
 
@@ -157,38 +210,80 @@ def _qhull(Q: np.ndarray, *, atol: float, scale: float) -> FloatHull:
     from scipy.spatial import ConvexHull, QhullError
 
     n, m = Q.shape
-    s = np.linalg.svd(Q, compute_uv=False)
-    if n < m + 1 or s[m - 1] <= 1e-13 * s[0]:
-        raise FloatUnbounded("(A1) fails: the actions do not span R^m (conv(U) has empty interior)")
-    opts = "Qt Qx" if m >= 5 else "Qt"
+    if n < m + 1:
+        raise FloatUnbounded("(A1) fails: fewer than m + 1 non-zero actions cannot surround 0")
     try:
-        hull = ConvexHull(Q, qhull_options=opts)
-    except QhullError as exc:  # precision trouble: let the exact path decide
-        raise FloatQhullError(str(exc).splitlines()[0] if str(exc) else "Qhull failed") from None
+        hull = ConvexHull(Q)
+    except QhullError as exc:  # flat input, or precision trouble: let the exact path decide
+        s = np.linalg.svd(Q, compute_uv=False)
+        if s[m - 1] <= 1e-13 * s[0]:
+            raise FloatUnbounded("(A1) fails: the actions do not span R^m (conv(U) has empty interior)") from None
+        raise FloatQhullError(str(exc).splitlines()[0] if str(exc) else "Qhull failed", status="qhull") from None
     eq = hull.equations
     off = -eq[:, -1]
     if np.any(off <= atol * scale):
         raise FloatUnbounded("(A1) fails: 0 is not interior to conv(U) (a hull facet passes through or beyond 0)")
     normals_all = eq[:, :-1] / off[:, None]
     simplices = hull.simplices
-    # merge coplanar simplices (Qt triangulates non-simplicial facets)
-    key = np.round(normals_all / (np.abs(normals_all).max(axis=1, keepdims=True)), 9)
-    key = np.hstack([key, np.round(np.log2(np.abs(normals_all).max(axis=1, keepdims=True)), 9)])
-    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    # merge coplanar simplices (Qhull triangulates non-simplicial facets): quantised normals
+    nn = np.sqrt(np.einsum("ij,ij->i", normals_all, normals_all))
+    key = np.empty((normals_all.shape[0], m + 1), dtype=np.int64)
+    key[:, :m] = np.rint(normals_all / nn[:, None] * 1e9)
+    key[:, m] = np.rint(np.log2(nn) * 1e9)
+    w = np.arange(1, m + 2, dtype=np.int64) * 0x9E3779B97F4A7C1 + 1
+    with np.errstate(over="ignore"):
+        hsh = (key * w).sum(axis=1)
+    hs = np.sort(hsh)
+    if hs.size < 2 or np.all(hs[1:] != hs[:-1]):  # simplicial hull: nothing to merge
+        return FloatHull(normals_all, (simplices, None), (), hull.vertices, "qhull")
+    first, inv = _group_rows(key)
+    return FloatHull(normals_all[first], (simplices, inv), (), hull.vertices, "qhull")
+
+
+class LazyFacets:
+    """Tuple-like view of a float hull's facet point sets, built on first access."""
+
+    def __init__(self, fh: "FloatHull", index: np.ndarray | None) -> None:
+        self._fh = fh
+        self._index = index
+        self._val: tuple | None = None
+
+    def _get(self) -> tuple:
+        if self._val is None:
+            self._val = facet_lists(self._fh, self._index)
+        return self._val
+
+    def __len__(self) -> int:
+        return len(self._fh.normals)
+
+    def __getitem__(self, k):
+        return self._get()[k]
+
+    def __iter__(self):
+        return iter(self._get())
+
+    def __eq__(self, other) -> bool:
+        return tuple(self) == tuple(other)
+
+    def __repr__(self) -> str:
+        return repr(self._get())
+
+
+def _group_rows(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first index of each group, group label of each row) for equal integer rows.
+
+    Hashes the rows to one int64 (wrapping arithmetic), groups by the hash, then checks that
+    rows in one group really are equal (falling back to a full row sort if a collision occurs).
+    """
+    w = np.array([0x9E3779B97F4A7C15 % (1 << 62) + 2 * k + 1 for k in range(key.shape[1])], dtype=np.int64)
+    with np.errstate(over="ignore"):
+        h = (key * w).sum(axis=1)
+    _, first, inv = np.unique(h, return_index=True, return_inverse=True)
     inv = inv.reshape(-1)
-    groups: dict[int, set[int]] = {}
-    for f, g in enumerate(inv.tolist()):
-        groups.setdefault(g, set()).update(simplices[f].tolist())
-    order = sorted(groups)
-    normals = normals_all[first[order]]
-    facets = tuple(tuple(sorted(groups[g])) for g in order)
-    return FloatHull(
-        normals,
-        facets,
-        tuple(tuple(int(v) for v in s) for s in simplices),
-        tuple(int(v) for v in hull.vertices),
-        "qhull",
-    )
+    if not np.array_equal(key, key[first[inv]]):
+        _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        inv = inv.reshape(-1)
+    return first, inv
 
 
 class FloatQhullError(SolverFailure):
