@@ -39,6 +39,7 @@ from ._internal.system_exact import (
 from ._internal.system_file import load_system, save_system, system_to_json
 from .actionset import ActionSet
 from .errors import InvalidInput
+from .graphs import Graph
 
 __all__ = [
     "System",
@@ -96,7 +97,7 @@ class System:
         Label and file it came from (used in messages).
     """
 
-    graph: Any
+    graph: Graph
     action_sets: tuple[ActionSet, ...]
     dimension: int
     distances: np.ndarray | None = None
