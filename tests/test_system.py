@@ -459,3 +459,18 @@ def test_huge_agent_count_fails_fast(tmp_path):
     p = _write(tmp_path, _base(agents=10**9))
     with pytest.raises(InvalidInput, match="agent 3 cannot be reached"):
         load_system(p)
+
+
+def test_import_is_light():
+    """Importing graphs/system and evaluating the laws loads no heavy module."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; import nnverify.graphs, nnverify.system as s;"
+        f"S = s.load_system({str(REPO / 'examples' / 'k3.json')!r}); s.nn_consensus_velocity(S, S.x0);"
+        "s.consensus_request_exact(S, S.x0_exact); nnverify.graphs.lambda2(S.graph);"
+        "print(sorted(m for m in ('scipy', 'sympy', 'networkx', 'cvxpy', 'matplotlib', 'hypothesis') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
