@@ -34,8 +34,8 @@ from .errors import InvalidInput
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
 Effort = Literal["fast", "full"]
-_EFFORT = {"fast": {"starts": 1, "maxiter": 40, "stages": (0.25,)},
-           "full": {"starts": 4, "maxiter": 300, "stages": (0.05, 0.25, 1.0)}}
+_EFFORT = {"fast": {"lp": 4, "starts": 0, "maxiter": 40, "stages": (0.25,)},
+           "full": {"lp": 24, "starts": 2, "maxiter": 150, "stages": (0.05, 0.25, 1.0)}}
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,7 +212,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     >>> rep.lower <= rep.upper <= rep.initial_error
     True
     """
-    from ._internal import fb_cert, fb_witness
+    from ._internal import fb_cert, fb_geom, fb_witness
     from ._internal import fb_exact as X
     from ._internal.fb_geom import FormationData
     from ._internal.wc_cells import cell_data
@@ -295,12 +295,21 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         anchor_f, _res = gauss_newton_realisation(F, base)
     opts = _EFFORT[effort]
     extra_starts = [np.asarray(S.x0, dtype=float).reshape(-1)] if S.x0 is not None and effort == "full" else []
-    # rotated starts leave the certified neighbourhood as the witness check measures it (||x - p~||)
-    starts = fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts,
-                                    rotations=anchor_q is None)
-    cand = fb_witness.optimise(F, cells, r_float, starts, margin=1e-3, maxiter=opts["maxiter"], centre=anchor_f, stages=opts["stages"],
-                               anchor=anchor_f if anchor_q is not None else None,
-                               anchor_radius=anchor_radius)
+    # 1) vertices of the linearised worst case, realised and shrunk to feasibility
+    cand = fb_witness.lp_candidates(F, cells, anchor_f, r_float, opts["lp"], gen, margin=1e-3)
+    cand += fb_witness.ray_candidates(F, cells, anchor_f, r_float, 2, gen)
+    if opts["starts"]:
+        # 2) SLSQP on the true constraints from the best LP candidates and from rays
+        #    (rotated starts leave the certified neighbourhood as the witness check measures it)
+        cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
+        starts = cand[: opts["starts"]] + fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen,
+                                                                 extra_starts, rotations=anchor_q is None)
+        cand += fb_witness.optimise(F, cells, r_float, starts, margin=1e-3, maxiter=opts["maxiter"], centre=anchor_f,
+                                    stages=opts["stages"], anchor=anchor_f if anchor_q is not None else None,
+                                    anchor_radius=anchor_radius)
+    if S.x0 is not None:
+        cand.append(np.asarray(S.x0, dtype=float).reshape(-1))  # x0 itself, when it lies in Psi
+    cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
     cand.append(anchor_f)
     wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f, anchor=anchor_q,
                                   anchor_radius=anchor_radius)

@@ -136,8 +136,15 @@ def starts_near(F: FormationData, cells: list[Any], anchor: np.ndarray, r: float
     return out
 
 
+def ray_candidates(F: FormationData, cells: list[Any], anchor: np.ndarray, r: float, count: int,
+                   rng: np.random.Generator) -> list[np.ndarray]:
+    """Feasible points far out on rays from p~ (the bisection's last feasible point, slightly shrunk)."""
+    Abig, bbig = _stack_cells(F, cells)
+    return _rays(F, Abig, bbig, anchor, r, count, rng, fraction=0.99)
+
+
 def _rays(F: FormationData, Abig: np.ndarray, bbig: np.ndarray, anchor: np.ndarray, r: float, count: int,
-          rng: np.random.Generator) -> list[np.ndarray]:
+          rng: np.random.Generator, fraction: float = 0.5) -> list[np.ndarray]:
     out = []
     P = anchor.reshape(F.n, F.m)
     R = rigidity_matrix(F, P[F.tails] - P[F.heads])
@@ -159,7 +166,7 @@ def _rays(F: FormationData, Abig: np.ndarray, bbig: np.ndarray, anchor: np.ndarr
                     lo = mid
                 else:
                     hi = mid
-        out.append(anchor + 0.5 * lo * h + 1e-9 * rng.standard_normal(F.n * F.m))
+        out.append(anchor + fraction * lo * h + 1e-9 * rng.standard_normal(F.n * F.m))
     return out
 
 
@@ -197,3 +204,68 @@ def best_witness(F: FormationData, cells: list[Any], d2_exact: list[Any], r_sq: 
             if wit is not None:
                 return wit
     return None
+
+
+def _realise(F: FormationData, start: np.ndarray, target: np.ndarray, pinv: np.ndarray, iters: int = 12) -> np.ndarray:
+    """Chord iteration towards e(x) = target: x <- x - (2 R(p~))^+ (e(x) - target)."""
+    x = start.copy()
+    prev = np.inf
+    with np.errstate(all="ignore"):
+        for _ in range(iters):
+            res = error(F, x) - target
+            nr = float(res @ res)
+            if not np.isfinite(nr) or nr > prev:  # the chord iteration diverges: give up
+                return start.copy()
+            if nr <= 1e-26 * (1.0 + float(target @ target)):
+                break
+            prev = nr
+            x = x - pinv @ res
+    return x
+
+
+def lp_candidates(F: FormationData, cells: list[Any], anchor: np.ndarray, r: float, count: int,
+                  rng: np.random.Generator, *, margin: float) -> list[np.ndarray]:
+    """Equilibrium candidates from the linearised worst case at the realisation p~.
+
+    Near p~, y ~ R(p~)^T e, so the worst case is approximately max ||e|| over the polytope
+    {e : -a_j . (R^T e)_i <= b_j, |e_k| <= r}: a convex maximisation, attained at vertices. Vertices
+    are found by LPs (HiGHS) in ``count`` directions; each is realised by Gauss-Newton on
+    e(x) = s e_v and shrunk (s) until the true state is feasible (float); the exact re-check
+    comes later.
+    """
+    from scipy.optimize import linprog
+
+    Abig, bbig = _stack_cells(F, cells)
+    P = anchor.reshape(F.n, F.m)
+    R0 = rigidity_matrix(F, P[F.tails] - P[F.heads])
+    G = -(Abig @ R0.T)
+    h = (1.0 - margin) * bbig
+    M = F.n_edges
+    dirs = []
+    for k in range(M):
+        for s in (1.0, -1.0):
+            v = np.zeros(M)
+            v[k] = s
+            dirs.append(v)
+    rng.shuffle(dirs)
+    dirs = dirs[: max(count // 2, 1)]
+    while len(dirs) < count:
+        dirs.append(rng.standard_normal(M))
+    pinv = np.linalg.pinv(2.0 * R0)
+    out = []
+    for c in dirs:
+        res = linprog(-c, A_ub=G, b_ub=h, bounds=[(-r, r)] * M, method="highs")
+        if res.status != 0:
+            continue
+        ev = np.asarray(res.x, dtype=float)
+        nv = float(np.linalg.norm(ev))
+        if nv <= 0:
+            continue
+        if nv > (1.0 - margin) * r:
+            ev = ev * ((1.0 - margin) * r / nv)
+        for s in (1.0, 0.8, 0.5, 0.25):
+            x = _realise(F, anchor, s * ev, pinv)
+            if _feasible(F, Abig, (1.0 - margin / 2) * bbig, (1.0 - margin / 2) * r, x):
+                out.append(x)
+                break
+    return out
