@@ -105,11 +105,13 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
     if record_every is not None and (not isinstance(record_every, (int, np.integer)) or record_every < 1):
         raise InvalidInput(f"simulate_sampled_batch: record_every must be a positive int, got {record_every!r}")
     Bt = np.ascontiguousarray(np.swapaxes(B, 1, 2))
-    B = np.ascontiguousarray(B)
+    Bneg = np.ascontiguousarray(-B)
     U = np.ascontiguousarray(U)
     sq = np.sum(U * U, axis=-1)  # (b, N, p)
-    sqmax = sq.max(axis=-1)
-    Ut = np.ascontiguousarray(np.swapaxes(U, 2, 3))  # (b, N, m, p)
+    tol0 = atol * (1.0 + sq.max(axis=-1))  # (b, N)
+    Uc = [np.ascontiguousarray(U[..., c]) for c in range(m)]  # (b, N, p) per coordinate
+    Uflat = U.reshape(-1, m)
+    base = (np.arange(b * N) * U.shape[2]).reshape(b, N)
     errors = np.empty((b, K + 1))
     switches = np.zeros(b, dtype=np.int64)
     chatter = np.zeros(b, dtype=np.int64)
@@ -118,8 +120,6 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
     acts = [] if keep_actions else None
     prev = prev2 = None
     in_chat = np.zeros((b, N), dtype=bool)
-    bidx = np.arange(b)[:, None]
-    nidx = np.arange(N)[None, :]
     done_at = None
     for k in range(K + 1):
         Z = Bt @ X  # (b, M, m)
@@ -132,10 +132,15 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
             W = Z
         if k == K:
             break
-        eta = -(B @ W)  # (b, N, m)
-        g = sq - 2.0 * (eta[:, :, None, :] @ Ut)[:, :, 0, :]  # (b, N, p)
-        tol = atol * (1.0 + np.sum(eta * eta, axis=-1) + sqmax)
-        idx = np.argmax(g - g.min(axis=-1, keepdims=True) <= tol[..., None], axis=-1)  # smallest index
+        eta = Bneg @ W  # (b, N, m) = -(B (x) I) W
+        g = eta[..., 0, None] * Uc[0]
+        e2 = eta[..., 0] * eta[..., 0]
+        for c in range(1, m):
+            g += eta[..., c, None] * Uc[c]
+            e2 += eta[..., c] * eta[..., c]
+        g = sq - 2.0 * g  # ||eta - u||^2 - ||eta||^2, (b, N, p)
+        thr = g.min(axis=-1) + (tol0 + atol * e2)
+        idx = np.argmax(g <= thr[..., None], axis=-1)  # smallest index within the tie tolerance
         if acts is not None:
             acts.append(idx)
         allzero = ~np.any(idx, axis=1)
@@ -152,7 +157,7 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
         if np.all(allzero):
             done_at = k
             break
-        X = X + h * U[bidx, nidx, idx]
+        X = X + h * Uflat[base + idx]
         if states is not None and (k + 1) % record_every == 0:
             states.append(X.copy())
     if done_at is not None:  # every system is frozen in Psi: the rest of the error curve is constant
