@@ -196,31 +196,35 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
         armed_now = armed | (f1 > 1e-9 * scale)
         hit = armed & (f1 <= 0.0)
         if np.any(hit):
-            # Illinois on the step length for the first event function to reach 0
-            a, b = 0.0, h
+            # locate the first zero of the armed event functions on the step: first on the cubic
+            # Hermite interpolant (cheap), then with true DP5 sub-steps on the narrowed bracket
+            v0, v1 = arc.velocity(x), arc.velocity(x1)
+
+            def phi_herm(c, x=x, x1=x1, v0=v0, v1=v1, h=h):
+                s_ = c / h
+                xc = ((2 * s_ - 3) * s_ * s_ + 1) * x + ((s_ - 2) * s_ + 1) * s_ * h * v0 \
+                    + (3 - 2 * s_) * s_ * s_ * x1 + (s_ - 1) * s_ * s_ * h * v1
+                fv, _ = arc.events(xc)
+                return float(np.min(np.where(armed, fv, np.inf))), xc, fv
+
+            def phi_true(c, x=x):
+                xc, _e = arc.dp5(x, c)
+                fv, _ = arc.events(xc)
+                return float(np.min(np.where(armed, fv, np.inf))), xc, fv
+
             fa = float(np.min(np.where(armed, f0, np.inf)))
             fb = float(np.min(np.where(armed, f1, np.inf)))
-            side = 0
-            xb = x1
-            for _ in range(60):
-                c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
-                if not (a < c < b):
-                    c = 0.5 * (a + b)
-                xc, _e = arc.dp5(x, c)
-                fcv, _ = arc.events(xc)
-                fc = float(np.min(np.where(armed, fcv, np.inf)))
-                if fc > 0.0:
-                    a, fa = c, fc
-                    if side == -1:
-                        fb *= 0.5
-                    side = -1
-                else:
-                    b, fb, xb, f1 = c, fc, xc, fcv
-                    if side == 1:
-                        fa *= 0.5
-                    side = 1
-                if b - a <= opts.time_atol * (1.0 + t) + 1e-15 or abs(fb) <= 1e-14 * scale:
-                    break
+            tol_t = opts.time_atol * (1.0 + t) + 1e-15
+            a, b, fa2, fb2, _xb, _fb = _illinois(phi_herm, 0.0, h, fa, fb, x1, f1, max(tol_t, 1e-7 * h), scale)
+            # the interpolant is accurate to ~1e-7 h: bracket its root by +-1e-6 h with true steps
+            delta = max(1e-6 * h, 2.0 * (b - a))
+            lo, b = max(0.0, a - delta), min(h, b + delta)
+            flo = phi_true(lo)[0] if lo > 0.0 else fa
+            hi_f, hi_x, hi_v = phi_true(b) if b < h else (fb, x1, f1)
+            if not (flo > 0.0 >= hi_f):  # the interpolant misled us: bracket the whole step
+                lo, flo = 0.0, fa
+                b, hi_f, hi_x, hi_v = h, fb, x1, f1
+            _a, b, _fa, fb, xb, f1 = _illinois(phi_true, lo, b, flo, hi_f, hi_x, hi_v, tol_t, scale)
             h, x1 = b, xb
             tol = 1e-9 * scale
             for val, (kind, i, c) in zip(f1, keys):
@@ -240,6 +244,29 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             tr.message = f"formation sliding arc exceeded {opts.slide_max_steps} integration steps at t={t:.6g}"
             return t, _to_model(model, x), forced, True
         h *= min(5.0, max(0.2, 0.9 * (en if en > 0 else 1e-10) ** -0.2))
+
+
+def _illinois(fun, a, b, fa, fb, xb, vb, tol, scale):
+    """Illinois (modified regula falsi) on [a, b] with fun(a) > 0 >= fun(b)."""
+    side = 0
+    for _ in range(60):
+        if b - a <= tol or abs(fb) <= 1e-14 * scale:
+            break
+        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        fc, xc, vc = fun(c)
+        if fc > 0.0:
+            a, fa = c, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb, xb, vb = c, fc, xc, vc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return a, b, fa, fb, xb, vb
 
 
 def _to_model(model: Any, x: np.ndarray) -> list:
