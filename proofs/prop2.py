@@ -152,42 +152,46 @@ def _shrink(inst: Instance) -> Instance:
 def decide(ctx: Context) -> Verdict:
     t0 = time.perf_counter()
     rng = ctx.rng(2)
-    fams = graph_families(ctx.quick)
-    scales = (0.1,) if ctx.quick else (1.0, 0.1, 0.01)
-    trials = 1 if ctx.quick else 2
     searched, failures = 0, []
     per_family: dict[str, dict[str, Any]] = {}
     budget = min(ctx.budget_seconds, 4.0 if ctx.quick else 30.0)
-    for name, n, edges in fams:
-        if time.perf_counter() - t0 > budget:
-            break
-        stats = per_family.setdefault(name, {"systems": 0, "failures": 0, "max_ratio": 0.0})
-        for trial in range(trials):
-            shape = random_shape(n, rng, "circle" if trial % 2 == 0 else "random")
-            t_, h_ = edge_arrays(edges)
-            base_d2 = [q_of_float(float(np.sum((shape[i] - shape[j]) ** 2)), 10**6) for i, j in edges]
-            systems = [(base_d2, None)]
-            if len(edges) > 2 * n - 3:
-                systems += _self_stress_systems(n, edges, shape, rng, 1 if ctx.quick else 2)
-            for scale in scales:
-                deltas = scale * rng.dirichlet(np.ones(n))
-                actions = [triangle_set(float(dl), float(th)) for dl, th in zip(deltas, rng.uniform(0, 2 * np.pi, n))]
-                for d2q, xstar in systems:
-                    searched += 1
-                    stats["systems"] += 1
-                    c1 = float(min(d2q))
-                    cands = [xstar.reshape(-1)] if xstar is not None else []
-                    if xstar is None or not ctx.quick:
-                        cands += _optimised(n, edges, d2q, actions, 0.5 * c1, rng, 1 if ctx.quick else 2,
-                                            60 if ctx.quick else 200, shape if xstar is None else xstar)
-                    for x in cands[:3]:
-                        inst = _instance(n, edges, d2q, actions, x)
-                        if _is_counterexample(inst):
-                            facts = recheck(inst.as_json())
-                            stats["failures"] += 1
-                            stats["max_ratio"] = max(stats["max_ratio"], facts["ratio"])
-                            failures.append((n, len(edges), name, inst, facts))
-                            break
+    # breadth first: a cheap round over every family (small sizes first), then deeper rounds
+    rounds = [{"fams": graph_families(True), "scales": (0.1,), "trials": 1, "starts": 1, "maxiter": 60,
+               "stress": 1, "optimise_stress": False}]
+    if not ctx.quick:
+        rounds.append({"fams": graph_families(False), "scales": (1.0, 0.1, 0.01), "trials": 2, "starts": 2,
+                       "maxiter": 200, "stress": 2, "optimise_stress": True})
+    for rd in rounds:
+        for name, n, edges in rd["fams"]:
+            if time.perf_counter() - t0 > budget:
+                break
+            stats = per_family.setdefault(name, {"systems": 0, "failures": 0, "max_ratio": 0.0})
+            for trial in range(rd["trials"]):
+                shape = random_shape(n, rng, "circle" if trial % 2 == 0 else "random")
+                base_d2 = [q_of_float(float(np.sum((shape[i] - shape[j]) ** 2)), 10**6) for i, j in edges]
+                systems = [(base_d2, None)]
+                if len(edges) > 2 * n - 3:
+                    systems += _self_stress_systems(n, edges, shape, rng, rd["stress"])
+                for scale in rd["scales"]:
+                    deltas = scale * rng.dirichlet(np.ones(n))
+                    actions = [triangle_set(float(dl), float(th))
+                               for dl, th in zip(deltas, rng.uniform(0, 2 * np.pi, n))]
+                    for d2q, xstar in systems:
+                        searched += 1
+                        stats["systems"] += 1
+                        c1 = float(min(d2q))
+                        cands = [xstar.reshape(-1)] if xstar is not None else []
+                        if xstar is None or rd["optimise_stress"]:
+                            cands += _optimised(n, edges, d2q, actions, 0.5 * c1, rng, rd["starts"], rd["maxiter"],
+                                                shape if xstar is None else xstar)
+                        for x in cands[:3]:
+                            inst = _instance(n, edges, d2q, actions, x)
+                            if _is_counterexample(inst):
+                                facts = recheck(inst.as_json())
+                                stats["failures"] += 1
+                                stats["max_ratio"] = max(stats["max_ratio"], facts["ratio"])
+                                failures.append((n, len(edges), name, inst, facts))
+                                break
     details = {"systems_searched": searched, "per_family": per_family,
                "seconds": round(time.perf_counter() - t0, 2), "quick": ctx.quick}
     if not failures:
