@@ -306,3 +306,23 @@ def test_as_json_has_exactly_the_spec_keys():
     j = simulate(S, rng=2).as_json()
     assert list(j) == ["problem", "method", "seed", "version", "final_state", "final_error", "max_error",
                        "switches", "sliding_intervals", "reached_psi", "t_reached", "t_end"]
+
+
+@pytest.mark.parametrize("N,seed", [(3, 1), (4, 2)])
+def test_formation_exact_mode_agrees_with_float(N, seed):
+    S, x0 = _paper_system(N, seed, formation=True)
+    f = simulate(S, x0, problem="formation", t_end=20.0)
+    e = simulate(S, x0, problem="formation", t_end=20.0, exact=True)
+    assert f.status == e.status
+    assert f.n_events == e.n_events and f.switches == e.switches
+    assert f.final_state == pytest.approx(e.final_state, abs=1e-9)
+    # sliding arcs are integrated numerically: such runs are flagged as not certified
+    assert e.certified == (e.sliding_intervals == 0)
+
+
+def test_docstring_example_runs():
+    import doctest
+
+    import nnverify.simulation as mod
+
+    assert doctest.testmod(mod).failed == 0

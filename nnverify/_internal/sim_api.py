@@ -187,11 +187,14 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
     else:
         x_init = xf.tolist()
         T_model = T if math.isfinite(T) else None
+    # consensus in exact mode decides every tie exactly; formation event times are irrational
+    # (rounded to 2^-200), so exact formation runs keep the float tie tolerances (in fmpq)
+    exact_ties = exact and problem == "consensus"
     opts = EventOptions(
         t_end=T_model, max_events=int(max_events),
-        tie_atol=0.0 if exact else tolerances.resolve(atol, "tie_atol"),
-        geometry_atol=0.0 if exact else tolerances.get("geometry_atol"),
-        time_atol=0.0 if exact else tolerances.resolve(time_atol, "event_time_atol"),
+        tie_atol=0.0 if exact_ties else tolerances.resolve(atol, "tie_atol"),
+        geometry_atol=0.0 if exact_ties else tolerances.get("geometry_atol"),
+        time_atol=0.0 if exact_ties else tolerances.resolve(time_atol, "event_time_atol"),
         slide_step=ss, slide_max_steps=200000,
     )
     trace = run(model, x_init, opts)

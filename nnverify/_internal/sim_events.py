@@ -56,12 +56,12 @@ def nearest_sets(model: Model, eta: list[list[Any]], forced: list[set[int]], opt
     for i in range(model.n):
         g = model.gaps(i, eta[i])
         mn = min(g)
-        if exact:
-            out.append(tuple(a for a, v in enumerate(g) if v == mn))
+        if exact and opts.tie_atol == 0:
+            out.append(tuple(a for a, v in enumerate(g) if v == mn or a in forced[i]))
             continue
-        sc = 1.0 + dot(eta[i], eta[i]) + max(model.sq[i])
-        tol = opts.tie_atol * sc
-        loose = opts.geometry_atol * sc
+        sc = 1 + dot(eta[i], eta[i]) + max(model.sq[i])
+        tol = opts.tie_atol * sc if not exact else _q(opts.tie_atol) * sc
+        loose = opts.geometry_atol * sc if not exact else _q(opts.geometry_atol) * sc
         out.append(tuple(a for a, v in enumerate(g) if v - mn <= tol or (a in forced[i] and v - mn <= loose)))
     return out
 
@@ -174,11 +174,20 @@ def _next_event(model: Model, eta, mode: Mode, A, lin, opts: EventOptions):
     if best is None:
         return None, [set() for _ in range(model.n)]
     hits: list[set[int]] = [set() for _ in range(model.n)]
-    lim = best if exact else best + opts.time_atol * (1.0 + abs(best))
+    if exact:
+        lim = best + _q(opts.time_atol) * (1 + abs(best))
+    else:
+        lim = best + opts.time_atol * (1.0 + abs(best))
     for tc, i, c in cands:
         if tc <= lim:
             hits[i].add(c)
     return best, hits
+
+
+def _q(v: float):
+    from ..exact import fmpq_from_float
+
+    return fmpq_from_float(float(v))
 
 
 def _eta_poly(model: Model, lin, u):
