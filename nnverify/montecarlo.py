@@ -52,8 +52,8 @@ __all__ = [
 
 #: K of section IV.
 DEFAULT_SAMPLES = 1000
-#: Default simulation horizon (event-driven runs stop in Psi, sampled batches once all settled).
-DEFAULT_HORIZON = 400.0
+#: Sampled batches run up to this time; samples still moving continue event-driven.
+SAMPLED_UNTIL = 60.0
 #: Default sampling period h of the sampled method.
 DEFAULT_STEP = 0.01
 #: The common grid ends when this fraction of the samples has settled (reached Psi or stopped).
@@ -380,8 +380,8 @@ def _plan(
     design : StudyDesign, optional
         Free parameters of the paper's design.
     t_end : float, optional
-        Simulation horizon (default :data:`DEFAULT_HORIZON`; event-driven runs stop in Psi
-        earlier). The common grid runs from 0 to the first round time after every sample
+        Simulation horizon (default: none, every run continues until it reaches Psi; the
+        event-driven simulator's Zeno guard ``max_events`` stops pathological runs). The common grid runs from 0 to the first round time after every sample
         settled (or ``t_end``).
     grid_points : int
         n, points of the common grid.
@@ -428,8 +428,8 @@ def _plan(
     if bound_effort not in ("fast", "full"):
         raise InvalidInput(f"bound_effort must be 'fast' or 'full', got {bound_effort!r}")
     n_val = 4 if validate is None else _check_int(validate, "validate", 0)
-    if t_end is None:  # event-driven runs end in Psi (max_events guards Zeno); sampled runs need a cap
-        T = math.inf if method == "event" else DEFAULT_HORIZON
+    if t_end is None:  # runs end in Psi (max_events guards Zeno in the event-driven simulator)
+        T = math.inf
     else:
         T = t_end
         if isinstance(T, bool) or not isinstance(T, (int, float)) or not (math.isfinite(T) and T > 0):
@@ -507,8 +507,9 @@ def _finish(plan: _Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcom
         meth = ("exact event-driven (float mode); error curves evaluated exactly on the grid from the "
                 "piecewise-affine solution")
     else:
-        meth = (f"sampled-data (zero-order hold, h = {step:g}), batched per number of agents; error curves "
-                "interpolated linearly between samples")
+        meth = (f"sampled-data (zero-order hold, h = {step:g}), batched per number of agents, up to "
+                f"t = {SAMPLED_UNTIL:g}, then event-driven for samples still moving; error curves interpolated "
+                "linearly between samples")
     res = MonteCarloResult(
         problem=plan.problem, seed=plan.seed, samples=plan.K, source=plan.label, times=grid, curves=curves,
         statistics=stats, outcomes=outcomes, counts=_counts(outcomes), design=design_json, method=meth,

@@ -180,3 +180,107 @@ def test_cli_formation_on_consensus_system_exits_2(tmp_path, capsys):
                              "actions": [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]}))
     assert main(["montecarlo", "--system", str(f), "--problem", "formation", "--samples", "2"]) == 2
     assert "distances" in capsys.readouterr().err
+
+
+# --- whole studies (small K) --------------------------------------------------------------------
+def _same(a, b):
+    assert a.samples == b.samples and np.array_equal(a.times, b.times)
+    assert np.array_equal(a.curves, b.curves)
+    for x, y in zip(a.outcomes, b.outcomes):
+        assert x.as_json() == y.as_json()
+    assert a.counts == b.counts
+
+
+@needs_sim
+@pytest.mark.slow
+def test_results_identical_for_any_number_of_workers():
+    from nnverify.montecarlo import run_studies
+
+    one = run_studies(["consensus", "formation"], samples=5, seed=11, workers=1, validate=1)
+    two = run_studies(["consensus", "formation"], samples=5, seed=11, workers=2, validate=1)
+    again = run_studies(["consensus", "formation"], samples=5, seed=11, workers=3, validate=1)
+    for p in ("consensus", "formation"):
+        _same(one[p], two[p])
+        _same(two[p], again[p])
+        strip = lambda v: None if v is None else [  # noqa: E731 - wall times differ between runs
+            {k: x for k, x in row.items() if k != "event_seconds"} for row in v["samples"]]
+        assert strip(one[p].validation) == strip(two[p].validation)
+    other = run_studies(["consensus"], samples=5, seed=12, workers=1, bounds=False)["consensus"]
+    assert not np.array_equal(other.curves, one["consensus"].curves)
+
+
+@needs_sim
+def test_consensus_study_agrees_with_direct_computation():
+    """Curves, statistics and counts equal a sample-by-sample recomputation from the public API."""
+    from nnverify.bounds_consensus import consensus_bounds
+    from nnverify.montecarlo import run_montecarlo, sample_system
+    from nnverify.simulation import simulate
+
+    K = 5
+    r = run_montecarlo("consensus", samples=K, seed=3, workers=1)
+    direct, finals, papers, lowers = [], [], [], []
+    for k in range(K):
+        S, x0 = sample_system("consensus", k, seed=3)
+        assert np.array_equal(x0, draw_sample("consensus", k, seed=3).x0)
+        sim = simulate(S, x0, problem="consensus", t_end=math.inf)
+        direct.append(sim.error_curve(r.times))
+        finals.append(sim.final_error)
+        b = consensus_bounds(S, mode="fast").as_json()
+        papers.append(b["paper_bound"])
+        lowers.append(b["worst_case"]["lower"])
+        # the study's settle time is the simulator's t_reached
+        assert r.outcomes[k].t_reached == pytest.approx(sim.t_reached, rel=1e-12)
+    direct = np.array(direct)
+    np.testing.assert_allclose(r.curves, direct, rtol=1e-9, atol=1e-12)
+    s = error_statistics(r.times, direct)
+    for attr in ("lower", "upper", "minimum", "maximum", "mean"):
+        np.testing.assert_allclose(getattr(r.statistics, attr), getattr(s, attr), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(r.column("final_error"), finals, rtol=1e-12)
+    np.testing.assert_allclose(r.column("paper_bound"), papers, rtol=1e-12)
+    assert r.counts["final_exceeds_paper"] == sum(f > p for f, p in zip(finals, papers))
+    assert r.counts["worst_lower_exceeds_paper"] == sum(w > p for w, p in zip(lowers, papers))
+    # the curve starts at ||z(0)|| and ends (grid end >= every settle time here) at the final error
+    np.testing.assert_allclose(r.curves[:, 0], r.column("initial_error"), rtol=1e-12)
+    np.testing.assert_allclose(r.curves[:, -1], finals, rtol=1e-9)
+    assert r.column("delta_deviation").max() < 1e-12  # voronoi.delta confirms delta_i = radius
+
+
+@needs_sim
+def test_formation_sampled_curves_match_batch_simulator():
+    from nnverify.montecarlo import run_montecarlo, sample_system
+    from nnverify.simulation import batch_arrays, simulate_sampled_batch
+
+    r = run_montecarlo("formation", samples=3, seed=1, workers=1, bounds=False, validate=0, t_end=20.0)
+    for o in r.outcomes:
+        S, x0 = sample_system("formation", o.index, seed=1)
+        A = batch_arrays([S], problem="formation")
+        b = simulate_sampled_batch(A["incidence"], A["actions"], x0[None], step=0.01, t_end=20.0,
+                                   problem="formation", distances=A["distances"])
+        n = o.knots_t.size
+        np.testing.assert_allclose(o.knots_err, b.errors[0, :n], rtol=1e-9, atol=1e-12)
+        assert o.initial_error == pytest.approx(b.errors[0, 0], rel=1e-12)
+        assert o.reached_psi == bool(b.reached_psi[0])
+        # ||e(t)|| never exceeds ||e(0)|| by much (J is non-increasing for the exact solution)
+        assert o.max_error <= o.initial_error * (1 + 1e-6) + 0.05
+
+
+@needs_sim
+def test_user_system_study(tmp_path):
+    from nnverify.montecarlo import run_montecarlo, user_source
+    from nnverify.system import load_system
+
+    f = tmp_path / "tri.json"
+    f.write_text(json.dumps({
+        "name": "tri", "dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2], [0, 2]],
+        "actions": [[0, 0], [0, "1/10"], ["sqrt(3)/20", "-1/20"], ["-sqrt(3)/20", "-1/20"]],
+        "distances": [1, 1, 1]}))
+    S = load_system(f)
+    src = user_source(S, "formation", seed=2)
+    from nnverify.system import formation_error
+
+    assert np.linalg.norm(formation_error(S, src.base)) < 1e-6  # a realisation of the distances
+    r = run_montecarlo("formation", samples=3, seed=2, workers=1, system=src, validate=0)
+    assert r.source.endswith("tri.json") and r.samples == 3
+    assert np.all(r.column("initial_error") < 0.9)  # ||e(0)|| < 0.9 c_1, c_1 = 1
+    c = run_montecarlo("consensus", samples=3, seed=2, workers=1, system=S, bounds=False)
+    assert c.counts["reached_psi"] == 3

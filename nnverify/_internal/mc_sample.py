@@ -35,6 +35,7 @@ class SampleConfig:
     segment: float = 10.0
     slide_step: float = 0.5
     bound_effort: str = "fast"
+    sampled_until: float = 60.0
 
 
 @dataclass(frozen=True)
@@ -242,6 +243,9 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
 
     After each segment only the systems not yet in Psi (some action nonzero) are continued, so
     the batch shrinks as samples settle; a system whose actions are all 0 at a sample stays there.
+    The few samples still moving at ``cfg.sampled_until`` (an agent with a tiny delta_i moves
+    at speed delta_i and may need hundreds of time units) continue from their sampled state with
+    the event-driven simulator, whose cost does not grow with the time span.
     """
     from ..simulation import batch_arrays, simulate_sampled_batch
 
@@ -257,8 +261,9 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
     t_reached = np.full(n, np.nan)
     active = np.arange(n)
     t_now = 0.0
-    while active.size and t_now < cfg.t_end - 1e-12:
-        seg = min(cfg.segment, cfg.t_end - t_now)
+    t_stop = min(cfg.t_end, cfg.sampled_until)
+    while active.size and t_now < t_stop - 1e-12:
+        seg = min(cfg.segment, t_stop - t_now)
         r = simulate_sampled_batch(
             A["incidence"][active], A["actions"][active], X[active], step=h, t_end=seg, problem=problem,
             distances=None if problem == "consensus" else A["distances"][active],
@@ -274,6 +279,22 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
         t_reached[active[hit]] = t_now + tr[hit]
         t_now += float(r.times[-1])
         active = active[~np.asarray(r.reached_psi, dtype=bool)]
+    continued: dict[int, Any] = {}
+    if active.size and cfg.t_end > t_now:
+        from ..simulation import simulate
+
+        for a in active:
+            S = items[a][0]
+            res = simulate(S, X[a], problem=problem, method="event", t_end=cfg.t_end - t_now,
+                           slide_step=cfg.slide_step)
+            span = float(res.times[-1])
+            ts = np.linspace(0.0, span, 200)[1:] if span > 0 else np.zeros(0)
+            times[a].append(t_now + ts)
+            errs[a].append(res.error_curve(ts))
+            switches[a] += int(res.switches)
+            if res.reached_psi and res.t_reached is not None:
+                t_reached[a] = t_now + float(res.t_reached)
+            continued[a] = res
     per = (time.perf_counter() - t0) / max(n, 1)
     out = []
     for a, (S, x0, index, meta) in enumerate(items):
@@ -283,12 +304,17 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
         if reached:  # after t_reached the state is constant: keep the knots up to there
             keep = T <= t_reached[a] + 0.5 * h
             T, E = T[keep], E[keep]
-        out.append(_outcome(
+        final = float(continued[a].final_error) if a in continued else float(E[-1])
+        o = _outcome(
             S, problem, index, meta, _initial_error(S, x0, problem), knots_t=T, knots_x=None, knots_v=None,
-            knots_err=E, final_error=float(E[-1]), max_error=float(E.max()), reached_psi=reached,
-            t_reached=float(t_reached[a]) if reached else None, switches=int(switches[a]), sliding_intervals=0,
-            certified=False, status="psi" if reached else "t_end", n_events=int(T.size), sim_seconds=per,
-        ))
+            knots_err=E, final_error=final, max_error=float(max(E.max(), final)), reached_psi=reached,
+            t_reached=float(t_reached[a]) if reached else None, switches=int(switches[a]),
+            sliding_intervals=int(continued[a].sliding_intervals) if a in continued else 0,
+            certified=False, status=("psi" if reached else "t_end") + ("" if a not in continued else
+                                                                        " (event-driven after t = %g)" % t_stop),
+            n_events=int(T.size), sim_seconds=per,
+        )
+        out.append(o)
     return out
 
 
