@@ -70,6 +70,8 @@ class Model:
         self.formation = d2 is not None
         self.exact = exact
         self.zero = zero
+        self._resp: dict[tuple[int, int], dict[int, Vec]] = {}  # consensus responses (state-free)
+        self._diff: dict[tuple[int, int, int], Vec] = {}
         self.incident: list[list[tuple[int, int]]] = [[] for _ in range(n_agents)]  # (edge, sign b_ik)
         for k, (p, q) in enumerate(self.edges):
             self.incident[p].append((k, 1))
@@ -121,6 +123,24 @@ class Model:
                 dp[c] = dp[c] - h[c]
                 dq[c] = dq[c] + h[c]
         return d
+
+    def action_response(self, lin: tuple[list[Vec], list[Any] | None], j: int, a: int) -> dict[int, Vec]:
+        """:meth:`response` to action index a of agent j (cached for consensus: H = L (x) I)."""
+        if self.formation:
+            return self.response(lin, j, self.actions[j][a])
+        key = (j, a)
+        r = self._resp.get(key)
+        if r is None:
+            r = self._resp[key] = self.response(lin, j, self.actions[j][a])
+        return r
+
+    def diff(self, i: int, a: int, b: int) -> Vec:
+        """Action a minus action b of agent i (cached)."""
+        key = (i, a, b)
+        v = self._diff.get(key)
+        if v is None:
+            v = self._diff[key] = sub(self.actions[i][a], self.actions[i][b])
+        return v
 
     def response(self, lin: tuple[list[Vec], list[Any] | None], j: int, a: Sequence[Any]) -> dict[int, Vec]:
         """Sparse eta' caused by u_j = a (all other inputs zero): agent -> vector."""

@@ -90,7 +90,7 @@ def consistent_mode(model: Model, lin: Any, A: list[tuple[int, ...]], *, wtol: f
     d0 = model.eta_rate(lin, u0)
     if not free:
         return Mode(tuple(A), tuple((1,) for _ in A), u0, d0, tuple(A))
-    resp = {(j, a): model.response(lin, j, model.actions[j][a]) for j in free for a in A[j]}
+    resp = {(j, a): model.action_response(lin, j, a) for j in free for a in A[j]}
     # free agents interact only through edges between them: solve each component on its own
     chosen: dict[int, tuple[tuple[int, ...], tuple[Any, ...]]] = {}
     budget = [max_combinations]
@@ -279,7 +279,7 @@ def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: floa
         rows, rhs = [], []
         for r, a in var:
             i = free[r]
-            nrm = sub(model.actions[i][a], model.actions[i][combo[r][0]])
+            nrm = model.diff(i, a, combo[r][0])
             rows.append([dot(nrm, vr[i]) if i in vr else 0 for vr in vresp])
             rhs.append(-dot(nrm, dbase[i]))
         lam = solve_linear(rows, rhs, exact=exact, pivot_tol=1e-12)
@@ -330,7 +330,7 @@ def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: floa
         for a in A[i]:
             if a in S:
                 continue
-            g = dot(sub(model.actions[i][a], s0), di)
+            g = dot(model.diff(i, a, S[0]), di)
             if (g > 0) if exact else (g > _scale(gtol, model.actions[i][a], s0, di, False)):
                 viols.append((float(g), r, a))
     return [tuple(w) for w in weights], negs, viols
