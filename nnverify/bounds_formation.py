@@ -35,7 +35,7 @@ __all__ = ["FormationBoundReport", "formation_bounds"]
 
 Effort = Literal["fast", "full"]
 _EFFORT = {"fast": {"lp": 4, "starts": 0, "maxiter": 40, "stages": (0.25,)},
-           "full": {"lp": 24, "starts": 2, "maxiter": 150, "stages": (0.05, 0.25, 1.0)}}
+           "full": {"lp": 24, "starts": 2, "maxiter": 100, "stages": (0.1, 1.0)}}
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,9 +152,16 @@ def _initial_error_sq(S: Any, initial_error: Any) -> tuple[Any, list[Any] | None
         x0_exact = [X.exact_num(parse_coordinate(c, where=f"{S.label}: x0") if not isinstance(c, float)
                                 else X.fmpq_from_float(c)) for row in rows for c in row]
     if initial_error is not None:
-        if isinstance(initial_error, bool) or not isinstance(initial_error, (int, float, str, flint.fmpq, np.floating, np.integer)) and not hasattr(initial_error, "is_Number"):
+        numeric = (int, float, str, flint.fmpq, np.floating, np.integer)
+        if isinstance(initial_error, bool) or not (isinstance(initial_error, numeric)
+                                                   or hasattr(initial_error, "is_Number")):
             raise InvalidInput(f"formation_bounds: initial_error must be a number, got {type(initial_error).__name__}")
-        v = float(initial_error) if isinstance(initial_error, np.floating) else initial_error
+        if isinstance(initial_error, np.floating):
+            v: Any = float(initial_error)
+        elif isinstance(initial_error, np.integer):
+            v = int(initial_error)
+        else:
+            v = initial_error
         r = X.exact_num(parse_coordinate(v, where="formation_bounds: initial_error"))
         if X.sign(r) < 0:
             raise InvalidInput(f"formation_bounds: initial_error must be >= 0, got {initial_error!r}")
@@ -222,7 +229,10 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     S = _check_system(S)
     if effort not in _EFFORT:
         raise InvalidInput(f"formation_bounds: effort must be 'fast' or 'full', got {effort!r}")
-    gen = np.random.default_rng(rng)
+    try:
+        gen = np.random.default_rng(rng)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"formation_bounds: rng must be a numpy Generator, an int seed or None, got {rng!r}") from None
     n, m, M = S.n_agents, S.dimension, S.n_edges
     cells = [cell_data(U, where=f"{S.label}: action set of agent {i}") for i, U in enumerate(S.action_sets)]
     d2 = [X.exact_num(v) for v in S.distances_squared_exact]

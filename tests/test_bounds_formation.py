@@ -301,6 +301,8 @@ BAD = [
      "initial_error"),
     (lambda: formation_bounds(make_system(path_graph(3), SQUARE(1), distances=[1, 1]), initial_error=0.1,
                               effort="slow"), "effort"),
+    (lambda: formation_bounds(make_system(path_graph(3), SQUARE(1), distances=[1, 1]), initial_error=0.1,
+                              rng="seed"), "rng"),
     (lambda: formation_bounds(make_system(path_graph(3), [[0, 0], [1, 0], [0, 1]], distances=[1, 1]),
                               initial_error=0.1), "A1"),
 ]
