@@ -182,7 +182,10 @@ def _search_group(model, A, group, d0, resp, prefer, *, wtol, gtol, budget):
     choices = [_subsets(A[i]) for i in group]
     pref = [None if prefer is None else prefer[i] for i in group]
     pos = {i: r for r, i in enumerate(group)}
-    start = tuple(pref[r] if pref[r] is not None and set(pref[r]) <= set(A[i]) else (A[i][-1],)
+    # start from the previous supports; an agent whose tie set grew (it just reached a surface)
+    # starts from a slide over all its tied actions (pivoting drops what gets a negative weight)
+    start = tuple(pref[r] if pref[r] is not None and set(pref[r]) == set(A[i]) else
+                  (pref[r] if pref[r] is not None and set(pref[r]) <= set(A[i]) and len(A[i]) > 3 else A[i])
                   for r, i in enumerate(group))
     # 1. principal pivoting from the preferred supports: drop the most negative weight or add
     #    the most violating action, one change at a time (cheap; usually a few steps)
