@@ -259,9 +259,16 @@ def write_report(
 
     # the exact (A1)/delta checks and the audit are serial: they run in their own process while the
     # Monte Carlo pool works
+    for name, v in (("workers", workers), ("grid_points", grid_points)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "workers" else 2):
+            raise InvalidInput(f"write_report: {name} must be an integer >= {1 if name == 'workers' else 2}, got {v!r}")
     side = SideJob(side_work)
-    studies = mc.run_studies(problems, samples=samples, seed=seed, workers=workers, system=sources, t_end=t_end,
-                             grid_points=grid_points, progress=progress)
+    try:
+        studies = mc.run_studies(problems, samples=samples, seed=seed, workers=workers, system=sources,
+                                 t_end=t_end, grid_points=grid_points, progress=progress)
+    except BaseException:
+        side.cancel()
+        raise
     a1_facts, aud = side.result()
 
     title = ("nnverify: reproduction of the Monte Carlo study (section IV) of the nearest-neighbor "

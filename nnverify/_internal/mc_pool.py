@@ -88,6 +88,13 @@ class SideJob:
             child.close()
             self._conn = parent
 
+    def cancel(self) -> None:
+        """Stop the side process (used when the caller fails before asking for the result)."""
+        if self._proc is not None and self._proc.is_alive():
+            self._proc.terminate()
+            self._proc.join()
+        self._proc = None
+
     def result(self) -> Any:
         if self._proc is None:
             return self._fn()
