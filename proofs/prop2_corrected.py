@@ -11,15 +11,18 @@
 ``prop2.corrected_rigid`` -- minimally rigid frameworks (N m - M = m(m+1)/2): with the certificate
   of :mod:`nnverify._internal.fb_cert` (s^2 <= lambda_min(R R^T)(p~), Lam >= lambda_max(L),
   eps = ||e(p~)||), every x with ||e(x)|| <= r and distance F(x) < rho_+ from the orbit of p~ has
-  F(x) <= rho_- and sigma_min(R(x)) >= s - sqrt(Lam) rho_- = s_lo, so in Psi
+  F(x) <= rho_- and sigma_min(R(x)) >= s - sqrt(2 Lam) rho_- = s_lo, so in Psi
   ||e|| <= ||R(x)^T e|| / s_lo <= sqrt(sum delta_i^2) / s_lo.
   Proof. Let p' = g p~ be the point of the orbit nearest x and h = x - p'; h is orthogonal to the
   orbit's tangent (the trivial motions), which is Ker R(p') (equal dimensions when R has full row
   rank M = N m - m(m+1)/2), so ||R(p') h|| >= s ||h||. Exactly, e(p' + h) = e(p') + 2 R(p') h + q(h)
   with q_k(h) = ||h_i - h_j||^2, ||q|| <= h^T (L ⊗ I) h <= Lam ||h||^2: ||e(x)|| >=
   2 s rho - Lam rho^2 - eps with rho = ||h||, which exceeds r for rho_- < rho < rho_+; a path in the
-  sublevel set cannot cross that annulus. R is linear in x and ||R(h)|| <= ||R(h)||_F =
-  ||(B^T ⊗ I) h|| <= sqrt(Lam) ||h|| (Weyl). The identity for e(p' + h) is checked with sympy below.
+  sublevel set cannot cross that annulus. R is linear in x; row k of R(h) is (w_k at i, -w_k at j)
+  with w = (B^T ⊗ I) h, so ||R(h)||_2 <= ||R(h)||_F = sqrt(2) ||w|| <= sqrt(2 Lam) ||h||, and
+  Weyl's inequality bounds sigma_min(R(p') + R(h)). (m <= 2: there the trivial motions span
+  m(m+1)/2 dimensions at any configuration with two distinct points.) The identity for e(p' + h)
+  and the Frobenius norm of R(h) are checked with sympy below.
 
 Decision: the symbolic steps with sympy, then a search -- many systems per family with
 formation_bounds' witness optimisation; a violation is certified when the exactly verified witness
@@ -37,7 +40,7 @@ from proofs._framework import Context, Obligation, Verdict
 TREE = ("Corrected bound (trees, r < c_1): in Psi ∩ {||e|| <= r}, "
         "||e|| <= sqrt(sum_i delta_i^2 / (lambda_2 (c_1 - r))).")
 RIGID = ("Corrected bound (minimally rigid frameworks, certified neighbourhood of a realisation p~ of d): "
-         "in Psi, ||e|| <= sqrt(sum_i delta_i^2) / s_lo with s_lo = s - sqrt(Lam) rho_-.")
+         "in Psi, ||e|| <= sqrt(sum_i delta_i^2) / s_lo with s_lo = s - sqrt(2 Lam) rho_-.")
 
 
 def _charpoly_relation(n: int, edges: list[tuple[int, int]]) -> bool:
@@ -64,6 +67,9 @@ def _expansion_identity() -> bool:
         lhs = sum((zp[a] + zh[a]) ** 2 for a in range(m)) - d**2
         rhs = (sum(c**2 for c in zp) - d**2) + 2 * sum(zp[a] * zh[a] for a in range(m)) + sum(c**2 for c in zh)
         ok = ok and sp.expand(lhs - rhs) == 0
+        # ||R(h)||_F^2 = 2 ||z_k(h)||^2 for one edge (row (z^T, -z^T))
+        row = list(zh) + [-c for c in zh]
+        ok = ok and sp.expand(sum(c**2 for c in row) - 2 * sum(c**2 for c in zh)) == 0
     return ok
 
 

@@ -321,3 +321,25 @@ def test_report_type_and_gap():
     assert isinstance(rep, FormationBoundReport)
     assert rep.initial_error == pytest.approx(0.1)
     assert rep.gap is None or rep.gap >= 1.0
+
+
+@settings(max_examples=40)
+@given(seed=st.integers(0, 10**6))
+def test_rigidity_perturbation_facts(seed):
+    """The facts the rigid certificate uses: e(p + h) = e(p) + 2 R(p) h + q(h), ||q(h)|| <= h^T(L⊗I)h,
+    and ||R(h)||_2 <= sqrt(2 lambda_max(L)) ||h|| (R is linear in the state)."""
+    rng = np.random.default_rng(seed)
+    G = triangle_strip_graph(int(rng.integers(3, 8)))
+    S = _circle_system(G, seed=seed)
+    F = _fdata(S)
+    p = rng.standard_normal(F.n * 2)
+    h = rng.standard_normal(F.n * 2) * rng.uniform(1e-3, 1.0)
+    zp, zh = fb_geom.edge_vectors(F, p), fb_geom.edge_vectors(F, h)
+    q = np.einsum("km,km->k", zh, zh)
+    assert np.allclose(fb_geom.error(F, p + h), fb_geom.error(F, p) + 2 * fb_geom.rigidity_matrix(F, zp) @ h + q)
+    L = F.B @ F.B.T
+    assert np.linalg.norm(q) <= h @ np.kron(L, np.eye(2)) @ h + 1e-12
+    lam = np.linalg.eigvalsh(L)[-1]
+    Rh = fb_geom.rigidity_matrix(F, zh)
+    assert np.linalg.norm(Rh, 2) <= np.sqrt(2 * lam) * np.linalg.norm(h) * (1 + 1e-12)
+    assert np.allclose(fb_geom.rigidity_matrix(F, zp) + Rh, fb_geom.rigidity_matrix(F, zp + zh))

@@ -11,7 +11,9 @@ Two proven bounds on ||e|| over Psi ∩ {||e|| <= r} (proofs: ``proofs/prop2_cor
   (both certified exactly), eps = ||e(p~)||, r' = r + eps, every x with ||e(x)|| <= r lies at
   distance F(x) <= rho_- or >= rho_+ from the orbit of p~ under rigid motions, where rho_-+ are
   the roots of Lam rho^2 - 2 s rho + r' = 0; on {F <= rho_-} the smallest singular value of
-  R(x) is >= s_lo = s - sqrt(Lam) rho_-, hence ``||e|| <= sqrt(sum_i delta_i^2) / s_lo``.
+  R(x) is >= s_lo = s - sqrt(2 Lam) rho_- (||R(h)||_2 <= ||R(h)||_F = sqrt(2 h^T (L ⊗ I) h)),
+  hence ``||e|| <= sqrt(sum_i delta_i^2) / s_lo``. Only m <= 2, where the trivial motions
+  span m(m+1)/2 dimensions at every configuration with two distinct points.
 
 Every inequality of the final chain is evaluated in ``flint.arb`` ball arithmetic.
 """
@@ -180,7 +182,7 @@ def _rigid_chain(cert_s_sq, lam, eps_sq, r_sq, dsum, x0_dist_sq):
     sq = disc.sqrt()
     rho_minus = rp / (s + sq)
     rho_plus = (s + sq) / lam_a
-    s_lo = s - lam_a.sqrt() * rho_minus
+    s_lo = s - (2 * lam_a).sqrt() * rho_minus  # ||R(h)||_2 <= ||R(h)||_F = sqrt(2 h^T (L⊗I) h)
     if not (s_lo > 0):
         return None
     x0_dist = None
@@ -197,6 +199,8 @@ def rigid_certificate(F: FormationData, start: np.ndarray, r_sq: Any, delta_sq_s
     """Compute the minimally-rigid bound anchored at the realisation nearest ``start``."""
     n, m, M = F.n, F.m, F.n_edges
     trivial = m * (m + 1) // 2
+    if m > 2:
+        return None, "the rigid bound is implemented for m <= 2 (trivial motions must span m(m+1)/2 dimensions)"
     if n < m + 1 or n * m - M != trivial:
         return None, (f"not minimally rigid: M = {M} edges but N m - m(m+1)/2 = {n * m - trivial} "
                       "(the rigid bound needs independent edges that make the framework rigid)")
