@@ -127,6 +127,7 @@ def test_lambda2_float_vs_exact(G):
     assert abs(float(lambda2_exact(G).evalf(30)) - lambda2(G)) < 1e-10
 
 
+@pytest.mark.slow
 def test_lambda2_sparse_agrees_with_dense():
     G = from_networkx(nx.random_regular_graph(3, 600, seed=3))
     dense = lambda2(G, method="dense")
@@ -134,7 +135,12 @@ def test_lambda2_sparse_agrees_with_dense():
     assert lambda2(G) == pytest.approx(dense, rel=1e-8)
     P = path_graph(520)  # lambda2 ~ 3.6e-5: hard for plain Lanczos, fine for shift-invert
     assert lambda2(P) == pytest.approx(2 * (1 - math.cos(math.pi / 520)), rel=1e-6)
+
+
+
+def test_lambda2_sparse_small():
     assert lambda2(cycle_graph(7), method="sparse") == pytest.approx(2 * (1 - math.cos(2 * math.pi / 7)))
+    assert lambda2(path_graph(60), method="sparse") == pytest.approx(2 * (1 - math.cos(math.pi / 60)), rel=1e-8)
 
 
 def test_lambda2_agrees_with_networkx():

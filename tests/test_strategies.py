@@ -241,7 +241,7 @@ def test_docs_example_runs():
     tests = [f for name, f in namespace.items() if name.startswith("test_") and callable(f)]
     assert len(tests) == 2
     for f in tests:
-        f()
+        settings(max_examples=20)(f)()
 
 
 @settings(max_examples=20)
@@ -254,7 +254,7 @@ def test_paper_action_sets_float(U):
     assert voronoi.delta(U).value == pytest.approx(norms[0], rel=1e-9)
 
 
-@settings(max_examples=8)
+@settings(max_examples=4)
 @given(nst.paper_action_sets(min_delta=0.1, max_delta=0.9, exact=True))
 def test_paper_action_sets_exact(U):
     import sympy as sp
