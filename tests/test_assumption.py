@@ -234,12 +234,12 @@ def test_cvxpy_and_highs_agree(seed, m):
     assert a.holds == b.holds
     assert verify_a1(U, a) and verify_a1(U, b)
     nz = U.points[1:]
-    va, vb = separation_lp(nz, solver="highs").value, separation_lp(nz, solver="cvxpy").value
-    assert (va < 0.5) == (vb < 0.5)
-    if va < 0.5:
-        assert abs(va) < 1e-6 and abs(vb) < 1e-6
+    la, lb = separation_lp(nz, solver="highs"), separation_lp(nz, solver="cvxpy")
+    assert la.says_holds == lb.says_holds == a.holds
+    if la.says_holds:
+        assert abs(la.value) < 1e-7 and abs(lb.value) < 1e-7
     else:
-        assert va == pytest.approx(vb, abs=1e-5)
+        assert la.value == pytest.approx(lb.value, rel=1e-6)
 
 
 def test_float_sets_exact_and_float_paths():

@@ -19,9 +19,6 @@ from .assumption_lp import separation_lp, support_lp
 
 __all__ = ["certify_holds", "exact_spanning", "float_spanning", "round_direction"]
 
-# a separation-LP optimum below this means "(A1) holds" (the optimum is 0 or >= 1, see
-# assumption_lp); the exact re-check decides anyway
-SEPARATION_THRESHOLD = 0.5
 _EXACT_GREEDY_MAX = 3000
 
 
@@ -34,7 +31,7 @@ def float_holds(P: np.ndarray, *, solver: str) -> bool:
     m = P.shape[1]
     if P.shape[0] <= m or _float_rank(P) < m:
         return False
-    return separation_lp(P, solver=solver).value < SEPARATION_THRESHOLD
+    return separation_lp(P, solver=solver).says_holds
 
 
 def float_spanning(P: np.ndarray, *, solver: str) -> list[int]:

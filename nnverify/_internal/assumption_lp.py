@@ -1,13 +1,15 @@
 """Float linear programs behind :func:`nnverify.assumption.check_a1`, via HiGHS or cvxpy+Clarabel.
 
-Two programs, both always feasible, so only an OPTIMAL status is accepted:
+Two programs, both always feasible and bounded, so only an OPTIMAL status is accepted:
 
-* the *separation LP*  ``max sum_j s_j  s.t. <c, u_j> + s_j <= 0,  0 <= s_j <= 1,  c free``.
-  Its optimum is 0 iff no c has <c, u_j> <= 0 for all j with one strict, i.e. (for rank U = m)
-  iff (A1) holds; when (A1) fails, scaling c shows the optimum is >= 1.  The verdict threshold
-  1/2 is therefore far from both outcomes.
+* the *separation LP*  ``max -<c, sum_j u_j>  s.t. <c, u_j> <= 0 for all j,  -1 <= c <= 1``
+  (m variables, one row per action).  Its optimum is 0 iff no c has <c, u_j> <= 0 for all j with
+  one strict, i.e. (for rank U = m) iff (A1) holds; otherwise c is a separating direction.
+  (Its LP dual yields y >= 0 with sum (y_j + 1) u_j = 0: strictly positive weights.)
 * the *support LP* ``max s  s.t. sum_j lambda_j u_j = s d, sum_j lambda_j = 1, lambda >= 0``:
   the farthest point of conv(U) along d; a vertex solution uses at most m + 1 points.
+
+Both are solved on U scaled to max |entry| = 1 (the answers are scale-invariant).
 """
 
 from __future__ import annotations
@@ -18,9 +20,14 @@ import numpy as np
 
 from ..errors import InvalidInput, SolverFailure
 
-__all__ = ["SeparationLP", "separation_lp", "support_lp", "SOLVERS"]
+__all__ = ["SEPARATION_THRESHOLD", "SOLVERS", "SeparationLP", "separation_lp", "support_lp"]
 
 SOLVERS = ("highs", "cvxpy")
+
+
+# separation optimum, relative to sum_j ||u_j||_1 (U scaled to max |entry| = 1, c in the unit box),
+# above which the float verdict is "(A1) fails"; the exact path re-decides either way
+SEPARATION_THRESHOLD = 1e-9
 
 
 @dataclass(frozen=True)
@@ -30,6 +37,12 @@ class SeparationLP:
     value: float
     c: np.ndarray
     solver: str
+    scale: float = 1.0
+
+    @property
+    def says_holds(self) -> bool:
+        """Float verdict: the optimum is (numerically) 0, so no separating direction."""
+        return self.value <= SEPARATION_THRESHOLD * max(1.0, self.scale)
 
 
 def _check_solver(solver: str) -> None:
@@ -43,24 +56,21 @@ def separation_lp(points: np.ndarray, *, solver: str) -> SeparationLP:
     k, m = points.shape
     scale = float(np.max(np.abs(points))) or 1.0
     P = points / scale  # the LP is invariant under positive scaling of U
+    total = P.sum(axis=0)
+    obj_scale = float(np.abs(P).sum())
     if solver == "highs":
         from scipy.optimize import linprog
 
-        # variables (c_1..c_m, s_1..s_k); minimise -sum s
-        cost = np.concatenate([np.zeros(m), -np.ones(k)])
-        A = np.hstack([P, np.eye(k)])
-        bounds = [(None, None)] * m + [(0.0, 1.0)] * k
-        res = linprog(cost, A_ub=A, b_ub=np.zeros(k), bounds=bounds, method="highs")
+        res = linprog(total, A_ub=P, b_ub=np.zeros(k), bounds=[(-1.0, 1.0)] * m, method="highs")
         if res.status != 0:
             raise SolverFailure(f"HiGHS separation LP: {res.message}", status=str(res.status))
-        return SeparationLP(value=-float(res.fun), c=np.asarray(res.x[:m]), solver="highs")
+        return SeparationLP(value=-float(res.fun), c=np.asarray(res.x, dtype=float), solver="highs", scale=obj_scale)
     import cvxpy as cp
 
     c = cp.Variable(m)
-    s = cp.Variable(k)
-    prob = cp.Problem(cp.Maximize(cp.sum(s)), [P @ c + s <= 0, s >= 0, s <= 1])
+    prob = cp.Problem(cp.Maximize(-(total @ c)), [P @ c <= 0, c >= -1, c <= 1])
     _solve_cvxpy(prob, "separation LP")
-    return SeparationLP(value=float(prob.value), c=np.asarray(c.value, dtype=float), solver="cvxpy")
+    return SeparationLP(value=float(prob.value), c=np.asarray(c.value, dtype=float), solver="cvxpy", scale=obj_scale)
 
 
 def support_lp(points: np.ndarray, d: np.ndarray, *, solver: str) -> tuple[float, np.ndarray]:

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..errors import NotCertified
 from .assumption_cert import (
-    SEPARATION_THRESHOLD, certify_holds, exact_spanning, float_holds, float_spanning, round_direction,
+    certify_holds, exact_spanning, float_holds, float_spanning, round_direction,
 )
 from .assumption_exact import ALGEBRAIC, RATIONAL, null_vector, positive_combination
 from .assumption_lp import separation_lp
@@ -90,7 +90,7 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
     elif c is None and S:
         tl = time.perf_counter()
         lp = separation_lp(P, solver=solver)
-        looks_holds = lp.value < SEPARATION_THRESHOLD
+        looks_holds = lp.says_holds
         if looks_holds:
             W = float_spanning(P, solver=solver)
             timings["lp"] = time.perf_counter() - tl
@@ -158,7 +158,7 @@ def run_float(U, *, solver: str, want_margin: bool, atol: float, t0: float):
         c = np.linalg.svd(P)[2][-1]
     else:
         lp = separation_lp(P, solver=solver)
-        if lp.value >= SEPARATION_THRESHOLD:
+        if not lp.says_holds:
             c = lp.c / np.linalg.norm(lp.c)
     holds = c is None
     V = tuple(j + 1 for j in float_spanning(P, solver=solver)) if holds else None
