@@ -10,7 +10,7 @@ from pathlib import Path
 
 import flint
 
-from nnverify.graphs import chord_distances, circle_positions, complete_graph, cycle_graph, triangle_strip_graph
+from nnverify.graphs import Graph, chord_distances, circle_positions, complete_graph, cycle_graph, triangle_strip_graph
 from nnverify.system import make_system, save_system
 
 HERE = Path(__file__).resolve().parent
@@ -75,6 +75,17 @@ def main() -> None:
                                       zip(["1/4", "1/5", "3/10", "1/4"], ["pi/12", "pi/2", "5*pi/6", "pi"])],
                     distances=list(chord_distances(G, exact=True)), x0=x0, name="paper4_formation")
     save_system(S, HERE / "paper4_formation.json")
+
+    # K_{3,3} with alternating sides on the regular hexagon of radius 1: generically minimally
+    # rigid (9 = 2*6 - 3 edges), but the desired shape lies on a conic and is infinitesimally
+    # flexible (rank R(p) = 8): a formation whose desired shape is not infinitesimally rigid.
+    # Chords are 1 (neighbours) and 2 (opposite), so all distances are rational.
+    G = Graph(6, [(i, j) for i in (0, 2, 4) for j in (1, 3, 5)])
+    d = chord_distances(G, exact=True)
+    x0 = [[c + q((-1) ** (k + j), 20) for j, c in enumerate(p)] for k, p in enumerate(circle_positions(6, exact=True))]
+    S = make_system(G, [[c / 10 for c in r] for r in [[q(v) for v in row] for row in cross]],
+                    distances=list(d), x0=x0, name="k33_circle_formation")
+    save_system(S, HERE / "k33_circle_formation.json")
 
 
 if __name__ == "__main__":

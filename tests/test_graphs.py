@@ -391,3 +391,21 @@ def test_chord_distances_match_circle_positions():
         chord_distances(complete_graph(3), radius=0)
     with pytest.raises(InvalidInput, match="radius"):
         chord_distances(complete_graph(3), radius="-1", exact=True)
+
+
+def test_k33_on_a_circle_is_infinitesimally_flexible():
+    """Generic rigidity does not give infinitesimal rigidity at the paper's circle positions.
+
+    K_{3,3} (sides alternating around the circle) is minimally rigid (9 = 2*6 - 3 edges), but
+    six points on a conic make it infinitesimally flexible: rank R(p) = 8 exactly.
+    """
+    G = Graph(6, [(i, j) for i in (0, 2, 4) for j in (1, 3, 5)])
+    assert G.n_edges == 9 and is_rigid(G, rng=0)
+    P = circle_positions(6, exact=True)
+    assert all(x * x + y * y == 1 for x, y in P)
+    assert rigidity_rank(G, P) == 8
+    assert not is_infinitesimally_rigid(G, P) and not edges_independent(G, P)
+    assert rigidity_rank(G, circle_positions(6)) == 8  # float SVD agrees
+    off = [list(p) for p in P]
+    off[0][0] += flint.fmpq(1, 7)  # moving one point off the conic restores rigidity
+    assert is_infinitesimally_rigid(G, off)
