@@ -326,3 +326,23 @@ def test_docstring_example_runs():
     import nnverify.simulation as mod
 
     assert doctest.testmod(mod).failed == 0
+
+
+def test_slide_on_the_intersection_of_two_surfaces_freezes_eta_exactly():
+    # in the plane, three tied actions give two independent surface normals: the sliding weights
+    # make eta_i' = 0, so eta_i stays exactly at the Voronoi vertex while the neighbours move
+    found = 0
+    for seed in range(12):
+        S, x0 = _paper_system(7, seed)
+        r = simulate(S, x0, exact=True, t_end=math.inf)
+        for k, sup in enumerate(r.supports):
+            for i, s in enumerate(sup):
+                if len(s) == 3:
+                    e0 = _eta_exact(S, r.exact_states[k])[i]
+                    e1 = _eta_exact(S, r.exact_states[k + 1])[i]
+                    assert e0 == e1
+                    assert sum(r.weights[k][i]) == 1 and all(w > 0 for w in r.weights[k][i])
+                    found += 1
+        if found >= 3:
+            break
+    assert found >= 1

@@ -66,6 +66,8 @@ class Model:
         self.edges = [(int(p), int(q)) for p, q in edges]
         self.actions = [[list(a) for a in U] for U in actions]
         self.sq = [[dot(a, a) for a in U] for U in self.actions]
+        # 2 max_a ||a||_1 per agent: scale of the float (VI) tolerance
+        self.amax1 = [2.0 * max(sum(abs(float(c)) for c in a) for a in U) for U in self.actions]
         self.d2 = None if d2 is None else list(d2)
         self.formation = d2 is not None
         self.exact = exact

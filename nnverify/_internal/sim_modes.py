@@ -189,8 +189,10 @@ def _search_group(model, A, group, d0, resp, prefer, *, wtol, gtol, budget):
                   for r, i in enumerate(group))
     # 1. principal pivoting from the preferred supports: drop the most negative weight or add
     #    the most violating action, one change at a time (cheap; usually a few steps)
+    cache: dict = {}
+
     def ev_of(cb):
-        return _evaluate(model, A, group, cb, d0, resp, wtol=wtol, gtol=gtol)
+        return _evaluate(model, A, group, cb, d0, resp, wtol=wtol, gtol=gtol, cache=cache)
 
     combo = start
     seen = set()
@@ -241,7 +243,7 @@ def _scale(tol: float, a: Any, b: Any, d: Any, exact: bool) -> Any:
     return tol * (1.0 + na * sum(map(abs, d)))
 
 
-def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: float):
+def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: float, cache: dict | None = None):
     """Solve the sliding equations for the supports ``combo``; report what is violated.
 
     Agent r's velocity is written u_i = s_0 + sum_{a in S_r, a != s_0} lam_a (a - s_0), which
@@ -264,10 +266,17 @@ def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: floa
     lam: list[Any] = []
     vresp = []
     if var:
+        if cache is None:
+            cache = {}
         for r, a in var:
             i = free[r]
+            key = (i, a, combo[r][0])
+            vr = cache.get(key)
+            if vr is not None:
+                vresp.append(vr)
+                continue
             ra, r0 = resp[(i, a)], resp[(i, combo[r][0])]
-            vr = {}
+            vr = cache[key] = {}
             for agent in ra.keys() | r0.keys():
                 if agent in gset:
                     va = ra.get(agent)
@@ -328,13 +337,13 @@ def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: floa
     viols = []
     for r, i in enumerate(free):
         S = combo[r]
-        s0 = model.actions[i][S[0]]
         di = d[i]
+        lim = 0 if exact else gtol * (1.0 + model.amax1[i] * sum(map(abs, di)))
         for a in A[i]:
             if a in S:
                 continue
             g = dot(model.diff(i, a, S[0]), di)
-            if (g > 0) if exact else (g > _scale(gtol, model.actions[i][a], s0, di, False)):
+            if g > lim:
                 viols.append((float(g), r, a))
     return [tuple(w) for w in weights], negs, viols
 
