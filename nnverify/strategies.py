@@ -393,7 +393,8 @@ def systems(
     shared_actions: bool | None = None,
     exact: bool = True,
     realizable: bool = True,
-    with_x0: bool = False,
+    rigid_shape: bool = False,
+    with_x0: bool | str = False,
 ) -> SearchStrategy[Any]:
     """Whole systems :class:`~nnverify.system.System` for the consensus or the formation law.
 
@@ -418,17 +419,28 @@ def systems(
         Formation only. True: d_k = ||p_i - p_j|| for a drawn configuration p with rational
         coordinates (so a desired shape exists; d_k are square roots of rationals, exact as
         sympy). False: arbitrary positive rational d_k (the shape may not exist).
-    with_x0 : bool
-        Attach an initial state drawn by :func:`initial_states` (formation: near the drawn
-        configuration when ``realizable``).
+    rigid_shape : bool
+        Formation with ``realizable`` only. A generically rigid graph can still be
+        infinitesimally flexible at the drawn configuration p (collinear points, or e.g.
+        K_{3,3} on a conic); True keeps only configurations at which (G, p) is infinitesimally
+        rigid (rank R(p) = mN - m(m+1)/2, checked exactly), as local results such as
+        Proposition 2 need.
+    with_x0 : bool or "shape"
+        True: attach an initial state drawn by :func:`initial_states` (formation: within 1 per
+        coordinate of the drawn configuration when ``realizable``). "shape" (formation with
+        ``realizable``): x0 is the drawn configuration p itself, so e(x0) = 0 exactly.
     """
     if problem not in ("consensus", "formation"):
         raise InvalidInput(f"problem must be 'consensus' or 'formation', got {problem!r}")
     lo, hi = _bounds(min_agents, max_agents, "min_agents", "max_agents", 2)
     m = _int_arg(dimension, "dimension", 1, strategy_ok=False)
-    for name, v in (("exact", exact), ("realizable", realizable), ("with_x0", with_x0)):
+    for name, v in (("exact", exact), ("realizable", realizable), ("rigid_shape", rigid_shape)):
         if not isinstance(v, bool):
             raise InvalidInput(f"{name} must be a bool, got {v!r}")
+    if not (isinstance(with_x0, bool) or with_x0 == "shape"):
+        raise InvalidInput(f"with_x0 must be True, False or 'shape', got {with_x0!r}")
+    if with_x0 == "shape" and not (problem == "formation" and realizable):
+        raise InvalidInput("with_x0='shape' needs problem='formation' and realizable=True")
     if shared_actions not in (True, False, None):
         raise InvalidInput(f"shared_actions must be True, False or None, got {shared_actions!r}")
     for name, v in (("graphs", graphs), ("actions", actions)):
@@ -454,14 +466,16 @@ def systems(
         shape = None
         if problem == "formation":
             if realizable:
-                shape = draw(_configuration(G, dim))
+                shape = draw(_configuration(G, dim, rigid_shape))
                 d2 = [sum(((a - b) ** 2 for a, b in zip(shape[i], shape[j])), flint.fmpq(0)) for i, j in G.edges]
                 kw["distances"] = _sqrt_all(d2, exact)
             else:
                 q = draw(st.lists(_dyadic(4, 2).filter(lambda v: v > 0), min_size=G.n_edges, max_size=G.n_edges))
                 kw["distances"] = q if exact else [int(v.p) / int(v.q) for v in q]
         S = make_system(G, kw.pop("actions", None), **kw)
-        if with_x0:
+        if with_x0 == "shape":
+            S = S.with_x0([list(p) for p in shape] if exact else [[int(c.p) / int(c.q) for c in p] for p in shape])
+        elif with_x0:
             x0 = draw(initial_states(S, exact=exact, center=shape, radius=1 if shape is not None else None))
             S = S.with_x0(x0)
         return S
@@ -469,10 +483,14 @@ def systems(
     return build()
 
 
-def _configuration(G: Graph, m: int) -> SearchStrategy[tuple]:
-    """Rational positions p (N x m) with p_i != p_j on every edge."""
+def _configuration(G: Graph, m: int, rigid: bool = False) -> SearchStrategy[tuple]:
+    """Rational positions p (N x m) with p_i != p_j on every edge (infinitesimally rigid if asked)."""
+    from .graphs import is_infinitesimally_rigid
+
     def ok(P):
-        return all(P[i] != P[j] for i, j in G.edges)
+        if not all(P[i] != P[j] for i, j in G.edges):
+            return False
+        return not rigid or is_infinitesimally_rigid(G, [list(p) for p in P])
 
     return st.lists(_point(m, 4, 1), min_size=G.n_agents, max_size=G.n_agents).filter(ok).map(tuple)
 

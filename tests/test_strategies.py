@@ -365,3 +365,31 @@ def test_consensus_psi_states_bad_arguments():
             nst.consensus_psi_states(S, **kw)
     with pytest.raises(InvalidInput, match="System"):
         nst.consensus_psi_states("S")
+
+
+@settings(max_examples=20)
+@given(nst.systems(problem="formation", max_agents=6, rigid_shape=True, with_x0="shape"))
+def test_formation_systems_rigid_shape(S):
+    """x0 = the drawn realisation: e(x0) = 0 exactly and (G, x0) infinitesimally rigid."""
+    from nnverify.graphs import is_infinitesimally_rigid
+
+    assert all(v == 0 for v in formation_error_exact(S, S.x0_exact))
+    assert is_infinitesimally_rigid(S.graph, [list(r) for r in S.x0_exact])
+
+
+def test_with_x0_shape_arguments():
+    with pytest.raises(InvalidInput, match="with_x0"):
+        nst.systems(with_x0="near")
+    with pytest.raises(InvalidInput, match="realizable"):
+        nst.systems(problem="consensus", with_x0="shape")
+
+
+@settings(max_examples=20)
+@given(st.data())
+def test_rigid_shape_configurations(data):
+    from nnverify.graphs import is_infinitesimally_rigid
+    from nnverify.strategies import _configuration
+
+    G = data.draw(nst.rigid_graphs(max_agents=6))
+    P = data.draw(_configuration(G, 2, True))
+    assert is_infinitesimally_rigid(G, [list(p) for p in P])
