@@ -34,7 +34,7 @@ from .errors import InvalidInput
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
 Effort = Literal["fast", "full"]
-_EFFORT = {"fast": {"lp": 4, "starts": 0, "maxiter": 40, "stages": (0.25,)},
+_EFFORT = {"fast": {"lp": 2, "starts": 0, "maxiter": 40, "stages": (0.25,)},
            "full": {"lp": 24, "starts": 2, "maxiter": 100, "stages": (0.1, 1.0)}}
 
 
