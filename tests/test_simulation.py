@@ -107,6 +107,14 @@ def test_coupled_slide_of_two_agents():
         assert z == pytest.approx([-0.5, -0.5], abs=1e-14)
         zm = r.state_at(1.75)
         assert (zm[1] - zm[0]) == pytest.approx([1.75, 1.75], abs=1e-14)
+        # every agent is tied, so the agent-wise product would also allow a common drift; the
+        # Krasovskii set of the composite map (eta_2 = -eta_1) gives the symmetric slide:
+        # both agents with weights (1/2, 1/2), x_1 = (1, 0)/2 + (1/2, 1/2) 5/2 at t = 3
+        assert r.supports[1] == ((1, 2), (3, 4))
+        assert [float(w) for w in r.weights[1][0] + r.weights[1][1]] == [0.5] * 4
+        assert r.final_state == pytest.approx(np.array([[1.75, 1.25], [2.25, 1.75]]), abs=1e-14)
+        if exact:
+            assert r.exact_states[-1] == [[Q(7, 4), Q(5, 4)], [Q(9, 4), Q(7, 4)]]
 
 
 def test_zeno_guard_reports_status():

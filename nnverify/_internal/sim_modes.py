@@ -133,7 +133,67 @@ def consistent_mode(model: Model, lin: Any, A: list[tuple[int, ...]], *, wtol: f
             if a in supports[i] or g >= -_scale(gtol, model.actions[i][a], s0, d[i], exact):
                 keep.append(a)
         tied.append(tuple(keep))
+    if not model.formation and len(free) == n:
+        rec = _recentre(model, u, tied, exact, wtol)
+        if rec is not None:
+            supports, weights, u = rec
     return Mode(tuple(supports), tuple(weights), u, d, tuple(tied))
+
+
+def _recentre(model: Model, u, tied, exact: bool, wtol: float):
+    """Remove the common translation of a consensus velocity when every agent is tied.
+
+    Then u + 1 (x) c is consistent as well for every c keeping u_i + c in conv(T_i) (eta' does
+    not change).  The Krasovskii regularisation of the composite map x -> Phi(-(L (x) I) x)
+    only sees combinations realised by nearby states, which (e.g. two agents, eta_2 = -eta_1)
+    excludes a drift of the centre of mass that the agent-wise product would allow; we take
+    c = -mean(u) (centre of mass at rest) when it is admissible, else keep u.
+    """
+    n, m = model.n, model.m
+    c = [-sum((u[i][k] for i in range(n)), model.zero) / n for k in range(m)]
+    if all((v == 0) if exact else abs(v) <= 1e-15 for v in c):
+        return None
+    sup, wts, un = [], [], []
+    for i in range(n):
+        v = [u[i][k] + c[k] for k in range(m)]
+        w = _barycentric([model.actions[i][a] for a in tied[i]], v, exact, wtol)
+        if w is None:
+            return None
+        keep = [(a, x) for a, x in zip(tied[i], w) if ((x != 0) if exact else x > wtol)]
+        if not keep:
+            return None
+        sup.append(tuple(a for a, _ in keep))
+        wts.append(tuple(x for _, x in keep))
+        un.append(v)
+    return sup, wts, un
+
+
+def _barycentric(P, v, exact: bool, wtol: float):
+    """Convex weights w with sum w_j P_j = v (None if v is not in conv P or P is degenerate)."""
+    k = len(P)
+    m = len(v)
+    if k == 1:
+        ok = all((P[0][c] == v[c]) if exact else abs(P[0][c] - v[c]) <= 1e-12 * (1 + abs(v[c])) for c in range(m))
+        return [1] if ok else None
+    if k > m + 1:
+        return None
+    # least-squares-free approach: pick k independent rows of [P^T; 1^T] w = [v; 1]
+    rows = [[P[j][c] for j in range(k)] for c in range(m)] + [[1] * k]
+    rhs = list(v) + [1]
+    idx = _independent_rows(rows, rhs, exact=exact)
+    if idx is None or len(idx) < k:
+        return None
+    sel = idx[:k] if len(idx) >= k else idx
+    w = solve_linear([rows[r] for r in sel], [rhs[r] for r in sel], exact=exact, pivot_tol=1e-12)
+    if w is None:
+        return None
+    for c in range(m):  # the rows not used must hold too
+        r = sum((w[j] * P[j][c] for j in range(k)), 0 * w[0]) - v[c]
+        if (r != 0) if exact else abs(r) > 1e-9 * (1 + abs(float(v[c]))):
+            return None
+    if any((x < 0) if exact else x < -wtol for x in w):
+        return None
+    return w if exact else [max(float(x), 0.0) for x in w]
 
 
 def _components(model: Model, free: list[int]) -> list[list[int]]:
