@@ -27,6 +27,10 @@ solution exactly:
 * At an event the velocity is chosen *consistent*: weights w_i on A_i = phi_i(eta_i) with
   supp(w_i) subset argmax_{a in A_i} <a, eta'_i>, eta' = -H u (H = hess W).  For consensus this
   is the optimality condition of min 1/2 u^T (L (x) I) u over prod conv(A_i), so eta' is unique.
+  For consensus eta' is unique, hence so is z(t); x is unique up to a common translation,
+  which can only arise when *every* agent is tied: then the centre of mass is kept at rest
+  when admissible (the choice the Krasovskii set of the composite map makes, e.g. for two
+  agents with eta_2 = -eta_1).
   A support of two or more actions is a **sliding mode** (Filippov/Krasovskii sliding): the
   convex combination that keeps eta_i on the intersection of the switching surfaces, found
   jointly for all agents (their conditions are coupled through L, resp. H).  Chattering is

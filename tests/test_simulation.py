@@ -354,3 +354,17 @@ def test_slide_on_the_intersection_of_two_surfaces_freezes_eta_exactly():
         if found >= 3:
             break
     assert found >= 1
+
+
+@pytest.mark.slow
+def test_sampled_formation_converges_to_event_driven():
+    S, x0 = _paper_system(3, 7, formation=True)
+    ev = simulate(S, x0, problem="formation", t_end=30.0)
+    T = 0.6 * (ev.t_reached if ev.reached_psi else 30.0)
+    hs = np.array([0.02, 0.01, 0.005, 0.0025])
+    errs = []
+    for h in hs:
+        s = simulate(S, x0, problem="formation", method="sampled", step=h, t_end=T)
+        errs.append(max(np.abs(s.states[k] - ev.state_at(t)).max() for k, t in enumerate(s.times)))
+    order = np.polyfit(np.log(hs), np.log(errs), 1)[0]
+    assert errs[-1] < errs[0] and 0.6 <= order <= 1.5, (order, errs)
