@@ -13,7 +13,6 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnverify.actionset import action_set
 from nnverify.errors import InvalidInput
 from nnverify.graphs import Graph, complete_graph, cycle_graph, henneberg_graph, path_graph, triangle_strip_graph
 from nnverify.system import (
