@@ -23,12 +23,13 @@ steady states lie in Psi = {x : -(b_i ⊗ I) D_z e in int V_{U_i}(0) for all i}.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import flint
 import numpy as np
 
+from .bounds_consensus import BoundReport
 from .errors import InvalidInput
 
 __all__ = ["FormationBoundReport", "formation_bounds"]
@@ -38,58 +39,51 @@ _EFFORT = {"fast": {"lp": 2, "starts": 0, "maxiter": 40, "stages": (0.25,)},
            "full": {"lp": 24, "starts": 2, "maxiter": 100, "stages": (0.1, 1.0)}}
 
 
-@dataclass(frozen=True, eq=False)
-class FormationBoundReport:
-    """Result of :func:`formation_bounds`; ``as_json()`` gives the SPEC ``bound`` object.
+@dataclass(frozen=True)
+class FormationBoundReport(BoundReport):
+    """Result of :func:`formation_bounds`: bounds-A's :class:`BoundReport` plus formation data.
+
+    ``as_json()`` gives the SPEC ``bound`` object (``problem = "formation"``) followed by the
+    extra keys below and ``extra``.
 
     Attributes
     ----------
-    agents, edges, dimension : int
-        N, M, m.
-    lambda2 : float
-        Algebraic connectivity of L = B B^T.
-    delta_i : tuple of float
-        delta_i of (eq:bndVoronoi)/(eq:defCv), agent order.
     initial_error : float
         r (rounded up): ||e(x0)|| or the given initial error.
     c1, c2 : float
         c_1 = min_k d_k^2 and c_2 = sqrt(sum_k (d_k^2 - c_1)) of the proof of Proposition 2.
-    paper_bound : float or None
-        delta / c_2 (null with ``paper_reason``).
-    corrected_bound : float or None
-        Proven bound (null with ``corrected_reason``).
-    lower, upper : float or None
-        Certified enclosure of the worst case; ``upper_reason`` when upper is null (never here:
-        r itself is proven).
-    witness : ndarray (N, m) or None
-        Exactly verified state in Psi attaining ``lower``.
-    paper_bound_holds : bool or None
-        SPEC rule: False if lower > paper_bound (decided exactly), True if upper <= paper_bound.
+    paper_reason : str or None
+        Why ``paper_bound`` (delta / c_2) is null: c_2 = 0, or r >= c_1.
     certificate : object or None
-        :class:`~nnverify._internal.fb_cert.TreeCertificate` or ``RigidCertificate``.
-    extra : dict
-        Timings, the set the worst case is taken over, effort, etc.
+        :class:`~nnverify._internal.fb_cert.TreeCertificate` or ``RigidCertificate`` behind
+        ``corrected_bound``.
+    witness_exact : tuple or None
+        The witness state exactly (flat, fmpq).
+
+    Notes
+    -----
+    Inherited: ``agents, edges, dimension, lambda2, delta_i, paper_bound, corrected_bound,
+    worst_case`` ({"lower", "upper"}), ``witness`` (N points, exactly verified in Psi),
+    ``paper_bound_holds`` (False if lower > paper_bound, decided rigorously; True if
+    upper <= paper_bound), ``corrected_reason``, ``extra`` (timings, the set, effort).
     """
 
-    agents: int
-    edges: int
-    dimension: int
-    lambda2: float
-    delta_i: tuple[float, ...]
-    initial_error: float
-    c1: float
-    c2: float
-    paper_bound: float | None
-    paper_reason: str | None
-    corrected_bound: float | None
-    corrected_reason: str | None
-    lower: float | None
-    upper: float | None
-    upper_reason: str | None
-    witness: np.ndarray | None
-    paper_bound_holds: bool | None
+    initial_error: float = 0.0
+    c1: float = 0.0
+    c2: float = 0.0
+    paper_reason: str | None = None
     certificate: Any = None
-    extra: dict = field(default_factory=dict)
+    witness_exact: tuple | None = None
+
+    @property
+    def lower(self) -> float | None:
+        """Exactly verified lower end of the worst-case enclosure."""
+        return self.worst_case.get("lower")
+
+    @property
+    def upper(self) -> float | None:
+        """Proven upper end of the worst-case enclosure."""
+        return self.worst_case.get("upper")
 
     @property
     def gap(self) -> float | None:
@@ -99,36 +93,19 @@ class FormationBoundReport:
         return self.upper / self.lower
 
     def as_json(self) -> dict[str, Any]:
-        """SPEC ``bound`` keys (plus version and extra information)."""
-        from . import __version__
-
-        wc: dict[str, Any] = {"lower": self.lower, "upper": self.upper}
-        if self.upper is None:
-            wc["reason"] = self.upper_reason
-        out: dict[str, Any] = {
-            "problem": "formation",
-            "agents": self.agents,
-            "edges": self.edges,
-            "dimension": self.dimension,
-            "lambda2": self.lambda2,
-            "delta_i": list(self.delta_i),
-            "paper_bound": self.paper_bound,
-            "corrected_bound": self.corrected_bound,
-            "worst_case": wc,
-            "witness": None if self.witness is None else self.witness.tolist(),
-            "paper_bound_holds": self.paper_bound_holds,
-            "version": __version__,
-        }
-        if self.corrected_bound is None:
-            out["corrected_reason"] = self.corrected_reason
+        """SPEC ``bound`` keys, then paper_reason, initial_error, c1, c2, gap and ``extra``."""
+        base = super().as_json()
+        head = {k: base.pop(k) for k in list(base) if k in _SPEC_ORDER}
+        out = {k: head[k] for k in _SPEC_ORDER if k in head}
         if self.paper_bound is None:
             out["paper_reason"] = self.paper_reason
-        out["initial_error"] = self.initial_error
-        out["c1"] = self.c1
-        out["c2"] = self.c2
-        out["gap"] = self.gap
-        out["extra"] = dict(self.extra)
+        out.update({"initial_error": self.initial_error, "c1": self.c1, "c2": self.c2, "gap": self.gap})
+        out.update(base)
         return out
+
+
+_SPEC_ORDER = ("problem", "agents", "edges", "dimension", "lambda2", "delta_i", "paper_bound", "corrected_bound",
+               "corrected_reason", "worst_case", "witness", "paper_bound_holds", "version")
 
 
 def _check_system(S: Any):
@@ -346,11 +323,12 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         extra.update({"rho_minus": cert.rho_minus, "rho_plus": cert.rho_plus, "sigma_lower": cert.s_lo,
                       "x0_distance": cert.x0_distance})
     return FormationBoundReport(
-        agents=n, edges=M, dimension=m, lambda2=lam2, delta_i=deltas, initial_error=r_up, c1=c1, c2=c2,
-        paper_bound=paper_bound, paper_reason=paper_reason, corrected_bound=corrected,
-        corrected_reason=None if corrected is not None else corrected_reason, lower=lower, upper=upper,
-        upper_reason=None, witness=None if wit is None else wit.x, paper_bound_holds=holds, certificate=cert,
-        extra=extra)
+        problem="formation", agents=n, edges=M, dimension=m, lambda2=lam2, delta_i=list(deltas),
+        paper_bound=paper_bound, corrected_bound=corrected, worst_case={"lower": lower, "upper": upper},
+        witness=None if wit is None else wit.x.tolist(), paper_bound_holds=holds,
+        corrected_reason=None if corrected is not None else corrected_reason, extra=extra,
+        initial_error=r_up, c1=c1, c2=c2, paper_reason=paper_reason, certificate=cert,
+        witness_exact=None if wit is None else wit.x_exact)
 
 
 def _exceeds_paper(e_sq: Any, c2_sq: Any, cells: list[Any]) -> bool:

@@ -145,7 +145,7 @@ def _search(ctx: Context, kind: str) -> dict:
             if rep.lower > cert.bound:
                 stats["violations"] += 1
                 violation = {"edges": edges, "distances": S.distances.tolist(), "x0": S.x0.tolist(),
-                             "witness": rep.witness.tolist(), "lower": rep.lower, "bound": cert.bound}
+                             "witness": rep.witness, "lower": rep.lower, "bound": cert.bound}
     stats["graphs"] = sorted(stats["graphs"])
     stats["seconds"] = round(time.perf_counter() - t0, 2)
     stats["violation"] = violation

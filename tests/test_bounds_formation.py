@@ -170,7 +170,7 @@ def test_json_keys_and_values():
 
 # --- certified enclosures ----------------------------------------------------------------------------
 def _witness_is_exact(S, rep, r_sq):
-    w = rep.witness
+    w = np.asarray(rep.witness, dtype=float)
     wq = [[fb_exact.fmpq_from_float(float(c)) for c in row] for row in w]
     assert in_psi_exact(S, wq, problem="formation")
     e = formation_error_exact(S, wq)
@@ -191,7 +191,7 @@ def test_enclosure_contains_sampled_equilibria(G):
     # (and, for the rigid certificate, in its neighbourhood) must not exceed upper
     F = _fdata(S)
     rng = np.random.default_rng(0)
-    anchor = rep.witness.reshape(-1)
+    anchor = np.asarray(rep.witness, dtype=float).reshape(-1)
     cert = rep.certificate
     from nnverify._internal.wc_cells import cell_data
 
