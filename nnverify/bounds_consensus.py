@@ -227,7 +227,7 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
         "witness_exact": witness_json(wc)["x_exact"],
         "invariant_set": "closed Psi = {x : 0 in phi_i(-(L x)_i) for all i}",
         "certificate": {"kind": wc.certificate.get("kind"), "nodes": wc.nodes,
-                        "verified": "exact" if P.arithmetic == "rational" else "ball arithmetic",
+                        "verified": _verified_how(P, wc.certificate.get("kind")),
                         **({"mu": _q(mu_note)} if mu_note is not None else {})},
         "timings": {k: v for k, v in wc.timings.items() if isinstance(v, float)} | {"total": time.perf_counter() - t0},
         "mode": mode,
@@ -247,6 +247,16 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
         extra=extra,
         result=wc,
     )
+
+
+def _verified_how(P, kind) -> str:
+    from ._internal.wc_certificate import EXACT_MAX_N
+
+    if kind in ("spectral", "enumeration"):
+        return "exact rationals"
+    if P.arithmetic == "rational" and P.n <= EXACT_MAX_N:
+        return "exact rationals (LDL^T of the residual)"
+    return "256-bit ball arithmetic (LDL^T of the residual, every pivot proven > 0)"
 
 
 def _sqrt_str(d2) -> str:

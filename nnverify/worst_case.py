@@ -43,6 +43,11 @@ __all__ = [
 
 Mode = Literal["auto", "fast", "sdp", "exact"]
 
+#: Largest reduced dimension n = (N - 1) m given to the SDP in "auto" mode (twice that in "sdp"):
+#: beyond it Clarabel's interior point iterations on the lifted problem get slow (seconds to
+#: minutes) and the spectral bound is used instead.
+SDP_MAX_N = 16
+
 
 @dataclass(frozen=True)
 class WorstCaseResult:
@@ -199,13 +204,13 @@ def psi_worst_case(
     mode : {"auto", "fast", "sdp", "exact"}
         "fast": ascent (3 restarts) and the spectral bound only (for Monte Carlo);
         "auto": adds exact enumeration when at most ``max_enumeration`` bases, else the SDP
-        (for (N-1) m <= 120) and branch-and-bound while upper/lower > ``gap_target``;
+        (for (N-1) m <= SDP_MAX_N) and branch-and-bound while upper/lower > ``gap_target``;
         "sdp": SDP (+ branch-and-bound), no enumeration; "exact": enumeration (raises when
         too large).
     gap_target : float
         Branch-and-bound stops once upper/lower <= gap_target (>= 1).
     time_budget : float, optional
-        Seconds for branch-and-bound (default 0.5 s, 10 s in "sdp" mode).
+        Seconds for branch-and-bound (default 1.5 s, 10 s in "sdp" mode).
     restarts : int, optional
         Ascent restarts (default 3 in "fast", 6 otherwise).
     rng : Generator, int or None
@@ -272,7 +277,7 @@ def psi_worst_case(
         exact_v = res["v"]
         if (int(res["value_sq"].p) / int(res["value_sq"].q)) >= f_best:
             v_best, f_best = res["v_float"], (int(res["value_sq"].p) / int(res["value_sq"].q))
-    elif mode in ("auto", "sdp") and P.n <= 120:
+    elif (mode == "auto" and P.n <= SDP_MAX_N) or (mode == "sdp" and P.n <= 2 * SDP_MAX_N):
         from ._internal.wc_bnb import Node, branch_and_bound, tree_certificate
 
         rlt = "full" if len(P.G) <= 48 else "none"
@@ -294,7 +299,7 @@ def psi_worst_case(
             except SolverFailure:
                 pass
             root = Node(cuts=(), sol=sol, cert=cert)
-            budget = time_budget if time_budget is not None else (10.0 if mode == "sdp" else 0.5)
+            budget = time_budget if time_budget is not None else (10.0 if mode == "sdp" else 1.5)
             t1 = time.perf_counter()
             out = branch_and_bound(P, root, lower_sq=f_best, best_v=v_best, gap_target=gap_target,
                                    time_budget=budget, rlt=rlt)

@@ -5,8 +5,8 @@ S = t e0 e0^T - Qtilde - sym(G^T lambda e0^T) - G^T Mu G - sum_i nu_i (rho_i e0 
 is positive definite; then f(v) <= t for every v in P (intersected with the cuts), see
 :mod:`.wc_sdp`. The verifier recomputes S from the *problem's* exact data (cell inequalities,
 Lhat^{-1}, rho_i) and the certificate's multipliers only, and checks S > 0 by an LDL^T
-factorisation with every pivot proven positive: in exact rationals (``fmpq``) for rational
-cells; in ball arithmetic (``arb``, 256 bits; algebraic inputs enclosed from 80-digit sympy
+factorisation with every pivot proven positive: in exact rationals (``fmpq``) for small rational
+problems (n <= EXACT_MAX_N); otherwise in ball arithmetic (``arb``, 256 bits; algebraic inputs enclosed from 80-digit sympy
 evaluations with a 1e-70 radius) for algebraic cells.
 """
 
@@ -69,11 +69,19 @@ def cut_row_float(problem: PsiProblem, agent: int, c, s) -> np.ndarray:
     return r
 
 
+#: Largest reduced dimension n whose certificates are checked in exact rationals by default;
+#: larger ones use 256-bit ball arithmetic (rigorous enclosures; exact rationals grow too long).
+EXACT_MAX_N = 10
+
+
 class _Field:
     """Exact (fmpq) or ball (arb) arithmetic for the verifier."""
 
-    def __init__(self, problem: PsiProblem):
-        self.exact = problem.arithmetic == "rational"
+    def __init__(self, problem: PsiProblem, exact: bool | None = None):
+        rational = problem.arithmetic == "rational"
+        if exact is None:
+            exact = rational and problem.n <= EXACT_MAX_N
+        self.exact = bool(exact) and rational
 
     def num(self, x):
         if self.exact:
@@ -114,9 +122,10 @@ def _exact_G(problem: PsiProblem, F: _Field, cuts) -> list[list[Any]]:
     return rows
 
 
-def residual_matrix(problem: PsiProblem, cert: SdpCertificate) -> tuple[list[list[Any]], _Field]:
+def residual_matrix(problem: PsiProblem, cert: SdpCertificate, exact: bool | None = None
+                    ) -> tuple[list[list[Any]], _Field]:
     """S of the module docstring, computed exactly (fmpq) or in ball arithmetic (arb)."""
-    F = _Field(problem)
+    F = _Field(problem, exact)
     N, m, n = problem.n_agents, problem.dimension, problem.n
     G = _exact_G(problem, F, cert.cuts)
     K = len(G)
@@ -176,8 +185,11 @@ def is_positive_definite(S: list[list[Any]], F: _Field) -> bool:
     return is_pd_rational(S) if F.exact else is_pd_ldl(S)
 
 
-def verify_certificate(problem: PsiProblem, cert: SdpCertificate) -> flint.fmpq:
+def verify_certificate(problem: PsiProblem, cert: SdpCertificate, *, exact: bool | None = None) -> flint.fmpq:
     """Independent re-verification; returns t (an upper bound on ||z||^2 over P ∩ cuts).
+
+    ``exact``: True = fmpq LDL (rational cells only), False = 256-bit ball arithmetic, None =
+    exact when the problem is rational and n <= EXACT_MAX_N.
 
     Raises
     ------
@@ -191,7 +203,7 @@ def verify_certificate(problem: PsiProblem, cert: SdpCertificate) -> flint.fmpq:
     prev = flint.ctx.prec
     flint.ctx.prec = 256
     try:
-        S, F = residual_matrix(problem, cert)
+        S, F = residual_matrix(problem, cert, exact)
         ok = is_positive_definite(S, F)
     finally:
         flint.ctx.prec = prev
