@@ -34,12 +34,13 @@ def float_holds(P: np.ndarray, *, solver: str) -> bool:
     return separation_lp(P, solver=solver).says_holds
 
 
-def float_spanning(P: np.ndarray, *, solver: str) -> list[int]:
+def float_spanning(P: np.ndarray, *, solver: str, greedy_above: int = 0) -> list[int]:
     """A small subset W (rows of P) with 0 in int conv(W) according to floats.
 
     The supports of the 2m support LPs along +-e_k have at most m + 1 points each; their union
     W contains a point s e_k (s > 0) on every half-axis, hence 0 in int conv(W).  Points are then
-    removed greedily while the float test still holds.
+    removed greedily while the float test still holds -- only when W has more than
+    ``greedy_above`` points (smaller W are reduced faster by the exact greedy pass).
     """
     k, m = P.shape
     W: set[int] = set()
@@ -51,6 +52,8 @@ def float_spanning(P: np.ndarray, *, solver: str) -> list[int]:
             big = lam > 1e-9 * max(1.0, float(lam.max()))
             W.update(int(j) for j in np.flatnonzero(big))
     order = sorted(W)
+    if len(order) <= greedy_above:
+        return order
     for j in list(order):
         trial = [i for i in order if i != j]
         if float_holds(P[trial], solver=solver):

@@ -80,12 +80,13 @@ def support_lp(points: np.ndarray, d: np.ndarray, *, solver: str) -> tuple[float
     scale = float(np.max(np.abs(points))) or 1.0
     P = points / scale
     if solver == "highs":
+        import scipy.sparse as sps
         from scipy.optimize import linprog
 
         cost = np.concatenate([np.zeros(k), [-1.0]])
-        A_eq = np.vstack([np.hstack([P.T, -d.reshape(m, 1)]), np.concatenate([np.ones(k), [0.0]])])
+        A_eq = sps.csc_matrix(np.vstack([np.hstack([P.T, -d.reshape(m, 1)]), np.concatenate([np.ones(k), [0.0]])]))
         b_eq = np.concatenate([np.zeros(m), [1.0]])
-        bounds = [(0.0, None)] * k + [(None, None)]
+        bounds = np.array([[0.0, np.inf]] * k + [[-np.inf, np.inf]])
         res = linprog(cost, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs-ds")
         if res.status != 0:
             raise SolverFailure(f"HiGHS support LP: {res.message}", status=str(res.status))

@@ -58,6 +58,12 @@ def _margin(U, rows, holds: bool, exact: bool):
     return value, ex, (res.certificate if exact else res)
 
 
+def _exact_holds(rows, m, F) -> bool:
+    from .assumption_exact import rank
+
+    return len(rows) > m and rank(rows, m, F) == m and positive_combination(rows, m, F)[0] == "positive"
+
+
 def run_exact(U, *, solver: str, want_margin: bool, t0: float):
     from ..assumption import A1Certificate, A1Result
 
@@ -92,10 +98,15 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
         lp = separation_lp(P, solver=solver)
         looks_holds = lp.says_holds
         if looks_holds:
-            W = float_spanning(P, solver=solver)
+            W = float_spanning(P, solver=solver, greedy_above=EXACT_ONLY_MAX)
             timings["lp"] = time.perf_counter() - tl
             te = time.perf_counter()
-            cert = certify_holds(S, W, m, F)
+            if len(W) <= EXACT_ONLY_MAX:  # small: the exact greedy reduction is cheaper than LPs
+                Wx = [W[i] for i in exact_spanning([S[j] for j in W], list(range(len(W))), m, F)] \
+                    if _exact_holds([S[j] for j in W], m, F) else W
+            else:
+                Wx = W
+            cert = certify_holds(S, Wx, m, F)
         else:
             timings["lp"] = time.perf_counter() - tl
             te = time.perf_counter()
