@@ -15,7 +15,8 @@ with sliding).  Baselines, measured in the same run on the same systems:
   surfaces makes it restart at every crossing, capped at ``MAX_RESTARTS``.
 
 Ratio = baseline time / event-driven (float) time at equal or better final-state accuracy.
-Writes benchmarks/results/simulation.md and .json.
+Times are CPU times of this process (``time.process_time``), so that a busy shared machine
+does not distort the ratios.  Writes benchmarks/results/simulation.md and .json.
 """
 
 from __future__ import annotations
@@ -79,9 +80,9 @@ def run_rk45(S, x0, T, rtol):
     from scipy.integrate import solve_ivp
 
     f, *_ = rhs_factory(S)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     sol = solve_ivp(f, (0.0, T), x0.reshape(-1), method="RK45", rtol=rtol, atol=rtol)
-    return time.perf_counter() - t0, sol.y[:, -1].reshape(x0.shape), sol.success
+    return time.process_time() - t0, sol.y[:, -1].reshape(x0.shape), sol.success
 
 
 def run_rk45_events(S, x0, T, rtol):
@@ -89,11 +90,11 @@ def run_rk45_events(S, x0, T, rtol):
 
     _f, select, U, sq, L = rhs_factory(S)
     N, m = x0.shape
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     x = x0.reshape(-1).copy()
     t = 0.0
     restarts = 0
-    while t < T and restarts < MAX_RESTARTS and time.perf_counter() - t0 < BASELINE_BUDGET_S:
+    while t < T and restarts < MAX_RESTARTS and time.process_time() - t0 < BASELINE_BUDGET_S:
         idx, _ = select(x)
         u = np.concatenate([U[i][idx[i]] for i in range(N)])
 
@@ -113,16 +114,16 @@ def run_rk45_events(S, x0, T, rtol):
         restarts += 1
         if sol.status == 1:  # an event: nudge past it so the next solve sees the new actions
             x = x + 1e-12 * u
-    return time.perf_counter() - t0, x.reshape(N, m), (t >= T), restarts
+    return time.process_time() - t0, x.reshape(N, m), (t >= T), restarts
 
 
 def timeit(fn, repeat=5):
     best = math.inf
     out = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best, out
 
 
@@ -167,9 +168,9 @@ def main() -> None:
         ts = []
         for seed in range(20):
             S, x0 = paper_system(N, 7000 + 37 * N + seed)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             r = simulate(S, x0, t_end=math.inf)
-            ts.append(time.perf_counter() - t0)
+            ts.append(time.process_time() - t0)
             assert r.status == "psi", r.status
         to_psi[N] = {"median_ms": float(np.median(ts) * 1e3), "p90_ms": float(np.quantile(ts, 0.9) * 1e3)}
     form = {}
@@ -177,9 +178,9 @@ def main() -> None:
         ts, st = [], []
         for seed in range(4):
             S, x0 = paper_system(N, 9000 + seed, formation=True)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             r = simulate(S, x0, problem="formation", t_end=30.0)
-            ts.append(time.perf_counter() - t0)
+            ts.append(time.process_time() - t0)
             st.append(r.status)
         form[N] = {"median_ms": float(np.median(ts) * 1e3), "psi": st.count("psi"), "runs": len(st)}
     # sampled batch throughput
@@ -191,20 +192,20 @@ def main() -> None:
     arrs = batch_arrays(systems)
     X0 = np.stack(X0)
     steps = 1000
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     b = simulate_sampled_batch(arrs["incidence"], arrs["actions"], X0, step=0.01, t_end=steps * 0.01)
-    tb = time.perf_counter() - t0
+    tb = time.process_time() - t0
     n_steps_done = b.times.size - 1
     thr = 1000 * 7 * n_steps_done / tb
     # baseline for throughput: the same ZOH loop one system at a time (nnverify.system velocity)
     from nnverify.system import nn_consensus_velocity
 
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for k in range(20):
         x = X0[k].copy()
         for _ in range(steps):
             x = x + 0.01 * nn_consensus_velocity(systems[k], x)
-    tl = (time.perf_counter() - t0) / 20 * 1000
+    tl = (time.process_time() - t0) / 20 * 1000
     thr_loop = 1000 * 7 * steps / tl
     out = {"target_accuracy": TARGET, "rows": rows, "to_psi": to_psi, "formation": form,
            "sampled_batch": {"batch": 1000, "N": 7, "steps": n_steps_done, "seconds": tb,
@@ -221,7 +222,7 @@ def main() -> None:
         "`scipy.integrate.solve_ivp` on the paper's systems (N = 3..7, m = 2, triangle action sets),",
         f"final state at T = 0.9 t_reached compared with the exact rational solution; baseline",
         f"tolerances tightened until the error is <= {TARGET:g} (or {BASELINE_BUDGET_S:g} s per run are spent).",
-        "Ratio = baseline time / event-driven time (larger = event-driven faster).",
+        "Ratio = baseline time / event-driven time (larger = event-driven faster); CPU times.",
         "",
         "| N | seed | events | sliding | event ms | event err | RK45 ms | RK45 err | RK45 ratio | RK45+events ms | err | restarts | ratio |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",

@@ -80,12 +80,6 @@ def initial_state(S: Any, x0: Any, rng: Any) -> tuple[np.ndarray, tuple | None, 
     return xf, xe, None
 
 
-def _is_fmpq(c: Any) -> bool:
-    import flint
-
-    return isinstance(c, flint.fmpq)
-
-
 def _rational(c: Any) -> tuple[Any, bool]:
     """fmpq for c (exactly if rational, else its float's binary value) and a 'rationalised' flag."""
     import flint

@@ -35,11 +35,6 @@ def sub(a: Sequence[Any], b: Sequence[Any]) -> Vec:
     return list(map(operator.sub, a, b))
 
 
-def axpy(alpha: Any, x: Sequence[Any], y: Sequence[Any]) -> Vec:
-    """alpha * x + y."""
-    return [alpha * x[k] + y[k] for k in range(len(x))]
-
-
 class Model:
     """Edge-wise description of one closed loop (consensus or formation) in one number field.
 

@@ -13,7 +13,6 @@ D_z e cubic).  At each event the consistent velocity is recomputed (sim_modes).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 

@@ -79,9 +79,6 @@ def first_positive_root_float(p: list[float], *, bound: float | None = None) -> 
 
 def _refine(q: list[float], lo: float, hi: float, flo: float, fhi: float) -> float:
     """Root of the monotone q in [lo, hi] with q(lo) > 0 >= q(hi): Illinois + bisection."""
-    if fhi == 0.0:
-        # walk back to the first zero (touching roots)
-        pass
     a, b, fa, fb = lo, hi, flo, fhi
     side = 0
     for _ in range(200):
