@@ -50,16 +50,16 @@ def run(sizes, reps: int, seed: int) -> list[dict]:
             t0 = time.perf_counter()
             fast = consensus_bounds(S, mode="fast")
             t_fast = time.perf_counter() - t0
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             full = consensus_bounds(S, mode="auto")
-            t_full = time.perf_counter() - t0
+            t_full, c_full = time.perf_counter() - t0, time.process_time() - c0
             t0 = time.perf_counter()
             verify_worst_case(S, full.result)
             t_ver = time.perf_counter() - t0
             wf, wa = fast.worst_case, full.worst_case
             rows.append({
                 "N": n, "rep": r, "edges": S.n_edges,
-                "fast_s": t_fast, "auto_s": t_full, "verify_s": t_ver,
+                "fast_s": t_fast, "auto_s": t_full, "auto_cpu_s": c_full, "verify_s": t_ver,
                 "lower": wa["lower"], "upper": wa["upper"],
                 "gap_auto": wa["upper"] / wa["lower"], "gap_fast": wf["upper"] / wf["lower"],
                 "method": full.as_json()["worst_case_method"],
@@ -69,6 +69,15 @@ def run(sizes, reps: int, seed: int) -> list[dict]:
             print(f"N={n:4d} rep={r} auto {t_full:7.3f}s fast {t_fast:6.3f}s gap {rows[-1]['gap_auto']:.4f} "
                   f"(fast {rows[-1]['gap_fast']:.3f}) via {rows[-1]['method']}", flush=True)
     return rows
+
+
+def _load() -> str:
+    try:
+        import os
+
+        return f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+    except OSError:
+        return "unknown"
 
 
 def write(rows: list[dict], seed: int) -> None:
@@ -83,15 +92,17 @@ def write(rows: list[dict], seed: int) -> None:
         f"Seed {seed}; paper-like systems (triangle sets, sum delta_i = 1, triangle-strip graphs, 2-D).",
         "Baseline in the same run: mode `fast` (closed-form corrected bound as the certified upper, ascent",
         "witness). `auto` = exact enumeration / Shor+RLT SDP (Clarabel, exact re-verified) / branch-and-bound.",
-        "Gap = certified upper / certified lower (1 = exact). Times are wall seconds per system (max over reps).",
+        "Gap = certified upper / certified lower (1 = exact). Times are seconds per system (max over reps);",
+        f"wall time depends on the machine's load (load average {_load()} when written), CPU time less so.",
         "",
-        "| N | reps | auto s (max) | fast s (max) | verify s | gap auto (max) | gap fast (max) | gap fast / gap auto | method(s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| N | reps | auto wall s (max) | auto CPU s (max) | fast wall s (max) | verify s | gap auto (max) | gap fast (max) | gap fast / gap auto | method(s) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for n, rs in sorted(by.items()):
         ga = max(r["gap_auto"] for r in rs)
         gf = max(r["gap_fast"] for r in rs)
-        lines.append(f"| {n} | {len(rs)} | {max(r['auto_s'] for r in rs):.3f} | {max(r['fast_s'] for r in rs):.3f} | "
+        lines.append(f"| {n} | {len(rs)} | {max(r['auto_s'] for r in rs):.3f} | {max(r['auto_cpu_s'] for r in rs):.3f} | "
+                     f"{max(r['fast_s'] for r in rs):.3f} | "
                      f"{max(r['verify_s'] for r in rs):.3f} | {ga:.4f} | {gf:.3f} | {gf / ga:.2f} | "
                      f"{', '.join(sorted({r['method'] for r in rs}))} |")
     small = [r for r in rows if r["N"] <= 7]

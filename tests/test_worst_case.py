@@ -238,3 +238,36 @@ def test_a1_failure_is_invalid_input():
     with pytest.raises(InvalidInput):
         S = make_system(path_graph(2), [[0, 0], [1, 0], [0, 1]])
         psi_worst_case(S)
+
+
+def test_branch_and_bound_tree_verifies_and_rejects_broken_covering():
+    from nnverify._internal.wc_bnb import verify_tree
+
+    S = _system("path", 4, ["triangle", "cross", "triangle", "cross"], [1, -1, 0, 1])
+    r = psi_worst_case(S, mode="sdp", gap_target=1.0, time_budget=1.0)
+    tree = r.certificate["tree"]
+    P = psi_problem(S)
+    assert verify_tree(P, tree) == r.upper_sq_exact
+    if "children" in tree:
+        a, c, s = tree["split"]
+        broken = dict(tree, split=(a, c, s + 1))  # children no longer cover the parent
+        with pytest.raises(NotCertified):
+            verify_tree(P, broken)
+        one = dict(tree, children=tree["children"][:1])
+        with pytest.raises(NotCertified):
+            verify_tree(P, one)
+
+
+@pytest.mark.slow
+def test_algebraic_action_sets_use_ball_arithmetic_and_agree_with_rational_approximation():
+    U = [[0, 0], [0, 1], ["sqrt(3)/2", "-1/2"], ["-sqrt(3)/2", "-1/2"]]
+    from nnverify.actionset import action_set
+
+    Ua = action_set([[c if not isinstance(c, str) else __import__("sympy").sympify(c) for c in row] for row in U])
+    S = make_system(path_graph(3), Ua)
+    r = psi_worst_case(S, mode="sdp", time_budget=0.5)
+    verify_worst_case(S, r)
+    # the closed invariant set of K_2-like chains: lower <= upper, both near the rational twin
+    Uf = [[0.0, 0.0], [0.0, 1.0], [np.sqrt(3) / 2, -0.5], [-np.sqrt(3) / 2, -0.5]]
+    rf = psi_worst_case(make_system(path_graph(3), Uf), mode="exact")
+    assert r.lower <= rf.upper * (1 + 1e-9) and rf.lower <= r.upper * (1 + 1e-9)
