@@ -10,7 +10,31 @@ from typing import Any
 
 from .errors import NotCertified
 
-__all__ = ["PolarCertificate", "verify_delta_certificate", "verify_polar_certificate"]
+__all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
+
+
+@dataclass(frozen=True)
+class PolygonCertificate:
+    """2-D certificate: the vertices of conv(Q) in counter-clockwise order.
+
+    Attributes
+    ----------
+    form : {"voronoi", "points"}
+        As in :class:`PolarCertificate`.
+    hull : tuple of int
+        Rows j whose q_j are the vertices of conv(Q), counter-clockwise.
+    argmax : int
+        Edge (hull[argmax], hull[argmax + 1]) whose normal has the largest norm.
+    value_sq : fmpq
+        delta^2 (the squared norm of that normal).
+    """
+
+    form: str
+    hull: tuple
+    argmax: int
+    value_sq: Any
+    arithmetic: str = "rational"
+    dimension: int = 2
 
 
 @dataclass(frozen=True)
@@ -305,8 +329,8 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     from .errors import InvalidInput
     from .exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
 
-    if not isinstance(certificate, PolarCertificate):
-        raise NotCertified(f"expected a PolarCertificate, got {type(certificate).__name__}")
+    if not isinstance(certificate, (PolarCertificate, PolygonCertificate)):
+        raise NotCertified(f"expected a PolarCertificate or PolygonCertificate, got {type(certificate).__name__}")
     if certificate.form != form:
         raise NotCertified(f"the certificate is for form {certificate.form!r}, not {form!r}")
     if form == "voronoi":
@@ -341,6 +365,10 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         h = {j: sum((c * c for c in r), num.zero()) / 2 for j, r in rows.items()}
     else:
         h = {j: num.one() for j in rows}
+    if isinstance(certificate, PolygonCertificate):
+        if m != 2 or kind != "rational":
+            raise NotCertified("a polygon certificate needs 2-D rational data")
+        return _verify_polygon(rows, h, certificate)
     data = _Data(num, rows, h)
     qcache: dict[int, tuple] = {}
 
@@ -403,3 +431,117 @@ def verify_delta_certificate(U: Any, certificate: PolarCertificate):
     from .actionset import action_set
 
     return verify_polar_certificate(action_set(U), certificate, form="voronoi")
+
+
+def _verify_polygon(rows: dict, h: dict, cert: "PolygonCertificate"):
+    """Exact check of a :class:`PolygonCertificate`; returns delta^2 (fmpq).
+
+    Argument: if hull = v_0..v_{k-1} has det(v_i, v_{i+1}) > 0 for all i (0 strictly left of
+    every edge, each angular step in (0, pi)), strict left turns at every vertex, and winds once
+    around 0, it is a strictly convex polygon with 0 in its interior; if moreover every q_j lies
+    in the closed triangle (0, v_i, v_{i+1}) of its angular wedge, the polygon is conv(Q) and its
+    k edges are all the facets, so the cell's vertices are the k edge normals.
+    """
+    import numpy as np
+
+    keys = sorted(rows)
+    hull = list(cert.hull)
+    k = len(hull)
+    if k < 3 or len(set(hull)) != k or any(j not in rows for j in hull):
+        raise NotCertified("polygon certificate: the hull must list at least 3 distinct valid rows")
+    pos = {j: i for i, j in enumerate(keys)}
+    Gf = np.array([[int(c.p) / int(c.q) for c in rows[j]] for j in keys])
+    hf = np.array([int(h[j].p) / int(h[j].q) for j in keys])
+
+    def d2(a, b):  # exact det(g_a, g_b)
+        return rows[a][0] * rows[b][1] - rows[a][1] * rows[b][0]
+
+    def o3(a, b, c):  # exact sign-carrying det of the homogeneous points
+        return h[a] * d2(b, c) - h[b] * d2(a, c) + h[c] * d2(a, b)
+
+    def sgn(x):
+        return (x > 0) - (x < 0)
+
+    def filt(vals, bounds, exact, items):
+        out = np.sign(vals).astype(int)
+        for i in np.flatnonzero(np.abs(vals) <= bounds).tolist():
+            out[i] = sgn(exact(*items(i)))
+        return out
+
+    H = np.array([pos[j] for j in hull])
+    N = np.roll(H, -1)
+    P = np.roll(H, 1)
+    x, y = Gf[:, 0], Gf[:, 1]
+    t1, t2 = x[H] * y[N], y[H] * x[N]
+    s = filt(t1 - t2, 1e-15 * (abs(t1) + abs(t2)) + 1e-300, d2, lambda i: (hull[i], hull[(i + 1) % k]))
+    if np.any(s <= 0):
+        raise NotCertified("polygon certificate: 0 is not strictly left of every hull edge")
+
+    def o3f(A, B, C):
+        a1 = hf[A] * (x[B] * y[C] - y[B] * x[C])
+        a2 = hf[B] * (x[A] * y[C] - y[A] * x[C])
+        a3 = hf[C] * (x[A] * y[B] - y[A] * x[B])
+        bound = 1e-14 * (abs(hf[A]) * (abs(x[B] * y[C]) + abs(y[B] * x[C])) + abs(hf[B]) * (abs(x[A] * y[C]) + abs(y[A] * x[C]))
+                         + abs(hf[C]) * (abs(x[A] * y[B]) + abs(y[A] * x[B]))) + 1e-300
+        return a1 - a2 + a3, bound
+
+    v, bnd = o3f(P, H, N)
+    s = filt(v, bnd, o3, lambda i: (hull[i - 1], hull[i], hull[(i + 1) % k]))
+    if np.any(s <= 0):
+        raise NotCertified("polygon certificate: the hull is not strictly convex at some vertex")
+
+    def half(j):
+        gx, gy = rows[j]
+        return 0 if (gy > 0 or (gy == 0 and gx > 0)) else 1
+
+    hs = [half(j) for j in hull]
+    if sum(1 for i in range(k) if hs[i] == 1 and hs[(i + 1) % k] == 0) != 1:
+        raise NotCertified("polygon certificate: the hull does not wind exactly once around 0")
+    r0 = next(i for i in range(k) if hs[i] == 0 and hs[i - 1] == 1)
+    ring = hull[r0:] + hull[:r0]
+    R = np.array([pos[j] for j in ring])
+    ang_r = np.arctan2(y[R], x[R]) % (2 * np.pi)
+    hull_set = set(hull)
+    others = [j for j in keys if j not in hull_set]
+    if others:
+        O = np.array([pos[j] for j in others])
+        w = np.searchsorted(ang_r, np.arctan2(y[O], x[O]) % (2 * np.pi), side="right") - 1
+        w[w < 0] = k - 1
+        A = R[w]
+        B = R[(w + 1) % k]
+        p1, p2 = x[A] * y[O], y[A] * x[O]
+        sa = filt(p1 - p2, 1e-15 * (abs(p1) + abs(p2)) + 1e-300, d2, lambda i: (ring[w[i]], others[i]))
+        p1, p2 = x[O] * y[B], y[O] * x[B]
+        sb = filt(p1 - p2, 1e-15 * (abs(p1) + abs(p2)) + 1e-300, d2, lambda i: (others[i], ring[(w[i] + 1) % k]))
+        for i in np.flatnonzero((sa < 0) | (sb < 0)).tolist():  # wrong float wedge: linear exact scan
+            j = others[i]
+            found = next((t for t in range(k) if sgn(d2(ring[t], j)) >= 0 and sgn(d2(j, ring[(t + 1) % k])) >= 0), None)
+            if found is None:
+                raise NotCertified(f"polygon certificate: point {j} lies in no wedge")
+            w[i] = found
+        A = R[w]
+        B = R[(w + 1) % k]
+        v, bnd = o3f(A, B, O)
+        s = filt(v, bnd, o3, lambda i: (ring[w[i]], ring[(w[i] + 1) % k], others[i]))
+        if np.any(s < 0):
+            j = others[int(np.flatnonzero(s < 0)[0])]
+            raise NotCertified(f"polygon certificate: point {j} lies outside the claimed hull")
+
+    def normal_sq(a, b):
+        d = d2(a, b)
+        n1 = h[a] * rows[b][1] - h[b] * rows[a][1]
+        n2 = h[b] * rows[a][0] - h[a] * rows[b][0]
+        return (n1 * n1 + n2 * n2) / (d * d)
+
+    # largest edge normal: float estimates, exact on every edge within 1e-9 of the float max
+    a_ = x[H] * y[N] - y[H] * x[N]
+    n1 = hf[H] * y[N] - hf[N] * y[H]
+    n2 = hf[N] * x[H] - hf[H] * x[N]
+    est = (n1 * n1 + n2 * n2) / (a_ * a_)
+    cand = np.flatnonzero(~(est < est.max() * (1 - 1e-9))).tolist()
+    best = max(normal_sq(hull[i], hull[(i + 1) % k]) for i in cand)
+    if not (0 <= cert.argmax < k) or normal_sq(hull[cert.argmax], hull[(cert.argmax + 1) % k]) != best:
+        raise NotCertified("polygon certificate: the argmax edge is not one of largest normal")
+    if cert.value_sq != best:
+        raise NotCertified("polygon certificate: the value does not equal the largest squared normal")
+    return best

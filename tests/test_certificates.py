@@ -13,7 +13,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnverify.actionset import action_set, load_action_set
-from nnverify.certificates import PolarCertificate, verify_delta_certificate, verify_polar_certificate
+from nnverify.certificates import (
+    PolarCertificate,
+    PolygonCertificate,
+    verify_delta_certificate,
+    verify_polar_certificate,
+)
 from nnverify.errors import NotCertified
 from nnverify.polar import max_norm_polar
 from nnverify.voronoi import delta
@@ -24,8 +29,8 @@ def cross(m, a=1):
 
 
 @st.composite
-def rational_sets(draw):
-    m = draw(st.integers(2, 4))
+def rational_sets(draw, min_m=2):
+    m = draw(st.integers(min_m, 4))
     n = draw(st.integers(0, 10))
     extra = draw(st.lists(st.tuples(*[st.integers(-5, 5)] * m), min_size=n, max_size=n))
     return cross(m, 6) + [list(p) for p in extra]
@@ -40,7 +45,7 @@ def test_certificate_reverifies(pts):
 
 
 @settings(max_examples=25)
-@given(rational_sets(), st.data())
+@given(rational_sets(min_m=3), st.data())
 def test_dropped_facet_rejected(pts, data):
     U = action_set(pts)
     cert = delta(U, exact=True).certificate
@@ -52,7 +57,7 @@ def test_dropped_facet_rejected(pts, data):
 
 
 @settings(max_examples=25)
-@given(rational_sets(), st.data())
+@given(rational_sets(min_m=3), st.data())
 def test_perturbed_normal_rejected(pts, data):
     U = action_set(pts)
     cert = delta(U, exact=True).certificate
@@ -147,3 +152,66 @@ def test_kkd_certificate(peer_cases):
     res = delta(U, exact=True)
     assert isinstance(res.certificate, PolarCertificate)
     assert verify_delta_certificate(U, res.certificate) == res.value_sq_exact
+
+
+# ---- 2-D polygon certificates ----------------------------------------------------------------
+
+
+def pentagon():
+    # rational points near a regular pentagon (exact rationals), plus zero
+    import math
+
+    pts = [[0, 0]]
+    for k in range(5):
+        t = 2 * math.pi * k / 5 + 0.1
+        pts.append([flint.fmpq(round(1000 * math.cos(t)), 1000), flint.fmpq(round(1000 * math.sin(t)), 1000)])
+    return action_set(pts)
+
+
+def test_polygon_certificate_and_tampering():
+    U = pentagon()
+    res = delta(U, exact=True)
+    cert = res.certificate
+    assert isinstance(cert, PolygonCertificate)
+    assert verify_delta_certificate(U, cert) == res.value_sq_exact
+    hull = cert.hull
+    # a cyclic shift of the hull is the same polygon (argmax shifts with it)
+    shifted = dataclasses.replace(cert, hull=hull[1:] + hull[:1], argmax=(cert.argmax - 1) % len(hull))
+    assert verify_delta_certificate(U, shifted) == res.value_sq_exact
+    # the pentagram order: every step turns left with 0 on the left, but it winds twice
+    star = tuple(hull[(2 * i) % 5] for i in range(5))
+    with pytest.raises(NotCertified, match="wind"):
+        verify_delta_certificate(U, dataclasses.replace(cert, hull=star))
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(U, dataclasses.replace(cert, hull=hull[::-1]))
+    with pytest.raises(NotCertified):  # dropped vertex: that point lies outside
+        verify_delta_certificate(U, dataclasses.replace(cert, hull=hull[:-1], argmax=0))
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(U, dataclasses.replace(cert, hull=hull + hull[:1]))
+    with pytest.raises(NotCertified, match="value"):
+        verify_delta_certificate(U, dataclasses.replace(cert, value_sq=cert.value_sq * 2))
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 10**6), st.integers(5, 300))
+def test_polygon_certificates_random(seed, p):
+    rng = np.random.default_rng(seed)
+    X = np.vstack([[0.0, 0.0], rng.normal(size=(p, 2))])
+    try:
+        res = delta(X, exact=True)
+    except Exception as exc:  # (A1) may fail for few points
+        from nnverify.voronoi import UnboundedCell
+
+        assert isinstance(exc, UnboundedCell)
+        return
+    assert verify_delta_certificate(X, res.certificate) == res.value_sq_exact
+    # the polygon path agrees with the general exact algorithm
+    from nnverify._internal.polar_arith import make_arith
+    from nnverify._internal.polar_exact import ExactSystem, argmax_norm, exact_hull
+
+    U = action_set(X, exact=True)
+    G = [tuple(r) for r in U.exact_rational_points()[1:]]
+    h = [sum((c * c for c in r), flint.fmpq(0)) / 2 for r in G]
+    hull = exact_hull(ExactSystem(G, h, make_arith("rational")))
+    assert argmax_norm(hull.facets, make_arith("rational"))[1] == res.value_sq_exact
+    assert len(hull.facets) == len(res.vertices)

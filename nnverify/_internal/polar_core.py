@@ -98,6 +98,10 @@ def solve_exact(
     m = sys.m
     if sys.n == 0:
         raise _unbounded(where, "(A1) fails: there is no non-zero point, the cell is all of R^m")
+    if m == 2 and kind == "rational":
+        res2 = _solve_polygon(sys, index, form=form, certify=certify)
+        if res2 is not None:
+            return res2
     try:
         res = exact_hull(sys)
     except ExactUnbounded as exc:
@@ -143,6 +147,55 @@ def solve_exact(
         method=f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)",
         float_agrees=float_agrees,
         numeric_decisions=bool(arith.numeric_decisions),
+    )
+
+
+def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None:
+    """2-D rational fast path; None when the float polygon does not verify exactly."""
+    from .polar_2d import argmax_edge, edge_normal, exact_polygon
+    from .polar_float import hull2d
+
+    Q = sys.Gf / sys.hf[:, None]
+    if not np.all(np.isfinite(Q)):
+        return None
+    try:
+        hv = hull2d(Q)
+    except Exception:  # noqa: BLE001 - no float polygon: the general exact path decides
+        return None
+    poly = exact_polygon(sys, hv)
+    if poly is None:
+        return None
+    ring = poly["ring"]
+    k, vsq, _ = argmax_edge(sys, ring)
+    nxt = np.roll(ring, -1)
+    ax, ay, bx, by = Q[ring, 0], Q[ring, 1], Q[nxt, 0], Q[nxt, 1]
+    det = ax * by - ay * bx
+    V = np.empty((ring.shape[0], 2))
+    V[:, 0] = (by - ay) / det
+    V[:, 1] = (ax - bx) / det
+    idx = np.asarray(index, dtype=np.intp)
+    ring_l, nxt_l = ring.tolist(), nxt.tolist()
+    vex = LazyRows(len(ring_l), lambda i: edge_normal(sys, ring_l[i], nxt_l[i]))
+    facet_sets = tuple(tuple(idx[list(t)].tolist()) for t in poly["tight"])
+    cert = None
+    if certify:
+        from ..certificates import PolygonCertificate
+
+        cert = PolygonCertificate(form=form, hull=tuple(idx[ring].tolist()), argmax=k, value_sq=vsq)
+    return CoreResult(
+        value=float(np.sqrt(int(vsq.p) / int(vsq.q))),
+        value_sq_exact=vsq,
+        argmax=np.array([int(c.p) / int(c.q) for c in vex[k]]),
+        argmax_exact=vex[k],
+        argmax_index=k,
+        vertices=V,
+        vertices_exact=vex,
+        facets=facet_sets,
+        active=tuple(sorted(idx[ring].tolist())),
+        certificate=cert,
+        method=f"exact 2-D polygon (float hull verified exactly, {poly['exact_calls']} exact predicate evaluations)",
+        float_agrees=True,
+        numeric_decisions=False,
     )
 
 
