@@ -339,3 +339,32 @@ def test_bad_input(call, needle):
 
 def test_result_type():
     assert isinstance(check_a1(cross(1)), A1Result)
+
+
+# ---------------------------------------------------------------- Lemma 1 (eq:bndVoronoi): cross-module
+@settings(max_examples=30)
+@given(integer_sets(m=2, min_size=2, max_size=7))
+def test_lemma1_cell_bounded_iff_a1(ms):
+    """V_U(0) is bounded (delta exists) exactly when (A1) holds; when it fails, the ray t c
+    along the separating direction stays in V_U(0) (<u, t c> <= 0 <= ||u||^2 / 2)."""
+    from nnverify.voronoi import UnboundedCell, delta
+
+    m, pts = ms
+    U = action_set(pts)
+    r = check_a1(U, margin=False)
+    try:
+        d = delta(U, exact=True)
+        bounded = True
+    except UnboundedCell:
+        bounded = False
+    assert bounded == r.holds
+    if r.holds:
+        # (eq:defCv): a point just outside B_delta is strictly closer to some action than to 0
+        x = np.asarray(d.argmax) * (1 + 1e-6)
+        assert np.min(np.linalg.norm(U.points[1:] - x, axis=1)) < np.linalg.norm(x)
+    else:
+        c = r.separating_direction_exact
+        for t in (1, 10**6):
+            x = [t * ci for ci in c]
+            for u in U.exact_points:
+                assert sum(a * b for a, b in zip(u, x)) <= sum(a * a for a in u) / 2
