@@ -520,7 +520,9 @@ def consensus_psi_states(
     Psi. In eta-coordinates Psi is the product of the open Voronoi cells intersected with the
     zero-sum subspace; a state is drawn as eta = f s* a along a random zero-sum direction a, with
     s* the exit parameter of the ray and f in (0, 1), then x solves L x = -eta exactly and is
-    translated along the consensus manifold. Every point of Psi can be drawn.
+    translated along the consensus manifold. Every point of Psi has this form (take a = eta(x),
+    f = 1 / s*(a)); the strategy draws a among dyadic directions and f among k / 1024 and
+    1 - 2^-40, so its draws come arbitrarily close to every point of Psi, boundary included.
 
     Parameters
     ----------

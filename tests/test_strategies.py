@@ -393,3 +393,21 @@ def test_rigid_shape_configurations(data):
     G = data.draw(nst.rigid_graphs(max_agents=6))
     P = data.draw(_configuration(G, 2, True))
     assert is_infinitesimally_rigid(G, [list(p) for p in P])
+
+
+@settings(max_examples=25)
+@given(st.data())
+def test_psi_construction_reaches_every_state(data):
+    """Surjectivity of the ray construction: x in Psi is rebuilt from a = eta(x), f = 1/s*(a)."""
+    from nnverify._internal.strategies_psi import ray_limit, state_in_psi
+    from nnverify.system import consensus_request_exact
+
+    S = data.draw(nst.systems(problem="consensus", max_agents=5, exact=True))
+    x = data.draw(nst.consensus_psi_states(S, boundary_bias=False))
+    eta = [list(r) for r in consensus_request_exact(S, x)]
+    if all(c == 0 for r in eta for c in r):
+        return
+    s = ray_limit(S, eta)
+    assert s is not None and s > 1  # eta(x) lies strictly inside the cells
+    rebuilt = state_in_psi(S, eta, 1 / s, list(x[0]), cap=flint.fmpq(10**9))
+    assert tuple(tuple(r) for r in rebuilt) == tuple(tuple(r) for r in x)
