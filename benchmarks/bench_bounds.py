@@ -42,7 +42,8 @@ def run(sizes, reps: int, seed: int) -> list[dict]:
     from nnverify.worst_case import verify_worst_case
 
     rng = np.random.default_rng(seed)
-    consensus_bounds(paper_system(4, rng))  # warm imports
+    consensus_bounds(paper_system(4, np.random.default_rng(99)))  # warm imports (enumeration)
+    consensus_bounds(paper_system(6, np.random.default_rng(99)))  # warm imports (cvxpy, SDP)
     rows = []
     for n in sizes:
         for r in range(reps if n <= 20 else 1):

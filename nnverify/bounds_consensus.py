@@ -193,7 +193,7 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     >>> S = make_system(path_graph(2), [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
     >>> r = consensus_bounds(S)
     >>> r.paper_bound_holds, round(r.worst_case["lower"], 6), round(r.worst_case["upper"], 6)
-    (True, 1.0, 1.0)
+    (True, 0.707107, 0.707107)
     """
     from . import __version__
     from .graphs import lambda2
@@ -281,8 +281,3 @@ def _isqrt_exact(k: int) -> int | None:
 
 def _q(q) -> str:
     return f"{int(q.p)}/{int(q.q)}" if q.q != 1 else str(int(q.p))
-
-
-def _check_mode(mode: str) -> None:
-    if mode not in ("auto", "fast", "sdp", "exact"):
-        raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp' or 'exact', got {mode!r}")

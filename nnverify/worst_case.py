@@ -46,7 +46,7 @@ Mode = Literal["auto", "fast", "sdp", "exact"]
 #: Largest reduced dimension n = (N - 1) m given to the SDP in "auto" mode (twice that in "sdp"):
 #: beyond it Clarabel's interior point iterations on the lifted problem get slow (seconds to
 #: minutes) and the spectral bound is used instead.
-SDP_MAX_N = 16
+SDP_MAX_N = 18
 
 
 @dataclass(frozen=True)

@@ -139,10 +139,32 @@ def _sqrt_exact(d2):
     return sp.sqrt(d2)
 
 
+def _dyadic_up(q: flint.fmpq, bits: int = 64) -> flint.fmpq:
+    """Smallest k/2^e >= q with about ``bits`` significant bits (q itself if already short).
+
+    Keeps every downstream certificate number short: exact delta^2 of float cells have
+    determinant denominators whose least common multiple over many agents explodes.
+    """
+    if q <= 0:
+        return q
+    den = int(q.q)
+    if den & (den - 1) == 0 and den.bit_length() <= bits + 64 and int(q.p).bit_length() <= bits + 64:
+        return q
+    e = bits - (int(q.p).bit_length() - den.bit_length())
+    scale = flint.fmpz(1) << max(e, 0) if e >= 0 else None
+    if scale is None:
+        return flint.fmpq(-((-int(q.p)) // den))
+    num = -((-int(q.p) * int(scale)) // den)  # ceil(q * 2^e)
+    out = flint.fmpq(num, int(scale))
+    if out < q:  # cannot happen (ceiling); kept as an exact guard
+        raise InvalidInput("internal: dyadic rounding of delta^2 went down")
+    return out
+
+
 def _delta_sq_upper(d2):
-    """A rational rho >= delta^2, equal to it when delta^2 is rational (exact sign test)."""
+    """A short rational rho >= delta^2 (equal to it when delta^2 is a short dyadic), exact test."""
     if isinstance(d2, flint.fmpq):
-        return d2
+        return _dyadic_up(d2)
     import sympy as sp
 
     d2 = sp.sympify(d2)
