@@ -93,9 +93,9 @@ def _instance(n, edges, d2q, actions, x: np.ndarray) -> Instance:
                     x=[[q_of_float(v) for v in row] for row in X])
 
 
-def _optimised(n, edges, d2q, actions, r, rng, starts, maxiter, shape):
+def _optimised(n, edges, d2q, actions, r, rng, starts, maxiter, shape, polish=True):
     from nnverify._internal.fb_geom import FormationData, gauss_newton_realisation
-    from nnverify._internal.fb_witness import optimise, starts_near
+    from nnverify._internal.fb_witness import lp_candidates, optimise, ray_candidates, starts_near
 
     t, h = edge_arrays(edges)
     F = FormationData(n=n, m=2, tails=t, heads=h, B=incidence(n, edges), d2=np.array([float(v) for v in d2q]))
@@ -103,8 +103,19 @@ def _optimised(n, edges, d2q, actions, r, rng, starts, maxiter, shape):
     p, res = gauss_newton_realisation(F, np.asarray(shape, dtype=float).reshape(-1))
     if res > 1e-8:
         return []
-    st = starts_near(F, cells, p, r, max(starts, 1), rng)
-    return optimise(F, cells, r, st, margin=1e-3, maxiter=maxiter, centre=p, stages=(0.05, 0.25, 1.0))
+    # cheap candidates first: vertices of the linearised worst case and far feasible ray points
+    cands = lp_candidates(F, cells, p, r, 2 + 2 * starts, rng, margin=1e-3) + ray_candidates(F, cells, p, r, 2, rng)
+    if polish:
+        st = starts_near(F, cells, p, r, max(starts, 1), rng)
+        cands += optimise(F, cells, r, st, margin=1e-3, maxiter=maxiter, centre=p, stages=(0.05, 0.25, 1.0))
+    cands.sort(key=lambda x: -float(np.sum(_err(F, x) ** 2)))
+    return cands
+
+
+def _err(F, x):
+    from nnverify._internal.fb_geom import error
+
+    return error(F, x)
 
 
 def _self_stress_systems(n, edges, shape, rng, tries):
@@ -150,20 +161,20 @@ def _shrink(inst: Instance) -> Instance:
 
 
 def decide(ctx: Context) -> Verdict:
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     rng = ctx.rng(2)
     searched, failures = 0, []
     per_family: dict[str, dict[str, Any]] = {}
     budget = min(ctx.budget_seconds, 4.0 if ctx.quick else 30.0)
     # breadth first: a cheap round over every family (small sizes first), then deeper rounds
     rounds = [{"fams": graph_families(True), "scales": (0.1,), "trials": 1, "starts": 1, "maxiter": 60,
-               "stress": 1, "optimise_stress": False}]
+               "stress": 1, "optimise_stress": False, "polish": False}]
     if not ctx.quick:
         rounds.append({"fams": graph_families(False), "scales": (1.0, 0.1, 0.01), "trials": 2, "starts": 2,
-                       "maxiter": 200, "stress": 2, "optimise_stress": True})
+                       "maxiter": 200, "stress": 2, "optimise_stress": True, "polish": True})
     for rd in rounds:
         for name, n, edges in rd["fams"]:
-            if time.perf_counter() - t0 > budget:
+            if time.process_time() - t0 > budget:
                 break
             stats = per_family.setdefault(name, {"systems": 0, "failures": 0, "max_ratio": 0.0})
             for trial in range(rd["trials"]):
@@ -183,7 +194,7 @@ def decide(ctx: Context) -> Verdict:
                         cands = [xstar.reshape(-1)] if xstar is not None else []
                         if xstar is None or rd["optimise_stress"]:
                             cands += _optimised(n, edges, d2q, actions, 0.5 * c1, rng, rd["starts"], rd["maxiter"],
-                                                shape if xstar is None else xstar)
+                                                shape if xstar is None else xstar, polish=rd["polish"])
                         for x in cands[:3]:
                             inst = _instance(n, edges, d2q, actions, x)
                             if _is_counterexample(inst):
@@ -193,7 +204,7 @@ def decide(ctx: Context) -> Verdict:
                                 failures.append((n, len(edges), name, inst, facts))
                                 break
     details = {"systems_searched": searched, "per_family": per_family,
-               "seconds": round(time.perf_counter() - t0, 2), "quick": ctx.quick}
+               "cpu_seconds": round(time.process_time() - t0, 2), "quick": ctx.quick}
     if not failures:
         return Verdict(id="prop2", statement=STATEMENT, verdict="holds",
                        method="optimisation search over Psi found no counterexample (not a proof)", details=details)
