@@ -170,6 +170,32 @@ def optimise_profile(score: Callable[[np.ndarray], float], n: int, *, starts: li
     return best_x, best_f, evals
 
 
+def coordinate_ascent(score: Callable[[np.ndarray], float], x0: np.ndarray, *, steps=(2.0, -2.0),
+                      sweeps: int = 4, deadline: float, lo: float = -6.0, hi: float = 6.0
+                      ) -> tuple[np.ndarray, float, int]:
+    """Greedy coordinate ascent on integer log2-scales: try each step on each coordinate, keep
+    improvements; stops after a sweep without improvement (deterministic)."""
+    x = np.array(x0, dtype=float)
+    fx, evals = score(x), 1
+    for _ in range(sweeps):
+        improved = False
+        for i in range(len(x)):
+            for st in steps:
+                if time.perf_counter() > deadline:
+                    return x, fx, evals
+                y = x.copy()
+                y[i] = min(max(y[i] + st, lo), hi)
+                if y[i] == x[i]:
+                    continue
+                fy = score(y)
+                evals += 1
+                if fy > fx * (1 + 1e-9):
+                    x, fx, improved = y, fy, True
+        if not improved:
+            break
+    return x, fx, evals
+
+
 def shrink_profile(logs: np.ndarray, keep: Callable[[np.ndarray], bool]) -> np.ndarray:
     """Round each log2-scale to an integer (one at a time) while ``keep`` stays true."""
     cur = np.array(logs, dtype=float)

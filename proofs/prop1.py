@@ -21,8 +21,8 @@ import flint
 import numpy as np
 
 from ._framework import Context, Obligation, Verdict
-from ._search import (FAMILIES, SHAPES, fmt_q, graph_family, hypothesis_find, make_consensus_system,
-                      optimise_profile, poly_nonneg_by_coefficients, shrink_profile)
+from ._search import (FAMILIES, SHAPES, coordinate_ascent, fmt_q, graph_family, hypothesis_find,
+                      make_consensus_system, optimise_profile, poly_nonneg_by_coefficients, shrink_profile)
 
 STATEMENT = ("Proposition 1 (prop:consensus): for action sets U_i satisfying (A1) with delta_i of "
              "(eq:defCv), every solution of (eq:cl_nnc_z) has z(t) -> B_delta, delta = sum_i delta_i.")
@@ -82,8 +82,17 @@ def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: f
                 def sc(logs, fam=fam, n=n, shape=shape):
                     return score(make_consensus_system(fam, n, shape, np.exp(logs)))
 
-                starts = [np.zeros(n), _fiedler_start(fam, n), rng.normal(0, 1.5, n)]
-                x, f, _ = optimise_profile(sc, n, starts=starts, max_evals=evals, deadline=deadline)
+                def sc2(log2s, sc=sc):
+                    return sc(np.asarray(log2s) * np.log(2))
+
+                # deterministic greedy ascent on log2-scales, then Nelder-Mead from it and others
+                x2, f2, _ = coordinate_ascent(sc2, np.zeros(n), deadline=deadline)
+                x, f = x2 * np.log(2), f2
+                if evals > 0:
+                    starts = [x, _fiedler_start(fam, n), rng.normal(0, 1.5, n)]
+                    xn, fn, _ = optimise_profile(sc, n, starts=starts, max_evals=evals, deadline=deadline)
+                    if fn > f:
+                        x, f = xn, fn
                 if f > best["value"]:
                     best = {"value": f, "family": fam, "n": n, "shape": shape, "logs": x}
     return best
@@ -153,7 +162,7 @@ def decide_prop1(ctx: Context) -> Verdict:
         fams = ["path", "tree", "star"] if ctx.quick else list(FAMILIES)
         sizes = [8] if ctx.quick else [4, 6, 8, 10, 12]
         best = search_profiles(ratio_paper, ctx, families=fams, sizes=sizes, shapes=["cross"] if ctx.quick else ["cross", "triangle"],
-                               deadline=deadline, evals=40 if ctx.quick else 80)
+                               deadline=deadline, evals=0 if ctx.quick else 80)
         if best["value"] > 1.0 + 1e-6:
             record = dict(best, stage="optimisation")
         seen.append(best["value"])
