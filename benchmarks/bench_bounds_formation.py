@@ -127,12 +127,15 @@ def main() -> None:
              "| graph | N | M | noise | r | fast [ms cpu] | full [ms cpu] | baseline [ms cpu] | full/baseline time | lower full | "
              "lower baseline | upper | gap | upper from |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    def g(v, spec=".4g"):
+        return "n/a" if v is None or (isinstance(v, float) and v != v) else format(v, spec)
+
     for r in rows:
-        gap = "n/a" if r["gap_full"] is None else f"{r['gap_full']:.3f}"
+        gap = g(r["gap_full"], ".3f")
         lines.append(
             f"| {r['family']} | {r['N']} | {r['M']} | {r['noise']} | {r['r']:.3g} | {1000 * r['fast_s']:.1f} | "
-            f"{1000 * r['full_s']:.1f} | {1000 * r['baseline_s']:.1f} | {r['full_s'] / r['baseline_s']:.2f} | "
-            f"{r['lower_full']:.4g} | {r['baseline_lower']:.4g} | {r['upper']:.4g} | {gap} | "
+            f"{1000 * r['full_s']:.1f} | {g(1000 * r['baseline_s'], '.1f')} | {g(r['full_s'] / r['baseline_s'], '.2f')} | "
+            f"{g(r['lower_full'])} | {g(r['baseline_lower'])} | {g(r['upper'])} | {gap} | "
             f"{r['certificate'] or 'r (sublevel)'} |")
     m = out["montecarlo"]
     lines += ["", f"Section IV Monte Carlo systems (N = 3..7, Henneberg graphs on the unit circle, triangle sets, "

@@ -319,6 +319,9 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         "upper_source": "r (sublevel set of J)" if refined is None or refined >= r_up else "corrected bound (refined)",
         "timings": timings,
     }
+    if wit is None:
+        extra["witness_reason"] = ("no candidate state passed the exact check (Psi membership, ||e|| <= r); "
+                                   "the realisation search or the optimiser failed")
     if cert is not None and hasattr(cert, "rho_minus"):
         extra.update({"rho_minus": cert.rho_minus, "rho_plus": cert.rho_plus, "sigma_lower": cert.s_lo,
                       "x0_distance": cert.x0_distance})
