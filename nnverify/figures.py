@@ -138,6 +138,7 @@ def plot_error_statistics(
     bounds: Mapping[str, float | None] | None = None,
     title: str | None = None,
     logy: bool = False,
+    xscale: str = "linear",
     path: str | Path | None = None,
     dpi: int = 130,
 ):
@@ -154,8 +155,13 @@ def plot_error_statistics(
     title : str, optional
     logy : bool
         Logarithmic error axis.
+    xscale : {"linear", "symlog"}
+        "symlog" (linear up to t = 1, logarithmic beyond) shows both the fast transient and the
+        slow settling of samples whose agents have a tiny delta_i.
     path : path-like, optional
     """
+    if xscale not in ("linear", "symlog"):
+        raise InvalidInput(f"plot_error_statistics: xscale must be 'linear' or 'symlog', got {xscale!r}")
     for attr in ("times", "lower", "upper", "minimum", "maximum", "mean"):
         if not hasattr(stats, attr):
             raise InvalidInput(f"plot_error_statistics: stats has no attribute {attr!r} (pass an ErrorStatistics)")
@@ -179,6 +185,9 @@ def plot_error_statistics(
     else:
         ax.set_ylim(bottom=0)
     ax.set_xlim(t[0], t[-1])
+    if xscale == "symlog":
+        ax.set_xscale("symlog", linthresh=1.0)
+        ax.set_xlabel("t (linear to 1, logarithmic beyond)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7.5, loc="upper right")
     ax.set_title(title or f"{stats.samples} samples", fontsize=10)

@@ -177,6 +177,7 @@ def _counts(outcomes: list[SampleOutcome]) -> dict[str, Any]:
         "final_exceeds_paper": exceedance_counts(final, paper),
         "final_exceeds_corrected": exceedance_counts(final, corr),
         "final_exceeds_worst_upper": exceedance_counts(final, hi),
+        "final_exceeds_worst_lower": exceedance_counts(final, lo),
         "worst_lower_exceeds_paper": exceedance_counts(lo, paper),
         "worst_upper_exceeds_paper": exceedance_counts(hi, paper),
         "worst_lower_exceeds_corrected": exceedance_counts(lo, corr),

@@ -2,7 +2,8 @@
 
 :func:`write_report` with no system reproduces the paper into ``reports/paper/``: ``report.md``
 with the figures as PNG files beside it, and ``report.pdf``, one self-contained file with the
-same content (figures embedded, tables typeset). Sections: setup; (A1) and delta of the action
+same content (figures embedded, tables typeset), plus ``data.json`` with every number the report
+prints (per-sample values, statistics, counts, audit verdicts). Sections: setup; (A1) and delta of the action
 sets; the bounds; simulation against bounds (the paper's Figures 1-4 and the per-sample view of
 what simulations reached versus what the invariant set Psi allows); the audit's verdicts
 (:func:`nnverify.audit.run_audit` with ``quick=True``); how to reproduce. A report for a user's
@@ -144,6 +145,9 @@ def _summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[
             f"case exceeds the paper's bound in {c['worst_lower_exceeds_paper']} of {c['with_worst_case_lower']} "
             f"samples (largest ratio {_g(c['max_worst_lower_over_paper'])}); the median sample ends at "
             f"{_g(c['median_final_over_worst_lower'])} of its certified worst case."
+            + (f" In {c['final_exceeds_worst_lower']} samples the simulation's end state (itself a point of Psi "
+               "within the sublevel set) lies above the bound engine's witness, so there the enclosure's lower end "
+               "is not the supremum." if c.get("final_exceeds_worst_lower") else "")
         )
     if audit.get("ran"):
         f = audit.get("fails") or []
@@ -309,10 +313,25 @@ def write_report(
     reproduce_section(doc, command=command, seed=seed, samples=samples, seconds=seconds, started=started)
     md = out / "report.md"
     md.write_text(render_markdown(doc, base=out), encoding="utf-8")
+    import json
+
+    from ._cli.common import jsonable
+
+    data = {"seed": seed, "samples": samples, "version": _version(), "generated": started, "command": command,
+            "studies": {p: r.as_json() for p, r in studies.items()},
+            "audit": {"ran": aud.get("ran"), "fails": aud.get("fails"), "seconds": aud.get("seconds"),
+                      "claims": [{k: c.get(k) for k in ("id", "verdict", "condition")} for c in aud.get("claims", [])]}}
+    (out / "data.json").write_text(json.dumps(jsonable(data), indent=1), encoding="utf-8")
     pdf = out / "report.pdf"
     pages = render_pdf(doc, pdf)
     return ReportResult(out_dir=out, markdown=md, pdf=pdf, figures=figures, pages=pages,
                         seconds=time.perf_counter() - t0, studies=studies, audit=aud, violations=violations)
+
+
+def _version() -> str:
+    from . import __version__
+
+    return __version__
 
 
 def _slug(text: str) -> str:

@@ -356,7 +356,7 @@ def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effo
             # all d_k equal (N = 3 on the circle): c_2 = 0 and delta / c_2 is undefined; a finite
             # value here is float round-off in c_2, not a bound
             out.notes.append("c_2 = 0 (all desired distances equal): the paper's bound delta/c_2 is undefined; "
-                             f"bounds_formation returned {j.get('paper_bound')!r} from round-off")
+                             "bounds_formation returns a large finite number from round-off in c_2")
             out.paper_bound = math.inf
     out.corrected_bound = num(j.get("corrected_bound"))
     if j.get("corrected_bound") is None and j.get("corrected_reason"):

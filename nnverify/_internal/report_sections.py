@@ -216,7 +216,8 @@ def reproduce_section(doc: Document, *, command: str, seed: int, samples: int, s
         ["machine", f"{platform.machine()}, {_cpus()} CPUs"],
     ], caption="provenance")
     doc.para("Sample k of each study is drawn from numpy.random.SeedSequence(seed, spawn_key=(problem, k)), so "
-             "the numbers above do not depend on the number of worker processes.")
+             "the numbers above do not depend on the number of worker processes. Every number printed in this "
+             "report is also in data.json beside it (per-sample values, statistics, counts, audit verdicts).")
 
 
 def _cpus() -> str:

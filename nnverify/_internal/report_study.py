@@ -75,15 +75,20 @@ def study_figures(result: Any, out: Path, *, prefix: str, fig_numbers: tuple[int
     lines: dict[str, float | None] = {}
     if np.any(np.isfinite(paper)):
         lo, hi = np.nanmin(paper), np.nanmax(paper)
-        lines["paper" + (f" ({g(lo)})" if math.isclose(lo, hi, rel_tol=1e-9) else f" (max {g(hi)})")] = \
-            float(hi) if math.isclose(lo, hi, rel_tol=1e-9) else float(np.nanmedian(paper))
+        if math.isclose(lo, hi, rel_tol=1e-9):
+            lines[f"paper ({g(hi)})"] = float(hi)
+        else:
+            lines[f"paper (median over samples, {g(np.nanmedian(paper))})"] = float(np.nanmedian(paper))
     if np.any(np.isfinite(corr)):
-        lines[f"corrected (median {g(np.nanmedian(corr))})"] = float(np.nanmedian(corr))
+        lines[f"corrected (median over samples, {g(np.nanmedian(corr))})"] = float(np.nanmedian(corr))
     wl = result.column("worst_lower")
     if np.any(np.isfinite(wl)):
-        lines[f"worst-case lower (max {g(np.nanmax(wl))})"] = float(np.nanmax(wl))
+        lines[f"worst-case lower (largest over samples, {g(np.nanmax(wl))})"] = float(np.nanmax(wl))
+    settle = np.array([o.t_reached if o.t_reached is not None else np.nan for o in result.outcomes])
+    med = float(np.nanmedian(settle)) if np.any(np.isfinite(settle)) else float(result.times[-1])
+    xscale = "symlog" if result.times[-1] > 10.0 * max(med, 1e-9) and result.times[-1] > 10.0 else "linear"
     p = out / f"fig{fig_numbers[1]}_{prefix}_statistics.png"
-    _close(plot_error_statistics(result.statistics, ylabel=f"{sym}(t)", bounds=lines, path=p,
+    _close(plot_error_statistics(result.statistics, ylabel=f"{sym}(t)", bounds=lines, path=p, xscale=xscale,
                                  title=f"{result.problem}: {result.samples} samples, seed {result.seed}"))
     paths["statistics"] = p
     p = out / f"fig_{prefix}_bounds_per_sample.png"
@@ -134,6 +139,8 @@ def _counts_rows(c: dict[str, Any]) -> list[list[str]]:
                                                                           "with_worst_case_upper")],
         ["invariant set: worst case (lower) > corrected bound", frac("worst_lower_exceeds_corrected",
                                                                      "with_worst_case_lower")],
+        ["simulation end state beats the bound engine's witness (final > worst-case lower)",
+         frac("final_exceeds_worst_lower", "with_worst_case_lower")],
         ["largest final error / paper bound", g(c["max_final_over_paper"])],
         ["largest certified worst case / paper bound", g(c["max_worst_lower_over_paper"])],
         ["largest final error / certified worst-case upper", g(c["max_final_over_worst_upper"])],
