@@ -125,6 +125,7 @@ SUBPROCESS_CASES = ["nan-literal", "ragged", "no-zero", "empty-set", "unparsable
                     "actions-not-a-list", "missing-file", "not-json", "not-utf8"]
 
 
+@pytest.mark.slow
 def test_bad_files_subprocess(tmp_path):
     table = {b[0]: b for b in BAD_FILES}
     paths = [(_write(tmp_path, n, table[n][1]), table[n][2]) for n in SUBPROCESS_CASES]
@@ -138,6 +139,7 @@ def test_bad_files_subprocess(tmp_path):
         assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
 def test_usage_errors_and_success_subprocess():
     with ThreadPoolExecutor(max_workers=2) as pool:
         a, b, c, d = pool.map(lambda args: _cli(*args), [
