@@ -175,7 +175,10 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
     T = math.inf if opts.t_end is None else float(opts.t_end)
     f0, keys = arc.events(x)
     scale = 1.0 + float(np.abs(f0).max(initial=0.0))
-    armed = f0 > 1e-9 * scale  # functions starting at ~0 (actions just left) are armed once positive
+    # gap functions starting at ~0 (actions just left) are armed once positive; the weights are
+    # positive at the start by construction and always watched
+    armed = f0 > 1e-9 * scale
+    armed[: arc.nw] = True
     steps = 0
     forced = [set() for _ in range(model.n)]
     hv = arc.velocity(x)
@@ -194,6 +197,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             continue
         f1, _ = arc.events(x1)
         armed_now = armed | (f1 > 1e-9 * scale)
+        armed_now[: arc.nw] = True
         hit = armed & (f1 <= 0.0)
         if np.any(hit):
             # locate the first zero of the armed event functions on the step: first on the cubic
