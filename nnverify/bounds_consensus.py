@@ -149,7 +149,8 @@ def corrected_bound(S) -> float:
 
     The value is sqrt(sum_i rho_i / mu) rounded up, with rational rho_i >= delta_i^2 and
     0 < mu <= lambda_2 proven exactly (:func:`nnverify.worst_case.spectral_upper`); it exceeds
-    the exact formula by a relative 1e-9 at most. Proof: :mod:`proofs.prop1`
+    the exact formula by a relative 1e-9 at most (1e-6 for N > 40, where mu <= lambda_2 is
+    proven by a factorisation with a ball-arithmetic residual bound instead of exact minors). Proof: :mod:`proofs.prop1`
     (obligation ``prop1.corrected``).
 
     Raises

@@ -158,16 +158,21 @@ def _exact_state(x: Any, N: int, m: int) -> list[list[flint.fmpq]]:
 def spectral_upper(problem) -> tuple[flint.fmpq, flint.fmpq]:
     """Rigorous (sum_i rho_i) / mu >= sum_i delta_i^2 / lambda_2, and the rational mu <= lambda_2.
 
-    mu is proven <= lambda_2 by checking L + 11^T - mu I positive definite exactly (its
-    eigenvalues are N on span 1 and lambda_k - mu on 1^perp).
+    mu is proven <= lambda_2 by checking L + 11^T - mu I positive definite (its eigenvalues are
+    N on span 1 and lambda_k - mu on 1^perp): exactly (fraction-free LU minors) for N <= 40,
+    by a float Cholesky factor with a ball-arithmetic residual bound beyond
+    (:func:`nnverify._internal.wc_psd.is_pd_by_factor`).
 
     Raises
     ------
     NotCertified
         If no rational mu > 0 passes the exact test (which would contradict connectedness).
     """
-    from ._internal.wc_psd import is_pd_rational
+    from ._internal.wc_psd import is_pd_by_factor, is_pd_rational
 
+    hit = problem._cache.get("spectral_upper")
+    if hit is not None:
+        return hit
     L = problem.laplacian
     N = problem.n_agents
     lam2 = float(np.linalg.eigvalsh(L.astype(float))[1]) if N < 500 else None
@@ -175,13 +180,15 @@ def spectral_upper(problem) -> tuple[flint.fmpq, flint.fmpq]:
         from .graphs import Graph, lambda2
 
         lam2 = lambda2(Graph(N, problem.edges))
-    for factor in (1 - 1e-9, 1 - 1e-6, 1 - 1e-3, 0.5, 0.1):
+    factors = (1 - 1e-9, 1 - 1e-6, 1 - 1e-3, 0.5, 0.1) if N <= 40 else (1 - 1e-6, 1 - 1e-3, 0.5, 0.1)
+    for factor in factors:
         mu = flint.fmpq(int(lam2 * factor * (1 << 48)), 1 << 48)
         if mu <= 0 or mu >= N:
             continue
         M = [[flint.fmpq(int(L[i, j]) + 1) - (mu if i == j else 0) for j in range(N)] for i in range(N)]
-        if is_pd_rational(M):
+        if is_pd_rational(M) if N <= 40 else is_pd_by_factor(M):
             rho = sum((c.delta_sq_upper for c in problem.cells), flint.fmpq(0))
+            problem._cache["spectral_upper"] = (rho / mu, mu)
             return rho / mu, mu
     raise NotCertified("could not prove a positive lower bound on lambda_2 exactly")
 
@@ -357,7 +364,7 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
     """
     from ._internal.wc_bnb import verify_tree
     from ._internal.wc_enum import enumerate_max
-    from ._internal.wc_psd import is_pd_rational
+    from ._internal.wc_psd import is_pd_by_factor, is_pd_rational
     from ._internal.wc_witness import in_psi as _in
     from ._internal.wc_witness import z_norm_sq_exact
 
@@ -377,7 +384,7 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
         N = P.n_agents
         L = P.laplacian
         M = [[flint.fmpq(int(L[i, j]) + 1) - (mu if i == j else 0) for j in range(N)] for i in range(N)]
-        if not (0 < mu < N) or not is_pd_rational(M):
+        if not (0 < mu < N) or not (is_pd_rational(M) if N <= 40 else is_pd_by_factor(M)):
             raise NotCertified("spectral certificate: mu is not proven <= lambda_2")
         bound = sum((c.delta_sq_upper for c in P.cells), flint.fmpq(0)) / mu
     elif kind == "sdp":

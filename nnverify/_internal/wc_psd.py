@@ -49,3 +49,45 @@ def is_pd_ldl(S: list[list[Any]]) -> bool:
                 if rowk[j] != 0:
                     rowi[j] -= f * rowk[j]
     return True
+
+
+def is_pd_by_factor(S: list[list[flint.fmpq]], *, prec: int = 128) -> bool:
+    """Rigorous PD test for larger rational matrices (C-level ball arithmetic).
+
+    With tau > 0 and any float matrix R (here the float Cholesky factor of S - tau I), the
+    residual E = S - tau I - R^T R is enclosed in ``arb`` balls; since R^T R >= 0,
+    S >= (tau - ||E||_F) I, so ||E||_F < tau (decided on the enclosure) proves S > 0. False
+    means "not proven" (the float factorisation failed or the margin was too small).
+    """
+    import numpy as np
+
+    n = len(S)
+    if n == 0:
+        return True
+    Sf = np.array([[int(v.p) / int(v.q) for v in row] for row in S], dtype=float)
+    try:
+        lam_min = float(np.linalg.eigvalsh(Sf)[0])
+    except np.linalg.LinAlgError:
+        return False
+    if not lam_min > 0:
+        return False
+    tau = lam_min / 2
+    try:
+        R = np.linalg.cholesky(Sf - tau * np.eye(n)).T
+    except np.linalg.LinAlgError:
+        return False
+    prev = flint.ctx.prec
+    flint.ctx.prec = prec
+    try:
+        A = flint.arb_mat([[flint.arb(v.p) / flint.arb(v.q) for v in row] for row in S])
+        Ra = flint.arb_mat(R.tolist())
+        E = A - Ra.transpose() * Ra
+        t = flint.arb(tau)
+        fro2 = flint.arb(0)
+        for i in range(n):
+            for j in range(n):
+                e = E[i, j] - t if i == j else E[i, j]
+                fro2 += e * e
+        return bool(fro2 < t * t)
+    finally:
+        flint.ctx.prec = prev
