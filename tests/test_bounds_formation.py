@@ -129,6 +129,7 @@ def _two_agent_worst(d2: float, a: float, r: float) -> float:
     return best
 
 
+@pytest.mark.slow
 def test_single_edge_closed_form():
     a = 0.2
     S = make_system(Graph(2, [(0, 1)]), SQUARE("1/5"), distances=[1], x0=[[0, 0], ["13/10", 0]])
