@@ -271,3 +271,18 @@ def test_algebraic_action_sets_use_ball_arithmetic_and_agree_with_rational_appro
     Uf = [[0.0, 0.0], [0.0, 1.0], [np.sqrt(3) / 2, -0.5], [-np.sqrt(3) / 2, -0.5]]
     rf = psi_worst_case(make_system(path_graph(3), Uf), mode="exact")
     assert r.lower <= rf.upper * (1 + 1e-9) and rf.lower <= r.upper * (1 + 1e-9)
+
+
+@settings(max_examples=25)
+@given(st.integers(1, 12), st.integers(0, 10**6), st.sampled_from([-1, 0, 1]))
+def test_factor_pd_test_is_sound(n, seed, shift):
+    from nnverify._internal.wc_psd import is_pd_by_factor, is_pd_ldl, is_pd_rational
+
+    rng = np.random.default_rng(seed)
+    A = rng.integers(-3, 4, (n, n))
+    M = A @ A.T + shift * np.eye(n, dtype=int)
+    Mq = [[flint.fmpq(int(v)) for v in row] for row in M]
+    exact = is_pd_rational(Mq)
+    assert exact == is_pd_ldl(Mq)
+    if is_pd_by_factor(Mq):  # sound: never claims PD for a matrix that is not
+        assert exact
