@@ -69,7 +69,11 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
 
     m = U.dimension
     F = ALGEBRAIC if U.arithmetic == "algebraic" else RATIONAL
-    rows_all = U.exact_points if U.exact_points is not None else U.exact_rational_points()
+    rows_all = U.exact_points
+    if rows_all is None:  # a float set read exactly: convert its binary values once per set
+        rows_all = U._cache.get("assumption.exact_rows")
+        if rows_all is None:
+            rows_all = U._cache["assumption.exact_rows"] = U.exact_rational_points()
     S = [rows_all[k] for k in range(1, U.size)]
     P = np.asarray(U.points[1:], dtype=float)
     timings: dict[str, float] = {}
