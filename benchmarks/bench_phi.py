@@ -118,7 +118,7 @@ def main() -> None:
             f"{r['ratio_same_threads']:.2f} | {r['ratio_1thread']:.2f} | {r['agree_off_ties']} |")
     lines.append("")
     lines.append("Small p uses blocked brute force on ||u||^2 - 2<u, eta> (numpy, threads over blocks); "
-                 "p > 128 uses a k=2 cKDTree query plus a tolerance test, with k=8 / brute-force "
+                 "p > 128 uses a k=2 cKDTree query plus a tolerance test, with k=3 (escalating) / brute-force "
                  "resolution of the tied rows (the `cKDTree k=2` column is the floor of that design). The machine is shared with other jobs; the ratios are "
                  "from one run and carry its noise.")
     (RESULTS / "phi.md").write_text("\n".join(lines) + "\n")

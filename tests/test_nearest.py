@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from fractions import Fraction
 
 import flint
@@ -253,3 +254,19 @@ def test_bad_input_raises_invalid_input(fn, args, needle):
     with pytest.raises(InvalidInput) as exc:
         fn(*args)
     assert needle in str(exc.value)
+
+
+@pytest.mark.parametrize("m", [2, 3])
+def test_tree_escalates_on_many_way_ties(m):
+    """Cell centres of an integer grid are equidistant from 2^m actions (4 in 2-D, 8 in 3-D):
+    more than the k = 3 first looked at, so the tree path must escalate."""
+    r = range(-3, 4)
+    grid = np.array(sorted(itertools.product(r, repeat=m), key=lambda t: (any(t), t)), dtype=float)
+    U = action_set(grid, exact=False)
+    centres = np.array(list(itertools.product([-2.5, -0.5, 0.5, 1.5], repeat=m)))
+    i_tree, t_tree = select_with_ties(U, centres, method="tree")
+    i_brute, t_brute = select_with_ties(U, centres, method="brute")
+    assert t_tree.all() and np.array_equal(i_tree, i_brute)
+    for k, c in enumerate(centres):
+        s = phi(U, [flint.fmpq(*float(x).as_integer_ratio()) for x in c])
+        assert len(s) == 2**m and i_tree[k] == s[0]

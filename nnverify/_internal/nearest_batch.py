@@ -19,7 +19,7 @@ __all__ = ["brute_select", "resolve_workers", "tree_select"]
 # working-set size of one brute-force block, in float64 entries (~2 MB: stays in cache)
 BRUTE_BLOCK = 1 << 18
 TREE_BLOCK = 1 << 16
-TIE_K = 8
+TIE_K = 3
 NARROW_P = 32  # up to this many actions the column-major kernel is used
 
 
@@ -109,8 +109,8 @@ def _scores(points, nv, eta, cand):
 
 def tree_select(tree, points: np.ndarray, nv: np.ndarray, eta: np.ndarray, atol: float, *,
                 workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """cKDTree k=2 query; rows whose two nearest are tolerance-tied get a k=8 query and, if the
-    8th is still tied, brute force over all points.  Off ties the tree's nearest point is the
+    """cKDTree k=2 query; rows whose two nearest are tolerance-tied get a k=3 query, escalating
+    (k=12, 48, ..., then brute force over all points) while the k-th is still tied.  Off ties the tree's nearest point is the
     unique float minimiser; on ties the scores of the candidates are recomputed as in the
     brute-force kernel, so both kernels make the same decisions."""
     n, p = eta.shape[0], points.shape[0]
@@ -133,9 +133,11 @@ def tree_select(tree, points: np.ndarray, nv: np.ndarray, eta: np.ndarray, atol:
     return idx, tied
 
 
-def _resolve(tree, points, nv, e, atol, *, workers: int):
+def _resolve(tree, points, nv, e, atol, *, workers: int, k: int = TIE_K):
+    """Tie set of the rows ``e`` from their k nearest; rows whose k-th is still tied escalate
+    to 4k nearest, then to brute force over all points."""
     p = points.shape[0]
-    k = min(p, TIE_K)
+    k = min(p, k)
     _, cand = tree.query(e, k=k, workers=workers)
     sc = _scores(points, nv, e, cand)
     j = sc.argmin(axis=1)
@@ -148,7 +150,10 @@ def _resolve(tree, points, nv, e, atol, *, workers: int):
     full = mask[:, -1] & (k < p)  # the tie set may extend beyond the k nearest
     if full.any():
         rf = np.flatnonzero(full)
-        bi, bt = brute_select(points, nv, e[rf], atol, workers=1)
+        if 4 * k < p:
+            bi, bt = _resolve(tree, points, nv, e[rf], atol, workers=workers, k=4 * k)
+        else:
+            bi, bt = brute_select(points, nv, e[rf], atol, workers=1)
         idx[rf] = bi
         tied[rf] = bt
     return idx, tied
