@@ -130,9 +130,13 @@ def main() -> None:
             f"{r['exact_cvxpy_s']:.4f} | {r['verify_s']:.4f} | {r['cvxpy_over_highs_lp']:.2f} | "
             f"{r['exact_over_hull']:.2f} | {r['exact_over_lp']:.2f} | {r['spanning']} | {r['method']} |")
     lines.append("")
-    lines.append("`solver=\"auto\"` picks HiGHS: it is faster than cvxpy + Clarabel in every row above. "
-                 "On the boundary rows the float verdicts (Qhull, LP) cannot be trusted; the exact column "
-                 "is the arbiter (asserted by the script).")
+    faster_lp = sum(r["lp_highs_s"] <= r["lp_cvxpy_s"] for r in rows)
+    faster_exact = sum(r["exact_highs_s"] <= r["exact_cvxpy_s"] for r in rows)
+    lines.append(f"HiGHS was faster than cvxpy + Clarabel for the bare separation LP in {faster_lp} of {len(rows)} "
+                 f"rows and for the whole exact decision in {faster_exact} of {len(rows)} rows (cvxpy re-compiles "
+                 "every small LP of the subset search); `solver=\"auto\"` therefore picks HiGHS. On the boundary "
+                 "rows the float verdicts (Qhull, LP) cannot be trusted; the exact column is the arbiter "
+                 "(asserted by the script).")
     (RESULTS / "a1.md").write_text("\n".join(lines) + "\n")
 
 

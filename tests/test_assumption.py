@@ -181,7 +181,7 @@ def test_near_boundary_large_set_uses_lp_and_exact_arbiter(eps_sign, expect):
 def test_large_ring_float_guided():
     U = action_set(_ring(400))
     r = check_a1(U)
-    assert r.holds and r.certificate.method == "float-guided"
+    assert r.holds and r.certificate.method.startswith("float-guided")
     assert 3 <= len(r.spanning_subset) <= 4
     assert verify_a1(U, r)
     assert r.margin == pytest.approx(np.cos(np.pi / 400), abs=1.5e-3)  # coordinates rounded to 1e-3

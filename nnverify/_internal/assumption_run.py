@@ -64,17 +64,62 @@ def _exact_holds(rows, m, F) -> bool:
     return len(rows) > m and rank(rows, m, F) == m and positive_combination(rows, m, F)[0] == "positive"
 
 
+class _ExactRows:
+    """Rows u_1..u_p of U as exact numbers, converted on first access (float sets are read as
+    their binary values; the conversion of 10^5 rows is otherwise a large share of the time)."""
+
+    def __init__(self, U) -> None:
+        self._U = U
+        self._n = U.size - 1
+        ex = U.exact_points
+        self._rows = list(ex[1:]) if ex is not None else [None] * self._n
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, j: int):
+        r = self._rows[j]
+        if r is None:
+            from ..exact import fmpq_from_float
+
+            r = self._rows[j] = tuple(fmpq_from_float(float(c)) for c in self._U.points[j + 1])
+        return r
+
+    def __iter__(self):
+        return (self[j] for j in range(self._n))
+
+
+# directions whose extreme points form the first candidate subset (fixed, so results are
+# reproducible): +-e_k plus 16 m seeded random unit vectors
+def _directions(m: int) -> np.ndarray:
+    rng = np.random.default_rng(20240607)
+    D = rng.normal(size=(16 * m, m))
+    return np.vstack([np.eye(m), -np.eye(m), D / np.linalg.norm(D, axis=1)[:, None]])
+
+
+def _try_extreme_subset(P, S, m, F, *, solver: str):
+    """Certify (A1) from the points extreme along a few directions (vertices of conv U).
+
+    Any subset V with 0 in int conv(V) proves (A1) for U, so a small subset of extreme points
+    suffices when it works; otherwise None and the caller runs the full LPs.
+    """
+    if P.shape[0] <= 4 * m + 16 * m:
+        return None
+    cand = np.unique(np.argmax(P @ _directions(m).T, axis=0))
+    if cand.size <= m or not float_holds(P[cand], solver=solver):
+        return None
+    W = [int(cand[i]) for i in float_spanning(P[cand], solver=solver, greedy_above=EXACT_ONLY_MAX)]
+    if len(W) <= EXACT_ONLY_MAX and _exact_holds([S[j] for j in W], m, F):
+        W = [W[i] for i in exact_spanning([S[j] for j in W], list(range(len(W))), m, F)]
+    return certify_holds(S, W, m, F)
+
+
 def run_exact(U, *, solver: str, want_margin: bool, t0: float):
     from ..assumption import A1Certificate, A1Result
 
     m = U.dimension
     F = ALGEBRAIC if U.arithmetic == "algebraic" else RATIONAL
-    rows_all = U.exact_points
-    if rows_all is None:  # a float set read exactly: convert its binary values once per set
-        rows_all = U._cache.get("assumption.exact_rows")
-        if rows_all is None:
-            rows_all = U._cache["assumption.exact_rows"] = U.exact_rational_points()
-    S = [rows_all[k] for k in range(1, U.size)]
+    S = _ExactRows(U)
     P = np.asarray(U.points[1:], dtype=float)
     timings: dict[str, float] = {}
     method = "float-guided"
@@ -98,6 +143,12 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
             cert = certify_holds(S, exact_spanning(S, list(range(len(S))), m, F), m, F)
         timings["exact"] = time.perf_counter() - te
     elif c is None and S:
+        tl = time.perf_counter()
+        cert = _try_extreme_subset(P, S, m, F, solver=solver)
+        if cert is not None:
+            timings["lp"] = time.perf_counter() - tl
+            method = "float-guided (extreme points)"
+    if c is None and cert is None and S and len(S) > EXACT_ONLY_MAX:
         tl = time.perf_counter()
         lp = separation_lp(P, solver=solver)
         looks_holds = lp.says_holds
@@ -143,7 +194,7 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
         certificate = A1Certificate(False, F.name, (), (), (), tuple(c), method)
     tm = time.perf_counter()
     if want_margin:
-        mg = _margin(U, S, holds, exact=True)
+        mg = _margin(U, list(S), holds, exact=True)
         margin, margin_exact, mcert = mg
     else:
         margin, margin_exact, mcert = (float("nan") if holds else 0.0), None, None
