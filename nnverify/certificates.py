@@ -61,6 +61,13 @@ class PolarCertificate:
     arithmetic : {"rational", "algebraic"}
     numeric_decisions : bool
         True if the construction decided a sign of a non-algebraic constant numerically.
+    dual : tuple of (j, tight) or None
+        Optional completeness proof through the polar: the facets of conv(A), A the listed
+        normals, each given as (j, S): normal q_j, tight set S (indices into ``facets``).
+        When present, ridge closure of ``facets`` is not needed (see
+        :func:`verify_polar_certificate`).
+    dual_faces : dict or None
+        Face data of conv(A) for its non-simplicial facets (keys: tuples of facet indices).
     """
 
     form: str
@@ -71,6 +78,8 @@ class PolarCertificate:
     value_sq: Any
     arithmetic: str
     numeric_decisions: bool = False
+    dual: tuple | None = None
+    dual_faces: dict | None = None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -228,7 +237,7 @@ class _Data:
         return tuple(out)
 
 
-def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where: str) -> None:
+def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where: str, *, closure: bool = True) -> None:
     """Verify that ``facets`` is the complete facet list of conv{g_j / h_j} of ``data``.
 
     Each facet must (i) support every point (<a, g_j> <= h_j), (ii) have exactly the claimed
@@ -255,6 +264,8 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
         if num.rank([data.rows[j] for j in got]) != m:
             raise NotCertified(f"{where}: facet {k}: its tight points do not span a hyperplane (rank < {m})")
         tights.append(got)
+    if not closure:
+        return
     if m == 1:
         if len(facets) != 2 or num.sign(facets[0][0][0]) * num.sign(facets[1][0][0]) >= 0:
             raise NotCertified(f"{where}: a segment needs exactly its two end points as facets")
@@ -381,7 +392,22 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
 
     facets = [(tuple(conv(c) for c in a), tuple(T)) for a, T in certificate.facets]
     faces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in certificate.faces.items()}
-    _check_family(data, facets, faces, q_of, num, {}, "certificate")
+    if certificate.dual is None:
+        _check_family(data, facets, faces, q_of, num, {}, "certificate")
+    else:
+        # dual proof: conv(A) (A = listed normals) has facets with normals q_j, so
+        # {q : <a, q> <= 1, a in A} = conv{q_j} = conv(Q) and A is every vertex of P
+        _check_family(data, facets, faces, q_of, num, {}, "certificate", closure=False)
+        A = {k: facets[k][0] for k in range(len(facets))}
+        ddata = _Data(num, A, {k: num.one() for k in A})
+        dual = []
+        for j, S in certificate.dual:
+            if j not in rows:
+                raise NotCertified(f"certificate (dual): row {j} is not a point of the data")
+            dual.append((q_of(j), tuple(S)))
+        dfaces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v]
+                  for k, v in (certificate.dual_faces or {}).items()}
+        _check_family(ddata, dual, dfaces, lambda k: A[k], num, {}, "certificate (dual)")
     best = None
     for a, _ in facets:
         v = sum((c * c for c in a), num.zero())

@@ -102,14 +102,39 @@ def solve_exact(
         res2 = _solve_polygon(sys, index, form=form, certify=certify)
         if res2 is not None:
             return res2
-    try:
-        res = exact_hull(sys)
-    except ExactUnbounded as exc:
-        raise _unbounded(where, str(exc)) from None
+    dual = None
+    if kind == "rational" and m >= 7 and sys.n > 8 * m:
+        # highly degenerate high-dimensional inputs: LP-proposed vertices + polar-hull proof
+        from ..errors import SolverFailure
+        from .polar_dual import dual_enumerate
+
+        try:
+            dual = dual_enumerate(sys)
+        except (SolverFailure, ExactUnbounded, ValueError, IndexError):
+            dual = None
+    if dual is not None:
+        from .polar_exact import HullResult
+
+        res = HullResult(dual["facets"])
+    else:
+        try:
+            res = exact_hull(sys)
+        except ExactUnbounded as exc:
+            raise _unbounded(where, str(exc)) from None
     facets = res.facets
     if m == 2:
         facets = _ccw(facets, arith)
     k, vsq, _ = argmax_norm(facets, arith)
+    dual_cert = None
+    if dual is not None:
+        pos = {id(f): i for i, f in enumerate(facets)}
+        old = dual["facets"]
+        remap = [pos[id(f)] for f in old]
+        dual_cert = (
+            tuple((idx_j, tuple(sorted(remap[t] for t in S))) for idx_j, S in dual["dual"]),
+            {tuple(sorted(remap[t] for t in key)): tuple((nrm, tuple(sorted(remap[t] for t in tg))) for nrm, tg in val)
+             for key, val in dual["dual_faces"].items()},
+        )
     idx = list(index)
     V = np.array([f.normal_f for f in facets])
     facet_sets = tuple(tuple(idx[j] for j in f.tight) for f in facets)
@@ -131,8 +156,10 @@ def solve_exact(
             value_sq=vsq,
             arithmetic=kind,
             numeric_decisions=bool(arith.numeric_decisions),
+            dual=None if dual_cert is None else tuple((idx[j], S) for j, S in dual_cert[0]),
+            dual_faces=None if dual_cert is None else dual_cert[1],
         )
-    float_agrees = res.guide_rejected == 0 and res.wraps == 0
+    float_agrees = (res.guide_rejected == 0 and res.wraps == 0) if dual is None else None
     return CoreResult(
         value=float(np.sqrt(arith.to_float(vsq))),
         value_sq_exact=vsq,
@@ -144,7 +171,8 @@ def solve_exact(
         facets=facet_sets,
         active=tuple(sorted(idx[j] for j in active)),
         certificate=cert,
-        method=f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)",
+        method=(f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)"
+                if dual is None else f"exact (LP-proposed vertices verified exactly, completeness by the polar hull: {len(dual['dual'])} facets of conv(vertices))"),
         float_agrees=float_agrees,
         numeric_decisions=bool(arith.numeric_decisions),
     )
