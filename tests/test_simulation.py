@@ -190,6 +190,7 @@ def test_paper_systems_float_vs_exact(N, seed):
         assert all(sum(c * c for c in v) - 2 * sum(a * b for a, b in zip(v, eta[i])) >= 0 for v in pts)
 
 
+@pytest.mark.slow
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(3, 5), st.integers(0, 10_000))
 def test_J_never_increases_along_formation_runs(N, seed):
