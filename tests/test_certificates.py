@@ -215,3 +215,44 @@ def test_polygon_certificates_random(seed, p):
     hull = exact_hull(ExactSystem(G, h, make_arith("rational")))
     assert argmax_norm(hull.facets, make_arith("rational"))[1] == res.value_sq_exact
     assert len(hull.facets) == len(res.vertices)
+
+
+# ---- dual (polar-hull) completeness proofs --------------------------------------------------
+
+
+def cube_signs(m):
+    import itertools
+
+    return [[0] * m] + [list(s) for s in itertools.product((1, -1), repeat=m)]
+
+
+def test_dual_certificate_cross7():
+    # U = {0} + {+-1}^7: V_U(0) = {||x||_1 <= 7/2}, 14 vertices; conv(Q) is a 7-cube whose
+    # facets have 64 points each, so completeness is proven through the polar hull
+    U = action_set(cube_signs(7))
+    res = delta(U, exact=True)
+    assert res.exact == sp.Rational(7, 2)
+    assert len(res.vertices) == 14
+    cert = res.certificate
+    assert cert.dual is not None and len(cert.dual) == 2**7
+    assert verify_delta_certificate(U, cert) == sp.Rational(49, 4)
+    # dropping a vertex: its index disappears, the claimed polar hull no longer matches
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(U, dataclasses.replace(cert, facets=cert.facets[1:], argmax=0))
+    # dropping a facet of the polar hull breaks its ridge closure
+    with pytest.raises(NotCertified, match="ridge"):
+        verify_delta_certificate(U, dataclasses.replace(cert, dual=cert.dual[1:]))
+    # a dual facet claimed with the wrong point
+    j, S = cert.dual[0]
+    other = next(k for k, _ in cert.dual if k != j)
+    with pytest.raises(NotCertified):
+        verify_delta_certificate(U, dataclasses.replace(cert, dual=((other, S),) + cert.dual[1:]))
+
+
+@pytest.mark.slow
+def test_peer_cross_polytopes(peer_cases):
+    for name in ("cdd_cross8.json", "cdd_cross10.json"):
+        U = load_action_set(peer_cases / name)
+        res = delta(U, exact=True)
+        assert res.exact == 1 and len(res.vertices) == 2 * U.dimension
+        assert verify_delta_certificate(U, res.certificate) == 1
