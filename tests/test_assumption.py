@@ -275,6 +275,10 @@ def test_verifier_rejects_tampered_certificates():
     assert not verify_a1(U, dataclasses.replace(r, spanning_subset_input=(0, 1, 2, 3)))
     with pytest.raises(NotCertified):
         verify_a1(U, dataclasses.replace(r, certificate=bad_weights), raise_on_failure=True)
+    # the margin is re-checked through the polar-hull certificate
+    assert r.margin_certificate is not None
+    assert not verify_a1(U, dataclasses.replace(r, margin_exact=2 * r.margin_exact, margin=2 * r.margin))
+    assert not verify_a1(U, dataclasses.replace(r, margin=r.margin * (1 + 1e-6)))
     F = action_set([[0, 0], [1, 0], [0, 1]])
     rf = check_a1(F)
     flipped = dataclasses.replace(rf.certificate, direction=tuple(-x for x in rf.certificate.direction))

@@ -102,6 +102,27 @@ def _check_holds(U, result, cert, pts, m) -> str | None:
                 return f"minimality direction for row {v} does not separate row {w}"
     if not (result.margin > 0) and not np.isnan(result.margin):  # nan: margin not computed
         return "(A1) holds but the margin is not positive"
+    return _check_margin(U, result, pts)
+
+
+def _check_margin(U, result, pts) -> str | None:
+    """margin^2 * max{||x||^2 : <u_j, x> <= 1} = 1, through core-B's polar-hull verifier."""
+    cert = result.margin_certificate
+    if cert is None or result.margin_exact is None:
+        return None
+    import sympy as sp
+
+    from ..certificates import verify_polar_certificate
+    from ..errors import NotCertified
+
+    try:
+        v2 = verify_polar_certificate([list(r) for r in pts[1:]], cert, form="points")
+    except NotCertified as exc:
+        return f"margin certificate rejected: {exc}"
+    if sp.simplify(sp.expand(to_sympy(result.margin_exact) ** 2 * to_sympy(v2)) - 1) != 0:
+        return "margin_exact is not 1 / max ||x|| over the polar of conv(U)"
+    if abs(result.margin - to_float(result.margin_exact)) > 1e-9 * max(1.0, abs(result.margin)):
+        return "float margin differs from margin_exact"
     return None
 
 
