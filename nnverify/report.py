@@ -225,7 +225,8 @@ def write_report(
         reproduce_section,
         system_bounds_section,
     )
-    from ._internal.report_study import study_figures, study_section
+    from ._internal.report_study import render_jobs, render_trajectory, study_figure_jobs, study_section
+    from ._internal.report_study import trajectory_index as _traj_index
 
     t0 = time.perf_counter()
     started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S")
@@ -256,16 +257,32 @@ def write_report(
     sources: dict[str, Any] = {p: None if S is None else mc.user_source(S, p, seed=seed) for p in problems}
     a1_sets = paper_triangle_sets() if S is None else [(f"U_{i + 1}", U, None) for i, U in enumerate(_distinct(S))]
 
-    def side_work() -> tuple[dict, dict]:
+    traj_names = {"consensus": (1, 7), "formation": (3, 4)}  # paper Figures 1 and 3: N = 7 and N = 4
+    traj_jobs = {
+        p: {"problem": p, "seed": seed, "source": sources[p], "path": out / f"fig{traj_names[p][0]}_{p}_trajectory.png",
+            "index": _traj_index(p, samples, seed, traj_names[p][1], sources[p]),
+            "shape": None if S is None or p == "consensus" else sources[p].base}
+        for p in problems
+    }
+
+    def side_work() -> tuple[dict, dict, dict, Path | None, dict]:
+        trajs = {p: render_trajectory(job) for p, job in traj_jobs.items()}
+        vfig = _voronoi_figure(out, seed, S)
+        bounds = _system_bounds(S, problems) if S is not None else {}
         a1f = compute_a1_delta(a1_sets)
         au = compute_audit(seed) if audit else {"ran": False, "error": "disabled (--no-audit)", "claims": []}
-        return a1f, au
+        return a1f, au, trajs, vfig, {p: (b if isinstance(b, dict) else b.as_json()) for p, b in bounds.items()}
 
-    # the exact (A1)/delta checks and the audit are serial: they run in their own process while the
-    # Monte Carlo pool works
+    # the trajectory and Voronoi figures, the exact (A1)/delta checks, the system's bounds and the
+    # audit are serial work: they run in their own process while the Monte Carlo pool works
     for name, v in (("workers", workers), ("grid_points", grid_points)):
         if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "workers" else 2):
             raise InvalidInput(f"write_report: {name} must be an integer >= {1 if name == 'workers' else 2}, got {v!r}")
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot  # noqa: F401 - imported once here, inherited by the forked processes
+
     side = SideJob(side_work)
     try:
         studies = mc.run_studies(problems, samples=samples, seed=seed, workers=workers, system=sources,
@@ -273,7 +290,18 @@ def write_report(
     except BaseException:
         side.cancel()
         raise
-    a1_facts, aud = side.result()
+    timings = {"studies": time.perf_counter() - t0}
+    jobs, stat_paths = [], {}
+    for i, (p, r) in enumerate(studies.items()):
+        js, paths = study_figure_jobs(r, out, prefix=p, fig_number=traj_names[p][0] + 1)
+        jobs += js
+        stat_paths[p] = paths
+    t_fig = time.perf_counter()
+    render_jobs(jobs, workers=workers)
+    timings["statistics_figures"] = time.perf_counter() - t_fig
+    a1_facts, aud, trajs, vfig, sys_bounds = side.result()
+    timings["side_wait"] = time.perf_counter() - t_fig - timings["statistics_figures"]
+    t_fig = time.perf_counter()
 
     title = ("nnverify: reproduction of the Monte Carlo study (section IV) of the nearest-neighbor "
              "consensus/formation letter") if S is None else f"nnverify report for system {S.label}"
@@ -282,7 +310,6 @@ def write_report(
     pending = Document("")  # sections built before the findings are known
     if S is None:
         _setup_paper(pending, studies)
-        vfig = _voronoi_figure(out, studies["consensus"], None)
         dev = np.nanmax(np.r_[[np.nan], [o.delta_deviation for r in studies.values() for o in r.outcomes]])
         nsets = sum(o.n_agents for r in studies.values() for o in r.outcomes if math.isfinite(o.delta_deviation))
         a1_delta_section(pending, a1_facts, float_deviation=float(dev), n_float_sets=nsets, voronoi_fig=vfig,
@@ -291,19 +318,16 @@ def write_report(
         _bounds_paper(pending, studies)
     else:
         _setup_system(pending, S, studies)
-        vfig = _voronoi_figure(out, None, S)
         a1_delta_section(pending, a1_facts, float_deviation=None, n_float_sets=0, voronoi_fig=vfig,
                          what="The system's action sets (one row per distinct set).")
-        system_bounds_section(pending, _system_bounds(S, problems))
+        system_bounds_section(pending, sys_bounds)
     if vfig is not None:
         figures.append(vfig)
-    names = {"consensus": (("Figure 1 analogue", "Figure 2 analogue"), (1, 2), 7),
-             "formation": (("Figure 3 analogue", "Figure 4 analogue"), (3, 4), 4)}
+    names = {"consensus": ("Figure 1 analogue", "Figure 2 analogue"),
+             "formation": ("Figure 3 analogue", "Figure 4 analogue")}
     for p, r in studies.items():
-        labels, nums, n_traj = names[p]
-        figs = study_figures(r, out, prefix=p, fig_numbers=nums, traj_agents=n_traj if S is None else None,
-                             system_source=sources[p],
-                             shape=None if S is None or p == "consensus" else sources[p].base)
+        labels = names[p]
+        figs = {"trajectory": trajs[p]["path"], "trajectory_index": trajs[p]["index"], **stat_paths[p]}
         figures += [figs["trajectory"], figs["statistics"], figs["per_sample"]]
         study_section(pending, r, figs, title=f"Simulation against bounds: {p}", paper_fig=labels)
     audit_section(pending, aud, seed=seed)
@@ -311,6 +335,7 @@ def write_report(
     doc.blocks += pending.blocks
     seconds = time.perf_counter() - t0
     reproduce_section(doc, command=command, seed=seed, samples=samples, seconds=seconds, started=started)
+    timings["figures_and_sections"] = time.perf_counter() - t_fig
     md = out / "report.md"
     md.write_text(render_markdown(doc, base=out), encoding="utf-8")
     import json
@@ -323,7 +348,12 @@ def write_report(
                       "claims": [{k: c.get(k) for k in ("id", "verdict", "condition")} for c in aud.get("claims", [])]}}
     (out / "data.json").write_text(json.dumps(jsonable(data), indent=1), encoding="utf-8")
     pdf = out / "report.pdf"
+    t_pdf = time.perf_counter()
     pages = render_pdf(doc, pdf)
+    timings["pdf"] = time.perf_counter() - t_pdf
+    timings["total"] = time.perf_counter() - t0
+    data["timings"] = timings
+    (out / "data.json").write_text(json.dumps(jsonable(data), indent=1), encoding="utf-8")
     return ReportResult(out_dir=out, markdown=md, pdf=pdf, figures=figures, pages=pages,
                         seconds=time.perf_counter() - t0, studies=studies, audit=aud, violations=violations)
 
@@ -388,7 +418,7 @@ def _system_bounds(S: Any, problems: list[str]) -> dict[str, Any]:
     return out
 
 
-def _voronoi_figure(out: Path, study: Any, S: Any) -> Path | None:
+def _voronoi_figure(out: Path, seed: int, S: Any) -> Path | None:
     import matplotlib.pyplot as plt
 
     from .figures import plot_voronoi_cells
@@ -397,7 +427,7 @@ def _voronoi_figure(out: Path, study: Any, S: Any) -> Path | None:
         if S is None:
             from .montecarlo import sample_system
 
-            Ssys, _ = sample_system("consensus", 0, seed=study.seed)
+            Ssys, _ = sample_system("consensus", 0, seed=seed)
             sets = list(Ssys.action_sets)
             labels = [f"U_{i + 1} (sample 0)" for i in range(len(sets))]
         else:

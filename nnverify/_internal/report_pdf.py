@@ -26,7 +26,6 @@ def _setup_fonts(pdf) -> None:  # noqa: ANN001 - fpdf.FPDF
     pdf.add_font("DejaVu", "", str(d / "DejaVuSans.ttf"))
     pdf.add_font("DejaVu", "B", str(d / "DejaVuSans-Bold.ttf"))
     pdf.add_font("DejaVu", "I", str(d / "DejaVuSans-Oblique.ttf"))
-    pdf.add_font("DejaVu", "BI", str(d / "DejaVuSans-BoldOblique.ttf"))
     pdf.add_font("DejaVuMono", "", str(d / "DejaVuSansMono.ttf"))
 
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from .report_doc import Document
 
-__all__ = ["bounds_table", "study_figures", "study_section", "trajectory_of"]
+__all__ = ["bounds_table", "render_jobs", "render_trajectory", "study_figure_jobs", "study_section", "trajectory_index"]
 
 
 def g(x: Any, digits: int = 4) -> str:
@@ -36,39 +36,62 @@ def _close(fig: Any) -> None:
     plt.close(fig)
 
 
-def trajectory_of(result: Any, n_agents: int | None, *, system_source: Any = None) -> tuple[int, Any, Any]:
-    """(index, system, simulation) of the first sample with ``n_agents`` agents (any if None)."""
+def trajectory_index(problem: str, samples: int, seed: int, n_agents: int | None, system_source: Any = None) -> int:
+    """The first sample index < K with ``n_agents`` agents (0 if none or for a user's system).
+
+    Decided from the sampling design alone, so the trajectory figure can be drawn while the
+    study runs.
+    """
+    if n_agents is None or system_source is not None:
+        return 0
+    from .mc_design import draw_sample
+
+    for k in range(samples):
+        if draw_sample(problem, k, seed=seed).n_agents == n_agents:
+            return k
+    return 0
+
+
+def render_trajectory(job: dict[str, Any]) -> dict[str, Any]:
+    """Re-simulate one sample (event-driven) and draw its trajectory (Figure 1 / 3 analogue)."""
+    from ..figures import plot_trajectory
     from ..montecarlo import sample_system
     from ..simulation import simulate
 
-    idx = 0
-    for o in result.outcomes:
-        if n_agents is None or o.n_agents == n_agents:
-            idx = o.index
-            break
-    S, x0 = sample_system(result.problem, idx, seed=result.seed, system=system_source)
-    sim = simulate(S, x0, problem=result.problem, t_end=math.inf, slide_step=0.5)
-    return idx, S, sim
-
-
-def study_figures(result: Any, out: Path, *, prefix: str, fig_numbers: tuple[int, int], traj_agents: int | None,
-                  system_source: Any = None, shape: Any = None) -> dict[str, Path]:
-    """Trajectory, statistics and per-sample figures of one study, written as PNG into ``out``."""
-    from ..figures import plot_bounds_per_sample, plot_error_statistics, plot_trajectory
-
-    paths: dict[str, Path] = {}
-    sym = result.error_symbol
-    idx, S, sim = trajectory_of(result, traj_agents, system_source=system_source)
-    if shape is None and result.problem == "formation" and system_source is None:
+    problem, idx, seed, src = job["problem"], job["index"], job["seed"], job["source"]
+    S, x0 = sample_system(problem, idx, seed=seed, system=src)
+    sim = simulate(S, x0, problem=problem, t_end=math.inf, slide_step=0.5)
+    shape = job.get("shape")
+    if shape is None and problem == "formation" and src is None:
         from .mc_design import draw_sample
 
-        shape = draw_sample(result.problem, idx, seed=result.seed).shape
-    p = out / f"fig{fig_numbers[0]}_{prefix}_trajectory.png"
-    _close(plot_trajectory(sim.times, sim.states, edges=S.graph.edges, shape=shape, path=p,
-                           title=f"{result.problem}, sample {idx}: N = {S.n_agents}, "
-                                 f"final {sym} = {sim.final_error:.3g}"))
-    paths["trajectory"] = p
-    paths["trajectory_index"] = idx  # type: ignore[assignment]
+        shape = draw_sample(problem, idx, seed=seed).shape
+    sym = "||z||" if problem == "consensus" else "||e||"
+    _close(plot_trajectory(sim.times, sim.states, edges=S.graph.edges, shape=shape, path=job["path"],
+                           title=f"{problem}, sample {idx}: N = {S.n_agents}, final {sym} = {sim.final_error:.3g}"))
+    return {"path": job["path"], "index": idx, "final_error": float(sim.final_error), "agents": S.n_agents}
+
+
+def _render_job(job: tuple[str, dict[str, Any]]) -> Any:
+    kind, kw = job
+    from .. import figures
+
+    if kind == "trajectory":
+        return render_trajectory(kw)
+    _close(getattr(figures, kind)(*kw.pop("args", ()), **kw))
+    return kw["path"]
+
+
+def render_jobs(jobs: list[tuple[str, dict[str, Any]]], *, workers: int) -> list[Any]:
+    """Render figure jobs ``(function name in nnverify.figures | "trajectory", kwargs)`` in parallel."""
+    from .mc_pool import ordered_map
+
+    return ordered_map(_render_job, jobs, workers=workers)
+
+
+def study_figure_jobs(result: Any, out: Path, *, prefix: str, fig_number: int) -> tuple[list, dict[str, Path]]:
+    """Statistics and per-sample figure jobs of one study (rendered by :func:`render_jobs`)."""
+    sym = result.error_symbol
     paper = result.column("paper_bound")
     paper = np.where(np.isinf(paper), np.nan, paper)  # undefined (c_2 = 0) is not drawn
     corr = result.column("corrected_bound")
@@ -87,17 +110,18 @@ def study_figures(result: Any, out: Path, *, prefix: str, fig_numbers: tuple[int
     settle = np.array([o.t_reached if o.t_reached is not None else np.nan for o in result.outcomes])
     med = float(np.nanmedian(settle)) if np.any(np.isfinite(settle)) else float(result.times[-1])
     xscale = "symlog" if result.times[-1] > 10.0 * max(med, 1e-9) and result.times[-1] > 10.0 else "linear"
-    p = out / f"fig{fig_numbers[1]}_{prefix}_statistics.png"
-    _close(plot_error_statistics(result.statistics, ylabel=f"{sym}(t)", bounds=lines, path=p, xscale=xscale,
-                                 title=f"{result.problem}: {result.samples} samples, seed {result.seed}"))
-    paths["statistics"] = p
-    p = out / f"fig_{prefix}_bounds_per_sample.png"
-    _close(plot_bounds_per_sample(result.column("final_error"), paper=paper, corrected=corr,
-                                  worst_lower=wl, worst_upper=result.column("worst_upper"),
-                                  ylabel=f"final {sym}", path=p,
-                                  title=f"{result.problem}: simulated final error vs bounds, per sample"))
-    paths["per_sample"] = p
-    return paths
+    ps = out / f"fig{fig_number}_{prefix}_statistics.png"
+    pb = out / f"fig_{prefix}_bounds_per_sample.png"
+    jobs = [
+        ("plot_error_statistics", dict(args=(result.statistics,), ylabel=f"{sym}(t)", bounds=lines, path=ps,
+                                       xscale=xscale,
+                                       title=f"{result.problem}: {result.samples} samples, seed {result.seed}")),
+        ("plot_bounds_per_sample", dict(args=(result.column("final_error"),), paper=paper, corrected=corr,
+                                        worst_lower=wl, worst_upper=result.column("worst_upper"),
+                                        ylabel=f"final {sym}", path=pb,
+                                        title=f"{result.problem}: simulated final error vs bounds, per sample")),
+    ]
+    return jobs, {"statistics": ps, "per_sample": pb}
 
 
 def bounds_table(result: Any) -> tuple[list[str], list[list[str]]]:
