@@ -169,6 +169,7 @@ def _counts(outcomes: list[SampleOutcome]) -> dict[str, Any]:
     return {
         "samples": len(outcomes),
         "reached_psi": int(sum(o.reached_psi for o in outcomes)),
+        "bounds_failed": int(sum(any(n.startswith("bounds failed") for n in o.notes) for o in outcomes)),
         "with_paper_bound": int(np.isfinite(paper).sum()),
         "paper_bound_undefined": undefined,
         "with_corrected_bound": int(np.isfinite(corr).sum()),
@@ -220,7 +221,13 @@ def user_source(system: Any, problem: str, *, seed: int = 0, scale: float | None
         raise InvalidInput(f"user_source: expected an nnverify System, got {type(system).__name__}")
     if problem not in PROBLEM_CODES:
         raise InvalidInput(f"problem must be one of {sorted(PROBLEM_CODES)}, got {problem!r}")
-    deltas = tuple(float(delta(U, exact=False, certify=False).value) for U in system.action_sets)
+    def delta_or_nan(U: Any) -> float:
+        try:
+            return float(delta(U, exact=False, certify=False).value)
+        except InvalidInput:  # (A1) fails: the cell is unbounded; the study still simulates
+            return math.nan
+
+    deltas = tuple(delta_or_nan(U) for U in system.action_sets)
     n, m = system.n_agents, system.dimension
     x_file = None if system.x0 is None else np.asarray(system.x0, dtype=float)
     if problem == "consensus":

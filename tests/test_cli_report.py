@@ -90,3 +90,15 @@ def test_montecarlo_cli_json(capsys):
     st = js["studies"]["consensus"]
     assert len(st["per_sample"]) == 3 and st["statistics"]["samples"] == 3
     assert st["counts"]["samples"] == 3
+
+
+@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.simulation not available yet")
+def test_montecarlo_exits_1_when_a1_fails(tmp_path, capsys):
+    from nnverify.cli import main
+
+    f = tmp_path / "noa1.json"
+    f.write_text(json.dumps({"dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2]],
+                             "actions": [[0, 0], [1, 0], [0, 1]], "x0": [[0, 0], [1, 1], [2, 0]]}))
+    assert main(["montecarlo", "--system", str(f), "--samples", "2", "--workers", "1", "--json"]) == 1
+    js = json.loads(capsys.readouterr().out)
+    assert js["holds"] is False and js["studies"]["consensus"]["counts"]["bounds_failed"] == 2

@@ -2,7 +2,8 @@
 
 Exit codes (SPEC section 4): 0 when no sample contradicts a bound; 1 when some sample's final
 error exceeds a bound, or a certified worst case over Psi (its lower end, backed by an exactly
-checked witness) exceeds the paper's bound; 2 bad input.
+checked witness) exceeds the paper's bound, or the bounds cannot be computed (an action set fails
+(A1)); 2 bad input.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ def violations(counts: dict[str, Any]) -> list[str]:
         "final_exceeds_corrected": "final error above the corrected bound",
         "final_exceeds_worst_upper": "final error above the certified worst-case upper bound",
         "worst_lower_exceeds_corrected": "certified worst case above the corrected bound",
+        "bounds_failed": "bounds could not be computed (e.g. (A1) fails: unbounded Voronoi cell)",
     }
     return [f"{counts[k]} samples: {v}" for k, v in keys.items() if counts.get(k)]
 
