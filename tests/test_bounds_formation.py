@@ -216,8 +216,9 @@ def test_enclosure_contains_sampled_equilibria(G):
 def test_fast_and_full_agree_on_certified_upper():
     S = _circle_system(triangle_strip_graph(5), noise=0.005, seed=5)
     a, b = formation_bounds(S, effort="fast"), formation_bounds(S, effort="full")
+    # the certified side does not depend on the effort; the witnesses of both are valid lower bounds
     assert a.upper == b.upper and a.corrected_bound == b.corrected_bound
-    assert b.lower >= a.lower * (1 - 1e-9) or b.lower >= 0
+    assert max(a.lower, b.lower) <= a.upper
 
 
 def test_rigid_certificate_applies_near_shape_and_verifies():
