@@ -145,9 +145,10 @@ def _summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[
             f"case exceeds the paper's bound in {c['worst_lower_exceeds_paper']} of {c['with_worst_case_lower']} "
             f"samples (largest ratio {_g(c['max_worst_lower_over_paper'])}); the median sample ends at "
             f"{_g(c['median_final_over_worst_lower'])} of its certified worst case."
-            + (f" In {c['final_exceeds_worst_lower']} samples the simulation's end state (itself a point of Psi "
-               "within the sublevel set) lies above the bound engine's witness, so there the enclosure's lower end "
-               "is not the supremum." if c.get("final_exceeds_worst_lower") else "")
+            + (f" In {c['final_exceeds_worst_lower']} samples the simulation's end state (itself a point of the "
+               "closed Psi" + (" within the sublevel set ‖e‖ ≤ ‖e(0)‖" if p == "formation" else "")
+               + ") lies above the bound engine's witness, so there the enclosure's lower end is not the supremum."
+               if c.get("final_exceeds_worst_lower") else "")
         )
     if audit.get("ran"):
         f = audit.get("fails") or []
