@@ -17,6 +17,7 @@ MODULES: list[str] = [
     "prop2_steps",
     "prop2_lemma3",
     "prop2_corrected",
+    "prop2_stress",
 ]  # bounds-B appends its "prop2..." modules here
 
 

@@ -14,7 +14,7 @@ from proofs._framework import Context, Verdict
 
 Q = flint.fmpq
 QUICK = Context(seed=0, quick=True)
-MINE = ["prop2", "prop2_steps", "prop2_lemma3", "prop2_corrected"]
+MINE = ["prop2", "prop2_steps", "prop2_lemma3", "prop2_corrected", "prop2_stress"]
 
 
 def test_modules_registered():
@@ -197,3 +197,19 @@ def test_symbolic_steps_of_corrected_bounds():
         assert prop2_corrected._charpoly_relation(n, prop2_corrected._random_tree(n, rng))
     # the relation fails for a graph with a cycle (Ker B != 0 adds a zero eigenvalue to B^T B)
     assert not prop2_corrected._charpoly_relation(3, [(0, 1), (1, 2), (0, 2)])
+
+
+def test_self_stress_equilibria():
+    from proofs import prop2_stress
+
+    v = prop2_stress.decide(QUICK)
+    assert v.verdict == "holds" and v.details["exact_instances"] > 0
+    inst = prop2_stress._exact_instance(np.random.default_rng(5))
+    assert inst["request_is_zero"] and inst["e_nonzero"]
+    # the same instance through the public API: x is in Psi for tiny action sets too
+    from nnverify.graphs import complete_graph
+    from nnverify.system import in_psi_exact, make_system
+
+    tiny = [[0, 0], [Q(1, 10**6), 0], [-Q(1, 10**6), 0], [0, Q(1, 10**6)], [0, -Q(1, 10**6)]]
+    S = make_system(complete_graph(4), tiny, distances=[f"sqrt({v.p}/{v.q})" for v in inst["d2"]])
+    assert in_psi_exact(S, inst["x"], problem="formation")
