@@ -45,6 +45,11 @@ _ALLOWED_NAMES = {
     "e",
 }
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+# decimal and scientific literals ("2.5", "1e5", ".5E-3"), removed before names are checked
+_NUMBER_LITERAL = re.compile(r"(?<![A-Za-z_0-9.])(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+# coordinates must be representable by the float guides of the exact geometry
+_MAX_MAGNITUDE = flint.fmpq(2) ** 1000
+_MIN_MAGNITUDE = 1 / _MAX_MAGNITUDE
 _SAFE_CHARS = re.compile(r"^[0-9A-Za-z_+\-*/^().,\s]*$")
 
 
@@ -86,8 +91,30 @@ def parse_coordinate(value: object, *, where: str) -> ExactNumber:
     Raises
     ------
     InvalidInput
-        For NaN, infinities, booleans, null, non-constant, non-real or unparsable values.
+        For NaN, infinities, booleans, null, non-constant, non-real or unparsable values,
+        and for non-zero magnitudes outside 2^-1000 .. 2^1000.
     """
+    parsed = _parse_coordinate(value, where=where)
+    _check_magnitude(parsed, where=where, text=json_repr(value) if not isinstance(value, str) else repr(value))
+    return parsed
+
+
+def _check_magnitude(value: ExactNumber, *, where: str, text: str) -> None:
+    if isinstance(value, flint.fmpq):
+        mag = abs(value)
+        if value != 0 and not (_MIN_MAGNITUDE <= mag <= _MAX_MAGNITUDE):
+            raise InvalidInput(
+                f"{where}: {text} is outside the supported magnitude range "
+                "2^-1000 .. 2^1000 (rescale the problem)"
+            )
+        return
+    approx = abs(complex(_sympy().N(value, 30)))
+    if approx != 0 and not (2.0**-1000 <= approx <= 2.0**1000):
+        raise InvalidInput(f"{where}: {text} is outside the supported magnitude range 2^-1000 .. 2^1000")
+
+
+def _parse_coordinate(value: object, *, where: str) -> ExactNumber:
+    """Parse one coordinate without the magnitude check (see :func:`parse_coordinate`)."""
     if isinstance(value, bool) or value is None:
         raise InvalidInput(f"{where}: {json_repr(value)} is not a number (booleans and null are not coordinates)")
     if isinstance(value, JsonDecimal):
@@ -135,7 +162,7 @@ def _parse_string(text: str, *, where: str) -> ExactNumber:
         raise InvalidInput(f"{where}: {text!r} is not a finite real number")
     if not _SAFE_CHARS.match(s):
         raise InvalidInput(f"{where}: cannot parse {text!r} as a number (unexpected characters)")
-    for name in _IDENT.findall(s):
+    for name in _IDENT.findall(_NUMBER_LITERAL.sub(" ", s)):
         if name not in _ALLOWED_NAMES:
             raise InvalidInput(
                 f"{where}: {text!r} is not a real constant (unknown name {name!r}; "
@@ -216,9 +243,21 @@ def to_sympy(x: object):
 
 
 def to_float(x: object) -> float:
-    """Nearest float (up to sympy's evaluation) of an exact number."""
-    if isinstance(x, flint.fmpq):
-        return int(x.p) / int(x.q)
-    if isinstance(x, (int, float, Fraction)):
-        return float(x)
-    return float(_sympy().N(x, 20))
+    """Nearest float (correctly rounded for rationals) of an exact number.
+
+    Raises
+    ------
+    InvalidInput
+        If the value is outside the range of binary64 floats.
+    """
+    try:
+        if isinstance(x, flint.fmpq):
+            return int(x.p) / int(x.q)
+        if isinstance(x, (int, float, Fraction)):
+            return float(x)
+        v = float(_sympy().N(x, 20))
+    except OverflowError:
+        raise InvalidInput(f"{x} is too large for a float") from None
+    if not math.isfinite(v):
+        raise InvalidInput(f"{x} does not evaluate to a finite float")
+    return v

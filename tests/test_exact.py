@@ -30,7 +30,7 @@ def P(v):
     ("1e-9", flint.fmpq(1, 10**9)),
     ("-2.5E+3", flint.fmpq(-2500)),
     ("0.30000000000000004", flint.fmpq(30000000000000004, 10**17)),
-    ("1e400", flint.fmpq(10**400)),
+    ("1e300", flint.fmpq(10**300)),
     ("-0", flint.fmpq(0)),
     ("123456789012345678901234567890", flint.fmpq(123456789012345678901234567890)),
 ])
@@ -143,3 +143,19 @@ def test_loads_json_rejects_constants_and_keeps_text():
     assert v["a"][0] == "0.10" and isinstance(v["a"][1], JsonDecimal)
     with pytest.raises(InvalidInput, match="nested too deeply"):
         loads_json("[" * 100000 + "]" * 100000, where="f.json")
+
+
+@pytest.mark.parametrize("text", ["1e400", "-1e400", "1e-400", "2e-310"])
+def test_magnitudes_outside_float_guides_are_rejected(text):
+    from nnverify.exact import JsonDecimal, parse_coordinate
+
+    with pytest.raises(InvalidInput, match=r"f\.json: actions\[1\]\[0\].*magnitude"):
+        parse_coordinate(JsonDecimal(text), where="f.json: actions[1][0]")
+
+
+@pytest.mark.parametrize("text, expected", [("1e5", flint.fmpq(100000)), ("2.5E-1", flint.fmpq(1, 4)),
+                                            (".5e1", flint.fmpq(5))])
+def test_scientific_strings_are_exact(text, expected):
+    from nnverify.exact import parse_coordinate
+
+    assert parse_coordinate(text, where="w") == expected
