@@ -21,8 +21,13 @@ def jsonable(obj: Any) -> Any:
     if isinstance(obj, (int,)):
         return obj
     if isinstance(obj, float):
-        if not math.isfinite(obj):
-            return None
+        if math.isnan(obj):
+            # a NaN is a computation that went wrong; never print it as a meaningful null
+            from ..errors import NNVerifyError
+
+            raise NNVerifyError("internal error: a result is NaN; refusing to print it as null")
+        if math.isinf(obj):
+            return None  # documented: an unbounded quantity (e.g. a gap with lower = 0)
         return obj
     if isinstance(obj, np.generic):
         return jsonable(obj.item())
