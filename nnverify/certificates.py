@@ -8,6 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from .errors import NotCertified
 
 __all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
@@ -198,19 +200,50 @@ class _Num:
         return sp.radsimp(sp.expand(x))
 
 
+class _LazyMap:
+    """Read-only mapping key -> fn(key) over fixed keys, evaluated on first access."""
+
+    def __init__(self, keys, fn) -> None:
+        self._keys = list(keys)
+        self._set = set(self._keys)
+        self._fn = fn
+        self._val: dict = {}
+
+    def __getitem__(self, k):
+        v = self._val.get(k)
+        if v is None:
+            if k not in self._set:
+                raise KeyError(k)
+            v = self._fn(k)
+            self._val[k] = v
+        return v
+
+    def __contains__(self, k) -> bool:
+        return k in self._set
+
+    def __iter__(self):
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+
 class _Data:
     """Constraints <g_j, x> <= h_j to be checked, with float images for the filter."""
 
-    def __init__(self, num: _Num, rows: dict[int, tuple], h: dict[int, Any]) -> None:
+    def __init__(self, num: _Num, rows, h, floats=None) -> None:
         import numpy as np
 
         self.num = num
         self.keys = sorted(rows)
         self.rows = rows
         self.h = h
-        self.m = len(next(iter(rows.values())))
-        self.Gf = np.array([[num.to_float(c) for c in rows[j]] for j in self.keys], dtype=float).reshape(-1, self.m)
-        self.hf = np.array([num.to_float(h[j]) for j in self.keys], dtype=float)
+        self.m = len(rows[self.keys[0]])
+        if floats is not None:
+            self.Gf, self.hf = floats
+        else:
+            self.Gf = np.array([[num.to_float(c) for c in rows[j]] for j in self.keys], dtype=float).reshape(-1, self.m)
+            self.hf = np.array([num.to_float(h[j]) for j in self.keys], dtype=float)
         self.pos = {j: i for i, j in enumerate(self.keys)}
 
     def tight_set(self, a: tuple, where: str) -> tuple[int, ...]:
@@ -344,20 +377,34 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         raise NotCertified(f"expected a PolarCertificate or PolygonCertificate, got {type(certificate).__name__}")
     if certificate.form != form:
         raise NotCertified(f"the certificate is for form {certificate.form!r}, not {form!r}")
+    floats = None
     if form == "voronoi":
         if not isinstance(Q, ActionSet):
             raise InvalidInput("verify_delta_certificate: U must be an ActionSet")
+        kind = "algebraic" if Q.arithmetic == "algebraic" else "rational"
+        index = list(range(1, Q.size))
         if Q.exact_points is None:
-            pts = [[fmpq_from_float(float(c)) for c in r] for r in Q.points]
+            P = Q.points
+
+            def exact_row(j):
+                return tuple(fmpq_from_float(float(c)) for c in P[j])
         else:
-            pts = [list(r) for r in Q.exact_points]
-        index = list(range(1, len(pts)))
+            E = Q.exact_points
+
+            def exact_row(j):
+                return tuple(E[j])
+        if kind == "rational":  # float images within 1 ulp (points) and 3 ulps (h)
+            Pf = np.asarray(Q.points[1:], dtype=float)
+            floats = (Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf))
     else:
         pts = []
         for i, r in enumerate(Q):
             pts.append([fmpq_from_float(float(c)) if isinstance(c, float) else parse_coordinate(c, where=f"Q[{i}]") for c in r])
         index = [i for i, r in enumerate(pts) if any(c != 0 for c in r)]
-    kind = "rational" if all(is_rational(c) for r in pts for c in r) else "algebraic"
+        kind = "rational" if all(is_rational(c) for r in pts for c in r) else "algebraic"
+
+        def exact_row(j):
+            return tuple(pts[j])
     if kind != certificate.arithmetic:
         raise NotCertified(f"the certificate was built in {certificate.arithmetic} arithmetic, the data are {kind}")
     num = _Num(kind)
@@ -366,21 +413,21 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         import flint
 
         conv = lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)  # noqa: E731
-    rows = {j: tuple(conv(c) for c in pts[j]) for j in index}
-    if not rows:
+    if not index:
         raise NotCertified("there is no non-zero point, so the polar set is unbounded")
-    m = len(next(iter(rows.values())))
+    rows = _LazyMap(index, lambda j: tuple(conv(c) for c in exact_row(j)))
+    m = len(rows[index[0]])
     if certificate.dimension != m:
         raise NotCertified(f"the certificate is for dimension {certificate.dimension}, the data have {m}")
     if form == "voronoi":
-        h = {j: sum((c * c for c in r), num.zero()) / 2 for j, r in rows.items()}
+        h = _LazyMap(index, lambda j: sum((c * c for c in rows[j]), num.zero()) / 2)
     else:
-        h = {j: num.one() for j in rows}
+        h = _LazyMap(index, lambda j: num.one())
     if isinstance(certificate, PolygonCertificate):
         if m != 2 or kind != "rational":
             raise NotCertified("a polygon certificate needs 2-D rational data")
-        return _verify_polygon(rows, h, certificate)
-    data = _Data(num, rows, h)
+        return _verify_polygon(rows, h, certificate, floats)
+    data = _Data(num, rows, h, floats)
     qcache: dict[int, tuple] = {}
 
     def q_of(j: int) -> tuple:
@@ -459,7 +506,7 @@ def verify_delta_certificate(U: Any, certificate: PolarCertificate):
     return verify_polar_certificate(action_set(U), certificate, form="voronoi")
 
 
-def _verify_polygon(rows: dict, h: dict, cert: "PolygonCertificate"):
+def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
     """Exact check of a :class:`PolygonCertificate`; returns delta^2 (fmpq).
 
     Argument: if hull = v_0..v_{k-1} has det(v_i, v_{i+1}) > 0 for all i (0 strictly left of
@@ -476,8 +523,11 @@ def _verify_polygon(rows: dict, h: dict, cert: "PolygonCertificate"):
     if k < 3 or len(set(hull)) != k or any(j not in rows for j in hull):
         raise NotCertified("polygon certificate: the hull must list at least 3 distinct valid rows")
     pos = {j: i for i, j in enumerate(keys)}
-    Gf = np.array([[int(c.p) / int(c.q) for c in rows[j]] for j in keys])
-    hf = np.array([int(h[j].p) / int(h[j].q) for j in keys])
+    if floats is not None:
+        Gf, hf = floats
+    else:
+        Gf = np.array([[int(c.p) / int(c.q) for c in rows[j]] for j in keys])
+        hf = np.array([int(h[j].p) / int(h[j].q) for j in keys])
 
     def d2(a, b):  # exact det(g_a, g_b)
         return rows[a][0] * rows[b][1] - rows[a][1] * rows[b][0]

@@ -129,8 +129,20 @@ def exact_polygon(sys, hv: np.ndarray) -> dict[str, Any] | None:
     # ray and the edge's line at once, i.e. on the edge (it is not a vertex, so not ring[i+1]).
     tight: dict[int, set[int]] = {i: {int(ring[i]), int(ring[(i + 1) % k])} for i in range(k)}
     for i in np.flatnonzero(ins == 0).tolist():
-        tight[int(wr[i])].add(int(rest[i]))
+        j, e = int(rest[i]), int(wr[i])
+        tight[e].add(j)
+        # a duplicate of a hull vertex lies on both edges at that vertex
+        if _same_point(sys, j, int(ring[e])):
+            tight[(e - 1) % k].add(j)
+        elif _same_point(sys, j, int(ring[(e + 1) % k])):
+            tight[(e + 1) % k].add(j)
     return {"ring": ring, "tight": [tuple(sorted(tight[i])) for i in range(k)], "exact_calls": pr.exact_calls}
+
+
+def _same_point(sys, a: int, b: int) -> bool:
+    """q_a == q_b exactly (g_a h_b == g_b h_a)."""
+    ga, gb, ha, hb = sys.G[a], sys.G[b], sys.h[a], sys.h[b]
+    return all(x * hb == y * ha for x, y in zip(ga, gb))
 
 
 def _exact_half(sys, j: int) -> int:

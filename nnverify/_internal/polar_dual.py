@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SolverFailure
-from .polar_exact import ExactSystem, ExactUnbounded, Facet, HullBuilder
+from .polar_exact import ExactSystem, ExactUnbounded, Facet, HullBuilder, nkey
 
 __all__ = ["dual_enumerate"]
 
@@ -68,9 +68,9 @@ def dual_enumerate(sys: ExactSystem, *, seeds: list[Facet] | None = None, max_ro
     order: list[Facet] = []
 
     def add(F: Facet | None) -> bool:
-        if F is None or F.normal in found:
+        if F is None or nkey(F.normal) in found:
             return False
-        found[F.normal] = F
+        found[nkey(F.normal)] = F
         order.append(F)
         return True
 
@@ -81,7 +81,7 @@ def dual_enumerate(sys: ExactSystem, *, seeds: list[Facet] | None = None, max_ro
         add(_lp_vertex(sys, d, builder))
     qindex: dict[tuple, int] = {}
     for j in range(sys.n):
-        qindex.setdefault(sys.q(j), j)
+        qindex.setdefault(nkey(sys.q(j)), j)
     for _ in range(max_rounds):
         A = [F.normal for F in order]
         one = arith.convert(1)
@@ -94,9 +94,9 @@ def dual_enumerate(sys: ExactSystem, *, seeds: list[Facet] | None = None, max_ro
             if not add(_lp_vertex(sys, w, builder)) and not add(_lp_vertex(sys, -w, builder)):
                 raise SolverFailure("dual vertex enumeration: no new vertex along an unbounded direction", status="stalled") from None
             continue
-        missing = [f for f in dfacets if f.normal not in qindex]
+        missing = [f for f in dfacets if nkey(f.normal) not in qindex]
         if not missing:
-            dual = [(qindex[f.normal], f.tight) for f in dfacets]
+            dual = [(qindex[nkey(f.normal)], f.tight) for f in dfacets]
             return {"facets": order, "dual": dual, "dual_faces": db.faces}
         new = 0
         for f in missing:

@@ -185,6 +185,14 @@ class ExactSystem:
         return self.arith.rank([self.G[j] for j in idx])
 
 
+def nkey(a: tuple) -> tuple:
+    """Fast hashable key of an exact vector (fmpq hashing goes through fractions.Fraction)."""
+    try:
+        return tuple((int(c.p), int(c.q)) for c in a)
+    except AttributeError:  # sympy entries
+        return tuple(a)
+
+
 def _lcm(a: int, b: int) -> int:
     import math
 
@@ -250,9 +258,10 @@ class HullBuilder:
         by_point: dict[int, set[int]] = {}
 
         def add(F: Facet) -> None:
-            if F.normal in found:
+            key = nkey(F.normal)
+            if key in found:
                 return
-            found[F.normal] = F
+            found[key] = F
             k = len(order)
             order.append(F)
             for t in F.tight:
@@ -340,7 +349,12 @@ class HullBuilder:
     def _checked(self, sys: ExactSystem, a: tuple) -> Facet | None:
         af = np.array([self.arith.to_float(c) for c in a])
         ok, tight, _ = sys.classify(a, af)
-        if not ok or len(tight) < sys.m or sys.rank(tight) < sys.m:
+        if not ok or len(tight) < sys.m:
+            return None
+        # exactly m tight rows: they are the m independent rows the normal was solved from (or,
+        # after a wrapping step, a rank m-1 ridge plus a point off its span); the certificate
+        # verifier re-checks the rank independently in any case
+        if len(tight) > sys.m and sys.rank(tight) < sys.m:
             return None
         return Facet(a, af, tight)
 
