@@ -35,8 +35,8 @@ from .errors import InvalidInput
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
 Effort = Literal["fast", "full"]
-_EFFORT = {"fast": {"lp": 2, "starts": 0, "maxiter": 40, "stages": (0.25,)},
-           "full": {"lp": 24, "starts": 2, "maxiter": 100, "stages": (0.1, 1.0)}}
+_EFFORT = {"fast": {"samples": 800, "lp": 2, "starts": 0, "maxiter": 40, "stages": (0.25,)},
+           "full": {"samples": 8000, "lp": 24, "starts": 2, "maxiter": 100, "stages": (0.1, 1.0)}}
 
 
 @dataclass(frozen=True)
@@ -285,6 +285,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     # 1) vertices of the linearised worst case, realised and shrunk to feasibility
     cand = fb_witness.lp_candidates(F, cells, anchor_f, r_float, opts["lp"], gen, margin=1e-3)
     cand += fb_witness.ray_candidates(F, cells, anchor_f, r_float, 2, gen)
+    cand += fb_witness.sample_candidates(F, cells, anchor_f, r_float, opts["samples"], gen, margin=1e-3)
     if opts["starts"]:
         # 2) SLSQP on the true constraints from the best LP candidates and from rays
         #    (rotated starts leave the certified neighbourhood as the witness check measures it)

@@ -209,16 +209,18 @@ def best_witness(F: FormationData, cells: list[Any], d2_exact: list[Any], r_sq: 
 def _realise(F: FormationData, start: np.ndarray, target: np.ndarray, pinv: np.ndarray, iters: int = 12) -> np.ndarray:
     """Chord iteration towards e(x) = target: x <- x - (2 R(p~))^+ (e(x) - target)."""
     x = start.copy()
+    x_prev = start.copy()
     prev = np.inf
     with np.errstate(all="ignore"):
         for _ in range(iters):
             res = error(F, x) - target
             nr = float(res @ res)
-            if not np.isfinite(nr) or nr > prev:  # the chord iteration diverges: give up
-                return start.copy()
+            if not np.isfinite(nr) or nr > prev:  # the chord iteration diverges: keep the last iterate
+                return x_prev
             if nr <= 1e-26 * (1.0 + float(target @ target)):
                 break
             prev = nr
+            x_prev = x
             x = x - pinv @ res
     return x
 
@@ -263,9 +265,35 @@ def lp_candidates(F: FormationData, cells: list[Any], anchor: np.ndarray, r: flo
             continue
         if nv > (1.0 - margin) * r:
             ev = ev * ((1.0 - margin) * r / nv)
-        for s in (1.0, 0.8, 0.5, 0.25):
+        for s in (1.0, 0.6, 0.3, 0.1, 0.03):
             x = _realise(F, anchor, s * ev, pinv)
             if _feasible(F, Abig, (1.0 - margin / 2) * bbig, (1.0 - margin / 2) * r, x):
                 out.append(x)
                 break
     return out
+
+
+def sample_candidates(F: FormationData, cells: list[Any], anchor: np.ndarray, r: float, count: int,
+                      rng: np.random.Generator, *, margin: float, keep: int = 3) -> list[np.ndarray]:
+    """The best of ``count`` random states around p~ (several scales) that are feasible in float.
+
+    Vectorised: cheap, and robust where the linearisation behind :func:`lp_candidates` fails
+    (ill-conditioned R(p~), large r).
+    """
+    Abig, bbig = _stack_cells(F, cells)
+    per = max(count // 4, 1)
+    lim = ((1.0 - margin) * r) ** 2
+    best: list[tuple[float, np.ndarray]] = []
+    scale0 = np.sqrt(r) / max(np.sqrt(F.n), 1.0)
+    for f in (0.03, 0.1, 0.3, 1.0):
+        X = anchor + (f * scale0) * rng.standard_normal((per, anchor.size))
+        P = X.reshape(per, F.n, F.m)
+        z = P[:, F.tails] - P[:, F.heads]
+        e = np.einsum("bkm,bkm->bk", z, z) - F.d2
+        y = np.einsum("ik,bkm->bim", F.B, z * e[..., None]).reshape(per, -1)
+        n2 = np.einsum("bk,bk->b", e, e)
+        ok = (n2 <= lim) & np.all(Abig @ y.T <= (1.0 - margin) * bbig[:, None], axis=0)
+        for k in np.flatnonzero(ok):
+            best.append((float(n2[k]), X[k]))
+    best.sort(key=lambda t: -t[0])
+    return [x for _, x in best[:keep]]
