@@ -121,6 +121,8 @@ class _Num:
             return int(bool(x > 0)) - int(bool(x < 0))
         v = x.evalf(40)
         if v.is_Number and abs(v) > sp.Float("1e-25"):
+            if x.atoms(sp.Function) or x.has(sp.pi, sp.E):  # transcendental: decided numerically
+                self.numeric = True
             return 1 if v > 0 else -1
         try:
             z = sp.Dummy("z")

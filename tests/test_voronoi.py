@@ -305,3 +305,21 @@ def test_peer_case_json_values(peer_cases):
     U = load_action_set(peer_cases / "cdd_cube6.json")
     assert delta(U, exact=True).exact == sp.sqrt(6)
     assert json.loads((peer_cases / "cdd_cube6.json").read_text())["actions"][0] == [0] * 6
+
+
+def test_non_algebraic_input_is_flagged():
+    # cos(1), sin(1) are transcendental: signs are decided by high-precision evaluation and
+    # the result and its certificate say so
+    from nnverify.certificates import verify_delta_certificate
+
+    U = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], ["cos(1)", "sin(1)"]])
+    res = delta(U, exact=True)
+    assert res.numeric_decisions and res.certificate.numeric_decisions
+    assert res.value == pytest.approx(delta(U).value, rel=1e-12)
+    assert sp.N(res.exact - sp.sqrt(res.value_sq_exact), 30) == 0
+    assert verify_delta_certificate(U, res.certificate) is not None
+    # a purely algebraic set is not flagged
+    A = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], ["sqrt(2)/3", "sqrt(3)/3"]])
+    ra = delta(A, exact=True)
+    assert not ra.numeric_decisions and not ra.certificate.numeric_decisions
+    assert verify_delta_certificate(A, ra.certificate) is not None

@@ -126,6 +126,8 @@ class AlgebraicArith:
 
         v = x.evalf(30)
         if v.is_Number and abs(v) > sp.Float("1e-20"):
+            if not _is_algebraic_expr(x):
+                self.numeric_decisions = True
             return 1 if v > 0 else -1
         try:
             t = sp.Dummy("t")
@@ -218,6 +220,19 @@ class AlgebraicArith:
                 w[c] = self._simp(-M[i][f])
             basis.append(tuple(w))
         return basis
+
+
+def _is_algebraic_expr(x: Any) -> bool:
+    """True if ``x`` is built from rationals by +, *, and rational powers (so algebraic)."""
+    import sympy as sp
+
+    if x.is_Rational or isinstance(x, sp.AlgebraicNumber):
+        return True
+    if isinstance(x, (sp.Add, sp.Mul)):
+        return all(_is_algebraic_expr(a) for a in x.args)
+    if isinstance(x, sp.Pow):
+        return x.exp.is_Rational and _is_algebraic_expr(x.base)
+    return False
 
 
 def make_arith(kind: str):
