@@ -103,7 +103,7 @@ class SampleOutcome:
             "index": self.index,
             "agents": self.n_agents,
             "edges": self.n_edges,
-            "delta_i": [float(d) for d in self.deltas],
+            "delta_i": [f(d) for d in self.deltas],
             "initial_error": f(self.initial_error),
             "final_error": f(self.final_error),
             "max_error": f(self.max_error),
