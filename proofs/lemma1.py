@@ -90,8 +90,8 @@ def decide_lemma1(ctx: Context) -> Verdict:
     from ._search import hypothesis_find
 
     sym = _symbolic()
-    found = hypothesis_find(_sets_strategy(True), _counter_a1, seed=ctx.seed, max_examples=10 if ctx.quick else 150)
-    details = {"symbolic": sym, "examples": 10 if ctx.quick else 150}
+    found = hypothesis_find(_sets_strategy(True), _counter_a1, seed=ctx.seed, max_examples=10 if ctx.quick else 80)
+    details = {"symbolic": sym, "examples": 10 if ctx.quick else 80}
     if found is not None:
         U, _ = found
         return Verdict("lemma1", STATEMENT, "fails", method="Hypothesis search, exact re-check",

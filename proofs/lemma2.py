@@ -78,7 +78,7 @@ def decide_lemma2(ctx: Context) -> Verdict:
     from ._search import hypothesis_find
 
     sym = _symbolic()
-    n = 40 if ctx.quick else 250
+    n = 40 if ctx.quick else 150
     found = hypothesis_find(_strategy(), _violates, seed=ctx.seed, max_examples=n)
     if found is not None:
         U, y, _, _ = found

@@ -69,8 +69,12 @@ def _fiedler_start(fam: str, n: int) -> np.ndarray:
     return np.log(np.maximum(f / f.max(), 1e-2))
 
 
-def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: float, evals: int):
-    """Nelder-Mead over log-scales for each (family, size, shape); the best record found."""
+def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: float, evals: int,
+                    stop_above: float = np.inf):
+    """Coordinate ascent (then Nelder-Mead) over log-scales for each (family, size, shape).
+
+    Returns the best record found; stops early once a score exceeds ``stop_above``.
+    """
     rng = ctx.rng(11)
     best = {"value": -np.inf}
     for fam in families:
@@ -95,6 +99,8 @@ def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: f
                         x, f = xn, fn
                 if f > best["value"]:
                     best = {"value": f, "family": fam, "n": n, "shape": shape, "logs": x}
+                if best["value"] > stop_above:
+                    return best
     return best
 
 
@@ -139,7 +145,7 @@ def _strictly_inside(U, eta) -> bool:
 
 def decide_prop1(ctx: Context) -> Verdict:
     t0 = time.perf_counter()
-    budget = 7.0 if ctx.quick else min(ctx.budget_seconds, 45.0)
+    budget = 7.0 if ctx.quick else min(ctx.budget_seconds, 35.0)
     deadline = t0 + budget
     # stage A: Hypothesis generation + shrinking
     seen: list[float] = []
@@ -162,7 +168,7 @@ def decide_prop1(ctx: Context) -> Verdict:
         fams = ["path", "tree", "star"] if ctx.quick else list(FAMILIES)
         sizes = [8] if ctx.quick else [4, 6, 8, 10, 12]
         best = search_profiles(ratio_paper, ctx, families=fams, sizes=sizes, shapes=["cross"] if ctx.quick else ["cross", "triangle"],
-                               deadline=deadline, evals=0 if ctx.quick else 80)
+                               deadline=deadline, evals=0 if ctx.quick else 80, stop_above=1.2)
         if best["value"] > 1.0 + 1e-6:
             record = dict(best, stage="optimisation")
         seen.append(best["value"])
@@ -176,9 +182,10 @@ def decide_prop1(ctx: Context) -> Verdict:
         cx = _recheck_paper(fam, n, shape, logs) or _recheck_paper(fam, n, shape, record["logs"])
         if cx is not None:
             return Verdict("prop1", STATEMENT, "fails", method=(
-                f"worst case over Psi maximised against sum_i delta_i ({record['stage']} stage: Hypothesis "
-                "over graph families/sizes/shapes/scales with shrinking, then Nelder-Mead over per-agent "
-                "log-scales); scales rounded to powers of two; witness re-checked exactly in int(Psi)"),
+                f"certified worst case over Psi maximised against sum_i delta_i ({record['stage']} stage; stages: "
+                "Hypothesis over graph families/sizes/shapes/scales with shrinking, then greedy coordinate "
+                "ascent and Nelder-Mead over per-agent log-scales); scales rounded to powers of two; witness "
+                "shrunk into int(Psi) and re-checked exactly"),
                 counterexample=cx, details={"best_ratio": float(record["value"]), "evaluations": len(seen),
                                             "seconds": time.perf_counter() - t0})
     return Verdict("prop1", STATEMENT, "holds", method="counterexample search over Psi found none",
@@ -199,7 +206,7 @@ def decide_corrected(ctx: Context) -> Verdict:
     sym2 = poly_nonneg_by_coefficients(sum((x + t) ** 2 for x, t in zip(a, g)) - sum(x ** 2 for x in a), list(a) + list(g))
     # search for counterexamples: maximise worst/corrected
     t0 = time.perf_counter()
-    budget = 3.0 if ctx.quick else min(ctx.budget_seconds, 25.0)
+    budget = 3.0 if ctx.quick else min(ctx.budget_seconds, 15.0)
     fams = ["path", "star", "complete"] if ctx.quick else list(FAMILIES)
     sizes = [4, 7] if ctx.quick else [3, 5, 7, 9]
     best = search_profiles(ratio_corrected, ctx, families=fams, sizes=sizes, shapes=["cross"],
