@@ -139,6 +139,50 @@ class ExactSystem:
                 tight.append(j)
         return True, tuple(tight), None
 
+    def classify_many(self, normals: list[tuple], *, Af: np.ndarray | None = None,
+                      known: list | None = None) -> list[tuple[bool, tuple[int, ...]]]:
+        """:meth:`classify` for many normals: one chunked float pass, exact only near ties.
+
+        ``known[k]``: rows that normal k was solved from (exactly tight by construction).
+        """
+        if not normals:
+            return []
+        tf = self.arith.to_float
+        if Af is None:
+            Af = np.array([[tf(c) for c in a] for a in normals], dtype=float)
+        out: list[tuple[bool, tuple[int, ...]]] = []
+        step = max(1, int(2_000_000 // max(self.n, 1)))
+        for s0 in range(0, len(normals), step):
+            B = Af[s0:s0 + step]
+            V = self.hf[:, None] - self.Gf @ B.T
+            E = self.c * (self.absh[:, None] + self.absG @ np.abs(B).T) + TINY
+            bad = (V < -E).any(axis=0)
+            rows, cols = np.nonzero(V <= E)
+            per: dict[int, list[int]] = {}
+            for r, c in zip(rows.tolist(), cols.tolist()):
+                per.setdefault(c, []).append(r)
+            for c in range(B.shape[0]):
+                if bad[c]:
+                    out.append((False, ()))
+                    continue
+                a = normals[s0 + c]
+                a_int = self._a_int(a)
+                tight = []
+                ok = True
+                kn = set(known[s0 + c]) if known is not None else ()
+                for j in per.get(c, []):
+                    if j in kn:
+                        tight.append(j)
+                        continue
+                    sg = self.exact_slack_sign(j, a, a_int)
+                    if sg < 0:
+                        ok = False
+                        break
+                    if sg == 0:
+                        tight.append(j)
+                out.append((ok, tuple(tight) if ok else ()))
+        return out
+
     def line_search(self, a: tuple, w: tuple) -> tuple[Any, list[int]] | None:
         """min over j with <w, g_j> > 0 of (h_j - <a, g_j>) / <w, g_j>, exactly; None if no such j."""
         tf = self.arith.to_float
@@ -269,6 +313,25 @@ class HullBuilder:
 
         if guide is None:
             guide = self._float_guide(sys)
+        if len(guide) > 16 and all(len(c) == sys.m for c in guide):
+            # many simplicial candidates: solve each exactly, then check them all in one
+            # batched filtered pass
+            normals, known = [], []
+            for cand in guide:
+                a = sys.normal_through(cand)
+                if a is None:
+                    self.guide_rejected += 1
+                else:
+                    normals.append(a)
+                    known.append(cand)
+            Af = np.array([[self.arith.to_float(c) for c in a] for a in normals], dtype=float).reshape(-1, sys.m)
+            for a, af, (ok, tight) in zip(normals, Af, sys.classify_many(normals, Af=Af, known=known)):
+                if not ok or len(tight) < sys.m or (len(tight) > sys.m and sys.rank(tight) < sys.m):
+                    self.guide_rejected += 1
+                    continue
+                self.guide_used += 1
+                add(Facet(a, af, tight))
+            guide = []
         for cand in guide:
             if cand and all(t in by_point for t in cand) and set.intersection(*(by_point[t] for t in cand)):
                 continue  # lies in a facet already found (e.g. one simplex of a triangulated facet)
