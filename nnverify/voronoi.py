@@ -62,7 +62,8 @@ class DeltaResult:
     argmax_exact : tuple or None
     vertices : ndarray (F, m)
         All vertices of V_U(0) (counter-clockwise when m = 2).
-    vertices_exact : tuple or None
+    vertices_exact : sequence or None
+        Exact vertices (a lazily evaluated sequence on the 2-D fast path; index or iterate it).
     facets : tuple of tuple of int
         For each vertex, the actions (rows of ``U.points``) whose constraint is tight there.
     action_indices : tuple of int
@@ -210,7 +211,7 @@ def cell_vertices(U: Any, *, exact: bool = False, atol: float | None = None):
         (A1) fails.
     """
     _, core, _ = _solve(U, exact, False, atol)
-    return core.vertices_exact if exact else core.vertices
+    return tuple(core.vertices_exact) if exact else core.vertices
 
 
 def cell_halfspaces(U: Any, *, exact: bool = False, atol: float | None = None) -> CellHRep:

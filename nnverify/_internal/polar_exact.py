@@ -14,7 +14,6 @@ lower (memoised on the face's point set).
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
