@@ -323,3 +323,42 @@ def test_non_algebraic_input_is_flagged():
     ra = delta(A, exact=True)
     assert not ra.numeric_decisions and not ra.certificate.numeric_decisions
     assert verify_delta_certificate(A, ra.certificate) is not None
+
+
+def _brute_force_delta_sq(pts):
+    """Reference: every vertex of V_U(0) solves m tight constraints; enumerate all m-subsets."""
+    import itertools
+
+    U = action_set(pts)
+    rows = [tuple(flint.fmpq(c) for c in r) for r in U.exact_points[1:]]
+    h = [sum((c * c for c in r), flint.fmpq(0)) / 2 for r in rows]
+    m = U.dimension
+    best = None
+    for S in itertools.combinations(range(len(rows)), m):
+        M = flint.fmpq_mat(m, m, [c for j in S for c in rows[j]])
+        try:
+            x = M.solve(flint.fmpq_mat(m, 1, [h[j] for j in S]))
+        except ZeroDivisionError:
+            continue
+        x = [x[i, 0] for i in range(m)]
+        if all(sum((a * b for a, b in zip(r, x)), flint.fmpq(0)) <= hj for r, hj in zip(rows, h)):
+            v = sum((c * c for c in x), flint.fmpq(0))
+            best = v if best is None or v > best else best
+    return best
+
+
+@settings(max_examples=25)
+@given(st.integers(2, 3), st.data())
+def test_exact_matches_brute_force_on_degenerate_lattice_sets(m, data):
+    # small integer points: many coplanar / collinear points, non-simplicial facets and
+    # weakly redundant constraints
+    n = data.draw(st.integers(0, 9 if m == 3 else 12))
+    extra = data.draw(st.lists(st.tuples(*[st.integers(-2, 2)] * m), min_size=n, max_size=n))
+    pts = cross(m, 2) + [list(p) for p in extra]
+    ref = _brute_force_delta_sq(pts)
+    res = delta(pts, exact=True)
+    assert res.value_sq_exact == ref
+    from nnverify.certificates import verify_delta_certificate
+
+    assert verify_delta_certificate(pts, res.certificate) == ref
+    assert delta(pts).value == pytest.approx(math.sqrt(int(ref.p) / int(ref.q)), rel=1e-12)
