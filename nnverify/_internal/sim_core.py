@@ -62,6 +62,7 @@ class Model:
         self.actions = [[list(a) for a in U] for U in actions]
         self.sq = [[dot(a, a) for a in U] for U in self.actions]
         # 2 max_a ||a||_1 per agent: scale of the float (VI) tolerance
+        self.sqmax = [max(s) for s in self.sq]
         self.amax1 = [2.0 * max(sum(abs(float(c)) for c in a) for a in U) for U in self.actions]
         self.d2 = None if d2 is None else list(d2)
         self.formation = d2 is not None
@@ -100,7 +101,9 @@ class Model:
         return eta
 
     def linearization(self, x: Sequence[Vec]) -> tuple[list[Vec], list[Any] | None]:
-        """(z, e) at x: the data the map u -> eta' = -H u needs."""
+        """(z, e) at x: the data the map u -> eta' = -H u needs (nothing for consensus)."""
+        if not self.formation:
+            return None, None
         z = self.edge_vectors(x)
         return z, self.errors(z)
 

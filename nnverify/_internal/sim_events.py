@@ -48,17 +48,23 @@ class EventOptions:
     slide_max_steps: int
 
 
-def nearest_sets(model: Model, eta: list[list[Any]], forced: list[set[int]], opts: EventOptions) -> list[tuple[int, ...]]:
-    """A_i = phi_i(eta_i) (exact, or with the float tie tolerance), plus just-reached actions."""
+def nearest_sets(model: Model, eta: list[list[Any]], forced: list[set[int]], opts: EventOptions,
+                 gaps: list | None = None) -> list[tuple[int, ...]]:
+    """A_i = phi_i(eta_i) (exact, or with the float tie tolerance), plus just-reached actions.
+
+    ``gaps``, when given, receives ||eta_i - a||^2 - ||eta_i||^2 per agent (reused by the caller).
+    """
     out = []
     exact = model.exact
     for i in range(model.n):
         g = model.gaps(i, eta[i])
+        if gaps is not None:
+            gaps.append(g)
         mn = min(g)
         if exact and opts.tie_atol == 0:
             out.append(tuple(a for a, v in enumerate(g) if v == mn or a in forced[i]))
             continue
-        sc = 1 + dot(eta[i], eta[i]) + max(model.sq[i])
+        sc = 1 + dot(eta[i], eta[i]) + model.sqmax[i]
         tol = opts.tie_atol * sc if not exact else _q(opts.tie_atol) * sc
         loose = opts.geometry_atol * sc if not exact else _q(opts.geometry_atol) * sc
         out.append(tuple(a for a, v in enumerate(g) if v - mn <= tol or (a in forced[i] and v - mn <= loose)))
@@ -81,7 +87,8 @@ def run(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
     wtol = 0.0 if exact else opts.geometry_atol
     while True:
         eta = model.request(x)
-        A = nearest_sets(model, eta, forced, opts)
+        G: list = []
+        A = nearest_sets(model, eta, forced, opts, G)
         lin = model.linearization(x)
         mode = consistent_mode(model, lin, A, wtol=wtol, gtol=wtol, prefer=prev)
         if mode.is_zero():
@@ -102,7 +109,7 @@ def run(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
             if done:
                 return tr
             continue
-        tau, hits = _next_event(model, eta, mode, A, lin, opts)
+        tau, hits = _next_event(model, G, mode, A, lin, opts)
         infinite = opts.t_end is None
         if tau is None or (not infinite and t + tau >= opts.t_end):
             tr.modes.append(mode)
@@ -131,7 +138,7 @@ def run(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
         prev = [s for s in mode.supports]
 
 
-def _next_event(model: Model, eta, mode: Mode, A, lin, opts: EventOptions):
+def _next_event(model: Model, gaps, mode: Mode, A, lin, opts: EventOptions):
     """Smallest tau > 0 at which a new action becomes tied, and the set of (agent, action) hits."""
     exact = model.exact
     cands: list[tuple[Any, int, int]] = []
@@ -142,7 +149,7 @@ def _next_event(model: Model, eta, mode: Mode, A, lin, opts: EventOptions):
         S = mode.supports[i]
         s0i = S[0]
         s0 = model.actions[i][s0i]
-        g = model.gaps(i, eta[i])
+        g = gaps[i]
         for c in range(len(model.actions[i])):
             if c in A[i]:
                 if not model.formation or c in mode.tied[i]:

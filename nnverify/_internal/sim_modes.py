@@ -126,12 +126,9 @@ def consistent_mode(model: Model, lin: Any, A: list[tuple[int, ...]], *, wtol: f
         if len(A[i]) == 1:
             tied.append(A[i])
             continue
-        s0 = model.actions[i][supports[i][0]]
-        keep = []
-        for a in A[i]:
-            g = dot(sub(model.actions[i][a], s0), d[i])
-            if a in supports[i] or g >= -_scale(gtol, model.actions[i][a], s0, d[i], exact):
-                keep.append(a)
+        s0 = supports[i][0]
+        lim = 0 if exact else -gtol * (1.0 + model.amax1[i] * sum(map(abs, d[i])))
+        keep = [a for a in A[i] if a in supports[i] or dot(model.diff(i, a, s0), d[i]) >= lim]
         tied.append(tuple(keep))
     if not model.formation and len(free) == n:
         rec = _recentre(model, u, tied, exact, wtol)
@@ -293,14 +290,6 @@ def _search_group(model, A, group, d0, resp, prefer, *, wtol, gtol, budget):
         if ev is not None and not ev[1] and not ev[2]:
             return {i: (combo[r], ev[0][r]) for r, i in enumerate(group)}
     return None
-
-
-def _scale(tol: float, a: Any, b: Any, d: Any, exact: bool) -> Any:
-    """Float tolerance for <a - b, d> <= 0, relative to |a|_1 + |b|_1 and |d|_1 (0 when exact)."""
-    if exact:
-        return 0
-    na = sum(map(abs, a)) + sum(map(abs, b))
-    return tol * (1.0 + na * sum(map(abs, d)))
 
 
 def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: float, cache: dict | None = None):
