@@ -86,15 +86,28 @@ def _half(x: float, y: float) -> int:
 
 def exact_polygon(sys, hv: np.ndarray) -> dict[str, Any] | None:
     """Verify the CCW float hull ``hv`` of the 2-D system exactly; None if it is not conv(Q)."""
+    pr = _Pred(sys)
+    for _ in range(3):  # drop float "vertices" that are exactly collinear with their neighbours
+        k = int(hv.shape[0])
+        if k < 3:
+            return None
+        nxt = np.roll(hv, -1)
+        prv = np.roll(hv, 1)
+        turn = pr.orient(prv, hv, nxt)
+        if np.any(turn < 0):
+            return None
+        if np.all(turn > 0):
+            break
+        hv = hv[turn > 0]
+    else:
+        return None
     k = int(hv.shape[0])
     if k < 3:
         return None
-    pr = _Pred(sys)
     nxt = np.roll(hv, -1)
-    prv = np.roll(hv, 1)
     if np.any(pr.det2(hv, nxt) <= 0):
         return None
-    if np.any(pr.orient(prv, hv, nxt) <= 0):
+    if np.any(pr.orient(np.roll(hv, 1), hv, nxt) <= 0):
         return None
     # (c) winding number: with every step an angle in (0, pi), count passages through angle 0
     halves = []
