@@ -140,7 +140,11 @@ def test_lemma2_inequality_exact(rows, data):
         assert ip >= 0 or ip * ip <= nu2 * ny2
 
 
-@given(rational_sets(m=2, max_size=10), st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=1, max_size=20))
+# coordinates within the supported magnitudes 2^-1000 .. 2^1000 (nnverify.exact) or 0
+coord = st.floats(-5, 5, allow_subnormal=False).filter(lambda x: x == 0 or abs(x) > 1e-300)
+
+
+@given(rational_sets(m=2, max_size=10), st.lists(st.tuples(coord, coord), min_size=1, max_size=20))
 def test_float_and_exact_agree_off_ties(rows, queries):
     U = action_set([[_fq(c) for c in r] for r in rows])
     Uf = action_set(U.points.astype(float), exact=False)
