@@ -17,7 +17,9 @@ certified enclosure lower <= sup_{x in Psi} ||z|| <= upper, z = (B^T⊗I)x:
   (b) a Shor + RLT semidefinite relaxation solved by Clarabel (status OPTIMAL only), whose
   rounded dual multipliers are re-verified exactly; (c) branch-and-bound on (b) when the gap is
   wide; (d) exact vertex enumeration (max of a convex function is at a vertex) for small
-  rational systems, which makes lower = upper.
+  rational systems, which makes lower = upper; (e) for larger systems, the weighted spectral
+  bound sum_i nu_i rho_i (dual of the Shor relaxation with ball constraints, weights optimised
+  by Clarabel and re-verified, :mod:`nnverify._internal.wc_weighted`).
 """
 
 from __future__ import annotations
@@ -48,6 +50,10 @@ Mode = Literal["auto", "fast", "sdp", "exact"]
 #: minutes) and the spectral bound is used instead.
 SDP_MAX_N = 18
 
+#: Largest N for the weighted spectral bound (dual of Shor with ball constraints, an
+#: (N-1) x (N-1) LMI in N weights) when the SDP is not used.
+WEIGHTED_MAX_N = 60
+
 
 @dataclass(frozen=True)
 class WorstCaseResult:
@@ -63,7 +69,7 @@ class WorstCaseResult:
         Float view of the rational witness state (in Psi exactly).
     witness_exact : tuple of tuples of fmpq
     upper_method : str
-        "enumeration", "sdp", "sdp+bnb" or "spectral".
+        "enumeration", "sdp", "sdp+bnb", "weighted" or "spectral".
     certificate : dict
         ``{"kind": ..., ...}``: the data :func:`verify_worst_case` re-checks.
     gap : float
@@ -319,6 +325,19 @@ def psi_worst_case(
                 method = "sdp" if nodes == 1 else "sdp+bnb"
                 certificate = {"kind": "sdp", "tree": tree_certificate(root), "rlt": rlt}
 
+    if mode in ("auto", "sdp") and method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
+        from ._internal.wc_weighted import weighted_bound
+
+        t1 = time.perf_counter()
+        try:
+            wq, nu = weighted_bound(P)
+            if wq < best_upper_sq:
+                best_upper_sq, method = wq, "weighted"
+                certificate = {"kind": "weighted", "nu": nu}
+        except (SolverFailure, NotCertified) as exc:
+            timings["weighted_error"] = str(exc)  # type: ignore[assignment]
+        timings["weighted"] = time.perf_counter() - t1
+
     t1 = time.perf_counter()
     wit = None
     if use_enum:
@@ -389,6 +408,10 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
         bound = sum((c.delta_sq_upper for c in P.cells), flint.fmpq(0)) / mu
     elif kind == "sdp":
         bound = verify_tree(P, cert["tree"])
+    elif kind == "weighted":
+        from ._internal.wc_weighted import verify_weighted
+
+        bound = verify_weighted(P, list(cert["nu"]))
     elif kind == "enumeration":
         bound = enumerate_max(P, max_bases=10**7)["value_sq"]
     else:

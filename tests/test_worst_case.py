@@ -286,3 +286,20 @@ def test_factor_pd_test_is_sound(n, seed, shift):
     assert exact == is_pd_ldl(Mq)
     if is_pd_by_factor(Mq):  # sound: never claims PD for a matrix that is not
         assert exact
+
+
+def test_weighted_spectral_bound_certificate_and_tampering():
+    from nnverify._internal.wc_weighted import verify_weighted, weighted_bound
+
+    S = _system("path", 5, ["cross"] * 5, [2, -2, -2, -2, 2])
+    P = psi_problem(S)
+    q, nu = weighted_bound(P)
+    assert verify_weighted(P, nu) == q
+    spec, _ = spectral_upper(P)
+    assert q <= spec  # the optimised weights never lose to the uniform 1/lambda_2
+    exact = psi_worst_case(S, mode="exact").upper_sq_exact
+    assert exact <= q
+    with pytest.raises(NotCertified):
+        verify_weighted(P, [x / 4 for x in nu])
+    with pytest.raises(NotCertified):
+        verify_weighted(P, [-nu[0]] + list(nu[1:]))
