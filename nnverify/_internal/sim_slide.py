@@ -88,13 +88,25 @@ class _Arc:
             k += cnt
         self.Ssum = S
         self.nw = nw
+        # C H V for the fixed V = [G | u_fixed], edge-wise: with v_k = V_p - V_q and
+        # Cedge_k = C_p - C_q, C H V = sum_k e_k Cedge_k v_k + 2 (Cedge_k z_k)(z_k . v_k)
+        M_ = len(model.edges)
+        V3 = self.GU.reshape(n, m, -1)
+        self.Ve = V3[self.edges[:, 0]] - V3[self.edges[:, 1]]  # (M, m, K)
+        C3 = self.C.reshape(self.C.shape[0], n, m)
+        self.Cedge = C3[:, self.edges[:, 0], :] - C3[:, self.edges[:, 1], :]  # (nc, M, m)
+        self.A0t = np.ascontiguousarray(np.einsum("rkc,kcj->rjk", self.Cedge, self.Ve))  # (nc, K, M)
+        self.tails = np.ascontiguousarray(self.edges[:, 0])
+        self.heads = np.ascontiguousarray(self.edges[:, 1])
+        self.rhs1 = np.ones(self.Ssum.shape[0])
+        self._M_edges = M_
         # event bookkeeping: actions not in each agent's support
         self.others = [[c for c in range(self.P[i].shape[0]) if c not in self.supports[i]] for i in range(n)]
 
     def zeta(self, x: np.ndarray):
         X = x.reshape(self.n, self.m)
-        Z = X[self.edges[:, 0]] - X[self.edges[:, 1]]
-        E = np.sum(Z * Z, axis=1) - self.d2
+        Z = X[self.tails] - X[self.heads]
+        E = (Z * Z).sum(axis=1) - self.d2
         return Z, E
 
     def eta(self, x: np.ndarray) -> np.ndarray:
@@ -113,10 +125,12 @@ class _Arc:
         return (self.B @ Hk.reshape(Hk.shape[0], m * K)).reshape(n * m, K)
 
     def weights(self, x: np.ndarray) -> np.ndarray:
-        HV = self.hess_apply(x, self.GU)
-        CH = self.C @ HV
+        Z, E = self.zeta(x)
+        proj = np.einsum("kc,kcj->kj", Z, self.Ve)  # <z_k, v_k>
+        CZ = np.einsum("rkc,kc->rk", self.Cedge, Z)
+        CH = self.A0t @ E + 2.0 * (CZ @ proj)  # C H [G | u_fixed]
         M = np.vstack([CH[:, :-1], self.Ssum])
-        b = np.concatenate([-CH[:, -1], np.ones(self.Ssum.shape[0])])
+        b = np.concatenate([-CH[:, -1], self.rhs1])
         try:
             return np.linalg.solve(M, b)
         except np.linalg.LinAlgError:
