@@ -83,7 +83,8 @@ def _float_query(eta: Any, m: int, where: str, *, ndim: int) -> np.ndarray:
         arr = np.asarray(eta, dtype=float)
     except (TypeError, ValueError):
         raise InvalidInput(f"{where}: expected an array of numbers of shape "
-                           f"{'(m,)' if ndim == 1 else '(n, m)'} with m = {m}") from None
+                           f"{'(m,)' if ndim == 1 else '(n, m)'} with m = {m} (numeric strings and other "
+                           "exact numbers are read exactly with exact=True)") from None
     if arr.ndim != ndim or arr.shape[-1] != m:
         want = f"({m},)" if ndim == 1 else f"(n, {m})"
         raise InvalidInput(f"{where}: expected shape {want} (m = {m} is the action set's dimension), got {arr.shape}")
