@@ -164,10 +164,32 @@ class _Arc:
         err = h * (K @ (_B5 - _B4))
         return self.project(xn), err
 
+    def _event_setup(self) -> None:
+        keys = [("w", j, -1) for j in range(self.nw)]
+        rows, cols, refs = [], [], []
+        for i in range(self.n):
+            for c in self.others[i]:
+                keys.append(("g", i, c))
+                rows.append(i)
+                cols.append(c)
+                refs.append(self.supports[i][0])
+        self._keys = keys
+        p = {P.shape[0] for P in self.P}
+        self._stacked = None
+        if len(p) == 1:  # every agent has card U_i = p: one vectorised gap evaluation
+            self._stacked = (np.stack(self.P), np.stack(self.sq), np.array(rows, dtype=int),
+                             np.array(cols, dtype=int), np.array(refs, dtype=int))
+
     def events(self, x: np.ndarray):
         """Event functions (positive inside the arc): weights and gaps to not-yet-tied actions."""
+        if not hasattr(self, "_keys"):
+            self._event_setup()
         w = self.weights(x)
         eta = self.eta(x)
+        if self._stacked is not None:
+            P, sq, rows, cols, refs = self._stacked
+            g = sq - 2.0 * np.einsum("npm,nm->np", P, eta)
+            return np.concatenate([w, g[rows, cols] - g[rows, refs]]), self._keys
         vals = [w]
         keys = [("w", j, -1) for j in range(w.size)]
         for i in range(self.n):
