@@ -23,7 +23,8 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--problem", choices=("consensus", "formation"), default="consensus")
     src = parser.add_mutually_exclusive_group()
     src.add_argument("--x0", metavar="FILE", help="initial state: JSON list of N points or {\"x0\": [...]}")
-    src.add_argument("--seed", type=int, metavar="S", help="draw a random initial state x0_i ~ N(0, I) with this seed")
+    src.add_argument("--seed", type=int, metavar="S", help="draw a random initial state x0_i ~ N(0, I) with this seed (default: the file's x0, "
+                          "else seed 0)")
     parser.add_argument("--t-end", type=float, default=None, metavar="T", help="final time (default 100)")
     parser.add_argument("--method", choices=("event", "sampled"), default="event",
                         help="exact event-driven Krasovskii solution (default) or zero-order hold")
