@@ -48,7 +48,7 @@ _IDENT = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 # decimal and scientific literals ("2.5", "1e5", ".5E-3"), removed before names are checked
 _NUMBER_LITERAL = re.compile(r"(?<![A-Za-z_0-9.])(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 # coordinates must be representable by the float guides of the exact geometry
-_MAX_MAGNITUDE = flint.fmpq(2) ** 1000
+_MAX_MAGNITUDE = flint.fmpq(2) ** 256  # squared norms and polar points stay far inside binary64
 _MIN_MAGNITUDE = 1 / _MAX_MAGNITUDE
 _SAFE_CHARS = re.compile(r"^[0-9A-Za-z_+\-*/^().,\s]*$")
 
@@ -92,10 +92,10 @@ def parse_coordinate(value: object, *, where: str) -> ExactNumber:
     ------
     InvalidInput
         For NaN, infinities, booleans, null, non-constant, non-real or unparsable values,
-        and for non-zero magnitudes outside 2^-1000 .. 2^1000.
+        and for non-zero magnitudes outside 2^-256 .. 2^256.
     """
     parsed = _parse_coordinate(value, where=where)
-    _check_magnitude(parsed, where=where, text=json_repr(value) if not isinstance(value, str) else repr(value))
+    _check_magnitude(parsed, where=where, text=json_repr(value) if isinstance(value, JsonDecimal) or not isinstance(value, str) else repr(value))
     return parsed
 
 
@@ -105,12 +105,12 @@ def _check_magnitude(value: ExactNumber, *, where: str, text: str) -> None:
         if value != 0 and not (_MIN_MAGNITUDE <= mag <= _MAX_MAGNITUDE):
             raise InvalidInput(
                 f"{where}: {text} is outside the supported magnitude range "
-                "2^-1000 .. 2^1000 (rescale the problem)"
+                "2^-256 .. 2^256 (rescale the problem)"
             )
         return
     approx = abs(complex(_sympy().N(value, 30)))
-    if approx != 0 and not (2.0**-1000 <= approx <= 2.0**1000):
-        raise InvalidInput(f"{where}: {text} is outside the supported magnitude range 2^-1000 .. 2^1000")
+    if approx != 0 and not (2.0**-256 <= approx <= 2.0**256):
+        raise InvalidInput(f"{where}: {text} is outside the supported magnitude range 2^-256 .. 2^256")
 
 
 def _parse_coordinate(value: object, *, where: str) -> ExactNumber:

@@ -30,7 +30,7 @@ def P(v):
     ("1e-9", flint.fmpq(1, 10**9)),
     ("-2.5E+3", flint.fmpq(-2500)),
     ("0.30000000000000004", flint.fmpq(30000000000000004, 10**17)),
-    ("1e300", flint.fmpq(10**300)),
+    ("1e70", flint.fmpq(10**70)),
     ("-0", flint.fmpq(0)),
     ("123456789012345678901234567890", flint.fmpq(123456789012345678901234567890)),
 ])
@@ -145,7 +145,7 @@ def test_loads_json_rejects_constants_and_keeps_text():
         loads_json("[" * 100000 + "]" * 100000, where="f.json")
 
 
-@pytest.mark.parametrize("text", ["1e400", "-1e400", "1e-400", "2e-310"])
+@pytest.mark.parametrize("text", ["1e400", "-1e400", "1e-400", "2e-310", "1e78", "1e-78"])
 def test_magnitudes_outside_float_guides_are_rejected(text):
     from nnverify.exact import JsonDecimal, parse_coordinate
 
