@@ -276,16 +276,14 @@ def test_peer_cases_float_vs_exact(peer_cases):
             continue
         e = delta(U, exact=True)
         assert verify_delta_certificate(U, e.certificate) == e.value_sq_exact
-        try:
-            f = delta(U).value
-        except InvalidInput as exc:  # float geometry may be wrong on ill-conditioned input
-            f = str(exc)
-        report[path.name] = f
-        if not path.name.startswith("cdd_kkd"):
-            assert f == pytest.approx(e.value, rel=1e-9), path.name
-    # the kkd sets: (A1) holds exactly, the float path misjudges them (documented weakness)
+        f = delta(U)
+        report[path.name] = f.method
+        # on the kkd sets Qhull fails ("initial simplex is flat"): the float path then decides
+        # the float data exactly instead of misreporting (A1)
+        assert f.value == pytest.approx(e.value, rel=1e-9), path.name
+        assert len(f.vertices) == len(e.vertices), path.name
     for name in ("cdd_kkd18_4.json", "cdd_kkd27_5.json", "cdd_kkd38_6.json"):
-        assert name in report
+        assert "Qhull failed" in report[name]
 
 
 @pytest.mark.slow

@@ -35,13 +35,26 @@ class CoreResult:
 
 def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: float, where: str) -> CoreResult:
     """Float path: hull of Q = G/h (Qhull, or the monotone chain in 2-D)."""
-    from .polar_float import FloatUnbounded, LazyFacets, float_hull
+    from .polar_float import FloatQhullError, FloatUnbounded, LazyFacets, float_hull
 
     Q = Gf / hf[:, None]
     try:
         fh = float_hull(Q, atol=atol)
     except FloatUnbounded as exc:
         raise _unbounded(where, str(exc)) from None
+    except FloatQhullError as exc:
+        # Qhull failed (flat initial simplex, precision error): decide the float data exactly,
+        # taking every float as its exact binary value
+        from ..exact import fmpq_from_float
+
+        n = Gf.shape[0]
+        G = LazyRows(n, lambda j: tuple(fmpq_from_float(float(c)) for c in Gf[j]))
+        h = LazyRows(n, lambda j: fmpq_from_float(float(hf[j])))
+        core = solve_exact(G, h, index, kind="rational", form="float", certify=False, where=where, Gf=Gf, hf=hf)
+        from dataclasses import replace
+
+        return replace(core, value_sq_exact=None, argmax_exact=None, vertices_exact=None,
+                       method=f"float data decided in exact arithmetic after Qhull failed ({exc}); " + core.method)
     V = fh.normals
     nrm = np.einsum("ij,ij->i", V, V)
     k = int(np.argmax(nrm))

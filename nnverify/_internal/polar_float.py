@@ -214,10 +214,7 @@ def _qhull(Q: np.ndarray, *, atol: float, scale: float) -> FloatHull:
         raise FloatUnbounded("(A1) fails: fewer than m + 1 non-zero actions cannot surround 0")
     try:
         hull = ConvexHull(Q)
-    except QhullError as exc:  # flat input, or precision trouble: let the exact path decide
-        s = np.linalg.svd(Q, compute_uv=False)
-        if s[m - 1] <= 1e-13 * s[0]:
-            raise FloatUnbounded("(A1) fails: the actions do not span R^m (conv(U) has empty interior)") from None
+    except QhullError as exc:  # flat input, or precision trouble: let exact arithmetic decide
         raise FloatQhullError(str(exc).splitlines()[0] if str(exc) else "Qhull failed", status="qhull") from None
     eq = hull.equations
     off = -eq[:, -1]
