@@ -59,6 +59,18 @@ def _zero_is_nearest(U, eta) -> bool:
     return True
 
 
+def _assert_krasovskii_exact(S, r):
+    """Every action used on an interval is a nearest action of eta_i at both of its ends."""
+    xs = r.exact_states
+    for k in range(len(xs) - 1):
+        for end in (xs[k], xs[k + 1]):
+            eta = _eta_exact(S, end)
+            for i in range(S.n_agents):
+                pts = S.action_sets[i].exact_rational_points()
+                g = [sum(c * c for c in v) - 2 * sum(a * b for a, b in zip(v, eta[i])) for v in pts]
+                assert all(g[a] == min(g) for a in r.supports[k][i]), (k, i, r.supports[k][i])
+
+
 # --- hand-computed cases ---------------------------------------------------------------------
 def test_two_agents_on_a_line_exact_times():
     # eta_1 = x_2 - x_1 = 3 - 2t reaches the bisector 1/2 of {0, 1} at t = 5/4 (both agents)
@@ -155,6 +167,10 @@ def test_exact_run_ends_in_psi_and_V_never_increases(S):
                for c in range(S.dimension)] for i in range(S.n_agents)]
         assert np.allclose(np.array([[float(int(v.p)) / int(v.q) for v in row] for row in uk]), u)
         assert sum(sum(a * b for a, b in zip(eta[i], uk[i])) for i in range(S.n_agents)) >= 0
+    # the run is a Krasovskii solution, checked exactly: on every interval each action with
+    # positive weight is a nearest action of eta_i at both ends, hence (cells are convex and
+    # eta is affine) throughout the interval: u_i(t) in conv(phi_i(eta_i(t)))
+    _assert_krasovskii_exact(S, r)
     # the final state lies in Psi, checked exactly
     eta = _eta_exact(S, xs[-1])
     assert all(_zero_is_nearest(S.action_sets[i], eta[i]) for i in range(S.n_agents))
@@ -183,6 +199,7 @@ def test_paper_systems_float_vs_exact(N, seed):
     assert f.t_reached == pytest.approx(e.t_reached, rel=1e-10)
     assert f.final_state == pytest.approx(e.final_state, abs=1e-10)
     assert f.n_events == e.n_events and f.sliding_intervals == e.sliding_intervals
+    _assert_krasovskii_exact(S, e)
     # exact Psi check of the exact final state
     eta = _eta_exact(S, e.exact_states[-1])
     for i in range(N):
