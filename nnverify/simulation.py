@@ -193,6 +193,25 @@ class SimulationResult:
         dt = t - ts[k]
         return self.states[k] + dt * self.velocities[k]
 
+    def switching_times(self, agent: int | None = None) -> np.ndarray:
+        """Times at which ``agent``'s action (support) changes, or any agent's when None.
+
+        Event mode only (``supports`` recorded); includes the arrival in Psi.
+        """
+        if self.method != "event":
+            raise InvalidInput("switching_times: available for method 'event' (sampled runs record actions)")
+        n = self.final_state.shape[0]
+        if agent is not None and (isinstance(agent, bool) or not isinstance(agent, (int, np.integer))
+                                  or not 0 <= agent < n):
+            raise InvalidInput(f"switching_times: agent must be an int in [0, {n}), got {agent!r}")
+        agents = range(n) if agent is None else [int(agent)]
+        sups = list(self.supports)
+        if self.reached_psi:
+            sups.append(tuple((0,) for _ in range(n)))
+        out = [float(self.times[k]) for k in range(1, len(sups))
+               if any(sups[k][i] != sups[k - 1][i] for i in agents)]
+        return np.array(out)
+
     def error_at(self, t: float) -> float:
         """||z(t)|| (consensus) or ||e(t)|| (formation)."""
         return float(_error_norms(self._system, self.problem, self.state_at(t)[None])[0])

@@ -80,6 +80,9 @@ def test_two_agents_on_a_line_exact_times():
     assert r.exact_times == [0, Q(5, 4)]
     assert r.exact_states[-1] == [[Q(5, 4)], [Q(7, 4)]]
     assert r.switches == 2 and r.sliding_intervals == 0
+    assert r.switching_times().tolist() == [1.25] and r.switching_times(1).tolist() == [1.25]
+    with pytest.raises(InvalidInput):
+        r.switching_times(2)
     assert r.actions.tolist() == [[1, 2]]
     f = simulate(S, [[0], [3]])
     assert f.t_reached == pytest.approx(1.25, rel=1e-15)
@@ -94,6 +97,7 @@ def test_single_agent_slides_with_hand_computed_weights():
     S = make_system(path_graph(3), agent_actions=[[[0, 0]], U1, [[0, 0]]])
     r = simulate(S, [[0, 0], [0, 0], [8, 6]], exact=True)
     assert r.exact_times == [0, Q(17, 16), Q(9, 2)]
+    assert r.switching_times(1).tolist() == [17 / 16, 4.5] and r.switching_times(0).size == 0
     assert r.supports[1][1] == (1, 2)
     assert r.weights[1][1] == (Q(1, 5), Q(4, 5))
     assert r.exact_states[1][1] == [Q(17, 8), 0]
