@@ -208,9 +208,10 @@ def plot_bounds_per_sample(
 ):
     """Per sample: simulated final error vs the paper's, the corrected and the worst-case bounds.
 
-    Samples are sorted by the certified worst case (lower end) when given, else by the final
-    error, so the left panel reads as "what the simulations reached" against "what the
-    invariant set Psi allows". The right panel shows the ratios final error / bound.
+    Samples are sorted by their final error; the left panel reads as "what the simulations
+    reached" (dots) against "what the invariant set Psi allows" (the certified enclosure
+    [lower, upper] of the worst case, triangles) and the claimed bounds. The right panel shows
+    the ratios final error / bound for the three upper bounds (> 1 means exceeded).
 
     Parameters
     ----------
@@ -236,34 +237,42 @@ def plot_bounds_per_sample(
         "worst-case lower": arr(worst_lower, "worst_lower"),
         "worst-case upper": arr(worst_upper, "worst_upper"),
     }
-    key = series["worst-case lower"]
-    order = np.argsort(np.where(np.isfinite(key), key, np.inf) if key is not None else f, kind="stable")
+    order = np.argsort(f, kind="stable")
     plt = _plt()
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.5, 3.9), gridspec_kw=dict(width_ratios=[1.6, 1]))
     k = np.arange(f.size)
+    msize = 10 if f.size <= 100 else 3
+    markers = {"paper": "_", "corrected": "x", "worst-case upper": "v", "worst-case lower": "^"}
+    tops = [f.max()]
     for name in ("paper", "corrected", "worst-case upper", "worst-case lower"):
         a = series[name]
         if a is None or not np.any(np.isfinite(a)):
             continue
-        ax.plot(k, a[order], lw=1.0, label=name, **_BOUND_STYLES[name])
-    ax.scatter(k, f[order], s=4, color="tab:blue", label="simulated final error", zorder=3)
+        ax.scatter(k, a[order], s=msize, marker=markers[name], color=_BOUND_STYLES[name]["color"], lw=0.6,
+                   label=name, zorder=2)
+        if name != "worst-case lower":
+            tops.append(np.nanmax(a))
+    ax.scatter(k, f[order], s=msize, color="tab:blue", label="simulated final error", zorder=3)
     ax.set_yscale("log")
-    ax.set_xlabel("sample (sorted by certified worst case)" if key is not None else "sample (sorted)")
+    pos = f[f > 0]
+    if pos.size:
+        ax.set_ylim(0.5 * pos.min(), 2.0 * max(tops))
+    ax.set_xlabel("sample (sorted by simulated final error)")
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7.5)
+    ax.legend(fontsize=7.5, markerscale=2)
     ratios, labels = [], []
-    for name in ("paper", "corrected", "worst-case lower"):
+    for name in ("paper", "corrected", "worst-case upper"):
         a = series[name]
         if a is None:
             continue
         ok = np.isfinite(a) & (a > 0)
         if np.any(ok):
             ratios.append(f[ok] / a[ok])
-            labels.append(f"final / {name}")
+            labels.append(f"final / {name}\n({int(ok.sum())} samples)")
     if ratios:
         ax2.boxplot(ratios, whis=(0, 100))
-        ax2.set_xticks(range(1, len(labels) + 1), labels, fontsize=7.5, rotation=10)
+        ax2.set_xticks(range(1, len(labels) + 1), labels, fontsize=7.5)
         ax2.axhline(1.0, color="tab:red", lw=1.0)
         ax2.set_yscale("log")
         ax2.set_ylabel("ratio (> 1: bound exceeded)")

@@ -230,8 +230,9 @@ def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: st
     doc.table(["count", "value"], _counts_rows(c), caption=f"{result.problem}: exceedance counts")
     h, rows = bounds_table(result)
     doc.table(h, rows, caption=f"{result.problem}: bounds by number of agents N")
-    doc.figure(figs["per_sample"], f"{result.problem}: per sample, simulated final {sym} (dots) against the "
-               "paper's bound, the corrected bound and the certified worst-case enclosure over Psi; right: "
-               "ratios final error / bound (above the red line = bound exceeded).")
+    doc.figure(figs["per_sample"], f"{result.problem}: per sample (sorted by final error), the simulated final {sym} "
+               "(dots: what the simulations reached) against the paper's bound, the corrected bound and the "
+               "certified worst-case enclosure [lower, upper] over Psi (triangles: what the invariant set allows); "
+               "right: ratios final error / upper bound (above the red line = bound exceeded).")
     if result.notes:
         doc.para("Notes from the runs (distinct messages): " + "; ".join(result.notes[:8]))
