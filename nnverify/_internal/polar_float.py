@@ -222,19 +222,16 @@ def _qhull(Q: np.ndarray, *, atol: float, scale: float) -> FloatHull:
         raise FloatUnbounded("(A1) fails: 0 is not interior to conv(U) (a hull facet passes through or beyond 0)")
     normals_all = eq[:, :-1] / off[:, None]
     simplices = hull.simplices
-    # merge coplanar simplices (Qhull triangulates non-simplicial facets): quantised normals
-    nn = np.sqrt(np.einsum("ij,ij->i", normals_all, normals_all))
-    key = np.empty((normals_all.shape[0], m + 1), dtype=np.int64)
-    key[:, :m] = np.rint(normals_all / nn[:, None] * 1e9)
-    key[:, m] = np.rint(np.log2(nn) * 1e9)
-    w = np.arange(1, m + 2, dtype=np.int64) * 0x9E3779B97F4A7C1 + 1
-    with np.errstate(over="ignore"):
-        hsh = (key * w).sum(axis=1)
-    hs = np.sort(hsh)
-    if hs.size < 2 or np.all(hs[1:] != hs[:-1]):  # simplicial hull: nothing to merge
+    # merge coplanar simplices: Qhull's triangulation ('Qt') gives every simplex of a merged
+    # facet that facet's hyperplane bit for bit, so equal rows are found exactly
+    ps = np.sort(eq @ _PROBE[: m + 1])
+    if ps.size < 2 or np.all(ps[1:] != ps[:-1]):  # all hyperplanes distinct: nothing to merge
         return FloatHull(normals_all, (simplices, None), (), hull.vertices, "qhull")
-    first, inv = _group_rows(key)
-    return FloatHull(normals_all[first], (simplices, inv), (), hull.vertices, "qhull")
+    _, first, inv = np.unique(eq, axis=0, return_index=True, return_inverse=True)
+    return FloatHull(normals_all[first], (simplices, inv.reshape(-1)), (), hull.vertices, "qhull")
+
+
+_PROBE = np.sqrt(np.arange(2.0, 66.0))  # fixed irrational-ish weights (no RNG at import)
 
 
 class LazyFacets:
@@ -264,23 +261,6 @@ class LazyFacets:
 
     def __repr__(self) -> str:
         return repr(self._get())
-
-
-def _group_rows(key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(first index of each group, group label of each row) for equal integer rows.
-
-    Hashes the rows to one int64 (wrapping arithmetic), groups by the hash, then checks that
-    rows in one group really are equal (falling back to a full row sort if a collision occurs).
-    """
-    w = np.array([0x9E3779B97F4A7C15 % (1 << 62) + 2 * k + 1 for k in range(key.shape[1])], dtype=np.int64)
-    with np.errstate(over="ignore"):
-        h = (key * w).sum(axis=1)
-    _, first, inv = np.unique(h, return_index=True, return_inverse=True)
-    inv = inv.reshape(-1)
-    if not np.array_equal(key, key[first[inv]]):
-        _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-        inv = inv.reshape(-1)
-    return first, inv
 
 
 class FloatQhullError(SolverFailure):
