@@ -224,7 +224,7 @@ def _qhull(Q: np.ndarray, *, atol: float, scale: float) -> FloatHull:
     simplices = hull.simplices
     # merge coplanar simplices: Qhull's triangulation ('Qt') gives every simplex of a merged
     # facet that facet's hyperplane bit for bit, so equal rows are found exactly
-    ps = np.sort(eq @ _PROBE[: m + 1])
+    ps = np.sort(eq @ _PROBE[: m + 1]) if m < 64 else np.zeros(2)
     if ps.size < 2 or np.all(ps[1:] != ps[:-1]):  # all hyperplanes distinct: nothing to merge
         return FloatHull(normals_all, (simplices, None), (), hull.vertices, "qhull")
     _, first, inv = np.unique(eq, axis=0, return_index=True, return_inverse=True)
