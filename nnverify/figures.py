@@ -81,7 +81,8 @@ def plot_trajectory(
     edges : sequence of (i, j)
         Communication graph, drawn at the initial (light) and final (dark) state.
     shape : array_like (N, 2), optional
-        Desired formation (drawn translated to the final centroid), formation problems.
+        Desired formation, drawn after the rigid motion (rotation + translation) that fits it
+        best to the final state (formation problems).
     title : str, optional
     path : path-like, optional
         PNG output.
@@ -111,9 +112,14 @@ def plot_trajectory(
         C = np.asarray(shape, dtype=float)
         if C.shape != (n, 2):
             raise InvalidInput(f"plot_trajectory: shape must be ({n}, 2), got {C.shape}")
-        C = C - C.mean(axis=0) + X[-1].mean(axis=0)
+        # the formation is defined up to rigid motions: place the shape by the best rotation
+        # (Kabsch / orthogonal Procrustes) and translation onto the final state
+        P, Q = C - C.mean(axis=0), X[-1] - X[-1].mean(axis=0)
+        W, _, Vt = np.linalg.svd(P.T @ Q)
+        D = np.diag([1.0, np.sign(np.linalg.det(W @ Vt))])
+        C = P @ (W @ D @ Vt) + X[-1].mean(axis=0)
         ax.scatter(*C.T, s=60, facecolors="none", edgecolors="tab:red", lw=1.0, zorder=2,
-                   label="desired shape (at final centroid)")
+                   label="desired shape (best rigid fit to the end state)")
     for a in range(n):
         col = colors(a % 10)
         ax.plot(X[:, a, 0], X[:, a, 1], color=col, lw=1.3, zorder=3)
@@ -124,7 +130,7 @@ def plot_trajectory(
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("first coordinate")
     ax.set_ylabel("second coordinate")
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), fontsize=8, ncol=2, frameon=False)
     ax.grid(alpha=0.3)
     if title:
         ax.set_title(title, fontsize=10)
