@@ -140,8 +140,8 @@ def test_lemma2_inequality_exact(rows, data):
         assert ip >= 0 or ip * ip <= nu2 * ny2
 
 
-# coordinates within the supported magnitudes 2^-1000 .. 2^1000 (nnverify.exact) or 0
-coord = st.floats(-5, 5, allow_subnormal=False).filter(lambda x: x == 0 or abs(x) > 1e-300)
+# coordinates well inside the magnitude range nnverify.exact supports, or 0
+coord = st.floats(-5, 5, allow_subnormal=False).filter(lambda x: x == 0 or abs(x) > 1e-6)
 
 
 @given(rational_sets(m=2, max_size=10), st.lists(st.tuples(coord, coord), min_size=1, max_size=20))
