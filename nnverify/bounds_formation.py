@@ -35,8 +35,8 @@ from .errors import InvalidInput
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
 Effort = Literal["fast", "full"]
-_EFFORT = {"fast": {"samples": 800, "lp": 2, "starts": 0, "maxiter": 40, "stages": (0.25,)},
-           "full": {"samples": 8000, "lp": 24, "starts": 2, "maxiter": 100, "stages": (0.1, 1.0)}}
+_EFFORT = {"fast": {"samples": 400, "lp": 0, "starts": 1, "rays": False, "maxiter": 25, "stages": (1.0,)},
+           "full": {"samples": 8000, "lp": 24, "starts": 2, "rays": True, "maxiter": 100, "stages": (0.1, 1.0)}}
 
 
 @dataclass(frozen=True)
@@ -290,8 +290,10 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         # 2) SLSQP on the true constraints from the best LP candidates and from rays
         #    (rotated starts leave the certified neighbourhood as the witness check measures it)
         cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
-        starts = cand[: opts["starts"]] + fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen,
-                                                                 extra_starts, rotations=anchor_q is None)
+        starts = cand[: opts["starts"]]
+        if opts["rays"]:
+            starts += fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts,
+                                             rotations=anchor_q is None)
         cand += fb_witness.optimise(F, cells, r_float, starts, margin=1e-3, maxiter=opts["maxiter"], centre=anchor_f,
                                     stages=opts["stages"], anchor=anchor_f if anchor_q is not None else None,
                                     anchor_radius=anchor_radius)
