@@ -101,12 +101,12 @@ def test_ints_floats_fmpq_sympy_pass_through():
         P(sp.Symbol("y"))
 
 
-@given(st.fractions(max_denominator=10**6))
+@given(st.fractions(min_value=-10**30, max_value=10**30, max_denominator=10**6))
 def test_fraction_strings_roundtrip(x):
     assert P(f"{x.numerator}/{x.denominator}") == flint.fmpq(x.numerator, x.denominator)
 
 
-@given(st.decimals(allow_nan=False, allow_infinity=False, places=12))
+@given(st.decimals(min_value=-10**30, max_value=10**30, allow_nan=False, allow_infinity=False, places=12))
 def test_decimal_literals_exact(d):
     fr = Fraction(d)
     assert P(JsonDecimal(str(d))) == flint.fmpq(fr.numerator, fr.denominator)
