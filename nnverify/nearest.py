@@ -9,11 +9,13 @@ set (exactly, when the action set and the query are exact).  :func:`select` and
 Selection rule
 --------------
 Among the minimisers the *smallest index* of ``U.points`` is selected.  Row 0 of ``U.points`` is
-the zero action, so 0 wins every tie it takes part in.  This is the choice consistent with the
-Krasovskii regularisation used in the paper's proofs (eq:diff_incl_Z): on the boundary of the
-Voronoi cell V_U(0) the convex hull K(phi) contains 0, and selecting 0 there makes the selected
-closed loop stop on the boundary of the set Psi instead of leaving it; a direction-dependent
-choice would make the selection depend on the side from which the boundary was reached.
+the zero action, so 0 wins every tie it takes part in.  Why: with this rule the set of requests
+eta mapped to 0 is exactly the *closed* Voronoi cell V_U(0) = {eta : ||eta|| <= ||eta - u_j|| for
+all j}, the set that (eq:bndVoronoi) bounds by delta and on which the paper's set Psi ("every
+agent applies 0") is built.  On the cell boundary the Krasovskii regularisation K(phi) used in
+(eq:diff_incl_Z) contains 0, so the choice is one of the velocities the differential inclusion
+allows; any other tie-break would make the selected closed loop move off a boundary point where
+the inclusion also allows it to rest, and would depend on the numbering of the non-zero actions.
 
 Float tolerance
 ---------------
