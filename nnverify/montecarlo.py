@@ -154,9 +154,37 @@ def run_montecarlo(problem: str = "consensus", *, workers: int = 2, progress: bo
                    **kwargs: Any) -> MonteCarloResult:
     """Run the Monte Carlo study of section IV (or of a user's system) for one problem.
 
-    Keyword arguments are those of :func:`nnverify._internal.mc_run.plan` (documented there): ``samples``, ``seed``,
-    ``system``, ``design``, ``t_end``, ``grid_points``, ``method``, ``step``, ``validate``,
-    ``bounds``, ``bound_effort``.
+    Parameters
+    ----------
+    problem : {"consensus", "formation"}
+    workers : int
+        Worker processes (results do not depend on it).
+    progress : bool
+        Progress bar on stderr.
+    samples : int, keyword
+        K >= 1 (the paper: 1000).
+    seed : int, keyword
+        Master seed; sample k uses ``SeedSequence(seed, spawn_key=(problem code, k))``.
+    system : System or UserSource, keyword, optional
+        A user's system: samples are random initial states of it (see :func:`user_source`).
+    design : StudyDesign, keyword, optional
+        Free parameters of the paper's design.
+    t_end : float, keyword, optional
+        Simulation horizon (default: none; every run continues until it reaches Psi).
+    grid_points : int, keyword
+        Points of the common time grid (it ends when 99 % of the samples have settled).
+    method : {"auto", "event", "sampled"}, keyword
+        "auto": exact event-driven for consensus, batched sampled-data (h = ``step``) with
+        event-driven continuation after t = 60 for formation.
+    step : float, keyword, optional
+        Sampling period h (default 0.01).
+    validate : int, keyword, optional
+        Sampled method: re-simulate this many samples event-driven and report the difference
+        (default 4).
+    bounds : bool, keyword
+        Compute the per-sample paper / corrected / worst-case bounds (default True).
+    bound_effort : {"fast", "full"}, keyword
+        Worst-case engine effort per sample.
 
     Returns
     -------
