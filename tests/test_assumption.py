@@ -201,7 +201,6 @@ def test_verdict_matches_enumeration_reference(ms):
         assert m + 1 <= len(r.spanning_subset) <= 2 * m
         # and every input position points to that action
         for k, pos in zip(r.spanning_subset, r.spanning_subset_input):
-            assert [int(c) == c and c for c in U.exact_points[k]] is not None
             assert [q(c) for c in pts[pos]] == list(U.exact_points[k])
 
 

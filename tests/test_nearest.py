@@ -8,10 +8,10 @@ from fractions import Fraction
 import flint
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnverify import InvalidInput, NotCertified, action_set
+from nnverify import InvalidInput, action_set
 from nnverify import tolerances
 from nnverify._internal.nearest_exact import exact_sign
 from nnverify.nearest import phi, select, select_with_ties
@@ -59,8 +59,7 @@ def test_cross_closed_forms():
 def test_triangle_algebraic_ties():
     assert TRIANGLE.arithmetic == "algebraic"
     assert phi(TRIANGLE, [0, "1/2"]) == (0, 1)
-    # the Voronoi vertex of 0, u_1, u_2: (sqrt(3)/2, 1/2) * (1/ (2 cos 30deg)) ... = (1/2)(sqrt3/2... )
-    # x = (sqrt(3)/2, 1/2) is equidistant (distance 1) from 0, u_1 and u_2
+    # x = (sqrt(3)/2, 1/2), a vertex of V_U(0), is at distance 1 from 0, u_1 and u_2
     assert phi(TRIANGLE, ["sqrt(3)/2", "1/2"]) == (0, 1, 2)
     assert phi(TRIANGLE, [0, "1/2 + 10**-40"]) == (1,)
     assert phi(TRIANGLE, [0, "1/2 - 10**-40"]) == (0,)
