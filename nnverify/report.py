@@ -267,14 +267,14 @@ def write_report(
             "studies": {p: r.as_json() for p, r in studies.items()},
             "audit": {"ran": aud.get("ran"), "fails": aud.get("fails"), "seconds": aud.get("seconds"),
                       "claims": [{k: c.get(k) for k in ("id", "verdict", "condition")} for c in aud.get("claims", [])]}}
-    (out / "data.json").write_text(json.dumps(jsonable(data), indent=1), encoding="utf-8")
+    (out / "data.json").write_text(json.dumps(jsonable(data), separators=(",", ":")), encoding="utf-8")
     pdf = out / "report.pdf"
     t_pdf = time.perf_counter()
     pages = render_pdf(doc, pdf)
     timings["pdf"] = time.perf_counter() - t_pdf
     timings["total"] = time.perf_counter() - t0
     data["timings"] = timings
-    (out / "data.json").write_text(json.dumps(jsonable(data), indent=1), encoding="utf-8")
+    (out / "data.json").write_text(json.dumps(jsonable(data), separators=(",", ":")), encoding="utf-8")
     return ReportResult(out_dir=out, markdown=md, pdf=pdf, figures=figures, pages=pages,
                         seconds=time.perf_counter() - t0, studies=studies, audit=aud, violations=violations)
 
