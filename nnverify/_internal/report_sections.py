@@ -227,11 +227,17 @@ def _cpus() -> str:
 
 
 def _git_commit() -> str | None:
+    """Short hash of HEAD, with "+ uncommitted changes" when nnverify/ or proofs/ differ from it."""
     import subprocess
 
+    root = Path(__file__).resolve().parents[2]
     try:
         out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parents[2])
+                             cwd=root)
+        if out.returncode != 0 or not out.stdout.strip():
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "nnverify", "proofs"],
+                               capture_output=True, text=True, timeout=5, cwd=root)
     except (OSError, subprocess.SubprocessError):
         return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
+    return out.stdout.strip() + (" + uncommitted changes" if dirty.stdout.strip() else "")
