@@ -48,9 +48,27 @@ def heavy_modules(args: list[str]) -> list[str]:
     return [m for m in r.stdout.strip().split(",") if m]
 
 
+def peer_cases(nn: list[str]) -> list[dict]:
+    folder = ROOT.parent / "shared" / "peer-cases" / "cddlib"
+    out = []
+    for f in sorted(folder.glob("*.json")):
+        t = time.perf_counter()
+        r = subprocess.run(nn + ["check", str(f), "--json"], capture_output=True, text=True, cwd=ROOT, timeout=900)
+        wall_s = time.perf_counter() - t
+        d = json.loads(r.stdout) if r.stdout else {}
+        de = d.get("delta_exact")
+        out.append({"case": f.stem, "m": d.get("dimension"), "size": d.get("size"), "exit": r.returncode,
+                    "a1": d.get("a1"), "margin": None if d.get("a1_margin") is None else float(f"{d['a1_margin']:.6g}"),
+                    "delta_exact": de if de is None or len(de) <= 24 else de[:21] + "...", "wall_s": wall_s})
+        print(json.dumps(out[-1]), flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=9)
+    ap.add_argument("--peer", action="store_true",
+                    help="also time one `nnverify check --json` per cddlib peer case (../shared/peer-cases)")
     args = ap.parse_args()
     nn = [str(EXE)] if EXE.exists() else [PY, "-m", "nnverify.cli"]
     cases = [
@@ -97,6 +115,18 @@ def main() -> None:
                  + "; ".join(f"{k}: {v or 'none'}" for k, v in heavy.items())
                  + ". The triangle file has `sqrt(3)/2` entries, so sympy (parsing, exact closed forms) is "
                  "unavoidable; small sets are decided by the exact simplex without importing scipy.")
+    peer_rows = peer_cases(nn) if args.peer else []
+    if peer_rows:
+        lines += ["", "### `nnverify check` on the cddlib peer cases (one run each, exact throughout)", "",
+                  "| case | m | size | exit | a1 | margin | delta_exact | wall s |", "|---|---|---|---|---|---|---|---|"]
+        for r in peer_rows:
+            lines.append(f"| {r['case']} | {r['m']} | {r['size']} | {r['exit']} | {r['a1']} | {r['margin']} | "
+                         f"{r['delta_exact']} | {r['wall_s']:.2f} |")
+        ok = all((r["a1"] is False) == r["case"].startswith("cdd_fail_") for r in peer_rows)
+        lines.append("")
+        lines.append(f"Every `cdd_fail_*` case fails (A1) and every other case holds: **{ok}**.")
+        (RESULTS / "cli.json").write_text(json.dumps({"meta": meta, "rows": rows, "heavy_modules": heavy,
+                                                      "peer": peer_rows}, indent=2))
     (RESULTS / "cli.md").write_text("\n".join(lines) + "\n")
 
 
