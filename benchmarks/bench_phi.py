@@ -85,11 +85,16 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="n = 10^5, one repeat")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--render", action="store_true", help="only re-render phi.md from phi.json")
     args = ap.parse_args()
     n = 10**5 if args.quick else 10**6
     repeat = 1 if args.quick else args.repeat
     rng = np.random.default_rng(args.seed)
     cases = [(4, 2), (16, 2), (100, 2), (10_000, 2), (16, 3), (10_000, 3)]
+    if args.render:
+        saved = json.loads((RESULTS / "phi.json").read_text())
+        write_md(saved["rows"], saved["meta"])
+        return
     rows = []
     for p, m in cases:
         r = run_case(p, m, n, repeat, rng)
@@ -98,11 +103,16 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     meta = {"seed": args.seed, "repeat": repeat, "n": n, "cores": os.cpu_count(), "python": platform.python_version()}
     (RESULTS / "phi.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=2))
+    write_md(rows, meta)
+
+
+def write_md(rows: list[dict], meta: dict) -> None:
+    n, repeat, seed, cores = meta["n"], meta["repeat"], meta["seed"], meta["cores"]
     lines = [
         "## phi (batched nearest-neighbor selection) vs scipy cKDTree.query",
         "",
         f"n = {n:,} queries per case, 10% of them exact ties (on a bisector); best of {repeat} runs, "
-        f"seed {args.seed}, {os.cpu_count()} cores. nnverify = `select_with_ties` on a fresh action set "
+        f"seed {seed}, {cores} cores. nnverify = `select_with_ties` on a fresh action set "
         "(tree build, tie detection and resolution included); baseline = `cKDTree(U).query(eta, k=1)` "
         "(tree build included), which returns no tie information. Ratios < 1: nnverify faster.",
         "",
@@ -114,7 +124,7 @@ def main() -> None:
     for r in rows:
         lines.append(
             f"| {r['m']} | {r['p']} | {r['ties']:,} | {r['ckdtree_1']:.3f} | {r['ckdtree_all']:.3f} | "
-            f"{r['nnverify_1']:.3f} | {r['nnverify_all']:.3f} | {r['ratio_vs_default']:.2f} | "
+            f"{r['ckdtree_k2_1']:.3f} | {r['nnverify_1']:.3f} | {r['nnverify_all']:.3f} | {r['ratio_vs_default']:.2f} | "
             f"{r['ratio_same_threads']:.2f} | {r['ratio_1thread']:.2f} | {r['agree_off_ties']} |")
     lines.append("")
     lines.append("Small p uses blocked brute force on ||u||^2 - 2<u, eta> (numpy, threads over blocks); "
