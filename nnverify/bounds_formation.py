@@ -286,7 +286,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     cand = fb_witness.lp_candidates(F, cells, anchor_f, r_float, opts["lp"], gen, margin=1e-3)
     cand += fb_witness.ray_candidates(F, cells, anchor_f, r_float, 2, gen)
     cand += fb_witness.sample_candidates(F, cells, anchor_f, r_float, opts["samples"], gen, margin=1e-3)
-    if opts["starts"]:
+    if opts["starts"] and (effort == "full" or n <= 20):  # fast: polish small systems only (SLSQP is O(N^3))
         # 2) SLSQP on the true constraints from the best LP candidates and from rays
         #    (rotated starts leave the certified neighbourhood as the witness check measures it)
         cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
