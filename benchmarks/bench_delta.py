@@ -110,6 +110,9 @@ PEER = ["cdd_kkd18_4", "cdd_kkd27_5", "cdd_kkd38_6", "cdd_samplelp3_120cell", "c
         "cdd_cross10", "cdd_cross12"]
 
 
+QHULL_HANGS = {"cdd_cross10", "cdd_cross12"}
+
+
 def peer_rows(quick: bool) -> list[dict]:
     """Exact delta (+ certificate check) on real cddlib inputs, next to what scipy does."""
     from nnverify.actionset import load_action_set
@@ -123,16 +126,21 @@ def peer_rows(quick: bool) -> list[dict]:
         U = load_action_set(path)
         row = {"case": name, "m": U.dimension, "p": U.size - 1}
         X = np.asarray(U.points)
-        t = time.perf_counter()
-        try:
-            row["halfspace"] = f"{base_halfspace(X):.12g}"
-        except Exception as exc:  # noqa: BLE001 - the baseline's failure is the data point
-            row["halfspace"] = type(exc).__name__
-        row["t_halfspace"] = time.perf_counter() - t
-        t = time.perf_counter()
-        f = delta(action_set(X))
-        row["t_float"] = time.perf_counter() - t
-        row["float"] = f"{f.value:.12g}"
+        if name in QHULL_HANGS:
+            # Qhull (hence the baseline and nnverify's float path) does not finish here in
+            # minutes (cross10 measured > 290 s): not run
+            row.update(halfspace="not run (Qhull > 5 min)", t_halfspace=float("nan"), float="not run", t_float=float("nan"))
+        else:
+            t = time.perf_counter()
+            try:
+                row["halfspace"] = f"{base_halfspace(X):.12g}"
+            except Exception as exc:  # noqa: BLE001 - the baseline's failure is the data point
+                row["halfspace"] = type(exc).__name__
+            row["t_halfspace"] = time.perf_counter() - t
+            t = time.perf_counter()
+            f = delta(action_set(X))
+            row["t_float"] = time.perf_counter() - t
+            row["float"] = f"{f.value:.12g}"
         t = time.perf_counter()
         e = delta(U, exact=True)
         row["t_exact"] = time.perf_counter() - t
