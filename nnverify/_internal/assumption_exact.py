@@ -133,6 +133,11 @@ def null_vector(rows: Sequence[Sequence[Any]], m: int, F: Field) -> list[Any] | 
     return c
 
 
+def _is_zero(x: Any) -> bool:
+    """Syntactic zero (cheap); a value that is 0 only after simplification returns False."""
+    return bool(x == 0)  # structural for sympy (no assumption queries), exact for fmpq
+
+
 def phase1(cols: Sequence[Sequence[Any]], b: Sequence[Any], F: Field):
     """Decide exactly whether mu >= 0 with sum_j mu_j cols[j] = b exists.
 
@@ -157,13 +162,15 @@ def phase1(cols: Sequence[Sequence[Any]], b: Sequence[Any], F: Field):
     r.append(F.simplify(-sum((T[i][-1] for i in range(m)), F.zero())))  # -objective
     basis = [k + i for i in range(m)]
     while True:
-        enter = next((j for j in range(k + m) if F.sign(r[j]) < 0), None)  # Bland
+        in_basis = set(basis)  # basic columns have reduced cost exactly 0: no sign test
+        enter = next((j for j in range(k + m) if j not in in_basis and not _is_zero(r[j]) and F.sign(r[j]) < 0),
+                     None)  # Bland
         if enter is None:
             break
         best = None
         for i in range(m):
             a = T[i][enter]
-            if F.sign(a) > 0:
+            if not _is_zero(a) and F.sign(a) > 0:
                 ratio = F.simplify(T[i][-1] / a)
                 if best is None:
                     best = (ratio, basis[i], i)
@@ -176,13 +183,16 @@ def phase1(cols: Sequence[Sequence[Any]], b: Sequence[Any], F: Field):
         i = best[2]
         piv = T[i][enter]
         T[i] = [F.simplify(x / piv) for x in T[i]]
+        T[i][enter] = F.one()
         for t in range(m):
             if t != i:
                 f = T[t][enter]
-                if F.sign(f) != 0:
+                if not _is_zero(f):  # eliminating with a hidden zero is harmless, so no sign test
                     T[t] = [F.simplify(x - f * y) for x, y in zip(T[t], T[i])]
+                    T[t][enter] = F.zero()
         f = r[enter]
         r = [F.simplify(x - f * y) for x, y in zip(r, T[i])]
+        r[enter] = F.zero()
         basis[i] = enter
     objective = F.simplify(-r[-1])
     if F.sign(objective) == 0:
