@@ -31,6 +31,14 @@ class Context:
         return np.random.default_rng([self.seed, salt])
 
 
+class Inconclusive(Exception):
+    """A decision procedure could not decide its claim (e.g. a symbolic step did not verify).
+
+    The audit records it as an error of that obligation (exit code 1); it is never turned into
+    a verdict.
+    """
+
+
 @dataclass(frozen=True)
 class Verdict:
     """Outcome of one obligation (SPEC ``audit`` claim object, plus ``details``)."""
@@ -42,6 +50,14 @@ class Verdict:
     condition: str | None = None
     counterexample: dict[str, Any] | None = None
     details: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.verdict not in ("holds", "fails", "holds-under"):
+            raise Inconclusive(f"{self.id}: {self.verdict!r} is not a verdict")
+        if self.verdict == "fails" and not (isinstance(self.counterexample, dict) and self.counterexample):
+            raise Inconclusive(f"{self.id}: 'fails' needs a concrete, exactly re-checked counterexample")
+        if self.verdict == "holds-under" and not self.condition:
+            raise Inconclusive(f"{self.id}: 'holds-under' needs the condition it holds under")
 
     def as_json(self) -> dict[str, Any]:
         return {

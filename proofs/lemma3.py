@@ -13,7 +13,7 @@ from __future__ import annotations
 import flint
 import numpy as np
 
-from ._framework import Context, Obligation, Verdict
+from ._framework import Context, Inconclusive, Obligation, Verdict
 from ._search import FAMILIES, fmt_q, graph_family, hypothesis_find, is_psd_rational, poly_nonneg_by_coefficients
 
 STATEMENT = ("Lemma 3 (lem:main): for an undirected connected graph and z = (B^T⊗I_m)x, if "
@@ -124,16 +124,21 @@ def decide_corrected(ctx: Context) -> Verdict:
                        "(and then ||z|| <= delta / sqrt(lambda_2) <= delta).", "holds-under",
                        method="sympy: spectral inequality by nonnegative coefficients; exact PSD of L^2 - L on drawn graphs",
                        condition=cond, details=details)
-    return Verdict("lemma3.corrected", "Lemma 3 holds for lambda_2 >= 1", "holds",
-                   method="symbolic check incomplete; no counterexample", details=details)
+    raise Inconclusive(f"lemma3.corrected: a proof step did not verify: {details}")
 
 
 def decide_kernel(ctx: Context) -> Verdict:
-    """'Ker(B) ∩ Im(B^T) = ∅' — exact ranks: the intersection is {0}, which is not empty."""
+    """'Ker(B) ∩ Im(B^T) = ∅' — decided per drawn graph by exact integer linear algebra.
+
+    For each graph, z = B^T x with x = 0 is checked exactly to satisfy B z = 0, i.e. to lie in
+    both subspaces, so the intersection is non-empty and the claim as written fails on that
+    graph. Separately, dim(Ker B ∩ Im B^T) = nullity + rank - rank[ker | B^T] is computed exactly;
+    the intended claim (the intersection is {0}) is reported in ``details``.
+    """
     from nnverify.graphs import incidence
 
     rng = ctx.rng(5)
-    dims = []
+    dims, witness = [], None
     for k in range(8 if ctx.quick else 30):
         fam = FAMILIES[k % len(FAMILIES)]
         G = graph_family(fam, int(rng.integers(2, 10)), int(rng.integers(0, 100)))
@@ -143,15 +148,20 @@ def decide_kernel(ctx: Context) -> Verdict:
         Bt = B.transpose()
         M = flint.fmpz_mat([list(kb[i]) + [Bt[i, j] for j in range(Bt.ncols())] for i in range(Bt.nrows())])
         dims.append(int(nullity) + Bt.rank() - M.rank())
+        x = flint.fmpz_mat(G.n_agents, 1, [0] * G.n_agents)
+        z = Bt * x  # z in Im(B^T)
+        in_kernel = all(v == 0 for v in (B * z).entries())
+        if witness is None and in_kernel:
+            witness = {"graph": {"agents": G.n_agents, "edges": [list(e) for e in G.edges]},
+                       "x": ["0"] * G.n_agents, "z": [str(v) for v in z.entries()],
+                       "note": "z = B^T x lies in Im(B^T) and B z = 0 exactly: the intersection is not empty"}
     statement = "Proof of Lemma 3: 'Ker(B) ∩ Im(B^T) = ∅'."
-    M0 = G.n_edges
-    cx = {"graph": {"agents": G.n_agents, "edges": [list(e) for e in G.edges]},
-          "z": ["0"] * M0, "note": "z = 0 lies in Ker(B) and in Im(B^T): the intersection is {0}, not empty"}
-    return Verdict("lemma3.proof_kernel", statement, "fails",
-                   method="exact integer ranks: dim(Ker B ∩ Im B^T) = nullity + rank - rank[ker | B^T]",
-                   counterexample=cx,
-                   details={"intersection_dimensions": dims,
-                            "intended_claim_Ker∩Im={0}_holds": all(d == 0 for d in dims)})
+    details = {"intersection_dimensions": dims, "intended_claim_Ker∩Im={0}_holds": all(d == 0 for d in dims)}
+    if witness is not None:
+        return Verdict("lemma3.proof_kernel", statement, "fails",
+                       method="exact integer linear algebra (flint fmpz_mat): a vector in both subspaces",
+                       counterexample=witness, details=details)
+    raise Inconclusive(f"lemma3.proof_kernel: no vector of Ker(B) ∩ Im(B^T) was exhibited: {details}")
 
 
 OBLIGATIONS = [

@@ -20,7 +20,7 @@ import time
 import flint
 import numpy as np
 
-from ._framework import Context, Obligation, Verdict
+from ._framework import Context, Inconclusive, Obligation, Verdict
 from ._search import (FAMILIES, SHAPES, coordinate_ascent, fmt_q, graph_family, hypothesis_find,
                       make_consensus_system, optimise_profile, poly_nonneg_by_coefficients, shrink_profile)
 
@@ -215,11 +215,10 @@ def decide_corrected(ctx: Context) -> Verdict:
                "max_ratio_worst_over_corrected": float(best["value"]),
                "at": {k: best.get(k) for k in ("family", "n", "shape")}, "seconds": time.perf_counter() - t0}
     if best["value"] > 1.0 + 1e-9:
-        return Verdict("prop1.corrected", CORRECTED, "fails", method="search", details=details,
-                       counterexample={"family": best["family"], "n": best["n"], "logs": list(best["logs"])})
+        # the bound is proven; a float excess means a bug somewhere, not a counterexample
+        raise Inconclusive(f"prop1.corrected: float search exceeded the proven bound (not re-checked exactly): {details}")
     if not (sym1 and sym2):
-        return Verdict("prop1.corrected", CORRECTED, "holds", details=details,
-                       method="no counterexample found; the symbolic steps did not verify")
+        raise Inconclusive(f"prop1.corrected: a symbolic step did not verify: {details}")
     return Verdict("prop1.corrected", CORRECTED, "holds",
                    method=("sympy: y^T (L^+⊗I) y <= ||y||^2 / lambda_2 on Im(L⊗I) by the spectral "
                            "decomposition (1/lambda2 - 1/mu has nonnegative coefficients), ||y_i|| <= delta_i "

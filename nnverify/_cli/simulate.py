@@ -77,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
     if args.x0 is not None:
         x0 = _load_x0(args.x0, S.n_agents, S.dimension)
     elif args.seed is not None:
+        if args.seed < 0:
+            raise InvalidInput(f"--seed must be a non-negative integer, got {args.seed}")
         rng = args.seed
     elif S.x0 is None:
         rng = DEFAULT_SEED

@@ -240,5 +240,9 @@ def _check_bounded(A: np.ndarray, *, where: str) -> None:
             c = np.zeros(m)
             c[s] = -sign
             r = linprog(c, A_ub=A, b_ub=np.zeros(len(A)), bounds=[(-1, 1)] * m, method="highs")
-            if r.status == 0 and -r.fun > 1e-9:
+            if r.status != 0:
+                from ..errors import SolverFailure
+
+                raise SolverFailure(f"{where}: boundedness LP of the Voronoi cell: {r.message}", status=str(r.status))
+            if -r.fun > 1e-9:
                 raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")
