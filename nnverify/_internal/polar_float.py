@@ -90,6 +90,10 @@ def hull2d(Q: np.ndarray) -> np.ndarray:
     (e.g. collinear input).  A vectorised numpy quickhull was tried and measured slower than
     Qhull at every size (see benchmarks/results/delta.md), so it is not used.
     """
+    if Q.shape[0] <= 64:
+        # small sets: the chain is microseconds, while importing scipy.spatial costs ~0.3 s of
+        # the `nnverify check` start-up
+        return monotone_chain(Q)
     from scipy.spatial import ConvexHull, QhullError
 
     try:
