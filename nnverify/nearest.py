@@ -21,7 +21,7 @@ Float tolerance
 ---------------
 For float inputs, action k ties with the float minimiser u_a of the query eta when
 
-.. math:: \\|u_k - \\eta\\|^2 - \\|u_a - \\eta\\|^2 \\le \\mathrm{tie\\_atol}\\,(1 + \\|\\eta\\|^2 + \\|u_a\\|^2),
+.. math:: \\|u_k - \\eta\\|^2 - \\|u_a - \\eta\\|^2 \\le \\mathrm{tie\\_atol}\\,(1 + 2\\max_j\\|u_j\\|\\,\\|\\eta\\| + \\|u_a\\|^2),
 
 with ``tie_atol`` from :mod:`nnverify.tolerances` (keyword ``atol``).  Exact inputs take no
 tolerance: ties are decided in exact rational (``flint.fmpq``) or algebraic (sympy) arithmetic.
@@ -179,7 +179,7 @@ def phi(U: ActionSet | Any, eta: Sequence[Any] | np.ndarray, *, atol: float | No
     nv = _norms(U)
     s = nv - 2.0 * (U.points @ e)
     a = int(s.argmin())
-    thr = s[a] + tol * (1.0 + float(e @ e) + nv[a])
+    thr = s[a] + tol * (1.0 + 2.0 * float(np.sqrt(nv.max()) * np.sqrt(e @ e)) + nv[a])
     return tuple(int(k) for k in np.flatnonzero(s <= thr))
 
 

@@ -273,3 +273,15 @@ def test_tree_escalates_on_many_way_ties(m):
     for k, c in enumerate(centres):
         s = phi(U, [flint.fmpq(*float(x).as_integer_ratio()) for x in c])
         assert len(s) == 2**m and i_tree[k] == s[0]
+
+
+@pytest.mark.parametrize("scale", [1e6, 1e13, 1e150])
+def test_far_queries_are_not_tied_to_zero(scale):
+    """Review finding: a tolerance growing like ||eta||^2 tied every action for ||eta|| >> ||u||,
+    so zero won and far states looked like Psi. The scores' rounding error grows like ||eta||."""
+    from nnverify import action_set, phi, select_with_ties
+
+    U = action_set(np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]))
+    assert phi(U, [scale, 0.0]) == (1,)
+    idx, tied = select_with_ties(U, np.array([[scale, 0.0], [0.0, -scale]]))
+    assert idx.tolist() == [1, 4] and not tied.any()

@@ -3,7 +3,7 @@
 Both kernels compute, for every query row ``eta``, the scores
 ``s_k = ||u_k||^2 - 2 <u_k, eta>`` (= ``||u_k - eta||^2 - ||eta||^2``) of the candidates, the float
 minimiser ``a`` (smallest index among exact float minimisers), and the tolerance set
-``T = {k : s_k <= s_a + atol * (1 + ||eta||^2 + ||u_a||^2)}``.  They return the smallest index
+``T = {k : s_k <= s_a + atol * (1 + 2 max||u|| ||eta|| + ||u_a||^2)}``.  They return the smallest index
 in ``T`` and whether ``|T| > 1`` (a tie).
 """
 
@@ -23,6 +23,15 @@ TIE_K = 3
 NARROW_P = 32  # up to this many actions the column-major kernel is used
 
 
+def eta_scale(eta: np.ndarray, nv: np.ndarray) -> np.ndarray:
+    """Scale of the rounding error of the scores ||u||^2 - 2<u, eta>: 2 max||u|| ||eta|| per row.
+
+    (Not ||eta||^2: that grows faster than the scores' spread, so for ||eta|| >> ||u|| every
+    action would be "tied" and far-away points would look like Psi.)
+    """
+    return 2.0 * np.sqrt(float(nv.max(initial=0.0))) * np.sqrt(np.einsum("ij,ij->i", eta, eta))
+
+
 def resolve_workers(workers: int) -> int:
     """Number of threads: ``-1`` means every core."""
     return max(1, os.cpu_count() or 1) if workers == -1 else workers
@@ -35,7 +44,7 @@ def _brute_block(points_m2t, nv, eta, atol, idx_out, tied_out) -> None:
     a = d.argmin(axis=1)
     rows = np.arange(a.shape[0])
     dmin = d[rows, a]
-    thr = dmin + atol * (1.0 + np.einsum("ij,ij->i", eta, eta) + nv[a])
+    thr = dmin + atol * (1.0 + eta_scale(eta, nv) + nv[a])
     # tie iff the best *other* score is within the tolerance: a min-reduction, no mask
     d[rows, a] = np.inf
     tied = d.min(axis=1) <= thr if d.shape[1] > 1 else np.zeros(a.shape[0], dtype=bool)
@@ -61,7 +70,7 @@ def _brute_block_narrow(points_m2, nv, eta, atol, idx_out, tied_out) -> None:
         better = D[k] < best  # strict: equal scores keep the smaller index
         np.copyto(a, k, where=better)
         np.minimum(best, D[k], out=best)
-    thr = best + atol * (1.0 + np.einsum("ij,ij->i", eta, eta) + nv[a])
+    thr = best + atol * (1.0 + eta_scale(eta, nv) + nv[a])
     cnt = np.zeros(eta.shape[0], dtype=np.int32)
     for k in range(p):
         cnt += D[k] <= thr
@@ -122,7 +131,7 @@ def tree_select(tree, points: np.ndarray, nv: np.ndarray, eta: np.ndarray, atol:
         a = cand[:, 0]
         # squared distances differ by the same amount as the scores ||u||^2 - 2<u, eta>
         gap = dist[:, 1] ** 2 - dist[:, 0] ** 2
-        tol = atol * (1.0 + np.einsum("ij,ij->i", e, e) + nv[a])
+        tol = atol * (1.0 + eta_scale(e, nv) + nv[a])
         t = gap <= tol
         idx[s:s + e.shape[0]] = a
         if t.any():
@@ -143,7 +152,7 @@ def _resolve(tree, points, nv, e, atol, *, workers: int, k: int = TIE_K):
     j = sc.argmin(axis=1)
     rows = np.arange(e.shape[0])
     a = cand[rows, j]
-    thr = sc[rows, j] + atol * (1.0 + np.einsum("ij,ij->i", e, e) + nv[a])
+    thr = sc[rows, j] + atol * (1.0 + eta_scale(e, nv) + nv[a])
     mask = sc <= thr[:, None]
     idx = np.where(mask, cand, p).min(axis=1)
     tied = np.count_nonzero(mask, axis=1) > 1

@@ -64,7 +64,10 @@ def nearest_sets(model: Model, eta: list[list[Any]], forced: list[set[int]], opt
         if exact and opts.tie_atol == 0:
             out.append(tuple(a for a, v in enumerate(g) if v == mn or a in forced[i]))
             continue
-        sc = 1 + dot(eta[i], eta[i]) + model.sqmax[i]
+        if exact:
+            sc = 1 + dot(eta[i], eta[i]) + model.sqmax[i]
+        else:  # rounding scale of the gaps: 2 max||u|| ||eta|| (||eta||^2 would tie everything far away)
+            sc = 1 + 2.0 * (float(model.sqmax[i]) * float(dot(eta[i], eta[i]))) ** 0.5 + model.sqmax[i]
         tol = opts.tie_atol * sc if not exact else _q(opts.tie_atol) * sc
         loose = opts.geometry_atol * sc if not exact else _q(opts.geometry_atol) * sc
         out.append(tuple(a for a, v in enumerate(g) if v - mn <= tol or (a in forced[i] and v - mn <= loose)))

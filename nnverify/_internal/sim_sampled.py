@@ -109,6 +109,7 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
     U = np.ascontiguousarray(U)
     sq = np.sum(U * U, axis=-1)  # (b, N, p)
     tol0 = atol * (1.0 + sq.max(axis=-1))  # (b, N)
+    umax = np.sqrt(sq.max(axis=-1))  # (b, N)
     Uc = [np.ascontiguousarray(U[..., c]) for c in range(m)]  # (b, N, p) per coordinate
     Uflat = U.reshape(-1, m)
     base = (np.arange(b * N) * U.shape[2]).reshape(b, N)
@@ -139,7 +140,7 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
             g += eta[..., c, None] * Uc[c]
             e2 += eta[..., c] * eta[..., c]
         g = sq - 2.0 * g  # ||eta - u||^2 - ||eta||^2, (b, N, p)
-        thr = g.min(axis=-1) + (tol0 + atol * e2)
+        thr = g.min(axis=-1) + (tol0 + atol * 2.0 * umax * np.sqrt(e2))  # rounding scale of the gaps
         idx = np.argmax(g <= thr[..., None], axis=-1)  # smallest index within the tie tolerance
         if acts is not None:
             acts.append(idx)
