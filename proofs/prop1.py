@@ -146,13 +146,13 @@ def _strictly_inside(U, eta) -> bool:
 def decide_prop1(ctx: Context) -> Verdict:
     t0 = time.perf_counter()
     budget = 7.0 if ctx.quick else min(ctx.budget_seconds, 35.0)
-    deadline = t0 + budget
+    # the search is bounded by example/evaluation counts, so the verdict depends on the seed
+    # only; the wall-clock deadline is a safety valve far above the expected time
+    deadline = t0 + 10 * budget
     # stage A: Hypothesis generation + shrinking
     seen: list[float] = []
 
     def pred(t) -> bool:
-        if time.perf_counter() > t0 + budget * 0.3:
-            return False
         r = ratio_paper(_system_from(t))
         seen.append(r)
         return r > 1.0 + 1e-6
