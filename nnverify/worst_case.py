@@ -374,7 +374,7 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
     Re-checks that the witness lies in Psi and has ||z||^2 = ``lower_sq_exact`` exactly, and
     re-verifies the upper certificate from the system's own data: the spectral bound (exact PD
     test), the SDP / branch-and-bound tree (exact residual PSD checks, region covering), or the
-    enumeration (re-run).
+    enumeration (an independent brute force over every basis, :func:`_brute_force_vertex_max`).
 
     Raises
     ------
@@ -382,7 +382,6 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
         If any check fails.
     """
     from ._internal.wc_bnb import verify_tree
-    from ._internal.wc_enum import enumerate_max
     from ._internal.wc_psd import is_pd_by_factor, is_pd_rational
     from ._internal.wc_witness import in_psi as _in
     from ._internal.wc_witness import z_norm_sq_exact
@@ -413,7 +412,7 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
 
         bound = verify_weighted(P, list(cert["nu"]))
     elif kind == "enumeration":
-        bound = enumerate_max(P, max_bases=10**7)["value_sq"]
+        bound = _brute_force_vertex_max(S, P)
     else:
         raise NotCertified(f"unknown certificate kind {kind!r}")
     if bound != result.upper_sq_exact:
@@ -421,6 +420,52 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
     if result.lower_sq_exact > bound:
         raise NotCertified("witness exceeds the certified upper bound")
     return bound
+
+
+def _brute_force_vertex_max(S, P, *, max_subsets: int = 300_000) -> flint.fmpq:
+    """max ||z||^2 over Psi by brute force, written independently of ``wc_enum``.
+
+    Rebuilds the reduced problem from the graph and the cells' exact H-representations
+    (w_i = v_i for i < N, w_N = -sum_i v_i, constraints <a, w_i> <= b), solves EVERY subset of n
+    constraint rows exactly (no per-agent decomposition, no float pre-filter), keeps the exactly
+    feasible unique solutions (the vertices) and returns the largest v^T (Lhat^{-1} ⊗ I) v, with
+    Lhat the grounded Laplacian inverted exactly.
+    """
+    import itertools
+    from math import comb
+
+    N, m = P.n_agents, P.dimension
+    n = (N - 1) * m
+    L = [[int(v) for v in row] for row in np.asarray(P.laplacian)]
+    Lhat_inv = flint.fmpq_mat([[L[i][j] for j in range(N - 1)] for i in range(N - 1)]).inv()
+    rows: list[tuple[list[flint.fmpq], flint.fmpq]] = []
+    for i, c in enumerate(P.cells):
+        for a, b in zip(c.A_exact, c.b_exact):
+            coef = [flint.fmpq(0)] * n
+            for k in range(N - 1):
+                if i == N - 1 or k == i:
+                    for d in range(m):
+                        coef[k * m + d] = flint.fmpq(a[d]) * (-1 if i == N - 1 else 1)
+            rows.append((coef, flint.fmpq(b)))
+    if comb(len(rows), n) > max_subsets:
+        raise NotCertified(f"enumeration certificate: {comb(len(rows), n)} bases exceed the independent checker's limit")
+    best = flint.fmpq(0)
+    for sub in itertools.combinations(range(len(rows)), n):
+        M = flint.fmpq_mat([rows[r][0] for r in sub])
+        if M.rank() < n:
+            continue
+        v = M.solve(flint.fmpq_mat([[rows[r][1]] for r in sub]))
+        vv = [v[k, 0] for k in range(n)]
+        if any(sum((cf * x for cf, x in zip(coef, vv) if cf != 0), flint.fmpq(0)) > b for coef, b in rows):
+            continue
+        val = flint.fmpq(0)
+        for a_ in range(N - 1):
+            for b_ in range(N - 1):
+                q = Lhat_inv[a_, b_]
+                if q != 0:
+                    val += q * sum((vv[a_ * m + d] * vv[b_ * m + d] for d in range(m)), flint.fmpq(0))
+        best = max(best, val)
+    return best
 
 
 def _fmt_exact(q: flint.fmpq) -> str:

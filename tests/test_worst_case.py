@@ -303,3 +303,25 @@ def test_weighted_spectral_bound_certificate_and_tampering():
         verify_weighted(P, [x / 4 for x in nu])
     with pytest.raises(NotCertified):
         verify_weighted(P, [-nu[0]] + list(nu[1:]))
+
+
+def test_enumeration_verifier_is_independent_and_rejects_a_wrong_value():
+    """The enumeration certificate is re-derived by a separately written brute force over
+    every basis; a result claiming a different maximum is rejected."""
+    import dataclasses
+
+    import flint
+
+    from nnverify import load_system
+    from nnverify.errors import NotCertified
+    from nnverify.worst_case import psi_worst_case, verify_worst_case
+
+    from pathlib import Path
+
+    S = load_system(Path(__file__).resolve().parents[1] / "examples" / "k3.json")
+    r = psi_worst_case(S, mode="exact")
+    assert r.certificate["kind"] == "enumeration"
+    assert verify_worst_case(S, r) == r.upper_sq_exact
+    forged = dataclasses.replace(r, upper_sq_exact=r.upper_sq_exact * flint.fmpq(9, 10))
+    with pytest.raises(NotCertified):
+        verify_worst_case(S, forged)
