@@ -303,6 +303,10 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     cand.append(anchor_f)
     wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f, anchor=anchor_q,
                                   anchor_radius=anchor_radius)
+    if wit is None and x0_exact is not None:
+        # x0 itself, exactly (e.g. algebraic coordinates whose float image leaves the sublevel set)
+        wit = fb_witness.exact_check(F, cells, d2, r_sq, np.asarray(S.x0, dtype=float).reshape(-1),
+                                     anchor=None, x_exact=x0_exact)
     timings["witness"] = time.perf_counter() - t0
 
     lower = wit.lower if wit is not None else None

@@ -345,3 +345,19 @@ def test_rigidity_perturbation_facts(seed):
     Rh = fb_geom.rigidity_matrix(F, zh)
     assert np.linalg.norm(Rh, 2) <= np.sqrt(2 * lam) * np.linalg.norm(h) * (1 + 1e-12)
     assert np.allclose(fb_geom.rigidity_matrix(F, zp) + Rh, fb_geom.rigidity_matrix(F, zp + zh))
+
+
+def test_exact_algebraic_x0_at_the_desired_shape_is_a_witness(tmp_path):
+    """Review finding: with x0 exactly the desired triangle (sqrt(3)/2 entries), r = 0 and no
+    float candidate stays in the sublevel set; x0 itself, checked exactly, is the witness."""
+    import json
+
+    from nnverify import formation_bounds, load_system
+
+    p = tmp_path / "equi.json"
+    p.write_text(json.dumps({"dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2], [0, 2]],
+                             "actions": [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]], "distances": [1, 1, 1],
+                             "x0": [[0, 0], [1, 0], ["1/2", "sqrt(3)/2"]]}))
+    rep = formation_bounds(load_system(p)).as_json()
+    assert rep["worst_case"]["lower"] == 0.0 and rep["worst_case"]["upper"] == 0.0
+    assert rep["witness"] is not None

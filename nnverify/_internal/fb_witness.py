@@ -171,9 +171,10 @@ def _rays(F: FormationData, Abig: np.ndarray, bbig: np.ndarray, anchor: np.ndarr
 
 
 def exact_check(F: FormationData, cells: list[Any], d2_exact: list[Any], r_sq: Any, x: np.ndarray, *,
-                anchor: tuple[flint.fmpq, ...] | None = None, anchor_radius: float | None = None) -> Witness | None:
-    """Re-check a float state exactly; return a :class:`Witness` or None."""
-    xq = X.q_vec(x)
+                anchor: tuple[flint.fmpq, ...] | None = None, anchor_radius: float | None = None,
+                x_exact: list[Any] | None = None) -> Witness | None:
+    """Re-check a float state exactly (or the given exact flat state ``x_exact``); a :class:`Witness` or None."""
+    xq = X.q_vec(x) if x_exact is None else list(x_exact)
     edges = list(zip(F.tails.tolist(), F.heads.tolist()))
     e, y, _ = X.error_and_force(F.n, F.m, edges, d2_exact, xq)
     e_sq = X.sq_norm(e)
@@ -187,8 +188,11 @@ def exact_check(F: FormationData, cells: list[Any], d2_exact: list[Any], r_sq: A
         dist_sq = X.sq_norm([a - b for a, b in zip(xq, anchor)])
         if not (dist_sq < X.fmpq_from_float(anchor_radius) ** 2):
             return None
-    with flint.ctx.workprec(128):
-        lower = X.float_down(X.arb_of(e_sq).sqrt())
+    if X.diff_sign(e_sq, 0) == 0:
+        lower = 0.0
+    else:
+        with flint.ctx.workprec(128):
+            lower = X.float_down(X.arb_of(e_sq).sqrt())
     return Witness(x=np.array([float(v) for v in x]).reshape(F.n, F.m), x_exact=tuple(xq), e_sq=e_sq,
                    lower=max(lower, 0.0))
 
