@@ -31,6 +31,21 @@ def run(args: argparse.Namespace) -> int:
 
         raise InvalidInput("nnverify report: --no-bounds is not supported (a report always shows the bounds)")
     argv = ["nnverify", "report"] + sys.argv[2:] if len(sys.argv) > 1 and sys.argv[1] == "report" else None
+    if args.out is not None:
+        from pathlib import Path
+
+        from ..errors import InvalidInput
+
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise InvalidInput(f"--out {args.out}: is a file, not a folder")
+        try:  # fail before minutes of computation, with a message instead of a traceback
+            out.mkdir(parents=True, exist_ok=True)
+            probe = out / ".nnverify-write-test"
+            probe.write_text("")
+            probe.unlink()
+        except OSError as exc:
+            raise InvalidInput(f"--out {args.out}: cannot write the report there ({exc.strerror or exc})") from None
     res = write_report(
         args.out, samples=args.samples, seed=args.seed, system=args.system, workers=args.workers,
         audit=not args.no_audit, t_end=args.t_end, grid_points=args.grid_points,
