@@ -250,7 +250,10 @@ def draw_sample(problem: str, index: int, *, seed: int, design: StudyDesign | No
     else:
         i = np.array([e[0] for e in edges])
         j = np.array([e[1] for e in edges])
-        distances = np.linalg.norm(shape[i] - shape[j], axis=1)
+        # chord lengths 2 sin(pi k / N), one float per chord class k = min(|i-j|, N-|i-j|), so equal
+        # desired distances are bit-identical (N = 3: c_2 = 0 exactly, the paper's bound undefined)
+        k = np.abs(i - j)
+        distances = 2.0 * np.sin(np.pi * np.minimum(k, n - k) / n)
         c1 = float(np.min(distances**2))
         r = a * np.sqrt(rng.uniform(0.0, 1.0, size=n))
         phi = rng.uniform(0.0, 2.0 * np.pi, size=n)
