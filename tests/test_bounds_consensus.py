@@ -136,3 +136,20 @@ def test_cli_bound_bad_initial_error(tmp_path):
 
 def test_report_type():
     assert isinstance(consensus_bounds(make_system(path_graph(2), CROSS)), BoundReport)
+
+
+def test_cli_bound_exits_1_when_a1_fails(tmp_path):
+    """SPEC: exit 1 when the analysis ran and something does not hold, e.g. (A1) fails."""
+    import json
+    import subprocess
+    import sys
+
+    p = tmp_path / "fail.json"
+    p.write_text(json.dumps({"dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2]],
+                             "actions": [[0, 0], [1, 0], [0, 1]]}))
+    out = subprocess.run([sys.executable, "-m", "nnverify.cli", "bound", str(p), "--json"],
+                         capture_output=True, text=True)
+    assert out.returncode == 1, out.stderr
+    data = json.loads(out.stdout)
+    assert data["paper_bound_holds"] is None and data["a1_fails_for_agents"] == [0, 1, 2]
+    assert "(A1) fails" in out.stderr and "Traceback" not in out.stderr

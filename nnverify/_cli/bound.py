@@ -47,10 +47,45 @@ class _Unavailable(Exception):
     pass
 
 
+def _version() -> str:
+    from .. import __version__
+
+    return __version__
+
+
+def _a1_failures(S: Any) -> list[int]:
+    """Agents whose action set fails (A1), decided exactly (each distinct set checked once)."""
+    from ..assumption import check_a1
+
+    verdict: dict[int, bool] = {}
+    failing = []
+    for i, U in enumerate(S.action_sets):
+        if id(U) not in verdict:
+            verdict[id(U)] = check_a1(U, margin=False).holds
+        if not verdict[id(U)]:
+            failing.append(i)
+    return failing
+
+
 def run(args: argparse.Namespace) -> int:
     from ..system import load_system
 
     S = load_system(args.system)
+    failing = _a1_failures(S)
+    if failing:
+        # SPEC: exit 1 when the analysis ran and something does not hold, e.g. (A1) fails; the
+        # Voronoi cells are then unbounded and no bound of the paper applies
+        msg = (f"{args.system}: (A1) fails for the action set of agent(s) {failing}: their Voronoi cells "
+               "V_U(0) are unbounded, so delta_i and every bound are undefined")
+        if args.json:
+            emit_json({"problem": args.problem, "agents": S.n_agents, "edges": S.n_edges, "dimension": S.dimension,
+                       "lambda2": None, "delta_i": None, "paper_bound": None, "corrected_bound": None,
+                       "corrected_reason": "(A1) fails", "worst_case": {"lower": None, "upper": None,
+                                                                       "reason": "(A1) fails"},
+                       "witness": None, "paper_bound_holds": None, "a1_fails_for_agents": failing,
+                       "version": _version()})
+        sys.stderr.write(f"nnverify: {msg}\n")
+        return EXIT_FAILS
     try:
         out = _payload(args, S)
     except _Unavailable as exc:
