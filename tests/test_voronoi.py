@@ -315,12 +315,14 @@ def test_non_algebraic_input_is_flagged():
     assert res.numeric_decisions and res.certificate.numeric_decisions
     assert res.value == pytest.approx(delta(U).value, rel=1e-12)
     assert sp.N(res.exact - sp.sqrt(res.value_sq_exact), 30) == 0
-    assert verify_delta_certificate(U, res.certificate) is not None
+    from nnverify.exact import to_sympy
+
+    assert sp.N(to_sympy(verify_delta_certificate(U, res.certificate)) - to_sympy(res.value_sq_exact), 30) == 0
     # a purely algebraic set is not flagged
     A = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], ["sqrt(2)/3", "sqrt(3)/3"]])
     ra = delta(A, exact=True)
     assert not ra.numeric_decisions and not ra.certificate.numeric_decisions
-    assert verify_delta_certificate(A, ra.certificate) is not None
+    assert sp.simplify(to_sympy(verify_delta_certificate(A, ra.certificate)) - to_sympy(ra.value_sq_exact)) == 0
 
 
 def _brute_force_delta_sq(pts):
