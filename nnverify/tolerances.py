@@ -35,6 +35,12 @@ class Tolerances:
     a1_margin_atol : float
         A float (A1) margin at most this is reported as "on the boundary" (A1 fails) on the
         float path; exact inputs are decided exactly instead.
+    enum_prefilter_rtol : float
+        The exact vertex enumeration of the Psi worst case skips a basis without solving it
+        exactly only when its float solution violates a constraint by more than this (relative).
+    enum_prefilter_max_cond : float
+        ... and only when the basis matrix's condition number is below this (else it is solved
+        exactly regardless).
     event_time_atol : float
         Relative tolerance for coinciding event times in the float parts of the event-driven
         simulator.
@@ -45,6 +51,8 @@ class Tolerances:
     lp_feasibility: float = 1e-9
     a1_margin_atol: float = 1e-10
     event_time_atol: float = 1e-12
+    enum_prefilter_rtol: float = 1e-6
+    enum_prefilter_max_cond: float = 1e8
 
 
 _current = Tolerances()

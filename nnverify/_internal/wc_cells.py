@@ -17,6 +17,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from .. import tolerances
 from ..errors import InvalidInput
 from ..exact import fmpq_from_float, to_float
 
@@ -244,5 +245,5 @@ def _check_bounded(A: np.ndarray, *, where: str) -> None:
                 from ..errors import SolverFailure
 
                 raise SolverFailure(f"{where}: boundedness LP of the Voronoi cell: {r.message}", status=str(r.status))
-            if -r.fun > 1e-9:
+            if -r.fun > tolerances.get("lp_feasibility"):
                 raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")

@@ -17,6 +17,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from .. import tolerances
 from ..errors import InvalidInput
 from .wc_problem import PsiProblem
 
@@ -97,9 +98,9 @@ def enumerate_max(problem: PsiProblem, *, max_bases: int = 200_000) -> dict[str,
                 cond = np.linalg.cond(Mf)
             except np.linalg.LinAlgError:
                 vf, cond = None, np.inf
-            if vf is not None and cond < 1e8:
+            if vf is not None and cond < tolerances.get("enum_prefilter_max_cond"):
                 slack = Gf[:, 0] + Gf[:, 1:] @ vf
-                if slack.min() < -1e-6 * scale * (1 + np.abs(vf).max()):
+                if slack.min() < -tolerances.get("enum_prefilter_rtol") * scale * (1 + np.abs(vf).max()):
                     return
             M = flint.fmpq_mat([Gex[r][1:] for r in rows])
             if M.rank() < n:
