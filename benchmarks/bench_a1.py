@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from nnverify.actionset import action_set
-from nnverify.assumption import check_a1, verify_a1
-from nnverify._internal.assumption_lp import separation_lp
+from nnverify.geometry.actionset import action_set
+from nnverify.geometry.assumption import check_a1, verify_a1
+from nnverify.geometry.assumption_lp import separation_lp
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -25,8 +25,8 @@ OUT = Path(__file__).resolve().parent / "results"
 
 
 def paper_system(n: int, rng: np.random.Generator):
-    from nnverify.graphs import triangle_strip_graph
-    from nnverify.system import make_system
+    from nnverify.loop.graphs import triangle_strip_graph
+    from nnverify.loop.system import make_system
 
     d = rng.dirichlet(np.ones(n))
     sets = []
@@ -38,8 +38,8 @@ def paper_system(n: int, rng: np.random.Generator):
 
 
 def run(sizes, reps: int, seed: int) -> list[dict]:
-    from nnverify.bounds_consensus import consensus_bounds
-    from nnverify.worst_case import verify_worst_case
+    from nnverify.bounds.consensus import consensus_bounds
+    from nnverify.bounds.worst_case import verify_worst_case
 
     rng = np.random.default_rng(seed)
     consensus_bounds(paper_system(4, np.random.default_rng(99)))  # warm imports (enumeration)

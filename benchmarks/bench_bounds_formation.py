@@ -1,10 +1,10 @@
-"""Benchmark of nnverify.bounds_formation: time of formation_bounds against N, and its gap.
+"""Benchmark of nnverify.bounds.formation: time of formation_bounds against N, and its gap.
 
 Baseline (same run): naive random search -- 20,000 random states near the realisation, each
 tested (float) for Psi ∩ {||e|| <= r}; its best ||e|| is a lower bound only, with no witness
 certificate. Ratios: nnverify time / baseline time, and nnverify lower / baseline lower.
 
-Also: the section IV Monte Carlo systems (``nnverify._internal.mc_design.draw_sample``) in fast
+Also: the section IV Monte Carlo systems (``nnverify.study.design.draw_sample``) in fast
 mode (the Monte Carlo's per-system budget is 30 ms).
 
 Writes benchmarks/results/bounds_formation.md and .json.
@@ -23,12 +23,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT.parent))
 
-from nnverify._internal import fb_geom  # noqa: E402
-from nnverify._internal.mc_design import circle_points, draw_sample, triangle_actions  # noqa: E402
-from nnverify._internal.wc_cells import cell_data  # noqa: E402
-from nnverify.bounds_formation import formation_bounds  # noqa: E402
-from nnverify.graphs import Graph, path_graph, triangle_strip_graph  # noqa: E402
-from nnverify.system import make_system  # noqa: E402
+import nnverify.bounds.formation_geom as fb_geom
+from nnverify.study.design import circle_points, draw_sample, triangle_actions
+from nnverify.bounds.wc_cells import cell_data
+from nnverify.bounds.formation import formation_bounds
+from nnverify.loop.graphs import Graph, path_graph, triangle_strip_graph
+from nnverify.loop.system import make_system
 
 
 def _system(G, noise, seed):

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from nnverify.actionset import action_set
-from nnverify.certificates import verify_delta_certificate
-from nnverify.voronoi import delta
+from nnverify.geometry.actionset import action_set
+from nnverify.certify.delta import verify_delta_certificate
+from nnverify.geometry.voronoi import delta
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -115,7 +115,7 @@ QHULL_HANGS = {"cdd_cross10", "cdd_cross12"}
 
 def peer_rows(quick: bool) -> list[dict]:
     """Exact delta (+ certificate check) on real cddlib inputs, next to what scipy does."""
-    from nnverify.actionset import load_action_set
+    from nnverify.geometry.actionset import load_action_set
 
     root = Path(__file__).resolve().parents[2] / "shared" / "peer-cases" / "cddlib"
     out = []

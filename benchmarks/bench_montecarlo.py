@@ -2,7 +2,7 @@
 
 Writes ``benchmarks/results/montecarlo.md`` and ``.json``.
 
-* nnverify: :func:`nnverify.montecarlo.run_studies` simulating K samples per problem (the
+* nnverify: :func:`nnverify.study.montecarlo.run_studies` simulating K samples per problem (the
   study's simulators: event-driven consensus, batched sampled-data formation with event-driven
   continuation), on 1 worker, simulation only (``bounds=False``), so it compares like with like.
 * baseline: each sample simulated on its own with ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-6,
@@ -41,7 +41,7 @@ class _Budget(Exception):
 
 def _rhs_factory(S, problem: str):
     """x' = Phi(eta(x)) in plain vectorised numpy (argmin over each agent's actions; ties to the
-    lowest index, so the zero action wins, as nnverify.nearest.select does)."""
+    lowest index, so the zero action wins, as nnverify.geometry.nearest.select does)."""
     B = np.asarray(S.incidence, dtype=float)
     L = B @ B.T
     U = np.stack([np.asarray(A.points, dtype=float) for A in S.action_sets])  # (N, p, m)
@@ -65,7 +65,7 @@ def _rhs_factory(S, problem: str):
 def baseline_one(S, x0, problem: str, t_end: float, budget: int) -> dict:
     from scipy.integrate import solve_ivp
 
-    from nnverify.system import edge_vectors, formation_error
+    from nnverify.loop.system import edge_vectors, formation_error
 
     f = _rhs_factory(S, problem)
     shape = x0.shape
@@ -101,7 +101,7 @@ def main() -> None:
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT))
     from nnverify import __version__
-    from nnverify.montecarlo import run_studies, sample_system
+    from nnverify.study.montecarlo import run_studies, sample_system
 
     K = args.samples
     rows, js = [], {"version": __version__, "seed": args.seed, "samples": K, "machine": platform.machine(),

@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nnverify.actionset import action_set
-from nnverify.nearest import select_with_ties
+from nnverify.geometry.actionset import action_set
+from nnverify.geometry.nearest import select_with_ties
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -32,9 +32,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT.parent))
 
-from nnverify.graphs import henneberg_graph  # noqa: E402
-from nnverify.simulation import batch_arrays, simulate, simulate_sampled_batch  # noqa: E402
-from nnverify.system import make_system  # noqa: E402
+from nnverify.loop.graphs import henneberg_graph
+from nnverify.loop.simulation import batch_arrays, simulate, simulate_sampled_batch
+from nnverify.loop.system import make_system
 
 TARGET = 1e-6
 MAX_RESTARTS = 3000
@@ -197,8 +197,8 @@ def main() -> None:
     tb = time.process_time() - t0
     n_steps_done = b.times.size - 1
     thr = 1000 * 7 * n_steps_done / tb
-    # baseline for throughput: the same ZOH loop one system at a time (nnverify.system velocity)
-    from nnverify.system import nn_consensus_velocity
+    # baseline for throughput: the same ZOH loop one system at a time (nnverify.loop.system velocity)
+    from nnverify.loop.system import nn_consensus_velocity
 
     t0 = time.process_time()
     for k in range(20):
@@ -253,7 +253,7 @@ def main() -> None:
     sb = out["sampled_batch"]
     lines += ["", f"Sampled (zero-order hold) batch: 1000 systems x N = 7, {sb['steps']} steps of h = 0.01 in "
               f"{sb['seconds']:.2f} s = {sb['agent_steps_per_s']:.3g} agent-steps/s; the same loop one system at a "
-              f"time with `nnverify.system.nn_consensus_velocity`: {sb['loop_agent_steps_per_s']:.3g} agent-steps/s "
+              f"time with `nnverify.loop.system.nn_consensus_velocity`: {sb['loop_agent_steps_per_s']:.3g} agent-steps/s "
               f"(batch {sb['speedup_vs_loop']:.0f}x faster).", ""]
     (ROOT / "results" / "simulation.md").write_text("\n".join(lines))
     print("\n".join(lines))

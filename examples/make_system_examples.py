@@ -10,8 +10,15 @@ from pathlib import Path
 
 import flint
 
-from nnverify.graphs import Graph, chord_distances, circle_positions, complete_graph, cycle_graph, triangle_strip_graph
-from nnverify.system import make_system, save_system
+from nnverify.loop.graphs import (
+    Graph,
+    chord_distances,
+    circle_positions,
+    complete_graph,
+    cycle_graph,
+    triangle_strip_graph,
+)
+from nnverify.loop.system import make_system, save_system
 
 HERE = Path(__file__).resolve().parent
 

@@ -27,50 +27,105 @@ Hypothesis).
 """
 
 import importlib as _importlib
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+
+from nnverify import _moved
 
 __version__ = "0.1.0"
 
-from .errors import InvalidInput as InvalidInput
-from .errors import NNVerifyError as NNVerifyError
-from .errors import NotCertified as NotCertified
-from .errors import SolverFailure as SolverFailure
+from nnverify.errors import InvalidInput as InvalidInput
+from nnverify.errors import NNVerifyError as NNVerifyError
+from nnverify.errors import NotCertified as NotCertified
+from nnverify.errors import SolverFailure as SolverFailure
 
 # public name -> defining module (imported on first attribute access)
 _LAZY = {
-    "ActionSet": "actionset",
-    "action_set": "actionset",
-    "load_action_set": "actionset",
-    "phi": "nearest",
-    "select": "nearest",
-    "select_with_ties": "nearest",
-    "A1Result": "assumption",
-    "check_a1": "assumption",
-    "verify_a1": "assumption",
-    "DeltaResult": "voronoi",
-    "UnboundedCell": "voronoi",
-    "cell_halfspaces": "voronoi",
-    "cell_vertices": "voronoi",
-    "delta": "voronoi",
-    "max_norm_polar": "polar",
-    "verify_delta_certificate": "certificates",
-    "Graph": "graphs",
-    "lambda2": "graphs",
-    "lambda2_enclosure": "graphs",
-    "System": "system",
-    "load_system": "system",
-    "make_system": "system",
-    "SimulationResult": "simulation",
-    "simulate": "simulation",
-    "simulate_sampled_batch": "simulation",
-    "BoundReport": "bounds_consensus",
-    "consensus_bounds": "bounds_consensus",
-    "formation_bounds": "bounds_formation",
-    "psi_worst_case": "worst_case",
-    "verify_worst_case": "worst_case",
+    "ActionSet": "geometry",
+    "action_set": "geometry",
+    "load_action_set": "geometry",
+    "phi": "geometry",
+    "select": "geometry",
+    "select_with_ties": "geometry",
+    "A1Result": "geometry",
+    "check_a1": "geometry",
+    "verify_a1": "geometry",
+    "DeltaResult": "geometry",
+    "UnboundedCell": "geometry",
+    "cell_halfspaces": "geometry",
+    "cell_vertices": "geometry",
+    "delta": "geometry",
+    "max_norm_polar": "geometry",
+    "verify_delta_certificate": "certify",
+    "Graph": "loop",
+    "lambda2": "loop",
+    "lambda2_enclosure": "loop",
+    "System": "loop",
+    "load_system": "loop",
+    "make_system": "loop",
+    "SimulationResult": "loop",
+    "simulate": "loop",
+    "simulate_sampled_batch": "loop",
+    "BoundReport": "bounds",
+    "consensus_bounds": "bounds",
+    "formation_bounds": "bounds",
+    "psi_worst_case": "bounds",
+    "verify_worst_case": "bounds",
     "run_audit": "audit",
-    "run_montecarlo": "montecarlo",
+    "run_montecarlo": "study",
     "write_report": "report",
 }
+
+if _TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the names load lazily
+    from nnverify.geometry import (
+        ActionSet as ActionSet,
+        action_set as action_set,
+        load_action_set as load_action_set,
+        phi as phi,
+        select as select,
+        select_with_ties as select_with_ties,
+        A1Result as A1Result,
+        check_a1 as check_a1,
+        verify_a1 as verify_a1,
+        DeltaResult as DeltaResult,
+        UnboundedCell as UnboundedCell,
+        cell_halfspaces as cell_halfspaces,
+        cell_vertices as cell_vertices,
+        delta as delta,
+        max_norm_polar as max_norm_polar,
+    )
+    from nnverify.certify import (
+        verify_delta_certificate as verify_delta_certificate,
+    )
+    from nnverify.loop import (
+        Graph as Graph,
+        lambda2 as lambda2,
+        lambda2_enclosure as lambda2_enclosure,
+        System as System,
+        load_system as load_system,
+        make_system as make_system,
+        SimulationResult as SimulationResult,
+        simulate as simulate,
+        simulate_sampled_batch as simulate_sampled_batch,
+    )
+    from nnverify.bounds import (
+        BoundReport as BoundReport,
+        consensus_bounds as consensus_bounds,
+        formation_bounds as formation_bounds,
+        psi_worst_case as psi_worst_case,
+        verify_worst_case as verify_worst_case,
+    )
+    from nnverify.audit import (
+        run_audit as run_audit,
+    )
+    from nnverify.study import (
+        run_montecarlo as run_montecarlo,
+    )
+    from nnverify.report import (
+        write_report as write_report,
+    )
+
+# Old module paths (nnverify.voronoi, nnverify.system, ...) keep working with a DeprecationWarning.
+_moved.install()
 
 __all__ = sorted(
     ["InvalidInput", "NNVerifyError", "NotCertified", "SolverFailure", "__version__", *_LAZY]

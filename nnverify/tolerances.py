@@ -12,7 +12,7 @@ import contextlib
 from collections.abc import Iterator
 from dataclasses import dataclass, fields, replace
 
-from .errors import InvalidInput
+from nnverify.errors import InvalidInput
 
 __all__ = ["Tolerances", "current", "get", "override", "resolve", "set_default"]
 

@@ -29,8 +29,8 @@ FAMILIES = ("path", "cycle", "star", "complete", "tree", "random", "barbell", "s
 
 
 def graph_family(family: str, n: int, seed: int = 0):
-    """A connected :class:`nnverify.graphs.Graph` of the named family with n agents."""
-    from nnverify import graphs as g
+    """A connected :class:`nnverify.loop.graphs.Graph` of the named family with n agents."""
+    import nnverify.loop.graphs as g
 
     n = int(n)
     rng = np.random.default_rng([seed, n, FAMILIES.index(family)])
@@ -85,7 +85,7 @@ def scale_to_rational(x: float, bits: int = 10) -> flint.fmpq:
 
 def scaled_sets(shape: str | list[str], scales) -> list:
     """One exact ActionSet per agent: shape_i scaled by scales[i] (rationalised)."""
-    from nnverify.actionset import action_set
+    from nnverify.geometry.actionset import action_set
 
     shapes = [shape] * len(scales) if isinstance(shape, str) else list(shape)
     out = []
@@ -97,7 +97,7 @@ def scaled_sets(shape: str | list[str], scales) -> list:
 
 def make_consensus_system(family: str, n: int, shape, scales, seed: int = 0):
     """System for a graph family and per-agent scaled rational action sets."""
-    from nnverify.system import make_system
+    from nnverify.loop.system import make_system
 
     G = graph_family(family, n, seed)
     scales = list(scales)

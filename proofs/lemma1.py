@@ -46,7 +46,7 @@ def _symbolic() -> dict:
 def _sets_strategy(a1: bool):
     from hypothesis import strategies as st
 
-    from nnverify.strategies import action_sets
+    from nnverify.strategies.core import action_sets
 
     dirs = st.lists(st.lists(st.integers(-64, 64), min_size=3, max_size=3), min_size=6, max_size=6)
     return st.integers(1, 3).flatmap(
@@ -55,7 +55,7 @@ def _sets_strategy(a1: bool):
 
 def _counter_a1(pair) -> bool:
     """True if the drawn (A1) set violates Lemma 1 (checked exactly)."""
-    from nnverify.voronoi import delta
+    from nnverify.geometry.voronoi import delta
 
     U, dirs = pair
     res = delta(U, exact=True, certify=False)
@@ -107,7 +107,7 @@ def decide_lemma1(ctx: Context) -> Verdict:
 
 def _counter_iff(pair) -> bool:
     """True if a non-(A1) set has a bounded cell (i.e. no exact recession direction)."""
-    from nnverify.assumption import check_a1
+    from nnverify.geometry.assumption import check_a1
 
     U, _ = pair
     res = check_a1(U)

@@ -6,7 +6,7 @@ over U satisfies both inequalities. Symbolic part (sympy): ||u + y||^2 - ||0 + y
 Cauchy-Schwarz, proven by Lagrange's identity ||u||^2||y||^2 - <u,y>^2 = sum_{k<l}
 (u_k y_l - u_l y_k)^2 (m = 2, 3, 4). Computational part: Hypothesis over rational action sets
 (with and without (A1)) and rational y, including y placed on cell boundaries (ties), with phi
-decided exactly (:func:`nnverify.nearest.phi`) and both inequalities checked exactly (the left
+decided exactly (:func:`nnverify.geometry.nearest.phi`) and both inequalities checked exactly (the left
 one in squared form, valid since both sides' signs are known).
 """
 
@@ -39,7 +39,7 @@ def _symbolic() -> dict:
 def _strategy():
     from hypothesis import strategies as st
 
-    from nnverify.strategies import action_sets
+    from nnverify.strategies.core import action_sets
 
     def build(t):
         m, a1 = t
@@ -51,7 +51,7 @@ def _strategy():
 
 
 def _violates(t) -> bool:
-    from nnverify.nearest import phi
+    from nnverify.geometry.nearest import phi
 
     U, y, k, on_boundary = t
     pts = U.exact_rational_points()

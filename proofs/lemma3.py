@@ -21,14 +21,14 @@ STATEMENT = ("Lemma 3 (lem:main): for an undirected connected graph and z = (B^T
 
 
 def _lam2(G) -> float:
-    from nnverify.graphs import laplacian
+    from nnverify.loop.graphs import laplacian
 
     return float(np.linalg.eigvalsh(np.asarray(laplacian(G), dtype=float))[1])
 
 
 def _exact_check(G) -> dict | None:
     """Rational x near the Fiedler vector with ||B^T x||^2 > ||B B^T x||^2 exactly, or None."""
-    from nnverify.graphs import laplacian
+    from nnverify.loop.graphs import laplacian
 
     L = np.asarray(laplacian(G), dtype=float)
     w, V = np.linalg.eigh(L)
@@ -104,7 +104,7 @@ def decide_corrected(ctx: Context) -> Verdict:
         fam = FAMILIES[k % len(FAMILIES)]
         n = int(rng.integers(2, 9))
         G = graph_family(fam, n, int(rng.integers(0, 100)))
-        from nnverify.graphs import laplacian
+        from nnverify.loop.graphs import laplacian
 
         L = np.asarray(laplacian(G)).astype(int)
         M = (L @ L - L).tolist()
@@ -135,7 +135,7 @@ def decide_kernel(ctx: Context) -> Verdict:
     graph. Separately, dim(Ker B ∩ Im B^T) = nullity + rank - rank[ker | B^T] is computed exactly;
     the intended claim (the intersection is {0}) is reported in ``details``.
     """
-    from nnverify.graphs import incidence
+    from nnverify.loop.graphs import incidence
 
     rng = ctx.rng(5)
     dims, witness = [], None

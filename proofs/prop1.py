@@ -7,7 +7,7 @@ an equilibrium: x(t) = x is a Krasovskii solution (0 in K(Phi)), and if x is in 
 (0 the unique nearest action of every agent) it is the unique solution from x. So the claim
 implies sup_{x in Psi} ||z|| <= sum_i delta_i, and a witness state in int(Psi) with
 ||z|| > sum_i delta_i refutes it. The search maximises the certified worst case over Psi
-(:mod:`nnverify.worst_case`) divided by sum_i delta_i over graph families, sizes and
+(:mod:`nnverify.bounds.worst_case`) divided by sum_i delta_i over graph families, sizes and
 non-uniform per-agent scales (Hypothesis generation with shrinking, then Nelder-Mead over the
 log-scales), rounds what it finds to powers of two, and re-checks it in exact arithmetic.
 The steps (``prop1.*``) are in :mod:`proofs.prop1_steps`.
@@ -33,7 +33,7 @@ CORRECTED = ("Corrected Proposition 1: every z in the (closed) invariant set Psi
 
 def ratio_paper(S, *, mode: str = "fast") -> float:
     """Certified lower end of sup_Psi ||z|| divided by sum_i delta_i (float)."""
-    from nnverify.worst_case import psi_problem, psi_worst_case
+    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
 
     wc = psi_worst_case(S, mode=mode, restarts=3)
     return wc.lower / float(sum(c.delta for c in psi_problem(S).cells))
@@ -41,8 +41,8 @@ def ratio_paper(S, *, mode: str = "fast") -> float:
 
 def ratio_corrected(S, *, mode: str = "fast") -> float:
     """Certified lower end of sup_Psi ||z|| divided by sqrt(sum delta_i^2 / lambda_2) (float)."""
-    from nnverify.graphs import lambda2
-    from nnverify.worst_case import psi_problem, psi_worst_case
+    from nnverify.loop.graphs import lambda2
+    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
 
     wc = psi_worst_case(S, mode=mode, restarts=3)
     d2 = sum(c.delta ** 2 for c in psi_problem(S).cells)
@@ -62,7 +62,7 @@ def _system_from(t):
 
 
 def _fiedler_start(fam: str, n: int) -> np.ndarray:
-    from nnverify.graphs import laplacian
+    from nnverify.loop.graphs import laplacian
 
     L = np.asarray(laplacian(graph_family(fam, n)), dtype=float)
     f = np.abs(np.linalg.eigh(L)[1][:, 1])
@@ -106,9 +106,9 @@ def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: f
 
 def _recheck_paper(fam: str, n: int, shape: str, logs: np.ndarray) -> dict | None:
     """Exact re-check: a witness in int(Psi) with ||z|| > sum delta_i, or None."""
-    from nnverify.bounds_consensus import compare_sqrt_with_sum
-    from nnverify.worst_case import psi_problem, psi_worst_case
-    from nnverify._internal.wc_witness import eta_exact, z_norm_sq_exact
+    from nnverify.bounds.consensus import compare_sqrt_with_sum
+    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
+    from nnverify.bounds.wc_witness import eta_exact, z_norm_sq_exact
 
     S = make_consensus_system(fam, n, shape, np.exp(logs))
     P = psi_problem(S)

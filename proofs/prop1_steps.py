@@ -27,7 +27,7 @@ from ._search import FAMILIES, SHAPES, fmt_q, hypothesis_find, make_consensus_sy
 
 
 def _phi_exact(U, eta):
-    from nnverify.nearest import phi
+    from nnverify.geometry.nearest import phi
 
     return phi(U, list(eta))
 
@@ -41,8 +41,8 @@ def _small_strategy():
 
 def _boundary_equilibrium(t):
     """A worst-case vertex witness of Psi where some agent ties 0 with a nonzero action."""
-    from nnverify.worst_case import psi_problem, psi_worst_case
-    from nnverify._internal.wc_witness import eta_exact
+    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
+    from nnverify.bounds.wc_witness import eta_exact
 
     fam, n, shape, exps = t
     S = make_consensus_system(fam, n, shape, [2.0 ** e for e in exps[:n]])
@@ -136,7 +136,7 @@ def decide_psi(ctx: Context) -> Verdict:
 
 def _max_vdot(P, x):
     """Exact max of V' over K(Phi)(x) = prod conv phi_i(eta_i), and whether 0 in every phi_i."""
-    from nnverify._internal.wc_witness import eta_exact
+    from nnverify.bounds.wc_witness import eta_exact
 
     eta = eta_exact(P, x)
     total, zero_everywhere = flint.fmpq(0), True
@@ -151,7 +151,7 @@ def _max_vdot(P, x):
 def decide_psi_closed(ctx: Context) -> Verdict:
     from hypothesis import strategies as st
 
-    from nnverify.worst_case import psi_problem, psi_worst_case
+    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
 
     stmt = ("Corrected invariant set: V' < 0 for every Krasovskii velocity outside the closed "
             "Psi = {x : 0 in phi_i(-(Lx)_i) for all i}, and 0 in K(Phi)(x) on Psi.")
@@ -189,8 +189,8 @@ def decide_psi_closed(ctx: Context) -> Verdict:
 def decide_triangle(ctx: Context) -> Verdict:
     import sympy as sp
 
-    from nnverify.worst_case import psi_problem, psi_worst_case
-    from nnverify._internal.wc_witness import eta_exact
+    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
+    from nnverify.bounds.wc_witness import eta_exact
 
     stmt = "Proof of Prop. 1: on Psi, ||(B⊗I)z|| <= sum_i ||(b_i⊗I)z|| <= sum_i delta_i."
     a = sp.symbols("a0:5", nonnegative=True)

@@ -11,7 +11,7 @@ solution from x), ||e(x)|| < c_1, c_2 > 0 and ||e(x)|| > delta / c_2 is a counte
 Decision: a search over graph families (trees, cycles, minimally rigid strips, over-braced K_n
 and braced strips; N = 3..7), desired shapes (circle, random), action-set scales and non-uniform
 delta_i. For each system it maximises ||e|| over Psi ∩ {||e|| <= c_1/2} with SLSQP
-(:mod:`nnverify._internal.fb_witness`), and for graphs with more than 2N - 3 edges it also
+(:mod:`nnverify.bounds.formation_witness`), and for graphs with more than 2N - 3 edges it also
 searches over the distances: at a configuration x* with a self-stress w (R(x*)^T w = 0) the
 distances d_k^2 = ||z_k*||^2 - t w_k make x* an equilibrium with e = t w for *any* action sets.
 Each candidate is rounded to rationals and re-checked exactly (:func:`recheck`), then shrunk
@@ -94,8 +94,13 @@ def _instance(n, edges, d2q, actions, x: np.ndarray) -> Instance:
 
 
 def _optimised(n, edges, d2q, actions, r, rng, starts, maxiter, shape, polish=True):
-    from nnverify._internal.fb_geom import FormationData, gauss_newton_realisation
-    from nnverify._internal.fb_witness import lp_candidates, optimise, ray_candidates, starts_near
+    from nnverify.bounds.formation_geom import FormationData, gauss_newton_realisation
+    from nnverify.bounds.formation_witness import (
+        lp_candidates,
+        optimise,
+        ray_candidates,
+        starts_near,
+    )
 
     t, h = edge_arrays(edges)
     F = FormationData(n=n, m=2, tails=t, heads=h, B=incidence(n, edges), d2=np.array([float(v) for v in d2q]))
@@ -113,14 +118,14 @@ def _optimised(n, edges, d2q, actions, r, rng, starts, maxiter, shape, polish=Tr
 
 
 def _err(F, x):
-    from nnverify._internal.fb_geom import error
+    from nnverify.bounds.formation_geom import error
 
     return error(F, x)
 
 
 def _self_stress_systems(n, edges, shape, rng, tries):
     """(d2q, x*) with x* an equilibrium e = t w(x*) for every action set (over-braced graphs)."""
-    from nnverify._internal.fb_geom import FormationData, edge_vectors, rigidity_matrix
+    from nnverify.bounds.formation_geom import FormationData, edge_vectors, rigidity_matrix
 
     t_, h_ = edge_arrays(edges)
     out = []

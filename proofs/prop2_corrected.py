@@ -1,4 +1,4 @@
-"""The corrected formation bounds used by ``nnverify.bounds_formation`` (bounds-B).
+"""The corrected formation bounds used by ``nnverify.bounds.formation`` (bounds-B).
 
 ``prop2.corrected_tree`` -- trees (Ker B = {0}), r < c_1: in Psi ∩ {||e|| <= r},
     ||e|| <= sqrt(sum_i delta_i^2 / (lambda_2 (c_1 - r))).
@@ -9,7 +9,7 @@
   ||D_z e||^2 >= (c_1 - r) ||e||^2 (prop2.dze_lower_corrected).
 
 ``prop2.corrected_rigid`` -- minimally rigid frameworks (N m - M = m(m+1)/2): with the certificate
-  of :mod:`nnverify._internal.fb_cert` (s^2 <= lambda_min(R R^T)(p~), Lam >= lambda_max(L),
+  of :mod:`nnverify.bounds.formation_cert` (s^2 <= lambda_min(R R^T)(p~), Lam >= lambda_max(L),
   eps = ||e(p~)||), every x with ||e(x)|| <= r and distance F(x) < rho_+ from the orbit of p~ has
   F(x) <= rho_- and sigma_min(R(x)) >= s - sqrt(2 Lam) rho_- = s_lo, so in Psi
   ||e|| <= ||R(x)^T e|| / s_lo <= sqrt(sum delta_i^2) / s_lo.
@@ -78,9 +78,9 @@ def _random_tree(n: int, rng: np.random.Generator) -> list[tuple[int, int]]:
 
 
 def _system(n, edges, rng, scale, noise):
-    from nnverify._internal.mc_design import triangle_actions
-    from nnverify.graphs import Graph
-    from nnverify.system import make_system
+    from nnverify.study.design import triangle_actions
+    from nnverify.loop.graphs import Graph
+    from nnverify.loop.system import make_system
 
     shape = rng.uniform(-1, 1, size=(n, 2)) if rng.uniform() < 0.5 else np.column_stack(
         [np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)])
@@ -96,9 +96,9 @@ def _system(n, edges, rng, scale, noise):
 
 
 def _search(ctx: Context, kind: str) -> dict:
-    from nnverify._internal import fb_cert
-    from nnverify._internal.fb_geom import FormationData
-    from nnverify.bounds_formation import formation_bounds
+    import nnverify.bounds.formation_cert as fb_cert
+    from nnverify.bounds.formation_geom import FormationData
+    from nnverify.bounds.formation import formation_bounds
 
     rng = ctx.rng(21 if kind == "tree" else 22)
     t0 = time.process_time()
@@ -134,7 +134,7 @@ def _search(ctx: Context, kind: str) -> dict:
         if kind == "tree":
             fb_cert.verify_tree(F, cert)
         else:
-            from nnverify._internal import fb_exact as X
+            import nnverify.bounds.formation_exact as X
 
             d2 = [X.exact_num(v) for v in S.distances_squared_exact]
             x0 = [X.fmpq_from_float(float(c)) for c in np.asarray(S.x0).reshape(-1)]

@@ -1,4 +1,4 @@
-"""Tests of nnverify.actionset: loading (SPEC section 2), merging, the API constructor, bad input."""
+"""Tests of nnverify.geometry.actionset: loading (SPEC section 2), merging, the API constructor, bad input."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nnverify import ActionSet, InvalidInput, action_set, load_action_set
-from nnverify.actionset import parse_action_set, read_json_file
+from nnverify.geometry.actionset import parse_action_set, read_json_file
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""Tests of nnverify.assumption: (A1) exactly, certificates, margin, solvers, peer cases."""
+"""Tests of nnverify.geometry.assumption: (A1) exactly, certificates, margin, solvers, peer cases."""
 
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnverify import InvalidInput, NotCertified, action_set, load_action_set
-from nnverify._internal.assumption_lp import separation_lp
-from nnverify._internal.assumption_run import EXACT_ONLY_MAX
-from nnverify.assumption import A1Result, check_a1, verify_a1
+from nnverify.geometry.assumption_lp import separation_lp
+from nnverify.geometry.assumption_run import EXACT_ONLY_MAX
+from nnverify.geometry.assumption import A1Result, check_a1, verify_a1
 
 q = flint.fmpq
 
@@ -350,7 +350,7 @@ def test_result_type():
 def test_lemma1_cell_bounded_iff_a1(ms):
     """V_U(0) is bounded (delta exists) exactly when (A1) holds; when it fails, the ray t c
     along the separating direction stays in V_U(0) (<u, t c> <= 0 <= ||u||^2 / 2)."""
-    from nnverify.voronoi import UnboundedCell, delta
+    from nnverify.geometry.voronoi import UnboundedCell, delta
 
     m, pts = ms
     U = action_set(pts)

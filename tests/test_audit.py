@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from nnverify.audit import run_audit
+from nnverify.audit.run import run_audit
 from nnverify.errors import InvalidInput
 
 REPO = Path(__file__).resolve().parents[1]
@@ -58,11 +58,11 @@ def test_seed_validation():
 
 @pytest.mark.slow
 def test_cli_audit_json_exit_code():
-    r = subprocess.run([sys.executable, "-m", "nnverify.cli", "audit", "--quick", "--json", "--only", "lemma3"],
+    r = subprocess.run([sys.executable, "-m", "nnverify", "audit", "--quick", "--json", "--only", "lemma3"],
                        capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 1, r.stderr
     j = json.loads(r.stdout)
     assert j["seed"] == 0 and any(c["id"] == "lemma3" and c["verdict"] == "fails" for c in j["claims"])
-    t = subprocess.run([sys.executable, "-m", "nnverify.cli", "audit", "--quick", "--only", "lemma2"],
+    t = subprocess.run([sys.executable, "-m", "nnverify", "audit", "--quick", "--only", "lemma2"],
                        capture_output=True, text=True, cwd=REPO)
     assert t.returncode == 0 and "lemma2" in t.stdout

@@ -1,4 +1,4 @@
-"""Tests of nnverify.bounds_consensus and the `nnverify bound` command."""
+"""Tests of nnverify.bounds.consensus and the `nnverify bound` command."""
 
 from __future__ import annotations
 
@@ -13,12 +13,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnverify.bounds_consensus import (BoundReport, compare_sqrt_with_sum, consensus_bounds, corrected_bound,
-                                       paper_bound)
+from nnverify.bounds.consensus import (
+    BoundReport,
+    compare_sqrt_with_sum,
+    consensus_bounds,
+    corrected_bound,
+    paper_bound,
+)
 from nnverify.errors import InvalidInput
-from nnverify.graphs import complete_graph, path_graph
-from nnverify.system import make_system
-from nnverify.worst_case import in_psi
+from nnverify.loop.graphs import complete_graph, path_graph
+from nnverify.loop.system import make_system
+from nnverify.bounds.worst_case import in_psi
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC_KEYS = ["problem", "agents", "edges", "dimension", "lambda2", "delta_i", "paper_bound", "corrected_bound",
@@ -99,11 +104,11 @@ def test_bad_input():
 
 
 def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "nnverify.cli", *args], capture_output=True, text=True, cwd=REPO)
+    return subprocess.run([sys.executable, "-m", "nnverify", *args], capture_output=True, text=True, cwd=REPO)
 
 
 def _write(tmp_path, S, name="s.json"):
-    from nnverify.system import system_to_json
+    from nnverify.loop.system import system_to_json
 
     p = tmp_path / name
     p.write_text(json.dumps(system_to_json(S)))
@@ -147,7 +152,7 @@ def test_cli_bound_exits_1_when_a1_fails(tmp_path):
     p = tmp_path / "fail.json"
     p.write_text(json.dumps({"dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2]],
                              "actions": [[0, 0], [1, 0], [0, 1]]}))
-    out = subprocess.run([sys.executable, "-m", "nnverify.cli", "bound", str(p), "--json"],
+    out = subprocess.run([sys.executable, "-m", "nnverify", "bound", str(p), "--json"],
                          capture_output=True, text=True)
     assert out.returncode == 1, out.stderr
     data = json.loads(out.stdout)

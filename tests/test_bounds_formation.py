@@ -1,4 +1,4 @@
-"""Tests of nnverify.bounds_formation (Proposition 2 bounds) and its private helpers fb_*."""
+"""Tests of nnverify.bounds.formation (Proposition 2 bounds) and its private helpers fb_*."""
 
 from __future__ import annotations
 
@@ -11,12 +11,23 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnverify._internal import fb_cert, fb_exact, fb_geom, fb_witness
-from nnverify._internal.mc_design import circle_points, triangle_actions
-from nnverify.bounds_formation import FormationBoundReport, formation_bounds
+import nnverify.bounds.formation_cert as fb_cert
+import nnverify.bounds.formation_exact as fb_exact
+import nnverify.bounds.formation_geom as fb_geom
+import nnverify.bounds.formation_witness as fb_witness
+from nnverify.study.design import circle_points, triangle_actions
+from nnverify.bounds.formation import FormationBoundReport, formation_bounds
 from nnverify.errors import InvalidInput, NotCertified
-from nnverify.graphs import Graph, complete_graph, incidence, cycle_graph, path_graph, star_graph, triangle_strip_graph
-from nnverify.system import (
+from nnverify.loop.graphs import (
+    Graph,
+    complete_graph,
+    incidence,
+    cycle_graph,
+    path_graph,
+    star_graph,
+    triangle_strip_graph,
+)
+from nnverify.loop.system import (
     formation_error,
     formation_error_exact,
     formation_request,
@@ -194,7 +205,7 @@ def test_enclosure_contains_sampled_equilibria(G):
     rng = np.random.default_rng(0)
     anchor = np.asarray(rep.witness, dtype=float).reshape(-1)
     cert = rep.certificate
-    from nnverify._internal.wc_cells import cell_data
+    from nnverify.bounds.wc_cells import cell_data
 
     cells = [cell_data(U, where="t") for U in S.action_sets]
     best = 0.0
@@ -276,7 +287,7 @@ def test_over_braced_self_stress_equilibrium():
 
 @pytest.mark.slow
 def test_simulated_final_error_below_upper():
-    from nnverify.simulation import simulate
+    from nnverify.loop.simulation import simulate
 
     for G, seed in ((path_graph(3), 0), (complete_graph(3), 1), (triangle_strip_graph(4), 2)):
         S = _circle_system(G, scale=0.2, noise=0.05, seed=seed)

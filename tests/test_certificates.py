@@ -1,4 +1,4 @@
-"""Tests of nnverify.certificates: the independent exact verifier accepts true certificates and
+"""Tests of nnverify.certify.delta: the independent exact verifier accepts true certificates and
 rejects tampered ones."""
 
 from __future__ import annotations
@@ -12,16 +12,16 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnverify.actionset import action_set, load_action_set
-from nnverify.certificates import (
+from nnverify.geometry.actionset import action_set, load_action_set
+from nnverify.certify.delta import (
     PolarCertificate,
     PolygonCertificate,
     verify_delta_certificate,
     verify_polar_certificate,
 )
 from nnverify.errors import NotCertified
-from nnverify.polar import max_norm_polar
-from nnverify.voronoi import delta
+from nnverify.geometry.polar import max_norm_polar
+from nnverify.geometry.voronoi import delta
 
 
 def cross(m, a=1):
@@ -200,14 +200,14 @@ def test_polygon_certificates_random(seed, p):
     try:
         res = delta(X, exact=True)
     except Exception as exc:  # (A1) may fail for few points
-        from nnverify.voronoi import UnboundedCell
+        from nnverify.geometry.voronoi import UnboundedCell
 
         assert isinstance(exc, UnboundedCell)
         return
     assert verify_delta_certificate(X, res.certificate) == res.value_sq_exact
     # the polygon path agrees with the general exact algorithm
-    from nnverify._internal.polar_arith import make_arith
-    from nnverify._internal.polar_exact import ExactSystem, argmax_norm, exact_hull
+    from nnverify.numbers.backends import make_arith
+    from nnverify.geometry.polar_exact import ExactSystem, argmax_norm, exact_hull
 
     U = action_set(X, exact=True)
     G = [tuple(r) for r in U.exact_rational_points()[1:]]

@@ -14,7 +14,7 @@ import sympy as sp
 from _bad_action_files import BAD_FILES
 
 from nnverify import __version__, load_action_set
-from nnverify.cli import main
+from nnverify.cli.main import main
 
 REPO = Path(__file__).resolve().parents[1]
 EX = REPO / "examples"
@@ -116,7 +116,7 @@ def test_bad_files_in_process(tmp_path, capsys, name, content, needle):
 
 def _cli(*args):
     exe = Path(sys.executable).with_name("nnverify")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "nnverify.cli"]
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "nnverify"]
     return subprocess.run(cmd + list(args), capture_output=True, text=True, timeout=120)
 
 

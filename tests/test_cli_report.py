@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-HAVE_SIM = importlib.util.find_spec("nnverify.simulation") is not None
+HAVE_SIM = importlib.util.find_spec("nnverify.loop.simulation") is not None
 
 
 @pytest.mark.parametrize(
@@ -26,7 +26,7 @@ HAVE_SIM = importlib.util.find_spec("nnverify.simulation") is not None
     ],
 )
 def test_bad_input_exits_2_with_one_paragraph(argv, capsys, tmp_path):
-    from nnverify.cli import main
+    from nnverify.cli.main import main
 
     if "--grid-points" in argv:
         argv = argv + ["--out", str(tmp_path / "r")]
@@ -36,7 +36,7 @@ def test_bad_input_exits_2_with_one_paragraph(argv, capsys, tmp_path):
 
 
 def test_out_path_that_is_a_file_exits_2(tmp_path, capsys):
-    from nnverify.cli import main
+    from nnverify.cli.main import main
 
     f = tmp_path / "file.txt"
     f.write_text("x")
@@ -47,14 +47,14 @@ def test_out_path_that_is_a_file_exits_2(tmp_path, capsys):
 def test_bad_system_file_exits_2_without_traceback(tmp_path):
     f = tmp_path / "bad.json"
     f.write_text('{"dimension": 2, "agents": 3, "edges": [[0, 1], [1, 1]], "actions": [[0, 0], [1, 0]]}')
-    out = subprocess.run([sys.executable, "-m", "nnverify.cli", "report", "--system", str(f), "--no-audit"],
+    out = subprocess.run([sys.executable, "-m", "nnverify", "report", "--system", str(f), "--no-audit"],
                          capture_output=True, text=True)
     assert out.returncode == 2
     assert "bad.json" in out.stderr and "Traceback" not in out.stderr
     assert out.stdout == ""
 
 
-@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.simulation not available yet")
+@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.loop.simulation not available yet")
 @pytest.mark.slow
 def test_system_report_via_cli(tmp_path):
     import pypdf
@@ -63,7 +63,7 @@ def test_system_report_via_cli(tmp_path):
     f.write_text(json.dumps({"name": "k3", "dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2], [0, 2]],
                              "actions": [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]],
                              "x0": [[0, 0], [3, 1], [1, 4]]}))
-    out = subprocess.run([sys.executable, "-m", "nnverify.cli", "report", "--system", str(f), "--samples", "3",
+    out = subprocess.run([sys.executable, "-m", "nnverify", "report", "--system", str(f), "--samples", "3",
                           "--seed", "4", "--out", str(tmp_path / "rep"), "--no-audit", "--json"],
                          capture_output=True, text=True, timeout=600)
     assert out.returncode in (0, 1), out.stderr
@@ -78,9 +78,9 @@ def test_system_report_via_cli(tmp_path):
     assert sum(len(p.images) for p in reader.pages) == len(js["figures"]) >= 3
 
 
-@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.simulation not available yet")
+@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.loop.simulation not available yet")
 def test_montecarlo_cli_json(capsys):
-    from nnverify.cli import main
+    from nnverify.cli.main import main
 
     code = main(["montecarlo", "--problem", "consensus", "--samples", "3", "--seed", "2", "--workers", "1",
                  "--json", "--no-progress"])
@@ -92,9 +92,9 @@ def test_montecarlo_cli_json(capsys):
     assert st["counts"]["samples"] == 3
 
 
-@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.simulation not available yet")
+@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.loop.simulation not available yet")
 def test_montecarlo_exits_1_when_a1_fails(tmp_path, capsys):
-    from nnverify.cli import main
+    from nnverify.cli.main import main
 
     f = tmp_path / "noa1.json"
     f.write_text(json.dumps({"dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2]],

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nnverify.cli import main
+from nnverify.cli.main import main
 
 SPEC_KEYS = ["problem", "method", "seed", "version", "final_state", "final_error", "max_error",
              "switches", "sliding_intervals", "reached_psi", "t_reached", "t_end"]
@@ -108,7 +108,7 @@ def test_bad_input_exit_2_without_traceback(capsys, k3, tmp_path, argv):
 
 
 def test_console_script_subprocess(k3):
-    p = subprocess.run([sys.executable, "-m", "nnverify.cli", "simulate", str(k3), "--json"],
+    p = subprocess.run([sys.executable, "-m", "nnverify", "simulate", str(k3), "--json"],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     assert list(json.loads(p.stdout)) == SPEC_KEYS

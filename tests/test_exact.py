@@ -1,4 +1,4 @@
-"""Tests of nnverify.exact: exact number semantics of SPEC section 1."""
+"""Tests of nnverify.numbers.exact: exact number semantics of SPEC section 1."""
 
 from __future__ import annotations
 
@@ -13,9 +13,15 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nnverify import InvalidInput
-from nnverify.actionset import loads_json
-from nnverify.exact import (
-    JsonDecimal, fmpq_from_float, is_rational, parse_coordinate, to_float, to_fmpq, to_sympy,
+from nnverify.geometry.actionset import loads_json
+from nnverify.numbers.exact import (
+    JsonDecimal,
+    fmpq_from_float,
+    is_rational,
+    parse_coordinate,
+    to_float,
+    to_fmpq,
+    to_sympy,
 )
 
 W = "test.json: actions[0][0]"
@@ -147,7 +153,7 @@ def test_loads_json_rejects_constants_and_keeps_text():
 
 @pytest.mark.parametrize("text", ["1e400", "-1e400", "1e-400", "2e-310", "1e78", "1e-78"])
 def test_magnitudes_outside_float_guides_are_rejected(text):
-    from nnverify.exact import JsonDecimal, parse_coordinate
+    from nnverify.numbers.exact import JsonDecimal, parse_coordinate
 
     with pytest.raises(InvalidInput, match=r"f\.json: actions\[1\]\[0\].*magnitude"):
         parse_coordinate(JsonDecimal(text), where="f.json: actions[1][0]")
@@ -156,6 +162,6 @@ def test_magnitudes_outside_float_guides_are_rejected(text):
 @pytest.mark.parametrize("text, expected", [("1e5", flint.fmpq(100000)), ("2.5E-1", flint.fmpq(1, 4)),
                                             (".5e1", flint.fmpq(5))])
 def test_scientific_strings_are_exact(text, expected):
-    from nnverify.exact import parse_coordinate
+    from nnverify.numbers.exact import parse_coordinate
 
     assert parse_coordinate(text, where="w") == expected

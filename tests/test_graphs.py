@@ -1,4 +1,4 @@
-"""Tests of nnverify.graphs: structure, B/L invariants, lambda_2 closed forms, rigidity, networkx."""
+"""Tests of nnverify.loop.graphs: structure, B/L invariants, lambda_2 closed forms, rigidity, networkx."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput
-from nnverify.graphs import (
+from nnverify.loop.graphs import (
     Graph,
     circle_positions,
     complete_graph,
@@ -311,7 +311,7 @@ def test_neighbors_and_components():
 def test_lambda2_enclosure_contains_exact_value(G):
     import sympy as sp
 
-    from nnverify.graphs import lambda2_enclosure
+    from nnverify.loop.graphs import lambda2_enclosure
 
     E = lambda2_enclosure(G)
     ex = lambda2_exact(G)
@@ -325,7 +325,7 @@ def test_lambda2_enclosure_contains_exact_value(G):
 def test_lambda2_enclosure_closed_forms_and_edge_cases():
     import sympy as sp
 
-    from nnverify.graphs import lambda2_enclosure
+    from nnverify.loop.graphs import lambda2_enclosure
 
     for n in (3, 10, 60):
         E = lambda2_enclosure(path_graph(n))
@@ -365,8 +365,8 @@ def test_lambda2_sparse_failure_raises_solver_failure(monkeypatch):
 def test_docstring_examples():
     import doctest
 
-    import nnverify._internal.graphs_rigidity as rig
-    import nnverify.graphs as mod
+    import nnverify.loop.rigidity as rig
+    import nnverify.loop.graphs as mod
 
     for m in (mod, rig):
         res = doctest.testmod(m)
@@ -377,7 +377,7 @@ def test_docstring_examples():
 def test_chord_distances_match_circle_positions():
     import sympy as sp
 
-    from nnverify.graphs import chord_distances
+    from nnverify.loop.graphs import chord_distances
 
     for n in (3, 5, 7):
         G = triangle_strip_graph(n)

@@ -13,13 +13,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput
-from nnverify.montecarlo import StudyDesign, draw_sample, error_statistics
-from nnverify._internal.mc_design import circle_points, sample_rng, triangle_actions
-from nnverify._internal.mc_progress import Progress
-from nnverify._internal.mc_stats import exceedance_counts
+from nnverify.study.montecarlo import StudyDesign, draw_sample, error_statistics
+from nnverify.study.design import circle_points, sample_rng, triangle_actions
+from nnverify.study.progress import Progress
+from nnverify.study.stats import exceedance_counts
 
-HAVE_SIM = importlib.util.find_spec("nnverify.simulation") is not None
-needs_sim = pytest.mark.skipif(not HAVE_SIM, reason="nnverify.simulation not available yet")
+HAVE_SIM = importlib.util.find_spec("nnverify.loop.simulation") is not None
+needs_sim = pytest.mark.skipif(not HAVE_SIM, reason="nnverify.loop.simulation not available yet")
 
 
 # --- design -------------------------------------------------------------------------------------
@@ -165,7 +165,7 @@ def test_progress_on_a_pipe_prints_deciles():
     ],
 )
 def test_cli_bad_input_exits_2(argv, capsys):
-    from nnverify.cli import main
+    from nnverify.cli.main import main
 
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -173,7 +173,7 @@ def test_cli_bad_input_exits_2(argv, capsys):
 
 
 def test_cli_formation_on_consensus_system_exits_2(tmp_path, capsys):
-    from nnverify.cli import main
+    from nnverify.cli.main import main
 
     f = tmp_path / "k3.json"
     f.write_text(json.dumps({"dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2], [0, 2]],
@@ -194,7 +194,7 @@ def _same(a, b):
 @needs_sim
 @pytest.mark.slow
 def test_results_identical_for_any_number_of_workers():
-    from nnverify.montecarlo import run_studies
+    from nnverify.study.montecarlo import run_studies
 
     one = run_studies(["consensus", "formation"], samples=5, seed=11, workers=1, validate=1)
     two = run_studies(["consensus", "formation"], samples=5, seed=11, workers=2, validate=1)
@@ -212,9 +212,9 @@ def test_results_identical_for_any_number_of_workers():
 @needs_sim
 def test_consensus_study_agrees_with_direct_computation():
     """Curves, statistics and counts equal a sample-by-sample recomputation from the public API."""
-    from nnverify.bounds_consensus import consensus_bounds
-    from nnverify.montecarlo import run_montecarlo, sample_system
-    from nnverify.simulation import simulate
+    from nnverify.bounds.consensus import consensus_bounds
+    from nnverify.study.montecarlo import run_montecarlo, sample_system
+    from nnverify.loop.simulation import simulate
 
     K = 5
     r = run_montecarlo("consensus", samples=K, seed=3, workers=1)
@@ -247,8 +247,8 @@ def test_consensus_study_agrees_with_direct_computation():
 
 @needs_sim
 def test_formation_sampled_curves_match_batch_simulator():
-    from nnverify.montecarlo import run_montecarlo, sample_system
-    from nnverify.simulation import batch_arrays, simulate_sampled_batch
+    from nnverify.study.montecarlo import run_montecarlo, sample_system
+    from nnverify.loop.simulation import batch_arrays, simulate_sampled_batch
 
     r = run_montecarlo("formation", samples=3, seed=1, workers=1, bounds=False, validate=0, t_end=20.0)
     for o in r.outcomes:
@@ -266,8 +266,8 @@ def test_formation_sampled_curves_match_batch_simulator():
 
 @needs_sim
 def test_user_system_study(tmp_path):
-    from nnverify.montecarlo import run_montecarlo, user_source
-    from nnverify.system import load_system
+    from nnverify.study.montecarlo import run_montecarlo, user_source
+    from nnverify.loop.system import load_system
 
     f = tmp_path / "tri.json"
     f.write_text(json.dumps({
@@ -276,7 +276,7 @@ def test_user_system_study(tmp_path):
         "distances": [1, 1, 1]}))
     S = load_system(f)
     src = user_source(S, "formation", seed=2)
-    from nnverify.system import formation_error
+    from nnverify.loop.system import formation_error
 
     assert np.linalg.norm(formation_error(S, src.base)) < 1e-6  # a realisation of the distances
     r = run_montecarlo("formation", samples=3, seed=2, workers=1, system=src, validate=0)

@@ -1,4 +1,4 @@
-"""Tests of nnverify.nearest: phi of (phi_eq), the selection rule and Lemma 2 (eq:bndUpLowInnProd)."""
+"""Tests of nnverify.geometry.nearest: phi of (phi_eq), the selection rule and Lemma 2 (eq:bndUpLowInnProd)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 
 from nnverify import InvalidInput, action_set
 from nnverify import tolerances
-from nnverify._internal.nearest_exact import exact_sign
-from nnverify.nearest import phi, select, select_with_ties
+from nnverify.geometry.nearest_exact import exact_sign
+from nnverify.geometry.nearest import phi, select, select_with_ties
 
 CROSS = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
 TRIANGLE = action_set([[0, 0], [0, 1], ["sqrt(3)/2", "-1/2"], ["-sqrt(3)/2", "-1/2"]])
@@ -139,7 +139,7 @@ def test_lemma2_inequality_exact(rows, data):
         assert ip >= 0 or ip * ip <= nu2 * ny2
 
 
-# coordinates well inside the magnitude range nnverify.exact supports, or 0
+# coordinates well inside the magnitude range nnverify.numbers.exact supports, or 0
 coord = st.floats(-5, 5, allow_subnormal=False).filter(lambda x: x == 0 or abs(x) > 1e-6)
 
 

@@ -39,3 +39,20 @@ def test_errors_have_builtin_mixins():
     assert issubclass(nnverify.NotCertified, RuntimeError)
     for cls in (nnverify.InvalidInput, nnverify.SolverFailure, nnverify.NotCertified):
         assert issubclass(cls, nnverify.NNVerifyError)
+
+
+def test_old_module_paths_warn_and_alias_the_new_modules():
+    import importlib
+    import sys
+    import warnings
+
+    import nnverify.geometry.voronoi as new
+
+    sys.modules.pop("nnverify.voronoi", None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        old = importlib.import_module("nnverify.voronoi")
+    assert old is new
+    assert old.__spec__.name == "nnverify.geometry.voronoi"
+    assert any(issubclass(w.category, DeprecationWarning) and "nnverify.geometry.voronoi" in str(w.message)
+               for w in caught)

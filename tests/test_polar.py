@@ -1,4 +1,4 @@
-"""Tests of nnverify.polar.max_norm_polar: max ||x|| over {x : <q_j, x> <= 1}."""
+"""Tests of nnverify.geometry.polar.max_norm_polar: max ||x|| over {x : <q_j, x> <= 1}."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput
-from nnverify.polar import max_norm_polar
-from nnverify.voronoi import UnboundedCell
+from nnverify.geometry.polar import max_norm_polar
+from nnverify.geometry.voronoi import UnboundedCell
 
 
 def cross(m, a=1):

@@ -66,9 +66,9 @@ def test_lemma3_holds_when_lambda2_at_least_one():
 
 @pytest.mark.slow
 def test_prop1_counterexample_rechecks_independently():
-    from nnverify.graphs import Graph
-    from nnverify.system import make_system
-    from nnverify.worst_case import in_psi
+    from nnverify.loop.graphs import Graph
+    from nnverify.loop.system import make_system
+    from nnverify.bounds.worst_case import in_psi
 
     v = prop1.decide_prop1(Context(seed=0, quick=True))
     assert v.verdict == "fails"

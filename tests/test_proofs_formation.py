@@ -115,8 +115,8 @@ def test_dze_corrected_inequality_property(seed):
 @settings(max_examples=25)
 @given(delta=st.floats(0.05, 3.0), theta=st.floats(0, 6.28))
 def test_exact_delta_matches_core_b(delta, theta):
-    from nnverify.actionset import action_set
-    from nnverify.voronoi import delta as core_delta
+    from nnverify.geometry.actionset import action_set
+    from nnverify.geometry.voronoi import delta as core_delta
 
     U = prop2_common.triangle_set(delta, theta)
     d2 = prop2_common.exact_delta_sq(U)
@@ -156,8 +156,8 @@ def test_prop2_fails_and_counterexample_rechecks():
     assert facts["in_psi"] and facts["e_below_c1"] and facts["exceeds_paper_bound"]
     # independent re-check through the public API: load the instance as a System and ask
     # nnverify for phi_i exactly and for ||e||
-    from nnverify.graphs import Graph
-    from nnverify.system import formation_error_exact, in_psi_exact, make_system
+    from nnverify.loop.graphs import Graph
+    from nnverify.loop.system import formation_error_exact, in_psi_exact, make_system
 
     inst = prop2_common.Instance.from_json(ce)
     S = make_system(Graph(inst.n, inst.edges), agent_actions=inst.actions,
@@ -207,8 +207,8 @@ def test_self_stress_equilibria():
     inst = prop2_stress._exact_instance(np.random.default_rng(5))
     assert inst["request_is_zero"] and inst["e_nonzero"]
     # the same instance through the public API: x is in Psi for tiny action sets too
-    from nnverify.graphs import complete_graph
-    from nnverify.system import in_psi_exact, make_system
+    from nnverify.loop.graphs import complete_graph
+    from nnverify.loop.system import in_psi_exact, make_system
 
     tiny = [[0, 0], [Q(1, 10**6), 0], [-Q(1, 10**6), 0], [0, Q(1, 10**6)], [0, -Q(1, 10**6)]]
     S = make_system(complete_graph(4), tiny, distances=[f"sqrt({v.p}/{v.q})" for v in inst["d2"]])

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from nnverify.errors import InvalidInput
-from nnverify._internal.report_doc import Document, Table
-from nnverify._internal.report_md import render_markdown
-from nnverify._internal.report_pdf import render_pdf
+from nnverify.report.doc import Document, Table
+from nnverify.report.markdown import render_markdown
+from nnverify.report.pdf import render_pdf
 
-HAVE_SIM = importlib.util.find_spec("nnverify.simulation") is not None
+HAVE_SIM = importlib.util.find_spec("nnverify.loop.simulation") is not None
 
 
 def _png(path: Path) -> Path:
@@ -64,7 +64,11 @@ def test_document_validation(tmp_path):
 
 
 def test_figures_validate_input(tmp_path):
-    from nnverify.figures import plot_bounds_per_sample, plot_error_statistics, plot_trajectory
+    from nnverify.study.figures import (
+        plot_bounds_per_sample,
+        plot_error_statistics,
+        plot_trajectory,
+    )
 
     with pytest.raises(InvalidInput):
         plot_trajectory([0, 1], np.zeros((3, 2, 2)))
@@ -81,8 +85,12 @@ def test_figures_validate_input(tmp_path):
 def test_figures_write_pngs(tmp_path):
     import matplotlib.pyplot as plt
 
-    from nnverify.figures import plot_bounds_per_sample, plot_error_statistics, plot_trajectory
-    from nnverify.montecarlo import error_statistics
+    from nnverify.study.figures import (
+        plot_bounds_per_sample,
+        plot_error_statistics,
+        plot_trajectory,
+    )
+    from nnverify.study.montecarlo import error_statistics
 
     rng = np.random.default_rng(0)
     X = np.cumsum(rng.normal(size=(5, 3, 2)), axis=0)
@@ -99,9 +107,9 @@ def test_figures_write_pngs(tmp_path):
 def test_voronoi_figure_of_triangle_sets(tmp_path):
     import matplotlib.pyplot as plt
 
-    from nnverify.actionset import action_set
-    from nnverify.figures import plot_voronoi_cells
-    from nnverify._internal.mc_design import triangle_actions
+    from nnverify.geometry.actionset import action_set
+    from nnverify.study.figures import plot_voronoi_cells
+    from nnverify.study.design import triangle_actions
 
     sets = [action_set(triangle_actions(d, t), exact=False) for d, t in ((0.5, 0.0), (0.2, 1.0))]
     plt.close(plot_voronoi_cells(sets, path=tmp_path / "v.png"))
@@ -110,12 +118,12 @@ def test_voronoi_figure_of_triangle_sets(tmp_path):
         plot_voronoi_cells([action_set([[0.0], [1.0], [-1.0]], exact=False)])
 
 
-@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.simulation not available yet")
+@pytest.mark.skipif(not HAVE_SIM, reason="nnverify.loop.simulation not available yet")
 @pytest.mark.slow
 def test_paper_report_end_to_end(tmp_path):
     import pypdf
 
-    from nnverify.report import write_report
+    from nnverify.report.write import write_report
 
     res = write_report(tmp_path / "paper", samples=4, seed=5, workers=2, audit=False)
     out = tmp_path / "paper"

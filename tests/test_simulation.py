@@ -1,4 +1,4 @@
-"""Tests of nnverify.simulation: event-driven Krasovskii solutions (exact and float), sliding
+"""Tests of nnverify.loop.simulation: event-driven Krasovskii solutions (exact and float), sliding
 modes, arrival in Psi, Lyapunov monotonicity, sampled-data convergence, validation."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from nnverify import strategies as nst
+import nnverify.strategies.core as nst
 from nnverify.errors import InvalidInput
-from nnverify.graphs import complete_graph, cycle_graph, henneberg_graph, path_graph
-from nnverify.simulation import batch_arrays, simulate, simulate_sampled_batch
-from nnverify.system import make_system
+from nnverify.loop.graphs import complete_graph, cycle_graph, henneberg_graph, path_graph
+from nnverify.loop.simulation import batch_arrays, simulate, simulate_sampled_batch
+from nnverify.loop.system import make_system
 
 Q = flint.fmpq
 CROSS = [[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]]
@@ -224,7 +224,7 @@ def test_J_never_increases_along_formation_runs(N, seed):
     J = [0.25 * np.sum((np.sum((x[P] - x[Qh]) ** 2, axis=1) - d2) ** 2) for x in r.states]
     assert np.all(np.diff(J) <= 1e-9 * (1 + J[0]))
     if r.reached_psi:  # every agent's nearest action is 0 at the end (float check)
-        from nnverify.system import formation_request
+        from nnverify.loop.system import formation_request
 
         eta = formation_request(S, r.final_state)
         for i in range(N):
@@ -275,7 +275,7 @@ def test_sampled_batch_matches_single_runs_and_reaches_psi():
         assert s.reached_psi == b.reached_psi[k]
     # one explicit ZOH step by hand
     one = simulate_sampled_batch(arrs["incidence"][:1], arrs["actions"][:1], X0[:1], step=0.5, t_end=0.5)
-    from nnverify.system import nn_consensus_velocity
+    from nnverify.loop.system import nn_consensus_velocity
 
     assert one.final_state[0] == pytest.approx(X0[0] + 0.5 * nn_consensus_velocity(systems[0], X0[0]))
 
@@ -353,7 +353,7 @@ def test_formation_exact_mode_agrees_with_float(N, seed):
 def test_docstring_example_runs():
     import doctest
 
-    import nnverify.simulation as mod
+    import nnverify.loop.simulation as mod
 
     assert doctest.testmod(mod).failed == 0
 

@@ -11,11 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnverify import strategies as nst
-from nnverify.actionset import ActionSet
+import nnverify.strategies.core as nst
+from nnverify.geometry.actionset import ActionSet
 from nnverify.errors import InvalidInput
-from nnverify.graphs import Graph, is_rigid, path_graph
-from nnverify.system import System, formation_error_exact, make_system
+from nnverify.loop.graphs import Graph, is_rigid, path_graph
+from nnverify.loop.system import System, formation_error_exact, make_system
 
 
 def a1_exact(U: ActionSet) -> bool:
@@ -47,7 +47,7 @@ def a1_exact(U: ActionSet) -> bool:
 
 
 def test_oracle_on_known_sets():
-    from nnverify.actionset import action_set
+    from nnverify.geometry.actionset import action_set
 
     assert a1_exact(action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]))
     assert not a1_exact(action_set([[0, 0], [1, 0], [-1, 0], [0, 1]]))  # all in y >= 0
@@ -82,7 +82,7 @@ def test_action_sets_claims(data):
 @given(nst.action_sets(dimension=2, satisfies_a1=st.booleans(), exact=True, max_size=7))
 def test_a1_agrees_with_voronoi_boundedness(U):
     """(A1) iff V_U(0) is bounded (Lemma 1 and its converse), cross-checked with core-B."""
-    voronoi = pytest.importorskip("nnverify.voronoi")
+    voronoi = pytest.importorskip("nnverify.geometry.voronoi")
     try:
         res = voronoi.delta(U, exact=False)
         bounded = np.isfinite(res.value)
@@ -94,7 +94,7 @@ def test_a1_agrees_with_voronoi_boundedness(U):
 @settings(max_examples=30)
 @given(nst.action_sets(dimension=st.integers(1, 3), satisfies_a1=st.booleans(), exact=True, max_size=8))
 def test_a1_agrees_with_check_a1(U):
-    assumption = pytest.importorskip("nnverify.assumption")
+    assumption = pytest.importorskip("nnverify.geometry.assumption")
     assert assumption.check_a1(U).holds == a1_exact(U)
 
 
@@ -250,7 +250,7 @@ def test_paper_action_sets_float(U):
     """The paper's rotated triangles: |u_j| = delta_i and delta of (eq:defCv) equals it."""
     norms = np.linalg.norm(U.points[1:], axis=1)
     assert U.size == 4 and np.allclose(norms, norms[0]) and 0.1 * (1 - 1e-12) <= norms[0] <= 0.9 * (1 + 1e-12)
-    voronoi = pytest.importorskip("nnverify.voronoi")
+    voronoi = pytest.importorskip("nnverify.geometry.voronoi")
     assert voronoi.delta(U).value == pytest.approx(norms[0], rel=1e-9)
 
 
@@ -262,7 +262,7 @@ def test_paper_action_sets_exact(U):
     assert U.arithmetic in ("algebraic", "rational") and U.size == 4
     r2 = [sp.nsimplify(sum(sp.sympify(c) ** 2 for c in p)) for p in U.sympy_points()[1:]]
     assert r2[0] == r2[1] == r2[2] and a1_exact_float(U)
-    voronoi = pytest.importorskip("nnverify.voronoi")
+    voronoi = pytest.importorskip("nnverify.geometry.voronoi")
     res = voronoi.delta(U, exact=True)
     assert sp.simplify(res.exact ** 2 - r2[0]) == 0
 
@@ -287,7 +287,7 @@ def test_paper_action_sets_bad_arguments():
 @settings(max_examples=25)
 @given(st.data())
 def test_consensus_psi_states_are_in_psi(data):
-    from nnverify.system import in_psi, in_psi_exact
+    from nnverify.loop.system import in_psi, in_psi_exact
 
     S = data.draw(nst.systems(problem="consensus", max_agents=5))
     x = data.draw(nst.consensus_psi_states(S))
@@ -300,8 +300,8 @@ def test_consensus_psi_states_are_in_psi(data):
 
 def test_psi_ray_limit_is_the_exact_boundary():
     """eta = s* a leaves the open set Psi, (1 - 2^-40) s* a does not: s* is the exit point."""
-    from nnverify._internal.strategies_psi import state_in_psi
-    from nnverify.system import in_psi_exact, load_system
+    from nnverify.strategies.psi import state_in_psi
+    from nnverify.loop.system import in_psi_exact, load_system
 
     S = load_system(Path(__file__).resolve().parents[1] / "examples" / "cycle4_system.json")
     rng = np.random.default_rng(4)
@@ -320,7 +320,7 @@ def test_psi_ray_limit_is_the_exact_boundary():
 @settings(max_examples=5)
 @given(st.data())
 def test_consensus_psi_states_algebraic_sets(data):
-    from nnverify.system import in_psi_exact, load_system
+    from nnverify.loop.system import in_psi_exact, load_system
 
     S = load_system(Path(__file__).resolve().parents[1] / "examples" / "paper7_system.json")
     assert S.action_sets[0].arithmetic == "algebraic"
@@ -331,8 +331,8 @@ def test_consensus_psi_states_algebraic_sets(data):
 @given(st.data())
 def test_psi_states_respect_certified_worst_case(data):
     """Cross-check with bounds-A: ||z|| at any drawn x in Psi is <= the certified upper bound."""
-    bc = pytest.importorskip("nnverify.bounds_consensus")
-    from nnverify.system import lyapunov_V_exact
+    bc = pytest.importorskip("nnverify.bounds.consensus")
+    from nnverify.loop.system import lyapunov_V_exact
 
     S = _k3_system()
     upper = _k3_upper(bc, S)
@@ -345,7 +345,7 @@ _CACHE: dict = {}
 
 
 def _k3_system():
-    from nnverify.system import load_system
+    from nnverify.loop.system import load_system
 
     if "S" not in _CACHE:
         _CACHE["S"] = load_system(Path(__file__).resolve().parents[1] / "examples" / "k3.json")
@@ -371,7 +371,7 @@ def test_consensus_psi_states_bad_arguments():
 @given(nst.systems(problem="formation", max_agents=6, rigid_shape=True, with_x0="shape"))
 def test_formation_systems_rigid_shape(S):
     """x0 = the drawn realisation: e(x0) = 0 exactly and (G, x0) infinitesimally rigid."""
-    from nnverify.graphs import is_infinitesimally_rigid
+    from nnverify.loop.graphs import is_infinitesimally_rigid
 
     assert all(v == 0 for v in formation_error_exact(S, S.x0_exact))
     assert is_infinitesimally_rigid(S.graph, [list(r) for r in S.x0_exact])
@@ -387,8 +387,8 @@ def test_with_x0_shape_arguments():
 @settings(max_examples=20)
 @given(st.data())
 def test_rigid_shape_configurations(data):
-    from nnverify.graphs import is_infinitesimally_rigid
-    from nnverify.strategies import _configuration
+    from nnverify.loop.graphs import is_infinitesimally_rigid
+    from nnverify.strategies.core import _configuration
 
     G = data.draw(nst.rigid_graphs(max_agents=6))
     P = data.draw(_configuration(G, 2, True))
@@ -399,8 +399,8 @@ def test_rigid_shape_configurations(data):
 @given(st.data())
 def test_psi_construction_reaches_every_state(data):
     """Surjectivity of the ray construction: x in Psi is rebuilt from a = eta(x), f = 1/s*(a)."""
-    from nnverify._internal.strategies_psi import ray_limit, state_in_psi
-    from nnverify.system import consensus_request_exact
+    from nnverify.strategies.psi import ray_limit, state_in_psi
+    from nnverify.loop.system import consensus_request_exact
 
     S = data.draw(nst.systems(problem="consensus", max_agents=5, exact=True))
     x = data.draw(nst.consensus_psi_states(S, boundary_bias=False))

@@ -1,4 +1,4 @@
-"""Tests of nnverify.system: system files, make_system, laws, errors, Lyapunov functions."""
+"""Tests of nnverify.loop.system: system files, make_system, laws, errors, Lyapunov functions."""
 
 from __future__ import annotations
 
@@ -14,8 +14,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput
-from nnverify.graphs import Graph, complete_graph, cycle_graph, henneberg_graph, path_graph, triangle_strip_graph
-from nnverify.system import (
+from nnverify.loop.graphs import (
+    Graph,
+    complete_graph,
+    cycle_graph,
+    henneberg_graph,
+    path_graph,
+    triangle_strip_graph,
+)
+from nnverify.loop.system import (
     System,
     consensus_request,
     consensus_request_exact,
@@ -439,7 +446,7 @@ def test_large_graph_scatter_path():
 def test_docstring_examples():
     import doctest
 
-    import nnverify.system as mod
+    import nnverify.loop.system as mod
 
     res = doctest.testmod(mod, optionflags=doctest.ELLIPSIS)
     assert res.attempted >= 7 and res.failed == 0
@@ -466,9 +473,9 @@ def test_import_is_light():
     import sys
 
     code = (
-        "import sys; import nnverify.graphs, nnverify.system as s;"
+        "import sys; import nnverify.loop.graphs, nnverify.loop.system as s;"
         f"S = s.load_system({str(REPO / 'examples' / 'k3.json')!r}); s.nn_consensus_velocity(S, S.x0);"
-        "s.consensus_request_exact(S, S.x0_exact); nnverify.graphs.lambda2(S.graph);"
+        "s.consensus_request_exact(S, S.x0_exact); nnverify.loop.graphs.lambda2(S.graph);"
         "print(sorted(m for m in ('scipy', 'sympy', 'networkx', 'cvxpy', 'matplotlib', 'hypothesis') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

@@ -1,4 +1,4 @@
-"""Tests of nnverify.worst_case: certified enclosures of sup ||z|| over Psi."""
+"""Tests of nnverify.bounds.worst_case: certified enclosures of sup ||z|| over Psi."""
 
 from __future__ import annotations
 
@@ -11,9 +11,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput, NotCertified
-from nnverify.graphs import complete_graph, cycle_graph, path_graph, star_graph
-from nnverify.system import make_system
-from nnverify.worst_case import in_psi, psi_problem, psi_worst_case, spectral_upper, verify_worst_case
+from nnverify.loop.graphs import complete_graph, cycle_graph, path_graph, star_graph
+from nnverify.loop.system import make_system
+from nnverify.bounds.worst_case import (
+    in_psi,
+    psi_problem,
+    psi_worst_case,
+    spectral_upper,
+    verify_worst_case,
+)
 
 SHAPES = {
     "cross": [(1, 0), (-1, 0), (0, 1), (0, -1)],
@@ -138,7 +144,7 @@ def test_tampered_sdp_certificate_is_rejected():
         leaf = leaf["children"][0]
     cert = leaf["certificate"]
     P = psi_problem(S)
-    from nnverify._internal.wc_certificate import verify_certificate
+    from nnverify.bounds.wc_certificate import verify_certificate
 
     verify_certificate(P, cert)
     with pytest.raises(NotCertified):
@@ -194,8 +200,8 @@ def _q(c):
 @settings(max_examples=8)
 @given(small_systems, st.integers(0, 10_000))
 def test_simulated_final_error_below_upper_and_corrected(t, seed):
-    from nnverify.bounds_consensus import corrected_bound
-    from nnverify.simulation import simulate
+    from nnverify.bounds.consensus import corrected_bound
+    from nnverify.loop.simulation import simulate
 
     S = _system(*t)
     r = psi_worst_case(S, mode="sdp")
@@ -241,7 +247,7 @@ def test_a1_failure_is_invalid_input():
 
 
 def test_branch_and_bound_tree_verifies_and_rejects_broken_covering():
-    from nnverify._internal.wc_bnb import verify_tree
+    from nnverify.bounds.wc_bnb import verify_tree
 
     S = _system("path", 4, ["triangle", "cross", "triangle", "cross"], [1, -1, 0, 1])
     r = psi_worst_case(S, mode="sdp", gap_target=1.0, time_budget=1.0)
@@ -261,7 +267,7 @@ def test_branch_and_bound_tree_verifies_and_rejects_broken_covering():
 @pytest.mark.slow
 def test_algebraic_action_sets_use_ball_arithmetic_and_agree_with_rational_approximation():
     U = [[0, 0], [0, 1], ["sqrt(3)/2", "-1/2"], ["-sqrt(3)/2", "-1/2"]]
-    from nnverify.actionset import action_set
+    from nnverify.geometry.actionset import action_set
 
     Ua = action_set([[c if not isinstance(c, str) else __import__("sympy").sympify(c) for c in row] for row in U])
     S = make_system(path_graph(3), Ua)
@@ -276,7 +282,7 @@ def test_algebraic_action_sets_use_ball_arithmetic_and_agree_with_rational_appro
 @settings(max_examples=25)
 @given(st.integers(1, 12), st.integers(0, 10**6), st.sampled_from([-1, 0, 1]))
 def test_factor_pd_test_is_sound(n, seed, shift):
-    from nnverify._internal.wc_psd import is_pd_by_factor, is_pd_ldl, is_pd_rational
+    from nnverify.numbers.psd import is_pd_by_factor, is_pd_ldl, is_pd_rational
 
     rng = np.random.default_rng(seed)
     A = rng.integers(-3, 4, (n, n))
@@ -289,7 +295,7 @@ def test_factor_pd_test_is_sound(n, seed, shift):
 
 
 def test_weighted_spectral_bound_certificate_and_tampering():
-    from nnverify._internal.wc_weighted import verify_weighted, weighted_bound
+    from nnverify.bounds.wc_weighted import verify_weighted, weighted_bound
 
     S = _system("path", 5, ["cross"] * 5, [2, -2, -2, -2, 2])
     P = psi_problem(S)
@@ -314,7 +320,7 @@ def test_enumeration_verifier_is_independent_and_rejects_a_wrong_value():
 
     from nnverify import load_system
     from nnverify.errors import NotCertified
-    from nnverify.worst_case import psi_worst_case, verify_worst_case
+    from nnverify.bounds.worst_case import psi_worst_case, verify_worst_case
 
     from pathlib import Path
 

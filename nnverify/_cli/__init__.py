@@ -1,1 +1,0 @@
-"""Sub-command modules of the ``nnverify`` CLI; each exposes ``add_parser`` and ``run``."""

@@ -1,1 +1,0 @@
-"""Private helpers of nnverify modules; not public API."""

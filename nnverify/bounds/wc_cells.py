@@ -1,0 +1,249 @@
+"""Per-agent cell data for the Psi worst case: V_U(0) as H-polytope, float and exact, and delta.
+
+Uses core-B's :mod:`nnverify.geometry.voronoi` (irredundant facets, exact delta) when it is available;
+otherwise it falls back on the raw description V_U(0) = {eta : <u, eta> <= ||u||^2 / 2, u in U}
+(valid, possibly redundant) and a brute-force vertex enumeration for delta. Exact numbers are
+``flint.fmpq`` for rational (and float, by their binary value) sets and sympy expressions for
+algebraic sets.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import flint
+import numpy as np
+
+from nnverify import tolerances
+from nnverify.errors import InvalidInput
+from nnverify.numbers.exact import fmpq_from_float, to_float
+
+
+@dataclass(frozen=True, eq=False)
+class CellData:
+    """The cell V_i = V_{U_i}(0) = {eta : A eta <= b} of one agent.
+
+    Attributes
+    ----------
+    A, b : ndarray
+        Float rows u_j and right-hand sides ||u_j||^2 / 2.
+    A_exact, b_exact : list
+        The same exactly (fmpq, or sympy for algebraic sets).
+    arithmetic : {"rational", "algebraic"}
+    delta : float
+        delta_i of (eq:bndVoronoi)/(eq:defCv): max ||eta|| over V_i.
+    delta_sq_exact : fmpq or sympy expression
+        delta_i^2 exactly (its closed form is :attr:`delta_exact`).
+    delta_sq_upper : flint.fmpq
+        A rational rho_i >= delta_i^2 (equal to delta_i^2 when that is rational), proven exactly.
+    U : ActionSet
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    A_exact: list
+    b_exact: list
+    arithmetic: str
+    delta: float
+    delta_sq_exact: Any
+    delta_sq_upper: Any
+    U: Any
+
+    @property
+    def delta_exact(self):
+        """delta_i as a sympy closed form, sqrt(delta_i^2)."""
+        return _sqrt_exact(self.delta_sq_exact)
+
+
+def _exact_rows(U) -> tuple[list[list[Any]], str]:
+    if U.exact_points is None:
+        return [[fmpq_from_float(float(c)) for c in row] for row in U.points], "rational"
+    if U.arithmetic == "rational":
+        return [list(row) for row in U.exact_points], "rational"
+    return U.sympy_points(), "algebraic"
+
+
+def _facet_indices(U) -> list[int] | None:
+    try:
+        from nnverify.geometry.voronoi import cell_halfspaces
+    except ImportError:
+        return None
+    h = cell_halfspaces(U, exact=False)
+    return [int(k) for k in h.action_indices]
+
+
+def _delta_core_b(U):
+    """(delta float, delta^2 exact) from core-B's exact path, or None if it is not installed."""
+    try:
+        from nnverify.geometry.voronoi import delta
+    except ImportError:
+        return None
+    res = delta(U, exact=True, certify=False)
+    return float(res.value), res.value_sq_exact
+
+
+def cell_data(U, *, where: str) -> CellData:
+    """Build :class:`CellData` for the action set ``U`` of one agent.
+
+    Raises
+    ------
+    InvalidInput
+        If U does not satisfy (A1) (unbounded cell) or is not an ActionSet.
+    """
+    from nnverify.geometry.actionset import ActionSet
+
+    if not isinstance(U, ActionSet):
+        raise InvalidInput(f"{where}: expected an ActionSet, got {type(U).__name__}")
+    cached = U._cache.get("nnverify.wc_cells")
+    if cached is not None:
+        return cached
+    out = _cell_data(U, where=where)
+    U._cache["nnverify.wc_cells"] = out
+    return out
+
+
+def _cell_data(U, *, where: str) -> CellData:
+    if U.size < U.dimension + 2:
+        raise InvalidInput(f"{where}: {U.size} actions cannot satisfy (A1) in dimension {U.dimension} (unbounded cell)")
+    rows, arith = _exact_rows(U)
+    idx = _facet_indices(U)
+    if idx is None:
+        idx = list(range(1, U.size))
+    idx = [k for k in idx if k != 0]
+    A = np.array([U.points[k] for k in idx], dtype=float)
+    b = 0.5 * np.einsum("ij,ij->i", A, A)
+    A_ex = [rows[k] for k in idx]
+    if arith == "rational":
+        b_ex = [sum((c * c for c in r), flint.fmpq(0)) / 2 for r in A_ex]
+    else:
+        b_ex = [sum(c * c for c in r) / 2 for r in A_ex]
+    res = None
+    if arith != "rational" or math.comb(len(A), U.dimension) > 400:
+        res = _delta_core_b(U)
+    if res is not None:
+        dval, d2 = res
+    else:
+        dval, d2 = _delta_fallback(A, b, A_ex, b_ex, arith, where=where)
+    rho = _delta_sq_upper(d2)
+    return CellData(A=A, b=b, A_exact=A_ex, b_exact=b_ex, arithmetic=arith, delta=dval,
+                    delta_sq_exact=d2, delta_sq_upper=rho, U=U)
+
+
+def _sqrt_exact(d2):
+    import sympy as sp
+
+    if isinstance(d2, flint.fmpq):
+        return sp.sqrt(sp.Rational(int(d2.p), int(d2.q)))
+    return sp.sqrt(d2)
+
+
+def _dyadic_up(q: flint.fmpq, bits: int = 64) -> flint.fmpq:
+    """Smallest k/2^e >= q with about ``bits`` significant bits (q itself if already short).
+
+    Keeps every downstream certificate number short: exact delta^2 of float cells have
+    determinant denominators whose least common multiple over many agents explodes.
+    """
+    if q <= 0:
+        return q
+    den = int(q.q)
+    if den & (den - 1) == 0 and den.bit_length() <= bits + 64 and int(q.p).bit_length() <= bits + 64:
+        return q
+    e = bits - (int(q.p).bit_length() - den.bit_length())
+    scale = flint.fmpz(1) << max(e, 0) if e >= 0 else None
+    if scale is None:
+        return flint.fmpq(-((-int(q.p)) // den))
+    num = -((-int(q.p) * int(scale)) // den)  # ceil(q * 2^e)
+    out = flint.fmpq(num, int(scale))
+    if out < q:  # cannot happen (ceiling); kept as an exact guard
+        raise InvalidInput("internal: dyadic rounding of delta^2 went down")
+    return out
+
+
+def _delta_sq_upper(d2):
+    """A short rational rho >= delta^2 (equal to it when delta^2 is a short dyadic), exact test."""
+    if isinstance(d2, flint.fmpq):
+        return _dyadic_up(d2)
+    import sympy as sp
+
+    d2 = sp.sympify(d2)
+    if d2.is_Rational:
+        return flint.fmpq(int(d2.p), int(d2.q))
+    rho = fmpq_from_float(float(sp.N(d2, 30)) * (1 + 1e-12) + 1e-300)
+    diff = sp.Rational(int(rho.p), int(rho.q)) - d2
+    if not bool(sp.N(diff, 60) > 0):
+        raise InvalidInput("internal: could not bound delta^2 above by a rational exactly")
+    return rho
+
+
+def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
+    """Max ||eta||^2 over {A eta <= b} by enumerating every m-subset of rows.
+
+    Every vertex is the solution of m independent active rows, so the enumeration is complete;
+    for rational cells each candidate is solved and checked for feasibility exactly (a float
+    solve only skips candidates violating a row by a wide margin), so delta^2 is exact.
+    """
+    _check_bounded(A, where=where)
+    K, m = A.shape
+    scale = 1.0 + float(np.abs(b).max())
+    best_f, best_sub, best_q = -1.0, None, None
+    for sub in itertools.combinations(range(K), m):
+        M = A[list(sub)]
+        try:
+            x = np.linalg.solve(M, b[list(sub)])
+            if np.linalg.cond(M) < 1e8 and np.any(A @ x > b + 1e-6 * scale * (1 + np.abs(x).max())):
+                continue
+        except np.linalg.LinAlgError:
+            pass
+        if arith != "rational":
+            if np.all(A @ x <= b + 1e-9 * scale) and float(x @ x) > best_f:
+                best_f, best_sub = float(x @ x), sub
+            continue
+        Me = flint.fmpq_mat([list(A_ex[k]) for k in sub])
+        if Me.rank() < m:
+            continue
+        xe = Me.solve(flint.fmpq_mat([[b_ex[k]] for k in sub]))
+        xs = [xe[i, 0] for i in range(m)]
+        if all(sum((r[i] * xs[i] for i in range(m)), flint.fmpq(0)) <= bb for r, bb in zip(A_ex, b_ex)):
+            q = sum((c * c for c in xs), flint.fmpq(0))
+            if best_q is None or q > best_q:
+                best_q, best_sub = q, sub
+    if best_sub is None:
+        raise InvalidInput(f"{where}: the Voronoi cell V_U(0) has no vertex: (A1) fails")
+    if arith == "rational":
+        return float(np.sqrt(to_float(best_q))), best_q
+    import sympy as sp
+
+    M = sp.Matrix([A_ex[k] for k in best_sub])
+    x = M.LUsolve(sp.Matrix([b_ex[k] for k in best_sub]))
+    return float(np.sqrt(best_f)), sp.simplify(sum(c ** 2 for c in x))
+
+
+def _check_bounded(A: np.ndarray, *, where: str) -> None:
+    """{eta : A eta <= b} is bounded iff its recession cone {d : A d <= 0} is {0}."""
+    m = A.shape[1]
+    if m == 1:
+        if not (np.any(A[:, 0] > 0) and np.any(A[:, 0] < 0)):
+            raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")
+        return
+    if m == 2:
+        ang = np.sort(np.arctan2(A[:, 1], A[:, 0]))
+        gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+        if gaps.max() >= np.pi - 1e-12:
+            raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded (or nearly): (A1) fails")
+        return
+    from scipy.optimize import linprog
+
+    for s in range(m):
+        for sign in (1.0, -1.0):
+            c = np.zeros(m)
+            c[s] = -sign
+            r = linprog(c, A_ub=A, b_ub=np.zeros(len(A)), bounds=[(-1, 1)] * m, method="highs")
+            if r.status != 0:
+                from nnverify.errors import SolverFailure
+
+                raise SolverFailure(f"{where}: boundedness LP of the Voronoi cell: {r.message}", status=str(r.status))
+            if -r.fun > tolerances.get("lp_feasibility"):
+                raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")

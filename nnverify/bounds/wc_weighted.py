@@ -1,0 +1,91 @@
+"""Weighted spectral bound: the dual of the Shor relaxation with the ball constraints only.
+
+For weights nu_i >= 0 with  M(nu) = diag(nu_1..nu_{N-1}) + nu_N 11^T - Lhat^{-1} >= 0
+(an (N-1) x (N-1) matrix; the m coordinates decouple), every v in P satisfies
+
+.. math:: f(v) = v^T (\\hat L^{-1}\\otimes I) v \\le \\sum_i \\nu_i \\|w_i\\|^2 \\le \\sum_i \\nu_i \\rho_i,
+
+since w_i = E_i v lies in V_i, inside the ball of radius delta_i (rho_i >= delta_i^2). With all
+nu_i = 1/lambda_2 this is the corrected (spectral) bound; optimising nu (a small SDP, Clarabel,
+status OPTIMAL only) adapts the bound to non-uniform delta_i. The rounded nu is re-verified:
+nu >= 0 exactly and M(nu) > 0 by exact minors (N <= 40) or the factor test of
+:mod:`.wc_psd` (ball arithmetic).
+"""
+
+from __future__ import annotations
+
+import flint
+import numpy as np
+
+from nnverify.errors import NotCertified, SolverFailure
+from nnverify.bounds.wc_problem import PsiProblem
+from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
+
+
+def _M_exact(problem: PsiProblem, nu: list[flint.fmpq]) -> list[list[flint.fmpq]]:
+    N = problem.n_agents
+    Li = problem.Lhat_inv_exact
+    return [[(nu[a] if a == b else flint.fmpq(0)) + nu[N - 1] - Li[a, b] for b in range(N - 1)]
+            for a in range(N - 1)]
+
+
+def verify_weighted(problem: PsiProblem, nu: list) -> flint.fmpq:
+    """Re-verify weights nu; returns the certified bound sum_i nu_i rho_i on max ||z||^2.
+
+    Raises
+    ------
+    NotCertified
+        If a weight is negative or not rational, or M(nu) is not proven positive definite.
+    """
+    N = problem.n_agents
+    if len(nu) != N or any(not isinstance(x, flint.fmpq) or x < 0 for x in nu):
+        raise NotCertified("weighted bound: need N nonnegative rational weights")
+    M = _M_exact(problem, nu)
+    ok = is_pd_rational(M) if N <= 40 else is_pd_by_factor(M)
+    if not ok:
+        raise NotCertified("weighted bound: diag(nu) + nu_N 11^T - Lhat^{-1} is not proven positive definite")
+    return sum((x * c.delta_sq_upper for x, c in zip(nu, problem.cells)), flint.fmpq(0))
+
+
+def weighted_bound(problem: PsiProblem, *, time_limit: float = 20.0, attempts: int = 5
+                   ) -> tuple[flint.fmpq, list[flint.fmpq]]:
+    """Optimise the weights with Clarabel and certify them; (bound on max ||z||^2, weights).
+
+    Raises
+    ------
+    SolverFailure
+        Solver status not OPTIMAL.
+    NotCertified
+        No padding of the weights passed :func:`verify_weighted`.
+    """
+    import warnings
+
+    import cvxpy as cp
+
+    N = problem.n_agents
+    Li = problem.Q[:: problem.dimension, :: problem.dimension]
+    rho = np.array([int(c.delta_sq_upper.p) / int(c.delta_sq_upper.q) for c in problem.cells])
+    scale = float(rho.max()) or 1.0
+    nu = cp.Variable(N, nonneg=True)
+    M = cp.diag(nu[:-1]) + nu[-1] * np.ones((N - 1, N - 1)) - Li
+    prob = cp.Problem(cp.Minimize((rho / scale) @ nu), [(M + M.T) / 2 >> 0])
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            prob.solve(solver=cp.CLARABEL, time_limit=time_limit)
+    except cp.error.SolverError as exc:
+        raise SolverFailure(f"weighted spectral bound: {exc}", status="SOLVER_ERROR") from None
+    if prob.status != cp.OPTIMAL:
+        raise SolverFailure(f"weighted spectral bound: solver status {prob.status}", status=str(prob.status))
+    v = np.maximum(np.asarray(nu.value, dtype=float), 0.0)
+    Mf = np.diag(v[:-1]) + v[-1] - Li
+    eps = max(-float(np.linalg.eigvalsh(Mf)[0]) * 2.0, 1e-10 * float(np.abs(Li).max()))
+    last = None
+    for _ in range(attempts):
+        q = [flint.fmpq(int(np.ceil((x + eps) * (1 << 40))), 1 << 40) for x in v]
+        try:
+            return verify_weighted(problem, q), q
+        except NotCertified as exc:
+            last = exc
+            eps *= 10.0
+    raise NotCertified(f"weighted spectral bound could not be certified: {last}")

@@ -1,0 +1,625 @@
+"""Certificates for delta (issue 2, point 6) and their independent exact verifier.
+
+See :func:`verify_polar_certificate` for the argument.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from nnverify.errors import NotCertified
+
+__all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
+
+
+@dataclass(frozen=True)
+class PolygonCertificate:
+    """2-D certificate: the vertices of conv(Q) in counter-clockwise order.
+
+    Attributes
+    ----------
+    form : {"voronoi", "points"}
+        As in :class:`PolarCertificate`.
+    hull : tuple of int
+        Rows j whose q_j are the vertices of conv(Q), counter-clockwise.
+    argmax : int
+        Edge (hull[argmax], hull[argmax + 1]) whose normal has the largest norm.
+    value_sq : fmpq
+        delta^2 (the squared norm of that normal).
+    """
+
+    form: str
+    hull: tuple
+    argmax: int
+    value_sq: Any
+    arithmetic: str = "rational"
+    dimension: int = 2
+
+
+@dataclass(frozen=True)
+class PolarCertificate:
+    """Claimed complete facet list of conv(Q) (Q = {q_j}), proving max ||x|| over its polar.
+
+    Attributes
+    ----------
+    form : {"voronoi", "points"}
+        "voronoi": rows j of ``U.points`` with q_j = 2 u_j / ||u_j||^2 (P = V_U(0));
+        "points": rows j of the point array Q itself (P = {x : <q_j, x> <= 1}).
+    dimension : int
+        m.
+    facets : tuple of (normal, tight)
+        Exact facet normal a_F (facet {q : <a_F, q> = 1}) and its tight set
+        T_F = {j : <a_F, q_j> = 1}, sorted.
+    faces : dict
+        For every non-simplicial face (key: its sorted point set) met while listing ridges,
+        its facets in the face's local coordinates: (local normal, tight point set).
+    argmax : int
+        Index into ``facets`` of a normal of largest norm.
+    value_sq : fmpq or sympy expression
+        ||a_argmax||^2 = delta^2.
+    arithmetic : {"rational", "algebraic"}
+    numeric_decisions : bool
+        True if the construction decided a sign of a non-algebraic constant numerically.
+    dual : tuple of (j, tight) or None
+        Optional completeness proof through the polar: the facets of conv(A), A the listed
+        normals, each given as (j, S): normal q_j, tight set S (indices into ``facets``).
+        When present, ridge closure of ``facets`` is not needed (see
+        :func:`verify_polar_certificate`).
+    dual_faces : dict or None
+        Face data of conv(A) for its non-simplicial facets (keys: tuples of facet indices).
+    """
+
+    form: str
+    dimension: int
+    facets: tuple
+    faces: dict
+    argmax: int
+    value_sq: Any
+    arithmetic: str
+    numeric_decisions: bool = False
+    dual: tuple | None = None
+    dual_faces: dict | None = None
+
+
+# ---------------------------------------------------------------------------------------------
+# Independent verifier.  Written separately from the construction code in
+# nnverify/_internal/polar_*.py: it shares no function with it (only flint / sympy / numpy).
+# ---------------------------------------------------------------------------------------------
+
+_U = 2.0 ** -53
+
+
+class _Num:
+    """Exact arithmetic of the verifier: fmpq for rational data, sympy for algebraic data."""
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+        self.numeric = False
+
+    def zero(self):
+        import flint
+
+        if self.kind == "rational":
+            return flint.fmpq(0)
+        import sympy as sp
+
+        return sp.Integer(0)
+
+    def one(self):
+        return self.zero() + 1
+
+    def sign(self, x) -> int:
+        if self.kind == "rational":
+            return (x > 0) - (x < 0)
+        import sympy as sp
+
+        x = sp.nsimplify(x) if getattr(x, "is_Float", False) else sp.sympify(x)
+        if x.is_Rational:
+            return int(bool(x > 0)) - int(bool(x < 0))
+        v = x.evalf(40)
+        if v.is_Number and abs(v) > sp.Float("1e-25"):
+            if x.atoms(sp.Function) or x.has(sp.pi, sp.E):  # transcendental: decided numerically
+                self.numeric = True
+            return 1 if v > 0 else -1
+        try:
+            z = sp.Dummy("z")
+            poly = sp.Poly(sp.minimal_polynomial(x, z), z)
+            if poly.degree() == 1 and poly.nth(0) == 0:
+                return 0
+            alg = True
+        except Exception:  # noqa: BLE001 - not algebraic: numeric decision, flagged
+            alg = False
+        digits = 80
+        while digits <= (10 ** 6 if alg else 400):
+            v = x.evalf(digits)
+            if v.is_Number and abs(v) > sp.Float(10) ** (10 - digits):
+                if not alg:
+                    self.numeric = True
+                return 1 if v > 0 else -1
+            digits *= 3
+        self.numeric = True
+        return 0
+
+    def to_float(self, x) -> float:
+        if self.kind == "rational":
+            return int(x.p) / int(x.q)
+        return float(x.evalf(20))
+
+    def rank(self, rows) -> int:
+        """Rank by Gaussian elimination with exact pivot tests (flint's for rationals)."""
+        M = [list(r) for r in rows]
+        if not M:
+            return 0
+        if self.kind == "rational":
+            import flint
+
+            return flint.fmpq_mat(len(M), len(M[0]), [c for r in M for c in r]).rank()
+        ncol = len(M[0])
+        rk = 0
+        for c in range(ncol):
+            piv = next((i for i in range(rk, len(M)) if self.sign(M[i][c]) != 0), None)
+            if piv is None:
+                continue
+            M[rk], M[piv] = M[piv], M[rk]
+            p = M[rk][c]
+            for i in range(rk + 1, len(M)):
+                if self.sign(M[i][c]) != 0:
+                    f = M[i][c] / p
+                    M[i] = [self._s(M[i][k] - f * M[rk][k]) for k in range(ncol)]
+            rk += 1
+        return rk
+
+    def pivots(self, rows) -> list[int]:
+        """Pivot columns of the row echelon form (the coordinates kept in local charts)."""
+        M = [list(r) for r in rows]
+        if not M:
+            return []
+        ncol = len(M[0])
+        rk = 0
+        out = []
+        for c in range(ncol):
+            piv = next((i for i in range(rk, len(M)) if self.sign(M[i][c]) != 0), None)
+            if piv is None:
+                continue
+            M[rk], M[piv] = M[piv], M[rk]
+            p = M[rk][c]
+            for i in range(rk + 1, len(M)):
+                if self.sign(M[i][c]) != 0:
+                    f = M[i][c] / p
+                    M[i] = [self._s(M[i][k] - f * M[rk][k]) for k in range(ncol)]
+            out.append(c)
+            rk += 1
+        return out
+
+    def _s(self, x):
+        if self.kind == "rational":
+            return x
+        import sympy as sp
+
+        return sp.radsimp(sp.expand(x))
+
+
+class _LazyMap:
+    """Read-only mapping key -> fn(key) over fixed keys, evaluated on first access."""
+
+    def __init__(self, keys, fn) -> None:
+        self._keys = list(keys)
+        self._set = set(self._keys)
+        self._fn = fn
+        self._val: dict = {}
+
+    def __getitem__(self, k):
+        v = self._val.get(k)
+        if v is None:
+            if k not in self._set:
+                raise KeyError(k)
+            v = self._fn(k)
+            self._val[k] = v
+        return v
+
+    def __contains__(self, k) -> bool:
+        return k in self._set
+
+    def __iter__(self):
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+
+class _Data:
+    """Constraints <g_j, x> <= h_j to be checked, with float images for the filter."""
+
+    def __init__(self, num: _Num, rows, h, floats=None) -> None:
+        import numpy as np
+
+        self.num = num
+        self.keys = sorted(rows)
+        self.rows = rows
+        self.h = h
+        self.m = len(rows[self.keys[0]])
+        if floats is not None:
+            self.Gf, self.hf = floats
+        else:
+            self.Gf = np.array([[num.to_float(c) for c in rows[j]] for j in self.keys], dtype=float).reshape(-1, self.m)
+            self.hf = np.array([num.to_float(h[j]) for j in self.keys], dtype=float)
+        self.pos = {j: i for i, j in enumerate(self.keys)}
+
+    def tight_set(self, a: tuple, where: str) -> tuple[int, ...]:
+        """The j with <a, g_j> = h_j; raises NotCertified if some <a, g_j> > h_j."""
+        import numpy as np
+
+        af = np.array([self.num.to_float(c) for c in a])
+        val = self.hf - self.Gf @ af
+        bound = (2 * self.m + 10) * _U * (np.abs(self.hf) + np.abs(self.Gf) @ np.abs(af)) + 1e-280
+        if np.any(val < -bound):
+            j = self.keys[int(np.flatnonzero(val < -bound)[0])]
+            raise NotCertified(f"{where}: point {j} lies strictly outside the claimed facet")
+        out = []
+        for i in np.flatnonzero(val <= bound).tolist():
+            j = self.keys[i]
+            s = self.h[j]
+            for gk, ak in zip(self.rows[j], a):
+                s = s - gk * ak
+            sg = self.num.sign(s)
+            if sg < 0:
+                raise NotCertified(f"{where}: point {j} lies strictly outside the claimed facet")
+            if sg == 0:
+                out.append(j)
+        return tuple(out)
+
+
+def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where: str, *, closure: bool = True) -> None:
+    """Verify that ``facets`` is the complete facet list of conv{g_j / h_j} of ``data``.
+
+    Each facet must (i) support every point (<a, g_j> <= h_j), (ii) have exactly the claimed
+    tight set, of rank m, normals pairwise distinct; (iii) every ridge of every facet must lie
+    in another listed facet.  Ridges of a facet with m tight points are its m sub-simplices;
+    ridges of a larger facet are the facets of conv(T_F) given in ``faces`` and verified
+    recursively in local coordinates.  In dimension 1 both end points must be listed.
+    """
+    m = data.m
+    if not facets:
+        raise NotCertified(f"{where}: the certificate lists no facet")
+    seen = set()
+    tights = []
+    for k, (a, T) in enumerate(facets):
+        if len(a) != m:
+            raise NotCertified(f"{where}: facet {k} has a normal of length {len(a)}, expected {m}")
+        key = tuple(a)
+        if key in seen:
+            raise NotCertified(f"{where}: facet {k} repeats the normal of an earlier facet")
+        seen.add(key)
+        got = data.tight_set(key, f"{where}: facet {k}")
+        if tuple(sorted(T)) != got:
+            raise NotCertified(f"{where}: facet {k}: claimed tight set {tuple(T)} but the exact tight set is {got}")
+        if num.rank([data.rows[j] for j in got]) != m:
+            raise NotCertified(f"{where}: facet {k}: its tight points do not span a hyperplane (rank < {m})")
+        tights.append(got)
+    if not closure:
+        return
+    if m == 1:
+        if len(facets) != 2 or num.sign(facets[0][0][0]) * num.sign(facets[1][0][0]) >= 0:
+            raise NotCertified(f"{where}: a segment needs exactly its two end points as facets")
+        return
+    owner: dict[int, set[int]] = {}
+    for k, T in enumerate(tights):
+        for j in T:
+            owner.setdefault(j, set()).add(k)
+    for k, T in enumerate(tights):
+        if len(T) == m:
+            ridges = [tuple(x for x in T if x != t) for t in T]
+        else:
+            ridges = _face_ridges(T, faces, q_of, num, memo, f"{where}: facet {k}")
+        for R in ridges:
+            others = set.intersection(*(owner.get(j, set()) for j in R)) - {k}
+            if not others:
+                raise NotCertified(f"{where}: facet {k}: the ridge on points {R} lies in no other listed facet")
+
+
+def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
+    """Facets (as point sets) of the face conv{q_t : t in T}, verified from ``faces``."""
+    T = tuple(sorted(T))
+    if T in memo:
+        return memo[T]
+    claimed = faces.get(T)
+    if claimed is None:
+        raise NotCertified(f"{where}: the non-simplicial face on points {T} has no facet list in the certificate")
+    q = {t: q_of(t) for t in T}
+    base = q[T[0]]
+    K = num.pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
+    cnt = num.zero() + len(T)
+    cen = [sum((q[t][k] for t in T), num.zero()) / cnt for k in K]
+    rows = {t: tuple(q[t][k] - c for k, c in zip(K, cen)) for t in T}
+    data = _Data(num, rows, {t: num.one() for t in T})
+    _check_family(data, [(tuple(b), tuple(S)) for b, S in claimed], faces, q_of, num, memo, f"{where} > face {T[:6]}...")
+    memo[T] = [tuple(sorted(S)) for _, S in claimed]
+    return memo[T]
+
+
+def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str = "points"):
+    """Independently re-check a :class:`PolarCertificate` in exact arithmetic.
+
+    Argument.  Let L be the listed facets.  Each F in L is checked to be a genuine facet of
+    conv(Q): its normal supports every q_j (<a_F, q_j> <= 1 exactly, by a filtered predicate:
+    float evaluation with a rigorous error bound, exact evaluation near 1) and its tight set has
+    affine dimension m - 1; normals are pairwise distinct.  For m >= 2, every ridge of every F
+    (its sub-simplices if F is a simplex, otherwise the facets of the (m-1)-polytope F, proven
+    complete by the same argument recursively in local coordinates) must lie in another listed
+    facet.  Through a ridge pass exactly two facets of conv(Q), so L is closed under adjacency
+    in the facet graph; that graph is connected (m >= 2), hence L is ALL facets.  (A plain
+    triangulated-boundary closure would not do: two copies of one simplex close up along every
+    ridge.)  All facets have the form <a, q> <= 1, so 0 is interior to conv(Q) and P is bounded;
+    its vertices are exactly the a_F, so max ||x|| over P is max ||a_F||.
+
+    Parameters
+    ----------
+    Q : sequence of rows or ActionSet
+        The points (form "points") or the action set (form "voronoi", q_j = 2u_j/||u_j||^2).
+    certificate : PolarCertificate
+
+    Returns
+    -------
+    fmpq or sympy expression
+        The exact value of max ||x||^2 over P.
+
+    Raises
+    ------
+    NotCertified
+        If any check fails.
+    """
+    from nnverify.geometry.actionset import ActionSet
+    from nnverify.errors import InvalidInput
+    from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
+
+    if not isinstance(certificate, (PolarCertificate, PolygonCertificate)):
+        raise NotCertified(f"expected a PolarCertificate or PolygonCertificate, got {type(certificate).__name__}")
+    if certificate.form != form:
+        raise NotCertified(f"the certificate is for form {certificate.form!r}, not {form!r}")
+    floats = None
+    if form == "voronoi":
+        if not isinstance(Q, ActionSet):
+            raise InvalidInput("verify_delta_certificate: U must be an ActionSet")
+        kind = "algebraic" if Q.arithmetic == "algebraic" else "rational"
+        index = list(range(1, Q.size))
+        if Q.exact_points is None:
+            P = Q.points
+
+            def exact_row(j):
+                return tuple(fmpq_from_float(float(c)) for c in P[j])
+        else:
+            E = Q.exact_points
+
+            def exact_row(j):
+                return tuple(E[j])
+        if kind == "rational":  # float images within 1 ulp (points) and 3 ulps (h)
+            Pf = np.asarray(Q.points[1:], dtype=float)
+            floats = (Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf))
+    else:
+        pts = []
+        for i, r in enumerate(Q):
+            pts.append([fmpq_from_float(float(c)) if isinstance(c, float) else parse_coordinate(c, where=f"Q[{i}]") for c in r])
+        index = [i for i, r in enumerate(pts) if any(c != 0 for c in r)]
+        kind = "rational" if all(is_rational(c) for r in pts for c in r) else "algebraic"
+
+        def exact_row(j):
+            return tuple(pts[j])
+    if kind != certificate.arithmetic:
+        raise NotCertified(f"the certificate was built in {certificate.arithmetic} arithmetic, the data are {kind}")
+    num = _Num(kind)
+    conv = (lambda c: c) if kind == "rational" else to_sympy
+    if kind == "rational":
+        import flint
+
+        conv = lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)  # noqa: E731
+    if not index:
+        raise NotCertified("there is no non-zero point, so the polar set is unbounded")
+    rows = _LazyMap(index, lambda j: tuple(conv(c) for c in exact_row(j)))
+    m = len(rows[index[0]])
+    if certificate.dimension != m:
+        raise NotCertified(f"the certificate is for dimension {certificate.dimension}, the data have {m}")
+    if form == "voronoi":
+        h = _LazyMap(index, lambda j: sum((c * c for c in rows[j]), num.zero()) / 2)
+    else:
+        h = _LazyMap(index, lambda j: num.one())
+    if isinstance(certificate, PolygonCertificate):
+        if m != 2 or kind != "rational":
+            raise NotCertified("a polygon certificate needs 2-D rational data")
+        return _verify_polygon(rows, h, certificate, floats)
+    data = _Data(num, rows, h, floats)
+    qcache: dict[int, tuple] = {}
+
+    def q_of(j: int) -> tuple:
+        v = qcache.get(j)
+        if v is None:
+            v = tuple(c / h[j] for c in rows[j])
+            qcache[j] = v
+        return v
+
+    facets = [(tuple(conv(c) for c in a), tuple(T)) for a, T in certificate.facets]
+    faces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in certificate.faces.items()}
+    if certificate.dual is None:
+        _check_family(data, facets, faces, q_of, num, {}, "certificate")
+    else:
+        # dual proof: conv(A) (A = listed normals) has facets with normals q_j, so
+        # {q : <a, q> <= 1, a in A} = conv{q_j} = conv(Q) and A is every vertex of P
+        _check_family(data, facets, faces, q_of, num, {}, "certificate", closure=False)
+        A = {k: facets[k][0] for k in range(len(facets))}
+        ddata = _Data(num, A, {k: num.one() for k in A})
+        dual = []
+        for j, S in certificate.dual:
+            if j not in rows:
+                raise NotCertified(f"certificate (dual): row {j} is not a point of the data")
+            dual.append((q_of(j), tuple(S)))
+        dfaces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v]
+                  for k, v in (certificate.dual_faces or {}).items()}
+        _check_family(ddata, dual, dfaces, lambda k: A[k], num, {}, "certificate (dual)")
+    best = None
+    for a, _ in facets:
+        v = sum((c * c for c in a), num.zero())
+        if best is None or num.sign(v - best) > 0:
+            best = v
+    if not (0 <= certificate.argmax < len(facets)):
+        raise NotCertified("the certificate's argmax index is out of range")
+    a_star = facets[certificate.argmax][0]
+    if num.sign(sum((c * c for c in a_star), num.zero()) - best) != 0:
+        raise NotCertified("the certificate's argmax is not a vertex of largest norm")
+    if num.sign(conv(certificate.value_sq) - best) != 0 if kind == "rational" else num.sign(to_sympy(certificate.value_sq) - best) != 0:
+        raise NotCertified("the certificate's value does not equal the largest squared norm of the vertices")
+    if num.numeric and not certificate.numeric_decisions:
+        raise NotCertified("a sign was decided only numerically (non-algebraic data) but the certificate is not flagged")
+    return best
+
+
+def verify_delta_certificate(U: Any, certificate: PolarCertificate):
+    """Exact delta^2 of (eq:bndVoronoi)/(eq:defCv) for U, re-verified from ``certificate``.
+
+    Independent of the code that built the certificate; see :func:`verify_polar_certificate`
+    for the argument (with q_j = 2 u_j / ||u_j||^2, i.e. constraints <u_j, x> <= ||u_j||^2/2).
+
+    Parameters
+    ----------
+    U : ActionSet or array_like
+    certificate : PolarCertificate
+        From ``nnverify.geometry.voronoi.delta(U, exact=True).certificate``.
+
+    Returns
+    -------
+    fmpq or sympy expression
+        delta^2, exactly.
+
+    Raises
+    ------
+    NotCertified
+        If the certificate does not prove delta.
+
+    Examples
+    --------
+    >>> from nnverify.geometry.voronoi import delta
+    >>> U = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]
+    >>> verify_delta_certificate(U, delta(U, exact=True).certificate)
+    1/2
+    """
+    from nnverify.geometry.actionset import action_set
+
+    return verify_polar_certificate(action_set(U), certificate, form="voronoi")
+
+
+def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
+    """Exact check of a :class:`PolygonCertificate`; returns delta^2 (fmpq).
+
+    Argument: if hull = v_0..v_{k-1} has det(v_i, v_{i+1}) > 0 for all i (0 strictly left of
+    every edge, each angular step in (0, pi)), strict left turns at every vertex, and winds once
+    around 0, it is a strictly convex polygon with 0 in its interior; if moreover every q_j lies
+    in the closed triangle (0, v_i, v_{i+1}) of its angular wedge, the polygon is conv(Q) and its
+    k edges are all the facets, so the cell's vertices are the k edge normals.
+    """
+    import numpy as np
+
+    keys = sorted(rows)
+    hull = list(cert.hull)
+    k = len(hull)
+    if k < 3 or len(set(hull)) != k or any(j not in rows for j in hull):
+        raise NotCertified("polygon certificate: the hull must list at least 3 distinct valid rows")
+    pos = {j: i for i, j in enumerate(keys)}
+    if floats is not None:
+        Gf, hf = floats
+    else:
+        Gf = np.array([[int(c.p) / int(c.q) for c in rows[j]] for j in keys])
+        hf = np.array([int(h[j].p) / int(h[j].q) for j in keys])
+
+    def d2(a, b):  # exact det(g_a, g_b)
+        return rows[a][0] * rows[b][1] - rows[a][1] * rows[b][0]
+
+    def o3(a, b, c):  # exact sign-carrying det of the homogeneous points
+        return h[a] * d2(b, c) - h[b] * d2(a, c) + h[c] * d2(a, b)
+
+    def sgn(x):
+        return (x > 0) - (x < 0)
+
+    def filt(vals, bounds, exact, items):
+        out = np.sign(vals).astype(int)
+        for i in np.flatnonzero(np.abs(vals) <= bounds).tolist():
+            out[i] = sgn(exact(*items(i)))
+        return out
+
+    H = np.array([pos[j] for j in hull])
+    N = np.roll(H, -1)
+    P = np.roll(H, 1)
+    x, y = Gf[:, 0], Gf[:, 1]
+    t1, t2 = x[H] * y[N], y[H] * x[N]
+    s = filt(t1 - t2, 1e-15 * (abs(t1) + abs(t2)) + 1e-300, d2, lambda i: (hull[i], hull[(i + 1) % k]))
+    if np.any(s <= 0):
+        raise NotCertified("polygon certificate: 0 is not strictly left of every hull edge")
+
+    def o3f(A, B, C):
+        a1 = hf[A] * (x[B] * y[C] - y[B] * x[C])
+        a2 = hf[B] * (x[A] * y[C] - y[A] * x[C])
+        a3 = hf[C] * (x[A] * y[B] - y[A] * x[B])
+        bound = 1e-14 * (abs(hf[A]) * (abs(x[B] * y[C]) + abs(y[B] * x[C])) + abs(hf[B]) * (abs(x[A] * y[C]) + abs(y[A] * x[C]))
+                         + abs(hf[C]) * (abs(x[A] * y[B]) + abs(y[A] * x[B]))) + 1e-300
+        return a1 - a2 + a3, bound
+
+    v, bnd = o3f(P, H, N)
+    s = filt(v, bnd, o3, lambda i: (hull[i - 1], hull[i], hull[(i + 1) % k]))
+    if np.any(s <= 0):
+        raise NotCertified("polygon certificate: the hull is not strictly convex at some vertex")
+
+    def half(j):
+        gx, gy = rows[j]
+        return 0 if (gy > 0 or (gy == 0 and gx > 0)) else 1
+
+    hs = [half(j) for j in hull]
+    if sum(1 for i in range(k) if hs[i] == 1 and hs[(i + 1) % k] == 0) != 1:
+        raise NotCertified("polygon certificate: the hull does not wind exactly once around 0")
+    r0 = next(i for i in range(k) if hs[i] == 0 and hs[i - 1] == 1)
+    ring = hull[r0:] + hull[:r0]
+    R = np.array([pos[j] for j in ring])
+    ang_r = np.arctan2(y[R], x[R]) % (2 * np.pi)
+    hull_set = set(hull)
+    others = [j for j in keys if j not in hull_set]
+    if others:
+        O = np.array([pos[j] for j in others])
+        w = np.searchsorted(ang_r, np.arctan2(y[O], x[O]) % (2 * np.pi), side="right") - 1
+        w[w < 0] = k - 1
+        A = R[w]
+        B = R[(w + 1) % k]
+        p1, p2 = x[A] * y[O], y[A] * x[O]
+        sa = filt(p1 - p2, 1e-15 * (abs(p1) + abs(p2)) + 1e-300, d2, lambda i: (ring[w[i]], others[i]))
+        p1, p2 = x[O] * y[B], y[O] * x[B]
+        sb = filt(p1 - p2, 1e-15 * (abs(p1) + abs(p2)) + 1e-300, d2, lambda i: (others[i], ring[(w[i] + 1) % k]))
+        for i in np.flatnonzero((sa < 0) | (sb < 0)).tolist():  # wrong float wedge: linear exact scan
+            j = others[i]
+            found = next((t for t in range(k) if sgn(d2(ring[t], j)) >= 0 and sgn(d2(j, ring[(t + 1) % k])) >= 0), None)
+            if found is None:
+                raise NotCertified(f"polygon certificate: point {j} lies in no wedge")
+            w[i] = found
+        A = R[w]
+        B = R[(w + 1) % k]
+        v, bnd = o3f(A, B, O)
+        s = filt(v, bnd, o3, lambda i: (ring[w[i]], ring[(w[i] + 1) % k], others[i]))
+        if np.any(s < 0):
+            j = others[int(np.flatnonzero(s < 0)[0])]
+            raise NotCertified(f"polygon certificate: point {j} lies outside the claimed hull")
+
+    def normal_sq(a, b):
+        d = d2(a, b)
+        n1 = h[a] * rows[b][1] - h[b] * rows[a][1]
+        n2 = h[b] * rows[a][0] - h[a] * rows[b][0]
+        return (n1 * n1 + n2 * n2) / (d * d)
+
+    # largest edge normal: float estimates, exact on every edge within 1e-9 of the float max
+    a_ = x[H] * y[N] - y[H] * x[N]
+    n1 = hf[H] * y[N] - hf[N] * y[H]
+    n2 = hf[N] * x[H] - hf[H] * x[N]
+    est = (n1 * n1 + n2 * n2) / (a_ * a_)
+    cand = np.flatnonzero(~(est < est.max() * (1 - 1e-9))).tolist()
+    best = max(normal_sq(hull[i], hull[(i + 1) % k]) for i in cand)
+    if not (0 <= cert.argmax < k) or normal_sq(hull[cert.argmax], hull[(cert.argmax + 1) % k]) != best:
+        raise NotCertified("polygon certificate: the argmax edge is not one of largest normal")
+    if cert.value_sq != best:
+        raise NotCertified("polygon certificate: the value does not equal the largest squared normal")
+    return best

@@ -1,0 +1,60 @@
+"""Helpers shared by the sub-commands: JSON output, exit codes, number formatting."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from typing import Any
+
+EXIT_OK = 0
+EXIT_FAILS = 1
+EXIT_BAD_INPUT = 2
+
+
+def jsonable(obj: Any) -> Any:
+    """Convert numpy arrays/scalars, fmpq, tuples and sympy numbers to plain JSON values."""
+    import numpy as np
+
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, (int,)):
+        return obj
+    if isinstance(obj, float):
+        if math.isnan(obj):
+            # a NaN is a computation that went wrong; never print it as a meaningful null
+            from nnverify.errors import NNVerifyError
+
+            raise NNVerifyError("internal error: a result is NaN; refusing to print it as null")
+        if math.isinf(obj):
+            return None  # documented: an unbounded quantity (e.g. a gap with lower = 0)
+        return obj
+    if isinstance(obj, np.generic):
+        return jsonable(obj.item())
+    if isinstance(obj, np.ndarray):
+        return [jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    try:
+        import flint
+
+        if isinstance(obj, flint.fmpq):
+            return int(obj.p) / int(obj.q)
+    except ImportError:  # pragma: no cover
+        pass
+    return str(obj)
+
+
+def emit_json(payload: dict[str, Any]) -> None:
+    """Write one JSON object on stdout and nothing else."""
+    sys.stdout.write(json.dumps(jsonable(payload), indent=2, sort_keys=False))
+    sys.stdout.write("\n")
+
+
+def fmt(x: float | None, digits: int = 6) -> str:
+    """Human-readable float, 'n/a' for None."""
+    if x is None:
+        return "n/a"
+    return f"{x:.{digits}g}"

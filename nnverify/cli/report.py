@@ -1,0 +1,61 @@
+"""``nnverify report``: write the Markdown + PDF report (default: reproduce the paper).
+
+Exit codes (SPEC section 4): 0 when the report was written and nothing it checked fails;
+1 when it was written and something does not hold (a sample exceeds a bound, the certified worst
+case exceeds the paper's bound, or an audit claim fails as the paper states it); 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+
+from nnverify.cli.shared_study import add_study_arguments
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
+
+
+def add_parser(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="output folder (default reports/paper, or reports/<system name> with --system)")
+    add_study_arguments(parser)
+    parser.add_argument("--no-audit", action="store_true", help="skip the audit section")
+    parser.add_argument("--json", action="store_true", help="one JSON object on stdout (paths, counts, verdicts)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from nnverify.report.write import write_report
+
+    if args.no_bounds:
+        from nnverify.errors import InvalidInput
+
+        raise InvalidInput("nnverify report: --no-bounds is not supported (a report always shows the bounds)")
+    argv = ["nnverify", "report"] + sys.argv[2:] if len(sys.argv) > 1 and sys.argv[1] == "report" else None
+    if args.out is not None:
+        from pathlib import Path
+
+        from nnverify.errors import InvalidInput
+
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise InvalidInput(f"--out {args.out}: is a file, not a folder")
+        try:  # fail before minutes of computation, with a message instead of a traceback
+            out.mkdir(parents=True, exist_ok=True)
+            probe = out / ".nnverify-write-test"
+            probe.write_text("")
+            probe.unlink()
+        except OSError as exc:
+            raise InvalidInput(f"--out {args.out}: cannot write the report there ({exc.strerror or exc})") from None
+    res = write_report(
+        args.out, samples=args.samples, seed=args.seed, system=args.system, workers=args.workers,
+        audit=not args.no_audit, t_end=args.t_end, grid_points=args.grid_points,
+        progress=not args.no_progress, command=None if argv is None else shlex.join(argv),
+    )
+    if args.json:
+        emit_json(res.as_json())
+    else:
+        sys.stdout.write(f"wrote {res.markdown} and {res.pdf} ({res.pages} pages, {len(res.figures)} figures) "
+                         f"in {res.seconds:.1f} s\n")
+        for v in res.violations:
+            sys.stdout.write(f"  does not hold: {v}\n")
+    return EXIT_OK if res.holds else EXIT_FAILS

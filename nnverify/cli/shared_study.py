@@ -1,0 +1,80 @@
+"""Arguments and input handling shared by ``nnverify montecarlo`` and ``nnverify report``."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from nnverify.errors import InvalidInput
+
+
+def _positive_int(name: str):  # noqa: ANN202
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
+        return v
+
+    return parse
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed must be a non-negative integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"--seed must be a non-negative integer, got {v}")
+    return v
+
+
+def _positive_float(name: str):  # noqa: ANN202
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not (v > 0 and v < float("inf")):
+            raise argparse.ArgumentTypeError(f"{name} must be finite and > 0, got {text!r}")
+        return v
+
+    return parse
+
+
+def add_study_arguments(parser: argparse.ArgumentParser, *, default_samples: int = 1000) -> None:
+    parser.add_argument("--samples", type=_positive_int("--samples"), default=default_samples,
+                        help=f"number of Monte Carlo samples K per study (default {default_samples})")
+    parser.add_argument("--seed", type=_seed, default=0, help="master seed (default 0)")
+    parser.add_argument("--workers", type=_positive_int("--workers"), default=2,
+                        help="worker processes (results do not depend on it; default 2)")
+    parser.add_argument("--system", metavar="FILE", default=None,
+                        help="study random initial states of this system file instead of the paper's design")
+    parser.add_argument("--t-end", type=_positive_float("--t-end"), default=None,
+                        help="simulation horizon and end of the common time grid")
+    parser.add_argument("--grid-points", type=_positive_int("--grid-points"), default=241,
+                        help="points of the common time grid (default 241)")
+    parser.add_argument("--no-bounds", action="store_true", help="skip the per-sample bounds")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def study_source(args: argparse.Namespace) -> Any:
+    """The loaded system of ``--system`` (or None for the paper's design)."""
+    if args.system is None:
+        return None
+    from nnverify.loop.system import load_system
+
+    return load_system(args.system)
+
+
+def study_problems(choice: str, system: Any) -> list[str]:
+    """Problems to run; 'both' on a system without distances runs consensus only."""
+    if choice == "both":
+        if system is not None and system.distances is None:
+            return ["consensus"]
+        return ["consensus", "formation"]
+    if choice == "formation" and system is not None and system.distances is None:
+        raise InvalidInput(f"{system.label}: --problem formation needs 'distances' in the system file")
+    return [choice]

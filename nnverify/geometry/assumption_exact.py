@@ -1,0 +1,301 @@
+"""Exact arithmetic behind (A1): ranks, null vectors and a phase-I simplex over Q or Q-bar.
+
+Everything here works over a :class:`Field` that offers ``sign`` (exact) and ``simplify``; the
+rational field uses :class:`flint.fmpq`, the algebraic one sympy expressions whose signs are
+decided by :func:`nnverify.geometry.nearest_exact.exact_sign`.
+
+The simplex decides  "exists mu >= 0 with sum_j mu_j v_j = b"  exactly (Bland's rule, so it
+terminates).  With ``b = -sum_j v_j`` feasibility means that ``lambda = mu + 1 > 0`` is a strictly
+positive combination ``sum_j lambda_j v_j = 0``; infeasibility comes with a Farkas vector y,
+``<y, v_j> <= 0`` for all j and ``<y, b> > 0``, hence ``sum_j <y, v_j> < 0`` and ``y != 0``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import flint
+
+from nnverify.geometry.nearest_exact import exact_sign
+
+__all__ = [
+    "ALGEBRAIC",
+    "RATIONAL",
+    "Field",
+    "dot",
+    "null_vector",
+    "phase1",
+    "positive_combination",
+    "rank",
+    "row_basis",
+]
+
+
+def _sympy_of(x: flint.fmpq):
+    import sympy as sp
+
+    return sp.Rational(int(x.p), int(x.q))
+
+
+class Field:
+    """Exact arithmetic: zero/one constants, sign and simplification of values."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def convert(self, x: Any) -> Any:
+        if type(x) is flint.fmpq:
+            return x if self.name == "rational" else _sympy_of(x)
+        if self.name == "rational":
+            from nnverify.numbers.exact import to_fmpq
+
+            return to_fmpq(x)
+        from nnverify.numbers.exact import to_sympy
+
+        return to_sympy(x)
+
+    def zero(self) -> Any:
+        return flint.fmpq(0) if self.name == "rational" else self.convert(0)
+
+    def one(self) -> Any:
+        return flint.fmpq(1) if self.name == "rational" else self.convert(1)
+
+    def sign(self, x: Any) -> int:
+        if self.name == "rational":
+            return int(x > 0) - int(x < 0)
+        return exact_sign(x)
+
+    def simplify(self, x: Any) -> Any:
+        if self.name == "rational":
+            return x
+        import sympy as sp
+
+        y = sp.radsimp(sp.expand(x))
+        return y if y.count_ops() <= x.count_ops() else x
+
+
+RATIONAL = Field("rational")
+ALGEBRAIC = Field("algebraic")
+
+
+def dot(a: Sequence[Any], b: Sequence[Any], F: Field) -> Any:
+    s = F.zero()
+    for x, y in zip(a, b):
+        s = s + x * y
+    return F.simplify(s)
+
+
+def row_basis(rows: Sequence[Sequence[Any]], m: int, F: Field, *, stop_at_full: bool = True):
+    """Reduced row echelon basis of the span of ``rows`` (each of length m).
+
+    Returns ``(basis, pivots)``: rows of the RREF (pivot entry 1) and their pivot columns.
+    """
+    basis: list[list[Any]] = []
+    pivots: list[int] = []
+    for r in rows:
+        v = [F.convert(c) for c in r]
+        for b, pc in zip(basis, pivots):
+            f = v[pc]
+            if F.sign(f) != 0:
+                v = [F.simplify(x - f * y) for x, y in zip(v, b)]
+        pc = next((j for j in range(m) if F.sign(v[j]) != 0), None)
+        if pc is None:
+            continue
+        inv = F.one() / v[pc]
+        v = [F.simplify(x * inv) for x in v]
+        for i, b in enumerate(basis):  # keep the basis fully reduced
+            f = b[pc]
+            if F.sign(f) != 0:
+                basis[i] = [F.simplify(x - f * y) for x, y in zip(b, v)]
+        basis.append(v)
+        pivots.append(pc)
+        if stop_at_full and len(basis) == m:
+            break
+    return basis, pivots
+
+
+def rank(rows: Sequence[Sequence[Any]], m: int, F: Field) -> int:
+    """Exact rank of the matrix with the given rows."""
+    return len(row_basis(rows, m, F)[0])
+
+
+def null_vector(rows: Sequence[Sequence[Any]], m: int, F: Field) -> list[Any] | None:
+    """A nonzero c with <c, r> = 0 for every row r, or None when the rows span R^m."""
+    basis, pivots = row_basis(rows, m, F)
+    if len(basis) == m:
+        return None
+    free = next(j for j in range(m) if j not in pivots)
+    c = [F.zero() for _ in range(m)]
+    c[free] = F.one()
+    for b, pc in zip(basis, pivots):
+        c[pc] = F.simplify(-b[free])
+    return c
+
+
+def _is_zero(x: Any) -> bool:
+    """Syntactic zero (cheap); a value that is 0 only after simplification returns False."""
+    return bool(x == 0)  # structural for sympy (no assumption queries), exact for fmpq
+
+
+def phase1(cols: Sequence[Sequence[Any]], b: Sequence[Any], F: Field):
+    """Decide exactly whether mu >= 0 with sum_j mu_j cols[j] = b exists.
+
+    Returns ``("feasible", mu)`` or ``("infeasible", y)`` with <y, cols[j]> <= 0 for every j and
+    <y, b> > 0.
+    """
+    m, k = len(b), len(cols)
+    if F.name == "rational":
+        return _phase1_rational(cols, b)
+    flip = [F.sign(bi) < 0 for bi in b]
+    # tableau rows: [a_i1 .. a_ik | e_i | b_i], all rows with b_i >= 0
+    T = []
+    for i in range(m):
+        s = -1 if flip[i] else 1
+        row = [F.convert(cols[j][i]) * s for j in range(k)]
+        row += [F.one() if t == i else F.zero() for t in range(m)]
+        row.append(F.convert(b[i]) * s)
+        T.append(row)
+    # reduced costs of min sum(artificials): r_j = -sum_i T_ij on structural columns
+    r = [F.simplify(-sum((T[i][j] for i in range(m)), F.zero())) for j in range(k)]
+    r += [F.zero()] * m
+    r.append(F.simplify(-sum((T[i][-1] for i in range(m)), F.zero())))  # -objective
+    basis = [k + i for i in range(m)]
+    while True:
+        in_basis = set(basis)  # basic columns have reduced cost exactly 0: no sign test
+        enter = next((j for j in range(k + m) if j not in in_basis and not _is_zero(r[j]) and F.sign(r[j]) < 0),
+                     None)  # Bland
+        if enter is None:
+            break
+        best = None
+        for i in range(m):
+            a = T[i][enter]
+            if not _is_zero(a) and F.sign(a) > 0:
+                ratio = F.simplify(T[i][-1] / a)
+                if best is None:
+                    best = (ratio, basis[i], i)
+                else:
+                    d = F.sign(ratio - best[0])
+                    if d < 0 or (d == 0 and basis[i] < best[1]):
+                        best = (ratio, basis[i], i)
+        if best is None:  # cannot happen: phase I is bounded below by 0
+            raise AssertionError("phase-I simplex unbounded")
+        i = best[2]
+        piv = T[i][enter]
+        T[i] = [F.simplify(x / piv) for x in T[i]]
+        T[i][enter] = F.one()
+        for t in range(m):
+            if t != i:
+                f = T[t][enter]
+                if not _is_zero(f):  # eliminating with a hidden zero is harmless, so no sign test
+                    T[t] = [F.simplify(x - f * y) for x, y in zip(T[t], T[i])]
+                    T[t][enter] = F.zero()
+        f = r[enter]
+        r = [F.simplify(x - f * y) for x, y in zip(r, T[i])]
+        r[enter] = F.zero()
+        basis[i] = enter
+    objective = F.simplify(-r[-1])
+    if F.sign(objective) == 0:
+        mu = [F.zero()] * k
+        for i, bj in enumerate(basis):
+            if bj < k:
+                mu[bj] = T[i][-1]
+        return "feasible", mu
+    # y_i = 1 - (reduced cost of artificial i), undo the row flips
+    y = [F.simplify((F.one() - r[k + i]) * (-1 if flip[i] else 1)) for i in range(m)]
+    return "infeasible", y
+
+
+def _phase1_rational(cols: Sequence[Sequence[Any]], b: Sequence[Any]):
+    """Revised simplex over fmpq: pricing is one fmpq_mat product (in C) per pivot.
+
+    Dantzig's rule, switching to Bland's rule (which cannot cycle) after 50 pivots without
+    progress of the objective.
+    """
+    from nnverify.numbers.exact import to_fmpq
+
+    m, k = len(b), len(cols)
+    q0, q1 = flint.fmpq(0), flint.fmpq(1)
+    sgn = [-1 if to_fmpq(bi) < 0 else 1 for bi in b]
+    A = flint.fmpq_mat(m, k, [to_fmpq(cols[j][i]) for i in range(m) for j in range(k)])
+    A = flint.fmpq_mat(m, m, [flint.fmpq(sgn[i]) if i == t else q0 for i in range(m) for t in range(m)]) * A
+    xB = [to_fmpq(b[i]) * sgn[i] for i in range(m)]
+    Binv = [[q1 if i == t else q0 for t in range(m)] for i in range(m)]
+    basis = [k + i for i in range(m)]  # artificial i has column e_i and cost 1
+    stall, bland = 0, False
+    obj = sum(xB, q0)
+
+    def column(j):
+        if j >= k:
+            return [q1 if i == j - k else q0 for i in range(m)]
+        return [A[i, j] for i in range(m)]
+
+    while True:
+        cB = [q1 if bj >= k else q0 for bj in basis]
+        y = [sum((cB[t] * Binv[t][i] for t in range(m)), q0) for i in range(m)]
+        yA = (flint.fmpq_mat(1, m, y) * A).entries()
+        # reduced costs: structural -y.A_j, artificial i: 1 - y_i
+        enter, best = None, q0
+        for j in range(k):
+            rj = -yA[j]
+            if rj < 0 and (enter is None or (rj < best and not bland)):
+                enter, best = j, rj
+                if bland:
+                    break
+        if enter is None or not bland:
+            for i in range(m):
+                ri = q1 - y[i]
+                if ri < 0 and (enter is None or (ri < best and not bland)):
+                    enter, best = k + i, ri
+                    if bland:
+                        break
+        if enter is None:
+            break
+        col = column(enter)
+        d = [sum((Binv[i][t] * col[t] for t in range(m)), q0) for i in range(m)]
+        leave = None
+        for i in range(m):
+            if d[i] > 0:
+                ratio = xB[i] / d[i]
+                if leave is None or ratio < lr or (ratio == lr and basis[i] < basis[leave]):
+                    leave, lr = i, ratio
+        if leave is None:  # pragma: no cover - phase I is bounded below
+            raise AssertionError("phase-I simplex unbounded")
+        piv = d[leave]
+        Binv[leave] = [x / piv for x in Binv[leave]]
+        xB[leave] = xB[leave] / piv
+        for i in range(m):
+            if i != leave and d[i] != 0:
+                f = d[i]
+                Binv[i] = [x - f * z for x, z in zip(Binv[i], Binv[leave])]
+                xB[i] = xB[i] - f * xB[leave]
+        basis[leave] = enter
+        new_obj = sum((xB[i] for i in range(m) if basis[i] >= k), q0)
+        stall = stall + 1 if new_obj == obj else 0
+        obj = new_obj
+        if stall > 50:
+            bland = True
+    if obj == 0:
+        mu = [q0] * k
+        for i, bj in enumerate(basis):
+            if bj < k:
+                mu[bj] = xB[i]
+        return "feasible", mu
+    cB = [q1 if bj >= k else q0 for bj in basis]
+    y = [sum((cB[t] * Binv[t][i] for t in range(m)), q0) * sgn[i] for i in range(m)]
+    return "infeasible", y
+
+
+def positive_combination(rows: Sequence[Sequence[Any]], m: int, F: Field):
+    """Exact lambda > 0 (summing to 1) with sum_j lambda_j rows[j] = 0, or a Farkas vector.
+
+    Returns ``("positive", lambda)`` or ``("separated", c)`` where c != 0 has <c, r> <= 0 for
+    every row and < 0 for some.
+    """
+    b = [F.simplify(-sum((F.convert(r[i]) for r in rows), F.zero())) for i in range(m)]
+    status, sol = phase1(rows, b, F)
+    if status == "feasible":
+        lam = [F.simplify(x + 1) for x in sol]
+        tot = F.simplify(sum(lam, F.zero()))
+        return "positive", [F.simplify(x / tot) for x in lam]
+    return "separated", sol

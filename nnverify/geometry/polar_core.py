@@ -1,0 +1,296 @@
+"""Shared driver behind :func:`nnverify.geometry.polar.max_norm_polar` and :func:`nnverify.geometry.voronoi.delta`.
+
+Works on a constraint system ``<g_j, x> <= h_j`` (h_j > 0), i.e. the polar of
+Q = {g_j / h_j}; rows are given with their indices in the caller's numbering.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+
+__all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
+
+
+@dataclass(frozen=True)
+class CoreResult:
+    value: float
+    value_sq_exact: Any
+    argmax: np.ndarray
+    argmax_exact: tuple | None
+    argmax_index: int
+    vertices: np.ndarray
+    vertices_exact: tuple | None
+    facets: tuple[tuple[int, ...], ...]
+    active: tuple[int, ...]
+    certificate: Any
+    method: str
+    float_agrees: bool | None
+    numeric_decisions: bool
+
+
+def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: float, where: str) -> CoreResult:
+    """Float path: hull of Q = G/h (Qhull, or the monotone chain in 2-D)."""
+    from nnverify.geometry.polar_float import (
+        FloatQhullError,
+        FloatUnbounded,
+        LazyFacets,
+        float_hull,
+    )
+
+    Q = Gf / hf[:, None]
+    try:
+        fh = float_hull(Q, atol=atol)
+    except FloatUnbounded as exc:
+        raise _unbounded(where, str(exc)) from None
+    except FloatQhullError as exc:
+        # Qhull failed (flat initial simplex, precision error): decide the float data exactly,
+        # taking every float as its exact binary value
+        from nnverify.numbers.exact import fmpq_from_float
+
+        n = Gf.shape[0]
+        G = LazyRows(n, lambda j: tuple(fmpq_from_float(float(c)) for c in Gf[j]))
+        h = LazyRows(n, lambda j: fmpq_from_float(float(hf[j])))
+        core = solve_exact(G, h, index, kind="rational", form="float", certify=False, where=where, Gf=Gf, hf=hf)
+        from dataclasses import replace
+
+        return replace(core, value_sq_exact=None, argmax_exact=None, vertices_exact=None,
+                       method=f"float data decided in exact arithmetic after Qhull failed ({exc}); " + core.method)
+    V = fh.normals
+    nrm = np.einsum("ij,ij->i", V, V)
+    k = int(np.argmax(nrm))
+    idx = index if isinstance(index, np.ndarray) else np.asarray(index, dtype=np.intp)
+    facets = LazyFacets(fh, idx)
+    active = tuple(np.sort(idx[np.asarray(fh.hull_vertices, dtype=np.intp)]).tolist())
+    return CoreResult(
+        value=float(np.sqrt(nrm[k])),
+        value_sq_exact=None,
+        argmax=V[k].copy(),
+        argmax_exact=None,
+        argmax_index=k,
+        vertices=V,
+        vertices_exact=None,
+        facets=facets,
+        active=active,
+        certificate=None,
+        method=fh.method,
+        float_agrees=None,
+        numeric_decisions=False,
+    )
+
+
+def _unbounded(where: str, msg: str):
+    from nnverify.geometry.voronoi import UnboundedCell
+
+    if not msg.startswith("(A1) fails"):
+        msg = "(A1) fails: " + msg
+    return UnboundedCell(f"{where}: {msg}")
+
+
+def solve_exact(
+    G: Sequence[Sequence[Any]],
+    h: Sequence[Any],
+    index: Sequence[int],
+    *,
+    kind: str,
+    form: str,
+    certify: bool,
+    where: str,
+    Gf: np.ndarray | None = None,
+    hf: np.ndarray | None = None,
+) -> CoreResult:
+    """Exact path: float-guided facets, exact verification, exact gift-wrapping closure.
+
+    ``G``, ``h`` hold numbers of the back-end's type (fmpq for "rational", sympy otherwise)
+    and may be lazy sequences (see :class:`LazyRows`).
+    """
+    from nnverify.numbers.backends import make_arith
+    from nnverify.geometry.polar_exact import ExactSystem, ExactUnbounded, argmax_norm, exact_hull
+
+    arith = make_arith(kind)
+    sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf)
+    m = sys.m
+    if sys.n == 0:
+        raise _unbounded(where, "(A1) fails: there is no non-zero point, the cell is all of R^m")
+    if m == 2 and kind == "rational":
+        res2 = _solve_polygon(sys, index, form=form, certify=certify)
+        if res2 is not None:
+            return res2
+    dual = None
+    if kind == "rational" and m >= 7 and sys.n > 8 * m:
+        # highly degenerate high-dimensional inputs: LP-proposed vertices + polar-hull proof
+        from nnverify.errors import SolverFailure
+        from nnverify.geometry.polar_dual import dual_enumerate
+
+        try:
+            dual = dual_enumerate(sys)
+        except (SolverFailure, ExactUnbounded, ValueError, IndexError):
+            dual = None
+    if dual is not None:
+        from nnverify.geometry.polar_exact import HullResult
+
+        res = HullResult(dual["facets"])
+    else:
+        try:
+            res = exact_hull(sys)
+        except ExactUnbounded as exc:
+            raise _unbounded(where, str(exc)) from None
+    facets = res.facets
+    if m == 2:
+        facets = _ccw(facets, arith)
+    k, vsq, _ = argmax_norm(facets, arith)
+    dual_cert = None
+    if dual is not None:
+        pos = {id(f): i for i, f in enumerate(facets)}
+        old = dual["facets"]
+        remap = [pos[id(f)] for f in old]
+        dual_cert = (
+            tuple((idx_j, tuple(sorted(remap[t] for t in S))) for idx_j, S in dual["dual"]),
+            {tuple(sorted(remap[t] for t in key)): tuple((nrm, tuple(sorted(remap[t] for t in tg))) for nrm, tg in val)
+             for key, val in dual["dual_faces"].items()},
+        )
+    idx = list(index)
+    V = np.array([f.normal_f for f in facets])
+    facet_sets = tuple(tuple(idx[j] for j in f.tight) for f in facets)
+    active = _active(facets, arith, m)
+    cert = None
+    if certify:
+        from nnverify.certify.delta import PolarCertificate
+
+        faces = {
+            tuple(idx[t] for t in key): tuple((nrm, tuple(idx[t] for t in tg)) for nrm, tg in val)
+            for key, val in res.faces.items()
+        }
+        cert = PolarCertificate(
+            form=form,
+            dimension=m,
+            facets=tuple((f.normal, tuple(idx[t] for t in f.tight)) for f in facets),
+            faces=faces,
+            argmax=k,
+            value_sq=vsq,
+            arithmetic=kind,
+            numeric_decisions=bool(arith.numeric_decisions),
+            dual=None if dual_cert is None else tuple((idx[j], S) for j, S in dual_cert[0]),
+            dual_faces=None if dual_cert is None else dual_cert[1],
+        )
+    float_agrees = (res.guide_rejected == 0 and res.wraps == 0) if dual is None else None
+    return CoreResult(
+        value=float(np.sqrt(arith.to_float(vsq))),
+        value_sq_exact=vsq,
+        argmax=V[k].copy(),
+        argmax_exact=facets[k].normal,
+        argmax_index=k,
+        vertices=V,
+        vertices_exact=tuple(f.normal for f in facets),
+        facets=facet_sets,
+        active=tuple(sorted(idx[j] for j in active)),
+        certificate=cert,
+        method=(f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)"
+                if dual is None else f"exact (LP-proposed vertices verified exactly, completeness by the polar hull: {len(dual['dual'])} facets of conv(vertices))"),
+        float_agrees=float_agrees,
+        numeric_decisions=bool(arith.numeric_decisions),
+    )
+
+
+def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None:
+    """2-D rational fast path; None when the float polygon does not verify exactly."""
+    from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
+    from nnverify.geometry.polar_float import hull2d
+
+    Q = sys.Gf / sys.hf[:, None]
+    if not np.all(np.isfinite(Q)):
+        return None
+    try:
+        hv = hull2d(Q)
+    except Exception:  # noqa: BLE001 - no float polygon: the general exact path decides
+        return None
+    poly = exact_polygon(sys, hv)
+    if poly is None:
+        return None
+    ring = poly["ring"]
+    k, vsq, _ = argmax_edge(sys, ring)
+    nxt = np.roll(ring, -1)
+    ax, ay, bx, by = Q[ring, 0], Q[ring, 1], Q[nxt, 0], Q[nxt, 1]
+    det = ax * by - ay * bx
+    V = np.empty((ring.shape[0], 2))
+    V[:, 0] = (by - ay) / det
+    V[:, 1] = (ax - bx) / det
+    idx = np.asarray(index, dtype=np.intp)
+    ring_l, nxt_l = ring.tolist(), nxt.tolist()
+    vex = LazyRows(len(ring_l), lambda i: edge_normal(sys, ring_l[i], nxt_l[i]))
+    facet_sets = tuple(tuple(idx[list(t)].tolist()) for t in poly["tight"])
+    cert = None
+    if certify:
+        from nnverify.certify.delta import PolygonCertificate
+
+        cert = PolygonCertificate(form=form, hull=tuple(idx[ring].tolist()), argmax=k, value_sq=vsq)
+    return CoreResult(
+        value=float(np.sqrt(int(vsq.p) / int(vsq.q))),
+        value_sq_exact=vsq,
+        argmax=np.array([int(c.p) / int(c.q) for c in vex[k]]),
+        argmax_exact=vex[k],
+        argmax_index=k,
+        vertices=V,
+        vertices_exact=vex,
+        facets=facet_sets,
+        active=tuple(sorted(idx[ring].tolist())),
+        certificate=cert,
+        method=f"exact 2-D polygon (float hull verified exactly, {poly['exact_calls']} exact predicate evaluations)",
+        float_agrees=True,
+        numeric_decisions=False,
+    )
+
+
+def _active(facets, arith, m: int) -> list[int]:
+    """Indices j whose q_j is a vertex of conv(Q): the normals of the facets through q_j span R^m."""
+    through: dict[int, list[int]] = {}
+    for k, f in enumerate(facets):
+        for j in f.tight:
+            through.setdefault(j, []).append(k)
+    out = []
+    for j, ks in through.items():
+        if len(ks) >= m and arith.rank([facets[k].normal for k in ks]) == m:
+            out.append(j)
+    return out
+
+
+def _ccw(facets, arith):
+    """Sort 2-D facet normals counter-clockwise by exact angle (starting at angle 0)."""
+    zero = arith.convert(0)
+
+    def half(v):
+        return 0 if (arith.sign(v[1]) > 0 or (arith.sign(v[1]) == 0 and arith.sign(v[0]) > 0)) else 1
+
+    def cmp(f1, f2):
+        a, b = f1.normal, f2.normal
+        h1, h2 = half(a), half(b)
+        if h1 != h2:
+            return h1 - h2
+        return -arith.sign(a[0] * b[1] - a[1] * b[0] + zero)
+
+    return sorted(facets, key=functools.cmp_to_key(cmp))
+
+
+class LazyRows:
+    """Read-only sequence whose item j is ``fn(j)``, computed on first access and cached."""
+
+    def __init__(self, n: int, fn) -> None:
+        self._n = n
+        self._fn = fn
+        self._cache: dict[int, Any] = {}
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, j: int):
+        v = self._cache.get(j)
+        if v is None:
+            if not 0 <= j < self._n:
+                raise IndexError(j)
+            v = self._fn(j)
+            self._cache[j] = v
+        return v

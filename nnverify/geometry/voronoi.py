@@ -1,0 +1,239 @@
+"""The Voronoi cell V_U(0) of the zero action and its radius delta of (eq:bndVoronoi)/(eq:defCv).
+
+.. math::  V_U(0) = \\{x : \\langle u_j, x\\rangle \\le \\|u_j\\|^2/2,\\ j = 1..p\\}
+           = \\{x : \\langle q_j, x\\rangle \\le 1\\},\\quad q_j = 2u_j/\\|u_j\\|^2,
+
+bounded iff (A1) holds (0 in int conv(U)).  Its vertices are the facet normals of conv(Q)
+(:mod:`nnverify.geometry.polar`), and delta = max ||x|| over V_U(0) is the largest of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import flint
+import numpy as np
+
+from nnverify.errors import InvalidInput
+
+__all__ = ["CellHRep", "DeltaResult", "UnboundedCell", "cell_halfspaces", "cell_vertices", "delta"]
+
+
+class UnboundedCell(InvalidInput):
+    """V_U(0) is unbounded because (A1) fails; the message starts with "(A1) fails: "."""
+
+
+@dataclass(frozen=True)
+class CellHRep:
+    """Irredundant H-representation {x : A x <= b} of V_U(0).
+
+    Attributes
+    ----------
+    A : ndarray (k, m)
+        Rows u_j of the actions whose constraint is a facet of V_U(0).
+    b : ndarray (k,)
+        ||u_j||^2 / 2.
+    action_indices : tuple of int
+        The rows j of ``U.points`` used, sorted.
+    A_exact, b_exact : tuple or None
+        Exact versions (exact path only).
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    action_indices: tuple[int, ...]
+    A_exact: tuple | None = None
+    b_exact: tuple | None = None
+
+
+@dataclass(frozen=True)
+class DeltaResult:
+    """delta of (eq:bndVoronoi)/(eq:defCv): max ||x|| over V_U(0).
+
+    Attributes
+    ----------
+    value : float
+    exact : sympy expression or None
+        Closed form, sqrt of ``value_sq_exact`` (exact path).
+    value_sq_exact : fmpq or sympy expression or None
+    argmax : ndarray (m,)
+        A vertex of V_U(0) at distance delta from 0.
+    argmax_exact : tuple or None
+    vertices : ndarray (F, m)
+        All vertices of V_U(0) (counter-clockwise when m = 2).
+    vertices_exact : sequence or None
+        Exact vertices (a lazily evaluated sequence on the 2-D fast path; index or iterate it).
+    facets : tuple of tuple of int
+        For each vertex, the actions (rows of ``U.points``) whose constraint is tight there.
+    action_indices : tuple of int
+        Actions whose constraint is a facet of V_U(0) (irredundant H-representation).
+    certificate : PolarCertificate or None
+        Re-verify with :func:`nnverify.certify.delta.verify_delta_certificate`.
+    method : str
+    float_agrees : bool or None
+        Exact path: whether the float hull proposed exactly the right facets.
+    numeric_decisions : bool
+        True if a non-algebraic constant's sign was decided numerically (then the
+        certificate is flagged likewise).
+    """
+
+    value: float
+    exact: Any
+    value_sq_exact: Any
+    argmax: np.ndarray
+    argmax_exact: tuple | None
+    vertices: np.ndarray
+    vertices_exact: tuple | None
+    facets: tuple[tuple[int, ...], ...]
+    action_indices: tuple[int, ...]
+    certificate: Any
+    method: str
+    float_agrees: bool | None
+    numeric_decisions: bool
+
+
+def _as_set(U: Any):
+    from nnverify.geometry.actionset import ActionSet, action_set
+
+    if isinstance(U, ActionSet):
+        return U
+    return action_set(U)
+
+
+def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
+    from nnverify.geometry.polar_core import solve_exact, solve_float
+    from nnverify.geometry.polar import _closed_form
+    from nnverify.tolerances import resolve
+
+    if not isinstance(exact, bool):
+        raise InvalidInput(f"exact must be True or False, got {exact!r}")
+    U = _as_set(U)
+    where = U.label
+    if U.size < 2:
+        raise UnboundedCell(f"{where}: (A1) fails: U = {{0}}, so V_U(0) is all of R^{U.dimension}")
+    idx = list(range(1, U.size))
+    if exact:
+        key = ("voronoi", bool(certify))
+        hit = U._cache.get(key) or (U._cache.get(("voronoi", True)) if not certify else None)
+        if hit is not None:
+            return U, hit, _closed_form(hit.value_sq_exact)
+        from nnverify.geometry.polar_core import LazyRows
+
+        P = U.points[1:]
+        n = P.shape[0]
+        if U.arithmetic == "algebraic":
+            kind = "algebraic"
+            rows = U.sympy_points()
+            G = [tuple(r) for r in rows[1:]]
+            h = [sum((c * c for c in r), 0 * r[0]) / 2 for r in G]
+            core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where)
+        else:
+            kind = "rational"
+            if U.exact_points is not None:
+                ex = U.exact_points
+                G = LazyRows(n, lambda j: tuple(ex[j + 1]))
+            else:
+                from nnverify.numbers.exact import fmpq_from_float
+
+                G = LazyRows(n, lambda j: tuple(fmpq_from_float(float(c)) for c in P[j]))
+            h = LazyRows(n, lambda j: sum((c * c for c in G[j]), flint.fmpq(0)) / 2)
+            hf = 0.5 * np.einsum("ij,ij->i", P, P)
+            core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where, Gf=P, hf=hf)
+        U._cache[key] = core
+        return U, core, _closed_form(core.value_sq_exact)
+    tol = resolve(atol, "geometry_atol")
+    P = U.points[1:]
+    core = solve_float(P, 0.5 * np.einsum("ij,ij->i", P, P), np.arange(1, U.size), atol=tol, where=where)
+    return U, core, None
+
+
+def delta(U: Any, *, exact: bool = False, certify: bool = True, atol: float | None = None) -> DeltaResult:
+    """delta of (eq:bndVoronoi)/(eq:defCv): the largest ||x|| over the Voronoi cell V_U(0).
+
+    Parameters
+    ----------
+    U : ActionSet or array_like (n, m)
+        The action set (zero action included).
+    exact : bool
+        True: exact arithmetic (rational via flint, algebraic via sympy); the answer does not
+        depend on float luck (the float hull only guides, everything is re-derived exactly and
+        completed by exact gift-wrapping).  False: float geometry.
+    certify : bool
+        Exact path: attach a :class:`nnverify.certify.delta.PolarCertificate`.
+    atol : float, optional
+        Float path only: ``geometry_atol`` by default.
+
+    Returns
+    -------
+    DeltaResult
+
+    Raises
+    ------
+    UnboundedCell
+        (A1) fails (V_U(0) is unbounded).
+    InvalidInput
+        Malformed U.
+
+    Examples
+    --------
+    >>> delta([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]], exact=True).exact
+    sqrt(2)/2
+    """
+    U, core, closed = _solve(U, exact, certify, atol)
+    return DeltaResult(
+        value=core.value,
+        exact=closed,
+        value_sq_exact=core.value_sq_exact,
+        argmax=core.argmax,
+        argmax_exact=core.argmax_exact,
+        vertices=core.vertices,
+        vertices_exact=core.vertices_exact,
+        facets=core.facets,
+        action_indices=core.active,
+        certificate=core.certificate,
+        method=core.method,
+        float_agrees=core.float_agrees,
+        numeric_decisions=core.numeric_decisions,
+    )
+
+
+def cell_vertices(U: Any, *, exact: bool = False, atol: float | None = None):
+    """Vertices of V_U(0) (counter-clockwise when m = 2).
+
+    Returns
+    -------
+    ndarray (F, m) when ``exact`` is False; a tuple of exact tuples when ``exact`` is True.
+
+    Raises
+    ------
+    UnboundedCell
+        (A1) fails.
+    """
+    _, core, _ = _solve(U, exact, False, atol)
+    return tuple(core.vertices_exact) if exact else core.vertices
+
+
+def cell_halfspaces(U: Any, *, exact: bool = False, atol: float | None = None) -> CellHRep:
+    """Irredundant H-representation of V_U(0): only the u_j whose constraint is a facet.
+
+    Returns
+    -------
+    CellHRep
+        ``A x <= b`` with rows u_j, b_j = ||u_j||^2 / 2 (exact versions when ``exact``).
+
+    Raises
+    ------
+    UnboundedCell
+        (A1) fails.
+    """
+    U, core, _ = _solve(U, exact, False, atol)
+    rows = list(core.active)
+    A = U.points[rows]
+    b = 0.5 * np.einsum("ij,ij->i", A, A)
+    if not exact:
+        return CellHRep(A, b, tuple(rows))
+    ex = U.sympy_points() if U.arithmetic == "algebraic" else U.exact_rational_points()
+    Ae = tuple(tuple(ex[j]) for j in rows)
+    be = tuple(sum((c * c for c in r), 0 * r[0]) / 2 for r in Ae)
+    return CellHRep(A, b, tuple(rows), Ae, be)

@@ -1,0 +1,544 @@
+"""Communication graphs G = (V, E): incidence matrix B, Laplacian L = B B^T, lambda_2, generators.
+
+Orientation (SPEC section 3): edge k = (i, j) is oriented from its first to its second entry,
+so the incidence matrix has b_ik = +1, b_jk = -1 and the relative position of the paper,
+z = (B^T ⊗ I_m) x, has blocks z_k = x_i - x_j.
+
+The 2-D rigid graphs of the paper's Monte Carlo study (agents on a circle with a rigid
+communication graph) are built by :func:`triangle_strip_graph` and :func:`henneberg_graph`
+(Henneberg type-I extensions, minimally rigid: M = 2N - 3); the rigidity checks live in
+:mod:`nnverify.loop.rigidity` and are re-exported here.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from nnverify.loop.spectrum import Lambda2Enclosure, lambda2_enclosure
+from nnverify.loop.rigidity import (
+    chord_distances,
+    circle_positions,
+    edges_independent,
+    is_infinitesimally_rigid,
+    is_rigid,
+    rigidity_matrix,
+    rigidity_rank,
+)
+from nnverify.errors import InvalidInput, SolverFailure
+from nnverify.numbers.exact import JsonDecimal
+
+__all__ = [
+    "Graph",
+    "Lambda2Enclosure",
+    "chord_distances",
+    "circle_positions",
+    "complete_graph",
+    "cycle_graph",
+    "edges_independent",
+    "from_networkx",
+    "henneberg_graph",
+    "incidence",
+    "incidence_sparse",
+    "is_infinitesimally_rigid",
+    "is_rigid",
+    "lambda2",
+    "lambda2_enclosure",
+    "lambda2_exact",
+    "laplacian",
+    "laplacian_exact",
+    "laplacian_sparse",
+    "path_graph",
+    "rigidity_matrix",
+    "rigidity_rank",
+    "star_graph",
+    "to_networkx",
+    "triangle_strip_graph",
+]
+
+#: Graphs with at least this many agents use the sparse eigensolver in :func:`lambda2`.
+SPARSE_THRESHOLD = 500
+
+
+def _as_index(value: object, *, where: str) -> int:
+    """An agent index or count given as a Python/numpy int (or the exact text of a JSON int)."""
+    if isinstance(value, bool):
+        raise InvalidInput(f"{where} is {value!r}, not an integer")
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, JsonDecimal) and re.fullmatch(r"-?[0-9]+", str(value)):
+        # the exact text of a JSON integer literal (system files)
+        return int(value)
+    raise InvalidInput(f"{where} is {value!r}, not an integer")
+
+
+@dataclass(frozen=True)
+class Graph:
+    """An undirected, oriented, simple graph on agents 0, ..., N-1.
+
+    Parameters
+    ----------
+    n_agents : int
+        N >= 2.
+    edges : iterable of pairs (i, j)
+        Edge k is oriented from i (b_ik = +1) to j (b_jk = -1), so z_k = x_i - x_j.
+    where : str, keyword-only
+        How error messages name the source (e.g. a file name). Default ``"graph"``.
+    require_connected : bool, keyword-only
+        Connectedness is an assumption of the paper (Ker L = span 1); by default a disconnected
+        graph is rejected. ``False`` admits it (e.g. to test that lambda_2 = 0 then).
+
+    Raises
+    ------
+    InvalidInput
+        N < 2, a non-integer or out-of-range index, a self-loop, a duplicate edge ((i, j) and
+        (j, i) are the same edge), or (by default) a disconnected graph. The message names the
+        offending edge or agent.
+
+    Examples
+    --------
+    >>> G = Graph(3, [(0, 1), (1, 2)])
+    >>> G.n_edges, G.edges
+    (2, ((0, 1), (1, 2)))
+    """
+
+    n_agents: int
+    edges: tuple[tuple[int, int], ...]
+    _cache: dict = field(default_factory=dict, repr=False, compare=False, hash=False)
+
+    def __init__(
+        self,
+        n_agents: int,
+        edges: Iterable[Sequence[int]],
+        *,
+        where: str = "graph",
+        require_connected: bool = True,
+    ) -> None:
+        n = _as_index(n_agents, where=f"{where}: the number of agents")
+        if n < 2:
+            raise InvalidInput(f"{where}: the number of agents must be >= 2, got {n}")
+        if isinstance(edges, (str, bytes)) or not isinstance(edges, Iterable):
+            raise InvalidInput(f"{where}: edges must be a list of pairs [i, j], got {type(edges).__name__}")
+        out: list[tuple[int, int]] = []
+        seen: dict[frozenset, int] = {}
+        for k, e in enumerate(edges):
+            if isinstance(e, np.ndarray):
+                e = e.tolist()
+            if not isinstance(e, (list, tuple)) or len(e) != 2:
+                raise InvalidInput(f"{where}: edges[{k}] = {e!r} is not a pair [i, j] of agent indices")
+            i = _as_index(e[0], where=f"{where}: edges[{k}][0]")
+            j = _as_index(e[1], where=f"{where}: edges[{k}][1]")
+            for pos, a in ((0, i), (1, j)):
+                if not 0 <= a < n:
+                    raise InvalidInput(
+                        f"{where}: edges[{k}] = [{i}, {j}]: agent index {a} is out of range "
+                        f"(agents are 0..{n - 1})"
+                    )
+            if i == j:
+                raise InvalidInput(f"{where}: edges[{k}] = [{i}, {j}] is a self-loop")
+            key = frozenset((i, j))
+            if key in seen:
+                raise InvalidInput(
+                    f"{where}: edges[{k}] = [{i}, {j}] duplicates edges[{seen[key]}] = "
+                    f"[{out[seen[key]][0]}, {out[seen[key]][1]}] (edges are undirected)"
+                )
+            seen[key] = k
+            out.append((i, j))
+        object.__setattr__(self, "n_agents", n)
+        object.__setattr__(self, "edges", tuple(out))
+        object.__setattr__(self, "_cache", {})
+        if require_connected:
+            reached = self._reachable_from_0()
+            if len(reached) < n:
+                lonely = next(a for a in range(n) if a not in reached)
+                raise InvalidInput(
+                    f"{where}: the graph is not connected: agent {lonely} cannot be reached from "
+                    f"agent 0 (only {len(reached)} of {n} agents can); the paper assumes a connected graph"
+                )
+
+    def _reachable_from_0(self) -> set[int]:
+        """Agents reachable from agent 0 (breadth-first search, O(M))."""
+        adj: dict[int, list[int]] = {}
+        for i, j in self.edges:
+            adj.setdefault(i, []).append(j)
+            adj.setdefault(j, []).append(i)
+        seen = {0}
+        frontier = [0]
+        while frontier:
+            nxt = []
+            for a in frontier:
+                for b in adj.get(a, ()):
+                    if b not in seen:
+                        seen.add(b)
+                        nxt.append(b)
+            frontier = nxt
+        return seen
+
+    # --- basic structure -------------------------------------------------------------------
+    @property
+    def n_edges(self) -> int:
+        """M, the number of edges."""
+        return len(self.edges)
+
+    @property
+    def tails(self) -> np.ndarray:
+        """First entries i of the edges (the +1 end), shape (M,), int."""
+        if "tails" not in self._cache:
+            t = np.array([e[0] for e in self.edges], dtype=np.intp).reshape(-1)
+            t.setflags(write=False)
+            self._cache["tails"] = t
+        return self._cache["tails"]
+
+    @property
+    def heads(self) -> np.ndarray:
+        """Second entries j of the edges (the -1 end), shape (M,), int."""
+        if "heads" not in self._cache:
+            h = np.array([e[1] for e in self.edges], dtype=np.intp).reshape(-1)
+            h.setflags(write=False)
+            self._cache["heads"] = h
+        return self._cache["heads"]
+
+    def neighbors(self, i: int) -> tuple[int, ...]:
+        """The agents adjacent to agent ``i`` (sorted)."""
+        i = _as_index(i, where="agent")
+        if not 0 <= i < self.n_agents:
+            raise InvalidInput(f"agent {i} is out of range (agents are 0..{self.n_agents - 1})")
+        return tuple(sorted({b for a, b in self.edges if a == i} | {a for a, b in self.edges if b == i}))
+
+    def degrees(self) -> np.ndarray:
+        """Degrees of the agents, shape (N,) (the diagonal of L)."""
+        d = np.zeros(self.n_agents, dtype=np.int64)
+        np.add.at(d, self.tails, 1)
+        np.add.at(d, self.heads, 1)
+        return d
+
+    def components(self) -> list[tuple[int, ...]]:
+        """Connected components (each sorted), the one containing agent 0 first."""
+        parent = list(range(self.n_agents))
+
+        def find(a: int) -> int:
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            return a
+
+        for i, j in self.edges:
+            ri, rj = find(i), find(j)
+            if ri != rj:
+                parent[max(ri, rj)] = min(ri, rj)
+        groups: dict[int, list[int]] = {}
+        for a in range(self.n_agents):
+            groups.setdefault(find(a), []).append(a)
+        return [tuple(g) for _, g in sorted(groups.items())]
+
+    @property
+    def is_connected(self) -> bool:
+        """True when every agent can be reached from agent 0."""
+        return len(self._reachable_from_0()) == self.n_agents
+
+    def __repr__(self) -> str:
+        return f"Graph(n_agents={self.n_agents}, edges={list(self.edges)!r})"
+
+
+def _check_graph(G: object, name: str = "G") -> Graph:
+    if not isinstance(G, Graph):
+        raise InvalidInput(f"{name} must be an nnverify.loop.graphs.Graph, got {type(G).__name__}")
+    return G
+
+
+# --- matrices ------------------------------------------------------------------------------
+def incidence(G: Graph) -> np.ndarray:
+    """Incidence matrix B in R^{N x M} of the paper (b_ik = +1 at the first entry of edge k).
+
+    Returns a read-only float array; z = (B^T ⊗ I_m) x has z_k = x_i - x_j.
+
+    Examples
+    --------
+    >>> incidence(Graph(3, [(0, 1), (1, 2)])).tolist()
+    [[1.0, 0.0], [-1.0, 1.0], [0.0, -1.0]]
+    """
+    G = _check_graph(G)
+    if "B" not in G._cache:
+        B = np.zeros((G.n_agents, G.n_edges))
+        k = np.arange(G.n_edges)
+        B[G.tails, k] = 1.0
+        B[G.heads, k] = -1.0
+        B.setflags(write=False)
+        G._cache["B"] = B
+    return G._cache["B"]
+
+
+def incidence_sparse(G: Graph):
+    """B as a ``scipy.sparse.csr_array`` (for large N)."""
+    from scipy import sparse
+
+    G = _check_graph(G)
+    k = np.arange(G.n_edges)
+    rows = np.concatenate([G.tails, G.heads])
+    cols = np.concatenate([k, k])
+    vals = np.concatenate([np.ones(G.n_edges), -np.ones(G.n_edges)])
+    return sparse.csr_array((vals, (rows, cols)), shape=(G.n_agents, G.n_edges))
+
+
+def laplacian(G: Graph) -> np.ndarray:
+    """Laplacian L = B B^T (N x N, read-only float array); L 1 = 0.
+
+    Examples
+    --------
+    >>> laplacian(Graph(2, [(0, 1)])).tolist()
+    [[1.0, -1.0], [-1.0, 1.0]]
+    """
+    G = _check_graph(G)
+    if "L" not in G._cache:
+        L = np.zeros((G.n_agents, G.n_agents))
+        np.add.at(L, (G.tails, G.heads), -1.0)
+        np.add.at(L, (G.heads, G.tails), -1.0)
+        L[np.diag_indices(G.n_agents)] = G.degrees()
+        L.setflags(write=False)
+        G._cache["L"] = L
+    return G._cache["L"]
+
+
+def laplacian_sparse(G: Graph):
+    """L = B B^T as a ``scipy.sparse.csr_array``."""
+    B = incidence_sparse(G)
+    return (B @ B.T).tocsr()
+
+
+def laplacian_exact(G: Graph) -> list[list[int]]:
+    """L as a list of lists of Python ints (exact)."""
+    G = _check_graph(G)
+    return [[int(v) for v in row] for row in laplacian(G).astype(np.int64)]
+
+
+# --- algebraic connectivity -----------------------------------------------------------------
+def lambda2(G: Graph, *, method: str = "auto", tol: float = 1e-10) -> float:
+    """Algebraic connectivity lambda_2(L), the second smallest eigenvalue of L = B B^T.
+
+    Parameters
+    ----------
+    G : Graph
+    method : {"auto", "dense", "sparse"}, keyword-only
+        ``"auto"``: dense ``numpy.linalg.eigvalsh`` for N < 500, sparse shift-invert
+        ``scipy.sparse.linalg.eigsh`` otherwise.
+    tol : float, keyword-only
+        Relative residual accepted from the sparse eigensolver, ||L v - lambda v|| <=
+        tol * ||L||_1; the sparse result is rejected otherwise.
+
+    Returns
+    -------
+    float
+        lambda_2 >= 0; it is > 0 iff G is connected (0 is returned exactly for a disconnected
+        graph).
+
+    Raises
+    ------
+    SolverFailure
+        When ARPACK does not converge or its eigenpairs fail the residual check.
+
+    Examples
+    --------
+    >>> round(lambda2(complete_graph(4)), 12)
+    4.0
+    """
+    G = _check_graph(G)
+    if method not in ("auto", "dense", "sparse"):
+        raise InvalidInput(f"lambda2: method must be 'auto', 'dense' or 'sparse', got {method!r}")
+    if not G.is_connected:
+        return 0.0
+    key = ("lambda2", method)
+    if key in G._cache:
+        return G._cache[key]
+    use_sparse = method == "sparse" or (method == "auto" and G.n_agents >= SPARSE_THRESHOLD)
+    if not use_sparse:
+        w = np.linalg.eigvalsh(laplacian(G))
+        val = float(max(w[1], 0.0))
+    else:
+        val = _lambda2_sparse(G, tol=tol)
+    G._cache[key] = val
+    return val
+
+
+def _lambda2_sparse(G: Graph, *, tol: float) -> float:
+    from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, eigsh
+
+    L = laplacian_sparse(G).astype(float)
+    n = G.n_agents
+    if n < 3:
+        return float(np.linalg.eigvalsh(L.toarray())[1])
+    norm1 = float(abs(L).sum(axis=0).max())
+    # shift-invert around a point just below 0: the two eigenvalues nearest it are 0 and lambda_2
+    sigma = -1e-3 * max(norm1, 1.0) / n
+    v0 = np.random.default_rng(0).standard_normal(n)
+    try:
+        w, V = eigsh(L.tocsc(), k=2, sigma=sigma, which="LM", v0=v0, tol=0)
+    except ArpackNoConvergence as exc:
+        raise SolverFailure(f"lambda2: ARPACK did not converge for N = {n}", status="ARPACK_NO_CONVERGENCE") from exc
+    except ArpackError as exc:  # pragma: no cover - ARPACK internal error
+        raise SolverFailure(f"lambda2: ARPACK failed for N = {n}: {exc}", status="ARPACK_ERROR") from exc
+    order = np.argsort(w)
+    w, V = w[order], V[:, order]
+    res = np.linalg.norm(L @ V - V * w, axis=0)
+    if not np.all(res <= tol * norm1 * np.linalg.norm(V, axis=0)):
+        raise SolverFailure(f"lambda2: eigsh residuals {res.tolist()} exceed the tolerance", status="INACCURATE")
+    # the eigenvector of the smallest value must be the consensus direction 1/sqrt(N)
+    ones = np.ones(n) / np.sqrt(n)
+    if abs(abs(ones @ V[:, 0]) / np.linalg.norm(V[:, 0]) - 1.0) > 1e-6 or abs(w[0]) > 1e-8 * norm1:
+        raise SolverFailure("lambda2: eigsh did not return the kernel vector 1 first", status="INACCURATE")
+    return float(max(w[1], 0.0))
+
+
+def lambda2_exact(G: Graph):
+    """lambda_2 exactly, as a sympy algebraic number (for small graphs, e.g. in tests).
+
+    Computes the characteristic polynomial of L over the integers (python-flint), divides out
+    the factor lambda of the kernel vector 1, and returns the smallest real root of the
+    quotient as a sympy ``CRootOf`` or radical (0 when G is disconnected).
+
+    Examples
+    --------
+    >>> lambda2_exact(path_graph(3))
+    1
+    """
+    import flint
+    import sympy as sp
+
+    G = _check_graph(G)
+    cp = flint.fmpz_mat(laplacian_exact(G)).charpoly()
+    coeffs = [int(c) for c in cp.coeffs()]  # low -> high; coeffs[0] = det L = 0
+    if coeffs[0] != 0:  # pragma: no cover - L is always singular
+        raise InvalidInput("lambda2_exact: L is not singular (internal error)")
+    lam = sp.Symbol("lam")
+    q = sp.Poly(list(reversed(coeffs[1:])), lam)
+    roots = sp.real_roots(q)
+    return sp.nsimplify(roots[0]) if roots[0].is_Rational else roots[0]
+
+
+# --- generators -----------------------------------------------------------------------------
+def _check_n(n: object, minimum: int, name: str) -> int:
+    v = _as_index(n, where=f"{name}: n_agents")
+    if v < minimum:
+        raise InvalidInput(f"{name}: n_agents must be >= {minimum}, got {v}")
+    return v
+
+
+def path_graph(n_agents: int) -> Graph:
+    """Path 0 - 1 - ... - (N-1), edges (i, i+1); lambda_2 = 2 (1 - cos(pi / N))."""
+    n = _check_n(n_agents, 2, "path_graph")
+    return Graph(n, [(i, i + 1) for i in range(n - 1)])
+
+
+def cycle_graph(n_agents: int) -> Graph:
+    """Cycle on N >= 3 agents, edges (i, i+1 mod N); lambda_2 = 2 (1 - cos(2 pi / N))."""
+    n = _check_n(n_agents, 3, "cycle_graph")
+    return Graph(n, [(i, (i + 1) % n) for i in range(n)])
+
+
+def star_graph(n_agents: int) -> Graph:
+    """Star with centre 0 and leaves 1..N-1, edges (0, i); lambda_2 = 1."""
+    n = _check_n(n_agents, 2, "star_graph")
+    return Graph(n, [(0, i) for i in range(1, n)])
+
+
+def complete_graph(n_agents: int) -> Graph:
+    """Complete graph K_N, edges (i, j) for i < j in lexicographic order; lambda_2 = N."""
+    n = _check_n(n_agents, 2, "complete_graph")
+    return Graph(n, [(i, j) for i in range(n) for j in range(i + 1, n)])
+
+
+def triangle_strip_graph(n_agents: int) -> Graph:
+    """Triangle strip: edges (i, i+1) and (i, i+2); minimally rigid in 2-D (M = 2N - 3).
+
+    Each agent i >= 2 is joined to its two predecessors (a Henneberg type-I vertex addition),
+    so the graph is generically minimally rigid in the plane (Laman).
+    """
+    n = _check_n(n_agents, 2, "triangle_strip_graph")
+    edges = [(0, 1)]
+    for v in range(2, n):
+        edges += [(v - 2, v), (v - 1, v)]
+    return Graph(n, edges)
+
+
+def henneberg_graph(n_agents: int, *, rng: np.random.Generator | int | None = None) -> Graph:
+    """Random minimally rigid 2-D graph by Henneberg type-I vertex additions (M = 2N - 3).
+
+    Starts from the edge (0, 1); agent v = 2, ..., N-1 is joined to two distinct agents chosen
+    uniformly among 0..v-1. Every such graph is generically minimally rigid in the plane.
+
+    Parameters
+    ----------
+    n_agents : int
+        N >= 2.
+    rng : numpy Generator, int seed or None, keyword-only
+    """
+    n = _check_n(n_agents, 2, "henneberg_graph")
+    gen = np.random.default_rng(rng)
+    edges = [(0, 1)]
+    for v in range(2, n):
+        a, b = sorted(int(t) for t in gen.choice(v, size=2, replace=False))
+        edges += [(a, v), (b, v)]
+    return Graph(n, edges)
+
+
+# --- networkx ---------------------------------------------------------------------------------
+def to_networkx(G: Graph):
+    """Return an ``nx.Graph`` on nodes 0..N-1; edge attributes ``index`` (k) and ``tail`` (i).
+
+    The attributes make :func:`from_networkx` restore the edge order and orientation exactly.
+    """
+    import networkx as nx
+
+    G = _check_graph(G)
+    H = nx.Graph()
+    H.add_nodes_from(range(G.n_agents))
+    for k, (i, j) in enumerate(G.edges):
+        H.add_edge(i, j, index=k, tail=i)
+    return H
+
+
+def from_networkx(H: Any, *, where: str = "networkx graph") -> Graph:
+    """Build a :class:`Graph` from an undirected ``nx.Graph``.
+
+    Nodes 0..N-1 keep their numbers; other node labels are numbered in sorted order (or in
+    iteration order if they cannot be sorted). If every edge carries the ``index`` and ``tail``
+    attributes written by :func:`to_networkx`, edge order and orientation are restored;
+    otherwise edges follow ``H.edges`` order, each oriented as networkx reports it.
+
+    Raises
+    ------
+    InvalidInput
+        Directed graphs or multigraphs, self-loops, fewer than 2 nodes, a disconnected graph.
+    """
+    import networkx as nx
+
+    if not isinstance(H, nx.Graph):
+        raise InvalidInput(f"{where}: expected a networkx Graph, got {type(H).__name__}")
+    if H.is_directed() or H.is_multigraph():
+        raise InvalidInput(f"{where}: directed graphs and multigraphs are not supported (SPEC edges are undirected)")
+    nodes = list(H.nodes)
+    if set(nodes) == set(range(len(nodes))):
+        label = {v: v for v in nodes}
+    else:
+        try:
+            order = sorted(nodes)
+        except TypeError:
+            order = nodes
+        label = {v: k for k, v in enumerate(order)}
+    data = list(H.edges(data=True))
+    if data and all("index" in d and "tail" in d for _, _, d in data):
+        ordered = sorted(data, key=lambda t: t[2]["index"])
+        edges = []
+        for u, v, d in ordered:
+            if d["tail"] == u:
+                edges.append((label[u], label[v]))
+            elif d["tail"] == v:
+                edges.append((label[v], label[u]))
+            else:
+                raise InvalidInput(f"{where}: edge ({u!r}, {v!r}) has tail {d['tail']!r}, not one of its ends")
+    else:
+        edges = [(label[u], label[v]) for u, v, _ in data]
+    return Graph(len(nodes), edges, where=where)

@@ -1,0 +1,340 @@
+"""Formation sliding arcs: integrate the equivalent-control ODE on the switching surfaces (private).
+
+While agents slide in the formation loop, eta = -(B (x) I) D_z e is nonlinear in x, so the
+weights that keep eta_i on its surfaces vary along the arc.  With the supports fixed, the
+weights w(x) solve the square linear system (first-order invariance of each surface and
+sum(w_i) = 1)
+
+    <s_l - s_0, (H(x) u(w))_i> = 0  (each sliding agent i, each l >= 1),   u = u_fixed + G w,
+
+and x' = u(w(x)) is integrated with classical RK4 (step ``slide_step / ||H||_F``), each step
+projected back onto the surfaces by a minimum-norm Gauss-Newton correction.  The arc ends at
+the first step where a weight leaves [0, 1], a new action becomes as near as the current ones,
+or t_end; that instant is located by Illinois iteration on the step length.  The result is a
+numerical (not certified) solution of the sliding dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from nnverify.errors import SolverFailure
+from nnverify.loop.sim_modes import Mode
+
+
+_C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
+_A = (
+    (),
+    (1 / 5,),
+    (3 / 40, 9 / 40),
+    (44 / 45, -56 / 15, 32 / 9),
+    (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+    (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+    (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84),
+)
+_B5 = np.array((35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0))
+_B4 = np.array((5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40))
+RTOL = 1e-10  # relative local error target of the sliding-arc integrator
+
+
+class _Arc:
+    """The reduced (equivalent-control) ODE of one set of sliding supports, vectorised."""
+
+    def __init__(self, model: Any, mode: Mode) -> None:
+        self.model = model
+        n, m = model.n, model.m
+        self.n, self.m = n, m
+        self.P = [np.array([[float(c) for c in a] for a in U], dtype=float) for U in model.actions]
+        self.sq = [np.sum(P * P, axis=1) for P in self.P]
+        self.edges = np.array(model.edges, dtype=int)
+        Bm = np.zeros((n, len(model.edges)))
+        for k, (p, q) in enumerate(model.edges):
+            Bm[p, k] = 1.0
+            Bm[q, k] = -1.0
+        self.B = Bm
+        self.d2 = np.array([float(v) for v in model.d2], dtype=float)
+        self.supports = mode.supports
+        self.sliding = [i for i, s in enumerate(mode.supports) if len(s) > 1]
+        uf = np.zeros((n, m))
+        for i, s in enumerate(mode.supports):
+            if len(s) == 1:
+                uf[i] = self.P[i][s[0]]
+        cols, crow, cval, sums = [], [], [], []
+        for i in self.sliding:
+            s = mode.supports[i]
+            for a in s:
+                col = np.zeros(n * m)
+                col[i * m:(i + 1) * m] = self.P[i][a]
+                cols.append(col)
+            for a in s[1:]:
+                row = np.zeros(n * m)
+                row[i * m:(i + 1) * m] = self.P[i][a] - self.P[i][s[0]]
+                crow.append(row)
+                cval.append(self.sq[i][a] - self.sq[i][s[0]])
+            sums.append(len(s))
+        self.G = np.array(cols).T  # (Nm, nw)
+        self.GU = np.column_stack([self.G, uf.reshape(-1)])
+        self.uf = uf.reshape(-1)
+        self.C = np.array(crow)  # (nc, Nm): rows e_i (x) (s_l - s_0)
+        self.cval = np.array(cval)
+        nw = self.G.shape[1]
+        S = np.zeros((len(sums), nw))
+        k = 0
+        for r, cnt in enumerate(sums):
+            S[r, k:k + cnt] = 1.0
+            k += cnt
+        self.Ssum = S
+        self.nw = nw
+        # C H V for the fixed V = [G | u_fixed], edge-wise: with v_k = V_p - V_q and
+        # Cedge_k = C_p - C_q, C H V = sum_k e_k Cedge_k v_k + 2 (Cedge_k z_k)(z_k . v_k)
+        M_ = len(model.edges)
+        V3 = self.GU.reshape(n, m, -1)
+        self.Ve = V3[self.edges[:, 0]] - V3[self.edges[:, 1]]  # (M, m, K)
+        C3 = self.C.reshape(self.C.shape[0], n, m)
+        self.Cedge = C3[:, self.edges[:, 0], :] - C3[:, self.edges[:, 1], :]  # (nc, M, m)
+        self.A0t = np.ascontiguousarray(np.einsum("rkc,kcj->rjk", self.Cedge, self.Ve))  # (nc, K, M)
+        self.tails = np.ascontiguousarray(self.edges[:, 0])
+        self.heads = np.ascontiguousarray(self.edges[:, 1])
+        self.rhs1 = np.ones(self.Ssum.shape[0])
+        self._M_edges = M_
+        # event bookkeeping: actions not in each agent's support
+        self.others = [[c for c in range(self.P[i].shape[0]) if c not in self.supports[i]] for i in range(n)]
+
+    def zeta(self, x: np.ndarray):
+        X = x.reshape(self.n, self.m)
+        Z = X[self.tails] - X[self.heads]
+        E = (Z * Z).sum(axis=1) - self.d2
+        return Z, E
+
+    def eta(self, x: np.ndarray) -> np.ndarray:
+        Z, E = self.zeta(x)
+        return -(self.B @ (E[:, None] * Z))
+
+    def hess_apply(self, x: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """H(x) V for the columns of V (Nm, K); H = hess J."""
+        Z, E = self.zeta(x)
+        n, m = self.n, self.m
+        K = V.shape[1]
+        V3 = V.reshape(n, m, K)
+        Ve = V3[self.edges[:, 0]] - V3[self.edges[:, 1]]  # (M, m, K)
+        proj = np.einsum("km,kmj->kj", Z, Ve)  # <z_k, v_k>
+        Hk = E[:, None, None] * Ve + 2.0 * Z[:, :, None] * proj[:, None, :]
+        return (self.B @ Hk.reshape(Hk.shape[0], m * K)).reshape(n * m, K)
+
+    def weights(self, x: np.ndarray) -> np.ndarray:
+        Z, E = self.zeta(x)
+        proj = np.einsum("kc,kcj->kj", Z, self.Ve)  # <z_k, v_k>
+        CZ = np.einsum("rkc,kc->rk", self.Cedge, Z)
+        CH = self.A0t @ E + 2.0 * (CZ @ proj)  # C H [G | u_fixed]
+        M = np.vstack([CH[:, :-1], self.Ssum])
+        b = np.concatenate([-CH[:, -1], self.rhs1])
+        try:
+            return np.linalg.solve(M, b)
+        except np.linalg.LinAlgError:
+            raise SolverFailure("formation sliding: the equivalent-control system is singular "
+                                "(the sliding surfaces are not transversal here)") from None
+
+    def velocity(self, x: np.ndarray) -> np.ndarray:
+        return self.uf + self.G @ self.weights(x)
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        tol = 1e-14 * (1.0 + float(np.abs(self.cval).max(initial=0.0)))
+        for _ in range(3):
+            g = -2.0 * (self.C @ self.eta(x).reshape(-1)) + self.cval  # 2<s0 - s_l, eta> + |s_l|^2 - |s0|^2
+            if float(np.abs(g).max(initial=0.0)) <= tol:
+                break
+            J = 2.0 * self.hess_apply(x, self.C.T).T  # dg/dx = 2 C H (H symmetric)
+            try:
+                x = x - J.T @ np.linalg.solve(J @ J.T, g)
+            except np.linalg.LinAlgError:
+                break
+        return x
+
+    def dp5(self, x: np.ndarray, h: float, k1: np.ndarray | None = None):
+        """One Dormand-Prince 5(4) step: (x_new projected, error estimate, k1 at x_new)."""
+        ks = [self.velocity(x) if k1 is None else k1]
+        for s in range(1, 7):
+            xs = x + h * sum(a * k for a, k in zip(_A[s], ks))
+            ks.append(self.velocity(xs))
+        K = np.column_stack(ks)
+        xn = x + h * (K @ _B5)
+        err = h * (K @ (_B5 - _B4))
+        return self.project(xn), err
+
+    def _event_setup(self) -> None:
+        keys = [("w", j, -1) for j in range(self.nw)]
+        rows, cols, refs = [], [], []
+        for i in range(self.n):
+            for c in self.others[i]:
+                keys.append(("g", i, c))
+                rows.append(i)
+                cols.append(c)
+                refs.append(self.supports[i][0])
+        self._keys = keys
+        p = {P.shape[0] for P in self.P}
+        self._stacked = None
+        if len(p) == 1:  # every agent has card U_i = p: one vectorised gap evaluation
+            self._stacked = (np.stack(self.P), np.stack(self.sq), np.array(rows, dtype=int),
+                             np.array(cols, dtype=int), np.array(refs, dtype=int))
+
+    def events(self, x: np.ndarray):
+        """Event functions (positive inside the arc): weights and gaps to not-yet-tied actions."""
+        if not hasattr(self, "_keys"):
+            self._event_setup()
+        w = self.weights(x)
+        eta = self.eta(x)
+        if self._stacked is not None:
+            P, sq, rows, cols, refs = self._stacked
+            g = sq - 2.0 * np.einsum("npm,nm->np", P, eta)
+            return np.concatenate([w, g[rows, cols] - g[rows, refs]]), self._keys
+        vals = [w]
+        keys = [("w", j, -1) for j in range(w.size)]
+        for i in range(self.n):
+            oth = self.others[i]
+            if not oth:
+                continue
+            g = self.sq[i] - 2.0 * (self.P[i] @ eta[i])
+            vals.append(g[oth] - g[self.supports[i][0]])
+            keys.extend(("g", i, c) for c in oth)
+        return np.concatenate(vals), keys
+
+
+def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any, tr: Any):
+    """Integrate one sliding arc; append its knots to ``tr``; return (t, x, forced, done)."""
+    exact = model.exact
+    arc = _Arc(model, mode)
+    x = np.array([[float(c) for c in v] for v in x_in], dtype=float).reshape(-1)
+    t = float(t_in)
+    T = math.inf if opts.t_end is None else float(opts.t_end)
+    f0, keys = arc.events(x)
+    scale = 1.0 + float(np.abs(f0).max(initial=0.0))
+    # gap functions starting at ~0 (actions just left) are armed once positive; the weights are
+    # positive at the start by construction and always watched
+    armed = f0 > 1e-9 * scale
+    armed[: arc.nw] = True
+    steps = 0
+    forced = [set() for _ in range(model.n)]
+    hv = arc.velocity(x)
+    h = opts.slide_step / max(float(np.linalg.norm(hv)), 1e-300) * 0.1 + 0.0
+    h = min(h, max(T - t, 0.0)) if math.isfinite(T) else h
+    while True:
+        done = False
+        if t + h >= T:
+            h = T - t
+            done = True
+        x1, err = arc.dp5(x, h)
+        sc = 1e-12 + RTOL * np.maximum(np.abs(x), np.abs(x1))
+        en = float(np.max(np.abs(err) / sc)) if err.size else 0.0
+        if en > 1.0 and h > 1e-14 * (1.0 + t):
+            h *= max(0.2, 0.9 * en ** -0.2)
+            continue
+        f1, _ = arc.events(x1)
+        armed_now = armed | (f1 > 1e-9 * scale)
+        armed_now[: arc.nw] = True
+        hit = armed & (f1 <= 0.0)
+        if np.any(hit):
+            # locate the first zero of the armed event functions on the step: first on the cubic
+            # Hermite interpolant (cheap), then with true DP5 sub-steps on the narrowed bracket
+            v0, v1 = arc.velocity(x), arc.velocity(x1)
+
+            def phi_herm(c, x=x, x1=x1, v0=v0, v1=v1, h=h):
+                s_ = c / h
+                xc = ((2 * s_ - 3) * s_ * s_ + 1) * x + ((s_ - 2) * s_ + 1) * s_ * h * v0 \
+                    + (3 - 2 * s_) * s_ * s_ * x1 + (s_ - 1) * s_ * s_ * h * v1
+                fv, _ = arc.events(xc)
+                return float(np.min(np.where(armed, fv, np.inf))), xc, fv
+
+            def phi_true(c, x=x):
+                xc, _e = arc.dp5(x, c)
+                fv, _ = arc.events(xc)
+                return float(np.min(np.where(armed, fv, np.inf))), xc, fv
+
+            fa = float(np.min(np.where(armed, f0, np.inf)))
+            fb = float(np.min(np.where(armed, f1, np.inf)))
+            tol_t = opts.time_atol * (1.0 + t) + 1e-15
+            a, b, fa2, fb2, _xb, _fb = _illinois(phi_herm, 0.0, h, fa, fb, x1, f1, max(tol_t, 1e-7 * h), scale)
+            # the interpolant is accurate to ~1e-7 h: bracket its root by +-1e-6 h with true steps
+            delta = max(1e-6 * h, 2.0 * (b - a))
+            lo, b = max(0.0, a - delta), min(h, b + delta)
+            flo = phi_true(lo)[0] if lo > 0.0 else fa
+            hi_f, hi_x, hi_v = phi_true(b) if b < h else (fb, x1, f1)
+            if not (flo > 0.0 >= hi_f):  # the interpolant misled us: bracket the whole step
+                lo, flo = 0.0, fa
+                b, hi_f, hi_x, hi_v = h, fb, x1, f1
+            _a, b, _fa, fb, xb, f1 = _illinois(phi_true, lo, b, flo, hi_f, hi_x, hi_v, tol_t, scale)
+            h, x1 = b, xb
+            tol = 1e-9 * scale
+            for val, (kind, i, c) in zip(f1, keys):
+                if kind == "g" and val <= tol:
+                    forced[i].add(c)
+            _append(model, tr, arc, x, x1, t, h, exact, "event")
+            tr.n_events += 1
+            return t + h, _to_model(model, x1), forced, False
+        _append(model, tr, arc, x, x1, t, h, exact, "t_end" if done else "integration")
+        x, t, f0, armed = x1, t + h, f1, armed_now
+        steps += 1
+        if done:
+            tr.status = "t_end"
+            return T, _to_model(model, x), forced, True
+        if steps >= opts.slide_max_steps:
+            tr.status = "max_events"
+            tr.message = f"formation sliding arc exceeded {opts.slide_max_steps} integration steps at t={t:.6g}"
+            return t, _to_model(model, x), forced, True
+        h *= min(5.0, max(0.2, 0.9 * (en if en > 0 else 1e-10) ** -0.2))
+
+
+def _illinois(fun, a, b, fa, fb, xb, vb, tol, scale):
+    """Illinois (modified regula falsi) on [a, b] with fun(a) > 0 >= fun(b)."""
+    side = 0
+    for _ in range(60):
+        if b - a <= tol or abs(fb) <= 1e-14 * scale:
+            break
+        c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not (a < c < b):
+            c = 0.5 * (a + b)
+        fc, xc, vc = fun(c)
+        if fc > 0.0:
+            a, fa = c, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            b, fb, xb, vb = c, fc, xc, vc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return a, b, fa, fb, xb, vb
+
+
+def _to_model(model: Any, x: np.ndarray) -> list:
+    X = x.reshape(model.n, model.m)
+    if not model.exact:
+        return X.tolist()
+    from nnverify.numbers.exact import fmpq_from_float
+
+    return [[fmpq_from_float(float(c)) for c in row] for row in X]
+
+
+def _append(model: Any, tr: Any, arc: _Arc, x0: np.ndarray, x1: np.ndarray, t: float, h: float, exact: bool, kind: str) -> None:
+    w = arc.weights(x0)
+    weights = []
+    k = 0
+    for i, s in enumerate(arc.supports):
+        if len(s) > 1:
+            weights.append(tuple(float(v) for v in w[k:k + len(s)]))
+            k += len(s)
+        else:
+            weights.append((1.0,))
+    u = ((x1 - x0) / h).reshape(model.n, model.m).tolist() if h > 0 else np.zeros((model.n, model.m)).tolist()
+    tr.modes.append(Mode(arc.supports, tuple(weights), u, [], arc.supports))
+    tnew = t + h
+    if exact:
+        from nnverify.numbers.exact import fmpq_from_float
+
+        tnew = fmpq_from_float(tnew)
+    tr.times.append(tnew)
+    tr.states.append(_to_model(model, x1))
+    tr.kinds.append(kind)

@@ -1,0 +1,448 @@
+"""Multi-agent systems of section III: graph, per-agent action sets, laws, errors, Lyapunov functions.
+
+Notation of the paper: N agents x_i in R^m with single-integrator dynamics x_i' = u_i
+(eq:main); incidence matrix B, Laplacian L = B B^T; relative positions z = (B^T ⊗ I_m) x
+(z_k = x_i - x_j for edge k = (i, j)); formation error e_k = ||z_k||^2 - d_k^2 (eq:error_vec);
+D_z = diag(z_1, ..., z_M) in R^{Mm x M}.
+
+* consensus request eta = -(L ⊗ I_m) x = -(B ⊗ I_m) z, closed loop x' = Phi(eta) (eq:cl_nnc_x);
+* formation request eta = -(B ⊗ I_m) D_z e, closed loop (eq:cl_z_nnc);
+* Phi(eta) = (phi_1(eta_1), ..., phi_N(eta_N)) (eq:Phi), phi_i the nearest-neighbor map of
+  (phi_eq) into U_i, made single-valued by :func:`nnverify.geometry.nearest.select` (smallest index
+  among the minimisers, so the zero action wins its ties);
+* V = 1/2 ||z||^2 (consensus), J = 1/4 ||e||^2 (formation).
+
+States are float arrays of shape (N, m) or batches (..., N, m). The ``*_exact`` functions take
+exact states (fmpq, ints, Fractions or sympy numbers) and compute in exact arithmetic (fmpq
+when everything is rational, sympy otherwise). Loading system files (SPEC section 3) is
+:func:`load_system` (implemented in :mod:`nnverify.loop.system_file`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from nnverify.loop.system_exact import (
+    consensus_request_exact,
+    edge_vectors_exact,
+    exact_state,
+    formation_error_exact,
+    formation_request_exact,
+    lyapunov_J_exact,
+    lyapunov_V_exact,
+    nn_phi_exact,
+)
+from nnverify.loop.system_file import load_system, save_system, system_to_json
+from nnverify.geometry.actionset import ActionSet
+from nnverify.errors import InvalidInput
+from nnverify.loop.graphs import Graph
+
+__all__ = [
+    "System",
+    "consensus_request",
+    "consensus_request_exact",
+    "continuous_consensus_velocity",
+    "continuous_formation_velocity",
+    "edge_vectors",
+    "edge_vectors_exact",
+    "exact_state",
+    "formation_error",
+    "formation_error_exact",
+    "formation_request",
+    "formation_request_exact",
+    "in_psi",
+    "in_psi_exact",
+    "load_system",
+    "lyapunov_J",
+    "lyapunov_J_exact",
+    "lyapunov_V",
+    "lyapunov_V_exact",
+    "make_system",
+    "nn_actions",
+    "nn_consensus_velocity",
+    "nn_formation_velocity",
+    "nn_phi_exact",
+    "request",
+    "save_system",
+    "system_to_json",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class System:
+    """A multi-agent system: graph G, action sets U_i, optional distances d and state x0.
+
+    Attributes
+    ----------
+    graph : Graph
+        Connected communication graph (edge k = (i, j) oriented i -> j).
+    action_sets : tuple of ActionSet
+        U_i of agent i (one per agent; the same object repeated when the file gave one shared
+        ``actions`` set).
+    dimension : int
+        m.
+    distances : numpy.ndarray or None
+        Desired distances d_k > 0 (float, edge order), formation problems only.
+    distances_exact : tuple or None
+        The same exactly (fmpq or sympy), None when given as binary floats through the API.
+    x0 : numpy.ndarray or None
+        Initial state, shape (N, m).
+    x0_exact : tuple of tuples or None
+        The same exactly (fmpq or sympy), None when given as binary floats.
+    name, source : str or None
+        Label and file it came from (used in messages).
+    """
+
+    graph: Graph
+    action_sets: tuple[ActionSet, ...]
+    dimension: int
+    distances: np.ndarray | None = None
+    distances_exact: tuple[Any, ...] | None = None
+    x0: np.ndarray | None = None
+    x0_exact: tuple[tuple[Any, ...], ...] | None = None
+    name: str | None = None
+    source: str | None = None
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def n_agents(self) -> int:
+        """N."""
+        return self.graph.n_agents
+
+    @property
+    def n_edges(self) -> int:
+        """M."""
+        return self.graph.n_edges
+
+    @property
+    def incidence(self) -> np.ndarray:
+        """B (N x M)."""
+        from nnverify.loop.graphs import incidence
+
+        return incidence(self.graph)
+
+    @property
+    def laplacian(self) -> np.ndarray:
+        """L = B B^T (N x N)."""
+        from nnverify.loop.graphs import laplacian
+
+        return laplacian(self.graph)
+
+    @property
+    def label(self) -> str:
+        """How messages name the system: its file, else its name, else 'system'."""
+        return self.source or self.name or "system"
+
+    @property
+    def shared_actions(self) -> bool:
+        """True when every agent uses the same action set object."""
+        return all(U is self.action_sets[0] for U in self.action_sets)
+
+    @property
+    def is_formation(self) -> bool:
+        """True when desired distances are given."""
+        return self.distances is not None
+
+    @property
+    def distances_squared_exact(self) -> tuple[Any, ...] | None:
+        """d_k^2 exactly (fmpq when rational, else sympy); binary values for float input."""
+        if self.distances is None:
+            return None
+        if "d2" not in self._cache:
+            from nnverify.loop.system_exact import squared_distances_exact
+
+            self._cache["d2"] = squared_distances_exact(self)
+        return self._cache["d2"]
+
+    def with_x0(self, x0: Any) -> "System":
+        """A copy with initial state ``x0`` (validated like :func:`make_system`'s)."""
+        from nnverify.loop.system_file import parse_api_state
+
+        xf, xe = parse_api_state(x0, self.n_agents, self.dimension, where=f"{self.label}: x0")
+        return System(self.graph, self.action_sets, self.dimension, self.distances, self.distances_exact,
+                      xf, xe, self.name, self.source)
+
+    def __repr__(self) -> str:
+        kind = "formation" if self.is_formation else "consensus"
+        return (f"System(name={self.name!r}, N={self.n_agents}, M={self.n_edges}, m={self.dimension}, "
+                f"{kind}, action set sizes={[U.size for U in self.action_sets]})")
+
+
+def make_system(
+    graph: Any,
+    actions: Any = None,
+    *,
+    agent_actions: Sequence[Any] | None = None,
+    distances: Any = None,
+    x0: Any = None,
+    name: str | None = None,
+) -> System:
+    """Build a :class:`System` from a graph and action sets (API counterpart of a system file).
+
+    Parameters
+    ----------
+    graph : Graph or networkx.Graph
+        Connected graph; networkx graphs are converted with :func:`nnverify.loop.graphs.from_networkx`.
+    actions : ActionSet or array-like, optional
+        One action set U shared by every agent (exactly one of ``actions``/``agent_actions``).
+    agent_actions : sequence of ActionSet or array-like, keyword-only
+        U_i per agent, length N.
+    distances : array-like, keyword-only
+        d_k > 0 per edge (formation). Exact when every entry is an int, fmpq, Fraction, numeric
+        string or sympy number; binary floats otherwise.
+    x0 : array-like (N, m), keyword-only
+        Initial state, exact or float like ``distances``.
+    name : str, keyword-only
+
+    Raises
+    ------
+    InvalidInput
+        Both or neither of actions/agent_actions, wrong number of sets, dimensions that do not
+        agree, non-positive or non-finite distances, an x0 of the wrong shape.
+
+    Examples
+    --------
+    >>> from nnverify.loop.graphs import complete_graph
+    >>> S = make_system(complete_graph(3), [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
+    >>> S.n_agents, S.n_edges, S.dimension
+    (3, 3, 2)
+    """
+    from nnverify.loop.system_file import build_system_api
+
+    return build_system_api(graph, actions, agent_actions=agent_actions, distances=distances, x0=x0, name=name)
+
+
+# --- float laws -------------------------------------------------------------------------------
+def _check_system(S: object) -> System:
+    if not isinstance(S, System):
+        raise InvalidInput(f"expected an nnverify.loop.system.System, got {type(S).__name__}")
+    return S
+
+
+def _state(S: System, x: Any, name: str = "x") -> np.ndarray:
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{name}: expected a float array of shape (N, m) = ({S.n_agents}, {S.dimension})") from None
+    if arr.ndim < 2 or arr.shape[-2:] != (S.n_agents, S.dimension):
+        raise InvalidInput(
+            f"{name}: expected shape (..., N, m) = (..., {S.n_agents}, {S.dimension}) for {S.label}, got {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"{name}: contains NaN or infinite entries")
+    return arr
+
+
+def edge_vectors(S: System, x: Any) -> np.ndarray:
+    """z = (B^T ⊗ I_m) x: z_k = x_i - x_j for edge k = (i, j); shape (..., M, m).
+
+    Examples
+    --------
+    >>> from nnverify.loop.graphs import path_graph
+    >>> S = make_system(path_graph(3), [[0], [1], [-1]])
+    >>> edge_vectors(S, [[0.0], [1.0], [3.0]]).ravel().tolist()
+    [-1.0, -2.0]
+    """
+    S = _check_system(S)
+    X = _state(S, x)
+    return np.take(X, S.graph.tails, axis=-2) - np.take(X, S.graph.heads, axis=-2)
+
+
+def _scatter(S: System, w: np.ndarray) -> np.ndarray:
+    """(B ⊗ I_m) w for edge vectors w of shape (..., M, m) -> (..., N, m)."""
+    B = S.incidence
+    if S.n_agents * S.n_edges <= 250_000:
+        if w.ndim == 2:
+            return B @ w
+        # one GEMM over the whole batch (batched matmul of tiny matrices is slow)
+        return np.moveaxis(np.tensordot(B, w, axes=([1], [-2])), 0, -2)
+    out = np.zeros(w.shape[:-2] + (S.n_agents, S.dimension))
+    np.add.at(out, (..., S.graph.tails, slice(None)), w)
+    np.add.at(out, (..., S.graph.heads, slice(None)), -w)
+    return out
+
+
+def _squared_distances(S: System) -> np.ndarray:
+    if S.distances is None:
+        raise InvalidInput(f"{S.label}: no desired distances (a formation needs 'distances', one d_k per edge)")
+    return S.distances**2
+
+
+def formation_error(S: System, x: Any) -> np.ndarray:
+    """e of (eq:error_vec): e_k = ||z_k||^2 - d_k^2, shape (..., M).
+
+    Examples
+    --------
+    >>> from nnverify.loop.graphs import path_graph
+    >>> S = make_system(path_graph(2), [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]], distances=[1])
+    >>> formation_error(S, [[0.0, 0.0], [2.0, 0.0]]).tolist()
+    [3.0]
+    """
+    z = edge_vectors(S, x)
+    return np.einsum("...km,...km->...k", z, z) - _squared_distances(S)
+
+
+def consensus_request(S: System, x: Any) -> np.ndarray:
+    """eta = -(L ⊗ I_m) x = -(B ⊗ I_m) z, the input the consensus law requests; (..., N, m).
+
+    Examples
+    --------
+    >>> from nnverify.loop.graphs import path_graph
+    >>> S = make_system(path_graph(3), [[0], [1], [-1]])
+    >>> consensus_request(S, [[0.0], [1.0], [3.0]]).ravel().tolist()
+    [1.0, 1.0, -2.0]
+    """
+    return -_scatter(S, edge_vectors(S, x))
+
+
+def formation_request(S: System, x: Any) -> np.ndarray:
+    """eta = -(B ⊗ I_m) D_z e, the input the formation law requests; (..., N, m)."""
+    z = edge_vectors(S, x)
+    e = np.einsum("...km,...km->...k", z, z) - _squared_distances(S)
+    return -_scatter(S, z * e[..., None])
+
+
+def request(S: System, x: Any, problem: str = "consensus") -> np.ndarray:
+    """:func:`consensus_request` or :func:`formation_request` by ``problem``."""
+    if problem == "consensus":
+        return consensus_request(S, x)
+    if problem == "formation":
+        return formation_request(S, x)
+    raise InvalidInput(f"problem must be 'consensus' or 'formation', got {problem!r}")
+
+
+def lyapunov_V(S: System, x: Any) -> np.ndarray | float:
+    """V = 1/2 ||z||^2 = 1/2 x^T (L ⊗ I_m) x (consensus Lyapunov function); shape (...).
+
+    Examples
+    --------
+    >>> from nnverify.loop.graphs import path_graph
+    >>> S = make_system(path_graph(3), [[0], [1], [-1]])
+    >>> lyapunov_V(S, [[0.0], [1.0], [3.0]])
+    2.5
+    """
+    z = edge_vectors(S, x)
+    v = 0.5 * np.einsum("...km,...km->...", z, z)
+    return float(v) if np.ndim(v) == 0 else v
+
+
+def lyapunov_J(S: System, x: Any) -> np.ndarray | float:
+    """J = 1/4 ||e||^2 (formation Lyapunov function); shape (...)."""
+    e = formation_error(S, x)
+    j = 0.25 * np.einsum("...k,...k->...", e, e)
+    return float(j) if np.ndim(j) == 0 else j
+
+
+def _select(U: ActionSet, eta: np.ndarray, atol: float | None) -> np.ndarray:
+    try:
+        from nnverify.geometry.nearest import select
+    except ImportError:  # pragma: no cover - nearest lands in parallel; same rule locally
+        from nnverify.loop.system_exact import local_select as select
+    return np.asarray(select(U, eta, atol=atol), dtype=np.intp)
+
+
+def nn_actions(S: System, eta: Any, *, atol: float | None = None) -> np.ndarray:
+    """Indices of the selected actions of Phi(eta) (eq:Phi), one per agent; shape (..., N).
+
+    Index ``a[..., i]`` refers to row of ``S.action_sets[i].points``; ties are broken by
+    :func:`nnverify.geometry.nearest.select` (smallest index, zero first), float tolerance ``tie_atol``.
+    """
+    S = _check_system(S)
+    E = _state(S, eta, name="eta")
+    lead = E.shape[:-2]
+    flat = E.reshape(-1, S.n_agents, S.dimension)
+    out = np.empty(flat.shape[:2], dtype=np.intp)
+    if S.shared_actions:
+        out[:] = _select(S.action_sets[0], flat.reshape(-1, S.dimension), atol).reshape(flat.shape[:2])
+    else:
+        for i, U in enumerate(S.action_sets):
+            out[:, i] = _select(U, flat[:, i, :], atol)
+    return out.reshape(lead + (S.n_agents,))
+
+
+def _apply(S: System, idx: np.ndarray) -> np.ndarray:
+    if S.shared_actions:
+        return S.action_sets[0].points[idx]
+    out = np.empty(idx.shape + (S.dimension,))
+    for i, U in enumerate(S.action_sets):
+        out[..., i, :] = U.points[idx[..., i]]
+    return out
+
+
+def nn_consensus_velocity(S: System, x: Any, *, atol: float | None = None) -> np.ndarray:
+    """x' = Phi(-(L ⊗ I_m) x) of (eq:cl_nnc_x), with the single-valued selection; (..., N, m).
+
+    Examples
+    --------
+    >>> from nnverify.loop.graphs import path_graph
+    >>> S = make_system(path_graph(3), [[0], [1], [-1]])
+    >>> nn_consensus_velocity(S, [[0.0], [1.0], [3.0]]).ravel().tolist()
+    [1.0, 1.0, -1.0]
+    """
+    return _apply(S, nn_actions(S, consensus_request(S, x), atol=atol))
+
+
+def nn_formation_velocity(S: System, x: Any, *, atol: float | None = None) -> np.ndarray:
+    """x' = Phi(-(B ⊗ I_m) D_z e) of (eq:cl_z_nnc), with the single-valued selection; (..., N, m)."""
+    return _apply(S, nn_actions(S, formation_request(S, x), atol=atol))
+
+
+def continuous_consensus_velocity(S: System, x: Any) -> np.ndarray:
+    """The unquantised consensus law x' = -(L ⊗ I_m) x; (..., N, m)."""
+    return consensus_request(S, x)
+
+
+def continuous_formation_velocity(S: System, x: Any) -> np.ndarray:
+    """The unquantised formation law x' = -(B ⊗ I_m) D_z e; (..., N, m)."""
+    return formation_request(S, x)
+
+
+def in_psi(S: System, x: Any, *, problem: str = "consensus", atol: float | None = None) -> np.ndarray | bool:
+    """Float membership of x in the invariant set Psi of the proofs of Props. 1 and 2.
+
+    Psi = {x : eta_i in int V_{U_i}(0) for every agent i}, eta the request of ``problem``:
+    every agent's nearest action is 0 and no other action ties with it (within ``tie_atol``).
+    Returns a bool (state (N, m)) or a bool array (batch (..., N, m)). For a decision that
+    does not depend on a tolerance use :func:`in_psi_exact`.
+    """
+    S = _check_system(S)
+    E = request(S, x, problem)
+    try:
+        from nnverify.geometry.nearest import select_with_ties
+    except ImportError:  # pragma: no cover
+        raise InvalidInput("in_psi needs nnverify.geometry.nearest") from None
+    flat = E.reshape(-1, S.n_agents, S.dimension)
+    ok = np.ones(flat.shape[:2], dtype=bool)
+    for i, U in enumerate(S.action_sets):
+        idx, tied = select_with_ties(U, flat[:, i, :], atol=atol)
+        ok[:, i] = (np.asarray(idx) == 0) & ~np.asarray(tied, dtype=bool)
+    res = ok.all(axis=1).reshape(E.shape[:-2])
+    return bool(res) if res.ndim == 0 else res
+
+
+def in_psi_exact(S: System, x_exact: Any, *, problem: str = "consensus") -> bool:
+    """Exact membership in Psi: phi_i(eta_i) = {0} for every agent, decided in exact arithmetic.
+
+    eta is :func:`consensus_request_exact` or :func:`formation_request_exact` of ``x_exact``;
+    phi_i of (phi_eq) is evaluated by :func:`nnverify.geometry.nearest.phi` with exact ties.
+
+    Examples
+    --------
+    >>> from fractions import Fraction
+    >>> from nnverify.loop.graphs import path_graph
+    >>> S = make_system(path_graph(2), [[0], [1], [-1]])
+    >>> in_psi_exact(S, [[0], [Fraction(1, 4)]]), in_psi_exact(S, [[0], [Fraction(1, 2)]])
+    (True, False)
+    """
+    S = _check_system(S)
+    if problem == "consensus":
+        eta = consensus_request_exact(S, x_exact)
+    elif problem == "formation":
+        eta = formation_request_exact(S, x_exact)
+    else:
+        raise InvalidInput(f"problem must be 'consensus' or 'formation', got {problem!r}")
+    return all(p == (0,) for p in nn_phi_exact(S, eta))

@@ -1,0 +1,217 @@
+"""Exact (fmpq / sympy) versions of the quantities of nnverify.loop.system.
+
+An exact state is N rows of m exact numbers. When every entry (and every d_k^2 used) is
+rational the computation runs in ``flint.fmpq``; otherwise everything is converted to sympy.
+Floats are accepted as their exact binary values.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import TYPE_CHECKING, Any
+
+import flint
+import numpy as np
+
+from nnverify.errors import InvalidInput
+from nnverify.numbers.exact import (
+    JsonDecimal,
+    fmpq_from_float,
+    is_rational,
+    parse_coordinate,
+    to_fmpq,
+    to_sympy,
+)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from nnverify.loop.system import System
+
+Rows = tuple[tuple[Any, ...], ...]
+
+
+def _coord(c: Any, where: str) -> Any:
+    if isinstance(c, bool) or c is None:
+        raise InvalidInput(f"{where} is {c!r}, not a number")
+    if isinstance(c, flint.fmpq):
+        return c
+    if isinstance(c, (int, np.integer)):
+        return flint.fmpq(int(c))
+    if isinstance(c, Fraction):
+        return flint.fmpq(c.numerator, c.denominator)
+    if isinstance(c, (float, np.floating)):
+        try:
+            return fmpq_from_float(float(c))
+        except InvalidInput:
+            raise InvalidInput(f"{where} is {c!r}, not a finite number") from None
+    if isinstance(c, (str, JsonDecimal)):
+        return parse_coordinate(c, where=where)
+    try:
+        import sympy as sp
+    except ImportError:  # pragma: no cover
+        sp = None
+    if sp is not None and isinstance(c, sp.Basic):
+        return parse_coordinate(c, where=where)
+    raise InvalidInput(f"{where} is {type(c).__name__}, not an exact number")
+
+
+def exact_state(S: "System", x: Any, *, name: str = "x_exact") -> Rows:
+    """Validate an exact state of shape (N, m); return tuple of tuples (fmpq or sympy).
+
+    Entries may be fmpq, ints, Fractions, sympy numbers, numeric strings (SPEC section 1) or
+    floats (taken as their exact binary values).
+    """
+    if isinstance(x, np.ndarray):
+        x = x.tolist()
+    if not isinstance(x, (list, tuple)) or len(x) != S.n_agents:
+        got = len(x) if isinstance(x, (list, tuple)) else type(x).__name__
+        raise InvalidInput(f"{name}: expected N = {S.n_agents} points of dimension {S.dimension}, got {got}")
+    rows = []
+    for i, p in enumerate(x):
+        if isinstance(p, np.ndarray):
+            p = p.tolist()
+        if not isinstance(p, (list, tuple)) or len(p) != S.dimension:
+            raise InvalidInput(f"{name}[{i}]: expected a point of dimension m = {S.dimension}")
+        rows.append(tuple(_coord(c, f"{name}[{i}][{j}]") for j, c in enumerate(p)))
+    return tuple(rows)
+
+
+def _all_rational(*groups: Any) -> bool:
+    return all(is_rational(c) for g in groups for row in g for c in (row if isinstance(row, tuple) else (row,)))
+
+
+def _unify(rows: Rows, extra: tuple[Any, ...] = ()) -> tuple[Rows, tuple[Any, ...], bool]:
+    """Return rows/extra in one arithmetic: fmpq if all rational, else sympy."""
+    if _all_rational(rows, extra):
+        return rows, extra, True
+    return (tuple(tuple(to_sympy(c) for c in r) for r in rows), tuple(to_sympy(c) for c in extra), False)
+
+
+def squared_distances_exact(S: "System") -> tuple[Any, ...]:
+    """d_k^2 exactly: fmpq for rational (or float) d_k, sympy (simplified) otherwise."""
+    if S.distances is None:
+        raise InvalidInput(f"{S.label}: no desired distances (a formation needs 'distances')")
+    src = S.distances_exact if S.distances_exact is not None else tuple(fmpq_from_float(float(d)) for d in S.distances)
+    out = []
+    for d in src:
+        if is_rational(d):
+            q = to_fmpq(d)
+            out.append(q * q)
+        else:
+            import sympy as sp
+
+            v = sp.expand(sp.sympify(d) ** 2)
+            out.append(flint.fmpq(int(v.p), int(v.q)) if v.is_Rational else v)
+    return tuple(out)
+
+
+def edge_vectors_exact(S: "System", x_exact: Any) -> Rows:
+    """z = (B^T ⊗ I_m) x exactly: z_k = x_i - x_j; M rows of m exact numbers."""
+    X, _, _ = _unify(exact_state(S, x_exact))
+    return tuple(tuple(a - b for a, b in zip(X[i], X[j])) for i, j in S.graph.edges)
+
+
+def _zero(rational: bool) -> Any:
+    if rational:
+        return flint.fmpq(0)
+    import sympy as sp
+
+    return sp.Integer(0)
+
+
+def _error(S: "System", x_exact: Any) -> tuple[Rows, tuple[Any, ...], bool]:
+    X = exact_state(S, x_exact)
+    X, d2, rational = _unify(X, S.distances_squared_exact)
+    Z = tuple(tuple(a - b for a, b in zip(X[i], X[j])) for i, j in S.graph.edges)
+    zero = _zero(rational)
+    e = tuple(sum((c * c for c in z), zero) - d for z, d in zip(Z, d2))
+    if not rational:
+        import sympy as sp
+
+        e = tuple(sp.expand(v) for v in e)
+    return Z, e, rational
+
+
+def formation_error_exact(S: "System", x_exact: Any) -> tuple[Any, ...]:
+    """e of (eq:error_vec) exactly: e_k = ||z_k||^2 - d_k^2."""
+    return _error(S, x_exact)[1]
+
+
+def _scatter_exact(S: "System", W: Rows, rational: bool) -> Rows:
+    zero = _zero(rational)
+    out = [[zero] * S.dimension for _ in range(S.n_agents)]
+    for (i, j), w in zip(S.graph.edges, W):
+        for c in range(S.dimension):
+            out[i][c] = out[i][c] - w[c]
+            out[j][c] = out[j][c] + w[c]
+    return tuple(tuple(r) for r in out)
+
+
+def consensus_request_exact(S: "System", x_exact: Any) -> Rows:
+    """eta = -(L ⊗ I_m) x exactly (N rows of m exact numbers)."""
+    X, _, rational = _unify(exact_state(S, x_exact))
+    Z = tuple(tuple(a - b for a, b in zip(X[i], X[j])) for i, j in S.graph.edges)
+    return _scatter_exact(S, Z, rational)
+
+
+def formation_request_exact(S: "System", x_exact: Any) -> Rows:
+    """eta = -(B ⊗ I_m) D_z e exactly (N rows of m exact numbers)."""
+    Z, e, rational = _error(S, x_exact)
+    W = tuple(tuple(c * ek for c in z) for z, ek in zip(Z, e))
+    out = _scatter_exact(S, W, rational)
+    if not rational:
+        import sympy as sp
+
+        out = tuple(tuple(sp.expand(c) for c in r) for r in out)
+    return out
+
+
+def lyapunov_V_exact(S: "System", x_exact: Any) -> Any:
+    """V = 1/2 ||z||^2 exactly."""
+    Z = edge_vectors_exact(S, x_exact)
+    rational = _all_rational(Z)
+    total = sum((c * c for z in Z for c in z), _zero(rational))
+    return total / 2 if rational else (total / 2).expand()
+
+
+def lyapunov_J_exact(S: "System", x_exact: Any) -> Any:
+    """J = 1/4 ||e||^2 exactly."""
+    _, e, rational = _error(S, x_exact)
+    total = sum((v * v for v in e), _zero(rational))
+    return total / 4 if rational else (total / 4).expand()
+
+
+def nn_phi_exact(S: "System", eta_exact: Any) -> tuple[tuple[int, ...], ...]:
+    """phi_i(eta_i) of (phi_eq) for every agent, exactly: all minimisers (rows of U_i.points).
+
+    Uses :func:`nnverify.geometry.nearest.phi` (exact tie decisions for exact U_i and eta).
+    """
+    E = exact_state(S, eta_exact, name="eta_exact")
+    try:
+        from nnverify.geometry.nearest import phi
+    except ImportError:  # pragma: no cover - nearest lands in parallel
+        phi = _local_phi_exact
+    return tuple(tuple(phi(U, list(E[i]))) for i, U in enumerate(S.action_sets))
+
+
+def _local_phi_exact(U: Any, eta: list[Any]) -> tuple[int, ...]:
+    pts = U.exact_rational_points()
+    if not all(is_rational(c) for c in eta):
+        raise InvalidInput("nn_phi_exact: algebraic requests need nnverify.geometry.nearest")
+    d = [sum(((a - b) * (a - b) for a, b in zip(p, eta)), flint.fmpq(0)) for p in pts]
+    best = min(d)
+    return tuple(k for k, v in enumerate(d) if v == best)
+
+
+def local_select(U: Any, eta: np.ndarray, *, atol: float | None = None) -> np.ndarray:
+    """Float selection with the rule of nnverify.geometry.nearest.select (fallback only)."""
+    from nnverify.tolerances import resolve
+
+    tol = resolve(atol, "tie_atol")
+    P = U.points
+    eta = np.asarray(eta, dtype=float).reshape(-1, P.shape[1])
+    pn = np.einsum("pm,pm->p", P, P)
+    en = np.einsum("nm,nm->n", eta, eta)
+    d2 = pn[None, :] - 2.0 * eta @ P.T + en[:, None]
+    best = d2.min(axis=1, keepdims=True)
+    ok = d2 <= best + tol * (1.0 + en[:, None] + pn[None, :])
+    return np.argmax(ok, axis=1)

@@ -1,0 +1,243 @@
+"""Report sections that do not depend on the Monte Carlo runs: (A1)/delta, bounds, audit, reproduce.
+
+Each function appends blocks to a :class:`~.report_doc.Document` and returns the facts it
+established (for the summary and the exit code). Where a piece of nnverify is unavailable or
+fails, the section says so in the report -- no number is ever filled in.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nnverify.errors import NNVerifyError
+from nnverify.report.doc import Document
+from nnverify.report.study import g
+
+__all__ = ["a1_delta_section", "audit_section", "compute_a1_delta", "compute_audit", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
+
+
+def paper_triangle_sets() -> list[tuple[str, Any, Any]]:
+    """Exact triangle sets of section IV: (label, ActionSet, radius delta_i as sympy)."""
+    import sympy as sp
+
+    from nnverify.geometry.actionset import parse_action_set
+
+    base = [("0", "0"), ("0", "1"), ("sqrt(3)/2", "-1/2"), ("-sqrt(3)/2", "-1/2")]
+    out = []
+    # theta = 0, delta = 1: the canonical set; theta with cos = 3/5, sin = 4/5 and delta = 3/10;
+    # theta = pi/4 (coordinates in Q(sqrt 2, sqrt 3)), delta = 1/7
+    cases = [("δ = 1, θ = 0", "1", "1", "0"), ("δ = 3/10, cos θ = 3/5, sin θ = 4/5", "3/10", "3/5", "4/5"),
+             ("δ = 1/7, θ = π/4", "1/7", "sqrt(2)/2", "sqrt(2)/2")]
+    for label, d, c, s in cases:
+        pts = [[f"({d})*(({c})*({x}) - ({s})*({y}))", f"({d})*(({s})*({x}) + ({c})*({y}))"] for x, y in base]
+        U = parse_action_set(pts, where=f"section IV triangle set ({label})")
+        out.append((label, U, sp.sympify(d)))
+    return out
+
+
+def compute_a1_delta(sets: list[tuple[str, Any, Any]]) -> dict[str, Any]:
+    """(A1) and exact delta with verified certificate for each (label, ActionSet, expected delta).
+
+    Returns plain data (picklable; run in the side process of the report).
+    """
+    import sympy as sp
+
+    rows, facts = [], {"a1_all": True, "delta_all_certified": True, "errors": []}
+    for label, U, expected in sets:
+        row = [label, str(U.size)]
+        try:
+            from nnverify.geometry.assumption import check_a1
+
+            a1 = check_a1(U)
+            row += ["holds" if a1.holds else "FAILS", g(a1.margin)]
+            facts["a1_all"] &= bool(a1.holds)
+        except (ImportError, NNVerifyError) as exc:
+            row += ["not computed", "n/a"]
+            facts["a1_all"] = False
+            facts["errors"].append(f"(A1) for {label}: {exc}")
+        try:
+            from nnverify.geometry.voronoi import delta
+
+            d = delta(U, exact=U.is_exact, certify=True)
+            checked = "n/a"
+            try:
+                from nnverify.certify.delta import verify_delta_certificate
+
+                val = sp.sympify(verify_delta_certificate(U, d.certificate))
+                checked = "verified"
+                if expected is not None and d.exact is not None:
+                    # the verifier returns delta or delta^2 exactly; compare both with the radius
+                    e = sp.sympify(expected)
+                    same = sp.simplify(sp.sympify(d.exact) - e) == 0 and (
+                        sp.simplify(val - e) == 0 or sp.simplify(val - e**2) == 0)
+                    checked += "; δ = radius exactly" if same else "; δ ≠ radius"
+                    facts["delta_all_certified"] &= bool(same)
+            except (ImportError, NNVerifyError) as exc:
+                checked = f"not verified ({type(exc).__name__})"
+                facts["delta_all_certified"] = False
+            row += [g(d.value, 12), str(d.exact) if d.exact is not None else "n/a", checked]
+        except (ImportError, NNVerifyError) as exc:
+            row += ["not computed", "n/a", "n/a"]
+            facts["delta_all_certified"] = False
+            facts["errors"].append(f"δ for {label}: {exc}")
+        rows.append(row)
+    facts["rows"] = rows
+    return facts
+
+
+def a1_delta_section(doc: Document, facts: dict[str, Any], *, float_deviation: float | None, n_float_sets: int,
+                     voronoi_fig: Path | None, what: str) -> None:
+    """Render :func:`compute_a1_delta`'s table and the float check of the study's sets."""
+    doc.heading("(A1) and the Voronoi bound δ of the action sets", 1)
+    doc.para(
+        f"{what} For each set: (A1) (0 in int conv U, decided exactly for exact input; margin = radius of the "
+        "largest ball around 0 in conv U), and δ = max{‖x‖ : x ∈ V_U(0)} of (eq:bndVoronoi) exactly, with a "
+        "certificate re-verified by an independent exact checker."
+    )
+    doc.table(["set", "|U|", "(A1)", "margin", "δ (float)", "δ (exact)", "certificate"], facts["rows"],
+              caption="(A1) and δ, exact path")
+    if float_deviation is not None and math.isfinite(float_deviation):
+        doc.para(
+            f"Float check over {n_float_sets} action sets drawn in the Monte Carlo study: the largest relative "
+            f"deviation |δ(U_i) − δ_i| / δ_i between nnverify.geometry.voronoi.delta and the drawn radius δ_i is "
+            f"{float_deviation:.2e}, confirming the section's statement that the triangle set's δ is its radius."
+        )
+    elif n_float_sets:
+        doc.para("The per-sample float check of δ against the drawn radius was not computed.")
+    if facts["errors"]:
+        doc.para("Not computed: " + "; ".join(facts["errors"]))
+    if voronoi_fig is not None:
+        doc.figure(voronoi_fig, "Voronoi cells V_{U_i}(0) (blue) of the action sets of one sample, the ball of "
+                   "radius δ_i (red, dashed) and the farthest cell vertex (red dot).")
+
+
+def system_bounds_section(doc: Document, reports: dict[str, Any]) -> None:
+    """Bounds of a user's system (the ``nnverify bound`` keys), one column per problem."""
+    doc.heading("Bounds", 1)
+    keys = ["agents", "edges", "dimension", "lambda2", "paper_bound", "corrected_bound", "worst_case",
+            "paper_bound_holds"]
+    rows = []
+    for k in keys:
+        row = [k]
+        for p, rep in reports.items():
+            j = rep if isinstance(rep, dict) else rep.as_json()
+            v = j.get(k)
+            if k == "worst_case" and isinstance(v, dict):
+                v = f"[{g(v.get('lower'))}, {g(v.get('upper'))}]"
+            row.append(g(v, 6) if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v))
+        rows.append(row)
+    doc.table(["key"] + list(reports), rows, caption="certified bounds (SPEC 'bound' keys)")
+    for p, rep in reports.items():
+        j = rep if isinstance(rep, dict) else rep.as_json()
+        reasons = [f"{k}: {j[k]}" for k in ("corrected_reason",) if j.get(k)]
+        wc = j.get("worst_case") or {}
+        if wc.get("reason"):
+            reasons.append(f"worst case upper: {wc['reason']}")
+        if reasons:
+            doc.para(f"{p}: " + "; ".join(reasons))
+
+
+def compute_audit(seed: int) -> dict[str, Any]:
+    """Run :func:`nnverify.audit.run_audit` (quick) and return plain JSON (picklable for a side process)."""
+    t0 = time.perf_counter()
+    try:
+        from nnverify.audit.run import run_audit
+
+        res = run_audit(seed=seed, quick=True)
+    except (ImportError, NNVerifyError) as exc:
+        return {"ran": False, "error": f"{type(exc).__name__}: {exc}", "fails": None, "claims": [],
+                "seconds": time.perf_counter() - t0}
+    claims = res.get("claims", []) if isinstance(res, dict) else getattr(res, "claims", res)
+    items = [json.loads(json.dumps(c.as_json() if hasattr(c, "as_json") else dict(c), default=_plain))
+             for c in claims]
+    errors = getattr(res, "errors", None) or {}
+    return {"ran": True, "claims": items, "fails": [c.get("id") for c in items if c.get("verdict") == "fails"],
+            "errors": {str(k): str(v) for k, v in dict(errors).items()}, "seconds": time.perf_counter() - t0}
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (set, frozenset, tuple)):
+        return list(v)
+    return str(v)
+
+
+def audit_section(doc: Document, aud: dict[str, Any], *, seed: int) -> None:
+    """Tabulate the verdicts of :func:`compute_audit`."""
+    doc.heading("The audit: every claim of the paper, decided by computation", 1)
+    if not aud.get("ran"):
+        doc.para(f"The audit was not run ({aud.get('error', 'disabled')}). No verdicts are reported.")
+        return
+    items = aud["claims"]
+    rows = []
+    for c in items:
+        ce = c.get("counterexample")
+        rows.append([c.get("id", "?"), c.get("verdict", "?"), _short(c.get("condition") or "–", 110),
+                     "none" if ce is None else _short(ce, 110), _short(c.get("method", ""), 90)])
+    doc.para(f"nnverify.audit.run_audit(quick=True, seed={seed}) decided {len(items)} claims in "
+             f"{aud['seconds']:.1f} s ({sum(c.get('verdict') == 'fails' for c in items)} fail as stated, "
+             f"{sum(c.get('verdict') == 'holds-under' for c in items)} hold under a stated condition, "
+             f"{sum(c.get('verdict') == 'holds' for c in items)} hold). Counterexamples were re-checked exactly by "
+             "the audit; `nnverify audit --json` prints them in full.")
+    doc.table(["id", "verdict", "condition", "counterexample (abridged)", "method (abridged)"], rows,
+              caption="audit verdicts")
+    if aud.get("errors"):
+        doc.para("Obligations that raised an error (no verdict from them): "
+                 + "; ".join(f"{k}: {v}" for k, v in aud["errors"].items()))
+
+
+def _short(v: Any, n: int = 80) -> str:
+    s = v if isinstance(v, str) else json.dumps(v, default=str)
+    s = " ".join(s.split())
+    return s if len(s) <= n else s[: n - 1] + "…"
+
+
+def reproduce_section(doc: Document, *, command: str, seed: int, samples: int, seconds: float,
+                      started: str) -> None:
+    """How to reproduce: command, seed, version, date, machine."""
+    from nnverify import __version__
+
+    doc.heading("How to reproduce", 1)
+    doc.code(command)
+    commit = _git_commit()
+    doc.table(["item", "value"], [
+        ["command", command], ["master seed", str(seed)], ["samples per study", str(samples)],
+        ["nnverify version", __version__], ["git commit", commit or "n/a"],
+        ["generated (UTC)", started], ["wall time", f"{seconds:.1f} s"],
+        ["python / numpy", f"{platform.python_version()} / {np.__version__}"],
+        ["machine", f"{platform.machine()}, {_cpus()} CPUs"],
+    ], caption="provenance")
+    doc.para("Sample k of each study is drawn from numpy.random.SeedSequence(seed, spawn_key=(problem, k)), so "
+             "the numbers above do not depend on the number of worker processes. Every number printed in this "
+             "report is also in data.json beside it (per-sample values, statistics, counts, audit verdicts).")
+
+
+def _cpus() -> str:
+    import os
+
+    return str(os.cpu_count() or "?")
+
+
+def _git_commit() -> str | None:
+    """Short hash of HEAD, with "+ uncommitted changes" when nnverify/ or proofs/ differ from it."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[2]
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=root)
+        if out.returncode != 0 or not out.stdout.strip():
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "nnverify", "proofs"],
+                               capture_output=True, text=True, timeout=5, cwd=root)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() + (" + uncommitted changes" if dirty.stdout.strip() else "")

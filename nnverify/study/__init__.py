@@ -1,0 +1,40 @@
+"""Monte Carlo studies of section IV and their figures.
+"""
+
+from nnverify.study.montecarlo import (
+    DEFAULT_SAMPLES,
+    ErrorStatistics,
+    MonteCarloResult,
+    StudyDesign,
+    StudySample,
+    draw_sample,
+    error_statistics,
+    run_montecarlo,
+    run_studies,
+    sample_system,
+    user_source,
+)
+from nnverify.study.figures import (
+    plot_bounds_per_sample,
+    plot_error_statistics,
+    plot_trajectory,
+    plot_voronoi_cells,
+)
+
+__all__ = [
+    "DEFAULT_SAMPLES",
+    "ErrorStatistics",
+    "MonteCarloResult",
+    "StudyDesign",
+    "StudySample",
+    "draw_sample",
+    "error_statistics",
+    "plot_bounds_per_sample",
+    "plot_error_statistics",
+    "plot_trajectory",
+    "plot_voronoi_cells",
+    "run_montecarlo",
+    "run_studies",
+    "sample_system",
+    "user_source",
+]

@@ -1,0 +1,252 @@
+"""The paper's Monte Carlo study (section IV), or the same study for a user's system.
+
+:func:`run_montecarlo` draws K samples (default 1000) with the design of
+:mod:`nnverify.study.design` (N in 3..7, agents on the unit circle with a rigid triangle
+strip graph, U_i = delta_i R(theta_i) {0, three unit directions of an equilateral triangle},
+sum_i delta_i = 1), simulates each closed loop -- consensus x' = Phi(-(L ⊗ I)x) of
+(eq:cl_nnc_x) or formation x' = Phi(-(B ⊗ I)D_z e) of (eq:cl_z_nnc) -- with the exact
+event-driven method of :mod:`nnverify.loop.simulation` (float mode), evaluates the error norm
+||z(t)|| or ||e(t)|| on a common time grid from the piecewise solution, and collects:
+
+* statistics over time (:func:`error_statistics`): the 2.5-97.5 percentile band (the paper's
+  blue area), the min/max envelope (red area) and the mean;
+* per sample: the final error, the paper's bound (Proposition 1: delta = sum_i delta_i;
+  Proposition 2: delta / c_2), the corrected (proven) bound and the certified worst case
+  [lower, upper] of the error over the invariant set Psi (:mod:`nnverify.bounds.consensus`,
+  :mod:`nnverify.bounds.formation`);
+* counts of samples whose final error, or whose certified worst case, exceeds each bound -- the
+  two views side by side: what the simulations reached, what the invariant set allows.
+
+Sample k is seeded by ``SeedSequence(seed, spawn_key=(problem, k))``, so results are identical
+for any number of worker processes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from nnverify.study.design import PROBLEM_CODES, StudyDesign, StudySample, draw_sample
+from nnverify.study.result import MonteCarloResult
+from nnverify.study.result import check_int as _check_int
+from nnverify.study.run import (
+    DEFAULT_GRID_POINTS,
+    DEFAULT_SAMPLES,
+    DEFAULT_STEP,
+    GRID_SETTLED_FRACTION,
+    SAMPLED_UNTIL,
+)
+from nnverify.study.sample import SampleOutcome, UserSource, build_sample
+from nnverify.study.stats import ErrorStatistics, error_statistics
+from nnverify.errors import InvalidInput
+
+__all__ = [
+    "DEFAULT_SAMPLES",
+    "ErrorStatistics",
+    "MonteCarloResult",
+    "StudyDesign",
+    "StudySample",
+    "draw_sample",
+    "error_statistics",
+    "run_montecarlo",
+    "run_studies",
+    "sample_system",
+    "user_source",
+]
+
+def user_source(system: Any, problem: str, *, seed: int = 0, scale: float | None = None) -> UserSource:
+    """Random-initial-state source for a user's :class:`~nnverify.loop.system.System`.
+
+    Consensus samples start at the file's ``x0`` (or 0) plus a uniform perturbation in
+    [-a, a]^(N m), a = ``scale`` (default: 1, or the spread of ``x0``). Formation samples start
+    near a realisation of the desired distances (the file's ``x0`` if ||e(x0)|| < c_1/2, else a
+    least-squares realisation found from a seeded random start), perturbed per agent and halved
+    until ||e(0)|| < 0.9 c_1, the region where Proposition 2 claims to apply.
+
+    Raises
+    ------
+    InvalidInput
+        Formation without distances, distances that cannot be realised, a bad scale.
+    """
+    from nnverify.loop.system import System, formation_error
+    from nnverify.geometry.voronoi import delta
+
+    if not isinstance(system, System):
+        raise InvalidInput(f"user_source: expected an nnverify System, got {type(system).__name__}")
+    if problem not in PROBLEM_CODES:
+        raise InvalidInput(f"problem must be one of {sorted(PROBLEM_CODES)}, got {problem!r}")
+    def delta_or_nan(U: Any) -> float:
+        try:
+            return float(delta(U, exact=False, certify=False).value)
+        except InvalidInput:  # (A1) fails: the cell is unbounded; the study still simulates
+            return math.nan
+
+    deltas = tuple(delta_or_nan(U) for U in system.action_sets)
+    n, m = system.n_agents, system.dimension
+    x_file = None if system.x0 is None else np.asarray(system.x0, dtype=float)
+    if problem == "consensus":
+        base = np.zeros((n, m)) if x_file is None else x_file
+        if scale is None:
+            spread = 0.0 if x_file is None else float(np.ptp(x_file))
+            scale = max(1.0, 0.25 * spread)
+    else:
+        if system.distances is None:
+            raise InvalidInput(f"{system.label}: a formation study needs 'distances' in the system file")
+        d2 = np.asarray(system.distances, dtype=float) ** 2
+        c1 = float(d2.min())
+        if x_file is not None and np.linalg.norm(formation_error(system, x_file)) < 0.5 * c1:
+            base = x_file
+        else:
+            base = _realise(system, seed)
+        if scale is None:
+            scale = 0.25 * float(np.sqrt(c1))
+    if not (math.isfinite(scale) and scale > 0):
+        raise InvalidInput(f"user_source: scale must be finite and > 0, got {scale!r}")
+    return UserSource(system=system, base=np.asarray(base, dtype=float), scale=float(scale), deltas=deltas)
+
+
+def _realise(system: Any, seed: int) -> np.ndarray:
+    """x with e(x) ~ 0 by least squares from seeded random starts (formation, no usable x0)."""
+    from scipy.optimize import least_squares
+
+    from nnverify.loop.system import formation_error
+
+    n, m = system.n_agents, system.dimension
+    d = np.asarray(system.distances, dtype=float)
+    c1 = float(np.min(d**2))
+    rng = np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(99,)))
+    best = None
+    for _ in range(20):
+        x = rng.normal(scale=float(d.mean()), size=n * m)
+        sol = least_squares(lambda v: formation_error(system, v.reshape(n, m)), x, xtol=1e-14, ftol=1e-14,
+                            gtol=1e-14)
+        err = float(np.linalg.norm(sol.fun))
+        if best is None or err < best[0]:
+            best = (err, sol.x.reshape(n, m))
+        if err < 1e-9 * max(1.0, c1):
+            break
+    assert best is not None
+    if best[0] >= 0.5 * c1:
+        raise InvalidInput(
+            f"{system.label}: the desired distances could not be realised in R^{m} "
+            f"(best ||e|| = {best[0]:.3g} >= c_1/2 = {0.5 * c1:.3g}); give an x0 near the desired shape"
+        )
+    return best[1] - best[1].mean(axis=0)
+
+
+def sample_system(problem: str, index: int, *, seed: int = 0, system: Any = None,
+                  design: StudyDesign | None = None) -> tuple[Any, np.ndarray]:
+    """The system and initial state of sample ``index`` of a study (to plot or re-run it).
+
+    ``system`` is None for the paper's design, else a :class:`UserSource` from
+    :func:`user_source`.
+    """
+    _check_int(index, "index", 0)
+    _check_int(seed, "seed", 0)
+    S, x0, _ = build_sample("paper" if system is None else system, problem, index, seed, design or StudyDesign())
+    return S, x0
+
+
+def run_montecarlo(problem: str = "consensus", *, workers: int = 2, progress: bool = False,
+                   **kwargs: Any) -> MonteCarloResult:
+    """Run the Monte Carlo study of section IV (or of a user's system) for one problem.
+
+    Parameters
+    ----------
+    problem : {"consensus", "formation"}
+    workers : int
+        Worker processes (results do not depend on it).
+    progress : bool
+        Progress bar on stderr.
+    samples : int, keyword
+        K >= 1 (the paper: 1000).
+    seed : int, keyword
+        Master seed; sample k uses ``SeedSequence(seed, spawn_key=(problem code, k))``.
+    system : System or UserSource, keyword, optional
+        A user's system: samples are random initial states of it (see :func:`user_source`).
+    design : StudyDesign, keyword, optional
+        Free parameters of the paper's design.
+    t_end : float, keyword, optional
+        Simulation horizon (default: none; every run continues until it reaches Psi).
+    grid_points : int, keyword
+        Points of the common time grid (it ends when 99 % of the samples have settled).
+    method : {"auto", "event", "sampled"}, keyword
+        "auto": exact event-driven for consensus, batched sampled-data (h = ``step``) with
+        event-driven continuation after t = 60 for formation.
+    step : float, keyword, optional
+        Sampling period h (default 0.01).
+    validate : int, keyword, optional
+        Sampled method: re-simulate this many samples event-driven and report the difference
+        (default 4).
+    bounds : bool, keyword
+        Compute the per-sample paper / corrected / worst-case bounds (default True).
+    bound_effort : {"fast", "full"}, keyword
+        Worst-case engine effort per sample.
+
+    Returns
+    -------
+    MonteCarloResult
+
+    Raises
+    ------
+    InvalidInput
+        Unknown problem or method, non-positive samples/workers/horizon/step, a negative seed.
+
+    Examples
+    --------
+    >>> r = run_montecarlo("consensus", samples=2, workers=1, bounds=False)
+    >>> r.samples, r.curves.shape[0], r.counts["reached_psi"]
+    (2, 2, 2)
+    """
+    return run_studies([problem], workers=workers, progress=progress, **kwargs)[problem]
+
+
+def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2, progress: bool = False,
+                **kwargs: Any) -> dict[str, MonteCarloResult]:
+    """Run several studies in one process pool (no idle tail between them).
+
+    Parameters
+    ----------
+    problems : sequence of {"consensus", "formation"}
+    workers : int
+    progress : bool
+    **kwargs
+        As :func:`run_montecarlo` (``system`` may be a mapping problem -> source).
+
+    Returns
+    -------
+    dict
+        problem -> MonteCarloResult, in the order given.
+    """
+    from nnverify.study.pool import ordered_map
+    from nnverify.study.progress import Progress
+    from nnverify.study.run import cost, finish, plan
+    from nnverify.study.sample import run_chunk
+
+    probs = list(problems)
+    if not probs or len(set(probs)) != len(probs):
+        raise InvalidInput(f"run_studies: problems must be distinct and non-empty, got {problems!r}")
+    systems = kwargs.pop("system", None)
+    plans = []
+    for p in probs:
+        sysp = systems.get(p) if isinstance(systems, dict) else systems
+        plans.append(plan(p, workers=workers, system=sysp, **kwargs))
+    keyed = [(i, "val", t) for i, pl in enumerate(plans) for t in pl.val_tasks] + \
+            [(i, "run", t) for i, pl in enumerate(plans) for t in pl.tasks]
+    order = sorted(range(len(keyed)), key=lambda q: -cost(keyed[q][2]))  # longest first
+    total = sum(pl.K for pl in plans)
+    t0 = time.perf_counter()
+    label = "montecarlo " + "+".join(probs)
+    with Progress(total, label, enabled=progress) as bar:
+        parts = ordered_map(run_chunk, [keyed[q][2] for q in order], workers=workers, progress=bar,
+                            weights=[0 if keyed[q][1] == "val" else len(keyed[q][2][2]) for q in order])
+    seconds = time.perf_counter() - t0
+    got: dict[tuple[int, str], list[SampleOutcome]] = {}
+    for q, part in zip(order, parts):
+        i, kind, _ = keyed[q]
+        got.setdefault((i, kind), []).extend(part)
+    return {pl.problem: finish(pl, got.get((i, "val"), []), got.get((i, "run"), []), seconds)
+            for i, pl in enumerate(plans)}

@@ -1,0 +1,255 @@
+"""Planning and assembling Monte Carlo studies: arguments, fixed task chunks, grid, result (private).
+
+:func:`nnverify.study.montecarlo.run_studies` validates each study with :func:`plan`, runs all tasks
+in one process pool and assembles each study with :func:`finish`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from nnverify.errors import InvalidInput
+from nnverify.study.design import PROBLEM_CODES, StudyDesign, draw_sample
+from nnverify.study.result import MonteCarloResult, check_int as _check_int, counts as _counts
+from nnverify.study.sample import SampleConfig, SampleOutcome, UserSource
+from nnverify.study.stats import error_statistics
+
+__all__ = ["Plan", "cost", "finish", "plan"]
+
+#: K of section IV.
+DEFAULT_SAMPLES = 1000
+#: Sampled batches run up to this time; samples still moving continue event-driven.
+SAMPLED_UNTIL = 60.0
+#: Default sampling period h of the sampled method.
+DEFAULT_STEP = 0.01
+#: The common grid ends when this fraction of the samples has settled (reached Psi or stopped).
+GRID_SETTLED_FRACTION = 0.99
+#: Default number of points of the common time grid.
+DEFAULT_GRID_POINTS = 241
+
+
+def _tasks(source: Any, problem: str, K: int, seed: int, cfg: SampleConfig, design: StudyDesign,
+           indices: list[int] | None = None) -> list[tuple]:
+    """Fixed chunks (independent of the worker count, so results are too).
+
+    Event-driven: consecutive indices, 8 per chunk. Sampled: grouped by number of agents (one
+    batch shape), 100 per chunk, chunks ordered by their first index.
+    """
+    idx = list(range(K)) if indices is None else list(indices)
+    if cfg.method == "event":
+        return [(source, problem, tuple(idx[i : i + 8]), seed, cfg) for i in range(0, len(idx), 8)]
+    groups: dict[int, list[int]] = {}
+    for k in idx:
+        n = draw_sample(problem, k, seed=seed, design=design).n_agents if source == "paper" else 0
+        groups.setdefault(n, []).append(k)
+    chunks = [tuple(g[i : i + 100]) for g in groups.values() for i in range(0, len(g), 100)]
+    chunks.sort(key=lambda c: c[0])
+    return [(source, problem, c, seed, cfg) for c in chunks]
+
+
+def _settle_time(o: SampleOutcome) -> float:
+    return o.t_reached if o.t_reached is not None else float(o.knots_t[-1])
+
+
+def _grid_end(outcomes: list[SampleOutcome], quantile: float = GRID_SETTLED_FRACTION) -> float:
+    """Smallest 'round' time (2 significant digits) by which ``quantile`` of the samples settled.
+
+    A few samples with a tiny delta_i move very slowly (speed delta_i) and settle late; the grid
+    stops when 99 % have settled, and the study reports how many were still moving then (their
+    final errors are the true end values all the same).
+    """
+    ts = np.array([_settle_time(o) for o in outcomes])
+    t = float(np.quantile(ts, quantile, method="higher"))
+    t = max(t, 1e-3)
+    e = 10.0 ** (math.floor(math.log10(t)) - 1)
+    return float(math.ceil(t * 1.0001 / e) * e)
+
+
+def plan(
+    problem: str = "consensus",
+    *,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    workers: int = 2,
+    system: Any = None,
+    design: StudyDesign | None = None,
+    t_end: float | None = None,
+    grid_points: int = DEFAULT_GRID_POINTS,
+    method: str = "auto",
+    step: float | None = None,
+    validate: int | None = None,
+    bounds: bool = True,
+    bound_effort: str = "fast",
+) -> "Plan":
+    """Validate the arguments of one study and cut it into tasks (see :func:`run_montecarlo`).
+
+    Parameters
+    ----------
+    problem : {"consensus", "formation"}
+    samples : int
+        K >= 1 (the paper: 1000).
+    seed : int
+        Master seed; sample k uses ``SeedSequence(seed, spawn_key=(problem code, k))``.
+    workers : int
+        Worker processes (results do not depend on it).
+    system : System or UserSource, optional
+        A user's system: samples are random initial states of it (see :func:`user_source`).
+    design : StudyDesign, optional
+        Free parameters of the paper's design.
+    t_end : float, optional
+        Simulation horizon (default: none, every run continues until it reaches Psi; the
+        event-driven simulator's Zeno guard ``max_events`` stops pathological runs). The common grid runs from 0 to the first round time after every sample
+        settled (or ``t_end``).
+    grid_points : int
+        n, points of the common grid.
+    method : {"auto", "event", "sampled"}
+        "event": the exact event-driven simulator (float mode); "sampled": zero-order hold with
+        period ``step`` (default :data:`DEFAULT_STEP`), batched per number of agents; "auto":
+        event for consensus, sampled for formation (the event-driven formation simulator
+        integrates sliding arcs numerically and is too slow for 1000 samples).
+    step : float, optional
+        Sampling period h of the sampled method.
+    validate : int, optional
+        With the sampled method: re-simulate this many samples (the first indices) with the
+        event-driven method and report the differences (default 4; 0 disables).
+    bounds : bool
+        Compute the per-sample bounds (paper, corrected, worst case).
+    bound_effort : {"fast", "full"}
+        Worst-case engine effort per sample ("fast" is meant for Monte Carlo).
+
+    Returns
+    -------
+    _Plan
+
+    Raises
+    ------
+    InvalidInput
+        Unknown problem or method, non-positive samples/workers/horizon/step, a negative seed.
+    """
+    from nnverify.loop.system import System
+
+    if problem not in PROBLEM_CODES:
+        raise InvalidInput(f"problem must be one of {sorted(PROBLEM_CODES)}, got {problem!r}")
+    K = _check_int(samples, "samples", 1)
+    seed = _check_int(seed, "seed", 0)
+    workers = _check_int(workers, "workers", 1)
+    npts = _check_int(grid_points, "grid_points", 2)
+    if method not in ("auto", "event", "sampled"):
+        raise InvalidInput(f"method must be 'auto', 'event' or 'sampled', got {method!r}")
+    if method == "auto":
+        method = "event" if problem == "consensus" else "sampled"
+    if step is None:
+        step = DEFAULT_STEP
+    if isinstance(step, bool) or not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
+        raise InvalidInput(f"step must be finite and > 0, got {step!r}")
+    if bound_effort not in ("fast", "full"):
+        raise InvalidInput(f"bound_effort must be 'fast' or 'full', got {bound_effort!r}")
+    n_val = 4 if validate is None else _check_int(validate, "validate", 0)
+    if t_end is None:  # runs end in Psi (max_events guards Zeno in the event-driven simulator)
+        T = math.inf
+    else:
+        T = t_end
+        if isinstance(T, bool) or not isinstance(T, (int, float)) or not (math.isfinite(T) and T > 0):
+            raise InvalidInput(f"t_end must be finite and > 0, got {t_end!r}")
+    T = float(T)
+    design = StudyDesign() if design is None else design
+    if not isinstance(design, StudyDesign):
+        raise InvalidInput(f"design must be a StudyDesign, got {type(design).__name__}")
+    if system is None:
+        source: Any = "paper"
+        label = "paper"
+    elif isinstance(system, UserSource):
+        source, label = system, system.system.label
+    elif isinstance(system, System):
+        from nnverify.study.montecarlo import user_source
+
+        source = user_source(system, problem, seed=seed)
+        label = system.label
+    else:
+        raise InvalidInput(f"system must be an nnverify System or UserSource, got {type(system).__name__}")
+    cfg = SampleConfig(t_end=T, method=method, step=float(step), bounds=bool(bounds), design=design,
+                       bound_effort=bound_effort)
+    tasks = _tasks(source, problem, K, seed, cfg, design)
+    val_tasks: list[tuple] = []
+    if method == "sampled" and n_val:
+        vcfg = SampleConfig(t_end=math.inf if t_end is None else T, method="event", bounds=False, design=design,
+                            delta_check_samples=0)
+        val_tasks = _tasks(source, problem, min(n_val, K), seed, vcfg, design)
+    return Plan(problem=problem, K=K, seed=seed, workers=workers, npts=npts, T=T, step=float(step),
+                 method=method, source=source, label=label, design=design, tasks=tasks, val_tasks=val_tasks)
+
+
+@dataclass
+class Plan:
+    problem: str
+    K: int
+    seed: int
+    workers: int
+    npts: int
+    T: float
+    step: float
+    method: str
+    source: Any
+    label: str
+    design: StudyDesign
+    tasks: list[tuple]
+    val_tasks: list[tuple]
+
+
+def finish(plan: Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcome], seconds: float) -> MonteCarloResult:
+    from nnverify.study.sample import curve_on_grid
+
+    outcomes = sorted(outcomes, key=lambda o: o.index)
+    T, step = plan.T, plan.step
+    grid = np.linspace(0.0, min(_grid_end(outcomes), T), plan.npts)
+    moving = sum(1 for o in outcomes if _settle_time(o) > grid[-1])
+    curves = np.vstack([curve_on_grid(o, grid) for o in outcomes])
+    stats = error_statistics(grid, curves)
+    notes = sorted({n for o in outcomes for n in o.notes})
+    validation = None
+    if exact:
+        rows = []
+        for e in exact:
+            o = outcomes[e.index]
+            rows.append({
+                "index": e.index, "agents": e.n_agents, "final_event": e.final_error, "final_sampled": o.final_error,
+                "final_abs_diff": abs(e.final_error - o.final_error),
+                "curve_max_abs_diff": float(np.max(np.abs(curve_on_grid(e, grid) - curves[e.index]))),
+                "event_seconds": e.sim_seconds, "event_certified": e.certified,
+            })
+        validation = {"samples": rows, "max_final_abs_diff": max(r["final_abs_diff"] for r in rows),
+                      "max_curve_abs_diff": max(r["curve_max_abs_diff"] for r in rows), "step": float(step)}
+    source = plan.source
+    design_json = plan.design.as_json() if source == "paper" else {
+        "initial_states": "random around base state", "base": source.base.tolist(), "scale": source.scale}
+    if plan.method == "event":
+        meth = ("exact event-driven (float mode); error curves evaluated exactly on the grid from the "
+                "piecewise-affine solution")
+    else:
+        meth = (f"sampled-data (zero-order hold, h = {step:g}), batched per number of agents, up to "
+                f"t = {SAMPLED_UNTIL:g}, then event-driven for samples still moving; error curves interpolated "
+                "linearly between samples")
+    res = MonteCarloResult(
+        problem=plan.problem, seed=plan.seed, samples=plan.K, source=plan.label, times=grid, curves=curves,
+        statistics=stats, outcomes=outcomes, counts=_counts(outcomes), design=design_json, method=meth,
+        workers=plan.workers, seconds=seconds, notes=notes,
+    )
+    res.validation = validation
+    res.horizon = T
+    res.counts["settled_after_grid_end"] = moving
+    res.counts["latest_settle_time"] = max(_settle_time(o) for o in outcomes)
+    return res
+
+
+def cost(task: tuple) -> float:
+    cfg = task[4]
+    n = len(task[2])
+    if not cfg.bounds:  # validation runs: event-driven formation is the slowest per sample
+        return 20.0 * n
+    return (3.0 if task[1] == "formation" else 1.0) * n
+
+

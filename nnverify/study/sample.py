@@ -1,0 +1,396 @@
+"""One Monte Carlo sample: build its system, simulate it exactly, bound it (private).
+
+A *task* names a sample without carrying its data: ``(source, problem, index, seed, config)``.
+The worker rebuilds the sample from its own seeded generator, so running tasks in any process,
+in any order, gives the same outcome. The outcome holds the error curve on the common grid and
+the per-sample numbers the study reports; trajectories are not shipped back (re-draw a sample
+by index to plot it).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from nnverify.errors import InvalidInput, NNVerifyError
+from nnverify.study.design import StudyDesign, draw_sample, sample_rng
+
+__all__ = ["SampleConfig", "SampleOutcome", "UserSource", "build_sample", "curve_on_grid", "run_chunk"]
+
+
+@dataclass(frozen=True)
+class SampleConfig:
+    """Settings shared by every sample of a study (picklable)."""
+
+    t_end: float
+    method: str = "event"
+    step: float | None = None
+    bounds: bool = True
+    delta_check_samples: int = 100
+    design: StudyDesign = field(default_factory=StudyDesign)
+    segment: float = 10.0
+    slide_step: float = 0.5
+    bound_effort: str = "fast"
+    sampled_until: float = 60.0
+
+
+@dataclass(frozen=True)
+class UserSource:
+    """Random initial states for a user's system (``--system``).
+
+    Consensus: x0 = base + uniform([-a, a]^(N x m)). Formation: x0 = base + a disc/ball
+    perturbation per agent, halved until ||e(x0)|| < start_fraction * c_1 (c_1 = min_k d_k^2),
+    where base realises the desired distances (the file's x0 when it already does, else a
+    least-squares realisation computed once).
+    """
+
+    system: Any
+    base: np.ndarray
+    scale: float
+    start_fraction: float = 0.9
+    deltas: tuple[float, ...] | None = None
+
+
+@dataclass
+class SampleOutcome:
+    """Everything the study keeps of one sample.
+
+    ``curve[j]`` is ||z(t_j)|| (consensus) or ||e(t_j)|| (formation) on the common grid,
+    evaluated from the exact piecewise solution. Bounds are NaN when not available for the
+    sample, with the reason in ``notes``.
+    """
+
+    index: int
+    problem: str
+    n_agents: int
+    n_edges: int
+    deltas: list[float]
+    edges: tuple[tuple[int, int], ...]
+    distances: np.ndarray | None
+    knots_t: np.ndarray
+    knots_x: np.ndarray | None
+    knots_v: np.ndarray | None
+    knots_err: np.ndarray | None
+    initial_error: float
+    final_error: float
+    max_error: float
+    reached_psi: bool
+    t_reached: float | None
+    switches: int
+    sliding_intervals: int
+    paper_bound: float = math.nan
+    corrected_bound: float = math.nan
+    worst_lower: float = math.nan
+    worst_upper: float = math.nan
+    lambda2: float = math.nan
+    delta_deviation: float = math.nan
+    certified: bool = True
+    status: str = ""
+    n_events: int = 0
+    sim_seconds: float = 0.0
+    bound_seconds: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+    def as_json(self) -> dict[str, Any]:
+        def f(x: float | None) -> float | None:
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        return {
+            "index": self.index,
+            "agents": self.n_agents,
+            "edges": self.n_edges,
+            "delta_i": [f(d) for d in self.deltas],
+            "initial_error": f(self.initial_error),
+            "final_error": f(self.final_error),
+            "max_error": f(self.max_error),
+            "reached_psi": bool(self.reached_psi),
+            "t_reached": f(self.t_reached),
+            "switches": int(self.switches),
+            "sliding_intervals": int(self.sliding_intervals),
+            "paper_bound": f(self.paper_bound),
+            "corrected_bound": f(self.corrected_bound),
+            "worst_case": {"lower": f(self.worst_lower), "upper": f(self.worst_upper)},
+            "lambda2": f(self.lambda2),
+            "status": self.status,
+            "events": self.n_events,
+            "certified": self.certified,
+            "delta_deviation": f(self.delta_deviation),
+            "notes": list(self.notes),
+        }
+
+
+def _count(v: Any) -> int:
+    if v is None:
+        return 0
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    try:
+        return len(v)
+    except TypeError:
+        return int(v)
+
+
+def build_sample(source: Any, problem: str, index: int, seed: int, design: StudyDesign) -> tuple[Any, np.ndarray, dict]:
+    """The system and initial state of sample ``index``; ``source`` is "paper" or a UserSource."""
+    from nnverify.loop.system import make_system
+
+    if source == "paper":
+        s = draw_sample(problem, index, seed=seed, design=design)
+        from nnverify.geometry.actionset import action_set
+        from nnverify.loop.graphs import Graph
+
+        sets = [action_set(P, exact=False, name=f"U_{i + 1}") for i, P in enumerate(s.action_points)]
+        S = make_system(Graph(s.n_agents, s.edges), agent_actions=sets, distances=s.distances, x0=s.x0,
+                        name=f"{problem} sample {index}")
+        return S, s.x0, {"deltas": list(map(float, s.deltas)), "design_sample": s}
+    if isinstance(source, UserSource):
+        S = source.system
+        rng = sample_rng(seed, problem, index)
+        n, m = S.n_agents, S.dimension
+        if problem == "consensus":
+            x0 = source.base + rng.uniform(-source.scale, source.scale, size=(n, m))
+        else:
+            from nnverify.loop.system import formation_error
+
+            d2 = np.asarray(S.distances, dtype=float) ** 2
+            c1 = float(d2.min())
+            g = rng.normal(size=(n, m))
+            g /= np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-300)
+            r = source.scale * rng.uniform(0.0, 1.0, size=(n, 1)) ** (1.0 / m)
+            p = g * r
+            x0 = source.base + p
+            for _ in range(60):
+                if np.linalg.norm(formation_error(S, x0)) < source.start_fraction * c1:
+                    break
+                p = p / 2.0
+                x0 = source.base + p
+            else:  # pragma: no cover - base itself realises the distances, so halving ends
+                raise InvalidInput(f"{S.label}: could not draw a formation start with ||e(0)|| < c_1")
+        return S, x0, {"deltas": None if source.deltas is None else list(source.deltas)}
+    raise InvalidInput(f"Monte Carlo source must be 'paper' or a UserSource, got {source!r}")
+
+
+def curve_on_grid(o: SampleOutcome, grid: np.ndarray) -> np.ndarray:
+    """The error norm of outcome ``o`` at the times ``grid``.
+
+    Event-driven knots: x is affine between knots, so x(t) = x_k + (t - t_k) u_k is exact and the
+    error norm is computed from it (after the last knot x stays at the end state, in Psi).
+    Sampled-data knots: the error norms at the sampling instants, interpolated linearly (the
+    stated approximation of the sampled method); constant after the last knot.
+    """
+    T = o.knots_t
+    if o.knots_err is not None:
+        return np.interp(grid, T, o.knots_err)
+    X, V = o.knots_x, o.knots_v
+    k = np.clip(np.searchsorted(T, grid, side="right") - 1, 0, max(len(T) - 2, 0))
+    if len(T) >= 2:
+        dt = np.clip(grid - T[k], 0.0, None)
+        Xg = X[k] + dt[:, None, None] * V[k]
+        after = grid >= T[-1]
+        Xg[after] = X[-1]
+    else:
+        Xg = np.broadcast_to(X[-1], (grid.size,) + X.shape[1:])
+    i = np.array([e[0] for e in o.edges])
+    j = np.array([e[1] for e in o.edges])
+    Z = Xg[:, i, :] - Xg[:, j, :]
+    if o.problem == "consensus":
+        return np.sqrt(np.einsum("tkm,tkm->t", Z, Z))
+    E = np.einsum("tkm,tkm->tk", Z, Z) - np.asarray(o.distances) ** 2
+    return np.sqrt(np.einsum("tk,tk->t", E, E))
+
+
+def _initial_error(S: Any, x0: np.ndarray, problem: str) -> float:
+    from nnverify.loop.system import edge_vectors, formation_error
+
+    if problem == "consensus":
+        return float(np.linalg.norm(edge_vectors(S, x0)))
+    return float(np.linalg.norm(formation_error(S, x0)))
+
+
+def _outcome(S: Any, problem: str, index: int, meta: dict, e0: float, **kw: Any) -> SampleOutcome:
+    d = meta["deltas"]
+    return SampleOutcome(
+        index=int(index), problem=problem, n_agents=S.n_agents, n_edges=S.n_edges,
+        deltas=d if d is not None else [math.nan] * S.n_agents, edges=tuple(S.graph.edges),
+        distances=None if S.distances is None else np.asarray(S.distances, dtype=float), initial_error=e0, **kw,
+    )
+
+
+def _event(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: SampleConfig) -> SampleOutcome:
+    from nnverify.loop.simulation import simulate
+
+    e0 = _initial_error(S, x0, problem)
+    t0 = time.perf_counter()
+    res = simulate(S, x0, problem=problem, method="event", t_end=cfg.t_end, slide_step=cfg.slide_step)
+    t_reached = res.t_reached
+    return _outcome(
+        S, problem, index, meta, e0,
+        knots_t=np.asarray(res.times, dtype=float), knots_x=np.asarray(res.states, dtype=float),
+        knots_v=np.asarray(res.velocities, dtype=float), knots_err=None,
+        final_error=float(res.final_error), max_error=float(res.max_error), reached_psi=bool(res.reached_psi),
+        t_reached=None if t_reached is None else float(t_reached), switches=_count(res.switches),
+        sliding_intervals=_count(res.sliding_intervals), certified=bool(res.certified), status=str(res.status),
+        n_events=int(res.n_events), sim_seconds=time.perf_counter() - t0,
+    )
+
+
+def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str, cfg: SampleConfig) -> list[SampleOutcome]:
+    """Zero-order-hold runs of systems of one shape as one batch, in segments of ``cfg.segment``.
+
+    After each segment only the systems not yet in Psi (some action nonzero) are continued, so
+    the batch shrinks as samples settle; a system whose actions are all 0 at a sample stays there.
+    The few samples still moving at ``cfg.sampled_until`` (an agent with a tiny delta_i moves
+    at speed delta_i and may need hundreds of time units) continue from their sampled state with
+    the event-driven simulator, whose cost does not grow with the time span.
+    """
+    from nnverify.loop.simulation import batch_arrays, simulate_sampled_batch
+
+    t0 = time.perf_counter()
+    systems = [it[0] for it in items]
+    A = batch_arrays(systems, problem=problem)
+    n = len(items)
+    X = np.stack([it[1] for it in items]).astype(float)
+    h = float(cfg.step)
+    times: list[list[np.ndarray]] = [[] for _ in range(n)]
+    errs: list[list[np.ndarray]] = [[] for _ in range(n)]
+    switches = np.zeros(n, dtype=int)
+    t_reached = np.full(n, np.nan)
+    active = np.arange(n)
+    t_now = 0.0
+    t_stop = min(cfg.t_end, cfg.sampled_until)
+    while active.size and t_now < t_stop - 1e-12:
+        seg = min(cfg.segment, t_stop - t_now)
+        r = simulate_sampled_batch(
+            A["incidence"][active], A["actions"][active], X[active], step=h, t_end=seg, problem=problem,
+            distances=None if problem == "consensus" else A["distances"][active],
+        )
+        first = 0 if t_now == 0.0 else 1
+        for q, a in enumerate(active):
+            times[a].append(t_now + r.times[first:])
+            errs[a].append(r.errors[q, first:])
+        switches[active] += np.asarray(r.switches, dtype=int)
+        X[active] = r.final_state
+        tr = np.asarray(r.t_reached, dtype=float)
+        hit = np.isfinite(tr)
+        t_reached[active[hit]] = t_now + tr[hit]
+        t_now += float(r.times[-1])
+        active = active[~np.asarray(r.reached_psi, dtype=bool)]
+    continued: dict[int, Any] = {}
+    if active.size and cfg.t_end > t_now:
+        from nnverify.loop.simulation import simulate
+
+        for a in active:
+            S = items[a][0]
+            res = simulate(S, X[a], problem=problem, method="event", t_end=cfg.t_end - t_now,
+                           slide_step=cfg.slide_step)
+            span = float(res.times[-1])
+            ts = np.linspace(0.0, span, 200)[1:] if span > 0 else np.zeros(0)
+            times[a].append(t_now + ts)
+            errs[a].append(res.error_curve(ts))
+            switches[a] += int(res.switches)
+            if res.reached_psi and res.t_reached is not None:
+                t_reached[a] = t_now + float(res.t_reached)
+            continued[a] = res
+    per = (time.perf_counter() - t0) / max(n, 1)
+    out = []
+    for a, (S, x0, index, meta) in enumerate(items):
+        T = np.concatenate(times[a])
+        E = np.concatenate(errs[a])
+        reached = bool(np.isfinite(t_reached[a]))
+        if reached:  # after t_reached the state is constant: keep the knots up to there
+            keep = T <= t_reached[a] + 0.5 * h
+            T, E = T[keep], E[keep]
+        final = float(continued[a].final_error) if a in continued else float(E[-1])
+        o = _outcome(
+            S, problem, index, meta, _initial_error(S, x0, problem), knots_t=T, knots_x=None, knots_v=None,
+            knots_err=E, final_error=final, max_error=float(max(E.max(), final)), reached_psi=reached,
+            t_reached=float(t_reached[a]) if reached else None, switches=int(switches[a]),
+            sliding_intervals=int(continued[a].sliding_intervals) if a in continued else 0,
+            certified=False, status=("psi" if reached else "t_end") + ("" if a not in continued else
+                                                                        " (event-driven after t = %g)" % t_stop),
+            n_events=int(T.size), sim_seconds=per,
+        )
+        out.append(o)
+    return out
+
+
+def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effort: str) -> None:
+    t0 = time.perf_counter()
+    try:
+        if problem == "consensus":
+            from nnverify.bounds.consensus import consensus_bounds
+
+            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto")
+        else:
+            from nnverify.bounds.formation import formation_bounds
+
+            rep = formation_bounds(S, initial_error=initial_error, effort=effort)
+        j = rep.as_json() if hasattr(rep, "as_json") else dict(rep)
+    except ImportError as exc:
+        out.notes.append(f"bounds not computed: {exc}")
+        return
+    except NNVerifyError as exc:
+        out.notes.append(f"bounds failed: {type(exc).__name__}: {exc}")
+        return
+    finally:
+        out.bound_seconds = time.perf_counter() - t0
+
+    def num(v: Any) -> float:
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            return math.nan
+        return x if math.isfinite(x) else math.nan
+
+    out.paper_bound = num(j.get("paper_bound"))
+    if j.get("paper_bound") is not None and not math.isfinite(out.paper_bound):
+        out.notes.append("paper bound is infinite/undefined for this sample")
+    if problem == "formation" and S.distances is not None:
+        d2 = np.asarray(S.distances, dtype=float) ** 2
+        c2sq = float(np.sum(d2 - d2.min()))
+        if c2sq <= 1e-9 * float(np.sum(d2)):
+            # all d_k equal (N = 3 on the circle): c_2 = 0 and delta / c_2 is undefined; a finite
+            # value here is float round-off in c_2, not a bound
+            out.notes.append("c_2 = 0 (all desired distances equal): the paper's bound delta/c_2 is undefined; "
+                             "bounds_formation returns a large finite number from round-off in c_2")
+            out.paper_bound = math.inf
+    out.corrected_bound = num(j.get("corrected_bound"))
+    if j.get("corrected_bound") is None and j.get("corrected_reason"):
+        out.notes.append(f"no corrected bound: {j['corrected_reason']}")
+    wc = j.get("worst_case") or {}
+    out.worst_lower = num(wc.get("lower"))
+    out.worst_upper = num(wc.get("upper"))
+    if wc.get("upper") is None and wc.get("reason"):
+        out.notes.append(f"no worst-case upper: {wc['reason']}")
+    out.lambda2 = num(j.get("lambda2"))
+
+
+def run_chunk(task: tuple) -> list[SampleOutcome]:
+    """Run one task ``(source, problem, indices, seed, config)``; see the module docstring.
+
+    Event-driven: each sample on its own. Sampled: the chunk's samples (all of one shape, as the
+    caller groups them) as one batch. Then the per-sample delta check and bounds.
+    """
+    source, problem, indices, seed, cfg = task
+    built = [build_sample(source, problem, k, seed, cfg.design) + (k,) for k in indices]
+    items = [(S, x0, k, meta) for S, x0, meta, k in built]
+    if cfg.method == "event":
+        outs = [_event(S, x0, problem, k, meta, cfg) for S, x0, k, meta in items]
+    else:
+        outs = _sampled_group(items, problem, cfg)
+    for (S, x0, k, meta), out in zip(items, outs):
+        if source == "paper" and k < cfg.delta_check_samples:
+            try:
+                from nnverify.geometry.voronoi import delta
+
+                out.delta_deviation = max(abs(delta(U, exact=False, certify=False).value - d) / d
+                                          for U, d in zip(S.action_sets, meta["deltas"]))
+            except ImportError as exc:
+                out.notes.append(f"delta not checked: {exc}")
+        if cfg.bounds:
+            _bounds(S, problem, out.initial_error, out, cfg.bound_effort)
+    return outs
