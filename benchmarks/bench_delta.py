@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from nnverify.geometry.actionset import action_set
-from nnverify.certify.delta import verify_delta_certificate
+from nnverify.geometry.voronoi import verify_delta_certificate
 from nnverify.geometry.voronoi import delta
 
 RESULTS = Path(__file__).resolve().parent / "results"

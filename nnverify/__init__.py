@@ -55,7 +55,7 @@ _LAZY = {
     "cell_vertices": "geometry",
     "delta": "geometry",
     "max_norm_polar": "geometry",
-    "verify_delta_certificate": "certify",
+    "verify_delta_certificate": "geometry",
     "Graph": "loop",
     "lambda2": "loop",
     "lambda2_enclosure": "loop",
@@ -92,8 +92,6 @@ if _TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the n
         cell_vertices as cell_vertices,
         delta as delta,
         max_norm_polar as max_norm_polar,
-    )
-    from nnverify.certify import (
         verify_delta_certificate as verify_delta_certificate,
     )
     from nnverify.loop import (

@@ -16,12 +16,11 @@ from nnverify.geometry.actionset import action_set, load_action_set
 from nnverify.certify.delta import (
     PolarCertificate,
     PolygonCertificate,
-    verify_delta_certificate,
     verify_polar_certificate,
 )
 from nnverify.errors import NotCertified
 from nnverify.geometry.polar import max_norm_polar
-from nnverify.geometry.voronoi import delta
+from nnverify.geometry.voronoi import delta, verify_delta_certificate
 
 
 def cross(m, a=1):

@@ -365,13 +365,16 @@ def test_lambda2_sparse_failure_raises_solver_failure(monkeypatch):
 def test_docstring_examples():
     import doctest
 
-    import nnverify.loop.rigidity as rig
+    import nnverify.loop._types as types
     import nnverify.loop.graphs as mod
+    import nnverify.loop.rigidity as rig
 
-    for m in (mod, rig):
+    attempted = 0
+    for m in (mod, rig, types):
         res = doctest.testmod(m)
         assert res.failed == 0
-    assert doctest.testmod(mod).attempted >= 5
+        attempted += res.attempted if m is not rig else 0
+    assert attempted >= 5
 
 
 def test_chord_distances_match_circle_positions():

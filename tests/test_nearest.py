@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from nnverify import InvalidInput, action_set
 from nnverify import tolerances
-from nnverify.geometry.nearest_exact import exact_sign
+from nnverify.numbers.sign import exact_sign
 from nnverify.geometry.nearest import phi, select, select_with_ties
 
 CROSS = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])

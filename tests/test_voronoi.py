@@ -265,7 +265,7 @@ def _peer_files(peer_dir):
 
 @pytest.mark.slow
 def test_peer_cases_float_vs_exact(peer_cases):
-    from nnverify.certify.delta import verify_delta_certificate
+    from nnverify.geometry.voronoi import verify_delta_certificate
 
     report = {}
     for path in _peer_files(peer_cases):
@@ -289,7 +289,7 @@ def test_peer_cases_float_vs_exact(peer_cases):
 @pytest.mark.slow
 @pytest.mark.parametrize("name,expected", [("cdd_cube10.json", sp.sqrt(10)), ("cdd_cube12.json", 2 * sp.sqrt(3))])
 def test_peer_cubes(peer_cases, name, expected):
-    from nnverify.certify.delta import verify_delta_certificate
+    from nnverify.geometry.voronoi import verify_delta_certificate
 
     U = load_action_set(peer_cases / name)
     e = delta(U, exact=True)
@@ -308,7 +308,7 @@ def test_peer_case_json_values(peer_cases):
 def test_non_algebraic_input_is_flagged():
     # cos(1), sin(1) are transcendental: signs are decided by high-precision evaluation and
     # the result and its certificate say so
-    from nnverify.certify.delta import verify_delta_certificate
+    from nnverify.geometry.voronoi import verify_delta_certificate
 
     U = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], ["cos(1)", "sin(1)"]])
     res = delta(U, exact=True)
@@ -358,7 +358,7 @@ def test_exact_matches_brute_force_on_degenerate_lattice_sets(m, data):
     ref = _brute_force_delta_sq(pts)
     res = delta(pts, exact=True)
     assert res.value_sq_exact == ref
-    from nnverify.certify.delta import verify_delta_certificate
+    from nnverify.geometry.voronoi import verify_delta_certificate
 
     assert verify_delta_certificate(pts, res.certificate) == ref
     assert delta(pts).value == pytest.approx(math.sqrt(int(ref.p) / int(ref.q)), rel=1e-12)

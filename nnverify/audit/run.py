@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from nnverify.errors import InvalidInput
+from nnverify import __version__
 
 __all__ = ["AuditResult", "run_audit"]
 
@@ -51,7 +52,6 @@ class AuditResult:
 
     def as_json(self) -> dict[str, Any]:
         """SPEC ``audit`` object: {"claims": [...], "seed": S, "version": V} plus extras."""
-        from nnverify import __version__
 
         claims = []
         for v in self.claims:

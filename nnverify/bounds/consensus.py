@@ -21,7 +21,13 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.errors import InvalidInput
+from nnverify.bounds.worst_case import psi_problem
+from nnverify.bounds.wc_witness import sqrt_up
+from nnverify.bounds.worst_case import spectral_upper
+from nnverify import __version__
+from nnverify.loop.graphs import lambda2
+from nnverify.bounds.worst_case import psi_worst_case, witness_json
+from nnverify.bounds.wc_certificate import EXACT_MAX_N
 
 __all__ = ["BoundReport", "consensus_bounds", "corrected_bound", "paper_bound"]
 
@@ -72,7 +78,6 @@ class BoundReport:
 
     def as_json(self) -> dict[str, Any]:
         """The SPEC ``bound`` object (required keys first, then the extra keys)."""
-        from nnverify import __version__
 
         out: dict[str, Any] = {
             "problem": self.problem,
@@ -139,7 +144,6 @@ def paper_bound(S) -> float:
     InvalidInput
         If ``S`` is not a System or some U_i fails (A1).
     """
-    from nnverify.bounds.worst_case import psi_problem
 
     return float(sum(c.delta for c in psi_problem(S).cells))
 
@@ -158,8 +162,6 @@ def corrected_bound(S) -> float:
     InvalidInput
         If ``S`` is not a System or some U_i fails (A1).
     """
-    from nnverify.bounds.wc_witness import sqrt_up
-    from nnverify.bounds.worst_case import psi_problem, spectral_upper
 
     q, _ = spectral_upper(psi_problem(S))
     return sqrt_up(q)
@@ -196,9 +198,6 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     >>> r.paper_bound_holds, round(r.worst_case["lower"], 6), round(r.worst_case["upper"], 6)
     (True, 0.707107, 0.707107)
     """
-    from nnverify import __version__
-    from nnverify.loop.graphs import lambda2
-    from nnverify.bounds.worst_case import psi_problem, psi_worst_case, witness_json
 
     t0 = time.perf_counter()
     P = psi_problem(S)
@@ -251,7 +250,6 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
 
 
 def _verified_how(P, kind) -> str:
-    from nnverify.bounds.wc_certificate import EXACT_MAX_N
 
     if kind in ("spectral", "enumeration"):
         return "exact rationals"

@@ -31,6 +31,16 @@ import numpy as np
 
 from nnverify.bounds.consensus import BoundReport
 from nnverify.errors import InvalidInput
+from nnverify.loop.system import System
+import nnverify.bounds.formation_exact as X
+from nnverify.numbers.exact import parse_coordinate
+import nnverify.bounds.formation_cert as fb_cert
+import nnverify.bounds.formation_geom as fb_geom
+import nnverify.bounds.formation_witness as fb_witness
+from nnverify.bounds.formation_geom import FormationData
+from nnverify.bounds.wc_cells import cell_data
+from nnverify.loop.graphs import lambda2 as graph_lambda2
+from nnverify.bounds.formation_geom import gauss_newton_realisation
 
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
@@ -109,7 +119,6 @@ _SPEC_ORDER = ("problem", "agents", "edges", "dimension", "lambda2", "delta_i", 
 
 
 def _check_system(S: Any):
-    from nnverify.loop.system import System
 
     if not isinstance(S, System):
         raise InvalidInput(f"formation_bounds: expected an nnverify System, got {type(S).__name__}")
@@ -120,8 +129,6 @@ def _check_system(S: Any):
 
 def _initial_error_sq(S: Any, initial_error: Any) -> tuple[Any, list[Any] | None]:
     """r^2 exactly and the exact flat x0 (or None)."""
-    import nnverify.bounds.formation_exact as X
-    from nnverify.numbers.exact import parse_coordinate
 
     x0_exact = None
     if S.x0 is not None:
@@ -152,7 +159,6 @@ def _initial_error_sq(S: Any, initial_error: Any) -> tuple[Any, list[Any] | None
 
 
 def _float_up_sqrt(q: Any) -> float:
-    import nnverify.bounds.formation_exact as X
 
     with flint.ctx.workprec(128):
         return X.float_up(X.arb_of(q).sqrt())
@@ -196,13 +202,6 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     >>> rep.lower <= rep.upper <= rep.initial_error
     True
     """
-    import nnverify.bounds.formation_cert as fb_cert
-    import nnverify.bounds.formation_geom as fb_geom
-    import nnverify.bounds.formation_witness as fb_witness
-    import nnverify.bounds.formation_exact as X
-    from nnverify.bounds.formation_geom import FormationData
-    from nnverify.bounds.wc_cells import cell_data
-    from nnverify.loop.graphs import lambda2 as graph_lambda2
 
     t_start = time.perf_counter()
     S = _check_system(S)
@@ -279,7 +278,6 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         base = np.asarray(S.x0, dtype=float).reshape(-1) if S.x0 is not None else None
         if base is None:
             base = gen.standard_normal(n * m)
-        from nnverify.bounds.formation_geom import gauss_newton_realisation
 
         anchor_f, _res = gauss_newton_realisation(F, base)
     opts = _EFFORT[effort]
@@ -345,7 +343,6 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
 
 def _exceeds_paper(e_sq: Any, c2_sq: Any, cells: list[Any]) -> bool:
     """Exactly/rigorously: ||e||^2 c_2^2 > (sum_i delta_i)^2, using rho_i >= delta_i^2."""
-    import nnverify.bounds.formation_exact as X
 
     with flint.ctx.workprec(256):
         dsum = sum((flint.arb(c.delta_sq_upper).sqrt() for c in cells), flint.arb(0))

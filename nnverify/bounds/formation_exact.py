@@ -16,6 +16,7 @@ import numpy as np
 
 from nnverify.errors import NotCertified
 from nnverify.numbers.exact import fmpq_from_float, is_rational, to_fmpq, to_sympy
+from nnverify.numbers.sign import exact_sign
 
 Q = flint.fmpq
 
@@ -29,7 +30,6 @@ def exact_num(v: Any) -> Any:
     """fmpq for rationals, sympy otherwise."""
     if is_rational(v):
         return to_fmpq(v)
-    import sympy as sp
 
     s = to_sympy(v)
     if s.is_Rational:
@@ -91,7 +91,6 @@ def sign(v: Any) -> int:
     """Rigorous sign of an exact number (fmpq directly, sympy through core-A's exact_sign)."""
     if isinstance(v, flint.fmpq):
         return (v > 0) - (v < 0)
-    from nnverify.geometry.nearest_exact import exact_sign
 
     return exact_sign(v)
 

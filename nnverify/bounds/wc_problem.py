@@ -26,6 +26,7 @@ import numpy as np
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.wc_cells import CellData, cell_data
+from nnverify.loop.graphs import Graph, laplacian
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,7 +112,6 @@ def build_problem(graph, action_sets, *, where: str = "system") -> PsiProblem:
         If the number of action sets differs from N, dimensions disagree, or some U_i fails
         (A1) (its cell is unbounded, so Psi has no finite worst case).
     """
-    from nnverify.loop.graphs import Graph, laplacian
 
     if not isinstance(graph, Graph):
         raise InvalidInput(f"{where}: expected an nnverify.loop.graphs.Graph, got {type(graph).__name__}")

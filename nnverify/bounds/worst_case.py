@@ -33,6 +33,24 @@ import numpy as np
 
 from nnverify.errors import InvalidInput, NotCertified, SolverFailure
 from nnverify.numbers.exact import to_float
+from nnverify.loop.system import System
+from nnverify.bounds.wc_problem import build_problem
+from nnverify.bounds.wc_witness import in_psi as _in
+from nnverify.numbers.exact import to_fmpq
+from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
+from nnverify.bounds.wc_certificate import round_certificate
+from nnverify.bounds.wc_enum import count_bases, enumerate_max
+from nnverify.bounds.wc_local import local_search
+from nnverify.bounds.wc_sdp import solve_relaxation
+from nnverify.bounds.wc_witness import certify_witness, sqrt_up
+from nnverify.bounds.wc_bnb import verify_tree
+from nnverify.bounds.wc_witness import z_norm_sq_exact
+from nnverify.loop.graphs import Graph, lambda2
+from nnverify.bounds.wc_weighted import weighted_bound
+from nnverify.bounds.wc_witness import certify_exact_v
+from nnverify.bounds.wc_bnb import Node, branch_and_bound, tree_certificate
+from nnverify.bounds.wc_local import ascend
+from nnverify.bounds.wc_weighted import verify_weighted
 
 __all__ = [
     "WorstCaseResult",
@@ -94,7 +112,6 @@ class WorstCaseResult:
 
 
 def _system_parts(S) -> tuple[Any, tuple]:
-    from nnverify.loop.system import System
 
     if not isinstance(S, System):
         raise InvalidInput(f"expected an nnverify.loop.system.System, got {type(S).__name__}")
@@ -109,7 +126,6 @@ def psi_problem(S):
     InvalidInput
         If ``S`` is not a System or some U_i fails (A1).
     """
-    from nnverify.bounds.wc_problem import build_problem
 
     cache = getattr(S, "_cache", None)
     if isinstance(cache, dict) and "nnverify.psi_problem" in cache:
@@ -130,7 +146,6 @@ def in_psi(S, x: Any) -> bool:
     InvalidInput
         If ``x`` has the wrong shape or non-finite entries.
     """
-    from nnverify.bounds.wc_witness import in_psi as _in
 
     P = psi_problem(S)
     xe = _exact_state(x, P.n_agents, P.dimension)
@@ -138,7 +153,6 @@ def in_psi(S, x: Any) -> bool:
 
 
 def _exact_state(x: Any, N: int, m: int) -> list[list[flint.fmpq]]:
-    from nnverify.numbers.exact import to_fmpq
 
     try:
         rows = [list(r) for r in x]
@@ -174,7 +188,6 @@ def spectral_upper(problem) -> tuple[flint.fmpq, flint.fmpq]:
     NotCertified
         If no rational mu > 0 passes the exact test (which would contradict connectedness).
     """
-    from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
 
     hit = problem._cache.get("spectral_upper")
     if hit is not None:
@@ -183,7 +196,6 @@ def spectral_upper(problem) -> tuple[flint.fmpq, flint.fmpq]:
     N = problem.n_agents
     lam2 = float(np.linalg.eigvalsh(L.astype(float))[1]) if N < 500 else None
     if lam2 is None:
-        from nnverify.loop.graphs import Graph, lambda2
 
         lam2 = lambda2(Graph(N, problem.edges))
     factors = (1 - 1e-9, 1 - 1e-6, 1 - 1e-3, 0.5, 0.1) if N <= 40 else (1 - 1e-6, 1 - 1e-3, 0.5, 0.1)
@@ -242,11 +254,6 @@ def psi_worst_case(
     NotCertified
         If a certificate cannot be verified (never returned unverified).
     """
-    from nnverify.bounds.wc_certificate import round_certificate
-    from nnverify.bounds.wc_enum import count_bases, enumerate_max
-    from nnverify.bounds.wc_local import local_search
-    from nnverify.bounds.wc_sdp import solve_relaxation
-    from nnverify.bounds.wc_witness import certify_witness, sqrt_up
 
     if mode not in ("auto", "fast", "sdp", "exact"):
         raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp' or 'exact', got {mode!r}")
@@ -291,7 +298,6 @@ def psi_worst_case(
         if (int(res["value_sq"].p) / int(res["value_sq"].q)) >= f_best:
             v_best, f_best = res["v_float"], (int(res["value_sq"].p) / int(res["value_sq"].q))
     elif (mode == "auto" and P.n <= SDP_MAX_N) or (mode == "sdp" and P.n <= 2 * SDP_MAX_N):
-        from nnverify.bounds.wc_bnb import Node, branch_and_bound, tree_certificate
 
         rlt = "full" if len(P.G) <= 48 else "none"
         t1 = time.perf_counter()
@@ -303,7 +309,6 @@ def psi_worst_case(
             timings["sdp_error"] = str(exc)  # type: ignore[assignment]
         timings["sdp"] = time.perf_counter() - t1
         if cert is not None:
-            from nnverify.bounds.wc_local import ascend
 
             try:
                 v2, f2 = ascend(P, sol.X[1:, 0])
@@ -326,7 +331,6 @@ def psi_worst_case(
                 certificate = {"kind": "sdp", "tree": tree_certificate(root), "rlt": rlt}
 
     if mode in ("auto", "sdp") and method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
-        from nnverify.bounds.wc_weighted import weighted_bound
 
         t1 = time.perf_counter()
         try:
@@ -341,7 +345,6 @@ def psi_worst_case(
     t1 = time.perf_counter()
     wit = None
     if use_enum:
-        from nnverify.bounds.wc_witness import certify_exact_v
 
         wit = certify_exact_v(P, exact_v)
     if wit is None:
@@ -381,10 +384,6 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
     NotCertified
         If any check fails.
     """
-    from nnverify.bounds.wc_bnb import verify_tree
-    from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
-    from nnverify.bounds.wc_witness import in_psi as _in
-    from nnverify.bounds.wc_witness import z_norm_sq_exact
 
     if not isinstance(result, WorstCaseResult):
         raise InvalidInput(f"expected a WorstCaseResult, got {type(result).__name__}")
@@ -408,7 +407,6 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
     elif kind == "sdp":
         bound = verify_tree(P, cert["tree"])
     elif kind == "weighted":
-        from nnverify.bounds.wc_weighted import verify_weighted
 
         bound = verify_weighted(P, list(cert["nu"]))
     elif kind == "enumeration":

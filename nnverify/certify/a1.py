@@ -12,7 +12,9 @@ import flint
 import numpy as np
 
 from nnverify.numbers.exact import is_rational, to_fmpq, to_float, to_sympy
-from nnverify.geometry.nearest_exact import exact_sign
+from nnverify.numbers.sign import exact_sign
+from nnverify.certify.delta import verify_polar_certificate
+from nnverify.errors import NotCertified
 
 __all__ = ["check"]
 
@@ -112,8 +114,6 @@ def _check_margin(U, result, pts) -> str | None:
         return None
     import sympy as sp
 
-    from nnverify.certify.delta import verify_polar_certificate
-    from nnverify.errors import NotCertified
 
     try:
         v2 = verify_polar_certificate([list(r) for r in pts[1:]], cert, form="points")

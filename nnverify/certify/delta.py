@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 
 from nnverify.errors import NotCertified
+from nnverify.errors import InvalidInput
+from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
 
 __all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
 
@@ -371,9 +373,6 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     NotCertified
         If any check fails.
     """
-    from nnverify.geometry.actionset import ActionSet
-    from nnverify.errors import InvalidInput
-    from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
 
     if not isinstance(certificate, (PolarCertificate, PolygonCertificate)):
         raise NotCertified(f"expected a PolarCertificate or PolygonCertificate, got {type(certificate).__name__}")
@@ -381,8 +380,9 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         raise NotCertified(f"the certificate is for form {certificate.form!r}, not {form!r}")
     floats = None
     if form == "voronoi":
-        if not isinstance(Q, ActionSet):
-            raise InvalidInput("verify_delta_certificate: U must be an ActionSet")
+        if not _is_action_set(Q):
+            raise InvalidInput("verify_delta_certificate: U must be an nnverify ActionSet "
+                               "(build one with nnverify.action_set(rows))")
         kind = "algebraic" if Q.arithmetic == "algebraic" else "rational"
         index = list(range(1, Q.size))
         if Q.exact_points is None:
@@ -482,7 +482,8 @@ def verify_delta_certificate(U: Any, certificate: PolarCertificate):
 
     Parameters
     ----------
-    U : ActionSet or array_like
+    U : ActionSet
+        (For rows, use :func:`nnverify.verify_delta_certificate`, which builds the set first.)
     certificate : PolarCertificate
         From ``nnverify.geometry.voronoi.delta(U, exact=True).certificate``.
 
@@ -498,14 +499,22 @@ def verify_delta_certificate(U: Any, certificate: PolarCertificate):
 
     Examples
     --------
-    >>> from nnverify.geometry.voronoi import delta
-    >>> U = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]
+    >>> from nnverify import action_set, delta
+    >>> U = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
     >>> verify_delta_certificate(U, delta(U, exact=True).certificate)
     1/2
     """
-    from nnverify.geometry.actionset import action_set
 
-    return verify_polar_certificate(action_set(U), certificate, form="voronoi")
+    if not _is_action_set(U):
+        raise InvalidInput("verify_delta_certificate: U must be an nnverify ActionSet (build one with "
+                           "nnverify.action_set(rows); nnverify.verify_delta_certificate accepts rows too)")
+    return verify_polar_certificate(U, certificate, form="voronoi")
+
+
+def _is_action_set(U: Any) -> bool:
+    """Duck-typed ActionSet check: the checker reads only these attributes and imports no
+    construction code (so it cannot share a bug with it)."""
+    return all(hasattr(U, a) for a in ("points", "exact_points", "arithmetic", "size"))
 
 
 def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):

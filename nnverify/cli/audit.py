@@ -11,6 +11,8 @@ import sys
 import textwrap
 
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
+from nnverify.audit.run import run_audit
+from nnverify.errors import InvalidInput
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -22,8 +24,6 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nnverify.audit.run import run_audit
-    from nnverify.errors import InvalidInput
 
     if args.seed < 0:
         raise InvalidInput(f"--seed must be >= 0, got {args.seed}")

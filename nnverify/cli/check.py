@@ -13,6 +13,12 @@ import sys
 from typing import Any
 
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify.numbers.exact import to_sympy
+from nnverify import __version__
+from nnverify.geometry.actionset import load_action_set
+from nnverify.geometry.assumption import check_a1, verify_a1
+from nnverify.geometry.voronoi import verify_delta_certificate
+from nnverify.geometry.voronoi import delta
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -25,16 +31,12 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
 def _exact_str(x: Any) -> str | None:
     if x is None:
         return None
-    from nnverify.numbers.exact import to_sympy
 
     return str(to_sympy(x))
 
 
 def analyse(path: str, *, solver: str = "auto") -> tuple[dict[str, Any], Any]:
     """Run the check and return (SPEC payload, details for the human summary)."""
-    from nnverify import __version__
-    from nnverify.geometry.actionset import load_action_set
-    from nnverify.geometry.assumption import check_a1, verify_a1
 
     U = load_action_set(path)
     r = check_a1(U, solver=solver)
@@ -61,8 +63,6 @@ def analyse(path: str, *, solver: str = "auto") -> tuple[dict[str, Any], Any]:
     }
     d = None
     if r.holds:
-        from nnverify.certify.delta import verify_delta_certificate
-        from nnverify.geometry.voronoi import delta
 
         d = delta(U, exact=True)
         verify_delta_certificate(U, d.certificate)  # raises NotCertified if it does not re-verify

@@ -6,6 +6,7 @@ import json
 import math
 import sys
 from typing import Any
+from nnverify.errors import NNVerifyError
 
 EXIT_OK = 0
 EXIT_FAILS = 1
@@ -23,7 +24,6 @@ def jsonable(obj: Any) -> Any:
     if isinstance(obj, float):
         if math.isnan(obj):
             # a NaN is a computation that went wrong; never print it as a meaningful null
-            from nnverify.errors import NNVerifyError
 
             raise NNVerifyError("internal error: a result is NaN; refusing to print it as null")
         if math.isinf(obj):

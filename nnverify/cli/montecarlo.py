@@ -14,6 +14,8 @@ from typing import Any
 
 from nnverify.cli.shared_study import add_study_arguments, study_problems, study_source
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify import __version__
+from nnverify.study.montecarlo import run_montecarlo
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -39,8 +41,6 @@ def violations(counts: dict[str, Any]) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nnverify import __version__
-    from nnverify.study.montecarlo import run_montecarlo
 
     system = study_source(args)
     problems = study_problems(args.problem, system)

@@ -13,6 +13,8 @@ import sys
 
 from nnverify.cli.shared_study import add_study_arguments
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
+from nnverify.report.write import write_report
+from nnverify.errors import InvalidInput
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -24,17 +26,14 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nnverify.report.write import write_report
 
     if args.no_bounds:
-        from nnverify.errors import InvalidInput
 
         raise InvalidInput("nnverify report: --no-bounds is not supported (a report always shows the bounds)")
     argv = ["nnverify", "report"] + sys.argv[2:] if len(sys.argv) > 1 and sys.argv[1] == "report" else None
     if args.out is not None:
         from pathlib import Path
 
-        from nnverify.errors import InvalidInput
 
         out = Path(args.out)
         if out.exists() and not out.is_dir():

@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from nnverify.errors import InvalidInput
+from nnverify.loop.system import load_system
 
 
 def _positive_int(name: str):  # noqa: ANN202
@@ -64,7 +65,6 @@ def study_source(args: argparse.Namespace) -> Any:
     """The loaded system of ``--system`` (or None for the paper's design)."""
     if args.system is None:
         return None
-    from nnverify.loop.system import load_system
 
     return load_system(args.system)
 

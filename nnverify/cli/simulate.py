@@ -15,6 +15,11 @@ from typing import Any
 
 from nnverify.errors import InvalidInput
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify.geometry.actionset import read_json_file
+from nnverify.numbers.exact import parse_coordinate
+from nnverify.loop.simulation import DEFAULT_SEED, simulate
+from nnverify.loop.system import load_system
+from nnverify.loop.sim_plot import plot_trajectories
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -36,7 +41,6 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def _load_x0(path: str, n: int, m: int) -> Any:
-    from nnverify.geometry.actionset import read_json_file
 
     data = read_json_file(path)
     if isinstance(data, dict):
@@ -49,15 +53,12 @@ def _load_x0(path: str, n: int, m: int) -> Any:
     for i, p in enumerate(data):
         if not isinstance(p, list) or len(p) != m:
             raise InvalidInput(f"{path}: x0[{i}] must be a list of {m} coordinates")
-    from nnverify.numbers.exact import parse_coordinate
 
     return [[parse_coordinate(c, where=f"{path}: x0[{i}][{j}]") for j, c in enumerate(p)] for i, p in enumerate(data)]
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the simulation and report it (human-readable or ``--json``)."""
-    from nnverify.loop.simulation import DEFAULT_SEED, simulate
-    from nnverify.loop.system import load_system
 
     S = load_system(args.system)
     if args.t_end is not None and not (args.t_end > 0 and math.isfinite(args.t_end)):
@@ -108,6 +109,5 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _plot(res: Any, S: Any, path: str) -> None:
-    from nnverify.loop.sim_plot import plot_trajectories
 
     plot_trajectories(res, S, path)

@@ -24,6 +24,7 @@ from nnverify.geometry.voronoi import (
     cell_halfspaces,
     cell_vertices,
     delta,
+    verify_delta_certificate,
 )
 from nnverify.geometry.assumption import (
     A1Certificate,
@@ -52,4 +53,5 @@ __all__ = [
     "select",
     "select_with_ties",
     "verify_a1",
+    "verify_delta_certificate",
 ]

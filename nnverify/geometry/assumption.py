@@ -25,95 +25,23 @@ computed by :func:`nnverify.geometry.polar.max_norm_polar` (exactly for exact in
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 from typing import Any, Literal
 
-import numpy as np
 
 from nnverify.geometry.actionset import ActionSet, action_set
 from nnverify.errors import InvalidInput, NotCertified
 from nnverify import tolerances
+import nnverify.geometry.assumption_run as run
+from nnverify.certify.a1 import check
+from nnverify.geometry._types import A1Certificate, A1Result
 
 __all__ = ["A1Certificate", "A1Result", "check_a1", "verify_a1"]
 
 Solver = Literal["auto", "highs", "cvxpy"]
 
 
-@dataclass(frozen=True)
-class A1Certificate:
-    """Exact evidence for the (A1) verdict (rows index ``U.points``).
-
-    Attributes
-    ----------
-    holds : bool
-    arithmetic : {"rational", "algebraic"}
-        Field of the exact numbers below ("rational" also for float sets, read exactly).
-    spanning_subset : tuple of int
-        V (when (A1) holds), rows of ``U.points``; empty otherwise.
-    weights : tuple
-        lambda_v > 0 for v in V, summing to 1, with sum lambda_v v = 0 (exact).
-    minimality : tuple of (int, tuple)
-        For every v in V a direction c_v != 0 with <c_v, w> <= 0 for all w in V minus v.
-    direction : tuple or None
-        When (A1) fails: exact c != 0 with <c, u> <= 0 for every u in U.
-    method : str
-        How the exact verdict was reached ("float-guided", "exact-simplex", "rank").
-    """
-
-    holds: bool
-    arithmetic: str
-    spanning_subset: tuple[int, ...]
-    weights: tuple[Any, ...]
-    minimality: tuple[tuple[int, tuple[Any, ...]], ...]
-    direction: tuple[Any, ...] | None
-    method: str
 
 
-@dataclass(frozen=True)
-class A1Result:
-    """Outcome of :func:`check_a1`.
-
-    Attributes
-    ----------
-    holds : bool
-        Whether (A1) holds: 0 in int conv(U).
-    margin : float
-        Radius of the largest ball around 0 inside conv(U); 0.0 when (A1) fails; NaN when it
-        holds but was not computed (``margin=False``).
-    margin_exact : sympy expression or None
-        The margin exactly (exact path), e.g. ``1/2`` for the paper's triangle set.
-    spanning_subset : tuple of int or None
-        Rows of ``U.points`` of an inclusion-minimal V with 0 in int conv(V) (when it holds).
-    spanning_subset_input : tuple of int or None
-        The same points as positions in the caller's input list (first occurrence).
-    separating_direction : numpy.ndarray or None
-        When (A1) fails: a float unit vector c with <c, u> <= 0 for every u in U.
-    separating_direction_exact : tuple or None
-        The exact (unnormalised) c the float one was derived from.
-    certificate : A1Certificate or None
-        Exact evidence (None on the float path ``exact=False``).
-    exact : bool
-        Whether the verdict was decided exactly.
-    solver : str
-        LP solver used for the float proposals.
-    margin_certificate : object or None
-        Core-B's polar-hull certificate for the margin (exact path).
-    timings : dict
-        Seconds spent in "lp", "exact", "margin".
-    """
-
-    holds: bool
-    margin: float
-    margin_exact: Any
-    spanning_subset: tuple[int, ...] | None
-    spanning_subset_input: tuple[int, ...] | None
-    separating_direction: np.ndarray | None
-    separating_direction_exact: tuple[Any, ...] | None
-    certificate: A1Certificate | None
-    exact: bool
-    solver: str
-    margin_certificate: Any = None
-    timings: dict = field(default_factory=dict)
 
 
 def _resolve_solver(solver: Any) -> str:
@@ -166,7 +94,6 @@ def check_a1(U: ActionSet | Any, *, solver: Solver = "auto", exact: bool | None 
     >>> r.holds, r.separating_direction.tolist()
     (False, [-0.7071067811865475, -0.7071067811865475])
     """
-    import nnverify.geometry.assumption_run as run
 
     U = U if isinstance(U, ActionSet) else action_set(U)
     name = _resolve_solver(solver)
@@ -197,7 +124,6 @@ def verify_a1(U: ActionSet | Any, result: A1Result, *, raise_on_failure: bool = 
         True when everything re-verifies; False otherwise (or :class:`NotCertified` raised with
         the reason when ``raise_on_failure``).
     """
-    from nnverify.certify.a1 import check
 
     U = U if isinstance(U, ActionSet) else action_set(U)
     if not isinstance(result, A1Result):

@@ -16,6 +16,7 @@ import numpy as np
 from nnverify.errors import NotCertified
 from nnverify.geometry.assumption_exact import Field, dot, null_vector, positive_combination, rank
 from nnverify.geometry.assumption_lp import separation_lp, support_lp
+from nnverify.geometry.assumption_exact import row_basis
 
 __all__ = ["certify_holds", "exact_spanning", "float_spanning", "round_direction"]
 
@@ -151,7 +152,6 @@ def round_direction(c_float: np.ndarray, rows: Sequence[Sequence[Any]], P: np.nd
 
 
 def _null_basis(rows, m, F) -> list[list[Any]]:
-    from nnverify.geometry.assumption_exact import row_basis
 
     basis, pivots = row_basis(rows, m, F)
     out = []

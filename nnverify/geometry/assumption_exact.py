@@ -17,7 +17,9 @@ from typing import Any
 
 import flint
 
-from nnverify.geometry.nearest_exact import exact_sign
+from nnverify.numbers.sign import exact_sign
+from nnverify.numbers.exact import to_fmpq
+from nnverify.numbers.exact import to_sympy
 
 __all__ = [
     "ALGEBRAIC",
@@ -48,10 +50,8 @@ class Field:
         if type(x) is flint.fmpq:
             return x if self.name == "rational" else _sympy_of(x)
         if self.name == "rational":
-            from nnverify.numbers.exact import to_fmpq
 
             return to_fmpq(x)
-        from nnverify.numbers.exact import to_sympy
 
         return to_sympy(x)
 
@@ -212,7 +212,6 @@ def _phase1_rational(cols: Sequence[Sequence[Any]], b: Sequence[Any]):
     Dantzig's rule, switching to Bland's rule (which cannot cycle) after 50 pivots without
     progress of the objective.
     """
-    from nnverify.numbers.exact import to_fmpq
 
     m, k = len(b), len(cols)
     q0, q1 = flint.fmpq(0), flint.fmpq(1)

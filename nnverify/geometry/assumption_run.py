@@ -21,6 +21,12 @@ from nnverify.geometry.assumption_exact import (
     positive_combination,
 )
 from nnverify.geometry.assumption_lp import separation_lp
+from nnverify.numbers.exact import to_float
+from nnverify.geometry.polar import max_norm_polar
+from nnverify.geometry._types import UnboundedCell
+from nnverify.geometry.assumption_exact import rank
+from nnverify.geometry._types import A1Certificate, A1Result
+from nnverify.numbers.exact import fmpq_from_float
 
 __all__ = ["EXACT_ONLY_MAX", "run_exact", "run_float"]
 
@@ -33,7 +39,6 @@ def _input_positions(U, V) -> tuple[int, ...]:
 
 
 def _unit(c) -> np.ndarray:
-    from nnverify.numbers.exact import to_float
 
     v = np.array([to_float(x) for x in c], dtype=float)
     n = float(np.linalg.norm(v))
@@ -53,8 +58,6 @@ def _margin(U, rows, holds: bool, exact: bool):
 
     if not holds:
         return 0.0, (sp.Integer(0) if exact else None), None
-    from nnverify.geometry.polar import max_norm_polar
-    from nnverify.geometry.voronoi import UnboundedCell
 
     try:
         res = max_norm_polar(rows, exact=exact, where=U.label)
@@ -68,7 +71,6 @@ def _margin(U, rows, holds: bool, exact: bool):
 
 
 def _exact_holds(rows, m, F) -> bool:
-    from nnverify.geometry.assumption_exact import rank
 
     return len(rows) > m and rank(rows, m, F) == m and positive_combination(rows, m, F)[0] == "positive"
 
@@ -89,7 +91,6 @@ class _ExactRows:
     def __getitem__(self, j: int):
         r = self._rows[j]
         if r is None:
-            from nnverify.numbers.exact import fmpq_from_float
 
             r = self._rows[j] = tuple(fmpq_from_float(float(c)) for c in self._U.points[j + 1])
         return r
@@ -124,7 +125,6 @@ def _try_extreme_subset(P, S, m, F, *, solver: str):
 
 
 def run_exact(U, *, solver: str, want_margin: bool, t0: float):
-    from nnverify.geometry.assumption import A1Certificate, A1Result
 
     m = U.dimension
     F = ALGEBRAIC if U.arithmetic == "algebraic" else RATIONAL
@@ -220,7 +220,6 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
 
 
 def run_float(U, *, solver: str, want_margin: bool, atol: float, t0: float):
-    from nnverify.geometry.assumption import A1Result
 
     m = U.dimension
     P = np.asarray(U.points[1:], dtype=float)

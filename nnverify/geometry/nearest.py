@@ -40,6 +40,8 @@ from nnverify import tolerances
 from nnverify.geometry.actionset import ActionSet, action_set
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import is_rational, parse_coordinate, to_fmpq
+from nnverify.geometry.nearest_batch import brute_select, resolve_workers, tree_select
+from nnverify.geometry.nearest_exact import exact_minimisers, float_candidates
 
 __all__ = ["phi", "select", "select_with_ties"]
 
@@ -160,7 +162,6 @@ def phi(U: ActionSet | Any, eta: Sequence[Any] | np.ndarray, *, atol: float | No
     U = _as_set(U)
     m = U.dimension
     if _want_exact(U, eta, exact):
-        from nnverify.geometry.nearest_exact import exact_minimisers, float_candidates
 
         if isinstance(eta, np.ndarray):
             if eta.ndim != 1:
@@ -215,7 +216,6 @@ def select_with_ties(U: ActionSet | Any, eta: Any, *, atol: float | None = None,
     InvalidInput
         Wrong shape, non-finite entries, unknown ``method`` or bad ``workers``.
     """
-    from nnverify.geometry.nearest_batch import brute_select, resolve_workers, tree_select
 
     U = _as_set(U)
     m = U.dimension

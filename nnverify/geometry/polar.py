@@ -19,6 +19,12 @@ import numpy as np
 
 from nnverify.errors import InvalidInput
 from nnverify.tolerances import resolve
+from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate
+from nnverify.geometry.polar_core import solve_exact, solve_float
+from nnverify.numbers.exact import to_float
+from nnverify.numbers.exact import to_sympy
+from nnverify.numbers.backends import make_arith
+from nnverify.geometry._types import UnboundedCell
 
 __all__ = ["PolarMaxResult", "max_norm_polar"]
 
@@ -72,7 +78,6 @@ class PolarMaxResult:
 
 def _exact_rows(Q: Any, where: str):
     """Rows of Q as exact numbers, and whether any is non-rational."""
-    from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate
 
     if isinstance(Q, np.ndarray):
         if Q.ndim != 2:
@@ -149,7 +154,6 @@ def max_norm_polar(
     >>> r.exact
     sqrt(2)
     """
-    from nnverify.geometry.polar_core import solve_exact, solve_float
 
     if not isinstance(exact, bool):
         raise InvalidInput(f"max_norm_polar: exact must be True or False, got {exact!r}")
@@ -157,12 +161,10 @@ def max_norm_polar(
     if exact:
         rows, kind = _exact_rows(Q, where)
         keep = [i for i, r in enumerate(rows) if any(c != 0 for c in r)]
-        from nnverify.numbers.backends import make_arith
 
         conv = make_arith(kind).convert
         G = [tuple(conv(c) for c in rows[i]) for i in keep]
         if not G:
-            from nnverify.geometry.voronoi import UnboundedCell
 
             raise UnboundedCell(f"{where}: (A1) fails: every point is 0, the polar set is all of R^m")
         core = solve_exact(G, [conv(1)] * len(G), keep, kind=kind, form="points", certify=certify, where=where)
@@ -187,7 +189,6 @@ def _float_rows(Q: Any, where: str) -> np.ndarray:
 
 
 def _to_float(c: Any) -> float:
-    from nnverify.numbers.exact import parse_coordinate, to_float
 
     if isinstance(c, (int, float, np.integer, np.floating)) and not isinstance(c, bool):
         return float(c)
@@ -218,7 +219,6 @@ def _closed_form(vsq: Any):
         return None
     import sympy as sp
 
-    from nnverify.numbers.exact import to_sympy
 
     s = to_sympy(vsq)
     if not s.is_Rational:

@@ -11,6 +11,23 @@ from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
+from nnverify.geometry.polar_float import (
+    FloatQhullError,
+    FloatUnbounded,
+    LazyFacets,
+    float_hull,
+)
+from nnverify.geometry._types import UnboundedCell
+from nnverify.numbers.backends import make_arith
+from nnverify.geometry.polar_exact import ExactSystem, ExactUnbounded, argmax_norm, exact_hull
+from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
+from nnverify.geometry.polar_float import hull2d
+from nnverify.errors import SolverFailure
+from nnverify.geometry.polar_dual import dual_enumerate
+from nnverify.geometry.polar_exact import HullResult
+from nnverify.certify.delta import PolarCertificate
+from nnverify.certify.delta import PolygonCertificate
+from nnverify.numbers.exact import fmpq_from_float
 
 
 __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
@@ -35,12 +52,6 @@ class CoreResult:
 
 def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: float, where: str) -> CoreResult:
     """Float path: hull of Q = G/h (Qhull, or the monotone chain in 2-D)."""
-    from nnverify.geometry.polar_float import (
-        FloatQhullError,
-        FloatUnbounded,
-        LazyFacets,
-        float_hull,
-    )
 
     Q = Gf / hf[:, None]
     try:
@@ -50,7 +61,6 @@ def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: f
     except FloatQhullError as exc:
         # Qhull failed (flat initial simplex, precision error): decide the float data exactly,
         # taking every float as its exact binary value
-        from nnverify.numbers.exact import fmpq_from_float
 
         n = Gf.shape[0]
         G = LazyRows(n, lambda j: tuple(fmpq_from_float(float(c)) for c in Gf[j]))
@@ -84,7 +94,6 @@ def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: f
 
 
 def _unbounded(where: str, msg: str):
-    from nnverify.geometry.voronoi import UnboundedCell
 
     if not msg.startswith("(A1) fails"):
         msg = "(A1) fails: " + msg
@@ -108,8 +117,6 @@ def solve_exact(
     ``G``, ``h`` hold numbers of the back-end's type (fmpq for "rational", sympy otherwise)
     and may be lazy sequences (see :class:`LazyRows`).
     """
-    from nnverify.numbers.backends import make_arith
-    from nnverify.geometry.polar_exact import ExactSystem, ExactUnbounded, argmax_norm, exact_hull
 
     arith = make_arith(kind)
     sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf)
@@ -123,15 +130,12 @@ def solve_exact(
     dual = None
     if kind == "rational" and m >= 7 and sys.n > 8 * m:
         # highly degenerate high-dimensional inputs: LP-proposed vertices + polar-hull proof
-        from nnverify.errors import SolverFailure
-        from nnverify.geometry.polar_dual import dual_enumerate
 
         try:
             dual = dual_enumerate(sys)
         except (SolverFailure, ExactUnbounded, ValueError, IndexError):
             dual = None
     if dual is not None:
-        from nnverify.geometry.polar_exact import HullResult
 
         res = HullResult(dual["facets"])
     else:
@@ -159,7 +163,6 @@ def solve_exact(
     active = _active(facets, arith, m)
     cert = None
     if certify:
-        from nnverify.certify.delta import PolarCertificate
 
         faces = {
             tuple(idx[t] for t in key): tuple((nrm, tuple(idx[t] for t in tg)) for nrm, tg in val)
@@ -198,8 +201,6 @@ def solve_exact(
 
 def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None:
     """2-D rational fast path; None when the float polygon does not verify exactly."""
-    from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
-    from nnverify.geometry.polar_float import hull2d
 
     Q = sys.Gf / sys.hf[:, None]
     if not np.all(np.isfinite(Q)):
@@ -225,7 +226,6 @@ def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None
     facet_sets = tuple(tuple(idx[list(t)].tolist()) for t in poly["tight"])
     cert = None
     if certify:
-        from nnverify.certify.delta import PolygonCertificate
 
         cert = PolygonCertificate(form=form, hull=tuple(idx[ring].tolist()), argmax=k, value_sq=vsq)
     return CoreResult(

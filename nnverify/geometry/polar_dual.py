@@ -18,6 +18,7 @@ import numpy as np
 
 from nnverify.errors import SolverFailure
 from nnverify.geometry.polar_exact import ExactSystem, ExactUnbounded, Facet, HullBuilder, nkey
+from nnverify.numbers.backends import make_arith
 
 __all__ = ["dual_enumerate"]
 
@@ -59,7 +60,6 @@ def dual_enumerate(sys: ExactSystem, *, seeds: list[Facet] | None = None, max_ro
     SolverFailure
         If the LP proposals stop producing new verified vertices before the proof closes.
     """
-    from nnverify.numbers.backends import make_arith
 
     m = sys.m
     arith = sys.arith

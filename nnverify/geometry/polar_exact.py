@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from nnverify.errors import InvalidInput, NotCertified
+from nnverify.geometry.polar_float import facet_lists, float_hull
 
 U53 = 2.0 ** -53
 TINY = 1e-290
@@ -374,7 +375,6 @@ class HullBuilder:
         return out
 
     def _float_guide(self, sys: ExactSystem) -> list[tuple[int, ...]]:
-        from nnverify.geometry.polar_float import facet_lists, float_hull
 
         Q = sys.Gf / sys.hf[:, None]
         try:

@@ -9,92 +9,39 @@ bounded iff (A1) holds (0 in int conv(U)).  Its vertices are the facet normals o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import flint
 import numpy as np
 
+from nnverify.certify.delta import verify_delta_certificate as _verify_cell_certificate
 from nnverify.errors import InvalidInput
+from nnverify.geometry.actionset import ActionSet, action_set
+from nnverify.geometry.polar_core import solve_exact, solve_float
+from nnverify.geometry.polar import _closed_form
+from nnverify.tolerances import resolve
+from nnverify.geometry.polar_core import LazyRows
+from nnverify.numbers.exact import fmpq_from_float
+from nnverify.geometry._types import UnboundedCell, CellHRep, DeltaResult
 
-__all__ = ["CellHRep", "DeltaResult", "UnboundedCell", "cell_halfspaces", "cell_vertices", "delta"]
-
-
-class UnboundedCell(InvalidInput):
-    """V_U(0) is unbounded because (A1) fails; the message starts with "(A1) fails: "."""
-
-
-@dataclass(frozen=True)
-class CellHRep:
-    """Irredundant H-representation {x : A x <= b} of V_U(0).
-
-    Attributes
-    ----------
-    A : ndarray (k, m)
-        Rows u_j of the actions whose constraint is a facet of V_U(0).
-    b : ndarray (k,)
-        ||u_j||^2 / 2.
-    action_indices : tuple of int
-        The rows j of ``U.points`` used, sorted.
-    A_exact, b_exact : tuple or None
-        Exact versions (exact path only).
-    """
-
-    A: np.ndarray
-    b: np.ndarray
-    action_indices: tuple[int, ...]
-    A_exact: tuple | None = None
-    b_exact: tuple | None = None
+__all__ = [
+    "CellHRep",
+    "DeltaResult",
+    "UnboundedCell",
+    "cell_halfspaces",
+    "cell_vertices",
+    "delta",
+    "verify_delta_certificate",
+]
 
 
-@dataclass(frozen=True)
-class DeltaResult:
-    """delta of (eq:bndVoronoi)/(eq:defCv): max ||x|| over V_U(0).
 
-    Attributes
-    ----------
-    value : float
-    exact : sympy expression or None
-        Closed form, sqrt of ``value_sq_exact`` (exact path).
-    value_sq_exact : fmpq or sympy expression or None
-    argmax : ndarray (m,)
-        A vertex of V_U(0) at distance delta from 0.
-    argmax_exact : tuple or None
-    vertices : ndarray (F, m)
-        All vertices of V_U(0) (counter-clockwise when m = 2).
-    vertices_exact : sequence or None
-        Exact vertices (a lazily evaluated sequence on the 2-D fast path; index or iterate it).
-    facets : tuple of tuple of int
-        For each vertex, the actions (rows of ``U.points``) whose constraint is tight there.
-    action_indices : tuple of int
-        Actions whose constraint is a facet of V_U(0) (irredundant H-representation).
-    certificate : PolarCertificate or None
-        Re-verify with :func:`nnverify.certify.delta.verify_delta_certificate`.
-    method : str
-    float_agrees : bool or None
-        Exact path: whether the float hull proposed exactly the right facets.
-    numeric_decisions : bool
-        True if a non-algebraic constant's sign was decided numerically (then the
-        certificate is flagged likewise).
-    """
 
-    value: float
-    exact: Any
-    value_sq_exact: Any
-    argmax: np.ndarray
-    argmax_exact: tuple | None
-    vertices: np.ndarray
-    vertices_exact: tuple | None
-    facets: tuple[tuple[int, ...], ...]
-    action_indices: tuple[int, ...]
-    certificate: Any
-    method: str
-    float_agrees: bool | None
-    numeric_decisions: bool
+
+
 
 
 def _as_set(U: Any):
-    from nnverify.geometry.actionset import ActionSet, action_set
 
     if isinstance(U, ActionSet):
         return U
@@ -102,9 +49,6 @@ def _as_set(U: Any):
 
 
 def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
-    from nnverify.geometry.polar_core import solve_exact, solve_float
-    from nnverify.geometry.polar import _closed_form
-    from nnverify.tolerances import resolve
 
     if not isinstance(exact, bool):
         raise InvalidInput(f"exact must be True or False, got {exact!r}")
@@ -118,7 +62,6 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
         hit = U._cache.get(key) or (U._cache.get(("voronoi", True)) if not certify else None)
         if hit is not None:
             return U, hit, _closed_form(hit.value_sq_exact)
-        from nnverify.geometry.polar_core import LazyRows
 
         P = U.points[1:]
         n = P.shape[0]
@@ -134,7 +77,6 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
                 ex = U.exact_points
                 G = LazyRows(n, lambda j: tuple(ex[j + 1]))
             else:
-                from nnverify.numbers.exact import fmpq_from_float
 
                 G = LazyRows(n, lambda j: tuple(fmpq_from_float(float(c)) for c in P[j]))
             h = LazyRows(n, lambda j: sum((c * c for c in G[j]), flint.fmpq(0)) / 2)
@@ -237,3 +179,35 @@ def cell_halfspaces(U: Any, *, exact: bool = False, atol: float | None = None) -
     Ae = tuple(tuple(ex[j]) for j in rows)
     be = tuple(sum((c * c for c in r), 0 * r[0]) / 2 for r in Ae)
     return CellHRep(A, b, tuple(rows), Ae, be)
+
+
+def verify_delta_certificate(U: Any, certificate: Any):
+    """Re-verify a delta certificate of V_U(0) with the independent checker.
+
+    The convenience form of :func:`nnverify.certify.delta.verify_delta_certificate`: ``U`` may
+    be rows as well as an :class:`~nnverify.geometry.actionset.ActionSet` (the rows are turned
+    into the set first, with the same row order the certificate refers to).
+
+    Parameters
+    ----------
+    U : ActionSet or array_like
+    certificate : PolarCertificate or PolygonCertificate
+        From ``delta(U, exact=True).certificate``.
+
+    Returns
+    -------
+    fmpq or sympy expression
+        delta^2 of (eq:defCv), exactly.
+
+    Raises
+    ------
+    NotCertified
+        If the certificate does not prove delta.
+
+    Examples
+    --------
+    >>> U = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]
+    >>> verify_delta_certificate(U, delta(U, exact=True).certificate)
+    1/2
+    """
+    return _verify_cell_certificate(_as_set(U), certificate)

@@ -12,9 +12,6 @@ communication graph) are built by :func:`triangle_strip_graph` and :func:`henneb
 
 from __future__ import annotations
 
-import re
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -30,7 +27,8 @@ from nnverify.loop.rigidity import (
     rigidity_rank,
 )
 from nnverify.errors import InvalidInput, SolverFailure
-from nnverify.numbers.exact import JsonDecimal
+from nnverify.loop._types import SPARSE_THRESHOLD, _as_index, Graph, _check_graph
+from nnverify.loop._types import incidence, incidence_sparse, laplacian, laplacian_sparse, laplacian_exact
 
 __all__ = [
     "Graph",
@@ -60,259 +58,22 @@ __all__ = [
     "triangle_strip_graph",
 ]
 
-#: Graphs with at least this many agents use the sparse eigensolver in :func:`lambda2`.
-SPARSE_THRESHOLD = 500
 
 
-def _as_index(value: object, *, where: str) -> int:
-    """An agent index or count given as a Python/numpy int (or the exact text of a JSON int)."""
-    if isinstance(value, bool):
-        raise InvalidInput(f"{where} is {value!r}, not an integer")
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, JsonDecimal) and re.fullmatch(r"-?[0-9]+", str(value)):
-        # the exact text of a JSON integer literal (system files)
-        return int(value)
-    raise InvalidInput(f"{where} is {value!r}, not an integer")
 
 
-@dataclass(frozen=True)
-class Graph:
-    """An undirected, oriented, simple graph on agents 0, ..., N-1.
-
-    Parameters
-    ----------
-    n_agents : int
-        N >= 2.
-    edges : iterable of pairs (i, j)
-        Edge k is oriented from i (b_ik = +1) to j (b_jk = -1), so z_k = x_i - x_j.
-    where : str, keyword-only
-        How error messages name the source (e.g. a file name). Default ``"graph"``.
-    require_connected : bool, keyword-only
-        Connectedness is an assumption of the paper (Ker L = span 1); by default a disconnected
-        graph is rejected. ``False`` admits it (e.g. to test that lambda_2 = 0 then).
-
-    Raises
-    ------
-    InvalidInput
-        N < 2, a non-integer or out-of-range index, a self-loop, a duplicate edge ((i, j) and
-        (j, i) are the same edge), or (by default) a disconnected graph. The message names the
-        offending edge or agent.
-
-    Examples
-    --------
-    >>> G = Graph(3, [(0, 1), (1, 2)])
-    >>> G.n_edges, G.edges
-    (2, ((0, 1), (1, 2)))
-    """
-
-    n_agents: int
-    edges: tuple[tuple[int, int], ...]
-    _cache: dict = field(default_factory=dict, repr=False, compare=False, hash=False)
-
-    def __init__(
-        self,
-        n_agents: int,
-        edges: Iterable[Sequence[int]],
-        *,
-        where: str = "graph",
-        require_connected: bool = True,
-    ) -> None:
-        n = _as_index(n_agents, where=f"{where}: the number of agents")
-        if n < 2:
-            raise InvalidInput(f"{where}: the number of agents must be >= 2, got {n}")
-        if isinstance(edges, (str, bytes)) or not isinstance(edges, Iterable):
-            raise InvalidInput(f"{where}: edges must be a list of pairs [i, j], got {type(edges).__name__}")
-        out: list[tuple[int, int]] = []
-        seen: dict[frozenset, int] = {}
-        for k, e in enumerate(edges):
-            if isinstance(e, np.ndarray):
-                e = e.tolist()
-            if not isinstance(e, (list, tuple)) or len(e) != 2:
-                raise InvalidInput(f"{where}: edges[{k}] = {e!r} is not a pair [i, j] of agent indices")
-            i = _as_index(e[0], where=f"{where}: edges[{k}][0]")
-            j = _as_index(e[1], where=f"{where}: edges[{k}][1]")
-            for pos, a in ((0, i), (1, j)):
-                if not 0 <= a < n:
-                    raise InvalidInput(
-                        f"{where}: edges[{k}] = [{i}, {j}]: agent index {a} is out of range "
-                        f"(agents are 0..{n - 1})"
-                    )
-            if i == j:
-                raise InvalidInput(f"{where}: edges[{k}] = [{i}, {j}] is a self-loop")
-            key = frozenset((i, j))
-            if key in seen:
-                raise InvalidInput(
-                    f"{where}: edges[{k}] = [{i}, {j}] duplicates edges[{seen[key]}] = "
-                    f"[{out[seen[key]][0]}, {out[seen[key]][1]}] (edges are undirected)"
-                )
-            seen[key] = k
-            out.append((i, j))
-        object.__setattr__(self, "n_agents", n)
-        object.__setattr__(self, "edges", tuple(out))
-        object.__setattr__(self, "_cache", {})
-        if require_connected:
-            reached = self._reachable_from_0()
-            if len(reached) < n:
-                lonely = next(a for a in range(n) if a not in reached)
-                raise InvalidInput(
-                    f"{where}: the graph is not connected: agent {lonely} cannot be reached from "
-                    f"agent 0 (only {len(reached)} of {n} agents can); the paper assumes a connected graph"
-                )
-
-    def _reachable_from_0(self) -> set[int]:
-        """Agents reachable from agent 0 (breadth-first search, O(M))."""
-        adj: dict[int, list[int]] = {}
-        for i, j in self.edges:
-            adj.setdefault(i, []).append(j)
-            adj.setdefault(j, []).append(i)
-        seen = {0}
-        frontier = [0]
-        while frontier:
-            nxt = []
-            for a in frontier:
-                for b in adj.get(a, ()):
-                    if b not in seen:
-                        seen.add(b)
-                        nxt.append(b)
-            frontier = nxt
-        return seen
-
-    # --- basic structure -------------------------------------------------------------------
-    @property
-    def n_edges(self) -> int:
-        """M, the number of edges."""
-        return len(self.edges)
-
-    @property
-    def tails(self) -> np.ndarray:
-        """First entries i of the edges (the +1 end), shape (M,), int."""
-        if "tails" not in self._cache:
-            t = np.array([e[0] for e in self.edges], dtype=np.intp).reshape(-1)
-            t.setflags(write=False)
-            self._cache["tails"] = t
-        return self._cache["tails"]
-
-    @property
-    def heads(self) -> np.ndarray:
-        """Second entries j of the edges (the -1 end), shape (M,), int."""
-        if "heads" not in self._cache:
-            h = np.array([e[1] for e in self.edges], dtype=np.intp).reshape(-1)
-            h.setflags(write=False)
-            self._cache["heads"] = h
-        return self._cache["heads"]
-
-    def neighbors(self, i: int) -> tuple[int, ...]:
-        """The agents adjacent to agent ``i`` (sorted)."""
-        i = _as_index(i, where="agent")
-        if not 0 <= i < self.n_agents:
-            raise InvalidInput(f"agent {i} is out of range (agents are 0..{self.n_agents - 1})")
-        return tuple(sorted({b for a, b in self.edges if a == i} | {a for a, b in self.edges if b == i}))
-
-    def degrees(self) -> np.ndarray:
-        """Degrees of the agents, shape (N,) (the diagonal of L)."""
-        d = np.zeros(self.n_agents, dtype=np.int64)
-        np.add.at(d, self.tails, 1)
-        np.add.at(d, self.heads, 1)
-        return d
-
-    def components(self) -> list[tuple[int, ...]]:
-        """Connected components (each sorted), the one containing agent 0 first."""
-        parent = list(range(self.n_agents))
-
-        def find(a: int) -> int:
-            while parent[a] != a:
-                parent[a] = parent[parent[a]]
-                a = parent[a]
-            return a
-
-        for i, j in self.edges:
-            ri, rj = find(i), find(j)
-            if ri != rj:
-                parent[max(ri, rj)] = min(ri, rj)
-        groups: dict[int, list[int]] = {}
-        for a in range(self.n_agents):
-            groups.setdefault(find(a), []).append(a)
-        return [tuple(g) for _, g in sorted(groups.items())]
-
-    @property
-    def is_connected(self) -> bool:
-        """True when every agent can be reached from agent 0."""
-        return len(self._reachable_from_0()) == self.n_agents
-
-    def __repr__(self) -> str:
-        return f"Graph(n_agents={self.n_agents}, edges={list(self.edges)!r})"
 
 
-def _check_graph(G: object, name: str = "G") -> Graph:
-    if not isinstance(G, Graph):
-        raise InvalidInput(f"{name} must be an nnverify.loop.graphs.Graph, got {type(G).__name__}")
-    return G
 
 
-# --- matrices ------------------------------------------------------------------------------
-def incidence(G: Graph) -> np.ndarray:
-    """Incidence matrix B in R^{N x M} of the paper (b_ik = +1 at the first entry of edge k).
-
-    Returns a read-only float array; z = (B^T ⊗ I_m) x has z_k = x_i - x_j.
-
-    Examples
-    --------
-    >>> incidence(Graph(3, [(0, 1), (1, 2)])).tolist()
-    [[1.0, 0.0], [-1.0, 1.0], [0.0, -1.0]]
-    """
-    G = _check_graph(G)
-    if "B" not in G._cache:
-        B = np.zeros((G.n_agents, G.n_edges))
-        k = np.arange(G.n_edges)
-        B[G.tails, k] = 1.0
-        B[G.heads, k] = -1.0
-        B.setflags(write=False)
-        G._cache["B"] = B
-    return G._cache["B"]
 
 
-def incidence_sparse(G: Graph):
-    """B as a ``scipy.sparse.csr_array`` (for large N)."""
-    from scipy import sparse
-
-    G = _check_graph(G)
-    k = np.arange(G.n_edges)
-    rows = np.concatenate([G.tails, G.heads])
-    cols = np.concatenate([k, k])
-    vals = np.concatenate([np.ones(G.n_edges), -np.ones(G.n_edges)])
-    return sparse.csr_array((vals, (rows, cols)), shape=(G.n_agents, G.n_edges))
 
 
-def laplacian(G: Graph) -> np.ndarray:
-    """Laplacian L = B B^T (N x N, read-only float array); L 1 = 0.
-
-    Examples
-    --------
-    >>> laplacian(Graph(2, [(0, 1)])).tolist()
-    [[1.0, -1.0], [-1.0, 1.0]]
-    """
-    G = _check_graph(G)
-    if "L" not in G._cache:
-        L = np.zeros((G.n_agents, G.n_agents))
-        np.add.at(L, (G.tails, G.heads), -1.0)
-        np.add.at(L, (G.heads, G.tails), -1.0)
-        L[np.diag_indices(G.n_agents)] = G.degrees()
-        L.setflags(write=False)
-        G._cache["L"] = L
-    return G._cache["L"]
 
 
-def laplacian_sparse(G: Graph):
-    """L = B B^T as a ``scipy.sparse.csr_array``."""
-    B = incidence_sparse(G)
-    return (B @ B.T).tocsr()
 
 
-def laplacian_exact(G: Graph) -> list[list[int]]:
-    """L as a list of lists of Python ints (exact)."""
-    G = _check_graph(G)
-    return [[int(v) for v in row] for row in laplacian(G).astype(np.int64)]
 
 
 # --- algebraic connectivity -----------------------------------------------------------------

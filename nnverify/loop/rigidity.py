@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import flint
 import numpy as np
@@ -20,8 +20,8 @@ import numpy as np
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float, is_rational, to_fmpq, to_sympy
 
-if TYPE_CHECKING:  # pragma: no cover
-    from nnverify.loop.graphs import Graph
+from nnverify.loop._types import Graph
+from nnverify.numbers.exact import parse_coordinate
 
 __all__ = [
     "chord_distances",
@@ -36,7 +36,6 @@ __all__ = [
 
 
 def _graph(G: object) -> "Graph":
-    from nnverify.loop.graphs import Graph
 
     if not isinstance(G, Graph):
         raise InvalidInput(f"G must be an nnverify.loop.graphs.Graph, got {type(G).__name__}")
@@ -305,7 +304,6 @@ def chord_distances(G: "Graph", *, radius: Any = 1, exact: bool = False) -> Any:
         return np.array([2 * r * math.sin(math.pi * abs(i - j) / n) for i, j in G.edges])
     import sympy as sp
 
-    from nnverify.numbers.exact import parse_coordinate
 
     r = to_sympy(parse_coordinate(radius, where="chord_distances: radius"))
     if not bool(r > 0):

@@ -9,10 +9,17 @@ import numpy as np
 
 from nnverify import tolerances
 from nnverify.errors import InvalidInput
+from nnverify.loop._types import System
+from nnverify.loop.system_exact import exact_state
+from nnverify.numbers.exact import fmpq_from_float, to_float
+from nnverify.loop.sim_core import Model
+from nnverify.loop._types import DEFAULT_T_END
+from nnverify.loop.sim_events import EventOptions, run
+from nnverify.loop.sim_result import assemble
+from nnverify.loop.sim_sampled import sampled_single
 
 
 def _check_system(S: Any):
-    from nnverify.loop.system import System
 
     if not isinstance(S, System):
         raise InvalidInput(f"simulate: S must be an nnverify.loop.system.System, got {type(S).__name__}")
@@ -41,7 +48,6 @@ def _check_time(value: Any, name: str, *, allow_inf: bool) -> float:
 
 def initial_state(S: Any, x0: Any, rng: Any) -> tuple[np.ndarray, tuple | None, int | None]:
     """(float x0, exact x0 or None, seed or None) following :func:`simulate`'s rules."""
-    from nnverify.loop.system_exact import exact_state
 
     N, m = S.n_agents, S.dimension
     seed = None
@@ -70,7 +76,6 @@ def initial_state(S: Any, x0: Any, rng: Any) -> tuple[np.ndarray, tuple | None, 
     except (TypeError, ValueError):
         if xe is None:
             raise InvalidInput(f"simulate: x0 must be N = {N} points of dimension {m}") from None
-        from nnverify.numbers.exact import to_float
 
         xf = np.array([[to_float(c) for c in row] for row in xe], dtype=float)
     if xf.shape != (N, m):
@@ -84,7 +89,6 @@ def _rational(c: Any) -> tuple[Any, bool]:
     """fmpq for c (exactly if rational, else its float's binary value) and a 'rationalised' flag."""
     import flint
 
-    from nnverify.numbers.exact import fmpq_from_float, to_float
 
     if isinstance(c, flint.fmpq):
         return c, False
@@ -104,7 +108,6 @@ def _rational(c: Any) -> tuple[Any, bool]:
 
 
 def build_model(S: Any, problem: str, *, exact: bool):
-    from nnverify.loop.sim_core import Model
 
     formation = problem == "formation"
     rationalised = False
@@ -145,7 +148,6 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
     problem = _check_problem(S, problem)
     if method not in ("event", "sampled"):
         raise InvalidInput(f"simulate: method must be 'event' or 'sampled', got {method!r}")
-    from nnverify.loop.simulation import DEFAULT_T_END
 
     T = DEFAULT_T_END if t_end is None else _check_time(t_end, "t_end", allow_inf=(method == "event"))
     if not isinstance(max_events, (int, np.integer)) or isinstance(max_events, bool) or max_events < 1:
@@ -161,14 +163,12 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
             raise InvalidInput("simulate: exact=True is available for method 'event' only")
         if not isinstance(record_every, (int, np.integer)) or record_every < 1:
             raise InvalidInput(f"simulate: record_every must be a positive int, got {record_every!r}")
-        from nnverify.loop.sim_sampled import sampled_single
 
         return sampled_single(S, xf, problem=problem, step=h, t_end=T, seed=seed,
                               atol=tolerances.resolve(atol, "tie_atol"), record_every=int(record_every))
     if step is not None:
         raise InvalidInput("simulate: step is only used with method 'sampled'")
     ss = _check_time(slide_step, "slide_step", allow_inf=False)
-    from nnverify.loop.sim_events import EventOptions, run
 
     model, rationalised = build_model(S, problem, exact=exact)
     if exact:
@@ -192,6 +192,5 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
         slide_step=ss, slide_max_steps=200000,
     )
     trace = run(model, x_init, opts)
-    from nnverify.loop.sim_result import assemble
 
     return assemble(S, problem, model, trace, T, seed=seed, rationalised=rationalised)

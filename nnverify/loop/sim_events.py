@@ -19,6 +19,8 @@ from typing import Any
 from nnverify.loop.sim_core import Model, dot, sub
 from nnverify.loop.sim_modes import Mode, consistent_mode
 from nnverify.loop.sim_roots import first_positive_root_exact, first_positive_root_float
+from nnverify.loop.sim_slide import slide_arc
+from nnverify.numbers.exact import fmpq_from_float
 
 
 @dataclass
@@ -76,7 +78,6 @@ def nearest_sets(model: Model, eta: list[list[Any]], forced: list[set[int]], opt
 
 def run(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
     """Simulate from x0 until Psi, t_end or max_events; see module docstring."""
-    from nnverify.loop.sim_slide import slide_arc
 
     exact = model.exact
     tr = Trace()
@@ -194,7 +195,6 @@ def _next_event(model: Model, gaps, mode: Mode, A, lin, opts: EventOptions):
 
 
 def _q(v: float):
-    from nnverify.numbers.exact import fmpq_from_float
 
     return fmpq_from_float(float(v))
 

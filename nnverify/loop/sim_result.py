@@ -5,6 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from nnverify.loop._types import SlidingInterval
+from nnverify.loop._types import SimulationResult
 
 
 def _f(v: Any) -> float:
@@ -24,7 +26,6 @@ def count_switches(supports: list[tuple[tuple[int, ...], ...]]) -> int:
 
 
 def sliding_episodes(times: list[float], supports, weights):
-    from nnverify.loop.simulation import SlidingInterval
 
     out = []
     if not supports:
@@ -51,7 +52,6 @@ def sliding_episodes(times: list[float], supports, weights):
 
 
 def assemble(S: Any, problem: str, model: Any, tr: Any, T: float, *, seed: int | None, rationalised: bool):
-    from nnverify.loop.simulation import SimulationResult
 
     times = [_f(t) for t in tr.times]
     states = np.array([[[_f(c) for c in v] for v in x] for x in tr.states], dtype=float)

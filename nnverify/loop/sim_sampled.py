@@ -12,6 +12,9 @@ from typing import Any
 import numpy as np
 
 from nnverify.errors import InvalidInput
+from nnverify.loop._types import System
+from nnverify.loop._types import SampledBatchResult
+from nnverify.loop._types import SimulationResult
 
 
 def _arr(a: Any, name: str, ndim: tuple[int, ...]) -> np.ndarray:
@@ -27,7 +30,6 @@ def _arr(a: Any, name: str, ndim: tuple[int, ...]) -> np.ndarray:
 
 
 def stack_systems(systems: Any, *, problem: str) -> dict[str, np.ndarray]:
-    from nnverify.loop.system import System
 
     if isinstance(systems, System):
         systems = [systems]
@@ -65,7 +67,6 @@ def stack_systems(systems: Any, *, problem: str) -> dict[str, np.ndarray]:
 
 def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: float, problem: str,
                   distances: Any, record_every: int | None, atol: float, keep_actions: bool = False):
-    from nnverify.loop.simulation import SampledBatchResult
 
     if problem not in ("consensus", "formation"):
         raise InvalidInput(f"simulate_sampled_batch: problem must be 'consensus' or 'formation', got {problem!r}")
@@ -180,7 +181,6 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
 
 def sampled_single(S: Any, x0: np.ndarray, *, problem: str, step: float, t_end: float, seed: int | None,
                    atol: float, record_every: int):
-    from nnverify.loop.simulation import SimulationResult
 
     arrs = stack_systems([S], problem=problem)
     r = sampled_batch(arrs["incidence"], arrs["actions"], x0[None], step=step, t_end=t_end, problem=problem,

@@ -23,6 +23,7 @@ import numpy as np
 
 from nnverify.errors import SolverFailure
 from nnverify.loop.sim_modes import Mode
+from nnverify.numbers.exact import fmpq_from_float
 
 
 _C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0)
@@ -313,7 +314,6 @@ def _to_model(model: Any, x: np.ndarray) -> list:
     X = x.reshape(model.n, model.m)
     if not model.exact:
         return X.tolist()
-    from nnverify.numbers.exact import fmpq_from_float
 
     return [[fmpq_from_float(float(c)) for c in row] for row in X]
 
@@ -332,7 +332,6 @@ def _append(model: Any, tr: Any, arc: _Arc, x0: np.ndarray, x1: np.ndarray, t: f
     tr.modes.append(Mode(arc.supports, tuple(weights), u, [], arc.supports))
     tnew = t + h
     if exact:
-        from nnverify.numbers.exact import fmpq_from_float
 
         tnew = fmpq_from_float(tnew)
     tr.times.append(tnew)

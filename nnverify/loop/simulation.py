@@ -54,14 +54,15 @@ over a batch of systems of one shape, :func:`simulate_sampled_batch`.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from nnverify import tolerances
-from nnverify.errors import InvalidInput
+from nnverify.loop.sim_api import run_simulation
+from nnverify.loop.sim_sampled import stack_systems
+from nnverify.loop.sim_sampled import sampled_batch
+from nnverify.loop._types import DEFAULT_T_END, DEFAULT_SEED, Problem, SlidingInterval, SimulationResult, SampledBatchResult
 
 __all__ = [
     "DEFAULT_SEED",
@@ -74,185 +75,14 @@ __all__ = [
     "simulate_sampled_batch",
 ]
 
-DEFAULT_T_END = 100.0
-"""Default final time T of :func:`simulate` (event mode usually stops earlier, in Psi)."""
-
-DEFAULT_SEED = 0
-"""Seed of the random initial state when neither x0 nor a seed is given."""
-
-Problem = Literal["consensus", "formation"]
 
 
-@dataclass(frozen=True)
-class SlidingInterval:
-    """One sliding episode of one agent: eta_i stays on the surfaces between ``actions``.
-
-    Attributes
-    ----------
-    agent : int
-    actions : tuple of int
-        Rows of ``U_i.points`` whose cells meet where agent i slides (card >= 2).
-    t_start, t_end : float
-    weights_start, weights_end : tuple of float
-        Convex weights (same order as ``actions``) at the start and at the end.
-    """
-
-    agent: int
-    actions: tuple[int, ...]
-    t_start: float
-    t_end: float
-    weights_start: tuple[float, ...]
-    weights_end: tuple[float, ...]
 
 
-@dataclass
-class SimulationResult:
-    """A simulated trajectory of the nearest-neighbor closed loop.
-
-    Attributes
-    ----------
-    problem : {"consensus", "formation"}
-    method : {"event", "sampled"}
-    times : ndarray (K+1,)
-        Knot times: events (event mode; plus integration knots on formation sliding arcs) or the
-        sampling grid (sampled mode).
-    states : ndarray (K+1, N, m)
-        x at the knots; x is affine between consecutive knots (event mode, except on formation
-        sliding arcs where the knots are integration steps).
-    velocities : ndarray (K, N, m)
-        u on each interval.
-    supports, weights : list
-        Per interval, per agent: the actions used (rows of ``U_i.points``) and their convex
-        weights (one action with weight 1 unless sliding).
-    actions : ndarray (K, N) of int
-        The action per interval and agent, -1 where the agent slides.
-    sliding : list of SlidingInterval
-    switches : int
-        Number of changes of an agent's action (support) between consecutive intervals.
-    sliding_intervals : int
-        ``len(sliding)`` (event mode); in sampled mode the number of chattering episodes
-        (an agent alternating between actions at consecutive samples).
-    reached_psi : bool
-        Whether the run ended in Psi (every agent's input 0).
-    t_reached : float or None
-    status : str
-        "psi", "t_end", "max_events" (Zeno guard) or "stationary".
-    final_state, final_error, max_error
-        x at the end, ||z|| (consensus) or ||e|| (formation) at the end, and its maximum over
-        the knots (for consensus ||z(t)||^2 is convex on each affine piece, so this is the
-        maximum over the whole trajectory).
-    exact_times, exact_states : list or None
-        fmpq knots in exact mode.
-    certified : bool
-        False when some part was integrated numerically (formation sliding arcs) or sampled.
-    rationalised : bool
-        True when exact mode replaced irrational data by binary floats.
-    seed : int or None
-        Seed of the random initial state (None when x0 was given).
-    t_end : float
-    n_events : int
-    message : str
-    """
-
-    problem: str
-    method: str
-    times: np.ndarray
-    states: np.ndarray
-    velocities: np.ndarray
-    supports: list
-    weights: list
-    actions: np.ndarray
-    sliding: list[SlidingInterval]
-    switches: int
-    sliding_intervals: int
-    reached_psi: bool
-    t_reached: float | None
-    status: str
-    final_state: np.ndarray
-    final_error: float
-    max_error: float
-    t_end: float
-    n_events: int
-    seed: int | None = None
-    certified: bool = True
-    rationalised: bool = False
-    exact_times: list | None = None
-    exact_states: list | None = None
-    message: str = ""
-    _system: Any = field(default=None, repr=False)
-
-    def state_at(self, t: float) -> np.ndarray:
-        """x(t) by interpolation between knots (exact on affine pieces); constant after the end."""
-        t = float(t)
-        if not math.isfinite(t) or t < 0:
-            raise InvalidInput(f"state_at: t must be finite and >= 0, got {t!r}")
-        ts = self.times
-        if t >= ts[-1] or len(ts) == 1:
-            return self.states[-1].copy()
-        k = int(np.searchsorted(ts, t, side="right") - 1)
-        dt = t - ts[k]
-        return self.states[k] + dt * self.velocities[k]
-
-    def switching_times(self, agent: int | None = None) -> np.ndarray:
-        """Times at which ``agent``'s action (support) changes, or any agent's when None.
-
-        Event mode only (``supports`` recorded); includes the arrival in Psi.
-        """
-        if self.method != "event":
-            raise InvalidInput("switching_times: available for method 'event' (sampled runs record actions)")
-        n = self.final_state.shape[0]
-        if agent is not None and (isinstance(agent, bool) or not isinstance(agent, (int, np.integer))
-                                  or not 0 <= agent < n):
-            raise InvalidInput(f"switching_times: agent must be an int in [0, {n}), got {agent!r}")
-        agents = range(n) if agent is None else [int(agent)]
-        sups = list(self.supports)
-        if self.reached_psi:
-            sups.append(tuple((0,) for _ in range(n)))
-        out = [float(self.times[k]) for k in range(1, len(sups))
-               if any(sups[k][i] != sups[k - 1][i] for i in agents)]
-        return np.array(out)
-
-    def error_at(self, t: float) -> float:
-        """||z(t)|| (consensus) or ||e(t)|| (formation)."""
-        return float(_error_norms(self._system, self.problem, self.state_at(t)[None])[0])
-
-    def error_curve(self, ts: Any) -> np.ndarray:
-        """The error norm at the times ``ts`` (array-like), vectorised."""
-        ts = np.asarray(ts, dtype=float)
-        if ts.ndim != 1 or not np.all(np.isfinite(ts)) or np.any(ts < 0):
-            raise InvalidInput("error_curve: ts must be a 1-D array of finite times >= 0")
-        X = np.stack([self.state_at(t) for t in ts]) if len(ts) else np.zeros((0,) + self.final_state.shape)
-        return _error_norms(self._system, self.problem, X)
-
-    def as_json(self) -> dict[str, Any]:
-        """The SPEC ``simulate`` JSON keys (plus nothing else)."""
-        from nnverify import __version__
-
-        return {
-            "problem": self.problem,
-            "method": self.method,
-            "seed": self.seed,
-            "version": __version__,
-            "final_state": self.final_state.tolist(),
-            "final_error": float(self.final_error),
-            "max_error": float(self.max_error),
-            "switches": int(self.switches),
-            "sliding_intervals": int(self.sliding_intervals),
-            "reached_psi": bool(self.reached_psi),
-            "t_reached": None if self.t_reached is None else float(self.t_reached),
-            "t_end": float(self.t_end),
-        }
 
 
-def _error_norms(S: Any, problem: str, X: np.ndarray) -> np.ndarray:
-    tails = np.asarray([p for p, _ in S.graph.edges], dtype=int)
-    heads = np.asarray([q for _, q in S.graph.edges], dtype=int)
-    Z = X[..., tails, :] - X[..., heads, :]
-    if problem == "consensus":
-        return np.sqrt(np.sum(Z * Z, axis=(-2, -1)))
-    d2 = np.asarray(S.distances, dtype=float) ** 2
-    E = np.sum(Z * Z, axis=-1) - d2
-    return np.sqrt(np.sum(E * E, axis=-1))
+
+
 
 
 def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: str = "event",
@@ -313,45 +143,12 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
     >>> r.reached_psi, r.t_reached, r.switches
     (True, 1.25, 2)
     """
-    from nnverify.loop.sim_api import run_simulation
 
     return run_simulation(S, x0, problem=problem, method=method, t_end=t_end, step=step, rng=rng,
                           exact=exact, max_events=max_events, atol=atol, time_atol=time_atol,
                           slide_step=slide_step, record_every=record_every)
 
 
-@dataclass
-class SampledBatchResult:
-    """Sampled-data (zero-order hold) simulation of a batch of systems of one shape.
-
-    Attributes
-    ----------
-    times : ndarray (K+1,)
-        k h, k = 0..K.
-    errors : ndarray (batch, K+1)
-        ||z(t_k)|| (consensus) or ||e(t_k)|| (formation).
-    final_state : ndarray (batch, N, m)
-    states : ndarray (batch, K'+1, N, m) or None
-        Every ``record_every``-th state when requested.
-    switches : ndarray (batch,) of int
-        Action changes summed over agents.
-    reached_psi : ndarray (batch,) of bool
-        Every agent's action is 0 at the last sample (then x stays put forever).
-    t_reached : ndarray (batch,)
-        First sample time with every action 0 (nan when never).
-    step, t_end : float
-    """
-
-    times: np.ndarray
-    errors: np.ndarray
-    final_state: np.ndarray
-    states: np.ndarray | None
-    switches: np.ndarray
-    reached_psi: np.ndarray
-    t_reached: np.ndarray
-    step: float
-    t_end: float
-    chatter: np.ndarray | None = None
 
 
 def batch_arrays(systems: Any, *, problem: Problem = "consensus") -> dict[str, np.ndarray]:
@@ -364,7 +161,6 @@ def batch_arrays(systems: Any, *, problem: Problem = "consensus") -> dict[str, n
     InvalidInput
         Empty list, shapes that differ, formation without distances.
     """
-    from nnverify.loop.sim_sampled import stack_systems
 
     return stack_systems(systems, problem=problem)
 
@@ -400,7 +196,6 @@ def simulate_sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float
         Shapes that do not agree, non-finite entries, a zero action missing from row 0,
         h <= 0 or T <= 0.
     """
-    from nnverify.loop.sim_sampled import sampled_batch
 
     return sampled_batch(incidence, actions, x0, step=step, t_end=t_end, problem=problem,
                          distances=distances, record_every=record_every,

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import flint
 import numpy as np
@@ -24,8 +23,8 @@ import numpy as np
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float
 
-if TYPE_CHECKING:  # pragma: no cover
-    from nnverify.loop.graphs import Graph
+from nnverify.loop._types import Graph
+from nnverify.loop._types import laplacian
 
 
 @dataclass(frozen=True)
@@ -90,7 +89,6 @@ def lambda2_enclosure(G: "Graph", *, max_agents: int = 1000) -> Lambda2Enclosure
     InvalidInput
         N > max_agents.
     """
-    from nnverify.loop.graphs import Graph, laplacian
 
     if not isinstance(G, Graph):
         raise InvalidInput(f"lambda2_enclosure: expected a Graph, got {type(G).__name__}")

@@ -21,7 +21,6 @@ when everything is rational, sympy otherwise). Loading system files (SPEC sectio
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -39,7 +38,7 @@ from nnverify.loop.system_exact import (
 from nnverify.loop.system_file import load_system, save_system, system_to_json
 from nnverify.geometry.actionset import ActionSet
 from nnverify.errors import InvalidInput
-from nnverify.loop.graphs import Graph
+from nnverify.loop._types import System, _check_system
 
 __all__ = [
     "System",
@@ -72,104 +71,6 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True, eq=False)
-class System:
-    """A multi-agent system: graph G, action sets U_i, optional distances d and state x0.
-
-    Attributes
-    ----------
-    graph : Graph
-        Connected communication graph (edge k = (i, j) oriented i -> j).
-    action_sets : tuple of ActionSet
-        U_i of agent i (one per agent; the same object repeated when the file gave one shared
-        ``actions`` set).
-    dimension : int
-        m.
-    distances : numpy.ndarray or None
-        Desired distances d_k > 0 (float, edge order), formation problems only.
-    distances_exact : tuple or None
-        The same exactly (fmpq or sympy), None when given as binary floats through the API.
-    x0 : numpy.ndarray or None
-        Initial state, shape (N, m).
-    x0_exact : tuple of tuples or None
-        The same exactly (fmpq or sympy), None when given as binary floats.
-    name, source : str or None
-        Label and file it came from (used in messages).
-    """
-
-    graph: Graph
-    action_sets: tuple[ActionSet, ...]
-    dimension: int
-    distances: np.ndarray | None = None
-    distances_exact: tuple[Any, ...] | None = None
-    x0: np.ndarray | None = None
-    x0_exact: tuple[tuple[Any, ...], ...] | None = None
-    name: str | None = None
-    source: str | None = None
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
-
-    @property
-    def n_agents(self) -> int:
-        """N."""
-        return self.graph.n_agents
-
-    @property
-    def n_edges(self) -> int:
-        """M."""
-        return self.graph.n_edges
-
-    @property
-    def incidence(self) -> np.ndarray:
-        """B (N x M)."""
-        from nnverify.loop.graphs import incidence
-
-        return incidence(self.graph)
-
-    @property
-    def laplacian(self) -> np.ndarray:
-        """L = B B^T (N x N)."""
-        from nnverify.loop.graphs import laplacian
-
-        return laplacian(self.graph)
-
-    @property
-    def label(self) -> str:
-        """How messages name the system: its file, else its name, else 'system'."""
-        return self.source or self.name or "system"
-
-    @property
-    def shared_actions(self) -> bool:
-        """True when every agent uses the same action set object."""
-        return all(U is self.action_sets[0] for U in self.action_sets)
-
-    @property
-    def is_formation(self) -> bool:
-        """True when desired distances are given."""
-        return self.distances is not None
-
-    @property
-    def distances_squared_exact(self) -> tuple[Any, ...] | None:
-        """d_k^2 exactly (fmpq when rational, else sympy); binary values for float input."""
-        if self.distances is None:
-            return None
-        if "d2" not in self._cache:
-            from nnverify.loop.system_exact import squared_distances_exact
-
-            self._cache["d2"] = squared_distances_exact(self)
-        return self._cache["d2"]
-
-    def with_x0(self, x0: Any) -> "System":
-        """A copy with initial state ``x0`` (validated like :func:`make_system`'s)."""
-        from nnverify.loop.system_file import parse_api_state
-
-        xf, xe = parse_api_state(x0, self.n_agents, self.dimension, where=f"{self.label}: x0")
-        return System(self.graph, self.action_sets, self.dimension, self.distances, self.distances_exact,
-                      xf, xe, self.name, self.source)
-
-    def __repr__(self) -> str:
-        kind = "formation" if self.is_formation else "consensus"
-        return (f"System(name={self.name!r}, N={self.n_agents}, M={self.n_edges}, m={self.dimension}, "
-                f"{kind}, action set sizes={[U.size for U in self.action_sets]})")
 
 
 def make_system(
@@ -216,11 +117,6 @@ def make_system(
     return build_system_api(graph, actions, agent_actions=agent_actions, distances=distances, x0=x0, name=name)
 
 
-# --- float laws -------------------------------------------------------------------------------
-def _check_system(S: object) -> System:
-    if not isinstance(S, System):
-        raise InvalidInput(f"expected an nnverify.loop.system.System, got {type(S).__name__}")
-    return S
 
 
 def _state(S: System, x: Any, name: str = "x") -> np.ndarray:

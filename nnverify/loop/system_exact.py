@@ -8,7 +8,7 @@ Floats are accepted as their exact binary values.
 from __future__ import annotations
 
 from fractions import Fraction
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import flint
 import numpy as np
@@ -23,8 +23,7 @@ from nnverify.numbers.exact import (
     to_sympy,
 )
 
-if TYPE_CHECKING:  # pragma: no cover
-    from nnverify.loop.system import System
+from nnverify.loop._types import System
 
 Rows = tuple[tuple[Any, ...], ...]
 

@@ -17,6 +17,9 @@ import numpy as np
 from nnverify.geometry.actionset import ActionSet, action_set, parse_action_set, read_json_file
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import JsonDecimal, is_rational, json_repr, parse_coordinate, to_float
+from nnverify.loop._types import Graph
+from nnverify.loop._types import System
+from nnverify.loop.graphs import from_networkx
 
 KNOWN_KEYS = ("name", "dimension", "agents", "edges", "actions", "agent_actions", "distances", "x0")
 
@@ -112,8 +115,6 @@ def load_system(path: str | Path):
         ``"sys.json: edges[2] = [1, 1] is a self-loop"``. Unknown top-level keys are ignored
         with a warning on stderr.
     """
-    from nnverify.loop.graphs import Graph
-    from nnverify.loop.system import System
 
     where = str(path)
     data = read_json_file(path)
@@ -263,8 +264,6 @@ def _api_distances(distances: Any, M: int):
 
 
 def build_system_api(graph: Any, actions: Any, *, agent_actions: Any, distances: Any, x0: Any, name: str | None):
-    from nnverify.loop.graphs import Graph, from_networkx
-    from nnverify.loop.system import System
 
     if not isinstance(graph, Graph):
         try:
@@ -326,7 +325,6 @@ def system_to_json(S: Any) -> dict[str, Any]:
     Exact rationals are written as ints or ``"p/q"`` strings, algebraic values as sympy
     strings, binary floats as JSON numbers (re-read as the decimal their repr spells).
     """
-    from nnverify.loop.system import System
 
     if not isinstance(S, System):
         raise InvalidInput(f"system_to_json: expected a System, got {type(S).__name__}")

@@ -15,6 +15,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import flint
+from nnverify.numbers.exact import to_fmpq
+from nnverify.numbers.exact import to_sympy
 
 __all__ = ["AlgebraicArith", "RationalArith", "make_arith"]
 
@@ -27,7 +29,6 @@ class RationalArith:
 
     @staticmethod
     def convert(x: Any) -> flint.fmpq:
-        from nnverify.numbers.exact import to_fmpq
 
         return to_fmpq(x)
 
@@ -104,7 +105,6 @@ class AlgebraicArith:
 
     @staticmethod
     def convert(x: Any):
-        from nnverify.numbers.exact import to_sympy
 
         return to_sympy(x)
 

@@ -8,13 +8,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from nnverify.study.design import StudyDesign
+from nnverify.cli.montecarlo import violations
+from nnverify.errors import NNVerifyError
+from nnverify.loop.system import formation_error
+from nnverify.study.figures import plot_voronoi_cells
+from nnverify.study.montecarlo import sample_system
+from nnverify.bounds.consensus import consensus_bounds
+from nnverify.bounds.formation import formation_bounds
 
 __all__ = ["bounds_paper", "distinct_sets", "setup_paper", "setup_system", "summary", "system_bounds",
            "voronoi_figure"]
 
 
 def setup_paper(doc: Any, studies: dict[str, Any]) -> None:
-    from nnverify.study.design import StudyDesign
 
     d = StudyDesign()
     doc.heading("Setup", 1)
@@ -65,7 +72,6 @@ def bounds_paper(doc: Any, studies: dict[str, Any]) -> None:
 
 
 def summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[str, Any]) -> list[str]:
-    from nnverify.cli.montecarlo import violations
 
     doc.heading("Findings", 1)
     items, bad = [], []
@@ -128,18 +134,14 @@ def setup_system(doc: Any, S: Any, studies: dict[str, Any]) -> None:
 
 
 def system_bounds(S: Any, problems: list[str]) -> dict[str, Any]:
-    from nnverify.errors import NNVerifyError
-    from nnverify.loop.system import formation_error
 
     out: dict[str, Any] = {}
     for p in problems:
         try:
             if p == "consensus":
-                from nnverify.bounds.consensus import consensus_bounds
 
                 out[p] = consensus_bounds(S)
             else:
-                from nnverify.bounds.formation import formation_bounds
 
                 r = None
                 if S.x0 is not None:
@@ -154,11 +156,9 @@ def system_bounds(S: Any, problems: list[str]) -> dict[str, Any]:
 def voronoi_figure(out: Path, seed: int, S: Any) -> Path | None:
     import matplotlib.pyplot as plt
 
-    from nnverify.study.figures import plot_voronoi_cells
 
     try:
         if S is None:
-            from nnverify.study.montecarlo import sample_system
 
             Ssys, _ = sample_system("consensus", 0, seed=seed)
             sets = list(Ssys.action_sets)

@@ -19,6 +19,12 @@ import numpy as np
 from nnverify.errors import NNVerifyError
 from nnverify.report.doc import Document
 from nnverify.report.study import g
+from nnverify.geometry.actionset import parse_action_set
+from nnverify import __version__
+from nnverify.audit.run import run_audit
+from nnverify.geometry.assumption import check_a1
+from nnverify.geometry.voronoi import delta
+from nnverify.geometry.voronoi import verify_delta_certificate
 
 __all__ = ["a1_delta_section", "audit_section", "compute_a1_delta", "compute_audit", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
 
@@ -27,7 +33,6 @@ def paper_triangle_sets() -> list[tuple[str, Any, Any]]:
     """Exact triangle sets of section IV: (label, ActionSet, radius delta_i as sympy)."""
     import sympy as sp
 
-    from nnverify.geometry.actionset import parse_action_set
 
     base = [("0", "0"), ("0", "1"), ("sqrt(3)/2", "-1/2"), ("-sqrt(3)/2", "-1/2")]
     out = []
@@ -53,7 +58,6 @@ def compute_a1_delta(sets: list[tuple[str, Any, Any]]) -> dict[str, Any]:
     for label, U, expected in sets:
         row = [label, str(U.size)]
         try:
-            from nnverify.geometry.assumption import check_a1
 
             a1 = check_a1(U)
             row += ["holds" if a1.holds else "FAILS", g(a1.margin)]
@@ -63,12 +67,10 @@ def compute_a1_delta(sets: list[tuple[str, Any, Any]]) -> dict[str, Any]:
             facts["a1_all"] = False
             facts["errors"].append(f"(A1) for {label}: {exc}")
         try:
-            from nnverify.geometry.voronoi import delta
 
             d = delta(U, exact=U.is_exact, certify=True)
             checked = "n/a"
             try:
-                from nnverify.certify.delta import verify_delta_certificate
 
                 val = sp.sympify(verify_delta_certificate(U, d.certificate))
                 checked = "verified"
@@ -148,7 +150,6 @@ def compute_audit(seed: int) -> dict[str, Any]:
     """Run :func:`nnverify.audit.run_audit` (quick) and return plain JSON (picklable for a side process)."""
     t0 = time.perf_counter()
     try:
-        from nnverify.audit.run import run_audit
 
         res = run_audit(seed=seed, quick=True)
     except (ImportError, NNVerifyError) as exc:
@@ -203,7 +204,6 @@ def _short(v: Any, n: int = 80) -> str:
 def reproduce_section(doc: Document, *, command: str, seed: int, samples: int, seconds: float,
                       started: str) -> None:
     """How to reproduce: command, seed, version, date, machine."""
-    from nnverify import __version__
 
     doc.heading("How to reproduce", 1)
     doc.code(command)

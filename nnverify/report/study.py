@@ -13,6 +13,12 @@ from typing import Any
 import numpy as np
 
 from nnverify.report.doc import Document
+from nnverify.study.design import draw_sample
+from nnverify.study.figures import plot_trajectory
+from nnverify.study.montecarlo import sample_system
+from nnverify.loop.simulation import simulate
+import nnverify.study.figures as figures
+from nnverify.study.pool import ordered_map
 
 __all__ = ["bounds_table", "render_jobs", "render_trajectory", "study_figure_jobs", "study_section", "trajectory_index"]
 
@@ -44,7 +50,6 @@ def trajectory_index(problem: str, samples: int, seed: int, n_agents: int | None
     """
     if n_agents is None or system_source is not None:
         return 0
-    from nnverify.study.design import draw_sample
 
     for k in range(samples):
         if draw_sample(problem, k, seed=seed).n_agents == n_agents:
@@ -54,16 +59,12 @@ def trajectory_index(problem: str, samples: int, seed: int, n_agents: int | None
 
 def render_trajectory(job: dict[str, Any]) -> dict[str, Any]:
     """Re-simulate one sample (event-driven) and draw its trajectory (Figure 1 / 3 analogue)."""
-    from nnverify.study.figures import plot_trajectory
-    from nnverify.study.montecarlo import sample_system
-    from nnverify.loop.simulation import simulate
 
     problem, idx, seed, src = job["problem"], job["index"], job["seed"], job["source"]
     S, x0 = sample_system(problem, idx, seed=seed, system=src)
     sim = simulate(S, x0, problem=problem, t_end=math.inf, slide_step=0.5)
     shape = job.get("shape")
     if shape is None and problem == "formation" and src is None:
-        from nnverify.study.design import draw_sample
 
         shape = draw_sample(problem, idx, seed=seed).shape
     sym = "||z||" if problem == "consensus" else "||e||"
@@ -74,7 +75,6 @@ def render_trajectory(job: dict[str, Any]) -> dict[str, Any]:
 
 def _render_job(job: tuple[str, dict[str, Any]]) -> Any:
     kind, kw = job
-    import nnverify.study.figures as figures
 
     if kind == "trajectory":
         return render_trajectory(kw)
@@ -84,7 +84,6 @@ def _render_job(job: tuple[str, dict[str, Any]]) -> Any:
 
 def render_jobs(jobs: list[tuple[str, dict[str, Any]]], *, workers: int) -> list[Any]:
     """Render figure jobs ``(function name in nnverify.study.figures | "trajectory", kwargs)`` in parallel."""
-    from nnverify.study.pool import ordered_map
 
     return ordered_map(_render_job, jobs, workers=workers)
 

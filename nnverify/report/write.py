@@ -22,6 +22,39 @@ from typing import Any
 import numpy as np
 
 from nnverify.errors import InvalidInput
+import nnverify.study.montecarlo as mc
+from nnverify.report.doc import Document
+from nnverify.report.markdown import render_markdown
+from nnverify.report.pdf import render_pdf
+from nnverify.report.sections import (
+    a1_delta_section,
+    audit_section,
+    compute_a1_delta,
+    compute_audit,
+    paper_triangle_sets,
+    reproduce_section,
+    system_bounds_section,
+)
+from nnverify.report.parts import (
+    bounds_paper,
+    distinct_sets,
+    setup_paper,
+    setup_system,
+    summary,
+    system_bounds,
+    voronoi_figure,
+)
+from nnverify.report.study import (
+    render_jobs,
+    render_trajectory,
+    study_figure_jobs,
+    study_section,
+)
+from nnverify.report.study import trajectory_index as _traj_index
+from nnverify.study.pool import SideJob
+from nnverify.cli.common import jsonable
+from nnverify import __version__
+from nnverify.loop.system import System, load_system
 
 __all__ = ["DEFAULT_OUT", "ReportResult", "write_report"]
 
@@ -64,7 +97,6 @@ class ReportResult:
         return not self.violations
 
     def as_json(self) -> dict[str, Any]:
-        from nnverify import __version__
 
         first = next(iter(self.studies.values()), None)
         return {
@@ -124,35 +156,6 @@ def write_report(
     InvalidInput
         Bad arguments, an unreadable system file, an output path that is a file.
     """
-    import nnverify.study.montecarlo as mc
-    from nnverify.report.doc import Document
-    from nnverify.report.markdown import render_markdown
-    from nnverify.report.pdf import render_pdf
-    from nnverify.report.sections import (
-        a1_delta_section,
-        audit_section,
-        compute_a1_delta,
-        compute_audit,
-        paper_triangle_sets,
-        reproduce_section,
-        system_bounds_section,
-    )
-    from nnverify.report.parts import (
-        bounds_paper,
-        distinct_sets,
-        setup_paper,
-        setup_system,
-        summary,
-        system_bounds,
-        voronoi_figure,
-    )
-    from nnverify.report.study import (
-        render_jobs,
-        render_trajectory,
-        study_figure_jobs,
-        study_section,
-    )
-    from nnverify.report.study import trajectory_index as _traj_index
 
     t0 = time.perf_counter()
     started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S")
@@ -162,7 +165,6 @@ def write_report(
         raise InvalidInput(f"write_report: seed must be a non-negative integer, got {seed!r}")
     S = None
     if system is not None:
-        from nnverify.loop.system import System, load_system
 
         S = system if isinstance(system, System) else load_system(system)
     if out_dir is None:
@@ -177,7 +179,6 @@ def write_report(
             (f" --out {out}" if out_dir is not None else "") + \
             (f" --samples {samples}" if samples != 1000 else "") + (f" --seed {seed}" if seed else "")
 
-    from nnverify.study.pool import SideJob
 
     problems = ["consensus", "formation"] if S is None or S.distances is not None else ["consensus"]
     sources: dict[str, Any] = {p: None if S is None else mc.user_source(S, p, seed=seed) for p in problems}
@@ -266,7 +267,6 @@ def write_report(
     md.write_text(render_markdown(doc, base=out), encoding="utf-8")
     import json
 
-    from nnverify.cli.common import jsonable
 
     data = {"seed": seed, "samples": samples, "version": _version(), "generated": started, "command": command,
             "studies": {p: r.as_json() for p, r in studies.items()},
@@ -285,7 +285,6 @@ def write_report(
 
 
 def _version() -> str:
-    from nnverify import __version__
 
     return __version__
 

@@ -51,6 +51,10 @@ from nnverify.strategies.util import (
 from nnverify.geometry.actionset import ActionSet, action_set
 from nnverify.errors import InvalidInput
 from nnverify.loop.graphs import Graph
+from nnverify.loop.system import System
+from nnverify.strategies.psi import check_consensus_system, state_in_psi
+from nnverify.loop.system import make_system
+from nnverify.numbers.exact import to_fmpq
 
 __all__ = [
     "action_sets",
@@ -401,7 +405,6 @@ def systems(
 
     @st.composite
     def build(draw):
-        from nnverify.loop.system import make_system
 
         G = draw(graphs)
         shared = draw(st.booleans()) if shared_actions is None else shared_actions
@@ -456,7 +459,6 @@ def initial_states(
     denominator_bits : int >= 0
         Coordinates (offsets) are k / 2^j with j <= denominator_bits.
     """
-    from nnverify.loop.system import System
 
     if not isinstance(system, System):
         raise InvalidInput(f"system must be an nnverify System, got {type(system).__name__}")
@@ -467,7 +469,6 @@ def initial_states(
     n, m = system.n_agents, system.dimension
     base = None
     if center is not None:
-        from nnverify.numbers.exact import to_fmpq
 
         if radius is None:
             raise InvalidInput("initial_states: radius is required with center")
@@ -539,7 +540,6 @@ def consensus_psi_states(
     max_magnitude : int >= 1
         Bound on the translation coordinates and on the direction coordinates.
     """
-    from nnverify.strategies.psi import check_consensus_system, state_in_psi
 
     S = check_consensus_system(system)
     for name, v in (("exact", exact), ("boundary_bias", boundary_bias)):

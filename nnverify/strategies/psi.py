@@ -11,15 +11,16 @@ exact solution of L x = -eta with x_0 = 0, plus a translation along the consensu
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import flint
 import numpy as np
 
 from nnverify.errors import InvalidInput
 
-if TYPE_CHECKING:  # pragma: no cover
-    from nnverify.loop.system import System
+from nnverify.loop.system import System
+from nnverify.loop.graphs import laplacian_exact
+from nnverify.loop.system import in_psi_exact
 
 
 def _facets_rational(S: "System") -> list[list[tuple[tuple[flint.fmpq, ...], flint.fmpq]]]:
@@ -59,7 +60,6 @@ def ray_limit_float(S: "System", a: np.ndarray) -> float | None:
 
 def solve_from_request(S: "System", eta: list[list[flint.fmpq]]) -> list[list[flint.fmpq]]:
     """The x with x_0 = 0 and -(L ⊗ I) x = eta, exactly (eta must sum to 0)."""
-    from nnverify.loop.graphs import laplacian_exact
 
     n, m = S.n_agents, S.dimension
     for t in range(m):
@@ -86,7 +86,6 @@ def state_in_psi(S: "System", a: list[list[flint.fmpq]], f: flint.fmpq, shift: l
     Returns None when the exact membership check fails after the float fallback's retries
     (algebraic action sets).
     """
-    from nnverify.loop.system import in_psi_exact
 
     a = zero_sum(a)
     if all(c == 0 for r in a for c in r):
@@ -115,7 +114,6 @@ def state_in_psi(S: "System", a: list[list[flint.fmpq]], f: flint.fmpq, shift: l
 
 
 def check_consensus_system(S: Any) -> "System":
-    from nnverify.loop.system import System
 
     if not isinstance(S, System):
         raise InvalidInput(f"system must be an nnverify System, got {type(S).__name__}")

@@ -12,6 +12,7 @@ from hypothesis.strategies import SearchStrategy
 
 from nnverify.errors import InvalidInput
 from nnverify.loop.graphs import Graph
+from nnverify.loop.graphs import is_infinitesimally_rigid
 
 
 # --- argument checking ---------------------------------------------------------------------------
@@ -81,7 +82,6 @@ def _relabel_orient(draw, n: int, edges: list[tuple[int, int]], random_orientati
 
 def _configuration(G: Graph, m: int, rigid: bool = False) -> SearchStrategy[tuple]:
     """Rational positions p (N x m) with p_i != p_j on every edge (infinitesimally rigid if asked)."""
-    from nnverify.loop.graphs import is_infinitesimally_rigid
 
     def ok(P):
         if not all(P[i] != P[j] for i, j in G.edges):

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from nnverify.errors import InvalidInput
+from nnverify.geometry.voronoi import cell_vertices, delta
 
 __all__ = [
     "plot_bounds_per_sample",
@@ -313,7 +314,6 @@ def plot_voronoi_cells(
         A set that is not planar, or fails (A1) (its cell is unbounded; raised by
         :func:`nnverify.geometry.voronoi.delta`).
     """
-    from nnverify.geometry.voronoi import cell_vertices, delta
 
     sets = list(action_sets)[:8]
     if not sets:

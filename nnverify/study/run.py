@@ -17,6 +17,9 @@ from nnverify.study.design import PROBLEM_CODES, StudyDesign, draw_sample
 from nnverify.study.result import MonteCarloResult, check_int as _check_int, counts as _counts
 from nnverify.study.sample import SampleConfig, SampleOutcome, UserSource
 from nnverify.study.stats import error_statistics
+from nnverify.loop.system import System
+from nnverify.study.sample import curve_on_grid
+from nnverify.study.user import user_source
 
 __all__ = ["Plan", "cost", "finish", "plan"]
 
@@ -130,7 +133,6 @@ def plan(
     InvalidInput
         Unknown problem or method, non-positive samples/workers/horizon/step, a negative seed.
     """
-    from nnverify.loop.system import System
 
     if problem not in PROBLEM_CODES:
         raise InvalidInput(f"problem must be one of {sorted(PROBLEM_CODES)}, got {problem!r}")
@@ -165,7 +167,6 @@ def plan(
     elif isinstance(system, UserSource):
         source, label = system, system.system.label
     elif isinstance(system, System):
-        from nnverify.study.montecarlo import user_source
 
         source = user_source(system, problem, seed=seed)
         label = system.label
@@ -201,7 +202,6 @@ class Plan:
 
 
 def finish(plan: Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcome], seconds: float) -> MonteCarloResult:
-    from nnverify.study.sample import curve_on_grid
 
     outcomes = sorted(outcomes, key=lambda o: o.index)
     T, step = plan.T, plan.step

@@ -18,6 +18,15 @@ import numpy as np
 
 from nnverify.errors import InvalidInput, NNVerifyError
 from nnverify.study.design import StudyDesign, draw_sample, sample_rng
+from nnverify.loop.system import make_system
+from nnverify.loop.system import edge_vectors, formation_error
+from nnverify.loop.simulation import simulate
+from nnverify.loop.simulation import batch_arrays, simulate_sampled_batch
+from nnverify.geometry.actionset import action_set
+from nnverify.loop.graphs import Graph
+from nnverify.bounds.consensus import consensus_bounds
+from nnverify.bounds.formation import formation_bounds
+from nnverify.geometry.voronoi import delta
 
 __all__ = ["SampleConfig", "SampleOutcome", "UserSource", "build_sample", "curve_on_grid", "run_chunk"]
 
@@ -136,12 +145,9 @@ def _count(v: Any) -> int:
 
 def build_sample(source: Any, problem: str, index: int, seed: int, design: StudyDesign) -> tuple[Any, np.ndarray, dict]:
     """The system and initial state of sample ``index``; ``source`` is "paper" or a UserSource."""
-    from nnverify.loop.system import make_system
 
     if source == "paper":
         s = draw_sample(problem, index, seed=seed, design=design)
-        from nnverify.geometry.actionset import action_set
-        from nnverify.loop.graphs import Graph
 
         sets = [action_set(P, exact=False, name=f"U_{i + 1}") for i, P in enumerate(s.action_points)]
         S = make_system(Graph(s.n_agents, s.edges), agent_actions=sets, distances=s.distances, x0=s.x0,
@@ -154,7 +160,6 @@ def build_sample(source: Any, problem: str, index: int, seed: int, design: Study
         if problem == "consensus":
             x0 = source.base + rng.uniform(-source.scale, source.scale, size=(n, m))
         else:
-            from nnverify.loop.system import formation_error
 
             d2 = np.asarray(S.distances, dtype=float) ** 2
             c1 = float(d2.min())
@@ -204,7 +209,6 @@ def curve_on_grid(o: SampleOutcome, grid: np.ndarray) -> np.ndarray:
 
 
 def _initial_error(S: Any, x0: np.ndarray, problem: str) -> float:
-    from nnverify.loop.system import edge_vectors, formation_error
 
     if problem == "consensus":
         return float(np.linalg.norm(edge_vectors(S, x0)))
@@ -221,7 +225,6 @@ def _outcome(S: Any, problem: str, index: int, meta: dict, e0: float, **kw: Any)
 
 
 def _event(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: SampleConfig) -> SampleOutcome:
-    from nnverify.loop.simulation import simulate
 
     e0 = _initial_error(S, x0, problem)
     t0 = time.perf_counter()
@@ -247,7 +250,6 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
     at speed delta_i and may need hundreds of time units) continue from their sampled state with
     the event-driven simulator, whose cost does not grow with the time span.
     """
-    from nnverify.loop.simulation import batch_arrays, simulate_sampled_batch
 
     t0 = time.perf_counter()
     systems = [it[0] for it in items]
@@ -281,7 +283,6 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
         active = active[~np.asarray(r.reached_psi, dtype=bool)]
     continued: dict[int, Any] = {}
     if active.size and cfg.t_end > t_now:
-        from nnverify.loop.simulation import simulate
 
         for a in active:
             S = items[a][0]
@@ -322,11 +323,9 @@ def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effo
     t0 = time.perf_counter()
     try:
         if problem == "consensus":
-            from nnverify.bounds.consensus import consensus_bounds
 
             rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto")
         else:
-            from nnverify.bounds.formation import formation_bounds
 
             rep = formation_bounds(S, initial_error=initial_error, effort=effort)
         j = rep.as_json() if hasattr(rep, "as_json") else dict(rep)
@@ -385,7 +384,6 @@ def run_chunk(task: tuple) -> list[SampleOutcome]:
     for (S, x0, k, meta), out in zip(items, outs):
         if source == "paper" and k < cfg.delta_check_samples:
             try:
-                from nnverify.geometry.voronoi import delta
 
                 out.delta_deviation = max(abs(delta(U, exact=False, certify=False).value - d) / d
                                           for U, d in zip(S.action_sets, meta["deltas"]))
