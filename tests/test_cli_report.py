@@ -102,3 +102,23 @@ def test_montecarlo_exits_1_when_a1_fails(tmp_path, capsys):
     assert main(["montecarlo", "--system", str(f), "--samples", "2", "--workers", "1", "--json"]) == 1
     js = json.loads(capsys.readouterr().out)
     assert js["holds"] is False and js["studies"]["consensus"]["counts"]["bounds_failed"] == 2
+
+
+def test_reproduce_command_comes_from_the_arguments_not_sys_argv(monkeypatch):
+    import argparse
+    import shlex
+
+    from nnverify.cli.report import add_parser, reproduce_command
+
+    monkeypatch.setattr(sys, "argv", ["pytest", "report", "--samples", "999"])
+    parser = argparse.ArgumentParser()
+    add_parser(parser)
+    args = parser.parse_args(["--samples", "7", "--seed", "3", "--system", "my sys.json", "--no-audit"])
+    words = shlex.split(reproduce_command(args))
+    assert words[:2] == ["nnverify", "report"]
+    assert words[words.index("--samples") + 1] == "7" and words[words.index("--seed") + 1] == "3"
+    assert words[words.index("--system") + 1] == "my sys.json" and "--no-audit" in words
+    assert "999" not in words
+    # the command parses back to the same study
+    again = parser.parse_args(words[2:])
+    assert (again.samples, again.seed, again.system, again.no_audit, again.grid_points) == (7, 3, "my sys.json", True, 241)

@@ -1,8 +1,8 @@
 """Per-agent cell data for the Psi worst case: V_U(0) as H-polytope, float and exact, and delta.
 
-Uses core-B's :mod:`nnverify.geometry.voronoi` (irredundant facets, exact delta) when it is available;
-otherwise it falls back on the raw description V_U(0) = {eta : <u, eta> <= ||u||^2 / 2, u in U}
-(valid, possibly redundant) and a brute-force vertex enumeration for delta. Exact numbers are
+The irredundant facets come from :mod:`nnverify.geometry.voronoi`; delta comes from its exact path
+for algebraic or large cells, and from a brute-force exact vertex enumeration of the facet
+description otherwise (small rational cells, where that is faster). Exact numbers are
 ``flint.fmpq`` for rational (and float, by their binary value) sets and sympy expressions for
 algebraic sets.
 """
@@ -18,7 +18,9 @@ import flint
 import numpy as np
 
 from nnverify import tolerances
-from nnverify.errors import InvalidInput
+from nnverify.errors import InvalidInput, SolverFailure
+from nnverify.geometry.actionset import ActionSet
+from nnverify.geometry.voronoi import cell_halfspaces, delta
 from nnverify.numbers.exact import fmpq_from_float, to_float
 
 
@@ -66,21 +68,13 @@ def _exact_rows(U) -> tuple[list[list[Any]], str]:
     return U.sympy_points(), "algebraic"
 
 
-def _facet_indices(U) -> list[int] | None:
-    try:
-        from nnverify.geometry.voronoi import cell_halfspaces
-    except ImportError:
-        return None
+def _facet_indices(U) -> list[int]:
     h = cell_halfspaces(U, exact=False)
     return [int(k) for k in h.action_indices]
 
 
-def _delta_core_b(U):
-    """(delta float, delta^2 exact) from core-B's exact path, or None if it is not installed."""
-    try:
-        from nnverify.geometry.voronoi import delta
-    except ImportError:
-        return None
+def _delta_voronoi(U):
+    """(delta float, delta^2 exact) from the exact path of :func:`nnverify.geometry.voronoi.delta`."""
     res = delta(U, exact=True, certify=False)
     return float(res.value), res.value_sq_exact
 
@@ -93,8 +87,6 @@ def cell_data(U, *, where: str) -> CellData:
     InvalidInput
         If U does not satisfy (A1) (unbounded cell) or is not an ActionSet.
     """
-    from nnverify.geometry.actionset import ActionSet
-
     if not isinstance(U, ActionSet):
         raise InvalidInput(f"{where}: expected an ActionSet, got {type(U).__name__}")
     cached = U._cache.get("nnverify.wc_cells")
@@ -109,10 +101,7 @@ def _cell_data(U, *, where: str) -> CellData:
     if U.size < U.dimension + 2:
         raise InvalidInput(f"{where}: {U.size} actions cannot satisfy (A1) in dimension {U.dimension} (unbounded cell)")
     rows, arith = _exact_rows(U)
-    idx = _facet_indices(U)
-    if idx is None:
-        idx = list(range(1, U.size))
-    idx = [k for k in idx if k != 0]
+    idx = [k for k in _facet_indices(U) if k != 0]
     A = np.array([U.points[k] for k in idx], dtype=float)
     b = 0.5 * np.einsum("ij,ij->i", A, A)
     A_ex = [rows[k] for k in idx]
@@ -120,11 +109,8 @@ def _cell_data(U, *, where: str) -> CellData:
         b_ex = [sum((c * c for c in r), flint.fmpq(0)) / 2 for r in A_ex]
     else:
         b_ex = [sum(c * c for c in r) / 2 for r in A_ex]
-    res = None
     if arith != "rational" or math.comb(len(A), U.dimension) > 400:
-        res = _delta_core_b(U)
-    if res is not None:
-        dval, d2 = res
+        dval, d2 = _delta_voronoi(U)
     else:
         dval, d2 = _delta_fallback(A, b, A_ex, b_ex, arith, where=where)
     rho = _delta_sq_upper(d2)
@@ -242,8 +228,6 @@ def _check_bounded(A: np.ndarray, *, where: str) -> None:
             c[s] = -sign
             r = linprog(c, A_ub=A, b_ub=np.zeros(len(A)), bounds=[(-1, 1)] * m, method="highs")
             if r.status != 0:
-                from nnverify.errors import SolverFailure
-
                 raise SolverFailure(f"{where}: boundedness LP of the Voronoi cell: {r.message}", status=str(r.status))
             if -r.fun > tolerances.get("lp_feasibility"):
                 raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")

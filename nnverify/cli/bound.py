@@ -12,8 +12,13 @@ import math
 import sys
 from typing import Any
 
+from nnverify import __version__
+from nnverify.bounds.consensus import consensus_bounds
+from nnverify.bounds.formation import formation_bounds
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
 from nnverify.errors import InvalidInput
-from nnverify.cli.common import EXIT_BAD_INPUT, EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify.geometry.assumption import check_a1
+from nnverify.loop.system import load_system
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -29,34 +34,14 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
 
 def _payload(args: argparse.Namespace, S: Any) -> dict[str, Any]:
     if args.problem == "consensus":
-        from nnverify.bounds.consensus import consensus_bounds
-
         return consensus_bounds(S, mode=args.mode).as_json()
-    try:
-        from nnverify.bounds.formation import formation_bounds
-    except ImportError:
-        raise _Unavailable("formation bounds not available in this installation "
-                           "(nnverify.bounds.formation is missing)") from None
     if args.initial_error is not None and not (math.isfinite(args.initial_error) and args.initial_error > 0):
         raise InvalidInput(f"--initial-error must be a finite number > 0, got {args.initial_error!r}")
-    rep = formation_bounds(S, initial_error=args.initial_error)
-    return rep.as_json() if hasattr(rep, "as_json") else dict(rep)
-
-
-class _Unavailable(Exception):
-    pass
-
-
-def _version() -> str:
-    from nnverify import __version__
-
-    return __version__
+    return formation_bounds(S, initial_error=args.initial_error).as_json()
 
 
 def _a1_failures(S: Any) -> list[int]:
     """Agents whose action set fails (A1), decided exactly (each distinct set checked once)."""
-    from nnverify.geometry.assumption import check_a1
-
     verdict: dict[int, bool] = {}
     failing = []
     for i, U in enumerate(S.action_sets):
@@ -68,8 +53,6 @@ def _a1_failures(S: Any) -> list[int]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from nnverify.loop.system import load_system
-
     S = load_system(args.system)
     failing = _a1_failures(S)
     if failing:
@@ -83,14 +66,10 @@ def run(args: argparse.Namespace) -> int:
                        "corrected_reason": "(A1) fails", "worst_case": {"lower": None, "upper": None,
                                                                        "reason": "(A1) fails"},
                        "witness": None, "paper_bound_holds": None, "a1_fails_for_agents": failing,
-                       "version": _version()})
+                       "version": __version__})
         sys.stderr.write(f"nnverify: {msg}\n")
         return EXIT_FAILS
-    try:
-        out = _payload(args, S)
-    except _Unavailable as exc:
-        sys.stderr.write(f"nnverify: error: {exc}\n")
-        return EXIT_BAD_INPUT
+    out = _payload(args, S)
     holds = out.get("paper_bound_holds")
     if args.json:
         emit_json(out)

@@ -3,48 +3,13 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 from typing import Any
-from nnverify.errors import NNVerifyError
+from nnverify.report.jsonable import jsonable
 
 EXIT_OK = 0
 EXIT_FAILS = 1
 EXIT_BAD_INPUT = 2
-
-
-def jsonable(obj: Any) -> Any:
-    """Convert numpy arrays/scalars, fmpq, tuples and sympy numbers to plain JSON values."""
-    import numpy as np
-
-    if obj is None or isinstance(obj, (bool, str)):
-        return obj
-    if isinstance(obj, (int,)):
-        return obj
-    if isinstance(obj, float):
-        if math.isnan(obj):
-            # a NaN is a computation that went wrong; never print it as a meaningful null
-
-            raise NNVerifyError("internal error: a result is NaN; refusing to print it as null")
-        if math.isinf(obj):
-            return None  # documented: an unbounded quantity (e.g. a gap with lower = 0)
-        return obj
-    if isinstance(obj, np.generic):
-        return jsonable(obj.item())
-    if isinstance(obj, np.ndarray):
-        return [jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    try:
-        import flint
-
-        if isinstance(obj, flint.fmpq):
-            return int(obj.p) / int(obj.q)
-    except ImportError:  # pragma: no cover
-        pass
-    return str(obj)
 
 
 def emit_json(payload: dict[str, Any]) -> None:

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
 
 from nnverify.cli.shared_study import add_study_arguments, study_problems, study_source
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
 from nnverify import __version__
 from nnverify.study.montecarlo import run_montecarlo
+from nnverify.study.result import violations
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -25,19 +25,6 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument("--curves", action="store_true", help="include every sample's error curve in the JSON")
     parser.add_argument("--no-per-sample", action="store_true", help="omit the per-sample list from the JSON")
-
-
-def violations(counts: dict[str, Any]) -> list[str]:
-    """The counts that mean 'something does not hold' (exit 1), as readable phrases."""
-    keys = {
-        "final_exceeds_paper": "final error above the paper's bound",
-        "worst_lower_exceeds_paper": "certified worst case above the paper's bound",
-        "final_exceeds_corrected": "final error above the corrected bound",
-        "final_exceeds_worst_upper": "final error above the certified worst-case upper bound",
-        "worst_lower_exceeds_corrected": "certified worst case above the corrected bound",
-        "bounds_failed": "bounds could not be computed (e.g. (A1) fails: unbounded Voronoi cell)",
-    }
-    return [f"{counts[k]} samples: {v}" for k, v in keys.items() if counts.get(k)]
 
 
 def run(args: argparse.Namespace) -> int:

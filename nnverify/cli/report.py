@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from pathlib import Path
 
 from nnverify.cli.shared_study import add_study_arguments
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
@@ -25,16 +26,33 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout (paths, counts, verdicts)")
 
 
+def reproduce_command(args: argparse.Namespace) -> str:
+    """The ``nnverify report`` call that reproduces this one, from the parsed arguments.
+
+    Built from ``args`` (not from ``sys.argv``, which is someone else's when the command runs
+    through :func:`nnverify.cli.main` from Python): every option that changes a number is spelt
+    out, so the line in "How to reproduce" stands on its own.
+    """
+    words = ["nnverify", "report"]
+    if args.system is not None:
+        words += ["--system", str(args.system)]
+    if args.out is not None:
+        words += ["--out", str(args.out)]
+    words += ["--samples", str(args.samples), "--seed", str(args.seed)]
+    if args.t_end is not None:
+        words += ["--t-end", repr(float(args.t_end))]
+    words += ["--grid-points", str(args.grid_points)]
+    if args.no_audit:
+        words.append("--no-audit")
+    return shlex.join(words)
+
+
 def run(args: argparse.Namespace) -> int:
 
     if args.no_bounds:
 
         raise InvalidInput("nnverify report: --no-bounds is not supported (a report always shows the bounds)")
-    argv = ["nnverify", "report"] + sys.argv[2:] if len(sys.argv) > 1 and sys.argv[1] == "report" else None
     if args.out is not None:
-        from pathlib import Path
-
-
         out = Path(args.out)
         if out.exists() and not out.is_dir():
             raise InvalidInput(f"--out {args.out}: is a file, not a folder")
@@ -48,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     res = write_report(
         args.out, samples=args.samples, seed=args.seed, system=args.system, workers=args.workers,
         audit=not args.no_audit, t_end=args.t_end, grid_points=args.grid_points,
-        progress=not args.no_progress, command=None if argv is None else shlex.join(argv),
+        progress=not args.no_progress, command=reproduce_command(args),
     )
     if args.json:
         emit_json(res.as_json())

@@ -15,6 +15,7 @@ from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import JsonDecimal
 from nnverify.geometry.actionset import ActionSet
 from nnverify import __version__
+from nnverify.loop._values import parse_api_state, squared_distances_exact
 
 
 
@@ -285,15 +286,11 @@ class System:
         if self.distances is None:
             return None
         if "d2" not in self._cache:
-            from nnverify.loop.system_exact import squared_distances_exact
-
             self._cache["d2"] = squared_distances_exact(self)
         return self._cache["d2"]
 
     def with_x0(self, x0: Any) -> "System":
         """A copy with initial state ``x0`` (validated like :func:`make_system`'s)."""
-        from nnverify.loop.system_file import parse_api_state
-
         xf, xe = parse_api_state(x0, self.n_agents, self.dimension, where=f"{self.label}: x0")
         return System(self.graph, self.action_sets, self.dimension, self.distances, self.distances_exact,
                       xf, xe, self.name, self.source)

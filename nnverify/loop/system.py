@@ -35,8 +35,9 @@ from nnverify.loop.system_exact import (
     lyapunov_V_exact,
     nn_phi_exact,
 )
-from nnverify.loop.system_file import load_system, save_system, system_to_json
+from nnverify.loop.system_file import build_system_api, load_system, save_system, system_to_json
 from nnverify.geometry.actionset import ActionSet
+from nnverify.geometry.nearest import select, select_with_ties
 from nnverify.errors import InvalidInput
 from nnverify.loop._types import System, _check_system
 
@@ -112,8 +113,6 @@ def make_system(
     >>> S.n_agents, S.n_edges, S.dimension
     (3, 3, 2)
     """
-    from nnverify.loop.system_file import build_system_api
-
     return build_system_api(graph, actions, agent_actions=agent_actions, distances=distances, x0=x0, name=name)
 
 
@@ -234,10 +233,6 @@ def lyapunov_J(S: System, x: Any) -> np.ndarray | float:
 
 
 def _select(U: ActionSet, eta: np.ndarray, atol: float | None) -> np.ndarray:
-    try:
-        from nnverify.geometry.nearest import select
-    except ImportError:  # pragma: no cover - nearest lands in parallel; same rule locally
-        from nnverify.loop.system_exact import local_select as select
     return np.asarray(select(U, eta, atol=atol), dtype=np.intp)
 
 
@@ -307,10 +302,6 @@ def in_psi(S: System, x: Any, *, problem: str = "consensus", atol: float | None 
     """
     S = _check_system(S)
     E = request(S, x, problem)
-    try:
-        from nnverify.geometry.nearest import select_with_ties
-    except ImportError:  # pragma: no cover
-        raise InvalidInput("in_psi needs nnverify.geometry.nearest") from None
     flat = E.reshape(-1, S.n_agents, S.dimension)
     ok = np.ones(flat.shape[:2], dtype=bool)
     for i, U in enumerate(S.action_sets):

@@ -14,16 +14,17 @@ import flint
 import numpy as np
 
 from nnverify.errors import InvalidInput
+from nnverify.geometry.nearest import phi
 from nnverify.numbers.exact import (
     JsonDecimal,
     fmpq_from_float,
     is_rational,
     parse_coordinate,
-    to_fmpq,
     to_sympy,
 )
 
 from nnverify.loop._types import System
+from nnverify.loop._values import squared_distances_exact as squared_distances_exact  # re-exported
 
 Rows = tuple[tuple[Any, ...], ...]
 
@@ -83,24 +84,6 @@ def _unify(rows: Rows, extra: tuple[Any, ...] = ()) -> tuple[Rows, tuple[Any, ..
     if _all_rational(rows, extra):
         return rows, extra, True
     return (tuple(tuple(to_sympy(c) for c in r) for r in rows), tuple(to_sympy(c) for c in extra), False)
-
-
-def squared_distances_exact(S: "System") -> tuple[Any, ...]:
-    """d_k^2 exactly: fmpq for rational (or float) d_k, sympy (simplified) otherwise."""
-    if S.distances is None:
-        raise InvalidInput(f"{S.label}: no desired distances (a formation needs 'distances')")
-    src = S.distances_exact if S.distances_exact is not None else tuple(fmpq_from_float(float(d)) for d in S.distances)
-    out = []
-    for d in src:
-        if is_rational(d):
-            q = to_fmpq(d)
-            out.append(q * q)
-        else:
-            import sympy as sp
-
-            v = sp.expand(sp.sympify(d) ** 2)
-            out.append(flint.fmpq(int(v.p), int(v.q)) if v.is_Rational else v)
-    return tuple(out)
 
 
 def edge_vectors_exact(S: "System", x_exact: Any) -> Rows:
@@ -185,32 +168,4 @@ def nn_phi_exact(S: "System", eta_exact: Any) -> tuple[tuple[int, ...], ...]:
     Uses :func:`nnverify.geometry.nearest.phi` (exact tie decisions for exact U_i and eta).
     """
     E = exact_state(S, eta_exact, name="eta_exact")
-    try:
-        from nnverify.geometry.nearest import phi
-    except ImportError:  # pragma: no cover - nearest lands in parallel
-        phi = _local_phi_exact
     return tuple(tuple(phi(U, list(E[i]))) for i, U in enumerate(S.action_sets))
-
-
-def _local_phi_exact(U: Any, eta: list[Any]) -> tuple[int, ...]:
-    pts = U.exact_rational_points()
-    if not all(is_rational(c) for c in eta):
-        raise InvalidInput("nn_phi_exact: algebraic requests need nnverify.geometry.nearest")
-    d = [sum(((a - b) * (a - b) for a, b in zip(p, eta)), flint.fmpq(0)) for p in pts]
-    best = min(d)
-    return tuple(k for k, v in enumerate(d) if v == best)
-
-
-def local_select(U: Any, eta: np.ndarray, *, atol: float | None = None) -> np.ndarray:
-    """Float selection with the rule of nnverify.geometry.nearest.select (fallback only)."""
-    from nnverify.tolerances import resolve
-
-    tol = resolve(atol, "tie_atol")
-    P = U.points
-    eta = np.asarray(eta, dtype=float).reshape(-1, P.shape[1])
-    pn = np.einsum("pm,pm->p", P, P)
-    en = np.einsum("nm,nm->n", eta, eta)
-    d2 = pn[None, :] - 2.0 * eta @ P.T + en[:, None]
-    best = d2.min(axis=1, keepdims=True)
-    ok = d2 <= best + tol * (1.0 + en[:, None] + pn[None, :])
-    return np.argmax(ok, axis=1)

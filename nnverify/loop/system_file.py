@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import re
 import sys
-from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +16,7 @@ from nnverify.geometry.actionset import ActionSet, action_set, parse_action_set,
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import JsonDecimal, is_rational, json_repr, parse_coordinate, to_float
 from nnverify.loop._types import Graph
+from nnverify.loop._values import api_number, exact_like, parse_api_state, readonly
 from nnverify.loop._types import System
 from nnverify.loop.graphs import from_networkx
 
@@ -181,85 +180,29 @@ def load_system(path: str | Path):
             _positive(v, f"{where}: distances[{k}]")
             vals.append(v)
         distances_exact = tuple(vals)
-        distances = _readonly(np.array([to_float(v) for v in vals], dtype=float))
+        distances = readonly(np.array([to_float(v) for v in vals], dtype=float))
     x0 = x0_exact = None
     if "x0" in data:
         x0_exact = _parse_points(data["x0"], n, m, where=where, key="x0")
-        x0 = _readonly(np.array([[to_float(c) for c in r] for r in x0_exact], dtype=float).reshape(n, m))
+        x0 = readonly(np.array([[to_float(c) for c in r] for r in x0_exact], dtype=float).reshape(n, m))
     return System(graph, sets, m, distances, distances_exact, x0, x0_exact, name, where)
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
-
-
 # --- API constructor ---------------------------------------------------------------------------
-def _exact_like(c: Any) -> bool:
-    if isinstance(c, bool):
-        return False
-    if isinstance(c, (int, np.integer, flint.fmpq, Fraction, str)):
-        return True
-    return type(c).__module__.startswith("sympy")
-
-
-def _flatten(obj: Any) -> list[Any]:
-    if isinstance(obj, np.ndarray):
-        return obj.ravel().tolist() if obj.dtype.kind != "O" else list(obj.ravel())
-    if isinstance(obj, (list, tuple)):
-        return [c for o in obj for c in _flatten(o)] if any(isinstance(o, (list, tuple, np.ndarray)) for o in obj) else list(obj)
-    return [obj]
-
-
-def _api_number(c: Any, where: str, exact: bool) -> Any:
-    if exact:
-        if isinstance(c, np.integer):
-            c = int(c)
-        if isinstance(c, Fraction):
-            return flint.fmpq(c.numerator, c.denominator)
-        return parse_coordinate(c, where=where)
-    if isinstance(c, bool) or c is None:
-        raise InvalidInput(f"{where} is {json_repr(c)}, not a number")
-    if not isinstance(c, (int, float, np.integer, np.floating)):
-        # an exact entry mixed with floats: use its float value
-        c = to_float(_api_number(c, where, True))
-    v = float(c)
-    if not math.isfinite(v):
-        raise InvalidInput(f"{where} is {c!r}, not a finite number")
-    return v
-
-
-def parse_api_state(x0: Any, n: int, m: int, *, where: str):
-    """(float (N, m) array, exact rows or None) from an array-like state."""
-    if isinstance(x0, np.ndarray):
-        if x0.shape != (n, m):
-            raise InvalidInput(f"{where}: expected shape (N, m) = ({n}, {m}), got {x0.shape}")
-        x0 = x0.tolist() if x0.dtype.kind != "O" else [list(r) for r in x0]
-    if not isinstance(x0, (list, tuple)) or len(x0) != n:
-        raise InvalidInput(f"{where}: expected {n} points of dimension {m}")
-    for i, p in enumerate(x0):
-        if not isinstance(p, (list, tuple, np.ndarray)) or len(p) != m:
-            raise InvalidInput(f"{where}[{i}]: expected a point of dimension {m}")
-    exact = all(_exact_like(c) for c in _flatten(x0))
-    rows = tuple(tuple(_api_number(c, f"{where}[{i}][{j}]", exact) for j, c in enumerate(p)) for i, p in enumerate(x0))
-    floats = _readonly(np.array([[to_float(c) for c in r] for r in rows], dtype=float).reshape(n, m))
-    return floats, (rows if exact else None)
-
-
 def _api_distances(distances: Any, M: int):
     obj = distances.tolist() if isinstance(distances, np.ndarray) and distances.dtype.kind != "O" else distances
     if isinstance(obj, np.ndarray):
         obj = list(obj)
     if not isinstance(obj, (list, tuple)) or len(obj) != M:
         raise InvalidInput(f"distances: expected {M} numbers (one d_k per edge)")
-    exact = all(_exact_like(c) for c in obj)
-    vals = [_api_number(c, f"distances[{k}]", exact) for k, c in enumerate(obj)]
+    exact = all(exact_like(c) for c in obj)
+    vals = [api_number(c, f"distances[{k}]", exact) for k, c in enumerate(obj)]
     for k, v in enumerate(vals):
         if exact:
             _positive(v, f"distances[{k}]")
         elif not v > 0:
             raise InvalidInput(f"distances[{k}] = {v!r} is not > 0 (desired distances must be positive)")
-    floats = _readonly(np.array([to_float(v) for v in vals], dtype=float))
+    floats = readonly(np.array([to_float(v) for v in vals], dtype=float))
     return floats, (tuple(vals) if exact else None)
 
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 from nnverify.study.design import StudyDesign
-from nnverify.cli.montecarlo import violations
+from nnverify.study.result import violations
 from nnverify.errors import NNVerifyError
 from nnverify.loop.system import formation_error
 from nnverify.study.figures import plot_voronoi_cells

@@ -14,7 +14,7 @@ from nnverify.errors import InvalidInput
 from nnverify.study.sample import SampleOutcome
 from nnverify.study.stats import ErrorStatistics, exceedance_counts
 
-__all__ = ["MonteCarloResult", "check_int", "counts"]
+__all__ = ["MonteCarloResult", "check_int", "counts", "violations"]
 
 
 @dataclass
@@ -153,3 +153,30 @@ def _median_ratio(a: np.ndarray, b: np.ndarray) -> float | None:
 def _max_ratio(a: np.ndarray, b: np.ndarray) -> float | None:
     ok = np.isfinite(a) & np.isfinite(b) & (b > 0)
     return float(np.max(a[ok] / b[ok])) if np.any(ok) else None
+
+
+def violations(counts: dict[str, Any]) -> list[str]:
+    """The exceedance counts that mean 'something does not hold', as readable phrases.
+
+    This is the one rule for what a Monte Carlo study counts as a violation: ``nnverify
+    montecarlo`` exits 1 when it returns anything, and the report lists the same phrases.
+
+    Parameters
+    ----------
+    counts : dict
+        :attr:`MonteCarloResult.counts`.
+
+    Returns
+    -------
+    list of str
+        One phrase per non-zero violation count (empty when everything holds).
+    """
+    keys = {
+        "final_exceeds_paper": "final error above the paper's bound",
+        "worst_lower_exceeds_paper": "certified worst case above the paper's bound",
+        "final_exceeds_corrected": "final error above the corrected bound",
+        "final_exceeds_worst_upper": "final error above the certified worst-case upper bound",
+        "worst_lower_exceeds_corrected": "certified worst case above the corrected bound",
+        "bounds_failed": "bounds could not be computed (e.g. (A1) fails: unbounded Voronoi cell)",
+    }
+    return [f"{counts[k]} samples: {v}" for k, v in keys.items() if counts.get(k)]
