@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 from dataclasses import dataclass, fields, replace
+from typing import Final
 
 from nnverify.errors import InvalidInput
 
@@ -71,15 +72,24 @@ def get(name: str) -> float:
 
 
 def resolve(value: float | None, name: str) -> float:
-    """Return ``value`` if given (validated positive and finite), else the default ``name``."""
+    """Return ``value`` if given (validated positive and finite), else the default ``name``.
+
+    Raises
+    ------
+    InvalidInput
+        If ``name`` is unknown, or ``value`` is not a number, is <= 0, NaN or infinite (a
+        tolerance of 0 would turn a float filter into an exact test it cannot perform; exact
+        decisions are asked for with ``exact=True`` instead).
+    """
     if value is None:
         return get(name)
+    get(name)
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise InvalidInput(f"tolerance {name} must be a number, got {value!r}") from None
-    if not (v >= 0.0) or v == float("inf"):
-        raise InvalidInput(f"tolerance {name} must be finite and >= 0, got {value!r}")
+    if not (v > 0.0) or v == float("inf"):
+        raise InvalidInput(f"tolerance {name} must be finite and > 0, got {value!r}")
     return v
 
 
@@ -102,3 +112,140 @@ def override(**kwargs: float) -> Iterator[Tolerances]:
         yield _current
     finally:
         _current = saved
+
+
+# --- Fixed numerical constants -----------------------------------------------------------------
+# Not user settings (set_default does not reach them): each steers a float heuristic -- a filter
+# in front of an exact test, a search step, a guard against division by zero -- whose output is
+# re-checked exactly or only chooses what to try first, so its value changes speed or which
+# candidate wins, never a verdict that is reported as certified. Named here, with why each has
+# its value, so that there is one place to read them. The independent checkers (certify/) use
+# only the filter bounds below, never a tunable default.
+
+# guards
+#: floor for a norm or divisor that may be 0 (keeps a division finite; far below any datum)
+TINY: Final = 1e-300
+#: absolute term of the float error bound of a sign filter: products of tiny entries underflow
+#: (subnormals lose relative accuracy), so a relative bound alone is not safe near 0
+UNDERFLOW_SLACK: Final = 1e-280
+
+# sign filters in front of exact tests (a float value outside its error bound has the exact sign)
+#: relative error bound of a float difference of two rounded products (~5 ulp, with margin)
+PRODUCT_FILTER_RTOL: Final = 1e-15
+#: relative error bound of a float 3x3 orientation determinant with one column of offsets
+ORIENTATION_FILTER_RTOL: Final = 1e-14
+#: relative outward rounding of a float enclosure that must contain the exact value
+ROUND_OUT_RTOL: Final = 1e-12
+#: float estimates within this (relative) of the maximum are all re-evaluated exactly
+NEAR_MAX_RTOL: Final = 1e-9
+#: ... the same for facet norms of the exact polar, where the float estimates are closer
+FACET_NEAR_MAX_RTOL: Final = 1e-12
+#: a certificate's float copy of an exact number must agree with it to this (relative)
+REPORTED_FLOAT_RTOL: Final = 1e-9
+#: two floats this close (relative) count as equal in a search heuristic or a float copy check
+FLOAT_EQ_RTOL: Final = 1e-12
+#: the float nearest-neighbor pre-filter keeps every action within this (relative) of the best
+NEAREST_PREFILTER_RTOL: Final = 1e-6
+#: ... and is skipped (all actions compared exactly) when coordinates exceed this magnitude
+NEAREST_PREFILTER_MAX_ABS: Final = 1e100
+#: a high-precision evaluation below this in absolute value does not decide a sign
+EVALF_ZERO_ATOL: Final = 1e-40
+#: an imaginary part below this of a 30-digit evaluation is rounding (realness undecided by sympy)
+EVALF_IMAG_ATOL: Final = 1e-25
+
+# active-set guesses (an exact step verifies the guess)
+#: (A1) separation LP: an optimal value at most this (relative to the data scale) means "0 is
+#: not separated" (the exact certificate of :mod:`nnverify.certify.a1` decides)
+SEPARATION_THRESHOLD: Final = 1e-9
+#: an LP multiplier or slack within this (relative) of its scale marks its constraint active
+ACTIVE_RTOL: Final = 1e-9
+#: a constraint this close (relative to its row norm) to tight is guessed tight
+TIGHT_GUESS_RTOL: Final = 1e-7
+#: a float eigenvalue at most this times the largest counts as zero (rank guess)
+EIG_RTOL: Final = 1e-12
+#: an edge-angle gap of at least pi minus this leaves V_U(0) unbounded in the plane (or nearly)
+ANGLE_GAP_ATOL: Final = 1e-12
+
+# searches for witnesses and certificates (search only; the result is checked exactly)
+#: relative shrink that puts a float point strictly inside a radius before an exact check
+INSIDE_SHRINK: Final = 1e-9
+#: relative depth inside Psi at which float witness candidates are generated (rounding room)
+WITNESS_MARGIN: Final = 1e-3
+#: factors that pull a witness candidate towards the anchor until the exact check accepts it
+WITNESS_PULL_IN: Final = (1.0, 1 - 1e-4, 1 - 1e-3, 1 - 1e-2, 0.97, 0.9)
+#: relative random jitter that moves start points off degenerate positions
+JITTER: Final = 1e-9
+#: relative shrinks tried in turn for a rational lower eigenvalue bound (exact PD test each)
+EIG_BACKOFF: Final = (1e-9, 1e-6, 1e-3, 1e-1)
+#: relative gaps tried in turn below the float lambda_2 for the certified enclosure
+LAMBDA2_BACKOFF: Final = (1e-12, 1e-9, 1e-6, 1e-3, 0.1, 0.5)
+#: factors tried in turn on the float mu of the weighted bound until M(mu) > 0 exactly
+MU_BACKOFF: Final = (1 - 1e-9, 1 - 1e-6, 1 - 1e-3, 0.5, 0.1)
+#: a float upper bound counts as below the paper's float bound only with this relative margin
+BOUND_MARGIN_RTOL: Final = 1e-12
+#: Gauss-Newton realisation of the distances d accepted as a start (residual / max d_k^2)
+REALISATION_RTOL: Final = 1e-8
+#: ... the multi-start realisation of a user's formation stops below this residual
+REALISATION_STOP_RTOL: Final = 1e-9
+#: stopping residual (relative) of the Gauss-Newton and least-squares solves of e(x) = 0
+NEWTON_RTOL: Final = 1e-14
+#: ... and of the chord iteration that projects a witness onto e(x) = e* (squared below)
+CHORD_RTOL: Final = 1e-13
+#: smallest damping factor of a line search before it gives up
+MIN_DAMPING: Final = 1e-6
+#: relative objective tolerance passed to scipy's local optimisers
+SOLVER_FTOL: Final = 1e-12
+#: a local ascent step counts as an improvement only beyond this relative change
+IMPROVE_RTOL: Final = 1e-9
+#: a branch-and-bound node whose largest variance is below this (relative) is not split further
+BRANCH_VAR_RTOL: Final = 1e-14
+#: SDP multipliers below this (relative to the largest) are dropped before exact rounding
+DROP_RTOL: Final = 1e-12
+#: relative padding that keeps a rounded SDP certificate positive definite
+SDP_PAD_RTOL: Final = 1e-12
+#: relative padding that keeps the rounded weighted-bound matrix positive definite
+WEIGHTED_PAD_RTOL: Final = 1e-10
+#: all d_k equal (c_2 = 0) when sum(d_k^2 - min d^2) is at most this times sum(d_k^2)
+EQUAL_DISTANCES_RTOL: Final = 1e-9
+
+# eigen-solvers
+#: relative accuracy asked of scipy's eigsh for lambda_2 (the enclosure is certified after)
+EIGSH_RTOL: Final = 1e-10
+#: shift-invert shift below 0 (relative to ||L||_1 / N), keeps the factorisation regular
+EIGSH_SHIFT: Final = 1e-3
+#: eigsh's first eigenvector must be 1/sqrt(N) to this (relative), else SolverFailure
+KERNEL_VECTOR_RTOL: Final = 1e-6
+#: ... and its eigenvalue 0 to this (relative to ||L||_1), else SolverFailure
+KERNEL_VALUE_RTOL: Final = 1e-8
+
+# the float paths of the simulator (exact=True decides every one of these exactly instead)
+#: a mean action this small counts as 0 (the consensus drift vanishes)
+SIM_ZERO_ATOL: Final = 1e-15
+#: left-over rows of a linear system hold when their residual is below this (relative)
+SIM_RESIDUAL_RTOL: Final = 1e-9
+#: a pivot below this (relative) makes a row dependent in the float elimination
+RANK_RTOL: Final = 1e-10
+#: pivot threshold of the float solves of sliding modes
+PIVOT_RTOL: Final = 1e-12
+#: ... and of the KKT system of the formation sliding mode (better scaled)
+KKT_PIVOT_RTOL: Final = 1e-13
+#: bisection stops at two ulp of the bracket (relative): the resolution of a double
+BISECTION_RTOL: Final = 4e-16
+#: t_end / h within this of an integer counts as that integer (1.0 / 0.1 is 10 steps, not 11)
+STEP_COUNT_RTOL: Final = 1e-9
+#: relative local error target of the sliding-arc integrator (Dormand-Prince 5)
+SLIDE_RTOL: Final = 1e-10
+#: absolute floor of the integrator's error scale
+SLIDE_ATOL: Final = 1e-12
+#: a gap function counts as positive (armed, or left) beyond this, relative to the state scale
+SLIDE_ARM_RTOL: Final = 1e-9
+#: projection back onto the sliding surface stops at this relative constraint residual
+PROJECT_RTOL: Final = 1e-14
+#: smallest step (relative to 1 + t), and root-finder value (relative to the scale), that count
+STEP_FLOOR_RTOL: Final = 1e-14
+#: absolute floor of the event-time tolerance (at t = 0)
+EVENT_TIME_FLOOR: Final = 1e-15
+#: accuracy of one step's Hermite interpolant relative to h: its root is located no finer ...
+HERMITE_RTOL: Final = 1e-7
+#: ... so the root is bracketed by this (relative to h) with true steps
+HERMITE_BRACKET_RTOL: Final = 1e-6

@@ -86,7 +86,9 @@ def test_exact_near_tie_decided_exactly_float_reports_tie():
     assert phi(CROSS, np.array([0.5 + 1e-13, 0.0]), exact=True) == (1,)
     with tolerances.override(tie_atol=1e-15):
         assert phi(CROSS, [0.5 + 1e-13, 0.0]) == (1,)
-    assert phi(CROSS, [0.5 + 1e-13, 0.0], atol=0.0) == (1,)
+    assert phi(CROSS, [0.5 + 1e-13, 0.0], atol=1e-300) == (1,)
+    with pytest.raises(InvalidInput):  # a tolerance is > 0; exact decisions are exact=True
+        phi(CROSS, [0.5 + 1e-13, 0.0], atol=0.0)
 
 
 def test_exact_sign():

@@ -29,6 +29,7 @@ from typing import Any, Literal
 import flint
 import numpy as np
 
+from nnverify.tolerances import BOUND_MARGIN_RTOL, INSIDE_SHRINK, WITNESS_MARGIN
 from nnverify.bounds.consensus import BoundReport
 from nnverify.errors import InvalidInput
 from nnverify.loop.system import System
@@ -264,7 +265,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
                 cert, corrected, refined = rc, rc.bound, rc.bound
                 anchor_q = rc.anchor
                 anchor_f = np.array([float(v) for v in rc.anchor])
-                anchor_radius = rc.rho_plus * (1 - 1e-9)
+                anchor_radius = rc.rho_plus * (1 - INSIDE_SHRINK)
                 set_desc = "Psi ∩ {||e|| <= r} ∩ {dist(x, orbit of p~) < rho_+}"
         if corrected_reason is not None and n * m - M < m * (m + 1) // 2:
             corrected_reason = (f"over-braced graph (M = {M} > N m - m(m+1)/2 = {n * m - m * (m + 1) // 2}): every "
@@ -283,9 +284,9 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     opts = _EFFORT[effort]
     extra_starts = [np.asarray(S.x0, dtype=float).reshape(-1)] if S.x0 is not None and effort == "full" else []
     # 1) vertices of the linearised worst case, realised and shrunk to feasibility
-    cand = fb_witness.lp_candidates(F, cells, anchor_f, r_float, opts["lp"], gen, margin=1e-3)
+    cand = fb_witness.lp_candidates(F, cells, anchor_f, r_float, opts["lp"], gen, margin=WITNESS_MARGIN)
     cand += fb_witness.ray_candidates(F, cells, anchor_f, r_float, 2, gen)
-    cand += fb_witness.sample_candidates(F, cells, anchor_f, r_float, opts["samples"], gen, margin=1e-3)
+    cand += fb_witness.sample_candidates(F, cells, anchor_f, r_float, opts["samples"], gen, margin=WITNESS_MARGIN)
     if opts["starts"] and (effort == "full" or n <= 20):  # fast: polish small systems only (SLSQP is O(N^3))
         # 2) SLSQP on the true constraints from the best LP candidates and from rays
         #    (rotated starts leave the certified neighbourhood as the witness check measures it)
@@ -294,7 +295,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         if opts["rays"]:
             starts += fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts,
                                              rotations=anchor_q is None)
-        cand += fb_witness.optimise(F, cells, r_float, starts, margin=1e-3, maxiter=opts["maxiter"], centre=anchor_f,
+        cand += fb_witness.optimise(F, cells, r_float, starts, margin=WITNESS_MARGIN, maxiter=opts["maxiter"], centre=anchor_f,
                                     stages=opts["stages"], anchor=anchor_f if anchor_q is not None else None,
                                     anchor_radius=anchor_radius)
     if S.x0 is not None:
@@ -315,7 +316,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     if paper_bound is not None:
         if wit is not None and _exceeds_paper(wit.e_sq, c2_sq_exact, cells):
             holds = False
-        elif upper <= paper_bound * (1 - 1e-12):
+        elif upper <= paper_bound * (1 - BOUND_MARGIN_RTOL):
             holds = True
     timings["total"] = time.perf_counter() - t_start
     extra = {

@@ -26,6 +26,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import EIG_BACKOFF, EIG_RTOL, REALISATION_RTOL
 from nnverify.numbers.exact import fmpq_from_float
 import nnverify.bounds.formation_exact as X
 from nnverify.bounds.formation_geom import (
@@ -81,7 +82,7 @@ def _shifted(A: list[list[flint.fmpq]], shift: flint.fmpq, sign: int) -> list[li
 
 def certified_lower_eig(A: list[list[flint.fmpq]], guess: float) -> flint.fmpq | None:
     """A rational ell <= lambda_min(A) with A - ell I positive definite exactly, or None."""
-    for shrink in (1e-9, 1e-6, 1e-3, 1e-1):
+    for shrink in EIG_BACKOFF:
         ell = fmpq_from_float(guess * (1 - shrink) if guess > 0 else guess - shrink)
         if ell <= 0:
             return None
@@ -92,7 +93,7 @@ def certified_lower_eig(A: list[list[flint.fmpq]], guess: float) -> flint.fmpq |
 
 def certified_upper_eig(A: list[list[flint.fmpq]], guess: float) -> flint.fmpq:
     """A rational Lam >= lambda_max(A) with Lam I - A positive definite exactly."""
-    for grow in (1e-9, 1e-6, 1e-3, 1e-1, 1.0):
+    for grow in (*EIG_BACKOFF, 1.0):
         lam = fmpq_from_float(guess * (1 + grow) + grow)
         if X.positive_definite(_shifted(A, lam, -1)):
             return lam
@@ -212,11 +213,11 @@ def rigid_certificate(F: FormationData, start: np.ndarray, r_sq: Any, delta_sq_s
     if not all(isinstance(v, flint.fmpq) for v in d2_exact):
         return None, "the rigid bound needs rational d_k^2"
     p, res = gauss_newton_realisation(F, start)
-    if not np.isfinite(res) or res > 1e-8 * (1.0 + float(np.max(F.d2))):
+    if not np.isfinite(res) or res > REALISATION_RTOL * (1.0 + float(np.max(F.d2))):
         return None, f"no realisation of the distances d found near the initial state (residual {res:.3g})"
     R = rigidity_matrix(F, edge_vectors(F, p))
     ev = np.linalg.eigvalsh(R @ R.T)
-    if ev[0] <= 1e-12 * max(1.0, ev[-1]):
+    if ev[0] <= EIG_RTOL * max(1.0, ev[-1]):
         return None, "the framework is not infinitesimally rigid at the realisation found (R R^T singular)"
     anchor = X.q_vec(p)
     s_sq = certified_lower_eig(_exact_gram(F, anchor), float(ev[0]))

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from nnverify.tolerances import MIN_DAMPING, NEWTON_RTOL
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,7 +72,7 @@ def force_jacobian(F: FormationData, z: np.ndarray, e: np.ndarray) -> np.ndarray
 
 
 def gauss_newton_realisation(F: FormationData, x0: np.ndarray, *, iters: int = 60,
-                             tol: float = 1e-14) -> tuple[np.ndarray, float]:
+                             tol: float = NEWTON_RTOL) -> tuple[np.ndarray, float]:
     """Solve e(x) = 0 from x0 by minimum-norm Gauss-Newton steps; return (x, ||e(x)||)."""
     x = np.asarray(x0, dtype=float).reshape(-1).copy()
     e = error(F, x)
@@ -82,7 +83,7 @@ def gauss_newton_realisation(F: FormationData, x0: np.ndarray, *, iters: int = 6
         R = rigidity_matrix(F, edge_vectors(F, x))
         step, *_ = np.linalg.lstsq(2.0 * R, -e, rcond=None)
         lam = 1.0
-        while lam > 1e-6:
+        while lam > MIN_DAMPING:
             xn = x + lam * step
             en = error(F, xn)
             nn = float(np.linalg.norm(en))

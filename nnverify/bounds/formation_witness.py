@@ -15,6 +15,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import CHORD_RTOL, FLOAT_EQ_RTOL, JITTER, SOLVER_FTOL, TINY, WITNESS_PULL_IN
 import nnverify.bounds.formation_exact as X
 from nnverify.bounds.formation_geom import (
     FormationData,
@@ -56,7 +57,7 @@ def optimise(F: FormationData, cells: list[Any], r: float, starts: list[np.ndarr
     Abig, bbig = Abig / bbig[:, None], np.ones_like(bbig)  # rows scaled: a_j.eta <= 1
     shrink = 1.0 - margin
     rr = (shrink * r) ** 2
-    scale = max(rr, 1e-300)
+    scale = max(rr, TINY)
 
     memo: dict[str, Any] = {"key": None}
 
@@ -100,7 +101,7 @@ def optimise(F: FormationData, cells: list[Any], r: float, starts: list[np.ndarr
             try:
                 res = minimize(obj, x, jac=True, method="SLSQP", bounds=box,
                                constraints=[{"type": "ineq", "fun": cons_f, "jac": cons_j}],
-                               options={"maxiter": maxiter, "ftol": 1e-12})
+                               options={"maxiter": maxiter, "ftol": SOLVER_FTOL})
             except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - defensive
                 break
             xn = res.x
@@ -108,8 +109,8 @@ def optimise(F: FormationData, cells: list[Any], r: float, starts: list[np.ndarr
             if not (np.all(np.isfinite(xn)) and np.all(cons_f(xn) >= -10.0 * margin)):
                 break
             x = best = xn
-            if not np.any(np.isclose(np.abs(xn - np.array(box)[:, 0]), 0.0, atol=1e-12 * width) |
-                          np.isclose(np.abs(xn - np.array(box)[:, 1]), 0.0, atol=1e-12 * width)):
+            if not np.any(np.isclose(np.abs(xn - np.array(box)[:, 0]), 0.0, atol=FLOAT_EQ_RTOL * width) |
+                          np.isclose(np.abs(xn - np.array(box)[:, 1]), 0.0, atol=FLOAT_EQ_RTOL * width)):
                 break  # interior optimum: no need to enlarge the box
         if best is not None:
             found.append(best)
@@ -172,7 +173,7 @@ def _rays(F: FormationData, Abig: np.ndarray, bbig: np.ndarray, anchor: np.ndarr
                     lo = mid
                 else:
                     hi = mid
-        out.append(anchor + fraction * lo * h + 1e-9 * rng.standard_normal(F.n * F.m))
+        out.append(anchor + fraction * lo * h + JITTER * rng.standard_normal(F.n * F.m))
     return out
 
 
@@ -208,7 +209,7 @@ def best_witness(F: FormationData, cells: list[Any], d2_exact: list[Any], r_sq: 
                  anchor_radius: float | None = None) -> Witness | None:
     """First candidate (best first) that passes the exact check, shrinking towards the anchor."""
     for x in candidates:
-        for f in (1.0, 1 - 1e-4, 1 - 1e-3, 1 - 1e-2, 0.97, 0.9):
+        for f in WITNESS_PULL_IN:
             w = anchor_float + f * (x - anchor_float)
             wit = exact_check(F, cells, d2_exact, r_sq, w, anchor=anchor, anchor_radius=anchor_radius)
             if wit is not None:
@@ -227,7 +228,7 @@ def _realise(F: FormationData, start: np.ndarray, target: np.ndarray, pinv: np.n
             nr = float(res @ res)
             if not np.isfinite(nr) or nr > prev:  # the chord iteration diverges: keep the last iterate
                 return x_prev
-            if nr <= 1e-26 * (1.0 + float(target @ target)):
+            if nr <= CHORD_RTOL ** 2 * (1.0 + float(target @ target)):
                 break
             prev = nr
             x_prev = x

@@ -18,6 +18,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import BRANCH_VAR_RTOL, TINY
 from nnverify.errors import NotCertified, SolverFailure
 from nnverify.bounds.wc_certificate import (
     SdpCertificate,
@@ -87,7 +88,7 @@ def branch_and_bound(problem: PsiProblem, root: Node, *, lower_sq: float, best_v
             w, U = np.linalg.eigh(cov)
             if w[-1] > best_var:
                 best_a, best_var, best_dir, best_mean = a, float(w[-1]), U[:, -1], mean
-        if best_a is None or best_var <= 1e-14 * max(lower_sq, 1e-300):
+        if best_a is None or best_var <= BRANCH_VAR_RTOL * max(lower_sq, TINY):
             node.dead = True
             continue
         c = [_q(x) for x in best_dir]

@@ -17,6 +17,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import ANGLE_GAP_ATOL, ROUND_OUT_RTOL, TINY
 from nnverify import tolerances
 from nnverify.errors import InvalidInput, SolverFailure
 from nnverify.geometry.actionset import ActionSet
@@ -157,7 +158,7 @@ def _delta_sq_upper(d2):
     d2 = sp.sympify(d2)
     if d2.is_Rational:
         return flint.fmpq(int(d2.p), int(d2.q))
-    rho = fmpq_from_float(float(sp.N(d2, 30)) * (1 + 1e-12) + 1e-300)
+    rho = fmpq_from_float(float(sp.N(d2, 30)) * (1 + ROUND_OUT_RTOL) + TINY)
     diff = sp.Rational(int(rho.p), int(rho.q)) - d2
     if not bool(sp.N(diff, 60) > 0):
         raise InvalidInput("internal: could not bound delta^2 above by a rational exactly")
@@ -179,12 +180,12 @@ def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
         M = A[list(sub)]
         try:
             x = np.linalg.solve(M, b[list(sub)])
-            if np.linalg.cond(M) < 1e8 and np.any(A @ x > b + 1e-6 * scale * (1 + np.abs(x).max())):
+            if np.linalg.cond(M) < tolerances.get("enum_prefilter_max_cond") and np.any(A @ x > b + tolerances.get("enum_prefilter_rtol") * scale * (1 + np.abs(x).max())):
                 continue
         except np.linalg.LinAlgError:
             pass
         if arith != "rational":
-            if np.all(A @ x <= b + 1e-9 * scale) and float(x @ x) > best_f:
+            if np.all(A @ x <= b + tolerances.get("geometry_atol") * scale) and float(x @ x) > best_f:
                 best_f, best_sub = float(x @ x), sub
             continue
         Me = flint.fmpq_mat([list(A_ex[k]) for k in sub])
@@ -217,7 +218,7 @@ def _check_bounded(A: np.ndarray, *, where: str) -> None:
     if m == 2:
         ang = np.sort(np.arctan2(A[:, 1], A[:, 0]))
         gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
-        if gaps.max() >= np.pi - 1e-12:
+        if gaps.max() >= np.pi - ANGLE_GAP_ATOL:
             raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded (or nearly): (A1) fails")
         return
     from scipy.optimize import linprog

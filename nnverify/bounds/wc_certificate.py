@@ -18,6 +18,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import DROP_RTOL, SDP_PAD_RTOL
 from nnverify.errors import NotCertified
 from nnverify.bounds.wc_problem import PsiProblem
 from nnverify.numbers.psd import is_pd_ldl, is_pd_rational
@@ -227,7 +228,7 @@ def round_certificate(problem: PsiProblem, sol: SdpSolution, *, cuts=(), attempt
     K = len(sol.lam)
     lam = [_q(max(x, 0.0)) for x in sol.lam]
     Mu: dict[tuple[int, int], flint.fmpq] = {}
-    thr = 1e-12 * max(1.0, float(np.abs(sol.Mu).max()) if sol.Mu.size else 1.0)
+    thr = DROP_RTOL * max(1.0, float(np.abs(sol.Mu).max()) if sol.Mu.size else 1.0)
     for p in range(K):
         for q in range(p, K):
             val = sol.Mu[p, q] * (1 if p == q else 2)
@@ -239,7 +240,7 @@ def round_certificate(problem: PsiProblem, sol: SdpSolution, *, cuts=(), attempt
     # float residual for the padding size
     Sf = _float_residual(problem, sol, lam, Mu, nu0, t0, cuts)
     eig = float(np.linalg.eigvalsh(Sf).min())
-    eps = max(-eig * 2.0, 1e-12 * max(1.0, abs(sol.value)))
+    eps = max(-eig * 2.0, SDP_PAD_RTOL * max(1.0, abs(sol.value)))
     sum_rho = sum(rho, flint.fmpq(0))
     last = None
     for _ in range(attempts):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from nnverify.tolerances import FLOAT_EQ_RTOL, IMPROVE_RTOL, TINY
 from nnverify.errors import SolverFailure
 from nnverify.bounds.wc_problem import PsiProblem
 
@@ -105,7 +106,7 @@ def _lp_argmax(problem: PsiProblem, c: np.ndarray, extra: np.ndarray | None = No
 
 
 def ascend(problem: PsiProblem, v: np.ndarray, *, max_iter: int = 30, extra: np.ndarray | None = None,
-           rtol: float = 1e-12) -> tuple[np.ndarray, float]:
+           rtol: float = FLOAT_EQ_RTOL) -> tuple[np.ndarray, float]:
     """Successive-linearisation ascent from ``v``; returns (vertex, f(vertex))."""
     Q = problem.Q
     fv = problem.objective(v)
@@ -117,10 +118,10 @@ def ascend(problem: PsiProblem, v: np.ndarray, *, max_iter: int = 30, extra: np.
         if nv is None:
             break
         fn = problem.objective(nv)
-        if fn <= fv * (1 + rtol) + 1e-300 and np.allclose(nv, v, atol=1e-12):
+        if fn <= fv * (1 + rtol) + TINY and np.allclose(nv, v, atol=FLOAT_EQ_RTOL):
             v, fv = nv, max(fn, fv)
             break
-        if fn < fv * (1 - 1e-9):
+        if fn < fv * (1 - IMPROVE_RTOL):
             break
         v, fv = nv, fn
     return v, fv

@@ -28,6 +28,11 @@ from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.wc_cells import CellData, cell_data
 from nnverify.loop.graphs import Graph, laplacian
 
+#: Up to this many agents a matrix M(mu) > 0 of the worst-case bounds is decided by exact minors
+#: (:func:`nnverify.numbers.psd.is_pd_rational`); above, by a verified factorisation
+#: (:func:`nnverify.numbers.psd.is_pd_by_factor`), whose cost grows more slowly with N.
+EXACT_MINORS_MAX_N = 40
+
 
 @dataclass(frozen=True, eq=False)
 class PsiProblem:

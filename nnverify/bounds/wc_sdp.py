@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnverify.tolerances import TINY
 from nnverify.errors import SolverFailure
 from nnverify.bounds.wc_problem import PsiProblem
 
@@ -79,7 +80,7 @@ def solve_relaxation(problem: PsiProblem, *, extra: np.ndarray | None = None, rl
     if rho is None:
         rho = np.array([(int(c.delta_sq_upper.p) / int(c.delta_sq_upper.q)) for c in problem.cells])
     # scale so that the data are O(1): v = scale * u
-    scale = float(max(np.sqrt(rho.max()), 1e-300))
+    scale = float(max(np.sqrt(rho.max()), TINY))
     Gs = G.copy()
     Gs[:, 0] = G[:, 0] / scale
     Qt = np.zeros((n + 1, n + 1))

@@ -8,8 +8,9 @@ For weights nu_i >= 0 with  M(nu) = diag(nu_1..nu_{N-1}) + nu_N 11^T - Lhat^{-1}
 since w_i = E_i v lies in V_i, inside the ball of radius delta_i (rho_i >= delta_i^2). With all
 nu_i = 1/lambda_2 this is the corrected (spectral) bound; optimising nu (a small SDP, Clarabel,
 status OPTIMAL only) adapts the bound to non-uniform delta_i. The rounded nu is re-verified:
-nu >= 0 exactly and M(nu) > 0 by exact minors (N <= 40) or the factor test of
-:mod:`.wc_psd` (ball arithmetic).
+nu >= 0 exactly and M(nu) > 0 by exact minors (N <= ``EXACT_MINORS_MAX_N`` of
+:mod:`nnverify.bounds.wc_problem`) or the factor test of :mod:`nnverify.numbers.psd` (ball
+arithmetic).
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from __future__ import annotations
 import flint
 import numpy as np
 
+from nnverify.tolerances import WEIGHTED_PAD_RTOL
+from nnverify.bounds.wc_problem import EXACT_MINORS_MAX_N
 from nnverify.errors import NotCertified, SolverFailure
 from nnverify.bounds.wc_problem import PsiProblem
 from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
@@ -41,7 +44,7 @@ def verify_weighted(problem: PsiProblem, nu: list) -> flint.fmpq:
     if len(nu) != N or any(not isinstance(x, flint.fmpq) or x < 0 for x in nu):
         raise NotCertified("weighted bound: need N nonnegative rational weights")
     M = _M_exact(problem, nu)
-    ok = is_pd_rational(M) if N <= 40 else is_pd_by_factor(M)
+    ok = is_pd_rational(M) if N <= EXACT_MINORS_MAX_N else is_pd_by_factor(M)
     if not ok:
         raise NotCertified("weighted bound: diag(nu) + nu_N 11^T - Lhat^{-1} is not proven positive definite")
     return sum((x * c.delta_sq_upper for x, c in zip(nu, problem.cells)), flint.fmpq(0))
@@ -79,7 +82,7 @@ def weighted_bound(problem: PsiProblem, *, time_limit: float = 20.0, attempts: i
         raise SolverFailure(f"weighted spectral bound: solver status {prob.status}", status=str(prob.status))
     v = np.maximum(np.asarray(nu.value, dtype=float), 0.0)
     Mf = np.diag(v[:-1]) + v[-1] - Li
-    eps = max(-float(np.linalg.eigvalsh(Mf)[0]) * 2.0, 1e-10 * float(np.abs(Li).max()))
+    eps = max(-float(np.linalg.eigvalsh(Mf)[0]) * 2.0, WEIGHTED_PAD_RTOL * float(np.abs(Li).max()))
     last = None
     for _ in range(attempts):
         q = [flint.fmpq(int(np.ceil((x + eps) * (1 << 40))), 1 << 40) for x in v]

@@ -31,6 +31,8 @@ from typing import Any, Literal
 import flint
 import numpy as np
 
+from nnverify.tolerances import MU_BACKOFF
+from nnverify.bounds.wc_problem import EXACT_MINORS_MAX_N
 from nnverify.errors import InvalidInput, NotCertified, SolverFailure
 from nnverify.numbers.exact import to_float
 from nnverify.loop.system import System
@@ -198,13 +200,13 @@ def spectral_upper(problem) -> tuple[flint.fmpq, flint.fmpq]:
     if lam2 is None:
 
         lam2 = lambda2(Graph(N, problem.edges))
-    factors = (1 - 1e-9, 1 - 1e-6, 1 - 1e-3, 0.5, 0.1) if N <= 40 else (1 - 1e-6, 1 - 1e-3, 0.5, 0.1)
+    factors = MU_BACKOFF if N <= EXACT_MINORS_MAX_N else MU_BACKOFF[1:]
     for factor in factors:
         mu = flint.fmpq(int(lam2 * factor * (1 << 48)), 1 << 48)
         if mu <= 0 or mu >= N:
             continue
         M = [[flint.fmpq(int(L[i, j]) + 1) - (mu if i == j else 0) for j in range(N)] for i in range(N)]
-        if is_pd_rational(M) if N <= 40 else is_pd_by_factor(M):
+        if is_pd_rational(M) if N <= EXACT_MINORS_MAX_N else is_pd_by_factor(M):
             rho = sum((c.delta_sq_upper for c in problem.cells), flint.fmpq(0))
             problem._cache["spectral_upper"] = (rho / mu, mu)
             return rho / mu, mu
@@ -401,7 +403,7 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
         N = P.n_agents
         L = P.laplacian
         M = [[flint.fmpq(int(L[i, j]) + 1) - (mu if i == j else 0) for j in range(N)] for i in range(N)]
-        if not (0 < mu < N) or not (is_pd_rational(M) if N <= 40 else is_pd_by_factor(M)):
+        if not (0 < mu < N) or not (is_pd_rational(M) if N <= EXACT_MINORS_MAX_N else is_pd_by_factor(M)):
             raise NotCertified("spectral certificate: mu is not proven <= lambda_2")
         bound = sum((c.delta_sq_upper for c in P.cells), flint.fmpq(0)) / mu
     elif kind == "sdp":

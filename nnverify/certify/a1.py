@@ -11,6 +11,7 @@ from __future__ import annotations
 import flint
 import numpy as np
 
+from nnverify.tolerances import FLOAT_EQ_RTOL, REPORTED_FLOAT_RTOL
 from nnverify.numbers.exact import is_rational, to_fmpq, to_float, to_sympy
 from nnverify.numbers.sign import exact_sign
 from nnverify.certify.delta import verify_polar_certificate
@@ -121,7 +122,7 @@ def _check_margin(U, result, pts) -> str | None:
         return f"margin certificate rejected: {exc}"
     if sp.simplify(sp.expand(to_sympy(result.margin_exact) ** 2 * to_sympy(v2)) - 1) != 0:
         return "margin_exact is not 1 / max ||x|| over the polar of conv(U)"
-    if abs(result.margin - to_float(result.margin_exact)) > 1e-9 * max(1.0, abs(result.margin)):
+    if abs(result.margin - to_float(result.margin_exact)) > REPORTED_FLOAT_RTOL * max(1.0, abs(result.margin)):
         return "float margin differs from margin_exact"
     return None
 
@@ -139,7 +140,7 @@ def _check_fails(U, result, cert, pts, m) -> str | None:
     cf = np.array([to_float(x) for x in c], dtype=float)
     n = np.linalg.norm(cf)
     d = np.asarray(result.separating_direction, dtype=float)
-    if not (n > 0) or d.shape != (m,) or np.linalg.norm(d - cf / n) > 1e-9 or abs(np.linalg.norm(d) - 1) > 1e-12:
+    if not (n > 0) or d.shape != (m,) or np.linalg.norm(d - cf / n) > REPORTED_FLOAT_RTOL or abs(np.linalg.norm(d) - 1) > FLOAT_EQ_RTOL:
         return "float separating_direction is not the unit vector of the exact c"
     if result.margin != 0.0:
         return "(A1) fails but the margin is not 0"

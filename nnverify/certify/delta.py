@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import NEAR_MAX_RTOL, ORIENTATION_FILTER_RTOL, PRODUCT_FILTER_RTOL, UNDERFLOW_SLACK
 from nnverify.errors import NotCertified
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
@@ -256,7 +257,7 @@ class _Data:
 
         af = np.array([self.num.to_float(c) for c in a])
         val = self.hf - self.Gf @ af
-        bound = (2 * self.m + 10) * _U * (np.abs(self.hf) + np.abs(self.Gf) @ np.abs(af)) + 1e-280
+        bound = (2 * self.m + 10) * _U * (np.abs(self.hf) + np.abs(self.Gf) @ np.abs(af)) + UNDERFLOW_SLACK
         if np.any(val < -bound):
             j = self.keys[int(np.flatnonzero(val < -bound)[0])]
             raise NotCertified(f"{where}: point {j} lies strictly outside the claimed facet")
@@ -560,7 +561,7 @@ def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
     P = np.roll(H, 1)
     x, y = Gf[:, 0], Gf[:, 1]
     t1, t2 = x[H] * y[N], y[H] * x[N]
-    s = filt(t1 - t2, 1e-15 * (abs(t1) + abs(t2)) + 1e-300, d2, lambda i: (hull[i], hull[(i + 1) % k]))
+    s = filt(t1 - t2, PRODUCT_FILTER_RTOL * (abs(t1) + abs(t2)) + UNDERFLOW_SLACK, d2, lambda i: (hull[i], hull[(i + 1) % k]))
     if np.any(s <= 0):
         raise NotCertified("polygon certificate: 0 is not strictly left of every hull edge")
 
@@ -568,8 +569,8 @@ def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
         a1 = hf[A] * (x[B] * y[C] - y[B] * x[C])
         a2 = hf[B] * (x[A] * y[C] - y[A] * x[C])
         a3 = hf[C] * (x[A] * y[B] - y[A] * x[B])
-        bound = 1e-14 * (abs(hf[A]) * (abs(x[B] * y[C]) + abs(y[B] * x[C])) + abs(hf[B]) * (abs(x[A] * y[C]) + abs(y[A] * x[C]))
-                         + abs(hf[C]) * (abs(x[A] * y[B]) + abs(y[A] * x[B]))) + 1e-300
+        bound = ORIENTATION_FILTER_RTOL * (abs(hf[A]) * (abs(x[B] * y[C]) + abs(y[B] * x[C])) + abs(hf[B]) * (abs(x[A] * y[C]) + abs(y[A] * x[C]))
+                         + abs(hf[C]) * (abs(x[A] * y[B]) + abs(y[A] * x[B]))) + UNDERFLOW_SLACK
         return a1 - a2 + a3, bound
 
     v, bnd = o3f(P, H, N)
@@ -597,9 +598,9 @@ def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
         A = R[w]
         B = R[(w + 1) % k]
         p1, p2 = x[A] * y[O], y[A] * x[O]
-        sa = filt(p1 - p2, 1e-15 * (abs(p1) + abs(p2)) + 1e-300, d2, lambda i: (ring[w[i]], others[i]))
+        sa = filt(p1 - p2, PRODUCT_FILTER_RTOL * (abs(p1) + abs(p2)) + UNDERFLOW_SLACK, d2, lambda i: (ring[w[i]], others[i]))
         p1, p2 = x[O] * y[B], y[O] * x[B]
-        sb = filt(p1 - p2, 1e-15 * (abs(p1) + abs(p2)) + 1e-300, d2, lambda i: (others[i], ring[(w[i] + 1) % k]))
+        sb = filt(p1 - p2, PRODUCT_FILTER_RTOL * (abs(p1) + abs(p2)) + UNDERFLOW_SLACK, d2, lambda i: (others[i], ring[(w[i] + 1) % k]))
         for i in np.flatnonzero((sa < 0) | (sb < 0)).tolist():  # wrong float wedge: linear exact scan
             j = others[i]
             found = next((t for t in range(k) if sgn(d2(ring[t], j)) >= 0 and sgn(d2(j, ring[(t + 1) % k])) >= 0), None)
@@ -625,7 +626,7 @@ def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
     n1 = hf[H] * y[N] - hf[N] * y[H]
     n2 = hf[N] * x[H] - hf[H] * x[N]
     est = (n1 * n1 + n2 * n2) / (a_ * a_)
-    cand = np.flatnonzero(~(est < est.max() * (1 - 1e-9))).tolist()
+    cand = np.flatnonzero(~(est < est.max() * (1 - NEAR_MAX_RTOL))).tolist()
     best = max(normal_sq(hull[i], hull[(i + 1) % k]) for i in cand)
     if not (0 <= cert.argmax < k) or normal_sq(hull[cert.argmax], hull[(cert.argmax + 1) % k]) != best:
         raise NotCertified("polygon certificate: the argmax edge is not one of largest normal")

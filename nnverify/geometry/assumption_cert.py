@@ -13,6 +13,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import ACTIVE_RTOL, TIGHT_GUESS_RTOL, TINY
 from nnverify.errors import NotCertified
 from nnverify.geometry.assumption_exact import Field, dot, null_vector, positive_combination, rank
 from nnverify.geometry.assumption_lp import separation_lp, support_lp
@@ -50,7 +51,7 @@ def float_spanning(P: np.ndarray, *, solver: str, greedy_above: int = 0) -> list
             d = np.zeros(m)
             d[axis] = sign
             s, lam = support_lp(P, d, solver=solver)
-            big = lam > 1e-9 * max(1.0, float(lam.max()))
+            big = lam > ACTIVE_RTOL * max(1.0, float(lam.max()))
             W.update(int(j) for j in np.flatnonzero(big))
     order = sorted(W)
     if len(order) <= greedy_above:
@@ -134,7 +135,7 @@ def round_direction(c_float: np.ndarray, rows: Sequence[Sequence[Any]], P: np.nd
         return c
     cf = c_float / (np.linalg.norm(c_float) or 1.0)
     norms = np.linalg.norm(P, axis=1)
-    tight = np.flatnonzero(P @ cf >= -1e-7 * np.maximum(norms, 1e-300))
+    tight = np.flatnonzero(P @ cf >= -TIGHT_GUESS_RTOL * np.maximum(norms, TINY))
     if tight.size == 0:
         return None
     basis_rows = [rows[j] for j in tight]

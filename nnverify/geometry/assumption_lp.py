@@ -18,16 +18,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnverify.tolerances import SEPARATION_THRESHOLD
 from nnverify.errors import InvalidInput, SolverFailure
 
 __all__ = ["SEPARATION_THRESHOLD", "SOLVERS", "SeparationLP", "separation_lp", "support_lp"]
 
 SOLVERS = ("highs", "cvxpy")
-
-
-# separation optimum, relative to sum_j ||u_j||_1 (U scaled to max |entry| = 1, c in the unit box),
-# above which the float verdict is "(A1) fails"; the exact path re-decides either way
-SEPARATION_THRESHOLD = 1e-9
+# SEPARATION_THRESHOLD (named in nnverify.tolerances): separation optimum, relative to
+# sum_j ||u_j||_1 (U scaled to max |entry| = 1, c in the unit box), above which the float verdict
+# is "(A1) fails"; the exact path re-decides either way
 
 
 @dataclass(frozen=True)

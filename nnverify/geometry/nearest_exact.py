@@ -20,6 +20,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import NEAREST_PREFILTER_MAX_ABS, NEAREST_PREFILTER_RTOL
 from nnverify.numbers.exact import to_float, to_fmpq, to_sympy
 from nnverify.numbers.sign import exact_sign
 
@@ -28,8 +29,8 @@ __all__ = ["exact_minimisers", "exact_sign", "float_candidates"]
 # float prefilter: a candidate survives when its float score is within this relative window of
 # the float minimum; the window is ~10^10 times the float rounding error of the score, so the
 # exact minimisers are always among the survivors (the exact comparison then decides).
-_PREFILTER_REL = 1e-6
-_PREFILTER_MAX_ABS = 1e100
+_PREFILTER_REL = NEAREST_PREFILTER_RTOL
+_PREFILTER_MAX_ABS = NEAREST_PREFILTER_MAX_ABS
 
 
 

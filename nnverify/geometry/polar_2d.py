@@ -20,9 +20,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from nnverify.tolerances import ROUND_OUT_RTOL, UNDERFLOW_SLACK
 
 U53 = 2.0 ** -53
-TINY = 1e-290
+TINY = UNDERFLOW_SLACK  # absolute term of the float error bounds
 
 __all__ = ["exact_polygon"]
 
@@ -221,8 +222,8 @@ def argmax_edge(sys, ring: np.ndarray) -> tuple[int, Any, list[int]]:
     num_hi = (np.abs(n1) + en1) ** 2 + (np.abs(n2) + en2) ** 2
     num_lo = np.maximum(np.abs(n1) - en1, 0.0) ** 2 + np.maximum(np.abs(n2) - en2, 0.0) ** 2
     with np.errstate(divide="ignore"):
-        hi = np.where(dl > 0, num_hi / np.where(dl > 0, dl, 1.0) ** 2, np.inf) * (1 + 1e-12)
-    lo = num_lo / (d + ed) ** 2 * (1 - 1e-12)
+        hi = np.where(dl > 0, num_hi / np.where(dl > 0, dl, 1.0) ** 2, np.inf) * (1 + ROUND_OUT_RTOL)
+    lo = num_lo / (d + ed) ** 2 * (1 - ROUND_OUT_RTOL)
     cand = np.flatnonzero(hi >= lo.max()).tolist()
     best = None
     arg: list[int] = []

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import ACTIVE_RTOL
 from nnverify.errors import SolverFailure
 from nnverify.geometry.polar_exact import ExactSystem, ExactUnbounded, Facet, HullBuilder, nkey
 from nnverify.numbers.backends import make_arith
@@ -33,7 +34,7 @@ def _lp_vertex(sys: ExactSystem, z: np.ndarray, builder: HullBuilder) -> Facet |
     x = res.x
     slack = sys.hf - sys.Gf @ x
     scale = sys.absh + sys.absG @ np.abs(x)
-    T = np.flatnonzero(slack <= 1e-9 * scale)
+    T = np.flatnonzero(slack <= ACTIVE_RTOL * scale)
     if T.size < sys.m:
         return None
     # m candidate rows, likely independent: QR with column pivoting of G_T^T

@@ -20,11 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import FACET_NEAR_MAX_RTOL, UNDERFLOW_SLACK
 from nnverify.errors import InvalidInput, NotCertified
 from nnverify.geometry.polar_float import facet_lists, float_hull
 
 U53 = 2.0 ** -53
-TINY = 1e-290
+TINY = UNDERFLOW_SLACK  # absolute term of the float error bounds
 
 
 class ExactUnbounded(InvalidInput):
@@ -483,7 +484,7 @@ def argmax_norm(facets: list[Facet], arith) -> tuple[int, Any, list[int]]:
     """Index of a facet normal of largest norm, its exact squared norm, and all tied indices."""
     nf = np.array([float(f.normal_f @ f.normal_f) for f in facets])
     top = nf.max()
-    cand = np.flatnonzero(nf >= top * (1 - 1e-12)).tolist()
+    cand = np.flatnonzero(nf >= top * (1 - FACET_NEAR_MAX_RTOL)).tolist()
     best = None
     arg: list[int] = []
     for k in cand:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnverify import tolerances
 from nnverify.errors import InvalidInput, SolverFailure
 
 __all__ = ["FloatHull", "float_hull", "monotone_chain"]
@@ -127,7 +128,7 @@ def monotone_chain(Q: np.ndarray) -> np.ndarray:
                 a = poly[k]
                 b = poly[(k + 1) % poly.shape[0]]
                 cr = (b[0] - a[0]) * (Q[:, 1] - a[1]) - (b[1] - a[1]) * (Q[:, 0] - a[0])
-                inside &= cr > 1e-9 * scale * scale
+                inside &= cr > tolerances.get("geometry_atol") * scale * scale
             idx = idx[~inside]
     pts = Q[idx]
     order = np.lexsort((pts[:, 1], pts[:, 0]))

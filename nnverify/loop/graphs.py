@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import EIGSH_RTOL, EIGSH_SHIFT, KERNEL_VALUE_RTOL, KERNEL_VECTOR_RTOL
 from nnverify.loop.spectrum import Lambda2Enclosure, lambda2_enclosure
 from nnverify.loop.rigidity import (
     chord_distances,
@@ -77,7 +78,7 @@ __all__ = [
 
 
 # --- algebraic connectivity -----------------------------------------------------------------
-def lambda2(G: Graph, *, method: str = "auto", tol: float = 1e-10) -> float:
+def lambda2(G: Graph, *, method: str = "auto", tol: float = EIGSH_RTOL) -> float:
     """Algebraic connectivity lambda_2(L), the second smallest eigenvalue of L = B B^T.
 
     Parameters
@@ -133,7 +134,7 @@ def _lambda2_sparse(G: Graph, *, tol: float) -> float:
         return float(np.linalg.eigvalsh(L.toarray())[1])
     norm1 = float(abs(L).sum(axis=0).max())
     # shift-invert around a point just below 0: the two eigenvalues nearest it are 0 and lambda_2
-    sigma = -1e-3 * max(norm1, 1.0) / n
+    sigma = -EIGSH_SHIFT * max(norm1, 1.0) / n
     v0 = np.random.default_rng(0).standard_normal(n)
     try:
         w, V = eigsh(L.tocsc(), k=2, sigma=sigma, which="LM", v0=v0, tol=0)
@@ -148,7 +149,7 @@ def _lambda2_sparse(G: Graph, *, tol: float) -> float:
         raise SolverFailure(f"lambda2: eigsh residuals {res.tolist()} exceed the tolerance", status="INACCURATE")
     # the eigenvector of the smallest value must be the consensus direction 1/sqrt(N)
     ones = np.ones(n) / np.sqrt(n)
-    if abs(abs(ones @ V[:, 0]) / np.linalg.norm(V[:, 0]) - 1.0) > 1e-6 or abs(w[0]) > 1e-8 * norm1:
+    if abs(abs(ones @ V[:, 0]) / np.linalg.norm(V[:, 0]) - 1.0) > KERNEL_VECTOR_RTOL or abs(w[0]) > KERNEL_VALUE_RTOL * norm1:
         raise SolverFailure("lambda2: eigsh did not return the kernel vector 1 first", status="INACCURATE")
     return float(max(w[1], 0.0))
 

@@ -25,6 +25,7 @@ import itertools
 from dataclasses import dataclass
 from typing import Any
 
+from nnverify.tolerances import FLOAT_EQ_RTOL, KKT_PIVOT_RTOL, PIVOT_RTOL, RANK_RTOL, SIM_RESIDUAL_RTOL, SIM_ZERO_ATOL
 from nnverify.errors import SolverFailure
 from nnverify.loop.sim_core import Model, dot, solve_linear, sub
 
@@ -148,7 +149,7 @@ def _recentre(model: Model, u, tied, exact: bool, wtol: float):
     """
     n, m = model.n, model.m
     c = [-sum((u[i][k] for i in range(n)), model.zero) / n for k in range(m)]
-    if all((v == 0) if exact else abs(v) <= 1e-15 for v in c):
+    if all((v == 0) if exact else abs(v) <= SIM_ZERO_ATOL for v in c):
         return None
     sup, wts, un = [], [], []
     for i in range(n):
@@ -170,7 +171,7 @@ def _barycentric(P, v, exact: bool, wtol: float):
     k = len(P)
     m = len(v)
     if k == 1:
-        ok = all((P[0][c] == v[c]) if exact else abs(P[0][c] - v[c]) <= 1e-12 * (1 + abs(v[c])) for c in range(m))
+        ok = all((P[0][c] == v[c]) if exact else abs(P[0][c] - v[c]) <= FLOAT_EQ_RTOL * (1 + abs(v[c])) for c in range(m))
         return [1] if ok else None
     if k > m + 1:
         return None
@@ -181,12 +182,12 @@ def _barycentric(P, v, exact: bool, wtol: float):
     if idx is None or len(idx) < k:
         return None
     sel = idx[:k] if len(idx) >= k else idx
-    w = solve_linear([rows[r] for r in sel], [rhs[r] for r in sel], exact=exact, pivot_tol=1e-12)
+    w = solve_linear([rows[r] for r in sel], [rhs[r] for r in sel], exact=exact, pivot_tol=PIVOT_RTOL)
     if w is None:
         return None
     for c in range(m):  # the rows not used must hold too
         r = sum((w[j] * P[j][c] for j in range(k)), 0 * w[0]) - v[c]
-        if (r != 0) if exact else abs(r) > 1e-9 * (1 + abs(float(v[c]))):
+        if (r != 0) if exact else abs(r) > SIM_RESIDUAL_RTOL * (1 + abs(float(v[c]))):
             return None
     if any((x < 0) if exact else x < -wtol for x in w):
         return None
@@ -343,7 +344,7 @@ def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: floa
             nrm = model.diff(i, a, combo[r][0])
             rows.append([dot(nrm, vr[i]) if i in vr else 0 for vr in vresp])
             rhs.append(-dot(nrm, dbase[i]))
-        lam = solve_linear(rows, rhs, exact=exact, pivot_tol=1e-12)
+        lam = solve_linear(rows, rhs, exact=exact, pivot_tol=PIVOT_RTOL)
         if lam is None:
             # rank-deficient: the tied agents can also translate together (a direction of
             # ker(L (x) I)); take the solution of least sum ||u_i||^2 (unique, deterministic)
@@ -397,7 +398,7 @@ def _evaluate(model: Model, A, free, combo, d0, resp, *, wtol: float, gtol: floa
     return [tuple(w) for w in weights], negs, viols
 
 
-def _independent_rows(rows, rhs, *, exact: bool, tol: float = 1e-10):
+def _independent_rows(rows, rhs, *, exact: bool, tol: float = RANK_RTOL):
     """A maximal independent subset of the equations (None if they are inconsistent)."""
     n = len(rows[0]) if rows else 0
     basis: list[tuple[list[Any], Any, int]] = []  # reduced row, reduced rhs, pivot column
@@ -418,7 +419,7 @@ def _independent_rows(rows, rhs, *, exact: bool, tol: float = 1e-10):
                 piv = c
                 break
         if piv is None:
-            if (bb != 0) if exact else (abs(bb) > 1e-9 * (1.0 + abs(b))):
+            if (bb != 0) if exact else (abs(bb) > SIM_RESIDUAL_RTOL * (1.0 + abs(b))):
                 return None
             continue
         basis.append((r, bb, piv))
@@ -452,5 +453,5 @@ def _least_norm(model: Model, free, combo, var, rows, rhs):
     K = [list(Q[p]) + [E[k][p] for k in range(ne)] for p in range(nv)]
     K += [list(E[k]) + [zero] * ne for k in range(ne)]
     b = [-v for v in q] + list(f)
-    sol = solve_linear(K, b, exact=exact, pivot_tol=1e-13)
+    sol = solve_linear(K, b, exact=exact, pivot_tol=KKT_PIVOT_RTOL)
     return None if sol is None else sol[:nv]

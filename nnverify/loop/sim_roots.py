@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from typing import Any
+from nnverify.tolerances import BISECTION_RTOL
 
 
 def _horner(p: list[float], t: float) -> float:
@@ -98,7 +99,7 @@ def _refine(q: list[float], lo: float, hi: float, flo: float, fhi: float) -> flo
             if side == 1:
                 fa *= 0.5
             side = 1
-        if abs(b - a) <= 4e-16 * max(1.0, abs(b)):
+        if abs(b - a) <= BISECTION_RTOL * max(1.0, abs(b)):
             break
     return b
 

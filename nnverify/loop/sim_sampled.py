@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import STEP_COUNT_RTOL
 from nnverify.errors import InvalidInput
 from nnverify.loop._types import System
 from nnverify.loop._types import SampledBatchResult
@@ -89,7 +90,7 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not (0 < float(v) < math.inf):
             raise InvalidInput(f"simulate_sampled_batch: {name} must be finite and > 0, got {v!r}")
     h = float(step)
-    K = int(math.ceil(float(t_end) / h - 1e-9))
+    K = int(math.ceil(float(t_end) / h - STEP_COUNT_RTOL))
     K = max(K, 1)
     formation = problem == "formation"
     if formation:

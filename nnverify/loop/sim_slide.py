@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
 from nnverify.errors import SolverFailure
 from nnverify.loop.sim_modes import Mode
 from nnverify.numbers.exact import fmpq_from_float
@@ -38,7 +39,7 @@ _A = (
 )
 _B5 = np.array((35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0))
 _B4 = np.array((5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40))
-RTOL = 1e-10  # relative local error target of the sliding-arc integrator
+RTOL = SLIDE_RTOL
 
 
 class _Arc:
@@ -142,7 +143,7 @@ class _Arc:
         return self.uf + self.G @ self.weights(x)
 
     def project(self, x: np.ndarray) -> np.ndarray:
-        tol = 1e-14 * (1.0 + float(np.abs(self.cval).max(initial=0.0)))
+        tol = PROJECT_RTOL * (1.0 + float(np.abs(self.cval).max(initial=0.0)))
         for _ in range(3):
             g = -2.0 * (self.C @ self.eta(x).reshape(-1)) + self.cval  # 2<s0 - s_l, eta> + |s_l|^2 - |s0|^2
             if float(np.abs(g).max(initial=0.0)) <= tol:
@@ -214,12 +215,12 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
     scale = 1.0 + float(np.abs(f0).max(initial=0.0))
     # gap functions starting at ~0 (actions just left) are armed once positive; the weights are
     # positive at the start by construction and always watched
-    armed = f0 > 1e-9 * scale
+    armed = f0 > SLIDE_ARM_RTOL * scale
     armed[: arc.nw] = True
     steps = 0
     forced = [set() for _ in range(model.n)]
     hv = arc.velocity(x)
-    h = opts.slide_step / max(float(np.linalg.norm(hv)), 1e-300) * 0.1 + 0.0
+    h = opts.slide_step / max(float(np.linalg.norm(hv)), TINY) * 0.1 + 0.0
     h = min(h, max(T - t, 0.0)) if math.isfinite(T) else h
     while True:
         done = False
@@ -227,13 +228,13 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             h = T - t
             done = True
         x1, err = arc.dp5(x, h)
-        sc = 1e-12 + RTOL * np.maximum(np.abs(x), np.abs(x1))
+        sc = SLIDE_ATOL + RTOL * np.maximum(np.abs(x), np.abs(x1))
         en = float(np.max(np.abs(err) / sc)) if err.size else 0.0
-        if en > 1.0 and h > 1e-14 * (1.0 + t):
+        if en > 1.0 and h > STEP_FLOOR_RTOL * (1.0 + t):
             h *= max(0.2, 0.9 * en ** -0.2)
             continue
         f1, _ = arc.events(x1)
-        armed_now = armed | (f1 > 1e-9 * scale)
+        armed_now = armed | (f1 > SLIDE_ARM_RTOL * scale)
         armed_now[: arc.nw] = True
         hit = armed & (f1 <= 0.0)
         if np.any(hit):
@@ -255,10 +256,10 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
 
             fa = float(np.min(np.where(armed, f0, np.inf)))
             fb = float(np.min(np.where(armed, f1, np.inf)))
-            tol_t = opts.time_atol * (1.0 + t) + 1e-15
-            a, b, fa2, fb2, _xb, _fb = _illinois(phi_herm, 0.0, h, fa, fb, x1, f1, max(tol_t, 1e-7 * h), scale)
+            tol_t = opts.time_atol * (1.0 + t) + EVENT_TIME_FLOOR
+            a, b, fa2, fb2, _xb, _fb = _illinois(phi_herm, 0.0, h, fa, fb, x1, f1, max(tol_t, HERMITE_RTOL * h), scale)
             # the interpolant is accurate to ~1e-7 h: bracket its root by +-1e-6 h with true steps
-            delta = max(1e-6 * h, 2.0 * (b - a))
+            delta = max(HERMITE_BRACKET_RTOL * h, 2.0 * (b - a))
             lo, b = max(0.0, a - delta), min(h, b + delta)
             flo = phi_true(lo)[0] if lo > 0.0 else fa
             hi_f, hi_x, hi_v = phi_true(b) if b < h else (fb, x1, f1)
@@ -267,7 +268,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
                 b, hi_f, hi_x, hi_v = h, fb, x1, f1
             _a, b, _fa, fb, xb, f1 = _illinois(phi_true, lo, b, flo, hi_f, hi_x, hi_v, tol_t, scale)
             h, x1 = b, xb
-            tol = 1e-9 * scale
+            tol = SLIDE_ARM_RTOL * scale
             for val, (kind, i, c) in zip(f1, keys):
                 if kind == "g" and val <= tol:
                     forced[i].add(c)
@@ -284,14 +285,14 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             tr.status = "max_events"
             tr.message = f"formation sliding arc exceeded {opts.slide_max_steps} integration steps at t={t:.6g}"
             return t, _to_model(model, x), forced, True
-        h *= min(5.0, max(0.2, 0.9 * (en if en > 0 else 1e-10) ** -0.2))
+        h *= min(5.0, max(0.2, 0.9 * (en if en > 0 else TINY) ** -0.2))
 
 
 def _illinois(fun, a, b, fa, fb, xb, vb, tol, scale):
     """Illinois (modified regula falsi) on [a, b] with fun(a) > 0 >= fun(b)."""
     side = 0
     for _ in range(60):
-        if b - a <= tol or abs(fb) <= 1e-14 * scale:
+        if b - a <= tol or abs(fb) <= STEP_FLOOR_RTOL * scale:
             break
         c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
         if not (a < c < b):

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import flint
 import numpy as np
 
+from nnverify.tolerances import LAMBDA2_BACKOFF
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float
 
@@ -109,7 +110,7 @@ def lambda2_enclosure(G: "Graph", *, max_agents: int = 1000) -> Lambda2Enclosure
     Vt = Vb.transpose()
     W0 = Vt * flint.arb_mat((L + c).tolist()) * Vb
     Gram = Vt * Vb
-    for gap in (1e-12, 1e-9, 1e-6, 1e-3, 0.1, 0.5):
+    for gap in LAMBDA2_BACKOFF:
         mu = fmpq_from_float(lam * (1.0 - gap))
         if not (0 < mu < fmpq_from_float(c * n)):
             break

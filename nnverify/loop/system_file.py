@@ -12,6 +12,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import EVALF_ZERO_ATOL
 from nnverify.geometry.actionset import ActionSet, action_set, parse_action_set, read_json_file
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import JsonDecimal, is_rational, json_repr, parse_coordinate, to_float
@@ -68,7 +69,7 @@ def _positive(d: Any, where: str) -> None:
     pos = d.is_positive
     if pos is None:
         val = d.evalf(60)
-        pos = bool(val > 0) if abs(val) > 1e-40 else None
+        pos = bool(val > 0) if abs(val) > EVALF_ZERO_ATOL else None
     if pos is None:
         raise InvalidInput(f"{where} = {d}: cannot decide that it is > 0")
     if not pos:

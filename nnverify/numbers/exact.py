@@ -18,6 +18,7 @@ from typing import Any, Union
 
 import flint
 
+from nnverify.tolerances import EVALF_IMAG_ATOL
 from nnverify.errors import InvalidInput
 
 __all__ = [
@@ -197,7 +198,7 @@ def _normalise_sympy(expr, *, where: str, text: str) -> ExactNumber:
         raise InvalidInput(f"{where}: {text!r} does not evaluate to a number") from None
     if not (math.isfinite(val.real) and math.isfinite(val.imag)):
         raise InvalidInput(f"{where}: {text!r} is not a finite real number")
-    if expr.is_real is False or (expr.is_real is None and abs(val.imag) > 1e-25):
+    if expr.is_real is False or (expr.is_real is None and abs(val.imag) > EVALF_IMAG_ATOL):
         raise InvalidInput(f"{where}: {text!r} is not real")
     if expr.is_real is None:
         # e.g. an expression sympy cannot classify; accept only when its imaginary part is

@@ -97,6 +97,7 @@ def study_figure_jobs(result: Any, out: Path, *, prefix: str, fig_number: int) -
     lines: dict[str, float | None] = {}
     if np.any(np.isfinite(paper)):
         lo, hi = np.nanmin(paper), np.nanmax(paper)
+        # display only: print one number for an interval this narrow (not a tolerance)
         if math.isclose(lo, hi, rel_tol=1e-9):
             lines[f"paper ({g(hi)})"] = float(hi)
         else:
@@ -108,6 +109,7 @@ def study_figure_jobs(result: Any, out: Path, *, prefix: str, fig_number: int) -
         lines[f"worst-case lower (largest over samples, {g(np.nanmax(wl))})"] = float(np.nanmax(wl))
     settle = np.array([o.t_reached if o.t_reached is not None else np.nan for o in result.outcomes])
     med = float(np.nanmedian(settle)) if np.any(np.isfinite(settle)) else float(result.times[-1])
+    # axis choice (not a tolerance)
     xscale = "symlog" if result.times[-1] > 10.0 * max(med, 1e-9) and result.times[-1] > 10.0 else "linear"
     ps = out / f"fig{fig_number}_{prefix}_statistics.png"
     pb = out / f"fig_{prefix}_bounds_per_sample.png"
@@ -135,7 +137,7 @@ def bounds_table(result: Any) -> tuple[list[str], list[list[str]]]:
         if a.size == 0:
             return "n/a"
         lo, hi = float(a.min()), float(a.max())
-        return g(lo) if math.isclose(lo, hi, rel_tol=1e-9) else f"{g(lo)} – {g(hi)}"
+        return g(lo) if math.isclose(lo, hi, rel_tol=1e-9) else f"{g(lo)} – {g(hi)}"  # display only (not a tolerance)
 
     cols = {k: result.column(k) for k in ("lambda2", "final_error", "paper_bound", "corrected_bound",
                                           "worst_lower", "worst_upper")}

@@ -237,7 +237,7 @@ def draw_sample(problem: str, index: int, *, seed: int, design: StudyDesign | No
     n = int(rng.integers(design.n_min, design.n_max + 1))
     deltas = rng.dirichlet(np.ones(n))
     # Dirichlet draws can underflow to 0 in principle; a zero radius would make U_i = {0}.
-    deltas = np.maximum(deltas, 1e-12)
+    deltas = np.maximum(deltas, 1e-12)  # part of the design's distribution (not a tolerance)
     deltas = deltas / deltas.sum()
     thetas = rng.uniform(0.0, 2.0 * np.pi, size=n)
     edges = _strip_edges(n) if design.graph == "strip" else _henneberg_edges(n, rng)

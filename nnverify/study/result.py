@@ -146,7 +146,7 @@ def counts(outcomes: list[SampleOutcome]) -> dict[str, Any]:
 
 
 def _median_ratio(a: np.ndarray, b: np.ndarray) -> float | None:
-    ok = np.isfinite(a) & np.isfinite(b) & (b > 1e-12)
+    ok = np.isfinite(a) & np.isfinite(b) & (b > 1e-12)  # a summary ratio, only over positive bounds (not a tolerance)
     return float(np.median(a[ok] / b[ok])) if np.any(ok) else None
 
 

@@ -67,7 +67,7 @@ def _grid_end(outcomes: list[SampleOutcome], quantile: float = GRID_SETTLED_FRAC
     """
     ts = np.array([_settle_time(o) for o in outcomes])
     t = float(np.quantile(ts, quantile, method="higher"))
-    t = max(t, 1e-3)
+    t = max(t, 1e-3)  # shortest horizon of a study, in time units (not a tolerance)
     e = 10.0 ** (math.floor(math.log10(t)) - 1)
     return float(math.ceil(t * 1.0001 / e) * e)
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import EQUAL_DISTANCES_RTOL, TINY
 from nnverify.errors import InvalidInput, NNVerifyError
 from nnverify.study.design import StudyDesign, draw_sample, sample_rng
 from nnverify.loop.system import make_system
@@ -164,7 +165,7 @@ def build_sample(source: Any, problem: str, index: int, seed: int, design: Study
             d2 = np.asarray(S.distances, dtype=float) ** 2
             c1 = float(d2.min())
             g = rng.normal(size=(n, m))
-            g /= np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-300)
+            g /= np.maximum(np.linalg.norm(g, axis=1, keepdims=True), TINY)
             r = source.scale * rng.uniform(0.0, 1.0, size=(n, 1)) ** (1.0 / m)
             p = g * r
             x0 = source.base + p
@@ -264,7 +265,7 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
     active = np.arange(n)
     t_now = 0.0
     t_stop = min(cfg.t_end, cfg.sampled_until)
-    while active.size and t_now < t_stop - 1e-12:
+    while active.size and t_now < t_stop - 1e-12:  # ends a float time loop at t_stop (not a tolerance)
         seg = min(cfg.segment, t_stop - t_now)
         r = simulate_sampled_batch(
             A["incidence"][active], A["actions"][active], X[active], step=h, t_end=seg, problem=problem,
@@ -351,7 +352,7 @@ def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effo
     if problem == "formation" and S.distances is not None:
         d2 = np.asarray(S.distances, dtype=float) ** 2
         c2sq = float(np.sum(d2 - d2.min()))
-        if c2sq <= 1e-9 * float(np.sum(d2)):
+        if c2sq <= EQUAL_DISTANCES_RTOL * float(np.sum(d2)):
             # all d_k equal (N = 3 on the circle): c_2 = 0 and delta / c_2 is undefined; a finite
             # value here is float round-off in c_2, not a bound
             out.notes.append("c_2 = 0 (all desired distances equal): the paper's bound delta/c_2 is undefined; "

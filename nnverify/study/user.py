@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 import numpy as np
+from nnverify.tolerances import NEWTON_RTOL, REALISATION_STOP_RTOL
 from nnverify.study.design import PROBLEM_CODES
 from nnverify.study.sample import UserSource
 from nnverify.errors import InvalidInput
@@ -74,12 +75,12 @@ def _realise(system: Any, seed: int) -> np.ndarray:
     best = None
     for _ in range(20):
         x = rng.normal(scale=float(d.mean()), size=n * m)
-        sol = least_squares(lambda v: formation_error(system, v.reshape(n, m)), x, xtol=1e-14, ftol=1e-14,
-                            gtol=1e-14)
+        sol = least_squares(lambda v: formation_error(system, v.reshape(n, m)), x, xtol=NEWTON_RTOL, ftol=NEWTON_RTOL,
+                            gtol=NEWTON_RTOL)
         err = float(np.linalg.norm(sol.fun))
         if best is None or err < best[0]:
             best = (err, sol.x.reshape(n, m))
-        if err < 1e-9 * max(1.0, c1):
+        if err < REALISATION_STOP_RTOL * max(1.0, c1):
             break
     assert best is not None
     if best[0] >= 0.5 * c1:
