@@ -160,3 +160,14 @@ def test_bad_arrays_api(arr, needle):
 def test_actionset_repr_and_type():
     U = action_set([[0], [1]])
     assert isinstance(U, ActionSet) and "size=2" in repr(U)
+
+
+def test_memo_builds_once_and_peeks_without_building():
+    from nnverify.geometry.actionset import action_set
+
+    U = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
+    calls = []
+    assert U.memo("test.key") is None
+    assert U.memo("test.key", lambda: calls.append(1) or "value") == "value"
+    assert U.memo("test.key", lambda: calls.append(1) or "other") == "value"
+    assert U.memo("test.key") == "value" and calls == [1]

@@ -23,7 +23,7 @@ from nnverify.bounds.consensus import (
 from nnverify.errors import InvalidInput
 from nnverify.loop.graphs import complete_graph, path_graph
 from nnverify.loop.system import make_system
-from nnverify.bounds.worst_case import in_psi
+from nnverify.loop.system import in_psi
 
 REPO = Path(__file__).resolve().parents[1]
 SPEC_KEYS = ["problem", "agents", "edges", "dimension", "lambda2", "delta_i", "paper_bound", "corrected_bound",
@@ -62,7 +62,7 @@ def test_paper_bound_violated_is_detected_exactly():
     r = consensus_bounds(S, mode="fast")
     assert r.paper_bound_holds is False
     assert r.worst_case["lower"] > r.paper_bound
-    assert in_psi(S, r.result.witness_exact)
+    assert in_psi(S, r.result.witness_exact, closed=True, exact=True)
     assert r.worst_case["lower"] <= r.corrected_bound
 
 

@@ -29,9 +29,8 @@ from nnverify.loop.graphs import (
 )
 from nnverify.loop.system import (
     formation_error,
-    formation_error_exact,
     formation_request,
-    in_psi_exact,
+    in_psi,
     make_system,
 )
 
@@ -101,7 +100,7 @@ def test_exact_matches_float(seed):
     d2 = [fb_exact.exact_num(v) for v in S.distances_squared_exact]
     e, y, _ = fb_exact.error_and_force(4, 2, S.graph.edges, d2, fb_exact.q_vec(x))
     assert np.allclose([float(v) for v in e], formation_error(S, x), rtol=1e-12, atol=1e-12)
-    assert [float(v) for v in e] == pytest.approx([float(v) for v in formation_error_exact(S, x.tolist())])
+    assert [float(v) for v in e] == pytest.approx([float(v) for v in formation_error(S, x.tolist(), exact=True)])
     assert np.allclose(-np.array([[float(c) for c in r] for r in y]), formation_request(S, x))
 
 
@@ -184,8 +183,8 @@ def test_json_keys_and_values():
 def _witness_is_exact(S, rep, r_sq):
     w = np.asarray(rep.witness, dtype=float)
     wq = [[fb_exact.fmpq_from_float(float(c)) for c in row] for row in w]
-    assert in_psi_exact(S, wq, problem="formation")
-    e = formation_error_exact(S, wq)
+    assert in_psi(S, wq, problem="formation", exact=True)
+    e = formation_error(S, wq, exact=True)
     e_sq = sum((v * v for v in e), flint.fmpq(0))
     assert e_sq <= r_sq
     assert math.sqrt(float(e_sq)) >= rep.lower
@@ -196,7 +195,7 @@ def _witness_is_exact(S, rep, r_sq):
 def test_enclosure_contains_sampled_equilibria(G):
     S = _circle_system(G, noise=0.01, seed=3)
     rep = formation_bounds(S, effort="fast")
-    r_sq = sum((v * v for v in formation_error_exact(S, S.x0.tolist())), flint.fmpq(0))
+    r_sq = sum((v * v for v in formation_error(S, S.x0.tolist(), exact=True)), flint.fmpq(0))
     _witness_is_exact(S, rep, r_sq)
     assert 0 <= rep.lower <= rep.upper <= rep.initial_error
     # brute force: random states near the witness and the realisation; those in Psi ∩ {||e|| <= r}

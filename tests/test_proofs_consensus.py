@@ -68,7 +68,7 @@ def test_lemma3_holds_when_lambda2_at_least_one():
 def test_prop1_counterexample_rechecks_independently():
     from nnverify.loop.graphs import Graph
     from nnverify.loop.system import make_system
-    from nnverify.bounds.worst_case import in_psi
+    from nnverify.loop.system import in_psi
 
     v = prop1.decide_prop1(Context(seed=0, quick=True))
     assert v.verdict == "fails"
@@ -77,7 +77,7 @@ def test_prop1_counterexample_rechecks_independently():
     sets = [[[flint.fmpq(sp.Rational(c).p, sp.Rational(c).q) for c in row] for row in U] for U in cx["action_sets"]]
     S = make_system(G, agent_actions=sets)
     x = [[sp.Rational(c) for c in row] for row in cx["state"]]
-    assert in_psi(S, [[flint.fmpq(c.p, c.q) for c in row] for row in x])
+    assert in_psi(S, [[flint.fmpq(c.p, c.q) for c in row] for row in x], closed=True, exact=True)
     z_sq = sum(sum((x[i][k] - x[j][k]) ** 2 for k in range(2)) for i, j in G.edges)
     deltas = [sp.sqrt(sp.Rational(d)) for d in cx["delta_sq"]]
     assert sp.sqrt(z_sq) - sum(deltas) > 0

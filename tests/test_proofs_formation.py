@@ -157,13 +157,13 @@ def test_prop2_fails_and_counterexample_rechecks():
     # independent re-check through the public API: load the instance as a System and ask
     # nnverify for phi_i exactly and for ||e||
     from nnverify.loop.graphs import Graph
-    from nnverify.loop.system import formation_error_exact, in_psi_exact, make_system
+    from nnverify.loop.system import formation_error, in_psi, make_system
 
     inst = prop2_common.Instance.from_json(ce)
     S = make_system(Graph(inst.n, inst.edges), agent_actions=inst.actions,
                     distances=[f"sqrt({prop2_common.qstr(v)})" for v in inst.d2])
-    assert in_psi_exact(S, inst.x, problem="formation")
-    e = formation_error_exact(S, inst.x)
+    assert in_psi(S, inst.x, problem="formation", exact=True)
+    e = formation_error(S, inst.x, exact=True)
     assert float(sum(t * t for t in e)) == pytest.approx(facts["norm_e"] ** 2, rel=1e-9)
 
 
@@ -208,8 +208,8 @@ def test_self_stress_equilibria():
     assert inst["request_is_zero"] and inst["e_nonzero"]
     # the same instance through the public API: x is in Psi for tiny action sets too
     from nnverify.loop.graphs import complete_graph
-    from nnverify.loop.system import in_psi_exact, make_system
+    from nnverify.loop.system import in_psi, make_system
 
     tiny = [[0, 0], [Q(1, 10**6), 0], [-Q(1, 10**6), 0], [0, Q(1, 10**6)], [0, -Q(1, 10**6)]]
     S = make_system(complete_graph(4), tiny, distances=[f"sqrt({v.p}/{v.q})" for v in inst["d2"]])
-    assert in_psi_exact(S, inst["x"], problem="formation")
+    assert in_psi(S, inst["x"], problem="formation", exact=True)

@@ -15,7 +15,7 @@ import nnverify.strategies.core as nst
 from nnverify.geometry.actionset import ActionSet
 from nnverify.errors import InvalidInput
 from nnverify.loop.graphs import Graph, is_rigid, path_graph
-from nnverify.loop.system import System, formation_error_exact, make_system
+from nnverify.loop.system import System, formation_error, make_system
 
 
 def a1_exact(U: ActionSet) -> bool:
@@ -159,7 +159,7 @@ def test_formation_systems_realizable(S):
     d2 = S.distances_squared_exact
     assert all(isinstance(v, flint.fmpq) and v > 0 for v in d2)
     # x0 is within 1 (per coordinate) of a realisation p, so |e_k| <= (d_k + 2 sqrt(2))^2 - d_k^2
-    e = formation_error_exact(S, S.x0_exact)
+    e = formation_error(S, S.x0_exact, exact=True)
     for ek, dk in zip(e, S.distances):
         assert abs(float(ek)) <= (dk + 2 * np.sqrt(2)) ** 2
 
@@ -287,12 +287,12 @@ def test_paper_action_sets_bad_arguments():
 @settings(max_examples=25)
 @given(st.data())
 def test_consensus_psi_states_are_in_psi(data):
-    from nnverify.loop.system import in_psi, in_psi_exact
+    from nnverify.loop.system import in_psi
 
     S = data.draw(nst.systems(problem="consensus", max_agents=5))
     x = data.draw(nst.consensus_psi_states(S))
     assert all(isinstance(c, flint.fmpq) for r in x for c in r)
-    assert in_psi_exact(S, x)
+    assert in_psi(S, x, exact=True)
     xf = data.draw(nst.consensus_psi_states(S, exact=False, boundary_bias=False))
     assert isinstance(xf, np.ndarray) and xf.shape == (S.n_agents, S.dimension)
     assert in_psi(S, xf)
@@ -301,7 +301,7 @@ def test_consensus_psi_states_are_in_psi(data):
 def test_psi_ray_limit_is_the_exact_boundary():
     """eta = s* a leaves the open set Psi, (1 - 2^-40) s* a does not: s* is the exit point."""
     from nnverify.strategies.psi import state_in_psi
-    from nnverify.loop.system import in_psi_exact, load_system
+    from nnverify.loop.system import in_psi, load_system
 
     S = load_system(Path(__file__).resolve().parents[1] / "examples" / "cycle4_system.json")
     rng = np.random.default_rng(4)
@@ -312,19 +312,19 @@ def test_psi_ray_limit_is_the_exact_boundary():
         zero = [flint.fmpq(0)] * 2
         inside = state_in_psi(S, a, 1 - flint.fmpq(1, 2**40), zero, cap=flint.fmpq(100))
         on = state_in_psi(S, a, flint.fmpq(1), zero, cap=flint.fmpq(100))
-        assert in_psi_exact(S, inside)
+        assert in_psi(S, inside, exact=True)
         if sum(abs(c) for r in a for c in r) and any(a[i] != a[0] for i in range(4)):
-            assert not in_psi_exact(S, on)
+            assert not in_psi(S, on, exact=True)
 
 
 @settings(max_examples=5)
 @given(st.data())
 def test_consensus_psi_states_algebraic_sets(data):
-    from nnverify.loop.system import in_psi_exact, load_system
+    from nnverify.loop.system import in_psi, load_system
 
     S = load_system(Path(__file__).resolve().parents[1] / "examples" / "paper7_system.json")
     assert S.action_sets[0].arithmetic == "algebraic"
-    assert in_psi_exact(S, data.draw(nst.consensus_psi_states(S)))
+    assert in_psi(S, data.draw(nst.consensus_psi_states(S)), exact=True)
 
 
 @settings(max_examples=40)
@@ -332,12 +332,12 @@ def test_consensus_psi_states_algebraic_sets(data):
 def test_psi_states_respect_certified_worst_case(data):
     """Cross-check with bounds-A: ||z|| at any drawn x in Psi is <= the certified upper bound."""
     bc = pytest.importorskip("nnverify.bounds.consensus")
-    from nnverify.loop.system import lyapunov_V_exact
+    from nnverify.loop.system import lyapunov_V
 
     S = _k3_system()
     upper = _k3_upper(bc, S)
     x = data.draw(nst.consensus_psi_states(S))
-    z2 = 2 * lyapunov_V_exact(S, x)
+    z2 = 2 * lyapunov_V(S, x, exact=True)
     assert float(z2) <= upper**2 * (1 + 1e-12)
 
 
@@ -373,7 +373,7 @@ def test_formation_systems_rigid_shape(S):
     """x0 = the drawn realisation: e(x0) = 0 exactly and (G, x0) infinitesimally rigid."""
     from nnverify.loop.graphs import is_infinitesimally_rigid
 
-    assert all(v == 0 for v in formation_error_exact(S, S.x0_exact))
+    assert all(v == 0 for v in formation_error(S, S.x0_exact, exact=True))
     assert is_infinitesimally_rigid(S.graph, [list(r) for r in S.x0_exact])
 
 
@@ -400,11 +400,11 @@ def test_rigid_shape_configurations(data):
 def test_psi_construction_reaches_every_state(data):
     """Surjectivity of the ray construction: x in Psi is rebuilt from a = eta(x), f = 1/s*(a)."""
     from nnverify.strategies.psi import ray_limit, state_in_psi
-    from nnverify.loop.system import consensus_request_exact
+    from nnverify.loop.system import consensus_request
 
     S = data.draw(nst.systems(problem="consensus", max_agents=5, exact=True))
     x = data.draw(nst.consensus_psi_states(S, boundary_bias=False))
-    eta = [list(r) for r in consensus_request_exact(S, x)]
+    eta = [list(r) for r in consensus_request(S, x, exact=True)]
     if all(c == 0 for r in eta for c in r):
         return
     s = ray_limit(S, eta)

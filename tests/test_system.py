@@ -25,22 +25,15 @@ from nnverify.loop.graphs import (
 from nnverify.loop.system import (
     System,
     consensus_request,
-    consensus_request_exact,
     continuous_consensus_velocity,
     continuous_formation_velocity,
     edge_vectors,
-    edge_vectors_exact,
     formation_error,
-    formation_error_exact,
     formation_request,
-    formation_request_exact,
     in_psi,
-    in_psi_exact,
     load_system,
     lyapunov_J,
-    lyapunov_J_exact,
     lyapunov_V,
-    lyapunov_V_exact,
     make_system,
     nn_actions,
     nn_consensus_velocity,
@@ -88,7 +81,7 @@ def test_load_exact_numbers(tmp_path):
     assert S.x0_exact[0][0] == flint.fmpq(1, 10) and S.x0_exact[1][0] == flint.fmpq(1, 3)
     assert S.distances_exact[0] == sp.sqrt(2)
     assert S.distances_squared_exact == (flint.fmpq(2),)
-    assert formation_error_exact(S, S.x0_exact) == (flint.fmpq(7, 30) ** 2 - 2,)
+    assert formation_error(S, S.x0_exact, exact=True) == (flint.fmpq(7, 30) ** 2 - 2,)
     assert S.action_sets[0].source == f"{p}: actions"
 
 
@@ -209,9 +202,9 @@ BAD_LAWS = [
     (lambda S: formation_error(S, np.zeros((3, 2))), "no desired distances"),
     (lambda S: lyapunov_J(S, np.zeros((3, 2))), "no desired distances"),
     (lambda S: request(S, np.zeros((3, 2)), "flocking"), "problem"),
-    (lambda S: consensus_request_exact(S, [[0, 0], [1, 1]]), "N = 3"),
-    (lambda S: consensus_request_exact(S, [[0, 0], [1, 1], [1, "x"]]), "x_exact[2][1]"),
-    (lambda S: consensus_request_exact(S, [[0, 0], [1, 1], [1, None]]), "x_exact[2][1]"),
+    (lambda S: consensus_request(S, [[0, 0], [1, 1]], exact=True), "N = 3"),
+    (lambda S: consensus_request(S, [[0, 0], [1, 1], [1, "x"]], exact=True), "x_exact[2][1]"),
+    (lambda S: consensus_request(S, [[0, 0], [1, 1], [1, None]], exact=True), "x_exact[2][1]"),
     (lambda S: edge_vectors("S", np.zeros((3, 2))), "System"),
     (lambda S: nn_actions(S, np.zeros((3, 3))), "eta"),
 ]
@@ -335,18 +328,18 @@ def test_exact_agrees_with_float(data):
     xq = [[data.draw(rationals) for _ in range(S.dimension)] for _ in range(S.n_agents)]
     xf = np.array([[float(c) for c in r] for r in xq])
     f = lambda rows: np.array([[float(int(c.p)) / int(c.q) for c in r] for r in rows])  # noqa: E731
-    assert np.allclose(f(edge_vectors_exact(S, xq)), edge_vectors(S, xf))
-    assert np.allclose(f(consensus_request_exact(S, xq)), consensus_request(S, xf))
-    assert np.allclose(f(formation_request_exact(S, xq)), formation_request(S, xf), atol=1e-9)
-    e = formation_error_exact(S, xq)
+    assert np.allclose(f(edge_vectors(S, xq, exact=True)), edge_vectors(S, xf))
+    assert np.allclose(f(consensus_request(S, xq, exact=True)), consensus_request(S, xf))
+    assert np.allclose(f(formation_request(S, xq, exact=True)), formation_request(S, xf), atol=1e-9)
+    e = formation_error(S, xq, exact=True)
     assert all(isinstance(v, flint.fmpq) for v in e)
     assert np.allclose([float(int(v.p)) / int(v.q) for v in e], formation_error(S, xf))
-    V = lyapunov_V_exact(S, xq)
-    J = lyapunov_J_exact(S, xq)
+    V = lyapunov_V(S, xq, exact=True)
+    J = lyapunov_J(S, xq, exact=True)
     assert float(int(V.p)) / int(V.q) == pytest.approx(lyapunov_V(S, xf), rel=1e-12, abs=1e-12)
     assert float(int(J.p)) / int(J.q) == pytest.approx(lyapunov_J(S, xf), rel=1e-9, abs=1e-9)
     # exact identity: V = 1/2 x^T (L ⊗ I) x = -1/2 <x, eta>
-    eta = consensus_request_exact(S, xq)
+    eta = consensus_request(S, xq, exact=True)
     ip = sum((flint.fmpq(c.numerator, c.denominator) * e for r, er in zip(xq, eta) for c, e in zip(r, er)), flint.fmpq(0))
     assert V == -ip / 2
 
@@ -355,17 +348,17 @@ def test_exact_algebraic_distances_use_sympy():
     S = make_system(complete_graph(3), CROSS, distances=[1, 1, "sqrt(3)"])
     assert S.distances_squared_exact == (1, 1, 3)
     U = make_system(complete_graph(3), CROSS, distances=["2^(1/4)", 1, 1])
-    e = formation_error_exact(U, [[0, 0], [1, 0], [0, 1]])
+    e = formation_error(U, [[0, 0], [1, 0], [0, 1]], exact=True)
     assert sp.simplify(e[0] - (1 - sp.sqrt(2))) == 0
-    eta = formation_request_exact(U, [[0, 0], [1, 0], [0, 1]])
+    eta = formation_request(U, [[0, 0], [1, 0], [0, 1]], exact=True)
     assert np.allclose(np.array(eta, dtype=float), formation_request(U, np.array([[0, 0], [1, 0], [0, 1.0]])))
-    J = lyapunov_J_exact(U, [[0, 0], [1, 0], [0, 1]])
+    J = lyapunov_J(U, [[0, 0], [1, 0], [0, 1]], exact=True)
     assert float(J) == pytest.approx(lyapunov_J(U, np.array([[0, 0], [1, 0], [0, 1.0]])))
 
 
 def test_nn_phi_exact_sets():
     S = make_system(path_graph(2), [[0], [1], [-1]])
-    eta = consensus_request_exact(S, [[0], [Fraction(1, 2)]])  # eta = (1/2, -1/2): ties with zero
+    eta = consensus_request(S, [[0], [Fraction(1, 2)]], exact=True)  # eta = (1/2, -1/2): ties with zero
     assert eta == ((flint.fmpq(1, 2),), (flint.fmpq(-1, 2),))
     assert nn_phi_exact(S, eta) == ((0, 1), (0, 2))
     assert nn_phi_exact(S, [[flint.fmpq(1, 3)], [-1]]) == ((0,), (2,))
@@ -401,18 +394,18 @@ def test_examples_load(path):
 def test_in_psi_float_and_exact():
     S = make_system(path_graph(2), [[0], [1], [-1]])
     # eta = (x_1 - x_0, x_0 - x_1); V_U(0) = [-1/2, 1/2]
-    assert in_psi(S, np.array([[0.0], [0.25]])) and in_psi_exact(S, [[0], [Fraction(1, 4)]])
+    assert in_psi(S, np.array([[0.0], [0.25]])) and in_psi(S, [[0], [Fraction(1, 4)]], exact=True)
     assert not in_psi(S, np.array([[0.0], [0.5]]))  # on the boundary: 0 ties with -1/+1
-    assert not in_psi_exact(S, [[0], [Fraction(1, 2)]])
-    assert not in_psi_exact(S, [[0], [Fraction(3, 4)]])
+    assert not in_psi(S, [[0], [Fraction(1, 2)]], exact=True)
+    assert not in_psi(S, [[0], [Fraction(3, 4)]], exact=True)
     batch = np.array([[[0.0], [0.25]], [[0.0], [0.75]]])
     assert in_psi(S, batch).tolist() == [True, False]
     T = make_system(path_graph(2), [[0], [1], [-1]], distances=[1])
     # e = x^2 - 1 at z = x_0 - x_1; eta_0 = -z e
-    assert in_psi_exact(T, [[0], [1]], problem="formation")
-    assert not in_psi_exact(T, [[0], [2]], problem="formation")
+    assert in_psi(T, [[0], [1]], problem="formation", exact=True)
+    assert not in_psi(T, [[0], [2]], problem="formation", exact=True)
     with pytest.raises(InvalidInput, match="problem"):
-        in_psi_exact(T, [[0], [1]], problem="x")
+        in_psi(T, [[0], [1]], problem="x", exact=True)
 
 
 @settings(max_examples=30)
@@ -421,7 +414,7 @@ def test_in_psi_float_agrees_with_exact(data):
     S, _ = data.draw(systems_and_states())
     xq = [[data.draw(st.fractions(-1, 1, max_denominator=8)) for _ in range(S.dimension)] for _ in range(S.n_agents)]
     xf = np.array([[float(c) for c in r] for r in xq])
-    exact = in_psi_exact(S, xq)
+    exact = in_psi(S, xq, exact=True)
     if in_psi(S, xf):
         assert exact
     # the float test may only err on the safe side (ties within tolerance); off ties they agree
@@ -475,8 +468,57 @@ def test_import_is_light():
     code = (
         "import sys; import nnverify.loop.graphs, nnverify.loop.system as s;"
         f"S = s.load_system({str(REPO / 'examples' / 'k3.json')!r}); s.nn_consensus_velocity(S, S.x0);"
-        "s.consensus_request_exact(S, S.x0_exact); nnverify.loop.graphs.lambda2(S.graph);"
+        "s.consensus_request(S, S.x0_exact, exact=True); nnverify.loop.graphs.lambda2(S.graph);"
         "print(sorted(m for m in ('scipy', 'sympy', 'networkx', 'cvxpy', 'matplotlib', 'hypothesis') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+# --- one convention: exact=True; the former *_exact twins warn -------------------------------
+_TWINS = ["edge_vectors", "formation_error", "consensus_request", "formation_request", "lyapunov_V", "lyapunov_J",
+          "in_psi"]
+
+
+@pytest.mark.parametrize("name", _TWINS)
+def test_exact_twins_are_deprecated_wrappers_of_exact_true(name):
+    import nnverify.loop.system as sysmod
+
+    S = make_system(path_graph(3), [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]], distances=[1, 1])
+    x = [[0, 0], [Fraction(1, 3), 0], [1, Fraction(1, 5)]]
+    with pytest.warns(DeprecationWarning, match=rf"{name}_exact is deprecated; use {name}\(\.\.\., exact=True\)"):
+        old = getattr(sysmod, f"{name}_exact")(S, x)
+    assert old == getattr(sysmod, name)(S, x, exact=True)
+
+
+def test_in_psi_open_closed_exact_float_on_a_tie():
+    S = make_system(path_graph(2), [[0], [1], [-1]])
+    inside, tie, outside = [[0], [Fraction(1, 4)]], [[0], [Fraction(1, 2)]], [[0], [Fraction(3, 4)]]
+    # eta_1 = x_0 - x_1: -1/4 (inside), -1/2 (0 ties with -1: on the boundary of V_U(0)), -3/4
+    assert [in_psi(S, x, exact=True) for x in (inside, tie, outside)] == [True, False, False]
+    assert [in_psi(S, x, exact=True, closed=True) for x in (inside, tie, outside)] == [True, True, False]
+    assert [in_psi(S, np.array(x, dtype=float), closed=True) for x in (inside, tie, outside)] == [True, True, False]
+    assert [in_psi(S, np.array(x, dtype=float)) for x in (inside, tie, outside)] == [True, False, False]
+    with pytest.raises(InvalidInput, match="problem"):
+        in_psi(S, inside, problem="nope", exact=True)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.lists(st.fractions(-2, 2, max_denominator=8), min_size=2, max_size=2), min_size=3, max_size=3))
+def test_closed_exact_in_psi_is_the_worst_case_set(x):
+    """loop's in_psi(closed=True, exact=True) and the worst case's own test decide the same set;
+    the open set is inside the closed one."""
+    import warnings
+
+    from nnverify.bounds.worst_case import in_psi as wc_in_psi
+
+    U = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], [Fraction(1, 2), Fraction(1, 2)]]
+    S = make_system(complete_graph(3), U)
+    closed = in_psi(S, x, closed=True, exact=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(DeprecationWarning):
+            wc_in_psi(S, x)
+        warnings.simplefilter("ignore")
+        assert wc_in_psi(S, x) == closed
+    assert closed or not in_psi(S, x, exact=True)

@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput, NotCertified
 from nnverify.loop.graphs import complete_graph, cycle_graph, path_graph, star_graph
+from nnverify.loop.system import in_psi as loop_in_psi
 from nnverify.loop.system import make_system
 from nnverify.bounds.worst_case import (
-    in_psi,
     psi_problem,
     psi_worst_case,
     spectral_upper,
@@ -25,6 +25,13 @@ SHAPES = {
     "cross": [(1, 0), (-1, 0), (0, 1), (0, -1)],
     "triangle": [(0, 1), (flint.fmpq(7, 8), flint.fmpq(-1, 2)), (flint.fmpq(-7, 8), flint.fmpq(-1, 2))],
 }
+
+
+def in_psi(S, x):
+    """The closed Psi of the worst case, decided exactly."""
+    return loop_in_psi(S, x, closed=True, exact=True)
+
+
 GRAPHS = {"path": path_graph, "star": star_graph, "complete": complete_graph, "cycle": cycle_graph}
 
 
@@ -72,7 +79,6 @@ small_systems = st.tuples(
     st.lists(st.sampled_from(["cross", "triangle"]), min_size=3, max_size=3),
     st.lists(st.integers(-2, 2), min_size=3, max_size=3),
 )
-
 
 @pytest.mark.slow
 @settings(max_examples=12)

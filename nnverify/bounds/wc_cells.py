@@ -90,12 +90,7 @@ def cell_data(U, *, where: str) -> CellData:
     """
     if not isinstance(U, ActionSet):
         raise InvalidInput(f"{where}: expected an ActionSet, got {type(U).__name__}")
-    cached = U._cache.get("nnverify.wc_cells")
-    if cached is not None:
-        return cached
-    out = _cell_data(U, where=where)
-    U._cache["nnverify.wc_cells"] = out
-    return out
+    return U.memo("wc_cells.cell_data", lambda: _cell_data(U, where=where))
 
 
 def _cell_data(U, *, where: str) -> CellData:

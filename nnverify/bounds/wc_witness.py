@@ -73,8 +73,12 @@ def agent_in_psi(U, eta: list[flint.fmpq]) -> bool:
     return True
 
 
-def in_psi(problem: PsiProblem, x: list[list[flint.fmpq]]) -> tuple[bool, list[int]]:
-    """Exact test x in Psi; returns (verdict, agents that violate it)."""
+def in_psi_problem(problem: PsiProblem, x: list[list[flint.fmpq]]) -> tuple[bool, list[int]]:
+    """Exact test that x lies in the closed Psi of a reduced problem; (verdict, violating agents).
+
+    The same set as :func:`nnverify.loop.system.in_psi` with ``closed=True, exact=True``, decided
+    on the problem's exact cell rows (shared with the worst-case search).
+    """
     eta = eta_exact(problem, x)
     bad = [i for i, c in enumerate(problem.cells) if not agent_in_psi(c.U, eta[i])]
     return (not bad), bad
@@ -134,7 +138,7 @@ def certify_witness(problem: PsiProblem, x_float: np.ndarray) -> dict[str, Any]:
     for k in (None, 40, 32, 24, 16, 8, 4):
         s = flint.fmpq(1) if k is None else 1 - flint.fmpq(1, 1 << k)
         x = [[c * s for c in row] for row in base]
-        ok, _ = in_psi(problem, x)
+        ok, _ = in_psi_problem(problem, x)
         if ok:
             zs = z_norm_sq_exact(problem, x)
             return {"x": x, "x_float": np.array([[to_float(c) for c in r] for r in x]), "z_sq": zs,
@@ -161,7 +165,7 @@ def certify_exact_v(problem: PsiProblem, v: list[flint.fmpq]) -> dict[str, Any] 
             row.append(s)
         x.append(row)
     x.append([flint.fmpq(0)] * m)
-    ok, _ = in_psi(problem, x)
+    ok, _ = in_psi_problem(problem, x)
     if not ok:
         return None
     zs = z_norm_sq_exact(problem, x)

@@ -25,6 +25,7 @@ certified enclosure lower <= sup_{x in Psi} ||z|| <= upper, z = (B^T⊗I)x:
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -37,7 +38,7 @@ from nnverify.errors import InvalidInput, NotCertified, SolverFailure
 from nnverify.numbers.exact import to_float
 from nnverify.loop.system import System
 from nnverify.bounds.wc_problem import build_problem
-from nnverify.bounds.wc_witness import in_psi as _in
+from nnverify.bounds.wc_witness import in_psi_problem as _in
 from nnverify.numbers.exact import to_fmpq
 from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
 from nnverify.bounds.wc_certificate import round_certificate
@@ -140,7 +141,9 @@ def psi_problem(S):
 
 
 def in_psi(S, x: Any) -> bool:
-    """Exact test that the state ``x`` (N x m, rationals/ints or floats by their binary value)
+    """Deprecated: :func:`nnverify.loop.system.in_psi` with ``closed=True, exact=True``.
+
+    Exact test that the state ``x`` (N x m, rationals/ints or floats by their binary value)
     lies in the closed invariant set Psi: 0 in phi_i(-(L⊗I)x)_i for every agent i.
 
     Raises
@@ -148,7 +151,8 @@ def in_psi(S, x: Any) -> bool:
     InvalidInput
         If ``x`` has the wrong shape or non-finite entries.
     """
-
+    warnings.warn("nnverify.bounds.worst_case.in_psi is deprecated; use nnverify.loop.system.in_psi(S, x, "
+                  "closed=True, exact=True), the same set", DeprecationWarning, stacklevel=2)
     P = psi_problem(S)
     xe = _exact_state(x, P.n_agents, P.dimension)
     return _in(P, xe)[0]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -63,6 +63,27 @@ class ActionSet:
     name: str | None = None
     source: str | None = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def memo(self, key: Hashable, build: Callable[[], Any] | None = None) -> Any:
+        """A quantity derived from this set, computed once and kept with it.
+
+        An ActionSet is immutable, so what is derived from it (the action norms, a k-d tree, the
+        Voronoi cell V_U(0), the worst-case cell data) stays valid for its lifetime. With
+        ``build``, return the value stored under ``key``, calling ``build()`` and storing its
+        result the first time; without it, return the stored value or None (a peek that computes
+        nothing). Keys are namespaced by the module that owns them, e.g. ``"nearest.tree"`` or
+        ``("voronoi", True)``; the store is not part of the repr or of comparisons.
+
+        Examples
+        --------
+        >>> U = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
+        >>> U.memo("doc.size", lambda: U.size), U.memo("doc.size"), U.memo("doc.missing")
+        (5, 5, None)
+        """
+        hit = self._cache.get(key)
+        if hit is None and build is not None:
+            hit = self._cache[key] = build()
+        return hit
 
     @property
     def dimension(self) -> int:

@@ -99,12 +99,12 @@ def _float_query(eta: Any, m: int, where: str, *, ndim: int) -> np.ndarray:
 
 
 def _norms(U: ActionSet) -> np.ndarray:
-    nv = U._cache.get("nearest.norms")
-    if nv is None:
+    def build() -> np.ndarray:
         nv = np.einsum("ij,ij->i", U.points, U.points)
         nv.setflags(write=False)
-        U._cache["nearest.norms"] = nv
-    return nv
+        return nv
+
+    return U.memo("nearest.norms", build)
 
 
 def _want_exact(U: ActionSet, eta: Any, exact: bool | None) -> bool:
@@ -241,12 +241,12 @@ def select_with_ties(U: ActionSet | Any, eta: Any, *, atol: float | None = None,
     use_tree = (method == "tree" or (method == "auto" and p > _BRUTE_MAX_P)) and p >= 2
     if not use_tree:
         return brute_select(U.points, nv, e, tol, workers=w)
-    tree = U._cache.get("nearest.tree")
-    if tree is None:
+    def build_tree() -> Any:
         from scipy.spatial import cKDTree
 
-        tree = cKDTree(U.points)
-        U._cache["nearest.tree"] = tree
+        return cKDTree(U.points)
+
+    tree = U.memo("nearest.tree", build_tree)
     return tree_select(tree, U.points, nv, e, tol, workers=w)
 
 

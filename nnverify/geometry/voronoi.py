@@ -59,7 +59,7 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
     idx = list(range(1, U.size))
     if exact:
         key = ("voronoi", bool(certify))
-        hit = U._cache.get(key) or (U._cache.get(("voronoi", True)) if not certify else None)
+        hit = U.memo(key) or (U.memo(("voronoi", True)) if not certify else None)
         if hit is not None:
             return U, hit, _closed_form(hit.value_sq_exact)
 
@@ -82,7 +82,7 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
             h = LazyRows(n, lambda j: sum((c * c for c in G[j]), flint.fmpq(0)) / 2)
             hf = 0.5 * np.einsum("ij,ij->i", P, P)
             core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where, Gf=P, hf=hf)
-        U._cache[key] = core
+        U.memo(key, lambda: core)
         return U, core, _closed_form(core.value_sq_exact)
     tol = resolve(atol, "geometry_atol")
     P = U.points[1:]

@@ -12,29 +12,30 @@ D_z = diag(z_1, ..., z_M) in R^{Mm x M}.
   among the minimisers, so the zero action wins its ties);
 * V = 1/2 ||z||^2 (consensus), J = 1/4 ||e||^2 (formation).
 
-States are float arrays of shape (N, m) or batches (..., N, m). The ``*_exact`` functions take
-exact states (fmpq, ints, Fractions or sympy numbers) and compute in exact arithmetic (fmpq
-when everything is rational, sympy otherwise). Loading system files (SPEC section 3) is
+States are float arrays of shape (N, m) or batches (..., N, m). With ``exact=True`` (keyword-only,
+the one convention of the package) a function takes an exact state (fmpq, ints, Fractions,
+decimal strings or sympy numbers; floats by their binary values) and computes in exact arithmetic
+(fmpq when everything is rational, sympy otherwise), returning rows of exact numbers. The former
+``*_exact`` twins (``edge_vectors_exact``, ...) remain as deprecated wrappers. Loading system files (SPEC section 3) is
 :func:`load_system` (implemented in :mod:`nnverify.loop.system_file`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from nnverify.loop.system_exact import (
-    consensus_request_exact,
-    edge_vectors_exact,
-    exact_state,
-    formation_error_exact,
-    formation_request_exact,
-    lyapunov_J_exact,
-    lyapunov_V_exact,
-    nn_phi_exact,
-)
+from nnverify.loop.system_exact import consensus_request_exact as _consensus_request_exact
+from nnverify.loop.system_exact import edge_vectors_exact as _edge_vectors_exact
+from nnverify.loop.system_exact import exact_state
+from nnverify.loop.system_exact import formation_error_exact as _formation_error_exact
+from nnverify.loop.system_exact import formation_request_exact as _formation_request_exact
+from nnverify.loop.system_exact import lyapunov_J_exact as _lyapunov_J_exact
+from nnverify.loop.system_exact import lyapunov_V_exact as _lyapunov_V_exact
+from nnverify.loop.system_exact import nn_phi_exact
 from nnverify.loop.system_file import build_system_api, load_system, save_system, system_to_json
 from nnverify.geometry.actionset import ActionSet
 from nnverify.geometry.nearest import select, select_with_ties
@@ -132,8 +133,16 @@ def _state(S: System, x: Any, name: str = "x") -> np.ndarray:
     return arr
 
 
-def edge_vectors(S: System, x: Any) -> np.ndarray:
+def edge_vectors(S: System, x: Any, *, exact: bool = False) -> Any:
     """z = (B^T ⊗ I_m) x: z_k = x_i - x_j for edge k = (i, j); shape (..., M, m).
+
+    Parameters
+    ----------
+    S : System
+    x : array-like
+        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
+    exact : bool, keyword-only
+        Compute in exact arithmetic and return M rows of m exact numbers (see the module docstring).
 
     Examples
     --------
@@ -142,6 +151,8 @@ def edge_vectors(S: System, x: Any) -> np.ndarray:
     >>> edge_vectors(S, [[0.0], [1.0], [3.0]]).ravel().tolist()
     [-1.0, -2.0]
     """
+    if exact:
+        return _edge_vectors_exact(S, x)
     S = _check_system(S)
     X = _state(S, x)
     return np.take(X, S.graph.tails, axis=-2) - np.take(X, S.graph.heads, axis=-2)
@@ -167,8 +178,16 @@ def _squared_distances(S: System) -> np.ndarray:
     return S.distances**2
 
 
-def formation_error(S: System, x: Any) -> np.ndarray:
+def formation_error(S: System, x: Any, *, exact: bool = False) -> Any:
     """e of (eq:error_vec): e_k = ||z_k||^2 - d_k^2, shape (..., M).
+
+    Parameters
+    ----------
+    S : System
+    x : array-like
+        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
+    exact : bool, keyword-only
+        Compute in exact arithmetic and return M exact numbers (see the module docstring).
 
     Examples
     --------
@@ -177,12 +196,22 @@ def formation_error(S: System, x: Any) -> np.ndarray:
     >>> formation_error(S, [[0.0, 0.0], [2.0, 0.0]]).tolist()
     [3.0]
     """
+    if exact:
+        return _formation_error_exact(S, x)
     z = edge_vectors(S, x)
     return np.einsum("...km,...km->...k", z, z) - _squared_distances(S)
 
 
-def consensus_request(S: System, x: Any) -> np.ndarray:
+def consensus_request(S: System, x: Any, *, exact: bool = False) -> Any:
     """eta = -(L ⊗ I_m) x = -(B ⊗ I_m) z, the input the consensus law requests; (..., N, m).
+
+    Parameters
+    ----------
+    S : System
+    x : array-like
+        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
+    exact : bool, keyword-only
+        Compute in exact arithmetic and return N rows of m exact numbers (see the module docstring).
 
     Examples
     --------
@@ -191,27 +220,48 @@ def consensus_request(S: System, x: Any) -> np.ndarray:
     >>> consensus_request(S, [[0.0], [1.0], [3.0]]).ravel().tolist()
     [1.0, 1.0, -2.0]
     """
+    if exact:
+        return _consensus_request_exact(S, x)
     return -_scatter(S, edge_vectors(S, x))
 
 
-def formation_request(S: System, x: Any) -> np.ndarray:
-    """eta = -(B ⊗ I_m) D_z e, the input the formation law requests; (..., N, m)."""
+def formation_request(S: System, x: Any, *, exact: bool = False) -> Any:
+    """eta = -(B ⊗ I_m) D_z e, the input the formation law requests; (..., N, m).
+
+    Parameters
+    ----------
+    S : System
+    x : array-like
+        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
+    exact : bool, keyword-only
+        Compute in exact arithmetic and return N rows of m exact numbers (see the module docstring).
+    """
+    if exact:
+        return _formation_request_exact(S, x)
     z = edge_vectors(S, x)
     e = np.einsum("...km,...km->...k", z, z) - _squared_distances(S)
     return -_scatter(S, z * e[..., None])
 
 
-def request(S: System, x: Any, problem: str = "consensus") -> np.ndarray:
-    """:func:`consensus_request` or :func:`formation_request` by ``problem``."""
+def request(S: System, x: Any, problem: str = "consensus", *, exact: bool = False) -> Any:
+    """:func:`consensus_request` or :func:`formation_request` by ``problem`` (``exact`` as there)."""
     if problem == "consensus":
-        return consensus_request(S, x)
+        return consensus_request(S, x, exact=exact)
     if problem == "formation":
-        return formation_request(S, x)
+        return formation_request(S, x, exact=exact)
     raise InvalidInput(f"problem must be 'consensus' or 'formation', got {problem!r}")
 
 
-def lyapunov_V(S: System, x: Any) -> np.ndarray | float:
+def lyapunov_V(S: System, x: Any, *, exact: bool = False) -> Any:
     """V = 1/2 ||z||^2 = 1/2 x^T (L ⊗ I_m) x (consensus Lyapunov function); shape (...).
+
+    Parameters
+    ----------
+    S : System
+    x : array-like
+        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
+    exact : bool, keyword-only
+        Compute in exact arithmetic and return one exact number (see the module docstring).
 
     Examples
     --------
@@ -220,13 +270,26 @@ def lyapunov_V(S: System, x: Any) -> np.ndarray | float:
     >>> lyapunov_V(S, [[0.0], [1.0], [3.0]])
     2.5
     """
+    if exact:
+        return _lyapunov_V_exact(S, x)
     z = edge_vectors(S, x)
     v = 0.5 * np.einsum("...km,...km->...", z, z)
     return float(v) if np.ndim(v) == 0 else v
 
 
-def lyapunov_J(S: System, x: Any) -> np.ndarray | float:
-    """J = 1/4 ||e||^2 (formation Lyapunov function); shape (...)."""
+def lyapunov_J(S: System, x: Any, *, exact: bool = False) -> Any:
+    """J = 1/4 ||e||^2 (formation Lyapunov function); shape (...).
+
+    Parameters
+    ----------
+    S : System
+    x : array-like
+        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
+    exact : bool, keyword-only
+        Compute in exact arithmetic and return one exact number (see the module docstring).
+    """
+    if exact:
+        return _lyapunov_J_exact(S, x)
     e = formation_error(S, x)
     j = 0.25 * np.einsum("...k,...k->...", e, e)
     return float(j) if np.ndim(j) == 0 else j
@@ -292,44 +355,83 @@ def continuous_formation_velocity(S: System, x: Any) -> np.ndarray:
     return formation_request(S, x)
 
 
-def in_psi(S: System, x: Any, *, problem: str = "consensus", atol: float | None = None) -> np.ndarray | bool:
-    """Float membership of x in the invariant set Psi of the proofs of Props. 1 and 2.
+def in_psi(S: System, x: Any, *, problem: str = "consensus", closed: bool = False, exact: bool = False,
+           atol: float | None = None) -> np.ndarray | bool:
+    """Membership of x in the invariant set Psi of the proofs of Props. 1 and 2.
 
-    Psi = {x : eta_i in int V_{U_i}(0) for every agent i}, eta the request of ``problem``:
-    every agent's nearest action is 0 and no other action ties with it (within ``tie_atol``).
-    Returns a bool (state (N, m)) or a bool array (batch (..., N, m)). For a decision that
-    does not depend on a tolerance use :func:`in_psi_exact`.
-    """
-    S = _check_system(S)
-    E = request(S, x, problem)
-    flat = E.reshape(-1, S.n_agents, S.dimension)
-    ok = np.ones(flat.shape[:2], dtype=bool)
-    for i, U in enumerate(S.action_sets):
-        idx, tied = select_with_ties(U, flat[:, i, :], atol=atol)
-        ok[:, i] = (np.asarray(idx) == 0) & ~np.asarray(tied, dtype=bool)
-    res = ok.all(axis=1).reshape(E.shape[:-2])
-    return bool(res) if res.ndim == 0 else res
+    With eta the request of ``problem`` (:func:`request`) and phi_i the nearest-neighbor map of
+    (phi_eq) into U_i:
 
+    * ``closed=False`` (default): the open set int Psi = {x : phi_i(eta_i) = {0} for all i},
+      i.e. eta_i in int V_{U_i}(0): every agent's nearest action is 0 and none ties with it;
+    * ``closed=True``: the closed set Psi = {x : 0 in phi_i(eta_i) for all i}, i.e. eta_i in
+      V_{U_i}(0) (ties with 0 allowed), the set over which the worst case of
+      :func:`nnverify.bounds.psi_worst_case` is taken.
 
-def in_psi_exact(S: System, x_exact: Any, *, problem: str = "consensus") -> bool:
-    """Exact membership in Psi: phi_i(eta_i) = {0} for every agent, decided in exact arithmetic.
+    Parameters
+    ----------
+    S : System
+    x : array-like
+        State (N, m) or a batch (..., N, m) of float states; with ``exact``, one exact state.
+    problem : {"consensus", "formation"}, keyword-only
+    closed : bool, keyword-only
+        Test the closed set instead of its interior.
+    exact : bool, keyword-only
+        Decide in exact arithmetic (no tolerance); otherwise ties are float ties within
+        ``atol`` (default ``tie_atol`` of :mod:`nnverify.tolerances`).
+    atol : float, optional, keyword-only
+        Float tie tolerance; ignored when ``exact``.
 
-    eta is :func:`consensus_request_exact` or :func:`formation_request_exact` of ``x_exact``;
-    phi_i of (phi_eq) is evaluated by :func:`nnverify.geometry.nearest.phi` with exact ties.
+    Returns
+    -------
+    bool or numpy.ndarray of bool
+        A bool for one state, an array of shape (...) for a float batch.
 
     Examples
     --------
     >>> from fractions import Fraction
     >>> from nnverify.loop.graphs import path_graph
     >>> S = make_system(path_graph(2), [[0], [1], [-1]])
-    >>> in_psi_exact(S, [[0], [Fraction(1, 4)]]), in_psi_exact(S, [[0], [Fraction(1, 2)]])
+    >>> in_psi(S, [[0], [Fraction(1, 4)]], exact=True), in_psi(S, [[0], [Fraction(1, 2)]], exact=True)
     (True, False)
+    >>> in_psi(S, [[0], [Fraction(1, 2)]], exact=True, closed=True)  # eta = 1/2 ties 0 with 1
+    True
     """
     S = _check_system(S)
-    if problem == "consensus":
-        eta = consensus_request_exact(S, x_exact)
-    elif problem == "formation":
-        eta = formation_request_exact(S, x_exact)
-    else:
+    if problem not in ("consensus", "formation"):
         raise InvalidInput(f"problem must be 'consensus' or 'formation', got {problem!r}")
-    return all(p == (0,) for p in nn_phi_exact(S, eta))
+    if exact:
+        eta = request(S, x, problem, exact=True)
+        phis = nn_phi_exact(S, eta)
+        return all(0 in p for p in phis) if closed else all(p == (0,) for p in phis)
+    E = request(S, x, problem)
+    flat = E.reshape(-1, S.n_agents, S.dimension)
+    ok = np.ones(flat.shape[:2], dtype=bool)
+    for i, U in enumerate(S.action_sets):
+        idx, tied = select_with_ties(U, flat[:, i, :], atol=atol)
+        # select_with_ties returns the smallest index among the (float) minimisers: 0 when the
+        # zero action is one of them; ``tied`` says whether another action ties with it
+        ok[:, i] = (np.asarray(idx) == 0) if closed else (np.asarray(idx) == 0) & ~np.asarray(tied, dtype=bool)
+    res = ok.all(axis=1).reshape(E.shape[:-2])
+    return bool(res) if res.ndim == 0 else res
+
+
+# --- deprecated ``*_exact`` twins (one convention: ``exact=True``) ------------------------------
+def _exact_twin(name: str, new: Callable[..., Any]) -> Callable[..., Any]:
+    def twin(S: System, x_exact: Any, *args: Any, **kwargs: Any) -> Any:
+        warnings.warn(f"nnverify.loop.system.{name} is deprecated; use {new.__name__}(..., exact=True)",
+                      DeprecationWarning, stacklevel=2)
+        return new(S, x_exact, *args, exact=True, **kwargs)
+
+    twin.__name__ = twin.__qualname__ = name
+    twin.__doc__ = f"Deprecated: :func:`{new.__name__}` with ``exact=True``."
+    return twin
+
+
+edge_vectors_exact = _exact_twin("edge_vectors_exact", edge_vectors)
+formation_error_exact = _exact_twin("formation_error_exact", formation_error)
+consensus_request_exact = _exact_twin("consensus_request_exact", consensus_request)
+formation_request_exact = _exact_twin("formation_request_exact", formation_request)
+lyapunov_V_exact = _exact_twin("lyapunov_V_exact", lyapunov_V)
+lyapunov_J_exact = _exact_twin("lyapunov_J_exact", lyapunov_J)
+in_psi_exact = _exact_twin("in_psi_exact", in_psi)

@@ -1,4 +1,6 @@
-"""Exact (fmpq / sympy) versions of the quantities of nnverify.loop.system.
+"""Exact (fmpq / sympy) versions of the quantities of nnverify.loop.system (private).
+
+Call them through the public functions with ``exact=True`` (``edge_vectors(S, x, exact=True)``).
 
 An exact state is N rows of m exact numbers. When every entry (and every d_k^2 used) is
 rational the computation runs in ``flint.fmpq``; otherwise everything is converted to sympy.

@@ -532,7 +532,7 @@ def consensus_psi_states(
         is capped so that |eta| stays moderate).
     exact : bool
         True: tuple of N tuples of ``fmpq``, in Psi exactly (checked by construction for
-        rational sets; algebraic sets are re-checked with :func:`nnverify.loop.system.in_psi_exact`).
+        rational sets; algebraic sets are re-checked with :func:`nnverify.loop.system.in_psi` with ``exact=True``).
         False: the float rounding of such a state (near the boundary of Psi the rounding may
         leave it).
     boundary_bias : bool

@@ -20,7 +20,7 @@ from nnverify.errors import InvalidInput
 
 from nnverify.loop.system import System
 from nnverify.loop.graphs import laplacian_exact
-from nnverify.loop.system import in_psi_exact
+from nnverify.loop.system import in_psi
 
 
 def _facets_rational(S: "System") -> list[list[tuple[tuple[flint.fmpq, ...], flint.fmpq]]]:
@@ -104,7 +104,7 @@ def state_in_psi(S: "System", a: list[list[flint.fmpq]], f: flint.fmpq, shift: l
             for _ in range(12):
                 eta = [[g * s * c for c in r] for r in a]
                 x = solve_from_request(S, eta)
-                if in_psi_exact(S, x):
+                if in_psi(S, x, exact=True):
                     break
                 g = g / 2
             else:
