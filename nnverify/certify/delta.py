@@ -5,91 +5,22 @@ See :func:`verify_polar_certificate` for the argument.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from nnverify.tolerances import NEAR_MAX_RTOL, ORIENTATION_FILTER_RTOL, PRODUCT_FILTER_RTOL, UNDERFLOW_SLACK
-from nnverify.errors import NotCertified
-from nnverify.errors import InvalidInput
+from nnverify.certify._types import PolarCertificate, PolygonCertificate
+from nnverify.certify.polygon import verify_polygon
+from nnverify.errors import InvalidInput, NotCertified
 from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
+from nnverify.tolerances import UNDERFLOW_SLACK
 
 __all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
 
 
-@dataclass(frozen=True)
-class PolygonCertificate:
-    """2-D certificate: the vertices of conv(Q) in counter-clockwise order.
-
-    Attributes
-    ----------
-    form : {"voronoi", "points"}
-        As in :class:`PolarCertificate`.
-    hull : tuple of int
-        Rows j whose q_j are the vertices of conv(Q), counter-clockwise.
-    argmax : int
-        Edge (hull[argmax], hull[argmax + 1]) whose normal has the largest norm.
-    value_sq : fmpq
-        delta^2 (the squared norm of that normal).
-    """
-
-    form: str
-    hull: tuple
-    argmax: int
-    value_sq: Any
-    arithmetic: str = "rational"
-    dimension: int = 2
-
-
-@dataclass(frozen=True)
-class PolarCertificate:
-    """Claimed complete facet list of conv(Q) (Q = {q_j}), proving max ||x|| over its polar.
-
-    Attributes
-    ----------
-    form : {"voronoi", "points"}
-        "voronoi": rows j of ``U.points`` with q_j = 2 u_j / ||u_j||^2 (P = V_U(0));
-        "points": rows j of the point array Q itself (P = {x : <q_j, x> <= 1}).
-    dimension : int
-        m.
-    facets : tuple of (normal, tight)
-        Exact facet normal a_F (facet {q : <a_F, q> = 1}) and its tight set
-        T_F = {j : <a_F, q_j> = 1}, sorted.
-    faces : dict
-        For every non-simplicial face (key: its sorted point set) met while listing ridges,
-        its facets in the face's local coordinates: (local normal, tight point set).
-    argmax : int
-        Index into ``facets`` of a normal of largest norm.
-    value_sq : fmpq or sympy expression
-        ||a_argmax||^2 = delta^2.
-    arithmetic : {"rational", "algebraic"}
-    numeric_decisions : bool
-        True if the construction decided a sign of a non-algebraic constant numerically.
-    dual : tuple of (j, tight) or None
-        Optional completeness proof through the polar: the facets of conv(A), A the listed
-        normals, each given as (j, S): normal q_j, tight set S (indices into ``facets``).
-        When present, ridge closure of ``facets`` is not needed (see
-        :func:`verify_polar_certificate`).
-    dual_faces : dict or None
-        Face data of conv(A) for its non-simplicial facets (keys: tuples of facet indices).
-    """
-
-    form: str
-    dimension: int
-    facets: tuple
-    faces: dict
-    argmax: int
-    value_sq: Any
-    arithmetic: str
-    numeric_decisions: bool = False
-    dual: tuple | None = None
-    dual_faces: dict | None = None
-
-
 # ---------------------------------------------------------------------------------------------
 # Independent verifier.  Written separately from the construction code in
-# nnverify/_internal/polar_*.py: it shares no function with it (only flint / sympy / numpy).
+# nnverify/geometry/polar_*.py: it shares no function with it (only flint / sympy / numpy).
 # ---------------------------------------------------------------------------------------------
 
 _U = 2.0 ** -53
@@ -379,43 +310,11 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         raise NotCertified(f"expected a PolarCertificate or PolygonCertificate, got {type(certificate).__name__}")
     if certificate.form != form:
         raise NotCertified(f"the certificate is for form {certificate.form!r}, not {form!r}")
-    floats = None
-    if form == "voronoi":
-        if not _is_action_set(Q):
-            raise InvalidInput("verify_delta_certificate: U must be an nnverify ActionSet "
-                               "(build one with nnverify.action_set(rows))")
-        kind = "algebraic" if Q.arithmetic == "algebraic" else "rational"
-        index = list(range(1, Q.size))
-        if Q.exact_points is None:
-            P = Q.points
-
-            def exact_row(j):
-                return tuple(fmpq_from_float(float(c)) for c in P[j])
-        else:
-            E = Q.exact_points
-
-            def exact_row(j):
-                return tuple(E[j])
-        if kind == "rational":  # float images within 1 ulp (points) and 3 ulps (h)
-            Pf = np.asarray(Q.points[1:], dtype=float)
-            floats = (Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf))
-    else:
-        pts = []
-        for i, r in enumerate(Q):
-            pts.append([fmpq_from_float(float(c)) if isinstance(c, float) else parse_coordinate(c, where=f"Q[{i}]") for c in r])
-        index = [i for i, r in enumerate(pts) if any(c != 0 for c in r)]
-        kind = "rational" if all(is_rational(c) for r in pts for c in r) else "algebraic"
-
-        def exact_row(j):
-            return tuple(pts[j])
+    kind, index, exact_row, floats = _read_data(Q, form)
     if kind != certificate.arithmetic:
         raise NotCertified(f"the certificate was built in {certificate.arithmetic} arithmetic, the data are {kind}")
     num = _Num(kind)
-    conv = (lambda c: c) if kind == "rational" else to_sympy
-    if kind == "rational":
-        import flint
-
-        conv = lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)  # noqa: E731
+    conv = _converter(kind)
     if not index:
         raise NotCertified("there is no non-zero point, so the polar set is unbounded")
     rows = _LazyMap(index, lambda j: tuple(conv(c) for c in exact_row(j)))
@@ -429,7 +328,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     if isinstance(certificate, PolygonCertificate):
         if m != 2 or kind != "rational":
             raise NotCertified("a polygon certificate needs 2-D rational data")
-        return _verify_polygon(rows, h, certificate, floats)
+        return verify_polygon(rows, h, certificate, floats)
     data = _Data(num, rows, h, floats)
     qcache: dict[int, tuple] = {}
 
@@ -458,20 +357,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         dfaces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v]
                   for k, v in (certificate.dual_faces or {}).items()}
         _check_family(ddata, dual, dfaces, lambda k: A[k], num, {}, "certificate (dual)")
-    best = None
-    for a, _ in facets:
-        v = sum((c * c for c in a), num.zero())
-        if best is None or num.sign(v - best) > 0:
-            best = v
-    if not (0 <= certificate.argmax < len(facets)):
-        raise NotCertified("the certificate's argmax index is out of range")
-    a_star = facets[certificate.argmax][0]
-    if num.sign(sum((c * c for c in a_star), num.zero()) - best) != 0:
-        raise NotCertified("the certificate's argmax is not a vertex of largest norm")
-    if num.sign(conv(certificate.value_sq) - best) != 0 if kind == "rational" else num.sign(to_sympy(certificate.value_sq) - best) != 0:
-        raise NotCertified("the certificate's value does not equal the largest squared norm of the vertices")
-    if num.numeric and not certificate.numeric_decisions:
-        raise NotCertified("a sign was decided only numerically (non-algebraic data) but the certificate is not flagged")
+    best = _checked_argmax(facets, certificate, num, conv, kind)
     return best
 
 
@@ -518,118 +404,65 @@ def _is_action_set(U: Any) -> bool:
     return all(hasattr(U, a) for a in ("points", "exact_points", "arithmetic", "size"))
 
 
-def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
-    """Exact check of a :class:`PolygonCertificate`; returns delta^2 (fmpq).
+def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, tuple[np.ndarray, np.ndarray] | None]:
+    """(arithmetic, indices of the non-zero rows, exact row j -> tuple, float images or None)."""
+    floats = None
+    if form == "voronoi":
+        if not _is_action_set(Q):
+            raise InvalidInput("verify_delta_certificate: U must be an nnverify ActionSet "
+                               "(build one with nnverify.action_set(rows))")
+        kind = "algebraic" if Q.arithmetic == "algebraic" else "rational"
+        index = list(range(1, Q.size))
+        if Q.exact_points is None:
+            P = Q.points
 
-    Argument: if hull = v_0..v_{k-1} has det(v_i, v_{i+1}) > 0 for all i (0 strictly left of
-    every edge, each angular step in (0, pi)), strict left turns at every vertex, and winds once
-    around 0, it is a strictly convex polygon with 0 in its interior; if moreover every q_j lies
-    in the closed triangle (0, v_i, v_{i+1}) of its angular wedge, the polygon is conv(Q) and its
-    k edges are all the facets, so the cell's vertices are the k edge normals.
-    """
-    import numpy as np
+            def exact_row(j):
+                return tuple(fmpq_from_float(float(c)) for c in P[j])
+        else:
+            E = Q.exact_points
 
-    keys = sorted(rows)
-    hull = list(cert.hull)
-    k = len(hull)
-    if k < 3 or len(set(hull)) != k or any(j not in rows for j in hull):
-        raise NotCertified("polygon certificate: the hull must list at least 3 distinct valid rows")
-    pos = {j: i for i, j in enumerate(keys)}
-    if floats is not None:
-        Gf, hf = floats
-    else:
-        Gf = np.array([[int(c.p) / int(c.q) for c in rows[j]] for j in keys])
-        hf = np.array([int(h[j].p) / int(h[j].q) for j in keys])
+            def exact_row(j):
+                return tuple(E[j])
+        if kind == "rational":  # float images within 1 ulp (points) and 3 ulps (h)
+            Pf = np.asarray(Q.points[1:], dtype=float)
+            floats = (Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf))
+        return kind, index, exact_row, floats
+    pts = []
+    for i, r in enumerate(Q):
+        pts.append([fmpq_from_float(float(c)) if isinstance(c, float) else parse_coordinate(c, where=f"Q[{i}]")
+                    for c in r])
+    index = [i for i, r in enumerate(pts) if any(c != 0 for c in r)]
+    kind = "rational" if all(is_rational(c) for r in pts for c in r) else "algebraic"
 
-    def d2(a, b):  # exact det(g_a, g_b)
-        return rows[a][0] * rows[b][1] - rows[a][1] * rows[b][0]
+    def exact_row(j):
+        return tuple(pts[j])
 
-    def o3(a, b, c):  # exact sign-carrying det of the homogeneous points
-        return h[a] * d2(b, c) - h[b] * d2(a, c) + h[c] * d2(a, b)
+    return kind, index, exact_row, floats
 
-    def sgn(x):
-        return (x > 0) - (x < 0)
 
-    def filt(vals, bounds, exact, items):
-        out = np.sign(vals).astype(int)
-        for i in np.flatnonzero(np.abs(vals) <= bounds).tolist():
-            out[i] = sgn(exact(*items(i)))
-        return out
+def _converter(kind: str) -> Any:
+    """Coordinates into the verifier's arithmetic: fmpq (rational) or sympy (algebraic)."""
+    if kind != "rational":
+        return to_sympy
+    import flint
 
-    H = np.array([pos[j] for j in hull])
-    N = np.roll(H, -1)
-    P = np.roll(H, 1)
-    x, y = Gf[:, 0], Gf[:, 1]
-    t1, t2 = x[H] * y[N], y[H] * x[N]
-    s = filt(t1 - t2, PRODUCT_FILTER_RTOL * (abs(t1) + abs(t2)) + UNDERFLOW_SLACK, d2, lambda i: (hull[i], hull[(i + 1) % k]))
-    if np.any(s <= 0):
-        raise NotCertified("polygon certificate: 0 is not strictly left of every hull edge")
+    return lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)
 
-    def o3f(A, B, C):
-        a1 = hf[A] * (x[B] * y[C] - y[B] * x[C])
-        a2 = hf[B] * (x[A] * y[C] - y[A] * x[C])
-        a3 = hf[C] * (x[A] * y[B] - y[A] * x[B])
-        bound = ORIENTATION_FILTER_RTOL * (abs(hf[A]) * (abs(x[B] * y[C]) + abs(y[B] * x[C])) + abs(hf[B]) * (abs(x[A] * y[C]) + abs(y[A] * x[C]))
-                         + abs(hf[C]) * (abs(x[A] * y[B]) + abs(y[A] * x[B]))) + UNDERFLOW_SLACK
-        return a1 - a2 + a3, bound
 
-    v, bnd = o3f(P, H, N)
-    s = filt(v, bnd, o3, lambda i: (hull[i - 1], hull[i], hull[(i + 1) % k]))
-    if np.any(s <= 0):
-        raise NotCertified("polygon certificate: the hull is not strictly convex at some vertex")
-
-    def half(j):
-        gx, gy = rows[j]
-        return 0 if (gy > 0 or (gy == 0 and gx > 0)) else 1
-
-    hs = [half(j) for j in hull]
-    if sum(1 for i in range(k) if hs[i] == 1 and hs[(i + 1) % k] == 0) != 1:
-        raise NotCertified("polygon certificate: the hull does not wind exactly once around 0")
-    r0 = next(i for i in range(k) if hs[i] == 0 and hs[i - 1] == 1)
-    ring = hull[r0:] + hull[:r0]
-    R = np.array([pos[j] for j in ring])
-    ang_r = np.arctan2(y[R], x[R]) % (2 * np.pi)
-    hull_set = set(hull)
-    others = [j for j in keys if j not in hull_set]
-    if others:
-        O = np.array([pos[j] for j in others])
-        w = np.searchsorted(ang_r, np.arctan2(y[O], x[O]) % (2 * np.pi), side="right") - 1
-        w[w < 0] = k - 1
-        A = R[w]
-        B = R[(w + 1) % k]
-        p1, p2 = x[A] * y[O], y[A] * x[O]
-        sa = filt(p1 - p2, PRODUCT_FILTER_RTOL * (abs(p1) + abs(p2)) + UNDERFLOW_SLACK, d2, lambda i: (ring[w[i]], others[i]))
-        p1, p2 = x[O] * y[B], y[O] * x[B]
-        sb = filt(p1 - p2, PRODUCT_FILTER_RTOL * (abs(p1) + abs(p2)) + UNDERFLOW_SLACK, d2, lambda i: (others[i], ring[(w[i] + 1) % k]))
-        for i in np.flatnonzero((sa < 0) | (sb < 0)).tolist():  # wrong float wedge: linear exact scan
-            j = others[i]
-            found = next((t for t in range(k) if sgn(d2(ring[t], j)) >= 0 and sgn(d2(j, ring[(t + 1) % k])) >= 0), None)
-            if found is None:
-                raise NotCertified(f"polygon certificate: point {j} lies in no wedge")
-            w[i] = found
-        A = R[w]
-        B = R[(w + 1) % k]
-        v, bnd = o3f(A, B, O)
-        s = filt(v, bnd, o3, lambda i: (ring[w[i]], ring[(w[i] + 1) % k], others[i]))
-        if np.any(s < 0):
-            j = others[int(np.flatnonzero(s < 0)[0])]
-            raise NotCertified(f"polygon certificate: point {j} lies outside the claimed hull")
-
-    def normal_sq(a, b):
-        d = d2(a, b)
-        n1 = h[a] * rows[b][1] - h[b] * rows[a][1]
-        n2 = h[b] * rows[a][0] - h[a] * rows[b][0]
-        return (n1 * n1 + n2 * n2) / (d * d)
-
-    # largest edge normal: float estimates, exact on every edge within 1e-9 of the float max
-    a_ = x[H] * y[N] - y[H] * x[N]
-    n1 = hf[H] * y[N] - hf[N] * y[H]
-    n2 = hf[N] * x[H] - hf[H] * x[N]
-    est = (n1 * n1 + n2 * n2) / (a_ * a_)
-    cand = np.flatnonzero(~(est < est.max() * (1 - NEAR_MAX_RTOL))).tolist()
-    best = max(normal_sq(hull[i], hull[(i + 1) % k]) for i in cand)
-    if not (0 <= cert.argmax < k) or normal_sq(hull[cert.argmax], hull[(cert.argmax + 1) % k]) != best:
-        raise NotCertified("polygon certificate: the argmax edge is not one of largest normal")
-    if cert.value_sq != best:
-        raise NotCertified("polygon certificate: the value does not equal the largest squared normal")
+def _checked_argmax(facets: list, certificate: PolarCertificate, num: _Num, conv: Any, kind: str) -> Any:
+    """The largest squared norm of the listed normals, after checking the certificate's claims."""
+    best = None
+    for a, _ in facets:
+        v = sum((c * c for c in a), num.zero())
+        if best is None or num.sign(v - best) > 0:
+            best = v
+    if not (0 <= certificate.argmax < len(facets)):
+        raise NotCertified("the certificate's argmax index is out of range")
+    a_star = facets[certificate.argmax][0]
+    if num.sign(sum((c * c for c in a_star), num.zero()) - best) != 0:
+        raise NotCertified("the certificate's argmax is not a vertex of largest norm")
+    if num.sign(conv(certificate.value_sq) - best) != 0 if kind == "rational" else num.sign(to_sympy(certificate.value_sq) - best) != 0:
+        raise NotCertified("the certificate's value does not equal the largest squared norm of the vertices")
+    if num.numeric and not certificate.numeric_decisions:
+        raise NotCertified("a sign was decided only numerically (non-algebraic data) but the certificate is not flagged")
     return best
