@@ -23,7 +23,7 @@ steady states lie in Psi = {x : -(b_i ⊗ I) D_z e in int V_{U_i}(0) for all i}.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import flint
@@ -225,7 +225,51 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     delta_sq_sum = sum((c.delta_sq_upper for c in cells), flint.fmpq(0))
     timings: dict[str, float] = {}
 
-    # --- paper bound delta / c_2 ------------------------------------------------------------
+    paper = _paper_bound(d2, r_sq, r_float, deltas)
+    c1, c2, delta, paper_bound, paper_reason = paper.c1, paper.c2, paper.delta, paper.bound, paper.reason
+    t0 = time.perf_counter()
+    cor = _corrected_bound(S, F, lam2, paper.c1_exact, r_sq, delta_sq_sum, d2, x0_exact)
+    corrected, corrected_reason, refined, cert, set_desc = (cor.bound, cor.reason, cor.refined, cor.certificate,
+                                                             cor.set_desc)
+    timings["corrected"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    wit = _witness(S, F, cells, d2, r_sq, r_float, effort, gen, cor, x0_exact)
+    timings["witness"] = time.perf_counter() - t0
+
+    lower = wit.lower if wit is not None else None
+    upper = r_up if refined is None else min(r_up, refined)
+    holds = None
+    if paper_bound is not None:
+        if wit is not None and _exceeds_paper(wit.e_sq, paper.c2_sq_exact, cells):
+            holds = False
+        elif upper <= paper_bound * (1 - BOUND_MARGIN_RTOL):
+            holds = True
+    timings["total"] = time.perf_counter() - t_start
+    extra = _report_extra(effort, set_desc, delta, cert, refined, r_up, timings, wit)
+    return FormationBoundReport(
+        problem="formation", agents=n, edges=M, dimension=m, lambda2=lam2, delta_i=list(deltas),
+        paper_bound=paper_bound, corrected_bound=corrected, worst_case={"lower": lower, "upper": upper},
+        witness=None if wit is None else wit.x.tolist(), paper_bound_holds=holds,
+        corrected_reason=None if corrected is not None else corrected_reason, extra=extra,
+        initial_error=r_up, c1=c1, c2=c2, paper_reason=paper_reason, certificate=cert,
+        witness_exact=None if wit is None else wit.x_exact)
+
+
+
+@dataclass(frozen=True)
+class _PaperBound:
+    """delta / c_2 of Proposition 2 with c_1, c_2 (float and exact), or the reason it does not apply."""
+
+    bound: float | None
+    reason: str | None
+    c1_exact: Any
+    c2_sq_exact: Any
+    c1: float
+    c2: float
+    delta: float
+
+
+def _paper_bound(d2: list[Any], r_sq: Any, r_float: float, deltas: tuple[float, ...]) -> _PaperBound:
     c1_exact = d2[0]
     for v in d2[1:]:
         if X.diff_sign(v, c1_exact) < 0:
@@ -244,42 +288,63 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         paper_reason = f"the initial error r = {r_float:.6g} is not < c_1 = {c1:.6g}: Proposition 2 does not apply"
     else:
         paper_bound = delta / c2
+    return _PaperBound(paper_bound, paper_reason, c1_exact, c2_sq_exact, c1, c2, delta)
 
-    # --- corrected bound ----------------------------------------------------------------------
-    t0 = time.perf_counter()
-    corrected, corrected_reason, refined, cert, set_desc = None, None, None, None, "Psi ∩ {||e|| <= r}"
-    anchor_q, anchor_f, anchor_radius = None, None, None
+
+@dataclass(frozen=True)
+class _Corrected:
+    """The corrected bound (tree or rigid certificate), or the reason there is none; and the
+    anchor p~ of a rigid certificate, which the witness search must stay near."""
+
+    bound: float | None = None
+    reason: str | None = None
+    refined: float | None = None
+    certificate: Any = None
+    set_desc: str = "Psi ∩ {||e|| <= r}"
+    anchor_q: Any = None
+    anchor_f: np.ndarray | None = None
+    anchor_radius: float | None = None
+
+
+def _corrected_bound(S: Any, F: FormationData, lam2: float, c1_exact: Any, r_sq: Any, delta_sq_sum: Any,
+                     d2: list[Any], x0_exact: Any) -> _Corrected:
+    n, m, M = S.n_agents, S.dimension, S.n_edges
     if M == n - 1:
-        cert, corrected_reason = fb_cert.tree_certificate(F, lam2, c1_exact, r_sq, delta_sq_sum)
-        if cert is not None:
-            corrected, refined = cert.bound, cert.refined
+        cert, reason = fb_cert.tree_certificate(F, lam2, c1_exact, r_sq, delta_sq_sum)
+        if cert is None:
+            return _Corrected(reason=reason)
+        return _Corrected(bound=cert.bound, reason=reason, refined=cert.refined, certificate=cert)
+    if S.x0 is None:
+        reason = ("no initial state x0: the rigid bound is certified on the neighbourhood of the "
+                  "realisation of d that x0 starts in")
+        out = _Corrected(reason=reason)
     else:
-        start = S.x0 if S.x0 is not None else None
-        if start is None:
-            corrected_reason = ("no initial state x0: the rigid bound is certified on the neighbourhood of the "
-                                "realisation of d that x0 starts in")
+        rc, reason = fb_cert.rigid_certificate(F, np.asarray(S.x0, dtype=float), r_sq, delta_sq_sum,
+                                               d2_exact=d2, x0_exact=x0_exact)
+        if rc is not None:
+            out = _Corrected(bound=rc.bound, reason=reason, refined=rc.bound, certificate=rc,
+                             set_desc="Psi ∩ {||e|| <= r} ∩ {dist(x, orbit of p~) < rho_+}", anchor_q=rc.anchor,
+                             anchor_f=np.array([float(v) for v in rc.anchor]),
+                             anchor_radius=rc.rho_plus * (1 - INSIDE_SHRINK))
         else:
-            rc, corrected_reason = fb_cert.rigid_certificate(F, np.asarray(start, dtype=float), r_sq, delta_sq_sum,
-                                                             d2_exact=d2, x0_exact=x0_exact)
-            if rc is not None:
-                cert, corrected, refined = rc, rc.bound, rc.bound
-                anchor_q = rc.anchor
-                anchor_f = np.array([float(v) for v in rc.anchor])
-                anchor_radius = rc.rho_plus * (1 - INSIDE_SHRINK)
-                set_desc = "Psi ∩ {||e|| <= r} ∩ {dist(x, orbit of p~) < rho_+}"
-        if corrected_reason is not None and n * m - M < m * (m + 1) // 2:
-            corrected_reason = (f"over-braced graph (M = {M} > N m - m(m+1)/2 = {n * m - m * (m + 1) // 2}): every "
-                                "configuration has a self-stress w(x), and states with e = t w(x) are equilibria in Psi "
-                                "for any action sets, so no bound decreasing with delta_i holds; only r is proven")
-    timings["corrected"] = time.perf_counter() - t0
+            out = _Corrected(reason=reason)
+    if out.reason is not None and n * m - M < m * (m + 1) // 2:
+        reason = (f"over-braced graph (M = {M} > N m - m(m+1)/2 = {n * m - m * (m + 1) // 2}): every "
+                  "configuration has a self-stress w(x), and states with e = t w(x) are equilibria in Psi "
+                  "for any action sets, so no bound decreasing with delta_i holds; only r is proven")
+        out = replace(out, reason=reason)
+    return out
 
-    # --- witness --------------------------------------------------------------------------------
-    t0 = time.perf_counter()
+
+def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: Any, r_float: float, effort: Effort,
+             gen: np.random.Generator, cor: _Corrected, x0_exact: Any) -> Any:
+    """The best exactly checked state of Psi ∩ {||e|| <= r} (a lower bound on the worst case), or None."""
+    n, m = S.n_agents, S.dimension
+    anchor_q, anchor_f, anchor_radius = cor.anchor_q, cor.anchor_f, cor.anchor_radius
     if anchor_f is None:
         base = np.asarray(S.x0, dtype=float).reshape(-1) if S.x0 is not None else None
         if base is None:
             base = gen.standard_normal(n * m)
-
         anchor_f, _res = gauss_newton_realisation(F, base)
     opts = _EFFORT[effort]
     extra_starts = [np.asarray(S.x0, dtype=float).reshape(-1)] if S.x0 is not None and effort == "full" else []
@@ -295,9 +360,9 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         if opts["rays"]:
             starts += fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts,
                                              rotations=anchor_q is None)
-        cand += fb_witness.optimise(F, cells, r_float, starts, margin=WITNESS_MARGIN, maxiter=opts["maxiter"], centre=anchor_f,
-                                    stages=opts["stages"], anchor=anchor_f if anchor_q is not None else None,
-                                    anchor_radius=anchor_radius)
+        cand += fb_witness.optimise(F, cells, r_float, starts, margin=WITNESS_MARGIN, maxiter=opts["maxiter"],
+                                    centre=anchor_f, stages=opts["stages"],
+                                    anchor=anchor_f if anchor_q is not None else None, anchor_radius=anchor_radius)
     if S.x0 is not None:
         cand.append(np.asarray(S.x0, dtype=float).reshape(-1))  # x0 itself, when it lies in Psi
     cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
@@ -308,17 +373,13 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         # x0 itself, exactly (e.g. algebraic coordinates whose float image leaves the sublevel set)
         wit = fb_witness.exact_check(F, cells, d2, r_sq, np.asarray(S.x0, dtype=float).reshape(-1),
                                      anchor=None, x_exact=x0_exact)
-    timings["witness"] = time.perf_counter() - t0
+    return wit
 
-    lower = wit.lower if wit is not None else None
-    upper = r_up if refined is None else min(r_up, refined)
-    holds = None
-    if paper_bound is not None:
-        if wit is not None and _exceeds_paper(wit.e_sq, c2_sq_exact, cells):
-            holds = False
-        elif upper <= paper_bound * (1 - BOUND_MARGIN_RTOL):
-            holds = True
-    timings["total"] = time.perf_counter() - t_start
+
+
+def _report_extra(effort: str, set_desc: str, delta: float, cert: Any, refined: float | None, r_up: float,
+                  timings: dict[str, float], wit: Any) -> dict[str, Any]:
+    """The ``extra`` entries of the report: the set bounded, the certificate, timings, reasons."""
     extra = {
         "effort": effort,
         "set": set_desc,
@@ -333,13 +394,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     if cert is not None and hasattr(cert, "rho_minus"):
         extra.update({"rho_minus": cert.rho_minus, "rho_plus": cert.rho_plus, "sigma_lower": cert.s_lo,
                       "x0_distance": cert.x0_distance})
-    return FormationBoundReport(
-        problem="formation", agents=n, edges=M, dimension=m, lambda2=lam2, delta_i=list(deltas),
-        paper_bound=paper_bound, corrected_bound=corrected, worst_case={"lower": lower, "upper": upper},
-        witness=None if wit is None else wit.x.tolist(), paper_bound_holds=holds,
-        corrected_reason=None if corrected is not None else corrected_reason, extra=extra,
-        initial_error=r_up, c1=c1, c2=c2, paper_reason=paper_reason, certificate=cert,
-        witness_exact=None if wit is None else wit.x_exact)
+    return extra
 
 
 def _exceeds_paper(e_sq: Any, c2_sq: Any, cells: list[Any]) -> bool:
