@@ -146,32 +146,16 @@ def plan(
         method = "event" if problem == "consensus" else "sampled"
     if step is None:
         step = DEFAULT_STEP
-    if isinstance(step, bool) or not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
-        raise InvalidInput(f"step must be finite and > 0, got {step!r}")
+    step = _positive_float(step, "step")
     if bound_effort not in ("fast", "full"):
         raise InvalidInput(f"bound_effort must be 'fast' or 'full', got {bound_effort!r}")
     n_val = 4 if validate is None else _check_int(validate, "validate", 0)
-    if t_end is None:  # runs end in Psi (max_events guards Zeno in the event-driven simulator)
-        T = math.inf
-    else:
-        T = t_end
-        if isinstance(T, bool) or not isinstance(T, (int, float)) or not (math.isfinite(T) and T > 0):
-            raise InvalidInput(f"t_end must be finite and > 0, got {t_end!r}")
-    T = float(T)
+    # without t_end, runs end in Psi (max_events guards Zeno in the event-driven simulator)
+    T = math.inf if t_end is None else _positive_float(t_end, "t_end")
     design = StudyDesign() if design is None else design
     if not isinstance(design, StudyDesign):
         raise InvalidInput(f"design must be a StudyDesign, got {type(design).__name__}")
-    if system is None:
-        source: Any = "paper"
-        label = "paper"
-    elif isinstance(system, UserSource):
-        source, label = system, system.system.label
-    elif isinstance(system, System):
-
-        source = user_source(system, problem, seed=seed)
-        label = system.label
-    else:
-        raise InvalidInput(f"system must be an nnverify System or UserSource, got {type(system).__name__}")
+    source, label = _source(system, problem, seed)
     cfg = SampleConfig(t_end=T, method=method, step=float(step), bounds=bool(bounds), design=design,
                        bound_effort=bound_effort)
     tasks = _tasks(source, problem, K, seed, cfg, design)
@@ -182,6 +166,23 @@ def plan(
         val_tasks = _tasks(source, problem, min(n_val, K), seed, vcfg, design)
     return Plan(problem=problem, K=K, seed=seed, workers=workers, npts=npts, T=T, step=float(step),
                  method=method, source=source, label=label, design=design, tasks=tasks, val_tasks=val_tasks)
+
+
+def _positive_float(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (math.isfinite(value) and value > 0):
+        raise InvalidInput(f"{name} must be finite and > 0, got {value!r}")
+    return float(value)
+
+
+def _source(system: Any, problem: str, seed: int) -> tuple[Any, str]:
+    """(what the samples are drawn from, its label): the paper's design or a user's system."""
+    if system is None:
+        return "paper", "paper"
+    if isinstance(system, UserSource):
+        return system, system.system.label
+    if isinstance(system, System):
+        return user_source(system, problem, seed=seed), system.label
+    raise InvalidInput(f"system must be an nnverify System or UserSource, got {type(system).__name__}")
 
 
 @dataclass
