@@ -85,26 +85,11 @@ class _Num:
     def rank(self, rows) -> int:
         """Rank by Gaussian elimination with exact pivot tests (flint's for rationals)."""
         M = [list(r) for r in rows]
-        if not M:
-            return 0
-        if self.kind == "rational":
+        if M and self.kind == "rational":
             import flint
 
             return flint.fmpq_mat(len(M), len(M[0]), [c for r in M for c in r]).rank()
-        ncol = len(M[0])
-        rk = 0
-        for c in range(ncol):
-            piv = next((i for i in range(rk, len(M)) if self.sign(M[i][c]) != 0), None)
-            if piv is None:
-                continue
-            M[rk], M[piv] = M[piv], M[rk]
-            p = M[rk][c]
-            for i in range(rk + 1, len(M)):
-                if self.sign(M[i][c]) != 0:
-                    f = M[i][c] / p
-                    M[i] = [self._s(M[i][k] - f * M[rk][k]) for k in range(ncol)]
-            rk += 1
-        return rk
+        return len(self.pivots(M))
 
     def pivots(self, rows) -> list[int]:
         """Pivot columns of the row echelon form (the coordinates kept in local charts)."""

@@ -9,40 +9,31 @@ from nnverify.errors import InvalidInput
 from nnverify.loop.system import load_system
 
 
-def _positive_int(name: str):  # noqa: ANN202
-    def parse(text: str) -> int:
+def _number(name: str, cast: type, ok, requirement: str, noun: str | None = None):  # noqa: ANN202
+    """An argparse ``type=``: ``cast(text)`` that must satisfy ``ok``, else a message naming ``name``."""
+    noun = noun or ("an integer" if cast is int else "a number")
+
+    def parse(text: str):  # noqa: ANN202
         try:
-            v = int(text)
+            v = cast(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
+            raise argparse.ArgumentTypeError(f"{name} must be {noun}, got {text!r}") from None
+        if not ok(v):
+            raise argparse.ArgumentTypeError(f"{name} must be {requirement}, got {text!r}")
         return v
 
     return parse
 
 
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seed must be a non-negative integer, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"--seed must be a non-negative integer, got {v}")
-    return v
+def _positive_int(name: str):  # noqa: ANN202
+    return _number(name, int, lambda v: v >= 1, ">= 1")
 
 
 def _positive_float(name: str):  # noqa: ANN202
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not (v > 0 and v < float("inf")):
-            raise argparse.ArgumentTypeError(f"{name} must be finite and > 0, got {text!r}")
-        return v
+    return _number(name, float, lambda v: 0 < v < float("inf"), "finite and > 0")
 
-    return parse
+
+_seed = _number("--seed", int, lambda v: v >= 0, "a non-negative integer", noun="a non-negative integer")
 
 
 def add_study_arguments(parser: argparse.ArgumentParser, *, default_samples: int = 1000) -> None:

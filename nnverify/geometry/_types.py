@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 import numpy as np
 from nnverify.errors import InvalidInput
@@ -38,7 +38,33 @@ class CellHRep:
 
 
 @dataclass(frozen=True)
-class DeltaResult:
+class PolarMax:
+    """What every maximum of ||x|| over a polar polytope reports (the base of :class:`DeltaResult`,
+    :class:`nnverify.geometry.polar.PolarMaxResult` and the engine's ``CoreResult``).
+
+    P = {x : <q_j, x> <= 1} (the Voronoi cell V_U(0) with q_j = 2 u_j / ||u_j||^2); its vertices
+    are the facet normals of conv(Q). The subclasses document the fields for their setting.
+    """
+
+    value: float
+    value_sq_exact: Any
+    argmax: np.ndarray
+    argmax_exact: tuple | None
+    vertices: np.ndarray
+    vertices_exact: tuple | None
+    facets: tuple[tuple[int, ...], ...]
+    certificate: Any
+    method: str
+    float_agrees: bool | None
+    numeric_decisions: bool
+
+    def shared(self) -> dict[str, Any]:
+        """The fields of :class:`PolarMax` as keyword arguments (to build a subclass from another)."""
+        return {f.name: getattr(self, f.name) for f in fields(PolarMax)}
+
+
+@dataclass(frozen=True)
+class DeltaResult(PolarMax):
     """delta of (eq:bndVoronoi)/(eq:defCv): max ||x|| over V_U(0).
 
     Attributes
@@ -68,19 +94,8 @@ class DeltaResult:
         certificate is flagged likewise).
     """
 
-    value: float
     exact: Any
-    value_sq_exact: Any
-    argmax: np.ndarray
-    argmax_exact: tuple | None
-    vertices: np.ndarray
-    vertices_exact: tuple | None
-    facets: tuple[tuple[int, ...], ...]
     action_indices: tuple[int, ...]
-    certificate: Any
-    method: str
-    float_agrees: bool | None
-    numeric_decisions: bool
 
 
 @dataclass(frozen=True)

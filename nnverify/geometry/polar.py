@@ -24,13 +24,13 @@ from nnverify.geometry.polar_core import solve_exact, solve_float
 from nnverify.numbers.exact import to_float
 from nnverify.numbers.exact import to_sympy
 from nnverify.numbers.backends import make_arith
-from nnverify.geometry._types import UnboundedCell
+from nnverify.geometry._types import PolarMax, UnboundedCell
 
 __all__ = ["PolarMaxResult", "max_norm_polar"]
 
 
 @dataclass(frozen=True)
-class PolarMaxResult:
+class PolarMaxResult(PolarMax):
     """Maximum of ||x|| over P = {x : <q_j, x> <= 1 for all j}.
 
     Attributes
@@ -61,19 +61,8 @@ class PolarMaxResult:
         True if some sign of a non-algebraic constant was decided by high-precision evaluation.
     """
 
-    value: float
-    value_sq_exact: Any
     exact: Any
-    argmax: np.ndarray
-    argmax_exact: tuple | None
-    vertices: np.ndarray
-    vertices_exact: tuple | None
-    facets: tuple[tuple[int, ...], ...]
     active: tuple[int, ...]
-    certificate: Any
-    method: str
-    float_agrees: bool | None
-    numeric_decisions: bool
 
 
 def _exact_rows(Q: Any, where: str):
@@ -196,21 +185,7 @@ def _to_float(c: Any) -> float:
 
 
 def _wrap(core) -> PolarMaxResult:
-    return PolarMaxResult(
-        value=core.value,
-        value_sq_exact=core.value_sq_exact,
-        exact=_closed_form(core.value_sq_exact),
-        argmax=core.argmax,
-        argmax_exact=core.argmax_exact,
-        vertices=core.vertices,
-        vertices_exact=core.vertices_exact,
-        facets=core.facets,
-        active=core.active,
-        certificate=core.certificate,
-        method=core.method,
-        float_agrees=core.float_agrees,
-        numeric_decisions=core.numeric_decisions,
-    )
+    return PolarMaxResult(**core.shared(), exact=_closed_form(core.value_sq_exact), active=core.active)
 
 
 def _closed_form(vsq: Any):

@@ -17,7 +17,7 @@ from nnverify.geometry.polar_float import (
     LazyFacets,
     float_hull,
 )
-from nnverify.geometry._types import UnboundedCell
+from nnverify.geometry._types import PolarMax, UnboundedCell
 from nnverify.numbers.backends import make_arith
 from nnverify.geometry.polar_exact import ExactSystem, ExactUnbounded, argmax_norm, exact_hull
 from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
@@ -34,20 +34,11 @@ __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
 
 
 @dataclass(frozen=True)
-class CoreResult:
-    value: float
-    value_sq_exact: Any
-    argmax: np.ndarray
-    argmax_exact: tuple | None
+class CoreResult(PolarMax):
+    """The engine's answer: :class:`PolarMax` plus the argmax's position and the active rows."""
+
     argmax_index: int
-    vertices: np.ndarray
-    vertices_exact: tuple | None
-    facets: tuple[tuple[int, ...], ...]
     active: tuple[int, ...]
-    certificate: Any
-    method: str
-    float_agrees: bool | None
-    numeric_decisions: bool
 
 
 def solve_float(Gf: np.ndarray, hf: np.ndarray, index: Sequence[int], *, atol: float, where: str) -> CoreResult:

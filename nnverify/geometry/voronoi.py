@@ -123,21 +123,7 @@ def delta(U: Any, *, exact: bool = False, certify: bool = True, atol: float | No
     sqrt(2)/2
     """
     U, core, closed = _solve(U, exact, certify, atol)
-    return DeltaResult(
-        value=core.value,
-        exact=closed,
-        value_sq_exact=core.value_sq_exact,
-        argmax=core.argmax,
-        argmax_exact=core.argmax_exact,
-        vertices=core.vertices,
-        vertices_exact=core.vertices_exact,
-        facets=core.facets,
-        action_indices=core.active,
-        certificate=core.certificate,
-        method=core.method,
-        float_agrees=core.float_agrees,
-        numeric_decisions=core.numeric_decisions,
-    )
+    return DeltaResult(**core.shared(), exact=closed, action_indices=core.active)
 
 
 def cell_vertices(U: Any, *, exact: bool = False, atol: float | None = None):

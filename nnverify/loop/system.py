@@ -136,13 +136,7 @@ def _state(S: System, x: Any, name: str = "x") -> np.ndarray:
 def edge_vectors(S: System, x: Any, *, exact: bool = False) -> Any:
     """z = (B^T ⊗ I_m) x: z_k = x_i - x_j for edge k = (i, j); shape (..., M, m).
 
-    Parameters
-    ----------
-    S : System
-    x : array-like
-        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
-    exact : bool, keyword-only
-        Compute in exact arithmetic and return M rows of m exact numbers (see the module docstring).
+    With ``exact=True`` (keyword-only): an exact state in, M rows of m exact numbers out (module docstring).
 
     Examples
     --------
@@ -181,13 +175,7 @@ def _squared_distances(S: System) -> np.ndarray:
 def formation_error(S: System, x: Any, *, exact: bool = False) -> Any:
     """e of (eq:error_vec): e_k = ||z_k||^2 - d_k^2, shape (..., M).
 
-    Parameters
-    ----------
-    S : System
-    x : array-like
-        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
-    exact : bool, keyword-only
-        Compute in exact arithmetic and return M exact numbers (see the module docstring).
+    With ``exact=True`` (keyword-only): an exact state in, M exact numbers out (module docstring).
 
     Examples
     --------
@@ -205,13 +193,7 @@ def formation_error(S: System, x: Any, *, exact: bool = False) -> Any:
 def consensus_request(S: System, x: Any, *, exact: bool = False) -> Any:
     """eta = -(L ⊗ I_m) x = -(B ⊗ I_m) z, the input the consensus law requests; (..., N, m).
 
-    Parameters
-    ----------
-    S : System
-    x : array-like
-        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
-    exact : bool, keyword-only
-        Compute in exact arithmetic and return N rows of m exact numbers (see the module docstring).
+    With ``exact=True`` (keyword-only): an exact state in, N rows of m exact numbers out (module docstring).
 
     Examples
     --------
@@ -228,13 +210,7 @@ def consensus_request(S: System, x: Any, *, exact: bool = False) -> Any:
 def formation_request(S: System, x: Any, *, exact: bool = False) -> Any:
     """eta = -(B ⊗ I_m) D_z e, the input the formation law requests; (..., N, m).
 
-    Parameters
-    ----------
-    S : System
-    x : array-like
-        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
-    exact : bool, keyword-only
-        Compute in exact arithmetic and return N rows of m exact numbers (see the module docstring).
+    With ``exact=True`` (keyword-only): an exact state in, N rows of m exact numbers out (module docstring).
     """
     if exact:
         return _formation_request_exact(S, x)
@@ -255,13 +231,7 @@ def request(S: System, x: Any, problem: str = "consensus", *, exact: bool = Fals
 def lyapunov_V(S: System, x: Any, *, exact: bool = False) -> Any:
     """V = 1/2 ||z||^2 = 1/2 x^T (L ⊗ I_m) x (consensus Lyapunov function); shape (...).
 
-    Parameters
-    ----------
-    S : System
-    x : array-like
-        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
-    exact : bool, keyword-only
-        Compute in exact arithmetic and return one exact number (see the module docstring).
+    With ``exact=True`` (keyword-only): an exact state in, one exact number out (module docstring).
 
     Examples
     --------
@@ -280,13 +250,7 @@ def lyapunov_V(S: System, x: Any, *, exact: bool = False) -> Any:
 def lyapunov_J(S: System, x: Any, *, exact: bool = False) -> Any:
     """J = 1/4 ||e||^2 (formation Lyapunov function); shape (...).
 
-    Parameters
-    ----------
-    S : System
-    x : array-like
-        State, shape (..., N, m) (a single exact state (N, m) when ``exact``).
-    exact : bool, keyword-only
-        Compute in exact arithmetic and return one exact number (see the module docstring).
+    With ``exact=True`` (keyword-only): an exact state in, one exact number out (module docstring).
     """
     if exact:
         return _lyapunov_J_exact(S, x)

@@ -1,25 +1,10 @@
-"""Hypothesis strategies for property-based tests of nearest-neighbor control.
+"""The Hypothesis strategies of :mod:`nnverify.strategies` (see the package docstring for the
+conventions: keyword-only parameters, eager bound checks, dyadic coordinates that are the same
+points in float and exact form, shrinking towards small systems).
 
-Use them in your own test suite to draw action sets U_i (satisfying (A1) or not, exact or
-float), connected graphs, (2-D, or d-D) rigid graphs, whole systems (consensus or formation)
-and initial states::
+Usage::
 
-    from hypothesis import given
     from nnverify import strategies as nst
-
-    @given(nst.systems(problem="consensus", max_agents=5))
-    def test_something(S):
-        ...
-
-Conventions (those of ``hypothesis.extra.numpy``): every parameter is keyword-only; size
-bounds are ``min_*``/``max_*`` and are checked eagerly (a bad bound raises
-:class:`~nnverify.errors.InvalidInput` when the strategy is *built*, not when it is drawn);
-parameters documented as "value or strategy" also accept a Hypothesis strategy for that value.
-
-Numbers: coordinates are dyadic rationals k / 2^j (|k / 2^j| <= ``max_coordinate``,
-j <= ``denominator_bits``); they are exactly representable as floats, so an exact set and the
-float set drawn with the same choices denote *the same points*, which makes float-vs-exact
-comparisons meaningful. Everything shrinks towards few agents, few actions and small integers.
 """
 
 from __future__ import annotations
