@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from typing import Any
-from nnverify.report.jsonable import jsonable
+from nnverify.numbers.jsonable import jsonable
 
 EXIT_OK = 0
 EXIT_FAILS = 1

@@ -52,7 +52,7 @@ from nnverify.report.study import (
 )
 from nnverify.report.study import trajectory_index as _traj_index
 from nnverify.study.pool import SideJob
-from nnverify.report.jsonable import jsonable
+from nnverify.numbers.jsonable import jsonable
 from nnverify import __version__
 from nnverify.loop.system import System, load_system
 

@@ -1,7 +1,8 @@
 """Plain JSON values of results: numpy arrays and scalars, fmpq, tuples, sympy numbers.
 
 Used by the report's ``data.json`` and by the command line's ``--json`` output (which imports it
-from here: the library never imports the command line).
+from here: the library never imports the command line). It sits on the bottom floor so that
+``nnverify check`` does not load the report machinery to print JSON.
 """
 
 from __future__ import annotations
