@@ -148,3 +148,21 @@ def test_import_linter_contracts_are_kept():
     finally:
         os.chdir(cwd)
     assert code == 0, "lint-imports reports a broken contract (run `lint-imports` for details)"
+
+
+def long_functions(tree: ast.AST, limit: int) -> list[tuple[str, int]]:
+    """(name, lines) of the functions longer than ``limit`` lines (docstring included)."""
+    return [(n.name, n.end_lineno - n.lineno + 1) for n in ast.walk(tree)
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.end_lineno - n.lineno + 1 > limit]
+
+
+def test_sizes_modules_at_most_600_lines_and_few_long_functions():
+    big_modules, long = [], []
+    for mod, f in _modules().items():
+        text = f.read_text(encoding="utf-8")
+        if text.count("\n") > 600:
+            big_modules.append(mod)
+        long += [f"{mod}.{name} ({n} lines)" for name, n in long_functions(ast.parse(text), 100)]
+    assert not big_modules, f"modules over 600 lines (split them): {big_modules}"
+    assert len(long) <= 5, f"more than 5 functions over 100 lines: {long}"
+    assert long_functions(ast.parse("def f():\n" + "    x = 1\n" * 120), 100) == [("f", 121)]

@@ -66,9 +66,9 @@ def stack_systems(systems: Any, *, problem: str) -> dict[str, np.ndarray]:
     return out
 
 
-def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: float, problem: str,
-                  distances: Any, record_every: int | None, atol: float, keep_actions: bool = False):
-
+def _checked_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: float, problem: str,
+                   distances: Any, record_every: int | None):
+    """The batch's arrays, validated and broadcast: (X, B, U, h, K, D2); D2 is None for consensus."""
     if problem not in ("consensus", "formation"):
         raise InvalidInput(f"simulate_sampled_batch: problem must be 'consensus' or 'formation', got {problem!r}")
     X = _arr(x0, "x0", (3,)).copy()
@@ -92,8 +92,8 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
     h = float(step)
     K = int(math.ceil(float(t_end) / h - STEP_COUNT_RTOL))
     K = max(K, 1)
-    formation = problem == "formation"
-    if formation:
+    D2 = None
+    if problem == "formation":
         if distances is None:
             raise InvalidInput("simulate_sampled_batch: formation needs distances (batch, M)")
         D = _arr(distances, "distances", (1, 2))
@@ -106,6 +106,16 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
         D2 = D * D
     if record_every is not None and (not isinstance(record_every, (int, np.integer)) or record_every < 1):
         raise InvalidInput(f"simulate_sampled_batch: record_every must be a positive int, got {record_every!r}")
+    return X, B, U, h, K, D2
+
+
+def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: float, problem: str,
+                  distances: Any, record_every: int | None, atol: float, keep_actions: bool = False):
+
+    X, B, U, h, K, D2 = _checked_batch(incidence, actions, x0, step=step, t_end=t_end, problem=problem,
+                                       distances=distances, record_every=record_every)
+    b, N, m = X.shape
+    formation = D2 is not None
     Bt = np.ascontiguousarray(np.swapaxes(B, 1, 2))
     Bneg = np.ascontiguousarray(-B)
     U = np.ascontiguousarray(U)
