@@ -25,7 +25,6 @@ from nnverify.loop.graphs import (
     is_infinitesimally_rigid,
     is_rigid,
     lambda2,
-    lambda2_exact,
     laplacian,
     laplacian_sparse,
     path_graph,
@@ -107,24 +106,24 @@ def test_lambda2_closed_forms(make, closed_form, nmin):
     for n in range(nmin, 40):
         assert lambda2(make(n)) == pytest.approx(closed_form(n), rel=1e-10, abs=1e-12)
     for n in range(nmin, 9):
-        ex = lambda2_exact(make(n))
+        ex = lambda2(make(n), exact=True)
         assert abs(float(ex.evalf(30)) - closed_form(n)) < 1e-13
 
 
 def test_lambda2_exact_is_exact_for_integers():
-    assert lambda2_exact(complete_graph(5)) == 5
-    assert lambda2_exact(star_graph(6)) == 1
-    assert lambda2_exact(Graph(4, [(0, 1), (2, 3)], require_connected=False)) == 0
+    assert lambda2(complete_graph(5), exact=True) == 5
+    assert lambda2(star_graph(6), exact=True) == 1
+    assert lambda2(Graph(4, [(0, 1), (2, 3)], require_connected=False), exact=True) == 0
     import sympy as sp
 
-    assert sp.simplify(lambda2_exact(path_graph(3)) - 1) == 0
-    assert sp.simplify(lambda2_exact(path_graph(4)) - (2 - sp.sqrt(2))) == 0
+    assert sp.simplify(lambda2(path_graph(3), exact=True) - 1) == 0
+    assert sp.simplify(lambda2(path_graph(4), exact=True) - (2 - sp.sqrt(2))) == 0
 
 
 @settings(max_examples=25)
 @given(any_graphs(max_n=7, connected=True))
 def test_lambda2_float_vs_exact(G):
-    assert abs(float(lambda2_exact(G).evalf(30)) - lambda2(G)) < 1e-10
+    assert abs(float(lambda2(G, exact=True).evalf(30)) - lambda2(G)) < 1e-10
 
 
 @pytest.mark.slow
@@ -314,7 +313,7 @@ def test_lambda2_enclosure_contains_exact_value(G):
     from nnverify.loop.graphs import lambda2_enclosure
 
     E = lambda2_enclosure(G)
-    ex = lambda2_exact(G)
+    ex = lambda2(G, exact=True)
     lo = sp.Rational(int(E.lower.p), int(E.lower.q))
     up = sp.Rational(int(E.upper.p), int(E.upper.q))
     assert bool(lo <= ex) and bool(ex <= up)
@@ -412,3 +411,20 @@ def test_k33_on_a_circle_is_infinitesimally_flexible():
     off = [list(p) for p in P]
     off[0][0] += flint.fmpq(1, 7)  # moving one point off the conic restores rigidity
     assert is_infinitesimally_rigid(G, off)
+
+
+@pytest.mark.parametrize("name", ["laplacian", "lambda2"])
+def test_exact_twins_of_graphs_are_deprecated_wrappers(name):
+    import nnverify.loop.graphs as graphs
+
+    G = path_graph(4)
+    with pytest.warns(DeprecationWarning, match=rf"{name}_exact is deprecated; use {name}\(\.\.\., exact=True\)"):
+        old = getattr(graphs, f"{name}_exact")(G)
+    assert old == getattr(graphs, name)(G, exact=True)
+
+
+def test_exact_laplacian_is_the_float_one_in_ints():
+    G = cycle_graph(5)
+    L = laplacian(G, exact=True)
+    assert all(type(v) is int for row in L for v in row)
+    assert np.array_equal(np.array(L, dtype=float), laplacian(G))

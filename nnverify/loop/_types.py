@@ -15,6 +15,7 @@ from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import JsonDecimal
 from nnverify.geometry.actionset import ActionSet
 from nnverify import __version__
+from nnverify.loop._deprecated import exact_twin
 from nnverify.loop._values import parse_api_state, squared_distances_exact
 
 
@@ -547,13 +548,15 @@ def incidence_sparse(G: Graph):
     return sparse.csr_array((vals, (rows, cols)), shape=(G.n_agents, G.n_edges))
 
 
-def laplacian(G: Graph) -> np.ndarray:
+def laplacian(G: Graph, *, exact: bool = False) -> Any:
     """Laplacian L = B B^T (N x N, read-only float array); L 1 = 0.
+
+    With ``exact=True``: L as a list of lists of Python ints.
 
     Examples
     --------
-    >>> laplacian(Graph(2, [(0, 1)])).tolist()
-    [[1.0, -1.0], [-1.0, 1.0]]
+    >>> laplacian(Graph(2, [(0, 1)])).tolist(), laplacian(Graph(2, [(0, 1)]), exact=True)
+    ([[1.0, -1.0], [-1.0, 1.0]], [[1, -1], [-1, 1]])
     """
     G = _check_graph(G)
     if "L" not in G._cache:
@@ -563,7 +566,8 @@ def laplacian(G: Graph) -> np.ndarray:
         L[np.diag_indices(G.n_agents)] = G.degrees()
         L.setflags(write=False)
         G._cache["L"] = L
-    return G._cache["L"]
+    L = G._cache["L"]
+    return [[int(v) for v in row] for row in L.astype(np.int64)] if exact else L
 
 
 def laplacian_sparse(G: Graph):
@@ -572,10 +576,7 @@ def laplacian_sparse(G: Graph):
     return (B @ B.T).tocsr()
 
 
-def laplacian_exact(G: Graph) -> list[list[int]]:
-    """L as a list of lists of Python ints (exact)."""
-    G = _check_graph(G)
-    return [[int(v) for v in row] for row in laplacian(G).astype(np.int64)]
+laplacian_exact = exact_twin(__name__, "laplacian_exact", laplacian)
 
 
 def _error_norms(S: Any, problem: str, X: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ from nnverify.loop.rigidity import (
 )
 from nnverify.errors import InvalidInput, SolverFailure
 from nnverify.loop._types import SPARSE_THRESHOLD, _as_index, Graph, _check_graph
+from nnverify.loop._deprecated import exact_twin
 from nnverify.loop._types import incidence, incidence_sparse, laplacian, laplacian_sparse, laplacian_exact
 
 __all__ = [
@@ -78,7 +79,7 @@ __all__ = [
 
 
 # --- algebraic connectivity -----------------------------------------------------------------
-def lambda2(G: Graph, *, method: str = "auto", tol: float = EIGSH_RTOL) -> float:
+def lambda2(G: Graph, *, method: str = "auto", tol: float = EIGSH_RTOL, exact: bool = False) -> Any:
     """Algebraic connectivity lambda_2(L), the second smallest eigenvalue of L = B B^T.
 
     Parameters
@@ -90,6 +91,10 @@ def lambda2(G: Graph, *, method: str = "auto", tol: float = EIGSH_RTOL) -> float
     tol : float, keyword-only
         Relative residual accepted from the sparse eigensolver, ||L v - lambda v|| <=
         tol * ||L||_1; the sparse result is rejected otherwise.
+    exact : bool, keyword-only
+        Return lambda_2 exactly, as a sympy algebraic number (the smallest non-zero root of the
+        characteristic polynomial of L over the integers; for small graphs, e.g. in tests);
+        ``method`` and ``tol`` are then not used.
 
     Returns
     -------
@@ -107,6 +112,8 @@ def lambda2(G: Graph, *, method: str = "auto", tol: float = EIGSH_RTOL) -> float
     >>> round(lambda2(complete_graph(4)), 12)
     4.0
     """
+    if exact:
+        return _lambda2_exact(G)
     G = _check_graph(G)
     if method not in ("auto", "dense", "sparse"):
         raise InvalidInput(f"lambda2: method must be 'auto', 'dense' or 'sparse', got {method!r}")
@@ -154,7 +161,7 @@ def _lambda2_sparse(G: Graph, *, tol: float) -> float:
     return float(max(w[1], 0.0))
 
 
-def lambda2_exact(G: Graph):
+def _lambda2_exact(G: Graph):
     """lambda_2 exactly, as a sympy algebraic number (for small graphs, e.g. in tests).
 
     Computes the characteristic polynomial of L over the integers (python-flint), divides out
@@ -163,17 +170,17 @@ def lambda2_exact(G: Graph):
 
     Examples
     --------
-    >>> lambda2_exact(path_graph(3))
+    >>> lambda2(path_graph(3), exact=True)
     1
     """
     import flint
     import sympy as sp
 
     G = _check_graph(G)
-    cp = flint.fmpz_mat(laplacian_exact(G)).charpoly()
+    cp = flint.fmpz_mat(laplacian(G, exact=True)).charpoly()
     coeffs = [int(c) for c in cp.coeffs()]  # low -> high; coeffs[0] = det L = 0
     if coeffs[0] != 0:  # pragma: no cover - L is always singular
-        raise InvalidInput("lambda2_exact: L is not singular (internal error)")
+        raise InvalidInput("lambda2: L is not singular (internal error)")
     lam = sp.Symbol("lam")
     q = sp.Poly(list(reversed(coeffs[1:])), lam)
     roots = sp.real_roots(q)
@@ -304,3 +311,6 @@ def from_networkx(H: Any, *, where: str = "networkx graph") -> Graph:
     else:
         edges = [(label[u], label[v]) for u, v, _ in data]
     return Graph(len(nodes), edges, where=where)
+
+
+lambda2_exact = exact_twin(__name__, "lambda2_exact", lambda2)

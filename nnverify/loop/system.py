@@ -22,8 +22,7 @@ decimal strings or sympy numbers; floats by their binary values) and computes in
 
 from __future__ import annotations
 
-import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -40,6 +39,7 @@ from nnverify.loop.system_file import build_system_api, load_system, save_system
 from nnverify.geometry.actionset import ActionSet
 from nnverify.geometry.nearest import select, select_with_ties
 from nnverify.errors import InvalidInput
+from nnverify.loop._deprecated import exact_twin
 from nnverify.loop._types import System, _check_system
 
 __all__ = [
@@ -381,21 +381,10 @@ def in_psi(S: System, x: Any, *, problem: str = "consensus", closed: bool = Fals
 
 
 # --- deprecated ``*_exact`` twins (one convention: ``exact=True``) ------------------------------
-def _exact_twin(name: str, new: Callable[..., Any]) -> Callable[..., Any]:
-    def twin(S: System, x_exact: Any, *args: Any, **kwargs: Any) -> Any:
-        warnings.warn(f"nnverify.loop.system.{name} is deprecated; use {new.__name__}(..., exact=True)",
-                      DeprecationWarning, stacklevel=2)
-        return new(S, x_exact, *args, exact=True, **kwargs)
-
-    twin.__name__ = twin.__qualname__ = name
-    twin.__doc__ = f"Deprecated: :func:`{new.__name__}` with ``exact=True``."
-    return twin
-
-
-edge_vectors_exact = _exact_twin("edge_vectors_exact", edge_vectors)
-formation_error_exact = _exact_twin("formation_error_exact", formation_error)
-consensus_request_exact = _exact_twin("consensus_request_exact", consensus_request)
-formation_request_exact = _exact_twin("formation_request_exact", formation_request)
-lyapunov_V_exact = _exact_twin("lyapunov_V_exact", lyapunov_V)
-lyapunov_J_exact = _exact_twin("lyapunov_J_exact", lyapunov_J)
-in_psi_exact = _exact_twin("in_psi_exact", in_psi)
+edge_vectors_exact = exact_twin(__name__, "edge_vectors_exact", edge_vectors)
+formation_error_exact = exact_twin(__name__, "formation_error_exact", formation_error)
+consensus_request_exact = exact_twin(__name__, "consensus_request_exact", consensus_request)
+formation_request_exact = exact_twin(__name__, "formation_request_exact", formation_request)
+lyapunov_V_exact = exact_twin(__name__, "lyapunov_V_exact", lyapunov_V)
+lyapunov_J_exact = exact_twin(__name__, "lyapunov_J_exact", lyapunov_J)
+in_psi_exact = exact_twin(__name__, "in_psi_exact", in_psi)

@@ -19,7 +19,7 @@ import numpy as np
 from nnverify.errors import InvalidInput
 
 from nnverify.loop.system import System
-from nnverify.loop.graphs import laplacian_exact
+from nnverify.loop.graphs import laplacian
 from nnverify.loop.system import in_psi
 
 
@@ -65,7 +65,7 @@ def solve_from_request(S: "System", eta: list[list[flint.fmpq]]) -> list[list[fl
     for t in range(m):
         if sum((eta[i][t] for i in range(n)), flint.fmpq(0)) != 0:
             raise InvalidInput("solve_from_request: eta does not sum to zero (not in the image of L)")
-    L = laplacian_exact(S.graph)
+    L = laplacian(S.graph, exact=True)
     Lr = flint.fmpq_mat([[flint.fmpq(L[i][j]) for j in range(1, n)] for i in range(1, n)])
     rhs = flint.fmpq_mat([[-eta[i][t] for t in range(m)] for i in range(1, n)])
     X = Lr.solve(rhs)
