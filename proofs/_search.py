@@ -25,31 +25,32 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.geometry import action_set
+from nnverify.loop import Graph, complete_graph, cycle_graph, make_system, path_graph, star_graph, triangle_strip_graph
+
 FAMILIES = ("path", "cycle", "star", "complete", "tree", "random", "barbell", "strip")
 
 
 def graph_family(family: str, n: int, seed: int = 0):
     """A connected :class:`nnverify.loop.graphs.Graph` of the named family with n agents."""
-    import nnverify.loop.graphs as g
-
     n = int(n)
     rng = np.random.default_rng([seed, n, FAMILIES.index(family)])
     if family == "path":
-        return g.path_graph(n)
+        return path_graph(n)
     if family == "cycle":
-        return g.cycle_graph(max(n, 3))
+        return cycle_graph(max(n, 3))
     if family == "star":
-        return g.star_graph(n)
+        return star_graph(n)
     if family == "complete":
-        return g.complete_graph(n)
+        return complete_graph(n)
     if family == "strip":
-        return g.triangle_strip_graph(max(n, 3))
+        return triangle_strip_graph(max(n, 3))
     if family == "barbell":
         k = max(2, n // 3)
         edges = [(i, j) for i in range(k) for j in range(i + 1, k)]
         edges += [(n - 1 - i, n - 1 - j) for i in range(k) for j in range(i + 1, k)]
         edges += [(i, i + 1) for i in range(k - 1, n - k)]
-        return g.Graph(n, sorted(set(tuple(sorted(e)) for e in edges)))
+        return Graph(n, sorted(set(tuple(sorted(e)) for e in edges)))
     # random tree by attaching each new node to a random earlier one
     edges = [(int(rng.integers(0, i)), i) for i in range(1, n)]
     if family == "random":
@@ -60,7 +61,7 @@ def graph_family(family: str, n: int, seed: int = 0):
                 edges.append((a, b))
     if family not in ("tree", "random"):
         raise ValueError(f"unknown graph family {family!r}")
-    return g.Graph(n, edges)
+    return Graph(n, edges)
 
 
 _SHAPES = {
@@ -85,8 +86,6 @@ def scale_to_rational(x: float, bits: int = 10) -> flint.fmpq:
 
 def scaled_sets(shape: str | list[str], scales) -> list:
     """One exact ActionSet per agent: shape_i scaled by scales[i] (rationalised)."""
-    from nnverify.geometry.actionset import action_set
-
     shapes = [shape] * len(scales) if isinstance(shape, str) else list(shape)
     out = []
     for sh, s in zip(shapes, scales):
@@ -97,8 +96,6 @@ def scaled_sets(shape: str | list[str], scales) -> list:
 
 def make_consensus_system(family: str, n: int, shape, scales, seed: int = 0):
     """System for a graph family and per-agent scaled rational action sets."""
-    from nnverify.loop.system import make_system
-
     G = graph_family(family, n, seed)
     scales = list(scales)
     scales = (scales + scales[-1:] * G.n_agents)[: G.n_agents]  # families with a minimum size

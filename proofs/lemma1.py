@@ -20,6 +20,9 @@ from __future__ import annotations
 import flint
 import numpy as np
 
+from nnverify.geometry import check_a1, delta
+from nnverify.strategies import action_sets
+
 from ._framework import Context, Obligation, Verdict
 
 STATEMENT = ("Lemma 1: for a discrete set U satisfying (A1) there exists delta > 0 with V_U(0) in B_delta "
@@ -46,8 +49,6 @@ def _symbolic() -> dict:
 def _sets_strategy(a1: bool):
     from hypothesis import strategies as st
 
-    from nnverify.strategies.core import action_sets
-
     dirs = st.lists(st.lists(st.integers(-64, 64), min_size=3, max_size=3), min_size=6, max_size=6)
     return st.integers(1, 3).flatmap(
         lambda m: st.tuples(action_sets(dimension=m, satisfies_a1=a1, exact=True, max_size=7), dirs))
@@ -55,8 +56,6 @@ def _sets_strategy(a1: bool):
 
 def _counter_a1(pair) -> bool:
     """True if the drawn (A1) set violates Lemma 1 (checked exactly)."""
-    from nnverify.geometry.voronoi import delta
-
     U, dirs = pair
     res = delta(U, exact=True, certify=False)
     d2 = res.value_sq_exact
@@ -107,8 +106,6 @@ def decide_lemma1(ctx: Context) -> Verdict:
 
 def _counter_iff(pair) -> bool:
     """True if a non-(A1) set has a bounded cell (i.e. no exact recession direction)."""
-    from nnverify.geometry.assumption import check_a1
-
     U, _ = pair
     res = check_a1(U)
     if res.holds:

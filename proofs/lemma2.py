@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import flint
 
+from nnverify.geometry import phi
+from nnverify.strategies import action_sets
+
 from ._framework import Context, Obligation, Verdict
 
 STATEMENT = ("Lemma 2: for phi_i of (phi_eq), U_i satisfying (A1) and fixed y, every u_j in phi_i(-y) "
@@ -39,8 +42,6 @@ def _symbolic() -> dict:
 def _strategy():
     from hypothesis import strategies as st
 
-    from nnverify.strategies.core import action_sets
-
     def build(t):
         m, a1 = t
         U = action_sets(dimension=m, satisfies_a1=a1, exact=True, max_size=7)
@@ -51,8 +52,6 @@ def _strategy():
 
 
 def _violates(t) -> bool:
-    from nnverify.geometry.nearest import phi
-
     U, y, k, on_boundary = t
     pts = U.exact_rational_points()
     m = U.dimension

@@ -13,6 +13,8 @@ from __future__ import annotations
 import flint
 import numpy as np
 
+from nnverify.loop import incidence, laplacian
+
 from ._framework import Context, Inconclusive, Obligation, Verdict
 from ._search import FAMILIES, fmt_q, graph_family, hypothesis_find, is_psd_rational, poly_nonneg_by_coefficients
 
@@ -21,15 +23,11 @@ STATEMENT = ("Lemma 3 (lem:main): for an undirected connected graph and z = (B^T
 
 
 def _lam2(G) -> float:
-    from nnverify.loop.graphs import laplacian
-
     return float(np.linalg.eigvalsh(np.asarray(laplacian(G), dtype=float))[1])
 
 
 def _exact_check(G) -> dict | None:
     """Rational x near the Fiedler vector with ||B^T x||^2 > ||B B^T x||^2 exactly, or None."""
-    from nnverify.loop.graphs import laplacian
-
     L = np.asarray(laplacian(G), dtype=float)
     w, V = np.linalg.eigh(L)
     f = V[:, 1]
@@ -104,8 +102,6 @@ def decide_corrected(ctx: Context) -> Verdict:
         fam = FAMILIES[k % len(FAMILIES)]
         n = int(rng.integers(2, 9))
         G = graph_family(fam, n, int(rng.integers(0, 100)))
-        from nnverify.loop.graphs import laplacian
-
         L = np.asarray(laplacian(G)).astype(int)
         M = (L @ L - L).tolist()
         psd = is_psd_rational([[flint.fmpq(v) for v in row] for row in M])
@@ -135,8 +131,6 @@ def decide_kernel(ctx: Context) -> Verdict:
     graph. Separately, dim(Ker B ∩ Im B^T) = nullity + rank - rank[ker | B^T] is computed exactly;
     the intended claim (the intersection is {0}) is reported in ``details``.
     """
-    from nnverify.loop.graphs import incidence
-
     rng = ctx.rng(5)
     dims, witness = [], None
     for k in range(8 if ctx.quick else 30):

@@ -20,6 +20,9 @@ import time
 import flint
 import numpy as np
 
+from nnverify.bounds import compare_sqrt_with_sum, eta_exact, psi_problem, psi_worst_case, z_norm_sq_exact
+from nnverify.loop import lambda2, laplacian
+
 from ._framework import Context, Inconclusive, Obligation, Verdict
 from ._search import (FAMILIES, SHAPES, coordinate_ascent, fmt_q, graph_family, hypothesis_find,
                       make_consensus_system, optimise_profile, poly_nonneg_by_coefficients, shrink_profile)
@@ -33,17 +36,12 @@ CORRECTED = ("Corrected Proposition 1: every z in the (closed) invariant set Psi
 
 def ratio_paper(S, *, mode: str = "fast") -> float:
     """Certified lower end of sup_Psi ||z|| divided by sum_i delta_i (float)."""
-    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
-
     wc = psi_worst_case(S, mode=mode, restarts=3)
     return wc.lower / float(sum(c.delta for c in psi_problem(S).cells))
 
 
 def ratio_corrected(S, *, mode: str = "fast") -> float:
     """Certified lower end of sup_Psi ||z|| divided by sqrt(sum delta_i^2 / lambda_2) (float)."""
-    from nnverify.loop.graphs import lambda2
-    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
-
     wc = psi_worst_case(S, mode=mode, restarts=3)
     d2 = sum(c.delta ** 2 for c in psi_problem(S).cells)
     return wc.lower / float(np.sqrt(d2 / lambda2(S.graph)))
@@ -62,8 +60,6 @@ def _system_from(t):
 
 
 def _fiedler_start(fam: str, n: int) -> np.ndarray:
-    from nnverify.loop.graphs import laplacian
-
     L = np.asarray(laplacian(graph_family(fam, n)), dtype=float)
     f = np.abs(np.linalg.eigh(L)[1][:, 1])
     return np.log(np.maximum(f / f.max(), 1e-2))
@@ -106,10 +102,6 @@ def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: f
 
 def _recheck_paper(fam: str, n: int, shape: str, logs: np.ndarray) -> dict | None:
     """Exact re-check: a witness in int(Psi) with ||z|| > sum delta_i, or None."""
-    from nnverify.bounds.consensus import compare_sqrt_with_sum
-    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
-    from nnverify.bounds.wc_witness import eta_exact, z_norm_sq_exact
-
     S = make_consensus_system(fam, n, shape, np.exp(logs))
     P = psi_problem(S)
     wc = psi_worst_case(S, mode="fast", restarts=6)

@@ -22,13 +22,14 @@ from __future__ import annotations
 import flint
 import numpy as np
 
+from nnverify.bounds import eta_exact, psi_problem, psi_worst_case
+from nnverify.geometry import phi
+
 from ._framework import Context, Obligation, Verdict
 from ._search import FAMILIES, SHAPES, fmt_q, hypothesis_find, make_consensus_system, poly_nonneg_by_coefficients
 
 
 def _phi_exact(U, eta):
-    from nnverify.geometry.nearest import phi
-
     return phi(U, list(eta))
 
 
@@ -41,9 +42,6 @@ def _small_strategy():
 
 def _boundary_equilibrium(t):
     """A worst-case vertex witness of Psi where some agent ties 0 with a nonzero action."""
-    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
-    from nnverify.bounds.wc_witness import eta_exact
-
     fam, n, shape, exps = t
     S = make_consensus_system(fam, n, shape, [2.0 ** e for e in exps[:n]])
     P = psi_problem(S)
@@ -136,8 +134,6 @@ def decide_psi(ctx: Context) -> Verdict:
 
 def _max_vdot(P, x):
     """Exact max of V' over K(Phi)(x) = prod conv phi_i(eta_i), and whether 0 in every phi_i."""
-    from nnverify.bounds.wc_witness import eta_exact
-
     eta = eta_exact(P, x)
     total, zero_everywhere = flint.fmpq(0), True
     for i, c in enumerate(P.cells):
@@ -150,8 +146,6 @@ def _max_vdot(P, x):
 
 def decide_psi_closed(ctx: Context) -> Verdict:
     from hypothesis import strategies as st
-
-    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
 
     stmt = ("Corrected invariant set: V' < 0 for every Krasovskii velocity outside the closed "
             "Psi = {x : 0 in phi_i(-(Lx)_i) for all i}, and 0 in K(Phi)(x) on Psi.")
@@ -188,9 +182,6 @@ def decide_psi_closed(ctx: Context) -> Verdict:
 
 def decide_triangle(ctx: Context) -> Verdict:
     import sympy as sp
-
-    from nnverify.bounds.worst_case import psi_problem, psi_worst_case
-    from nnverify.bounds.wc_witness import eta_exact
 
     stmt = "Proof of Prop. 1: on Psi, ||(B⊗I)z|| <= sum_i ||(b_i⊗I)z|| <= sum_i delta_i."
     a = sp.symbols("a0:5", nonnegative=True)

@@ -27,6 +27,8 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.bounds import FormationData, gauss_newton_realisation, lp_candidates, optimise_witnesses, ray_candidates, starts_near
+
 from proofs._framework import Context, Obligation, Verdict
 from proofs.prop2_common import (
     Instance,
@@ -94,14 +96,6 @@ def _instance(n, edges, d2q, actions, x: np.ndarray) -> Instance:
 
 
 def _optimised(n, edges, d2q, actions, r, rng, starts, maxiter, shape, polish=True):
-    from nnverify.bounds.formation_geom import FormationData, gauss_newton_realisation
-    from nnverify.bounds.formation_witness import (
-        lp_candidates,
-        optimise,
-        ray_candidates,
-        starts_near,
-    )
-
     t, h = edge_arrays(edges)
     F = FormationData(n=n, m=2, tails=t, heads=h, B=incidence(n, edges), d2=np.array([float(v) for v in d2q]))
     cells = _cells(actions)
@@ -112,28 +106,41 @@ def _optimised(n, edges, d2q, actions, r, rng, starts, maxiter, shape, polish=Tr
     cands = lp_candidates(F, cells, p, r, 2 + 2 * starts, rng, margin=1e-3) + ray_candidates(F, cells, p, r, 2, rng)
     if polish:
         st = starts_near(F, cells, p, r, max(starts, 1), rng)
-        cands += optimise(F, cells, r, st, margin=1e-3, maxiter=maxiter, centre=p, stages=(0.05, 0.25, 1.0))
+        cands += optimise_witnesses(F, cells, r, st, margin=1e-3, maxiter=maxiter, centre=p, stages=(0.05, 0.25, 1.0))
     cands.sort(key=lambda x: -float(np.sum(_err(F, x) ** 2)))
     return cands
 
 
-def _err(F, x):
-    from nnverify.bounds.formation_geom import error
+def _edge_vectors(F, x):
+    """z_k = x_i - x_j for every edge k = (i, j) of the FormationData F (rows)."""
+    X = np.asarray(x, dtype=float).reshape(F.n, F.m)
+    return X[F.tails] - X[F.heads]
 
-    return error(F, x)
+
+def _rigidity_matrix(F, z):
+    """R(z) = D_z^T (B^T ⊗ I_m): row k has z_k at agent i and -z_k at agent j."""
+    M = len(F.tails)
+    R = np.zeros((M, F.n, F.m))
+    R[np.arange(M), F.tails] = z
+    R[np.arange(M), F.heads] = -z
+    return R.reshape(M, F.n * F.m)
+
+
+def _err(F, x):
+    """e of (eq:error_vec) at x."""
+    z = _edge_vectors(F, x)
+    return np.einsum("km,km->k", z, z) - F.d2
 
 
 def _self_stress_systems(n, edges, shape, rng, tries):
     """(d2q, x*) with x* an equilibrium e = t w(x*) for every action set (over-braced graphs)."""
-    from nnverify.bounds.formation_geom import FormationData, edge_vectors, rigidity_matrix
-
     t_, h_ = edge_arrays(edges)
     out = []
     for _ in range(tries):
         x = shape + 0.05 * rng.standard_normal(shape.shape)
         F = FormationData(n=n, m=2, tails=t_, heads=h_, B=incidence(n, edges), d2=np.zeros(len(edges)))
-        z = edge_vectors(F, x)
-        R = rigidity_matrix(F, z)
+        z = _edge_vectors(F, x)
+        R = _rigidity_matrix(F, z)
         U_, s, Vt = np.linalg.svd(R.T, full_matrices=True)
         w = Vt[-1]  # R^T w ~ 0 when M > rank R
         if np.linalg.norm(R.T @ w) > 1e-9:

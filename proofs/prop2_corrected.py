@@ -35,6 +35,11 @@ import time
 
 import numpy as np
 
+from nnverify.bounds import FormationData, RigidCertificate, TreeCertificate, formation_bounds, verify_rigid, verify_tree
+from nnverify.loop import Graph, make_system
+from nnverify.numbers import fmpq_from_float, is_rational, to_fmpq, to_sympy
+from nnverify.study import triangle_actions
+
 from proofs._framework import Context, Inconclusive, Obligation, Verdict
 
 TREE = ("Corrected bound (trees, r < c_1): in Psi ∩ {||e|| <= r}, "
@@ -73,15 +78,19 @@ def _expansion_identity() -> bool:
     return ok
 
 
+def _exact_num(v):
+    """fmpq for a rational, sympy otherwise (an exact d_k^2)."""
+    if is_rational(v):
+        return to_fmpq(v)
+    s = to_sympy(v)
+    return to_fmpq(s) if s.is_Rational else s
+
+
 def _random_tree(n: int, rng: np.random.Generator) -> list[tuple[int, int]]:
     return [(int(rng.integers(0, v)), v) for v in range(1, n)]
 
 
 def _system(n, edges, rng, scale, noise):
-    from nnverify.study.design import triangle_actions
-    from nnverify.loop.graphs import Graph
-    from nnverify.loop.system import make_system
-
     shape = rng.uniform(-1, 1, size=(n, 2)) if rng.uniform() < 0.5 else np.column_stack(
         [np.cos(2 * np.pi * np.arange(n) / n), np.sin(2 * np.pi * np.arange(n) / n)])
     t = np.array([e[0] for e in edges])
@@ -96,10 +105,6 @@ def _system(n, edges, rng, scale, noise):
 
 
 def _search(ctx: Context, kind: str) -> dict:
-    import nnverify.bounds.formation_cert as fb_cert
-    from nnverify.bounds.formation_geom import FormationData
-    from nnverify.bounds.formation import formation_bounds
-
     rng = ctx.rng(21 if kind == "tree" else 22)
     t0 = time.process_time()
     budget = 1.5 if ctx.quick else 12.0
@@ -124,7 +129,7 @@ def _search(ctx: Context, kind: str) -> dict:
         rep = formation_bounds(S, effort="fast" if ctx.quick else "full", rng=rng)
         stats["systems"] += 1
         cert = rep.certificate
-        want = fb_cert.TreeCertificate if kind == "tree" else fb_cert.RigidCertificate
+        want = TreeCertificate if kind == "tree" else RigidCertificate
         if not isinstance(cert, want):
             continue
         stats["certified"] += 1
@@ -132,13 +137,11 @@ def _search(ctx: Context, kind: str) -> dict:
         F = FormationData(n=n, m=2, tails=np.asarray(S.graph.tails), heads=np.asarray(S.graph.heads),
                           B=np.asarray(S.incidence, float), d2=np.asarray(S.distances) ** 2)
         if kind == "tree":
-            fb_cert.verify_tree(F, cert)
+            verify_tree(F, cert)
         else:
-            import nnverify.bounds.formation_exact as X
-
-            d2 = [X.exact_num(v) for v in S.distances_squared_exact]
-            x0 = [X.fmpq_from_float(float(c)) for c in np.asarray(S.x0).reshape(-1)]
-            fb_cert.verify_rigid(F, cert, d2_exact=d2, x0_exact=x0)
+            d2 = [_exact_num(v) for v in S.distances_squared_exact]
+            x0 = [fmpq_from_float(float(c)) for c in np.asarray(S.x0).reshape(-1)]
+            verify_rigid(F, cert, d2_exact=d2, x0_exact=x0)
         if rep.lower is not None:
             ratio = rep.lower / cert.bound
             stats["max_lower_over_bound"] = max(stats["max_lower_over_bound"], ratio)

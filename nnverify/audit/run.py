@@ -13,8 +13,12 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from nnverify.errors import InvalidInput
+import warnings
+
 from nnverify import __version__
+from nnverify.errors import InvalidInput
+from proofs import all_obligations
+from proofs._framework import Context
 
 __all__ = ["AuditResult", "run_audit"]
 
@@ -63,38 +67,6 @@ class AuditResult:
                 "errors": dict(self.errors), "total_seconds": sum(self.seconds.values())}
 
 
-def _load_proofs():
-    """Import the ``proofs`` package (beside ``nnverify`` in the source tree, or installed).
-
-    An editable install made before ``proofs/__init__.py`` existed maps ``proofs`` to a
-    namespace package (no ``all_obligations``); then the regular package is loaded from the
-    directory beside ``nnverify``.
-    """
-    import importlib
-    import importlib.util
-    import sys
-    from pathlib import Path
-
-    mod = sys.modules.get("proofs")
-    if mod is None or not hasattr(mod, "all_obligations"):
-        try:
-            mod = importlib.import_module("proofs")
-        except ImportError:
-            mod = None
-    if mod is not None and hasattr(mod, "all_obligations"):
-        return mod
-    init = Path(__file__).resolve().parent.parent / "proofs" / "__init__.py"
-    if not init.is_file():
-        raise InvalidInput("the proof obligations (package 'proofs') are not installed")
-    for name in [k for k in sys.modules if k == "proofs" or k.startswith("proofs.")]:
-        del sys.modules[name]
-    spec = importlib.util.spec_from_file_location("proofs", init, submodule_search_locations=[str(init.parent)])
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["proofs"] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def run_audit(seed: int = 0, quick: bool = False, *, only: list[str] | None = None) -> AuditResult:
     """Run every proof obligation and collect the verdicts.
 
@@ -116,12 +88,6 @@ def run_audit(seed: int = 0, quick: bool = False, *, only: list[str] | None = No
     InvalidInput
         If ``seed`` is not a non-negative int.
     """
-    import warnings
-
-    proofs = _load_proofs()
-    all_obligations = proofs.all_obligations
-    from proofs._framework import Context
-
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InvalidInput(f"seed must be a non-negative integer, got {seed!r}")
     ctx = Context(seed=seed, quick=bool(quick), budget_seconds=20.0 if quick else 60.0)

@@ -14,6 +14,9 @@ from nnverify.study.montecarlo import (
     sample_system,
     user_source,
 )
+from nnverify.study.design import (
+    triangle_actions,
+)
 from nnverify.study.figures import (
     plot_bounds_per_sample,
     plot_error_statistics,
@@ -36,5 +39,6 @@ __all__ = [
     "run_montecarlo",
     "run_studies",
     "sample_system",
+    "triangle_actions",
     "user_source",
 ]
