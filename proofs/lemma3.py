@@ -57,8 +57,65 @@ def _graph_strategy():
     return st.tuples(st.sampled_from(FAMILIES), st.integers(2, 30), st.integers(0, 50))
 
 
+def connected_graphs(n: int) -> list[list[tuple[int, int]]]:
+    """Every connected graph on n <= 7 vertices up to isomorphism (networkx's graph atlas), as edge lists."""
+    import networkx as nx
+
+    return [sorted(tuple(sorted(e)) for e in G.edges()) for G in nx.graph_atlas_g()
+            if G.number_of_nodes() == n and n > 0 and nx.is_connected(G)]
+
+
+def _laplacian_int(n: int, edges) -> list[list[int]]:
+    L = [[0] * n for _ in range(n)]
+    for i, j in edges:
+        L[i][i] += 1
+        L[j][j] += 1
+        L[i][j] -= 1
+        L[j][i] -= 1
+    return L
+
+
+def _lemma3_holds_on(n: int, edges) -> bool:
+    """Exact: Lemma 3 holds on the graph (for every delta and x) iff L^2 - L is PSD."""
+    L = np.array(_laplacian_int(n, edges), dtype=object)
+    return is_psd_rational([[flint.fmpq(int(v)) for v in row] for row in (L.dot(L) - L).tolist()])
+
+
+def _smallest_integer_state(n: int, edges, max_abs: int = 3) -> list[int] | None:
+    """The integer x (fewest nonzero magnitude first: max |x_i|, then sum |x_i|) with
+    ||B^T x||^2 > ||B B^T x||^2, i.e. x^T L x > x^T L^2 x, by exhausting {-k..k}^n for k = 1..max_abs."""
+    import itertools
+
+    L = np.array(_laplacian_int(n, edges), dtype=np.int64)
+    for k in range(1, max_abs + 1):
+        cands = [x for x in itertools.product(range(-k, k + 1), repeat=n) if max(map(abs, x)) == k]
+        cands.sort(key=lambda x: (sum(map(abs, x)), x))
+        for x in cands:
+            v = np.array(x, dtype=np.int64)
+            Lx = L @ v
+            if int(v @ Lx) > int(Lx @ Lx):
+                return list(x)
+    return None
+
+
 def decide_lemma3(ctx: Context) -> Verdict:
+    """Fewest agents first: every connected graph with N = 2, 3, ... (exact PSD test of L^2 - L);
+    on the first N with a failing graph, the smallest integer state; a Hypothesis search over
+    graph families of sizes up to 30 as a second, independent search."""
     n_ex = 30 if ctx.quick else 150
+    exhausted: dict[int, int] = {}
+    found = None
+    for n in range(2, 8):
+        graphs = connected_graphs(n)
+        bad = [g for g in graphs if not _lemma3_holds_on(n, g)]
+        exhausted[n] = len(graphs)
+        if bad:
+            for edges in bad:
+                x = _smallest_integer_state(n, edges)
+                if x is not None and (found is None or (max(map(abs, x)), sum(map(abs, x))) <
+                                      (max(map(abs, found[2])), sum(map(abs, found[2])))):
+                    found = (n, edges, x)
+            break
     tried: list = []
 
     def fails(t) -> bool:
@@ -68,19 +125,30 @@ def decide_lemma3(ctx: Context) -> Verdict:
         tried.append(r)
         return r > 1.0 + 1e-9
 
-    found = hypothesis_find(_graph_strategy(), fails, seed=ctx.seed, max_examples=n_ex)
-    if found is not None:
-        G = graph_family(*found)
-        cx = _exact_check(G)
-        if cx is not None:
-            cx["graph"]["family"] = found[0]
-            return Verdict("lemma3", STATEMENT, "fails", method=(
-                "Hypothesis search over graph families maximising ||z||/||(B⊗I)z|| on Im(B^T) "
-                "(generalised eigenproblem), shrunk by Hypothesis, re-checked in exact rationals"),
-                counterexample=cx, details={"examples_tried": len(tried), "max_ratio_seen": max(tried),
-                                            "lambda2": _lam2(G)})
-    return Verdict("lemma3", STATEMENT, "holds", method="counterexample search found none",
-                   details={"examples_tried": len(tried), "max_ratio_seen": max(tried) if tried else None})
+    hyp = hypothesis_find(_graph_strategy(), fails, seed=ctx.seed, max_examples=n_ex)
+    details = {"exhausted_connected_graphs_per_N": exhausted, "hypothesis_examples": len(tried),
+               "hypothesis_found": None if hyp is None else list(hyp),
+               "max_ratio_seen": max(tried) if tried else None}
+    if found is None:
+        return Verdict("lemma3", STATEMENT, "holds", method="no connected graph with N <= 7 fails (exact)",
+                       details=details)
+    n, edges, x = found
+    Z = [x[i] - x[j] for i, j in edges]
+    L = np.array(_laplacian_int(n, edges), dtype=np.int64)
+    Lx = (L @ np.array(x, dtype=np.int64)).tolist()
+    cx = {"agents": n, "edges": [list(e) for e in edges], "dimension": 1,
+          "state": [[str(v)] for v in x], "delta_sq": str(int(sum(v * v for v in Lx))),
+          "z_norm_sq": str(int(sum(v * v for v in Z))),
+          "lambda2": float(np.linalg.eigvalsh(L.astype(float))[1]),
+          "minimality": (f"every connected graph with N < {n} agents satisfies Lemma 3 (exact PSD test of "
+                         f"L^2 - L on all {sum(v for k, v in exhausted.items() if k < n)} of them); among the "
+                         f"{exhausted[n]} connected graphs with N = {n}, the failing ones were searched for the "
+                         "integer state with the smallest max |x_i|, then sum |x_i|"),
+          "note": "delta := ||(B⊗I)z|| exactly; then ||z||^2 > delta^2 (exact integers)"}
+    return Verdict("lemma3", STATEMENT, "fails", method=(
+        "exhaustive exact check over every connected graph with N = 2, 3, ... agents (L^2 - L PSD by exact "
+        "LDL^T), smallest integer state on the first failing N; Hypothesis over graph families as a second search"),
+        counterexample=cx, details=details)
 
 
 def decide_corrected(ctx: Context) -> Verdict:
@@ -133,9 +201,11 @@ def decide_kernel(ctx: Context) -> Verdict:
     """
     rng = ctx.rng(5)
     dims, witness = [], None
-    for k in range(8 if ctx.quick else 30):
-        fam = FAMILIES[k % len(FAMILIES)]
-        G = graph_family(fam, int(rng.integers(2, 10)), int(rng.integers(0, 100)))
+    # the smallest graph (one edge) first, then drawn graphs
+    draws = [("path", 2, 0)] + [(FAMILIES[k % len(FAMILIES)], int(rng.integers(2, 10)), int(rng.integers(0, 100)))
+                                for k in range(8 if ctx.quick else 30)]
+    for fam, n_ag, sd in draws:
+        G = graph_family(fam, n_ag, sd)
         B = flint.fmpz_mat(np.asarray(incidence(G)).astype(int).tolist())
         ker, nullity = B.nullspace()
         kb = [[ker[i, j] for j in range(nullity)] for i in range(ker.nrows())]
@@ -146,8 +216,8 @@ def decide_kernel(ctx: Context) -> Verdict:
         z = Bt * x  # z in Im(B^T)
         in_kernel = all(v == 0 for v in (B * z).entries())
         if witness is None and in_kernel:
-            witness = {"graph": {"agents": G.n_agents, "edges": [list(e) for e in G.edges]},
-                       "x": ["0"] * G.n_agents, "z": [str(v) for v in z.entries()],
+            witness = {"agents": G.n_agents, "edges": [list(e) for e in G.edges],
+                       "state": [["0"] for _ in range(G.n_agents)], "z": [str(v) for v in z.entries()],
                        "note": "z = B^T x lies in Im(B^T) and B z = 0 exactly: the intersection is not empty"}
     statement = "Proof of Lemma 3: 'Ker(B) ∩ Im(B^T) = ∅'."
     details = {"intersection_dimensions": dims, "intended_claim_Ker∩Im={0}_holds": all(d == 0 for d in dims)}

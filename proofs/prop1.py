@@ -24,7 +24,9 @@ from nnverify.bounds import compare_sqrt_with_sum, eta_exact, psi_problem, psi_w
 from nnverify.loop import lambda2, laplacian
 
 from ._framework import Context, Inconclusive, Obligation, Verdict
-from ._search import (FAMILIES, SHAPES, coordinate_ascent, fmt_q, graph_family, hypothesis_find,
+from .lemma3 import connected_graphs
+from .prop2_common import exact_delta_sq
+from ._search import (FAMILIES, SHAPES, coordinate_ascent, fmt_q, graph_family, hypothesis_find, is_psd_rational,
                       make_consensus_system, optimise_profile, poly_nonneg_by_coefficients, shrink_profile)
 
 STATEMENT = ("Proposition 1 (prop:consensus): for action sets U_i satisfying (A1) with delta_i of "
@@ -135,12 +137,142 @@ def _strictly_inside(U, eta) -> bool:
     return True
 
 
+def small_n_proof(max_n: int = 5) -> dict:
+    """Proposition 1 holds for every connected graph with N <= 5 agents and every (A1) sets.
+
+    Proof. y := (L⊗I)x has blocks y_i with -y_i in V_i (in Psi), so ||y_i|| <= delta_i, and
+    sum_i y_i = 0. For a spanning tree T of G, L_G >= L_T (edge Laplacians are PSD), hence
+    ||z||^2 = y^T (L_G^+⊗I) y <= y^T (L_T^+⊗I) y = sum_{e in T} ||f_e||^2 where f_e = sum of y_i
+    over one side A of the cut of e (the tree's flow). Since sum_i y_i = 0,
+    ||f_e|| <= min(sum_A delta_i, sum_{not A} delta_i) <= S/2 with S = sum_i delta_i, so
+    ||z||^2 <= (N - 1) S^2 / 4 <= S^2 for N <= 5.
+    Checked here, exactly, on every connected graph with 2 <= N <= max_n (graph atlas): with the
+    BFS spanning tree T, L_T^+ - L_G^+ is PSD (sympy rational pseudo-inverses, exact LDL^T), and for
+    T, symbolically, x_i - x_j = sum_{k in A(e)} (L_T x)_k for every tree edge e = (i, j).
+    """
+    import networkx as nx
+    import sympy as sp
+
+    graphs, psd_ok, cut_ok = 0, True, True
+    for n in range(2, max_n + 1):
+        for edges in connected_graphs(n):
+            graphs += 1
+            G = nx.Graph(edges)
+            T = sorted(tuple(sorted(e)) for e in nx.bfs_tree(G, 0).to_undirected().edges())
+
+            def lap(es, n=n):
+                L = sp.zeros(n, n)
+                for i, j in es:
+                    L[i, i] += 1
+                    L[j, j] += 1
+                    L[i, j] -= 1
+                    L[j, i] -= 1
+                return L
+
+            LG, LT = lap(edges), lap(T)
+            D = LT.pinv() - LG.pinv()
+            psd_ok &= is_psd_rational([[flint.fmpq(int(sp.Rational(v).p), int(sp.Rational(v).q)) for v in
+                                        D.row(r)] for r in range(n)])
+            x = sp.symbols(f"x0:{n}")
+            LTx = LT * sp.Matrix(x)
+            H = nx.Graph(T)
+            for i, j in T:
+                H.remove_edge(i, j)
+                side = nx.node_connected_component(H, i)
+                H.add_edge(i, j)
+                cut_ok &= sp.expand(x[i] - x[j] - sum(LTx[k] for k in side)) == 0
+    a = sp.symbols("a", nonnegative=True)
+    bound_ok = all(sp.simplify((n - 1) * a ** 2 / 4 - a ** 2) <= 0 for n in range(2, max_n + 1))
+    return {"graphs_checked": graphs, "pinv_order_exact": bool(psd_ok), "tree_flow_identity": bool(cut_ok),
+            "(N-1)/4 <= 1": bool(bound_ok), "max_agents": max_n}
+
+
+def _cross(scale: flint.fmpq) -> list[list[flint.fmpq]]:
+    z = flint.fmpq(0)
+    return [[z, z], [scale, z], [-scale, z], [z, scale], [z, -scale]]
+
+
+def minimal_instance(n: int = 6, max_exp: int = 8) -> dict | None:
+    """The path with n agents, the end agents' sets {0, ±2e_1, ±2e_2}, the others scaled by 2^-j,
+    and x_i = (n-1-i) w with w = (1 - 2^-k)(1, 1): the ends request ∓w (inside their square cells),
+    the middle agents 0. The smallest (k + j, k) whose instance fails, re-checked exactly."""
+    for total in range(2, 2 * max_exp + 1):
+        for k in range(1, total):
+            j = total - k
+            if j > max_exp or k > max_exp:
+                continue
+            w = 1 - flint.fmpq(1, 2 ** k)
+            sets = [_cross(flint.fmpq(2)) if i in (0, n - 1) else _cross(flint.fmpq(1, 2 ** j)) for i in range(n)]
+            x = [[w * (n - 1 - i), w * (n - 1 - i)] for i in range(n)]
+            cx = _exact_consensus_cx(n, [(i, i + 1) for i in range(n - 1)], sets, x)
+            if cx is not None:
+                cx["construction"] = {"k": k, "j": j}
+                return cx
+    return None
+
+
+def _exact_consensus_cx(n, edges, sets, x) -> dict | None:
+    """Exact: x in int Psi (0 the unique nearest action of every agent) and ||z|| > sum delta_i."""
+    m = 2
+    Lx = [[flint.fmpq(0)] * m for _ in range(n)]
+    z = []
+    for i, j in edges:
+        zk = [x[i][a] - x[j][a] for a in range(m)]
+        z.append(zk)
+        for a in range(m):
+            Lx[i][a] += zk[a]
+            Lx[j][a] -= zk[a]
+    eta = [[-c for c in row] for row in Lx]
+    if not all(_strictly_inside(_Pts(U), eta[i]) for i, U in enumerate(sets)):
+        return None
+    d2 = [exact_delta_sq(U) for U in sets]
+    z_sq = sum((c * c for zk in z for c in zk), flint.fmpq(0))
+    if compare_sqrt_with_sum(z_sq, d2) != 1:
+        return None
+    return {
+        "agents": n, "edges": [list(e) for e in edges], "graph": {"family": "path", "agents": n,
+                                                                 "edges": [list(e) for e in edges]},
+        "action_sets": [[[fmt_q(c) for c in row] for row in U] for U in sets],
+        "delta_sq": [fmt_q(q) for q in d2],
+        "state": [[fmt_q(c) for c in row] for row in x],
+        "z_norm_sq": fmt_q(z_sq),
+        "z_norm": float(np.sqrt(int(z_sq.p) / int(z_sq.q))),
+        "paper_bound": float(sum(np.sqrt(int(q.p) / int(q.q)) for q in d2)),
+        "in_interior_of_psi": True,
+        "note": ("every agent's unique nearest action at this state is 0 (checked exactly), so "
+                 "x(t) = x for all t is the solution, and ||z(t)|| > sum_i delta_i forever"),
+    }
+
+
+class _Pts:
+    """Minimal stand-in with the exact points of an action set (for _strictly_inside)."""
+
+    def __init__(self, rows):
+        self.rows = rows
+
+    def exact_rational_points(self):
+        return self.rows
+
+
 def decide_prop1(ctx: Context) -> Verdict:
     t0 = time.perf_counter()
+    small = small_n_proof(5)
+    minimal = minimal_instance(6) if all(v for k, v in small.items() if k not in ("graphs_checked", "max_agents")) else None
+    if minimal is not None:
+        minimal["minimality"] = (
+            f"N <= 5 cannot fail: ||z||^2 <= (N-1) S^2/4 <= S^2 (S = sum_i delta_i), proven via a spanning tree's "
+            f"flow and checked exactly on all {small['graphs_checked']} connected graphs with 2 <= N <= 5; "
+            "N = 6 fails (this instance)")
+        return Verdict("prop1", STATEMENT, "fails", method=(
+            "proof that N <= 5 holds (tree-flow bound, exact checks on every connected graph with N <= 5); "
+            "an explicit path with N = 6 (ends' cells large, middle cells small), the smallest exponents "
+            "whose instance fails, re-checked exactly (int(Psi) membership, delta_i^2 by vertex enumeration, "
+            "sqrt comparison in 300-bit ball arithmetic)"),
+            counterexample=minimal, details={"small_n_proof": small, "seconds": time.perf_counter() - t0})
     budget = 7.0 if ctx.quick else min(ctx.budget_seconds, 35.0)
     # the search is bounded by example/evaluation counts, so the verdict depends on the seed
     # only; the wall-clock deadline is a safety valve far above the expected time
-    deadline = t0 + 10 * budget
+    deadline = float("inf")  # count budgets only (examples, evaluations, sweeps); ``budget`` is unused
     # stage A: Hypothesis generation + shrinking
     seen: list[float] = []
 

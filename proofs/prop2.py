@@ -29,7 +29,7 @@ import numpy as np
 
 from nnverify.bounds import FormationData, gauss_newton_realisation, lp_candidates, optimise_witnesses, ray_candidates, starts_near
 
-from proofs._framework import Context, Obligation, Verdict
+from proofs._framework import Context, Inconclusive, Obligation, Verdict
 from proofs.prop2_common import (
     Instance,
     arb_sqrt_sum,
@@ -43,6 +43,7 @@ from proofs.prop2_common import (
     random_shape,
     triangle_set,
 )
+from proofs.prop2_minimal import check_realisable, minimal_prop2, realised_d2
 
 STATEMENT = (
     "Proposition 2: for ||e(0)|| < c_1 = min_k d_k^2, e(t) converges to the ball of radius "
@@ -132,46 +133,6 @@ def _err(F, x):
     return np.einsum("km,km->k", z, z) - F.d2
 
 
-def _self_stress_systems(n, edges, shape, rng, tries):
-    """(d2q, x*) with x* an equilibrium e = t w(x*) for every action set (over-braced graphs)."""
-    t_, h_ = edge_arrays(edges)
-    out = []
-    for _ in range(tries):
-        x = shape + 0.05 * rng.standard_normal(shape.shape)
-        F = FormationData(n=n, m=2, tails=t_, heads=h_, B=incidence(n, edges), d2=np.zeros(len(edges)))
-        z = _edge_vectors(F, x)
-        R = _rigidity_matrix(F, z)
-        U_, s, Vt = np.linalg.svd(R.T, full_matrices=True)
-        w = Vt[-1]  # R^T w ~ 0 when M > rank R
-        if np.linalg.norm(R.T @ w) > 1e-9:
-            continue
-        L2 = np.einsum("km,km->k", z, z)
-        frac = rng.uniform(0.2, 0.8)
-        # choose t with t ||w|| = frac * c_1(d(t)), d_k^2 = L2_k - t w_k (fixed point in t)
-        tt = frac * L2.min() / np.linalg.norm(w)
-        for _ in range(50):
-            tt = frac * np.min(L2 - tt * w) / np.linalg.norm(w)
-        d2 = L2 - tt * w
-        if np.any(d2 <= 0):
-            continue
-        d2q = [q_of_float(v, 10**12) for v in d2]
-        out.append((d2q, x))
-    return out
-
-
-def _shrink(inst: Instance) -> Instance:
-    """Smallest denominators (state and d^2) for which the instance still fails exactly."""
-    best = inst
-    for den in (10, 100, 1000, 10**4, 10**5, 10**6):
-        cand = Instance(n=inst.n, edges=inst.edges,
-                        d2=[q_of_float(float(v), den) for v in inst.d2],
-                        actions=[[[q_of_float(float(c), den) for c in u] for u in U] for U in inst.actions],
-                        x=[[q_of_float(float(c), den) for c in row] for row in inst.x])
-        if _is_counterexample(cand):
-            return cand
-    return best
-
-
 def decide(ctx: Context) -> Verdict:
     t0 = time.process_time()
     rng = ctx.rng(2)
@@ -190,11 +151,13 @@ def decide(ctx: Context) -> Verdict:
                 break
             stats = per_family.setdefault(name, {"systems": 0, "failures": 0, "max_ratio": 0.0})
             for trial in range(rd["trials"]):
-                shape = random_shape(n, rng, "circle" if trial % 2 == 0 else "random")
-                base_d2 = [q_of_float(float(np.sum((shape[i] - shape[j]) ** 2)), 10**6) for i, j in edges]
+                # realisable desired distances: d_k^2 = ||p_i - p_j||^2 exactly for rational targets p
+                # (the self-stress construction over d is not used: its d are not realisable)
+                shape_q = [[q_of_float(float(c), 10**6) for c in row]
+                           for row in random_shape(n, rng, "circle" if trial % 2 == 0 else "random")]
+                shape = np.array([[float(c) for c in row] for row in shape_q])
+                base_d2 = realised_d2(edges, shape_q)
                 systems = [(base_d2, None)]
-                if len(edges) > 2 * n - 3:
-                    systems += _self_stress_systems(n, edges, shape, rng, rd["stress"])
                 for scale in rd["scales"]:
                     deltas = scale * rng.dirichlet(np.ones(n))
                     actions = [triangle_set(float(dl), float(th))
@@ -217,21 +180,23 @@ def decide(ctx: Context) -> Verdict:
                                 break
     details = {"systems_searched": searched, "per_family": per_family,
                "cpu_seconds": round(time.process_time() - t0, 2), "quick": ctx.quick}
-    if not failures:
+    details["search_failures"] = [{"family": f[2], "agents": f[0], "ratio": f[4]["ratio"]} for f in failures]
+    minimal = minimal_prop2(recheck)
+    if minimal is None:
+        if failures:
+            raise Inconclusive("prop2: the search found violations but the minimal construction did not verify")
         return Verdict(id="prop2", statement=STATEMENT, verdict="holds",
                        method="optimisation search over Psi found no counterexample (not a proof)", details=details)
-    failures.sort(key=lambda f: (f[0], f[1]))
-    n, M, name, inst, _ = failures[0]
-    small = _shrink(inst)
-    facts = recheck(small.as_json())
-    ce = small.as_json()
-    ce["family"] = name
-    ce["facts"] = facts
-    details["failing_families"] = sorted({f[2] for f in failures})
+    ce, tried = minimal
+    check_realisable(ce, "prop2")
+    ce["minimality"] = ("N = 2 (one edge) cannot fail: c_2 = 0, the bound is infinite; N = 3 fails (this path); "
+                        f"smallest instance of an exhaustive grid ({tried} instances tried in order of size)")
+    details["minimal_instances_tried"] = tried
     return Verdict(id="prop2", statement=STATEMENT, verdict="fails",
-                   method=("SLSQP maximisation of ||e|| over equilibria in Psi and self-stress construction over d, "
-                           "across graph families; exact rational re-check (cells, c_1, delta_i^2 by vertex "
-                           "enumeration) and shrinking"),
+                   method=("exhaustive search over small path-3 instances in order of size (the fewest agents: "
+                           "N = 2 has c_2 = 0), exact rational re-check (Psi membership, c_1, c_2, delta_i^2 by "
+                           "vertex enumeration, ball arithmetic for the square roots); SLSQP maximisation of ||e|| "
+                           "over equilibria in Psi across graph families with realisable d as a second search"),
                    counterexample=ce, details=details)
 
 

@@ -14,6 +14,7 @@ import flint
 
 from proofs._framework import Context, Obligation, Verdict
 from proofs.prop2_common import Instance, exact_quantities, in_psi, qstr
+from proofs.prop2_minimal import check_realisable, minimal_dze, minimal_lemma3_use
 from proofs.prop2_steps import _find
 
 Q = flint.fmpq
@@ -108,22 +109,25 @@ def _strategy():
 
 
 def decide_lemma3_use(ctx: Context) -> Verdict:
-    ex = _find(_strategy(), _lemma3_bad, ctx)
     # trees: Ker B = {0}, so Im(B^T ⊗ I) is all of R^{Mm}: no cycle vectors exist
     tree_ok = all(cycle_vectors(n, [(i, i + 1) for i in range(n - 1)]) == [] for n in range(2, 8))
     details = {"holds_for_trees": tree_ok,
                "reason": "Ker(B ⊗ I) = Ker(B) ⊗ R^m is nonzero when the graph has a cycle; D_z e can have "
                          "components there (e.g. self-stresses, where (B ⊗ I) D_z e = 0 but D_z e != 0)"}
-    if ex is not None and _lemma3_bad(ex):
-        inst = _instance_from(ex, True)
+    found = minimal_lemma3_use(in_image)
+    if found is not None:
+        ce, tried = found
+        check_realisable(ce, "prop2.lemma3_use")
+        inst = Instance.from_json(ce)
         q = exact_quantities(inst)
-        ce = inst.as_json()
         ce["cycle_sums"] = [[qstr(sum((c[k] * q["e"][k] * q["z"][k][a] for k in range(3)), Q(0))) for a in range(2)]
                             for c in cycle_vectors(3, inst.edges)]
-        ce["e"] = [qstr(v) for v in q["e"]]
+        ce["minimality"] = ("graphs with N <= 2 are trees, where the step holds (Im(B^T ⊗ I) is everything); "
+                            f"N = 3 (a triangle) fails: first hit of an exhaustive search ({tried} instances)")
+        details["instances_tried"] = tried
         return Verdict(id="prop2.lemma3_use", statement=LEMMA3_USE, verdict="fails",
-                       method="Hypothesis search over integer triangle states (shrunk); exact test against the cycle "
-                              "space Ker B, exact Psi membership and ||e|| < c_1",
+                       method="exhaustive search over small triangle instances with realisable targets, in order of "
+                              "size; exact test against the cycle space Ker B, exact Psi membership and ||e|| < c_1",
                        counterexample=ce, details=details)
     return Verdict(id="prop2.lemma3_use", statement=LEMMA3_USE, verdict="holds", method="search", details=details)
 
@@ -136,21 +140,18 @@ def _dze_bad(ex) -> bool:
 
 
 def decide_dze(ctx: Context) -> Verdict:
-    ex = _find(_strategy(), _dze_bad, ctx)
-    if ex is not None and _dze_bad(ex):
-        inst = Instance(n=3, edges=[(0, 1), (1, 2), (0, 2)], d2=[Q(v) for v in ex["d2"]], actions=[],
-                        x=[[Q(v) for v in row] for row in ex["x"]])
-        q = exact_quantities(inst)
-        ce = {"graph": {"agents": 3, "edges": [[0, 1], [1, 2], [0, 2]]},
-              "distances_squared": [qstr(v) for v in ex["d2"]],
-              "state": ex["x"], "e": [qstr(v) for v in q["e"]], "norm_Dze_sq": qstr(q["dze_sq"]),
-              "c2_sq_times_norm_e_sq": qstr(q["c2_sq"] * q["e_sq"]), "c1": qstr(q["c1"])}
+    found = minimal_dze()
+    if found is not None:
+        ce, tried = found
+        check_realisable(ce, "prop2.dze_lower")
+        ce["minimality"] = ("N = 2 cannot fail (one edge: c_2 = 0); N = 3 (a path) fails: first hit of an "
+                            f"exhaustive search ({tried} instances in order of size)")
         return Verdict(id="prop2.dze_lower", statement=DZE, verdict="fails",
-                       method="Hypothesis search over integer triangle states with ||e|| < c_1 (shrunk), exact "
-                              "rational arithmetic",
+                       method="exhaustive search over small path-3 instances with realisable targets and ||e|| < c_1, "
+                              "exact rational arithmetic",
                        counterexample=ce,
                        details={"why": "c_2^2 = sum_k (d_k^2 - c_1) bounds sum_k ||z_k||^2 from below, not "
-                                       "min_k ||z_k||^2; see prop2.dze_lower_corrected"})
+                                       "min_k ||z_k||^2; see prop2.dze_lower_corrected", "instances_tried": tried})
     return Verdict(id="prop2.dze_lower", statement=DZE, verdict="holds", method="search", details={})
 
 

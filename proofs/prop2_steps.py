@@ -15,6 +15,7 @@ import flint
 import numpy as np
 
 from proofs._framework import Context, Obligation, Verdict
+from proofs.prop2_minimal import c2_zero_instance, check_realisable
 
 Q = flint.fmpq
 
@@ -77,7 +78,9 @@ def decide_edot(ctx: Context) -> Verdict:
         return Verdict(id="prop2.edot", statement=EDOT, verdict="fails",
                        method="sympy derivative of e_k (e' - 2 D_z^T z' == 0 identically) and a Hypothesis search "
                               "(shrunk) re-checked exactly from the polynomial e(z + h z')",
-                       counterexample={"edge_vector_z": ex["z"], "zdot": ex["zdot"],
+                       counterexample={"agents": 2, "edges": [[0, 1]], "state": [[str(c) for c in ex["z"]], ["0", "0"]],
+                                       "z": [str(c) for c in ex["z"]], "zdot": [str(c) for c in ex["zdot"]],
+                                       "d_squared": "1", "edge_vector_z": ex["z"],
                                        "true_edot": 2 * sum(a * b for a, b in zip(ex["z"], ex["zdot"])),
                                        "paper_edot": sum(a * b for a, b in zip(ex["z"], ex["zdot"]))},
                        details=details)
@@ -228,13 +231,15 @@ def decide_c2(ctx: Context) -> Verdict:
 
     ex = _find(strat, bad, ctx)
     if ex is not None:
-        ce = {"graph": {"agents": 3, "edges": [[0, 1], [1, 2], [0, 2]]} if len(ex) == 3 else
-              {"agents": None, "edges_count": len(ex)},
-              "distances_squared": ex, "c2_squared": 0,
-              "note": "all desired distances equal (e.g. the equilateral triangle, or K3 on the unit circle "
-                      "used by the paper's section IV): delta/c_2 is undefined"}
+        ce = c2_zero_instance()
+        check_realisable(ce, "prop2.c2_positive")
+        ce["note"] = ("one edge (the fewest agents): c_2^2 = d_1^2 - c_1 = 0; the same happens whenever all desired "
+                      "distances are equal (e.g. a regular polygon on a cycle, the circle design of section IV): "
+                      "delta/c_2 is undefined")
+        ce["search_hit"] = ex
         return Verdict(id="prop2.c2_positive", statement=C2, verdict="fails",
-                       method="Hypothesis search over integer d_k^2 (shrunk), exact integer arithmetic",
+                       method="Hypothesis search over integer d_k^2 (shrunk), exact integer arithmetic; the smallest "
+                              "realisable instance (one edge) re-checked exactly",
                        counterexample=ce, details={})
     return Verdict(id="prop2.c2_positive", statement=C2, verdict="holds", method="search", details={})
 
