@@ -1,11 +1,15 @@
 """Executable proof obligations: one module per claim of the paper (see ``_framework``).
 
+Each verdict gets a claim card (``build_card``, ``card_text``; see ``_cards``).
+
 ``all_obligations()`` collects the ``OBLIGATIONS`` of every module listed in ``MODULES``.
 """
 
 from __future__ import annotations
 
 import importlib
+
+from proofs._cards import EVIDENCE_KINDS, build_card, card_text
 
 MODULES: list[str] = [
     "lemma1",
@@ -19,6 +23,9 @@ MODULES: list[str] = [
     "prop2_corrected",
     "prop2_stress",
 ]  # bounds-B appends its "prop2..." modules here
+
+
+__all__ = ["EVIDENCE_KINDS", "MODULES", "all_obligations", "build_card", "card_text"]
 
 
 def all_obligations():

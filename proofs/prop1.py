@@ -269,10 +269,8 @@ def decide_prop1(ctx: Context) -> Verdict:
             "whose instance fails, re-checked exactly (int(Psi) membership, delta_i^2 by vertex enumeration, "
             "sqrt comparison in 300-bit ball arithmetic)"),
             counterexample=minimal, details={"small_n_proof": small, "seconds": time.perf_counter() - t0})
-    budget = 7.0 if ctx.quick else min(ctx.budget_seconds, 35.0)
-    # the search is bounded by example/evaluation counts, so the verdict depends on the seed
-    # only; the wall-clock deadline is a safety valve far above the expected time
-    deadline = float("inf")  # count budgets only (examples, evaluations, sweeps); ``budget`` is unused
+    # the search is bounded by example/evaluation/sweep counts only: the verdict depends on the seed
+    deadline = float("inf")
     # stage A: Hypothesis generation + shrinking
     seen: list[float] = []
 
@@ -330,11 +328,10 @@ def decide_corrected(ctx: Context) -> Verdict:
     sym2 = poly_nonneg_by_coefficients(sum((x + t) ** 2 for x, t in zip(a, g)) - sum(x ** 2 for x in a), list(a) + list(g))
     # search for counterexamples: maximise worst/corrected
     t0 = time.perf_counter()
-    budget = 3.0 if ctx.quick else min(ctx.budget_seconds, 15.0)
     fams = ["path", "star", "complete"] if ctx.quick else list(FAMILIES)
-    sizes = [4, 7] if ctx.quick else [3, 5, 7, 9]
+    sizes = [4, 6] if ctx.quick else [3, 5, 7, 9]
     best = search_profiles(ratio_corrected, ctx, families=fams, sizes=sizes, shapes=["cross"],
-                           deadline=t0 + budget, evals=25 if ctx.quick else 60)
+                           deadline=float("inf"), evals=8 if ctx.quick else 60)  # count budgets only
     details = {"symbolic": {"1/lambda2 - 1/mu >= 0": sym1, "ball step": sym2},
                "max_ratio_worst_over_corrected": float(best["value"]),
                "at": {k: best.get(k) for k in ("family", "n", "shape")}, "seconds": time.perf_counter() - t0}

@@ -80,7 +80,8 @@ def decide_edot(ctx: Context) -> Verdict:
                               "(shrunk) re-checked exactly from the polynomial e(z + h z')",
                        counterexample={"agents": 2, "edges": [[0, 1]], "state": [[str(c) for c in ex["z"]], ["0", "0"]],
                                        "z": [str(c) for c in ex["z"]], "zdot": [str(c) for c in ex["zdot"]],
-                                       "d_squared": "1", "edge_vector_z": ex["z"],
+                                       "d_squared": "1", "target_positions": [["0", "0"], ["1", "0"]],
+                                       "distances_squared": ["1"], "edge_vector_z": ex["z"],
                                        "true_edot": 2 * sum(a * b for a, b in zip(ex["z"], ex["zdot"])),
                                        "paper_edot": sum(a * b for a, b in zip(ex["z"], ex["zdot"]))},
                        details=details)

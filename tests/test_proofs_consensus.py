@@ -50,10 +50,10 @@ def test_lemma3_counterexample_rechecks_independently():
     v = lemma3.decide_lemma3(Context(seed=0, quick=True))
     assert v.verdict == "fails"
     cx = v.counterexample
-    edges = cx["graph"]["edges"]
-    x = [sp.Rational(s) for s in cx["x"]]
+    edges = cx["edges"]
+    x = [sp.Rational(s[0]) for s in cx["state"]]
     z = [x[i] - x[j] for i, j in edges]
-    N = cx["graph"]["agents"]
+    N = cx["agents"]
     Bz = [sum(z[k] * (1 if i == e[0] else -1) for k, e in enumerate(edges) if i in e) for i in range(N)]
     assert sum(c ** 2 for c in Bz) == sp.Rational(cx["delta_sq"])
     assert sum(c ** 2 for c in z) > sp.Rational(cx["delta_sq"])

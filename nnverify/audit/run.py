@@ -17,7 +17,7 @@ import warnings
 
 from nnverify import __version__
 from nnverify.errors import InvalidInput
-from proofs import all_obligations
+from proofs import all_obligations, build_card, card_text
 from proofs._framework import Context
 
 __all__ = ["AuditResult", "run_audit"]
@@ -40,6 +40,10 @@ class AuditResult:
         Obligations whose decision procedure raised (no verdict could be computed).
     paper_ids : set of str
         Ids of the paper's numbered results (``paper_result=True``).
+    cards : dict[str, dict]
+        The claim card of every decided obligation (:func:`proofs.build_card`): the paper's
+        sentence and label, severity of a failure, evidence kinds, the counterexample with its
+        confirmation script (run by the audit: it printed VIOLATED).
     """
 
     claims: list
@@ -48,11 +52,33 @@ class AuditResult:
     seconds: dict = field(default_factory=dict)
     errors: dict = field(default_factory=dict)
     paper_ids: frozenset = frozenset()
+    cards: dict = field(default_factory=dict)
 
     @property
     def paper_claims_fail(self) -> list[str]:
-        """Ids of the paper's numbered results that fail as the paper states them."""
+        """Ids of the paper's numbered results whose verdict is "fails" (as formalised)."""
         return [v.id for v in self.claims if v.id in self.paper_ids and v.verdict == "fails"]
+
+    @property
+    def failed(self) -> list[str]:
+        """Ids of every claim that fails as formalised (numbered results and proof steps)."""
+        return [v.id for v in self.claims if v.verdict == "fails"]
+
+    def severity(self, claim_id: str) -> str | None:
+        """"theorem", "proof-step" or "slip" for a failed claim, else None."""
+        return (self.cards.get(claim_id) or {}).get("severity")
+
+    @property
+    def false_theorems(self) -> list[str]:
+        """Ids of the claims whose stated result is false (severity "theorem")."""
+        return [i for i in self.failed if self.severity(i) == "theorem"]
+
+    def explain(self, claim_id: str) -> str:
+        """The card of ``claim_id`` as text; InvalidInput if it was not decided in this run."""
+        if claim_id not in self.cards:
+            known = ", ".join(sorted(self.cards)) or "none"
+            raise InvalidInput(f"--explain: no decided claim {claim_id!r} (decided: {known})")
+        return card_text(self.cards[claim_id])
 
     def as_json(self) -> dict[str, Any]:
         """SPEC ``audit`` object: {"claims": [...], "seed": S, "version": V} plus extras."""
@@ -62,9 +88,13 @@ class AuditResult:
             d = v.as_json()
             d["paper_result"] = v.id in self.paper_ids
             d["seconds"] = self.seconds.get(v.id)
+            card = self.cards.get(v.id) or {}
+            d["severity"] = card.get("severity")
+            d["card"] = {k: c for k, c in card.items() if k != "counterexample"}
             claims.append(d)
         return {"claims": claims, "seed": self.seed, "version": __version__, "quick": self.quick,
-                "errors": dict(self.errors), "total_seconds": sum(self.seconds.values())}
+                "errors": dict(self.errors), "total_seconds": sum(self.seconds.values()),
+                "false_theorems": self.false_theorems}
 
 
 def run_audit(seed: int = 0, quick: bool = False, *, only: list[str] | None = None) -> AuditResult:
@@ -91,7 +121,7 @@ def run_audit(seed: int = 0, quick: bool = False, *, only: list[str] | None = No
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InvalidInput(f"seed must be a non-negative integer, got {seed!r}")
     ctx = Context(seed=seed, quick=bool(quick), budget_seconds=20.0 if quick else 60.0)
-    claims, seconds, errors, paper = [], {}, {}, set()
+    claims, seconds, errors, paper, cards = [], {}, {}, set(), {}
     for ob in all_obligations():
         if only and not any(ob.id == o or ob.id.startswith(o + ".") for o in only):
             continue
@@ -102,6 +132,7 @@ def run_audit(seed: int = 0, quick: bool = False, *, only: list[str] | None = No
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 v = ob.decide(ctx)
+            cards[v.id] = build_card(v)  # realisability, severity and the script are checked here
         except Exception as exc:  # an obligation that cannot decide is reported, never given a verdict
             errors[ob.id] = f"{type(exc).__name__}: {exc}"
             seconds[ob.id] = time.perf_counter() - t0
@@ -109,4 +140,4 @@ def run_audit(seed: int = 0, quick: bool = False, *, only: list[str] | None = No
         seconds[ob.id] = time.perf_counter() - t0
         claims.append(v)
     return AuditResult(claims=claims, seed=seed, quick=bool(quick), seconds=seconds, errors=errors,
-                       paper_ids=frozenset(paper))
+                       paper_ids=frozenset(paper), cards=cards)

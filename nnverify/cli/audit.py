@@ -1,7 +1,10 @@
-"""``nnverify audit [--json] [--quick] [--seed S]``: decide every claim of the paper.
+"""``nnverify audit [--json] [--quick] [--seed S] [--only ID] [--explain ID]``: decide every claim.
 
-Exit 1 if any of the paper's numbered results (lemma1..prop2) fails as the paper states it, or
-if some obligation could not be decided; 0 otherwise (SPEC section 4).
+``--explain ID`` prints that claim's card (the paper's sentence and label, verdict, severity,
+evidence, the counterexample and its standalone confirmation script) instead of the table.
+Exit 1 if any claim fails as the paper states it, or if some obligation could not be decided
+(a defect of the audit, e.g. an unrealisable instance or a script that does not confirm); 0
+otherwise (SPEC section 4).
 """
 
 from __future__ import annotations
@@ -21,37 +24,52 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the searches (default 0)")
     parser.add_argument("--only", action="append", default=None, metavar="ID",
                         help="run only this claim (and its steps); repeatable")
+    parser.add_argument("--explain", default=None, metavar="ID",
+                        help="print the claim card of ID (decides only ID unless --only is given)")
 
 
 def run(args: argparse.Namespace) -> int:
 
     if args.seed < 0:
         raise InvalidInput(f"--seed must be >= 0, got {args.seed}")
-    res = run_audit(seed=args.seed, quick=args.quick, only=args.only)
+    only = args.only or ([args.explain] if args.explain else None)
+    res = run_audit(seed=args.seed, quick=args.quick, only=only)
+    if args.explain:
+        if args.explain in res.errors:
+            sys.stdout.write(f"{args.explain}: could not be decided: {res.errors[args.explain]}\n")
+            return EXIT_FAILS
+        text = res.explain(args.explain)
+        if args.json:
+            emit_json(res.cards[args.explain])
+        else:
+            sys.stdout.write(text + "\n")
+        return EXIT_FAILS if (args.explain in res.failed) else EXIT_OK
     if args.json:
         emit_json(res.as_json())
     else:
         _table(res)
-    return EXIT_FAILS if (res.paper_claims_fail or res.errors) else EXIT_OK
+    return EXIT_FAILS if (res.failed or res.errors) else EXIT_OK
 
 
 def _table(res) -> None:
-    out = [f"{'claim':<22} {'verdict':<12} {'time':>7}  method / condition / counterexample"]
+    out = [f"{'claim':<26} {'verdict':<12} {'severity':<11} {'time':>7}  condition / counterexample / method"]
     out.append("-" * 100)
     for v in res.claims:
         star = "*" if v.id in res.paper_ids else " "
         extra = v.condition if v.verdict == "holds-under" else v.method
         if v.counterexample:
-            g = v.counterexample.get("graph")
-            if isinstance(g, dict):
-                extra = f"counterexample on a graph with {g.get('agents')} agents; " + str(v.method)
-        text = textwrap.shorten(str(extra), width=70, placeholder="...")
-        out.append(f"{star}{v.id:<21} {v.verdict:<12} {res.seconds.get(v.id, 0):6.1f}s  {text}")
+            n = v.counterexample.get("agents")
+            if n is not None:
+                extra = f"counterexample with {n} agents; " + str(v.method)
+        text = textwrap.shorten(str(extra), width=60, placeholder="...")
+        sev = res.severity(v.id) or "-"
+        out.append(f"{star}{v.id:<25} {v.verdict:<12} {sev:<11} {res.seconds.get(v.id, 0):6.1f}s  {text}")
     for k, e in res.errors.items():
-        out.append(f" {k:<21} {'ERROR':<12} {res.seconds.get(k, 0):6.1f}s  {textwrap.shorten(e, 70)}")
-    out.append("-" * 100)
-    fails = res.paper_claims_fail
+        out.append(f" {k:<25} {'ERROR':<12} {'-':<11} {res.seconds.get(k, 0):6.1f}s  {textwrap.shorten(e, 60)}")
+    out.append("-" * 120)
+    false = res.false_theorems
     out.append("* = numbered result of the paper. " + (
-        f"Fails as stated: {', '.join(fails)}." if fails else "No numbered result fails as stated."))
+        f"Stated results that are false: {', '.join(false)}." if false else "No stated result is false.")
+        + " `nnverify audit --explain ID` prints a claim's card and confirmation script.")
     out.append(f"seed {res.seed}{' (quick)' if res.quick else ''}; total {sum(res.seconds.values()):.1f} s")
     sys.stdout.write("\n".join(out) + "\n")
