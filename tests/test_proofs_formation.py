@@ -55,7 +55,7 @@ def test_step_verdicts(decide, expected):
 
 def test_c2_counterexample_is_equal_distances():
     v = prop2_steps.decide_c2(QUICK)
-    d2 = v.counterexample["distances_squared"]
+    d2 = [prop2_common.qparse(s) for s in v.counterexample["distances_squared"]]
     assert len(set(d2)) == 1 and sum(x - min(d2) for x in d2) == 0
 
 

@@ -44,12 +44,12 @@ def test_markdown_and_pdf_carry_the_same_content(tmp_path):
     md = render_markdown(doc, base=tmp_path)
     assert md.startswith("# Report δ ‖z‖ ≤ Σ δ_i\n")
     assert "| row 59 | 19.6667 |" in md and "value \\| pipe" in md
-    assert "![Figure 1](f.png)" in md and "*Figure 1. a figure*" in md
+    assert "![Report figure 1](f.png)" in md and "*Report figure 1. a figure*" in md
     pages = render_pdf(doc, tmp_path / "r.pdf")
     reader = pypdf.PdfReader(tmp_path / "r.pdf")
     assert len(reader.pages) == pages >= 2  # the 60-row table breaks across pages
     text = "".join(p.extract_text() for p in reader.pages)
-    for needle in ("Setup", "row 59", "19.6667", "λ₂", "Figure 1. a figure", "nnverify report --seed 0"):
+    for needle in ("Setup", "row 59", "19.6667", "λ₂", "Report figure 1. a figure", "nnverify report --seed 0"):
         assert needle in text, needle
     assert sum(len(p.images) for p in reader.pages) == 1
 
@@ -129,7 +129,7 @@ def test_paper_report_end_to_end(tmp_path):
     out = tmp_path / "paper"
     md = (out / "report.md").read_text(encoding="utf-8")
     # every figure the Markdown names exists beside it, and is a PNG
-    names = re.findall(r"!\[Figure \d+\]\(([^)]+)\)", md)
+    names = re.findall(r"!\[Report figure \d+\]\(([^)]+)\)", md)
     assert len(names) == len(res.figures) == 7
     for n in names:
         assert (out / n).read_bytes()[:4] == b"\x89PNG"

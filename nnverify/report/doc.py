@@ -1,18 +1,82 @@
 """A tiny document model shared by the Markdown and the PDF writer of :mod:`nnverify.report`.
 
-A report is built once as a list of blocks; :mod:`.report_md` and :mod:`.report_pdf` render the
-same blocks, so the two files always carry the same content. Text is plain Unicode (the PDF
-writer embeds a Unicode TrueType font); ``**bold**`` spans are the only inline markup.
+A report is built once as a list of blocks; :mod:`.markdown` and :mod:`.pdf` render the same
+blocks, so the two files always carry the same content. Text is plain Unicode (the PDF writer
+embeds a Unicode TrueType font). Inline markup: ``**bold**`` and backtick code spans (commands,
+``--flags``, file names), which both writers render verbatim in a monospace font.
+
+Mathematics is written in clean Unicode throughout (‖z‖, ≤, λ₂, δ_i, Ψ): :func:`typeset` turns the
+ASCII forms the computations use in their messages (``||z||``, ``<=``, ``lambda_2``, ``Psi``) into
+it, outside code spans, so every section reads the same.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from nnverify.errors import InvalidInput
 
-__all__ = ["Code", "Document", "Figure", "Heading", "Paragraph", "Table", "Bullets"]
+__all__ = ["Code", "Document", "Figure", "Heading", "Paragraph", "Table", "Bullets", "inline_spans",
+           "plain_text", "typeset"]
+
+# ASCII math -> Unicode (applied outside code spans); order matters (longer patterns first)
+_MATH = [
+    (re.compile(r"\|\|"), "‖"),
+    (re.compile(r"<="), "≤"),
+    (re.compile(r">="), "≥"),
+    (re.compile(r"!="), "≠"),
+    (re.compile(r"(?<=\s)->(?=\s)"), "→"),
+    (re.compile(r"\blambda_2\b|\blambda_2(?=\()"), "λ₂"),
+    (re.compile(r"\blambda_min\b"), "λ_min"),
+    (re.compile(r"\blambda_max\b"), "λ_max"),
+    (re.compile(r"\bsqrt\("), "√("),
+    (re.compile(r"\bPsi\b"), "Ψ"),
+    (re.compile(r"\bPhi\b"), "Φ"),
+    (re.compile(r"\bdelta(?=_i\b|\b)"), "δ"),
+    (re.compile(r"\bsum_i\b"), "Σ_i"),
+    (re.compile(r"\bsum_k\b"), "Σ_k"),
+    (re.compile(r"\bphi_i\b"), "φ_i"),
+    (re.compile(r"\beta_i\b"), "η_i"),
+    (re.compile(r"\bB_delta\b"), "B_δ"),
+]
+
+_SPAN = re.compile(r"(`[^`]+`|\*\*[^*]+\*\*)")
+
+
+def typeset(text: str) -> str:
+    """ASCII math in ``text`` as Unicode (‖·‖, ≤, ≥, λ₂, √, Ψ, δ), code spans left verbatim."""
+    out = []
+    for part in re.split(r"(`[^`]+`)", text):
+        if part.startswith("`") and part.endswith("`") and len(part) > 1:
+            out.append(part)
+            continue
+        for pat, rep in _MATH:
+            part = pat.sub(rep, part)
+        out.append(part)
+    return "".join(out)
+
+
+def inline_spans(text: str) -> list[tuple[str, str]]:
+    """Split ``text`` into ("plain" | "bold" | "code", content) runs (markers removed); the plain and
+    bold runs are typeset (:func:`typeset`), code runs are verbatim."""
+    runs = []
+    for part in _SPAN.split(text):
+        if not part:
+            continue
+        if part.startswith("`") and part.endswith("`") and len(part) > 1:
+            runs.append(("code", part[1:-1]))
+        elif part.startswith("**") and part.endswith("**") and len(part) > 4:
+            runs.append(("bold", typeset(part[2:-2])))
+        else:
+            runs.append(("plain", typeset(part)))
+    return runs
+
+
+def plain_text(text: str) -> str:
+    """``text`` without inline markers, typeset (for table cells, headings and captions)."""
+    return "".join(t for _, t in inline_spans(text))
 
 
 @dataclass(frozen=True)

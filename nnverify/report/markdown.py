@@ -5,31 +5,31 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from nnverify.report.doc import Bullets, Code, Document, Figure, Heading, Paragraph, Table
+from nnverify.report.doc import Bullets, Code, Document, Figure, Heading, Paragraph, Table, typeset
 
 __all__ = ["render_markdown"]
 
 
 def _cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
+    return typeset(text).replace("|", "\\|").replace("\n", " ")
 
 
 def render_markdown(doc: Document, *, base: Path) -> str:
     """Markdown text of ``doc``; figure paths are written relative to ``base`` (the .md's folder)."""
-    out: list[str] = [f"# {doc.title}", ""]
+    out: list[str] = [f"# {typeset(doc.title)}", ""]
     fig_no = 0
     for b in doc.blocks:
         if isinstance(b, Heading):
-            out += ["#" * (b.level + 1) + " " + b.text, ""]
+            out += ["#" * (b.level + 1) + " " + typeset(b.text), ""]
         elif isinstance(b, Paragraph):
-            out += [b.text, ""]
+            out += [typeset(b.text), ""]
         elif isinstance(b, Bullets):
-            out += [f"- {item}" for item in b.items] + [""]
+            out += [f"- {typeset(item)}" for item in b.items] + [""]
         elif isinstance(b, Code):
             out += ["```", b.text.rstrip("\n"), "```", ""]
         elif isinstance(b, Table):
             if b.caption:
-                out += [f"*{b.caption}*", ""]
+                out += [f"*{typeset(b.caption)}*", ""]
             out.append("| " + " | ".join(_cell(h) for h in b.header) + " |")
             out.append("|" + "|".join("---" for _ in b.header) + "|")
             out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in b.rows]
@@ -37,5 +37,6 @@ def render_markdown(doc: Document, *, base: Path) -> str:
         elif isinstance(b, Figure):
             fig_no += 1
             rel = Path(os.path.relpath(b.path, base)).as_posix()
-            out += [f"![Figure {fig_no}]({rel})", "", f"*Figure {fig_no}. {b.caption}*", ""]
+            # "Report figure k": the paper's own Figures 1-4 keep their numbers
+            out += [f"![Report figure {fig_no}]({rel})", "", f"*Report figure {fig_no}. {typeset(b.caption)}*", ""]
     return "\n".join(out).rstrip() + "\n"
