@@ -2,11 +2,13 @@
 """
 
 from nnverify.audit.run import (
+    EVIDENCE_KINDS,
     AuditResult,
     run_audit,
 )
 
 __all__ = [
+    "EVIDENCE_KINDS",
     "AuditResult",
     "run_audit",
 ]

@@ -17,10 +17,10 @@ import warnings
 
 from nnverify import __version__
 from nnverify.errors import InvalidInput
-from proofs import all_obligations, build_card, card_text
+from proofs import EVIDENCE_KINDS, all_obligations, build_card, card_text
 from proofs._framework import Context
 
-__all__ = ["AuditResult", "run_audit"]
+__all__ = ["EVIDENCE_KINDS", "AuditResult", "run_audit"]
 
 PAPER_IDS = ("lemma1", "lemma2", "lemma3", "prop1", "prop2")
 

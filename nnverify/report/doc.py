@@ -28,6 +28,8 @@ _MATH = [
     (re.compile(r">="), "≥"),
     (re.compile(r"!="), "≠"),
     (re.compile(r"(?<=\s)->(?=\s)"), "→"),
+    (re.compile(r"(?<=\s)--(?=\s)"), "—"),
+    (re.compile(r"\^2(?![\d.])"), "²"),
     (re.compile(r"\blambda_2\b|\blambda_2(?=\()"), "λ₂"),
     (re.compile(r"\blambda_min\b"), "λ_min"),
     (re.compile(r"\blambda_max\b"), "λ_max"),

@@ -18,15 +18,16 @@ import numpy as np
 
 from nnverify.errors import NNVerifyError
 from nnverify.report.doc import Document
+from nnverify.report.doc import Figure as FigureBlock
 from nnverify.report.study import g
 from nnverify.geometry.actionset import parse_action_set
 from nnverify import __version__
-from nnverify.audit.run import run_audit
+from nnverify.audit import EVIDENCE_KINDS, run_audit
 from nnverify.geometry.assumption import check_a1
 from nnverify.geometry.voronoi import delta
 from nnverify.geometry.voronoi import verify_delta_certificate
 
-__all__ = ["a1_delta_section", "audit_section", "compute_a1_delta", "compute_audit", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
+__all__ = ["a1_delta_section", "audit_data", "audit_section", "compute_a1_delta", "compute_audit", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
 
 
 def paper_triangle_sets() -> list[tuple[str, Any, Any]]:
@@ -147,20 +148,29 @@ def system_bounds_section(doc: Document, reports: dict[str, Any]) -> None:
 
 
 def compute_audit(seed: int) -> dict[str, Any]:
-    """Run :func:`nnverify.audit.run_audit` (quick) and return plain JSON (picklable for a side process)."""
+    """Run :func:`nnverify.audit.run_audit` (quick) and return plain JSON (picklable for a side process).
+
+    ``fails`` lists the claims whose stated result is false (severity "theorem"), ``failed`` every
+    claim that fails as formalised (theorems, proof steps, slips); ``claims`` carry their cards.
+    """
     t0 = time.perf_counter()
     try:
-
         res = run_audit(seed=seed, quick=True)
     except (ImportError, NNVerifyError) as exc:
         return {"ran": False, "error": f"{type(exc).__name__}: {exc}", "fails": None, "claims": [],
                 "seconds": time.perf_counter() - t0}
-    claims = res.get("claims", []) if isinstance(res, dict) else getattr(res, "claims", res)
-    items = [json.loads(json.dumps(c.as_json() if hasattr(c, "as_json") else dict(c), default=_plain))
-             for c in claims]
-    errors = getattr(res, "errors", None) or {}
-    return {"ran": True, "claims": items, "fails": [c.get("id") for c in items if c.get("verdict") == "fails"],
-            "errors": {str(k): str(v) for k, v in dict(errors).items()}, "seconds": time.perf_counter() - t0}
+    return audit_data(res, seconds=time.perf_counter() - t0)
+
+
+def audit_data(res: Any, *, seconds: float) -> dict[str, Any]:
+    """Plain JSON of an :class:`nnverify.audit.AuditResult` for :func:`audit_section`."""
+    j = json.loads(json.dumps(res.as_json(), default=_plain))
+    items = j["claims"]
+    for c in items:  # the card with its counterexample (as_json keeps the counterexample beside it)
+        c["card"] = dict(c.get("card") or {}, counterexample=c.get("counterexample"))
+    return {"ran": True, "claims": items, "fails": list(res.false_theorems), "failed": list(res.failed),
+            "errors": {str(k): str(v) for k, v in res.errors.items()}, "seconds": seconds,
+            "stage_seconds": {k: float(v) for k, v in res.seconds.items()}}
 
 
 def _plain(v: Any) -> Any:
@@ -171,34 +181,163 @@ def _plain(v: Any) -> Any:
     return str(v)
 
 
-def audit_section(doc: Document, aud: dict[str, Any], *, seed: int) -> None:
-    """Tabulate the verdicts of :func:`compute_audit`."""
+_SEVERITY_WORDS = {"theorem": "the stated result is false", "proof-step": "a step of the proof is false",
+                   "slip": "a typo-level slip (no conclusion changes)"}
+
+CORRECTED_RESULTS = [
+    "Lemma 3 holds exactly when λ₂(L) ≥ 1; in general ‖(B⊗I)z‖ ≤ δ and z ∈ Im(B^⊤⊗I) give ‖z‖ ≤ δ/√λ₂ "
+    "(lemma3.corrected).",
+    "Proposition 1 holds for every graph with N ≤ 5 agents (‖z‖² ≤ (N − 1)(Σ_i δ_i)²/4, from a spanning tree's "
+    "flow), and for every N with δ replaced by √(Σ_i δ_i² / λ₂) (prop1.corrected).",
+    "Proposition 2: ‖e(t)‖ ≤ ‖e(0)‖ (prop2.sublevel), so some δ̄ exists as stated; the proof's δ/c_2 is false. "
+    "Proven replacements: trees, in Ψ ∩ {‖e‖ ≤ r} with r < c_1: ‖e‖ ≤ √(Σ_i δ_i² / (λ₂ (c_1 − r))) "
+    "(prop2.corrected_tree); minimally rigid frameworks near a realisation: ‖e‖ ≤ √(Σ_i δ_i²) / s_lo, s_lo a "
+    "certified lower bound of the smallest singular value of the rigidity matrix there (prop2.corrected_rigid).",
+    "The proof step ‖D_z e‖ ≥ c_2‖e‖ holds with c_2² replaced by c_1 − ‖e‖: ‖D_z e‖² ≥ (c_1 − ‖e‖)‖e‖² "
+    "(prop2.dze_lower_corrected).",
+]
+
+
+def _fmt(v: Any) -> str:
+    """Exact values as text with spaces (so that table cells wrap between numbers, never inside one)."""
+    if isinstance(v, list):
+        inner = ", ".join(_fmt(x) for x in v)
+        return f"({inner})" if v and not isinstance(v[0], list) else f"[{inner}]"
+    if isinstance(v, dict):
+        return "; ".join(f"{k} = {_fmt(x)}" for k, x in v.items())
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+_HIDDEN = {"script", "graph", "agent_actions", "note", "minimality", "construction", "family", "search_hit",
+           "edge_vector_z", "in_interior_of_psi", "facts"}
+
+
+def audit_section(doc: Document, aud: dict[str, Any], *, seed: int, fig_dir: Path | None = None) -> None:
+    """The audit: a table of every verdict, then one card per failed claim (with a picture and the
+    confirmation script, written beside the report under ``audit_scripts/``).
+
+    ``fig_dir`` is where pictures and scripts go (the report's folder); by default the folder of
+    the first figure already in ``doc``, and without one the cards have no pictures.
+    """
     doc.heading("The audit: every claim of the paper, decided by computation", 1)
     if not aud.get("ran"):
         doc.para(f"The audit was not run ({aud.get('error', 'disabled')}). No verdicts are reported.")
         return
+    if fig_dir is None:
+        fig_dir = next((Path(b.path).parent for b in doc.blocks if isinstance(b, FigureBlock)), None)
     items = aud["claims"]
+    failed = [c for c in items if c.get("verdict") == "fails"]
+    sev = {k: sum(c.get("severity") == k for c in failed) for k in _SEVERITY_WORDS}
+    doc.para(f"`nnverify audit --quick --seed {seed}` decided {len(items)} claims in {aud['seconds']:.1f} s: "
+             f"{len(failed)} fail as formalised ({sev['theorem']} stated results are false, severity "
+             f"theorem; {sev['proof-step']} proof steps are false, proof-step; {sev['slip']} are slips), "
+             f"{sum(c.get('verdict') == 'holds-under' for c in items)} hold under a proven condition and "
+             f"{sum(c.get('verdict') == 'holds' for c in items)} hold. Every counterexample below uses the fewest "
+             "agents for which the claim fails, was re-checked exactly by the audit, and comes with a standalone "
+             "Python script (standard library only) that rebuilds it from scratch and prints VIOLATED on its last "
+             "line; the audit ran each script. `nnverify audit --explain ID` prints a card, "
+             "`nnverify audit --json` all of them.")
+    doc.para("**Key of evidence kinds.**")
+    doc.bullets([f"**{k}**: {v}" for k, v in EVIDENCE_KINDS.items()])
     rows = []
     for c in items:
-        ce = c.get("counterexample")
-        rows.append([c.get("id", "?"), c.get("verdict", "?"), _short(c.get("condition") or "–", 110),
-                     "none" if ce is None else _short(ce, 110), _short(c.get("method", ""), 90)])
-    doc.para(f"nnverify.audit.run_audit(quick=True, seed={seed}) decided {len(items)} claims in "
-             f"{aud['seconds']:.1f} s ({sum(c.get('verdict') == 'fails' for c in items)} fail as stated, "
-             f"{sum(c.get('verdict') == 'holds-under' for c in items)} hold under a stated condition, "
-             f"{sum(c.get('verdict') == 'holds' for c in items)} hold). Counterexamples were re-checked exactly by "
-             "the audit; `nnverify audit --json` prints them in full.")
-    doc.table(["id", "verdict", "condition", "counterexample (abridged)", "method (abridged)"], rows,
-              caption="audit verdicts")
+        card = c.get("card") or {}
+        ev = ", ".join(e.get("kind", "?") for e in card.get("evidence", [])) or "-"
+        rows.append([c.get("id", "?"), c.get("verdict", "?"), c.get("severity") or "-", ev])
+    doc.table(["claim", "verdict", "severity", "evidence"], rows, caption="audit verdicts (one card per failure below)")
+    doc.para("**Corrected results** (proven by the audit; ids in parentheses):")
+    doc.bullets(CORRECTED_RESULTS)
     if aud.get("errors"):
-        doc.para("Obligations that raised an error (no verdict from them): "
+        doc.para("Obligations that could not be decided (a defect of the audit, no verdict from them): "
                  + "; ".join(f"{k}: {v}" for k, v in aud["errors"].items()))
+    for c in failed:
+        _card(doc, c, fig_dir)
 
 
-def _short(v: Any, n: int = 80) -> str:
-    s = v if isinstance(v, str) else json.dumps(v, default=str)
-    s = " ".join(s.split())
-    return s if len(s) <= n else s[: n - 1] + "…"
+def _card(doc: Document, c: dict[str, Any], fig_dir: Path | None) -> None:
+    card = c.get("card") or {}
+    ce = card.get("counterexample") or c.get("counterexample") or {}
+    cid = c["id"]
+    severity = c.get("severity") or "?"
+    doc.heading(f"{cid}: {_SEVERITY_WORDS.get(severity, severity)}", 2)
+    doc.para(f"**The paper** ({card.get('label', '?')}): “{card.get('quote', '')}”")
+    doc.para(f"**As checked**: {c.get('statement', '')}")
+    doc.para(f"**Verdict**: fails (severity {severity}). " + (
+        f"**Does the statement survive?** {card['survives']}" if card.get("survives") else ""))
+    ev = "; ".join(e["kind"] + (f" ({e['size']})" if e.get("size") else "") for e in card.get("evidence", []))
+    doc.para(f"**Evidence**: {ev}. **Method**: {c.get('method', '')}")
+    why = ce.get("note")
+    if why:
+        doc.para(f"**Why this is a counterexample**: {why}")
+    if ce.get("minimality"):
+        doc.para(f"**Fewest agents**: {ce['minimality']}")
+    rows = [[k, _fmt(v)] for k, v in ce.items() if k not in _HIDDEN]
+    if isinstance(ce.get("facts"), dict):
+        rows.append(["exact facts", _fmt(ce["facts"])])
+    doc.table(["quantity", "exact value"], rows, caption=f"counterexample to {cid} ({ce.get('agents')} agents)")
+    if fig_dir is not None:
+        pic = _card_figure(cid, card.get("problem"), ce, Path(fig_dir) / f"audit_{_safe(cid)}.png")
+        if pic is not None:
+            doc.figure(pic, f"Counterexample to {cid}: " + (
+                "state (filled) and target positions realising d (hollow, dashed), edges of the graph."
+                if "target_positions" in ce else "the state, agents numbered, edges of the graph."),
+                width_fraction=0.5)
+        if ce.get("script"):
+            sp = Path(fig_dir) / "audit_scripts" / f"{_safe(cid)}.py"
+            sp.parent.mkdir(parents=True, exist_ok=True)
+            sp.write_text(ce["script"], encoding="utf-8")
+            doc.para(f"Confirmation script: `audit_scripts/{sp.name}` beside this report "
+                     f"(run `python audit_scripts/{sp.name}`; its last line is VIOLATED).")
+
+
+def _safe(cid: str) -> str:
+    return "".join(ch if ch.isalnum() else "_" for ch in cid)
+
+
+def _num(s: Any) -> float:
+    from fractions import Fraction
+
+    return float(Fraction(str(s)))
+
+
+def _card_figure(cid: str, problem: str | None, ce: dict[str, Any], path: Path) -> Path | None:
+    """A picture of a counterexample's configuration (PNG), or None if it has no positions."""
+    import matplotlib.pyplot as plt
+
+    state = ce.get("state")
+    edges = ce.get("edges") or []
+    if not state:
+        return None
+    X = np.array([[_num(v) for v in row] for row in state], dtype=float)
+    if X.shape[1] == 1:  # 1-D states on a line
+        X = np.column_stack([X[:, 0], np.zeros(len(X))])
+    fig, ax = plt.subplots(figsize=(4.2, 3.0))
+    if ce.get("target_positions"):
+        P = np.array([[_num(v) for v in row] for row in ce["target_positions"]], dtype=float)
+        for i, j in edges:
+            ax.plot(P[[i, j], 0], P[[i, j], 1], ls="--", color="0.6", lw=1)
+        ax.scatter(P[:, 0], P[:, 1], s=60, facecolors="none", edgecolors="tab:green", label="targets p")
+    for i, j in edges:
+        if np.allclose(X[:, 1], 0):  # 1-D: arcs, so that edges between far agents stay visible
+            from matplotlib.patches import FancyArrowPatch
+
+            ax.add_patch(FancyArrowPatch(X[i], X[j], connectionstyle="arc3,rad=0.4", arrowstyle="-", color="tab:blue"))
+        else:
+            ax.plot(X[[i, j], 0], X[[i, j], 1], color="tab:blue", lw=1.5)
+    ax.scatter(X[:, 0], X[:, 1], s=40, color="tab:blue", zorder=3, label="state x")
+    for k, (a, b) in enumerate(X):
+        ax.annotate(str(k), (a, b), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.25)
+    ax.set_title(f"{cid}: {ce.get('agents')} agents", fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def reproduce_section(doc: Document, *, command: str, seed: int, samples: int, seconds: float,
