@@ -7,7 +7,16 @@ from nnverify.audit.run import (
     run_audit,
 )
 
+from nnverify.audit.validity import (
+    ValidityMap,
+    ValidityRow,
+    validity_map,
+)
+
 __all__ = [
+    "ValidityMap",
+    "ValidityRow",
+    "validity_map",
     "EVIDENCE_KINDS",
     "AuditResult",
     "run_audit",

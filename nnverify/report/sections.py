@@ -22,7 +22,7 @@ from nnverify.report.doc import Figure as FigureBlock
 from nnverify.report.study import g
 from nnverify.geometry.actionset import parse_action_set
 from nnverify import __version__
-from nnverify.audit import EVIDENCE_KINDS, run_audit
+from nnverify.audit import EVIDENCE_KINDS, run_audit, validity_map
 from nnverify.geometry.assumption import check_a1
 from nnverify.geometry.voronoi import delta
 from nnverify.geometry.voronoi import verify_delta_certificate
@@ -159,7 +159,14 @@ def compute_audit(seed: int) -> dict[str, Any]:
     except (ImportError, NNVerifyError) as exc:
         return {"ran": False, "error": f"{type(exc).__name__}: {exc}", "fails": None, "claims": [],
                 "seconds": time.perf_counter() - t0}
-    return audit_data(res, seconds=time.perf_counter() - t0)
+    out = audit_data(res, seconds=time.perf_counter() - t0)
+    t1 = time.perf_counter()
+    try:
+        out["validity_map"] = validity_map().as_json()
+    except (ImportError, NNVerifyError) as exc:
+        out["validity_map"] = {"error": f"{type(exc).__name__}: {exc}"}
+    out["validity_seconds"] = time.perf_counter() - t1
+    return out
 
 
 def audit_data(res: Any, *, seconds: float) -> dict[str, Any]:
@@ -254,6 +261,80 @@ def audit_section(doc: Document, aud: dict[str, Any], *, seed: int, fig_dir: Pat
                  + "; ".join(f"{k}: {v}" for k, v in aud["errors"].items()))
     for c in failed:
         _card(doc, c, fig_dir)
+    if aud.get("validity_map"):
+        validity_section(doc, aud["validity_map"], fig_dir)
+
+
+def validity_section(doc: Document, vm: dict[str, Any], fig_dir: Path | None) -> None:
+    """Where Lemma 3 and Proposition 1 break, against N, λ₂ and the graph family (the study's design marked)."""
+    doc.heading("Validity map: where the consensus claims break", 2)
+    if vm.get("error"):
+        doc.para(f"The validity map was not computed ({vm['error']}).")
+        return
+    rows = vm["rows"]
+    doc.para("For paths, cycles, stars, triangle strips and complete graphs with N = "
+             f"{min(vm['sizes'])}..{max(vm['sizes'])}: Lemma 3 holds iff λ₂ ≥ 1 (decided exactly); Proposition 1 is "
+             "proven for N ≤ 5 and for λ₂ ≥ 1, refuted where the certified worst case over Ψ exceeds Σ_i δ_i for the "
+             "uniform profile (every agent {0, ±e_1, ±e_2}) or the ends profile (the two agents of largest effective "
+             "resistance {0, ±2e_1, ±2e_2}, the others scaled by 1/32), and open otherwise. Rows marked * are the "
+             "study's own design (rigid triangle strips, N = 3..7)." + _study_note(rows))
+    fails = [r for r in rows if r["prop1"].startswith("fails")]
+    by_fam = {}
+    for r in fails:
+        by_fam.setdefault(r["family"], r["agents"])
+    doc.para("Proposition 1 first fails (certified) at: " + (", ".join(f"{f} N = {n}" for f, n in by_fam.items())
+                                                           or "no graph of the map") + ".")
+    table = [[("*" if r["study_design"] else "") + r["family"], str(r["agents"]), g(r["lambda2"], 4),
+              "holds" if r["lemma3_holds"] else "fails", r["prop1"].replace("lambda_2", "λ₂"),
+              g(r["ratio_uniform"], 3), g(r["ratio_ends"], 3)] for r in rows]
+    doc.table(["family", "N", "λ₂", "Lemma 3", "Prop. 1", "worst/paper (uniform)", "worst/paper (ends)"], table,
+              caption="validity map (worst/paper: certified lower end of sup over Ψ of ‖z‖ divided by Σ_i δ_i)")
+    if fig_dir is not None:
+        pic = _validity_figure(vm, Path(fig_dir) / "validity_map.png")
+        doc.figure(pic, "Validity map. Left: λ₂ against N per family; Lemma 3 holds above the dashed line λ₂ = 1. "
+                   "Right: certified worst case over Ψ divided by the paper's bound Σ_i δ_i (ends profile); "
+                   "Proposition 1 fails above 1; shaded: N ≤ 5, where it is proven. Hollow black circles: the "
+                   "study's own design.", width_fraction=0.95)
+
+
+def _study_note(rows: list[dict[str, Any]]) -> str:
+    st = [r for r in rows if r["study_design"]]
+    out = [r for r in st if not r["lemma3_holds"]]
+    if not out:
+        return " Every graph of the study's design has λ₂ ≥ 1, inside Lemma 3."
+    return (" In the study's design " + ", ".join(f"N = {r['agents']} has λ₂ = {r['lambda2']:.3g} < 1" for r in out)
+            + ": outside Lemma 3, where Proposition 1 is " + ", ".join(r["prop1"].split(" (")[0] for r in out)
+            + " (a search over two profiles found no violation there).")
+
+
+def _validity_figure(vm: dict[str, Any], path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(8.4, 3.3))
+    for fam in vm["families"]:
+        rs = [r for r in vm["rows"] if r["family"] == fam]
+        n = [r["agents"] for r in rs]
+        a.plot(n, [r["lambda2"] for r in rs], marker="o", ms=3, label=fam)
+        b.plot(n, [r["ratio_ends"] for r in rs], marker="o", ms=3, label=fam)
+    st = [r for r in vm["rows"] if r["study_design"]]
+    a.scatter([r["agents"] for r in st], [r["lambda2"] for r in st], s=90, facecolors="none", edgecolors="k",
+              label="study design")
+    b.scatter([r["agents"] for r in st], [r["ratio_ends"] for r in st], s=90, facecolors="none", edgecolors="k")
+    a.axhline(1.0, ls="--", color="0.4", lw=1)
+    b.axhline(1.0, ls="--", color="0.4", lw=1)
+    b.axvspan(min(vm["sizes"]) - 0.5, 5.5, color="0.9", zorder=0)
+    a.set_yscale("log")
+    a.set_xlabel("N")
+    a.set_ylabel("λ₂ (log scale)")
+    b.set_xlabel("N")
+    b.set_ylabel("worst case / Σ δ_i")
+    a.legend(fontsize=7)
+    for ax in (a, b):
+        ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _card(doc: Document, c: dict[str, Any], fig_dir: Path | None) -> None:
