@@ -193,7 +193,8 @@ def _script_data(v: Verdict) -> dict[str, Any]:
 
 def run_script(script: str, *, timeout: float = 120.0) -> tuple[bool, str]:
     """Run a confirmation script in a fresh interpreter; (last line == 'VIOLATED', last line)."""
-    r = subprocess.run([sys.executable, "-I", "-c", script], capture_output=True, text=True, timeout=timeout)
+    r = subprocess.run([sys.executable, "-I", "-c", script], capture_output=True, text=True, timeout=timeout,
+                       check=False)
     lines = [ln for ln in r.stdout.strip().splitlines() if ln.strip()]
     last = lines[-1].strip() if lines else f"(no output; exit {r.returncode}: {r.stderr.strip()[-200:]})"
     return last == "VIOLATED", last

@@ -16,7 +16,14 @@ import numpy as np
 from nnverify.loop import incidence, laplacian
 
 from ._framework import Context, Inconclusive, Obligation, Verdict
-from ._search import FAMILIES, fmt_q, graph_family, hypothesis_find, is_psd_rational, poly_nonneg_by_coefficients
+from ._search import (
+    FAMILIES,
+    fmt_q,
+    graph_family,
+    hypothesis_find,
+    is_psd_rational,
+    poly_nonneg_by_coefficients,
+)
 
 STATEMENT = ("Lemma 3 (lem:main): for an undirected connected graph and z = (B^T⊗I_m)x, if "
              "(B⊗I_m)z is in the ball of radius delta and z in Im(B^T⊗I_m), then ||z|| <= delta.")

@@ -20,14 +20,31 @@ import time
 import flint
 import numpy as np
 
-from nnverify.bounds import compare_sqrt_with_sum, eta_exact, psi_problem, psi_worst_case, z_norm_sq_exact
+from nnverify.bounds import (
+    compare_sqrt_with_sum,
+    eta_exact,
+    psi_problem,
+    psi_worst_case,
+    z_norm_sq_exact,
+)
 from nnverify.loop import lambda2, laplacian
 
 from ._framework import Context, Inconclusive, Obligation, Verdict
+from ._search import (
+    FAMILIES,
+    SHAPES,
+    coordinate_ascent,
+    fmt_q,
+    graph_family,
+    hypothesis_find,
+    is_psd_rational,
+    make_consensus_system,
+    optimise_profile,
+    poly_nonneg_by_coefficients,
+    shrink_profile,
+)
 from .lemma3 import connected_graphs
 from .prop2_common import exact_delta_sq
-from ._search import (FAMILIES, SHAPES, coordinate_ascent, fmt_q, graph_family, hypothesis_find, is_psd_rational,
-                      make_consensus_system, optimise_profile, poly_nonneg_by_coefficients, shrink_profile)
 
 STATEMENT = ("Proposition 1 (prop:consensus): for action sets U_i satisfying (A1) with delta_i of "
              "(eq:defCv), every solution of (eq:cl_nnc_z) has z(t) -> B_delta, delta = sum_i delta_i.")

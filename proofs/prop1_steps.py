@@ -20,13 +20,19 @@ V = 1/2 ||z||^2 is V' in sum_i <-eta_i, conv W_i>. For u in W_i, Lemma 2 gives
 from __future__ import annotations
 
 import flint
-import numpy as np
 
 from nnverify.bounds import eta_exact, psi_problem, psi_worst_case
 from nnverify.geometry import phi
 
 from ._framework import Context, Obligation, Verdict
-from ._search import FAMILIES, SHAPES, fmt_q, hypothesis_find, make_consensus_system, poly_nonneg_by_coefficients
+from ._search import (
+    FAMILIES,
+    SHAPES,
+    fmt_q,
+    hypothesis_find,
+    make_consensus_system,
+    poly_nonneg_by_coefficients,
+)
 
 
 def _phi_exact(U, eta):

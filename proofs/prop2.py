@@ -8,14 +8,17 @@ Predicate: an instance (graph, d, U_i, x) with x in Psi (every request strictly 
 Voronoi cell, so x is an equilibrium and the constant solution x(t) = x is the only Krasovskii
 solution from x), ||e(x)|| < c_1, c_2 > 0 and ||e(x)|| > delta / c_2 is a counterexample.
 
-Decision: a search over graph families (trees, cycles, minimally rigid strips, over-braced K_n
-and braced strips; N = 3..7), desired shapes (circle, random), action-set scales and non-uniform
-delta_i. For each system it maximises ||e|| over Psi ∩ {||e|| <= c_1/2} with SLSQP
-(:mod:`nnverify.bounds.formation_witness`), and for graphs with more than 2N - 3 edges it also
-searches over the distances: at a configuration x* with a self-stress w (R(x*)^T w = 0) the
-distances d_k^2 = ||z_k*||^2 - t w_k make x* an equilibrium with e = t w for *any* action sets.
-Each candidate is rounded to rationals and re-checked exactly (:func:`recheck`), then shrunk
-(fewest agents/edges first, then the smallest denominators that still fail).
+Decision: the fewest agents first. With one edge (N = 2) c_2 = 0 and the bound is infinite, so
+N = 3 is the smallest possible counterexample; :func:`proofs.prop2_minimal.minimal_prop2` exhausts
+small path-3 instances in order of size and returns the first that :func:`recheck` confirms
+exactly. Every instance is realisable: its desired distances are derived from rational target
+positions (and checked). A second search runs over graph families (trees, cycles, minimally rigid
+strips, over-braced K_n and braced strips; N = 3..7), shapes (circle, random, rounded to
+rationals first), action-set scales and non-uniform delta_i, maximising ||e|| over
+Psi ∩ {||e|| <= c_1/2} with SLSQP (:func:`nnverify.bounds.optimise_witnesses`); its hits are
+reported in ``details``. (The former self-stress construction over d is not used: it changes d
+along a self-stress, which is orthogonal to the realisable distance vectors, so its d are not
+realisable by any configuration.)
 """
 
 from __future__ import annotations
@@ -27,8 +30,14 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.bounds import FormationData, gauss_newton_realisation, lp_candidates, optimise_witnesses, ray_candidates, starts_near
-
+from nnverify.bounds import (
+    FormationData,
+    gauss_newton_realisation,
+    lp_candidates,
+    optimise_witnesses,
+    ray_candidates,
+    starts_near,
+)
 from proofs._framework import Context, Inconclusive, Obligation, Verdict
 from proofs.prop2_common import (
     Instance,

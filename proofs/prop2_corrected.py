@@ -35,11 +35,17 @@ import time
 
 import numpy as np
 
-from nnverify.bounds import FormationData, RigidCertificate, TreeCertificate, formation_bounds, verify_rigid, verify_tree
+from nnverify.bounds import (
+    FormationData,
+    RigidCertificate,
+    TreeCertificate,
+    formation_bounds,
+    verify_rigid,
+    verify_tree,
+)
 from nnverify.loop import Graph, make_system
 from nnverify.numbers import fmpq_from_float, is_rational, to_fmpq, to_sympy
 from nnverify.study import triangle_actions
-
 from proofs._framework import Context, Inconclusive, Obligation, Verdict
 
 TREE = ("Corrected bound (trees, r < c_1): in Psi ∩ {||e|| <= r}, "

@@ -84,7 +84,7 @@ def minimal_prop2(recheck) -> tuple[dict[str, Any], int] | None:
                 e1 = 2 * a * a - 1
                 if e1 == 0 or not abs(e1) < 1:
                     continue
-                for k in range(0, 8):  # s = 2^-k... the smallest cell that contains the request
+                for k in range(8):  # s = 2^-k... the smallest cell that contains the request
                     s = Q(2, 2 ** k)
                     if not abs(e1 * a) < s / 2:
                         break
@@ -96,6 +96,10 @@ def minimal_prop2(recheck) -> tuple[dict[str, Any], int] | None:
                         continue
                     ce = _as_json(inst, p, "path3")
                     ce["facts"] = facts
+                    ce["note"] = (
+                        "every agent's request is strictly inside its Voronoi cell (checked exactly), so 0 is "
+                        "each agent's unique nearest action: x(t) = x is the unique Krasovskii solution from x, "
+                        "with z' = 0, e' = 0 and ||e(t)|| = ||e(0)|| < c_1 for all t, above delta/c_2 forever")
                     return ce, tried
     return None
 
@@ -114,6 +118,8 @@ def minimal_dze() -> tuple[dict[str, Any], int] | None:
                     ce = _as_json(inst, p, "path3")
                     for key in ("agent_actions", "action_sets"):
                         ce.pop(key, None)
+                    ce["note"] = ("an inequality at one state with ||e|| < c_1: the error sits on the short edge, "
+                                  "the long edge inflates c_2")
                     ce.update({"e": [qstr(v) for v in q["e"]], "norm_Dze_sq": qstr(q["dze_sq"]),
                                "c2_sq_times_norm_e_sq": qstr(q["c2_sq"] * q["e_sq"]), "c1": qstr(q["c1"])})
                     return ce, tried
@@ -125,7 +131,7 @@ def minimal_lemma3_use(in_image) -> tuple[dict[str, Any], int] | None:
     h in {-1, 0, 1}^6) in Psi with ||e|| < c_1 and D_z e not in Im(B^T ⊗ I) (exhaustive, in order)."""
     tried = 0
     targets = []
-    for c in itertools.product(range(0, 3), repeat=3):
+    for c in itertools.product(range(3), repeat=3):
         p = [[Q(0), Q(0)], [Q(c[0]), Q(0)], [Q(c[1]), Q(c[2])]]
         if c[0] > 0 and c[2] > 0:  # a proper triangle with p_0 at the origin, p_1 on the axis
             targets.append(p)
@@ -147,6 +153,8 @@ def minimal_lemma3_use(in_image) -> tuple[dict[str, Any], int] | None:
                 continue
             ce = _as_json(inst, p, "triangle")
             ce["e"] = [qstr(v) for v in q["e"]]
+            ce["note"] = ("a state of Psi (an equilibrium) with ||e|| < c_1 where D_z e has a component in "
+                          "Ker(B ⊗ I) (the cycle sum is not 0), so Lemma 3 cannot be applied to D_z e")
             return ce, tried
     return None
 

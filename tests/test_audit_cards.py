@@ -24,7 +24,7 @@ def audit():
 
 
 def _run(script: str) -> str:
-    r = subprocess.run([sys.executable, "-I", "-c", script], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, "-I", "-c", script], capture_output=True, text=True, timeout=120, check=False)
     assert r.returncode == 0, r.stderr
     return r.stdout.strip().splitlines()[-1]
 
@@ -137,15 +137,15 @@ def test_card_without_severity_is_a_defect():
 @pytest.mark.slow
 def test_cli_explain_prints_the_card():
     r = subprocess.run([sys.executable, "-m", "nnverify", "audit", "--quick", "--explain", "prop2.dze_lower"],
-                       capture_output=True, text=True, cwd=REPO)
+                       capture_output=True, text=True, cwd=REPO, check=False)
     assert r.returncode == 1, r.stderr
     assert "severity: proof-step" in r.stdout and "target_positions" in r.stdout
     assert r.stdout.strip().splitlines()[-1].startswith("print(")  # ends with the script
     j = subprocess.run([sys.executable, "-m", "nnverify", "audit", "--quick", "--only", "prop2.edot", "--json"],
-                       capture_output=True, text=True, cwd=REPO)
+                       capture_output=True, text=True, cwd=REPO, check=False)
     claims = json.loads(j.stdout)["claims"]
     c = next(c for c in claims if c["id"] == "prop2.edot")
     assert c["severity"] == "slip" and "VIOLATED" in c["counterexample"]["script"]
     bad = subprocess.run([sys.executable, "-m", "nnverify", "audit", "--quick", "--explain", "nope"],
-                         capture_output=True, text=True, cwd=REPO)
+                         capture_output=True, text=True, cwd=REPO, check=False)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr

@@ -38,7 +38,7 @@ def test_audit_section_has_one_card_per_failure(aud, tmp_path):
     assert "**exhaustive search**" in md and "target_positions" in md and "severity slip" in md
     assert md.count("![Report figure") == 4
     script = tmp_path / "audit_scripts" / "prop2_dze_lower.py"
-    r = subprocess.run([sys.executable, "-I", str(script)], capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, "-I", str(script)], capture_output=True, text=True, timeout=60, check=False)
     assert r.stdout.strip().splitlines()[-1] == "VIOLATED"
     render_pdf(doc, tmp_path / "a.pdf")
     text = " ".join(" ".join(p.extract_text() for p in pypdf.PdfReader(tmp_path / "a.pdf").pages).split())

@@ -69,7 +69,7 @@ def test_column_layout_never_breaks_words_when_they_fit():
     pdf.set_font("DejaVu", "", size)
     assert widths[0] > pdf.get_string_width("lemma3.corrected") and widths[1] > pdf.get_string_width("holds-under")
     # more words than fit: a smaller font, still whole words where possible
-    size2, widths2, fits2 = column_layout(pdf, tuple(f"h{k}" for k in range(12)),
+    size2, _, fits2 = column_layout(pdf, tuple(f"h{k}" for k in range(12)),
                                           (tuple("abcdefghijklmn" for _ in range(12)),), 174.0)
     assert size2 < 8.5 and (fits2 or size2 == 5.5)
 

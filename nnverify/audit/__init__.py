@@ -6,7 +6,6 @@ from nnverify.audit.run import (
     AuditResult,
     run_audit,
 )
-
 from nnverify.audit.validity import (
     ValidityMap,
     ValidityRow,
@@ -14,10 +13,10 @@ from nnverify.audit.validity import (
 )
 
 __all__ = [
-    "ValidityMap",
-    "ValidityRow",
-    "validity_map",
     "EVIDENCE_KINDS",
     "AuditResult",
+    "ValidityMap",
+    "ValidityRow",
     "run_audit",
+    "validity_map",
 ]

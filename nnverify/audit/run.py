@@ -10,10 +10,9 @@ procedure.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
-
-import warnings
 
 from nnverify import __version__
 from nnverify.errors import InvalidInput

@@ -13,8 +13,8 @@ import argparse
 import sys
 import textwrap
 
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
 from nnverify.audit.run import run_audit
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
 from nnverify.errors import InvalidInput
 
 

@@ -18,8 +18,18 @@ from pathlib import Path
 
 from nnverify.errors import InvalidInput
 
-__all__ = ["Code", "Document", "Figure", "Heading", "Paragraph", "Table", "Bullets", "inline_spans",
-           "plain_text", "typeset"]
+__all__ = [
+    "Bullets",
+    "Code",
+    "Document",
+    "Figure",
+    "Heading",
+    "Paragraph",
+    "Table",
+    "inline_spans",
+    "plain_text",
+    "typeset",
+]
 
 # ASCII math -> Unicode (applied outside code spans); order matters (longer patterns first)
 _MATH = [

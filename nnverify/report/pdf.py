@@ -17,7 +17,17 @@ from __future__ import annotations
 from pathlib import Path
 
 from nnverify.errors import InvalidInput
-from nnverify.report.doc import Bullets, Code, Document, Figure, Heading, Paragraph, Table, inline_spans, plain_text
+from nnverify.report.doc import (
+    Bullets,
+    Code,
+    Document,
+    Figure,
+    Heading,
+    Paragraph,
+    Table,
+    inline_spans,
+    plain_text,
+)
 
 __all__ = ["column_layout", "render_pdf"]
 
@@ -32,7 +42,7 @@ def _font_dir() -> Path:
     return Path(matplotlib.get_data_path()) / "fonts" / "ttf"
 
 
-def _setup_fonts(pdf) -> None:  # noqa: ANN001 - fpdf.FPDF
+def _setup_fonts(pdf) -> None:
     d = _font_dir()
     pdf.add_font("DejaVu", "", str(d / "DejaVuSans.ttf"))
     pdf.add_font("DejaVu", "B", str(d / "DejaVuSans-Bold.ttf"))
@@ -86,7 +96,7 @@ def column_layout(pdf, header: tuple[str, ...], rows: tuple[tuple[str, ...], ...
     raise AssertionError("unreachable")
 
 
-def _write_runs(pdf, text: str, *, size: float, h: float) -> None:  # noqa: ANN001
+def _write_runs(pdf, text: str, *, size: float, h: float) -> None:
     """Write a paragraph's runs with word wrapping; code spans in the mono font, on one line."""
     right = pdf.w - pdf.r_margin
     for kind, run in inline_spans(text):
@@ -102,7 +112,7 @@ def _write_runs(pdf, text: str, *, size: float, h: float) -> None:  # noqa: ANN0
     pdf.ln(h)
 
 
-def _table(pdf, b: Table, width: float) -> None:  # noqa: ANN001
+def _table(pdf, b: Table, width: float) -> None:
     from fpdf.enums import TableCellFillMode
     from fpdf.fonts import FontFace
 
@@ -115,7 +125,7 @@ def _table(pdf, b: Table, width: float) -> None:  # noqa: ANN001
     pdf.set_font("DejaVu", "", size)
     with pdf.table(
         col_widths=tuple(widths),
-        width=sum(widths),
+        width=min(sum(widths), pdf.epw),  # float round-off must not exceed the page
         align="LEFT",
         line_height=size * 0.55,
         padding=_CELL_PAD,
@@ -132,7 +142,7 @@ def _table(pdf, b: Table, width: float) -> None:  # noqa: ANN001
     pdf.ln(2.5)
 
 
-def _figure(pdf, b: Figure, width: float, fig_no: int) -> None:  # noqa: ANN001
+def _figure(pdf, b: Figure, width: float, fig_no: int) -> None:
     from PIL import Image
 
     if not Path(b.path).is_file():

@@ -16,16 +16,15 @@ from typing import Any
 
 import numpy as np
 
+from nnverify import __version__
+from nnverify.audit import EVIDENCE_KINDS, run_audit, validity_map
 from nnverify.errors import NNVerifyError
+from nnverify.geometry.actionset import parse_action_set
+from nnverify.geometry.assumption import check_a1
+from nnverify.geometry.voronoi import delta, verify_delta_certificate
 from nnverify.report.doc import Document
 from nnverify.report.doc import Figure as FigureBlock
 from nnverify.report.study import g
-from nnverify.geometry.actionset import parse_action_set
-from nnverify import __version__
-from nnverify.audit import EVIDENCE_KINDS, run_audit, validity_map
-from nnverify.geometry.assumption import check_a1
-from nnverify.geometry.voronoi import delta
-from nnverify.geometry.voronoi import verify_delta_certificate
 
 __all__ = ["a1_delta_section", "audit_data", "audit_section", "compute_a1_delta", "compute_audit", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
 
