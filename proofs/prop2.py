@@ -201,6 +201,11 @@ def decide(ctx: Context) -> Verdict:
     ce["minimality"] = ("N = 2 (one edge) cannot fail: c_2 = 0, the bound is infinite; N = 3 fails (this path); "
                         f"smallest instance of an exhaustive grid ({tried} instances tried in order of size)")
     details["minimal_instances_tried"] = tried
+    if failures:
+        worst = max(failures, key=lambda f: f[4]["ratio"])
+        ce["second_search"] = (f"the SLSQP search over {searched} systems with realisable d also found exactly re-checked "
+                               f"violations in {len({f[2] for f in failures})} graph families; largest ratio "
+                               f"||e|| / (delta/c_2) = {worst[4]['ratio']:.3g} on {worst[2]}")
     return Verdict(id="prop2", statement=STATEMENT, verdict="fails",
                    method=("exhaustive search over small path-3 instances in order of size (the fewest agents: "
                            "N = 2 has c_2 = 0), exact rational re-check (Psi membership, c_1, c_2, delta_i^2 by "

@@ -217,6 +217,7 @@ def _fmt(v: Any) -> str:
 
 
 _HIDDEN = {"script", "graph", "agent_actions", "note", "minimality", "construction", "family", "search_hit",
+           "second_search",
            "edge_vector_z", "in_interior_of_psi", "facts"}
 
 
@@ -353,6 +354,8 @@ def _card(doc: Document, c: dict[str, Any], fig_dir: Path | None) -> None:
         doc.para(f"**Why this is a counterexample**: {why}")
     if ce.get("minimality"):
         doc.para(f"**Fewest agents**: {ce['minimality']}")
+    if ce.get("second_search"):
+        doc.para(f"**Second search**: {ce['second_search']}")
     rows = [[k, _fmt(v)] for k, v in ce.items() if k not in _HIDDEN]
     if isinstance(ce.get("facts"), dict):
         rows.append(["exact facts", _fmt(ce["facts"])])
