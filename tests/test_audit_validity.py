@@ -11,7 +11,7 @@ from nnverify.audit import validity_map
 
 @pytest.fixture(scope="module")
 def vm():
-    return validity_map(range(2, 8), restarts=2)
+    return validity_map(range(2, 8), restarts=2, formation_sizes=range(3, 8))
 
 
 def _row(vm, fam, n):
@@ -35,6 +35,18 @@ def test_prop1_column(vm):
     assert all(max(r.ratio_uniform, r.ratio_ends) <= 1 + 1e-9 for r in vm.rows if r.prop1.startswith("holds"))
 
 
+def test_formation_rows(vm):
+    by = {(r.family, r.agents): r for r in vm.formation}
+    # equal chords on the circle: c_2 = 0 exactly, the bound is undefined (paths, cycles, triangles)
+    assert by[("path", 5)].c2_zero and by[("cycle", 6)].c2_zero and by[("strip", 3)].c2_zero
+    assert by[("path", 5)].paper_bound is None and by[("path", 5)].prop2_bound.startswith("undefined")
+    s7 = by[("strip", 7)]
+    assert s7.study_design and not s7.c2_zero and s7.paper_bound > 0
+    for r in vm.formation:
+        if r.prop2_bound == "fails (certified)":
+            assert r.worst_lower > r.paper_bound
+
+
 def test_json(vm):
     j = json.loads(json.dumps(vm.as_json()))
     assert j["study_design"] == {"family": "strip", "agents": [3, 4, 5, 6, 7]}
@@ -54,4 +66,4 @@ def test_validity_section_renders(vm, tmp_path):
     validity_section(doc, vm.as_json(), tmp_path)
     md = render_markdown(doc, base=tmp_path)
     assert "first fails (certified) at: path N = 6" in md and (tmp_path / "validity_map.png").is_file()
-    assert "N = 7 has λ₂ = 0.914 < 1" in md
+    assert "N = 7 has λ₂ = 0.914 < 1" in md and "The bound δ/c_2 of Proposition 2's proof" in md

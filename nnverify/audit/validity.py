@@ -13,6 +13,13 @@ graphs) and each N, three things:
   scaled by 2, the others by 1/32, the shape of the minimal counterexample); otherwise ``open``;
 * the worst case over the invariant set divided by the paper's bound for both profiles.
 
+For the formation bound of Proposition 2's proof (delta/c_2) the map uses the study's design on
+every family: agents' targets equidistant on the unit circle, the section IV triangle sets with
+delta_i = 1/N (sum delta_i = 1), initial errors ||e(0)|| <= r = c_1/2. c_2 = 0 exactly when every
+edge joins agents the same number of steps apart on the circle (all desired distances equal): the
+bound is then undefined. Otherwise the certified worst case over Psi ∩ {||e|| <= r}
+(:func:`nnverify.bounds.formation_bounds`, exactly re-checked witness) is compared with delta/c_2.
+
 The study's own design (section IV: rigid networks with N = 3..7; nnverify draws triangle strips)
 is marked ``study_design``. Budgets are counts (restarts of the worst-case search), never time.
 """
@@ -25,10 +32,12 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.bounds import psi_problem, psi_worst_case
+from nnverify.bounds import formation_bounds, psi_problem, psi_worst_case
 from nnverify.geometry import action_set
+from nnverify.study import triangle_actions
 from nnverify.loop import (
     Graph,
+    circle_positions,
     complete_graph,
     cycle_graph,
     laplacian,
@@ -38,7 +47,7 @@ from nnverify.loop import (
     triangle_strip_graph,
 )
 
-__all__ = ["FAMILIES", "ValidityMap", "ValidityRow", "validity_map"]
+__all__ = ["FAMILIES", "FormationRow", "ValidityMap", "ValidityRow", "validity_map"]
 
 FAMILIES = ("path", "cycle", "star", "strip", "complete")
 _BUILD = {"path": path_graph, "cycle": cycle_graph, "star": star_graph, "strip": triangle_strip_graph,
@@ -62,12 +71,31 @@ class ValidityRow:
 
 
 @dataclass(frozen=True)
+class FormationRow:
+    """The bound delta/c_2 of Proposition 2's proof on the study's circle design (see module doc)."""
+
+    family: str
+    agents: int
+    lambda2: float
+    c2_zero: bool  # all desired distances equal: delta/c_2 undefined
+    paper_bound: float | None  # delta/c_2 (None when c_2 = 0)
+    worst_lower: float | None  # certified lower end of sup ||e|| over Psi within ||e|| <= r
+    ratio: float | None  # worst_lower / paper_bound
+    prop2_bound: str  # "undefined (c_2 = 0)", "fails (certified)", "no violation found"
+    study_design: bool
+
+
+@dataclass(frozen=True)
 class ValidityMap:
     rows: list[ValidityRow] = field(default_factory=list)
     sizes: list[int] = field(default_factory=list)
+    formation: list[FormationRow] = field(default_factory=list)
 
     def as_json(self) -> dict[str, Any]:
         return {"families": list(FAMILIES), "sizes": list(self.sizes), "rows": [asdict(r) for r in self.rows],
+                "formation": [asdict(r) for r in self.formation],
+                "formation_design": "targets equidistant on the unit circle, section IV triangle sets with "
+                                    "delta_i = 1/N, initial errors ||e(0)|| <= c_1/2",
                 "profiles": {"uniform": "every agent {0, ±e_1, ±e_2}",
                              "ends": "the two agents of largest effective resistance {0, ±2e_1, ±2e_2}, the others "
                                      "{0, ±e_1/32, ±e_2/32}"},
@@ -106,8 +134,31 @@ def _ratio(G: Graph, scales: list[flint.fmpq], restarts: int) -> float:
     return float(wc.lower / sum(c.delta for c in psi_problem(S).cells))
 
 
-def validity_map(sizes: range | list[int] = range(2, 13), *, restarts: int = 3) -> ValidityMap:
-    """Decide Lemma 3 and Proposition 1 over :data:`FAMILIES` x ``sizes`` (see module doc)."""
+def _formation_row(fam: str, n: int, lam2: float) -> FormationRow:
+    G = _BUILD[fam](n)
+    steps = {min(abs(i - j), n - abs(i - j)) for i, j in G.edges}
+    c2_zero = len(steps) == 1  # equal chords of the regular n-gon: all d_k equal, c_2 = 0 exactly
+    study = fam == STUDY_DESIGN[0] and n in STUDY_DESIGN[1]
+    if c2_zero:
+        return FormationRow(fam, n, lam2, True, None, None, None, "undefined (c_2 = 0)", study)
+    P = np.asarray(circle_positions(n), dtype=float)
+    t, h = np.asarray(G.tails), np.asarray(G.heads)
+    d = np.linalg.norm(P[t] - P[h], axis=1)
+    acts = [triangle_actions(1.0 / n, 2 * np.pi * ((0.618034 * k) % 1.0)) for k in range(n)]
+    S = make_system(G, agent_actions=acts, distances=d, x0=P)
+    rep = formation_bounds(S, initial_error=0.5 * float(np.min(d ** 2)), effort="fast", rng=np.random.default_rng(0))
+    j = rep.as_json()
+    pb = j.get("paper_bound")
+    lo = (j.get("worst_case") or {}).get("lower")
+    ratio = None if pb is None or lo is None else float(lo) / float(pb)
+    status = "fails (certified)" if ratio is not None and ratio > 1.0 + 1e-9 else "no violation found"
+    return FormationRow(fam, n, lam2, False, pb, lo, ratio, status, study)
+
+
+def validity_map(sizes: range | list[int] = range(2, 13), *, restarts: int = 3,
+                 formation_sizes: range | list[int] = range(3, 10)) -> ValidityMap:
+    """Decide Lemma 3 and Proposition 1 over :data:`FAMILIES` x ``sizes``, and the bound delta/c_2 of
+    Proposition 2's proof over :data:`FAMILIES` x ``formation_sizes`` (see module doc)."""
     rows = []
     for fam in FAMILIES:
         for n in sizes:
@@ -134,4 +185,11 @@ def validity_map(sizes: range | list[int] = range(2, 13), *, restarts: int = 3) 
                 p1 = "open"
             rows.append(ValidityRow(fam, n, lam2, l3, p1, r_uni, r_end,
                                     fam == STUDY_DESIGN[0] and n in STUDY_DESIGN[1]))
-    return ValidityMap(rows=rows, sizes=list(sizes))
+    formation = []
+    for fam in FAMILIES:
+        for n in formation_sizes:
+            if n < max(3, _MIN_N[fam]):
+                continue
+            L = np.asarray(laplacian(_BUILD[fam](n)), dtype=float)
+            formation.append(_formation_row(fam, n, float(np.linalg.eigvalsh(L)[1])))
+    return ValidityMap(rows=rows, sizes=list(sizes), formation=formation)

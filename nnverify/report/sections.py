@@ -289,12 +289,25 @@ def validity_section(doc: Document, vm: dict[str, Any], fig_dir: Path | None) ->
               g(r["ratio_uniform"], 3), g(r["ratio_ends"], 3)] for r in rows]
     doc.table(["family", "N", "λ₂", "Lemma 3", "Prop. 1", "worst/paper (uniform)", "worst/paper (ends)"], table,
               caption="validity map (worst/paper: certified lower end of sup over Ψ of ‖z‖ divided by Σ_i δ_i)")
+    form = vm.get("formation") or []
+    if form:
+        doc.para("**The bound δ/c_2 of Proposition 2's proof**, on the study's design for every family ("
+                 + vm.get("formation_design", "") + "): c_2 = 0 exactly when all desired distances are equal (the "
+                 "bound is undefined); otherwise the certified worst case over Ψ within the sublevel set is compared "
+                 "with δ/c_2." + _study_note_formation(form))
+        ftab = [[("*" if r["study_design"] else "") + r["family"], str(r["agents"]), g(r["lambda2"], 4),
+                 "0" if r["c2_zero"] else "> 0", g(r["paper_bound"], 4) if r["paper_bound"] is not None else "undefined",
+                 g(r["worst_lower"], 4) if r["worst_lower"] is not None else "-",
+                 g(r["ratio"], 3) if r["ratio"] is not None else "-", r["prop2_bound"]] for r in form]
+        doc.table(["family", "N", "λ₂", "c_2", "δ/c_2", "worst case", "worst/(δ/c_2)", "δ/c_2 bound"], ftab,
+                  caption="validity map, formation (worst case: certified lower end of sup over Ψ ∩ {‖e‖ ≤ c_1/2} of ‖e‖)")
     if fig_dir is not None:
         pic = _validity_figure(vm, Path(fig_dir) / "validity_map.png")
         doc.figure(pic, "Validity map. Left: λ₂ against N per family; Lemma 3 holds above the dashed line λ₂ = 1. "
                    "Right: certified worst case over Ψ divided by the paper's bound Σ_i δ_i (ends profile); "
-                   "Proposition 1 fails above 1; shaded: N ≤ 5, where it is proven. Hollow black circles: the "
-                   "study's own design.", width_fraction=0.95)
+                   "Proposition 1 fails above 1; shaded: N ≤ 5, where it is proven. Right: the formation worst case "
+                   "over Ψ ∩ {‖e‖ ≤ c_1/2} divided by δ/c_2 on the circle design (families where c_2 = 0 have no "
+                   "point). Hollow black circles: the study's own design.", width_fraction=1.0)
 
 
 def _study_note(rows: list[dict[str, Any]]) -> str:
@@ -307,15 +320,26 @@ def _study_note(rows: list[dict[str, Any]]) -> str:
             + " (a search over two profiles found no violation there).")
 
 
+def _study_note_formation(form: list[dict[str, Any]]) -> str:
+    st = [r for r in form if r["study_design"]]
+    bad = [r for r in st if r["prop2_bound"] != "no violation found"]
+    if not bad:
+        return ""
+    return (" In the study's own design: " + "; ".join(f"N = {r['agents']} {r['prop2_bound']}" for r in bad) + ".")
+
+
 def _validity_figure(vm: dict[str, Any], path: Path) -> Path:
     import matplotlib.pyplot as plt
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(8.4, 3.3))
+    form = vm.get("formation") or []
+    fig, axes = plt.subplots(1, 3 if form else 2, figsize=(11.0 if form else 8.4, 3.3))
+    a, b = axes[0], axes[1]
+    colour = {fam: f"C{k}" for k, fam in enumerate(vm["families"])}  # one colour per family in every panel
     for fam in vm["families"]:
         rs = [r for r in vm["rows"] if r["family"] == fam]
         n = [r["agents"] for r in rs]
-        a.plot(n, [r["lambda2"] for r in rs], marker="o", ms=3, label=fam)
-        b.plot(n, [r["ratio_ends"] for r in rs], marker="o", ms=3, label=fam)
+        a.plot(n, [r["lambda2"] for r in rs], marker="o", ms=3, label=fam, color=colour[fam])
+        b.plot(n, [r["ratio_ends"] for r in rs], marker="o", ms=3, label=fam, color=colour[fam])
     st = [r for r in vm["rows"] if r["study_design"]]
     a.scatter([r["agents"] for r in st], [r["lambda2"] for r in st], s=90, facecolors="none", edgecolors="k",
               label="study design")
@@ -329,7 +353,19 @@ def _validity_figure(vm: dict[str, Any], path: Path) -> Path:
     b.set_xlabel("N")
     b.set_ylabel("worst case / Σ δ_i")
     a.legend(fontsize=7)
-    for ax in (a, b):
+    if form:
+        c = axes[2]
+        for fam in vm["families"]:
+            rs = [r for r in form if r["family"] == fam and r["ratio"] is not None]
+            if rs:
+                c.plot([r["agents"] for r in rs], [r["ratio"] for r in rs], marker="o", ms=3, label=fam,
+                       color=colour[fam])
+        fs = [r for r in form if r["study_design"] and r["ratio"] is not None]
+        c.scatter([r["agents"] for r in fs], [r["ratio"] for r in fs], s=90, facecolors="none", edgecolors="k")
+        c.axhline(1.0, ls="--", color="0.4", lw=1)
+        c.set_xlabel("N")
+        c.set_ylabel("formation worst case / (δ/c_2)")
+    for ax in axes:
         ax.tick_params(labelsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
