@@ -105,6 +105,22 @@ def _smallest_integer_state(n: int, edges, max_abs: int = 3) -> list[int] | None
     return None
 
 
+def _relabelled(n: int, edges, x):
+    """The same instance with agents numbered in breadth-first order from a vertex of least degree
+    (a path reads 0-1-2-...), which changes no number of the counterexample."""
+    import networkx as nx
+
+    G = nx.Graph(edges)
+    start = min(G.nodes, key=lambda v: (G.degree(v), v))
+    order = [start] + [v for _, v in nx.bfs_edges(G, start)]
+    new = {v: k for k, v in enumerate(order)}
+    E = sorted(tuple(sorted((new[i], new[j]))) for i, j in edges)
+    X = [0] * n
+    for v, k in new.items():
+        X[k] = x[v]
+    return n, E, X
+
+
 def decide_lemma3(ctx: Context) -> Verdict:
     """Fewest agents first: every connected graph with N = 2, 3, ... (exact PSD test of L^2 - L);
     on the first N with a failing graph, the smallest integer state; a Hypothesis search over
@@ -139,7 +155,7 @@ def decide_lemma3(ctx: Context) -> Verdict:
     if found is None:
         return Verdict("lemma3", STATEMENT, "holds", method="no connected graph with N <= 7 fails (exact)",
                        details=details)
-    n, edges, x = found
+    n, edges, x = _relabelled(*found)
     Z = [x[i] - x[j] for i, j in edges]
     L = np.array(_laplacian_int(n, edges), dtype=np.int64)
     Lx = (L @ np.array(x, dtype=np.int64)).tolist()
