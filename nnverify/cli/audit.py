@@ -16,6 +16,7 @@ import textwrap
 from nnverify.audit.run import run_audit
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
 from nnverify.errors import InvalidInput
+from nnverify.report.doc import typeset
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -42,7 +43,9 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             emit_json(res.cards[args.explain])
         else:
-            sys.stdout.write(text + "\n")
+            # one notation (Unicode: ‖z‖, ≤, δ, λ₂) in the card; the script is printed verbatim
+            head, sep, script = text.partition("\nconfirmation script")
+            sys.stdout.write("\n".join(typeset(ln) for ln in head.split("\n")) + sep + script + "\n")
         return EXIT_FAILS if (args.explain in res.failed) else EXIT_OK
     if args.json:
         emit_json(res.as_json())
