@@ -157,7 +157,7 @@ INFO: dict[str, ClaimInfo] = {
                                        evidence=("symbolic proof", "certified enclosure", "bounded search")),
     "prop2.self_stress": ClaimInfo("over-braced graphs (the audit's)",
                                    "(not in the paper) over-braced graphs have self-stress equilibria for every "
-                                   "action set; their distances d are not realisable in general.",
+                                   "action set (for desired distances chosen to make them so).",
                                    evidence=("symbolic proof", "exact check")),
 }
 
