@@ -120,7 +120,7 @@ def _table(pdf, b: Table, width: float) -> None:
     rows = tuple(tuple(plain_text(c) for c in r) for r in b.rows)
     if b.caption:
         pdf.set_font("DejaVu", "I", 9)
-        pdf.multi_cell(0, 5, plain_text(b.caption), new_x="LMARGIN", new_y="NEXT")
+        pdf.multi_cell(0, 5, plain_text(b.caption), align="L", new_x="LMARGIN", new_y="NEXT")
     size, widths, _ = column_layout(pdf, header, rows, width)
     pdf.set_font("DejaVu", "", size)
     with pdf.table(
@@ -163,7 +163,8 @@ def _figure(pdf, b: Figure, width: float, fig_no: int) -> None:
     pdf.image(str(b.path), x=pdf.l_margin + (width - w) / 2, w=w, h=h)
     pdf.set_font("DejaVu", "I", 8.5)
     # "Report figure k": the paper's own Figures 1-4 keep their numbers
-    pdf.multi_cell(0, 4.5, f"Report figure {fig_no}. {plain_text(b.caption)}", new_x="LMARGIN", new_y="NEXT")
+    pdf.multi_cell(0, 4.5, f"Report figure {fig_no}. {plain_text(b.caption)}", align="L", new_x="LMARGIN",
+                   new_y="NEXT")
     pdf.ln(2)
 
 
@@ -185,7 +186,7 @@ def render_pdf(doc: Document, path: Path) -> int:
     _setup_fonts(pdf)
     pdf.add_page()
     pdf.set_font("DejaVu", "B", 16)
-    pdf.multi_cell(0, 8, plain_text(doc.title), new_x="LMARGIN", new_y="NEXT")
+    pdf.multi_cell(0, 8, plain_text(doc.title), align="L", new_x="LMARGIN", new_y="NEXT")
     pdf.ln(3)
     width = pdf.epw
     fig_no = 0
@@ -196,7 +197,7 @@ def render_pdf(doc: Document, path: Path) -> int:
                 pdf.add_page()
             pdf.ln(2)
             pdf.set_font("DejaVu", "B", size)
-            pdf.multi_cell(0, 6.5, plain_text(b.text), new_x="LMARGIN", new_y="NEXT")
+            pdf.multi_cell(0, 6.5, plain_text(b.text), align="L", new_x="LMARGIN", new_y="NEXT")
             pdf.ln(1)
         elif isinstance(b, Paragraph):
             _write_runs(pdf, b.text, size=9.5, h=5)
@@ -214,7 +215,7 @@ def render_pdf(doc: Document, path: Path) -> int:
         elif isinstance(b, Code):
             pdf.set_font("DejaVuMono", "", 8.5)
             pdf.set_fill_color(240, 240, 240)
-            pdf.multi_cell(0, 4.5, b.text.rstrip("\n"), fill=True, new_x="LMARGIN", new_y="NEXT")
+            pdf.multi_cell(0, 4.5, b.text.rstrip("\n"), fill=True, align="L", new_x="LMARGIN", new_y="NEXT")
             pdf.ln(1.5)
         elif isinstance(b, Table):
             _table(pdf, b, width)
