@@ -7,26 +7,28 @@ fails, the section says so in the report -- no number is ever filled in.
 
 from __future__ import annotations
 
-import json
 import math
 import platform
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from nnverify import __version__
 from nnverify.errors import NNVerifyError
+from nnverify.geometry.actionset import parse_action_set
+from nnverify.geometry.assumption import check_a1
+from nnverify.geometry.voronoi import delta, verify_delta_certificate
+from nnverify.report.audit_section import (
+    audit_data,
+    audit_section,
+    compute_audit,
+    validity_section,
+)
 from nnverify.report.doc import Document
 from nnverify.report.study import g
-from nnverify.geometry.actionset import parse_action_set
-from nnverify import __version__
-from nnverify.audit.run import run_audit
-from nnverify.geometry.assumption import check_a1
-from nnverify.geometry.voronoi import delta
-from nnverify.geometry.voronoi import verify_delta_certificate
 
-__all__ = ["a1_delta_section", "audit_section", "compute_a1_delta", "compute_audit", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
+__all__ = ["a1_delta_section", "audit_data", "audit_section", "compute_a1_delta", "compute_audit", "validity_section", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
 
 
 def paper_triangle_sets() -> list[tuple[str, Any, Any]]:
@@ -144,61 +146,6 @@ def system_bounds_section(doc: Document, reports: dict[str, Any]) -> None:
             reasons.append(f"worst case upper: {wc['reason']}")
         if reasons:
             doc.para(f"{p}: " + "; ".join(reasons))
-
-
-def compute_audit(seed: int) -> dict[str, Any]:
-    """Run :func:`nnverify.audit.run_audit` (quick) and return plain JSON (picklable for a side process)."""
-    t0 = time.perf_counter()
-    try:
-
-        res = run_audit(seed=seed, quick=True)
-    except (ImportError, NNVerifyError) as exc:
-        return {"ran": False, "error": f"{type(exc).__name__}: {exc}", "fails": None, "claims": [],
-                "seconds": time.perf_counter() - t0}
-    claims = res.get("claims", []) if isinstance(res, dict) else getattr(res, "claims", res)
-    items = [json.loads(json.dumps(c.as_json() if hasattr(c, "as_json") else dict(c), default=_plain))
-             for c in claims]
-    errors = getattr(res, "errors", None) or {}
-    return {"ran": True, "claims": items, "fails": [c.get("id") for c in items if c.get("verdict") == "fails"],
-            "errors": {str(k): str(v) for k, v in dict(errors).items()}, "seconds": time.perf_counter() - t0}
-
-
-def _plain(v: Any) -> Any:
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, (set, frozenset, tuple)):
-        return list(v)
-    return str(v)
-
-
-def audit_section(doc: Document, aud: dict[str, Any], *, seed: int) -> None:
-    """Tabulate the verdicts of :func:`compute_audit`."""
-    doc.heading("The audit: every claim of the paper, decided by computation", 1)
-    if not aud.get("ran"):
-        doc.para(f"The audit was not run ({aud.get('error', 'disabled')}). No verdicts are reported.")
-        return
-    items = aud["claims"]
-    rows = []
-    for c in items:
-        ce = c.get("counterexample")
-        rows.append([c.get("id", "?"), c.get("verdict", "?"), _short(c.get("condition") or "–", 110),
-                     "none" if ce is None else _short(ce, 110), _short(c.get("method", ""), 90)])
-    doc.para(f"nnverify.audit.run_audit(quick=True, seed={seed}) decided {len(items)} claims in "
-             f"{aud['seconds']:.1f} s ({sum(c.get('verdict') == 'fails' for c in items)} fail as stated, "
-             f"{sum(c.get('verdict') == 'holds-under' for c in items)} hold under a stated condition, "
-             f"{sum(c.get('verdict') == 'holds' for c in items)} hold). Counterexamples were re-checked exactly by "
-             "the audit; `nnverify audit --json` prints them in full.")
-    doc.table(["id", "verdict", "condition", "counterexample (abridged)", "method (abridged)"], rows,
-              caption="audit verdicts")
-    if aud.get("errors"):
-        doc.para("Obligations that raised an error (no verdict from them): "
-                 + "; ".join(f"{k}: {v}" for k, v in aud["errors"].items()))
-
-
-def _short(v: Any, n: int = 80) -> str:
-    s = v if isinstance(v, str) else json.dumps(v, default=str)
-    s = " ".join(s.split())
-    return s if len(s) <= n else s[: n - 1] + "…"
 
 
 def reproduce_section(doc: Document, *, command: str, seed: int, samples: int, seconds: float,
