@@ -17,9 +17,12 @@ from nnverify.errors import InvalidInput
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
 from nnverify.geometry.actionset import read_json_file
 from nnverify.numbers.exact import parse_coordinate
-from nnverify.loop.simulation import DEFAULT_SEED, simulate
+from nnverify.loop.simulation import DEFAULT_SEED, DEFAULT_T_END, simulate
 from nnverify.loop.system import load_system
-from nnverify.loop.sim_plot import plot_trajectories
+from nnverify.loop.sim_plot import check_plot_path, plot_trajectories
+
+#: Most sampling periods ``--method sampled`` will run (t_end / step); each is recorded.
+MAX_SAMPLED_STEPS = 1_000_000
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -59,8 +62,11 @@ def _load_x0(path: str, n: int, m: int) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run the simulation and report it (human-readable or ``--json``)."""
-
+    if args.plot:
+        check_plot_path(args.plot)  # before any work: a wrong suffix must not cost a simulation
     S = load_system(args.system)
+    if args.plot and S.dimension not in (1, 2):
+        raise InvalidInput(f"--plot: trajectories can be drawn for m = 1 or 2, {S.label} has m = {S.dimension}")
     if args.t_end is not None and not (args.t_end > 0 and math.isfinite(args.t_end)):
         raise InvalidInput(f"--t-end must be finite and > 0, got {args.t_end}")
     if args.method == "sampled" and args.step is None:
@@ -69,6 +75,11 @@ def run(args: argparse.Namespace) -> int:
         raise InvalidInput("--step is only used with --method sampled")
     if args.step is not None and not (args.step > 0 and math.isfinite(args.step)):
         raise InvalidInput(f"--step must be finite and > 0, got {args.step}")
+    if args.step is not None:
+        steps = (DEFAULT_T_END if args.t_end is None else args.t_end) / args.step
+        if not steps <= MAX_SAMPLED_STEPS:
+            raise InvalidInput(f"--step {args.step:g}: the horizon would take {steps:.3g} sampling periods; at most "
+                               f"{MAX_SAMPLED_STEPS:,} are allowed (use a larger --step or a shorter --t-end)")
     if args.exact and args.method != "event":
         raise InvalidInput("--exact needs --method event")
     if args.max_events < 1:

@@ -1,0 +1,150 @@
+"""The exit-code contract of the command line (SPEC section 4): 0-4, never a traceback."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+import nnverify.cli.check as check_cmd
+import nnverify.cli.simulate as simulate_cmd
+from nnverify.cli.main import exit_code_for, main
+from nnverify.errors import InvalidInput, NotCertified, SolverFailure
+
+K3 = {"name": "k3", "dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2], [0, 2]],
+      "actions": [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]}
+TRI = {"name": "tri", "actions": [[0, 0], [1, 0], [0, 1], [-1, -1]]}
+
+
+def _file(tmp_path: Path, name: str, obj: object) -> Path:
+    p = tmp_path / name
+    p.write_text(json.dumps(obj) if not isinstance(obj, str) else obj)
+    return p
+
+
+def _boom(exc: BaseException):
+    def f(*a, **k):
+        raise exc
+
+    return f
+
+
+def test_exit_code_table():
+    assert exit_code_for(InvalidInput("x")) == 2
+    assert exit_code_for(SolverFailure("x")) == 3
+    assert exit_code_for(NotCertified("x")) == 3
+    assert exit_code_for(OSError(errno.ENOSPC, "No space left on device", "f")) == 2
+    assert exit_code_for(PermissionError(errno.EACCES, "Permission denied", "f")) == 2
+    assert exit_code_for(ZeroDivisionError()) == 4
+    assert exit_code_for(KeyError("k")) == 4
+
+
+def test_internal_error_is_exit_4_one_paragraph_traceback_only_with_v(tmp_path, capsys, monkeypatch):
+    f = _file(tmp_path, "tri.json", TRI)
+    monkeypatch.setattr(check_cmd, "analyse", _boom(ZeroDivisionError("division by zero")))
+    assert main(["check", str(f)]) == 4
+    out, err = capsys.readouterr()
+    assert out == "" and "Traceback" not in err and "internal error" in err and "report" in err
+    assert "-v" in err and err.strip().count("\n\n") == 0
+    for argv in (["-v", "check", str(f)], ["check", str(f), "-v"], ["check", "--verbose", str(f)]):
+        assert main(argv) == 4
+        _, err = capsys.readouterr()
+        assert "Traceback" in err and "ZeroDivisionError" in err
+
+
+@pytest.mark.parametrize("exc", [SolverFailure("HiGHS returned status INFEASIBLE", status="INFEASIBLE"),
+                                 NotCertified("the delta certificate did not re-verify")])
+def test_undecided_is_exit_3_with_the_reason_in_json(tmp_path, capsys, monkeypatch, exc):
+    f = _file(tmp_path, "tri.json", TRI)
+    monkeypatch.setattr(check_cmd, "analyse", _boom(exc))
+    assert main(["check", str(f), "--json"]) == 3
+    out, err = capsys.readouterr()
+    d = json.loads(out)
+    assert d["undecided"] is True and d["reason"] == str(exc) and d["error"] == type(exc).__name__
+    assert "enclosure" in d and d["version"] and "Traceback" not in err
+    assert main(["check", str(f)]) == 3
+    out, err = capsys.readouterr()
+    assert out == "" and str(exc) in " ".join(err.split())
+
+
+def test_lone_surrogate_name_prints(tmp_path, capsys):
+    f = _file(tmp_path, "s.json", '{"name": "\\ud800", "actions": [[0,0],[1,0],[0,1],[-1,-1]]}')
+    assert main(["check", str(f)]) == 0
+    out, err = capsys.readouterr()
+    assert "\\ud800" in out and err == ""
+
+
+def test_plot_format_checked_before_any_work(tmp_path, capsys, monkeypatch):
+    f = _file(tmp_path, "k3.json", K3)
+    monkeypatch.setattr(simulate_cmd, "simulate", _boom(AssertionError("simulated although the plot is bad")))
+    monkeypatch.setattr(simulate_cmd, "load_system", _boom(AssertionError("loaded although the plot is bad")))
+    assert main(["simulate", str(f), "--plot", str(tmp_path / "x.txt")]) == 2
+    _, err = capsys.readouterr()
+    assert "x.txt" in err and ".png" in err and not (tmp_path / "x.txt").exists()
+    assert main(["simulate", str(f), "--plot", str(tmp_path / "missing" / "x.png")]) == 2
+
+
+def test_plot_refuses_a_symlink(tmp_path, capsys):
+    f = _file(tmp_path, "k3.json", K3)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    link = tmp_path / "p.png"
+    link.symlink_to(victim)
+    assert main(["simulate", str(f), "--plot", str(link)]) == 2
+    assert victim.read_text() == "keep me" and "symbolic link" in capsys.readouterr().err
+
+
+def test_plot_written_atomically_and_enospc_is_exit_2(tmp_path, capsys, monkeypatch):
+    f = _file(tmp_path, "k3.json", K3)
+    target = tmp_path / "p.png"
+    assert main(["simulate", str(f), "--plot", str(target), "--json"]) == 0
+    capsys.readouterr()
+    good = target.read_bytes()
+    assert good[:8] == b"\x89PNG\r\n\x1a\n"
+    import matplotlib.figure
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                        _boom(OSError(errno.ENOSPC, "No space left on device")))
+    assert main(["simulate", str(f), "--plot", str(target)]) == 2
+    _, err = capsys.readouterr()
+    assert "No space left" in err and "Traceback" not in err
+    assert target.read_bytes() == good  # the old plot is intact
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["k3.json", "p.png"]  # no temp file left
+
+
+def test_tiny_sampling_step_is_bad_input(tmp_path, capsys):
+    f = _file(tmp_path, "k3.json", K3)
+    assert main(["simulate", str(f), "--method", "sampled", "--step", "1e-300"]) == 2
+    _, err = capsys.readouterr()
+    assert "--step" in err and "sampling periods" in err
+
+
+def test_enospc_on_stdout_is_exit_2(tmp_path, capsys, monkeypatch):
+    f = _file(tmp_path, "tri.json", TRI)
+    monkeypatch.setattr(check_cmd, "emit_json", _boom(OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "<stdout>")))
+    assert main(["check", str(f), "--json"]) == 2
+    _, err = capsys.readouterr()
+    assert "no space left" in err and "<stdout>" in err
+
+
+@pytest.mark.skipif(hasattr(os, "geteuid") and os.geteuid() == 0, reason="root reads every file")
+def test_unreadable_file_is_exit_2(tmp_path, capsys):
+    f = _file(tmp_path, "tri.json", TRI)
+    f.chmod(0)
+    try:
+        assert main(["check", str(f)]) == 2
+        _, err = capsys.readouterr()
+        assert str(f) in err and "ermission" in err
+    finally:
+        f.chmod(0o644)
+
+
+def test_quiet_and_verbose_flags_anywhere(tmp_path, capsys):
+    f = _file(tmp_path, "tri.json", TRI)
+    for argv in (["-q", "check", str(f)], ["check", "-q", str(f)], ["--quiet", "-v", "check", str(f)]):
+        assert main(argv) == 0
+    capsys.readouterr()
+    assert main(["--bogus"]) == 2
