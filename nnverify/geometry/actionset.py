@@ -19,6 +19,7 @@ import flint
 import numpy as np
 
 from nnverify.errors import InvalidInput
+from nnverify.io import read_text_file
 from nnverify.numbers.exact import (
     JsonDecimal,
     fmpq_from_float,
@@ -302,20 +303,11 @@ def loads_json(text: str, *, where: str) -> Any:
 
 
 def read_json_file(path: str | Path) -> Any:
-    """Read a JSON file with exact numbers; errors name the file."""
-    p = Path(path)
-    where = str(path)
-    if not p.exists():
-        raise InvalidInput(f"{where}: no such file")
-    if p.is_dir():
-        raise InvalidInput(f"{where}: is a directory, not a JSON file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InvalidInput(f"{where}: not a UTF-8 text file (expected JSON)") from None
-    except OSError as exc:
-        raise InvalidInput(f"{where}: cannot be read ({exc.strerror})") from None
-    return loads_json(text, where=where)
+    """Read a JSON file with exact numbers; errors name the file.
+
+    The bytes come through :func:`nnverify.io.read_text_file` (regular files only, bounded size).
+    """
+    return loads_json(read_text_file(path, what="JSON"), where=str(path))
 
 
 def parse_action_set(obj: Any, *, where: str, key_path: str = "actions", name: str | None = None) -> ActionSet:
