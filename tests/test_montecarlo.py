@@ -13,9 +13,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput
-from nnverify.study.montecarlo import StudyDesign, draw_sample, error_statistics
+from nnverify.study.montecarlo import StudyDesign, draw_sample, error_statistics, run_montecarlo
 from nnverify.study.design import circle_points, sample_rng, triangle_actions
-from nnverify.study.progress import Progress
+from nnverify.study.progress import phase, progress_bar
 from nnverify.study.stats import exceedance_counts
 
 HAVE_SIM = importlib.util.find_spec("nnverify.loop.simulation") is not None
@@ -137,18 +137,42 @@ def test_exceedance_counts_skip_missing_bounds():
 
 
 # --- progress bar -------------------------------------------------------------------------------
-def test_progress_on_a_pipe_prints_deciles():
-    buf = io.StringIO()
-    with Progress(50, "mc", stream=buf) as p:
+def test_progress_bar_is_tqdm_and_silent_off_a_terminal():
+    buf = io.StringIO()  # not a TTY: tqdm's disable=None keeps it silent (clean CI logs)
+    with progress_bar(50, "mc", stream=buf) as p:
         for _ in range(50):
             p.update()
-    lines = buf.getvalue().splitlines()
-    assert lines[0].startswith("mc 1/50 (2%)") and lines[-1].startswith("mc 50/50 (100%)")
-    assert 2 <= len(lines) <= 11
-    silent = io.StringIO()
-    with Progress(5, stream=silent, enabled=False) as p:
+    assert buf.getvalue() == ""
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    tty = Tty()
+    with progress_bar(50, "mc", stream=tty) as p:
+        p.update(50)
+    assert "mc" in tty.getvalue() and "/50" in tty.getvalue()
+    quiet = Tty()
+    with progress_bar(5, stream=quiet, enabled=False) as p:
         p.update(5)
-    assert silent.getvalue() == ""
+    assert quiet.getvalue() == ""
+    with phase("waiting", stream=tty, refresh=0.01):
+        pass
+    assert "waiting" in tty.getvalue()
+
+
+def test_results_identical_for_any_executor_and_worker_count():
+    from concurrent.futures import ThreadPoolExecutor
+
+    kw = dict(samples=4, seed=3, bounds=False)
+    ref = run_montecarlo("consensus", workers=1, **kw)
+    two = run_montecarlo("consensus", workers=2, **kw)
+    with ThreadPoolExecutor(2) as ex:
+        thr = run_montecarlo("consensus", executor=ex, **kw)
+    for r in (two, thr):
+        assert [o.final_error for o in r.outcomes] == [o.final_error for o in ref.outcomes]
+    with pytest.raises(InvalidInput, match="Executor"):
+        run_montecarlo("consensus", executor=object(), **kw)
 
 
 # --- CLI bad input ------------------------------------------------------------------------------

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import errno
 import json
-import math
 import os
 import sys
 from typing import Any
 
-from nnverify.errors import NNVerifyError
+from nnverify.numbers.plain import jsonable
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_FAILS", "EXIT_INTERNAL", "EXIT_OK", "EXIT_UNDECIDED", "emit_json", "fmt",
+           "jsonable", "os_error_message", "quiet", "set_verbosity", "show_progress"]
 
 EXIT_OK = 0
 EXIT_FAILS = 1
@@ -60,40 +62,6 @@ def os_error_message(exc: OSError) -> str:
     name = exc.filename if exc.filename is not None else "a file"
     extra = f" -> {exc.filename2}" if getattr(exc, "filename2", None) else ""
     return f"{name}{extra}: cannot read or write it ({what})"
-
-
-def jsonable(obj: Any) -> Any:
-    """Convert numpy arrays/scalars, fmpq, tuples and sympy numbers to plain JSON values."""
-    import numpy as np
-
-    if obj is None or isinstance(obj, (bool, str)):
-        return obj
-    if isinstance(obj, (int,)):
-        return obj
-    if isinstance(obj, float):
-        if math.isnan(obj):
-            # a NaN is a computation that went wrong; never print it as a meaningful null
-
-            raise NNVerifyError("internal error: a result is NaN; refusing to print it as null")
-        if math.isinf(obj):
-            return None  # documented: an unbounded quantity (e.g. a gap with lower = 0)
-        return obj
-    if isinstance(obj, np.generic):
-        return jsonable(obj.item())
-    if isinstance(obj, np.ndarray):
-        return [jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    try:
-        import flint
-
-        if isinstance(obj, flint.fmpq):
-            return int(obj.p) / int(obj.q)
-    except ImportError:  # pragma: no cover
-        pass
-    return str(obj)
 
 
 def emit_json(payload: dict[str, Any]) -> None:

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import errno
 import importlib
+import os
 import signal
 import sys
 import textwrap
@@ -31,7 +32,8 @@ from typing import Any
 
 from nnverify import __version__
 from nnverify import errors as _errors
-from nnverify.errors import InvalidInput, NNVerifyError, NotCertified, SolverFailure
+from nnverify.errors import InvalidInput, NotCertified, SolverFailure
+from nnverify.lifecycle import run_cleanups
 from nnverify.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
@@ -157,12 +159,14 @@ def _report(exc: BaseException, *, verbose: bool, json_out: bool, command: str |
     return code
 
 
-class _Terminated(BaseException):
-    """SIGTERM as an exception, so that ``finally`` blocks (temp folders, locks, children) run."""
-
-
 def _on_sigterm(signum: int, frame: Any) -> None:
-    raise _Terminated()
+    # not an exception: one raised here can land in a __del__ and be swallowed (nnverify.lifecycle)
+    run_cleanups()
+    try:
+        _say_error("terminated (SIGTERM)")
+        sys.stderr.flush()
+    finally:
+        os._exit(143)
 
 
 def _safe_streams() -> None:
@@ -203,9 +207,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _say_error("interrupted")
         return 130
-    except _Terminated:
-        _say_error("terminated (SIGTERM)")
-        return 143
     except BrokenPipeError:
         return 0
     except Exception as exc:  # noqa: BLE001 - every exception becomes an exit code, never a traceback

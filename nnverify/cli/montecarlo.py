@@ -13,7 +13,7 @@ import sys
 from typing import Any
 
 from nnverify.cli.shared_study import add_study_arguments, study_problems, study_source
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt, show_progress
 from nnverify import __version__
 from nnverify.study.montecarlo import run_montecarlo
 
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
         results[p] = run_montecarlo(
             p, samples=args.samples, seed=args.seed, workers=args.workers, system=system,
             t_end=args.t_end, grid_points=args.grid_points, bounds=not args.no_bounds,
-            progress=not args.no_progress and args.samples >= 20,
+            progress=show_progress(args) and args.samples >= 20,
         )
     bad = {p: violations(r.counts) for p, r in results.items()}
     if args.json:

@@ -2,7 +2,10 @@
 
 Exit codes (SPEC section 4): 0 when the report was written and nothing it checked fails;
 1 when it was written and something does not hold (a sample exceeds a bound, the certified worst
-case exceeds the paper's bound, or an audit claim fails as the paper states it); 2 bad input.
+case exceeds the paper's bound, or an audit claim fails as the paper states it); 2 bad input,
+including an output folder that another report is writing (the message names its pid) or one
+that holds files which are not a previous report's. The folder is replaced atomically when the
+report is complete (:func:`nnverify.report.write.write_report`).
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import shlex
 import sys
 
 from nnverify.cli.shared_study import add_study_arguments
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
 from nnverify.report.write import write_report
 from nnverify.errors import InvalidInput
 
@@ -26,29 +29,14 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-
     if args.no_bounds:
 
         raise InvalidInput("nnverify report: --no-bounds is not supported (a report always shows the bounds)")
     argv = ["nnverify", "report"] + sys.argv[2:] if len(sys.argv) > 1 and sys.argv[1] == "report" else None
-    if args.out is not None:
-        from pathlib import Path
-
-
-        out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise InvalidInput(f"--out {args.out}: is a file, not a folder")
-        try:  # fail before minutes of computation, with a message instead of a traceback
-            out.mkdir(parents=True, exist_ok=True)
-            probe = out / ".nnverify-write-test"
-            probe.write_text("")
-            probe.unlink()
-        except OSError as exc:
-            raise InvalidInput(f"--out {args.out}: cannot write the report there ({exc.strerror or exc})") from None
     res = write_report(
         args.out, samples=args.samples, seed=args.seed, system=args.system, workers=args.workers,
         audit=not args.no_audit, t_end=args.t_end, grid_points=args.grid_points,
-        progress=not args.no_progress, command=None if argv is None else shlex.join(argv),
+        progress=show_progress(args), command=None if argv is None else shlex.join(argv),
     )
     if args.json:
         emit_json(res.as_json())

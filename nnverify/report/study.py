@@ -20,7 +20,7 @@ from nnverify.loop.simulation import simulate
 import nnverify.study.figures as figures
 from nnverify.study.pool import ordered_map
 
-__all__ = ["bounds_table", "render_jobs", "render_trajectory", "study_figure_jobs", "study_section", "trajectory_index"]
+__all__ = ["bounds_table", "render_job", "render_jobs", "render_trajectory", "study_figure_jobs", "study_section", "trajectory_index"]
 
 
 def g(x: Any, digits: int = 4) -> str:
@@ -73,7 +73,7 @@ def render_trajectory(job: dict[str, Any]) -> dict[str, Any]:
     return {"path": job["path"], "index": idx, "final_error": float(sim.final_error), "agents": S.n_agents}
 
 
-def _render_job(job: tuple[str, dict[str, Any]]) -> Any:
+def render_job(job: tuple[str, dict[str, Any]]) -> Any:
     kind, kw = job
 
     if kind == "trajectory":
@@ -85,7 +85,7 @@ def _render_job(job: tuple[str, dict[str, Any]]) -> Any:
 def render_jobs(jobs: list[tuple[str, dict[str, Any]]], *, workers: int) -> list[Any]:
     """Render figure jobs ``(function name in nnverify.study.figures | "trajectory", kwargs)`` in parallel."""
 
-    return ordered_map(_render_job, jobs, workers=workers)
+    return ordered_map(render_job, jobs, workers=workers)
 
 
 def study_figure_jobs(result: Any, out: Path, *, prefix: str, fig_number: int) -> tuple[list, dict[str, Path]]:

@@ -13,8 +13,11 @@ system (``system=``) has the same structure.
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import math
 import time
+from concurrent.futures import Executor
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,14 +48,17 @@ from nnverify.report.parts import (
     voronoi_figure,
 )
 from nnverify.report.study import (
-    render_jobs,
+    render_job,
     render_trajectory,
     study_figure_jobs,
     study_section,
 )
 from nnverify.report.study import trajectory_index as _traj_index
-from nnverify.study.pool import SideJob
-from nnverify.cli.common import jsonable
+from nnverify.numbers.plain import jsonable
+from nnverify.report.outdir import check_output_folder, staged_output
+from nnverify.study.pool import check_executor, check_workers, process_pool, uses_processes
+from nnverify.study.pool import ordered_map
+from nnverify.study.progress import phase, progress_bar
 from nnverify import __version__
 from nnverify.loop.system import System, load_system
 
@@ -110,6 +116,185 @@ class ReportResult:
         }
 
 
+#: paper Figures 1 and 3: the trajectory figure's number and the N of the sample drawn
+TRAJECTORY_FIGURES = {"consensus": (1, 7), "formation": (3, 4)}
+FIGURE_NAMES = {"consensus": ("Figure 1 analogue", "Figure 2 analogue"),
+                "formation": ("Figure 3 analogue", "Figure 4 analogue")}
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Everything :func:`write_report` decided before any work (validated arguments)."""
+
+    out: Path
+    system: System | None
+    samples: int
+    seed: int
+    workers: int
+    audit: bool
+    t_end: float | None
+    grid_points: int
+    progress: bool
+    command: str
+    problems: tuple[str, ...]
+
+    @property
+    def paper(self) -> bool:
+        return self.system is None
+
+
+def _check_count(name: str, v: object, low: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v < low:
+        kind = "a non-negative integer" if low == 0 else f"an integer >= {low}"
+        raise InvalidInput(f"write_report: {name} must be {kind}, got {v!r}")
+    return v
+
+
+def _plan(out_dir: Any, *, samples: Any, seed: Any, system: Any, workers: Any, audit: bool, t_end: Any,
+          grid_points: Any, progress: bool, command: str | None, executor: Any) -> _Plan:
+    """Validate every argument and the output folder; nothing is written (raises InvalidInput)."""
+    _check_count("samples", samples, 1)
+    _check_count("seed", seed, 0)
+    check_workers(workers, "write_report: workers")
+    _check_count("grid_points", grid_points, 2)
+    check_executor(executor)
+    if t_end is not None and (isinstance(t_end, bool) or not isinstance(t_end, (int, float))
+                              or not (math.isfinite(t_end) and t_end > 0)):
+        raise InvalidInput(f"write_report: t_end must be finite and > 0, got {t_end!r}")
+    S = None if system is None else (system if isinstance(system, System) else load_system(system))
+    if out_dir is None:
+        out = DEFAULT_OUT if S is None else Path("reports") / _slug(S.name or Path(str(S.source or "system")).stem)
+    else:
+        out = Path(out_dir)
+    out = check_output_folder(out)
+    if command is None:
+        command = "nnverify report" + ("" if S is None else f" --system {S.source or '<system>'}") + \
+            (f" --out {out_dir}" if out_dir is not None else "") + \
+            (f" --samples {samples}" if samples != 1000 else "") + (f" --seed {seed}" if seed else "")
+    problems = ("consensus", "formation") if S is None or S.distances is not None else ("consensus",)
+    return _Plan(out=out, system=S, samples=samples, seed=seed, workers=workers, audit=bool(audit),
+                 t_end=t_end, grid_points=grid_points, progress=bool(progress), command=command,
+                 problems=problems)
+
+
+def _side_spec(plan: _Plan, where: Path, sources: dict[str, Any]) -> dict[str, Any]:
+    """The serial work (trajectories, Voronoi figure, exact (A1)/delta, bounds, audit) as plain data."""
+    S = plan.system
+    traj = {p: {"problem": p, "seed": plan.seed, "source": sources[p],
+                "path": where / f"fig{TRAJECTORY_FIGURES[p][0]}_{p}_trajectory.png",
+                "index": _traj_index(p, plan.samples, plan.seed, TRAJECTORY_FIGURES[p][1], sources[p]),
+                "shape": None if S is None or p == "consensus" else sources[p].base}
+            for p in plan.problems}
+    a1_sets = paper_triangle_sets() if S is None else [(f"U_{i + 1}", U, None) for i, U in enumerate(distinct_sets(S))]
+    return {"traj": traj, "out": where, "seed": plan.seed, "system": S, "problems": list(plan.problems),
+            "a1_sets": a1_sets, "audit": plan.audit}
+
+
+def side_work(spec: dict[str, Any]) -> tuple[dict, dict, dict, Path | None, dict]:
+    """Run the serial part of a report (module level: picklable for a worker process)."""
+    S = spec["system"]
+    trajs = {p: render_trajectory(job) for p, job in spec["traj"].items()}
+    vfig = voronoi_figure(spec["out"], spec["seed"], S)
+    bounds = system_bounds(S, spec["problems"]) if S is not None else {}
+    a1f = compute_a1_delta(spec["a1_sets"])
+    au = compute_audit(spec["seed"]) if spec["audit"] else {"ran": False, "error": "disabled (--no-audit)", "claims": []}
+    return a1f, au, trajs, vfig, {p: (b if isinstance(b, dict) else b.as_json()) for p, b in bounds.items()}
+
+
+def _compute(plan: _Plan, where: Path, executor: Executor | None, stack: ExitStack) -> dict[str, Any]:
+    """Studies, figures and the serial side work, written into the staging folder ``where``."""
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    S = plan.system
+    sources = {p: None if S is None else mc.user_source(S, p, seed=plan.seed) for p in plan.problems}
+    spec = _side_spec(plan, where, sources)
+    pool, side_pool = executor, executor
+    if executor is None and plan.workers > 1:
+        pool = stack.enter_context(process_pool(plan.workers))
+        side_pool = stack.enter_context(process_pool(1))  # the serial work beside the Monte Carlo pool
+    parallel = pool is not None and uses_processes(pool)  # pyplot is not thread-safe: threads draw in-process
+    side = side_pool.submit(side_work, spec) if side_pool is not None and parallel else None
+    studies = mc.run_studies(list(plan.problems), samples=plan.samples, seed=plan.seed, workers=plan.workers,
+                             executor=pool, system=sources, t_end=plan.t_end, grid_points=plan.grid_points,
+                             progress=plan.progress)
+    timings["studies"] = time.perf_counter() - t0
+    jobs, stat_paths = [], {}
+    for p, r in studies.items():
+        js, paths = study_figure_jobs(r, where, prefix=p, fig_number=TRAJECTORY_FIGURES[p][0] + 1)
+        jobs += js
+        stat_paths[p] = paths
+    t1 = time.perf_counter()
+    with progress_bar(len(jobs), "report figures", enabled=plan.progress, unit="figure") as bar:
+        ordered_map(render_job, jobs, workers=1, executor=pool if parallel else None, progress=bar)
+    timings["statistics_figures"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    what = "report: exact checks, bounds" + (" and audit" if plan.audit else "")
+    with phase(what, enabled=plan.progress):
+        a1_facts, aud, trajs, vfig, sys_bounds = side_work(spec) if side is None else side.result()
+    timings["side_wait"] = time.perf_counter() - t1
+    return {"studies": studies, "stat_paths": stat_paths, "a1_facts": a1_facts, "audit": aud, "trajs": trajs,
+            "voronoi": vfig, "bounds": sys_bounds, "timings": timings}
+
+
+def _document(plan: _Plan, c: dict[str, Any], *, seconds: float, started: str) -> tuple[Document, list[Path], list[str]]:
+    """The report as a :class:`Document` (summary first), its figures and its violations."""
+    studies, vfig = c["studies"], c["voronoi"]
+    title = ("nnverify: reproduction of the Monte Carlo study (section IV) of the nearest-neighbor "
+             "consensus/formation letter") if plan.paper else f"nnverify report for system {plan.system.label}"
+    doc = Document(title)
+    pending = Document("")  # sections built before the findings are known
+    if plan.paper:
+        setup_paper(pending, studies)
+        dev = np.nanmax(np.r_[[np.nan], [o.delta_deviation for r in studies.values() for o in r.outcomes]])
+        nsets = sum(o.n_agents for r in studies.values() for o in r.outcomes if math.isfinite(o.delta_deviation))
+        a1_delta_section(pending, c["a1_facts"], float_deviation=float(dev), n_float_sets=nsets, voronoi_fig=vfig,
+                         what="Exact check of the section's triangle sets (scaled, rotated), then a float check "
+                         "of the sets drawn in the first samples of each study.")
+        bounds_paper(pending, studies)
+    else:
+        setup_system(pending, plan.system, studies)
+        a1_delta_section(pending, c["a1_facts"], float_deviation=None, n_float_sets=0, voronoi_fig=vfig,
+                         what="The system's action sets (one row per distinct set).")
+        system_bounds_section(pending, c["bounds"])
+    figures: list[Path] = [] if vfig is None else [vfig]
+    for p, r in studies.items():
+        figs = {"trajectory": c["trajs"][p]["path"], "trajectory_index": c["trajs"][p]["index"], **c["stat_paths"][p]}
+        figures += [figs["trajectory"], figs["statistics"], figs["per_sample"]]
+        study_section(pending, r, figs, title=f"Simulation against bounds: {p}", paper_fig=FIGURE_NAMES[p])
+    audit_section(pending, c["audit"], seed=plan.seed)
+    violations = summary(doc, studies, c["audit"], c["a1_facts"])
+    doc.blocks += pending.blocks
+    reproduce_section(doc, command=plan.command, seed=plan.seed, samples=plan.samples, seconds=seconds, started=started)
+    return doc, figures, violations
+
+
+def _data(plan: _Plan, c: dict[str, Any], started: str, timings: dict[str, float]) -> dict[str, Any]:
+    """Every number the report prints, for ``data.json``."""
+    aud = c["audit"]
+    return {"seed": plan.seed, "samples": plan.samples, "version": _version(), "generated": started,
+            "command": plan.command, "studies": {p: r.as_json() for p, r in c["studies"].items()},
+            "audit": {"ran": aud.get("ran"), "fails": aud.get("fails"), "seconds": aud.get("seconds"),
+                      "claims": [{k: cl.get(k) for k in ("id", "verdict", "condition")} for cl in aud.get("claims", [])]},
+            "timings": timings}
+
+
+def _write_files(plan: _Plan, c: dict[str, Any], where: Path, *, t0: float, started: str) -> tuple[list[Path], int, list[str]]:
+    """report.md, report.pdf and data.json (once, with every timing) into ``where``."""
+    timings = dict(c["timings"])
+    t1 = time.perf_counter()
+    doc, figures, violations = _document(plan, c, seconds=t1 - t0, started=started)
+    (where / "report.md").write_text(render_markdown(doc, base=where), encoding="utf-8")
+    timings["figures_and_sections"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    with phase("report: PDF", enabled=plan.progress):
+        pages = render_pdf(doc, where / "report.pdf")
+    timings["pdf"] = time.perf_counter() - t1
+    timings["total"] = time.perf_counter() - t0
+    (where / "data.json").write_text(json.dumps(jsonable(_data(plan, c, started, timings)), separators=(",", ":")),
+                                     encoding="utf-8")
+    return figures, pages, violations
+
+
 def write_report(
     out_dir: str | Path | None = None,
     *,
@@ -122,14 +307,20 @@ def write_report(
     grid_points: int = 241,
     progress: bool = False,
     command: str | None = None,
+    executor: Executor | None = None,
 ) -> ReportResult:
-    """Write ``report.md`` (+ PNG figures) and ``report.pdf`` into ``out_dir``.
+    """Write ``report.md`` (+ PNG figures), ``report.pdf`` and ``data.json`` into ``out_dir``.
+
+    Every argument and the output folder are validated before any work. The report is built in a
+    staging folder beside ``out_dir`` and takes its place in one rename when complete, under a
+    lock file (``.<name>.lock`` beside it): an interrupted run leaves the previous report intact,
+    a second concurrent writer is refused, and a folder holding anything but a previous report's
+    files is never replaced.
 
     Parameters
     ----------
     out_dir : path-like, optional
-        Output folder (created). Default :data:`DEFAULT_OUT` for the paper, ``reports/<name>``
-        for a system.
+        Output folder. Default :data:`DEFAULT_OUT` for the paper, ``reports/<name>`` for a system.
     samples : int
         K per study.
     seed : int
@@ -137,15 +328,18 @@ def write_report(
     system : path-like or System, optional
         A user's system (file path or :class:`~nnverify.loop.system.System`); None reproduces the paper.
     workers : int
-        Worker processes of the Monte Carlo runs.
+        Worker processes when no ``executor`` is given; 1 runs everything in this process.
     audit : bool
         Run the quick audit (:func:`nnverify.audit.run_audit`) and include its verdicts.
     t_end, grid_points
         Horizon and grid of the studies (defaults of :func:`nnverify.study.montecarlo.run_montecarlo`).
     progress : bool
-        Progress bars on stderr.
+        Progress bars on stderr (tqdm; silent when stderr is not a terminal).
     command : str, optional
         The command line to print in "How to reproduce" (default: the equivalent CLI call).
+    executor : concurrent.futures.Executor, optional
+        Run the samples (and, for a process pool, the figures and the serial side work) on it;
+        the caller owns it. The report does not depend on it.
 
     Returns
     -------
@@ -154,143 +348,32 @@ def write_report(
     Raises
     ------
     InvalidInput
-        Bad arguments, an unreadable system file, an output path that is a file.
+        Bad arguments, an unreadable system file, an output path that is a file or a folder with
+        foreign files, an output folder another process is writing.
     """
-
     t0 = time.perf_counter()
     started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S")
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise InvalidInput(f"write_report: samples must be an integer >= 1, got {samples!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise InvalidInput(f"write_report: seed must be a non-negative integer, got {seed!r}")
-    S = None
-    if system is not None:
-
-        S = system if isinstance(system, System) else load_system(system)
-    if out_dir is None:
-        out = DEFAULT_OUT if S is None else Path("reports") / _slug(S.name or Path(str(S.source or "system")).stem)
-    else:
-        out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InvalidInput(f"write_report: output path {out} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    if command is None:
-        command = "nnverify report" + ("" if S is None else f" --system {S.source or '<system>'}") + \
-            (f" --out {out}" if out_dir is not None else "") + \
-            (f" --samples {samples}" if samples != 1000 else "") + (f" --seed {seed}" if seed else "")
-
-
-    problems = ["consensus", "formation"] if S is None or S.distances is not None else ["consensus"]
-    sources: dict[str, Any] = {p: None if S is None else mc.user_source(S, p, seed=seed) for p in problems}
-    a1_sets = paper_triangle_sets() if S is None else [(f"U_{i + 1}", U, None) for i, U in enumerate(distinct_sets(S))]
-
-    traj_names = {"consensus": (1, 7), "formation": (3, 4)}  # paper Figures 1 and 3: N = 7 and N = 4
-    traj_jobs = {
-        p: {"problem": p, "seed": seed, "source": sources[p], "path": out / f"fig{traj_names[p][0]}_{p}_trajectory.png",
-            "index": _traj_index(p, samples, seed, traj_names[p][1], sources[p]),
-            "shape": None if S is None or p == "consensus" else sources[p].base}
-        for p in problems
-    }
-
-    def side_work() -> tuple[dict, dict, dict, Path | None, dict]:
-        trajs = {p: render_trajectory(job) for p, job in traj_jobs.items()}
-        vfig = voronoi_figure(out, seed, S)
-        bounds = system_bounds(S, problems) if S is not None else {}
-        a1f = compute_a1_delta(a1_sets)
-        au = compute_audit(seed) if audit else {"ran": False, "error": "disabled (--no-audit)", "claims": []}
-        return a1f, au, trajs, vfig, {p: (b if isinstance(b, dict) else b.as_json()) for p, b in bounds.items()}
-
-    # the trajectory and Voronoi figures, the exact (A1)/delta checks, the system's bounds and the
-    # audit are serial work: they run in their own process while the Monte Carlo pool works
-    for name, v in (("workers", workers), ("grid_points", grid_points)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if name == "workers" else 2):
-            raise InvalidInput(f"write_report: {name} must be an integer >= {1 if name == 'workers' else 2}, got {v!r}")
+    plan = _plan(out_dir, samples=samples, seed=seed, system=system, workers=workers, audit=audit, t_end=t_end,
+                 grid_points=grid_points, progress=progress, command=command, executor=executor)
     import matplotlib
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot  # noqa: F401 - imported once here, inherited by the forked processes
 
-    side = SideJob(side_work)
-    try:
-        studies = mc.run_studies(problems, samples=samples, seed=seed, workers=workers, system=sources,
-                                 t_end=t_end, grid_points=grid_points, progress=progress)
-    except BaseException:
-        side.cancel()
-        raise
-    timings = {"studies": time.perf_counter() - t0}
-    jobs, stat_paths = [], {}
-    for i, (p, r) in enumerate(studies.items()):
-        js, paths = study_figure_jobs(r, out, prefix=p, fig_number=traj_names[p][0] + 1)
-        jobs += js
-        stat_paths[p] = paths
-    t_fig = time.perf_counter()
-    render_jobs(jobs, workers=workers)
-    timings["statistics_figures"] = time.perf_counter() - t_fig
-    a1_facts, aud, trajs, vfig, sys_bounds = side.result()
-    timings["side_wait"] = time.perf_counter() - t_fig - timings["statistics_figures"]
-    t_fig = time.perf_counter()
-
-    title = ("nnverify: reproduction of the Monte Carlo study (section IV) of the nearest-neighbor "
-             "consensus/formation letter") if S is None else f"nnverify report for system {S.label}"
-    doc = Document(title)
-    figures: list[Path] = []
-    pending = Document("")  # sections built before the findings are known
-    if S is None:
-        setup_paper(pending, studies)
-        dev = np.nanmax(np.r_[[np.nan], [o.delta_deviation for r in studies.values() for o in r.outcomes]])
-        nsets = sum(o.n_agents for r in studies.values() for o in r.outcomes if math.isfinite(o.delta_deviation))
-        a1_delta_section(pending, a1_facts, float_deviation=float(dev), n_float_sets=nsets, voronoi_fig=vfig,
-                         what="Exact check of the section's triangle sets (scaled, rotated), then a float check "
-                         "of the sets drawn in the first samples of each study.")
-        bounds_paper(pending, studies)
-    else:
-        setup_system(pending, S, studies)
-        a1_delta_section(pending, a1_facts, float_deviation=None, n_float_sets=0, voronoi_fig=vfig,
-                         what="The system's action sets (one row per distinct set).")
-        system_bounds_section(pending, sys_bounds)
-    if vfig is not None:
-        figures.append(vfig)
-    names = {"consensus": ("Figure 1 analogue", "Figure 2 analogue"),
-             "formation": ("Figure 3 analogue", "Figure 4 analogue")}
-    for p, r in studies.items():
-        labels = names[p]
-        figs = {"trajectory": trajs[p]["path"], "trajectory_index": trajs[p]["index"], **stat_paths[p]}
-        figures += [figs["trajectory"], figs["statistics"], figs["per_sample"]]
-        study_section(pending, r, figs, title=f"Simulation against bounds: {p}", paper_fig=labels)
-    audit_section(pending, aud, seed=seed)
-    violations = summary(doc, studies, aud, a1_facts)
-    doc.blocks += pending.blocks
-    seconds = time.perf_counter() - t0
-    reproduce_section(doc, command=command, seed=seed, samples=samples, seconds=seconds, started=started)
-    timings["figures_and_sections"] = time.perf_counter() - t_fig
-    md = out / "report.md"
-    md.write_text(render_markdown(doc, base=out), encoding="utf-8")
-    import json
-
-
-    data = {"seed": seed, "samples": samples, "version": _version(), "generated": started, "command": command,
-            "studies": {p: r.as_json() for p, r in studies.items()},
-            "audit": {"ran": aud.get("ran"), "fails": aud.get("fails"), "seconds": aud.get("seconds"),
-                      "claims": [{k: c.get(k) for k in ("id", "verdict", "condition")} for c in aud.get("claims", [])]}}
-    (out / "data.json").write_text(json.dumps(jsonable(data), separators=(",", ":")), encoding="utf-8")
-    pdf = out / "report.pdf"
-    t_pdf = time.perf_counter()
-    pages = render_pdf(doc, pdf)
-    timings["pdf"] = time.perf_counter() - t_pdf
-    timings["total"] = time.perf_counter() - t0
-    data["timings"] = timings
-    (out / "data.json").write_text(json.dumps(jsonable(data), separators=(",", ":")), encoding="utf-8")
-    return ReportResult(out_dir=out, markdown=md, pdf=pdf, figures=figures, pages=pages,
-                        seconds=time.perf_counter() - t0, studies=studies, audit=aud, violations=violations)
+    with staged_output(plan.out) as where, ExitStack() as pools:
+        c = _compute(plan, where, executor, pools)
+        pools.close()  # workers stopped before the folder is published
+        figures, pages, violations = _write_files(plan, c, where, t0=t0, started=started)
+    final = [plan.out / Path(f).relative_to(where) for f in figures]
+    return ReportResult(out_dir=plan.out, markdown=plan.out / "report.md", pdf=plan.out / "report.pdf",
+                        figures=final, pages=pages, seconds=time.perf_counter() - t0, studies=c["studies"],
+                        audit=c["audit"], violations=violations)
 
 
 def _version() -> str:
-
     return __version__
 
 
 def _slug(text: str) -> str:
     s = "".join(c if c.isalnum() or c in "-_" else "-" for c in text).strip("-")
     return s or "system"
-
-

@@ -24,6 +24,7 @@ for any number of worker processes.
 from __future__ import annotations
 
 import time
+from concurrent.futures import Executor
 from typing import Any
 
 import numpy as np
@@ -37,8 +38,8 @@ from nnverify.study.run import (
 from nnverify.study.sample import SampleOutcome, build_sample
 from nnverify.study.stats import ErrorStatistics, error_statistics
 from nnverify.errors import InvalidInput
-from nnverify.study.pool import ordered_map
-from nnverify.study.progress import Progress
+from nnverify.study.pool import check_executor, ordered_map
+from nnverify.study.progress import progress_bar
 from nnverify.study.run import cost, finish, plan
 from nnverify.study.sample import run_chunk
 from nnverify.study.user import user_source
@@ -75,16 +76,21 @@ def sample_system(problem: str, index: int, *, seed: int = 0, system: Any = None
 
 
 def run_montecarlo(problem: str = "consensus", *, workers: int = 2, progress: bool = False,
-                   **kwargs: Any) -> MonteCarloResult:
+                   executor: Executor | None = None, **kwargs: Any) -> MonteCarloResult:
     """Run the Monte Carlo study of section IV (or of a user's system) for one problem.
 
     Parameters
     ----------
     problem : {"consensus", "formation"}
     workers : int
-        Worker processes (results do not depend on it).
+        Worker processes when no ``executor`` is given (results do not depend on it); 1 runs
+        in-process without starting any other process.
     progress : bool
-        Progress bar on stderr.
+        Progress bar on stderr (tqdm; silent when stderr is not a terminal).
+    executor : concurrent.futures.Executor, optional
+        Run the samples on this executor instead (a ProcessPoolExecutor, a ThreadPoolExecutor,
+        a Dask client's executor...); the caller owns it. Results are the same, in the same
+        order, for any executor and any number of workers.
     samples : int, keyword
         K >= 1 (the paper: 1000).
     seed : int, keyword
@@ -125,11 +131,11 @@ def run_montecarlo(problem: str = "consensus", *, workers: int = 2, progress: bo
     >>> r.samples, r.curves.shape[0], r.counts["reached_psi"]
     (2, 2, 2)
     """
-    return run_studies([problem], workers=workers, progress=progress, **kwargs)[problem]
+    return run_studies([problem], workers=workers, progress=progress, executor=executor, **kwargs)[problem]
 
 
 def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2, progress: bool = False,
-                **kwargs: Any) -> dict[str, MonteCarloResult]:
+                executor: Executor | None = None, **kwargs: Any) -> dict[str, MonteCarloResult]:
     """Run several studies in one process pool (no idle tail between them).
 
     Parameters
@@ -137,6 +143,8 @@ def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2,
     problems : sequence of {"consensus", "formation"}
     workers : int
     progress : bool
+    executor : concurrent.futures.Executor, optional
+        As :func:`run_montecarlo`.
     **kwargs
         As :func:`run_montecarlo` (``system`` may be a mapping problem -> source).
 
@@ -146,6 +154,7 @@ def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2,
         problem -> MonteCarloResult, in the order given.
     """
 
+    check_executor(executor)
     probs = list(problems)
     if not probs or len(set(probs)) != len(probs):
         raise InvalidInput(f"run_studies: problems must be distinct and non-empty, got {problems!r}")
@@ -160,8 +169,8 @@ def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2,
     total = sum(pl.K for pl in plans)
     t0 = time.perf_counter()
     label = "montecarlo " + "+".join(probs)
-    with Progress(total, label, enabled=progress) as bar:
-        parts = ordered_map(run_chunk, [keyed[q][2] for q in order], workers=workers, progress=bar,
+    with progress_bar(total, label, enabled=progress) as bar:
+        parts = ordered_map(run_chunk, [keyed[q][2] for q in order], workers=workers, executor=executor, progress=bar,
                             weights=[0 if keyed[q][1] == "val" else len(keyed[q][2][2]) for q in order])
     seconds = time.perf_counter() - t0
     got: dict[tuple[int, str], list[SampleOutcome]] = {}

@@ -1,88 +1,56 @@
-"""A minimal progress bar on stderr (no tqdm dependency).
+"""Progress on stderr through tqdm (private).
 
-On a terminal the bar redraws in place (``\\r``); on a pipe or file it prints a line at every
-10 % so logs stay short. ``enabled=False`` silences it (used for ``--json`` runs in tests).
+:func:`progress_bar` is a counted bar (Monte Carlo samples); :func:`phase` shows one long step
+whose progress cannot be counted (the worst case of ``bound``, the audit, the PDF) as a line with
+its elapsed time, refreshed from a daemon thread. Both are silent when ``enabled`` is False
+(``--quiet``, ``--no-progress``, ``--json`` runs in tests) and, by tqdm's own rule, when stderr is
+not a terminal -- logs of CI runs stay clean.
 """
 
 from __future__ import annotations
 
 import sys
-import time
-from typing import TextIO
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any, TextIO
 
-__all__ = ["Progress"]
+from tqdm import tqdm
+
+__all__ = ["phase", "progress_bar"]
 
 
-class Progress:
-    """Progress of ``total`` units of work, written to ``stream`` (stderr by default).
+def progress_bar(total: int, label: str = "", *, enabled: bool = True, stream: TextIO | None = None,
+                 unit: str = "sample") -> tqdm:
+    """A tqdm bar of ``total`` units on ``stream`` (stderr), or a disabled one.
 
-    Parameters
-    ----------
-    total : int
-        Number of units (samples).
-    label : str
-        Shown before the bar.
-    enabled : bool
-        When False nothing is written.
-    stream : file-like or None
-        Defaults to ``sys.stderr`` (looked up at construction time).
-    width : int
-        Bar width in characters on a terminal.
+    ``enabled=True`` still leaves the bar off when the stream is not a terminal (tqdm's
+    ``disable=None``); use it as a context manager.
     """
+    return tqdm(total=max(int(total), 0), desc=label or None, unit=unit, file=stream or sys.stderr,
+                disable=None if enabled else True, dynamic_ncols=True, leave=False)
 
-    def __init__(
-        self, total: int, label: str = "", *, enabled: bool = True, stream: TextIO | None = None, width: int = 30
-    ) -> None:
-        self.total = max(int(total), 0)
-        self.label = label
-        self.enabled = bool(enabled) and self.total > 0
-        self.stream = sys.stderr if stream is None else stream
-        self.width = int(width)
-        self.done = 0
-        self._t0 = time.perf_counter()
-        self._last_decile = -1
-        self._last_draw = 0.0
-        isatty = getattr(self.stream, "isatty", None)
-        self._tty = bool(isatty()) if callable(isatty) else False
 
-    def update(self, n: int = 1) -> None:
-        """Record ``n`` more finished units and redraw if due."""
-        self.done = min(self.total, self.done + int(n))
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if self._tty:
-            if now - self._last_draw >= 0.1 or self.done == self.total:
-                self._last_draw = now
-                self._draw(now, end="")
-        else:
-            decile = (10 * self.done) // self.total
-            if decile != self._last_decile:
-                self._last_decile = decile
-                self._draw(now, end="\n")
+@contextmanager
+def phase(label: str, *, enabled: bool = True, stream: TextIO | None = None,
+          refresh: float = 0.5) -> Iterator[Any]:
+    """Show ``label`` with a running clock while the body runs (one unit, done at the end)."""
+    bar = tqdm(total=1, desc=label, file=stream or sys.stderr, disable=None if enabled else True,
+               bar_format="{desc}: {elapsed}{postfix}", leave=False)
+    stop = threading.Event()
+    ticker = None
+    if not bar.disable:
+        def tick() -> None:
+            while not stop.wait(refresh):
+                bar.refresh()
 
-    def _draw(self, now: float, *, end: str) -> None:
-        frac = self.done / self.total
-        elapsed = now - self._t0
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-        head = f"{self.label} " if self.label else ""
-        if self._tty:
-            filled = int(round(frac * self.width))
-            bar = "#" * filled + "-" * (self.width - filled)
-            text = f"\r{head}[{bar}] {self.done}/{self.total} {elapsed:5.1f}s eta {eta:5.1f}s"
-        else:
-            text = f"{head}{self.done}/{self.total} ({100 * frac:.0f}%) {elapsed:.1f}s"
-        self.stream.write(text + end)
-        self.stream.flush()
-
-    def close(self) -> None:
-        """Finish the bar (a newline on a terminal)."""
-        if self.enabled and self._tty:
-            self._draw(time.perf_counter(), end="\n")
-        self.enabled = False
-
-    def __enter__(self) -> "Progress":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+        ticker = threading.Thread(target=tick, name=f"progress {label}", daemon=True)
+        ticker.start()
+    try:
+        yield bar
+        bar.update(1)
+    finally:
+        stop.set()
+        if ticker is not None:
+            ticker.join()
+        bar.close()
