@@ -148,3 +148,54 @@ def test_quiet_and_verbose_flags_anywhere(tmp_path, capsys):
         assert main(argv) == 0
     capsys.readouterr()
     assert main(["--bogus"]) == 2
+
+
+def test_bound_verdict_lines_say_what_happened():
+    from nnverify.cli.bound import _verdict
+
+    base = {"worst_case": {"lower": 1.0, "upper": 3.0}, "paper_bound": 2.0}
+    assert _verdict({**base, "paper_bound": None, "paper_bound_holds": None,
+                     "paper_reason": "c_2 = 0"}).startswith("not applicable")
+    assert "contains the paper bound 2" in _verdict({**base, "paper_bound_holds": None})
+    assert _verdict({**base, "paper_bound_holds": True}).startswith("holds")
+    assert _verdict({**base, "paper_bound_holds": False}).startswith("VIOLATED")
+
+
+def test_bound_straddling_enclosure_is_exit_3(tmp_path, capsys, monkeypatch):
+    import nnverify.cli.bound as bound_cmd
+
+    f = _file(tmp_path, "k3.json", K3)
+    fake = {"problem": "consensus", "agents": 3, "edges": 3, "dimension": 2, "lambda2": 3.0, "delta_i": [1, 1, 1],
+            "paper_bound": 2.0, "corrected_bound": 3.0, "worst_case": {"lower": 1.0, "upper": 3.0},
+            "witness": None, "paper_bound_holds": None, "version": "x"}
+    monkeypatch.setattr(bound_cmd, "_payload", lambda args, S: dict(fake))
+    assert main(["bound", str(f), "--json"]) == 3
+    d = json.loads(capsys.readouterr().out)
+    assert d["worst_case"] == {"lower": 1.0, "upper": 3.0} and "contains the paper bound" in d["undecided_reason"]
+    monkeypatch.setattr(bound_cmd, "_payload", lambda args, S: {**fake, "paper_bound": None})
+    assert main(["bound", str(f)]) == 0
+    assert "not applicable" in capsys.readouterr().out
+
+
+def test_show_progress_follows_quiet_and_the_terminal(monkeypatch):
+    import argparse
+    import io
+    import sys
+
+    from nnverify.cli.common import set_verbosity, show_progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    monkeypatch.setattr(sys, "stderr", Tty())
+    args = argparse.Namespace(no_progress=False)
+    assert show_progress(args)
+    set_verbosity(quiet=True, verbose=False)
+    try:
+        assert not show_progress(args)
+    finally:
+        set_verbosity(quiet=False, verbose=False)
+    assert not show_progress(argparse.Namespace(no_progress=True))
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    assert not show_progress(args)

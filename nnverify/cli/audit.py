@@ -10,7 +10,8 @@ import argparse
 import sys
 import textwrap
 
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
+from nnverify.study.progress import phase
 from nnverify.audit.run import run_audit
 from nnverify.errors import InvalidInput
 
@@ -24,10 +25,10 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-
     if args.seed < 0:
         raise InvalidInput(f"--seed must be >= 0, got {args.seed}")
-    res = run_audit(seed=args.seed, quick=args.quick, only=args.only)
+    with phase("audit" + (" (quick)" if args.quick else ""), enabled=show_progress(args)):
+        res = run_audit(seed=args.seed, quick=args.quick, only=args.only)
     if args.json:
         emit_json(res.as_json())
     else:

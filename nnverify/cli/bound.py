@@ -2,7 +2,9 @@
 
 Prints the paper's bound, the proven corrected bound and the certified enclosure of the worst
 case over the invariant set Psi. Exit 1 iff ``paper_bound_holds`` is false (the certified
-worst case exceeds the paper's bound), 0 otherwise, 2 on bad input (SPEC section 4).
+worst case exceeds the paper's bound) or an action set fails (A1); 3 when the paper's bound is
+defined but the enclosure contains it (undecided: ``undecided_reason`` in the JSON); 0
+otherwise (also when the paper's bound is undefined for the system); 2 on bad input.
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ import sys
 from typing import Any
 
 from nnverify.errors import InvalidInput
-from nnverify.cli.common import EXIT_BAD_INPUT, EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify.cli.common import EXIT_BAD_INPUT, EXIT_FAILS, EXIT_OK, EXIT_UNDECIDED, emit_json, fmt, show_progress
+from nnverify.study.progress import phase
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:
@@ -71,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     from nnverify.loop.system import load_system
 
     S = load_system(args.system)
-    failing = _a1_failures(S)
+    with phase("bound: (A1) of the action sets", enabled=show_progress(args)):
+        failing = _a1_failures(S)
     if failing:
         # SPEC: exit 1 when the analysis ran and something does not hold, e.g. (A1) fails; the
         # Voronoi cells are then unbounded and no bound of the paper applies
@@ -87,34 +91,55 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"nnverify: {msg}\n")
         return EXIT_FAILS
     try:
-        out = _payload(args, S)
+        with phase(f"bound: {args.problem} worst case over Psi", enabled=show_progress(args)):
+            out = _payload(args, S)
     except _Unavailable as exc:
         sys.stderr.write(f"nnverify: error: {exc}\n")
         return EXIT_BAD_INPUT
     holds = out.get("paper_bound_holds")
+    undecided = holds is None and out.get("paper_bound") is not None
+    if undecided:  # SPEC exit 3: the JSON says why; worst_case is the certified enclosure
+        out["undecided_reason"] = _verdict(out)
     if args.json:
         emit_json(out)
     else:
         _human(out, args.system)
-    return EXIT_FAILS if holds is False else EXIT_OK
+    if holds is False:
+        return EXIT_FAILS
+    return EXIT_UNDECIDED if undecided else EXIT_OK
+
+
+def _verdict(out: dict[str, Any]) -> str:
+    """The last line: what the enclosure says about the paper's bound, in plain words."""
+    holds = out.get("paper_bound_holds")
+    if out.get("paper_bound") is None:
+        why = out.get("paper_reason")
+        return "not applicable: the paper's bound is undefined for this system" + (f" ({why})" if why else "")
+    if holds is True:
+        return "holds (certified upper <= paper bound)"
+    if holds is False:
+        return "VIOLATED (a state in Psi, checked exactly, exceeds the paper bound)"
+    wc = out.get("worst_case") or {}
+    if wc.get("upper") is None:
+        return "undecided (no certified upper end of the worst case" + (f": {wc['reason']}" if wc.get("reason") else "") + ")"
+    return (f"undecided (the certified worst case [{fmt(wc.get('lower'))}, {fmt(wc.get('upper'))}] contains "
+            f"the paper bound {fmt(out.get('paper_bound'))})")
 
 
 def _human(out: dict[str, Any], path: str) -> None:
     wc = out.get("worst_case") or {}
+    paper = fmt(out.get("paper_bound")) if out.get("paper_bound") is not None else "undefined" + (
+        f"  ({out['paper_reason']})" if out.get("paper_reason") else "")
     lines = [
         f"{path}: {out['problem']} bounds, N = {out['agents']} agents, M = {out['edges']} edges, m = {out['dimension']}",
         f"  lambda_2                 {fmt(out.get('lambda2'))}",
         f"  delta_i                  {', '.join(fmt(d, 4) for d in out.get('delta_i', []))}",
-        f"  paper bound              {fmt(out.get('paper_bound'))}",
+        f"  paper bound              {paper}",
         f"  corrected bound          {fmt(out.get('corrected_bound'))}"
         + ("" if out.get("corrected_bound") is not None else f"  ({out.get('corrected_reason')})"),
         f"  worst case over Psi      [{fmt(wc.get('lower'))}, {fmt(wc.get('upper'))}]"
         + (f"  via {out['worst_case_method']}, gap {fmt(out.get('worst_case_gap'), 4)}" if out.get("worst_case_method") else "")
         + ("" if wc.get("upper") is not None else f"  ({wc.get('reason')})"),
+        f"  verdict                  {_verdict(out)}",
     ]
-    holds = out.get("paper_bound_holds")
-    verdict = {True: "holds (certified upper <= paper bound)",
-               False: "VIOLATED (a state in Psi, checked exactly, exceeds the paper bound)",
-               None: "undecided (the enclosure straddles the paper bound)"}[holds]
-    lines.append(f"  paper bound              {verdict}")
     sys.stdout.write("\n".join(lines) + "\n")
