@@ -51,6 +51,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "audit": ("audit", "decide every claim of the paper by computation"),
     "montecarlo": ("montecarlo", "the paper's Monte Carlo study, or one for your system"),
     "report": ("report", "write the Markdown + PDF report (default: reproduce the paper)"),
+    "schema": ("schema", "print the JSON Schema of a file format (actions or system)"),
 }
 
 # --- exit 3: valid input, decision not certified --------------------------------------------

@@ -20,6 +20,7 @@ import numpy as np
 
 from nnverify.errors import InvalidInput
 from nnverify.io import read_text_file
+from nnverify.schemas import check_structure
 from nnverify.numbers.exact import (
     JsonDecimal,
     fmpq_from_float,
@@ -342,9 +343,19 @@ def load_action_set(path: str | Path) -> ActionSet:
     InvalidInput
         Missing file, non-JSON, wrong types, NaN, ragged points, no zero action, empty set,
         unparsable strings. The message names the file and the offending entry.
+
+    Notes
+    -----
+    The document is checked against the shipped JSON Schema (``nnverify schema actions``)
+    before the exact parsing.
     """
     data = read_json_file(path)
     where = str(path)
+    check_structure(data, "actions", where=where, explain=lambda: _action_file(data, where))
+    return _action_file(data, where)
+
+
+def _action_file(data: Any, where: str) -> ActionSet:
     if not isinstance(data, dict):
         raise InvalidInput(f"{where}: the top level must be a JSON object with an 'actions' list")
     if "actions" not in data:

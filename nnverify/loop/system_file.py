@@ -16,6 +16,7 @@ import numpy as np
 
 from nnverify.geometry.actionset import ActionSet, action_set, parse_action_set, read_json_file
 from nnverify.errors import InvalidInput
+from nnverify.schemas import check_structure
 from nnverify.numbers.exact import JsonDecimal, is_rational, json_repr, parse_coordinate, to_float
 from nnverify.loop._types import Graph
 from nnverify.loop._types import System
@@ -114,10 +115,21 @@ def load_system(path: str | Path):
         Every violation, with a message naming the file and the entry, e.g.
         ``"sys.json: edges[2] = [1, 1] is a self-loop"``. Unknown top-level keys are ignored
         with a warning on stderr.
+
+    Notes
+    -----
+    The document is checked against the shipped JSON Schema (``nnverify schema system``)
+    before the exact parsing.
     """
 
     where = str(path)
     data = read_json_file(path)
+    check_structure(data, "system", where=where, explain=lambda: _system_from_data(data, where))
+    return _system_from_data(data, where)
+
+
+def _system_from_data(data: Any, where: str) -> System:
+    """The body of :func:`load_system` on parsed JSON (exact number semantics)."""
     if not isinstance(data, dict):
         raise InvalidInput(f"{where}: the top level must be a JSON object (SPEC section 3)")
     for k in data:
