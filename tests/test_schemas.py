@@ -83,3 +83,21 @@ def test_schema_valid_whenever_the_exact_parser_accepts(d):
     except InvalidInput:
         return
     assert schema_errors(parsed, "actions") == []
+
+
+def _doc_examples() -> list[dict]:
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "formats.md").read_text()
+    return [json.loads(b) for b in re.findall(r"```json\n(.*?)```", text, flags=re.S)]
+
+
+def test_every_example_of_the_format_docs_loads(tmp_path):
+    docs = _doc_examples()
+    assert len(docs) == 3
+    for k, d in enumerate(docs):
+        p = tmp_path / f"ex{k}.json"
+        p.write_text(json.dumps(d))
+        kind = "system" if "agents" in d else "actions"
+        assert schema_errors(d, kind) == []
+        (load_system if kind == "system" else load_action_set)(p)
