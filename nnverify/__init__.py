@@ -74,6 +74,8 @@ _LAZY = {
     "run_montecarlo": "study",
     "write_report": "report",
 }
+# graphs from networkx (labels kept both ways)
+_LAZY.update({"as_graph": "loop", "from_networkx": "loop", "to_networkx": "loop"})
 
 if _TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the names load lazily
     from nnverify.geometry import (
@@ -120,6 +122,11 @@ if _TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the n
     )
     from nnverify.report import (
         write_report as write_report,
+    )
+    from nnverify.loop import (
+        as_graph as as_graph,
+        from_networkx as from_networkx,
+        to_networkx as to_networkx,
     )
 
 # Old module paths (nnverify.voronoi, nnverify.system, ...) keep working with a DeprecationWarning.

@@ -26,7 +26,7 @@ import numpy as np
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.wc_cells import CellData, cell_data
-from nnverify.loop.graphs import Graph, laplacian
+from nnverify.loop.graphs import Graph, as_graph, laplacian
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,8 +113,7 @@ def build_problem(graph, action_sets, *, where: str = "system") -> PsiProblem:
         (A1) (its cell is unbounded, so Psi has no finite worst case).
     """
 
-    if not isinstance(graph, Graph):
-        raise InvalidInput(f"{where}: expected an nnverify.loop.graphs.Graph, got {type(graph).__name__}")
+    graph = as_graph(graph, f"{where}: graph")  # an nnverify Graph, or a networkx graph converted
     sets = tuple(action_sets)
     N = graph.n_agents
     if len(sets) != N:

@@ -4,6 +4,7 @@
 from nnverify.loop.graphs import (
     Graph,
     Lambda2Enclosure,
+    as_graph,
     chord_distances,
     circle_positions,
     complete_graph,
@@ -94,6 +95,7 @@ __all__ = [
     "formation_error_exact",
     "formation_request",
     "formation_request_exact",
+    "as_graph",
     "from_networkx",
     "henneberg_graph",
     "in_psi",

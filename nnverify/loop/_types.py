@@ -6,6 +6,7 @@ Everything else in the sub-package builds on these; this module imports nothing 
 from __future__ import annotations
 
 import re
+import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 import math
@@ -49,6 +50,10 @@ class Graph:
     require_connected : bool, keyword-only
         Connectedness is an assumption of the paper (Ker L = span 1); by default a disconnected
         graph is rejected. ``False`` admits it (e.g. to test that lambda_2 = 0 then).
+    labels : sequence, keyword-only, optional
+        The caller's name of each agent (``labels[i]`` is agent i), e.g. the node labels of a
+        networkx graph; kept for :func:`~nnverify.loop.graphs.to_networkx` and
+        :meth:`index_of`. Not part of equality.
 
     Raises
     ------
@@ -66,6 +71,7 @@ class Graph:
 
     n_agents: int
     edges: tuple[tuple[int, int], ...]
+    labels: tuple[Any, ...] | None = field(default=None, compare=False, hash=False)
     _cache: dict = field(default_factory=dict, repr=False, compare=False, hash=False)
 
     def __init__(
@@ -75,6 +81,7 @@ class Graph:
         *,
         where: str = "graph",
         require_connected: bool = True,
+        labels: Sequence[Any] | None = None,
     ) -> None:
         n = _as_index(n_agents, where=f"{where}: the number of agents")
         if n < 2:
@@ -108,6 +115,7 @@ class Graph:
             out.append((i, j))
         object.__setattr__(self, "n_agents", n)
         object.__setattr__(self, "edges", tuple(out))
+        object.__setattr__(self, "labels", _check_labels(labels, n, where))
         object.__setattr__(self, "_cache", {})
         if require_connected:
             reached = self._reachable_from_0()
@@ -198,14 +206,107 @@ class Graph:
         """True when every agent can be reached from agent 0."""
         return len(self._reachable_from_0()) == self.n_agents
 
+    def label_of(self, i: int) -> Any:
+        """The caller's label of agent ``i`` (``i`` itself when the graph has no labels)."""
+        i = _as_index(i, where="label_of: agent")
+        if not 0 <= i < self.n_agents:
+            raise InvalidInput(f"label_of: agent {i} is out of range (agents are 0..{self.n_agents - 1})")
+        return i if self.labels is None else self.labels[i]
+
+    def index_of(self, label: Any) -> int:
+        """The agent index of a node label (the inverse of :meth:`label_of`)."""
+        if self.labels is None:
+            i = _as_index(label, where="index_of: label")
+            if 0 <= i < self.n_agents:
+                return i
+        else:
+            table = self._cache.get("index_of")
+            if table is None:
+                table = self._cache["index_of"] = {v: k for k, v in enumerate(self.labels)}
+            if label in table:
+                return table[label]
+        raise InvalidInput(f"index_of: {label!r} is not a node of this graph")
+
     def __repr__(self) -> str:
-        return f"Graph(n_agents={self.n_agents}, edges={list(self.edges)!r})"
+        extra = "" if self.labels is None else f", labels={list(self.labels)!r}"
+        return f"Graph(n_agents={self.n_agents}, edges={list(self.edges)!r}{extra})"
 
 
-def _check_graph(G: object, name: str = "G") -> Graph:
-    if not isinstance(G, Graph):
-        raise InvalidInput(f"{name} must be an nnverify.loop.graphs.Graph, got {type(G).__name__}")
-    return G
+def _check_labels(labels: Sequence[Any] | None, n: int, where: str) -> tuple[Any, ...] | None:
+    if labels is None:
+        return None
+    if isinstance(labels, (str, bytes)):
+        raise InvalidInput(f"{where}: labels must be a sequence of {n} node labels, got a string")
+    out = tuple(labels)
+    if len(out) != n:
+        raise InvalidInput(f"{where}: {len(out)} labels for {n} agents")
+    try:
+        if len(set(out)) != n:
+            raise InvalidInput(f"{where}: node labels must be distinct")
+    except TypeError:
+        raise InvalidInput(f"{where}: node labels must be hashable") from None
+    return None if out == tuple(range(n)) else out
+
+
+def _is_networkx(G: object) -> bool:
+    # a networkx graph can only exist if networkx was imported: do not import it to find out
+    nx = sys.modules.get("networkx")
+    return nx is not None and isinstance(G, nx.Graph)
+
+
+def graph_from_networkx(H: Any, *, where: str = "networkx graph") -> Graph:
+    """A :class:`Graph` from an undirected networkx graph, keeping its node labels.
+
+    Nodes 0..N-1 keep their numbers; other labels are numbered in sorted order (iteration order
+    when they cannot be sorted) and stored in ``Graph.labels``. If every edge carries the
+    ``index`` and ``tail`` attributes written by ``to_networkx``, edge order and orientation are
+    restored; otherwise edges follow ``H.edges`` order, oriented as networkx reports them.
+    """
+    if not _is_networkx(H):
+        raise InvalidInput(f"{where}: expected a networkx Graph, got {type(H).__name__}")
+    if H.is_directed() or H.is_multigraph():
+        raise InvalidInput(f"{where}: directed graphs and multigraphs are not supported (edges are undirected)")
+    nodes = list(H.nodes)
+    if set(nodes) == set(range(len(nodes))):
+        order: list[Any] = list(range(len(nodes)))
+    else:
+        try:
+            order = sorted(nodes)
+        except TypeError:
+            order = nodes
+    label = {v: k for k, v in enumerate(order)}
+    data = list(H.edges(data=True))
+    if data and all("index" in d and "tail" in d for _, _, d in data):
+        edges = []
+        for u, v, d in sorted(data, key=lambda t: t[2]["index"]):
+            if d["tail"] == u:
+                edges.append((label[u], label[v]))
+            elif d["tail"] == v:
+                edges.append((label[v], label[u]))
+            else:
+                raise InvalidInput(f"{where}: edge ({u!r}, {v!r}) has tail {d['tail']!r}, not one of its ends")
+    else:
+        edges = [(label[u], label[v]) for u, v, _ in data]
+    return Graph(len(nodes), edges, where=where, labels=order)
+
+
+def as_graph(G: object, name: str = "G") -> Graph:
+    """``G`` as a :class:`Graph`: an nnverify Graph as is, a networkx graph converted (labels kept).
+
+    Raises
+    ------
+    InvalidInput
+        Anything else, or a networkx graph that is directed, a multigraph, has self-loops or is
+        disconnected.
+    """
+    if isinstance(G, Graph):
+        return G
+    if _is_networkx(G):
+        return graph_from_networkx(G, where=name)
+    raise InvalidInput(f"{name} must be an nnverify Graph or a networkx graph, got {type(G).__name__}")
+
+
+_check_graph = as_graph  # the name the engines use
 
 
 @dataclass(frozen=True, eq=False)

@@ -27,12 +27,13 @@ from nnverify.loop.rigidity import (
     rigidity_rank,
 )
 from nnverify.errors import InvalidInput, SolverFailure
-from nnverify.loop._types import SPARSE_THRESHOLD, _as_index, Graph, _check_graph
+from nnverify.loop._types import SPARSE_THRESHOLD, _as_index, Graph, _check_graph, as_graph, graph_from_networkx
 from nnverify.loop._types import incidence, incidence_sparse, laplacian, laplacian_sparse, laplacian_exact
 
 __all__ = [
     "Graph",
     "Lambda2Enclosure",
+    "as_graph",
     "chord_distances",
     "circle_positions",
     "complete_graph",
@@ -247,59 +248,38 @@ def henneberg_graph(n_agents: int, *, rng: np.random.Generator | int | None = No
 
 # --- networkx ---------------------------------------------------------------------------------
 def to_networkx(G: Graph):
-    """Return an ``nx.Graph`` on nodes 0..N-1; edge attributes ``index`` (k) and ``tail`` (i).
+    """Return an ``nx.Graph``; edge attributes ``index`` (k) and ``tail`` (the tail's node).
 
-    The attributes make :func:`from_networkx` restore the edge order and orientation exactly.
+    Nodes are 0..N-1, or the graph's ``labels`` when it has them (a graph built from networkx
+    gets its node labels back). The attributes make :func:`from_networkx` restore the edge
+    order and orientation exactly.
     """
     import networkx as nx
 
     G = _check_graph(G)
+    name = G.label_of
     H = nx.Graph()
-    H.add_nodes_from(range(G.n_agents))
+    H.add_nodes_from(name(i) for i in range(G.n_agents))
     for k, (i, j) in enumerate(G.edges):
-        H.add_edge(i, j, index=k, tail=i)
+        H.add_edge(name(i), name(j), index=k, tail=name(i))
     return H
 
 
 def from_networkx(H: Any, *, where: str = "networkx graph") -> Graph:
-    """Build a :class:`Graph` from an undirected ``nx.Graph``.
+    """Build a :class:`Graph` from an undirected ``nx.Graph``, keeping its node labels.
 
     Nodes 0..N-1 keep their numbers; other node labels are numbered in sorted order (or in
-    iteration order if they cannot be sorted). If every edge carries the ``index`` and ``tail``
-    attributes written by :func:`to_networkx`, edge order and orientation are restored;
-    otherwise edges follow ``H.edges`` order, each oriented as networkx reports it.
+    iteration order if they cannot be sorted) and kept in ``Graph.labels`` (see
+    :meth:`Graph.index_of`), so :func:`to_networkx` gives the labels back. If every edge carries
+    the ``index`` and ``tail`` attributes written by :func:`to_networkx`, edge order and
+    orientation are restored; otherwise edges follow ``H.edges`` order, each oriented as
+    networkx reports it. Every function taking a graph accepts a networkx graph directly.
 
     Raises
     ------
     InvalidInput
         Directed graphs or multigraphs, self-loops, fewer than 2 nodes, a disconnected graph.
     """
-    import networkx as nx
+    import networkx  # noqa: F401 - so that a non-networkx object gets the clear message
 
-    if not isinstance(H, nx.Graph):
-        raise InvalidInput(f"{where}: expected a networkx Graph, got {type(H).__name__}")
-    if H.is_directed() or H.is_multigraph():
-        raise InvalidInput(f"{where}: directed graphs and multigraphs are not supported (SPEC edges are undirected)")
-    nodes = list(H.nodes)
-    if set(nodes) == set(range(len(nodes))):
-        label = {v: v for v in nodes}
-    else:
-        try:
-            order = sorted(nodes)
-        except TypeError:
-            order = nodes
-        label = {v: k for k, v in enumerate(order)}
-    data = list(H.edges(data=True))
-    if data and all("index" in d and "tail" in d for _, _, d in data):
-        ordered = sorted(data, key=lambda t: t[2]["index"])
-        edges = []
-        for u, v, d in ordered:
-            if d["tail"] == u:
-                edges.append((label[u], label[v]))
-            elif d["tail"] == v:
-                edges.append((label[v], label[u]))
-            else:
-                raise InvalidInput(f"{where}: edge ({u!r}, {v!r}) has tail {d['tail']!r}, not one of its ends")
-    else:
-        edges = [(label[u], label[v]) for u, v, _ in data]
-    return Graph(len(nodes), edges, where=where)
+    return graph_from_networkx(H, where=where)

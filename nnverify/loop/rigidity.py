@@ -20,7 +20,7 @@ import numpy as np
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float, is_rational, to_fmpq, to_sympy
 
-from nnverify.loop._types import Graph
+from nnverify.loop._types import Graph, as_graph
 from nnverify.numbers.exact import parse_coordinate
 
 __all__ = [
@@ -36,10 +36,7 @@ __all__ = [
 
 
 def _graph(G: object) -> "Graph":
-
-    if not isinstance(G, Graph):
-        raise InvalidInput(f"G must be an nnverify.loop.graphs.Graph, got {type(G).__name__}")
-    return G
+    return as_graph(G)  # an nnverify Graph, or a networkx graph converted
 
 
 def _rows(G: "Graph", positions: Any, *, name: str = "positions") -> list[list[Any]]:

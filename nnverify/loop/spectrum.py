@@ -23,7 +23,7 @@ import numpy as np
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float
 
-from nnverify.loop._types import Graph
+from nnverify.loop._types import Graph, as_graph
 from nnverify.loop._types import laplacian
 
 
@@ -90,8 +90,7 @@ def lambda2_enclosure(G: "Graph", *, max_agents: int = 1000) -> Lambda2Enclosure
         N > max_agents.
     """
 
-    if not isinstance(G, Graph):
-        raise InvalidInput(f"lambda2_enclosure: expected a Graph, got {type(G).__name__}")
+    G = as_graph(G, "lambda2_enclosure: G")  # an nnverify Graph, or a networkx graph converted
     n = G.n_agents
     if n > max_agents:
         raise InvalidInput(f"lambda2_enclosure: N = {n} > max_agents = {max_agents} (the certificate is O(N^3))")

@@ -18,9 +18,8 @@ from nnverify.geometry.actionset import ActionSet, action_set, parse_action_set,
 from nnverify.errors import InvalidInput
 from nnverify.schemas import check_structure
 from nnverify.numbers.exact import JsonDecimal, is_rational, json_repr, parse_coordinate, to_float
-from nnverify.loop._types import Graph
+from nnverify.loop._types import Graph, as_graph
 from nnverify.loop._types import System
-from nnverify.loop.graphs import from_networkx
 
 KNOWN_KEYS = ("name", "dimension", "agents", "edges", "actions", "agent_actions", "distances", "x0")
 
@@ -277,15 +276,7 @@ def _api_distances(distances: Any, M: int):
 
 def build_system_api(graph: Any, actions: Any, *, agent_actions: Any, distances: Any, x0: Any, name: str | None):
 
-    if not isinstance(graph, Graph):
-        try:
-            import networkx as nx
-        except ImportError:  # pragma: no cover
-            nx = None
-        if nx is not None and isinstance(graph, nx.Graph):
-            graph = from_networkx(graph)
-        else:
-            raise InvalidInput(f"graph must be an nnverify Graph or a networkx Graph, got {type(graph).__name__}")
+    graph = as_graph(graph, "graph")  # an nnverify Graph, or a networkx graph converted (labels kept)
     n = graph.n_agents
     if (actions is None) == (agent_actions is None):
         raise InvalidInput("make_system: give exactly one of actions (shared) and agent_actions (one per agent)")
