@@ -16,6 +16,7 @@ from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import JsonDecimal
 from nnverify.geometry.actionset import ActionSet
 from nnverify import __version__
+from nnverify.loop.sim_plot import draw_error, draw_phase
 
 
 
@@ -457,8 +458,10 @@ class SimulationResult:
         Knot times: events (event mode; plus integration knots on formation sliding arcs) or the
         sampling grid (sampled mode).
     states : ndarray (K+1, N, m)
-        x at the knots; x is affine between consecutive knots (event mode, except on formation
-        sliding arcs where the knots are integration steps).
+        x at the knots, time first; x is affine between consecutive knots (event mode, except on
+        formation sliding arcs where the knots are integration steps). :attr:`states_time_last`
+        (alias :attr:`y`, with :attr:`t` for the times) is the same data with time last,
+        shape (N, m, K+1), as python-control and ``scipy.integrate.solve_ivp`` lay it out.
     velocities : ndarray (K, N, m)
         u on each interval.
     supports, weights : list
@@ -521,17 +524,93 @@ class SimulationResult:
     message: str = ""
     _system: Any = field(default=None, repr=False)
 
-    def state_at(self, t: float) -> np.ndarray:
-        """x(t) by interpolation between knots (exact on affine pieces); constant after the end."""
-        t = float(t)
-        if not math.isfinite(t) or t < 0:
-            raise InvalidInput(f"state_at: t must be finite and >= 0, got {t!r}")
-        ts = self.times
-        if t >= ts[-1] or len(ts) == 1:
-            return self.states[-1].copy()
-        k = int(np.searchsorted(ts, t, side="right") - 1)
-        dt = t - ts[k]
-        return self.states[k] + dt * self.velocities[k]
+    def state_at(self, t: Any) -> np.ndarray:
+        """x(t) by interpolation between knots (exact on affine pieces); constant after the end.
+
+        Vectorised: a scalar ``t`` gives shape (N, m), an array of times of shape S gives shape
+        S + (N, m).
+        """
+        ts = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(ts)) or np.any(ts < 0):
+            raise InvalidInput(f"state_at: times must be finite and >= 0, got {t!r}")
+        flat = ts.reshape(-1)
+        knots = self.times
+        k = np.clip(np.searchsorted(knots, flat, side="right") - 1, 0, max(len(knots) - 2, 0))
+        if len(knots) == 1 or self.velocities.shape[0] == 0:
+            X = np.broadcast_to(self.states[-1], (flat.size,) + self.states.shape[1:]).copy()
+        else:
+            dt = (flat - knots[k])[:, None, None]
+            X = self.states[k] + dt * self.velocities[k]
+            after = flat >= knots[-1]
+            X[after] = self.states[-1]
+        return X.reshape(ts.shape + self.states.shape[1:])
+
+    @property
+    def states_time_last(self) -> np.ndarray:
+        """The knots' states with time as the last axis, shape (N, m, K+1) (python-control's
+        and ``solve_ivp``'s layout); a read-only view of :attr:`states` (shape (K+1, N, m))."""
+        v = np.moveaxis(self.states, 0, -1)
+        v.flags.writeable = False
+        return v
+
+    @property
+    def y(self) -> np.ndarray:
+        """Alias of :attr:`states_time_last`: shape (N, m, K+1), time last."""
+        return self.states_time_last
+
+    @property
+    def t(self) -> np.ndarray:
+        """Alias of :attr:`times` (shape (K+1,)), to pair with :attr:`y`."""
+        return self.times
+
+    def plot(self, ax: Any = None, kind: str = "phase", **kwargs: Any) -> Any:
+        """Draw the run on a matplotlib Axes and return it (no backend is chosen).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw; default ``matplotlib.pyplot.gca()`` (the current figure).
+        kind : {"phase", "error"}
+            "phase": x_i(t) in the plane (m = 2) or against t (m = 1), each piece coloured by
+            the action taken, sliding pieces dashed; "error": ||z(t)|| (consensus) or ||e(t)||
+            (formation) against t.
+        **kwargs
+            ``title=`` (both kinds), ``points=`` (error: samples between the knots).
+        """
+        if kind not in ("phase", "error"):
+            raise InvalidInput(f"plot: kind must be 'phase' or 'error', got {kind!r}")
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            ax = plt.gca()
+        return draw_phase(self, ax, **kwargs) if kind == "phase" else draw_error(self, ax, **kwargs)
+
+    def to_dataframe(self) -> Any:
+        """The knots as a pandas DataFrame: one row per (time, agent), columns ``t``, ``agent``,
+        ``x_1`` .. ``x_m``, ``action`` (the action on the interval starting at t; -1 sliding,
+        missing at the last knot) and ``error`` (the error norm at t).
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (it is optional: ``pip install pandas``).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("SimulationResult.to_dataframe needs pandas, an optional dependency of "
+                              "nnverify: pip install pandas") from None
+        K1, n, m = self.states.shape
+        acts = np.full((K1, n), -2, dtype=np.int64)
+        if self.actions.size:
+            acts[: min(K1, self.actions.shape[0])] = self.actions[: K1]
+        frame = {"t": np.repeat(self.times, n), "agent": np.tile(np.arange(n), K1)}
+        for c in range(m):
+            frame[f"x_{c + 1}"] = self.states[:, :, c].reshape(-1)
+        frame["action"] = pd.array(np.where(acts.reshape(-1) == -2, pd.NA, acts.reshape(-1)), dtype="Int64")
+        frame["error"] = np.repeat(_error_norms(self._system, self.problem, self.states), n) \
+            if self._system is not None else np.nan
+        return pd.DataFrame(frame)
 
     def switching_times(self, agent: int | None = None) -> np.ndarray:
         """Times at which ``agent``'s action (support) changes, or any agent's when None.
@@ -561,7 +640,7 @@ class SimulationResult:
         ts = np.asarray(ts, dtype=float)
         if ts.ndim != 1 or not np.all(np.isfinite(ts)) or np.any(ts < 0):
             raise InvalidInput("error_curve: ts must be a 1-D array of finite times >= 0")
-        X = np.stack([self.state_at(t) for t in ts]) if len(ts) else np.zeros((0,) + self.final_state.shape)
+        X = self.state_at(ts) if len(ts) else np.zeros((0,) + self.final_state.shape)
         return _error_norms(self._system, self.problem, X)
 
     def as_json(self) -> dict[str, Any]:
