@@ -462,7 +462,8 @@ class HullBuilder:
         res = sys.line_search(F.normal, w)
         if res is None:
             raise ExactUnbounded(
-                "(A1) fails: the hull of the polar points has a facet through 0 (P contains a ray)", direction=w
+                "(A1) fails: 0 is not in the interior of conv(U) (all actions lie in a closed half-space through 0), "
+                "so the Voronoi cell V_U(0) is unbounded and delta does not exist", direction=w
             )
         s, _ = res
         a = tuple(x + s * y for x, y in zip(F.normal, w))

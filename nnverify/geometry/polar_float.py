@@ -17,6 +17,10 @@ from nnverify.errors import InvalidInput, SolverFailure
 __all__ = ["FloatHull", "float_hull", "monotone_chain"]
 
 
+#: What a failing (A1) means for the user, whatever step of the hull found it.
+A1_FAILS = ("(A1) fails: 0 is not in the interior of conv(U) (all actions lie in a closed half-space through 0), so the Voronoi cell V_U(0) is unbounded and delta does not exist")
+
+
 class FloatUnbounded(InvalidInput):
     """Float evidence that 0 is not interior to conv(Q) (P unbounded); message says why."""
 
@@ -176,18 +180,18 @@ def float_hull(Q: np.ndarray, *, atol: float) -> FloatHull:
     n, m = Q.shape
     scale = float(np.abs(Q).max()) if n else 0.0
     if n == 0 or scale == 0.0:
-        raise FloatUnbounded("(A1) fails: there is no non-zero point, the cell is all of R^m")
+        raise FloatUnbounded("(A1) fails: U has no non-zero action, so 0 is not in the interior of conv(U) and the Voronoi cell V_U(0) is all of R^m")
     if m == 1:
         hi = int(np.argmax(Q[:, 0]))
         lo = int(np.argmin(Q[:, 0]))
         if not (Q[hi, 0] > atol * scale and Q[lo, 0] < -atol * scale):
-            raise FloatUnbounded("(A1) fails: all non-zero actions lie on one side of 0")
+            raise FloatUnbounded("(A1) fails: 0 is not in the interior of conv(U): all non-zero actions lie on one side of 0, so the Voronoi cell V_U(0) is unbounded")
         normals = np.array([[1.0 / Q[hi, 0]], [1.0 / Q[lo, 0]]])
         return FloatHull(normals, ((hi,), (lo,)), ((hi,), (lo,)), (hi, lo), "interval")
     if m == 2:
         hv = hull2d(Q)
         if hv.shape[0] < 3:
-            raise FloatUnbounded("(A1) fails: the actions are collinear, conv(U) has empty interior")
+            raise FloatUnbounded(A1_FAILS)
         nxt = np.empty_like(hv)
         nxt[:-1] = hv[1:]
         nxt[-1] = hv[0]
@@ -198,11 +202,7 @@ def float_hull(Q: np.ndarray, *, atol: float) -> FloatHull:
         # 0 is interior iff it is strictly left of every CCW edge (distance det/|edge| > 0)
         bad = det <= atol * scale * np.sqrt(dx * dx + dy * dy)
         if bad.any():
-            k = int(np.argmax(bad))
-            raise FloatUnbounded(
-                f"(A1) fails: 0 is not interior to conv(U) (a hull edge through points {int(hv[k])} and "
-                f"{int(nxt[k])} passes through or beyond 0)"
-            )
+            raise FloatUnbounded(A1_FAILS)
         normals = np.empty((hv.shape[0], 2))
         normals[:, 0] = dy / det
         normals[:, 1] = -dx / det
@@ -215,7 +215,7 @@ def _qhull(Q: np.ndarray, *, atol: float, scale: float) -> FloatHull:
 
     n, m = Q.shape
     if n < m + 1:
-        raise FloatUnbounded("(A1) fails: fewer than m + 1 non-zero actions cannot surround 0")
+        raise FloatUnbounded(f"(A1) fails: 0 is not in the interior of conv(U): U has {n} non-zero actions, and at least m + 1 = {m + 1} are needed to surround 0 in dimension {m}")
     try:
         hull = ConvexHull(Q)
     except QhullError as exc:  # flat input, or precision trouble: let exact arithmetic decide
@@ -223,7 +223,7 @@ def _qhull(Q: np.ndarray, *, atol: float, scale: float) -> FloatHull:
     eq = hull.equations
     off = -eq[:, -1]
     if np.any(off <= atol * scale):
-        raise FloatUnbounded("(A1) fails: 0 is not interior to conv(U) (a hull facet passes through or beyond 0)")
+        raise FloatUnbounded(A1_FAILS)
     normals_all = eq[:, :-1] / off[:, None]
     simplices = hull.simplices
     # merge coplanar simplices: Qhull's triangulation ('Qt') gives every simplex of a merged
