@@ -38,5 +38,5 @@ def run_cleanups() -> None:
             continue
         try:
             action()
-        except BaseException:  # noqa: BLE001 - best effort while stopping
+        except BaseException:  # noqa: BLE001, S110 - best effort while stopping
             pass

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 import nnverify as nv
 from nnverify.errors import InvalidInput
-from nnverify.loop.graphs import cycle_graph, incidence, laplacian, lambda2_exact
+from nnverify.loop.graphs import cycle_graph, incidence, lambda2_exact, laplacian
 
 CROSS = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]
 

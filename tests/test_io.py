@@ -38,7 +38,7 @@ def test_fifo_is_refused_without_blocking(tmp_path):
     with pytest.raises(InvalidInput, match="FIFO"):
         load_system(f)
     # the command line too, in a real process (a blocking open would hit the timeout)
-    r = subprocess.run([sys.executable, "-m", "nnverify", "check", str(f)], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "nnverify", "check", str(f)], capture_output=True, text=True, check=False,
                        timeout=60, env={**os.environ, "PYTHONPATH": str(REPO)})
     assert r.returncode == 2 and "FIFO" in r.stderr and "Traceback" not in r.stderr
 

@@ -94,11 +94,10 @@ def test_staged_output_replaces_atomically_and_cleans_up_on_error(tmp_path):
     with staged_output(out) as w:
         (w / "report.md").write_text("one")
     assert (out / "report.md").read_text() == "one" and oct(out.stat().st_mode & 0o777) != "0o700"
-    with pytest.raises(RuntimeError):
-        with staged_output(out) as w:
-            (w / "report.md").write_text("two")
-            (w / "data.json").write_text("{}")
-            raise RuntimeError("crash in the middle")
+    with pytest.raises(RuntimeError), staged_output(out) as w:
+        (w / "report.md").write_text("two")
+        (w / "data.json").write_text("{}")
+        raise RuntimeError("crash in the middle")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]  # no staging folder, no lock left
     assert [p.name for p in out.iterdir()] == ["report.md"] and (out / "report.md").read_text() == "one"
     with staged_output(out) as w:
@@ -141,8 +140,8 @@ def test_workers_1_starts_no_process(tmp_path, k3, monkeypatch):
 def test_a_second_writer_exits_2_naming_the_holder(tmp_path, k3, capsys):
     out = tmp_path / "rep"
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time; from pathlib import Path; from nnverify.report.outdir import folder_lock\n"
-         f"with folder_lock(Path({str(out)!r})):\n    print('locked', flush=True); sys.stdin.read()"],
+        [sys.executable, "-c", ("import sys; from pathlib import Path; from nnverify.report.outdir import folder_lock\n"
+                                f"with folder_lock(Path({str(out)!r})):\n    print('locked', flush=True); sys.stdin.read()")],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=ENV)
     try:
         assert holder.stdout.readline().strip() == "locked"

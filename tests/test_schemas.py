@@ -89,7 +89,7 @@ def _doc_examples() -> list[dict]:
     import re
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "formats.md").read_text()
-    return [json.loads(b) for b in re.findall(r"```json\n(.*?)```", text, flags=re.S)]
+    return [json.loads(b) for b in re.findall(r"```json\n(.*?)```", text, flags=re.DOTALL)]
 
 
 def test_every_example_of_the_format_docs_loads(tmp_path):

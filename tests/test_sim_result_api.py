@@ -88,7 +88,7 @@ def test_to_dataframe(run, sampled):
     pytest.importorskip("pandas")
     for r in (run, sampled):
         df = r.to_dataframe()
-        K1, N, m = r.states.shape
+        K1, N, _ = r.states.shape
         assert len(df) == K1 * N and list(df.columns) == ["t", "agent", "x_1", "x_2", "action", "error"]
         assert np.array_equal(df["x_2"].to_numpy().reshape(K1, N), r.states[:, :, 1])
         assert df["action"].isna().sum() == N * (K1 - r.actions.shape[0])

@@ -10,10 +10,10 @@ import argparse
 import sys
 import textwrap
 
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
-from nnverify.study.progress import phase
 from nnverify.audit.run import run_audit
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
 from nnverify.errors import InvalidInput
+from nnverify.study.progress import phase
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:

@@ -14,8 +14,16 @@ import math
 import sys
 from typing import Any
 
+from nnverify.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILS,
+    EXIT_OK,
+    EXIT_UNDECIDED,
+    emit_json,
+    fmt,
+    show_progress,
+)
 from nnverify.errors import InvalidInput
-from nnverify.cli.common import EXIT_BAD_INPUT, EXIT_FAILS, EXIT_OK, EXIT_UNDECIDED, emit_json, fmt, show_progress
 from nnverify.study.progress import phase
 
 

@@ -20,7 +20,6 @@ convention for a process stopped by a signal: it is not a result.
 from __future__ import annotations
 
 import argparse
-import errno
 import importlib
 import os
 import signal
@@ -32,8 +31,6 @@ from typing import Any
 
 from nnverify import __version__
 from nnverify import errors as _errors
-from nnverify.errors import InvalidInput, NotCertified, SolverFailure
-from nnverify.lifecycle import run_cleanups
 from nnverify.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
@@ -42,6 +39,8 @@ from nnverify.cli.common import (
     os_error_message,
     set_verbosity,
 )
+from nnverify.errors import InvalidInput, NotCertified, SolverFailure
+from nnverify.lifecycle import run_cleanups
 
 # sub-command name -> module under nnverify.cli and one-line help
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -146,7 +145,7 @@ def _report(exc: BaseException, *, verbose: bool, json_out: bool, command: str |
         if json_out:
             try:
                 emit_json(_undecided_json(exc, command))
-            except Exception:  # noqa: BLE001 - the stderr message is already out
+            except Exception:  # noqa: BLE001, S110 - the stderr message is already out
                 pass
     elif isinstance(exc, OSError) and code == EXIT_BAD_INPUT:
         _say_error(os_error_message(exc))

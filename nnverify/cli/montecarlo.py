@@ -12,9 +12,9 @@ import argparse
 import sys
 from typing import Any
 
-from nnverify.cli.shared_study import add_study_arguments, study_problems, study_source
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt, show_progress
 from nnverify import __version__
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt, show_progress
+from nnverify.cli.shared_study import add_study_arguments, study_problems, study_source
 from nnverify.study.montecarlo import run_montecarlo
 
 

@@ -14,10 +14,10 @@ import argparse
 import shlex
 import sys
 
-from nnverify.cli.shared_study import add_study_arguments
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
-from nnverify.report.write import write_report
+from nnverify.cli.shared_study import add_study_arguments
 from nnverify.errors import InvalidInput
+from nnverify.report.write import write_report
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:

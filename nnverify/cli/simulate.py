@@ -13,13 +13,13 @@ import math
 import sys
 from typing import Any
 
-from nnverify.errors import InvalidInput
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify.errors import InvalidInput
 from nnverify.geometry.actionset import read_json_file
-from nnverify.numbers.exact import parse_coordinate
+from nnverify.loop.sim_plot import check_plot_path, plot_trajectories
 from nnverify.loop.simulation import DEFAULT_SEED, DEFAULT_T_END, simulate
 from nnverify.loop.system import load_system
-from nnverify.loop.sim_plot import check_plot_path, plot_trajectories
+from nnverify.numbers.exact import parse_coordinate
 
 #: Most sampling periods ``--method sampled`` will run (t_end / step); each is recorded.
 MAX_SAMPLED_STEPS = 1_000_000

@@ -9,16 +9,15 @@ import re
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-import math
 from typing import Any, Literal
+
 import numpy as np
-from nnverify.errors import InvalidInput
-from nnverify.numbers.exact import JsonDecimal
-from nnverify.geometry.actionset import ActionSet
+
 from nnverify import __version__
+from nnverify.errors import InvalidInput
+from nnverify.geometry.actionset import ActionSet
 from nnverify.loop.sim_plot import draw_error, draw_phase
-
-
+from nnverify.numbers.exact import JsonDecimal
 
 #: Graphs with at least this many agents use the sparse eigensolver in :func:`lambda2`.
 SPARSE_THRESHOLD = 500
@@ -392,7 +391,7 @@ class System:
             self._cache["d2"] = squared_distances_exact(self)
         return self._cache["d2"]
 
-    def with_x0(self, x0: Any) -> "System":
+    def with_x0(self, x0: Any) -> System:
         """A copy with initial state ``x0`` (validated like :func:`make_system`'s)."""
         from nnverify.loop.system_file import parse_api_state
 

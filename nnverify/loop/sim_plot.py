@@ -70,9 +70,9 @@ def draw_phase(res: Any, ax: Any, *, title: str | None = None) -> Any:
     Sliding pieces (Krasovskii convex combination) are dashed grey; initial positions are
     circles, final ones crosses. Returns ``ax``.
     """
+    import matplotlib as mpl
     from matplotlib.collections import LineCollection
     from matplotlib.lines import Line2D
-    import matplotlib as mpl
 
     n, m = res.final_state.shape
     if m not in (1, 2):

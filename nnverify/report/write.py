@@ -24,10 +24,23 @@ from typing import Any
 
 import numpy as np
 
-from nnverify.errors import InvalidInput
 import nnverify.study.montecarlo as mc
+from nnverify import __version__
+from nnverify.errors import InvalidInput
+from nnverify.loop.system import System, load_system
+from nnverify.numbers.plain import jsonable
 from nnverify.report.doc import Document
 from nnverify.report.markdown import render_markdown
+from nnverify.report.outdir import check_output_folder, staged_output
+from nnverify.report.parts import (
+    bounds_paper,
+    distinct_sets,
+    setup_paper,
+    setup_system,
+    summary,
+    system_bounds,
+    voronoi_figure,
+)
 from nnverify.report.pdf import render_pdf
 from nnverify.report.sections import (
     a1_delta_section,
@@ -38,15 +51,6 @@ from nnverify.report.sections import (
     reproduce_section,
     system_bounds_section,
 )
-from nnverify.report.parts import (
-    bounds_paper,
-    distinct_sets,
-    setup_paper,
-    setup_system,
-    summary,
-    system_bounds,
-    voronoi_figure,
-)
 from nnverify.report.study import (
     render_job,
     render_trajectory,
@@ -54,13 +58,14 @@ from nnverify.report.study import (
     study_section,
 )
 from nnverify.report.study import trajectory_index as _traj_index
-from nnverify.numbers.plain import jsonable
-from nnverify.report.outdir import check_output_folder, staged_output
-from nnverify.study.pool import check_executor, check_workers, process_pool, uses_processes
-from nnverify.study.pool import ordered_map
+from nnverify.study.pool import (
+    check_executor,
+    check_workers,
+    ordered_map,
+    process_pool,
+    uses_processes,
+)
 from nnverify.study.progress import phase, progress_bar
-from nnverify import __version__
-from nnverify.loop.system import System, load_system
 
 __all__ = ["DEFAULT_OUT", "ReportResult", "write_report"]
 
@@ -352,13 +357,13 @@ def write_report(
         foreign files, an output folder another process is writing.
     """
     t0 = time.perf_counter()
-    started = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S")
+    started = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S")
     plan = _plan(out_dir, samples=samples, seed=seed, system=system, workers=workers, audit=audit, t_end=t_end,
                  grid_points=grid_points, progress=progress, command=command, executor=executor)
     import matplotlib
 
     matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot  # noqa: F401 - imported once here, inherited by the forked processes
+    import matplotlib.pyplot
 
     with staged_output(plan.out) as where, ExitStack() as pools:
         c = _compute(plan, where, executor, pools)

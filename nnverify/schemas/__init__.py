@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Callable
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from typing import Any
 
@@ -34,13 +34,13 @@ def schema_text(name: str) -> str:
     return resources.files(__name__).joinpath(SCHEMAS[name]).read_text(encoding="utf-8")
 
 
-@lru_cache(maxsize=None)
+@cache
 def schema(name: str) -> dict[str, Any]:
     """Schema ``name`` as a dict (cached; do not modify it)."""
     return json.loads(schema_text(name))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _validator(name: str) -> Any:
     import jsonschema
 
