@@ -211,3 +211,25 @@ def test_workers_die_with_a_killed_parent_and_the_next_run_cleans_up(tmp_path, k
     assert _digest(out) == before
     assert main(_report_argv(k3, out, "--workers", "1", "--json")) in (0, 1)
     assert sorted(q.name for q in tmp_path.iterdir()) == ["k3.json", "rep"]  # stale staging removed
+
+
+@pytest.mark.slow
+def test_report_numbers_identical_for_any_executor(tmp_path, k3):
+    """The studies in data.json depend on the input and the seed only, not on how they ran."""
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+    def studies(out: Path) -> dict:
+        return json.loads((out / "data.json").read_text())["studies"]
+
+    kw = dict(system=k3, samples=3, seed=2, audit=False)
+    rw.write_report(tmp_path / "serial", workers=1, **kw)
+    with ProcessPoolExecutor(2) as ex:
+        rw.write_report(tmp_path / "procs", executor=ex, **kw)
+    with ThreadPoolExecutor(2) as ex:
+        rw.write_report(tmp_path / "threads", executor=ex, **kw)
+    ref = studies(tmp_path / "serial")
+    for name in ("procs", "threads"):
+        got = studies(tmp_path / name)
+        for p in ref:
+            for key in ("per_sample", "counts", "statistics"):
+                assert got[p][key] == ref[p][key], (name, p, key)
