@@ -101,3 +101,25 @@ def test_every_example_of_the_format_docs_loads(tmp_path):
         kind = "system" if "agents" in d else "actions"
         assert schema_errors(d, kind) == []
         (load_system if kind == "system" else load_action_set)(p)
+
+
+LEAF = st.one_of(st.integers(-3, 3), st.floats(allow_nan=False), st.sampled_from(["", "s", "1/2", "x" * 1001]),
+                 st.booleans(), st.none(), st.just([]), st.just({}), st.just([1]))
+PT = st.one_of(st.lists(LEAF, max_size=3), LEAF)
+PTS = st.one_of(st.lists(PT, max_size=4), LEAF)
+SYS = st.fixed_dictionaries(
+    {},
+    optional={"agents": LEAF, "dimension": LEAF, "name": LEAF, "edges": st.one_of(st.lists(PT, max_size=4), LEAF),
+              "actions": PTS, "agent_actions": st.one_of(st.lists(st.one_of(PTS, st.fixed_dictionaries(
+                  {"actions": PTS}, optional={"name": LEAF})), max_size=3), LEAF),
+              "distances": st.one_of(st.lists(LEAF, max_size=4), LEAF), "x0": st.one_of(st.lists(PT, max_size=4), LEAF)})
+
+
+@given(SYS, st.sampled_from(["actions", "system"]))
+def test_the_reduction_keeps_the_schema_verdict(doc, name):
+    """schema_errors decides on reduced(doc); the full validator must agree on every document."""
+    from nnverify.schemas import _validator, reduced
+
+    v = _validator(name)
+    assert v.is_valid(reduced(doc)) == v.is_valid(doc)
+    assert (schema_errors(doc, name) == []) == v.is_valid(doc)

@@ -77,7 +77,7 @@ def _add_global_flags(p: argparse.ArgumentParser, *, top: bool) -> None:
     # accepted before and after the sub-command; SUPPRESS keeps a sub-parser from resetting them
     default: Any = False if top else argparse.SUPPRESS
     p.add_argument("-q", "--quiet", action="store_true", default=default,
-                   help="no progress bars and no notes on stderr (errors are still printed)")
+                   help="no progress bars on stderr (errors and warnings are still printed)")
     p.add_argument("-v", "--verbose", action="store_true", default=default,
                    help="print the traceback of an internal error (exit 4)")
 

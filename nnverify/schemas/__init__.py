@@ -19,7 +19,7 @@ from typing import Any
 
 from nnverify.errors import InvalidInput
 
-__all__ = ["SCHEMAS", "check_structure", "schema", "schema_errors", "schema_text"]
+__all__ = ["SCHEMAS", "check_structure", "reduced", "schema", "schema_errors", "schema_text"]
 
 #: The shipped schemas: name -> file in this package.
 SCHEMAS = {"actions": "actions.json", "system": "system.json"}
@@ -69,10 +69,86 @@ def _path(parts: Any) -> str:
 
 
 def schema_errors(data: Any, name: str) -> list[str]:
-    """Structural violations of ``data`` against schema ``name``, as "path: message" lines."""
+    """Structural violations of ``data`` against schema ``name``, as "path: message" lines.
+
+    The decision is made on :func:`reduced` (a small document that the schema accepts exactly
+    when it accepts ``data``), so a system of thousands of agents is checked in milliseconds;
+    only a document that fails is walked in full for the messages.
+    """
     v = _validator(name)
-    errs = sorted(v.iter_errors(_plain(data)), key=lambda e: (list(map(str, e.absolute_path)), e.message))
+    plain = _plain(data)
+    if v.is_valid(reduced(plain)):
+        return []
+    errs = sorted(v.iter_errors(plain), key=lambda e: (list(map(str, e.absolute_path)), e.message))
     return [f"{_path(e.absolute_path)}: {e.message}" for e in errs]
+
+
+# --- the reduction --------------------------------------------------------------------------
+# The schemas constrain a coordinate only by its type and, for a string, its length; an edge
+# index only by being an integer >= 0; and the long arrays (points, edges, x0, distances,
+# agent_actions) only item by item, with at most "minItems: 1". Replacing each coordinate and
+# index by a representative with the same verdict, and then dropping repeated items, therefore
+# keeps the schema's verdict and leaves a handful of items.
+
+def _canon_coordinate(c: Any) -> Any:
+    if isinstance(c, bool) or c is None or isinstance(c, (list, dict)):
+        return c
+    if isinstance(c, (int, float)):
+        return 0
+    if isinstance(c, str):
+        return "" if not c else ("s" if len(c) <= 1000 else "s" * 1001)
+    return c
+
+
+def _canon_index(i: Any) -> Any:
+    if isinstance(i, bool) or not isinstance(i, (int, float)):
+        return _canon_coordinate(i) if not isinstance(i, str) else "s"
+    if isinstance(i, float) and not (i == i and abs(i) != float("inf")):
+        return i
+    integral = float(i).is_integer()
+    sign = -1 if i < 0 else 1
+    if isinstance(i, int):
+        return 0 if sign > 0 else -1
+    return (0.0 if sign > 0 else -1.0) if integral else 0.5 * sign
+
+
+def _unique(items: list[Any]) -> list[Any]:
+    seen: dict[str, Any] = {}
+    for it in items:
+        seen.setdefault(json.dumps(it, sort_keys=True, default=repr), it)
+    return list(seen.values())
+
+
+def _canon_point(p: Any) -> Any:
+    return [_canon_coordinate(c) for c in p] if isinstance(p, list) else p
+
+
+def _canon_points(ps: Any) -> Any:
+    return _unique([_canon_point(p) for p in ps]) if isinstance(ps, list) else ps
+
+
+def _canon_set(a: Any) -> Any:
+    if isinstance(a, dict) and "actions" in a:
+        return {**a, "actions": _canon_points(a["actions"])}
+    return _canon_points(a)
+
+
+def reduced(doc: Any) -> Any:
+    """A small document with the same schema verdict as ``doc`` (an action-set or system file)."""
+    if not isinstance(doc, dict):
+        return doc
+    out = dict(doc)
+    if "actions" in out:
+        out["actions"] = _canon_points(out["actions"])
+    if isinstance(out.get("agent_actions"), list):
+        out["agent_actions"] = _unique([_canon_set(a) for a in out["agent_actions"]])
+    if isinstance(out.get("edges"), list):
+        out["edges"] = _unique([[_canon_index(i) for i in e] if isinstance(e, list) else e for e in out["edges"]])
+    if isinstance(out.get("distances"), list):
+        out["distances"] = _unique([_canon_coordinate(c) for c in out["distances"]])
+    if isinstance(out.get("x0"), list):
+        out["x0"] = _unique([_canon_point(p) for p in out["x0"]])
+    return out
 
 
 def check_structure(data: Any, name: str, *, where: str, explain: Callable[[], object] | None = None) -> None:
