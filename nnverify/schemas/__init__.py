@@ -11,6 +11,7 @@ This package imports only :mod:`nnverify.errors` (and ``jsonschema`` when valida
 from __future__ import annotations
 
 import json
+import math
 import re
 from collections.abc import Callable
 from functools import cache
@@ -103,7 +104,7 @@ def _canon_coordinate(c: Any) -> Any:
 def _canon_index(i: Any) -> Any:
     if isinstance(i, bool) or not isinstance(i, (int, float)):
         return _canon_coordinate(i) if not isinstance(i, str) else "s"
-    if isinstance(i, float) and not (i == i and abs(i) != float("inf")):
+    if isinstance(i, float) and not math.isfinite(i):
         return i
     integral = float(i).is_integer()
     sign = -1 if i < 0 else 1
