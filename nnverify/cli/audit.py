@@ -13,7 +13,7 @@ import textwrap
 from nnverify.audit.run import run_audit
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
 from nnverify.errors import InvalidInput
-from nnverify.study.progress import phase
+from nnverify.progress import phase
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:

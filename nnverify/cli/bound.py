@@ -24,7 +24,7 @@ from nnverify.cli.common import (
     show_progress,
 )
 from nnverify.errors import InvalidInput
-from nnverify.study.progress import phase
+from nnverify.progress import phase
 
 
 def add_parser(parser: argparse.ArgumentParser) -> None:

@@ -12,8 +12,9 @@ import argparse
 import sys
 from typing import Any
 
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt, show_progress
 from nnverify.numbers.exact import to_sympy
+from nnverify.progress import phase
 from nnverify import __version__
 from nnverify.geometry.actionset import load_action_set
 from nnverify.geometry.assumption import check_a1, verify_a1
@@ -102,7 +103,8 @@ def _summary(p: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    payload, _ = analyse(args.file, solver=args.solver)
+    with phase("check: (A1) and delta, exactly", enabled=show_progress(args)):
+        payload, _ = analyse(args.file, solver=args.solver)
     if args.json:
         emit_json(payload)
     else:

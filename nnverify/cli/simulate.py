@@ -13,13 +13,14 @@ import math
 import sys
 from typing import Any
 
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt, show_progress
 from nnverify.errors import InvalidInput
 from nnverify.geometry.actionset import read_json_file
 from nnverify.loop.sim_plot import check_plot_path, plot_trajectories
 from nnverify.loop.simulation import DEFAULT_SEED, DEFAULT_T_END, simulate
 from nnverify.loop.system import load_system
 from nnverify.numbers.exact import parse_coordinate
+from nnverify.progress import phase
 
 #: Most sampling periods ``--method sampled`` will run (t_end / step); each is recorded.
 MAX_SAMPLED_STEPS = 1_000_000
@@ -98,8 +99,9 @@ def run(args: argparse.Namespace) -> int:
         import numpy as np
 
         x0 = np.random.default_rng(rng).standard_normal((S.n_agents, S.dimension))
-    res = simulate(S, x0, problem=args.problem, method=args.method, t_end=args.t_end, step=args.step,
-                   exact=args.exact, max_events=args.max_events)
+    with phase(f"simulate: {args.problem} ({args.method})", enabled=show_progress(args)):
+        res = simulate(S, x0, problem=args.problem, method=args.method, t_end=args.t_end, step=args.step,
+                       exact=args.exact, max_events=args.max_events)
     res.seed = rng
     if args.plot:
         _plot(res, S, args.plot)
