@@ -233,3 +233,19 @@ def test_report_numbers_identical_for_any_executor(tmp_path, k3):
         for p in ref:
             for key in ("per_sample", "counts", "statistics"):
                 assert got[p][key] == ref[p][key], (name, p, key)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_ctrl_c_during_a_report_keeps_the_old_one_and_leaves_no_children(tmp_path, k3):
+    out = tmp_path / "rep"
+    assert main(_report_argv(k3, out, "--workers", "1", "--json")) in (0, 1)
+    before = _digest(out)
+    p = _start_report(k3, out, seed=9)
+    kids = _wait_for_workers(p, tmp_path)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130 and "Traceback" not in err, err
+    assert _wait_dead(kids) == set(), "orphan worker processes"
+    assert _digest(out) == before
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["k3.json", "rep"]
