@@ -159,14 +159,19 @@ def _report(exc: BaseException, *, verbose: bool, json_out: bool, command: str |
     return code
 
 
-def _on_sigterm(signum: int, frame: Any) -> None:
-    # not an exception: one raised here can land in a __del__ and be swallowed (nnverify.lifecycle)
+_SIGNAL_EXIT = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated (SIGTERM)")}
+
+
+def _on_stop_signal(signum: int, frame: Any) -> None:
+    # not an exception: one raised here can land in a __del__ or an at-fork hook and be
+    # swallowed with an "Exception ignored" traceback (nnverify.lifecycle)
+    code, what = _SIGNAL_EXIT.get(signum, (143, "stopped"))
     run_cleanups()
     try:
-        _say_error("terminated (SIGTERM)")
+        _say_error(what)
         sys.stderr.flush()
     finally:
-        os._exit(143)
+        os._exit(code)
 
 
 def _safe_streams() -> None:
@@ -189,9 +194,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     verbose = "-v" in args_list or "--verbose" in args_list
     json_out = "--json" in args_list
     _safe_streams()
-    previous = None
+    previous: dict[int, Any] = {}
     try:
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        for sig in _SIGNAL_EXIT:
+            previous[sig] = signal.signal(sig, _on_stop_signal)
     except ValueError:  # not the main thread: leave signals alone
         pass
     try:
@@ -212,8 +218,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - every exception becomes an exit code, never a traceback
         return _report(exc, verbose=verbose, json_out=json_out, command=selected)
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         set_verbosity(quiet=False, verbose=False)
     return code
 

@@ -24,7 +24,7 @@ from contextlib import contextmanager
 from typing import Any
 
 from nnverify.errors import InvalidInput
-from nnverify.lifecycle import cleanup_on_terminate
+from nnverify.lifecycle import cleanup_on_terminate, forget_cleanups
 
 __all__ = ["check_workers", "die_with_parent", "ordered_map", "process_pool", "uses_processes"]
 
@@ -58,7 +58,8 @@ def die_with_parent(parent: int | None = None) -> None:
             pass
     if parent is not None and os.getppid() != parent:
         os._exit(1)  # the parent died between fork and prctl
-    # a worker must not run the parent's SIGTERM handler (it would unwind the parent's stack)
+    # a worker must not run the parent's stop-signal handler and clean-ups (they are the parent's)
+    forget_cleanups()
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the parent, which stops the pool
 
