@@ -26,7 +26,7 @@ import numpy as np
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.wc_cells import CellData, cell_data
-from nnverify.loop.graphs import Graph, laplacian
+from nnverify.loop.graphs import Graph, as_graph, laplacian
 
 #: Up to this many agents a matrix M(mu) > 0 of the worst-case bounds is decided by exact minors
 #: (:func:`nnverify.numbers.psd.is_pd_rational`); above, by a verified factorisation
@@ -118,8 +118,7 @@ def build_problem(graph, action_sets, *, where: str = "system") -> PsiProblem:
         (A1) (its cell is unbounded, so Psi has no finite worst case).
     """
 
-    if not isinstance(graph, Graph):
-        raise InvalidInput(f"{where}: expected an nnverify.loop.graphs.Graph, got {type(graph).__name__}")
+    graph = as_graph(graph, f"{where}: graph")  # an nnverify Graph, or a networkx graph converted
     sets = tuple(action_sets)
     N = graph.n_agents
     if len(sets) != N:

@@ -14,8 +14,9 @@ import sys
 import textwrap
 
 from nnverify.audit.run import run_audit
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
 from nnverify.errors import InvalidInput
+from nnverify.progress import phase
 from nnverify.report.doc import typeset
 
 
@@ -30,11 +31,11 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-
     if args.seed < 0:
         raise InvalidInput(f"--seed must be >= 0, got {args.seed}")
     only = args.only or ([args.explain] if args.explain else None)
-    res = run_audit(seed=args.seed, quick=args.quick, only=only)
+    with phase("audit" + (" (quick)" if args.quick else ""), enabled=show_progress(args)):
+        res = run_audit(seed=args.seed, quick=args.quick, only=only)
     if args.explain:
         if args.explain in res.errors:
             sys.stdout.write(f"{args.explain}: could not be decided: {res.errors[args.explain]}\n")

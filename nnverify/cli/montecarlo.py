@@ -11,9 +11,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from nnverify.cli.shared_study import add_study_arguments, study_problems, study_source
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt
 from nnverify import __version__
+from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt, show_progress
+from nnverify.cli.shared_study import add_study_arguments, study_problems, study_source
 from nnverify.study.montecarlo import run_montecarlo
 from nnverify.study.result import violations
 
@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
         results[p] = run_montecarlo(
             p, samples=args.samples, seed=args.seed, workers=args.workers, system=system,
             t_end=args.t_end, grid_points=args.grid_points, bounds=not args.no_bounds,
-            progress=not args.no_progress and args.samples >= 20,
+            progress=show_progress(args) and args.samples >= 20,
         )
     bad = {p: violations(r.counts) for p, r in results.items()}
     if args.json:

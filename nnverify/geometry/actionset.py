@@ -19,6 +19,8 @@ import flint
 import numpy as np
 
 from nnverify.errors import InvalidInput
+from nnverify.io import read_text_file
+from nnverify.schemas import check_structure
 from nnverify.numbers.exact import (
     JsonDecimal,
     fmpq_from_float,
@@ -323,20 +325,11 @@ def loads_json(text: str, *, where: str) -> Any:
 
 
 def read_json_file(path: str | Path) -> Any:
-    """Read a JSON file with exact numbers; errors name the file."""
-    p = Path(path)
-    where = str(path)
-    if not p.exists():
-        raise InvalidInput(f"{where}: no such file")
-    if p.is_dir():
-        raise InvalidInput(f"{where}: is a directory, not a JSON file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InvalidInput(f"{where}: not a UTF-8 text file (expected JSON)") from None
-    except OSError as exc:
-        raise InvalidInput(f"{where}: cannot be read ({exc.strerror})") from None
-    return loads_json(text, where=where)
+    """Read a JSON file with exact numbers; errors name the file.
+
+    The bytes come through :func:`nnverify.io.read_text_file` (regular files only, bounded size).
+    """
+    return loads_json(read_text_file(path, what="JSON"), where=str(path))
 
 
 def parse_action_set(obj: Any, *, where: str, key_path: str = "actions", name: str | None = None) -> ActionSet:
@@ -371,9 +364,19 @@ def load_action_set(path: str | Path) -> ActionSet:
     InvalidInput
         Missing file, non-JSON, wrong types, NaN, ragged points, no zero action, empty set,
         unparsable strings. The message names the file and the offending entry.
+
+    Notes
+    -----
+    The document is checked against the shipped JSON Schema (``nnverify schema actions``)
+    before the exact parsing.
     """
     data = read_json_file(path)
     where = str(path)
+    check_structure(data, "actions", where=where, explain=lambda: _action_file(data, where))
+    return _action_file(data, where)
+
+
+def _action_file(data: Any, where: str) -> ActionSet:
     if not isinstance(data, dict):
         raise InvalidInput(f"{where}: the top level must be a JSON object with an 'actions' list")
     if "actions" not in data:

@@ -6,19 +6,18 @@ Everything else in the sub-package builds on these; this module imports nothing 
 from __future__ import annotations
 
 import re
+import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-import math
-from typing import Any, Literal
+from typing import Any
+
 import numpy as np
-from nnverify.errors import InvalidInput
-from nnverify.numbers.exact import JsonDecimal
-from nnverify.geometry.actionset import ActionSet
-from nnverify import __version__
+
 from nnverify.loop._deprecated import exact_twin
 from nnverify.loop._values import parse_api_state, squared_distances_exact
-
-
+from nnverify.errors import InvalidInput
+from nnverify.geometry.actionset import ActionSet
+from nnverify.numbers.exact import JsonDecimal
 
 #: Graphs with at least this many agents use the sparse eigensolver in :func:`lambda2`.
 SPARSE_THRESHOLD = 500
@@ -51,6 +50,10 @@ class Graph:
     require_connected : bool, keyword-only
         Connectedness is an assumption of the paper (Ker L = span 1); by default a disconnected
         graph is rejected. ``False`` admits it (e.g. to test that lambda_2 = 0 then).
+    labels : sequence, keyword-only, optional
+        The caller's name of each agent (``labels[i]`` is agent i), e.g. the node labels of a
+        networkx graph; kept for :func:`~nnverify.loop.graphs.to_networkx` and
+        :meth:`index_of`. Not part of equality.
 
     Raises
     ------
@@ -68,6 +71,7 @@ class Graph:
 
     n_agents: int
     edges: tuple[tuple[int, int], ...]
+    labels: tuple[Any, ...] | None = field(default=None, compare=False, hash=False)
     _cache: dict = field(default_factory=dict, repr=False, compare=False, hash=False)
 
     def __init__(
@@ -77,6 +81,7 @@ class Graph:
         *,
         where: str = "graph",
         require_connected: bool = True,
+        labels: Sequence[Any] | None = None,
     ) -> None:
         n = _as_index(n_agents, where=f"{where}: the number of agents")
         if n < 2:
@@ -110,6 +115,7 @@ class Graph:
             out.append((i, j))
         object.__setattr__(self, "n_agents", n)
         object.__setattr__(self, "edges", tuple(out))
+        object.__setattr__(self, "labels", _check_labels(labels, n, where))
         object.__setattr__(self, "_cache", {})
         if require_connected:
             reached = self._reachable_from_0()
@@ -200,14 +206,107 @@ class Graph:
         """True when every agent can be reached from agent 0."""
         return len(self._reachable_from_0()) == self.n_agents
 
+    def label_of(self, i: int) -> Any:
+        """The caller's label of agent ``i`` (``i`` itself when the graph has no labels)."""
+        i = _as_index(i, where="label_of: agent")
+        if not 0 <= i < self.n_agents:
+            raise InvalidInput(f"label_of: agent {i} is out of range (agents are 0..{self.n_agents - 1})")
+        return i if self.labels is None else self.labels[i]
+
+    def index_of(self, label: Any) -> int:
+        """The agent index of a node label (the inverse of :meth:`label_of`)."""
+        if self.labels is None:
+            i = _as_index(label, where="index_of: label")
+            if 0 <= i < self.n_agents:
+                return i
+        else:
+            table = self._cache.get("index_of")
+            if table is None:
+                table = self._cache["index_of"] = {v: k for k, v in enumerate(self.labels)}
+            if label in table:
+                return table[label]
+        raise InvalidInput(f"index_of: {label!r} is not a node of this graph")
+
     def __repr__(self) -> str:
-        return f"Graph(n_agents={self.n_agents}, edges={list(self.edges)!r})"
+        extra = "" if self.labels is None else f", labels={list(self.labels)!r}"
+        return f"Graph(n_agents={self.n_agents}, edges={list(self.edges)!r}{extra})"
 
 
-def _check_graph(G: object, name: str = "G") -> Graph:
-    if not isinstance(G, Graph):
-        raise InvalidInput(f"{name} must be an nnverify.loop.graphs.Graph, got {type(G).__name__}")
-    return G
+def _check_labels(labels: Sequence[Any] | None, n: int, where: str) -> tuple[Any, ...] | None:
+    if labels is None:
+        return None
+    if isinstance(labels, (str, bytes)):
+        raise InvalidInput(f"{where}: labels must be a sequence of {n} node labels, got a string")
+    out = tuple(labels)
+    if len(out) != n:
+        raise InvalidInput(f"{where}: {len(out)} labels for {n} agents")
+    try:
+        if len(set(out)) != n:
+            raise InvalidInput(f"{where}: node labels must be distinct")
+    except TypeError:
+        raise InvalidInput(f"{where}: node labels must be hashable") from None
+    return None if out == tuple(range(n)) else out
+
+
+def _is_networkx(G: object) -> bool:
+    # a networkx graph can only exist if networkx was imported: do not import it to find out
+    nx = sys.modules.get("networkx")
+    return nx is not None and isinstance(G, nx.Graph)
+
+
+def graph_from_networkx(H: Any, *, where: str = "networkx graph") -> Graph:
+    """A :class:`Graph` from an undirected networkx graph, keeping its node labels.
+
+    Nodes 0..N-1 keep their numbers; other labels are numbered in sorted order (iteration order
+    when they cannot be sorted) and stored in ``Graph.labels``. If every edge carries the
+    ``index`` and ``tail`` attributes written by ``to_networkx``, edge order and orientation are
+    restored; otherwise edges follow ``H.edges`` order, oriented as networkx reports them.
+    """
+    if not _is_networkx(H):
+        raise InvalidInput(f"{where}: expected a networkx Graph, got {type(H).__name__}")
+    if H.is_directed() or H.is_multigraph():
+        raise InvalidInput(f"{where}: directed graphs and multigraphs are not supported (edges are undirected)")
+    nodes = list(H.nodes)
+    if set(nodes) == set(range(len(nodes))):
+        order: list[Any] = list(range(len(nodes)))
+    else:
+        try:
+            order = sorted(nodes)
+        except TypeError:
+            order = nodes
+    label = {v: k for k, v in enumerate(order)}
+    data = list(H.edges(data=True))
+    if data and all("index" in d and "tail" in d for _, _, d in data):
+        edges = []
+        for u, v, d in sorted(data, key=lambda t: t[2]["index"]):
+            if d["tail"] == u:
+                edges.append((label[u], label[v]))
+            elif d["tail"] == v:
+                edges.append((label[v], label[u]))
+            else:
+                raise InvalidInput(f"{where}: edge ({u!r}, {v!r}) has tail {d['tail']!r}, not one of its ends")
+    else:
+        edges = [(label[u], label[v]) for u, v, _ in data]
+    return Graph(len(nodes), edges, where=where, labels=order)
+
+
+def as_graph(G: object, name: str = "G") -> Graph:
+    """``G`` as a :class:`Graph`: an nnverify Graph as is, a networkx graph converted (labels kept).
+
+    Raises
+    ------
+    InvalidInput
+        Anything else, or a networkx graph that is directed, a multigraph, has self-loops or is
+        disconnected.
+    """
+    if isinstance(G, Graph):
+        return G
+    if _is_networkx(G):
+        return graph_from_networkx(G, where=name)
+    raise InvalidInput(f"{name} must be an nnverify Graph or a networkx graph, got {type(G).__name__}")
+
+
+_check_graph = as_graph  # the name the engines use
 
 
 @dataclass(frozen=True, eq=False)
@@ -290,7 +389,7 @@ class System:
             self._cache["d2"] = squared_distances_exact(self)
         return self._cache["d2"]
 
-    def with_x0(self, x0: Any) -> "System":
+    def with_x0(self, x0: Any) -> System:
         """A copy with initial state ``x0`` (validated like :func:`make_system`'s)."""
         xf, xe = parse_api_state(x0, self.n_agents, self.dimension, where=f"{self.label}: x0")
         return System(self.graph, self.action_sets, self.dimension, self.distances, self.distances_exact,
@@ -309,209 +408,16 @@ def _check_system(S: object) -> System:
     return S
 
 
-DEFAULT_T_END = 100.0
-"""Default final time T of :func:`simulate` (event mode usually stops earlier, in Psi)."""
 
 
-DEFAULT_SEED = 0
-"""Seed of the random initial state when neither x0 nor a seed is given."""
 
 
-Problem = Literal["consensus", "formation"]
 
 
-@dataclass(frozen=True)
-class SlidingInterval:
-    """One sliding episode of one agent: eta_i stays on the surfaces between ``actions``.
-
-    Attributes
-    ----------
-    agent : int
-    actions : tuple of int
-        Rows of ``U_i.points`` whose cells meet where agent i slides (card >= 2).
-    t_start, t_end : float
-    weights_start, weights_end : tuple of float
-        Convex weights (same order as ``actions``) at the start and at the end.
-    """
-
-    agent: int
-    actions: tuple[int, ...]
-    t_start: float
-    t_end: float
-    weights_start: tuple[float, ...]
-    weights_end: tuple[float, ...]
 
 
-@dataclass
-class SimulationResult:
-    """A simulated trajectory of the nearest-neighbor closed loop.
-
-    Attributes
-    ----------
-    problem : {"consensus", "formation"}
-    method : {"event", "sampled"}
-    times : ndarray (K+1,)
-        Knot times: events (event mode; plus integration knots on formation sliding arcs) or the
-        sampling grid (sampled mode).
-    states : ndarray (K+1, N, m)
-        x at the knots; x is affine between consecutive knots (event mode, except on formation
-        sliding arcs where the knots are integration steps).
-    velocities : ndarray (K, N, m)
-        u on each interval.
-    supports, weights : list
-        Per interval, per agent: the actions used (rows of ``U_i.points``) and their convex
-        weights (one action with weight 1 unless sliding).
-    actions : ndarray (K, N) of int
-        The action per interval and agent, -1 where the agent slides.
-    sliding : list of SlidingInterval
-    switches : int
-        Number of changes of an agent's action (support) between consecutive intervals.
-    sliding_intervals : int
-        ``len(sliding)`` (event mode); in sampled mode the number of chattering episodes
-        (an agent alternating between actions at consecutive samples).
-    reached_psi : bool
-        Whether the run ended in Psi (every agent's input 0).
-    t_reached : float or None
-    status : str
-        "psi", "t_end", "max_events" (Zeno guard) or "stationary".
-    final_state, final_error, max_error
-        x at the end, ||z|| (consensus) or ||e|| (formation) at the end, and its maximum over
-        the knots (for consensus ||z(t)||^2 is convex on each affine piece, so this is the
-        maximum over the whole trajectory).
-    exact_times, exact_states : list or None
-        fmpq knots in exact mode.
-    certified : bool
-        False when some part was integrated numerically (formation sliding arcs) or sampled.
-    rationalised : bool
-        True when exact mode replaced irrational data by binary floats.
-    seed : int or None
-        Seed of the random initial state (None when x0 was given).
-    t_end : float
-    n_events : int
-    message : str
-    """
-
-    problem: str
-    method: str
-    times: np.ndarray
-    states: np.ndarray
-    velocities: np.ndarray
-    supports: list
-    weights: list
-    actions: np.ndarray
-    sliding: list[SlidingInterval]
-    switches: int
-    sliding_intervals: int
-    reached_psi: bool
-    t_reached: float | None
-    status: str
-    final_state: np.ndarray
-    final_error: float
-    max_error: float
-    t_end: float
-    n_events: int
-    seed: int | None = None
-    certified: bool = True
-    rationalised: bool = False
-    exact_times: list | None = None
-    exact_states: list | None = None
-    message: str = ""
-    _system: Any = field(default=None, repr=False)
-
-    def state_at(self, t: float) -> np.ndarray:
-        """x(t) by interpolation between knots (exact on affine pieces); constant after the end."""
-        t = float(t)
-        if not math.isfinite(t) or t < 0:
-            raise InvalidInput(f"state_at: t must be finite and >= 0, got {t!r}")
-        ts = self.times
-        if t >= ts[-1] or len(ts) == 1:
-            return self.states[-1].copy()
-        k = int(np.searchsorted(ts, t, side="right") - 1)
-        dt = t - ts[k]
-        return self.states[k] + dt * self.velocities[k]
-
-    def switching_times(self, agent: int | None = None) -> np.ndarray:
-        """Times at which ``agent``'s action (support) changes, or any agent's when None.
-
-        Event mode only (``supports`` recorded); includes the arrival in Psi.
-        """
-        if self.method != "event":
-            raise InvalidInput("switching_times: available for method 'event' (sampled runs record actions)")
-        n = self.final_state.shape[0]
-        if agent is not None and (isinstance(agent, bool) or not isinstance(agent, (int, np.integer))
-                                  or not 0 <= agent < n):
-            raise InvalidInput(f"switching_times: agent must be an int in [0, {n}), got {agent!r}")
-        agents = range(n) if agent is None else [int(agent)]
-        sups = list(self.supports)
-        if self.reached_psi:
-            sups.append(tuple((0,) for _ in range(n)))
-        out = [float(self.times[k]) for k in range(1, len(sups))
-               if any(sups[k][i] != sups[k - 1][i] for i in agents)]
-        return np.array(out)
-
-    def error_at(self, t: float) -> float:
-        """||z(t)|| (consensus) or ||e(t)|| (formation)."""
-        return float(_error_norms(self._system, self.problem, self.state_at(t)[None])[0])
-
-    def error_curve(self, ts: Any) -> np.ndarray:
-        """The error norm at the times ``ts`` (array-like), vectorised."""
-        ts = np.asarray(ts, dtype=float)
-        if ts.ndim != 1 or not np.all(np.isfinite(ts)) or np.any(ts < 0):
-            raise InvalidInput("error_curve: ts must be a 1-D array of finite times >= 0")
-        X = np.stack([self.state_at(t) for t in ts]) if len(ts) else np.zeros((0,) + self.final_state.shape)
-        return _error_norms(self._system, self.problem, X)
-
-    def as_json(self) -> dict[str, Any]:
-        """The SPEC ``simulate`` JSON keys (plus nothing else)."""
-
-        return {
-            "problem": self.problem,
-            "method": self.method,
-            "seed": self.seed,
-            "version": __version__,
-            "final_state": self.final_state.tolist(),
-            "final_error": float(self.final_error),
-            "max_error": float(self.max_error),
-            "switches": int(self.switches),
-            "sliding_intervals": int(self.sliding_intervals),
-            "reached_psi": bool(self.reached_psi),
-            "t_reached": None if self.t_reached is None else float(self.t_reached),
-            "t_end": float(self.t_end),
-        }
 
 
-@dataclass
-class SampledBatchResult:
-    """Sampled-data (zero-order hold) simulation of a batch of systems of one shape.
-
-    Attributes
-    ----------
-    times : ndarray (K+1,)
-        k h, k = 0..K.
-    errors : ndarray (batch, K+1)
-        ||z(t_k)|| (consensus) or ||e(t_k)|| (formation).
-    final_state : ndarray (batch, N, m)
-    states : ndarray (batch, K'+1, N, m) or None
-        Every ``record_every``-th state when requested.
-    switches : ndarray (batch,) of int
-        Action changes summed over agents.
-    reached_psi : ndarray (batch,) of bool
-        Every agent's action is 0 at the last sample (then x stays put forever).
-    t_reached : ndarray (batch,)
-        First sample time with every action 0 (nan when never).
-    step, t_end : float
-    """
-
-    times: np.ndarray
-    errors: np.ndarray
-    final_state: np.ndarray
-    states: np.ndarray | None
-    switches: np.ndarray
-    reached_psi: np.ndarray
-    t_reached: np.ndarray
-    step: float
-    t_end: float
-    chatter: np.ndarray | None = None
 
 
 # --- matrices ------------------------------------------------------------------------------
@@ -579,12 +485,3 @@ def laplacian_sparse(G: Graph):
 laplacian_exact = exact_twin(__name__, "laplacian_exact", laplacian)
 
 
-def _error_norms(S: Any, problem: str, X: np.ndarray) -> np.ndarray:
-    tails = np.asarray([p for p, _ in S.graph.edges], dtype=int)
-    heads = np.asarray([q for _, q in S.graph.edges], dtype=int)
-    Z = X[..., tails, :] - X[..., heads, :]
-    if problem == "consensus":
-        return np.sqrt(np.sum(Z * Z, axis=(-2, -1)))
-    d2 = np.asarray(S.distances, dtype=float) ** 2
-    E = np.sum(Z * Z, axis=-1) - d2
-    return np.sqrt(np.sum(E * E, axis=-1))

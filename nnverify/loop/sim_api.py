@@ -13,7 +13,7 @@ from nnverify.loop._types import System
 from nnverify.loop.system_exact import exact_state
 from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.loop.sim_core import Model
-from nnverify.loop._types import DEFAULT_T_END
+from nnverify.loop._results import DEFAULT_T_END
 from nnverify.loop.sim_events import EventOptions, run
 from nnverify.loop.sim_result import assemble
 from nnverify.loop.sim_sampled import sampled_single

@@ -5,8 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from nnverify.loop._types import SlidingInterval
-from nnverify.loop._types import SimulationResult
+from nnverify.loop._results import SlidingInterval
+from nnverify.loop._results import SimulationResult
 
 
 def _f(v: Any) -> float:

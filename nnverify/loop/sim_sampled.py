@@ -14,8 +14,8 @@ import numpy as np
 from nnverify.tolerances import STEP_COUNT_RTOL
 from nnverify.errors import InvalidInput
 from nnverify.loop._types import System
-from nnverify.loop._types import SampledBatchResult
-from nnverify.loop._types import SimulationResult
+from nnverify.loop._results import SampledBatchResult
+from nnverify.loop._results import SimulationResult
 
 
 def _arr(a: Any, name: str, ndim: tuple[int, ...]) -> np.ndarray:

@@ -62,7 +62,7 @@ from nnverify import tolerances
 from nnverify.loop.sim_api import run_simulation
 from nnverify.loop.sim_sampled import stack_systems
 from nnverify.loop.sim_sampled import sampled_batch
-from nnverify.loop._types import DEFAULT_T_END, DEFAULT_SEED, Problem, SlidingInterval, SimulationResult, SampledBatchResult
+from nnverify.loop._results import DEFAULT_T_END, DEFAULT_SEED, Problem, SlidingInterval, SimulationResult, SampledBatchResult
 
 __all__ = [
     "DEFAULT_SEED",

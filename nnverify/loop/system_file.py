@@ -15,11 +15,11 @@ import numpy as np
 from nnverify.tolerances import EVALF_ZERO_ATOL
 from nnverify.geometry.actionset import ActionSet, action_set, parse_action_set, read_json_file
 from nnverify.errors import InvalidInput
+from nnverify.schemas import check_structure
 from nnverify.numbers.exact import JsonDecimal, is_rational, json_repr, parse_coordinate, to_float
-from nnverify.loop._types import Graph
+from nnverify.loop._types import Graph, as_graph
 from nnverify.loop._values import api_number, exact_like, parse_api_state, readonly
 from nnverify.loop._types import System
-from nnverify.loop.graphs import from_networkx
 
 KNOWN_KEYS = ("name", "dimension", "agents", "edges", "actions", "agent_actions", "distances", "x0")
 
@@ -114,10 +114,21 @@ def load_system(path: str | Path):
         Every violation, with a message naming the file and the entry, e.g.
         ``"sys.json: edges[2] = [1, 1] is a self-loop"``. Unknown top-level keys are ignored
         with a warning on stderr.
+
+    Notes
+    -----
+    The document is checked against the shipped JSON Schema (``nnverify schema system``)
+    before the exact parsing.
     """
 
     where = str(path)
     data = read_json_file(path)
+    check_structure(data, "system", where=where, explain=lambda: _system_from_data(data, where))
+    return _system_from_data(data, where)
+
+
+def _system_from_data(data: Any, where: str) -> System:
+    """The body of :func:`load_system` on parsed JSON (exact number semantics)."""
     if not isinstance(data, dict):
         raise InvalidInput(f"{where}: the top level must be a JSON object (SPEC section 3)")
     for k in data:
@@ -209,15 +220,7 @@ def _api_distances(distances: Any, M: int):
 
 def build_system_api(graph: Any, actions: Any, *, agent_actions: Any, distances: Any, x0: Any, name: str | None):
 
-    if not isinstance(graph, Graph):
-        try:
-            import networkx as nx
-        except ImportError:  # pragma: no cover
-            nx = None
-        if nx is not None and isinstance(graph, nx.Graph):
-            graph = from_networkx(graph)
-        else:
-            raise InvalidInput(f"graph must be an nnverify Graph or a networkx Graph, got {type(graph).__name__}")
+    graph = as_graph(graph, "graph")  # an nnverify Graph, or a networkx graph converted (labels kept)
     n = graph.n_agents
     if (actions is None) == (agent_actions is None):
         raise InvalidInput("make_system: give exactly one of actions (shared) and agent_actions (one per agent)")
