@@ -1,0 +1,132 @@
+r"""A proven lower bound on delta / margin for p actions of one norm in R^m.
+
+Let every nonzero action have the same norm R, u_j = R w_j with unit directions w_j, and let
+
+.. math:: \alpha = \max_{\|c\| = 1} \min_j \angle(c, w_j)
+
+be the covering radius of the directions (the largest angular hole).  Then, exactly,
+
+.. math:: \text{margin} = R\cos\alpha, \qquad \delta = \frac{R}{2\cos\alpha}, \qquad
+          \frac{\delta}{\text{margin}} = \frac{1}{2\cos^2\alpha}.
+
+*Proof.* A ball of radius r around 0 lies in conv U iff the support function
+h(c) = max_j <c, u_j> (0 included) is >= r for every unit c, so the margin is
+min_c h(c) = min_c R cos(min_j angle(c, w_j)) = R cos(alpha).  The cell
+V_U(0) = {x : <w_j, x> <= R/2} is (R/2) times the polar of conv W, whose largest norm is
+1 / (inradius of conv W around 0) = 1 / cos(alpha); so delta = R / (2 cos alpha).  []
+
+Minimising delta / margin is therefore the optimal covering of the sphere S^{m-1} by p caps,
+and any lower bound alpha_lb <= alpha gives delta / margin >= 1 / (2 cos^2 alpha_lb).  Proven
+lower bounds used here (the largest applies):
+
+* **arc length** (m = 2): p arcs of half-angle alpha cover the circle, so 2 p alpha >= 2 pi,
+  alpha >= pi / p; the regular p-gon attains it (ratio 1 / (2 cos^2(pi/p))).
+* **cap area** (m >= 3): the caps of angular radius alpha around the w_j cover the sphere, so
+  p * sigma(alpha) >= 1 with sigma the normalised cap area,
+  sigma(alpha) = int_0^alpha sin^{m-2} / int_0^pi sin^{m-2}.  For m = 3,
+  sigma = (1 - cos alpha) / 2, so cos alpha <= 1 - 2/p exactly; for m >= 4 the root of
+  p sigma(alpha) = 1 is found by bisection in 50-digit mpmath arithmetic and cos alpha is
+  rounded up by a relative 1e-12 (far above the evaluation error), so the bound stays valid.
+* **simplex** (p = m + 1): write 0 = sum lambda_i w_i (lambda_i > 0, sum 1; (A1) holds).  The
+  distance d_i from 0 to the facet of the simplex opposite w_i is lambda_i h_i with h_i <= 1 + d_i
+  the height of w_i over that facet, so d_i <= lambda_i / (1 - lambda_i); the smallest lambda_i is
+  <= 1/(m+1), hence cos alpha = min_i d_i <= 1/m and delta / margin >= m^2 / 2.  The regular
+  simplex attains it.
+
+The tests check each bound against the regular polygons, the simplex and the cross-polytope.
+With unequal norms the ratio is not bounded below once p >= 2m + 2 (a tiny simplex inside a
+large one has delta / margin -> 0), which is why the designs keep one norm.
+"""
+
+from __future__ import annotations
+
+import math
+
+from nnverify.design._types import LowerBound
+from nnverify.errors import InvalidInput
+
+__all__ = ["lower_bound_ratio"]
+
+_SAFETY = 1e-12  # relative rounding of the numerically evaluated cap-area root (m >= 4)
+
+
+def _check(m: int, p: int) -> None:
+    if not isinstance(m, int) or isinstance(m, bool) or m < 1:
+        raise InvalidInput(f"dimension must be an integer >= 1, got {m!r}")
+    if not isinstance(p, int) or isinstance(p, bool) or p < m + 1:
+        raise InvalidInput(f"cardinality must be an integer >= m + 1 = {m + 1} ((A1) needs it), got {p!r}")
+
+
+def _cap_area_cos(m: int, p: int) -> float:
+    """Upper bound on cos(alpha) from p * sigma_m(alpha) >= 1 (m >= 4), rounded up."""
+    import mpmath
+
+    with mpmath.workdps(50):
+        k = m - 2
+
+        def sigma(a):
+            num = mpmath.quad(lambda t: mpmath.sin(t) ** k, [0, a])
+            return num / mpmath.quad(lambda t: mpmath.sin(t) ** k, [0, mpmath.pi])
+
+        lo, hi = mpmath.mpf(0), mpmath.pi / 2  # sigma(pi/2) = 1/2 >= 1/p
+        target = mpmath.mpf(1) / p
+        for _ in range(120):
+            mid = (lo + hi) / 2
+            if sigma(mid) < target:
+                lo = mid
+            else:
+                hi = mid
+        c = float(mpmath.cos(lo))  # alpha >= lo, so cos(alpha) <= cos(lo)
+    return min(1.0, c * (1.0 + _SAFETY))
+
+
+def lower_bound_ratio(m: int, p: int) -> LowerBound:
+    """A proven lower bound on delta / margin over all sets of p actions of one norm in R^m.
+
+    Parameters
+    ----------
+    m : int
+        Dimension (>= 1).
+    p : int
+        Number of nonzero actions (>= m + 1, else (A1) cannot hold).
+
+    Returns
+    -------
+    LowerBound
+        ``value`` <= delta / margin for every such set (delta of (eq:defCv), margin of (A1));
+        the proof of each case is in the module docstring.
+
+    Examples
+    --------
+    >>> lower_bound_ratio(2, 4).exact
+    1
+    >>> lower_bound_ratio(3, 4).exact
+    9/2
+    """
+    import sympy as sp
+
+    _check(m, p)
+    if m == 1:  # U = {0, a, -b}: delta = min(a, b)/2, margin = min(a, b): ratio 1/2 for any p
+        return LowerBound(0.5, sp.Rational(1, 2), 1.0, "arc-length")
+    if m == 2:
+        exact = sp.simplify(1 / (2 * sp.cos(sp.pi / p) ** 2))
+        c = math.cos(math.pi / p) * (1.0 + 1e-15)
+        return LowerBound(_down(exact), exact, c, "arc-length")
+    cands = []
+    if m == 3:
+        cos_a = sp.Rational(p - 2, p)
+        cands.append((1 / (2 * cos_a**2), float(cos_a), "cap-area"))
+    else:
+        c = _cap_area_cos(m, p)
+        cands.append((None, c, "cap-area"))
+    if p == m + 1:
+        cands.append((sp.Rational(m * m, 2), 1.0 / m, "simplex"))
+    exact, c, method = min(cands, key=lambda t: t[1])
+    value = _down(exact) if exact is not None else (1.0 / (2.0 * c * c)) * (1.0 - 1e-15)
+    return LowerBound(value, exact, c, method)
+
+
+def _down(expr) -> float:
+    """A float at most ``expr`` (exact)."""
+    v = float(expr.evalf(30))
+    return math.nextafter(v, -math.inf) if v > 0 else v
