@@ -73,6 +73,15 @@ _LAZY = {
     "run_audit": "audit",
     "run_montecarlo": "study",
     "write_report": "report",
+    # action-set design (nnverify.design)
+    "DesignResult": "design",
+    "BudgetDesign": "design",
+    "design_action_set": "design",
+    "design_budgets": "design",
+    "lower_bound_ratio": "design",
+    "pareto_ratio": "design",
+    "pareto_budget": "design",
+    "improvement_section": "design",
 }
 
 if _TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the names load lazily
@@ -120,6 +129,16 @@ if _TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the n
     )
     from nnverify.report import (
         write_report as write_report,
+    )
+    from nnverify.design import (
+        DesignResult as DesignResult,
+        BudgetDesign as BudgetDesign,
+        design_action_set as design_action_set,
+        design_budgets as design_budgets,
+        lower_bound_ratio as lower_bound_ratio,
+        pareto_ratio as pareto_ratio,
+        pareto_budget as pareto_budget,
+        improvement_section as improvement_section,
     )
 
 # Old module paths (nnverify.voronoi, nnverify.system, ...) keep working with a DeprecationWarning.

@@ -24,6 +24,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "audit": ("audit", "decide every claim of the paper by computation"),
     "montecarlo": ("montecarlo", "the paper's Monte Carlo study, or one for your system"),
     "report": ("report", "write the Markdown + PDF report (default: reproduce the paper)"),
+    "design": ("design", "design certified action sets (min delta/margin) or per-agent budgets for a target error"),
 }
 
 

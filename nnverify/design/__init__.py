@@ -16,6 +16,14 @@ from nnverify.design._types import (
 )
 from nnverify.design.lower import lower_bound_ratio
 from nnverify.design.single import certify_design, design_action_set
+from nnverify.design.budget import design_budgets, scale_system
+from nnverify.design.pareto import (
+    improvement_section,
+    pareto_budget,
+    pareto_ratio,
+    plot_pareto,
+    ratio_table,
+)
 
 __all__ = [
     "BudgetDesign",
@@ -24,5 +32,12 @@ __all__ = [
     "ParetoCurve",
     "certify_design",
     "design_action_set",
+    "design_budgets",
+    "improvement_section",
     "lower_bound_ratio",
+    "pareto_budget",
+    "pareto_ratio",
+    "plot_pareto",
+    "ratio_table",
+    "scale_system",
 ]

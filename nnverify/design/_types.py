@@ -142,8 +142,12 @@ class ParetoCurve:
     ----------
     dimension : int
     rows : list of dict
-        One row per p: ``p``, ``ratio``, ``lower_bound``, ``optimal``, ``source``, ``certified``.
+        kind "ratio": one row per p: ``p``, ``ratio``, ``lower_bound``, ``optimal``, ``source``,
+        ``certified``.  kind "budget": one row per target: ``target``, ``certified_upper``,
+        ``cost_sum`` (sum_i 1/delta_i), ``cost_max`` (max_i 1/delta_i), ``delta_i``.
+    kind : {"ratio", "budget"}
     """
 
     dimension: int
     rows: list
+    kind: str = "ratio"

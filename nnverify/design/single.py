@@ -121,15 +121,26 @@ def _candidates(m, p, R, kept_rows, kept_P, symmetric, seed, starts, iterations,
         out.append(("optimised", None, np.vstack([Vb, -Vb]) if symmetric else Vb))
     snapped = []
     for src, rows, P in out:
-        if rows is None:
+        if rows is not None:
+            snapped.append((_ratio_of(kept_P, rows, m), src, kept_rows + rows))
+            continue
+        best = None
+        for d in sorted({min(D, 10**k) for k in (2, 4, 6)} | {D}):  # smallest denominator that is as good
             if symmetric:
-                half = snap_rows(P[: len(P) // 2], R, D)
+                half = snap_rows(P[: len(P) // 2], R, d)
                 rows = half + [[-c for c in r] for r in half]
             else:
-                rows = snap_rows(P, R, D)
-        Pf = np.vstack([kept_P, np.array([[float(to_sympy(c)) for c in r] for r in rows]).reshape(-1, m)])
-        snapped.append((float_ratio(Pf), src, kept_rows + rows))
+                rows = snap_rows(P, R, d)
+            fr = _ratio_of(kept_P, rows, m)
+            if best is None or fr < best[0] * (1 - 1e-12):
+                best = (fr, src, kept_rows + rows)
+        snapped.append(best)
     return snapped
+
+
+def _ratio_of(kept_P: np.ndarray, rows: list, m: int) -> float:
+    P = np.array([[float(to_sympy(c)) for c in r] for r in rows]).reshape(-1, m)
+    return float_ratio(np.vstack([kept_P, P]))
 
 
 def design_action_set(dimension: int, cardinality: int, *, max_norm: Any = None, include: Any = None,
