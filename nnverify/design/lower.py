@@ -25,7 +25,8 @@ lower bounds used here (the largest applies):
   p * sigma(alpha) >= 1 with sigma the normalised cap area,
   sigma(alpha) = int_0^alpha sin^{m-2} / int_0^pi sin^{m-2}.  For m = 3,
   sigma = (1 - cos alpha) / 2, so cos alpha <= 1 - 2/p exactly; for m >= 4 the root of
-  p sigma(alpha) = 1 is found by bisection in 50-digit mpmath arithmetic and cos alpha is
+  p sigma(alpha) = 1 is found by bisection in 40-digit mpmath arithmetic (sigma through the
+  regularised incomplete beta function, sigma = I_{sin^2 alpha}((m-1)/2, 1/2) / 2) and cos alpha is
   rounded up by a relative 1e-12 (far above the evaluation error), so the bound stays valid.
 * **simplex** (p = m + 1): write 0 = sum lambda_i w_i (lambda_i > 0, sum 1; (A1) holds).  The
   distance d_i from 0 to the facet of the simplex opposite w_i is lambda_i h_i with h_i <= 1 + d_i
@@ -61,16 +62,15 @@ def _cap_area_cos(m: int, p: int) -> float:
     """Upper bound on cos(alpha) from p * sigma_m(alpha) >= 1 (m >= 4), rounded up."""
     import mpmath
 
-    with mpmath.workdps(50):
-        k = m - 2
+    with mpmath.workdps(40):
+        a, b = mpmath.mpf(m - 1) / 2, mpmath.mpf(1) / 2
 
-        def sigma(a):
-            num = mpmath.quad(lambda t: mpmath.sin(t) ** k, [0, a])
-            return num / mpmath.quad(lambda t: mpmath.sin(t) ** k, [0, mpmath.pi])
+        def sigma(x):  # normalised cap area, alpha <= pi/2: I_{sin^2 alpha}((m-1)/2, 1/2) / 2
+            return mpmath.betainc(a, b, 0, mpmath.sin(x) ** 2, regularized=True) / 2
 
         lo, hi = mpmath.mpf(0), mpmath.pi / 2  # sigma(pi/2) = 1/2 >= 1/p
         target = mpmath.mpf(1) / p
-        for _ in range(120):
+        for _ in range(70):  # width pi/2^71 < 1e-21, far below the 1e-12 safety margin
             mid = (lo + hi) / 2
             if sigma(mid) < target:
                 lo = mid

@@ -84,7 +84,9 @@ def certify_design(rows: list, m: int):
     verify_a1(U, a1, raise_on_failure=True)
     d = delta(U, exact=True)
     verify_delta_certificate(U, d.certificate)
-    ratio_sq = sp.radsimp(to_sympy(d.value_sq_exact) / sp.expand(a1.margin_exact**2))
+    ratio_sq = to_sympy(d.value_sq_exact) / sp.expand(a1.margin_exact**2)
+    if not ratio_sq.is_Rational:  # algebraic: exact symbolic simplification only (no numerics)
+        ratio_sq = sp.simplify(sp.radsimp(sp.expand(ratio_sq)))
     return U, a1, d, ratio_sq
 
 
