@@ -4,6 +4,7 @@ actions and symmetry, per-agent budgets that pass ``bound`` below the target, Pa
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from fractions import Fraction
@@ -33,7 +34,7 @@ from nnverify.errors import InvalidInput
 
 REPO = Path(__file__).resolve().parents[1]
 EX = REPO / "examples"
-FAST = dict(starts=2, iterations=60)
+FAST = {"starts": 2, "iterations": 60}
 
 
 def exact_ratio_sq(rows):
@@ -88,7 +89,7 @@ def test_cap_area_root_matches_closed_form_in_4d():
     from scipy.optimize import brentq
 
     for p in (6, 8, 12, 24):
-        a = brentq(lambda x: (x - math.sin(x) * math.cos(x)) / math.pi - 1 / p, 1e-9, math.pi / 2)
+        a = brentq(lambda x, p=p: (x - math.sin(x) * math.cos(x)) / math.pi - 1 / p, 1e-9, math.pi / 2)
         c = lower_bound_ratio(4, p).cos_alpha
         assert math.cos(a) <= c <= math.cos(a) * (1 + 1e-11)
 
@@ -97,7 +98,7 @@ def test_lower_bound_closed_forms_and_monotone():
     assert lower_bound_ratio(3, 6).exact == sp.Rational(9, 8)  # cap area: cos alpha <= 1 - 2/p
     for m in (2, 3, 4):
         vals = [lower_bound_ratio(m, p).value for p in range(m + 1, m + 12)]
-        assert all(a >= b for a, b in zip(vals, vals[1:]))
+        assert all(a >= b for a, b in itertools.pairwise(vals))
         assert all(v > 0.5 for v in vals)  # 1 / (2 cos^2 alpha) > 1/2
 
 
@@ -206,16 +207,16 @@ def test_deterministic_for_a_seed():
 
 
 BAD = [
-    (dict(dimension=0, cardinality=2), "dimension"),
-    (dict(dimension=2, cardinality=2), "cardinality"),
-    (dict(dimension=2, cardinality=4, max_norm=-1), "max-norm"),
-    (dict(dimension=2, cardinality=4, max_norm="sqrt(2)"), "max-norm"),
-    (dict(dimension=2, cardinality=5, symmetric=True), "even"),
-    (dict(dimension=1, cardinality=3), "dimension 1"),
-    (dict(dimension=2, cardinality=4, include=[[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1], [1, 1]]), "exceed"),
-    (dict(dimension=2, cardinality=4, include=[[0, 0], [2, 0]], max_norm=1), "norm"),
-    (dict(dimension=3, cardinality=4, include=[[0, 0], [1, 0]]), "dimension"),
-    (dict(dimension=2, cardinality=4, starts=-1), "starts"),
+    ({"dimension": 0, "cardinality": 2}, "dimension"),
+    ({"dimension": 2, "cardinality": 2}, "cardinality"),
+    ({"dimension": 2, "cardinality": 4, "max_norm": -1}, "max-norm"),
+    ({"dimension": 2, "cardinality": 4, "max_norm": "sqrt(2)"}, "max-norm"),
+    ({"dimension": 2, "cardinality": 5, "symmetric": True}, "even"),
+    ({"dimension": 1, "cardinality": 3}, "dimension 1"),
+    ({"dimension": 2, "cardinality": 4, "include": [[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1], [1, 1]]}, "exceed"),
+    ({"dimension": 2, "cardinality": 4, "include": [[0, 0], [2, 0]], "max_norm": 1}, "norm"),
+    ({"dimension": 3, "cardinality": 4, "include": [[0, 0], [1, 0]]}, "dimension"),
+    ({"dimension": 2, "cardinality": 4, "starts": -1}, "starts"),
 ]
 
 
@@ -286,8 +287,8 @@ def test_formation_budget_passes_bound_below_target(tmp_path, capsys):
 
 def test_budget_bad_input():
     S = nv.load_system(str(EX / "k3.json"))
-    for kw in (dict(target_error=0), dict(target_error=float("nan")), dict(target_error=1, cost="avg"),
-               dict(target_error=1, problem="flocking")):
+    for kw in ({"target_error": 0}, {"target_error": float("nan")}, {"target_error": 1, "cost": "avg"},
+               {"target_error": 1, "problem": "flocking"}):
         with pytest.raises(InvalidInput):
             design_budgets(S, **kw)
 
@@ -297,7 +298,7 @@ def test_pareto_ratio_figure_and_table(tmp_path):
     c = pareto_ratio(2, max_p=8, starts=1, iterations=20)
     assert [r["p"] for r in c.rows] == list(range(3, 9))
     ratios = [r["ratio"] for r in c.rows]
-    assert all(a > b for a, b in zip(ratios, ratios[1:]))
+    assert all(a > b for a, b in itertools.pairwise(ratios))
     assert all(r["ratio"] >= r["lower_bound"] for r in c.rows)
     plot_pareto(c, path=tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 1000

@@ -63,8 +63,9 @@ def _single_payload(r) -> dict[str, Any]:
 
 
 def _single_summary(p: dict[str, Any]) -> str:
-    lines = [f"nnverify design: {p['cardinality']} actions of norm {p['max_norm']} in R^{p['dimension']}"
-             f" ({p['source']}{', symmetric' if p['symmetric'] else ''}{', %d kept' % p['kept'] if p['kept'] else ''})"]
+    tags = [p["source"]] + (["symmetric"] if p["symmetric"] else []) + ([f"{p['kept']} kept"] if p["kept"] else [])
+    head = f"nnverify design: {p['cardinality']} actions of norm {p['max_norm']} in R^{p['dimension']}"
+    lines = [f"{head} ({', '.join(tags)})"]
     for a in p["actions"][1:]:
         lines.append("  u = (" + ", ".join(a) + ")")
     lines.append(f"  delta     : {fmt(p['delta'])}  (exact {p['delta_exact']})  [certificate re-verified]")

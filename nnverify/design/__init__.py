@@ -14,9 +14,8 @@ from nnverify.design._types import (
     LowerBound,
     ParetoCurve,
 )
-from nnverify.design.lower import lower_bound_ratio
-from nnverify.design.single import certify_design, design_action_set
 from nnverify.design.budget import design_budgets, scale_system
+from nnverify.design.lower import lower_bound_ratio
 from nnverify.design.pareto import (
     improvement_section,
     pareto_budget,
@@ -24,6 +23,7 @@ from nnverify.design.pareto import (
     plot_pareto,
     ratio_table,
 )
+from nnverify.design.single import certify_design, design_action_set
 
 __all__ = [
     "BudgetDesign",

@@ -33,9 +33,8 @@ from nnverify.design._types import BudgetDesign
 from nnverify.errors import InvalidInput
 from nnverify.geometry.actionset import ActionSet, action_set
 from nnverify.loop.spectrum import lambda2_enclosure
-from nnverify.loop.system import make_system
+from nnverify.loop.system import System, make_system
 from nnverify.loop.system_file import system_to_json
-from nnverify.loop._types import System
 
 __all__ = ["design_budgets", "scale_system", "upper_end"]
 

@@ -116,10 +116,9 @@ def greedy_fill(fixed: np.ndarray, n_free: int, R: float, *, symmetric: bool,
     free: list[np.ndarray] = []
     while len(free) < n_free:
         P = np.vstack([fixed, *free]) if (len(fixed) or free) else np.zeros((0, m))
-        c = deep_hole(P) if P.shape[0] > m else None
-        if c is None:  # (A1) not yet: any direction not yet covered well; seeded
-            c = rng.normal(size=m)
-            c /= np.linalg.norm(c)
+        hole = deep_hole(P) if P.shape[0] > m else None
+        g = rng.normal(size=m)  # drawn every time, so the stream does not depend on the branch
+        c = np.asarray(hole if hole is not None else g / float(np.linalg.norm(g)))  # (A1) not yet
         free.append(R * c)
         if symmetric:
             free.append(-R * c)

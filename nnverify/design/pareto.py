@@ -18,7 +18,7 @@ from nnverify.design.single import design_action_set
 from nnverify.errors import InvalidInput
 from nnverify.geometry.assumption import check_a1
 from nnverify.geometry.voronoi import delta
-from nnverify.loop._types import System
+from nnverify.loop.system import System
 
 __all__ = ["improvement_section", "pareto_budget", "pareto_ratio", "plot_pareto", "ratio_table"]
 
@@ -37,6 +37,7 @@ def pareto_ratio(m: int, *, max_p: int = 32, min_p: int | None = None, seed: int
         if m == 1 and p != 2:
             continue
         r = design_action_set(m, p, seed=seed, starts=starts, iterations=iterations)
+        assert r.lower_bound is not None  # no kept actions: the equal-norm bound applies
         rows.append({"p": p, "ratio": r.ratio, "ratio_exact": str(r.ratio_exact),
                      "lower_bound": r.lower_bound.value, "lower_bound_method": r.lower_bound.method,
                      "optimal": r.optimal, "source": r.source, "certified": r.certified})
@@ -158,6 +159,7 @@ def improvement_section(S: System, *, seed: int = 0, starts: int = 2, iterations
         if m == 1 and p != 2:
             continue
         r = design_action_set(m, p, seed=seed, starts=starts, iterations=iterations)
+        assert r.lower_bound is not None  # no kept actions: the equal-norm bound applies
         better = cur > r.ratio * (1 + 1e-12)
         out.append(f"- agent {i} (and those sharing its set): delta / margin = {cur:.6g} with {p} actions; "
                    f"the designed set of {p} actions of one norm reaches {r.ratio:.6g} (certified; "

@@ -17,7 +17,13 @@ from typing import Any
 import numpy as np
 
 from nnverify.design._types import DesignResult, LowerBound
-from nnverify.design.known import ALGEBRAIC_POLYGONS, cross_polytope, polygon, simplex, snap_rows
+from nnverify.design.known import (
+    ALGEBRAIC_POLYGONS,
+    cross_polytope,
+    polygon,
+    simplex,
+    snap_rows,
+)
 from nnverify.design.lower import lower_bound_ratio
 from nnverify.design.optimize import float_ratio, greedy_fill, local_search
 from nnverify.errors import InvalidInput, NotCertified
@@ -214,12 +220,13 @@ def design_action_set(dimension: int, cardinality: int, *, max_norm: Any = None,
                 R = Fraction(int(r0.p), int(r0.q))
     else:
         R = _rational(max_norm, "--max-norm")
+    where = KU.label if KU is not None else "--include"
     if len(kept_rows) > p:
-        raise InvalidInput(f"{KU.label}: {len(kept_rows)} kept actions exceed --cardinality {p}")
+        raise InvalidInput(f"{where}: {len(kept_rows)} kept actions exceed --cardinality {p}")
     R2 = sp.Rational(R.numerator, R.denominator) ** 2
     for j, n2 in enumerate(norms2):
         if exact_sign(n2 - R2) > 0:
-            raise InvalidInput(f"{KU.label}: kept action {j + 1} has norm {sp.sqrt(n2)} > --max-norm {R}")
+            raise InvalidInput(f"{where}: kept action {j + 1} has norm {sp.sqrt(n2)} > --max-norm {R}")
     equal = all(exact_sign(n2 - R2) == 0 for n2 in norms2)
     cands = _candidates(m, p, R, kept_rows, kept_P, symmetric, seed, starts, iterations, denominator)
     best = min(c[0] for c in cands)
