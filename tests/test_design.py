@@ -184,6 +184,32 @@ def test_kept_actions_are_kept(tmp_path):
     assert r.lower_bound is not None and r.ratio >= r.lower_bound.value
 
 
+def test_kept_arcs_bound_is_met_by_the_example():
+    """Kept (1,0), (0,1): the free four split the 270 degree arc, max sub-arc 3 pi / 8."""
+    r = design_action_set(2, 6, include=str(EX / "thrusters_kept.json"), **FAST)
+    assert r.lower_bound.method == "kept-arcs"
+    assert r.lower_bound.value == pytest.approx(1 / (2 * math.cos(3 * math.pi / 16) ** 2), rel=1e-11)
+    assert r.lower_bound.value <= r.ratio <= r.lower_bound.value * (1 + 1e-9)
+
+
+@settings(max_examples=30)
+@given(st.lists(st.floats(0, 2 * math.pi), min_size=1, max_size=3, unique=True),
+       st.lists(st.floats(0, 2 * math.pi), min_size=1, max_size=5, unique=True))
+def test_kept_arcs_bound_holds_for_any_completion(kept, free):
+    """Any completion of the kept directions has delta / margin >= the kept-arcs bound."""
+    from nnverify.design.lower import lower_bound_kept_2d
+
+    K = np.c_[np.cos(kept), np.sin(kept)]
+    F = np.c_[np.cos(free), np.sin(free)]
+    P = np.vstack([K, F])
+    if len(np.unique(np.round(P, 9), axis=0)) < len(P):
+        return
+    lb = lower_bound_kept_2d(K, len(P))
+    r = float_ratio(P)
+    if lb is not None and math.isfinite(r):
+        assert r >= lb.value * (1 - 1e-9)
+
+
 def test_kept_actions_of_another_norm_have_no_bound(tmp_path):
     f = tmp_path / "hw.json"
     f.write_text(json.dumps({"actions": [[0, 0], ["1/2", 0]]}))

@@ -72,8 +72,9 @@ def _single_summary(p: dict[str, Any]) -> str:
     lines.append(f"  margin    : {fmt(p['margin'])}  (exact {p['margin_exact']})  [certificate re-verified]")
     lines.append(f"  ratio     : {fmt(p['ratio'], 10)}  delta / margin")
     if p["lower_bound"] is not None:
+        which = " containing the kept ones" if p["lower_bound_method"] == "kept-arcs" else ""
         lines.append(f"  bound     : ratio >= {fmt(p['lower_bound'], 10)} for every set of {p['cardinality']} actions"
-                     f" of one norm ({p['lower_bound_method']} bound, proven)")
+                     f" of one norm{which} ({p['lower_bound_method']} bound, proven)")
     lines.append("  optimal   : " + ("YES (the value meets the proven lower bound exactly)" if p["optimal"]
                                      else f"not proven (gap <= {fmt(p['gap'])})" if p["gap"] is not None else "not proven"))
     return "\n".join(lines) + "\n"

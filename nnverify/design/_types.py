@@ -23,7 +23,8 @@ class LowerBound:
         The proven upper bound on cos(alpha), alpha the covering radius of the directions
         (value = 1 / (2 cos_alpha^2)).
     method : str
-        "arc-length" (m = 2), "cap-area" (m >= 3), "simplex" (p = m + 1): how it is proven.
+        "arc-length" (m = 2), "cap-area" (m >= 3), "simplex" (p = m + 1), "kept-arcs" (m = 2
+        with kept actions): how it is proven.
     """
 
     value: float

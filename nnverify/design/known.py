@@ -16,7 +16,7 @@ from fractions import Fraction
 
 import numpy as np
 
-__all__ = ["ALGEBRAIC_POLYGONS", "cross_polytope", "polygon", "simplex", "snap_rows"]
+__all__ = ["ALGEBRAIC_POLYGONS", "arcs_fill", "cross_polytope", "icosahedron", "polygon", "simplex", "snap_rows"]
 
 #: regular p-gons whose exact (A1) and delta certificates the exact engine decides quickly
 #: (their coordinates need at most square roots); other p are snapped to rational points
@@ -63,6 +63,28 @@ def simplex(m: int, R) -> tuple[list, np.ndarray]:
     n = sp.sqrt(sp.radsimp(sp.expand(sum(x * x for x in V[0]))))
     rows = [[sp.radsimp(_sym(R) * x / n) for x in v] for v in V]
     return rows, np.array([[float(c) for c in r] for r in rows])
+
+
+def arcs_fill(kept: np.ndarray, p: int, R: float) -> np.ndarray:
+    """m = 2: the p - k free directions spread evenly over the arcs between kept directions, the
+    count per arc by the greedy allocation that attains the kept-arcs lower bound
+    (:func:`nnverify.design.lower.lower_bound_kept_2d`)."""
+    a = np.sort(np.mod(np.arctan2(kept[:, 1], kept[:, 0]), 2 * np.pi))
+    gaps = np.diff(np.concatenate([a, [a[0] + 2 * np.pi]]))
+    counts = np.zeros(len(gaps), dtype=int)
+    for _ in range(p - len(gaps)):
+        counts[int(np.argmax(gaps / (counts + 1)))] += 1
+    ang = [a[i] + gaps[i] * j / (counts[i] + 1) for i in range(len(gaps)) for j in range(1, counts[i] + 1)]
+    return R * np.c_[np.cos(ang), np.sin(ang)].reshape(-1, 2)
+
+
+def icosahedron(R: float) -> np.ndarray:
+    """The 12 vertices (0, +-1, +-phi) and cyclic shifts, at norm R (float; snapped by the caller)."""
+    phi = (1 + 5**0.5) / 2
+    P = [(0.0, s, t * phi) for s in (1, -1) for t in (1, -1)]
+    P = [q[k:] + q[:k] for q in P for k in range(3)]
+    A = np.array(P, dtype=float)
+    return R * A / np.linalg.norm(A, axis=1)[:, None]
 
 
 def _snap_unit(w: np.ndarray, D: int) -> list[Fraction]:

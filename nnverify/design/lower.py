@@ -34,6 +34,16 @@ lower bounds used here (the largest applies):
   <= 1/(m+1), hence cos alpha = min_i d_i <= 1/m and delta / margin >= m^2 / 2.  The regular
   simplex attains it.
 
+* **kept actions** (m = 2, k kept directions of norm R): the kept directions cut the circle
+  into arcs g_1..g_k; whatever the other p - k directions, if k_i of them fall in arc i, some
+  sub-arc of arc i is >= g_i / (k_i + 1), so 2 alpha >= G = min over allocations (sum k_i = p - k)
+  of max_i g_i / (k_i + 1).  The minimum is the (n+1)-th largest element G of the multiset
+  M = {g_i / j : i, j >= 1} (n = p - k): an allocation (k_i) "uses" the n elements g_i / j,
+  j <= k_i, and its maximum g_i / (k_i + 1) is the largest element of M it does not use, which is
+  >= the (n+1)-th largest of M; giving each next direction to the arc with the largest current
+  sub-arc uses exactly the n largest, so it attains G.  The arcs are float angles, so the bound
+  is rounded down by a relative 1e-12.
+
 The tests check each bound against the regular polygons, the simplex and the cross-polytope.
 With unequal norms the ratio is not bounded below once p >= 2m + 2 (a tiny simplex inside a
 large one has delta / margin -> 0), which is why the designs keep one norm.
@@ -42,11 +52,12 @@ large one has delta / margin -> 0), which is why the designs keep one norm.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from nnverify.design._types import LowerBound
 from nnverify.errors import InvalidInput
 
-__all__ = ["lower_bound_ratio"]
+__all__ = ["lower_bound_kept_2d", "lower_bound_ratio"]
 
 _SAFETY = 1e-12  # relative rounding of the numerically evaluated cap-area root (m >= 4)
 
@@ -130,3 +141,36 @@ def _down(expr) -> float:
     """A float at most ``expr`` (exact)."""
     v = float(expr.evalf(30))
     return math.nextafter(v, -math.inf) if v > 0 else v
+
+
+def lower_bound_kept_2d(kept: Any, p: int) -> LowerBound | None:
+    """The proven bound for p directions in the plane that include the kept ones (see above).
+
+    Parameters
+    ----------
+    kept : array_like (k, 2)
+        Kept actions (all of the design's norm R; the caller checks that exactly).
+    p : int
+        Total number of nonzero actions, kept ones included.
+
+    Returns
+    -------
+    LowerBound or None
+        None when fewer than one direction is kept (use :func:`lower_bound_ratio`).
+    """
+    import numpy as np
+
+    K = np.asarray(kept, dtype=float).reshape(-1, 2)
+    if K.shape[0] == 0:
+        return None
+    a = np.sort(np.mod(np.arctan2(K[:, 1], K[:, 0]), 2 * math.pi))
+    gaps = np.diff(np.concatenate([a, [a[0] + 2 * math.pi]]))
+    counts = np.zeros(len(gaps), dtype=int)
+    for _ in range(p - len(gaps)):
+        counts[int(np.argmax(gaps / (counts + 1)))] += 1
+    G = float(np.max(gaps / (counts + 1)))
+    if G >= math.pi:
+        return None
+    c = math.cos(G / 2)
+    value = (1.0 / (2.0 * c * c)) * (1.0 - _SAFETY)
+    return LowerBound(value, None, c, "kept-arcs")

@@ -40,7 +40,7 @@ def pareto_ratio(m: int, *, max_p: int = 32, min_p: int | None = None, seed: int
         assert r.lower_bound is not None  # no kept actions: the equal-norm bound applies
         rows.append({"p": p, "ratio": r.ratio, "ratio_exact": str(r.ratio_exact),
                      "lower_bound": r.lower_bound.value, "lower_bound_method": r.lower_bound.method,
-                     "optimal": r.optimal, "source": r.source, "certified": r.certified})
+                     "gap": r.gap, "optimal": r.optimal, "source": r.source, "certified": r.certified})
     return ParetoCurve(dimension=m, rows=rows, kind="ratio")
 
 
@@ -120,10 +120,10 @@ def plot_pareto(curve: ParetoCurve, *, path: str | Path | None = None, dpi: int 
 def ratio_table(curve: ParetoCurve) -> str:
     """Markdown table of a :class:`ParetoCurve`."""
     if curve.kind == "ratio":
-        lines = ["| p | delta / margin (certified) | proven lower bound | optimal | design |",
-                 "|---|---|---|---|---|"]
+        lines = ["| p | delta / margin (certified) | proven lower bound | gap | optimal | design |",
+                 "|---|---|---|---|---|---|"]
         for r in curve.rows:
-            lines.append(f"| {r['p']} | {r['ratio']:.6g} | {r['lower_bound']:.6g} | "
+            lines.append(f"| {r['p']} | {r['ratio']:.10g} | {r['lower_bound']:.10g} | {r['gap']:.1e} | "
                          f"{'yes' if r['optimal'] else 'not proven'} | {r['source']} |")
     else:
         lines = ["| target eps | certified worst case | cost sum 1/delta_i | cost max 1/delta_i |",

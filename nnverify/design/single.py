@@ -19,12 +19,14 @@ import numpy as np
 from nnverify.design._types import DesignResult, LowerBound
 from nnverify.design.known import (
     ALGEBRAIC_POLYGONS,
+    arcs_fill,
     cross_polytope,
+    icosahedron,
     polygon,
     simplex,
     snap_rows,
 )
-from nnverify.design.lower import lower_bound_ratio
+from nnverify.design.lower import lower_bound_kept_2d, lower_bound_ratio
 from nnverify.design.optimize import float_ratio, greedy_fill, local_search
 from nnverify.errors import InvalidInput, NotCertified
 from nnverify.geometry.actionset import ActionSet, action_set, load_action_set
@@ -117,12 +119,16 @@ def _candidates(m, p, R, kept_rows, kept_P, symmetric, seed, starts, iterations,
         if m + 1 < p and m > 2 and not symmetric:
             _, P = simplex(m, R)
             known.append(("simplex+holes", None, np.vstack([P, greedy_fill(P, p - m - 1, Rf, symmetric=False, rng=rng)])))
+    if m == 3 and p == 12 and not kept_rows:  # the icosahedron: the best known covering by 12 caps (centrally symmetric)
+        known.append(("icosahedron", None, icosahedron(Rf)))
+    if m == 2 and kept_rows and not symmetric and n_free:
+        known.append(("kept-arcs", None, arcs_fill(kept_P, p, Rf)))
     h = n_free // 2 if symmetric else n_free
     inits = [greedy_fill(kept_P, n_free, Rf, symmetric=symmetric, rng=rng)[:h]] if n_free else []
     for _ in range(starts if n_free else 0):
         inits.append(rng.normal(size=(h, m)))
     for src, _, P in known:
-        inits.append(P[:h] if symmetric else P)
+        inits.append(_half(P) if symmetric else P)
     out = list(known)
     for V in inits:
         Vb, _ = local_search(kept_P, V, Rf, symmetric=symmetric, iterations=iterations)
@@ -132,10 +138,12 @@ def _candidates(m, p, R, kept_rows, kept_P, symmetric, seed, starts, iterations,
         if rows is not None:
             snapped.append((_ratio_of(kept_P, rows, m), src, kept_rows + rows))
             continue
+        if src != "optimised":
+            src = f"{src} (rational snap)"
         best = None
         for d in sorted({min(D, 10**k) for k in (2, 4, 6)} | {D}):  # smallest denominator that is as good
             if symmetric:
-                half = snap_rows(P[: len(P) // 2], R, d)
+                half = snap_rows(_half(P), R, d)
                 rows = half + [[-c for c in r] for r in half]
             else:
                 rows = snap_rows(P, R, d)
@@ -144,6 +152,15 @@ def _candidates(m, p, R, kept_rows, kept_P, symmetric, seed, starts, iterations,
                 best = (fr, src, kept_rows + rows)
         snapped.append(best)
     return snapped
+
+
+def _half(P: np.ndarray) -> np.ndarray:
+    """One row of each pair {v, -v} of a centrally symmetric float set."""
+    out: list[np.ndarray] = []
+    for v in P:
+        if not any(np.allclose(v, -w, atol=1e-9) or np.allclose(v, w, atol=1e-9) for w in out):
+            out.append(v)
+    return np.asarray(out)
 
 
 def _ratio_of(kept_P: np.ndarray, rows: list, m: int) -> float:
@@ -228,6 +245,10 @@ def design_action_set(dimension: int, cardinality: int, *, max_norm: Any = None,
         if exact_sign(n2 - R2) > 0:
             raise InvalidInput(f"{where}: kept action {j + 1} has norm {sp.sqrt(n2)} > --max-norm {R}")
     equal = all(exact_sign(n2 - R2) == 0 for n2 in norms2)
+    if equal and m == 2 and kept_rows:
+        lb_kept = lower_bound_kept_2d(kept_P, p)
+        if lb_kept is not None and lb_kept.value > lb.value:
+            lb = lb_kept
     cands = _candidates(m, p, R, kept_rows, kept_P, symmetric, seed, starts, iterations, denominator)
     best = min(c[0] for c in cands)
     order = sorted(cands, key=lambda c: (c[0] > best * (1 + _PREFER_EXACT) or c[1] == "optimised", c[0]))
