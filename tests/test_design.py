@@ -174,6 +174,23 @@ def test_max_norm_scales_delta_and_margin_not_the_ratio():
     assert sp.simplify(b.ratio_exact - a.ratio_exact) == 0
 
 
+def test_cli_max_norm_is_an_exact_decimal(capsys):
+    assert main(["design", "--dimension", "2", "--cardinality", "4", "--max-norm", "2.5", "--json",
+                 "--starts", "0", "--iterations", "5"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["max_norm"] == "5/2" and sp.sympify(d["margin_exact"]) == sp.Rational(5, 2) / sp.sqrt(2)
+
+
+def test_unreachable_budget_is_undecided_exit_3(capsys, monkeypatch):
+    from nnverify.design import budget
+
+    # an engine whose certified upper end never gets below the target
+    monkeypatch.setattr(budget, "upper_end", lambda S, problem, initial_error=None: (1e9, nv.consensus_bounds(S)))
+    code = main(["design", "--system", str(EX / "k3.json"), "--target-error", "0.5", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 3 and d["certified"] is False and "no scaling" in d["reason"]
+
+
 def test_kept_actions_are_kept(tmp_path):
     f = tmp_path / "hw.json"
     f.write_text(json.dumps({"actions": [[0, 0], [1, 0], ["3/5", "4/5"]]}))

@@ -88,6 +88,15 @@ def _system_payload(r) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    try:
+        return _run(args)
+    except NotCertified as exc:
+        payload = {"certified": False, "reason": str(exc), "version": __version__}
+        emit_json(payload) if args.json else sys.stderr.write(f"nnverify design: not certified: {exc}\n")
+        return EXIT_UNDECIDED
+
+
+def _run(args: argparse.Namespace) -> int:
     if args.system is not None:
         S = load_system(args.system)
         if args.pareto:
@@ -124,14 +133,9 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_OK
     if args.cardinality is None:
         raise InvalidInput("design needs --cardinality p with --dimension m")
-    try:
-        r = design_action_set(args.dimension, args.cardinality, max_norm=args.max_norm, include=args.include,
-                              symmetric=args.symmetric, seed=args.seed, starts=args.starts,
-                              iterations=args.iterations)
-    except NotCertified as exc:
-        payload = {"certified": False, "reason": str(exc), "version": __version__}
-        emit_json(payload) if args.json else sys.stderr.write(f"nnverify design: not certified: {exc}\n")
-        return EXIT_UNDECIDED
+    r = design_action_set(args.dimension, args.cardinality, max_norm=args.max_norm, include=args.include,
+                          symmetric=args.symmetric, seed=args.seed, starts=args.starts,
+                          iterations=args.iterations)
     payload = _single_payload(r)
     emit_json(payload) if args.json else sys.stdout.write(_single_summary(payload))
     return EXIT_OK

@@ -30,7 +30,7 @@ import numpy as np
 from nnverify.bounds.consensus import consensus_bounds
 from nnverify.bounds.formation import formation_bounds
 from nnverify.design._types import BudgetDesign
-from nnverify.errors import InvalidInput
+from nnverify.errors import InvalidInput, NotCertified
 from nnverify.geometry.actionset import ActionSet, action_set
 from nnverify.loop.spectrum import lambda2_enclosure
 from nnverify.loop.system import System, make_system
@@ -97,13 +97,14 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
     Returns
     -------
     BudgetDesign
-        ``certified_upper <= target_error`` always (else :class:`InvalidInput` says why no
-        scale reaches it within the budget).
+        ``certified_upper <= target_error`` always.
 
     Raises
     ------
     InvalidInput
-        Bad arguments, or the target not reached within ``rounds``.
+        Bad arguments.
+    NotCertified
+        No scaling was certified below the target within ``rounds`` engine calls.
     """
     if not isinstance(S, System):
         raise InvalidInput(f"design_budgets: expected a System, got {type(S).__name__}")
@@ -138,7 +139,7 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
         # homogeneity: the worst case scales with t; aim just below eps, then 2 % per round
         t = t * eps / u * (1 - 1e-6) if k == 0 else t * 0.98
     if best is None:
-        raise InvalidInput(f"no scaling reached a certified worst case <= {eps} within {rounds} rounds")
+        raise NotCertified(f"no scaling reached a certified worst case <= {eps} within {rounds} rounds")
     scales, S2, u, rep, k = best
     return BudgetDesign(system=S2, system_json=system_to_json(S2), scales=scales,
                         delta_i=list(map(float, rep.delta_i)), target=eps, problem=problem, cost=cost,
@@ -160,7 +161,7 @@ def _formation(S, eps, shape, target_delta, initial_error, rounds, cost, u0) -> 
             hi_t = t
         t = 2.0 * t if hi_t is None else 0.5 * (lo_t + hi_t)
     if best is None:
-        raise InvalidInput(f"no scaling reached a certified formation worst case <= {eps} within {rounds} rounds")
+        raise NotCertified(f"no scaling reached a certified formation worst case <= {eps} within {rounds} rounds")
     scales, S2, u, rep, k = best
     N = S.n_agents
     return BudgetDesign(system=S2, system_json=system_to_json(S2), scales=scales,

@@ -41,13 +41,17 @@ _PREFER_EXACT = 1e-9  # a known exact design wins over a float one unless that i
 
 
 def _rational(x: Any, what: str) -> Fraction:
+    """A positive rational from an int, a float (the decimal its repr spells) or a string
+    ("2.5", "3/2"; SPEC section 1 exact-decimal semantics)."""
     import sympy as sp
 
+    if isinstance(x, bool):
+        raise InvalidInput(f"{what} must be a positive rational number, got {x!r}")
     try:
-        e = sp.nsimplify(x, rational=True) if isinstance(x, float) else sp.sympify(str(x))
-    except (sp.SympifyError, TypeError, ValueError):
-        raise InvalidInput(f"{what} must be a positive rational number, got {x!r}") from None
-    if not (e.is_Rational and e > 0):
+        e = sp.Rational(repr(x) if isinstance(x, float) else str(x).strip())
+    except (TypeError, ValueError, SyntaxError):
+        raise InvalidInput(f"{what} must be a positive rational number (e.g. 1, 2.5, \"3/2\"), got {x!r}") from None
+    if not e > 0:
         raise InvalidInput(f"{what} must be a positive rational number (e.g. 1, 2.5, \"3/2\"), got {x!r}")
     return Fraction(int(e.p), int(e.q))
 
