@@ -362,3 +362,14 @@ def test_improvement_section(tmp_path):
     assert text.startswith("## How to improve this design")
     assert "already as good" in text  # the paper's triangle is the regular 3-gon
     assert (tmp_path / "imp.png").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("p,alpha_deg", [(7, 51.0265), (9, 45.8788)])
+def test_search_reaches_the_best_known_3d_coverings(p, alpha_deg):
+    """Best known coverings of S^2 by p caps (angular radius alpha): the default search gets
+    within 0.05 % of 1 / (2 cos^2 alpha), and never below the proven bound."""
+    r = design_action_set(3, p)
+    best = 1 / (2 * math.cos(math.radians(alpha_deg)) ** 2)
+    assert r.ratio <= best * 1.0005
+    assert r.ratio >= r.lower_bound.value

@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+_TAU0 = 0.02  # initial soft-min temperature, relative to R (tuned on the known 3-D coverings)
+
 __all__ = ["deep_hole", "float_ratio", "greedy_fill", "local_search"]
 
 
@@ -72,7 +74,7 @@ def _inradius_grad(P: np.ndarray, tau: float):
 
 
 def _objective(P: np.ndarray, tau: float):
-    """log r(conv P) + log r(conv Q) (true and soft) and the soft gradient w.r.t. P."""
+    """log r(conv P) + log r(conv Q): (true value, soft value, soft gradient w.r.t. P)."""
     n2 = np.einsum("ij,ij->i", P, P)
     Q = 2.0 * P / n2[:, None]
     a = _inradius_grad(P, tau)
@@ -83,8 +85,10 @@ def _objective(P: np.ndarray, tau: float):
     rb, sb, gb = b
     # chain rule through q = 2 u / |u|^2: dq/du = (2/|u|^2) (I - 2 u u^T / |u|^2)
     gq = 2.0 / n2[:, None] * (gb - 2.0 * P * (np.einsum("ij,ij->i", gb, P) / n2)[:, None])
+    if not (sa > 0 and sb > 0):  # temperature too high for this configuration
+        return None
     true = math.log(ra) + math.log(rb)
-    return true, ga / sa + gq / sb
+    return true, math.log(sa) + math.log(sb), ga / sa + gq / sb
 
 
 def float_ratio(P: np.ndarray) -> float:
@@ -135,19 +139,20 @@ def local_search(fixed: np.ndarray, V: np.ndarray, R: float, *, symmetric: bool,
     """Projected gradient ascent of the soft objective over the free rows V (norm R).
 
     Returns the free rows with the best true ratio met and that ratio.  A step is kept when the
-    true objective (log r(conv U) + log r(conv Q)) does not decrease; the step length adapts
-    (x 1.25 on success, x 0.5 on failure).  ``iterations`` is the count budget.
+    soft objective (a soft minimum, temperature tau, of log r(conv U) + log r(conv Q)) does not
+    decrease; the step length adapts (x 1.25 on success, x 0.5 on failure) and tau halves each
+    time the step has shrunk below 1e-6 R.  ``iterations`` is the count budget.
     """
     V = R * V / np.linalg.norm(V, axis=1)[:, None]
     best_V, best = V, float_ratio(_assemble(fixed, V, symmetric))
     if not math.isfinite(best) or V.shape[0] == 0:
         return best_V, best
-    step, tau = 0.05 * R, 0.02
+    step, tau = 0.05 * R, _TAU0
     cur = _objective(_assemble(fixed, V, symmetric), tau * R)
     for _ in range(iterations):
         if cur is None:
             break
-        val, g = cur
+        _, soft, g = cur
         k = len(fixed)
         gV = g[k:k + len(V)] - (g[k + len(V):] if symmetric else 0.0)
         gV = gV - (np.einsum("ij,ij->i", gV, V) / R**2)[:, None] * V  # tangent to the sphere
@@ -157,14 +162,14 @@ def local_search(fixed: np.ndarray, V: np.ndarray, R: float, *, symmetric: bool,
         W = V + step * gV / n
         W = R * W / np.linalg.norm(W, axis=1)[:, None]
         new = _objective(_assemble(fixed, W, symmetric), tau * R)
-        if new is not None and new[0] >= val:
+        if new is not None and new[1] >= soft:  # ascent of the smooth objective at this tau
             V, cur, step = W, new, min(step * 1.25, 0.5 * R)
-            tau = max(tau * 0.97, 1e-5)
             r = float_ratio(_assemble(fixed, V, symmetric))
             if r < best:
                 best_V, best = V, r
         else:
             step *= 0.5
-            if step < 1e-12 * R:
-                step, tau = 0.01 * R, max(tau * 0.5, 1e-6)
+            if step < 1e-6 * R:  # converged at this temperature: cool down
+                tau, step = max(tau * 0.5, 1e-6), 0.01 * R
+                cur = _objective(_assemble(fixed, V, symmetric), tau * R)
     return best_V, best

@@ -128,10 +128,13 @@ def _candidates(m, p, R, kept_rows, kept_P, symmetric, seed, starts, iterations,
     if m == 2 and kept_rows and not symmetric and n_free:
         known.append(("kept-arcs", None, arcs_fill(kept_P, p, Rf)))
     h = n_free // 2 if symmetric else n_free
-    inits = [greedy_fill(kept_P, n_free, Rf, symmetric=symmetric, rng=rng)[:h]] if n_free else []
-    for _ in range(starts if n_free else 0):
+    # no search where a known design is proven optimal (up to its rational snap): the regular
+    # polygon in 2-D (arc-length bound), the simplex for p = m + 1 (simplex bound)
+    proven = not kept_rows and (m == 2 or (p == m + 1 and m <= 4 and not symmetric))
+    inits = [greedy_fill(kept_P, n_free, Rf, symmetric=symmetric, rng=rng)[:h]] if n_free and not proven else []
+    for _ in range(starts if n_free and not proven else 0):
         inits.append(rng.normal(size=(h, m)))
-    for src, _, P in known:
+    for src, _, P in ([] if proven else known):
         inits.append(_half(P) if symmetric else P)
     out = list(known)
     for V in inits:
@@ -173,7 +176,7 @@ def _ratio_of(kept_P: np.ndarray, rows: list, m: int) -> float:
 
 
 def design_action_set(dimension: int, cardinality: int, *, max_norm: Any = None, include: Any = None,
-                      symmetric: bool = False, seed: int = 0, starts: int = 8, iterations: int = 300,
+                      symmetric: bool = False, seed: int = 0, starts: int = 4, iterations: int = 1000,
                       denominator: int = 10**6) -> DesignResult:
     """Choose U = {0, u_1..u_p} in R^m minimising delta / margin, certified exactly.
 
