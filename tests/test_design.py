@@ -328,6 +328,29 @@ def test_formation_budget_passes_bound_below_target(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["worst_case"]["upper"] <= 0.05
 
 
+def test_weighted_convex_start_is_the_kkt_point():
+    """Closed forms against a direct convex solve (scipy SLSQP) of both weighted costs."""
+    from scipy.optimize import minimize
+
+    from nnverify.design.budget import convex_start
+
+    w, eps, lam = np.array([1.0, 2.0, 5.0, 0.5]), 0.3, 1.7
+    cons = {"type": "ineq", "fun": lambda d: eps**2 * lam - np.sum(d * d)}
+    for cost, f in (("sum", lambda d: np.sum(w / d)), ("max", lambda d: np.max(w / d))):
+        d = convex_start(eps, lam, w, cost)
+        assert math.sqrt(np.sum(d * d) / lam) == pytest.approx(eps)
+        num = minimize(f, np.full(4, 0.1), constraints=[cons], method="SLSQP", bounds=[(1e-6, None)] * 4)
+        assert f(d) <= num.fun * (1 + 1e-4)
+
+
+def test_weighted_budget_gives_cheap_agents_finer_actions(capsys):
+    code = main(["design", "--system", str(EX / "k3.json"), "--target-error", "0.5", "--weights", "1,1,8",
+                 "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0 and d["certified_upper"] <= 0.5
+    assert d["delta_i"][2] == pytest.approx(2 * d["delta_i"][0], rel=1e-5)  # w^(1/3) = 2
+
+
 def test_budget_bad_input():
     S = nv.load_system(str(EX / "k3.json"))
     for kw in ({"target_error": 0}, {"target_error": float("nan")}, {"target_error": 1, "cost": "avg"},

@@ -39,6 +39,8 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--target-error", type=float, default=None, metavar="eps", help="largest certified worst-case error")
     parser.add_argument("--problem", choices=["consensus", "formation"], default="consensus")
     parser.add_argument("--cost", choices=["sum", "max"], default="sum", help="fineness cost sum_i 1/delta_i or max_i")
+    parser.add_argument("--weights", default=None, metavar="w1,w2,..",
+                        help="--system: per-agent cost weights w_i (cost w_i / delta_i; default all 1)")
     parser.add_argument("--initial-error", type=float, default=None, metavar="r", help="formation: r (default ||e(x0)||)")
     parser.add_argument("--pareto", action="store_true", help="trade-off curve instead of one design")
     parser.add_argument("--max-p", type=int, default=32, help="--pareto: largest p (default 32)")
@@ -87,6 +89,15 @@ def _system_payload(r) -> dict[str, Any]:
             "rounds": r.rounds, "certificate": r.report.as_json(), "notes": r.notes, "version": __version__}
 
 
+def _weights(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    try:
+        return [float(x) for x in text.split(",")]
+    except ValueError:
+        raise InvalidInput(f"--weights must be comma-separated numbers, got {text!r}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         return _run(args)
@@ -109,7 +120,7 @@ def _run(args: argparse.Namespace) -> int:
         if args.target_error is None:
             raise InvalidInput("--system needs --target-error eps (or --pareto)")
         r = design_budgets(S, args.target_error, problem=args.problem, cost=args.cost,
-                           initial_error=args.initial_error)
+                           weights=_weights(args.weights), initial_error=args.initial_error)
         payload = _system_payload(r)
         if args.json:
             emit_json(payload)

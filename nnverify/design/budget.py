@@ -1,16 +1,19 @@
-"""``design_budgets``: per-agent scales s_i so the certified worst-case error is <= eps.
+r"""``design_budgets``: per-agent scales s_i so the certified worst-case error is <= eps.
 
 Scaling U_i by s_i > 0 scales delta_i of (eq:defCv) by s_i.  Coarser actions (larger delta_i)
-are cheaper (fewer switches, cheaper hardware); with the fineness cost c_i = 1 / delta_i the
-design problem for consensus, relaxed to the proven corrected bound of Proposition 1,
+are cheaper (fewer switches, cheaper hardware); with agent i's fineness cost w_i / delta_i
+(weights w_i > 0, default 1) the design problem for consensus, relaxed to the proven corrected
+bound of Proposition 1,
 
-.. math:: \\min \\sum_i 1/\\delta_i \\ (\\text{or } \\max_i 1/\\delta_i) \\quad\\text{s.t.}\\quad
-          \\sqrt{\\textstyle\\sum_i \\delta_i^2 / \\lambda_2} \\le \\varepsilon,
+.. math:: \min \sum_i w_i/\delta_i \ (\text{or } \max_i w_i/\delta_i) \quad\text{s.t.}\quad
+          \sqrt{\textstyle\sum_i \delta_i^2 / \lambda_2} \le \varepsilon,
 
-is convex (the constraint is a Euclidean ball in delta, the objectives convex on delta > 0);
-both objectives and the constraint are symmetric in the agents, so the unique optimum has all
-delta_i equal: delta_i = eps sqrt(lambda_2 / N) (KKT: the gradient -1/delta_i^2 is parallel to
-delta_i).  That is the start.  The full ``bound`` engine (:func:`nnverify.consensus_bounds`,
+is convex (the constraint is a Euclidean ball in delta, the objectives convex on delta > 0) and
+has closed-form solutions.  ``sum``: the constraint is active and KKT gives
+w_i / delta_i^2 = 2 mu delta_i, so delta_i = eps sqrt(lambda_2) w_i^{1/3} / sqrt(sum_j w_j^{2/3}).
+``max``: at the optimum every w_i / delta_i is equal (else the largest could be lowered by
+moving budget from an agent below the maximum), so delta_i = eps sqrt(lambda_2) w_i /
+sqrt(sum_j w_j^2).  With equal weights both give delta_i = eps sqrt(lambda_2 / N).  That is the start.  The full ``bound`` engine (:func:`nnverify.consensus_bounds`,
 :func:`nnverify.formation_bounds`) is then run on the scaled system: its certified upper end u
 is usually below the corrected bound, so the scales are multiplied by a common factor
 t = eps / u (the consensus loop is homogeneous: scaling every U_i by t scales the worst case by
@@ -36,7 +39,7 @@ from nnverify.loop.spectrum import lambda2_enclosure
 from nnverify.loop.system import System, make_system
 from nnverify.loop.system_file import system_to_json
 
-__all__ = ["design_budgets", "scale_system", "upper_end"]
+__all__ = ["convex_start", "design_budgets", "scale_system", "upper_end"]
 
 
 def _fmpq(x: float, den: int = 10**6) -> flint.fmpq:
@@ -75,8 +78,16 @@ def upper_end(S: System, problem: str, initial_error: Any = None):
     return (math.inf if up is None else float(up)), rep
 
 
+def convex_start(eps: float, lam2: float, weights: Any, cost: str) -> np.ndarray:
+    """delta_i minimising the weighted fineness cost under sqrt(sum delta_i^2 / lambda2) <= eps
+    (closed forms of the module docstring)."""
+    w = np.asarray(weights, dtype=float)
+    e = w ** (1.0 / 3.0) if cost == "sum" else w
+    return eps * math.sqrt(lam2) * e / float(np.linalg.norm(e))
+
+
 def design_budgets(S: System, target_error: float, *, problem: str = "consensus", cost: str = "sum",
-                   initial_error: Any = None, rounds: int = 12) -> BudgetDesign:
+                   weights: Any = None, initial_error: Any = None, rounds: int = 12) -> BudgetDesign:
     """Scale each agent's action set so the certified worst-case error is <= ``target_error``.
 
     Parameters
@@ -87,8 +98,9 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
         formation: the ``bound`` engine's ``worst_case.upper``).
     problem : {"consensus", "formation"}
     cost : {"sum", "max"}
-        Fineness cost sum_i 1/delta_i or max_i 1/delta_i (both give equal delta_i at the
-        convex optimum; see the module docstring).
+        Fineness cost sum_i w_i/delta_i or max_i w_i/delta_i (module docstring).
+    weights : sequence of float, optional
+        w_i > 0 per agent (default all 1: then both costs give equal delta_i).
     initial_error : number, optional
         Formation: r of the sublevel set (default ||e(x0)||).
     rounds : int
@@ -119,7 +131,10 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
     d0 = np.asarray(rep0.delta_i, dtype=float)
     lam = float(lambda2_enclosure(S.graph).lower)
     N = S.n_agents
-    target_delta = eps * math.sqrt(lam / N)  # the convex optimum of the corrected-bound relaxation
+    w = np.ones(N) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+    if w.shape != (N,) or not np.all(np.isfinite(w)) or not np.all(w > 0):
+        raise InvalidInput(f"--weights must be {N} finite numbers > 0 (one per agent), got {weights!r}")
+    target_delta = convex_start(eps, lam, w, cost)  # the convex optimum of the corrected-bound relaxation
     shape = target_delta / d0
     if problem == "formation":
         return _formation(S, eps, shape, target_delta, initial_error, rounds, cost, u0)
@@ -143,7 +158,7 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
     scales, S2, u, rep, k = best
     return BudgetDesign(system=S2, system_json=system_to_json(S2), scales=scales,
                         delta_i=list(map(float, rep.delta_i)), target=eps, problem=problem, cost=cost,
-                        convex_start=[target_delta] * N, certified_upper=u, report=rep, rounds=k,
+                        convex_start=[float(x) for x in target_delta], certified_upper=u, report=rep, rounds=k,
                         notes=notes)
 
 
@@ -163,8 +178,7 @@ def _formation(S, eps, shape, target_delta, initial_error, rounds, cost, u0) -> 
     if best is None:
         raise NotCertified(f"no scaling reached a certified formation worst case <= {eps} within {rounds} rounds")
     scales, S2, u, rep, k = best
-    N = S.n_agents
     return BudgetDesign(system=S2, system_json=system_to_json(S2), scales=scales,
                         delta_i=list(map(float, rep.delta_i)), target=eps, problem="formation", cost=cost,
-                        convex_start=[target_delta] * N, certified_upper=u, report=rep, rounds=k,
+                        convex_start=[float(x) for x in target_delta], certified_upper=u, report=rep, rounds=k,
                         notes=[f"original certified upper end {u0:.6g}"])
