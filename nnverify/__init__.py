@@ -73,6 +73,15 @@ _LAZY = {
     "run_audit": "audit",
     "run_montecarlo": "study",
     "write_report": "report",
+    # action-set design (nnverify.design)
+    "DesignResult": "design",
+    "BudgetDesign": "design",
+    "design_action_set": "design",
+    "design_budgets": "design",
+    "lower_bound_ratio": "design",
+    "pareto_ratio": "design",
+    "pareto_budget": "design",
+    "improvement_section": "design",
 }
 # graphs from networkx (labels kept both ways)
 _LAZY.update({"as_graph": "loop", "from_networkx": "loop", "to_networkx": "loop"})
@@ -127,6 +136,17 @@ if TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the na
         as_graph as as_graph,
         from_networkx as from_networkx,
         to_networkx as to_networkx,
+    )
+
+    from nnverify.design import (
+        DesignResult as DesignResult,
+        BudgetDesign as BudgetDesign,
+        design_action_set as design_action_set,
+        design_budgets as design_budgets,
+        lower_bound_ratio as lower_bound_ratio,
+        pareto_ratio as pareto_ratio,
+        pareto_budget as pareto_budget,
+        improvement_section as improvement_section,
     )
 
 del TYPE_CHECKING  # (spelt plainly above so that import-linter skips the block; not public)
