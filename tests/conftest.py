@@ -18,7 +18,8 @@ settings.load_profile("ci" if os.environ.get("CI") else "default")
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
-PEER_CASES = SHARED / "peer-cases" / "cddlib"
+# NNVERIFY_PEER_CASES: the peer cases elsewhere (e.g. from a git worktree of the repository)
+PEER_CASES = Path(os.environ.get("NNVERIFY_PEER_CASES") or SHARED / "peer-cases" / "cddlib")
 
 
 @pytest.fixture(scope="session")

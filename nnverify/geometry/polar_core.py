@@ -10,6 +10,7 @@ import functools
 from dataclasses import dataclass
 from typing import Any, Sequence
 
+import flint
 import numpy as np
 from nnverify.geometry.polar_float import (
     FloatQhullError,
@@ -28,6 +29,7 @@ from nnverify.geometry.polar_exact import HullResult
 from nnverify.certify.delta import PolarCertificate
 from nnverify.certify.delta import PolygonCertificate
 from nnverify.numbers.exact import fmpq_from_float
+from nnverify.geometry import ppl as _ppl
 
 
 __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
@@ -119,14 +121,22 @@ def solve_exact(
     """
 
     arith = make_arith(kind)
-    sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf)
-    m = sys.m
-    if sys.n == 0:
+    if len(G) == 0:
         raise _unbounded(where, "(A1) fails: there is no non-zero point, the cell is all of R^m")
+    m = len(G[0])
+    sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf) if (m == 2 or kind != "rational") else None
     if m == 2 and kind == "rational":
         res2 = _solve_polygon(sys, index, form=form, certify=certify)
         if res2 is not None:
             return res2
+    if kind == "rational" and _ppl.within_budget(len(G), m):
+        # rational data: PPL's double description proposes, the certificate checker proves
+        try:
+            return _solve_ppl(G, h, index, form=form, certify=certify, where=where)
+        except _ppl.PplBudget:
+            pass  # beyond PPL's count budget (faces): the exact gift-wrapping below decides
+    if sys is None:
+        sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf)
     dual = None
     if kind == "rational" and m >= 7 and sys.n > 8 * m:
         # highly degenerate high-dimensional inputs: LP-proposed vertices + polar-hull proof
@@ -197,6 +207,106 @@ def solve_exact(
         float_agrees=float_agrees,
         numeric_decisions=bool(arith.numeric_decisions),
     )
+
+
+def _fmpq_float(c) -> float:
+    return int(c.p) / int(c.q)
+
+
+def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResult:
+    """Rational path through PPL (:mod:`nnverify.geometry.ppl`): vertices of the polar from the
+    double description, the certificate in the cheapest form the checker accepts."""
+
+    res = _ppl.polar(G, h)
+    if isinstance(res, tuple):
+        raise _unbounded(where, f"(A1) fails: the polar set contains the ray {res[1]} (PPL), it is unbounded")
+    m = len(G[0])
+    verts, tight = list(res.vertices), list(res.tight)
+    if m == 2:  # counter-clockwise by exact angle
+        order = [f.k for f in _ccw([_Tagged(v, k) for k, v in enumerate(verts)], make_arith("rational"))]
+        pos = {k: i for i, k in enumerate(order)}
+        verts = [verts[k] for k in order]
+        tight = [tight[k] for k in order]
+        facet_rows = tuple((j, tuple(sorted(pos[k] for k in S))) for j, S in res.facet_rows)
+    else:
+        facet_rows = res.facet_rows
+    F = len(verts)
+    V = np.array([[_fmpq_float(c) for c in v] for v in verts], dtype=float).reshape(F, m)
+    est = np.einsum("ij,ij->i", V, V)
+    top = float(est.max()) if F else 0.0
+    cand = range(F) if not (np.isfinite(top) and top > 0) else np.flatnonzero(est >= top * (1 - 1e-9)).tolist()
+    k, vsq = None, None
+    for i in cand:
+        v2 = sum((c * c for c in verts[i]), flint.fmpq(0))
+        if vsq is None or v2 > vsq:
+            k, vsq = i, v2
+    idx = list(index)
+    facet_sets = tuple(tuple(idx[j] for j in T) for T in tight)
+    cert, how = None, "primal"
+    if certify:
+        cert, how = _ppl_certificate(G, h, idx, verts, tight, facet_rows, form=form, k=k, vsq=vsq)
+    return CoreResult(
+        value=float(np.sqrt(_fmpq_float(vsq))),
+        value_sq_exact=vsq,
+        argmax=V[k].copy(),
+        argmax_exact=verts[k],
+        argmax_index=k,
+        vertices=V,
+        vertices_exact=tuple(verts),
+        facets=facet_sets,
+        active=tuple(sorted(idx[j] for j in res.active)),
+        certificate=cert,
+        method=f"exact (PPL double description: {F} vertices, {len(res.active)} facets; certificate: {how})",
+        float_agrees=None,
+        numeric_decisions=False,
+    )
+
+
+class _Tagged:
+    __slots__ = ("normal", "k")
+
+    def __init__(self, normal, k) -> None:
+        self.normal, self.k = normal, k
+
+
+def _ppl_certificate(G, h, idx, verts, tight, facet_rows, *, form: str, k: int, vsq):
+    """PolarCertificate from PPL's vertices: primal when conv(Q) is simplicial, else dual when
+    conv(vertices) is, else primal with the face lists of the non-simplicial facets."""
+
+    m = len(G[0])
+    facets = tuple((v, tuple(sorted(idx[j] for j in T))) for v, T in zip(verts, tight))
+    big = [T for T in tight if len(T) > m]
+    dual = dual_faces = None
+    faces: dict = {}
+    how = "primal, simplicial"
+    if big:
+        dbig = [S for _, S in facet_rows if len(S) > m]
+        if not dbig:
+            dual = tuple((idx[j], tuple(S)) for j, S in facet_rows)
+            dual_faces = {}
+            how = "dual, conv(vertices) simplicial"
+        elif len(dbig) < len(big):
+            dual = tuple((idx[j], tuple(S)) for j, S in facet_rows)
+            dual_faces = _ppl.face_lists(dbig, lambda t: verts[t], m)
+            how = f"dual, {len(dual_faces)} face lists"
+        else:
+            qcache: dict = {}
+
+            def q_of(j):
+                q = qcache.get(j)
+                if q is None:
+                    q = qcache[j] = tuple(c / h[j] for c in G[j])
+                return q
+
+            loc = _ppl.face_lists(big, q_of, m)
+            faces = {tuple(sorted(idx[t] for t in key)): tuple((b, tuple(sorted(idx[t] for t in S))) for b, S in val)
+                     for key, val in loc.items()}
+            how = f"primal, {len(faces)} face lists"
+    cert = PolarCertificate(
+        form=form, dimension=m, facets=facets, faces=faces, argmax=k, value_sq=vsq,
+        arithmetic="rational", numeric_decisions=False, dual=dual, dual_faces=dual_faces,
+    )
+    return cert, how
 
 
 def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None:

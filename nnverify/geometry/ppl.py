@@ -1,0 +1,308 @@
+"""Exact rational polyhedra through the Parma Polyhedra Library (pplpy): V_U(0), its polar, (A1).
+
+For RATIONAL data only (exact rationals, or floats read as their exact binary values).  PPL's
+double description method (``C_Polyhedron``, GMP integers throughout) turns the constraints
+``<g_j, x> <= h_j`` (h_j > 0) of the polar polytope P = {x : <q_j, x> <= 1}, q_j = g_j / h_j
+(V_U(0) of (eq:bndVoronoi) with g_j = u_j, h_j = ||u_j||^2 / 2; the (A1) margin polar with
+h_j = 1), into its vertices; the tight sets are then decided by exact integer products here.
+
+PPL PROPOSES, the independent checker (:mod:`nnverify.certify.delta`) proves: this module only
+builds the data of a :class:`~nnverify.certify.delta.PolarCertificate` (facet normals of conv(Q)
+= vertices of P, their tight sets, face lists of non-simplicial faces in the checker's local
+charts, or the dual facet list of conv(vertices)).
+
+Sharp edges of PPL guarded here: an empty constraint or generator system is never handed to it
+(it aborts the process inside cysignals), and its computations are not interruptible, so every
+call is budgeted by size BEFORE it is made (:func:`within_budget`: constraints x dimension, a
+count, never a time); beyond the budget the caller falls back to its own exact code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import flint
+import numpy as np
+
+__all__ = [
+    "PPL_MAX_DIM",
+    "PPL_MAX_ENTRIES",
+    "PPL_MAX_FACES",
+    "PplBudget",
+    "PplPolar",
+    "cone_direction",
+    "polar",
+    "within_budget",
+]
+
+# budgets (counts): constraints x dimension handed to one double-description call, the
+# dimension, and the number of non-simplicial faces whose facet lists are computed
+PPL_MAX_ENTRIES = 400_000
+PPL_MAX_DIM = 16
+PPL_MAX_FACES = 2_000
+
+_I64 = 1 << 62
+
+
+class PplBudget(Exception):
+    """The computation is beyond the count budget (or PPL's output is not what was expected):
+    the caller falls back to its own exact code."""
+
+
+def within_budget(n: int, m: int) -> bool:
+    """True when a double description call on ``n`` constraints in dimension ``m`` is allowed."""
+    return 1 <= n and 1 <= m <= PPL_MAX_DIM and n * m <= PPL_MAX_ENTRIES
+
+
+@dataclass(frozen=True)
+class PplPolar:
+    """The polar polytope P = {x : <g_j, x> <= h_j} computed by PPL (positions 0..n-1 of the rows).
+
+    Attributes
+    ----------
+    vertices : list of tuple of fmpq
+        Vertices of P (= facet normals a_F of conv(Q), Q = {g_j / h_j}), in PPL's order.
+    tight : list of tuple of int
+        For vertex k, the rows j (positions) with <g_j, a_k> = h_j, sorted.
+    active : tuple of int
+        Rows whose constraint is a facet of P (q_j a vertex of conv(Q)), sorted; duplicate
+        rows of one facet are all listed.
+    facet_rows : tuple of (int, tuple of int)
+        One row per facet of P (the smallest position) with the vertices (indices into
+        ``vertices``) on it: the facets of conv(vertices), for the dual certificate.
+    """
+
+    vertices: list
+    tight: list
+    active: tuple
+    facet_rows: tuple
+
+
+def _lcm_den(vals) -> int:
+    den = 1
+    for c in vals:
+        q = int(c.q)
+        if q != 1:
+            den = den * q // math.gcd(den, q)
+    return den
+
+
+def _int_rows(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> tuple[list[list[int]], list[int]]:
+    """Integer rows (a_j, b_j), primitive, with a_j . x <= b_j iff g_j . x <= h_j (h_j > 0)."""
+    A, b = [], []
+    for j in range(len(G)):
+        r = G[j]
+        hj = h[j]
+        den = _lcm_den(list(r) + [hj])
+        a = [int(c.p) * (den // int(c.q)) for c in r]
+        bj = int(hj.p) * (den // int(hj.q))
+        g = math.gcd(bj, *a)
+        if g > 1:
+            a = [x // g for x in a]
+            bj //= g
+        A.append(a)
+        b.append(bj)
+    return A, b
+
+
+def _ppl():
+    import ppl  # heavy C extension: imported only when a rational polyhedron is computed
+
+    return ppl
+
+
+def _generators(A: list[list[int]], b: list[int], m: int):
+    """PPL's minimized generators of {x : A x <= b} (A non-empty)."""
+    if not A:  # an empty constraint system aborts the process inside PPL
+        raise PplBudget("no constraint")
+    ppl = _ppl()
+    cs = ppl.Constraint_System()
+    LE = ppl.Linear_Expression
+    for a, bj in zip(A, b):
+        cs.insert(LE(a, -bj) <= 0)
+    return ppl.C_Polyhedron(cs).minimized_generators()
+
+
+def recession(A: list[list[int]], b: list[int], m: int):
+    """Vertices (e, d) of {A x <= b}, or ("ray", c) for a recession direction c (A c <= 0, c != 0)."""
+    pts = []
+    for g in _generators(A, b, m):
+        if g.is_point():
+            pts.append((tuple(int(c) for c in g.coefficients()), int(g.divisor())))
+        elif g.is_ray() or g.is_line():
+            return "ray", tuple(int(c) for c in g.coefficients())
+    return "bounded", pts
+
+
+def _tight(A: list[list[int]], b: list[int], E: list[tuple[int, ...]], d: list[int]) -> list[list[int]]:
+    """For each vertex e_k / d_k the rows j with a_j . e_k = b_j d_k (exact integers)."""
+    n, F = len(A), len(E)
+    amax = max((abs(x) for r in A for x in r), default=0)
+    emax = max((abs(x) for r in E for x in r), default=0)
+    bmax, dmax = max(abs(x) for x in b), max(d)
+    m = len(A[0])
+    out: list[list[int]] = [[] for _ in range(F)]
+    if amax * emax * m < _I64 and bmax * dmax < _I64:
+        An = np.array(A, dtype=np.int64)
+        En = np.array(E, dtype=np.int64).reshape(F, m)
+        bn = np.array(b, dtype=np.int64)
+        dn = np.array(d, dtype=np.int64)
+        step = max(1, 4_000_000 // max(n, 1))
+        for s in range(0, F, step):
+            Z = (An @ En[s:s + step].T) == np.outer(bn, dn[s:s + step])
+            rows, cols = np.nonzero(Z.T)
+            for k, j in zip(rows.tolist(), cols.tolist()):
+                out[s + k].append(j)
+        return out
+    Am = flint.fmpz_mat(n, m, [x for r in A for x in r])
+    bm = flint.fmpz_mat(n, 1, b)
+    step = max(1, 500_000 // max(n, 1))
+    for s in range(0, F, step):
+        Ec = E[s:s + step]
+        c = len(Ec)
+        Em = flint.fmpz_mat(m, c, [Ec[k][i] for i in range(m) for k in range(c)])
+        D = Am * Em - bm * flint.fmpz_mat(1, c, d[s:s + step])
+        ent = D.entries()
+        for t, x in enumerate(ent):
+            if x == 0:
+                out[s + t % c].append(t // c)
+    return out
+
+
+def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
+    """Vertices and tight sets of P = {x : <g_j, x> <= h_j}, or ("ray", c) when P is unbounded.
+
+    ``G`` rows of fmpq (no zero row), ``h`` fmpq > 0; c is an exact integer direction with
+    <g_j, c> <= 0 for every j (a recession ray or line of P), so 0 is not in int conv(Q).
+
+    Raises
+    ------
+    PplBudget
+        Beyond :func:`within_budget`.
+    """
+    n = len(G)
+    m = len(G[0]) if n else 0
+    if not within_budget(n, m):
+        raise PplBudget(f"{n} constraints in dimension {m} exceed the PPL budget")
+    A, b = _int_rows(G, h)
+    if any(x <= 0 for x in b):
+        raise PplBudget("a right-hand side is not positive")
+    kind, res = recession(A, b, m)
+    if kind == "ray":
+        return kind, res
+    E = [e for e, _ in res]
+    d = [dd for _, dd in res]
+    tight = _tight(A, b, E, d)
+    verts = [tuple(flint.fmpq(x, dd) for x in e) for e, dd in res]
+    # facets of P: rows tight at vertices of affine rank m - 1 (linear rank m, as h_j > 0)
+    on: dict[int, list[int]] = {}
+    for k, T in enumerate(tight):
+        for j in T:
+            on.setdefault(j, []).append(k)
+    groups: dict[tuple, list[int]] = {}
+    for j, ks in on.items():
+        if len(ks) >= m:
+            groups.setdefault((tuple(A[j]), b[j]), []).append(j)
+    facet_rows = []
+    active = []
+    for key, js in groups.items():
+        ks = on[js[0]]
+        if len(ks) == m or _rank_int([E[k] for k in ks], m) == m:
+            facet_rows.append((min(js), tuple(ks)))
+            active.extend(js)
+    return PplPolar(verts, tight, tuple(sorted(active)), tuple(sorted(facet_rows)))
+
+
+def _rank_int(rows: list[tuple[int, ...]], m: int) -> int:
+    return int(flint.fmpz_mat(len(rows), m, [x for r in rows for x in r]).rank())
+
+
+def _pivots(rows: list[tuple]) -> list[int]:
+    """Pivot columns of the row echelon form (the leftmost independent columns)."""
+    if not rows:
+        return []
+    ncol = len(rows[0])
+    R, rk = flint.fmpq_mat(len(rows), ncol, [c for r in rows for c in r]).rref()
+    out = []
+    for i in range(rk):
+        out.append(next(c for c in range(ncol) if R[i, c] != 0))
+    return out
+
+
+def _local_facets(T: tuple, q_of) -> tuple[int, list]:
+    """Facets of the face conv{q_t : t in T} in the checker's local chart (pivot coordinates of
+    the differences to q_{T[0]}, centred at the centroid): (dimension, [(normal, tight)])."""
+    q = {t: tuple(q_of(t)) for t in T}
+    base = q[T[0]]
+    K = _pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
+    cnt = flint.fmpq(len(T))
+    cen = [sum((q[t][k] for t in T), flint.fmpq(0)) / cnt for k in K]
+    loc = {t: tuple(q[t][k] - c for k, c in zip(K, cen)) for t in T}
+    dim = len(K)
+    ppl = _ppl()
+    gs = ppl.Generator_System()
+    for t in T:
+        y = loc[t]
+        den = _lcm_den(y)
+        gs.insert(ppl.point(ppl.Linear_Expression([int(c.p) * (den // int(c.q)) for c in y], 0), den))
+    out = []
+    for c in ppl.C_Polyhedron(gs).minimized_constraints():
+        if not c.is_inequality():
+            raise PplBudget("a face's local chart is not full-dimensional")
+        c0 = int(c.inhomogeneous_term())
+        if c0 <= 0:
+            raise PplBudget("the centroid of a face is not interior in its chart")
+        bvec = tuple(flint.fmpq(-int(x), c0) for x in c.coefficients())
+        S = tuple(t for t in T if sum((bb * yy for bb, yy in zip(bvec, loc[t])), flint.fmpq(0)) == 1)
+        out.append((bvec, S))
+    return dim, out
+
+
+def face_lists(big: Sequence[tuple], q_of, dim: int) -> dict:
+    """Facet lists (checker's local charts) of every non-simplicial face met below ``big``.
+
+    ``big``: sorted point sets of the non-simplicial facets of a ``dim``-dimensional family
+    (more than ``dim`` points); keys and tight sets use the same point labels as ``q_of``.
+    """
+    faces: dict = {}
+    todo = [(tuple(sorted(T)), dim) for T in big]
+    while todo:
+        T, d = todo.pop()
+        if T in faces or len(T) <= d:
+            continue
+        if len(faces) >= PPL_MAX_FACES:
+            raise PplBudget(f"more than {PPL_MAX_FACES} non-simplicial faces")
+        dloc, claimed = _local_facets(T, q_of)
+        faces[T] = tuple(claimed)
+        for _, S in claimed:
+            if len(S) > dloc:
+                todo.append((tuple(sorted(S)), dloc))
+    return faces
+
+
+def cone_direction(rows: Sequence[Sequence[Any]], m: int):
+    """Exact c != 0 with <c, u_j> <= 0 for every row (a ray or line of the cone {c : U c <= 0}),
+    or None when that cone is {0}, i.e. 0 is in int conv(U) (cone(U) = R^m).
+
+    Raises
+    ------
+    PplBudget
+        Beyond :func:`within_budget` or no rows.
+    """
+    n = len(rows)
+    if not within_budget(n, m):
+        raise PplBudget(f"{n} constraints in dimension {m} exceed the PPL budget")
+    A = []
+    for r in rows:
+        den = _lcm_den(r)
+        a = [int(c.p) * (den // int(c.q)) for c in r]
+        if any(a):
+            A.append(a)
+    if not A:
+        return tuple(flint.fmpq(int(k == 0)) for k in range(m))
+    for g in _generators(A, [0] * len(A), m):
+        if g.is_ray() or g.is_line():
+            return tuple(flint.fmpq(int(c)) for c in g.coefficients())
+    return None
