@@ -12,6 +12,7 @@ import numpy as np
 
 from nnverify.errors import NotCertified
 from nnverify.errors import InvalidInput
+from nnverify.certify.family import check_rational_family, max_norm_sq
 from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
 
 __all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
@@ -243,12 +244,27 @@ class _Data:
         self.rows = rows
         self.h = h
         self.m = len(rows[self.keys[0]])
-        if floats is not None:
-            self.Gf, self.hf = floats
-        else:
-            self.Gf = np.array([[num.to_float(c) for c in rows[j]] for j in self.keys], dtype=float).reshape(-1, self.m)
-            self.hf = np.array([num.to_float(h[j]) for j in self.keys], dtype=float)
+        self._floats = floats
         self.pos = {j: i for i, j in enumerate(self.keys)}
+
+    @property
+    def Gf(self):
+        if self._floats is None:
+            self._float_images()
+        return self._floats[0]
+
+    @property
+    def hf(self):
+        if self._floats is None:
+            self._float_images()
+        return self._floats[1]
+
+    def _float_images(self) -> None:
+        import numpy as np
+
+        num, rows, h = self.num, self.rows, self.h
+        Gf = np.array([[num.to_float(c) for c in rows[j]] for j in self.keys], dtype=float).reshape(-1, self.m)
+        self._floats = (Gf, np.array([num.to_float(h[j]) for j in self.keys], dtype=float))
 
     def tight_set(self, a: tuple, where: str) -> tuple[int, ...]:
         """The j with <a, g_j> = h_j; raises NotCertified if some <a, g_j> > h_j."""
@@ -286,6 +302,11 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
     m = data.m
     if not facets:
         raise NotCertified(f"{where}: the certificate lists no facet")
+    if num.kind == "rational" and m >= 2 and len(facets) >= 48:  # the same checks, on whole integer matrices
+        check_rational_family(data.keys, data.rows, data.h, facets, m, where,
+                              lambda k, T: _face_ridges(T, faces, q_of, num, memo, f"{where}: facet {k}"),
+                              closure=closure)
+        return
     seen = set()
     tights = []
     for k, (a, T) in enumerate(facets):
@@ -439,7 +460,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
             qcache[j] = v
         return v
 
-    facets = [(tuple(conv(c) for c in a), tuple(T)) for a, T in certificate.facets]
+    facets = [(tuple(map(conv, a)), tuple(T)) for a, T in certificate.facets]
     faces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in certificate.faces.items()}
     if certificate.dual is None:
         _check_family(data, facets, faces, q_of, num, {}, "certificate")
@@ -457,11 +478,14 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         dfaces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v]
                   for k, v in (certificate.dual_faces or {}).items()}
         _check_family(ddata, dual, dfaces, lambda k: A[k], num, {}, "certificate (dual)")
-    best = None
-    for a, _ in facets:
-        v = sum((c * c for c in a), num.zero())
-        if best is None or num.sign(v - best) > 0:
-            best = v
+    if kind == "rational":
+        best = max_norm_sq([a for a, _ in facets], m)
+    else:
+        best = None
+        for a, _ in facets:
+            v = sum((c * c for c in a), num.zero())
+            if best is None or num.sign(v - best) > 0:
+                best = v
     if not (0 <= certificate.argmax < len(facets)):
         raise NotCertified("the certificate's argmax index is out of range")
     a_star = facets[certificate.argmax][0]

@@ -231,7 +231,7 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
     else:
         facet_rows = res.facet_rows
     F = len(verts)
-    V = np.array([[_fmpq_float(c) for c in v] for v in verts], dtype=float).reshape(F, m)
+    V = res.vertices_float if m != 2 else res.vertices_float[order]
     est = np.einsum("ij,ij->i", V, V)
     top = float(est.max()) if F else 0.0
     cand = range(F) if not (np.isfinite(top) and top > 0) else np.flatnonzero(est >= top * (1 - 1e-9)).tolist()

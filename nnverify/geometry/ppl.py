@@ -72,12 +72,15 @@ class PplPolar:
     facet_rows : tuple of (int, tuple of int)
         One row per facet of P (the smallest position) with the vertices (indices into
         ``vertices``) on it: the facets of conv(vertices), for the dual certificate.
+    vertices_float : ndarray (F, m)
+        Float images of the vertices.
     """
 
     vertices: list
     tight: list
     active: tuple
     facet_rows: tuple
+    vertices_float: np.ndarray
 
 
 def _lcm_den(vals) -> int:
@@ -91,6 +94,20 @@ def _lcm_den(vals) -> int:
 
 def _int_rows(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> tuple[list[list[int]], list[int]]:
     """Integer rows (a_j, b_j), primitive, with a_j . x <= b_j iff g_j . x <= h_j (h_j > 0)."""
+    n = len(G)
+    m = len(G[0])
+    N, D = flint.fmpq_mat(n, m + 1, [c for j in range(n) for c in tuple(G[j]) + (h[j],)]).numer_denom()
+    if int(D).bit_length() <= 62:  # one small common denominator: flint's conversion
+        flat = [int(x) for x in N.entries()]
+        A, b = [], []
+        for i in range(0, len(flat), m + 1):
+            r = flat[i:i + m + 1]
+            g = math.gcd(*r)
+            if g > 1:
+                r = [x // g for x in r]
+            A.append(r[:-1])
+            b.append(r[-1])
+        return A, b
     A, b = [], []
     for j in range(len(G)):
         r = G[j]
@@ -113,8 +130,8 @@ def _ppl():
     return ppl
 
 
-def _generators(A: list[list[int]], b: list[int], m: int):
-    """PPL's minimized generators of {x : A x <= b} (A non-empty)."""
+def _polyhedron(A: list[list[int]], b: list[int], m: int):
+    """PPL's C_Polyhedron {x : A x <= b} (A non-empty)."""
     if not A:  # an empty constraint system aborts the process inside PPL
         raise PplBudget("no constraint")
     ppl = _ppl()
@@ -122,18 +139,29 @@ def _generators(A: list[list[int]], b: list[int], m: int):
     LE = ppl.Linear_Expression
     for a, bj in zip(A, b):
         cs.insert(LE(a, -bj) <= 0)
-    return ppl.C_Polyhedron(cs).minimized_generators()
+    return ppl.C_Polyhedron(cs)
+
+
+def _generators(A: list[list[int]], b: list[int], m: int):
+    return _polyhedron(A, b, m).minimized_generators()
 
 
 def recession(A: list[list[int]], b: list[int], m: int):
-    """Vertices (e, d) of {A x <= b}, or ("ray", c) for a recession direction c (A c <= 0, c != 0)."""
+    """("bounded", vertices (e, d), irredundant constraints as primitive (a, b)) of {A x <= b},
+    or ("ray", c) for a recession direction c (A c <= 0, c != 0)."""
+    P = _polyhedron(A, b, m)
     pts = []
-    for g in _generators(A, b, m):
+    for g in P.minimized_generators():
         if g.is_point():
             pts.append((tuple(int(c) for c in g.coefficients()), int(g.divisor())))
         elif g.is_ray() or g.is_line():
             return "ray", tuple(int(c) for c in g.coefficients())
-    return "bounded", pts
+    facets = set()
+    for c in P.minimized_constraints():
+        if not c.is_inequality():  # 0 is interior (b > 0): no equality can appear
+            raise PplBudget("PPL returned an equality for a full-dimensional polyhedron")
+        facets.add((tuple(-int(x) for x in c.coefficients()), int(c.inhomogeneous_term())))
+    return "bounded", pts, facets
 
 
 def _tight(A: list[list[int]], b: list[int], E: list[tuple[int, ...]], d: list[int]) -> list[list[int]]:
@@ -155,6 +183,20 @@ def _tight(A: list[list[int]], b: list[int], E: list[tuple[int, ...]], d: list[i
             rows, cols = np.nonzero(Z.T)
             for k, j in zip(rows.tolist(), cols.tolist()):
                 out[s + k].append(j)
+        return out
+    if (amax * emax * m).bit_length() < 1000 and (bmax * dmax).bit_length() < 1000:
+        # floats with an error bound sort out the clearly slack pairs; ints decide the rest
+        Af = np.array([[float(x) for x in r] for r in A])
+        bf = np.array([float(x) for x in b])
+        Ef = np.array([[float(x) for x in r] for r in E]).reshape(F, m)
+        df = np.array([float(x) for x in d])
+        step = max(1, 4_000_000 // max(n, 1))
+        for s in range(0, F, step):
+            val = Ef[s:s + step] @ Af.T - np.outer(df[s:s + step], bf)
+            bound = (2 * m + 16) * 2.0 ** -53 * (np.abs(Ef[s:s + step]) @ np.abs(Af).T + np.outer(df[s:s + step], np.abs(bf)))
+            for k, j in np.argwhere(np.abs(val) <= bound + 1e-300).tolist():
+                if sum(p * q for p, q in zip(A[j], E[s + k])) == b[j] * d[s + k]:
+                    out[s + k].append(j)
         return out
     Am = flint.fmpz_mat(n, m, [x for r in A for x in r])
     bm = flint.fmpz_mat(n, 1, b)
@@ -189,34 +231,34 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
     A, b = _int_rows(G, h)
     if any(x <= 0 for x in b):
         raise PplBudget("a right-hand side is not positive")
-    kind, res = recession(A, b, m)
-    if kind == "ray":
-        return kind, res
+    got = recession(A, b, m)
+    if got[0] == "ray":
+        return got
+    _, res, irredundant = got
     E = [e for e, _ in res]
     d = [dd for _, dd in res]
     tight = _tight(A, b, E, d)
     verts = [tuple(flint.fmpq(x, dd) for x in e) for e, dd in res]
-    # facets of P: rows tight at vertices of affine rank m - 1 (linear rank m, as h_j > 0)
     on: dict[int, list[int]] = {}
     for k, T in enumerate(tight):
         for j in T:
             on.setdefault(j, []).append(k)
-    groups: dict[tuple, list[int]] = {}
-    for j, ks in on.items():
-        if len(ks) >= m:
-            groups.setdefault((tuple(A[j]), b[j]), []).append(j)
-    facet_rows = []
+    first: dict[tuple, int] = {}
     active = []
-    for key, js in groups.items():
-        ks = on[js[0]]
-        if len(ks) == m or _rank_int([E[k] for k in ks], m) == m:
-            facet_rows.append((min(js), tuple(ks)))
-            active.extend(js)
-    return PplPolar(verts, tight, tuple(sorted(active)), tuple(sorted(facet_rows)))
-
-
-def _rank_int(rows: list[tuple[int, ...]], m: int) -> int:
-    return int(flint.fmpz_mat(len(rows), m, [x for r in rows for x in r]).rank())
+    for j in range(n):  # rows are primitive, as are PPL's constraints: equal keys, equal facets
+        key = (tuple(A[j]), b[j])
+        if key in irredundant:
+            active.append(j)
+            first.setdefault(key, j)
+    if len(first) != len(irredundant):
+        raise PplBudget("an irredundant constraint of PPL matches no row")
+    facet_rows = tuple(sorted((j, tuple(on.get(j, ()))) for j in first.values()))
+    emax = max((abs(x) for e in E for x in e), default=0)
+    if emax < (1 << 53) and max(d) < (1 << 53):
+        Vf = np.array(E, dtype=float).reshape(len(E), m) / np.array(d, dtype=float)[:, None]
+    else:
+        Vf = np.array([[int(x) / dd for x in e] for e, dd in res], dtype=float).reshape(len(E), m)
+    return PplPolar(verts, tight, tuple(active), facet_rows, Vf)
 
 
 def _pivots(rows: list[tuple]) -> list[int]:
