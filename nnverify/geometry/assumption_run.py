@@ -27,6 +27,7 @@ from nnverify.geometry._types import UnboundedCell
 from nnverify.geometry.assumption_exact import rank
 from nnverify.geometry._types import A1Certificate, A1Result
 from nnverify.numbers.exact import fmpq_from_float
+from nnverify.geometry import ppl
 
 __all__ = ["EXACT_ONLY_MAX", "run_exact", "run_float"]
 
@@ -124,11 +125,43 @@ def _try_extreme_subset(P, S, m, F, *, solver: str):
     return certify_holds(S, W, m, F)
 
 
+def _run_ppl(U, S, *, solver: str, want_margin: bool, t0: float):
+    """Rational (A1) through PPL: the cone {c : <c, u_j> <= 0} is {0} iff (A1) holds (else any
+    of its rays separates); a minimal spanning subset from candidates (all points of a small
+    set, reduced greedily with exact cone tests, weights by PPL's exact MIP.  None when beyond
+    PPL's budget or when (A1) holds for a large set (the float-guided search proposes its
+    spanning subset, checked exactly)."""
+    m, n = U.dimension, len(S)
+    if n == 0 or not ppl.within_budget(n, m):
+        return None
+    te = time.perf_counter()
+    try:
+        rows = list(S)
+        c = ppl.cone_direction(rows, m)
+        cert, method = None, "PPL"
+        if c is None:
+            if n > EXACT_ONLY_MAX:
+                # (A1) holds; a large set's spanning subset comes from the float-guided search
+                # (exact greedy cone tests on a hundred candidates cost seconds in PPL)
+                return None
+            cert = ppl.minimal_spanning(rows, list(range(n)), m)
+            if cert is None:  # pragma: no cover - cone(U) = R^m
+                return None
+    except ppl.PplBudget:
+        return None
+    timings = {"exact": time.perf_counter() - te}
+    return _finish(U, S, RATIONAL, cert, c, method, want_margin=want_margin, timings=timings, t0=t0, solver=solver)
+
+
 def run_exact(U, *, solver: str, want_margin: bool, t0: float):
 
     m = U.dimension
     F = ALGEBRAIC if U.arithmetic == "algebraic" else RATIONAL
     S = _ExactRows(U)
+    if F is RATIONAL:
+        got = _run_ppl(U, S, solver=solver, want_margin=want_margin, t0=t0)
+        if got is not None:
+            return got
     P = np.asarray(U.points[1:], dtype=float)
     timings: dict[str, float] = {}
     method = "float-guided"
@@ -194,6 +227,12 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
                 if cert is None:  # pragma: no cover - exact_spanning returns a spanning set
                     raise NotCertified(f"{U.label}: exact spanning subset search failed")
         timings["exact"] = time.perf_counter() - te
+    return _finish(U, S, F, cert, c, method, want_margin=want_margin, timings=timings, t0=t0, solver=solver)
+
+
+def _finish(U, S, F, cert, c, method: str, *, want_margin: bool, timings: dict, t0: float, solver: str):
+    """The A1Result from an exact spanning certificate ``cert`` or a separating direction ``c``."""
+    V = None
     holds = cert is not None
     if holds:
         Vs, lam, mini = cert

@@ -33,7 +33,9 @@ __all__ = [
     "PplBudget",
     "PplPolar",
     "cone_direction",
+    "minimal_spanning",
     "polar",
+    "positive_weights",
     "within_budget",
 ]
 
@@ -348,3 +350,59 @@ def cone_direction(rows: Sequence[Sequence[Any]], m: int):
         if g.is_ray() or g.is_line():
             return tuple(flint.fmpq(int(c)) for c in g.coefficients())
     return None
+
+
+def positive_weights(rows: Sequence[Sequence[Any]], m: int):
+    """Exact lambda > 0 summing to 1 with sum lambda_j rows[j] = 0 (PPL's exact MIP solver:
+    lambda_j >= 1, then normalised), or None when there is none.
+
+    Raises
+    ------
+    PplBudget
+        No rows or beyond the budget.
+    """
+    n = len(rows)
+    if not within_budget(n, m):
+        raise PplBudget(f"{n} variables in dimension {m} exceed the PPL budget")
+    ppl = _ppl()
+    ints, dens = [], []
+    for r in rows:  # row j scaled by den_j: weight lambda_j of the scaled row is lambda_j den_j of r_j
+        den = _lcm_den(r)
+        dens.append(den)
+        ints.append([int(c.p) * (den // int(c.q)) for c in r])
+    mip = ppl.MIP_Problem(n)
+    for i in range(m):
+        mip.add_constraint(ppl.Linear_Expression([a[i] for a in ints], 0) == 0)
+    for j in range(n):
+        mip.add_constraint(ppl.Variable(j) >= 1)
+    if mip.solve()["status"] != "optimized":
+        return None
+    pt = mip.optimizing_point()
+    lam = [flint.fmpq(int(c) * dj, int(pt.divisor())) for c, dj in zip(pt.coefficients(), dens)]
+    tot = sum(lam, flint.fmpq(0))
+    return [x / tot for x in lam]
+
+
+def minimal_spanning(rows: Sequence[Sequence[Any]], W: Sequence[int], m: int):
+    """Inclusion-minimal V (subset of W) with 0 in int conv(rows[V]), its weights and for each v
+    a direction c_v != 0 with <c_v, w> <= 0 on V minus v; None when rows[W] do not span.
+
+    Greedy: drop w while the cone {c : <c, u> <= 0, u in V minus w} stays {0} (PPL).
+    """
+    V = list(W)
+    if cone_direction([rows[j] for j in V], m) is not None:
+        return None
+    for w in list(V):
+        trial = [j for j in V if j != w]
+        if len(trial) > m and cone_direction([rows[j] for j in trial], m) is None:
+            V = trial
+    lam = positive_weights([rows[j] for j in V], m)
+    if lam is None:  # pragma: no cover - cone(V) = R^m implies positive weights
+        return None
+    mini = []
+    for t, v in enumerate(V):
+        c = cone_direction([rows[j] for j in V if j != v], m)
+        if c is None:  # pragma: no cover - V is minimal by construction
+            return None
+        mini.append((v, c))
+    return V, tuple(lam), tuple(mini)
