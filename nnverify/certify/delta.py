@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import flint
 import numpy as np
 
 from nnverify.errors import NotCertified
@@ -93,6 +94,7 @@ class PolarCertificate:
 # ---------------------------------------------------------------------------------------------
 
 _U = 2.0 ** -53
+_FMPQ = type(flint.fmpq(0))
 
 
 class _Num:
@@ -302,7 +304,8 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
     m = data.m
     if not facets:
         raise NotCertified(f"{where}: the certificate lists no facet")
-    if num.kind == "rational" and m >= 2 and len(facets) >= 48:  # the same checks, on whole integer matrices
+    if num.kind == "rational" and m >= 2 and (len(facets) >= 48 or len(data.keys) >= 256):
+        # the same checks, on whole integer matrices
         check_rational_family(data.keys, data.rows, data.h, facets, m, where,
                               lambda k, T: _face_ridges(T, faces, q_of, num, memo, f"{where}: facet {k}"),
                               closure=closure)
@@ -422,7 +425,8 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     else:
         pts = []
         for i, r in enumerate(Q):
-            pts.append([fmpq_from_float(float(c)) if isinstance(c, float) else parse_coordinate(c, where=f"Q[{i}]") for c in r])
+            pts.append([c if type(c) is _FMPQ else fmpq_from_float(float(c)) if isinstance(c, float)
+                        else parse_coordinate(c, where=f"Q[{i}]") for c in r])
         index = [i for i, r in enumerate(pts) if any(c != 0 for c in r)]
         kind = "rational" if all(is_rational(c) for r in pts for c in r) else "algebraic"
 

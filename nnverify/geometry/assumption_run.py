@@ -128,23 +128,33 @@ def _try_extreme_subset(P, S, m, F, *, solver: str):
 def _run_ppl(U, S, *, solver: str, want_margin: bool, t0: float):
     """Rational (A1) through PPL: the cone {c : <c, u_j> <= 0} is {0} iff (A1) holds (else any
     of its rays separates); a minimal spanning subset from candidates (all points of a small
-    set, reduced greedily with exact cone tests, weights by PPL's exact MIP.  None when beyond
-    PPL's budget or when (A1) holds for a large set (the float-guided search proposes its
-    spanning subset, checked exactly)."""
+    set; for a large one, positive dependencies over extreme points, see
+    :func:`nnverify.geometry.ppl.spanning_candidates`), reduced greedily with exact cone tests,
+    weights by PPL's exact MIP.  None when beyond PPL's budget (the general path decides)."""
     m, n = U.dimension, len(S)
     if n == 0 or not ppl.within_budget(n, m):
         return None
     te = time.perf_counter()
     try:
         rows = list(S)
-        c = ppl.cone_direction(rows, m)
-        cert, method = None, "PPL"
+        cert, method, c, W = None, "PPL", None, None
+        if n > EXACT_ONLY_MAX:
+            # candidates: extreme points along fixed directions (floats only propose), then at
+            # most m exact LPs collect positive dependencies that span R^m: (A1) holds
+            P = np.asarray(U.points[1:], dtype=float)
+            cand = np.unique(np.argmax(P @ _directions(m).T, axis=0)).tolist()
+            W = ppl.spanning_candidates(rows, cand, m)
+            method = "float-guided (extreme points) + PPL"
+        if W is None:
+            c = ppl.cone_direction(rows, m)  # the exact decision over all of U
+            if c is None:
+                W = list(range(n)) if n <= EXACT_ONLY_MAX else ppl.spanning_candidates(rows, list(range(n)), m)
+                if W is None:  # pragma: no cover - cone(U) = R^m, so all of U spans
+                    return None
+            else:
+                method = "PPL"
         if c is None:
-            if n > EXACT_ONLY_MAX:
-                # (A1) holds; a large set's spanning subset comes from the float-guided search
-                # (exact greedy cone tests on a hundred candidates cost seconds in PPL)
-                return None
-            cert = ppl.minimal_spanning(rows, list(range(n)), m)
+            cert = ppl.minimal_spanning(rows, W, m)
             if cert is None:  # pragma: no cover - cone(U) = R^m
                 return None
     except ppl.PplBudget:

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import flint
 import numpy as np
 
 from nnverify.errors import InvalidInput
@@ -27,6 +28,8 @@ from nnverify.numbers.backends import make_arith
 from nnverify.geometry._types import UnboundedCell
 
 __all__ = ["PolarMaxResult", "max_norm_polar"]
+
+_FMPQ = type(flint.fmpq(0))
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,7 @@ def _exact_rows(Q: Any, where: str):
             if not isinstance(r, (list, tuple, np.ndarray)):
                 raise InvalidInput(f"{where}: row {i} is not a list of coordinates")
             rows.append([
-                fmpq_from_float(float(c)) if isinstance(c, (float, np.floating)) else parse_coordinate(
+                c if type(c) is _FMPQ else fmpq_from_float(float(c)) if isinstance(c, (float, np.floating)) else parse_coordinate(
                     int(c) if isinstance(c, np.integer) else c, where=f"{where}[{i}][{k}]")
                 for k, c in enumerate(r)
             ])

@@ -36,6 +36,7 @@ __all__ = [
     "minimal_spanning",
     "polar",
     "positive_weights",
+    "spanning_candidates",
     "within_budget",
 ]
 
@@ -406,3 +407,57 @@ def minimal_spanning(rows: Sequence[Sequence[Any]], W: Sequence[int], m: int):
             return None
         mini.append((v, c))
     return V, tuple(lam), tuple(mini)
+
+
+def _basic_support(ints: list[list[int]], target: list[int], m: int) -> list[int] | None:
+    """Support of a basic solution lambda >= 0 of sum lambda_j ints[j] = target (PPL's exact
+    simplex), or None when infeasible."""
+    ppl = _ppl()
+    n = len(ints)
+    mip = ppl.MIP_Problem(n)
+    for i in range(m):
+        mip.add_constraint(ppl.Linear_Expression([a[i] for a in ints], -target[i]) == 0)
+    for j in range(n):
+        mip.add_constraint(ppl.Variable(j) >= 0)
+    if mip.solve()["status"] != "optimized":
+        return None
+    return [j for j, c in enumerate(mip.optimizing_point().coefficients()) if c != 0]
+
+
+def spanning_candidates(rows: Sequence[Sequence[Any]], W: Sequence[int], m: int) -> list[int] | None:
+    """A small V (subset of W) with 0 in int conv(rows[V]), or None (then W may not span).
+
+    Positive dependencies are collected until they span R^m: for a row w outside the span so
+    far, a basic solution of sum lambda_j u_j = -w over W (lambda >= 0, at most m non-zeros)
+    gives {w} and its support with 0 = w + sum lambda_j u_j, all weights positive.  The sum of
+    these dependencies is a positive combination of V equal to 0, and V spans R^m, so cone(V)
+    = R^m.  At most m exact LPs on |W| variables.
+    """
+    W = list(W)
+    if not within_budget(len(W), m):
+        raise PplBudget(f"{len(W)} variables in dimension {m} exceed the PPL budget")
+    ints = []
+    for j in W:
+        r = rows[j]
+        den = _lcm_den(r)
+        ints.append([int(c.p) * (den // int(c.q)) for c in r])
+    V: list[int] = []
+    span = 0
+    for t in range(len(W)):
+        if span == m:
+            break
+        a = ints[t]
+        if not any(a) or (V and _rank_int([ints[i] for i in V] + [a], m) == span):
+            continue
+        S = _basic_support(ints, [-x for x in a], m)
+        if S is None:
+            return None
+        V = sorted(set(V) | {t} | set(S))
+        span = _rank_int([ints[i] for i in V], m)
+    if span < m:
+        return None
+    return [W[i] for i in V]
+
+
+def _rank_int(rows: list[list[int]], m: int) -> int:
+    return int(flint.fmpz_mat(len(rows), m, [x for r in rows for x in r]).rank())
