@@ -48,6 +48,14 @@ def _scaled(vec) -> tuple[list[int], int]:
 def _scaled_rows(vecs, m: int) -> tuple[list[list[int]], list[int]]:
     """Integer rows e_k and d_k > 0 with vecs[k] = e_k / d_k: one common denominator (flint's
     matrix conversion) when it is small, else per row."""
+    sample = [c for v in vecs[:: max(1, len(vecs) // 8)] for c in v]
+    if _scaled(sample)[1].bit_length() > 40:  # a large common denominator: per row
+        E, d = [], []
+        for v in vecs:
+            e, dk = _scaled(v)
+            E.append(e)
+            d.append(dk)
+        return E, d
     N, D = flint.fmpq_mat(len(vecs), m, [c for v in vecs for c in v]).numer_denom()
     D = int(D)
     if D.bit_length() <= 62:

@@ -325,10 +325,20 @@ def parse_action_set(obj: Any, *, where: str, key_path: str = "actions", name: s
     if len(obj) == 0:
         raise InvalidInput(f"{where}: '{key_path}' is empty (it must contain at least the zero action)")
     rows = []
+    memo: dict = {}  # repeated coordinate texts (e.g. "1/6" in every row) are parsed once
     for k, p in enumerate(obj):
         if not isinstance(p, list):
             raise InvalidInput(f"{where}: {key_path}[{k}] is {json_repr(p) if not isinstance(p, dict) else 'an object'}, not a list of coordinates")
-        rows.append([parse_coordinate(c, where=f"{where}: {key_path}[{k}][{j}]") for j, c in enumerate(p)])
+        row = []
+        for j, c in enumerate(p):
+            key = (type(c), c) if isinstance(c, str) else None
+            v = memo.get(key) if key is not None else None
+            if v is None:
+                v = parse_coordinate(c, where=f"{where}: {key_path}[{k}][{j}]")
+                if key is not None:
+                    memo[key] = v
+            row.append(v)
+        rows.append(row)
     return _build(rows, exact=True, name=name, source=where, where=where)
 
 

@@ -219,7 +219,10 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
 
     res = _ppl.polar(G, h)
     if isinstance(res, tuple):
-        raise _unbounded(where, f"(A1) fails: the polar set contains the ray {res[1]} (PPL), it is unbounded")
+        ray = np.array([float(c) for c in res[1]])
+        ray = ray / (np.linalg.norm(ray) or 1.0)
+        raise _unbounded(where, "(A1) fails: the polar set contains the ray with direction "
+                                f"({', '.join(f'{c:.6g}' for c in ray)}) (exact, PPL), it is unbounded")
     m = len(G[0])
     verts, tight = list(res.vertices), list(res.tight)
     if m == 2:  # counter-clockwise by exact angle

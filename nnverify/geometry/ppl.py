@@ -99,8 +99,10 @@ def _int_rows(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> tuple[list[list[i
     """Integer rows (a_j, b_j), primitive, with a_j . x <= b_j iff g_j . x <= h_j (h_j > 0)."""
     n = len(G)
     m = len(G[0])
-    N, D = flint.fmpq_mat(n, m + 1, [c for j in range(n) for c in tuple(G[j]) + (h[j],)]).numer_denom()
-    if int(D).bit_length() <= 62:  # one small common denominator: flint's conversion
+    step = max(1, n // 8)
+    small = _lcm_den([c for j in range(0, n, step) for c in tuple(G[j]) + (h[j],)]).bit_length() <= 40
+    N, D = flint.fmpq_mat(n, m + 1, [c for j in range(n) for c in tuple(G[j]) + (h[j],)]).numer_denom() if small else (None, 0)
+    if small and int(D).bit_length() <= 62:  # one small common denominator: flint's conversion
         flat = [int(x) for x in N.entries()]
         A, b = [], []
         for i in range(0, len(flat), m + 1):
