@@ -120,7 +120,7 @@ def cli_times(names, reps: int = 3):
         ts = []
         for _ in range(reps):
             p = subprocess.run(["/usr/bin/time", "-f", "%e", sys.executable, "-m", "nnverify", "check",
-                                str(PEERS / f"{name}.json")], capture_output=True, text=True, env=env)
+                                str(PEERS / f"{name}.json")], check=False, capture_output=True, text=True, env=env)
             if p.returncode != 0:
                 raise RuntimeError(f"nnverify check {name}: exit {p.returncode}: {p.stderr[-300:]}")
             ts.append(float(p.stderr.strip().splitlines()[-1]))
@@ -150,11 +150,11 @@ def main() -> None:
 
 def _markdown(meta, peer, rand, cli) -> str:
     L = ["## Exact rational geometry through PPL: nnverify vs PPL's bare vertex enumeration", "",
-         f"Best of {meta['rounds']} interleaved rounds. Baseline: PPL alone (constraints of V_U(0) integer-scaled, "
-         "`C_Polyhedron`, `minimized_generators`). nnverify: `delta(U, exact=True)` with the certificate built "
-         "and re-verified by the independent checker. Ratio = nnverify / PPL bare (target <= 1.5). "
-         "(A1): `check_a1(exact=True, margin=False)` with `verify_a1`; margin: the same with the exact margin "
-         "(single run).", "",
+         (f"Best of {meta['rounds']} interleaved rounds. Baseline: PPL alone (constraints of V_U(0) integer-scaled, "
+          "`C_Polyhedron`, `minimized_generators`). nnverify: `delta(U, exact=True)` with the certificate built "
+          "and re-verified by the independent checker. Ratio = nnverify / PPL bare (target <= 1.5). "
+          "(A1): `check_a1(exact=True, margin=False)` with `verify_a1`; margin: the same with the exact margin "
+          "(single run)."), "",
          "| case | m | p | vertices | PPL bare s | delta+cert+verify s | ratio | equal | (A1) s | (A1) method | (A1)+margin s | margin | delta |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in peer + rand:

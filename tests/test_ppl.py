@@ -14,7 +14,6 @@ import math
 from fractions import Fraction
 
 import flint
-import numpy as np
 import ppl as pplpy
 import pytest
 from hypothesis import given, settings
@@ -26,7 +25,12 @@ from nnverify.errors import NotCertified
 from nnverify.geometry.actionset import action_set, load_action_set
 from nnverify.geometry.assumption import check_a1, verify_a1
 from nnverify.geometry.polar import max_norm_polar
-from nnverify.geometry.voronoi import UnboundedCell, cell_halfspaces, cell_vertices, delta
+from nnverify.geometry.voronoi import (
+    UnboundedCell,
+    cell_halfspaces,
+    cell_vertices,
+    delta,
+)
 from nnverify.strategies import action_sets
 
 

@@ -20,8 +20,9 @@ count, never a time); beyond the budget the caller falls back to its own exact c
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import flint
 import numpy as np
