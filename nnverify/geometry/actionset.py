@@ -161,8 +161,22 @@ def _build(rows, *, exact: bool, name, source, where: str) -> ActionSet:
                 members.append([k])
             else:
                 members[found].append(k)
+        elif arithmetic == "rational":  # float images as hash keys (hashing fmpq is slow), exact compare
+            fkey = tuple(floats[k].tolist())
+            cands = groups.get(fkey)
+            found = None
+            for j in cands or ():
+                if list(rows[distinct[j]]) == list(rows[k]):
+                    found = j
+                    break
+            if found is None:
+                groups.setdefault(fkey, []).append(len(distinct))
+                distinct.append(k)
+                members.append([k])
+            else:
+                members[found].append(k)
         else:
-            hkey = tuple(rows[k]) if arithmetic == "rational" else tuple(floats[k].tolist())
+            hkey = tuple(floats[k].tolist())
             j = groups.get(hkey)
             if j is None:
                 groups[hkey] = len(distinct)  # type: ignore[assignment]
