@@ -292,7 +292,7 @@ class _Data:
         return tuple(out)
 
 
-def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where: str, *, closure: bool = True) -> None:
+def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where: str, *, closure: bool = True):
     """Verify that ``facets`` is the complete facet list of conv{g_j / h_j} of ``data``.
 
     Each facet must (i) support every point (<a, g_j> <= h_j), (ii) have exactly the claimed
@@ -306,10 +306,9 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
         raise NotCertified(f"{where}: the certificate lists no facet")
     if num.kind == "rational" and m >= 2 and (len(facets) >= 48 or len(data.keys) >= 256):
         # the same checks, on whole integer matrices
-        check_rational_family(data.keys, data.rows, data.h, facets, m, where,
-                              lambda k, T: _face_ridges(T, faces, q_of, num, memo, f"{where}: facet {k}"),
-                              closure=closure)
-        return
+        return check_rational_family(data.keys, data.rows, data.h, facets, m, where,
+                                     lambda k, T: _face_ridges(T, faces, q_of, num, memo, f"{where}: facet {k}"),
+                                     closure=closure)
     seen = set()
     tights = []
     for k, (a, T) in enumerate(facets):
@@ -467,11 +466,11 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     facets = [(tuple(map(conv, a)), tuple(T)) for a, T in certificate.facets]
     faces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in certificate.faces.items()}
     if certificate.dual is None:
-        _check_family(data, facets, faces, q_of, num, {}, "certificate")
+        scaled = _check_family(data, facets, faces, q_of, num, {}, "certificate")
     else:
         # dual proof: conv(A) (A = listed normals) has facets with normals q_j, so
         # {q : <a, q> <= 1, a in A} = conv{q_j} = conv(Q) and A is every vertex of P
-        _check_family(data, facets, faces, q_of, num, {}, "certificate", closure=False)
+        scaled = _check_family(data, facets, faces, q_of, num, {}, "certificate", closure=False)
         A = {k: facets[k][0] for k in range(len(facets))}
         ddata = _Data(num, A, {k: num.one() for k in A})
         dual = []
@@ -483,7 +482,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
                   for k, v in (certificate.dual_faces or {}).items()}
         _check_family(ddata, dual, dfaces, lambda k: A[k], num, {}, "certificate (dual)")
     if kind == "rational":
-        best = max_norm_sq([a for a, _ in facets], m)
+        best = max_norm_sq([a for a, _ in facets], m, scaled)
     else:
         best = None
         for a, _ in facets:

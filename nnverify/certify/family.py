@@ -226,12 +226,13 @@ def _ranks_full(A: list[list[int]], tights: list[list[int]], m: int, where: str)
             raise NotCertified(f"{where}: facet {k}: its tight points do not span a hyperplane (rank < {m})")
 
 
-def check_rational_family(keys, rows, h, facets, m: int, where: str, ridges_of, *, closure: bool = True) -> None:
+def check_rational_family(keys, rows, h, facets, m: int, where: str, ridges_of, *, closure: bool = True):
     """Exact batched check that ``facets`` is the complete facet list of conv{g_j / h_j}.
 
     ``keys``: sorted point labels; ``rows[j]``, ``h[j]``: fmpq data; ``facets``: (normal, T)
     with fmpq normals; ``ridges_of(k, T)``: the ridges (point sets) of a non-simplicial facet,
-    verified by the caller's recursion.  Requires m >= 2.
+    verified by the caller's recursion.  Requires m >= 2.  Returns the normals as integer rows
+    with their denominators (for :func:`max_norm_sq`).
     """
     if not facets:
         raise NotCertified(f"{where}: the certificate lists no facet")
@@ -257,6 +258,7 @@ def check_rational_family(keys, rows, h, facets, m: int, where: str, ridges_of, 
         raise NotCertified(f"{where}: a facet repeats the normal of an earlier facet")
     if closure:
         _closure(tights, m, where, ridges_of)
+    return E, dd
 
 
 def _closure(tights: list[tuple], m: int, where: str, ridges_of) -> None:
@@ -307,9 +309,10 @@ def _closure(tights: list[tuple], m: int, where: str, ridges_of) -> None:
                 raise NotCertified(f"{where}: facet {k}: the ridge on points {ridge} lies in no other listed facet")
 
 
-def max_norm_sq(vecs, m: int):
-    """max ||v||^2 over the fmpq vectors ``vecs``, exactly (an fmpq)."""
-    E, d = _scaled_rows(vecs, m)
+def max_norm_sq(vecs, m: int, scaled=None):
+    """max ||v||^2 over the fmpq vectors ``vecs``, exactly (an fmpq); ``scaled``: their integer
+    rows and denominators when already at hand."""
+    E, d = scaled if scaled is not None else _scaled_rows(vecs, m)
     emax = max((abs(x) for r in E for x in r), default=0)
     if len(set(d)) == 1 and emax * emax * m < _I62:
         n2 = np.einsum("ij,ij->i", *(2 * [np.array(E, dtype=np.int64).reshape(len(E), m)]))

@@ -170,6 +170,14 @@ def recession(A: list[list[int]], b: list[int], m: int):
     return "bounded", pts, facets
 
 
+def _fmpq_rows(E: list[tuple[int, ...]], d: list[int], m: int) -> list[tuple]:
+    """The rows e_k / d_k as fmpq tuples (flint's matrix division when d is common)."""
+    if E and len(set(d)) == 1:
+        flat = (flint.fmpq_mat(flint.fmpz_mat(len(E), m, [x for e in E for x in e])) / d[0]).entries()
+        return [tuple(flat[i:i + m]) for i in range(0, len(flat), m)]
+    return [tuple(flint.fmpq(x, dd) for x in e) for e, dd in zip(E, d)]
+
+
 def _tight(A: list[list[int]], b: list[int], E: list[tuple[int, ...]], d: list[int]) -> list[list[int]]:
     """For each vertex e_k / d_k the rows j with a_j . e_k = b_j d_k (exact integers)."""
     n, F = len(A), len(E)
@@ -244,7 +252,7 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
     E = [e for e, _ in res]
     d = [dd for _, dd in res]
     tight = _tight(A, b, E, d)
-    verts = [tuple(flint.fmpq(x, dd) for x in e) for e, dd in res]
+    verts = _fmpq_rows(E, d, m)
     on: dict[int, list[int]] = {}
     for k, T in enumerate(tight):
         for j in T:
