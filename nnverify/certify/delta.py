@@ -7,9 +7,11 @@ from __future__ import annotations
 
 from typing import Any
 
+import flint
 import numpy as np
 
 from nnverify.certify._types import PolarCertificate, PolygonCertificate
+from nnverify.certify.family import check_rational_family, max_norm_sq
 from nnverify.certify.polygon import verify_polygon
 from nnverify.errors import InvalidInput, NotCertified
 from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
@@ -24,6 +26,7 @@ __all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate",
 # ---------------------------------------------------------------------------------------------
 
 _U = 2.0 ** -53
+_FMPQ = type(flint.fmpq(0))
 
 
 class _Num:
@@ -160,12 +163,27 @@ class _Data:
         self.rows = rows
         self.h = h
         self.m = len(rows[self.keys[0]])
-        if floats is not None:
-            self.Gf, self.hf = floats
-        else:
-            self.Gf = np.array([[num.to_float(c) for c in rows[j]] for j in self.keys], dtype=float).reshape(-1, self.m)
-            self.hf = np.array([num.to_float(h[j]) for j in self.keys], dtype=float)
+        self._floats = floats
         self.pos = {j: i for i, j in enumerate(self.keys)}
+
+    @property
+    def Gf(self):
+        if self._floats is None:
+            self._float_images()
+        return self._floats[0]
+
+    @property
+    def hf(self):
+        if self._floats is None:
+            self._float_images()
+        return self._floats[1]
+
+    def _float_images(self) -> None:
+        import numpy as np
+
+        num, rows, h = self.num, self.rows, self.h
+        Gf = np.array([[num.to_float(c) for c in rows[j]] for j in self.keys], dtype=float).reshape(-1, self.m)
+        self._floats = (Gf, np.array([num.to_float(h[j]) for j in self.keys], dtype=float))
 
     def tight_set(self, a: tuple, where: str) -> tuple[int, ...]:
         """The j with <a, g_j> = h_j; raises NotCertified if some <a, g_j> > h_j."""
@@ -191,7 +209,7 @@ class _Data:
         return tuple(out)
 
 
-def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where: str, *, closure: bool = True) -> None:
+def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where: str, *, closure: bool = True):
     """Verify that ``facets`` is the complete facet list of conv{g_j / h_j} of ``data``.
 
     Each facet must (i) support every point (<a, g_j> <= h_j), (ii) have exactly the claimed
@@ -203,6 +221,11 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
     m = data.m
     if not facets:
         raise NotCertified(f"{where}: the certificate lists no facet")
+    if num.kind == "rational" and m >= 2 and (len(facets) >= 48 or len(data.keys) >= 256):
+        # the same checks, on whole integer matrices
+        return check_rational_family(data.keys, data.rows, data.h, facets, m, where,
+                                     lambda k, T: _face_ridges(T, faces, q_of, num, memo, f"{where}: facet {k}"),
+                                     closure=closure)
     seen = set()
     tights = []
     for k, (a, T) in enumerate(facets):
@@ -324,14 +347,14 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
             qcache[j] = v
         return v
 
-    facets = [(tuple(conv(c) for c in a), tuple(T)) for a, T in certificate.facets]
+    facets = [(tuple(map(conv, a)), tuple(T)) for a, T in certificate.facets]
     faces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in certificate.faces.items()}
     if certificate.dual is None:
-        _check_family(data, facets, faces, q_of, num, {}, "certificate")
+        scaled = _check_family(data, facets, faces, q_of, num, {}, "certificate")
     else:
         # dual proof: conv(A) (A = listed normals) has facets with normals q_j, so
         # {q : <a, q> <= 1, a in A} = conv{q_j} = conv(Q) and A is every vertex of P
-        _check_family(data, facets, faces, q_of, num, {}, "certificate", closure=False)
+        scaled = _check_family(data, facets, faces, q_of, num, {}, "certificate", closure=False)
         A = {k: facets[k][0] for k in range(len(facets))}
         ddata = _Data(num, A, {k: num.one() for k in A})
         dual = []
@@ -342,7 +365,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         dfaces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v]
                   for k, v in (certificate.dual_faces or {}).items()}
         _check_family(ddata, dual, dfaces, lambda k: A[k], num, {}, "certificate (dual)")
-    best = _checked_argmax(facets, certificate, num, conv, kind)
+    best = _checked_argmax(facets, certificate, num, conv, kind, m=m, scaled=scaled)
     return best
 
 
@@ -414,7 +437,7 @@ def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, tuple[np.ndarray
         return kind, index, exact_row, floats
     pts = []
     for i, r in enumerate(Q):
-        pts.append([fmpq_from_float(float(c)) if isinstance(c, float) else parse_coordinate(c, where=f"Q[{i}]")
+        pts.append([c if type(c) is _FMPQ else fmpq_from_float(float(c)) if isinstance(c, float) else parse_coordinate(c, where=f"Q[{i}]")
                     for c in r])
     index = [i for i, r in enumerate(pts) if any(c != 0 for c in r)]
     kind = "rational" if all(is_rational(c) for r in pts for c in r) else "algebraic"
@@ -434,13 +457,17 @@ def _converter(kind: str) -> Any:
     return lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)
 
 
-def _checked_argmax(facets: list, certificate: PolarCertificate, num: _Num, conv: Any, kind: str) -> Any:
+def _checked_argmax(facets: list, certificate: PolarCertificate, num: _Num, conv: Any, kind: str, *,
+                    m: int, scaled: Any) -> Any:
     """The largest squared norm of the listed normals, after checking the certificate's claims."""
-    best = None
-    for a, _ in facets:
-        v = sum((c * c for c in a), num.zero())
-        if best is None or num.sign(v - best) > 0:
-            best = v
+    if kind == "rational":  # batched over the family (certify/family.py), same value
+        best = max_norm_sq([a for a, _ in facets], m, scaled)
+    else:
+        best = None
+        for a, _ in facets:
+            v = sum((c * c for c in a), num.zero())
+            if best is None or num.sign(v - best) > 0:
+                best = v
     if not (0 <= certificate.argmax < len(facets)):
         raise NotCertified("the certificate's argmax index is out of range")
     a_star = facets[certificate.argmax][0]

@@ -27,6 +27,7 @@ from nnverify.geometry._types import UnboundedCell
 from nnverify.geometry.assumption_exact import rank
 from nnverify.geometry._types import A1Certificate, A1Result
 from nnverify.numbers.exact import fmpq_from_float
+import nnverify.geometry.ppl as ppl
 
 __all__ = ["EXACT_ONLY_MAX", "run_exact", "run_float"]
 
@@ -124,11 +125,53 @@ def _try_extreme_subset(P, S, m, F, *, solver: str):
     return certify_holds(S, W, m, F)
 
 
+def _run_ppl(U, S, *, solver: str, want_margin: bool, t0: float):
+    """Rational (A1) through PPL: the cone {c : <c, u_j> <= 0} is {0} iff (A1) holds (else any
+    of its rays separates); a minimal spanning subset from candidates (all points of a small
+    set; for a large one, positive dependencies over extreme points, see
+    :func:`nnverify.geometry.ppl.spanning_candidates`), reduced greedily with exact cone tests,
+    weights by PPL's exact MIP.  None when beyond PPL's budget (the general path decides)."""
+    m, n = U.dimension, len(S)
+    if n == 0 or not ppl.within_budget(n, m):
+        return None
+    te = time.perf_counter()
+    try:
+        rows = list(S)
+        cert, method, c, W = None, "PPL", None, None
+        if n > EXACT_ONLY_MAX:
+            # candidates: extreme points along fixed directions (floats only propose), then at
+            # most m exact LPs collect positive dependencies that span R^m: (A1) holds
+            P = np.asarray(U.points[1:], dtype=float)
+            cand = np.unique(np.argmax(P @ _directions(m).T, axis=0)).tolist()
+            W = ppl.spanning_candidates(rows, cand, m)
+            method = "float-guided (extreme points) + PPL"
+        if W is None:
+            c = ppl.cone_direction(rows, m)  # the exact decision over all of U
+            if c is None:
+                W = list(range(n)) if n <= EXACT_ONLY_MAX else ppl.spanning_candidates(rows, list(range(n)), m)
+                if W is None:  # pragma: no cover - cone(U) = R^m, so all of U spans
+                    return None
+            else:
+                method = "PPL"
+        if c is None:
+            cert = ppl.minimal_spanning(rows, W, m)
+            if cert is None:  # pragma: no cover - cone(U) = R^m
+                return None
+    except ppl.PplBudget:
+        return None
+    timings = {"exact": time.perf_counter() - te}
+    return _finish(U, S, RATIONAL, cert, c, method, want_margin=want_margin, timings=timings, t0=t0, solver=solver)
+
+
 def run_exact(U, *, solver: str, want_margin: bool, t0: float):
 
     m = U.dimension
     F = ALGEBRAIC if U.arithmetic == "algebraic" else RATIONAL
     S = _ExactRows(U)
+    if F is RATIONAL:
+        got = _run_ppl(U, S, solver=solver, want_margin=want_margin, t0=t0)
+        if got is not None:
+            return got
     P = np.asarray(U.points[1:], dtype=float)
     timings: dict[str, float] = {}
     method = "float-guided"
@@ -194,6 +237,12 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
                 if cert is None:  # pragma: no cover - exact_spanning returns a spanning set
                     raise NotCertified(f"{U.label}: exact spanning subset search failed")
         timings["exact"] = time.perf_counter() - te
+    return _finish(U, S, F, cert, c, method, want_margin=want_margin, timings=timings, t0=t0, solver=solver)
+
+
+def _finish(U, S, F, cert, c, method: str, *, want_margin: bool, timings: dict, t0: float, solver: str):
+    """The A1Result from an exact spanning certificate ``cert`` or a separating direction ``c``."""
+    V = None
     holds = cert is not None
     if holds:
         Vs, lam, mini = cert

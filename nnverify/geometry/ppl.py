@@ -1,0 +1,474 @@
+"""Exact rational polyhedra through the Parma Polyhedra Library (pplpy): V_U(0), its polar, (A1).
+
+For RATIONAL data only (exact rationals, or floats read as their exact binary values).  PPL's
+double description method (``C_Polyhedron``, GMP integers throughout) turns the constraints
+``<g_j, x> <= h_j`` (h_j > 0) of the polar polytope P = {x : <q_j, x> <= 1}, q_j = g_j / h_j
+(V_U(0) of (eq:bndVoronoi) with g_j = u_j, h_j = ||u_j||^2 / 2; the (A1) margin polar with
+h_j = 1), into its vertices; the tight sets are then decided by exact integer products here.
+
+PPL PROPOSES, the independent checker (:mod:`nnverify.certify.delta`) proves: this module only
+builds the data of a :class:`~nnverify.certify.delta.PolarCertificate` (facet normals of conv(Q)
+= vertices of P, their tight sets, face lists of non-simplicial faces in the checker's local
+charts, or the dual facet list of conv(vertices)).
+
+Sharp edges of PPL guarded here: an empty constraint or generator system is never handed to it
+(it aborts the process inside cysignals), and its computations are not interruptible, so every
+call is budgeted by size BEFORE it is made (:func:`within_budget`: constraints x dimension, a
+count, never a time); beyond the budget the caller falls back to its own exact code.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import flint
+import numpy as np
+
+__all__ = [
+    "PPL_MAX_DIM",
+    "PPL_MAX_ENTRIES",
+    "PPL_MAX_FACES",
+    "PplBudget",
+    "PplPolar",
+    "cone_direction",
+    "minimal_spanning",
+    "polar",
+    "positive_weights",
+    "spanning_candidates",
+    "within_budget",
+]
+
+# budgets (counts): constraints x dimension handed to one double-description call, the
+# dimension, and the number of non-simplicial faces whose facet lists are computed
+PPL_MAX_ENTRIES = 400_000
+PPL_MAX_DIM = 16
+PPL_MAX_FACES = 2_000
+
+_I64 = 1 << 62
+
+
+class PplBudget(Exception):
+    """The computation is beyond the count budget (or PPL's output is not what was expected):
+    the caller falls back to its own exact code."""
+
+
+def within_budget(n: int, m: int) -> bool:
+    """True when a double description call on ``n`` constraints in dimension ``m`` is allowed."""
+    return 1 <= n and 1 <= m <= PPL_MAX_DIM and n * m <= PPL_MAX_ENTRIES
+
+
+@dataclass(frozen=True)
+class PplPolar:
+    """The polar polytope P = {x : <g_j, x> <= h_j} computed by PPL (positions 0..n-1 of the rows).
+
+    Attributes
+    ----------
+    vertices : list of tuple of fmpq
+        Vertices of P (= facet normals a_F of conv(Q), Q = {g_j / h_j}), in PPL's order.
+    tight : list of tuple of int
+        For vertex k, the rows j (positions) with <g_j, a_k> = h_j, sorted.
+    active : tuple of int
+        Rows whose constraint is a facet of P (q_j a vertex of conv(Q)), sorted; duplicate
+        rows of one facet are all listed.
+    facet_rows : tuple of (int, tuple of int)
+        One row per facet of P (the smallest position) with the vertices (indices into
+        ``vertices``) on it: the facets of conv(vertices), for the dual certificate.
+    vertices_float : ndarray (F, m)
+        Float images of the vertices.
+    """
+
+    vertices: list
+    tight: list
+    active: tuple
+    facet_rows: tuple
+    vertices_float: np.ndarray
+
+
+def _lcm_den(vals) -> int:
+    den = 1
+    for c in vals:
+        q = int(c.q)
+        if q != 1:
+            den = den * q // math.gcd(den, q)
+    return den
+
+
+def _int_rows(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> tuple[list[list[int]], list[int]]:
+    """Integer rows (a_j, b_j), primitive, with a_j . x <= b_j iff g_j . x <= h_j (h_j > 0)."""
+    n = len(G)
+    m = len(G[0])
+    step = max(1, n // 8)
+    small = _lcm_den([c for j in range(0, n, step) for c in tuple(G[j]) + (h[j],)]).bit_length() <= 40
+    N, D = flint.fmpq_mat(n, m + 1, [c for j in range(n) for c in tuple(G[j]) + (h[j],)]).numer_denom() if small else (None, 0)
+    if small and int(D).bit_length() <= 62:  # one small common denominator: flint's conversion
+        flat = [int(x) for x in N.entries()]
+        A, b = [], []
+        for i in range(0, len(flat), m + 1):
+            r = flat[i:i + m + 1]
+            g = math.gcd(*r)
+            if g > 1:
+                r = [x // g for x in r]
+            A.append(r[:-1])
+            b.append(r[-1])
+        return A, b
+    A, b = [], []
+    for j in range(len(G)):
+        r = G[j]
+        hj = h[j]
+        den = _lcm_den(list(r) + [hj])
+        a = [int(c.p) * (den // int(c.q)) for c in r]
+        bj = int(hj.p) * (den // int(hj.q))
+        g = math.gcd(bj, *a)
+        if g > 1:
+            a = [x // g for x in a]
+            bj //= g
+        A.append(a)
+        b.append(bj)
+    return A, b
+
+
+def _ppl():
+    import ppl  # heavy C extension: imported only when a rational polyhedron is computed
+
+    return ppl
+
+
+def _polyhedron(A: list[list[int]], b: list[int], m: int):
+    """PPL's C_Polyhedron {x : A x <= b} (A non-empty)."""
+    if not A:  # an empty constraint system aborts the process inside PPL
+        raise PplBudget("no constraint")
+    ppl = _ppl()
+    cs = ppl.Constraint_System()
+    LE = ppl.Linear_Expression
+    for a, bj in zip(A, b):
+        cs.insert(LE(a, -bj) <= 0)
+    return ppl.C_Polyhedron(cs)
+
+
+def _generators(A: list[list[int]], b: list[int], m: int):
+    return _polyhedron(A, b, m).minimized_generators()
+
+
+def recession(A: list[list[int]], b: list[int], m: int):
+    """("bounded", vertices (e, d), irredundant constraints as primitive (a, b)) of {A x <= b},
+    or ("ray", c) for a recession direction c (A c <= 0, c != 0)."""
+    P = _polyhedron(A, b, m)
+    pts = []
+    for g in P.minimized_generators():
+        if g.is_point():
+            pts.append((tuple(int(c) for c in g.coefficients()), int(g.divisor())))
+        elif g.is_ray() or g.is_line():
+            return "ray", tuple(int(c) for c in g.coefficients())
+    facets = set()
+    for c in P.minimized_constraints():
+        if not c.is_inequality():  # 0 is interior (b > 0): no equality can appear
+            raise PplBudget("PPL returned an equality for a full-dimensional polyhedron")
+        facets.add((tuple(-int(x) for x in c.coefficients()), int(c.inhomogeneous_term())))
+    return "bounded", pts, facets
+
+
+def _fmpq_rows(E: list[tuple[int, ...]], d: list[int], m: int) -> list[tuple]:
+    """The rows e_k / d_k as fmpq tuples (flint's matrix division when d is common)."""
+    if E and len(set(d)) == 1:
+        flat = (flint.fmpq_mat(flint.fmpz_mat(len(E), m, [x for e in E for x in e])) / d[0]).entries()
+        return [tuple(flat[i:i + m]) for i in range(0, len(flat), m)]
+    return [tuple(flint.fmpq(x, dd) for x in e) for e, dd in zip(E, d)]
+
+
+def _tight(A: list[list[int]], b: list[int], E: list[tuple[int, ...]], d: list[int]) -> list[list[int]]:
+    """For each vertex e_k / d_k the rows j with a_j . e_k = b_j d_k (exact integers)."""
+    n, F = len(A), len(E)
+    amax = max((abs(x) for r in A for x in r), default=0)
+    emax = max((abs(x) for r in E for x in r), default=0)
+    bmax, dmax = max(abs(x) for x in b), max(d)
+    m = len(A[0])
+    out: list[list[int]] = [[] for _ in range(F)]
+    if amax * emax * m < _I64 and bmax * dmax < _I64:
+        An = np.array(A, dtype=np.int64)
+        En = np.array(E, dtype=np.int64).reshape(F, m)
+        bn = np.array(b, dtype=np.int64)
+        dn = np.array(d, dtype=np.int64)
+        step = max(1, 4_000_000 // max(n, 1))
+        for s in range(0, F, step):
+            Z = (An @ En[s:s + step].T) == np.outer(bn, dn[s:s + step])
+            rows, cols = np.nonzero(Z.T)
+            for k, j in zip(rows.tolist(), cols.tolist()):
+                out[s + k].append(j)
+        return out
+    if (amax * emax * m).bit_length() < 1000 and (bmax * dmax).bit_length() < 1000:
+        # floats with an error bound sort out the clearly slack pairs; ints decide the rest
+        Af = np.array([[float(x) for x in r] for r in A])
+        bf = np.array([float(x) for x in b])
+        Ef = np.array([[float(x) for x in r] for r in E]).reshape(F, m)
+        df = np.array([float(x) for x in d])
+        step = max(1, 4_000_000 // max(n, 1))
+        for s in range(0, F, step):
+            val = Ef[s:s + step] @ Af.T - np.outer(df[s:s + step], bf)
+            bound = (2 * m + 16) * 2.0 ** -53 * (np.abs(Ef[s:s + step]) @ np.abs(Af).T + np.outer(df[s:s + step], np.abs(bf)))
+            for k, j in np.argwhere(np.abs(val) <= bound + 1e-300).tolist():
+                if sum(p * q for p, q in zip(A[j], E[s + k])) == b[j] * d[s + k]:
+                    out[s + k].append(j)
+        return out
+    Am = flint.fmpz_mat(n, m, [x for r in A for x in r])
+    bm = flint.fmpz_mat(n, 1, b)
+    step = max(1, 500_000 // max(n, 1))
+    for s in range(0, F, step):
+        Ec = E[s:s + step]
+        c = len(Ec)
+        Em = flint.fmpz_mat(m, c, [Ec[k][i] for i in range(m) for k in range(c)])
+        D = Am * Em - bm * flint.fmpz_mat(1, c, d[s:s + step])
+        ent = D.entries()
+        for t, x in enumerate(ent):
+            if x == 0:
+                out[s + t % c].append(t // c)
+    return out
+
+
+def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
+    """Vertices and tight sets of P = {x : <g_j, x> <= h_j}, or ("ray", c) when P is unbounded.
+
+    ``G`` rows of fmpq (no zero row), ``h`` fmpq > 0; c is an exact integer direction with
+    <g_j, c> <= 0 for every j (a recession ray or line of P), so 0 is not in int conv(Q).
+
+    Raises
+    ------
+    PplBudget
+        Beyond :func:`within_budget`.
+    """
+    n = len(G)
+    m = len(G[0]) if n else 0
+    if not within_budget(n, m):
+        raise PplBudget(f"{n} constraints in dimension {m} exceed the PPL budget")
+    A, b = _int_rows(G, h)
+    if any(x <= 0 for x in b):
+        raise PplBudget("a right-hand side is not positive")
+    got = recession(A, b, m)
+    if got[0] == "ray":
+        return got
+    _, res, irredundant = got
+    E = [e for e, _ in res]
+    d = [dd for _, dd in res]
+    tight = _tight(A, b, E, d)
+    verts = _fmpq_rows(E, d, m)
+    on: dict[int, list[int]] = {}
+    for k, T in enumerate(tight):
+        for j in T:
+            on.setdefault(j, []).append(k)
+    first: dict[tuple, int] = {}
+    active = []
+    for j in range(n):  # rows are primitive, as are PPL's constraints: equal keys, equal facets
+        key = (tuple(A[j]), b[j])
+        if key in irredundant:
+            active.append(j)
+            first.setdefault(key, j)
+    if len(first) != len(irredundant):
+        raise PplBudget("an irredundant constraint of PPL matches no row")
+    facet_rows = tuple(sorted((j, tuple(on.get(j, ()))) for j in first.values()))
+    emax = max((abs(x) for e in E for x in e), default=0)
+    if emax < (1 << 53) and max(d) < (1 << 53):
+        Vf = np.array(E, dtype=float).reshape(len(E), m) / np.array(d, dtype=float)[:, None]
+    else:
+        Vf = np.array([[int(x) / dd for x in e] for e, dd in res], dtype=float).reshape(len(E), m)
+    return PplPolar(verts, tight, tuple(active), facet_rows, Vf)
+
+
+def _pivots(rows: list[tuple]) -> list[int]:
+    """Pivot columns of the row echelon form (the leftmost independent columns)."""
+    if not rows:
+        return []
+    ncol = len(rows[0])
+    R, rk = flint.fmpq_mat(len(rows), ncol, [c for r in rows for c in r]).rref()
+    out = []
+    for i in range(rk):
+        out.append(next(c for c in range(ncol) if R[i, c] != 0))
+    return out
+
+
+def _local_facets(T: tuple, q_of) -> tuple[int, list]:
+    """Facets of the face conv{q_t : t in T} in the checker's local chart (pivot coordinates of
+    the differences to q_{T[0]}, centred at the centroid): (dimension, [(normal, tight)])."""
+    q = {t: tuple(q_of(t)) for t in T}
+    base = q[T[0]]
+    K = _pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
+    cnt = flint.fmpq(len(T))
+    cen = [sum((q[t][k] for t in T), flint.fmpq(0)) / cnt for k in K]
+    loc = {t: tuple(q[t][k] - c for k, c in zip(K, cen)) for t in T}
+    dim = len(K)
+    ppl = _ppl()
+    gs = ppl.Generator_System()
+    for t in T:
+        y = loc[t]
+        den = _lcm_den(y)
+        gs.insert(ppl.point(ppl.Linear_Expression([int(c.p) * (den // int(c.q)) for c in y], 0), den))
+    out = []
+    for c in ppl.C_Polyhedron(gs).minimized_constraints():
+        if not c.is_inequality():
+            raise PplBudget("a face's local chart is not full-dimensional")
+        c0 = int(c.inhomogeneous_term())
+        if c0 <= 0:
+            raise PplBudget("the centroid of a face is not interior in its chart")
+        bvec = tuple(flint.fmpq(-int(x), c0) for x in c.coefficients())
+        S = tuple(t for t in T if sum((bb * yy for bb, yy in zip(bvec, loc[t])), flint.fmpq(0)) == 1)
+        out.append((bvec, S))
+    return dim, out
+
+
+def face_lists(big: Sequence[tuple], q_of, dim: int) -> dict:
+    """Facet lists (checker's local charts) of every non-simplicial face met below ``big``.
+
+    ``big``: sorted point sets of the non-simplicial facets of a ``dim``-dimensional family
+    (more than ``dim`` points); keys and tight sets use the same point labels as ``q_of``.
+    """
+    faces: dict = {}
+    todo = [(tuple(sorted(T)), dim) for T in big]
+    while todo:
+        T, d = todo.pop()
+        if T in faces or len(T) <= d:
+            continue
+        if len(faces) >= PPL_MAX_FACES:
+            raise PplBudget(f"more than {PPL_MAX_FACES} non-simplicial faces")
+        dloc, claimed = _local_facets(T, q_of)
+        faces[T] = tuple(claimed)
+        for _, S in claimed:
+            if len(S) > dloc:
+                todo.append((tuple(sorted(S)), dloc))
+    return faces
+
+
+def cone_direction(rows: Sequence[Sequence[Any]], m: int):
+    """Exact c != 0 with <c, u_j> <= 0 for every row (a ray or line of the cone {c : U c <= 0}),
+    or None when that cone is {0}, i.e. 0 is in int conv(U) (cone(U) = R^m).
+
+    Raises
+    ------
+    PplBudget
+        Beyond :func:`within_budget` or no rows.
+    """
+    n = len(rows)
+    if not within_budget(n, m):
+        raise PplBudget(f"{n} constraints in dimension {m} exceed the PPL budget")
+    A = []
+    for r in rows:
+        den = _lcm_den(r)
+        a = [int(c.p) * (den // int(c.q)) for c in r]
+        if any(a):
+            A.append(a)
+    if not A:
+        return tuple(flint.fmpq(int(k == 0)) for k in range(m))
+    for g in _generators(A, [0] * len(A), m):
+        if g.is_ray() or g.is_line():
+            return tuple(flint.fmpq(int(c)) for c in g.coefficients())
+    return None
+
+
+def positive_weights(rows: Sequence[Sequence[Any]], m: int):
+    """Exact lambda > 0 summing to 1 with sum lambda_j rows[j] = 0 (PPL's exact MIP solver:
+    lambda_j >= 1, then normalised), or None when there is none.
+
+    Raises
+    ------
+    PplBudget
+        No rows or beyond the budget.
+    """
+    n = len(rows)
+    if not within_budget(n, m):
+        raise PplBudget(f"{n} variables in dimension {m} exceed the PPL budget")
+    ppl = _ppl()
+    ints, dens = [], []
+    for r in rows:  # row j scaled by den_j: weight lambda_j of the scaled row is lambda_j den_j of r_j
+        den = _lcm_den(r)
+        dens.append(den)
+        ints.append([int(c.p) * (den // int(c.q)) for c in r])
+    mip = ppl.MIP_Problem(n)
+    for i in range(m):
+        mip.add_constraint(ppl.Linear_Expression([a[i] for a in ints], 0) == 0)
+    for j in range(n):
+        mip.add_constraint(ppl.Variable(j) >= 1)
+    if mip.solve()["status"] != "optimized":
+        return None
+    pt = mip.optimizing_point()
+    lam = [flint.fmpq(int(c) * dj, int(pt.divisor())) for c, dj in zip(pt.coefficients(), dens)]
+    tot = sum(lam, flint.fmpq(0))
+    return [x / tot for x in lam]
+
+
+def minimal_spanning(rows: Sequence[Sequence[Any]], W: Sequence[int], m: int):
+    """Inclusion-minimal V (subset of W) with 0 in int conv(rows[V]), its weights and for each v
+    a direction c_v != 0 with <c_v, w> <= 0 on V minus v; None when rows[W] do not span.
+
+    Greedy: drop w while the cone {c : <c, u> <= 0, u in V minus w} stays {0} (PPL).
+    """
+    V = list(W)
+    if cone_direction([rows[j] for j in V], m) is not None:
+        return None
+    for w in list(V):
+        trial = [j for j in V if j != w]
+        if len(trial) > m and cone_direction([rows[j] for j in trial], m) is None:
+            V = trial
+    lam = positive_weights([rows[j] for j in V], m)
+    if lam is None:  # pragma: no cover - cone(V) = R^m implies positive weights
+        return None
+    mini = []
+    for t, v in enumerate(V):
+        c = cone_direction([rows[j] for j in V if j != v], m)
+        if c is None:  # pragma: no cover - V is minimal by construction
+            return None
+        mini.append((v, c))
+    return V, tuple(lam), tuple(mini)
+
+
+def _basic_support(ints: list[list[int]], target: list[int], m: int) -> list[int] | None:
+    """Support of a basic solution lambda >= 0 of sum lambda_j ints[j] = target (PPL's exact
+    simplex), or None when infeasible."""
+    ppl = _ppl()
+    n = len(ints)
+    mip = ppl.MIP_Problem(n)
+    for i in range(m):
+        mip.add_constraint(ppl.Linear_Expression([a[i] for a in ints], -target[i]) == 0)
+    for j in range(n):
+        mip.add_constraint(ppl.Variable(j) >= 0)
+    if mip.solve()["status"] != "optimized":
+        return None
+    return [j for j, c in enumerate(mip.optimizing_point().coefficients()) if c != 0]
+
+
+def spanning_candidates(rows: Sequence[Sequence[Any]], W: Sequence[int], m: int) -> list[int] | None:
+    """A small V (subset of W) with 0 in int conv(rows[V]), or None (then W may not span).
+
+    Positive dependencies are collected until they span R^m: for a row w outside the span so
+    far, a basic solution of sum lambda_j u_j = -w over W (lambda >= 0, at most m non-zeros)
+    gives {w} and its support with 0 = w + sum lambda_j u_j, all weights positive.  The sum of
+    these dependencies is a positive combination of V equal to 0, and V spans R^m, so cone(V)
+    = R^m.  At most m exact LPs on |W| variables.
+    """
+    W = list(W)
+    if not within_budget(len(W), m):
+        raise PplBudget(f"{len(W)} variables in dimension {m} exceed the PPL budget")
+    ints = []
+    for j in W:
+        r = rows[j]
+        den = _lcm_den(r)
+        ints.append([int(c.p) * (den // int(c.q)) for c in r])
+    V: list[int] = []
+    span = 0
+    for t in range(len(W)):
+        if span == m:
+            break
+        a = ints[t]
+        if not any(a) or (V and _rank_int([ints[i] for i in V] + [a], m) == span):
+            continue
+        S = _basic_support(ints, [-x for x in a], m)
+        if S is None:
+            return None
+        V = sorted(set(V) | {t} | set(S))
+        span = _rank_int([ints[i] for i in V], m)
+    if span < m:
+        return None
+    return [W[i] for i in V]
+
+
+def _rank_int(rows: list[list[int]], m: int) -> int:
+    return int(flint.fmpz_mat(len(rows), m, [x for r in rows for x in r]).rank())
