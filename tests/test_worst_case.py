@@ -126,7 +126,7 @@ def test_sdp_gap_small_on_paper_like_systems():
             sets.append([[0, 0]] + [[2 * d[i] * np.sin(a + th), 2 * d[i] * np.cos(a + th)]
                                     for a in (0, 2 * np.pi / 3, 4 * np.pi / 3)])
         S = make_system(complete_graph(n), agent_actions=sets)
-        r = psi_worst_case(S, mode="sdp", time_budget=2.0)
+        r = psi_worst_case(S, mode="sdp")
         assert r.gap <= 1.05
         verify_worst_case(S, r)
 
@@ -225,7 +225,7 @@ def test_bad_input_raises(fn, args, kw):
 
 
 @pytest.mark.parametrize("kw", [{"mode": "slow"}, {"gap_target": 0.5}, {"gap_target": "x"}, {"restarts": 0},
-                                {"time_budget": -1}])
+                                {"time_budget": -1}, {"max_nodes": 0}])
 def test_bad_options_raise(kw):
     S = make_system(path_graph(2), [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
     with pytest.raises(InvalidInput):
@@ -250,7 +250,7 @@ def test_branch_and_bound_tree_verifies_and_rejects_broken_covering():
     from nnverify.bounds.wc_bnb import verify_tree
 
     S = _system("path", 4, ["triangle", "cross", "triangle", "cross"], [1, -1, 0, 1])
-    r = psi_worst_case(S, mode="sdp", gap_target=1.0, time_budget=1.0)
+    r = psi_worst_case(S, mode="sdp", gap_target=1.0, max_nodes=9)
     tree = r.certificate["tree"]
     P = psi_problem(S)
     assert verify_tree(P, tree) == r.upper_sq_exact
@@ -271,7 +271,7 @@ def test_algebraic_action_sets_use_ball_arithmetic_and_agree_with_rational_appro
 
     Ua = action_set([[c if not isinstance(c, str) else __import__("sympy").sympify(c) for c in row] for row in U])
     S = make_system(path_graph(3), Ua)
-    r = psi_worst_case(S, mode="sdp", time_budget=0.5)
+    r = psi_worst_case(S, mode="sdp", max_nodes=5)
     verify_worst_case(S, r)
     # the closed invariant set of K_2-like chains: lower <= upper, both near the rational twin
     Uf = [[0.0, 0.0], [0.0, 1.0], [np.sqrt(3) / 2, -0.5], [-np.sqrt(3) / 2, -0.5]]

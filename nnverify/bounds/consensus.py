@@ -28,6 +28,8 @@ from nnverify import __version__
 from nnverify.loop.graphs import lambda2
 from nnverify.bounds.worst_case import psi_worst_case, witness_json
 from nnverify.bounds.wc_certificate import EXACT_MAX_N
+from nnverify.bounds._determinism import single_threaded
+from nnverify.bounds.sampled import consensus_sampled_bound
 
 __all__ = ["BoundReport", "consensus_bounds", "corrected_bound", "paper_bound"]
 
@@ -167,8 +169,10 @@ def corrected_bound(S) -> float:
     return sqrt_up(q)
 
 
+@single_threaded
 def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_budget: float | None = None,
-                     rng: np.random.Generator | int | None = None) -> BoundReport:
+                     rng: np.random.Generator | int | None = None, max_nodes: int | None = None,
+                     period: float | None = None) -> BoundReport:
     """Paper, corrected and certified worst-case bounds of the consensus error ||z|| over Psi.
 
     Parameters
@@ -177,8 +181,12 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     mode : {"auto", "fast", "sdp", "exact"}
         Worst-case engine mode (:func:`nnverify.bounds.worst_case.psi_worst_case`); "fast" (ascent +
         spectral bound, ~10 ms for N <= 7) is meant for Monte Carlo over many systems.
-    gap_target, time_budget, rng
-        Passed to :func:`nnverify.bounds.worst_case.psi_worst_case`.
+    gap_target, time_budget, rng, max_nodes
+        Passed to :func:`nnverify.bounds.worst_case.psi_worst_case` (``time_budget`` is deprecated
+        and ignored: results depend on the input and the seed only).
+    period : float, optional
+        Sampling period h > 0: adds ``sampled_data`` (a proven bound on limsup ||z(t)|| of the
+        zero-order-hold loop, :func:`nnverify.bounds.sampled.consensus_sampled_bound`).
 
     Returns
     -------
@@ -201,7 +209,7 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
 
     t0 = time.perf_counter()
     P = psi_problem(S)
-    wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng)
+    wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng, max_nodes=max_nodes)
     d2 = [c.delta_sq_exact for c in P.cells]
     cmp_low = compare_sqrt_with_sum(wc.lower_sq_exact, d2)
     cmp_up = compare_sqrt_with_sum(wc.upper_sq_exact, d2)
@@ -229,9 +237,13 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
         "certificate": {"kind": wc.certificate.get("kind"), "nodes": wc.nodes,
                         "verified": _verified_how(P, wc.certificate.get("kind")),
                         **({"mu": _q(mu_note)} if mu_note is not None else {})},
-        "timings": {k: v for k, v in wc.timings.items() if isinstance(v, float)} | {"total": time.perf_counter() - t0},
         "mode": mode,
     }
+    if wc.notes:
+        extra["worst_case_notes"] = list(wc.notes)
+    if period is not None:
+        extra["sampled_data"] = consensus_sampled_bound(S, period, continuous_upper_sq=wc.upper_sq_exact).as_json()
+    extra["timings"] = dict(wc.timings) | {"total": time.perf_counter() - t0}
     return BoundReport(
         problem="consensus",
         agents=P.n_agents,

@@ -41,6 +41,8 @@ from nnverify.bounds.formation_geom import FormationData
 from nnverify.bounds.wc_cells import cell_data
 from nnverify.loop.graphs import lambda2 as graph_lambda2
 from nnverify.bounds.formation_geom import gauss_newton_realisation
+from nnverify.bounds._determinism import single_threaded
+from nnverify.bounds.sampled import formation_sampled_bound
 
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
@@ -164,8 +166,9 @@ def _float_up_sqrt(q: Any) -> float:
         return X.float_up(X.arb_of(q).sqrt())
 
 
+@single_threaded
 def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "full",
-                     rng: np.random.Generator | int | None = 0) -> FormationBoundReport:
+                     rng: np.random.Generator | int | None = 0, period: float | None = None) -> FormationBoundReport:
     """Bound the steady-state formation error ||e|| of Proposition 2 for the system ``S``.
 
     Parameters
@@ -179,6 +182,9 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         Number of optimisation starts for the witness (fast: 2 starts, meant for Monte Carlo).
     rng : Generator, int or None, keyword-only
         Seed of the start points (default 0: deterministic).
+    period : float, optional, keyword-only
+        Sampling period h > 0: adds ``sampled_data`` (a proven bound on limsup ||e(t)|| of the
+        zero-order-hold loop, :func:`nnverify.bounds.sampled.formation_sampled_bound`).
 
     Returns
     -------
@@ -317,6 +323,10 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
             holds = False
         elif upper <= paper_bound * (1 - 1e-12):
             holds = True
+    sampled = None
+    if period is not None:
+        sampled = formation_sampled_bound(S, period, r_upper=r_up, d2_max_upper=float(np.max(F.d2)) * (1 + 1e-15),
+                                          continuous_upper=upper).as_json()
     timings["total"] = time.perf_counter() - t_start
     extra = {
         "effort": effort,
@@ -324,8 +334,10 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         "delta": delta,
         "certificate": type(cert).__name__ if cert is not None else None,
         "upper_source": "r (sublevel set of J)" if refined is None or refined >= r_up else "corrected bound (refined)",
-        "timings": timings,
     }
+    if sampled is not None:
+        extra["sampled_data"] = sampled
+    extra["timings"] = timings
     if wit is None:
         extra["witness_reason"] = ("no candidate state passed the exact check (Psi membership, ||e|| <= r); "
                                    "the realisation search or the optimiser failed")

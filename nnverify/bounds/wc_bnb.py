@@ -11,7 +11,6 @@ principal direction, through the relaxation's mean.
 from __future__ import annotations
 
 import heapq
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,6 +24,7 @@ from nnverify.bounds.wc_certificate import (
     round_certificate,
     verify_certificate,
 )
+from nnverify.bounds._types import BnbOutcome
 from nnverify.bounds.wc_local import ascend
 from nnverify.bounds.wc_problem import PsiProblem
 from nnverify.bounds.wc_sdp import SdpSolution, solve_relaxation
@@ -68,16 +68,20 @@ def _solve_node(problem: PsiProblem, cuts: tuple, rlt: str) -> tuple[SdpSolution
 
 
 def branch_and_bound(problem: PsiProblem, root: Node, *, lower_sq: float, best_v: np.ndarray,
-                     gap_target: float, time_budget: float, max_nodes: int = 64, rlt: str = "full"
-                     ) -> dict[str, Any]:
-    """Refine the root's certified bound until upper/lower <= gap_target or the budget ends."""
-    t_start = time.perf_counter()
+                     gap_target: float, max_nodes: int = 64, rlt: str = "full") -> BnbOutcome:
+    """Refine the root's certified bound until upper/lower <= gap_target or ``max_nodes`` nodes are solved.
+
+    The budget is a count (every split solves two children), so the tree, and with it the
+    bound, depends on the input only. Splits are taken in a fixed order (largest leaf bound
+    first, ties by creation order); the split hyperplane is rounded to 2^-30 so that the last
+    bits of the relaxation's solution do not change the tree.
+    """
     heap: list[tuple[float, int, Node]] = [(-root.t, 0, root)]
     counter, nodes = 1, 1
     target_sq = gap_target ** 2
     while heap:
         negt, _, node = heap[0]
-        if -negt <= lower_sq * target_sq or time.perf_counter() - t_start > time_budget or nodes >= max_nodes:
+        if -negt <= lower_sq * target_sq or nodes + 2 > max_nodes:
             break
         heapq.heappop(heap)
         X = node.sol.X
@@ -116,7 +120,7 @@ def branch_and_bound(problem: PsiProblem, root: Node, *, lower_sq: float, best_v
             counter += 1
     leaves = collect_leaves(root)
     upper = max((lf.cert.t for lf in leaves), default=root.cert.t)
-    return {"upper_sq": upper, "lower_sq": lower_sq, "best_v": best_v, "nodes": nodes, "leaves": len(leaves)}
+    return BnbOutcome(upper_sq=upper, lower_sq=lower_sq, best_v=best_v, nodes=nodes, leaves=len(leaves))
 
 
 def collect_leaves(node: Node) -> list[Node]:

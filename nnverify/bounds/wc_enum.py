@@ -20,6 +20,7 @@ import numpy as np
 from nnverify import tolerances
 from nnverify.errors import InvalidInput
 from nnverify.bounds.wc_problem import PsiProblem
+from nnverify.bounds._types import EnumerationResult
 
 
 def _agent_subsets(A: np.ndarray, A_ex: list, m: int) -> list[tuple[int, ...]]:
@@ -56,12 +57,12 @@ def count_bases(problem: PsiProblem) -> int:
     return ways.get(n, 0)
 
 
-def enumerate_max(problem: PsiProblem, *, max_bases: int = 200_000) -> dict[str, Any]:
+def enumerate_max(problem: PsiProblem, *, max_bases: int = 200_000) -> EnumerationResult:
     """Exact max of f over P by vertex enumeration.
 
     Returns
     -------
-    dict
+    EnumerationResult
         ``value_sq`` (fmpq, max ||z||^2), ``v`` (exact maximiser, list of fmpq), ``v_float``,
         ``vertices`` (number of feasible bases found), ``bases`` (number solved).
 
@@ -127,8 +128,8 @@ def enumerate_max(problem: PsiProblem, *, max_bases: int = 200_000) -> dict[str,
             rec(i + 1, chosen + [int(offs[i] + k) for k in sub], ns)
 
     rec(0, [], 0)
-    return {"value_sq": best_val, "v": best_v, "v_float": np.array([(int(x.p) / int(x.q)) for x in best_v]),
-            "vertices": feasible, "bases": solved}
+    return EnumerationResult(value_sq=best_val, v=best_v, v_float=np.array([(int(x.p) / int(x.q)) for x in best_v]),
+                             vertices=feasible, bases=solved)
 
 
 def _exact_rows(problem: PsiProblem) -> list[list[flint.fmpq]]:

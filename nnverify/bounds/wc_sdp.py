@@ -100,7 +100,7 @@ def solve_relaxation(problem: PsiProblem, *, extra: np.ndarray | None = None, rl
     try:
         with warnings.catch_warnings():  # an inaccurate solve is rejected below by its status
             warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL, max_iter=150, time_limit=20.0)
+            prob.solve(solver=cp.CLARABEL, max_iter=150)  # an iteration count, never seconds
     except cp.error.SolverError as exc:
         raise SolverFailure(f"Clarabel failed on the Psi relaxation: {exc}", status="SOLVER_ERROR") from None
     if prob.status != cp.OPTIMAL:

@@ -47,7 +47,7 @@ def verify_weighted(problem: PsiProblem, nu: list) -> flint.fmpq:
     return sum((x * c.delta_sq_upper for x, c in zip(nu, problem.cells)), flint.fmpq(0))
 
 
-def weighted_bound(problem: PsiProblem, *, time_limit: float = 20.0, attempts: int = 5
+def weighted_bound(problem: PsiProblem, *, max_iter: int = 200, attempts: int = 5
                    ) -> tuple[flint.fmpq, list[flint.fmpq]]:
     """Optimise the weights with Clarabel and certify them; (bound on max ||z||^2, weights).
 
@@ -72,7 +72,7 @@ def weighted_bound(problem: PsiProblem, *, time_limit: float = 20.0, attempts: i
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL, time_limit=time_limit)
+            prob.solve(solver=cp.CLARABEL, max_iter=max_iter)  # an iteration count, never seconds
     except cp.error.SolverError as exc:
         raise SolverFailure(f"weighted spectral bound: {exc}", status="SOLVER_ERROR") from None
     if prob.status != cp.OPTIMAL:

@@ -19,6 +19,7 @@ import numpy as np
 from nnverify.errors import InvalidInput, NotCertified
 from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.wc_problem import PsiProblem, rational_vector
+from nnverify.bounds._types import CertifiedWitness
 
 
 def _nonneg(expr) -> bool:
@@ -110,12 +111,12 @@ def sqrt_up(q: flint.fmpq) -> float:
     return s
 
 
-def certify_witness(problem: PsiProblem, x_float: np.ndarray) -> dict[str, Any]:
+def certify_witness(problem: PsiProblem, x_float: np.ndarray) -> CertifiedWitness:
     """Round a float state to a rational one in Psi (shrinking toward consensus if needed).
 
     Returns
     -------
-    dict
+    CertifiedWitness
         ``x`` (rational, N x m), ``x_float``, ``z_sq`` (exact ||z||^2), ``lower`` (float with
         lower^2 <= z_sq), ``shrink`` (the factor s applied, 1 if none).
 
@@ -137,12 +138,12 @@ def certify_witness(problem: PsiProblem, x_float: np.ndarray) -> dict[str, Any]:
         ok, _ = in_psi(problem, x)
         if ok:
             zs = z_norm_sq_exact(problem, x)
-            return {"x": x, "x_float": np.array([[to_float(c) for c in r] for r in x]), "z_sq": zs,
-                    "lower": sqrt_down(zs), "shrink": s}
+            return CertifiedWitness(x=x, x_float=np.array([[to_float(c) for c in r] for r in x]), z_sq=zs,
+                                    lower=sqrt_down(zs), shrink=s)
     raise NotCertified("the candidate worst-case state could not be placed in Psi exactly")
 
 
-def certify_exact_v(problem: PsiProblem, v: list[flint.fmpq]) -> dict[str, Any] | None:
+def certify_exact_v(problem: PsiProblem, v: list[flint.fmpq]) -> CertifiedWitness | None:
     """Witness from an exact reduced point v: x_hat = -Lhat^{-1} v, x_N = 0 (exact).
 
     Returns None when the state is not in Psi (then the caller falls back on rounding).
@@ -165,5 +166,5 @@ def certify_exact_v(problem: PsiProblem, v: list[flint.fmpq]) -> dict[str, Any] 
     if not ok:
         return None
     zs = z_norm_sq_exact(problem, x)
-    return {"x": x, "x_float": np.array([[to_float(c) for c in r] for r in x]), "z_sq": zs,
-            "lower": sqrt_down(zs), "shrink": flint.fmpq(1)}
+    return CertifiedWitness(x=x, x_float=np.array([[to_float(c) for c in r] for r in x]), z_sq=zs,
+                            lower=sqrt_down(zs), shrink=flint.fmpq(1))

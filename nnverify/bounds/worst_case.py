@@ -24,7 +24,10 @@ certified enclosure lower <= sup_{x in Psi} ||z|| <= upper, z = (B^T⊗I)x:
 
 from __future__ import annotations
 
+import contextlib
 import time
+import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -51,6 +54,8 @@ from nnverify.bounds.wc_witness import certify_exact_v
 from nnverify.bounds.wc_bnb import Node, branch_and_bound, tree_certificate
 from nnverify.bounds.wc_local import ascend
 from nnverify.bounds.wc_weighted import verify_weighted
+from nnverify.bounds._determinism import single_threaded
+from nnverify.bounds._types import CertifiedWitness
 
 __all__ = [
     "WorstCaseResult",
@@ -95,7 +100,9 @@ class WorstCaseResult:
     nodes : int
         Branch-and-bound nodes (1 without branching).
     timings : dict
-        Seconds per stage.
+        Seconds per stage (floats only; informative, never used in a decision).
+    notes : tuple of str
+        Stages that failed and were skipped (solver status, certificate not verified).
     """
 
     lower: float
@@ -109,6 +116,7 @@ class WorstCaseResult:
     gap: float
     nodes: int = 1
     timings: dict = field(default_factory=dict)
+    notes: tuple = ()
 
 
 def _system_parts(S) -> tuple[Any, tuple]:
@@ -211,6 +219,122 @@ def spectral_upper(problem) -> tuple[flint.fmpq, flint.fmpq]:
     raise NotCertified("could not prove a positive lower bound on lambda_2 exactly")
 
 
+#: Branch-and-bound node budgets (counts, never seconds) per mode; each split solves two SDPs.
+BNB_MAX_NODES = {"auto": 9, "sdp": 33, "exact": 1, "fast": 1}
+
+
+def _check_options(mode: Any, gap_target: Any, time_budget: Any, restarts: Any, max_nodes: Any) -> float:
+    """Validate the options of :func:`psi_worst_case`; returns gap_target as a float."""
+    if mode not in ("auto", "fast", "sdp", "exact"):
+        raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp' or 'exact', got {mode!r}")
+    try:
+        gap = float(gap_target)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"gap_target must be a number >= 1, got {gap_target!r}") from None
+    if not (gap >= 1.0) or not np.isfinite(gap):
+        raise InvalidInput(f"gap_target must be a finite number >= 1, got {gap_target!r}")
+    if time_budget is not None:
+        if not isinstance(time_budget, (int, float)) or isinstance(time_budget, bool) or not time_budget >= 0:
+            raise InvalidInput(f"time_budget must be a number >= 0, got {time_budget!r}")
+        warnings.warn("psi_worst_case: time_budget is ignored (results must not depend on the clock); "
+                      "use max_nodes", DeprecationWarning, stacklevel=3)
+    for name, v in (("restarts", restarts), ("max_nodes", max_nodes)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1):
+            raise InvalidInput(f"{name} must be an int >= 1, got {v!r}")
+    return gap
+
+
+@dataclass
+class _Search:
+    """Mutable state of one worst-case computation (best bound, best point, timings)."""
+
+    P: Any
+    upper_sq: Any
+    method: str
+    certificate: dict
+    v_best: np.ndarray
+    f_best: float
+    nodes: int = 1
+    exact_v: Any = None
+    timings: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+
+    @contextlib.contextmanager
+    def timed(self, stage: str) -> Iterator[None]:
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timings[stage] = time.perf_counter() - t
+
+    def offer_upper(self, q: Any, method: str, certificate: dict) -> None:
+        if q < self.upper_sq:
+            self.upper_sq, self.method, self.certificate = q, method, certificate
+
+    def offer_point(self, v: np.ndarray, f: float) -> None:
+        if f > self.f_best:
+            self.v_best, self.f_best = v, f
+
+
+def _enumeration_stage(st: _Search, mode: str, max_enumeration: int) -> None:
+    """Exact vertex enumeration: lower = upper (max of a convex function is at a vertex)."""
+    with st.timed("enumeration"):
+        res = enumerate_max(st.P, max_bases=max(max_enumeration, 10**6) if mode == "exact" else max_enumeration)
+    st.offer_upper(res.value_sq, "enumeration", {"kind": "enumeration", "bases": res.bases, "vertices": res.vertices})
+    st.exact_v = res.v
+    val = int(res.value_sq.p) / int(res.value_sq.q)
+    if val >= st.f_best:
+        st.v_best, st.f_best = res.v_float, val
+
+
+def _sdp_stage(st: _Search, gap_target: float, max_nodes: int) -> None:
+    """Shor + RLT relaxation (rounded dual certificate), then branch-and-bound on it."""
+    P = st.P
+    rlt = "full" if len(P.G) <= 48 else "none"
+    with st.timed("sdp"):
+        try:
+            sol = solve_relaxation(P, rlt=rlt)
+            cert = round_certificate(P, sol)
+        except (SolverFailure, NotCertified) as exc:
+            st.notes.append(f"sdp: {exc}")
+            return
+    try:
+        st.offer_point(*ascend(P, sol.X[1:, 0]))
+    except SolverFailure as exc:
+        st.notes.append(f"ascent from the SDP point: {exc}")
+    root = Node(cuts=(), sol=sol, cert=cert)
+    with st.timed("bnb"):
+        out = branch_and_bound(P, root, lower_sq=st.f_best, best_v=st.v_best, gap_target=gap_target,
+                               max_nodes=max_nodes, rlt=rlt)
+    st.nodes = out.nodes
+    st.offer_point(out.best_v, out.lower_sq)
+    st.offer_upper(out.upper_sq, "sdp" if out.nodes == 1 else "sdp+bnb",
+                   {"kind": "sdp", "tree": tree_certificate(root), "rlt": rlt})
+
+
+def _weighted_stage(st: _Search) -> None:
+    """Weighted spectral bound (dual of Shor with ball constraints), when nothing better was certified."""
+    with st.timed("weighted"):
+        try:
+            wq, nu = weighted_bound(st.P)
+        except (SolverFailure, NotCertified) as exc:
+            st.notes.append(f"weighted: {exc}")
+            return
+    st.offer_upper(wq, "weighted", {"kind": "weighted", "nu": nu})
+
+
+def _witness_stage(st: _Search) -> CertifiedWitness:
+    """The exact witness: the enumeration's exact maximiser, else the best float point rounded into Psi."""
+    with st.timed("witness"):
+        wit = certify_exact_v(st.P, st.exact_v) if st.exact_v is not None else None
+        if wit is None:
+            wit = certify_witness(st.P, st.P.state_from_v(st.v_best))
+    if wit.z_sq > st.upper_sq:
+        raise NotCertified("internal inconsistency: the certified witness exceeds the certified upper bound")
+    return wit
+
+
+@single_threaded
 def psi_worst_case(
     S,
     *,
@@ -220,6 +344,7 @@ def psi_worst_case(
     restarts: int | None = None,
     rng: np.random.Generator | int | None = None,
     max_enumeration: int = 2000,
+    max_nodes: int | None = None,
 ) -> WorstCaseResult:
     """Certified enclosure of sup_{x in Psi} ||z|| for a consensus system.
 
@@ -235,13 +360,16 @@ def psi_worst_case(
     gap_target : float
         Branch-and-bound stops once upper/lower <= gap_target (>= 1).
     time_budget : float, optional
-        Seconds for branch-and-bound (default 1.5 s, 10 s in "sdp" mode).
+        Deprecated and ignored (a DeprecationWarning): results depend on the input and the seed
+        only; the branch-and-bound budget is ``max_nodes``.
     restarts : int, optional
         Ascent restarts (default 3 in "fast", 6 otherwise).
     rng : Generator, int or None
         Randomness of the restarts (default seed 0: results are reproducible).
     max_enumeration : int
         Largest number of bases "auto" enumerates.
+    max_nodes : int, optional
+        Branch-and-bound nodes (default :data:`BNB_MAX_NODES` of the mode: 9 in "auto", 33 in "sdp").
 
     Returns
     -------
@@ -255,120 +383,33 @@ def psi_worst_case(
         If a certificate cannot be verified (never returned unverified).
     """
 
-    if mode not in ("auto", "fast", "sdp", "exact"):
-        raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp' or 'exact', got {mode!r}")
-    try:
-        gap_target = float(gap_target)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"gap_target must be a number >= 1, got {gap_target!r}") from None
-    if not (gap_target >= 1.0) or not np.isfinite(gap_target):
-        raise InvalidInput(f"gap_target must be a finite number >= 1, got {gap_target!r}")
-    if time_budget is not None and (not isinstance(time_budget, (int, float)) or not time_budget >= 0):
-        raise InvalidInput(f"time_budget must be a number >= 0, got {time_budget!r}")
-    if restarts is not None and (isinstance(restarts, bool) or not isinstance(restarts, int) or restarts < 1):
-        raise InvalidInput(f"restarts must be an int >= 1, got {restarts!r}")
+    gap_target = _check_options(mode, gap_target, time_budget, restarts, max_nodes)
     gen = np.random.default_rng(0 if rng is None else rng)
-    timings: dict[str, float] = {}
     t0 = time.perf_counter()
     P = psi_problem(S)
-    timings["setup"] = time.perf_counter() - t0
-
-    t1 = time.perf_counter()
     spec_sq, mu = spectral_upper(P)
-    timings["spectral"] = time.perf_counter() - t1
-    best_upper_sq, method = spec_sq, "spectral"
-    certificate: dict[str, Any] = {"kind": "spectral", "mu": mu, "rho": [c.delta_sq_upper for c in P.cells]}
-    nodes = 1
-
-    t1 = time.perf_counter()
-    nres = restarts if restarts is not None else (3 if mode == "fast" else 6)
-    v_best, f_best = local_search(P, restarts=nres, rng=gen)
-    timings["ascent"] = time.perf_counter() - t1
-
+    st = _Search(P=P, upper_sq=spec_sq, method="spectral", v_best=np.zeros(P.n), f_best=0.0,
+                 certificate={"kind": "spectral", "mu": mu, "rho": [c.delta_sq_upper for c in P.cells]})
+    st.timings["setup"] = time.perf_counter() - t0
+    with st.timed("ascent"):
+        st.offer_point(*local_search(P, restarts=restarts if restarts is not None else (3 if mode == "fast" else 6),
+                                     rng=gen))
     use_enum = mode == "exact" or (mode == "auto" and P.arithmetic == "rational"
                                    and count_bases(P) <= max_enumeration)
     if use_enum:
-        t1 = time.perf_counter()
-        res = enumerate_max(P, max_bases=max(max_enumeration, 10**6) if mode == "exact" else max_enumeration)
-        timings["enumeration"] = time.perf_counter() - t1
-        if res["value_sq"] < best_upper_sq:
-            best_upper_sq, method = res["value_sq"], "enumeration"
-            certificate = {"kind": "enumeration", "bases": res["bases"], "vertices": res["vertices"]}
-        exact_v = res["v"]
-        if (int(res["value_sq"].p) / int(res["value_sq"].q)) >= f_best:
-            v_best, f_best = res["v_float"], (int(res["value_sq"].p) / int(res["value_sq"].q))
+        _enumeration_stage(st, mode, max_enumeration)
     elif (mode == "auto" and P.n <= SDP_MAX_N) or (mode == "sdp" and P.n <= 2 * SDP_MAX_N):
-
-        rlt = "full" if len(P.G) <= 48 else "none"
-        t1 = time.perf_counter()
-        try:
-            sol = solve_relaxation(P, rlt=rlt)
-            cert = round_certificate(P, sol)
-        except (SolverFailure, NotCertified) as exc:
-            sol, cert = None, None
-            timings["sdp_error"] = str(exc)  # type: ignore[assignment]
-        timings["sdp"] = time.perf_counter() - t1
-        if cert is not None:
-
-            try:
-                v2, f2 = ascend(P, sol.X[1:, 0])
-                if f2 > f_best:
-                    v_best, f_best = v2, f2
-            except SolverFailure:
-                pass
-            root = Node(cuts=(), sol=sol, cert=cert)
-            budget = time_budget if time_budget is not None else (10.0 if mode == "sdp" else 1.5)
-            t1 = time.perf_counter()
-            out = branch_and_bound(P, root, lower_sq=f_best, best_v=v_best, gap_target=gap_target,
-                                   time_budget=budget, rlt=rlt)
-            timings["bnb"] = time.perf_counter() - t1
-            nodes = out["nodes"]
-            if out["lower_sq"] > f_best:
-                v_best, f_best = out["best_v"], out["lower_sq"]
-            if out["upper_sq"] < best_upper_sq:
-                best_upper_sq = out["upper_sq"]
-                method = "sdp" if nodes == 1 else "sdp+bnb"
-                certificate = {"kind": "sdp", "tree": tree_certificate(root), "rlt": rlt}
-
-    if mode in ("auto", "sdp") and method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
-
-        t1 = time.perf_counter()
-        try:
-            wq, nu = weighted_bound(P)
-            if wq < best_upper_sq:
-                best_upper_sq, method = wq, "weighted"
-                certificate = {"kind": "weighted", "nu": nu}
-        except (SolverFailure, NotCertified) as exc:
-            timings["weighted_error"] = str(exc)  # type: ignore[assignment]
-        timings["weighted"] = time.perf_counter() - t1
-
-    t1 = time.perf_counter()
-    wit = None
-    if use_enum:
-
-        wit = certify_exact_v(P, exact_v)
-    if wit is None:
-        wit = certify_witness(P, P.state_from_v(v_best))
-    timings["witness"] = time.perf_counter() - t1
-    lower_sq = wit["z_sq"]
-    if lower_sq > best_upper_sq:
-        raise NotCertified("internal inconsistency: the certified witness exceeds the certified upper bound")
-    upper = sqrt_up(best_upper_sq)
-    lower = wit["lower"]
-    timings["total"] = time.perf_counter() - t0
+        _sdp_stage(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode])
+    if mode in ("auto", "sdp") and st.method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
+        _weighted_stage(st)
+    wit = _witness_stage(st)
+    upper = sqrt_up(st.upper_sq)
+    st.timings["total"] = time.perf_counter() - t0
     return WorstCaseResult(
-        lower=lower,
-        upper=upper,
-        lower_sq_exact=lower_sq,
-        upper_sq_exact=best_upper_sq,
-        witness=wit["x_float"],
-        witness_exact=tuple(tuple(r) for r in wit["x"]),
-        upper_method=method,
-        certificate=certificate,
-        gap=(upper / lower) if lower > 0 else float("inf"),
-        nodes=nodes,
-        timings=timings,
-    )
+        lower=wit.lower, upper=upper, lower_sq_exact=wit.z_sq, upper_sq_exact=st.upper_sq,
+        witness=wit.x_float, witness_exact=tuple(tuple(r) for r in wit.x), upper_method=st.method,
+        certificate=st.certificate, gap=(upper / wit.lower) if wit.lower > 0 else float("inf"),
+        nodes=st.nodes, timings=st.timings, notes=tuple(st.notes))
 
 
 def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:

@@ -1,4 +1,4 @@
-"""``nnverify bound SYSTEM_FILE [--problem consensus|formation] [--json] [--initial-error r]``.
+"""``nnverify bound SYSTEM_FILE [--problem consensus|formation] [--json] [--initial-error r] [--period h]``.
 
 Prints the paper's bound, the proven corrected bound and the certified enclosure of the worst
 case over the invariant set Psi. Exit 1 iff ``paper_bound_holds`` is false (the certified
@@ -25,13 +25,18 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
                         help="formation: radius r of the sublevel set {||e|| <= r} (default ||e(x0)||)")
     parser.add_argument("--mode", choices=["auto", "fast", "sdp", "exact"], default="auto",
                         help="consensus worst-case engine (default auto)")
+    parser.add_argument("--period", type=float, default=None, metavar="h",
+                        help="also bound limsup of the error for the zero-order-hold loop with sampling period h "
+                             "(adds 'sampled_data')")
 
 
 def _payload(args: argparse.Namespace, S: Any) -> dict[str, Any]:
+    if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
+        raise InvalidInput(f"--period must be a finite number > 0, got {args.period!r}")
     if args.problem == "consensus":
         from nnverify.bounds.consensus import consensus_bounds
 
-        return consensus_bounds(S, mode=args.mode).as_json()
+        return consensus_bounds(S, mode=args.mode, period=args.period).as_json()
     try:
         from nnverify.bounds.formation import formation_bounds
     except ImportError:
@@ -39,7 +44,7 @@ def _payload(args: argparse.Namespace, S: Any) -> dict[str, Any]:
                            "(nnverify.bounds.formation is missing)") from None
     if args.initial_error is not None and not (math.isfinite(args.initial_error) and args.initial_error > 0):
         raise InvalidInput(f"--initial-error must be a finite number > 0, got {args.initial_error!r}")
-    rep = formation_bounds(S, initial_error=args.initial_error)
+    rep = formation_bounds(S, initial_error=args.initial_error, period=args.period)
     return rep.as_json() if hasattr(rep, "as_json") else dict(rep)
 
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from nnverify.errors import InvalidInput, NNVerifyError
-from nnverify.study.design import StudyDesign, draw_sample, sample_rng
+from nnverify.study.design import PROBLEM_CODES, StudyDesign, draw_sample, sample_rng
 from nnverify.loop.system import make_system
 from nnverify.loop.system import edge_vectors, formation_error
 from nnverify.loop.simulation import simulate
@@ -319,15 +319,26 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
     return out
 
 
-def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effort: str) -> None:
+def bound_rng(seed: int, problem: str, index: int) -> np.random.Generator:
+    """The generator of sample ``index``'s bound searches: ``SeedSequence(seed, spawn_key=(code, index, 1))``.
+
+    A child of the sample's own seed sequence (which draws the sample), so the searches depend on
+    the master seed and the index only, not on the worker, the chunk or the order of the samples.
+    """
+    code = PROBLEM_CODES[problem]
+    return np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(code, int(index), 1)))
+
+
+def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effort: str,
+            rng: np.random.Generator | None = None) -> None:
     t0 = time.perf_counter()
     try:
         if problem == "consensus":
 
-            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto")
+            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto", rng=rng)
         else:
 
-            rep = formation_bounds(S, initial_error=initial_error, effort=effort)
+            rep = formation_bounds(S, initial_error=initial_error, effort=effort, rng=rng)
         j = rep.as_json() if hasattr(rep, "as_json") else dict(rep)
     except ImportError as exc:
         out.notes.append(f"bounds not computed: {exc}")
@@ -390,5 +401,5 @@ def run_chunk(task: tuple) -> list[SampleOutcome]:
             except ImportError as exc:
                 out.notes.append(f"delta not checked: {exc}")
         if cfg.bounds:
-            _bounds(S, problem, out.initial_error, out, cfg.bound_effort)
+            _bounds(S, problem, out.initial_error, out, cfg.bound_effort, rng=bound_rng(seed, problem, k))
     return outs
