@@ -18,6 +18,7 @@ MODULES: list[str] = [
     "prop2_lemma3",
     "prop2_corrected",
     "prop2_stress",
+    "sampled",  # sampled-data (zero-order-hold) bounds, docs/sampled_data.md
 ]  # bounds-B appends its "prop2..." modules here
 
 
