@@ -18,7 +18,6 @@ The pieces:
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -143,8 +142,22 @@ def hypothesis_find(strategy, predicate: Callable[[Any], bool], *, seed: int, ma
         return None
 
 
+class EvalBudget:
+    """A count of score evaluations shared by the searches (never seconds: verdicts depend on the seed only)."""
+
+    def __init__(self, evaluations: float) -> None:
+        self.remaining = evaluations
+
+    @property
+    def exhausted(self) -> bool:
+        return self.remaining <= 0
+
+    def take(self) -> None:
+        self.remaining -= 1
+
+
 def optimise_profile(score: Callable[[np.ndarray], float], n: int, *, starts: list[np.ndarray],
-                     max_evals: int, deadline: float) -> tuple[np.ndarray, float, int]:
+                     max_evals: int, budget: EvalBudget) -> tuple[np.ndarray, float, int]:
     """Maximise score(log-scales) by Nelder-Mead from several starts; (best, value, evaluations)."""
     from scipy.optimize import minimize
 
@@ -153,8 +166,9 @@ def optimise_profile(score: Callable[[np.ndarray], float], n: int, *, starts: li
     def neg(x):
         nonlocal best_x, best_f, evals
         evals += 1
-        if time.perf_counter() > deadline:
+        if budget.exhausted:
             return 0.0
+        budget.take()
         x = np.clip(x, -6.0, 6.0)
         f = score(x)
         if f > best_f:
@@ -163,7 +177,7 @@ def optimise_profile(score: Callable[[np.ndarray], float], n: int, *, starts: li
 
     per = max(10, max_evals // max(1, len(starts)))
     for x0 in starts:
-        if time.perf_counter() > deadline:
+        if budget.exhausted:
             break
         minimize(neg, np.asarray(x0, dtype=float), method="Nelder-Mead",
                  options={"maxfev": per, "xatol": 1e-3, "fatol": 1e-6, "initial_simplex": None})
@@ -171,7 +185,7 @@ def optimise_profile(score: Callable[[np.ndarray], float], n: int, *, starts: li
 
 
 def coordinate_ascent(score: Callable[[np.ndarray], float], x0: np.ndarray, *, steps=(2.0, -2.0),
-                      sweeps: int = 4, deadline: float, lo: float = -6.0, hi: float = 6.0
+                      sweeps: int = 4, budget: EvalBudget, lo: float = -6.0, hi: float = 6.0
                       ) -> tuple[np.ndarray, float, int]:
     """Greedy coordinate ascent on integer log2-scales: try each step on each coordinate, keep
     improvements; stops after a sweep without improvement (deterministic)."""
@@ -181,13 +195,14 @@ def coordinate_ascent(score: Callable[[np.ndarray], float], x0: np.ndarray, *, s
         improved = False
         for i in range(len(x)):
             for st in steps:
-                if time.perf_counter() > deadline:
+                if budget.exhausted:
                     return x, fx, evals
                 y = x.copy()
                 y[i] = min(max(y[i] + st, lo), hi)
                 if y[i] == x[i]:
                     continue
                 fy = score(y)
+                budget.take()
                 evals += 1
                 if fy > fx * (1 + 1e-9):
                     x, fx, improved = y, fy, True

@@ -15,14 +15,14 @@ The steps (``prop1.*``) are in :mod:`proofs.prop1_steps`.
 
 from __future__ import annotations
 
-import time
 
 import flint
 import numpy as np
 
 from ._framework import Context, Inconclusive, Obligation, Verdict
 from ._search import (FAMILIES, SHAPES, coordinate_ascent, fmt_q, graph_family, hypothesis_find,
-                      make_consensus_system, optimise_profile, poly_nonneg_by_coefficients, shrink_profile)
+                      make_consensus_system, optimise_profile, poly_nonneg_by_coefficients, shrink_profile,
+                      EvalBudget)
 
 STATEMENT = ("Proposition 1 (prop:consensus): for action sets U_i satisfying (A1) with delta_i of "
              "(eq:defCv), every solution of (eq:cl_nnc_z) has z(t) -> B_delta, delta = sum_i delta_i.")
@@ -69,7 +69,7 @@ def _fiedler_start(fam: str, n: int) -> np.ndarray:
     return np.log(np.maximum(f / f.max(), 1e-2))
 
 
-def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: float, evals: int,
+def search_profiles(score, ctx: Context, *, families, sizes, shapes, budget: EvalBudget, evals: int,
                     stop_above: float = np.inf):
     """Coordinate ascent (then Nelder-Mead) over log-scales for each (family, size, shape).
 
@@ -80,7 +80,7 @@ def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: f
     for fam in families:
         for n in sizes:
             for shape in shapes:
-                if time.perf_counter() > deadline:
+                if budget.exhausted:
                     return best
 
                 def sc(logs, fam=fam, n=n, shape=shape):
@@ -90,11 +90,11 @@ def search_profiles(score, ctx: Context, *, families, sizes, shapes, deadline: f
                     return sc(np.asarray(log2s) * np.log(2))
 
                 # deterministic greedy ascent on log2-scales, then Nelder-Mead from it and others
-                x2, f2, _ = coordinate_ascent(sc2, np.zeros(n), deadline=deadline)
+                x2, f2, _ = coordinate_ascent(sc2, np.zeros(n), budget=budget)
                 x, f = x2 * np.log(2), f2
                 if evals > 0:
                     starts = [x, _fiedler_start(fam, n), rng.normal(0, 1.5, n)]
-                    xn, fn, _ = optimise_profile(sc, n, starts=starts, max_evals=evals, deadline=deadline)
+                    xn, fn, _ = optimise_profile(sc, n, starts=starts, max_evals=evals, budget=budget)
                     if fn > f:
                         x, f = xn, fn
                 if f > best["value"]:
@@ -144,11 +144,8 @@ def _strictly_inside(U, eta) -> bool:
 
 
 def decide_prop1(ctx: Context) -> Verdict:
-    t0 = time.perf_counter()
-    budget = 7.0 if ctx.quick else min(ctx.budget_seconds, 35.0)
-    # the search is bounded by example/evaluation counts, so the verdict depends on the seed
-    # only; the wall-clock deadline is a safety valve far above the expected time
-    deadline = t0 + 10 * budget
+    # the search is bounded by example/evaluation counts only, so the verdict depends on the seed only
+    budget = EvalBudget(float("inf"))
     # stage A: Hypothesis generation + shrinking
     seen: list[float] = []
 
@@ -168,7 +165,7 @@ def decide_prop1(ctx: Context) -> Verdict:
         fams = ["path", "tree", "star"] if ctx.quick else list(FAMILIES)
         sizes = [8] if ctx.quick else [4, 6, 8, 10, 12]
         best = search_profiles(ratio_paper, ctx, families=fams, sizes=sizes, shapes=["cross"] if ctx.quick else ["cross", "triangle"],
-                               deadline=deadline, evals=0 if ctx.quick else 80, stop_above=1.2)
+                               budget=budget, evals=0 if ctx.quick else 80, stop_above=1.2)
         if best["value"] > 1.0 + 1e-6:
             record = dict(best, stage="optimisation")
         seen.append(best["value"])
@@ -187,9 +184,9 @@ def decide_prop1(ctx: Context) -> Verdict:
                 "ascent and Nelder-Mead over per-agent log-scales); scales rounded to powers of two; witness "
                 "shrunk into int(Psi) and re-checked exactly"),
                 counterexample=cx, details={"best_ratio": float(record["value"]), "evaluations": len(seen),
-                                            "seconds": time.perf_counter() - t0})
+                                            "score_evaluations_left": budget.remaining})
     return Verdict("prop1", STATEMENT, "holds", method="counterexample search over Psi found none",
-                   details={"best_ratio": float(max(seen)) if seen else None, "seconds": time.perf_counter() - t0})
+                   details={"best_ratio": float(max(seen)) if seen else None})
 
 
 def decide_corrected(ctx: Context) -> Verdict:
@@ -205,15 +202,15 @@ def decide_corrected(ctx: Context) -> Verdict:
     g = sp.symbols("g0:4", nonnegative=True)  # delta_i - ||y_i|| >= 0
     sym2 = poly_nonneg_by_coefficients(sum((x + t) ** 2 for x, t in zip(a, g)) - sum(x ** 2 for x in a), list(a) + list(g))
     # search for counterexamples: maximise worst/corrected
-    t0 = time.perf_counter()
-    budget = 3.0 if ctx.quick else min(ctx.budget_seconds, 15.0)
+    budget = EvalBudget(60 if ctx.quick else 300)  # score evaluations, not seconds
     fams = ["path", "star", "complete"] if ctx.quick else list(FAMILIES)
     sizes = [4, 7] if ctx.quick else [3, 5, 7, 9]
     best = search_profiles(ratio_corrected, ctx, families=fams, sizes=sizes, shapes=["cross"],
-                           deadline=t0 + budget, evals=25 if ctx.quick else 60)
+                           budget=budget, evals=25 if ctx.quick else 60)
     details = {"symbolic": {"1/lambda2 - 1/mu >= 0": sym1, "ball step": sym2},
                "max_ratio_worst_over_corrected": float(best["value"]),
-               "at": {k: best.get(k) for k in ("family", "n", "shape")}, "seconds": time.perf_counter() - t0}
+               "at": {k: best.get(k) for k in ("family", "n", "shape")}, "score_evaluations": 300 - budget.remaining
+               if not ctx.quick else 60 - budget.remaining}
     if best["value"] > 1.0 + 1e-9:
         # the bound is proven; a float excess means a bug somewhere, not a counterexample
         raise Inconclusive(f"prop1.corrected: float search exceeded the proven bound (not re-checked exactly): {details}")

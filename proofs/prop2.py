@@ -20,7 +20,6 @@ Each candidate is rounded to rationals and re-checked exactly (:func:`recheck`),
 
 from __future__ import annotations
 
-import time
 from types import SimpleNamespace
 from typing import Any
 
@@ -166,11 +165,10 @@ def _shrink(inst: Instance) -> Instance:
 
 
 def decide(ctx: Context) -> Verdict:
-    t0 = time.process_time()
     rng = ctx.rng(2)
     searched, failures = 0, []
     per_family: dict[str, dict[str, Any]] = {}
-    budget = min(ctx.budget_seconds, 4.0 if ctx.quick else 30.0)
+    max_systems = 40 if ctx.quick else 300  # a count of systems, never seconds
     # breadth first: a cheap round over every family (small sizes first), then deeper rounds
     rounds = [{"fams": graph_families(True), "scales": (0.1,), "trials": 1, "starts": 1, "maxiter": 60,
                "stress": 1, "optimise_stress": False, "polish": False}]
@@ -179,7 +177,7 @@ def decide(ctx: Context) -> Verdict:
                        "maxiter": 200, "stress": 2, "optimise_stress": True, "polish": True})
     for rd in rounds:
         for name, n, edges in rd["fams"]:
-            if time.process_time() - t0 > budget:
+            if searched >= max_systems:
                 break
             stats = per_family.setdefault(name, {"systems": 0, "failures": 0, "max_ratio": 0.0})
             for trial in range(rd["trials"]):
@@ -209,7 +207,7 @@ def decide(ctx: Context) -> Verdict:
                                 failures.append((n, len(edges), name, inst, facts))
                                 break
     details = {"systems_searched": searched, "per_family": per_family,
-               "cpu_seconds": round(time.process_time() - t0, 2), "quick": ctx.quick}
+               "max_systems": max_systems, "quick": ctx.quick}
     if not failures:
         return Verdict(id="prop2", statement=STATEMENT, verdict="holds",
                        method="optimisation search over Psi found no counterexample (not a proof)", details=details)

@@ -31,7 +31,6 @@ exceeds the (rigorously rounded up) bound; every certificate is re-checked indep
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 
@@ -101,14 +100,14 @@ def _search(ctx: Context, kind: str) -> dict:
     from nnverify.bounds.formation import formation_bounds
 
     rng = ctx.rng(21 if kind == "tree" else 22)
-    t0 = time.process_time()
-    budget = 1.5 if ctx.quick else 12.0
+    budget = 8 if ctx.quick else 60  # systems drawn (a count, never seconds)
     stats = {"systems": 0, "certified": 0, "violations": 0, "max_lower_over_bound": 0.0, "graphs": set()}
     violation = None
     sizes = (3, 4, 5) if ctx.quick else (3, 4, 5, 6, 7)
     # run for the budget, and on until a few systems were certified (at most three budgets)
-    while (time.process_time() - t0 < budget
-           or (stats["certified"] < 3 and time.process_time() - t0 < 3 * budget)):
+    drawn = 0
+    while drawn < budget or (stats["certified"] < 3 and drawn < 3 * budget):
+        drawn += 1
         n = int(rng.choice(sizes))
         if kind == "tree":
             edges = _random_tree(n, rng)
@@ -147,7 +146,7 @@ def _search(ctx: Context, kind: str) -> dict:
                 violation = {"edges": edges, "distances": S.distances.tolist(), "x0": S.x0.tolist(),
                              "witness": rep.witness, "lower": rep.lower, "bound": cert.bound}
     stats["graphs"] = sorted(stats["graphs"])
-    stats["cpu_seconds"] = round(time.process_time() - t0, 2)
+    stats["drawn"] = drawn
     stats["violation"] = violation
     return stats
 

@@ -47,7 +47,9 @@ def _symbolic_consensus() -> bool:
     u = sp.Matrix(sp.symbols(f"u0:{n}"))
     tau = sp.symbols("tau")
     M = sp.Matrix(n, n, lambda i, j: sp.Symbol(f"m{min(i, j)}{max(i, j)}"))
-    V = lambda v: (v.T * M * v)[0] / 2  # noqa: E731
+    def V(v):
+        return (v.T * M * v)[0] / 2
+
     return sp.expand(V(x + tau * u) - V(x) - tau * (u.T * M * x)[0] - tau ** 2 / 2 * (u.T * M * u)[0]) == 0
 
 

@@ -14,6 +14,7 @@ threadpoolctl only limits libraries already loaded, so the libraries the engines
 from __future__ import annotations
 
 import contextlib
+import importlib
 import functools
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
@@ -35,8 +36,8 @@ def deterministic_blas() -> Iterator[None]:
         finally:
             _DEPTH[0] -= 1
         return
-    import scipy.linalg  # noqa: F401  (loads SciPy's BLAS so that the limit covers it)
-    import scipy.optimize  # noqa: F401
+    for name in ("scipy.linalg", "scipy.optimize"):  # load SciPy's own BLAS so that the limit covers it
+        importlib.import_module(name)
     from threadpoolctl import threadpool_limits
 
     _DEPTH[0] += 1

@@ -12,7 +12,7 @@ feasible solution is evaluated exactly. The largest value is max f over P, exact
 from __future__ import annotations
 
 import itertools
-from typing import Any
+
 
 import flint
 import numpy as np

@@ -11,7 +11,7 @@ s * eta_i stays inside once eta_i is (nearly) inside.
 from __future__ import annotations
 
 import math
-from typing import Any
+
 
 import flint
 import numpy as np
