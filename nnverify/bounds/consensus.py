@@ -138,6 +138,28 @@ def compare_sqrt_with_sum(a_sq, d_sq: list) -> int | None:
     return 1 if val > 0 else (-1 if val < 0 else None)
 
 
+def compare_with_paper(a_sq, cells) -> int | None:
+    """Sign of sqrt(a_sq) - sum_i delta_i, from exact delta_i^2 or from proven enclosures.
+
+    Cells enclosed in ball arithmetic (``delta_sq_exact`` None) give
+    sum_i sqrt(lo_i) <= sum_i delta_i <= sum_i sqrt(hi_i); the sign is returned when the
+    enclosure decides it, else None (then ``paper_bound_holds`` stays undecided).
+    """
+    if all(c.delta_sq_exact is not None for c in cells):
+        return compare_sqrt_with_sum(a_sq, [c.delta_sq_exact for c in cells])
+    with flint.ctx.workprec(300):
+        a = _arb_sqrt_of(a_sq)
+        lo = sum((_arb_sqrt_of(c.delta_sq_lower if c.delta_sq_exact is None else c.delta_sq_exact) for c in cells),
+                 flint.arb(0))
+        hi = sum((_arb_sqrt_of(c.delta_sq_upper if c.delta_sq_exact is None else c.delta_sq_exact) for c in cells),
+                 flint.arb(0))
+        if a - hi > 0:
+            return 1
+        if a - lo < 0:
+            return -1
+    return None
+
+
 def paper_bound(S) -> float:
     """Proposition 1's bound delta = sum_i delta_i (float).
 
@@ -210,9 +232,8 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     t0 = time.perf_counter()
     P = psi_problem(S)
     wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng, max_nodes=max_nodes)
-    d2 = [c.delta_sq_exact for c in P.cells]
-    cmp_low = compare_sqrt_with_sum(wc.lower_sq_exact, d2)
-    cmp_up = compare_sqrt_with_sum(wc.upper_sq_exact, d2)
+    cmp_low = compare_with_paper(wc.lower_sq_exact, P.cells)
+    cmp_up = compare_with_paper(wc.upper_sq_exact, P.cells)
     if cmp_low == 1:
         holds: bool | None = False
     elif cmp_up is not None and cmp_up <= 0:
@@ -226,8 +247,9 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     mu_note = wc.certificate.get("mu") if wc.certificate.get("kind") == "spectral" else None
     extra = {
         "version": __version__,
-        "delta_i_exact": [_sqrt_str(c.delta_sq_exact) for c in P.cells],
-        "paper_bound_exact": " + ".join(_sqrt_str(c.delta_sq_exact) for c in P.cells),
+        "delta_i_exact": [None if c.delta_sq_exact is None else _sqrt_str(c.delta_sq_exact) for c in P.cells],
+        "paper_bound_exact": (None if any(c.delta_sq_exact is None for c in P.cells)
+                              else " + ".join(_sqrt_str(c.delta_sq_exact) for c in P.cells)),
         "corrected_bound_formula": float(np.sqrt(sum(d * d for d in delta_f) / lam2)),
         "worst_case_method": wc.upper_method,
         "worst_case_gap": wc.gap,

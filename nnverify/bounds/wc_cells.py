@@ -20,6 +20,7 @@ import numpy as np
 from nnverify import tolerances
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float, to_float
+from nnverify.bounds.cells_ball import a1_holds_ball, delta_sq_ball
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,11 +36,15 @@ class CellData:
     arithmetic : {"rational", "algebraic"}
     delta : float
         delta_i of (eq:bndVoronoi)/(eq:defCv): max ||eta|| over V_i.
-    delta_sq_exact : fmpq or sympy expression
-        delta_i^2 exactly (its closed form is :attr:`delta_exact`).
+    delta_sq_exact : fmpq, sympy expression or None
+        delta_i^2 exactly (its closed form is :attr:`delta_exact`); None for algebraic sets whose
+        cell was enclosed in ball arithmetic (:mod:`nnverify.bounds.cells_ball`), see
+        ``delta_sq_lower``.
     delta_sq_upper : flint.fmpq
         A rational rho_i >= delta_i^2 (equal to delta_i^2 when that is rational), proven exactly.
     U : ActionSet
+    delta_sq_lower : flint.fmpq or None
+        A proven rational <= delta_i^2 (equal to delta_sq_exact when that is known and rational).
     """
 
     A: np.ndarray
@@ -51,11 +56,12 @@ class CellData:
     delta_sq_exact: Any
     delta_sq_upper: Any
     U: Any
+    delta_sq_lower: Any = None
 
     @property
     def delta_exact(self):
-        """delta_i as a sympy closed form, sqrt(delta_i^2)."""
-        return _sqrt_exact(self.delta_sq_exact)
+        """delta_i as a sympy closed form, sqrt(delta_i^2) (None when only enclosed)."""
+        return None if self.delta_sq_exact is None else _sqrt_exact(self.delta_sq_exact)
 
 
 def _exact_rows(U) -> tuple[list[list[Any]], str]:
@@ -120,6 +126,13 @@ def _cell_data(U, *, where: str) -> CellData:
         b_ex = [sum((c * c for c in r), flint.fmpq(0)) / 2 for r in A_ex]
     else:
         b_ex = [sum(c * c for c in r) / 2 for r in A_ex]
+    if arith == "algebraic":
+        ball = _ball_cell(U, rows)
+        if ball is not None:
+            lo, hi = ball
+            return CellData(A=A, b=b, A_exact=A_ex, b_exact=b_ex, arithmetic=arith,
+                            delta=float(np.sqrt(to_float(hi))), delta_sq_exact=None, delta_sq_upper=hi, U=U,
+                            delta_sq_lower=lo)
     res = None
     if arith != "rational" or math.comb(len(A), U.dimension) > 400:
         res = _delta_core_b(U)
@@ -129,7 +142,22 @@ def _cell_data(U, *, where: str) -> CellData:
         dval, d2 = _delta_fallback(A, b, A_ex, b_ex, arith, where=where)
     rho = _delta_sq_upper(d2)
     return CellData(A=A, b=b, A_exact=A_ex, b_exact=b_ex, arithmetic=arith, delta=dval,
-                    delta_sq_exact=d2, delta_sq_upper=rho, U=U)
+                    delta_sq_exact=d2, delta_sq_upper=rho, U=U,
+                    delta_sq_lower=d2 if isinstance(d2, flint.fmpq) else None)
+
+
+def _ball_cell(U, rows) -> tuple[Any, Any] | None:
+    """(lo, hi) with lo <= delta^2 <= hi proven in ball arithmetic over ALL nonzero actions, or None."""
+    nz = [k for k in range(U.size) if k != 0]
+    if not a1_holds_ball(rows, U.points):
+        return None
+    A_all = [rows[k] for k in nz]
+    b_all = [sum(c * c for c in r) / 2 for r in A_all]
+    res = delta_sq_ball(A_all, b_all)
+    if res is None:
+        return None
+    lo, hi, _ = res
+    return lo, hi
 
 
 def _sqrt_exact(d2):

@@ -60,13 +60,17 @@ def _version() -> str:
 
 def _a1_failures(S: Any) -> list[int]:
     """Agents whose action set fails (A1), decided exactly (each distinct set checked once)."""
+    from nnverify.bounds.cells_ball import a1_holds_ball
     from nnverify.geometry.assumption import check_a1
 
     verdict: dict[int, bool] = {}
     failing = []
     for i, U in enumerate(S.action_sets):
         if id(U) not in verdict:
-            verdict[id(U)] = check_a1(U, margin=False).holds
+            # algebraic sets: a ball-arithmetic proof of (A1) first (exact symbolic simplex takes minutes);
+            # 'not proven' falls back on the exact decision
+            proven = U.arithmetic == "algebraic" and a1_holds_ball(U.sympy_points(), U.points)
+            verdict[id(U)] = proven or check_a1(U, margin=False).holds
         if not verdict[id(U)]:
             failing.append(i)
     return failing
