@@ -70,6 +70,10 @@ _LAZY = {
     "formation_bounds": "bounds",
     "psi_worst_case": "bounds",
     "verify_worst_case": "bounds",
+    # sampled-data (zero-order-hold) bounds
+    "SampledDataBound": "bounds",
+    "consensus_sampled_bound": "bounds",
+    "formation_sampled_bound": "bounds",
     "run_audit": "audit",
     "run_montecarlo": "study",
     "write_report": "report",
@@ -111,6 +115,9 @@ if _TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the n
         formation_bounds as formation_bounds,
         psi_worst_case as psi_worst_case,
         verify_worst_case as verify_worst_case,
+        SampledDataBound as SampledDataBound,
+        consensus_sampled_bound as consensus_sampled_bound,
+        formation_sampled_bound as formation_sampled_bound,
     )
     from nnverify.audit import (
         run_audit as run_audit,

@@ -11,6 +11,8 @@ from nnverify.bounds.formation import (
     FormationBoundReport,
     formation_bounds,
 )
+from nnverify.bounds._types import SampledDataBound
+from nnverify.bounds.sampled import consensus_sampled_bound, formation_sampled_bound
 from nnverify.bounds.worst_case import (
     WorstCaseResult,
     in_psi,
@@ -23,10 +25,13 @@ from nnverify.bounds.worst_case import (
 __all__ = [
     "BoundReport",
     "FormationBoundReport",
+    "SampledDataBound",
     "WorstCaseResult",
     "consensus_bounds",
+    "consensus_sampled_bound",
     "corrected_bound",
     "formation_bounds",
+    "formation_sampled_bound",
     "in_psi",
     "paper_bound",
     "psi_problem",
