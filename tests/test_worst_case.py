@@ -331,3 +331,18 @@ def test_enumeration_verifier_is_independent_and_rejects_a_wrong_value():
     forged = dataclasses.replace(r, upper_sq_exact=r.upper_sq_exact * flint.fmpq(9, 10))
     with pytest.raises(NotCertified):
         verify_worst_case(S, forged)
+
+
+def test_witness_hint_is_certified_and_raises_the_lower_end():
+    S = _system("path", 4, ["triangle", "cross", "triangle", "cross"], [1, -1, 0, 1])
+    best = psi_worst_case(S, mode="exact")
+    fast = psi_worst_case(S, mode="fast", restarts=1)
+    hinted = psi_worst_case(S, mode="fast", restarts=1, witness_hint=best.witness)
+    assert hinted.lower_sq_exact >= best.lower_sq_exact * (1 - flint.fmpq(1, 2**20))
+    assert hinted.lower_sq_exact >= fast.lower_sq_exact
+    verify_worst_case(S, hinted)
+    # a state far outside Psi is not taken (the exact check decides)
+    far = psi_worst_case(S, mode="fast", restarts=1, witness_hint=100 * np.arange(8.0).reshape(4, 2))
+    assert far.lower_sq_exact == fast.lower_sq_exact
+    with pytest.raises(InvalidInput):
+        psi_worst_case(S, witness_hint=np.zeros((3, 2)))

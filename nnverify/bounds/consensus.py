@@ -194,7 +194,7 @@ def corrected_bound(S) -> float:
 @single_threaded
 def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_budget: float | None = None,
                      rng: np.random.Generator | int | None = None, max_nodes: int | None = None,
-                     period: float | None = None) -> BoundReport:
+                     period: float | None = None, witness_hint: Any = None) -> BoundReport:
     """Paper, corrected and certified worst-case bounds of the consensus error ||z|| over Psi.
 
     Parameters
@@ -206,6 +206,8 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     gap_target, time_budget, rng, max_nodes
         Passed to :func:`nnverify.bounds.worst_case.psi_worst_case` (``time_budget`` is deprecated
         and ignored: results depend on the input and the seed only).
+    witness_hint : array (N, m), optional
+        A state believed to lie in Psi (a simulation's end state), tried as a witness.
     period : float, optional
         Sampling period h > 0: adds ``sampled_data`` (a proven bound on limsup ||z(t)|| of the
         zero-order-hold loop, :func:`nnverify.bounds.sampled.consensus_sampled_bound`).
@@ -231,7 +233,8 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
 
     t0 = time.perf_counter()
     P = psi_problem(S)
-    wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng, max_nodes=max_nodes)
+    wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng, max_nodes=max_nodes,
+                        witness_hint=witness_hint)
     cmp_low = compare_with_paper(wc.lower_sq_exact, P.cells)
     cmp_up = compare_with_paper(wc.upper_sq_exact, P.cells)
     if cmp_low == 1:

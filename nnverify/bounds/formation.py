@@ -168,7 +168,8 @@ def _float_up_sqrt(q: Any) -> float:
 
 @single_threaded
 def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "full",
-                     rng: np.random.Generator | int | None = 0, period: float | None = None) -> FormationBoundReport:
+                     rng: np.random.Generator | int | None = 0, period: float | None = None,
+                     witness_hint: Any = None) -> FormationBoundReport:
     """Bound the steady-state formation error ||e|| of Proposition 2 for the system ``S``.
 
     Parameters
@@ -182,6 +183,9 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         Number of optimisation starts for the witness (fast: 2 starts, meant for Monte Carlo).
     rng : Generator, int or None, keyword-only
         Seed of the start points (default 0: deterministic).
+    witness_hint : array (N, m), optional, keyword-only
+        A state believed to lie in Psi within the sublevel set (a simulation's end state), tried
+        as a witness candidate (the exact check decides).
     period : float, optional, keyword-only
         Sampling period h > 0: adds ``sampled_data`` (a proven bound on limsup ||e(t)|| of the
         zero-order-hold loop, :func:`nnverify.bounds.sampled.formation_sampled_bound`).
@@ -305,6 +309,11 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
                                     anchor_radius=anchor_radius)
     if S.x0 is not None:
         cand.append(np.asarray(S.x0, dtype=float).reshape(-1))  # x0 itself, when it lies in Psi
+    if witness_hint is not None:
+        hint = np.asarray(witness_hint, dtype=float).reshape(-1)
+        if hint.size != n * m or not np.all(np.isfinite(hint)):
+            raise InvalidInput(f"formation_bounds: witness_hint must be a finite ({n}, {m}) state")
+        cand.append(hint)
     cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
     cand.append(anchor_f)
     wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f, anchor=anchor_q,

@@ -98,6 +98,13 @@ class PsiProblem:
         xh = np.linalg.solve(Lhat, -vv)
         return np.vstack([xh, np.zeros((1, m))])
 
+    def v_from_state(self, x: np.ndarray) -> np.ndarray:
+        """The reduced point of a state: v = -(Lhat ⊗ I)(x_hat - x_N), the inverse of :meth:`state_from_v`."""
+        N, m = self.n_agents, self.dimension
+        xx = np.asarray(x, dtype=float).reshape(N, m)
+        xh = xx[:-1] - xx[-1]
+        return (-(self.laplacian[:-1, :-1].astype(float) @ xh)).reshape(-1)
+
     def slack(self, v: np.ndarray) -> np.ndarray:
         """g_p(v) for every constraint row (float)."""
         return self.G[:, 0] + self.G[:, 1:] @ np.asarray(v, dtype=float).ravel()

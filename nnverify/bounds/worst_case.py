@@ -24,38 +24,39 @@ certified enclosure lower <= sup_{x in Psi} ||z|| <= upper, z = (B^T⊗I)x:
 
 from __future__ import annotations
 
-import contextlib
 import time
-import warnings
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import flint
 import numpy as np
 
-from nnverify.errors import InvalidInput, NotCertified, SolverFailure
+from nnverify import tolerances
+from nnverify.errors import InvalidInput, NotCertified
 from nnverify.numbers.exact import to_float
 from nnverify.loop.system import System
 from nnverify.bounds.wc_problem import build_problem
 from nnverify.bounds.wc_witness import in_psi as _in
 from nnverify.numbers.exact import to_fmpq
 from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
-from nnverify.bounds.wc_certificate import round_certificate
-from nnverify.bounds.wc_enum import count_bases, enumerate_max
+from nnverify.bounds.wc_enum import count_bases
 from nnverify.bounds.wc_local import local_search
-from nnverify.bounds.wc_sdp import solve_relaxation
-from nnverify.bounds.wc_witness import certify_witness, sqrt_up
+from nnverify.bounds.wc_witness import sqrt_up
 from nnverify.bounds.wc_bnb import verify_tree
 from nnverify.bounds.wc_witness import z_norm_sq_exact
 from nnverify.loop.graphs import Graph, lambda2
-from nnverify.bounds.wc_weighted import weighted_bound
-from nnverify.bounds.wc_witness import certify_exact_v
-from nnverify.bounds.wc_bnb import Node, branch_and_bound, tree_certificate
-from nnverify.bounds.wc_local import ascend
 from nnverify.bounds.wc_weighted import verify_weighted
 from nnverify.bounds._determinism import single_threaded
-from nnverify.bounds._types import CertifiedWitness
+from nnverify.bounds.wc_stages import (
+    BNB_MAX_NODES,
+    _check_options,
+    _enumeration_stage,
+    _hint_state,
+    _sdp_stage,
+    _Search,
+    _weighted_stage,
+    _witness_stage,
+)
 
 __all__ = [
     "WorstCaseResult",
@@ -219,121 +220,6 @@ def spectral_upper(problem) -> tuple[flint.fmpq, flint.fmpq]:
     raise NotCertified("could not prove a positive lower bound on lambda_2 exactly")
 
 
-#: Branch-and-bound node budgets (counts, never seconds) per mode; each split solves two SDPs.
-BNB_MAX_NODES = {"auto": 9, "sdp": 33, "exact": 1, "fast": 1}
-
-
-def _check_options(mode: Any, gap_target: Any, time_budget: Any, restarts: Any, max_nodes: Any) -> float:
-    """Validate the options of :func:`psi_worst_case`; returns gap_target as a float."""
-    if mode not in ("auto", "fast", "sdp", "exact"):
-        raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp' or 'exact', got {mode!r}")
-    try:
-        gap = float(gap_target)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"gap_target must be a number >= 1, got {gap_target!r}") from None
-    if not (gap >= 1.0) or not np.isfinite(gap):
-        raise InvalidInput(f"gap_target must be a finite number >= 1, got {gap_target!r}")
-    if time_budget is not None:
-        if not isinstance(time_budget, (int, float)) or isinstance(time_budget, bool) or not time_budget >= 0:
-            raise InvalidInput(f"time_budget must be a number >= 0, got {time_budget!r}")
-        warnings.warn("psi_worst_case: time_budget is ignored (results must not depend on the clock); "
-                      "use max_nodes", DeprecationWarning, stacklevel=3)
-    for name, v in (("restarts", restarts), ("max_nodes", max_nodes)):
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1):
-            raise InvalidInput(f"{name} must be an int >= 1, got {v!r}")
-    return gap
-
-
-@dataclass
-class _Search:
-    """Mutable state of one worst-case computation (best bound, best point, timings)."""
-
-    P: Any
-    upper_sq: Any
-    method: str
-    certificate: dict
-    v_best: np.ndarray
-    f_best: float
-    nodes: int = 1
-    exact_v: Any = None
-    timings: dict = field(default_factory=dict)
-    notes: list = field(default_factory=list)
-
-    @contextlib.contextmanager
-    def timed(self, stage: str) -> Iterator[None]:
-        t = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.timings[stage] = time.perf_counter() - t
-
-    def offer_upper(self, q: Any, method: str, certificate: dict) -> None:
-        if q < self.upper_sq:
-            self.upper_sq, self.method, self.certificate = q, method, certificate
-
-    def offer_point(self, v: np.ndarray, f: float) -> None:
-        if f > self.f_best:
-            self.v_best, self.f_best = v, f
-
-
-def _enumeration_stage(st: _Search, mode: str, max_enumeration: int) -> None:
-    """Exact vertex enumeration: lower = upper (max of a convex function is at a vertex)."""
-    with st.timed("enumeration"):
-        res = enumerate_max(st.P, max_bases=max(max_enumeration, 10**6) if mode == "exact" else max_enumeration)
-    st.offer_upper(res.value_sq, "enumeration", {"kind": "enumeration", "bases": res.bases, "vertices": res.vertices})
-    st.exact_v = res.v
-    val = int(res.value_sq.p) / int(res.value_sq.q)
-    if val >= st.f_best:
-        st.v_best, st.f_best = res.v_float, val
-
-
-def _sdp_stage(st: _Search, gap_target: float, max_nodes: int) -> None:
-    """Shor + RLT relaxation (rounded dual certificate), then branch-and-bound on it."""
-    P = st.P
-    rlt = "full" if len(P.G) <= 48 else "none"
-    with st.timed("sdp"):
-        try:
-            sol = solve_relaxation(P, rlt=rlt)
-            cert = round_certificate(P, sol)
-        except (SolverFailure, NotCertified) as exc:
-            st.notes.append(f"sdp: {exc}")
-            return
-    try:
-        st.offer_point(*ascend(P, sol.X[1:, 0]))
-    except SolverFailure as exc:
-        st.notes.append(f"ascent from the SDP point: {exc}")
-    root = Node(cuts=(), sol=sol, cert=cert)
-    with st.timed("bnb"):
-        out = branch_and_bound(P, root, lower_sq=st.f_best, best_v=st.v_best, gap_target=gap_target,
-                               max_nodes=max_nodes, rlt=rlt)
-    st.nodes = out.nodes
-    st.offer_point(out.best_v, out.lower_sq)
-    st.offer_upper(out.upper_sq, "sdp" if out.nodes == 1 else "sdp+bnb",
-                   {"kind": "sdp", "tree": tree_certificate(root), "rlt": rlt})
-
-
-def _weighted_stage(st: _Search) -> None:
-    """Weighted spectral bound (dual of Shor with ball constraints), when nothing better was certified."""
-    with st.timed("weighted"):
-        try:
-            wq, nu = weighted_bound(st.P)
-        except (SolverFailure, NotCertified) as exc:
-            st.notes.append(f"weighted: {exc}")
-            return
-    st.offer_upper(wq, "weighted", {"kind": "weighted", "nu": nu})
-
-
-def _witness_stage(st: _Search) -> CertifiedWitness:
-    """The exact witness: the enumeration's exact maximiser, else the best float point rounded into Psi."""
-    with st.timed("witness"):
-        wit = certify_exact_v(st.P, st.exact_v) if st.exact_v is not None else None
-        if wit is None:
-            wit = certify_witness(st.P, st.P.state_from_v(st.v_best))
-    if wit.z_sq > st.upper_sq:
-        raise NotCertified("internal inconsistency: the certified witness exceeds the certified upper bound")
-    return wit
-
-
 @single_threaded
 def psi_worst_case(
     S,
@@ -345,6 +231,7 @@ def psi_worst_case(
     rng: np.random.Generator | int | None = None,
     max_enumeration: int = 2000,
     max_nodes: int | None = None,
+    witness_hint: Any = None,
 ) -> WorstCaseResult:
     """Certified enclosure of sup_{x in Psi} ||z|| for a consensus system.
 
@@ -370,6 +257,9 @@ def psi_worst_case(
         Largest number of bases "auto" enumerates.
     max_nodes : int, optional
         Branch-and-bound nodes (default :data:`BNB_MAX_NODES` of the mode: 9 in "auto", 33 in "sdp").
+    witness_hint : array (N, m), optional
+        A state believed to lie in the closed Psi (e.g. the end state of a simulation that reached
+        Psi): it seeds the ascent and is certified exactly as a candidate witness.
 
     Returns
     -------
@@ -391,9 +281,15 @@ def psi_worst_case(
     st = _Search(P=P, upper_sq=spec_sq, method="spectral", v_best=np.zeros(P.n), f_best=0.0,
                  certificate={"kind": "spectral", "mu": mu, "rho": [c.delta_sq_upper for c in P.cells]})
     st.timings["setup"] = time.perf_counter() - t0
+    hint = _hint_state(P, witness_hint)
     with st.timed("ascent"):
+        v_hint = P.v_from_state(hint) if hint is not None else None
+        # the ascent starts only from points of P (float check); the exact witness check comes later
+        feasible = v_hint is not None and bool(np.all(
+            P.slack(v_hint) >= -tolerances.get("geometry_atol") * (1.0 + np.abs(P.G).max())))
+        seeds = [v_hint] if feasible else None
         st.offer_point(*local_search(P, restarts=restarts if restarts is not None else (3 if mode == "fast" else 6),
-                                     rng=gen))
+                                     rng=gen, seeds=seeds))
     use_enum = mode == "exact" or (mode == "auto" and P.arithmetic == "rational"
                                    and count_bases(P) <= max_enumeration)
     if use_enum:
@@ -402,7 +298,7 @@ def psi_worst_case(
         _sdp_stage(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode])
     if mode in ("auto", "sdp") and st.method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
         _weighted_stage(st)
-    wit = _witness_stage(st)
+    wit = _witness_stage(st, hint)
     upper = sqrt_up(st.upper_sq)
     st.timings["total"] = time.perf_counter() - t0
     return WorstCaseResult(

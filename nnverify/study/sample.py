@@ -103,6 +103,7 @@ class SampleOutcome:
     sim_seconds: float = 0.0
     bound_seconds: float = 0.0
     notes: list[str] = field(default_factory=list)
+    final_state: np.ndarray | None = None  # end state (the bound engines try it as a witness)
 
     def as_json(self) -> dict[str, Any]:
         def f(x: float | None) -> float | None:
@@ -238,6 +239,7 @@ def _event(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: Sa
         t_reached=None if t_reached is None else float(t_reached), switches=_count(res.switches),
         sliding_intervals=_count(res.sliding_intervals), certified=bool(res.certified), status=str(res.status),
         n_events=int(res.n_events), sim_seconds=time.perf_counter() - t0,
+        final_state=np.asarray(res.final_state, dtype=float),
     )
 
 
@@ -314,6 +316,7 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
             certified=False, status=("psi" if reached else "t_end") + ("" if a not in continued else
                                                                         " (event-driven after t = %g)" % t_stop),
             n_events=int(T.size), sim_seconds=per,
+            final_state=np.asarray(continued[a].final_state if a in continued else X[a], dtype=float),
         )
         out.append(o)
     return out
@@ -332,13 +335,16 @@ def bound_rng(seed: int, problem: str, index: int) -> np.random.Generator:
 def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effort: str,
             rng: np.random.Generator | None = None) -> None:
     t0 = time.perf_counter()
+    # warm start: the end state of a run that reached Psi is a point of the closed Psi (the exact
+    # witness check decides; a float end state off Psi is simply not taken)
+    hint = out.final_state if out.reached_psi and out.final_state is not None else None
     try:
         if problem == "consensus":
 
-            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto", rng=rng)
+            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto", rng=rng, witness_hint=hint)
         else:
 
-            rep = formation_bounds(S, initial_error=initial_error, effort=effort, rng=rng)
+            rep = formation_bounds(S, initial_error=initial_error, effort=effort, rng=rng, witness_hint=hint)
         j = rep.as_json() if hasattr(rep, "as_json") else dict(rep)
     except ImportError as exc:
         out.notes.append(f"bounds not computed: {exc}")
