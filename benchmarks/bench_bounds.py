@@ -81,9 +81,10 @@ def _load() -> str:
         return "unknown"
 
 
-def write(rows: list[dict], seed: int) -> None:
+def write(rows: list[dict], seed: int, compared: dict | None = None) -> None:
     OUT.mkdir(parents=True, exist_ok=True)
-    (OUT / "bounds.json").write_text(json.dumps({"seed": seed, "machine": platform.platform(), "rows": rows}, indent=1))
+    (OUT / "bounds.json").write_text(json.dumps({"seed": seed, "machine": platform.platform(), "rows": rows,
+                                                 "against_003a63b": compared}, indent=1))
     by = {}
     for r in rows:
         by.setdefault(r["N"], []).append(r)
@@ -112,6 +113,10 @@ def write(rows: list[dict], seed: int) -> None:
               f"Targets: N <= 7 gap <= 1.05 in < 1 s: worst gap {max(r['gap_auto'] for r in small):.4f}, worst time "
               f"{max(r['auto_s'] for r in small):.3f} s; N = {max(by)} valid enclosure in "
               f"{max(r['auto_s'] for r in big):.1f} s (gap {max(r['gap_auto'] for r in big):.3f}).", ""]
+    if compared is not None:
+        from bench_bounds_compare import section
+
+        lines += section(compared, _load())
     (OUT / "bounds.md").write_text("\n".join(lines))
 
 
@@ -119,10 +124,19 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--no-compare", action="store_true", help="skip the side-by-side run against commit 003a63b")
     a = ap.parse_args()
     sizes = [3, 5, 7, 20, 50] if a.quick else [3, 4, 5, 6, 7, 10, 20, 50, 100, 200]
+    compared = None
+    if not a.no_compare:
+        import sys
+
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_bounds_compare import compare
+
+        compared = compare()
     rows = run(sizes, reps=3 if a.quick else 5, seed=a.seed)
-    write(rows, a.seed)
+    write(rows, a.seed, compared)
 
 
 if __name__ == "__main__":
