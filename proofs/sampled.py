@@ -30,7 +30,8 @@ from ._framework import Context, Inconclusive, Obligation, Verdict
 
 Q = flint.fmpq
 
-ST_STEP = ("Sampled-data consensus step: for h Lambda < 1 (Lambda >= lambda_max(L)), every zero-order-hold step "
+ST_STEP = ("Sampled-data consensus step: for h Lambda < 1 (Lambda >= max u^T L u / ||u||^2 over the action "
+           "combinations, e.g. lambda_max(L)), every zero-order-hold step "
            "satisfies V(x_{k+1}) - V(x_k) <= -(h/2)(1 - h Lambda)||u_k||^2, so the loop stops in the closed Psi "
            "after finitely many moving steps and limsup ||z|| <= sup_Psi ||z||.")
 ST_ULT = ("Sampled-data consensus, every h: <y_i, u_i> <= -(a_i/(2 delta'_i))(||y_i|| - delta'_i) and the level "
@@ -130,6 +131,16 @@ def _V(L, x) -> flint.fmpq:
     return sum((_dot(x[i], y[i]) for i in range(len(x))), Q(0)) / 2
 
 
+def _gain(L, sets) -> flint.fmpq:
+    """kappa = max u^T L u / ||u||^2 over the action combinations (exact), capped by lambda_max."""
+    from nnverify.bounds.sampled import action_gain
+    from nnverify.geometry.actionset import action_set
+
+    k = action_gain(np.array(L), [action_set([[c for c in p] for p in U]) for U in sets])
+    lam = _lam_upper(L)
+    return lam if k is None or k > lam or k == 0 else k
+
+
 def _lam_upper(L) -> flint.fmpq:
     from nnverify.bounds.sampled import lambda_max_upper
 
@@ -160,7 +171,7 @@ def decide_step(ctx: Context) -> Verdict:
         edges = _graph(rng, n)
         L = _laplacian(n, edges)
         sets = [_action_set(rng) for _ in range(n)]
-        Lam = _lam_upper(L)
+        Lam = _gain(L, sets) if t % 3 else _lam_upper(L)  # the action gain kappa, or lambda_max
         h = Q(int(rng.integers(1, 64)), 64) / Lam  # h Lambda < 1
         x = _state(rng, n, L, sets)
         if t % 2:  # a tie: -y_0 on the bisector of 0 and an action (shift agent 0 along the request)

@@ -106,3 +106,16 @@ def test_bad_period(h):
     S = make_system(path_graph(2), [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
     with pytest.raises(InvalidInput):
         consensus_sampled_bound(S, h)
+
+
+def test_action_gain_closed_forms():
+    from nnverify.bounds.sampled import action_gain
+
+    L = np.asarray(laplacian(path_graph(2)))
+    cross = nnverify.action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
+    half = nnverify.action_set([[0, 0], ["1/2", 0], ["-1/2", 0], [0, "1/2"], [0, "-1/2"]])
+    assert action_gain(L, [cross, cross]) == 2  # = lambda_max(P_2): opposite unit actions
+    # (1 + 1/2)^2 / (1 + 1/4) = 9/5 < 2: the finite action sets cannot excite lambda_max fully
+    assert action_gain(L, [cross, half]) == flint.fmpq(9, 5)
+    hexagon = nnverify.action_set([[0, 0], [1, 0], ["1/2", "sqrt(3)/2"], [-1, 0]])
+    assert action_gain(L, [hexagon, hexagon]) is None  # algebraic: Lambda is used instead

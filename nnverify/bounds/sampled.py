@@ -28,6 +28,7 @@ within the sublevel set and the continuous-time certified worst case applies.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -42,7 +43,7 @@ from nnverify.bounds.wc_witness import sqrt_up
 from nnverify.bounds.worst_case import psi_problem, spectral_upper
 from nnverify.loop.graphs import laplacian
 
-__all__ = ["action_norm_bounds", "consensus_sampled_bound", "formation_sampled_bound", "lambda_max_upper",
+__all__ = ["action_gain", "action_norm_bounds", "consensus_sampled_bound", "formation_sampled_bound", "lambda_max_upper",
            "ultimate_bound_sq"]
 
 _PAD = flint.fmpq(1, 10**12)
@@ -75,6 +76,43 @@ def lambda_max_upper(L: Any) -> flint.fmpq:
         if is_pd_rational(M) if N <= 40 else is_pd_by_factor(M):
             return cand
     return gersh
+
+
+#: Largest number of action combinations prod_i |U_i| enumerated for the action gain kappa.
+MAX_COMBINATIONS = 40_000
+
+
+def action_gain(L: Any, sets: list) -> flint.fmpq | None:
+    """kappa = max u^T (L ⊗ I) u / ||u||^2 over u in U_1 x ... x U_N, u != 0, exactly (rational sets).
+
+    kappa <= lambda_max(L) and it is what the step bound (2) needs: only the finitely many action
+    combinations can be held. None for algebraic sets or more than :data:`MAX_COMBINATIONS` combinations.
+    """
+    if any(U.exact_points is not None and U.arithmetic != "rational" for U in sets):
+        return None
+    total = 1
+    for U in sets:
+        total *= U.size
+    if total > MAX_COMBINATIONS:
+        return None
+    Li = [[int(v) for v in row] for row in np.asarray(L)]
+    N = len(Li)
+    pts = [U.exact_rational_points() for U in sets]
+    edges = [(i, j) for i in range(N) for j in range(i + 1, N) if Li[i][j] != 0]
+    w = [-Li[i][j] for i, j in edges]
+    sq = [[sum((c * c for c in p), flint.fmpq(0)) for p in P] for P in pts]
+    best = flint.fmpq(0)
+    for combo in itertools.product(*[range(len(P)) for P in pts]):
+        den = sum((sq[i][k] for i, k in enumerate(combo)), flint.fmpq(0))
+        if den == 0:
+            continue
+        num = flint.fmpq(0)
+        for (i, j), wk in zip(edges, w):
+            a, b = pts[i][combo[i]], pts[j][combo[j]]
+            num += wk * sum(((x - y) * (x - y) for x, y in zip(a, b)), flint.fmpq(0))
+        if num > best * den:
+            best = num / den
+    return best
 
 
 def _norm_sq_exact(U: Any) -> list[tuple[flint.fmpq, flint.fmpq]]:
@@ -129,21 +167,23 @@ def consensus_sampled_bound(S: Any, period: Any, *, continuous_upper_sq: Any = N
     Returns
     -------
     SampledDataBound
-        ``method`` "finite-time-psi" when h Lambda < 1 (then ``upper`` is the continuous bound),
-        else "ultimate".
+        ``method`` "finite-time-psi" when h kappa < 1 (then ``upper`` is the continuous bound),
+        else "ultimate"; kappa = :func:`action_gain` when computable, else Lambda.
     """
     h = check_period(period)
     P = psi_problem(S)
     spec_sq, mu = spectral_upper(P)
     cont_sq = spec_sq if continuous_upper_sq is None else continuous_upper_sq
     Lam = lambda_max_upper(P.laplacian)
+    kappa = action_gain(P.laplacian, [c.U for c in P.cells])
+    gain = Lam if kappa is None or kappa > Lam else kappa
     a, W = zip(*(action_norm_bounds(c.U) for c in P.cells))
     rho = [c.delta_sq_upper for c in P.cells]
-    ult_sq = ultimate_bound_sq(h, Lam, mu, rho, list(a), list(W))
-    details = {"lambda_max_upper": float(Lam), "h_lambda_max": float(h * Lam),
-               "ultimate_upper": sqrt_up(ult_sq)}
-    if h * Lam < 1 and cont_sq <= ult_sq:
-        decrease = (1 - h * Lam) * h * min(a) / 2
+    ult_sq = ultimate_bound_sq(h, gain, mu, rho, list(a), list(W))
+    details = {"lambda_max_upper": float(Lam), "action_gain": None if kappa is None else float(kappa),
+               "h_gain": float(h * gain), "ultimate_upper": sqrt_up(ult_sq)}
+    if h * gain < 1 and cont_sq <= ult_sq:
+        decrease = (1 - h * gain) * h * min(a) / 2
         details["min_decrease_of_V_per_moving_step"] = float(decrease)
         return SampledDataBound(period=float(period), upper=sqrt_up(cont_sq), method="finite-time-psi",
                                 continuous_upper=sqrt_up(cont_sq), details=details)
