@@ -158,3 +158,15 @@ def test_cli_bound_exits_1_when_a1_fails(tmp_path):
     data = json.loads(out.stdout)
     assert data["paper_bound_holds"] is None and data["a1_fails_for_agents"] == [0, 1, 2]
     assert "(A1) fails" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_cli_bound_period_adds_sampled_data_and_rejects_bad_periods():
+    r = _cli("bound", str(REPO / "examples" / "k3.json"), "--json", "--period", "0.05")
+    assert r.returncode == 0, r.stderr
+    sd = json.loads(r.stdout)["sampled_data"]
+    assert sd["period"] == 0.05 and sd["method"] == "finite-time-psi" and sd["upper"] > 0
+    h = _cli("bound", str(REPO / "examples" / "k3.json"), "--period", "0.05")
+    assert h.returncode == 0 and "sampled data, h = 0.05" in h.stdout
+    for bad in ("0", "-1", "nan", "inf"):
+        b = _cli("bound", str(REPO / "examples" / "k3.json"), "--json", "--period", bad)
+        assert b.returncode == 2 and "--period" in b.stderr and "Traceback" not in b.stderr

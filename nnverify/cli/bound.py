@@ -121,6 +121,10 @@ def _human(out: dict[str, Any], path: str) -> None:
         + (f"  via {out['worst_case_method']}, gap {fmt(out.get('worst_case_gap'), 4)}" if out.get("worst_case_method") else "")
         + ("" if wc.get("upper") is not None else f"  ({wc.get('reason')})"),
     ]
+    sd = out.get("sampled_data")
+    if sd is not None:
+        lines.append(f"  sampled data, h = {sd['period']:g}   limsup <= {fmt(sd.get('upper'))}  ({sd.get('method')}"
+                     + (f"; {sd['reason']}" if sd.get("reason") else "") + ")")
     holds = out.get("paper_bound_holds")
     verdict = {True: "holds (certified upper <= paper bound)",
                False: "VIOLATED (a state in Psi, checked exactly, exceeds the paper bound)",
