@@ -15,19 +15,19 @@ REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
 
 _STUDY = """
-import json, nnverify
+import json, sys, nnverify
 out = {}
 for problem in ("consensus", "formation"):
-    r = nnverify.run_montecarlo(problem, samples=3, seed=7, workers=1, t_end=30.0)
+    r = nnverify.run_montecarlo(problem, samples=3, seed=7, workers=int(sys.argv[1]), t_end=30.0)
     out[problem] = r.as_json()
 print(json.dumps(out, sort_keys=True, default=str))
 """
 
 
 def _strip(obj):
-    """Drop every timing (``timings``, ``*seconds*``) recursively."""
+    """Drop every timing (``timings``, ``*seconds*``) and the worker count, recursively."""
     if isinstance(obj, dict):
-        return {k: _strip(v) for k, v in obj.items() if k != "timings" and "seconds" not in k}
+        return {k: _strip(v) for k, v in obj.items() if k not in ("timings", "workers") and "seconds" not in k}
     if isinstance(obj, list):
         return [_strip(v) for v in obj]
     return obj
@@ -72,7 +72,7 @@ def test_bound_json_identical_across_blas_threads(name, problem):
 
 
 @pytest.mark.slow
-def test_small_study_identical_across_blas_threads():
-    one, two = _run(["-c", _STUDY], 1), _run(["-c", _STUDY], 2)
+def test_small_study_identical_across_blas_threads_and_workers():
+    one, two = _run(["-c", _STUDY, "1"], 1), _run(["-c", _STUDY, "2"], 2)
     assert _diff(one, two) == []
     assert one["consensus"]["samples"] == 3
