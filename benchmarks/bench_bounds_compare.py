@@ -49,7 +49,7 @@ def _bound(tree: Path, path: Path, extra: list[str], threads: int = 1, cap: floa
     try:
         # cwd = the tree itself: "python -m" puts the working directory first on sys.path
         p = subprocess.run([sys.executable, "-m", "nnverify", "bound", str(path), "--json", *extra],
-                           capture_output=True, text=True, env=env, timeout=cap, cwd=str(tree))
+                           capture_output=True, text=True, env=env, timeout=cap, cwd=str(tree), check=False)
     except subprocess.TimeoutExpired:
         return None, cap
     dt = time.perf_counter() - t0

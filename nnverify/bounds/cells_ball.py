@@ -113,7 +113,7 @@ def a1_holds_ball(points_exact: list[list[Any]], points_float: np.ndarray) -> bo
         return all(sol[i, 0] > 0 for i in range(m))
 
 
-def delta_sq_ball(A_exact: list[list[Any]], b_exact: list[Any]) -> tuple[flint.fmpq, flint.fmpq, tuple] | None:
+def delta_sq_ball(A_exact: list[list[Any]], b_exact: list[Any]) -> tuple[flint.fmpq, flint.fmpq, tuple | None] | None:
     """(lo, hi, argmax subset) with lo <= delta^2 <= hi for the cell {A eta <= b}, or None (undecided).
 
     The cell must be bounded ((A1) proven by the caller).

@@ -191,7 +191,7 @@ def consensus_sampled_bound(S: Any, period: Any, *, continuous_upper_sq: Any = N
                             continuous_upper=sqrt_up(cont_sq), details=details)
 
 
-def formation_beta(h: float, Lam: float, r: float, zmax_sq: float, u_sq: float) -> float:
+def formation_beta(h: float, Lam: Any, r: float, zmax_sq: float, u_sq: Any) -> float:
     """A float *lower* bound of beta(h) = 1/2 - h Lam (Z^2 + r/2) - h^2 Z Lam^1.5 U - h^3 Lam^2 U^2 / 4 (ball arithmetic)."""
     with flint.ctx.workprec(128):
         H, L_, R = flint.arb(fmpq_from_float(h)), flint.arb(Lam), flint.arb(r)

@@ -287,7 +287,7 @@ def psi_worst_case(
         # the ascent starts only from points of P (float check); the exact witness check comes later
         feasible = v_hint is not None and bool(np.all(
             P.slack(v_hint) >= -tolerances.get("geometry_atol") * (1.0 + np.abs(P.G).max())))
-        seeds = [v_hint] if feasible else None
+        seeds = [v_hint] if feasible and v_hint is not None else None
         st.offer_point(*local_search(P, restarts=restarts if restarts is not None else (3 if mode == "fast" else 6),
                                      rng=gen, seeds=seeds))
     use_enum = mode == "exact" or (mode == "auto" and P.arithmetic == "rational"
