@@ -75,8 +75,36 @@ def _ndiff(a, b) -> int:
     return int(a != b)
 
 
-def compare(cap: float = 60.0) -> dict:
-    rows: dict = {"cycles": [], "determinism": [], "sampled": []}
+_STUDY = """
+import json, time, numpy as np
+from nnverify.study.montecarlo import run_studies
+t = time.perf_counter()
+r = run_studies(("consensus", "formation"), samples=SAMPLES, seed=0, workers=2)
+out = {"seconds": time.perf_counter() - t}
+for p, res in r.items():
+    ps = res.as_json()["per_sample"]
+    ok = [q for q in ps if q["worst_case"]["lower"]]
+    g = np.array([q["worst_case"]["upper"] / q["worst_case"]["lower"] for q in ok])
+    fe = np.array([q["final_error"] / q["worst_case"]["lower"] for q in ok])
+    out[p] = {"median_gap": float(np.median(g)), "within_1.05": float(np.mean(g <= 1.05)),
+              "within_1.10": float(np.mean(g <= 1.10)), "end_above_witness": int(np.sum(fe > 1 + 1e-6)),
+              "samples": len(ps)}
+print(json.dumps(out))
+"""
+
+
+def _study(tree: Path, samples: int) -> dict | None:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    p = subprocess.run([sys.executable, "-c", _STUDY.replace("SAMPLES", str(samples))], capture_output=True,
+                       text=True, env=env, cwd=str(tree), timeout=1800, check=False)
+    try:
+        return json.loads(p.stdout)
+    except json.JSONDecodeError:
+        return None
+
+
+def compare(cap: float = 60.0, study_samples: int = 200) -> dict:
+    rows: dict = {"cycles": [], "determinism": [], "sampled": [], "study": {}}
     with tempfile.TemporaryDirectory() as td:
         (Path(td) / "old").mkdir()
         old = _old_tree(Path(td) / "old")
@@ -95,6 +123,9 @@ def compare(cap: float = 60.0) -> dict:
                 rec[label] = None if a is None or b is None else _ndiff(_strip(a), _strip(b))
             rows["determinism"].append(rec)
             print(rec, flush=True)
+        for label, tree in (("old", old), ("new", REPO)):
+            rows["study"][label] = _study(tree, study_samples)
+            print(label, rows["study"][label], flush=True)
     for name, prob in (("paper7_system", "consensus"), ("cycle4_system", "consensus"),
                        ("paper4_formation", "formation"), ("triangle_formation", "formation")):
         j, _ = _bound(REPO, REPO / "examples" / f"{name}.json", ["--problem", prob, "--period", "0.02"], cap=cap)
@@ -116,6 +147,16 @@ def section(rows: dict, load: str) -> list[str]:
               "(timings excluded):", "", "| system | old | new |", "|---|---|---|"]
     for r in rows["determinism"]:
         lines.append(f"| {r['system']} | {r['old']} | {r['new']} |")
+    st = rows.get("study") or {}
+    if st.get("old") and st.get("new"):
+        lines += ["", f"Monte Carlo studies (paper design, {st['new']['consensus']['samples']} samples each, seed 0, "
+                  "default bound effort, 2 workers): per-sample certified gap upper/lower and simulation end states "
+                  "above the certified witness", "",
+                  "| | old | new |", "|---|---|---|",
+                  f"| wall s (both studies) | {st['old']['seconds']:.1f} | {st['new']['seconds']:.1f} |"]
+        for p in ("consensus", "formation"):
+            for k in ("median_gap", "within_1.05", "within_1.10", "end_above_witness"):
+                lines.append(f"| {p} {k} | {st['old'][p][k]:.3g} | {st['new'][p][k]:.3g} |")
     lines += ["", "Sampled-data bound (`--period 0.02`) against the continuous certified bound (target <= 2x):", "",
               "| system | h | sampled upper | continuous upper | ratio | method |", "|---|---|---|---|---|---|"]
     for r in rows["sampled"]:
