@@ -132,7 +132,7 @@ def test_sdp_gap_small_on_paper_like_systems():
             sets.append([[0, 0]] + [[2 * d[i] * np.sin(a + th), 2 * d[i] * np.cos(a + th)]
                                     for a in (0, 2 * np.pi / 3, 4 * np.pi / 3)])
         S = make_system(complete_graph(n), agent_actions=sets)
-        r = psi_worst_case(S, mode="sdp", time_budget=2.0)
+        r = psi_worst_case(S, mode="sdp")
         assert r.gap <= 1.05
         verify_worst_case(S, r)
 
@@ -231,7 +231,7 @@ def test_bad_input_raises(fn, args, kw):
 
 
 @pytest.mark.parametrize("kw", [{"mode": "slow"}, {"gap_target": 0.5}, {"gap_target": "x"}, {"restarts": 0},
-                                {"time_budget": -1}])
+                                {"time_budget": -1}, {"max_nodes": 0}])
 def test_bad_options_raise(kw):
     S = make_system(path_graph(2), [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
     with pytest.raises(InvalidInput):
@@ -256,7 +256,7 @@ def test_branch_and_bound_tree_verifies_and_rejects_broken_covering():
     from nnverify.bounds.wc_bnb import verify_tree
 
     S = _system("path", 4, ["triangle", "cross", "triangle", "cross"], [1, -1, 0, 1])
-    r = psi_worst_case(S, mode="sdp", gap_target=1.0, time_budget=1.0)
+    r = psi_worst_case(S, mode="sdp", gap_target=1.0, max_nodes=9)
     tree = r.certificate["tree"]
     P = psi_problem(S)
     assert verify_tree(P, tree) == r.upper_sq_exact
@@ -277,7 +277,7 @@ def test_algebraic_action_sets_use_ball_arithmetic_and_agree_with_rational_appro
 
     Ua = action_set([[c if not isinstance(c, str) else __import__("sympy").sympify(c) for c in row] for row in U])
     S = make_system(path_graph(3), Ua)
-    r = psi_worst_case(S, mode="sdp", time_budget=0.5)
+    r = psi_worst_case(S, mode="sdp", max_nodes=5)
     verify_worst_case(S, r)
     # the closed invariant set of K_2-like chains: lower <= upper, both near the rational twin
     Uf = [[0.0, 0.0], [0.0, 1.0], [np.sqrt(3) / 2, -0.5], [-np.sqrt(3) / 2, -0.5]]
@@ -337,3 +337,18 @@ def test_enumeration_verifier_is_independent_and_rejects_a_wrong_value():
     forged = dataclasses.replace(r, upper_sq_exact=r.upper_sq_exact * flint.fmpq(9, 10))
     with pytest.raises(NotCertified):
         verify_worst_case(S, forged)
+
+
+def test_witness_hint_is_certified_and_raises_the_lower_end():
+    S = _system("path", 4, ["triangle", "cross", "triangle", "cross"], [1, -1, 0, 1])
+    best = psi_worst_case(S, mode="exact")
+    fast = psi_worst_case(S, mode="fast", restarts=1)
+    hinted = psi_worst_case(S, mode="fast", restarts=1, witness_hint=best.witness)
+    assert hinted.lower_sq_exact >= best.lower_sq_exact * (1 - flint.fmpq(1, 2**20))
+    assert hinted.lower_sq_exact >= fast.lower_sq_exact
+    verify_worst_case(S, hinted)
+    # a state far outside Psi is not taken (the exact check decides)
+    far = psi_worst_case(S, mode="fast", restarts=1, witness_hint=100 * np.arange(8.0).reshape(4, 2))
+    assert far.lower_sq_exact == fast.lower_sq_exact
+    with pytest.raises(InvalidInput):
+        psi_worst_case(S, witness_hint=np.zeros((3, 2)))

@@ -28,6 +28,8 @@ from nnverify import __version__
 from nnverify.loop.graphs import lambda2
 from nnverify.bounds.worst_case import psi_worst_case, witness_json
 from nnverify.bounds.wc_certificate import EXACT_MAX_N
+from nnverify.bounds._determinism import single_threaded
+from nnverify.bounds.sampled import consensus_sampled_bound
 
 __all__ = ["BoundReport", "consensus_bounds", "corrected_bound", "paper_bound"]
 
@@ -136,6 +138,28 @@ def compare_sqrt_with_sum(a_sq, d_sq: list) -> int | None:
     return 1 if val > 0 else (-1 if val < 0 else None)
 
 
+def compare_with_paper(a_sq, cells) -> int | None:
+    """Sign of sqrt(a_sq) - sum_i delta_i, from exact delta_i^2 or from proven enclosures.
+
+    Cells enclosed in ball arithmetic (``delta_sq_exact`` None) give
+    sum_i sqrt(lo_i) <= sum_i delta_i <= sum_i sqrt(hi_i); the sign is returned when the
+    enclosure decides it, else None (then ``paper_bound_holds`` stays undecided).
+    """
+    if all(c.delta_sq_exact is not None for c in cells):
+        return compare_sqrt_with_sum(a_sq, [c.delta_sq_exact for c in cells])
+    with flint.ctx.workprec(300):
+        a = _arb_sqrt_of(a_sq)
+        lo = sum((_arb_sqrt_of(c.delta_sq_lower if c.delta_sq_exact is None else c.delta_sq_exact) for c in cells),
+                 flint.arb(0))
+        hi = sum((_arb_sqrt_of(c.delta_sq_upper if c.delta_sq_exact is None else c.delta_sq_exact) for c in cells),
+                 flint.arb(0))
+        if a - hi > 0:
+            return 1
+        if a - lo < 0:
+            return -1
+    return None
+
+
 def paper_bound(S) -> float:
     """Proposition 1's bound delta = sum_i delta_i (float).
 
@@ -167,8 +191,10 @@ def corrected_bound(S) -> float:
     return sqrt_up(q)
 
 
+@single_threaded
 def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_budget: float | None = None,
-                     rng: np.random.Generator | int | None = None) -> BoundReport:
+                     rng: np.random.Generator | int | None = None, max_nodes: int | None = None,
+                     period: float | None = None, witness_hint: Any = None) -> BoundReport:
     """Paper, corrected and certified worst-case bounds of the consensus error ||z|| over Psi.
 
     Parameters
@@ -177,8 +203,14 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     mode : {"auto", "fast", "sdp", "exact"}
         Worst-case engine mode (:func:`nnverify.bounds.worst_case.psi_worst_case`); "fast" (ascent +
         spectral bound, ~10 ms for N <= 7) is meant for Monte Carlo over many systems.
-    gap_target, time_budget, rng
-        Passed to :func:`nnverify.bounds.worst_case.psi_worst_case`.
+    gap_target, time_budget, rng, max_nodes
+        Passed to :func:`nnverify.bounds.worst_case.psi_worst_case` (``time_budget`` is deprecated
+        and ignored: results depend on the input and the seed only).
+    witness_hint : array (N, m), optional
+        A state believed to lie in Psi (a simulation's end state), tried as a witness.
+    period : float, optional
+        Sampling period h > 0: adds ``sampled_data`` (a proven bound on limsup ||z(t)|| of the
+        zero-order-hold loop, :func:`nnverify.bounds.sampled.consensus_sampled_bound`).
 
     Returns
     -------
@@ -201,10 +233,10 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
 
     t0 = time.perf_counter()
     P = psi_problem(S)
-    wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng)
-    d2 = [c.delta_sq_exact for c in P.cells]
-    cmp_low = compare_sqrt_with_sum(wc.lower_sq_exact, d2)
-    cmp_up = compare_sqrt_with_sum(wc.upper_sq_exact, d2)
+    wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng, max_nodes=max_nodes,
+                        witness_hint=witness_hint)
+    cmp_low = compare_with_paper(wc.lower_sq_exact, P.cells)
+    cmp_up = compare_with_paper(wc.upper_sq_exact, P.cells)
     if cmp_low == 1:
         holds: bool | None = False
     elif cmp_up is not None and cmp_up <= 0:
@@ -218,8 +250,9 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     mu_note = wc.certificate.get("mu") if wc.certificate.get("kind") == "spectral" else None
     extra = {
         "version": __version__,
-        "delta_i_exact": [_sqrt_str(c.delta_sq_exact) for c in P.cells],
-        "paper_bound_exact": " + ".join(_sqrt_str(c.delta_sq_exact) for c in P.cells),
+        "delta_i_exact": [None if c.delta_sq_exact is None else _sqrt_str(c.delta_sq_exact) for c in P.cells],
+        "paper_bound_exact": (None if any(c.delta_sq_exact is None for c in P.cells)
+                              else " + ".join(_sqrt_str(c.delta_sq_exact) for c in P.cells)),
         "corrected_bound_formula": float(np.sqrt(sum(d * d for d in delta_f) / lam2)),
         "worst_case_method": wc.upper_method,
         "worst_case_gap": wc.gap,
@@ -229,9 +262,13 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
         "certificate": {"kind": wc.certificate.get("kind"), "nodes": wc.nodes,
                         "verified": _verified_how(P, wc.certificate.get("kind")),
                         **({"mu": _q(mu_note)} if mu_note is not None else {})},
-        "timings": {k: v for k, v in wc.timings.items() if isinstance(v, float)} | {"total": time.perf_counter() - t0},
         "mode": mode,
     }
+    if wc.notes:
+        extra["worst_case_notes"] = list(wc.notes)
+    if period is not None:
+        extra["sampled_data"] = consensus_sampled_bound(S, period, continuous_upper_sq=wc.upper_sq_exact).as_json()
+    extra["timings"] = dict(wc.timings) | {"total": time.perf_counter() - t0}
     return BoundReport(
         problem="consensus",
         agents=P.n_agents,

@@ -42,6 +42,8 @@ from nnverify.bounds.formation_geom import FormationData
 from nnverify.bounds.wc_cells import cell_data
 from nnverify.loop.graphs import lambda2 as graph_lambda2
 from nnverify.bounds.formation_geom import gauss_newton_realisation
+from nnverify.bounds._determinism import single_threaded
+from nnverify.bounds.sampled import formation_sampled_bound
 
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
@@ -165,8 +167,10 @@ def _float_up_sqrt(q: Any) -> float:
         return X.float_up(X.arb_of(q).sqrt())
 
 
+@single_threaded
 def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "full",
-                     rng: np.random.Generator | int | None = 0) -> FormationBoundReport:
+                     rng: np.random.Generator | int | None = 0, period: float | None = None,
+                     witness_hint: Any = None) -> FormationBoundReport:
     """Bound the steady-state formation error ||e|| of Proposition 2 for the system ``S``.
 
     Parameters
@@ -180,6 +184,12 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
         Number of optimisation starts for the witness (fast: 2 starts, meant for Monte Carlo).
     rng : Generator, int or None, keyword-only
         Seed of the start points (default 0: deterministic).
+    witness_hint : array (N, m), optional, keyword-only
+        A state believed to lie in Psi within the sublevel set (a simulation's end state), tried
+        as a witness candidate (the exact check decides).
+    period : float, optional, keyword-only
+        Sampling period h > 0: adds ``sampled_data`` (a proven bound on limsup ||e(t)|| of the
+        zero-order-hold loop, :func:`nnverify.bounds.sampled.formation_sampled_bound`).
 
     Returns
     -------
@@ -233,7 +243,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
                                                              cor.set_desc)
     timings["corrected"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    wit = _witness(S, F, cells, d2, r_sq, r_float, effort, gen, cor, x0_exact)
+    wit = _witness(S, F, cells, d2, r_sq, r_float, effort, gen, cor, x0_exact, witness_hint)
     timings["witness"] = time.perf_counter() - t0
 
     lower = wit.lower if wit is not None else None
@@ -244,8 +254,12 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
             holds = False
         elif upper <= paper_bound * (1 - BOUND_MARGIN_RTOL):
             holds = True
+    sampled = None
+    if period is not None:
+        sampled = formation_sampled_bound(S, period, r_upper=r_up, d2_max_upper=float(np.max(F.d2)) * (1 + 1e-15),
+                                          continuous_upper=upper).as_json()
     timings["total"] = time.perf_counter() - t_start
-    extra = _report_extra(effort, set_desc, delta, cert, refined, r_up, timings, wit)
+    extra = _report_extra(effort, set_desc, delta, cert, refined, r_up, timings, wit, sampled)
     return FormationBoundReport(
         problem="formation", agents=n, edges=M, dimension=m, lambda2=lam2, delta_i=list(deltas),
         paper_bound=paper_bound, corrected_bound=corrected, worst_case={"lower": lower, "upper": upper},
@@ -337,7 +351,7 @@ def _corrected_bound(S: Any, F: FormationData, lam2: float, c1_exact: Any, r_sq:
 
 
 def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: Any, r_float: float, effort: Effort,
-             gen: np.random.Generator, cor: _Corrected, x0_exact: Any) -> Any:
+             gen: np.random.Generator, cor: _Corrected, x0_exact: Any, witness_hint: Any = None) -> Any:
     """The best exactly checked state of Psi ∩ {||e|| <= r} (a lower bound on the worst case), or None."""
     n, m = S.n_agents, S.dimension
     anchor_q, anchor_f, anchor_radius = cor.anchor_q, cor.anchor_f, cor.anchor_radius
@@ -365,6 +379,11 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
                                     anchor=anchor_f if anchor_q is not None else None, anchor_radius=anchor_radius)
     if S.x0 is not None:
         cand.append(np.asarray(S.x0, dtype=float).reshape(-1))  # x0 itself, when it lies in Psi
+    if witness_hint is not None:
+        hint = np.asarray(witness_hint, dtype=float).reshape(-1)
+        if hint.size != n * m or not np.all(np.isfinite(hint)):
+            raise InvalidInput(f"formation_bounds: witness_hint must be a finite ({n}, {m}) state")
+        cand.append(hint)
     cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
     cand.append(anchor_f)
     wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f, anchor=anchor_q,
@@ -378,7 +397,7 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
 
 
 def _report_extra(effort: str, set_desc: str, delta: float, cert: Any, refined: float | None, r_up: float,
-                  timings: dict[str, float], wit: Any) -> dict[str, Any]:
+                  timings: dict[str, float], wit: Any, sampled: dict[str, Any] | None = None) -> dict[str, Any]:
     """The ``extra`` entries of the report: the set bounded, the certificate, timings, reasons."""
     extra = {
         "effort": effort,
@@ -386,8 +405,10 @@ def _report_extra(effort: str, set_desc: str, delta: float, cert: Any, refined: 
         "delta": delta,
         "certificate": type(cert).__name__ if cert is not None else None,
         "upper_source": "r (sublevel set of J)" if refined is None or refined >= r_up else "corrected bound (refined)",
-        "timings": timings,
     }
+    if sampled is not None:
+        extra["sampled_data"] = sampled
+    extra["timings"] = timings
     if wit is None:
         extra["witness_reason"] = ("no candidate state passed the exact check (Psi membership, ||e|| <= r); "
                                    "the realisation search or the optimiser failed")

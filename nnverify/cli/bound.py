@@ -1,4 +1,4 @@
-"""``nnverify bound SYSTEM_FILE [--problem consensus|formation] [--json] [--initial-error r]``.
+"""``nnverify bound SYSTEM_FILE [--problem consensus|formation] [--json] [--initial-error r] [--period h]``.
 
 Prints the paper's bound, the proven corrected bound and the certified enclosure of the worst
 case over the invariant set Psi. Exit 1 iff ``paper_bound_holds`` is false (the certified
@@ -15,6 +15,7 @@ import sys
 from typing import Any
 
 from nnverify import __version__
+from nnverify.bounds.cells_ball import a1_holds_ball
 from nnverify.bounds.consensus import consensus_bounds
 from nnverify.bounds.formation import formation_bounds
 from nnverify.cli.common import (
@@ -40,14 +41,19 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
                         help="formation: radius r of the sublevel set {||e|| <= r} (default ||e(x0)||)")
     parser.add_argument("--mode", choices=["auto", "fast", "sdp", "exact"], default="auto",
                         help="consensus worst-case engine (default auto)")
+    parser.add_argument("--period", type=float, default=None, metavar="h",
+                        help="also bound limsup of the error for the zero-order-hold loop with sampling period h "
+                             "(adds 'sampled_data')")
 
 
 def _payload(args: argparse.Namespace, S: Any) -> dict[str, Any]:
+    if args.period is not None and not (math.isfinite(args.period) and args.period > 0):
+        raise InvalidInput(f"--period must be a finite number > 0, got {args.period!r}")
     if args.problem == "consensus":
-        return consensus_bounds(S, mode=args.mode).as_json()
+        return consensus_bounds(S, mode=args.mode, period=args.period).as_json()
     if args.initial_error is not None and not (math.isfinite(args.initial_error) and args.initial_error > 0):
         raise InvalidInput(f"--initial-error must be a finite number > 0, got {args.initial_error!r}")
-    return formation_bounds(S, initial_error=args.initial_error).as_json()
+    return formation_bounds(S, initial_error=args.initial_error, period=args.period).as_json()
 
 
 def _a1_failures(S: Any) -> list[int]:
@@ -56,7 +62,10 @@ def _a1_failures(S: Any) -> list[int]:
     failing = []
     for i, U in enumerate(S.action_sets):
         if id(U) not in verdict:
-            verdict[id(U)] = check_a1(U, margin=False).holds
+            # algebraic sets: a ball-arithmetic proof of (A1) first (exact symbolic simplex takes minutes);
+            # 'not proven' falls back on the exact decision
+            proven = U.arithmetic == "algebraic" and a1_holds_ball(U.sympy_points(), U.points)
+            verdict[id(U)] = proven or check_a1(U, margin=False).holds
         if not verdict[id(U)]:
             failing.append(i)
     return failing
@@ -128,4 +137,8 @@ def _human(out: dict[str, Any], path: str) -> None:
         + ("" if wc.get("upper") is not None else f"  ({wc.get('reason')})"),
         f"  verdict                  {_verdict(out)}",
     ]
+    sd = out.get("sampled_data")
+    if sd is not None:
+        lines.insert(-1, f"  sampled data, h = {sd['period']:g}   limsup <= {fmt(sd.get('upper'))}  ({sd.get('method')}"
+                     + (f"; {sd['reason']}" if sd.get("reason") else "") + ")")
     sys.stdout.write("\n".join(lines) + "\n")

@@ -18,7 +18,7 @@ import numpy as np
 
 from nnverify.tolerances import EQUAL_DISTANCES_RTOL, TINY
 from nnverify.errors import InvalidInput, NNVerifyError
-from nnverify.study.design import StudyDesign, draw_sample, sample_rng
+from nnverify.study.design import PROBLEM_CODES, StudyDesign, draw_sample, sample_rng
 from nnverify.loop.system import make_system
 from nnverify.loop.system import edge_vectors, formation_error
 from nnverify.loop.simulation import simulate
@@ -104,6 +104,7 @@ class SampleOutcome:
     sim_seconds: float = 0.0
     bound_seconds: float = 0.0
     notes: list[str] = field(default_factory=list)
+    final_state: np.ndarray | None = None  # end state (the bound engines try it as a witness)
 
     def as_json(self) -> dict[str, Any]:
         def f(x: float | None) -> float | None:
@@ -239,6 +240,7 @@ def _event(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: Sa
         t_reached=None if t_reached is None else float(t_reached), switches=_count(res.switches),
         sliding_intervals=_count(res.sliding_intervals), certified=bool(res.certified), status=str(res.status),
         n_events=int(res.n_events), sim_seconds=time.perf_counter() - t0,
+        final_state=np.asarray(res.final_state, dtype=float),
     )
 
 
@@ -315,20 +317,35 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
             certified=False, status=("psi" if reached else "t_end") + ("" if a not in continued else
                                                                         " (event-driven after t = %g)" % t_stop),
             n_events=int(T.size), sim_seconds=per,
+            final_state=np.asarray(continued[a].final_state if a in continued else X[a], dtype=float),
         )
         out.append(o)
     return out
 
 
-def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effort: str) -> None:
+def bound_rng(seed: int, problem: str, index: int) -> np.random.Generator:
+    """The generator of sample ``index``'s bound searches: ``SeedSequence(seed, spawn_key=(code, index, 1))``.
+
+    A child of the sample's own seed sequence (which draws the sample), so the searches depend on
+    the master seed and the index only, not on the worker, the chunk or the order of the samples.
+    """
+    code = PROBLEM_CODES[problem]
+    return np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(code, int(index), 1)))
+
+
+def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effort: str,
+            rng: np.random.Generator | None = None) -> None:
     t0 = time.perf_counter()
+    # warm start: the end state of a run that reached Psi is a point of the closed Psi (the exact
+    # witness check decides; a float end state off Psi is simply not taken)
+    hint = out.final_state if out.reached_psi and out.final_state is not None else None
     try:
         if problem == "consensus":
 
-            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto")
+            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto", rng=rng, witness_hint=hint)
         else:
 
-            rep = formation_bounds(S, initial_error=initial_error, effort=effort)
+            rep = formation_bounds(S, initial_error=initial_error, effort=effort, rng=rng, witness_hint=hint)
         j = rep.as_json() if hasattr(rep, "as_json") else dict(rep)
     except ImportError as exc:
         out.notes.append(f"bounds not computed: {exc}")
@@ -391,5 +408,5 @@ def run_chunk(task: tuple) -> list[SampleOutcome]:
             except ImportError as exc:
                 out.notes.append(f"delta not checked: {exc}")
         if cfg.bounds:
-            _bounds(S, problem, out.initial_error, out, cfg.bound_effort)
+            _bounds(S, problem, out.initial_error, out, cfg.bound_effort, rng=bound_rng(seed, problem, k))
     return outs
