@@ -249,3 +249,36 @@ EVENT_TIME_FLOOR: Final = 1e-15
 HERMITE_RTOL: Final = 1e-7
 #: ... so the root is bracketed by this (relative to h) with true steps
 HERMITE_BRACKET_RTOL: Final = 1e-6
+
+# outward rounding and guards (make a float safe to turn into a proven rational bound)
+#: relative pad that rounds a float enclosure end outward before it becomes a rational bound
+#: (float results carry a few ulps of error; 1e-15 covers them)
+OUTWARD_ROUND_RTOL: Final = 1e-15
+#: added to a float error bound or divisor so that it is never 0 (far below any real scale)
+UNDERFLOW_GUARD: Final = 1e-300
+#: the float argmax of exactly known vertices keeps every candidate within this (relative) of the
+#: largest float norm; correctly rounded coordinates err by ~1e-16, and the exact comparison and
+#: the certificate checker decide among the candidates
+ARGMAX_PREFILTER_RTOL: Final = 1e-9
+#: widening radii tried (in turn) when a ball enclosure of the sampled-data constants is too tight
+BALL_PADS: Final = (1e-9, 1e-6, 1e-3)
+
+# the validity map (a float screen; each verdict it prints rests on a certified enclosure)
+#: a ratio counts as above 1 beyond this
+VALIDITY_RATIO_RTOL: Final = 1e-9
+
+# action-set design (nnverify.design): the search only proposes; every returned set is re-verified
+#: relative rounding up of the numerically evaluated cap-area root of the lower bound (m >= 4)
+CAP_ROOT_RTOL: Final = 1e-12
+#: two design directions closer than this (relative) are the same direction
+DESIGN_DISTINCT_RTOL: Final = 1e-12
+#: the projected-gradient search has converged at a temperature when its step is below this (x R)
+DESIGN_STEP_RTOL: Final = 1e-6
+#: a candidate design replaces the current one only when its ratio is lower by this (relative)
+DESIGN_IMPROVE_RTOL: Final = 1e-12
+#: a known exact design wins over a float one unless that is this much better (relative)
+DESIGN_PREFER_EXACT_RTOL: Final = 1e-9
+#: two float actions within this are one action (or each other's negatives) when symmetrising
+DESIGN_SYMMETRY_ATOL: Final = 1e-9
+#: a budget scale is shrunk by this (relative) below the target after the convex start
+DESIGN_SCALE_BACKOFF: Final = 1e-6

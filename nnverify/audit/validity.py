@@ -46,6 +46,7 @@ from nnverify.loop import (
     star_graph,
     triangle_strip_graph,
 )
+from nnverify.tolerances import VALIDITY_RATIO_RTOL
 
 __all__ = ["FAMILIES", "FormationRow", "ValidityMap", "ValidityRow", "validity_map"]
 
@@ -151,7 +152,7 @@ def _formation_row(fam: str, n: int, lam2: float) -> FormationRow:
     pb = j.get("paper_bound")
     lo = (j.get("worst_case") or {}).get("lower")
     ratio = None if pb is None or lo is None else float(lo) / float(pb)
-    status = "fails (certified)" if ratio is not None and ratio > 1.0 + 1e-9 else "no violation found"
+    status = "fails (certified)" if ratio is not None and ratio > 1.0 + VALIDITY_RATIO_RTOL else "no violation found"
     return FormationRow(fam, n, lam2, False, pb, lo, ratio, status, study)
 
 
@@ -179,7 +180,7 @@ def validity_map(sizes: range | list[int] = range(2, 13), *, restarts: int = 3,
                 p1 = "holds (proved: N <= 5)"
             elif l3:
                 p1 = "holds (proved: lambda_2 >= 1)"
-            elif max(r_uni, r_end) > 1.0 + 1e-9:
+            elif max(r_uni, r_end) > 1.0 + VALIDITY_RATIO_RTOL:
                 p1 = "fails (certified)"
             else:
                 p1 = "open"

@@ -27,6 +27,7 @@ import flint
 import numpy as np
 
 from nnverify.numbers.exact import fmpq_from_float
+from nnverify.tolerances import OUTWARD_ROUND_RTOL, UNDERFLOW_GUARD
 
 __all__ = ["a1_holds_ball", "delta_sq_ball"]
 
@@ -152,7 +153,7 @@ def delta_sq_ball(A_exact: list[list[Any]], b_exact: list[Any]) -> tuple[flint.f
 def _q_up(a: flint.arb) -> flint.fmpq:
     """A short rational >= a (a an arb upper end)."""
     f = float(a.mid()) + float(a.rad())
-    q = fmpq_from_float(math.nextafter(f * (1 + 1e-15), math.inf) + 1e-300)
+    q = fmpq_from_float(math.nextafter(f * (1 + OUTWARD_ROUND_RTOL), math.inf) + UNDERFLOW_GUARD)
     while flint.arb(q) < a:  # pragma: no cover - the padding above exceeds the ball
         q = q * (1 + flint.fmpq(1, 10**12))
     if not flint.arb(q) >= a:  # pragma: no cover
@@ -162,5 +163,5 @@ def _q_up(a: flint.arb) -> flint.fmpq:
 
 def _q_down(a: flint.arb) -> flint.fmpq:
     f = float(a.mid()) - float(a.rad())
-    q = fmpq_from_float(max(math.nextafter(f * (1 - 1e-15), -math.inf), 0.0))
+    q = fmpq_from_float(max(math.nextafter(f * (1 - OUTWARD_ROUND_RTOL), -math.inf), 0.0))
     return q

@@ -44,6 +44,7 @@ from nnverify.loop.graphs import lambda2 as graph_lambda2
 from nnverify.bounds.formation_geom import gauss_newton_realisation
 from nnverify.bounds._determinism import single_threaded
 from nnverify.bounds.sampled import formation_sampled_bound
+from nnverify.tolerances import OUTWARD_ROUND_RTOL
 
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
@@ -256,7 +257,7 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
             holds = True
     sampled = None
     if period is not None:
-        sampled = formation_sampled_bound(S, period, r_upper=r_up, d2_max_upper=float(np.max(F.d2)) * (1 + 1e-15),
+        sampled = formation_sampled_bound(S, period, r_upper=r_up, d2_max_upper=float(np.max(F.d2)) * (1 + OUTWARD_ROUND_RTOL),
                                           continuous_upper=upper).as_json()
     timings["total"] = time.perf_counter() - t_start
     extra = _report_extra(effort, set_desc, delta, cert, refined, r_up, timings, wit, sampled)

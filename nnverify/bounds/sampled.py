@@ -42,6 +42,7 @@ from nnverify.bounds._types import SampledDataBound
 from nnverify.bounds.wc_witness import sqrt_up
 from nnverify.bounds.worst_case import psi_problem, spectral_upper
 from nnverify.loop.graphs import laplacian
+from nnverify.tolerances import BALL_PADS, OUTWARD_ROUND_RTOL
 
 __all__ = ["action_gain", "action_norm_bounds", "consensus_sampled_bound", "formation_sampled_bound", "lambda_max_upper",
            "ultimate_bound_sq"]
@@ -68,7 +69,7 @@ def lambda_max_upper(L: Any) -> flint.fmpq:
     N = len(Li)
     gersh = flint.fmpq(2 * max(Li[i][i] for i in range(N)))
     lam = float(np.linalg.eigvalsh(np.asarray(Li, dtype=float))[-1])
-    for pad in (1e-9, 1e-6, 1e-3):
+    for pad in BALL_PADS:
         cand = flint.fmpq(math.ceil(lam * (1 + pad) * (1 << 40)) + 1, 1 << 40)
         if cand >= gersh:
             break
@@ -228,7 +229,7 @@ def formation_sampled_bound(S: Any, period: Any, *, r_upper: float, d2_max_upper
     norms = [action_norm_bounds(U) for U in S.action_sets]
     u_sq = sum((w for _, w in norms), flint.fmpq(0))
     zmax_sq = float(d2_max_upper) + float(r_upper)
-    beta = formation_beta(float(period), Lam, float(r_upper), zmax_sq * (1 + 1e-15), u_sq)
+    beta = formation_beta(float(period), Lam, float(r_upper), zmax_sq * (1 + OUTWARD_ROUND_RTOL), u_sq)
     details = {"lambda_max_upper": float(Lam), "beta_lower": beta}
     if continuous_upper is None:
         return SampledDataBound(period=float(period), upper=None, method="finite-time-psi", details=details,

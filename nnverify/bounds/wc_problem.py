@@ -26,7 +26,7 @@ import numpy as np
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.wc_cells import CellData, cell_data
-from nnverify.loop.graphs import Graph, as_graph, laplacian
+from nnverify.loop.graphs import as_graph, laplacian
 
 #: Up to this many agents a matrix M(mu) > 0 of the worst-case bounds is decided by exact minors
 #: (:func:`nnverify.numbers.psd.is_pd_rational`); above, by a verified factorisation

@@ -28,10 +28,11 @@ import flint
 import numpy as np
 
 from nnverify.errors import NotCertified
+from nnverify.tolerances import UNDERFLOW_GUARD
 
 __all__ = ["check_rational_family", "max_norm_sq"]
 
-_P = 67108859.0  # the prime 2^26 - 5: products of two residues are exact in float64
+_P = 67108859.0  # not a tolerance: the prime 2^26 - 5; products of two residues are exact in float64
 _I62 = 1 << 62
 
 
@@ -123,7 +124,7 @@ def _products_filtered(A, b, E, d, where: str) -> list[list[int]]:
         Ef = np.array([[float(x) for x in r] for r in E[s:s + step]])
         df = np.array([float(x) for x in d[s:s + step]])
         val = Ef @ Af.T - np.outer(df, bf)
-        bound = u * (np.abs(Ef) @ np.abs(Af).T + np.outer(df, np.abs(bf))) + 1e-300
+        bound = u * (np.abs(Ef) @ np.abs(Af).T + np.outer(df, np.abs(bf))) + UNDERFLOW_GUARD
         if np.any(val > bound):
             k, j = (int(x) for x in np.argwhere(val > bound)[0])
             raise NotCertified(f"{where}: facet {s + k}: point position {j} lies strictly outside the claimed facet")
@@ -188,7 +189,7 @@ def _rank_mod_p(M: np.ndarray) -> int:
 
 def _greedy_rows(Mf: np.ndarray, m: int) -> np.ndarray:
     """m row positions of Mf chosen by largest residual norm (a proposal only)."""
-    R = Mf / np.maximum(np.abs(Mf).max(axis=1, keepdims=True), 1e-300)
+    R = Mf / np.maximum(np.abs(Mf).max(axis=1, keepdims=True), UNDERFLOW_GUARD)
     out = []
     for _ in range(m):
         nrm = np.einsum("ij,ij->i", R, R)

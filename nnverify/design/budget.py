@@ -38,6 +38,7 @@ from nnverify.geometry.actionset import ActionSet, action_set
 from nnverify.loop.spectrum import lambda2_enclosure
 from nnverify.loop.system import System, make_system
 from nnverify.loop.system_file import system_to_json
+from nnverify.tolerances import DESIGN_SCALE_BACKOFF
 
 __all__ = ["convex_start", "design_budgets", "scale_system", "upper_end"]
 
@@ -152,7 +153,7 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
         if not math.isfinite(u):
             break
         # homogeneity: the worst case scales with t; aim just below eps, then 2 % per round
-        t = t * eps / u * (1 - 1e-6) if k == 0 else t * 0.98
+        t = t * eps / u * (1 - DESIGN_SCALE_BACKOFF) if k == 0 else t * 0.98
     if best is None:
         raise NotCertified(f"no scaling reached a certified worst case <= {eps} within {rounds} rounds")
     scales, S2, u, rep, k = best

@@ -56,10 +56,11 @@ from typing import Any
 
 from nnverify.design._types import LowerBound
 from nnverify.errors import InvalidInput
+from nnverify.tolerances import CAP_ROOT_RTOL, OUTWARD_ROUND_RTOL
 
 __all__ = ["lower_bound_kept_2d", "lower_bound_ratio"]
 
-_SAFETY = 1e-12  # relative rounding of the numerically evaluated cap-area root (m >= 4)
+_SAFETY = CAP_ROOT_RTOL  # relative rounding of the numerically evaluated cap-area root (m >= 4)
 
 
 def _check(m: int, p: int) -> None:
@@ -121,7 +122,7 @@ def lower_bound_ratio(m: int, p: int) -> LowerBound:
         return LowerBound(0.5, sp.Rational(1, 2), 1.0, "arc-length")
     if m == 2:
         exact = sp.simplify(1 / (2 * sp.cos(sp.pi / p) ** 2))
-        c = math.cos(math.pi / p) * (1.0 + 1e-15)
+        c = math.cos(math.pi / p) * (1.0 + OUTWARD_ROUND_RTOL)
         return LowerBound(_down(exact), exact, c, "arc-length")
     cands = []
     if m == 3:
@@ -133,7 +134,7 @@ def lower_bound_ratio(m: int, p: int) -> LowerBound:
     if p == m + 1:
         cands.append((sp.Rational(m * m, 2), 1.0 / m, "simplex"))
     exact, c, method = min(cands, key=lambda t: t[1])
-    value = _down(exact) if exact is not None else (1.0 / (2.0 * c * c)) * (1.0 - 1e-15)
+    value = _down(exact) if exact is not None else (1.0 / (2.0 * c * c)) * (1.0 - OUTWARD_ROUND_RTOL)
     return LowerBound(value, exact, c, method)
 
 

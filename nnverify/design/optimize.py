@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from nnverify.tolerances import DESIGN_DISTINCT_RTOL, DESIGN_STEP_RTOL
 
 _TAU0 = 0.02  # initial soft-min temperature, relative to R (tuned on the known 3-D coverings)
 
@@ -38,7 +39,7 @@ def _facets(P: np.ndarray):
     except (QhullError, ValueError):
         return None
     off = -hull.equations[:, -1]
-    if not np.all(off > 1e-12 * max(1.0, float(np.abs(P).max()))):
+    if not np.all(off > DESIGN_DISTINCT_RTOL * max(1.0, float(np.abs(P).max()))):
         return None
     return hull.simplices, off
 
@@ -169,7 +170,7 @@ def local_search(fixed: np.ndarray, V: np.ndarray, R: float, *, symmetric: bool,
                 best_V, best = V, r
         else:
             step *= 0.5
-            if step < 1e-6 * R:  # converged at this temperature: cool down
-                tau, step = max(tau * 0.5, 1e-6), 0.01 * R
+            if step < DESIGN_STEP_RTOL * R:  # converged at this temperature: cool down
+                tau, step = max(tau * 0.5, DESIGN_STEP_RTOL), 0.01 * R
                 cur = _objective(_assemble(fixed, V, symmetric), tau * R)
     return best_V, best

@@ -19,6 +19,7 @@ from nnverify.errors import InvalidInput
 from nnverify.geometry.assumption import check_a1
 from nnverify.geometry.voronoi import delta
 from nnverify.loop.system import System
+from nnverify.tolerances import DESIGN_IMPROVE_RTOL
 
 __all__ = ["improvement_section", "pareto_budget", "pareto_ratio", "plot_pareto", "ratio_table"]
 
@@ -160,7 +161,7 @@ def improvement_section(S: System, *, seed: int = 0, starts: int = 2, iterations
             continue
         r = design_action_set(m, p, seed=seed, starts=starts, iterations=iterations)
         assert r.lower_bound is not None  # no kept actions: the equal-norm bound applies
-        better = cur > r.ratio * (1 + 1e-12)
+        better = cur > r.ratio * (1 + DESIGN_IMPROVE_RTOL)
         out.append(f"- agent {i} (and those sharing its set): delta / margin = {cur:.6g} with {p} actions; "
                    f"the designed set of {p} actions of one norm reaches {r.ratio:.6g} (certified; "
                    f"proven lower bound {r.lower_bound.value:.6g}{', optimal' if r.optimal else ''}). "

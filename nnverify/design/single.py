@@ -34,10 +34,11 @@ from nnverify.geometry.assumption import check_a1, verify_a1
 from nnverify.geometry.voronoi import delta, verify_delta_certificate
 from nnverify.numbers.exact import to_sympy
 from nnverify.numbers.sign import exact_sign
+from nnverify.tolerances import DESIGN_IMPROVE_RTOL, DESIGN_PREFER_EXACT_RTOL, DESIGN_SYMMETRY_ATOL
 
 __all__ = ["certify_design", "design_action_set"]
 
-_PREFER_EXACT = 1e-9  # a known exact design wins over a float one unless that is this much better
+_PREFER_EXACT = DESIGN_PREFER_EXACT_RTOL  # a known exact design wins over a float one unless that is this much better
 
 
 def _rational(x: Any, what: str) -> Fraction:
@@ -155,7 +156,7 @@ def _candidates(m, p, R, kept_rows, kept_P, symmetric, seed, starts, iterations,
             else:
                 rows = snap_rows(P, R, d)
             fr = _ratio_of(kept_P, rows, m)
-            if best is None or fr < best[0] * (1 - 1e-12):
+            if best is None or fr < best[0] * (1 - DESIGN_IMPROVE_RTOL):
                 best = (fr, src, kept_rows + rows)
         snapped.append(best)
     return snapped
@@ -165,7 +166,7 @@ def _half(P: np.ndarray) -> np.ndarray:
     """One row of each pair {v, -v} of a centrally symmetric float set."""
     out: list[np.ndarray] = []
     for v in P:
-        if not any(np.allclose(v, -w, atol=1e-9) or np.allclose(v, w, atol=1e-9) for w in out):
+        if not any(np.allclose(v, -w, atol=DESIGN_SYMMETRY_ATOL) or np.allclose(v, w, atol=DESIGN_SYMMETRY_ATOL) for w in out):
             out.append(v)
     return np.asarray(out)
 

@@ -30,6 +30,7 @@ from nnverify.certify.delta import PolarCertificate
 from nnverify.certify.delta import PolygonCertificate
 from nnverify.numbers.exact import fmpq_from_float
 import nnverify.geometry.ppl as _ppl
+from nnverify.tolerances import ARGMAX_PREFILTER_RTOL
 
 
 __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
@@ -228,7 +229,7 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
     V = res.vertices_float if m != 2 else res.vertices_float[order]
     est = np.einsum("ij,ij->i", V, V)
     top = float(est.max()) if F else 0.0
-    cand = range(F) if not (np.isfinite(top) and top > 0) else np.flatnonzero(est >= top * (1 - 1e-9)).tolist()
+    cand = range(F) if not (np.isfinite(top) and top > 0) else np.flatnonzero(est >= top * (1 - ARGMAX_PREFILTER_RTOL)).tolist()
     k, vsq = None, None
     for i in cand:
         v2 = sum((c * c for c in verts[i]), flint.fmpq(0))

@@ -26,6 +26,7 @@ from typing import Any
 
 import flint
 import numpy as np
+from nnverify.tolerances import UNDERFLOW_GUARD
 
 __all__ = [
     "PPL_MAX_DIM",
@@ -208,7 +209,7 @@ def _tight(A: list[list[int]], b: list[int], E: list[tuple[int, ...]], d: list[i
         for s in range(0, F, step):
             val = Ef[s:s + step] @ Af.T - np.outer(df[s:s + step], bf)
             bound = (2 * m + 16) * 2.0 ** -53 * (np.abs(Ef[s:s + step]) @ np.abs(Af).T + np.outer(df[s:s + step], np.abs(bf)))
-            for k, j in np.argwhere(np.abs(val) <= bound + 1e-300).tolist():
+            for k, j in np.argwhere(np.abs(val) <= bound + UNDERFLOW_GUARD).tolist():
                 if sum(p * q for p, q in zip(A[j], E[s + k])) == b[j] * d[s + k]:
                     out[s + k].append(j)
         return out

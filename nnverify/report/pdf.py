@@ -81,8 +81,9 @@ def column_layout(pdf, header: tuple[str, ...], rows: tuple[tuple[str, ...], ...
             spare = width - sum(widths)
             want = [max(n - m, 0.0) for n, m in zip(nats, mins)]
             for _ in range(len(cols)):  # water-filling: columns that reach their natural width drop out
+                # (1e-9 mm below: layout slack, not a tolerance)
                 open_ = [k for k in range(len(cols)) if want[k] > 1e-9]
-                if spare <= 1e-9 or not open_:
+                if spare <= 1e-9 or not open_:  # layout slack, not a tolerance
                     break
                 total = sum(want[k] for k in open_)
                 given = 0.0
