@@ -16,6 +16,8 @@ from nnverify.loop.sim_core import Model
 from nnverify.loop._types import DEFAULT_T_END
 from nnverify.loop.sim_events import EventOptions, run
 from nnverify.loop.sim_result import assemble
+from nnverify.loop.sim_sparse import run_sparse
+from nnverify.loop.sim_sparse_result import assemble_sparse
 from nnverify.loop.sim_sampled import sampled_single
 
 
@@ -143,11 +145,16 @@ def build_model(S: Any, problem: str, *, exact: bool):
 
 def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, step: Any, rng: Any,
                    exact: bool, max_events: int, atol: Any, time_atol: Any, slide_step: float,
-                   record_every: int):
+                   record_every: int, engine: str = "auto"):
     S = _check_system(S)
     problem = _check_problem(S, problem)
     if method not in ("event", "sampled"):
         raise InvalidInput(f"simulate: method must be 'event' or 'sampled', got {method!r}")
+    if engine not in ("auto", "sparse", "dense"):
+        raise InvalidInput(f"simulate: engine must be 'auto', 'sparse' or 'dense', got {engine!r}")
+    if engine == "sparse" and (method != "event" or problem != "consensus"):
+        raise InvalidInput("simulate: engine 'sparse' is the event-driven consensus simulator "
+                           f"(got method {method!r}, problem {problem!r})")
 
     T = DEFAULT_T_END if t_end is None else _check_time(t_end, "t_end", allow_inf=(method == "event"))
     if not isinstance(max_events, (int, np.integer)) or isinstance(max_events, bool) or max_events < 1:
@@ -191,6 +198,9 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
         time_atol=0.0 if exact_ties else tolerances.resolve(time_atol, "event_time_atol"),
         slide_step=ss, slide_max_steps=200000,
     )
+    if problem == "consensus" and engine != "dense":
+        trace = run_sparse(model, x_init, opts)
+        return assemble_sparse(S, problem, model, trace, T, seed=seed, rationalised=rationalised)
     trace = run(model, x_init, opts)
 
     return assemble(S, problem, model, trace, T, seed=seed, rationalised=rationalised)

@@ -89,7 +89,7 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
              t_end: float | None = None, step: float | None = None,
              rng: np.random.Generator | int | None = None, exact: bool = False,
              max_events: int = 20000, atol: float | None = None, time_atol: float | None = None,
-             slide_step: float = 0.02, record_every: int = 1) -> SimulationResult:
+             slide_step: float = 0.02, record_every: int = 1, engine: str = "auto") -> SimulationResult:
     """Simulate the nearest-neighbor closed loop of system ``S`` (see the module docstring).
 
     Parameters
@@ -122,6 +122,11 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
         Formation sliding arcs: RK4 step relative to the local time scale 1 / ||H||.
     record_every : int
         Sampled mode: keep every k-th state in ``states`` (errors use every step).
+    engine : {"auto", "sparse", "dense"}
+        Event-driven consensus: ``"sparse"`` (the default under ``"auto"``) scans the state with
+        array code and solves the sliding equations per group of tied agents with sparse
+        factorisations (cost grows with the graph, not N^3); ``"dense"`` is the scalar reference
+        implementation (always used for formation).  Both give the same solution.
 
     Returns
     -------
@@ -146,7 +151,7 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
 
     return run_simulation(S, x0, problem=problem, method=method, t_end=t_end, step=step, rng=rng,
                           exact=exact, max_events=max_events, atol=atol, time_atol=time_atol,
-                          slide_step=slide_step, record_every=record_every)
+                          slide_step=slide_step, record_every=record_every, engine=engine)
 
 
 

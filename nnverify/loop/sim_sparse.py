@@ -1,0 +1,293 @@
+"""Event-driven consensus simulation that scales with the graph (private; the "sparse" engine).
+
+The same solution as the event loop of :mod:`nnverify.loop.sim_events` (read its docstring and
+:mod:`nnverify.loop.sim_modes`), computed with array code:
+
+* the state scans of every event (eta = -(L (x) I) x, the nearest-action sets
+  A_i = phi_i(eta_i) with the tie tolerance, the next event time of every agent and action)
+  are O(N + M) vector operations in the same floating-point order as the scalar code, so the
+  decisions are bit-for-bit those of the scalar engine given the same velocities;
+* the consistent velocity is computed per group of tied agents with sparse linear algebra,
+  and a group whose inputs did not change since the previous event keeps its solution
+  (:mod:`nnverify.loop.sim_sparse_mode`);
+* nothing of size N x N is formed.
+
+Float mode uses float64 arrays.  Exact mode (consensus, every tie decided exactly) runs the same
+scans on object arrays of the model's exact scalars and takes the consistent velocity from the
+scalar code of sim_modes, so exact runs are exact and identical to the scalar engine.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from nnverify.loop.sim_core import Model
+from nnverify.loop.sim_events import EventOptions, Trace
+from nnverify.loop.sim_modes import Mode, consistent_mode
+from nnverify.loop.sim_sparse_mode import ArrayMode, GroupCache, consistent_mode_arrays
+
+
+class SparseModel:
+    """Array view of a consensus :class:`Model`: padded actions, incidence slots, sparse L."""
+
+    def __init__(self, model: Model) -> None:
+        import scipy.sparse as sp
+
+        if model.formation:
+            raise ValueError("the sparse engine simulates the consensus loop only")
+        self.model = model
+        n, m = model.n, model.m
+        self.n, self.m, self.exact = n, m, model.exact
+        self.dtype = object if model.exact else float
+        p = max(len(U) for U in model.actions)
+        self.p = p
+        P = np.empty((n, p, m), dtype=self.dtype)
+        sq = np.empty((n, p), dtype=self.dtype)
+        self.valid = np.zeros((n, p), dtype=bool)
+        for i, U in enumerate(model.actions):
+            for a in range(p):
+                b = a if a < len(U) else 0  # padding repeats the zero action, masked by ``valid``
+                P[i, a] = U[b]
+                sq[i, a] = model.sq[i][b]
+            self.valid[i, : len(U)] = True
+        self.P, self.sq = P, sq
+        self.padded = not bool(np.all(self.valid))
+        self.ar = np.arange(n)
+        self.sqmax = np.array(model.sqmax, dtype=self.dtype)
+        self.amax1 = np.array(model.amax1, dtype=float)
+        E = np.array(model.edges, dtype=int).reshape(-1, 2)
+        self.tails, self.heads = E[:, 0], E[:, 1]
+        # slot j: every agent's j-th incident edge (ascending edge index, as Model.incident),
+        # coefficient -1 for a tail (eta_p -= z_k), +1 for a head (eta_q += z_k)
+        self.slots = []
+        deg = max((len(inc) for inc in model.incident), default=0)
+        for j in range(deg):
+            rows = [(i, inc[j][0], -inc[j][1]) for i, inc in enumerate(model.incident) if len(inc) > j]
+            ag = np.array([r[0] for r in rows], dtype=int)
+            ed = np.array([r[1] for r in rows], dtype=int)
+            co = np.array([r[2] for r in rows], dtype=self.dtype if self.exact else float)[:, None]
+            self.slots.append((ag, ed, co))
+        k = E.shape[0]
+        ones = np.ones(k)
+        adj = sp.coo_matrix((np.concatenate([ones, ones]), (np.concatenate([E[:, 0], E[:, 1]]),
+                                                            np.concatenate([E[:, 1], E[:, 0]]))), shape=(n, n)).tocsr()
+        adj.sum_duplicates()
+        adj.data[:] = 1.0
+        self.adj = adj
+        deg_v = np.zeros(n)
+        np.add.at(deg_v, E[:, 0], 1.0)
+        np.add.at(deg_v, E[:, 1], 1.0)
+        Bm = sp.coo_matrix((np.concatenate([ones, -ones]), (np.concatenate([E[:, 0], E[:, 1]]),
+                                                            np.concatenate([np.arange(k), np.arange(k)]))), shape=(n, k))
+        self.L = (Bm @ Bm.T).tocsr()  # L = B B^T (multi-edges counted as in the scalar code)
+        self.deg = deg_v
+        from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+        perm = reverse_cuthill_mckee(adj, symmetric_mode=True)
+        self.pos = np.empty(n, dtype=int)
+        self.pos[perm] = np.arange(n)
+
+    def zeros(self) -> np.ndarray:
+        if self.exact:
+            return np.full((self.n, self.m), self.model.zero, dtype=object)
+        return np.zeros((self.n, self.m))
+
+    def accumulate(self, X: np.ndarray) -> np.ndarray:
+        """-(B (x) I)(B^T (x) I) X summed edge by edge in the scalar code's order (request, eta_rate)."""
+        Z = X[self.tails] - X[self.heads]
+        out = self.zeros()
+        for ag, ed, co in self.slots:
+            out[ag] = out[ag] + co * Z[ed]
+        return out
+
+    def dot_actions(self, V: np.ndarray, Q: np.ndarray | None = None) -> np.ndarray:
+        """<Q_{i,a}, V_i> for every agent and action (Q defaults to the actions), in sum() order."""
+        Q = self.P if Q is None else Q
+        acc = Q[:, :, 0] * V[:, None, 0]
+        for c in range(1, self.m):
+            acc = acc + Q[:, :, c] * V[:, None, c]
+        return acc
+
+    def gaps(self, eta: np.ndarray) -> np.ndarray:
+        """||a||^2 - 2 <a, eta_i> for every a in U_i (padding: a copy of the zero action's gap)."""
+        return self.sq - 2 * self.dot_actions(eta)
+
+    def free_components(self, free: np.ndarray) -> list[np.ndarray]:
+        """Connected components of the graph induced on the free agents, each sorted."""
+        from scipy.sparse.csgraph import connected_components
+
+        import scipy.sparse as sp
+
+        idx = np.nonzero(free)[0]
+        both = free[self.tails] & free[self.heads]
+        g = sp.coo_matrix((np.ones(int(both.sum())), (self.tails[both], self.heads[both])), shape=(self.n, self.n))
+        _nc, lab = connected_components(g, directed=False)
+        lab = lab[idx]
+        order = np.argsort(lab, kind="stable")
+        cuts = np.nonzero(np.diff(lab[order]))[0] + 1
+        return [idx[part] for part in np.split(order, cuts)]
+
+
+def nearest_masks(sm: SparseModel, G: np.ndarray, eta: np.ndarray, forced: np.ndarray, opts: EventOptions) -> np.ndarray:
+    """sim_events.nearest_sets as a boolean mask (N, p)."""
+    mn = np.min(np.where(sm.valid, G, G[:, :1]), axis=1) if sm.padded else np.min(G, axis=1)
+    gap = G - mn[:, None]
+    if sm.exact:
+        if opts.tie_atol != 0:
+            raise ValueError("the sparse engine decides exact ties with tie_atol = 0 only")
+        A = np.asarray(gap == 0, dtype=bool) | forced
+    else:
+        ee = eta[:, 0] * eta[:, 0]
+        for c in range(1, sm.m):
+            ee = ee + eta[:, c] * eta[:, c]
+        sc = 1 + 2.0 * np.power(sm.sqmax * ee, 0.5) + sm.sqmax
+        A = (gap <= (opts.tie_atol * sc)[:, None]) | (forced & (gap <= (opts.geometry_atol * sc)[:, None]))
+    return A & sm.valid
+
+
+def next_event(sm: SparseModel, G: np.ndarray, A: np.ndarray, s0: np.ndarray, D: np.ndarray,
+               opts: EventOptions) -> tuple[Any, np.ndarray]:
+    """sim_events._next_event (consensus): smallest tau > 0 and the hit mask (N, p)."""
+    P0 = sm.P[sm.ar, s0]
+    rate = -2 * sm.dot_actions(D, P0[:, None, :] - sm.P)
+    cand = sm.valid & ~A & (rate > 0)
+    hits = np.zeros_like(A)
+    if not np.any(cand):
+        return None, hits
+    r, c = np.nonzero(cand)
+    f0 = G[r, c] - G[r, s0[r]]
+    tc = f0 / rate[r, c]
+    if sm.exact:
+        best = min(tc)
+        lim = best
+    else:
+        tc = np.maximum(tc.astype(float), 0.0)
+        best = float(tc.min())
+        lim = best + opts.time_atol * (1.0 + abs(best))
+    sel = np.array([v <= lim for v in tc], dtype=bool) if sm.exact else tc <= lim
+    hits[r[sel], c[sel]] = True
+    return best, hits
+
+
+def run_sparse(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
+    """sim_events.run for the consensus loop with array scans (see module docstring)."""
+    sm = SparseModel(model)
+    exact = sm.exact
+    tr = Trace()
+    X = np.array(x0, dtype=sm.dtype).reshape(sm.n, sm.m)
+    t: Any = 0 if exact else 0.0
+    tr.times.append(t)
+    tr.states.append(X)
+    tr.kinds.append("start")
+    forced = np.zeros((sm.n, sm.p), dtype=bool)
+    prev: np.ndarray | None = None
+    prevA: np.ndarray | None = None
+    wtol = 0.0 if exact else opts.geometry_atol
+    cache = GroupCache()
+    rec = _Recorder(sm)
+    while True:
+        eta = sm.accumulate(X)
+        G = sm.gaps(eta)
+        A = nearest_masks(sm, G, eta, forced, opts)
+        if exact:
+            am = _exact_mode(sm, A, prev, wtol)
+        else:
+            if prevA is None:
+                dirty = np.ones(sm.n, dtype=bool)
+            else:
+                ch = np.any(A != prevA, axis=1).astype(float)
+                dirty = (ch + sm.adj @ ch) > 0
+            am = consistent_mode_arrays(sm, A, prev, dirty, cache, wtol=wtol, gtol=wtol)
+        prevA = A
+        if am.is_zero():
+            tr.status = "psi"
+            tr.t_reached = t
+            tr.kinds[-1] = "psi"
+            tr.final_supports = tuple((0,) for _ in range(sm.n))
+            break
+        if tr.n_events >= opts.max_events:
+            tr.status = "max_events"
+            tr.message = (f"stopped after max_events={opts.max_events} events at t={float(t):.6g} "
+                          "(possible Zeno accumulation of switches); the trajectory is valid up to there")
+            break
+        s0 = np.argmax(am.sup, axis=1)
+        tau, hits = next_event(sm, G, A, s0, am.D, opts)
+        tr.modes.append(rec.mode(am))
+        infinite = opts.t_end is None
+        if tau is None or (not infinite and t + tau >= opts.t_end):
+            if infinite:
+                tr.status = "stationary"
+                tr.message = "no further event: eta is constant from here on (the agents translate together)"
+                tr.times.append(t)
+                tr.states.append(X)
+                tr.kinds.append("t_end")
+                break
+            X = X + (opts.t_end - t) * am.U
+            tr.times.append(opts.t_end)
+            tr.states.append(X)
+            tr.kinds.append("t_end")
+            tr.status = "t_end"
+            break
+        X = X + tau * am.U
+        t = t + tau
+        tr.times.append(t)
+        tr.states.append(X)
+        tr.kinds.append("event")
+        tr.n_events += 1
+        forced = hits
+        prev = am.sup
+    tr.codes = rec.codes
+    tr.stats = {"groups_solved": cache.solved, "groups_reused": cache.reused}
+    return tr
+
+
+def _exact_mode(sm: SparseModel, A: np.ndarray, prev: np.ndarray | None, wtol: float) -> ArrayMode:
+    """The scalar sim_modes.consistent_mode (exact arithmetic), converted to arrays."""
+    Al = [tuple(int(a) for a in np.nonzero(row)[0]) for row in A]
+    pref = None if prev is None else [tuple(int(a) for a in np.nonzero(row)[0]) for row in prev]
+    md = consistent_mode(sm.model, (None, None), Al, wtol=wtol, gtol=wtol, prefer=pref)
+    sup = np.zeros_like(A)
+    W = np.full(A.shape, sm.model.zero, dtype=object)
+    for i, (s, w) in enumerate(zip(md.supports, md.weights)):
+        sup[i, list(s)] = True
+        for a, v in zip(s, w):
+            W[i, a] = v
+    am = ArrayMode(sup, W, np.array(md.u, dtype=object).reshape(sm.n, sm.m),
+                   np.array(md.d, dtype=object).reshape(sm.n, sm.m))
+    am.scalar = md
+    return am
+
+
+class _Recorder:
+    """Per-interval supports and weights as tuples, rebuilt only for agents whose mode changed."""
+
+    def __init__(self, sm: SparseModel) -> None:
+        self.sm = sm
+        self.sup: list[tuple[int, ...]] | None = None
+        self.wts: list[tuple[Any, ...]] | None = None
+        self.last: ArrayMode | None = None
+        self.bits = (1 << np.arange(sm.p)).astype(np.int64)
+        self.codes: list[np.ndarray] = []  # per interval: bit mask of each agent's support
+
+    def mode(self, am: ArrayMode) -> Mode:
+        scalar = getattr(am, "scalar", None)
+        if scalar is not None:
+            self.codes.append((am.sup * self.bits).sum(axis=1))
+            return Mode(scalar.supports, scalar.weights, am.U, am.D, scalar.tied)
+        n = self.sm.n
+        if self.last is None:
+            rows = range(n)
+            self.sup, self.wts = [()] * n, [()] * n
+        else:
+            rows = np.nonzero(np.any(am.sup != self.last.sup, axis=1) | np.any(am.W != self.last.W, axis=1))[0]
+        multi = am.sup.sum(axis=1) > 1
+        for i in rows:
+            i = int(i)
+            s = tuple(int(a) for a in np.nonzero(am.sup[i])[0])
+            self.sup[i] = s
+            self.wts[i] = tuple(float(am.W[i, a]) for a in s) if multi[i] or am.recentred else (1,)
+        self.last = am
+        self.codes.append((am.sup * self.bits).sum(axis=1))
+        return Mode(tuple(self.sup), tuple(self.wts), am.U, am.D, ())

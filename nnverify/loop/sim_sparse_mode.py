@@ -1,0 +1,403 @@
+"""Array form of the consistent (Krasovskii) consensus velocity for the sparse engine (private).
+
+Same rule as :mod:`nnverify.loop.sim_modes` (read its docstring first): at a switching state the
+velocity solves the variational inequality of min 1/2 u^T (L (x) I) u over prod conv(A_i); the
+free agents (card A_i > 1) are split into the connected components of the graph they induce and
+each component ("group") is solved on its own by the same principal-pivoting search, started
+from the previous supports.  What differs is only how each step is computed:
+
+* the sliding equations of a group, N^T (L_GG (x) I) N lam = N^T dbase (N the directions
+  a - s_0 of the supports, L_GG the principal submatrix of L on the group), are assembled as a
+  sparse matrix and factorised by scipy.sparse.linalg.splu (dense LAPACK for small systems)
+  instead of a dense pure-Python elimination;
+* a group none of whose agents (or neighbours) changed its nearest-action set since the last
+  event is not solved again: its solution is a function of (A_G, the fixed neighbours' actions)
+  only, because L_GG is positive definite for a proper subset G of a connected graph, so the
+  strictly convex QP has one minimiser u_G, and the weights are unique when every support is
+  affinely independent.  Groups where that argument fails (the whole graph, an agent with more
+  than m + 1 tied actions, a singular system) are always solved again.
+
+Float mode only; exact mode keeps the scalar code of sim_modes (see sim_sparse).  A singular
+system or an exhausted pivoting search falls back to the scalar code of sim_modes for that group.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from nnverify.errors import SolverFailure
+from nnverify.loop.sim_modes import _evaluate, _recentre, _search_group
+
+PIVOT_TOL = 1e-12  # relative pivot tolerance of the sliding equations (as sim_modes / solve_linear)
+DENSE_MAX = 48  # groups with at most this many unknowns are solved densely (LAPACK)
+BAND_MAX = 96  # banded Cholesky up to this bandwidth (in unknowns), sparse LU beyond
+
+
+@dataclass
+class ArrayMode:
+    """A consistent velocity in array form: support mask, weights, u and eta' = -(L (x) I) u."""
+
+    sup: np.ndarray  # (N, p) bool
+    W: np.ndarray  # (N, p) float, weight of action a of agent i (0 off the support)
+    U: np.ndarray  # (N, m)
+    D: np.ndarray  # (N, m)
+    recentred: bool = False
+
+    def is_zero(self) -> bool:
+        return bool(np.all(self.sup[:, 0]) and not np.any(self.sup[:, 1:]))
+
+
+class GroupCache:
+    """Solutions of the groups of the previous event, keyed by their agents."""
+
+    def __init__(self) -> None:
+        self.prev: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self.solved = 0
+        self.reused = 0
+
+
+def consistent_mode_arrays(sm: Any, A: np.ndarray, prefer: np.ndarray | None, dirty: np.ndarray,
+                           cache: GroupCache, *, wtol: float, gtol: float,
+                           max_combinations: int = 50000) -> ArrayMode:
+    """The mode of sim_modes.consistent_mode for the nearest-action masks ``A`` (float).
+
+    ``prefer`` is the previous interval's support mask (None at the start); ``dirty[i]`` is True
+    when agent i or a neighbour changed its nearest-action set since the previous event.
+    """
+    n, p = A.shape
+    nA = A.sum(axis=1)
+    if np.all(A[:, 0]):  # u = 0 is consistent: the state is in Psi
+        sup = np.zeros_like(A)
+        sup[:, 0] = True
+        W = sup.astype(float)
+        Z = np.zeros((n, sm.m))
+        cache.prev = {}
+        return ArrayMode(sup, W, Z, Z.copy())
+    free = nA > 1
+    first = np.argmax(A, axis=1)
+    sup = np.zeros_like(A)
+    sup[sm.ar, first] = True
+    W = sup.astype(float)
+    U0 = np.where(free[:, None], 0.0, sm.P[sm.ar, first])
+    D0 = sm.accumulate(U0)
+    if not np.any(free):
+        cache.prev = {}
+        return ArrayMode(sup, W, U0, D0)
+    budget = [max_combinations]
+    new_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+    for grp in sm.free_components(free):
+        key = grp.tobytes()
+        hit = cache.prev.get(key)
+        if hit is not None and not np.any(dirty[grp]):
+            gsup, gW = hit
+            cache.reused += 1
+            new_cache[key] = hit
+        else:
+            gsup, gW, unique = _solve_group(sm, A, grp, D0, prefer, wtol=wtol, gtol=gtol, budget=budget)
+            cache.solved += 1
+            if unique and grp.size < n and not np.any(nA[grp] > sm.m + 1):
+                new_cache[key] = (gsup, gW)
+        sup[grp] = gsup
+        W[grp] = gW
+    cache.prev = new_cache
+    U = np.zeros((n, sm.m))
+    for a in range(p):  # acc = 0 + w_1 a_1 + w_2 a_2 + ... in the support order (as sim_modes)
+        U = U + W[:, a, None] * sm.P[:, a]
+    D = sm.accumulate(U)
+    if np.all(free):
+        rec = _recentre_arrays(sm, A, sup, U, D, wtol)
+        if rec is not None:
+            sup, W, U = rec
+            return ArrayMode(sup, W, U, D, recentred=True)
+    return ArrayMode(sup, W, U, D)
+
+
+def _solve_group(sm, A, grp, D0, prefer, *, wtol, gtol, budget):
+    """Principal pivoting of sim_modes._search_group on one group: (sup, W, unique).
+
+    ``unique`` is False when the scalar fallback was needed (singular system or exhausted
+    pivoting); such a solution is not reused at the next event.
+    """
+    g = grp.size
+    Ag = A[grp]
+    nA = Ag.sum(axis=1)
+    if prefer is None:
+        start = Ag.copy()
+    else:
+        pg = prefer[grp]
+        same = np.all(pg == Ag, axis=1)
+        subset = np.all(~pg | Ag, axis=1) & (nA > 3)
+        start = np.where((same | subset)[:, None], pg, Ag)
+    grpdata = _GroupData(sm, A, grp, D0)
+    combo = start
+    seen: set[bytes] = set()
+    for _ in range(8 * g + 8):
+        k = combo.tobytes()
+        if k in seen:
+            break
+        seen.add(k)
+        budget[0] -= 1
+        ev = _evaluate_arrays(sm, grpdata, Ag, combo, wtol=wtol, gtol=gtol)
+        if ev is None:
+            break
+        Wc, choice = ev
+        if choice is None:
+            keep, W = _clean(combo, Wc, wtol)
+            return keep, W, not grpdata.singular
+        kind, r, a = choice
+        combo = combo.copy()
+        if kind == 0:
+            if combo[r].sum() == 1:
+                break
+            combo[r, a] = False
+        else:
+            combo[r, a] = True
+    keep, W = _scalar_group(sm, A, grp, D0, prefer, wtol=wtol, gtol=gtol, budget=budget)
+    return keep, W, False
+
+
+class _GroupData:
+    """Per-group constants: L_GG (principal submatrix of L on the group) and its edge list."""
+
+    def __init__(self, sm, A, grp, D0) -> None:
+        import scipy.sparse as sp
+
+        self.grp = grp
+        self.A, self.D0full = A, D0
+        self.singular = False
+        g = grp.size
+        loc = np.full(sm.n, -1)
+        loc[grp] = np.arange(g)
+        inside = (loc[sm.tails] >= 0) & (loc[sm.heads] >= 0)
+        self.ei, self.ej = loc[sm.tails[inside]], loc[sm.heads[inside]]
+        self.deg = sm.deg[grp]
+        self.pos = sm.pos[grp]  # bandwidth-reducing order of the agents (reverse Cuthill-McKee)
+        ar = np.arange(g)
+        ones = np.ones(self.ei.size)
+        self.L = sp.csr_matrix((np.concatenate([-ones, -ones, self.deg]),
+                                (np.concatenate([self.ei, self.ej, ar]), np.concatenate([self.ej, self.ei, ar]))),
+                               shape=(g, g))
+        self.D0 = D0[grp]
+        self.P = sm.P[grp]
+        self.amax1 = sm.amax1[grp]
+        self.ar = ar
+
+
+def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
+    """sim_modes._evaluate for the support mask ``combo``: (clipped weights, pivot) or None.
+
+    The pivot is None when the supports are consistent, else (kind, r, a) of the largest
+    violation, ordered as max((severity, kind, r, a)) in sim_modes (kind 0 drops a negative
+    weight, kind 1 adds a violating action).
+    """
+    g, p = combo.shape
+    s0 = np.argmax(combo, axis=1)
+    S0 = gd.P[gd.ar, s0]
+    dbase = gd.D0 - gd.L @ S0
+    vm = combo.copy()
+    vm[gd.ar, s0] = False
+    vr, va = np.nonzero(vm)
+    W = np.zeros((g, p))
+    W[gd.ar, s0] = 1.0
+    d = dbase
+    if vr.size:
+        nd = gd.P[vr, va] - S0[vr]
+        b = np.einsum("ij,ij->i", nd, dbase[vr])
+        lam = _solve(gd, vr, nd, b)
+        if lam is None:
+            gd.singular = True
+            return _scalar_evaluate(sm, gd, Ag, combo, wtol=wtol, gtol=gtol)
+        W[vr, va] = lam
+        W[gd.ar, s0] = 1.0 - np.bincount(vr, weights=lam, minlength=g)
+        y = np.zeros((g, sm.m))
+        np.add.at(y, vr, lam[:, None] * nd)
+        d = dbase - gd.L @ y
+    multi = combo.sum(axis=1) > 1
+    negm = combo & multi[:, None] & (W < -wtol)
+    Wc = np.where(multi[:, None] & combo, np.maximum(W, 0.0), W)
+    tot = Wc.sum(axis=1)
+    scale = np.where(multi & (tot > 0), tot, 1.0)
+    Wc = np.where(multi[:, None], Wc / scale[:, None], Wc)
+    cand = Ag & ~combo
+    if np.any(cand):
+        diff = gd.P - gd.P[gd.ar, s0][:, None, :]
+        gv = np.einsum("gpm,gm->gp", diff, d)
+        lim = gtol * (1.0 + gd.amax1 * np.abs(d).sum(axis=1))
+        viol = cand & (gv > lim[:, None])
+    else:
+        viol = cand
+        gv = None
+    if not np.any(negm) and not np.any(viol):
+        return Wc, None
+    rows, sev, kinds, acts = [], [], [], []
+    if np.any(negm):
+        r, a = np.nonzero(negm)
+        rows.append(r), acts.append(a), sev.append(-W[r, a]), kinds.append(np.zeros(r.size, int))
+    if np.any(viol):
+        r, a = np.nonzero(viol)
+        rows.append(r), acts.append(a), sev.append(gv[r, a]), kinds.append(np.ones(r.size, int))
+    R, S, K, Aa = (np.concatenate(v) for v in (rows, sev, kinds, acts))
+    j = np.lexsort((Aa, R, K, S))[-1]  # max over (severity, kind, r, a)
+    return Wc, (int(K[j]), int(R[j]), int(Aa[j]))
+
+
+def _entries(gd: _GroupData, vr, nd):
+    """Nonzeros (v, w, M_vw) of M = N^T (L_GG (x) I) N: pairs of unknowns of one agent or an edge."""
+    g = gd.grp.size
+    nv = vr.size
+    cnt = np.bincount(vr, minlength=g)
+    first = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+    slot = np.arange(nv) - first[vr]
+    kmax = int(cnt.max())
+    VI = np.full((g, kmax), -1)
+    VI[vr, slot] = np.arange(nv)
+    rows, cols, vals = [], [], []
+    for c1 in range(kmax):
+        for c2 in range(kmax):
+            a, b = VI[:, c1], VI[:, c2]
+            ok = (a >= 0) & (b >= 0)
+            rows.append(a[ok]), cols.append(b[ok]), vals.append(gd.deg[ok] * np.einsum("ij,ij->i", nd[a[ok]], nd[b[ok]]))
+            a, b = VI[gd.ei, c1], VI[gd.ej, c2]
+            ok = (a >= 0) & (b >= 0)
+            v = -np.einsum("ij,ij->i", nd[a[ok]], nd[b[ok]])
+            rows += [a[ok], b[ok]]
+            cols += [b[ok], a[ok]]
+            vals += [v, v]
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+
+
+def _solve(gd: _GroupData, vr, nd, b):
+    """lam of M lam = b, M_vw = L_GG[r_v, r_w] <n_v, n_w>; None when (numerically) singular.
+
+    Singular means a pivot <= PIVOT_TOL * max|M| (the rule of sim_core.solve_linear): LU with
+    partial pivoting for small systems, banded Cholesky (M is positive semidefinite) in the
+    bandwidth-reducing order of the agents, sparse LU when that bandwidth is large.
+    """
+    import scipy.linalg as sla
+
+    nv = vr.size
+    R, C, V = _entries(gd, vr, nd)
+    scale = float(np.abs(V).max(initial=0.0))
+    if scale == 0.0:
+        return None
+    if nv <= DENSE_MAX:
+        M = np.zeros((nv, nv))
+        np.add.at(M, (R, C), V)
+        with warnings.catch_warnings():  # an exactly singular M is reported by the pivot test below
+            warnings.simplefilter("ignore", sla.LinAlgWarning)
+            lu, piv = sla.lu_factor(M, check_finite=False)
+        if float(np.abs(np.diag(lu)).min()) <= PIVOT_TOL * scale:
+            return None
+        return sla.lu_solve((lu, piv), b, check_finite=False)
+    order = np.lexsort((np.arange(nv), gd.pos[vr]))
+    rank = np.empty(nv, dtype=int)
+    rank[order] = np.arange(nv)
+    rr, cc = rank[R], rank[C]
+    up = rr <= cc
+    bw = int((cc[up] - rr[up]).max(initial=0))
+    if bw <= BAND_MAX:
+        ab = np.zeros((bw + 1, nv))
+        np.add.at(ab, (bw + rr[up] - cc[up], cc[up]), V[up])
+        try:
+            cb = sla.cholesky_banded(ab, lower=False, check_finite=False)
+        except np.linalg.LinAlgError:
+            return None
+        if float((cb[-1] ** 2).min()) <= PIVOT_TOL * scale:
+            return None
+        return sla.cho_solve_banded((cb, False), b[order], check_finite=False)[rank]
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    M = sp.csc_matrix((V, (R, C)), shape=(nv, nv))
+    try:
+        lu = splu(M, diag_pivot_thresh=1.0)
+    except RuntimeError:  # exactly singular
+        return None
+    if float(np.abs(lu.U.diagonal()).min()) <= PIVOT_TOL * scale:
+        return None
+    return lu.solve(b)
+
+
+def _clean(combo, Wc, wtol):
+    """Drop tied-but-unused actions (weight <= wtol) of sliding agents and renormalise."""
+    multi = combo.sum(axis=1) > 1
+    keep = combo & ~(multi[:, None] & (Wc <= wtol))
+    W = np.where(keep, Wc, 0.0)
+    tot = W.sum(axis=1)
+    W = np.where(multi[:, None], W / np.where(tot > 0, tot, 1.0)[:, None], W)
+    return keep, W
+
+
+# -- fallbacks to the scalar code of sim_modes -------------------------------------------------
+
+def _scalar_inputs(sm, A, grp, D0):
+    model = sm.model
+    Al = {int(i): tuple(int(a) for a in np.nonzero(A[i])[0]) for i in grp}
+    d0 = {int(i): [float(v) for v in D0[i]] for i in grp}
+    resp = {(j, a): model.action_response((None, None), j, a) for j in Al for a in Al[j]}
+    return Al, d0, resp
+
+
+def _scalar_evaluate(sm, gd, Ag, combo, *, wtol, gtol):
+    """sim_modes._evaluate (dense, scalar; least-norm on singular systems) for one combination."""
+    model = sm.model
+    Al, d0, resp = _scalar_inputs(sm, gd.A, gd.grp, gd.D0full)
+    cb = tuple(tuple(int(a) for a in np.nonzero(row)[0]) for row in combo)
+    ev = _evaluate(model, Al, [int(i) for i in gd.grp], cb, d0, resp, wtol=wtol, gtol=gtol)
+    if ev is None:
+        return None
+    wts, negs, viols = ev
+    W = np.zeros(combo.shape)
+    for r, (s, w) in enumerate(zip(cb, wts)):
+        W[r, list(s)] = [float(v) for v in w]
+    cand = [(sev, 0, r, a) for sev, r, a in negs] + [(sev, 1, r, a) for sev, r, a in viols]
+    if not cand:
+        return W, None
+    _sev, kind, r, a = max(cand)
+    return W, (kind, r, a)
+
+
+def _scalar_group(sm, A, grp, D0, prefer, *, wtol, gtol, budget):
+    model = sm.model
+    Al, d0, resp = _scalar_inputs(sm, A, grp, D0)
+    pref = None
+    if prefer is not None:
+        pref = {int(i): tuple(int(a) for a in np.nonzero(prefer[i])[0]) for i in grp}
+    found = _search_group(model, Al, [int(i) for i in grp], d0, resp, pref, wtol=wtol, gtol=gtol, budget=budget)
+    if found is None:
+        raise SolverFailure(
+            f"no consistent (Krasovskii) velocity found for agents {[int(i) for i in grp]} with nearest-action "
+            f"sets {[Al[int(i)] for i in grp]}; float tolerances too tight or data degenerate (try exact=True)")
+    p = A.shape[1]
+    sup = np.zeros((grp.size, p), bool)
+    W = np.zeros((grp.size, p))
+    for r, i in enumerate(grp):
+        s, w = found[int(i)]
+        sup[r, list(s)] = True
+        W[r, list(s)] = [float(v) for v in w]
+    return _clean(sup, W, wtol)
+
+
+def _recentre_arrays(sm, A, sup, U, D, wtol):
+    """sim_modes._recentre (every agent tied) on lists; back to arrays."""
+    model = sm.model
+    lim = -wtol * (1.0 + sm.amax1 * np.abs(D).sum(axis=1))  # gtol == wtol in the event loop
+    s0 = np.argmax(sup, axis=1)
+    diff = sm.P - sm.P[sm.ar, s0][:, None, :]
+    keep = A & (sup | (np.einsum("npm,nm->np", diff, D) >= lim[:, None]))
+    keep = np.where((A.sum(axis=1) == 1)[:, None], A, keep)
+    tied = [tuple(int(a) for a in np.nonzero(row)[0]) for row in keep]
+    rec = _recentre(model, U.tolist(), tied, False, wtol)
+    if rec is None:
+        return None
+    s, w, un = rec
+    supm = np.zeros_like(sup)
+    Wn = np.zeros(sup.shape)
+    for i, (si, wi) in enumerate(zip(s, w)):
+        supm[i, list(si)] = True
+        Wn[i, list(si)] = [float(v) for v in wi]
+    return supm, Wn, np.array(un, dtype=float)
