@@ -19,6 +19,7 @@ scalar code of sim_modes, so exact runs are exact and identical to the scalar en
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -67,8 +68,9 @@ class SparseModel:
             rows = [(i, inc[j][0], -inc[j][1]) for i, inc in enumerate(model.incident) if len(inc) > j]
             ag = np.array([r[0] for r in rows], dtype=int)
             ed = np.array([r[1] for r in rows], dtype=int)
-            co = np.array([r[2] for r in rows], dtype=self.dtype if self.exact else float)[:, None]
-            self.slots.append((ag, ed, co))
+            co = np.array([r[2] for r in rows], dtype=self.dtype if self.exact else float)
+            full = ag.size == n  # every agent has a j-th edge: no scatter needed
+            self.slots.append((None if full else ag, ed, co))
         k = E.shape[0]
         ones = np.ones(k)
         adj = sp.coo_matrix((np.concatenate([ones, ones]), (np.concatenate([E[:, 0], E[:, 1]]),
@@ -88,19 +90,12 @@ class SparseModel:
         perm = reverse_cuthill_mckee(adj, symmetric_mode=True)
         self.pos = np.empty(n, dtype=int)
         self.pos[perm] = np.arange(n)
+        self._comp: tuple[bytes, list[np.ndarray]] | None = None
 
     def zeros(self) -> np.ndarray:
         if self.exact:
             return np.full((self.n, self.m), self.model.zero, dtype=object)
         return np.zeros((self.n, self.m))
-
-    def accumulate(self, X: np.ndarray) -> np.ndarray:
-        """-(B (x) I)(B^T (x) I) X summed edge by edge in the scalar code's order (request, eta_rate)."""
-        Z = X[self.tails] - X[self.heads]
-        out = self.zeros()
-        for ag, ed, co in self.slots:
-            out[ag] = out[ag] + co * Z[ed]
-        return out
 
     def dot_actions(self, V: np.ndarray, Q: np.ndarray | None = None) -> np.ndarray:
         """<Q_{i,a}, V_i> for every agent and action (Q defaults to the actions), in sum() order."""
@@ -114,20 +109,42 @@ class SparseModel:
         """||a||^2 - 2 <a, eta_i> for every a in U_i (padding: a copy of the zero action's gap)."""
         return self.sq - 2 * self.dot_actions(eta)
 
-    def free_components(self, free: np.ndarray) -> list[np.ndarray]:
-        """Connected components of the graph induced on the free agents, each sorted."""
+    def free_components(self, free: np.ndarray):
+        """Components of the graph induced on the free agents: (idx, order, starts, lab).
+
+        ``idx`` are the free agents (ascending), ``lab`` their component labels 0..c-1, and
+        ``idx[order[starts[l]:starts[l + 1]]]`` the agents of component l.
+        """
+        import scipy.sparse as sp
         from scipy.sparse.csgraph import connected_components
 
-        import scipy.sparse as sp
-
+        key = free.tobytes()
+        if self._comp is not None and self._comp[0] == key:
+            return self._comp[1]
         idx = np.nonzero(free)[0]
         both = free[self.tails] & free[self.heads]
         g = sp.coo_matrix((np.ones(int(both.sum())), (self.tails[both], self.heads[both])), shape=(self.n, self.n))
         _nc, lab = connected_components(g, directed=False)
-        lab = lab[idx]
+        _u, lab = np.unique(lab[idx], return_inverse=True)
         order = np.argsort(lab, kind="stable")
-        cuts = np.nonzero(np.diff(lab[order]))[0] + 1
-        return [idx[part] for part in np.split(order, cuts)]
+        starts = np.searchsorted(lab[order], np.arange(_u.size + 1))
+        out = (idx, order, starts, lab)
+        self._comp = (key, out)
+        return out
+
+    def accumulate(self, X: np.ndarray) -> np.ndarray:
+        """-(B (x) I)(B^T (x) I) X summed edge by edge in the scalar code's order (request, eta_rate)."""
+        out = self.zeros()
+        for c in range(self.m):
+            z = X[self.tails, c] - X[self.heads, c]
+            o = out[:, c].copy()
+            for ag, ed, co in self.slots:
+                if ag is None:
+                    o = o + co * z[ed]
+                else:
+                    o[ag] = o[ag] + co * z[ed]
+            out[:, c] = o
+        return out
 
 
 def nearest_masks(sm: SparseModel, G: np.ndarray, eta: np.ndarray, forced: np.ndarray, opts: EventOptions) -> np.ndarray:
@@ -260,34 +277,59 @@ def _exact_mode(sm: SparseModel, A: np.ndarray, prev: np.ndarray | None, wtol: f
     return am
 
 
+class WeightRow(Sequence):
+    """One interval's weights, per agent a tuple in support order, read from the weight array.
+
+    Behaves like the tuple of tuples of the scalar engine (indexing, iteration, ==) without
+    building N tuples per event.
+    """
+
+    __slots__ = ("_W", "_sup", "_single")
+
+    def __init__(self, W: np.ndarray, sup: np.ndarray, recentred: bool) -> None:
+        self._W, self._sup = W, sup
+        self._single = (sup.sum(axis=1) == 1) & (not recentred)
+
+    def __len__(self) -> int:
+        return self._W.shape[0]
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return tuple(self[j] for j in range(*i.indices(len(self))))
+        if self._single[i]:
+            return (1,)
+        return tuple(float(self._W[i, a]) for a in np.nonzero(self._sup[i])[0])
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Sequence) and tuple(self) == tuple(other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return repr(tuple(self))
+
+
 class _Recorder:
-    """Per-interval supports and weights as tuples, rebuilt only for agents whose mode changed."""
+    """Per-interval supports as tuples, rebuilt only for agents whose support changed."""
 
     def __init__(self, sm: SparseModel) -> None:
         self.sm = sm
-        self.sup: list[tuple[int, ...]] | None = None
-        self.wts: list[tuple[Any, ...]] | None = None
-        self.last: ArrayMode | None = None
+        self.sup: list[tuple[int, ...]] = []
+        self.last: np.ndarray | None = None
         self.bits = (1 << np.arange(sm.p)).astype(np.int64)
         self.codes: list[np.ndarray] = []  # per interval: bit mask of each agent's support
 
     def mode(self, am: ArrayMode) -> Mode:
+        self.codes.append((am.sup * self.bits).sum(axis=1))
         scalar = getattr(am, "scalar", None)
         if scalar is not None:
-            self.codes.append((am.sup * self.bits).sum(axis=1))
             return Mode(scalar.supports, scalar.weights, am.U, am.D, scalar.tied)
-        n = self.sm.n
         if self.last is None:
-            rows = range(n)
-            self.sup, self.wts = [()] * n, [()] * n
+            rows = range(self.sm.n)
+            self.sup = [()] * self.sm.n
         else:
-            rows = np.nonzero(np.any(am.sup != self.last.sup, axis=1) | np.any(am.W != self.last.W, axis=1))[0]
-        multi = am.sup.sum(axis=1) > 1
+            rows = np.nonzero(np.any(am.sup != self.last, axis=1))[0]
         for i in rows:
-            i = int(i)
-            s = tuple(int(a) for a in np.nonzero(am.sup[i])[0])
-            self.sup[i] = s
-            self.wts[i] = tuple(float(am.W[i, a]) for a in s) if multi[i] or am.recentred else (1,)
-        self.last = am
-        self.codes.append((am.sup * self.bits).sum(axis=1))
-        return Mode(tuple(self.sup), tuple(self.wts), am.U, am.D, ())
+            self.sup[i] = tuple(int(a) for a in np.nonzero(am.sup[i])[0])
+        self.last = am.sup
+        return Mode(tuple(self.sup), WeightRow(am.W, am.sup, am.recentred), am.U, am.D, ())

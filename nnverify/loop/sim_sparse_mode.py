@@ -52,12 +52,17 @@ class ArrayMode:
 
 
 class GroupCache:
-    """Solutions of the groups of the previous event, keyed by their agents."""
+    """The previous event's mode and which agents' group solution may be reused."""
 
     def __init__(self) -> None:
-        self.prev: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self.sup: np.ndarray | None = None
+        self.W: np.ndarray | None = None
+        self.reusable: np.ndarray | None = None  # per agent: its group's solution was unique
         self.solved = 0
         self.reused = 0
+
+    def store(self, sup: np.ndarray, W: np.ndarray, reusable: np.ndarray | None) -> None:
+        self.sup, self.W, self.reusable = sup, W, reusable
 
 
 def consistent_mode_arrays(sm: Any, A: np.ndarray, prefer: np.ndarray | None, dirty: np.ndarray,
@@ -66,7 +71,9 @@ def consistent_mode_arrays(sm: Any, A: np.ndarray, prefer: np.ndarray | None, di
     """The mode of sim_modes.consistent_mode for the nearest-action masks ``A`` (float).
 
     ``prefer`` is the previous interval's support mask (None at the start); ``dirty[i]`` is True
-    when agent i or a neighbour changed its nearest-action set since the previous event.
+    when agent i or a neighbour changed its nearest-action set since the previous event.  A group
+    without dirty agents is the same set of agents as at the previous event (its members and
+    their neighbours kept their sets, hence their free/fixed status), with the same data.
     """
     n, p = A.shape
     nA = A.sum(axis=1)
@@ -75,7 +82,7 @@ def consistent_mode_arrays(sm: Any, A: np.ndarray, prefer: np.ndarray | None, di
         sup[:, 0] = True
         W = sup.astype(float)
         Z = np.zeros((n, sm.m))
-        cache.prev = {}
+        cache.store(sup, W, None)
         return ArrayMode(sup, W, Z, Z.copy())
     free = nA > 1
     first = np.argmax(A, axis=1)
@@ -85,33 +92,38 @@ def consistent_mode_arrays(sm: Any, A: np.ndarray, prefer: np.ndarray | None, di
     U0 = np.where(free[:, None], 0.0, sm.P[sm.ar, first])
     D0 = sm.accumulate(U0)
     if not np.any(free):
-        cache.prev = {}
+        cache.store(sup, W, None)
         return ArrayMode(sup, W, U0, D0)
     budget = [max_combinations]
-    new_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
-    for grp in sm.free_components(free):
-        key = grp.tobytes()
-        hit = cache.prev.get(key)
-        if hit is not None and not np.any(dirty[grp]):
-            gsup, gW = hit
-            cache.reused += 1
-            new_cache[key] = hit
-        else:
-            gsup, gW, unique = _solve_group(sm, A, grp, D0, prefer, wtol=wtol, gtol=gtol, budget=budget)
-            cache.solved += 1
-            if unique and grp.size < n and not np.any(nA[grp] > sm.m + 1):
-                new_cache[key] = (gsup, gW)
+    idx, order, starts, lab = sm.free_components(free)
+    reusable = np.zeros(n, dtype=bool)
+    if cache.reusable is None:
+        need = np.ones(idx.size, dtype=bool)
+    else:
+        need = dirty[idx] | ~cache.reusable[idx]
+        keep = idx[~np.isin(lab, np.unique(lab[need]))]
+        sup[keep], W[keep] = cache.sup[keep], cache.W[keep]
+        reusable[keep] = True
+        cache.reused += int(starts.size - 1 - np.unique(lab[need]).size)
+    degenerate = nA > sm.m + 1
+    for lb in np.unique(lab[need]):
+        grp = idx[np.sort(order[starts[lb]:starts[lb + 1]])]
+        gsup, gW, unique = _solve_group(sm, A, grp, D0, prefer, wtol=wtol, gtol=gtol, budget=budget)
+        cache.solved += 1
         sup[grp] = gsup
         W[grp] = gW
-    cache.prev = new_cache
+        if unique and grp.size < n and not np.any(degenerate[grp]):
+            reusable[grp] = True
     U = np.zeros((n, sm.m))
     for a in range(p):  # acc = 0 + w_1 a_1 + w_2 a_2 + ... in the support order (as sim_modes)
         U = U + W[:, a, None] * sm.P[:, a]
     D = sm.accumulate(U)
+    cache.store(sup, W, reusable)
     if np.all(free):
         rec = _recentre_arrays(sm, A, sup, U, D, wtol)
         if rec is not None:
             sup, W, U = rec
+            cache.store(sup, W, None)
             return ArrayMode(sup, W, U, D, recentred=True)
     return ArrayMode(sup, W, U, D)
 
@@ -161,30 +173,55 @@ def _solve_group(sm, A, grp, D0, prefer, *, wtol, gtol, budget):
 
 
 class _GroupData:
-    """Per-group constants: L_GG (principal submatrix of L on the group) and its edge list."""
+    """Per-group constants: L_GG (the principal submatrix of L on the group) as an edge list,
+    and the pairs of (agent, action) slots that can meet in N^T (L_GG (x) I) N."""
 
     def __init__(self, sm, A, grp, D0) -> None:
-        import scipy.sparse as sp
-
         self.grp = grp
         self.A, self.D0full = A, D0
         self.singular = False
-        g = grp.size
+        g, p = grp.size, sm.p
         loc = np.full(sm.n, -1)
         loc[grp] = np.arange(g)
         inside = (loc[sm.tails] >= 0) & (loc[sm.heads] >= 0)
         self.ei, self.ej = loc[sm.tails[inside]], loc[sm.heads[inside]]
         self.deg = sm.deg[grp]
         self.pos = sm.pos[grp]  # bandwidth-reducing order of the agents (reverse Cuthill-McKee)
-        ar = np.arange(g)
-        ones = np.ones(self.ei.size)
-        self.L = sp.csr_matrix((np.concatenate([-ones, -ones, self.deg]),
-                                (np.concatenate([self.ei, self.ej, ar]), np.concatenate([self.ej, self.ei, ar]))),
-                               shape=(g, g))
         self.D0 = D0[grp]
         self.P = sm.P[grp]
         self.amax1 = sm.amax1[grp]
-        self.ar = ar
+        self.ar = np.arange(g)
+        self.m = sm.m
+        self._pairs = None
+
+    def lap(self, Y: np.ndarray) -> np.ndarray:
+        """L_GG Y for Y (g, m): deg_i y_i minus the in-group neighbours."""
+        g = self.grp.size
+        out = self.deg[:, None] * Y
+        if self.ei.size:
+            for c in range(Y.shape[1]):
+                out[:, c] -= np.bincount(self.ei, weights=Y[self.ej, c], minlength=g)
+                out[:, c] -= np.bincount(self.ej, weights=Y[self.ei, c], minlength=g)
+        return out
+
+    def pairs(self):
+        """Slot pairs (s1, s2, L_GG entry), slot = r p + a: same agent (deg) and in-group edges (-1)."""
+        if self._pairs is None:
+            p = self.P.shape[1]
+            a1, a2 = np.meshgrid(np.arange(p), np.arange(p), indexing="ij")
+            a1, a2 = a1.ravel(), a2.ravel()
+            r = np.repeat(self.ar, p * p)
+            S1 = [r * p + np.tile(a1, self.ar.size)]
+            S2 = [r * p + np.tile(a2, self.ar.size)]
+            CO = [np.repeat(self.deg, p * p)]
+            if self.ei.size:
+                e1, e2 = np.repeat(self.ei, p * p), np.repeat(self.ej, p * p)
+                t1, t2 = np.tile(a1, self.ei.size), np.tile(a2, self.ei.size)
+                S1 += [e1 * p + t1, e2 * p + t2]
+                S2 += [e2 * p + t2, e1 * p + t1]
+                CO += [-np.ones(e1.size), -np.ones(e1.size)]
+            self._pairs = (np.concatenate(S1), np.concatenate(S2), np.concatenate(CO))
+        return self._pairs
 
 
 def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
@@ -197,25 +234,27 @@ def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
     g, p = combo.shape
     s0 = np.argmax(combo, axis=1)
     S0 = gd.P[gd.ar, s0]
-    dbase = gd.D0 - gd.L @ S0
+    dbase = gd.D0 - gd.lap(S0)
     vm = combo.copy()
     vm[gd.ar, s0] = False
     vr, va = np.nonzero(vm)
     W = np.zeros((g, p))
     W[gd.ar, s0] = 1.0
     d = dbase
+    diff = gd.P - S0[:, None, :]  # (g, p, m): a - s_0 for every slot
     if vr.size:
-        nd = gd.P[vr, va] - S0[vr]
+        nd = diff[vr, va]
         b = np.einsum("ij,ij->i", nd, dbase[vr])
-        lam = _solve(gd, vr, nd, b)
+        lam = _solve(gd, vm, vr, diff, b)
         if lam is None:
             gd.singular = True
             return _scalar_evaluate(sm, gd, Ag, combo, wtol=wtol, gtol=gtol)
         W[vr, va] = lam
         W[gd.ar, s0] = 1.0 - np.bincount(vr, weights=lam, minlength=g)
         y = np.zeros((g, sm.m))
-        np.add.at(y, vr, lam[:, None] * nd)
-        d = dbase - gd.L @ y
+        for c in range(sm.m):
+            y[:, c] = np.bincount(vr, weights=lam * nd[:, c], minlength=g)
+        d = dbase - gd.lap(y)
     multi = combo.sum(axis=1) > 1
     negm = combo & multi[:, None] & (W < -wtol)
     Wc = np.where(multi[:, None] & combo, np.maximum(W, 0.0), W)
@@ -224,7 +263,6 @@ def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
     Wc = np.where(multi[:, None], Wc / scale[:, None], Wc)
     cand = Ag & ~combo
     if np.any(cand):
-        diff = gd.P - gd.P[gd.ar, s0][:, None, :]
         gv = np.einsum("gpm,gm->gp", diff, d)
         lim = gtol * (1.0 + gd.amax1 * np.abs(d).sum(axis=1))
         viol = cand & (gv > lim[:, None])
@@ -245,32 +283,18 @@ def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
     return Wc, (int(K[j]), int(R[j]), int(Aa[j]))
 
 
-def _entries(gd: _GroupData, vr, nd):
-    """Nonzeros (v, w, M_vw) of M = N^T (L_GG (x) I) N: pairs of unknowns of one agent or an edge."""
-    g = gd.grp.size
-    nv = vr.size
-    cnt = np.bincount(vr, minlength=g)
-    first = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-    slot = np.arange(nv) - first[vr]
-    kmax = int(cnt.max())
-    VI = np.full((g, kmax), -1)
-    VI[vr, slot] = np.arange(nv)
-    rows, cols, vals = [], [], []
-    for c1 in range(kmax):
-        for c2 in range(kmax):
-            a, b = VI[:, c1], VI[:, c2]
-            ok = (a >= 0) & (b >= 0)
-            rows.append(a[ok]), cols.append(b[ok]), vals.append(gd.deg[ok] * np.einsum("ij,ij->i", nd[a[ok]], nd[b[ok]]))
-            a, b = VI[gd.ei, c1], VI[gd.ej, c2]
-            ok = (a >= 0) & (b >= 0)
-            v = -np.einsum("ij,ij->i", nd[a[ok]], nd[b[ok]])
-            rows += [a[ok], b[ok]]
-            cols += [b[ok], a[ok]]
-            vals += [v, v]
-    return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+def _entries(gd: _GroupData, vm, diff):
+    """Nonzeros (v, w, M_vw) of M = N^T (L_GG (x) I) N, unknowns numbered in row-major order of vm."""
+    S1, S2, CO = gd.pairs()
+    flat = vm.ravel()
+    num = np.cumsum(flat) - 1
+    sel = flat[S1] & flat[S2]
+    s1, s2 = S1[sel], S2[sel]
+    nds = diff.reshape(-1, diff.shape[2])
+    return num[s1], num[s2], CO[sel] * np.einsum("ij,ij->i", nds[s1], nds[s2])
 
 
-def _solve(gd: _GroupData, vr, nd, b):
+def _solve(gd: _GroupData, vm, vr, diff, b):
     """lam of M lam = b, M_vw = L_GG[r_v, r_w] <n_v, n_w>; None when (numerically) singular.
 
     Singular means a pivot <= PIVOT_TOL * max|M| (the rule of sim_core.solve_linear): LU with
@@ -280,7 +304,7 @@ def _solve(gd: _GroupData, vr, nd, b):
     import scipy.linalg as sla
 
     nv = vr.size
-    R, C, V = _entries(gd, vr, nd)
+    R, C, V = _entries(gd, vm, diff)
     scale = float(np.abs(V).max(initial=0.0))
     if scale == 0.0:
         return None
