@@ -205,22 +205,16 @@ class _GroupData:
         return out
 
     def pairs(self):
-        """Slot pairs (s1, s2, L_GG entry), slot = r p + a: same agent (deg) and in-group edges (-1)."""
+        """Agent pairs (i, j, L_GG[i, j]) with rank(i) <= rank(j): the diagonal and in-group edges,
+        ``rank`` the position in the bandwidth-reducing order."""
         if self._pairs is None:
-            p = self.P.shape[1]
-            a1, a2 = np.meshgrid(np.arange(p), np.arange(p), indexing="ij")
-            a1, a2 = a1.ravel(), a2.ravel()
-            r = np.repeat(self.ar, p * p)
-            S1 = [r * p + np.tile(a1, self.ar.size)]
-            S2 = [r * p + np.tile(a2, self.ar.size)]
-            CO = [np.repeat(self.deg, p * p)]
-            if self.ei.size:
-                e1, e2 = np.repeat(self.ei, p * p), np.repeat(self.ej, p * p)
-                t1, t2 = np.tile(a1, self.ei.size), np.tile(a2, self.ei.size)
-                S1 += [e1 * p + t1, e2 * p + t2]
-                S2 += [e2 * p + t2, e1 * p + t1]
-                CO += [-np.ones(e1.size), -np.ones(e1.size)]
-            self._pairs = (np.concatenate(S1), np.concatenate(S2), np.concatenate(CO))
+            rank = np.empty(self.ar.size, dtype=int)
+            rank[np.argsort(self.pos, kind="stable")] = self.ar
+            lo = rank[self.ei] <= rank[self.ej]
+            i1 = np.where(lo, self.ei, self.ej)
+            i2 = np.where(lo, self.ej, self.ei)
+            self._pairs = (rank, np.concatenate([self.ar, i1]), np.concatenate([self.ar, i2]),
+                           np.concatenate([self.deg, -np.ones(i1.size)]), self.ar.size)
         return self._pairs
 
 
@@ -245,7 +239,7 @@ def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
     if vr.size:
         nd = diff[vr, va]
         b = np.einsum("ij,ij->i", nd, dbase[vr])
-        lam = _solve(gd, vm, vr, diff, b)
+        lam = _solve(gd, vr, nd, b)
         if lam is None:
             gd.singular = True
             return _scalar_evaluate(sm, gd, Ag, combo, wtol=wtol, gtol=gtol)
@@ -283,67 +277,76 @@ def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
     return Wc, (int(K[j]), int(R[j]), int(Aa[j]))
 
 
-def _entries(gd: _GroupData, vm, diff):
-    """Nonzeros (v, w, M_vw) of M = N^T (L_GG (x) I) N, unknowns numbered in row-major order of vm."""
-    S1, S2, CO = gd.pairs()
-    flat = vm.ravel()
-    num = np.cumsum(flat) - 1
-    sel = flat[S1] & flat[S2]
-    s1, s2 = S1[sel], S2[sel]
-    nds = diff.reshape(-1, diff.shape[2])
-    return num[s1], num[s2], CO[sel] * np.einsum("ij,ij->i", nds[s1], nds[s2])
+def _solve(gd: _GroupData, vr, nd, b):
+    """lam of M lam = b, M = N^T (L_GG (x) I) N; None when (numerically) singular.
 
-
-def _solve(gd: _GroupData, vm, vr, diff, b):
-    """lam of M lam = b, M_vw = L_GG[r_v, r_w] <n_v, n_w>; None when (numerically) singular.
-
-    Singular means a pivot <= PIVOT_TOL * max|M| (the rule of sim_core.solve_linear): LU with
-    partial pivoting for small systems, banded Cholesky (M is positive semidefinite) in the
-    bandwidth-reducing order of the agents, sparse LU when that bandwidth is large.
+    M is assembled in blocks L_ij N_i^T N_j (k x k, k = the largest number of unknowns of one
+    agent; missing unknowns are padded with a unit diagonal), the agents in the bandwidth-reducing
+    order.  Singular means a pivot <= PIVOT_TOL * max|M| (the rule of sim_core.solve_linear):
+    LU with partial pivoting for small systems, banded Cholesky (M is positive semidefinite) or,
+    when the bandwidth is large, sparse LU.
     """
     import scipy.linalg as sla
 
+    g = gd.grp.size
     nv = vr.size
-    R, C, V = _entries(gd, vm, diff)
-    scale = float(np.abs(V).max(initial=0.0))
+    cnt = np.bincount(vr, minlength=g)
+    slot = np.arange(nv) - (np.cumsum(cnt) - cnt)[vr]
+    k = int(cnt.max())
+    NP = np.zeros((g, k, gd.m))
+    NP[vr, slot] = nd
+    rank, I1, I2, CO, _g = gd.pairs()
+    blk = CO[:, None, None] * np.einsum("eam,ebm->eab", NP[I1], NP[I2])
+    scale = float(np.abs(blk).max(initial=0.0))
     if scale == 0.0:
         return None
-    if nv <= DENSE_MAX:
-        M = np.zeros((nv, nv))
+    ia, ib = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+    R = (rank[I1] * k)[:, None, None] + ia
+    C = (rank[I2] * k)[:, None, None] + ib
+    up = R <= C
+    R, C, V = R[up], C[up], blk[up]
+    pos = rank[vr] * k + slot
+    pad = np.ones(g * k, dtype=bool)
+    pad[pos] = False
+    pidx = np.nonzero(pad)[0]
+    R, C, V = np.concatenate([R, pidx]), np.concatenate([C, pidx]), np.concatenate([V, np.full(pidx.size, scale)])
+    n = g * k
+    rhs = np.zeros(n)
+    rhs[pos] = b
+    if n <= DENSE_MAX:
+        M = np.zeros((n, n))
         np.add.at(M, (R, C), V)
+        M = M + np.triu(M, 1).T
         with warnings.catch_warnings():  # an exactly singular M is reported by the pivot test below
             warnings.simplefilter("ignore", sla.LinAlgWarning)
             lu, piv = sla.lu_factor(M, check_finite=False)
         if float(np.abs(np.diag(lu)).min()) <= PIVOT_TOL * scale:
             return None
-        return sla.lu_solve((lu, piv), b, check_finite=False)
-    order = np.lexsort((np.arange(nv), gd.pos[vr]))
-    rank = np.empty(nv, dtype=int)
-    rank[order] = np.arange(nv)
-    rr, cc = rank[R], rank[C]
-    up = rr <= cc
-    bw = int((cc[up] - rr[up]).max(initial=0))
+        return sla.lu_solve((lu, piv), rhs, check_finite=False)[pos]
+    bw = int((C - R).max(initial=0))
     if bw <= BAND_MAX:
-        ab = np.zeros((bw + 1, nv))
-        np.add.at(ab, (bw + rr[up] - cc[up], cc[up]), V[up])
+        ab = np.zeros((bw + 1, n))
+        np.add.at(ab, (bw + R - C, C), V)
         try:
             cb = sla.cholesky_banded(ab, lower=False, check_finite=False)
         except np.linalg.LinAlgError:
             return None
         if float((cb[-1] ** 2).min()) <= PIVOT_TOL * scale:
             return None
-        return sla.cho_solve_banded((cb, False), b[order], check_finite=False)[rank]
+        return sla.cho_solve_banded((cb, False), rhs, check_finite=False)[pos]
     import scipy.sparse as sp
     from scipy.sparse.linalg import splu
 
-    M = sp.csc_matrix((V, (R, C)), shape=(nv, nv))
+    off = R != C
+    M = sp.csc_matrix((np.concatenate([V, V[off]]), (np.concatenate([R, C[off]]), np.concatenate([C, R[off]]))),
+                      shape=(n, n))
     try:
         lu = splu(M, diag_pivot_thresh=1.0)
     except RuntimeError:  # exactly singular
         return None
     if float(np.abs(lu.U.diagonal()).min()) <= PIVOT_TOL * scale:
         return None
-    return lu.solve(b)
+    return lu.solve(rhs)[pos]
 
 
 def _clean(combo, Wc, wtol):
