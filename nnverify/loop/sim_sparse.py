@@ -85,12 +85,14 @@ class SparseModel:
                                                             np.concatenate([np.arange(k), np.arange(k)]))), shape=(n, k))
         self.L = (Bm @ Bm.T).tocsr()  # L = B B^T (multi-edges counted as in the scalar code)
         self.deg = deg_v
+        self.simple = len({(min(a, b), max(a, b)) for a, b in model.edges}) == k  # no multi-edges
         from scipy.sparse.csgraph import reverse_cuthill_mckee
 
         perm = reverse_cuthill_mckee(adj, symmetric_mode=True)
         self.pos = np.empty(n, dtype=int)
         self.pos[perm] = np.arange(n)
-        self._comp: tuple[bytes, list[np.ndarray]] | None = None
+        self._comp: tuple[bytes, Any] | None = None
+        self.group_structs: dict[bytes, Any] = {}  # sim_sparse_mode's per-group structures (LRU)
 
     def zeros(self) -> np.ndarray:
         if self.exact:

@@ -144,7 +144,7 @@ def _solve_group(sm, A, grp, D0, prefer, *, wtol, gtol, budget):
         same = np.all(pg == Ag, axis=1)
         subset = np.all(~pg | Ag, axis=1) & (nA > 3)
         start = np.where((same | subset)[:, None], pg, Ag)
-    grpdata = _GroupData(sm, A, grp, D0)
+    grpdata = _group_data(sm, A, grp, D0)
     combo = start
     seen: set[bytes] = set()
     for _ in range(8 * g + 8):
@@ -172,27 +172,57 @@ def _solve_group(sm, A, grp, D0, prefer, *, wtol, gtol, budget):
     return keep, W, False
 
 
+STRUCT_CACHE = 16  # group structures kept (a group's agents often recur a few events later)
+
+
+def _group_data(sm, A, grp, D0) -> "_GroupData":
+    """The structure of the group ``grp`` (cached by its agents) with this event's data."""
+    key = grp.tobytes()
+    cache = sm.group_structs
+    gd = cache.pop(key, None)
+    if gd is None:
+        gd = _GroupData(sm, grp)
+        if len(cache) >= STRUCT_CACHE:
+            cache.pop(next(iter(cache)))
+    cache[key] = gd
+    gd.A, gd.D0full, gd.D0, gd.singular = A, D0, D0[grp], False
+    return gd
+
+
 class _GroupData:
     """Per-group constants: L_GG (the principal submatrix of L on the group) as an edge list,
     and the pairs of (agent, action) slots that can meet in N^T (L_GG (x) I) N."""
 
-    def __init__(self, sm, A, grp, D0) -> None:
+    def __init__(self, sm, grp) -> None:
         self.grp = grp
-        self.A, self.D0full = A, D0
+        self.A = self.D0full = self.D0 = None
         self.singular = False
-        g, p = grp.size, sm.p
+        g = grp.size
         loc = np.full(sm.n, -1)
         loc[grp] = np.arange(g)
         inside = (loc[sm.tails] >= 0) & (loc[sm.heads] >= 0)
         self.ei, self.ej = loc[sm.tails[inside]], loc[sm.heads[inside]]
         self.deg = sm.deg[grp]
         self.pos = sm.pos[grp]  # bandwidth-reducing order of the agents (reverse Cuthill-McKee)
-        self.D0 = D0[grp]
         self.P = sm.P[grp]
         self.amax1 = sm.amax1[grp]
         self.ar = np.arange(g)
         self.m = sm.m
+        self.simple = sm.simple
         self._pairs = None
+        self._blocks: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def block_index(self, k: int):
+        """Row, column (upper triangle) and flat block index of the k x k blocks of pairs()."""
+        hit = self._blocks.get(k)
+        if hit is None:
+            rank, I1, I2, _co, _g = self.pairs()
+            ia, ib = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+            R = ((rank[I1] * k)[:, None, None] + ia).reshape(-1)
+            C = ((rank[I2] * k)[:, None, None] + ib).reshape(-1)
+            up = np.nonzero(R <= C)[0]
+            hit = self._blocks[k] = (R[up], C[up], up)
+        return hit
 
     def lap(self, Y: np.ndarray) -> np.ndarray:
         """L_GG Y for Y (g, m): deg_i y_i minus the in-group neighbours."""
@@ -238,7 +268,7 @@ def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
     diff = gd.P - S0[:, None, :]  # (g, p, m): a - s_0 for every slot
     if vr.size:
         nd = diff[vr, va]
-        b = np.einsum("ij,ij->i", nd, dbase[vr])
+        b = (nd * dbase[vr]).sum(axis=1)
         lam = _solve(gd, vr, nd, b)
         if lam is None:
             gd.singular = True
@@ -257,7 +287,9 @@ def _evaluate_arrays(sm, gd: _GroupData, Ag, combo, *, wtol, gtol):
     Wc = np.where(multi[:, None], Wc / scale[:, None], Wc)
     cand = Ag & ~combo
     if np.any(cand):
-        gv = np.einsum("gpm,gm->gp", diff, d)
+        gv = diff[:, :, 0] * d[:, None, 0]
+        for c in range(1, sm.m):
+            gv = gv + diff[:, :, c] * d[:, None, c]
         lim = gtol * (1.0 + gd.amax1 * np.abs(d).sum(axis=1))
         viol = cand & (gv > lim[:, None])
     else:
@@ -296,21 +328,23 @@ def _solve(gd: _GroupData, vr, nd, b):
     NP = np.zeros((g, k, gd.m))
     NP[vr, slot] = nd
     rank, I1, I2, CO, _g = gd.pairs()
-    blk = CO[:, None, None] * np.einsum("eam,ebm->eab", NP[I1], NP[I2])
+    A1, A2 = NP[I1], NP[I2]
+    blk = A1[:, :, None, 0] * A2[:, None, :, 0]
+    for c in range(1, gd.m):
+        blk = blk + A1[:, :, None, c] * A2[:, None, :, c]
+    blk = CO[:, None, None] * blk
     scale = float(np.abs(blk).max(initial=0.0))
     if scale == 0.0:
         return None
-    ia, ib = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
-    R = (rank[I1] * k)[:, None, None] + ia
-    C = (rank[I2] * k)[:, None, None] + ib
-    up = R <= C
-    R, C, V = R[up], C[up], blk[up]
+    R, C, up = gd.block_index(k)
+    V = blk.reshape(-1)[up]
     pos = rank[vr] * k + slot
-    pad = np.ones(g * k, dtype=bool)
+    n = g * k
+    pad = np.ones(n, dtype=bool)
     pad[pos] = False
     pidx = np.nonzero(pad)[0]
-    R, C, V = np.concatenate([R, pidx]), np.concatenate([C, pidx]), np.concatenate([V, np.full(pidx.size, scale)])
-    n = g * k
+    if pidx.size:  # unit (times scale) diagonal on the padding unknowns
+        R, C, V = np.concatenate([R, pidx]), np.concatenate([C, pidx]), np.concatenate([V, np.full(pidx.size, scale)])
     rhs = np.zeros(n)
     rhs[pos] = b
     if n <= DENSE_MAX:
@@ -326,7 +360,10 @@ def _solve(gd: _GroupData, vr, nd, b):
     bw = int((C - R).max(initial=0))
     if bw <= BAND_MAX:
         ab = np.zeros((bw + 1, n))
-        np.add.at(ab, (bw + R - C, C), V)
+        if gd.simple:  # every (R, C) once: no multi-edges
+            ab[bw + R - C, C] = V
+        else:
+            np.add.at(ab, (bw + R - C, C), V)
         try:
             cb = sla.cholesky_banded(ab, lower=False, check_finite=False)
         except np.linalg.LinAlgError:
