@@ -21,6 +21,9 @@ from nnverify.loop.sim_sparse_result import assemble_sparse
 from nnverify.loop.sim_sampled import sampled_single
 
 
+SPARSE_MIN_AGENTS = 24  # engine "auto": below this the scalar engine is faster (no array overhead)
+
+
 def _check_system(S: Any):
 
     if not isinstance(S, System):
@@ -198,7 +201,7 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
         time_atol=0.0 if exact_ties else tolerances.resolve(time_atol, "event_time_atol"),
         slide_step=ss, slide_max_steps=200000,
     )
-    if problem == "consensus" and engine != "dense":
+    if problem == "consensus" and (engine == "sparse" or (engine == "auto" and S.n_agents >= SPARSE_MIN_AGENTS)):
         trace = run_sparse(model, x_init, opts)
         return assemble_sparse(S, problem, model, trace, T, seed=seed, rationalised=rationalised)
     trace = run(model, x_init, opts)

@@ -63,6 +63,7 @@ class SparseModel:
         # slot j: every agent's j-th incident edge (ascending edge index, as Model.incident),
         # coefficient -1 for a tail (eta_p -= z_k), +1 for a head (eta_q += z_k)
         self.slots = []
+        mm = np.arange(m)
         deg = max((len(inc) for inc in model.incident), default=0)
         for j in range(deg):
             rows = [(i, inc[j][0], -inc[j][1]) for i, inc in enumerate(model.incident) if len(inc) > j]
@@ -70,7 +71,10 @@ class SparseModel:
             ed = np.array([r[1] for r in rows], dtype=int)
             co = np.array([r[2] for r in rows], dtype=self.dtype if self.exact else float)
             full = ag.size == n  # every agent has a j-th edge: no scatter needed
-            self.slots.append((None if full else ag, ed, co))
+            self.slots.append((None if full else (ag[:, None] * m + mm).reshape(-1), (ed[:, None] * m + mm).reshape(-1),
+                               np.repeat(co, m)))
+        self.tails_f = (E[:, 0][:, None] * m + mm).reshape(-1)
+        self.heads_f = (E[:, 1][:, None] * m + mm).reshape(-1)
         k = E.shape[0]
         ones = np.ones(k)
         adj = sp.coo_matrix((np.concatenate([ones, ones]), (np.concatenate([E[:, 0], E[:, 1]]),
@@ -136,17 +140,19 @@ class SparseModel:
 
     def accumulate(self, X: np.ndarray) -> np.ndarray:
         """-(B (x) I)(B^T (x) I) X summed edge by edge in the scalar code's order (request, eta_rate)."""
-        out = self.zeros()
-        for c in range(self.m):
-            z = X[self.tails, c] - X[self.heads, c]
-            o = out[:, c].copy()
-            for ag, ed, co in self.slots:
-                if ag is None:
-                    o = o + co * z[ed]
-                else:
-                    o[ag] = o[ag] + co * z[ed]
-            out[:, c] = o
-        return out
+        Xf = X.reshape(-1)
+        z = Xf[self.tails_f] - Xf[self.heads_f]
+        o = self.zeros().reshape(-1)
+        for ag, ed, co in self.slots:
+            if ag is None:
+                o = o + co * z[ed]
+            else:
+                o[ag] = o[ag] + co * z[ed]
+        return o.reshape(self.n, self.m)
+
+    def laplacian_apply(self, U: np.ndarray) -> np.ndarray:
+        """-(L (x) I) U by a sparse product (float; not in the scalar code's summation order)."""
+        return -(self.L @ U)
 
 
 def nearest_masks(sm: SparseModel, G: np.ndarray, eta: np.ndarray, forced: np.ndarray, opts: EventOptions) -> np.ndarray:

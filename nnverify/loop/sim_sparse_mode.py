@@ -90,10 +90,10 @@ def consistent_mode_arrays(sm: Any, A: np.ndarray, prefer: np.ndarray | None, di
     sup[sm.ar, first] = True
     W = sup.astype(float)
     U0 = np.where(free[:, None], 0.0, sm.P[sm.ar, first])
-    D0 = sm.accumulate(U0)
     if not np.any(free):
         cache.store(sup, W, None)
-        return ArrayMode(sup, W, U0, D0)
+        return ArrayMode(sup, W, U0, sm.accumulate(U0))
+    D0 = sm.laplacian_apply(U0)  # eta' of the fixed agents' actions: only the groups' solves read it
     budget = [max_combinations]
     idx, order, starts, lab = sm.free_components(free)
     reusable = np.zeros(n, dtype=bool)
@@ -221,7 +221,11 @@ class _GroupData:
             R = ((rank[I1] * k)[:, None, None] + ia).reshape(-1)
             C = ((rank[I2] * k)[:, None, None] + ib).reshape(-1)
             up = np.nonzero(R <= C)[0]
-            hit = self._blocks[k] = (R[up], C[up], up)
+            R, C = R[up], C[up]
+            bw = int((C - R).max(initial=0))
+            n = self.ar.size * k
+            band = (bw + R - C) * n + C  # flat index into the (bw + 1, n) upper band storage
+            hit = self._blocks[k] = (R, C, up, bw, band)
         return hit
 
     def lap(self, Y: np.ndarray) -> np.ndarray:
@@ -336,20 +340,19 @@ def _solve(gd: _GroupData, vr, nd, b):
     scale = float(np.abs(blk).max(initial=0.0))
     if scale == 0.0:
         return None
-    R, C, up = gd.block_index(k)
+    R, C, up, bw, band = gd.block_index(k)
     V = blk.reshape(-1)[up]
     pos = rank[vr] * k + slot
     n = g * k
     pad = np.ones(n, dtype=bool)
     pad[pos] = False
-    pidx = np.nonzero(pad)[0]
-    if pidx.size:  # unit (times scale) diagonal on the padding unknowns
-        R, C, V = np.concatenate([R, pidx]), np.concatenate([C, pidx]), np.concatenate([V, np.full(pidx.size, scale)])
+    pidx = np.nonzero(pad)[0]  # padding unknowns: unit (times scale) diagonal
     rhs = np.zeros(n)
     rhs[pos] = b
     if n <= DENSE_MAX:
         M = np.zeros((n, n))
         np.add.at(M, (R, C), V)
+        M[pidx, pidx] = scale
         M = M + np.triu(M, 1).T
         with warnings.catch_warnings():  # an exactly singular M is reported by the pivot test below
             warnings.simplefilter("ignore", sla.LinAlgWarning)
@@ -357,13 +360,13 @@ def _solve(gd: _GroupData, vr, nd, b):
         if float(np.abs(np.diag(lu)).min()) <= PIVOT_TOL * scale:
             return None
         return sla.lu_solve((lu, piv), rhs, check_finite=False)[pos]
-    bw = int((C - R).max(initial=0))
     if bw <= BAND_MAX:
         ab = np.zeros((bw + 1, n))
         if gd.simple:  # every (R, C) once: no multi-edges
-            ab[bw + R - C, C] = V
+            ab.reshape(-1)[band] = V
         else:
-            np.add.at(ab, (bw + R - C, C), V)
+            np.add.at(ab.reshape(-1), band, V)
+        ab[bw, pidx] = scale
         try:
             cb = sla.cholesky_banded(ab, lower=False, check_finite=False)
         except np.linalg.LinAlgError:
@@ -371,6 +374,7 @@ def _solve(gd: _GroupData, vr, nd, b):
         if float((cb[-1] ** 2).min()) <= PIVOT_TOL * scale:
             return None
         return sla.cho_solve_banded((cb, False), rhs, check_finite=False)[pos]
+    R, C, V = np.concatenate([R, pidx]), np.concatenate([C, pidx]), np.concatenate([V, np.full(pidx.size, scale)])
     import scipy.sparse as sp
     from scipy.sparse.linalg import splu
 

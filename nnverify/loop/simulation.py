@@ -123,7 +123,7 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
     record_every : int
         Sampled mode: keep every k-th state in ``states`` (errors use every step).
     engine : {"auto", "sparse", "dense"}
-        Event-driven consensus: ``"sparse"`` (the default under ``"auto"``) scans the state with
+        Event-driven consensus: ``"sparse"`` (chosen by ``"auto"`` from 24 agents on) scans the state with
         array code and solves the sliding equations per group of tied agents with sparse
         factorisations (cost grows with the graph, not N^3); ``"dense"`` is the scalar reference
         implementation (always used for formation).  Both give the same solution.

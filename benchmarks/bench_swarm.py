@@ -1,0 +1,122 @@
+"""Benchmark: event-driven consensus at swarm scale, scalar engine ("dense") vs sparse engine.
+
+Systems (:func:`triangle_strip_system`): the triangle strip on N agents (edges (i, i+1) and
+(i, i+2)), every U_i the triangle set of section IV with radius delta = 1/N and theta = 0
+(nnverify.study.design.triangle_actions), x0 ~ N(0, I) i.i.d. from the seed (simulate's default
+initial state).  Each run goes to Psi (t_end = inf).
+
+Both engines run on the same systems and seeds in this run.  The dense engine is timed in
+full up to ``DENSE_FULL_MAX`` agents; beyond, it is run for ``DENSE_BOUNDED_EVENTS`` events
+(max_events) and its full time is extrapolated as (ms per event of the bounded run) x (events
+of the full run, which the sparse engine gives, the engines agreeing event for event).  The
+per-event cost grows along a run (the sliding groups grow), so the extrapolation is a lower
+bound.  Times are CPU seconds of this process (time.process_time).
+
+Writes benchmarks/results/swarm.md and swarm.json.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT.parent))
+
+from nnverify.loop.graphs import triangle_strip_graph  # noqa: E402
+from nnverify.loop.simulation import simulate  # noqa: E402
+from nnverify.loop.system import make_system  # noqa: E402
+from nnverify.study.design import triangle_actions  # noqa: E402
+
+SIZES = (10, 25, 50, 100, 200, 500, 1000)
+DENSE_FULL_MAX = 100
+DENSE_BOUNDED_EVENTS = 300
+SEED = 0
+
+
+def triangle_strip_system(N: int):
+    """Triangle strip on N agents, U_i = triangle set of radius 1/N (theta = 0)."""
+    acts = triangle_actions(1.0 / N, 0.0)
+    return make_system(triangle_strip_graph(N), agent_actions=[acts] * N, name=f"strip{N}")
+
+
+def _run(S, engine: str, max_events: int = 10 ** 7):
+    t0 = time.process_time()
+    r = simulate(S, rng=SEED, t_end=math.inf, engine=engine, max_events=max_events)
+    return r, time.process_time() - t0
+
+
+def main() -> None:
+    load0 = os.getloadavg()
+    rows = []
+    for N in SIZES:
+        S = triangle_strip_system(N)
+        new, t_new = _run(S, "sparse")
+        row = {"N": N, "events": new.n_events, "status": new.status, "sparse_s": t_new,
+               "sparse_ms_per_event": 1e3 * t_new / max(new.n_events, 1)}
+        if N <= DENSE_FULL_MAX:
+            old, t_old = _run(S, "dense")
+            same = (old.n_events == new.n_events and old.supports == new.supports)
+            row.update(dense_s=t_old, dense_events=old.n_events, dense_ms_per_event=1e3 * t_old / max(old.n_events, 1),
+                       dense_extrapolated=False, same_supports=bool(same),
+                       max_time_diff=float(np.abs(old.times - new.times).max()) if same else None,
+                       max_final_state_diff=float(np.abs(old.final_state - new.final_state).max()) if same else None)
+        else:
+            old, t_old = _run(S, "dense", max_events=DENSE_BOUNDED_EVENTS)
+            per = t_old / max(old.n_events, 1)
+            prefix = new.supports[:len(old.supports)] == old.supports
+            row.update(dense_s=per * new.n_events, dense_events=old.n_events, dense_ms_per_event=1e3 * per,
+                       dense_extrapolated=True, same_supports=bool(prefix), max_time_diff=None,
+                       max_final_state_diff=None)
+        row["speedup"] = row["dense_s"] / t_new
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    load1 = os.getloadavg()
+    by = {r["N"]: r for r in rows}
+    ratio = by[1000]["sparse_s"] / by[100]["sparse_s"]
+    ev_ratio = by[1000]["events"] / by[100]["events"]
+    out = {"rows": rows, "cost_ratio_1000_100": ratio, "event_ratio_1000_100": ev_ratio,
+           "per_event_ratio_1000_100": by[1000]["sparse_ms_per_event"] / by[100]["sparse_ms_per_event"],
+           "load_avg_start": load0, "load_avg_end": load1, "cpus": os.cpu_count(),
+           "targets": {"N1000_under_60s": by[1000]["sparse_s"] < 60.0, "cost_ratio_le_15": ratio <= 15.0}}
+    res = ROOT / "results"
+    res.mkdir(exist_ok=True)
+    (res / "swarm.json").write_text(json.dumps(out, indent=2) + "\n")
+    lines = [
+        "## Swarm-scale event-driven consensus (sparse engine vs dense scalar engine)",
+        "",
+        "Triangle strip, U_i = triangle set of radius 1/N (theta = 0), x0 ~ N(0, I) with seed 0, run to Psi.",
+        f"Baseline: the scalar engine (`engine=\"dense\"`) on the same systems in the same run; CPU seconds. "
+        f"Machine: {os.cpu_count()} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared).",
+        "",
+        "| N | events | dense s | dense ms/event | sparse s | sparse ms/event | speed-up | same supports |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        mark = "*" if r["dense_extrapolated"] else ""
+        lines.append(f"| {r['N']} | {r['events']} | {r['dense_s']:.2f}{mark} | {r['dense_ms_per_event']:.2f}{mark} | "
+                     f"{r['sparse_s']:.2f} | {r['sparse_ms_per_event']:.2f} | {r['speedup']:.1f}{mark} | "
+                     f"{'yes' if r['same_supports'] else 'NO'}{' (prefix)' if r['dense_extrapolated'] else ''} |")
+    lines += [
+        "",
+        f"\\* dense engine run for {DENSE_BOUNDED_EVENTS} events only; its total is (ms/event of that prefix) x "
+        "(events of the full run), a lower bound (the per-event cost grows along a run).",
+        "",
+        f"cost(N=1000) / cost(N=100), sparse: **{ratio:.1f}** (events x{ev_ratio:.1f}, per event "
+        f"x{out['per_event_ratio_1000_100']:.2f}); target <= 15: {'met' if ratio <= 15 else 'NOT met'}. "
+        f"N = 1000 to Psi: {by[1000]['sparse_s']:.1f} s (target < 60 s: "
+        f"{'met' if by[1000]['sparse_s'] < 60 else 'NOT met'}).",
+        "",
+    ]
+    (res / "swarm.md").write_text("\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
