@@ -6,11 +6,12 @@ Systems (:func:`triangle_strip_system`): the triangle strip on N agents (edges (
 initial state).  Each run goes to Psi (t_end = inf).
 
 Both engines run on the same systems and seeds in this run.  The dense engine is timed in
-full up to ``DENSE_FULL_MAX`` agents; beyond, it is run for ``DENSE_BOUNDED_EVENTS`` events
-(max_events) and its full time is extrapolated as (ms per event of the bounded run) x (events
-of the full run, which the sparse engine gives, the engines agreeing event for event).  The
-per-event cost grows along a run (the sliding groups grow), so the extrapolation is a lower
-bound.  Times are CPU seconds of this process (time.process_time).
+full up to ``DENSE_FULL_MAX`` agents.  Beyond, its full time is extrapolated by the power law
+t(N) = t(100) (N / 100)^alpha fitted to its full runs at N = 50 and 100, and it is also run for
+``DENSE_BOUNDED_EVENTS`` events (max_events) to check that its supports agree with the sparse
+engine's on that prefix and to report the prefix's ms per event (a lower bound of the full
+run's: the sliding groups, hence the per-event cost, grow along a run).  Times are CPU seconds
+of this process (time.process_time).
 
 Writes benchmarks/results/swarm.md and swarm.json.
 """
@@ -54,6 +55,7 @@ def _run(S, engine: str, max_events: int = 10 ** 7):
 
 def main() -> None:
     load0 = os.getloadavg()
+    _run(triangle_strip_system(30), "sparse")  # warm-up: imports, caches
     rows = []
     for N in SIZES:
         S = triangle_strip_system(N)
@@ -69,9 +71,13 @@ def main() -> None:
                        max_final_state_diff=float(np.abs(old.final_state - new.final_state).max()) if same else None)
         else:
             old, t_old = _run(S, "dense", max_events=DENSE_BOUNDED_EVENTS)
-            per = t_old / max(old.n_events, 1)
+            full = {r["N"]: r["dense_s"] for r in rows if not r["dense_extrapolated"]}
+            alpha = math.log(full[100] / full[50]) / math.log(2.0)
+            est = full[100] * (N / 100) ** alpha
             prefix = new.supports[:len(old.supports)] == old.supports
-            row.update(dense_s=per * new.n_events, dense_events=old.n_events, dense_ms_per_event=1e3 * per,
+            row.update(dense_s=est, dense_alpha=alpha, dense_events=old.n_events,
+                       dense_ms_per_event=1e3 * est / new.n_events,
+                       dense_prefix_ms_per_event=1e3 * t_old / max(old.n_events, 1),
                        dense_extrapolated=True, same_supports=bool(prefix), max_time_diff=None,
                        max_final_state_diff=None)
         row["speedup"] = row["dense_s"] / t_new
@@ -99,14 +105,19 @@ def main() -> None:
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        mark = "*" if r["dense_extrapolated"] else ""
-        lines.append(f"| {r['N']} | {r['events']} | {r['dense_s']:.2f}{mark} | {r['dense_ms_per_event']:.2f}{mark} | "
-                     f"{r['sparse_s']:.2f} | {r['sparse_ms_per_event']:.2f} | {r['speedup']:.1f}{mark} | "
-                     f"{'yes' if r['same_supports'] else 'NO'}{' (prefix)' if r['dense_extrapolated'] else ''} |")
+        x = r["dense_extrapolated"]
+        mark = "~" if x else ""
+        same = ("yes" if r["same_supports"] else "NO") + (f" (first {r['dense_events']} events)" if x else "")
+        dms = f"~{r['dense_ms_per_event']:.1f} (first {r['dense_events']}: {r['dense_prefix_ms_per_event']:.1f})" if x \
+            else f"{r['dense_ms_per_event']:.2f}"
+        lines.append(f"| {r['N']} | {r['events']} | {mark}{r['dense_s']:.2f} | {dms} | "
+                     f"{r['sparse_s']:.2f} | {r['sparse_ms_per_event']:.2f} | {mark}{r['speedup']:.1f} | {same} |")
+    alpha = next((r["dense_alpha"] for r in rows if r["dense_extrapolated"]), float("nan"))
     lines += [
         "",
-        f"\\* dense engine run for {DENSE_BOUNDED_EVENTS} events only; its total is (ms/event of that prefix) x "
-        "(events of the full run), a lower bound (the per-event cost grows along a run).",
+        f"~ extrapolated: dense total t(100) (N/100)^{alpha:.2f}, the exponent fitted to the full dense runs at "
+        f"N = 50 and 100; the dense engine ran only its first {DENSE_BOUNDED_EVENTS} events there (their ms/event "
+        "in parentheses, a lower bound: the per-event cost grows along a run).",
         "",
         f"cost(N=1000) / cost(N=100), sparse: **{ratio:.1f}** (events x{ev_ratio:.1f}, per event "
         f"x{out['per_event_ratio_1000_100']:.2f}); target <= 15: {'met' if ratio <= 15 else 'NOT met'}. "
