@@ -39,6 +39,8 @@ SIZES = (10, 25, 50, 100, 200, 500, 1000)
 DENSE_FULL_MAX = 100
 DENSE_BOUNDED_EVENTS = 300
 SEED = 0
+SAMPLED_STEP = 1e-3
+SAMPLED_STEPS = {100: 3000, 1000: 400}  # steps per run (the per-step cost is what is compared)
 
 
 def triangle_strip_system(N: int):
@@ -51,6 +53,31 @@ def _run(S, engine: str, max_events: int = 10 ** 7):
     t0 = time.process_time()
     r = simulate(S, rng=SEED, t_end=math.inf, engine=engine, max_events=max_events)
     return r, time.process_time() - t0
+
+
+def sampled_rows() -> list[dict]:
+    """Zero-order hold x_{k+1} = x_k + h Phi(eta(x_k)): dense incidence matmul vs sparse incidence."""
+    from nnverify.loop.sim_sampled import sampled_batch, stack_systems
+
+    out = []
+    for N, steps in SAMPLED_STEPS.items():
+        arrs = stack_systems([triangle_strip_system(N)], problem="consensus")
+        x0 = np.random.default_rng(SEED).standard_normal((1, N, 2))
+        kw = dict(step=SAMPLED_STEP, t_end=SAMPLED_STEP * steps, problem="consensus", distances=None,
+                  record_every=None, atol=1e-12, keep_actions=True)
+        res, ts = {}, {}
+        sampled_batch(arrs["incidence"], arrs["actions"], x0, **dict(kw, t_end=10 * SAMPLED_STEP))  # warm-up
+        for mode in (False, True):
+            t0 = time.process_time()
+            res[mode] = sampled_batch(arrs["incidence"], arrs["actions"], x0, sparse=mode, **kw)
+            ts[mode] = time.process_time() - t0
+        out.append({"N": N, "steps": steps, "dense_s": ts[False], "sparse_s": ts[True],
+                    "dense_us_per_step": 1e6 * ts[False] / steps,
+                    "sparse_us_per_step": 1e6 * ts[True] / steps, "speedup": ts[False] / ts[True],
+                    "same_actions": bool(np.array_equal(res[False].actions, res[True].actions)),
+                    "max_state_diff": float(np.abs(res[False].final_state - res[True].final_state).max())})
+        print(json.dumps(out[-1]), flush=True)
+    return out
 
 
 def main() -> None:
@@ -83,11 +110,12 @@ def main() -> None:
         row["speedup"] = row["dense_s"] / t_new
         rows.append(row)
         print(json.dumps(row), flush=True)
+    srows = sampled_rows()
     load1 = os.getloadavg()
     by = {r["N"]: r for r in rows}
     ratio = by[1000]["sparse_s"] / by[100]["sparse_s"]
     ev_ratio = by[1000]["events"] / by[100]["events"]
-    out = {"rows": rows, "cost_ratio_1000_100": ratio, "event_ratio_1000_100": ev_ratio,
+    out = {"rows": rows, "sampled": srows, "cost_ratio_1000_100": ratio, "event_ratio_1000_100": ev_ratio,
            "per_event_ratio_1000_100": by[1000]["sparse_ms_per_event"] / by[100]["sparse_ms_per_event"],
            "load_avg_start": load0, "load_avg_end": load1, "cpus": os.cpu_count(),
            "targets": {"N1000_under_60s": by[1000]["sparse_s"] < 60.0, "cost_ratio_le_15": ratio <= 15.0}}
@@ -124,7 +152,16 @@ def main() -> None:
         f"N = 1000 to Psi: {by[1000]['sparse_s']:.1f} s (target < 60 s: "
         f"{'met' if by[1000]['sparse_s'] < 60 else 'NOT met'}).",
         "",
+        f"Sampled (zero-order hold, h = {SAMPLED_STEP:g}, same strips and x0, a fixed number of steps): incidence as a dense "
+        "matmul (baseline) vs indexing + sparse product.",
+        "",
+        "| N | steps | dense us/step | sparse us/step | speed-up | same actions at every step | final state diff |",
+        "|---|---|---|---|---|---|---|",
     ]
+    for r in srows:
+        lines.append(f"| {r['N']} | {r['steps']} | {r['dense_us_per_step']:.0f} | {r['sparse_us_per_step']:.0f} | {r['speedup']:.1f} | "
+                     f"{'yes' if r['same_actions'] else 'NO'} | {r['max_state_diff']:.1e} |")
+    lines.append("")
     (res / "swarm.md").write_text("\n".join(lines))
     print("\n".join(lines))
 

@@ -161,3 +161,32 @@ def test_singular_sliding_systems_fall_back_to_the_scalar_least_norm_solution(mo
                 _same_run(simulate(S, rng=seed, t_end=math.inf, engine="dense"),
                           simulate(S, rng=seed, t_end=math.inf, engine="sparse"))
     assert calls, "no singular sliding system met: the test lost its purpose"
+
+
+@pytest.mark.parametrize("family,N", [("strip", 12), ("henneberg", 9), ("cycle", 7), ("path", 5)])
+def test_sampled_sparse_incidence_gives_the_same_samples(family, N):
+    """Zero-order hold with the incidence applied by indexing / a sparse product: the same action
+    at every sample and the same states to rounding as the dense matmul."""
+    from nnverify.loop.sim_sampled import sampled_batch, stack_systems
+
+    S = _system(family, N, 5)
+    arrs = stack_systems([S, S], problem="consensus")
+    x0 = np.random.default_rng(1).standard_normal((2, N, 2))
+    kw = dict(step=0.01, t_end=40.0, problem="consensus", distances=None, record_every=1, atol=1e-12,
+              keep_actions=True)
+    a = sampled_batch(arrs["incidence"], arrs["actions"], x0, sparse=False, **kw)
+    b = sampled_batch(arrs["incidence"], arrs["actions"], x0, sparse=True, **kw)
+    assert np.array_equal(a.actions, b.actions)
+    assert np.array_equal(a.switches, b.switches) and np.array_equal(a.chatter, b.chatter)
+    np.testing.assert_allclose(b.states, a.states, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.errors, a.errors, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(a.t_reached, b.t_reached)
+
+
+def test_sampled_sparse_needs_one_shared_incidence():
+    from nnverify.loop.sim_sampled import sampled_batch, stack_systems
+
+    arrs = stack_systems([_system("path", 4, 0), _system("star", 4, 0)], problem="consensus")
+    with pytest.raises(InvalidInput, match="incidence"):
+        sampled_batch(arrs["incidence"], arrs["actions"], np.zeros((2, 4, 2)), step=0.1, t_end=1.0,
+                      problem="consensus", distances=None, record_every=None, atol=1e-12, sparse=True)

@@ -65,8 +65,32 @@ def stack_systems(systems: Any, *, problem: str) -> dict[str, np.ndarray]:
     return out
 
 
+SPARSE_MIN_AGENTS = 64  # default of ``sparse`` in sampled_batch
+
+
+def _shared_incidence(B: np.ndarray):
+    """(tails, heads, -B as a sparse N x M matrix) when every system of the batch has the same
+    incidence matrix B, else None."""
+    import scipy.sparse as sp
+
+    B0 = B[0]
+    if B.shape[0] > 1 and not np.all(B == B0):
+        return None
+    if not (np.all((B0 == 1).sum(axis=0) == 1) and np.all((B0 == -1).sum(axis=0) == 1)
+            and np.all((B0 != 0).sum(axis=0) == 2)):
+        return None  # not an incidence matrix (one +1 and one -1 per column): keep the matmul
+    tails = np.argmax(B0 == 1, axis=0)
+    heads = np.argmax(B0 == -1, axis=0)
+    return tails, heads, sp.csr_matrix(-B0)
+
+
 def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: float, problem: str,
-                  distances: Any, record_every: int | None, atol: float, keep_actions: bool = False):
+                  distances: Any, record_every: int | None, atol: float, keep_actions: bool = False,
+                  sparse: bool | None = None):
+    """See simulate_sampled_batch.  ``sparse`` (default: from SPARSE_MIN_AGENTS agents on, when the
+    batch shares one incidence matrix) evaluates z = (B^T (x) I) x by indexing and eta = -(B (x) I) w by a sparse product,
+    O(M) per step instead of the dense O(N M) matmul; z is bit-for-bit the same, eta to rounding.
+    """
 
     if problem not in ("consensus", "formation"):
         raise InvalidInput(f"simulate_sampled_batch: problem must be 'consensus' or 'formation', got {problem!r}")
@@ -105,8 +129,16 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
         D2 = D * D
     if record_every is not None and (not isinstance(record_every, (int, np.integer)) or record_every < 1):
         raise InvalidInput(f"simulate_sampled_batch: record_every must be a positive int, got {record_every!r}")
-    Bt = np.ascontiguousarray(np.swapaxes(B, 1, 2))
-    Bneg = np.ascontiguousarray(-B)
+    if sparse is None:  # below ~64 agents the dense batched matmul is as fast
+        sparse = N >= SPARSE_MIN_AGENTS and _shared_incidence(B) is not None
+    shared = _shared_incidence(B) if sparse else None
+    if sparse and shared is None:
+        raise InvalidInput("simulate_sampled_batch: the sparse evaluation needs one incidence matrix for the batch")
+    if shared is None:
+        Bt = np.ascontiguousarray(np.swapaxes(B, 1, 2))
+        Bneg = np.ascontiguousarray(-B)
+    else:
+        tails, heads, Bsp = shared
     U = np.ascontiguousarray(U)
     sq = np.sum(U * U, axis=-1)  # (b, N, p)
     tol0 = atol * (1.0 + sq.max(axis=-1))  # (b, N)
@@ -124,7 +156,7 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
     in_chat = np.zeros((b, N), dtype=bool)
     done_at = None
     for k in range(K + 1):
-        Z = Bt @ X  # (b, M, m)
+        Z = Bt @ X if shared is None else X[:, tails] - X[:, heads]  # (b, M, m)
         if formation:
             E = np.sum(Z * Z, axis=-1) - D2
             errors[:, k] = np.sqrt(np.sum(E * E, axis=-1))
@@ -134,7 +166,10 @@ def sampled_batch(incidence: Any, actions: Any, x0: Any, *, step: float, t_end: 
             W = Z
         if k == K:
             break
-        eta = Bneg @ W  # (b, N, m) = -(B (x) I) W
+        if shared is None:
+            eta = Bneg @ W  # (b, N, m) = -(B (x) I) W
+        else:
+            eta = (Bsp @ np.swapaxes(W, 0, 1).reshape(M, b * m)).reshape(N, b, m).swapaxes(0, 1)
         g = eta[..., 0, None] * Uc[0]
         e2 = eta[..., 0] * eta[..., 0]
         for c in range(1, m):
