@@ -190,3 +190,29 @@ def test_sampled_sparse_needs_one_shared_incidence():
     with pytest.raises(InvalidInput, match="incidence"):
         sampled_batch(arrs["incidence"], arrs["actions"], np.zeros((2, 4, 2)), step=0.1, t_end=1.0,
                       problem="consensus", distances=None, record_every=None, atol=1e-12, sparse=True)
+
+
+def test_action_sets_of_different_sizes_are_padded_and_masked():
+    rng = np.random.default_rng(4)
+    N = 8
+    acts = [CROSS if i % 3 == 0 else triangle_actions(0.1 + 0.05 * i, float(rng.uniform(0, 6))) for i in range(N)]
+    S = make_system(triangle_strip_graph(N), agent_actions=acts)
+    for seed in range(3):
+        a = simulate(S, rng=seed, t_end=math.inf, engine="dense")
+        b = simulate(S, rng=seed, t_end=math.inf, engine="sparse")
+        _same_run(a, b)
+        assert max(max(s) for sup in b.supports for s in sup) < 5
+
+
+def test_disconnected_graph_groups_without_boundary_are_not_reused():
+    """Two strips with no edge between them: a group may be a whole component (L_GG singular,
+    its solution not unique), and the engines still agree."""
+    from nnverify.loop._types import Graph
+
+    edges = [(0, 1), (0, 2), (1, 2), (2, 3), (4, 5), (4, 6), (5, 6), (6, 7)]
+    G = Graph(8, edges, require_connected=False)
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        S = make_system(G, agent_actions=[triangle_actions(0.2, float(rng.uniform(0, 6))) for _ in range(8)])
+        _same_run(simulate(S, rng=seed, t_end=math.inf, engine="dense"),
+                  simulate(S, rng=seed, t_end=math.inf, engine="sparse"))

@@ -12,10 +12,11 @@ from the previous supports.  What differs is only how each step is computed:
   instead of a dense pure-Python elimination;
 * a group none of whose agents (or neighbours) changed its nearest-action set since the last
   event is not solved again: its solution is a function of (A_G, the fixed neighbours' actions)
-  only, because L_GG is positive definite for a proper subset G of a connected graph, so the
+  only, because L_GG is positive definite when an edge leaves the (connected) group G, so the
   strictly convex QP has one minimiser u_G, and the weights are unique when every support is
-  affinely independent.  Groups where that argument fails (the whole graph, an agent with more
-  than m + 1 tied actions, a singular system) are always solved again.
+  affinely independent.  Groups where that argument fails (no edge leaving the group, e.g. the
+  whole graph; an agent with more than m + 1 tied actions; a singular system) are always solved
+  again.
 
 Float mode only; exact mode keeps the scalar code of sim_modes (see sim_sparse).  A singular
 system or an exhausted pivoting search falls back to the scalar code of sim_modes for that group.
@@ -112,7 +113,7 @@ def consistent_mode_arrays(sm: Any, A: np.ndarray, prefer: np.ndarray | None, di
         cache.solved += 1
         sup[grp] = gsup
         W[grp] = gW
-        if unique and grp.size < n and not np.any(degenerate[grp]):
+        if unique and not np.any(degenerate[grp]):
             reusable[grp] = True
     U = np.zeros((n, sm.m))
     for a in range(p):  # acc = 0 + w_1 a_1 + w_2 a_2 + ... in the support order (as sim_modes)
@@ -159,7 +160,7 @@ def _solve_group(sm, A, grp, D0, prefer, *, wtol, gtol, budget):
         Wc, choice = ev
         if choice is None:
             keep, W = _clean(combo, Wc, wtol)
-            return keep, W, not grpdata.singular
+            return keep, W, not grpdata.singular and grpdata.boundary
         kind, r, a = choice
         combo = combo.copy()
         if kind == 0:
@@ -204,6 +205,10 @@ class _GroupData:
         self.ei, self.ej = loc[sm.tails[inside]], loc[sm.heads[inside]]
         self.deg = sm.deg[grp]
         self.pos = sm.pos[grp]  # bandwidth-reducing order of the agents (reverse Cuthill-McKee)
+        # an edge leaving the group makes L_GG positive definite (the group is connected), so the
+        # group's solution is unique; without one (a whole connected component) it is not reused
+        indeg = np.bincount(self.ei, minlength=g) + np.bincount(self.ej, minlength=g)
+        self.boundary = bool(np.any(self.deg > indeg))
         self.P = sm.P[grp]
         self.amax1 = sm.amax1[grp]
         self.ar = np.arange(g)
