@@ -15,8 +15,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput
-from nnverify.loop.graphs import (complete_graph, cycle_graph, henneberg_graph, path_graph, star_graph,
-                                  triangle_strip_graph)
+from nnverify.loop.graphs import (
+    complete_graph,
+    cycle_graph,
+    henneberg_graph,
+    path_graph,
+    star_graph,
+    triangle_strip_graph,
+)
 from nnverify.loop.sim_sparse import WeightRow
 from nnverify.loop.simulation import simulate
 from nnverify.loop.system import make_system
@@ -172,8 +178,8 @@ def test_sampled_sparse_incidence_gives_the_same_samples(family, N):
     S = _system(family, N, 5)
     arrs = stack_systems([S, S], problem="consensus")
     x0 = np.random.default_rng(1).standard_normal((2, N, 2))
-    kw = dict(step=0.01, t_end=40.0, problem="consensus", distances=None, record_every=1, atol=1e-12,
-              keep_actions=True)
+    kw = {"step": 0.01, "t_end": 40.0, "problem": "consensus", "distances": None, "record_every": 1, "atol": 1e-12,
+              "keep_actions": True}
     a = sampled_batch(arrs["incidence"], arrs["actions"], x0, sparse=False, **kw)
     b = sampled_batch(arrs["incidence"], arrs["actions"], x0, sparse=True, **kw)
     assert np.array_equal(a.actions, b.actions)

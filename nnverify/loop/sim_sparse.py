@@ -292,7 +292,7 @@ class WeightRow(Sequence):
     building N tuples per event.
     """
 
-    __slots__ = ("_W", "_sup", "_single")
+    __slots__ = ("_W", "_single", "_sup")
 
     def __init__(self, W: np.ndarray, sup: np.ndarray, recentred: bool) -> None:
         self._W, self._sup = W, sup

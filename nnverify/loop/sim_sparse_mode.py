@@ -176,7 +176,7 @@ def _solve_group(sm, A, grp, D0, prefer, *, wtol, gtol, budget):
 STRUCT_CACHE = 16  # group structures kept (a group's agents often recur a few events later)
 
 
-def _group_data(sm, A, grp, D0) -> "_GroupData":
+def _group_data(sm, A, grp, D0) -> _GroupData:
     """The structure of the group ``grp`` (cached by its agents) with this event's data."""
     key = grp.tobytes()
     cache = sm.group_structs
