@@ -7,7 +7,7 @@ initial state).  Each run goes to Psi (t_end = inf).
 
 Both engines run on the same systems and seeds in this run.  The dense engine is timed in
 full up to ``DENSE_FULL_MAX`` agents.  Beyond, its full time is extrapolated by the power law
-t(N) = t(100) (N / 100)^alpha fitted to its full runs at N = 50 and 100, and it is also run for
+t(N) = t(200) (N / 200)^alpha fitted to its full runs at N = 100 and 200, and it is also run for
 ``DENSE_BOUNDED_EVENTS`` events (max_events) to check that its supports agree with the sparse
 engine's on that prefix and to report the prefix's ms per event (a lower bound of the full
 run's: the sliding groups, hence the per-event cost, grow along a run).  Times are CPU seconds
@@ -30,13 +30,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT.parent))
 
-from nnverify.loop.graphs import triangle_strip_graph  # noqa: E402
-from nnverify.loop.simulation import simulate  # noqa: E402
-from nnverify.loop.system import make_system  # noqa: E402
-from nnverify.study.design import triangle_actions  # noqa: E402
+from nnverify.loop.graphs import triangle_strip_graph
+from nnverify.loop.simulation import simulate
+from nnverify.loop.system import make_system
+from nnverify.study.design import triangle_actions
 
 SIZES = (10, 25, 50, 100, 200, 500, 1000)
-DENSE_FULL_MAX = 100
+DENSE_FULL_MAX = 200
 DENSE_BOUNDED_EVENTS = 300
 SEED = 0
 SAMPLED_STEP = 1e-3
@@ -63,8 +63,8 @@ def sampled_rows() -> list[dict]:
     for N, steps in SAMPLED_STEPS.items():
         arrs = stack_systems([triangle_strip_system(N)], problem="consensus")
         x0 = np.random.default_rng(SEED).standard_normal((1, N, 2))
-        kw = dict(step=SAMPLED_STEP, t_end=SAMPLED_STEP * steps, problem="consensus", distances=None,
-                  record_every=None, atol=1e-12, keep_actions=True)
+        kw = {"step": SAMPLED_STEP, "t_end": SAMPLED_STEP * steps, "problem": "consensus", "distances": None,
+                  "record_every": None, "atol": 1e-12, "keep_actions": True}
         res, ts = {}, {}
         sampled_batch(arrs["incidence"], arrs["actions"], x0, **dict(kw, t_end=10 * SAMPLED_STEP))  # warm-up
         for mode in (False, True):
@@ -99,8 +99,8 @@ def main() -> None:
         else:
             old, t_old = _run(S, "dense", max_events=DENSE_BOUNDED_EVENTS)
             full = {r["N"]: r["dense_s"] for r in rows if not r["dense_extrapolated"]}
-            alpha = math.log(full[100] / full[50]) / math.log(2.0)
-            est = full[100] * (N / 100) ** alpha
+            alpha = math.log(full[200] / full[100]) / math.log(2.0)
+            est = full[200] * (N / 200) ** alpha
             prefix = new.supports[:len(old.supports)] == old.supports
             row.update(dense_s=est, dense_alpha=alpha, dense_events=old.n_events,
                        dense_ms_per_event=1e3 * est / new.n_events,
@@ -126,8 +126,8 @@ def main() -> None:
         "## Swarm-scale event-driven consensus (sparse engine vs dense scalar engine)",
         "",
         "Triangle strip, U_i = triangle set of radius 1/N (theta = 0), x0 ~ N(0, I) with seed 0, run to Psi.",
-        f"Baseline: the scalar engine (`engine=\"dense\"`) on the same systems in the same run; CPU seconds. "
-        f"Machine: {os.cpu_count()} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared).",
+        (f"Baseline: the scalar engine (`engine=\"dense\"`) on the same systems in the same run; CPU seconds. "
+        f"Machine: {os.cpu_count()} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared)."),
         "",
         "| N | events | dense s | dense ms/event | sparse s | sparse ms/event | speed-up | same supports |",
         "|---|---|---|---|---|---|---|---|",
@@ -143,17 +143,17 @@ def main() -> None:
     alpha = next((r["dense_alpha"] for r in rows if r["dense_extrapolated"]), float("nan"))
     lines += [
         "",
-        f"~ extrapolated: dense total t(100) (N/100)^{alpha:.2f}, the exponent fitted to the full dense runs at "
-        f"N = 50 and 100; the dense engine ran only its first {DENSE_BOUNDED_EVENTS} events there (their ms/event "
-        "in parentheses, a lower bound: the per-event cost grows along a run).",
+        (f"~ extrapolated: dense total t(200) (N/200)^{alpha:.2f}, the exponent fitted to the full dense runs at "
+        f"N = 100 and 200; the dense engine ran only its first {DENSE_BOUNDED_EVENTS} events there (their ms/event "
+        "in parentheses, a lower bound: the per-event cost grows along a run)."),
         "",
-        f"cost(N=1000) / cost(N=100), sparse: **{ratio:.1f}** (events x{ev_ratio:.1f}, per event "
+        (f"cost(N=1000) / cost(N=100), sparse: **{ratio:.1f}** (events x{ev_ratio:.1f}, per event "
         f"x{out['per_event_ratio_1000_100']:.2f}); target <= 15: {'met' if ratio <= 15 else 'NOT met'}. "
         f"N = 1000 to Psi: {by[1000]['sparse_s']:.1f} s (target < 60 s: "
-        f"{'met' if by[1000]['sparse_s'] < 60 else 'NOT met'}).",
+        f"{'met' if by[1000]['sparse_s'] < 60 else 'NOT met'})."),
         "",
-        f"Sampled (zero-order hold, h = {SAMPLED_STEP:g}, same strips and x0, a fixed number of steps): incidence as a dense "
-        "matmul (baseline) vs indexing + sparse product.",
+        (f"Sampled (zero-order hold, h = {SAMPLED_STEP:g}, same strips and x0, a fixed number of steps): incidence as a dense "
+        "matmul (baseline) vs indexing + sparse product."),
         "",
         "| N | steps | dense us/step | sparse us/step | speed-up | same actions at every step | final state diff |",
         "|---|---|---|---|---|---|---|",
