@@ -1,0 +1,170 @@
+"""Benchmark: event-driven consensus at swarm scale, scalar engine ("dense") vs sparse engine.
+
+Systems (:func:`triangle_strip_system`): the triangle strip on N agents (edges (i, i+1) and
+(i, i+2)), every U_i the triangle set of section IV with radius delta = 1/N and theta = 0
+(nnverify.study.design.triangle_actions), x0 ~ N(0, I) i.i.d. from the seed (simulate's default
+initial state).  Each run goes to Psi (t_end = inf).
+
+Both engines run on the same systems and seeds in this run.  The dense engine is timed in
+full up to ``DENSE_FULL_MAX`` agents.  Beyond, its full time is extrapolated by the power law
+t(N) = t(200) (N / 200)^alpha fitted to its full runs at N = 100 and 200, and it is also run for
+``DENSE_BOUNDED_EVENTS`` events (max_events) to check that its supports agree with the sparse
+engine's on that prefix and to report the prefix's ms per event (a lower bound of the full
+run's: the sliding groups, hence the per-event cost, grow along a run).  Times are CPU seconds
+of this process (time.process_time).
+
+Writes benchmarks/results/swarm.md and swarm.json.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT.parent))
+
+from nnverify.loop.graphs import triangle_strip_graph
+from nnverify.loop.simulation import simulate
+from nnverify.loop.system import make_system
+from nnverify.study.design import triangle_actions
+
+SIZES = (10, 25, 50, 100, 200, 500, 1000)
+DENSE_FULL_MAX = 200
+DENSE_BOUNDED_EVENTS = 300
+SEED = 0
+SAMPLED_STEP = 1e-3
+SAMPLED_STEPS = {100: 3000, 1000: 400}  # steps per run (the per-step cost is what is compared)
+
+
+def triangle_strip_system(N: int):
+    """Triangle strip on N agents, U_i = triangle set of radius 1/N (theta = 0)."""
+    acts = triangle_actions(1.0 / N, 0.0)
+    return make_system(triangle_strip_graph(N), agent_actions=[acts] * N, name=f"strip{N}")
+
+
+def _run(S, engine: str, max_events: int = 10 ** 7):
+    t0 = time.process_time()
+    r = simulate(S, rng=SEED, t_end=math.inf, engine=engine, max_events=max_events)
+    return r, time.process_time() - t0
+
+
+def sampled_rows() -> list[dict]:
+    """Zero-order hold x_{k+1} = x_k + h Phi(eta(x_k)): dense incidence matmul vs sparse incidence."""
+    from nnverify.loop.sim_sampled import sampled_batch, stack_systems
+
+    out = []
+    for N, steps in SAMPLED_STEPS.items():
+        arrs = stack_systems([triangle_strip_system(N)], problem="consensus")
+        x0 = np.random.default_rng(SEED).standard_normal((1, N, 2))
+        kw = {"step": SAMPLED_STEP, "t_end": SAMPLED_STEP * steps, "problem": "consensus", "distances": None,
+                  "record_every": None, "atol": 1e-12, "keep_actions": True}
+        res, ts = {}, {}
+        sampled_batch(arrs["incidence"], arrs["actions"], x0, **dict(kw, t_end=10 * SAMPLED_STEP))  # warm-up
+        for mode in (False, True):
+            t0 = time.process_time()
+            res[mode] = sampled_batch(arrs["incidence"], arrs["actions"], x0, sparse=mode, **kw)
+            ts[mode] = time.process_time() - t0
+        out.append({"N": N, "steps": steps, "dense_s": ts[False], "sparse_s": ts[True],
+                    "dense_us_per_step": 1e6 * ts[False] / steps,
+                    "sparse_us_per_step": 1e6 * ts[True] / steps, "speedup": ts[False] / ts[True],
+                    "same_actions": bool(np.array_equal(res[False].actions, res[True].actions)),
+                    "max_state_diff": float(np.abs(res[False].final_state - res[True].final_state).max())})
+        print(json.dumps(out[-1]), flush=True)
+    return out
+
+
+def main() -> None:
+    load0 = os.getloadavg()
+    _run(triangle_strip_system(30), "sparse")  # warm-up: imports, caches
+    rows = []
+    for N in SIZES:
+        S = triangle_strip_system(N)
+        new, t_new = _run(S, "sparse")
+        row = {"N": N, "events": new.n_events, "status": new.status, "sparse_s": t_new,
+               "sparse_ms_per_event": 1e3 * t_new / max(new.n_events, 1)}
+        if N <= DENSE_FULL_MAX:
+            old, t_old = _run(S, "dense")
+            same = (old.n_events == new.n_events and old.supports == new.supports)
+            row.update(dense_s=t_old, dense_events=old.n_events, dense_ms_per_event=1e3 * t_old / max(old.n_events, 1),
+                       dense_extrapolated=False, same_supports=bool(same),
+                       max_time_diff=float(np.abs(old.times - new.times).max()) if same else None,
+                       max_final_state_diff=float(np.abs(old.final_state - new.final_state).max()) if same else None)
+        else:
+            old, t_old = _run(S, "dense", max_events=DENSE_BOUNDED_EVENTS)
+            full = {r["N"]: r["dense_s"] for r in rows if not r["dense_extrapolated"]}
+            alpha = math.log(full[200] / full[100]) / math.log(2.0)
+            est = full[200] * (N / 200) ** alpha
+            prefix = new.supports[:len(old.supports)] == old.supports
+            row.update(dense_s=est, dense_alpha=alpha, dense_events=old.n_events,
+                       dense_ms_per_event=1e3 * est / new.n_events,
+                       dense_prefix_ms_per_event=1e3 * t_old / max(old.n_events, 1),
+                       dense_extrapolated=True, same_supports=bool(prefix), max_time_diff=None,
+                       max_final_state_diff=None)
+        row["speedup"] = row["dense_s"] / t_new
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    srows = sampled_rows()
+    load1 = os.getloadavg()
+    by = {r["N"]: r for r in rows}
+    ratio = by[1000]["sparse_s"] / by[100]["sparse_s"]
+    ev_ratio = by[1000]["events"] / by[100]["events"]
+    out = {"rows": rows, "sampled": srows, "cost_ratio_1000_100": ratio, "event_ratio_1000_100": ev_ratio,
+           "per_event_ratio_1000_100": by[1000]["sparse_ms_per_event"] / by[100]["sparse_ms_per_event"],
+           "load_avg_start": load0, "load_avg_end": load1, "cpus": os.cpu_count(),
+           "targets": {"N1000_under_60s": by[1000]["sparse_s"] < 60.0, "cost_ratio_le_15": ratio <= 15.0}}
+    res = ROOT / "results"
+    res.mkdir(exist_ok=True)
+    (res / "swarm.json").write_text(json.dumps(out, indent=2) + "\n")
+    lines = [
+        "## Swarm-scale event-driven consensus (sparse engine vs dense scalar engine)",
+        "",
+        "Triangle strip, U_i = triangle set of radius 1/N (theta = 0), x0 ~ N(0, I) with seed 0, run to Psi.",
+        (f"Baseline: the scalar engine (`engine=\"dense\"`) on the same systems in the same run; CPU seconds. "
+        f"Machine: {os.cpu_count()} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared)."),
+        "",
+        "| N | events | dense s | dense ms/event | sparse s | sparse ms/event | speed-up | same supports |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        x = r["dense_extrapolated"]
+        mark = "~" if x else ""
+        same = ("yes" if r["same_supports"] else "NO") + (f" (first {r['dense_events']} events)" if x else "")
+        dms = f"~{r['dense_ms_per_event']:.1f} (first {r['dense_events']}: {r['dense_prefix_ms_per_event']:.1f})" if x \
+            else f"{r['dense_ms_per_event']:.2f}"
+        lines.append(f"| {r['N']} | {r['events']} | {mark}{r['dense_s']:.2f} | {dms} | "
+                     f"{r['sparse_s']:.2f} | {r['sparse_ms_per_event']:.2f} | {mark}{r['speedup']:.1f} | {same} |")
+    alpha = next((r["dense_alpha"] for r in rows if r["dense_extrapolated"]), float("nan"))
+    lines += [
+        "",
+        (f"~ extrapolated: dense total t(200) (N/200)^{alpha:.2f}, the exponent fitted to the full dense runs at "
+        f"N = 100 and 200; the dense engine ran only its first {DENSE_BOUNDED_EVENTS} events there (their ms/event "
+        "in parentheses, a lower bound: the per-event cost grows along a run)."),
+        "",
+        (f"cost(N=1000) / cost(N=100), sparse: **{ratio:.1f}** (events x{ev_ratio:.1f}, per event "
+        f"x{out['per_event_ratio_1000_100']:.2f}); target <= 15: {'met' if ratio <= 15 else 'NOT met'}. "
+        f"N = 1000 to Psi: {by[1000]['sparse_s']:.1f} s (target < 60 s: "
+        f"{'met' if by[1000]['sparse_s'] < 60 else 'NOT met'})."),
+        "",
+        (f"Sampled (zero-order hold, h = {SAMPLED_STEP:g}, same strips and x0, a fixed number of steps): incidence as a dense "
+        "matmul (baseline) vs indexing + sparse product."),
+        "",
+        "| N | steps | dense us/step | sparse us/step | speed-up | same actions at every step | final state diff |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in srows:
+        lines.append(f"| {r['N']} | {r['steps']} | {r['dense_us_per_step']:.0f} | {r['sparse_us_per_step']:.0f} | {r['speedup']:.1f} | "
+                     f"{'yes' if r['same_actions'] else 'NO'} | {r['max_state_diff']:.1e} |")
+    lines.append("")
+    (res / "swarm.md").write_text("\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
