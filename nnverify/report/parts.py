@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 from nnverify.study.design import StudyDesign
 from nnverify.study.result import violations
+from nnverify.study.stats import format_percent
+from nnverify.report.study import SYMBOL, exceedance_summary
 from nnverify.errors import NNVerifyError
 from nnverify.loop.system import formation_error
 from nnverify.study.figures import plot_voronoi_cells
@@ -17,8 +19,8 @@ from nnverify.study.montecarlo import sample_system
 from nnverify.bounds.consensus import consensus_bounds
 from nnverify.bounds.formation import formation_bounds
 
-__all__ = ["bounds_paper", "distinct_sets", "setup_paper", "setup_system", "summary", "system_bounds",
-           "voronoi_figure"]
+__all__ = ["bounds_paper", "distinct_sets", "reached_versus_allowed", "setup_paper", "setup_system", "summary",
+           "system_bounds", "unspecified_choices", "voronoi_figure"]
 
 
 def setup_paper(doc: Any, studies: dict[str, Any]) -> None:
@@ -47,6 +49,36 @@ def setup_paper(doc: Any, studies: dict[str, Any]) -> None:
         ["statistics", "2.5–97.5 percentile band, min/max envelope, mean of the error norm on the grid"],
     ]
     doc.table(["item", "choice"], rows, caption="Monte Carlo design (section IV, items 1–5)")
+    unspecified_choices(doc, studies, d)
+
+
+def unspecified_choices(doc: Any, studies: dict[str, Any], d: StudyDesign) -> None:
+    """The choices section IV leaves open, with the value this study uses (read from the design
+    and the results, nothing typed in)."""
+    horizon = "; ".join(
+        f"{p}: every run until it reaches Ψ" + (f" (or t = {r.horizon:g})" if math.isfinite(r.horizon) else "")
+        + f", statistics on [0, {r.times[-1]:g}] ({r.times.size} points, step {r.times[1] - r.times[0]:.3g})"
+        for p, r in studies.items())
+    rows = [
+        ["perturbation of the initial positions",
+         f"consensus: each coordinate + uniform [−{d.perturbation:g}, {d.perturbation:g}]; formation: + a point "
+         f"uniform in the disc of radius {d.perturbation:g}, scaled by 1/2 until ‖e(0)‖ < {d.start_fraction:g} c_1 "
+         "(so every sample meets Proposition 2's ‖e(0)‖ < c_1)"],
+        ["simulation horizon", horizon],
+        ["formation desired distances d_k", "chords of the regular N-gon inscribed in the unit circle: "
+         "d_k = 2 sin(π q/N) for edge (i, j), q = min(|i − j|, N − |i − j|)"],
+        ["rotation angles θ_i", "independent, uniform in [0, 2π), one per agent"],
+        ["radii δ_i", "(δ_1, …, δ_N) ~ Dirichlet(1, …, 1), i.e. uniform on the simplex Σ_i δ_i = 1, "
+         "floored at 10⁻¹² and renormalised (a zero radius would make U_i = {0})"],
+        ["number of agents N", f"independent, uniform in {{{d.n_min}, …, {d.n_max}}} per sample"],
+        ["communication graph", f"{d.graph}: edges (0, 1), then (v − 2, v), (v − 1, v) for v = 2, …, N − 1, "
+         "each oriented i → j with i < j (z_k = x_i − x_j)"],
+        ["number of samples K", ", ".join(f"{p}: {r.samples}" for p, r in studies.items())],
+        ["random numbers", "sample k of a study from numpy SeedSequence(master seed, spawn_key = (problem, k))"],
+        ["“95 % area” of Figures 2 and 4", "the pointwise 2.5–97.5 percentile band (numpy's linear percentiles)"],
+    ]
+    doc.table(["choice the paper leaves open", "value used here"], rows,
+              caption="the paper's unspecified choices and the values used")
 
 
 def bounds_paper(doc: Any, studies: dict[str, Any]) -> None:
@@ -57,8 +89,9 @@ def bounds_paper(doc: Any, studies: dict[str, Any]) -> None:
         "Corrected bound: the bound proven for the same system by nnverify (proof obligations in proofs/, "
         "`nnverify bound` key corrected_bound). Worst case: a certified enclosure [lower, upper] of the largest "
         "error over the invariant set Psi (for formation within the sublevel set ‖e‖ ≤ ‖e(0)‖); lower is "
-        "attained by a witness state checked exactly to lie in Psi, upper carries a certificate."
+        "attained by a state found by the search and checked exactly to lie in Psi, upper carries a certificate."
     )
+    reached_versus_allowed(doc)
     for p, r in studies.items():
         c = r.counts
         paper = r.column("paper_bound")
@@ -71,6 +104,20 @@ def bounds_paper(doc: Any, studies: dict[str, Any]) -> None:
         )
 
 
+def reached_versus_allowed(doc: Any) -> None:
+    """How the study sections compare simulations with bounds (written once, for both studies)."""
+    doc.heading("Reached versus allowed", 2)
+    doc.para(
+        "Each study section compares what the simulations reached (the final error of each run) with what the "
+        "invariant set Ψ allows (the certified worst case of the error over Ψ, an enclosure [lower, upper] whose "
+        "lower end is the error at a state found by the search and checked exactly to lie in Ψ). Random "
+        "trajectories rarely end at the worst equilibria, so a bound can be far above every simulation and still "
+        "be violated inside Ψ. An exceedance count k of n counts the samples for which both sides are available; "
+        "each comes with its Clopper–Pearson 95 % confidence interval, over all samples and per number of "
+        "agents N."
+    )
+
+
 def summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[str, Any]) -> list[str]:
 
     doc.heading("Findings", 1)
@@ -79,17 +126,21 @@ def summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[s
         c = r.counts
         v = violations(c)
         bad += [f"{p}: {s}" for s in v]
+        e = exceedance_summary(r)
+        fp, wp, fl = e["final_exceeds_paper"], e["worst_lower_exceeds_paper"], e["final_exceeds_worst_lower"]
+        per_n = ", ".join(f"N = {N}: {x.exceeded}/{x.compared}" for N, x in wp["by_n"].items() if x.compared)
+        sym = SYMBOL.get(p, "‖e‖")
         items.append(
-            f"**{p}**: the largest final {r.error_symbol} over {r.samples} simulations is "
-            f"{c['max_final_error']:.4g}; {c['final_exceeds_paper']} of {c['with_paper_bound']} exceed the paper's "
-            f"bound (largest ratio {_g(c['max_final_over_paper'])}). Over the invariant set, the certified worst "
-            f"case exceeds the paper's bound in {c['worst_lower_exceeds_paper']} of {c['with_worst_case_lower']} "
-            f"samples (largest ratio {_g(c['max_worst_lower_over_paper'])}); the median sample ends at "
-            f"{_g(c['median_final_over_worst_lower'])} of its certified worst case."
-            + (f" In {c['final_exceeds_worst_lower']} samples the simulation's end state (itself a point of the "
-               "closed Psi" + (" within the sublevel set ‖e‖ ≤ ‖e(0)‖" if p == "formation" else "")
-               + ") lies above the bound engine's witness, so there the enclosure's lower end is not the supremum."
-               if c.get("final_exceeds_worst_lower") else "")
+            f"**{p}**: the largest final {sym} over {r.samples} simulations is {c['max_final_error']:.4g}; "
+            f"{_ex(fp['all'])} samples with a paper bound exceed it (largest ratio {_g(c['max_final_over_paper'])}). "
+            f"Over the invariant set, the certified worst case exceeds the paper's bound in {_ex(wp['all'])} samples "
+            f"(largest ratio {_g(c['max_worst_lower_over_paper'])}" + (f"; by N: {per_n}" if per_n else "")
+            + f"); the median sample ends at {_g(c['median_final_over_worst_lower'])} of its certified worst case."
+            + (f" In {fl['all'].exceeded} of {fl['all'].compared} samples the simulation's end state (itself a point of "
+               "Ψ" + (" within the sublevel set ‖e‖ ≤ ‖e(0)‖" if p == "formation" else "")
+               + ") has a larger error than the lower end of the enclosure, so there the lower end is not the "
+               "largest error over Ψ (the enclosure still holds: the upper end bounds both)."
+               if fl["all"].exceeded else "")
         )
     if audit.get("ran"):
         f = audit.get("fails") or []
@@ -102,6 +153,13 @@ def summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[s
         bad.append("(A1) fails or was not decided for some action set")
     doc.bullets(items)
     return bad
+
+
+def _ex(e: Any) -> str:
+    """``"k of n (95 % CI lo–hi %)"``."""
+    if not e.compared:
+        return "0 of 0"
+    return f"{e.exceeded} of {e.compared} (95 % CI {format_percent(e.lower)}–{format_percent(e.upper)} %)"
 
 
 def _g(x: Any) -> str:

@@ -26,9 +26,10 @@ from nnverify.report.audit_section import (
     validity_section,
 )
 from nnverify.report.doc import Document
+from nnverify.report.parts import reached_versus_allowed
 from nnverify.report.study import g
 
-__all__ = ["a1_delta_section", "audit_data", "audit_section", "compute_a1_delta", "compute_audit", "validity_section", "paper_triangle_sets", "reproduce_section", "system_bounds_section"]
+__all__ = ["a1_delta_section", "audit_data", "audit_section", "compute_a1_delta", "compute_audit", "validity_section", "paper_triangle_sets", "reproduce_section", "runtime_rows", "system_bounds_section"]
 
 
 def paper_triangle_sets() -> list[tuple[str, Any, Any]]:
@@ -110,7 +111,7 @@ def a1_delta_section(doc: Document, facts: dict[str, Any], *, float_deviation: f
     if float_deviation is not None and math.isfinite(float_deviation):
         doc.para(
             f"Float check over {n_float_sets} action sets drawn in the Monte Carlo study: the largest relative "
-            f"deviation |δ(U_i) − δ_i| / δ_i between nnverify.geometry.voronoi.delta and the drawn radius δ_i is "
+            f"deviation |δ(U_i) − δ_i| / δ_i between `nnverify.geometry.voronoi.delta` and the drawn radius δ_i is "
             f"{float_deviation:.2e}, confirming the section's statement that the triangle set's δ is its radius."
         )
     elif n_float_sets:
@@ -125,6 +126,7 @@ def a1_delta_section(doc: Document, facts: dict[str, Any], *, float_deviation: f
 def system_bounds_section(doc: Document, reports: dict[str, Any]) -> None:
     """Bounds of a user's system (the ``nnverify bound`` keys), one column per problem."""
     doc.heading("Bounds", 1)
+    reached_versus_allowed(doc)
     keys = ["agents", "edges", "dimension", "lambda2", "paper_bound", "corrected_bound", "worst_case",
             "paper_bound_holds"]
     rows = []
@@ -148,9 +150,44 @@ def system_bounds_section(doc: Document, reports: dict[str, Any]) -> None:
             doc.para(f"{p}: " + "; ".join(reasons))
 
 
+#: Rows of the runtime table: (label, keys of the write_report timings summed, what it covers).
+_STAGES = [
+    ("Monte Carlo studies (wall)", ("studies",), "simulations and per-sample bounds, in the worker pool"),
+    ("statistics figures", ("statistics_figures",), "Figures 2/4 analogues and the per-sample views"),
+    ("waiting for the side process", ("side_wait",), "trajectories, Voronoi cells, (A1)/δ, audit after the pool"),
+    ("sections and figures", ("figures_and_sections",), "the document, up to this table"),
+]
+
+
+def runtime_rows(timings: dict[str, float], studies: dict[str, Any], audit: dict[str, Any]) -> list[list[str]]:
+    """The runtime table per stage: wall times of the report's stages, and inside the studies the
+    summed per-sample simulation and bound times (CPU seconds in the workers, overlapping)."""
+    rows = []
+    for label, keys, what in _STAGES:
+        if all(k in timings for k in keys):
+            rows.append([label, f"{sum(timings[k] for k in keys):.1f}", what])
+    for p, r in studies.items():
+        sim = sum(getattr(o, "sim_seconds", 0.0) for o in r.outcomes)
+        bnd = sum(getattr(o, "bound_seconds", 0.0) for o in r.outcomes)
+        rows.append([f"{p}: study", f"{r.seconds:.1f}", f"{r.samples} samples, {r.workers} workers (wall)"])
+        rows.append([f"{p}: simulation, summed", f"{sim:.1f}", "per-sample simulation times added up"])
+        rows.append([f"{p}: bounds, summed", f"{bnd:.1f}", "paper/corrected bound and certified worst case, added up"])
+    if audit.get("ran"):
+        rows.append(["audit", f"{float(audit.get('seconds') or 0.0):.1f}", "run in the side process, "
+                     "overlapping the studies"])
+        if audit.get("validity_seconds") is not None:
+            rows.append(["validity map", f"{audit['validity_seconds']:.1f}", "part of the audit's side work"])
+    else:
+        rows.append(["audit", "–", "not run"])
+    rows.append(["writing (Markdown + PDF)", "after this table", "in data.json, timings.pdf and timings.total"])
+    return rows
+
+
 def reproduce_section(doc: Document, *, command: str, seed: int, samples: int, seconds: float,
-                      started: str) -> None:
-    """How to reproduce: command, seed, version, date, machine."""
+                      started: str, timings: dict[str, float] | None = None, studies: dict[str, Any] | None = None,
+                      audit: dict[str, Any] | None = None) -> None:
+    """How to reproduce: command, seed, version, date, machine; the runtime per stage when
+    ``timings`` (of :func:`nnverify.report.write_report`) is given."""
 
     doc.heading("How to reproduce", 1)
     doc.code(command)
@@ -162,9 +199,13 @@ def reproduce_section(doc: Document, *, command: str, seed: int, samples: int, s
         ["python / numpy", f"{platform.python_version()} / {np.__version__}"],
         ["machine", f"{platform.machine()}, {_cpus()} CPUs"],
     ], caption="provenance")
+    if timings is not None:
+        doc.table(["stage", "seconds", "covers"], runtime_rows(timings, studies or {}, audit or {}),
+                  caption="runtime per stage")
     doc.para("Sample k of each study is drawn from numpy.random.SeedSequence(seed, spawn_key=(problem, k)), so "
              "the numbers above do not depend on the number of worker processes. Every number printed in this "
-             "report is also in data.json beside it (per-sample values, statistics, counts, audit verdicts).")
+             "report is also in data.json beside it (per-sample values, statistics, counts with confidence "
+             "intervals, audit verdicts and severities, the validity map).")
 
 
 def _cpus() -> str:

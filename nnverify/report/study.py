@@ -19,8 +19,11 @@ from nnverify.study.montecarlo import sample_system
 from nnverify.loop.simulation import simulate
 import nnverify.study.figures as figures
 from nnverify.study.pool import ordered_map
+from nnverify.study.stats import format_percent, exceedance
 
-__all__ = ["bounds_table", "render_jobs", "render_trajectory", "study_figure_jobs", "study_section", "trajectory_index"]
+__all__ = ["COMPARISONS", "SYMBOL", "bounds_table", "exceedance_json", "exceedance_summary", "paper_bound_lines",
+           "per_n_table", "readable_notes", "render_jobs", "render_trajectory", "report_data", "study_figure_jobs",
+           "study_section", "trajectory_index", "zoom_end"]
 
 
 def g(x: Any, digits: int = 4) -> str:
@@ -65,9 +68,8 @@ def render_trajectory(job: dict[str, Any]) -> dict[str, Any]:
     sim = simulate(S, x0, problem=problem, t_end=math.inf, slide_step=0.5)
     shape = job.get("shape")
     if shape is None and problem == "formation" and src is None:
-
         shape = draw_sample(problem, idx, seed=seed).shape
-    sym = "||z||" if problem == "consensus" else "||e||"
+    sym = SYMBOL.get(problem, "‖e‖")
     _close(plot_trajectory(sim.times, sim.states, edges=S.graph.edges, shape=shape, path=job["path"],
                            title=f"{problem}, sample {idx}: N = {S.n_agents}, final {sym} = {sim.final_error:.3g}"))
     return {"path": job["path"], "index": idx, "final_error": float(sim.final_error), "agents": S.n_agents}
@@ -88,34 +90,70 @@ def render_jobs(jobs: list[tuple[str, dict[str, Any]]], *, workers: int) -> list
     return ordered_map(_render_job, jobs, workers=workers)
 
 
+#: The error symbol of each problem, as the report writes it (the audit section's Unicode norm).
+SYMBOL = {"consensus": "‖z‖", "formation": "‖e‖"}
+
+
+def _symbol(result: Any) -> str:
+    return SYMBOL.get(result.problem, "‖e‖")
+
+
+def paper_bound_lines(result: Any) -> dict[str, float]:
+    """The paper's bound as horizontal lines: one line when it is the same for every sample, else
+    one line per number of agents N (the bound of section IV depends on N only: δ = 1 and, for
+    formation, c_2 of the circle shape with N points)."""
+    paper = result.column("paper_bound")
+    paper = np.where(np.isinf(paper), np.nan, paper)  # undefined (c_2 = 0) is not drawn
+    ok = np.isfinite(paper)
+    if not np.any(ok):
+        return {}
+    lo, hi = float(np.nanmin(paper)), float(np.nanmax(paper))
+    # display only: print one number for an interval this narrow (not a tolerance)
+    if math.isclose(lo, hi, rel_tol=1e-9):
+        return {f"paper ({g(hi)})": hi}
+    n = np.array([o.n_agents for o in result.outcomes])
+    out = {}
+    for N in sorted(set(n[ok].tolist())):
+        v = paper[(n == N) & ok]
+        if math.isclose(float(v.min()), float(v.max()), rel_tol=1e-9):  # display only (not a tolerance)
+            out[f"paper, N = {N} ({g(v.max())})"] = float(v.max())
+        else:
+            out[f"paper, N = {N} (median {g(np.median(v))})"] = float(np.median(v))
+    return out
+
+
+def zoom_end(result: Any) -> float | None:
+    """End of the transient panel of the statistics figure: None (one panel) unless the grid runs
+    more than ten times longer than the median settling time; then four median settling times,
+    at least ten grid steps."""
+    settle = np.array([o.t_reached if o.t_reached is not None else np.nan for o in result.outcomes])
+    t = result.times
+    if not np.any(np.isfinite(settle)):
+        return None
+    med = float(np.nanmedian(settle))
+    # figure layout choices (not tolerances)
+    if t[-1] <= 10.0 * max(med, 1e-12):
+        return None
+    return float(min(t[-1], max(4.0 * med, t[min(10, t.size - 1)])))
+
+
 def study_figure_jobs(result: Any, out: Path, *, prefix: str, fig_number: int) -> tuple[list, dict[str, Path]]:
     """Statistics and per-sample figure jobs of one study (rendered by :func:`render_jobs`)."""
-    sym = result.error_symbol
+    sym = _symbol(result)
     paper = result.column("paper_bound")
     paper = np.where(np.isinf(paper), np.nan, paper)  # undefined (c_2 = 0) is not drawn
     corr = result.column("corrected_bound")
-    lines: dict[str, float | None] = {}
-    if np.any(np.isfinite(paper)):
-        lo, hi = np.nanmin(paper), np.nanmax(paper)
-        # display only: print one number for an interval this narrow (not a tolerance)
-        if math.isclose(lo, hi, rel_tol=1e-9):
-            lines[f"paper ({g(hi)})"] = float(hi)
-        else:
-            lines[f"paper (median over samples, {g(np.nanmedian(paper))})"] = float(np.nanmedian(paper))
+    lines: dict[str, float | None] = dict(paper_bound_lines(result))
     if np.any(np.isfinite(corr)):
         lines[f"corrected (median over samples, {g(np.nanmedian(corr))})"] = float(np.nanmedian(corr))
     wl = result.column("worst_lower")
     if np.any(np.isfinite(wl)):
         lines[f"worst-case lower (largest over samples, {g(np.nanmax(wl))})"] = float(np.nanmax(wl))
-    settle = np.array([o.t_reached if o.t_reached is not None else np.nan for o in result.outcomes])
-    med = float(np.nanmedian(settle)) if np.any(np.isfinite(settle)) else float(result.times[-1])
-    # axis choice (not a tolerance)
-    xscale = "symlog" if result.times[-1] > 10.0 * max(med, 1e-9) and result.times[-1] > 10.0 else "linear"
     ps = out / f"fig{fig_number}_{prefix}_statistics.png"
     pb = out / f"fig_{prefix}_bounds_per_sample.png"
     jobs = [
         ("plot_error_statistics", dict(args=(result.statistics,), ylabel=f"{sym}(t)", bounds=lines, path=ps,
-                                       xscale=xscale,
+                                       zoom=zoom_end(result), final_values=result.column("final_error"),
                                        title=f"{result.problem}: {result.samples} samples, seed {result.seed}")),
         ("plot_bounds_per_sample", dict(args=(result.column("final_error"),), paper=paper, corrected=corr,
                                         worst_lower=wl, worst_upper=result.column("worst_upper"),
@@ -125,9 +163,70 @@ def study_figure_jobs(result: Any, out: Path, *, prefix: str, fig_number: int) -
     return jobs, {"statistics": ps, "per_sample": pb}
 
 
+#: The exceedance comparisons: key -> (value column, bound column, row label).
+COMPARISONS = {
+    "final_exceeds_paper": ("final_error", "paper_bound", "simulations: final error > paper bound"),
+    "final_exceeds_corrected": ("final_error", "corrected_bound", "simulations: final error > corrected bound"),
+    "final_exceeds_worst_upper": ("final_error", "worst_upper",
+                                  "simulations: final error > certified worst-case upper"),
+    "worst_lower_exceeds_paper": ("worst_lower", "paper_bound",
+                                  "invariant set: certified worst case (lower) > paper bound"),
+    "worst_upper_exceeds_paper": ("worst_upper", "paper_bound",
+                                  "invariant set: paper bound not certified (upper > paper)"),
+    "worst_lower_exceeds_corrected": ("worst_lower", "corrected_bound",
+                                      "invariant set: worst case (lower) > corrected bound"),
+    "final_exceeds_worst_lower": ("final_error", "worst_lower",
+                                  "simulation end state above the worst-case lower end (final > lower)"),
+}
+
+
+def exceedance_summary(result: Any) -> dict[str, dict[str, Any]]:
+    """Every exceedance count of a study, over all samples and per number of agents N.
+
+    The denominator of each count is the number of samples for which both sides are available
+    (e.g. the samples that have a paper bound), and each count carries its Clopper-Pearson 95 %
+    interval (:func:`nnverify.study.stats.exceedance`).
+
+    Returns
+    -------
+    dict
+        key of :data:`COMPARISONS` -> ``{"all": Exceedance, "by_n": {N: Exceedance}}``.
+    """
+    n = np.array([o.n_agents for o in result.outcomes])
+    cols: dict[str, np.ndarray] = {}
+    for name in {c for v in COMPARISONS.values() for c in v[:2]}:
+        a = result.column(name)
+        cols[name] = np.where(np.isinf(a), np.nan, a)  # an undefined bound (c_2 = 0) is not compared
+    out = {}
+    for key, (val, bnd, _) in COMPARISONS.items():
+        out[key] = {"all": exceedance(cols[val], cols[bnd]),
+                    "by_n": {int(N): exceedance(cols[val][n == N], cols[bnd][n == N]) for N in sorted(set(n.tolist()))}}
+    return out
+
+
+def exceedance_json(result: Any) -> dict[str, Any]:
+    """:func:`exceedance_summary` as plain JSON (the ``exceedance`` key of data.json)."""
+    return {k: {"all": v["all"].as_json(), "by_n": {str(N): e.as_json() for N, e in v["by_n"].items()}}
+            for k, v in exceedance_summary(result).items()}
+
+
+def report_data(studies: dict[str, Any], aud: dict[str, Any]) -> dict[str, Any]:
+    """The keys data.json adds beside the studies: the exceedance counts with intervals, per N,
+    and the audit's validity map (None when the audit did not run)."""
+    return {"exceedance": {p: exceedance_json(r) for p, r in studies.items()},
+            "validity_map": aud.get("validity_map")}
+
+
+def _short(e: Any) -> str:
+    """Compact per-N cell: ``"k/n (lo–hi %)"``."""
+    if not e.compared:
+        return "–"
+    return f"{e.exceeded}/{e.compared} ({format_percent(e.lower)}–{format_percent(e.upper)} %)"
+
+
 def bounds_table(result: Any) -> tuple[list[str], list[list[str]]]:
     """Per N: samples, lambda_2 range, final error, paper, corrected and worst-case ranges."""
-    header = ["N", "samples", "λ2", f"max final {result.error_symbol}", "paper bound", "corrected bound",
+    header = ["N", "samples", "λ2", f"max final {_symbol(result)}", "paper bound", "corrected bound",
               "worst case lower", "worst case upper"]
     rows = []
     n = np.array([o.n_agents for o in result.outcomes])
@@ -149,37 +248,87 @@ def bounds_table(result: Any) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def _counts_rows(c: dict[str, Any]) -> list[list[str]]:
-    def frac(k: str, of: str) -> str:
-        return f"{c[k]} / {c[of]}"
-
-    return [
-        ["simulations: final error > paper bound", frac("final_exceeds_paper", "with_paper_bound")],
-        ["simulations: final error > corrected bound", frac("final_exceeds_corrected", "with_corrected_bound")],
-        ["simulations: final error > certified worst-case upper", frac("final_exceeds_worst_upper",
-                                                                        "with_worst_case_upper")],
-        ["invariant set: certified worst case (lower) > paper bound", frac("worst_lower_exceeds_paper",
-                                                                           "with_worst_case_lower")],
-        ["invariant set: paper bound not certified (upper > paper)", frac("worst_upper_exceeds_paper",
-                                                                          "with_worst_case_upper")],
-        ["invariant set: worst case (lower) > corrected bound", frac("worst_lower_exceeds_corrected",
-                                                                     "with_worst_case_lower")],
-        ["simulation end state beats the bound engine's witness (final > worst-case lower)",
-         frac("final_exceeds_worst_lower", "with_worst_case_lower")],
+def _counts_rows(result: Any, summ: dict[str, dict[str, Any]]) -> tuple[list[list[str]], list[list[str]]]:
+    """Rows of the exceedance table (all samples, with intervals) and of the per-N table."""
+    c = result.counts
+    rows = [[COMPARISONS[k][2], str(v["all"].exceeded), str(v["all"].compared),
+             "n/a" if not v["all"].compared else f"{format_percent(v['all'].lower)}–{format_percent(v['all'].upper)} %"]
+            for k, v in summ.items()]
+    ratios = [
         ["largest final error / paper bound", g(c["max_final_over_paper"])],
         ["largest certified worst case / paper bound", g(c["max_worst_lower_over_paper"])],
         ["largest final error / certified worst-case upper", g(c["max_final_over_worst_upper"])],
         ["median final error / certified worst case (lower)", g(c["median_final_over_worst_lower"])],
     ]
+    return rows, ratios
+
+
+def per_n_table(summ: dict[str, dict[str, Any]]) -> tuple[list[str], list[list[str]]]:
+    """Per-N exceedance counts ``k/n (95 % interval)``, one column per N."""
+    present = {N for v in summ.values() for N in v["by_n"]}
+    ns = list(range(min(present), max(present) + 1)) if present else []  # an N without samples shows "–"
+    rows = [[COMPARISONS[k][2]] + [_short(v["by_n"][N]) if N in v["by_n"] else "–" for N in ns]
+            for k, v in summ.items()]
+    return ["count"] + [f"N = {N}" for N in ns], rows
+
+
+#: Symbols of the bound engines' messages, defined for the reader (they come from the certified
+#: rigidity neighbourhood of nnverify.bounds.formation_cert).
+_NOTE_TERMS = [
+    ("sigma_min(R)", "σ_min(R)"), ("s^2", "s²"), ("Lam", "Λ"), ("eps", "ε"), ("delta/c_2", "δ/c_2"),
+]
+_NOTE_DEFINITIONS = (
+    "Symbols in these notes: R is the rigidity matrix (row k: the edge vector z_k placed at the agents of "
+    "edge k), σ_min(R) its smallest singular value; s² is a certified lower bound on λ_min(R Rᵀ) at a "
+    "realisation of the desired distances d; Λ is a certified upper bound on λ_max(L), the largest eigenvalue "
+    "of the graph Laplacian L; r = ‖e(0)‖ and ε is the error ‖e‖ of the rational realisation used."
+)
+
+
+def readable_notes(notes: list[str]) -> tuple[list[str], bool]:
+    """The run notes with the bound engines' ASCII symbols written as in the report (Unicode);
+    the second value says whether a symbol needing :data:`_NOTE_DEFINITIONS` occurs."""
+    out, defined = [], False
+    for n in notes:
+        for a, b in _NOTE_TERMS:
+            if a in n:
+                n = n.replace(a, b)
+                defined |= a in ("sigma_min(R)", "s^2", "Lam", "eps")
+        out.append(n)
+    return out, defined
+
+
+def _settling_text(result: Any, sym: str) -> str:
+    """What the statistics figure shows at the grid end, and how it relates to the final errors."""
+    c, st = result.counts, result.statistics
+    # a run settles when it reaches Ψ; one that never does "settles" at its last event (as the study counts)
+    settle = np.array([o.t_reached if o.t_reached is not None else float(o.knots_t[-1]) if len(o.knots_t)
+                       else np.nan for o in result.outcomes], dtype=float)
+    T = float(result.times[-1])
+    late = int(np.sum(~(settle <= T)))  # NaN (unknown) counts as late
+    final = result.column("final_error")
+    text = (f"At the grid end t = {g(T)}: the 2.5–97.5 percentile band of {sym} is [{g(st.lower[-1])}, "
+            f"{g(st.upper[-1])}], the envelope [{g(st.minimum[-1])}, {g(st.maximum[-1])}], the mean "
+            f"{g(st.mean[-1])} (at t = 0: mean {g(st.mean[0])}, max {g(st.maximum[0])}). ")
+    if late:
+        moving = final[~(settle <= T)]
+        text += (f"{late} of {result.samples} runs had not settled by t = {g(T)} (the latest settles at t = "
+                 f"{g(c.get('latest_settle_time'))}); they are still moving there, so the envelope at the grid end, "
+                 f"{g(st.maximum[-1])}, is not a final error: the largest final error (after settling) is "
+                 f"{g(c['max_final_error'])}, and these {late} runs end at {g(np.nanmin(moving))} – "
+                 f"{g(np.nanmax(moving))}. The strip right of the figure shows every run's final error.")
+    else:
+        text += (f"Every run had settled by the grid end, so the envelope there equals the range of the final errors "
+                 f"(largest {g(c['max_final_error'])}).")
+    return text
 
 
 def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: str, paper_fig: str) -> None:
     """Append the 'simulation against bounds' section of one study."""
     c = result.counts
-    sym = result.error_symbol
+    sym = _symbol(result)
     doc.heading(title, 1)
-    st = result.statistics
-    status = {}
+    status: dict[str, int] = {}
     for o in result.outcomes:
         status[o.status] = status.get(o.status, 0) + 1
     sampled = result.method.startswith("sampled")
@@ -187,18 +336,12 @@ def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: st
     doc.para(
         f"{result.samples} samples ({result.source}), master seed {result.seed}, {result.workers} workers, "
         f"{result.seconds:.1f} s. Trajectories: {result.method}. "
-        f"{c['reached_psi']} of {result.samples} runs reached the invariant set Psi (every agent's action 0); "
-        f"the common grid ends at t = {g(result.times[-1])}, when 99 % had settled "
-        f"({c.get('settled_after_grid_end', 0)} settled later, the latest at t = {g(c.get('latest_settle_time'))}; "
-        "their final errors are the end values all the same); run end states: "
+        f"{c['reached_psi']} of {result.samples} runs reached the invariant set Ψ (every agent's action 0); "
+        f"the common grid of the figure ends at t = {g(result.times[-1])}; run end states: "
         + ", ".join(f"{k or 'unknown'}: {v}" for k, v in sorted(status.items()))
         + (f"; {uncert} runs contain numerically integrated sliding arcs (not certified)." if uncert else ".")
     )
-    doc.para(
-        f"At t = {g(st.times[-1])}: the 2.5–97.5 percentile band of {sym} is [{g(st.lower[-1])}, "
-        f"{g(st.upper[-1])}], the envelope [{g(st.minimum[-1])}, {g(st.maximum[-1])}], the mean {g(st.mean[-1])} "
-        f"(at t = 0: mean {g(st.mean[0])}, max {g(st.maximum[0])})."
-    )
+    doc.para(_settling_text(result, sym))
     v = getattr(result, "validation", None)
     if v:
         doc.para(
@@ -217,23 +360,33 @@ def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: st
                  "are equal (N = 3, the equilateral triangle), so c_2 = 0 and δ/c_2 has no value (audit claim "
                  "prop2.c2_positive). They are left out of the paper-bound counts.")
     doc.figure(figs["trajectory"], f"{paper_fig[0]}: {result.problem} trajectory of sample "
-               f"{figs['trajectory_index']} (circles: start, squares: end; grey: graph at start and end).")
-    doc.figure(figs["statistics"], f"{paper_fig[1]}: statistics of {sym}(t) over {result.samples} samples: "
-               "blue = 2.5–97.5 percentile band (the paper's 95 % area), red = min/max envelope (100 % of the "
-               "data), line = mean; horizontal lines: bounds.")
-    doc.heading("Reached versus allowed", 2)
-    doc.para(
-        "Left of the comparison, what the simulations reached (final error); right, what the invariant set Psi "
-        "allows (the certified worst case of the error over Psi, an enclosure [lower, upper] whose lower end is "
-        "attained by a state checked exactly to lie in Psi). Random trajectories rarely end at the worst "
-        "equilibria, so a bound can be far above every simulation and still be violated inside Psi."
-    )
-    doc.table(["count", "value"], _counts_rows(c), caption=f"{result.problem}: exceedance counts")
+               f"{figs['trajectory_index']} (circles: start, squares: end; grey: graph at start and end).",
+               width_fraction=0.55)
+    lines = paper_bound_lines(result)
+    doc.figure(figs["statistics"], f"{paper_fig[1]}: statistics of {sym}(t) over {result.samples} samples on a "
+               "linear time axis: blue = 2.5–97.5 percentile band (the paper's 95 % area), red = min/max envelope "
+               "(100 % of the data), line = mean; horizontal lines: bounds"
+               + (" (the paper's bound depends on N: one line per N)" if len(lines) > 1 else "")
+               + (", left panel: the transient enlarged" if zoom_end(result) is not None else "")
+               + "; right strip: each run's final error (after settling, also for runs settling after the grid end).",
+               width_fraction=0.8)
+    summ = exceedance_summary(result)
+    doc.heading(f"Reached versus allowed: {result.problem}", 2)
+    doc.para("Counts k of n: n is the number of samples for which both sides are available (for the paper's bound, "
+             "the samples that have one); the interval is the Clopper–Pearson 95 % confidence interval of the "
+             "exceedance probability.")
+    rows, ratios = _counts_rows(result, summ)
+    doc.table(["count", "k", "n", "95 % CI"], rows, caption=f"{result.problem}: exceedance counts, all samples")
+    h, prow = per_n_table(summ)
+    doc.table(h, prow, caption=f"{result.problem}: exceedance counts k/n (95 % CI) by number of agents N")
+    doc.table(["ratio", "value"], ratios, caption=f"{result.problem}: largest and median ratios")
     h, rows = bounds_table(result)
     doc.table(h, rows, caption=f"{result.problem}: bounds by number of agents N")
     doc.figure(figs["per_sample"], f"{result.problem}: per sample (sorted by final error), the simulated final {sym} "
                "(dots: what the simulations reached) against the paper's bound, the corrected bound and the "
-               "certified worst-case enclosure [lower, upper] over Psi (triangles: what the invariant set allows); "
-               "right: ratios final error / upper bound (above the red line = bound exceeded).")
+               "certified worst-case enclosure [lower, upper] over Ψ (triangles: what the invariant set allows); "
+               "right: ratios final error / upper bound (above the red line = bound exceeded).", width_fraction=0.85)
     if result.notes:
-        doc.para("Notes from the runs (distinct messages): " + "; ".join(result.notes[:8]))
+        notes, defined = readable_notes(result.notes[:8])
+        doc.para("Notes from the runs (distinct messages): " + "; ".join(notes) + "."
+                 + (" " + _NOTE_DEFINITIONS if defined else ""))

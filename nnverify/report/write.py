@@ -47,6 +47,7 @@ from nnverify.report.parts import (
 from nnverify.report.study import (
     render_jobs,
     render_trajectory,
+    report_data,
     study_figure_jobs,
     study_section,
 )
@@ -261,7 +262,8 @@ def write_report(
     violations = summary(doc, studies, aud, a1_facts)
     doc.blocks += pending.blocks
     seconds = time.perf_counter() - t0
-    reproduce_section(doc, command=command, seed=seed, samples=samples, seconds=seconds, started=started)
+    reproduce_section(doc, command=command, seed=seed, samples=samples, seconds=seconds, started=started,
+                      timings=timings, studies=studies, audit=aud)
     timings["figures_and_sections"] = time.perf_counter() - t_fig
     md = out / "report.md"
     md.write_text(render_markdown(doc, base=out), encoding="utf-8")
@@ -271,7 +273,9 @@ def write_report(
     data = {"seed": seed, "samples": samples, "version": _version(), "generated": started, "command": command,
             "studies": {p: r.as_json() for p, r in studies.items()},
             "audit": {"ran": aud.get("ran"), "fails": aud.get("fails"), "seconds": aud.get("seconds"),
-                      "claims": [{k: c.get(k) for k in ("id", "verdict", "condition")} for c in aud.get("claims", [])]}}
+                      "claims": [{k: c.get(k) for k in ("id", "verdict", "condition", "severity")}
+                                 for c in aud.get("claims", [])]},
+            **report_data(studies, aud)}  # exceedance counts with intervals, per N; the validity map
     (out / "data.json").write_text(json.dumps(jsonable(data), separators=(",", ":")), encoding="utf-8")
     pdf = out / "report.pdf"
     t_pdf = time.perf_counter()

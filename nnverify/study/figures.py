@@ -4,7 +4,7 @@ One function per figure of the paper's section IV, plus the new views the report
 
 * :func:`plot_trajectory` -- agents' paths in the plane (Figure 1: consensus of seven agents;
   Figure 3: formation of four agents), with the graph drawn at the final state;
-* :func:`plot_error_statistics` -- ||z(t)|| or ||e(t)|| over time: the 2.5-97.5 percentile band
+* :func:`plot_error_statistics` -- ‖z(t)‖ or ‖e(t)‖ over time: the 2.5-97.5 percentile band
   (the paper's blue area), the min/max envelope (red area) and the mean (Figures 2 and 4), with
   the bounds drawn as horizontal lines;
 * :func:`plot_bounds_per_sample` -- per sample, the simulated final error next to the paper's
@@ -138,14 +138,46 @@ def plot_trajectory(
     return _finish(fig, path, dpi)
 
 
+def _bound_style(name: str, k: int) -> dict[str, Any]:
+    """Line style of a bound named "paper (...)", "paper, N = 5 (...)", "corrected (...)", ...;
+    the k-th line of one family gets the k-th dash pattern, so per-N lines stay distinguishable."""
+    family = name.split(" (")[0].split(",")[0]
+    style = dict(_BOUND_STYLES.get(family, dict(color="0.3", ls="--")))
+    if k:
+        style["ls"] = [(0, (4, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)), (0, (2, 3)), (0, (8, 3)),
+                       (0, (3, 1, 1, 1, 1, 1))][(k - 1) % 6]
+        style["color"] = {"black": "0.35", "tab:green": "darkgreen"}.get(style["color"], style["color"])
+    return style
+
+
+def _draw_statistics(ax: Any, stats: Any, t0: int, t1: int, bounds: Mapping[str, float | None]) -> None:
+    t = stats.times[t0:t1]
+    ax.fill_between(t, stats.minimum[t0:t1], stats.maximum[t0:t1], color="tab:red", alpha=0.25, lw=0,
+                    label="min-max (100 % of samples)")
+    ax.fill_between(t, stats.lower[t0:t1], stats.upper[t0:t1], color="tab:blue", alpha=0.45, lw=0,
+                    label=f"{stats.lower_q:g}-{stats.upper_q:g} percentile band")
+    ax.plot(t, stats.mean[t0:t1], color="navy", lw=1.2, label="mean")
+    seen: dict[str, int] = {}
+    for name, value in bounds.items():
+        if value is None or not np.isfinite(value):
+            continue
+        fam = name.split(" (")[0].split(",")[0]
+        k = seen[fam] = seen.get(fam, -1) + 1
+        ax.axhline(float(value), lw=1.1, label=name, **_bound_style(name, k))
+    ax.set_xlim(t[0], t[-1])
+    ax.grid(alpha=0.3)
+
+
 def plot_error_statistics(
     stats: Any,
     *,
-    ylabel: str = "||z(t)||",
+    ylabel: str = "‖z(t)‖",
     bounds: Mapping[str, float | None] | None = None,
     title: str | None = None,
     logy: bool = False,
     xscale: str = "linear",
+    zoom: float | None = None,
+    final_values: Any = None,
     path: str | Path | None = None,
     dpi: int = 130,
 ):
@@ -156,15 +188,22 @@ def plot_error_statistics(
     stats : ErrorStatistics
         From :func:`nnverify.study.montecarlo.error_statistics`.
     ylabel : str
-        "||z(t)||" for consensus, "||e(t)||" for formation.
+        "‖z(t)‖" for consensus, "‖e(t)‖" for formation.
     bounds : mapping name -> value, optional
-        Horizontal lines; None values are skipped (a bound not available is not drawn).
+        Horizontal lines; None values are skipped (a bound not available is not drawn). Names
+        "family (...)" or "family, N = k (...)" (family: paper, corrected, worst-case lower/upper)
+        pick the style; several lines of one family (e.g. one per N) get distinct dash patterns.
     title : str, optional
     logy : bool
         Logarithmic error axis.
     xscale : {"linear", "symlog"}
-        "symlog" (linear up to t = 1, logarithmic beyond) shows both the fast transient and the
-        slow settling of samples whose agents have a tiny delta_i.
+        Time axis of the main panel. "symlog" (linear up to t = 1) only suits a grid much finer
+        than 1; for a uniform grid use "linear" and ``zoom``.
+    zoom : float, optional
+        Also draw the transient [0, zoom] in a left panel (linear axis, the same grid).
+    final_values : array_like, optional
+        Every run's final error, drawn as a strip right of the main panel (runs that settle after
+        the grid end keep moving there, so the envelope at the grid end is not their final value).
     path : path-like, optional
     """
     if xscale not in ("linear", "symlog"):
@@ -172,32 +211,46 @@ def plot_error_statistics(
     for attr in ("times", "lower", "upper", "minimum", "maximum", "mean"):
         if not hasattr(stats, attr):
             raise InvalidInput(f"plot_error_statistics: stats has no attribute {attr!r} (pass an ErrorStatistics)")
+    t = np.asarray(stats.times, dtype=float)
+    if zoom is not None and not (np.isfinite(zoom) and t[0] < zoom):
+        raise InvalidInput(f"plot_error_statistics: zoom must be a time after the grid start {t[0]:g}, got {zoom!r}")
+    fin = None
+    if final_values is not None:
+        fin = np.asarray(final_values, dtype=float).ravel()
+        fin = fin[np.isfinite(fin)]
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.4, 3.8))
-    t = stats.times
-    ax.fill_between(t, stats.minimum, stats.maximum, color="tab:red", alpha=0.25, lw=0,
-                    label="min-max (100 % of samples)")
-    ax.fill_between(t, stats.lower, stats.upper, color="tab:blue", alpha=0.45, lw=0,
-                    label=f"{stats.lower_q:g}-{stats.upper_q:g} percentile band")
-    ax.plot(t, stats.mean, color="navy", lw=1.2, label="mean")
-    for name, value in (bounds or {}).items():
-        if value is None or not np.isfinite(value):
-            continue
-        style = _BOUND_STYLES.get(name.split(" (")[0], dict(color="0.3", ls="--"))
-        ax.axhline(float(value), lw=1.1, label=name, **style)
+    ratios = ([1.0] if zoom is not None else []) + [2.2] + ([0.28] if fin is not None and fin.size else [])
+    fig, axes = plt.subplots(1, len(ratios), figsize=(6.4 + (2.4 if zoom is not None else 0.0), 3.8),
+                             sharey=True, gridspec_kw=dict(width_ratios=ratios, wspace=0.06))
+    axes = list(np.atleast_1d(axes))
+    ax = axes[1] if zoom is not None else axes[0]
+    _draw_statistics(ax, stats, 0, t.size, bounds or {})
     ax.set_xlabel("t")
-    ax.set_ylabel(ylabel)
+    if zoom is not None:
+        az = axes[0]
+        j = int(np.searchsorted(t, zoom, side="right"))
+        _draw_statistics(az, stats, 0, max(j, 2), bounds or {})
+        az.set_xlabel(f"t (transient, to {t[max(j, 2) - 1]:.3g})")
+        az.set_ylabel(ylabel)
+    else:
+        ax.set_ylabel(ylabel)
     if logy:
         ax.set_yscale("log")
     else:
         ax.set_ylim(bottom=0)
-    ax.set_xlim(t[0], t[-1])
     if xscale == "symlog":
         ax.set_xscale("symlog", linthresh=1.0)
         ax.set_xlabel("t (linear to 1, logarithmic beyond)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7.5, loc="upper right")
-    ax.set_title(title or f"{stats.samples} samples", fontsize=10)
+    ax.legend(fontsize=7, loc="upper right")
+    if fin is not None and fin.size:
+        af = axes[-1]
+        rng = np.random.default_rng(0)  # jitter of the strip, fixed (layout only)
+        af.scatter(rng.uniform(-0.3, 0.3, fin.size), fin, s=4 if fin.size > 100 else 10, color="tab:red",
+                   alpha=0.6, lw=0)
+        af.set_xlim(-0.5, 0.5)
+        af.set_xticks([0], ["final"], fontsize=7.5)
+        af.grid(alpha=0.3, axis="y")
+    fig.suptitle(title or f"{stats.samples} samples", fontsize=10)
     return _finish(fig, path, dpi)
 
 

@@ -353,10 +353,9 @@ def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effo
         d2 = np.asarray(S.distances, dtype=float) ** 2
         c2sq = float(np.sum(d2 - d2.min()))
         if c2sq <= EQUAL_DISTANCES_RTOL * float(np.sum(d2)):
-            # all d_k equal (N = 3 on the circle): c_2 = 0 and delta / c_2 is undefined; a finite
-            # value here is float round-off in c_2, not a bound
+            # all d_k equal (N = 3 on the circle): c_2 = 0 and delta / c_2 is undefined
             out.notes.append("c_2 = 0 (all desired distances equal): the paper's bound delta/c_2 is undefined; "
-                             "bounds_formation returns a large finite number from round-off in c_2")
+                             "these samples are left out of the paper-bound counts")
             out.paper_bound = math.inf
     out.corrected_bound = num(j.get("corrected_bound"))
     if j.get("corrected_bound") is None and j.get("corrected_reason"):

@@ -15,7 +15,8 @@ import numpy as np
 
 from nnverify.errors import InvalidInput
 
-__all__ = ["ErrorStatistics", "error_statistics", "exceedance_counts"]
+__all__ = ["ErrorStatistics", "Exceedance", "clopper_pearson", "error_statistics", "exceedance", "exceedance_counts",
+           "format_percent"]
 
 
 @dataclass(frozen=True)
@@ -138,3 +139,95 @@ def exceedance_counts(values: Any, bounds: Any) -> int:
         raise InvalidInput(f"exceedance_counts: {v.size} values but {b.size} bounds")
     ok = np.isfinite(b) & np.isfinite(v)
     return int(np.count_nonzero(v[ok] > b[ok]))
+
+
+def clopper_pearson(k: int, n: int, *, level: float = 0.95) -> tuple[float, float]:
+    """Exact (Clopper-Pearson) two-sided confidence interval of a binomial proportion k / n.
+
+    The interval [beta_{a/2}(k, n - k + 1), beta_{1 - a/2}(k + 1, n - k)] (a = 1 - level), with
+    the conventions lower = 0 for k = 0 and upper = 1 for k = n; it holds the true exceedance
+    probability with probability >= ``level`` whatever that probability is.
+
+    Parameters
+    ----------
+    k, n : int
+        Exceedances and trials, 0 <= k <= n, n >= 1.
+    level : float
+        Confidence level in (0, 1).
+
+    Raises
+    ------
+    InvalidInput
+        k, n or level out of range.
+
+    Examples
+    --------
+    >>> lo, hi = clopper_pearson(0, 10)
+    >>> lo, round(hi, 4)
+    (0.0, 0.3085)
+    """
+    from scipy.stats import beta
+
+    if isinstance(k, bool) or isinstance(n, bool) or not (0 <= int(k) <= int(n)) or int(n) < 1:
+        raise InvalidInput(f"clopper_pearson: need integers 0 <= k <= n and n >= 1, got k = {k!r}, n = {n!r}")
+    if not (0.0 < level < 1.0):
+        raise InvalidInput(f"clopper_pearson: level must be in (0, 1), got {level!r}")
+    k, n = int(k), int(n)
+    a = 1.0 - level
+    lo = 0.0 if k == 0 else float(beta.ppf(a / 2.0, k, n - k + 1))
+    hi = 1.0 if k == n else float(beta.ppf(1.0 - a / 2.0, k + 1, n - k))
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class Exceedance:
+    """An exceedance count k of n comparable samples with its Clopper-Pearson interval.
+
+    Attributes
+    ----------
+    exceeded : int
+        k, samples with value > bound.
+    compared : int
+        n, samples for which both the value and the bound are available (finite).
+    lower, upper : float or None
+        The ``level`` confidence interval of the exceedance probability (None when n = 0).
+    level : float
+    """
+
+    exceeded: int
+    compared: int
+    lower: float | None
+    upper: float | None
+    level: float = 0.95
+
+    def text(self) -> str:
+        """``"k / n (95 % CI lo–hi %)"``, or ``"– / 0"`` when nothing was compared."""
+        if not self.compared:
+            return "– / 0"
+        return (f"{self.exceeded} / {self.compared} ({self.level * 100:g} % CI "
+                f"{format_percent(self.lower)}–{format_percent(self.upper)} %)")
+
+    def as_json(self) -> dict[str, Any]:
+        return {"exceeded": self.exceeded, "compared": self.compared, "ci_lower": self.lower,
+                "ci_upper": self.upper, "ci_level": self.level, "ci_method": "Clopper-Pearson"}
+
+
+def format_percent(x: float | None) -> str:
+    """A proportion in [0, 1] as a percentage for tables: 2 significant digits below 10 %."""
+    if x is None:
+        return "n/a"
+    v = 100.0 * x
+    return f"{v:.0f}" if v >= 10 or v == 0 else f"{v:.1f}"
+
+
+def exceedance(values: Any, bounds: Any, *, level: float = 0.95) -> Exceedance:
+    """:func:`exceedance_counts` with its denominator (samples where value and bound are finite)
+    and the Clopper-Pearson interval of :func:`clopper_pearson`."""
+    v = np.asarray(values, dtype=float)
+    b = np.asarray([np.nan if x is None else x for x in np.ravel(bounds)], dtype=float)
+    if v.shape != b.shape:
+        raise InvalidInput(f"exceedance: {v.size} values but {b.size} bounds")
+    n = int(np.count_nonzero(np.isfinite(b) & np.isfinite(v)))
+    k = exceedance_counts(v, b)
+    lo, hi = clopper_pearson(k, n, level=level) if n else (None, None)
+    return Exceedance(exceeded=k, compared=n, lower=lo, upper=hi, level=level)
