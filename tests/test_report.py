@@ -139,7 +139,8 @@ def test_paper_report_end_to_end(tmp_path):
         assert heading in md, heading
     # the numbers in the report are the study's
     c = res.studies["consensus"].counts
-    assert f"| simulations: final error > paper bound | {c['final_exceeds_paper']} / {c['with_paper_bound']} |" in md
+    assert (f"| simulations: final error > paper bound | {c['final_exceeds_paper']} | {c['with_paper_bound']} |"
+            in md)
     assert "master seed | 5" in md
     reader = pypdf.PdfReader(out / "report.pdf")
     assert len(reader.pages) == res.pages >= 3

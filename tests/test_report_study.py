@@ -49,7 +49,7 @@ def test_clopper_pearson_contains_the_estimate_and_nests_in_level(kn):
 
 
 def test_exceedance_counts_only_comparable_samples():
-    nan, inf = math.nan, math.inf
+    nan = math.nan
     e = exceedance([1.0, 2.0, 3.0, 4.0, nan], [1.5, 1.5, nan, 5.0, 1.0])
     assert (e.exceeded, e.compared) == (1, 3)
     assert (e.lower, e.upper) == clopper_pearson(1, 3)
@@ -59,7 +59,6 @@ def test_exceedance_counts_only_comparable_samples():
     assert js["ci_method"] == "Clopper-Pearson" and js["compared"] == 3
     with pytest.raises(InvalidInput):
         exceedance([1.0, 2.0], [1.0])
-    del inf
 
 
 def test_statistics_figure_zoom_and_final_strip(tmp_path):
@@ -97,7 +96,7 @@ def test_notes_are_written_with_defined_symbols():
 def small_report(tmp_path_factory, request):
     if not HAVE_SIM:
         pytest.skip("nnverify.loop.simulation not available")
-    import nnverify.report.write as write
+    from nnverify.report import write
 
     out = tmp_path_factory.mktemp("small") / "paper"
     # an audit stand-in: the real audit takes a minute; data.json must carry whatever it returns
@@ -144,7 +143,7 @@ def test_small_report_texts(small_report):
         assert f"| {stage} |" in md, stage
     # Figure 2/4 text: the grid-end envelope is tied to the final errors
     for r in res.studies.values():
-        assert f"At the grid end t = " in md
+        assert "At the grid end t = " in md
         if r.counts.get("settled_after_grid_end"):
             assert "had not settled by t =" in md
     assert "Every run had settled by the grid end" in md or "had not settled by t =" in md
@@ -190,7 +189,7 @@ def test_small_report_settling_text_and_bound_lines(small_report):
     if len({round(float(v), 12) for v in paper[np.isfinite(paper)]}) > 1:
         assert len(lines) == len(finite_n)
         for N in finite_n:
-            (name, v), = [(a, b) for a, b in lines.items() if a.startswith(f"paper, N = {N} ")]
+            (_name, v), = [(a, b) for a, b in lines.items() if a.startswith(f"paper, N = {N} ")]
             assert v == pytest.approx(float(paper[(n == N) & np.isfinite(paper)][0]))
     assert len(paper_bound_lines(res.studies["consensus"])) == 1
 

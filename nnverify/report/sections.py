@@ -155,7 +155,6 @@ _STAGES = [
     ("Monte Carlo studies (wall)", ("studies",), "simulations and per-sample bounds, in the worker pool"),
     ("statistics figures", ("statistics_figures",), "Figures 2/4 analogues and the per-sample views"),
     ("waiting for the side process", ("side_wait",), "trajectories, Voronoi cells, (A1)/δ, audit after the pool"),
-    ("sections and figures", ("figures_and_sections",), "the document, up to this table"),
 ]
 
 

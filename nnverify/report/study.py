@@ -163,20 +163,22 @@ def study_figure_jobs(result: Any, out: Path, *, prefix: str, fig_number: int) -
     return jobs, {"statistics": ps, "per_sample": pb}
 
 
-#: The exceedance comparisons: key -> (value column, bound column, row label).
+#: The exceedance comparisons: key -> (value column, bound column, row label, short label).
 COMPARISONS = {
-    "final_exceeds_paper": ("final_error", "paper_bound", "simulations: final error > paper bound"),
-    "final_exceeds_corrected": ("final_error", "corrected_bound", "simulations: final error > corrected bound"),
+    "final_exceeds_paper": ("final_error", "paper_bound", "simulations: final error > paper bound", "final > paper"),
+    "final_exceeds_corrected": ("final_error", "corrected_bound", "simulations: final error > corrected bound",
+                                "final > corrected"),
     "final_exceeds_worst_upper": ("final_error", "worst_upper",
-                                  "simulations: final error > certified worst-case upper"),
+                                  "simulations: final error > certified worst-case upper", "final > worst upper"),
     "worst_lower_exceeds_paper": ("worst_lower", "paper_bound",
-                                  "invariant set: certified worst case (lower) > paper bound"),
+                                  "invariant set: certified worst case (lower) > paper bound", "worst lower > paper"),
     "worst_upper_exceeds_paper": ("worst_upper", "paper_bound",
-                                  "invariant set: paper bound not certified (upper > paper)"),
+                                  "invariant set: paper bound not certified (upper > paper)", "worst upper > paper"),
     "worst_lower_exceeds_corrected": ("worst_lower", "corrected_bound",
-                                      "invariant set: worst case (lower) > corrected bound"),
+                                      "invariant set: worst case (lower) > corrected bound", "worst lower > corrected"),
     "final_exceeds_worst_lower": ("final_error", "worst_lower",
-                                  "simulation end state above the worst-case lower end (final > lower)"),
+                                  "simulation end state above the worst-case lower end (final > lower)",
+                                  "final > worst lower"),
 }
 
 
@@ -198,7 +200,7 @@ def exceedance_summary(result: Any) -> dict[str, dict[str, Any]]:
         a = result.column(name)
         cols[name] = np.where(np.isinf(a), np.nan, a)  # an undefined bound (c_2 = 0) is not compared
     out = {}
-    for key, (val, bnd, _) in COMPARISONS.items():
+    for key, (val, bnd, *_) in COMPARISONS.items():
         out[key] = {"all": exceedance(cols[val], cols[bnd]),
                     "by_n": {int(N): exceedance(cols[val][n == N], cols[bnd][n == N]) for N in sorted(set(n.tolist()))}}
     return out
@@ -267,7 +269,7 @@ def per_n_table(summ: dict[str, dict[str, Any]]) -> tuple[list[str], list[list[s
     """Per-N exceedance counts ``k/n (95 % interval)``, one column per N."""
     present = {N for v in summ.values() for N in v["by_n"]}
     ns = list(range(min(present), max(present) + 1)) if present else []  # an N without samples shows "–"
-    rows = [[COMPARISONS[k][2]] + [_short(v["by_n"][N]) if N in v["by_n"] else "–" for N in ns]
+    rows = [[COMPARISONS[k][3]] + [_short(v["by_n"][N]) if N in v["by_n"] else "–" for N in ns]
             for k, v in summ.items()]
     return ["count"] + [f"N = {N}" for N in ns], rows
 
@@ -378,7 +380,8 @@ def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: st
     rows, ratios = _counts_rows(result, summ)
     doc.table(["count", "k", "n", "95 % CI"], rows, caption=f"{result.problem}: exceedance counts, all samples")
     h, prow = per_n_table(summ)
-    doc.table(h, prow, caption=f"{result.problem}: exceedance counts k/n (95 % CI) by number of agents N")
+    doc.table(h, prow, caption=f"{result.problem}: exceedance counts k/n (95 % CI) by number of agents N (rows as "
+              "in the table above: final = simulated final error, worst lower/upper = the enclosure's ends)")
     doc.table(["ratio", "value"], ratios, caption=f"{result.problem}: largest and median ratios")
     h, rows = bounds_table(result)
     doc.table(h, rows, caption=f"{result.problem}: bounds by number of agents N")

@@ -142,7 +142,7 @@ def _bound_style(name: str, k: int) -> dict[str, Any]:
     """Line style of a bound named "paper (...)", "paper, N = 5 (...)", "corrected (...)", ...;
     the k-th line of one family gets the k-th dash pattern, so per-N lines stay distinguishable."""
     family = name.split(" (")[0].split(",")[0]
-    style = dict(_BOUND_STYLES.get(family, dict(color="0.3", ls="--")))
+    style: dict[str, Any] = dict(_BOUND_STYLES.get(family, {"color": "0.3", "ls": "--"}))
     if k:
         style["ls"] = [(0, (4, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)), (0, (2, 3)), (0, (8, 3)),
                        (0, (3, 1, 1, 1, 1, 1))][(k - 1) % 6]
@@ -391,12 +391,12 @@ def plot_voronoi_cells(
         ax.scatter(P[:, 0], P[:, 1], color="black", s=14, zorder=3)
         ax.scatter(*np.asarray(d.argmax, dtype=float), color="tab:red", s=18, zorder=4)
         ax.set_aspect("equal")
-        ax.set_title((labels[k] if labels and k < len(labels) else f"U_{k + 1}") + f"\ndelta = {d.value:.4g}",
+        ax.set_title((labels[k] if labels and k < len(labels) else f"U_{k + 1}") + f"\nδ = {d.value:.4g}",
                      fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
     for k in range(len(sets), rows * cols):
         axes[k // cols][k % cols].set_axis_off()
-    fig.suptitle(title or "Voronoi cells V_U(0) (blue) and the ball of radius delta (red)", fontsize=9)
+    fig.suptitle(title or "Voronoi cells V_U(0) (blue) and the ball of radius δ (red)", fontsize=9)
     fig.tight_layout()
     return _finish(fig, path, dpi)
