@@ -128,6 +128,9 @@ def test_small_report_texts(small_report):
     assert "N = 3" in md and "by number of agents N" in md
     per_n = re.search(r"\| count \| N = 3 \| N = 4 \| N = 5 \| N = 6 \| N = 7 \|", md)
     assert per_n, "per-N table has a column for every N = 3..7"
+    # no paragraph twice word for word (tables aside)
+    paras = [p.strip() for p in md.split("\n\n") if len(p.strip()) >= 80 and not p.startswith("|")]
+    assert len(paras) == len(set(paras)), [p[:60] for p in paras if paras.count(p) > 1]
     # the explanation once, the per-study tables under their own headings
     assert md.count("### Reached versus allowed\n") == 1
     assert "### Reached versus allowed: consensus" in md and "### Reached versus allowed: formation" in md
@@ -205,3 +208,8 @@ def test_small_report_pdf_text(small_report):
     assert "nnverify.geometry.voronoi.delta" in flat  # a module name is not turned into δ
     assert "the paper's unspecified choices and the values used" in flat
     assert "round-off" not in flat and "||" not in flat
+    # no page holds only a figure: every page with an image also carries text beyond its captions
+    for page in pypdf.PdfReader(out / "report.pdf").pages:
+        if page.images:
+            body = re.sub(r"Report figure \d+\..*?(?=\n[A-Z]|\Z)", "", page.extract_text(), flags=re.S)
+            assert len(body) > 300, body[:200]

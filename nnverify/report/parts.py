@@ -136,7 +136,7 @@ def summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[s
             f"Over the invariant set, the certified worst case exceeds the paper's bound in {_ex(wp['all'])} samples "
             f"(largest ratio {_g(c['max_worst_lower_over_paper'])}" + (f"; by N: {per_n}" if per_n else "")
             + f"); the median sample ends at {_g(c['median_final_over_worst_lower'])} of its certified worst case."
-            + (f" In {fl['all'].exceeded} of {fl['all'].compared} samples the simulation's end state (itself a point of "
+            + (f" In {_ex(fl['all'])} samples the simulation's end state (itself a point of "
                "Ψ" + (" within the sublevel set ‖e‖ ≤ ‖e(0)‖" if p == "formation" else "")
                + ") has a larger error than the lower end of the enclosure, so there the lower end is not the "
                "largest error over Ψ (the enclosure still holds: the upper end bounds both)."

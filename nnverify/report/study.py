@@ -374,9 +374,6 @@ def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: st
                width_fraction=0.8)
     summ = exceedance_summary(result)
     doc.heading(f"Reached versus allowed: {result.problem}", 2)
-    doc.para("Counts k of n: n is the number of samples for which both sides are available (for the paper's bound, "
-             "the samples that have one); the interval is the Clopper–Pearson 95 % confidence interval of the "
-             "exceedance probability.")
     rows, ratios = _counts_rows(result, summ)
     doc.table(["count", "k", "n", "95 % CI"], rows, caption=f"{result.problem}: exceedance counts, all samples")
     h, prow = per_n_table(summ)
