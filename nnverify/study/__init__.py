@@ -17,6 +17,11 @@ from nnverify.study.montecarlo import (
 from nnverify.study.design import (
     triangle_actions,
 )
+from nnverify.study.stats import (
+    Exceedance,
+    clopper_pearson,
+    exceedance,
+)
 from nnverify.study.figures import (
     plot_bounds_per_sample,
     plot_error_statistics,
@@ -27,11 +32,14 @@ from nnverify.study.figures import (
 __all__ = [
     "DEFAULT_SAMPLES",
     "ErrorStatistics",
+    "Exceedance",
     "MonteCarloResult",
     "StudyDesign",
     "StudySample",
+    "clopper_pearson",
     "draw_sample",
     "error_statistics",
+    "exceedance",
     "plot_bounds_per_sample",
     "plot_error_statistics",
     "plot_trajectory",
