@@ -22,8 +22,11 @@ from nnverify.study.pool import ordered_map
 from nnverify.study.stats import format_percent, exceedance
 
 __all__ = ["COMPARISONS", "SYMBOL", "bounds_table", "exceedance_json", "exceedance_summary", "paper_bound_lines",
-           "per_n_table", "readable_notes", "render_jobs", "render_trajectory", "report_data", "study_figure_jobs",
-           "study_section", "trajectory_index", "zoom_end"]
+           "per_n_table", "readable_notes", "render_job", "render_jobs", "render_trajectory", "report_data",
+           "study_figure_jobs", "study_section", "trajectory_index", "zoom_end"]
+
+#: The error symbol of each problem, as the report writes it (the audit section's Unicode norm).
+SYMBOL = {"consensus": "‖z‖", "formation": "‖e‖"}
 
 
 def g(x: Any, digits: int = 4) -> str:
@@ -75,7 +78,7 @@ def render_trajectory(job: dict[str, Any]) -> dict[str, Any]:
     return {"path": job["path"], "index": idx, "final_error": float(sim.final_error), "agents": S.n_agents}
 
 
-def _render_job(job: tuple[str, dict[str, Any]]) -> Any:
+def render_job(job: tuple[str, dict[str, Any]]) -> Any:
     kind, kw = job
 
     if kind == "trajectory":
@@ -87,15 +90,16 @@ def _render_job(job: tuple[str, dict[str, Any]]) -> Any:
 def render_jobs(jobs: list[tuple[str, dict[str, Any]]], *, workers: int) -> list[Any]:
     """Render figure jobs ``(function name in nnverify.study.figures | "trajectory", kwargs)`` in parallel."""
 
-    return ordered_map(_render_job, jobs, workers=workers)
-
-
-#: The error symbol of each problem, as the report writes it (the audit section's Unicode norm).
-SYMBOL = {"consensus": "‖z‖", "formation": "‖e‖"}
+    return ordered_map(render_job, jobs, workers=workers)
 
 
 def _symbol(result: Any) -> str:
     return SYMBOL.get(result.problem, "‖e‖")
+
+
+def _same(lo: float, hi: float) -> bool:
+    """Print one number for a range this narrow (display only, not a tolerance)."""
+    return math.isclose(lo, hi, rel_tol=1e-9)
 
 
 def paper_bound_lines(result: Any) -> dict[str, float]:
@@ -108,14 +112,13 @@ def paper_bound_lines(result: Any) -> dict[str, float]:
     if not np.any(ok):
         return {}
     lo, hi = float(np.nanmin(paper)), float(np.nanmax(paper))
-    # display only: print one number for an interval this narrow (not a tolerance)
-    if math.isclose(lo, hi, rel_tol=1e-9):
+    if _same(lo, hi):
         return {f"paper ({g(hi)})": hi}
     n = np.array([o.n_agents for o in result.outcomes])
     out = {}
     for N in sorted(set(n[ok].tolist())):
         v = paper[(n == N) & ok]
-        if math.isclose(float(v.min()), float(v.max()), rel_tol=1e-9):  # display only (not a tolerance)
+        if _same(float(v.min()), float(v.max())):
             out[f"paper, N = {N} ({g(v.max())})"] = float(v.max())
         else:
             out[f"paper, N = {N} (median {g(np.median(v))})"] = float(np.median(v))
@@ -132,7 +135,7 @@ def zoom_end(result: Any) -> float | None:
         return None
     med = float(np.nanmedian(settle))
     # figure layout choices (not tolerances)
-    if t[-1] <= 10.0 * max(med, 1e-12):
+    if not med > 0 or t[-1] <= 10.0 * med:
         return None
     return float(min(t[-1], max(4.0 * med, t[min(10, t.size - 1)])))
 
@@ -238,7 +241,7 @@ def bounds_table(result: Any) -> tuple[list[str], list[list[str]]]:
         if a.size == 0:
             return "n/a"
         lo, hi = float(a.min()), float(a.max())
-        return g(lo) if math.isclose(lo, hi, rel_tol=1e-9) else f"{g(lo)} – {g(hi)}"  # display only (not a tolerance)
+        return g(lo) if _same(lo, hi) else f"{g(lo)} – {g(hi)}"
 
     cols = {k: result.column(k) for k in ("lambda2", "final_error", "paper_bound", "corrected_bound",
                                           "worst_lower", "worst_upper")}

@@ -168,6 +168,15 @@ def _draw_statistics(ax: Any, stats: Any, t0: int, t1: int, bounds: Mapping[str,
     ax.grid(alpha=0.3)
 
 
+def _final_strip(ax: Any, fin: np.ndarray) -> None:
+    """Every run's final error as a jittered strip (fixed jitter: layout only)."""
+    rng = np.random.default_rng(0)
+    ax.scatter(rng.uniform(-0.3, 0.3, fin.size), fin, s=4 if fin.size > 100 else 10, color="tab:red", alpha=0.6, lw=0)
+    ax.set_xlim(-0.5, 0.5)
+    ax.set_xticks([0], ["final"], fontsize=7.5)
+    ax.grid(alpha=0.3, axis="y")
+
+
 def plot_error_statistics(
     stats: Any,
     *,
@@ -243,13 +252,7 @@ def plot_error_statistics(
         ax.set_xlabel("t (linear to 1, logarithmic beyond)")
     ax.legend(fontsize=7, loc="upper right")
     if fin is not None and fin.size:
-        af = axes[-1]
-        rng = np.random.default_rng(0)  # jitter of the strip, fixed (layout only)
-        af.scatter(rng.uniform(-0.3, 0.3, fin.size), fin, s=4 if fin.size > 100 else 10, color="tab:red",
-                   alpha=0.6, lw=0)
-        af.set_xlim(-0.5, 0.5)
-        af.set_xticks([0], ["final"], fontsize=7.5)
-        af.grid(alpha=0.3, axis="y")
+        _final_strip(axes[-1], fin)
     fig.suptitle(title or f"{stats.samples} samples", fontsize=10)
     return _finish(fig, path, dpi)
 
