@@ -182,8 +182,16 @@ def test_small_report_settling_text_and_bound_lines(small_report):
     short = dataclasses.replace(f, times=f.times[:k], statistics=error_statistics(f.times[:k], f.curves[:, :k]))
     text = _settling_text(short, "‖e‖")
     late = sum(1 for o in f.outcomes if not ((o.t_reached if o.t_reached is not None else o.knots_t[-1]) <= f.times[k - 1]))
-    assert late > 0 and f"{late} of {f.samples} runs had not settled" in text
-    assert f"largest final error (after settling) is {f.counts['max_final_error']:.4g}" in text
+    assert late > 1 and f"{late} of {f.samples} runs had not settled" in text
+    # here the top of the envelope at the (early) grid end is a run still moving
+    top = int(np.argmax(f.curves[:, k - 1]))
+    assert short.statistics.maximum[-1] == f.curves[top, k - 1]
+    moving = "is a run still moving, not a final error" in text
+    settled = "is the final error of a settled run" in text
+    assert moving != settled
+    top_settle = f.outcomes[top].t_reached if f.outcomes[top].t_reached is not None else f.outcomes[top].knots_t[-1]
+    assert moving == (not top_settle <= f.times[k - 1])
+    assert f"largest final error (after settling) is {f.counts['max_final_error']:.4g}" in text or settled
     # one paper-bound line per N (the bound depends on N), one line when it is the same everywhere
     lines = paper_bound_lines(f)
     paper = f.column("paper_bound")
@@ -213,3 +221,41 @@ def test_small_report_pdf_text(small_report):
         if page.images:
             body = re.sub(r"Report figure \d+\..*?(?=\n[A-Z]|\Z)", "", page.extract_text(), flags=re.S)
             assert len(body) > 300, body[:200]
+
+
+class _FakeOutcome:
+    def __init__(self, t_reached, final):
+        self.t_reached, self.final_error, self.knots_t = t_reached, final, [0.0, t_reached]
+
+
+class _FakeResult:
+    """Three runs on the grid [0, 1, 2]; run 2 settles at t = 5, after the grid end."""
+
+    def __init__(self, curves, settle, final):
+        self.times = np.array([0.0, 1.0, 2.0])
+        self.curves = np.array(curves, dtype=float)
+        self.statistics = error_statistics(self.times, self.curves)
+        self.outcomes = [_FakeOutcome(t, f) for t, f in zip(settle, final)]
+        self.samples = len(settle)
+        self.counts = {"max_final_error": max(final), "latest_settle_time": max(settle)}
+
+    def column(self, name):
+        return np.array([getattr(o, name) for o in self.outcomes], dtype=float)
+
+
+def test_settling_text_names_what_the_envelope_top_is():
+    from nnverify.report.study import _settling_text
+
+    # the top at the grid end (0.9) is run 2, still moving; it ends at 0.3; the largest final error is 0.5
+    r = _FakeResult([[2, 1, 0.5], [2, 0.5, 0.4], [3, 2, 0.9]], settle=[1.5, 1.8, 5.0], final=[0.5, 0.4, 0.3])
+    text = _settling_text(r, "‖z‖")
+    assert "1 of 3 runs had not settled by t = 2 (the latest settles at t = 5)" in text
+    assert "at the grid end it is at 0.9 and still moving; its final error is 0.3." in text
+    assert "envelope's top at the grid end, 0.9, is a run still moving" in text
+    assert "largest final error (after settling) is 0.5" in text
+    # the top (0.5) is a settled run's final error; the moving run is below it
+    r = _FakeResult([[2, 1, 0.5], [2, 0.5, 0.4], [3, 2, 0.45]], settle=[1.5, 1.8, 5.0], final=[0.5, 0.4, 0.3])
+    text = _settling_text(r, "‖z‖")
+    assert "envelope's top at the grid end, 0.5, is the final error of a settled run" in text
+    r = _FakeResult([[2, 1, 0.5], [2, 0.5, 0.4]], settle=[1.5, 1.8], final=[0.5, 0.4])
+    assert "Every run had settled by the grid end" in _settling_text(r, "‖z‖")

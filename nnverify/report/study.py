@@ -303,6 +303,14 @@ def readable_notes(notes: list[str]) -> tuple[list[str], bool]:
     return out, defined
 
 
+def _range(a: np.ndarray) -> str:
+    a = a[np.isfinite(a)]
+    if a.size == 0:
+        return "n/a"
+    lo, hi = float(a.min()), float(a.max())
+    return g(lo) if _same(lo, hi) else f"{g(lo)} – {g(hi)}"
+
+
 def _settling_text(result: Any, sym: str) -> str:
     """What the statistics figure shows at the grid end, and how it relates to the final errors."""
     c, st = result.counts, result.statistics
@@ -316,12 +324,20 @@ def _settling_text(result: Any, sym: str) -> str:
             f"{g(st.upper[-1])}], the envelope [{g(st.minimum[-1])}, {g(st.maximum[-1])}], the mean "
             f"{g(st.mean[-1])} (at t = 0: mean {g(st.mean[0])}, max {g(st.maximum[0])}). ")
     if late:
-        moving = final[~(settle <= T)]
+        mask = ~(settle <= T)
+        at_end, fin = result.curves[mask, -1], final[mask]
         text += (f"{late} of {result.samples} runs had not settled by t = {g(T)} (the latest settles at t = "
-                 f"{g(c.get('latest_settle_time'))}); they are still moving there, so the envelope at the grid end, "
-                 f"{g(st.maximum[-1])}, is not a final error: the largest final error (after settling) is "
-                 f"{g(c['max_final_error'])}, and these {late} runs end at {g(np.nanmin(moving))} – "
-                 f"{g(np.nanmax(moving))}. The strip right of the figure shows every run's final error.")
+                 f"{g(c.get('latest_settle_time'))}): at the grid end {'it is' if late == 1 else 'they are'} at "
+                 f"{_range(at_end)} and still moving; {'its' if late == 1 else 'their'} final "
+                 f"{'error is' if late == 1 else 'errors are'} {_range(fin)}. ")
+        top = int(np.argmax(result.curves[:, -1]))
+        if mask[top]:
+            text += (f"So the envelope's top at the grid end, {g(st.maximum[-1])}, is a run still moving, not a final "
+                     f"error: the largest final error (after settling) is {g(c['max_final_error'])}.")
+        else:
+            text += (f"The envelope's top at the grid end, {g(st.maximum[-1])}, is the final error of a settled run "
+                     f"(the largest final error is {g(c['max_final_error'])}).")
+        text += " The strip right of the figure shows every run's final error."
     else:
         text += (f"Every run had settled by the grid end, so the envelope there equals the range of the final errors "
                  f"(largest {g(c['max_final_error'])}).")
