@@ -54,6 +54,7 @@ from nnverify.report.sections import (
 from nnverify.report.study import (
     render_job,
     render_trajectory,
+    report_data,
     study_figure_jobs,
     study_section,
 )
@@ -269,7 +270,8 @@ def _document(plan: _Plan, c: dict[str, Any], *, seconds: float, started: str) -
     audit_section(pending, c["audit"], seed=plan.seed)
     violations = summary(doc, studies, c["audit"], c["a1_facts"])
     doc.blocks += pending.blocks
-    reproduce_section(doc, command=plan.command, seed=plan.seed, samples=plan.samples, seconds=seconds, started=started)
+    reproduce_section(doc, command=plan.command, seed=plan.seed, samples=plan.samples, seconds=seconds, started=started,
+                      timings=c["timings"], studies=studies, audit=c["audit"])
     return doc, figures, violations
 
 
@@ -278,9 +280,13 @@ def _data(plan: _Plan, c: dict[str, Any], started: str, timings: dict[str, float
     aud = c["audit"]
     return {"seed": plan.seed, "samples": plan.samples, "version": _version(), "generated": started,
             "command": plan.command, "studies": {p: r.as_json() for p, r in c["studies"].items()},
-            "audit": {"ran": aud.get("ran"), "fails": aud.get("fails"), "seconds": aud.get("seconds"),
-                      "claims": [{k: cl.get(k) for k in ("id", "verdict", "condition")} for cl in aud.get("claims", [])]},
-            "timings": timings}
+            "audit": {"ran": aud.get("ran"), "fails": aud.get("fails"),
+                      "claims": [{k: cl.get(k) for k in ("id", "verdict", "condition", "severity")}
+                                 for cl in aud.get("claims", [])]},
+            # exceedance counts with intervals, overall and per N; the validity map
+            **report_data(c["studies"], aud),
+            # wall-clock times only here: every other number depends on the input and the seed only
+            "timings": {**timings, "audit": aud.get("seconds")}}
 
 
 def _write_files(plan: _Plan, c: dict[str, Any], where: Path, *, t0: float, started: str) -> tuple[list[Path], int, list[str]]:
