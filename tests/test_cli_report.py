@@ -76,6 +76,11 @@ def test_system_report_via_cli(tmp_path):
     text = "".join(p.extract_text() for p in reader.pages)
     assert "k3" in text and "Bounds" in text
     assert sum(len(p.images) for p in reader.pages) == len(js["figures"]) >= 3
+    # the design section: the cross set (p = 4 in 2-D) is the square, which is proven optimal
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "How to improve this design" in md and "How to improve this design" in text
+    assert "optimal" in md and (tmp_path / "rep" / "fig_design_pareto.png").is_file()
+    assert any(f.endswith("fig_design_pareto.png") for f in js["figures"])
 
 
 @pytest.mark.skipif(not HAVE_SIM, reason="nnverify.loop.simulation not available yet")

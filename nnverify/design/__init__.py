@@ -17,6 +17,8 @@ from nnverify.design._types import (
 from nnverify.design.budget import design_budgets, scale_system
 from nnverify.design.lower import lower_bound_ratio
 from nnverify.design.pareto import (
+    Improvement,
+    improvement_facts,
     improvement_section,
     pareto_budget,
     pareto_ratio,
@@ -28,11 +30,13 @@ from nnverify.design.single import certify_design, design_action_set
 __all__ = [
     "BudgetDesign",
     "DesignResult",
+    "Improvement",
     "LowerBound",
     "ParetoCurve",
     "certify_design",
     "design_action_set",
     "design_budgets",
+    "improvement_facts",
     "improvement_section",
     "lower_bound_ratio",
     "pareto_budget",

@@ -7,6 +7,7 @@ lazily, a PNG written when ``path`` is given, the Figure returned).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ from nnverify.geometry.voronoi import delta
 from nnverify.loop.system import System
 from nnverify.tolerances import DESIGN_IMPROVE_RTOL
 
-__all__ = ["improvement_section", "pareto_budget", "pareto_ratio", "plot_pareto", "ratio_table"]
+__all__ = ["Improvement", "improvement_facts", "improvement_section", "pareto_budget", "pareto_ratio", "plot_pareto", "ratio_table"]
 
 
 def pareto_ratio(m: int, *, max_p: int = 32, min_p: int | None = None, seed: int = 0, starts: int = 2,
@@ -134,44 +135,68 @@ def ratio_table(curve: ParetoCurve) -> str:
     return "\n".join(lines)
 
 
-def improvement_section(S: System, *, seed: int = 0, starts: int = 2, iterations: int = 100,
-                        figure: str | Path | None = None, max_p: int = 12) -> str:
-    """Markdown "How to improve this design" section for a user's system.
+@dataclass(frozen=True)
+class Improvement:
+    """What :func:`improvement_facts` found for a user's system: one sentence per distinct action
+    set (its delta / margin against the best certified design with the same p and the proven lower
+    bound), and the delta / margin-against-p curve with its figure when one was asked for."""
 
-    For each distinct action set of ``S`` (p nonzero actions in R^m): its delta / margin
-    (exact engines), the best certified design with the same p, the proven lower bound, and the
-    designed actions; with ``figure`` a PNG of delta / margin against p (up to ``max_p``) is
-    written and linked.
+    bullets: list[str]
+    curve: ParetoCurve | None = None
+    figure: Path | None = None
+
+
+def improvement_facts(S: System, *, seed: int = 0, starts: int = 2, iterations: int = 100,
+                      figure: str | Path | None = None, max_p: int = 12) -> Improvement:
+    """The facts of the "How to improve this design" section for a user's system.
+
+    For each distinct action set of ``S`` (p nonzero actions in R^m): its delta / margin of
+    (eq:defCv) and (A1) (exact engines), the best certified design with the same p, the proven
+    lower bound, and the designed actions; with ``figure`` a PNG of delta / margin against p (up
+    to ``max_p``) is written.
     """
     if not isinstance(S, System):
         raise InvalidInput(f"improvement_section: expected a System, got {type(S).__name__}")
-    out = ["## How to improve this design", ""]
-    seen: dict[int, int] = {}
+    bullets: list[str] = []
+    seen: set[int] = set()
     for i, U in enumerate(S.action_sets):
         if id(U) in seen:
             continue
-        seen[id(U)] = i
+        seen.add(id(U))
         m, p = U.dimension, U.size - 1
         a1 = check_a1(U)
         if not a1.holds:
-            out.append(f"- agent {i}: (A1) fails, so delta is unbounded; any design below repairs it.")
+            bullets.append(f"agent {i}: (A1) fails, so delta is unbounded; any design below repairs it.")
             continue
         cur = float(delta(U, exact=U.is_exact).value) / float(a1.margin)
         if m == 1 and p != 2:
             continue
         r = design_action_set(m, p, seed=seed, starts=starts, iterations=iterations)
-        assert r.lower_bound is not None  # no kept actions: the equal-norm bound applies
+        if r.lower_bound is None:  # no kept actions, so the equal-norm bound applies; never silent
+            raise InvalidInput(f"improvement_section: no proven lower bound for m = {m}, p = {p}")
         better = cur > r.ratio * (1 + DESIGN_IMPROVE_RTOL)
-        out.append(f"- agent {i} (and those sharing its set): delta / margin = {cur:.6g} with {p} actions; "
-                   f"the designed set of {p} actions of one norm reaches {r.ratio:.6g} (certified; "
-                   f"proven lower bound {r.lower_bound.value:.6g}{', optimal' if r.optimal else ''}). "
-                   + ("Replacing the set by it (scaled to the same margin) shrinks delta by "
-                      f"{100 * (1 - r.ratio / cur):.1f} % at the same authority." if better
-                      else "Your set is already as good as the designed one."))
-        out.append("  Designed actions: " + "; ".join("(" + ", ".join(a) + ")" for a in r.actions[1:]))
-    if figure is not None:
-        m = S.dimension
-        curve = pareto_ratio(m, max_p=max(max_p, m + 1), seed=seed, starts=starts, iterations=iterations)
-        plot_pareto(curve, path=figure)
-        out += ["", f"![delta / margin against p]({Path(figure).name})", "", ratio_table(curve)]
+        bullets.append(
+            f"agent {i} (and those sharing its set): delta / margin = {cur:.6g} with {p} actions; "
+            f"the designed set of {p} actions of one norm reaches {r.ratio:.6g} (certified; "
+            f"proven lower bound {r.lower_bound.value:.6g}{', optimal' if r.optimal else ''}). "
+            + ("Replacing the set by it (scaled to the same margin) shrinks delta by "
+               f"{100 * (1 - r.ratio / cur):.1f} % at the same authority." if better
+               else "Your set is already as good as the designed one.")
+            + " Designed actions: " + "; ".join("(" + ", ".join(a) + ")" for a in r.actions[1:]))
+    if figure is None:
+        return Improvement(bullets)
+    curve = pareto_ratio(S.dimension, max_p=max(max_p, S.dimension + 1), seed=seed, starts=starts,
+                         iterations=iterations)
+    plot_pareto(curve, path=figure)
+    return Improvement(bullets, curve, Path(figure))
+
+
+def improvement_section(S: System, *, seed: int = 0, starts: int = 2, iterations: int = 100,
+                        figure: str | Path | None = None, max_p: int = 12) -> str:
+    """Markdown "How to improve this design" section for a user's system (see
+    :func:`improvement_facts`; with ``figure`` the PNG is written and linked)."""
+    facts = improvement_facts(S, seed=seed, starts=starts, iterations=iterations, figure=figure, max_p=max_p)
+    out = ["## How to improve this design", ""] + [f"- {b}" for b in facts.bullets]
+    if facts.curve is not None and facts.figure is not None:
+        out += ["", f"![delta / margin against p]({facts.figure.name})", "", ratio_table(facts.curve)]
     return "\n".join(out) + "\n"

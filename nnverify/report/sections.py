@@ -228,3 +228,23 @@ def _git_commit() -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout.strip() + (" + uncommitted changes" if dirty.stdout.strip() else "")
+
+
+def improvement_section_doc(doc: Document, facts: Any) -> None:
+    """"How to improve this design" (a user's system): each action set's delta / margin against the
+    best certified design with as many actions and the proven lower bound, and the trade-off curve
+    delta / margin against p (:func:`nnverify.design.improvement_facts`)."""
+    doc.heading("How to improve this design", 1)
+    doc.para("delta / margin is scale-free: at the same control authority (the (A1) margin, the largest "
+             "ball around 0 inside conv U) a smaller ratio means a smaller Voronoi cell, so a smaller "
+             "delta_i in every bound above. Each designed set is re-verified exactly (delta and margin "
+             "with their certificates); the lower bound is proven for sets of one norm.")
+    doc.bullets(list(facts.bullets))
+    if facts.curve is None or facts.figure is None:
+        return
+    doc.figure(facts.figure, "delta / margin of the best certified design against the number of actions p, "
+               "with the proven lower bound (action sets of one norm)", width_fraction=0.7)
+    rows = [[str(r["p"]), f"{r['ratio']:.8g}", f"{r['lower_bound']:.8g}", "yes" if r["optimal"] else "not proven",
+             str(r["source"])] for r in facts.curve.rows]
+    doc.table(["p", "delta / margin (certified)", "proven lower bound", "optimal", "design"], rows,
+              caption="trade-off of the number of actions against precision")

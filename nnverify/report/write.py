@@ -26,6 +26,7 @@ import numpy as np
 
 import nnverify.study.montecarlo as mc
 from nnverify import __version__
+from nnverify.design import improvement_facts
 from nnverify.errors import InvalidInput
 from nnverify.loop.system import System, load_system
 from nnverify.numbers.jsonable import jsonable
@@ -48,6 +49,7 @@ from nnverify.report.sections import (
     compute_a1_delta,
     compute_audit,
     paper_triangle_sets,
+    improvement_section_doc,
     reproduce_section,
     system_bounds_section,
 )
@@ -196,7 +198,7 @@ def _side_spec(plan: _Plan, where: Path, sources: dict[str, Any]) -> dict[str, A
             "a1_sets": a1_sets, "audit": plan.audit}
 
 
-def side_work(spec: dict[str, Any]) -> tuple[dict, dict, dict, Path | None, dict]:
+def side_work(spec: dict[str, Any]) -> tuple[dict, dict, dict, Path | None, dict, Any]:
     """Run the serial part of a report (module level: picklable for a worker process)."""
     S = spec["system"]
     trajs = {p: render_trajectory(job) for p, job in spec["traj"].items()}
@@ -204,7 +206,9 @@ def side_work(spec: dict[str, Any]) -> tuple[dict, dict, dict, Path | None, dict
     bounds = system_bounds(S, spec["problems"]) if S is not None else {}
     a1f = compute_a1_delta(spec["a1_sets"])
     au = compute_audit(spec["seed"]) if spec["audit"] else {"ran": False, "error": "disabled (--no-audit)", "claims": []}
-    return a1f, au, trajs, vfig, {p: (b if isinstance(b, dict) else b.as_json()) for p, b in bounds.items()}
+    improve = (improvement_facts(S, seed=spec["seed"], figure=Path(spec["out"]) / "fig_design_pareto.png")
+               if S is not None else None)
+    return a1f, au, trajs, vfig, {p: (b if isinstance(b, dict) else b.as_json()) for p, b in bounds.items()}, improve
 
 
 def _compute(plan: _Plan, where: Path, executor: Executor | None, stack: ExitStack) -> dict[str, Any]:
@@ -236,10 +240,10 @@ def _compute(plan: _Plan, where: Path, executor: Executor | None, stack: ExitSta
     t1 = time.perf_counter()
     what = "report: exact checks, bounds" + (" and audit" if plan.audit else "")
     with phase(what, enabled=plan.progress):
-        a1_facts, aud, trajs, vfig, sys_bounds = side_work(spec) if side is None else side.result()
+        a1_facts, aud, trajs, vfig, sys_bounds, improve = side_work(spec) if side is None else side.result()
     timings["side_wait"] = time.perf_counter() - t1
     return {"studies": studies, "stat_paths": stat_paths, "a1_facts": a1_facts, "audit": aud, "trajs": trajs,
-            "voronoi": vfig, "bounds": sys_bounds, "timings": timings}
+            "voronoi": vfig, "bounds": sys_bounds, "improve": improve, "timings": timings}
 
 
 def _document(plan: _Plan, c: dict[str, Any], *, seconds: float, started: str) -> tuple[Document, list[Path], list[str]]:
@@ -263,10 +267,15 @@ def _document(plan: _Plan, c: dict[str, Any], *, seconds: float, started: str) -
                          what="The system's action sets (one row per distinct set).")
         system_bounds_section(pending, c["bounds"])
     figures: list[Path] = [] if vfig is None else [vfig]
+    improve = c.get("improve")
     for p, r in studies.items():
         figs = {"trajectory": c["trajs"][p]["path"], "trajectory_index": c["trajs"][p]["index"], **c["stat_paths"][p]}
         figures += [figs["trajectory"], figs["statistics"], figs["per_sample"]]
         study_section(pending, r, figs, title=f"Simulation against bounds: {p}", paper_fig=FIGURE_NAMES[p])
+    if improve is not None:
+        improvement_section_doc(pending, improve)
+        if improve.figure is not None:
+            figures.append(improve.figure)
     audit_section(pending, c["audit"], seed=plan.seed)
     violations = summary(doc, studies, c["audit"], c["a1_facts"])
     doc.blocks += pending.blocks
