@@ -1,0 +1,256 @@
+"""Validated replay of an event-driven formation run (private; see nnverify.loop.taylor).
+
+The float event loop proposes the sequence of supports; this module re-derives the trajectory
+in ball arithmetic and certifies it: on every arc the state is enclosed (affine arcs exactly,
+sliding arcs by validated Taylor steps), every event function (sliding weights, gaps
+g_{i,c} to not-yet-tied actions) is certified positive up to the event, the event time is
+enclosed by a sign change of exactly one event function, and at every event the next supports
+are checked to be a consistent (Krasovskii) velocity on the enclosure of the event state:
+support weights > 0, actions tied but unused strictly leaving (gap rate > 0).  Anything that
+cannot be decided raises :class:`Uncertified` with the reason; the run is then not certified.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
+
+ORDER = 8  # Taylor order of the sliding steps
+MAX_EVALS = 4000  # enclosure evaluations per run (a count budget, not a time limit)
+
+
+@dataclass
+class Replay:
+    """Outcome: certified or not (with the reason), event-time balls, per-step models."""
+
+    certified: bool = False
+    reason: str = ""
+    event_times: list[Any] = field(default_factory=list)
+    steps: list[tuple[float, TaylorModel, ArcField]] = field(default_factory=list)  # (t0, model, field)
+    t_reached: Any = None
+
+
+def _pos(v) -> bool:
+    return bool(v > 0)
+
+
+def _field(model, supports, watch):
+    return ArcField(model.n, model.m, model.edges, model.actions, model.d2, supports, watch)
+
+
+def _mode_check(model, x, supports, tied):
+    """Certify that ``supports`` is consistent at the ball x with tie sets ``tied``."""
+    for i, s in enumerate(supports):
+        if not set(s) <= set(tied[i]):
+            raise Uncertified(f"agent {i}: support {s} is not among the certified ties {tied[i]}")
+    leave = [[c for c in tied[i] if c not in supports[i]] for i in range(model.n)]
+    F = _field(model, supports, leave)
+    vals, _u, _Z, _E = F.events(x)
+    if not all(_pos(v) for v in vals[: F.n_weights]):
+        raise Uncertified("a sliding weight is not certifiably positive at an event state")
+    rates = F.gap_rates(x, range(len(F.gaps)))
+    if not all(_pos(r) for r in rates):
+        raise Uncertified("a tied, unused action is not certifiably left at an event state")
+
+
+def _initial_ties(model, x):
+    ties = []
+    for i in range(model.n):
+        eta = _eta(model, x, i)
+        g = [dot_(a, a) - 2 * dot_(a, eta) for a in ([arb(float(c)) for c in a_] for a_ in model.actions[i])]
+        best = min(range(len(g)), key=lambda a: float(g[a].mid()))
+        tie = [a for a in range(len(g)) if not _pos(g[a] - g[best])]
+        if len(tie) > 1:
+            raise Uncertified(f"agent {i}: a tie at the initial state cannot be decided in ball arithmetic")
+        ties.append(tuple(tie))
+    return ties
+
+
+def dot_(a, b):
+    acc = a[0] * b[0]
+    for p, q in zip(a[1:], b[1:]):
+        acc = acc + p * q
+    return acc
+
+
+def _eta(model, x, i):
+    m = model.m
+    out = [arb(0)] * m
+    for k, (p, q) in enumerate(model.edges):
+        if i not in (p, q):
+            continue
+        z = [x[p * m + c] - x[q * m + c] for c in range(m)]
+        e = dot_(z, z) - arb(float(model.d2[k]))
+        s = -1 if i == p else 1
+        out = [out[c] + s * e * z[c] for c in range(m)]
+    return out
+
+
+class _Budget:
+    def __init__(self) -> None:
+        self.left = MAX_EVALS
+
+    def take(self) -> None:
+        self.left -= 1
+        if self.left < 0:
+            raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations")
+
+
+def _scan(F, tm: TaylorModel, h: float, fresh: list[int], budget: _Budget):
+    """First event on [0, h]: None, or (a, b, j) with all functions > 0 on [0, a], only j
+    failing on [a, b], and j(b) < 0 certified.  ``fresh`` gaps start at 0 (certified by rates)."""
+    nw = F.n_weights
+    eps = 0.0
+    if fresh:
+        e = h
+        while e > h * 2.0 ** -30:
+            budget.take()
+            box = tm.on(0.0, e)
+            if all(_pos(r) for r in F.gap_rates(box, [g - nw for g in fresh])):
+                eps = e
+                break
+            e /= 2
+        else:
+            raise Uncertified("an action left at an event is not certifiably left on the next arc")
+    minw = h * 2.0 ** -44
+    stack = [(0.0, h)]
+    while stack:
+        a, b = stack.pop()
+        budget.take()
+        vals = F.events(tm.on(a, b))[0]
+        bad = [j for j, v in enumerate(vals) if not _pos(v) and not (j in fresh and b <= eps)]
+        if not bad:
+            continue
+        if b - a > minw:
+            mid = 0.5 * (a + b)
+            stack.append((mid, b))
+            stack.append((a, mid))
+            continue
+        for _ in range(60):
+            budget.take()
+            pv = F.events(tm.at(arb(b)))[0]
+            neg = [j for j in bad if bool(pv[j] < 0)]
+            if len(neg) == 1 and len(bad) == 1:
+                return a, b, neg[0]
+            b2 = min(h, b + 2 * (b - a))
+            if b2 <= b:  # the event sits at the step's end: end the step at a, look again
+                if a > 0.0:
+                    return a, None, None
+                break
+            vals = F.events(tm.on(a, b2))[0]
+            bad = [j for j, v in enumerate(vals) if not _pos(v) and not (j in fresh and b2 <= eps)]
+            b = b2
+        raise Uncertified(f"the enclosure cannot separate the events {bad} near t+{a:.6g} "
+                          f"(values {[pv[j].str(3) for j in bad]} at t+{b:.6g})")
+    return None
+
+
+def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
+    """Walk one arc from the ball x at time t (float lower end of the ball time)."""
+    sliding = F.nl > 0
+    h = h0
+    off = arb(0)  # elapsed time on this arc, exactly (sum of step lengths in ball arithmetic)
+    while True:
+        rem = math.inf if t_end is None else t_end - t
+        if not sliding:  # affine: x(t) = x + t u exactly
+            u = F.velocity(x)[0]
+            hs = min(h, rem)
+            tm = TaylorModel([[xc, uc] for xc, uc in zip(x, u)], hs)
+        else:
+            hs = min(h, rem)
+            while True:
+                try:
+                    tm, _end = F.step(x, hs, ORDER)
+                    break
+                except Uncertified:
+                    hs /= 2
+                    if hs < 1e-9:
+                        raise
+        found = _scan(F, tm, hs, fresh, budget)
+        if found is not None and found[1] is None:  # cut the step just before the event
+            hs = found[0]
+            tm = TaylorModel(tm.coef, hs)
+            found = None
+        rep.steps.append((t, tm, F))
+        if found is not None:
+            a, b, j = found
+            return off, a, b, j, tm.on(a, b)
+        fresh = []
+        x = tm.at(arb(hs))
+        t = t + hs
+        off = off + hs
+        if t_end is not None and t >= t_end:
+            return off, None, None, None, x
+        h = max(hs * 1.5, 1e-6)
+
+
+def _first_step(dur: float, nknots: int, F) -> float:
+    """A first step length from the float run: the whole affine arc, a share of a sliding one."""
+    d = max(dur, 1e-9)
+    return 1.25 * d if F.nl == 0 else min(d / max(nknots, 1), 0.25) * 1.0
+
+
+def replay(model, x0, trace, t_end: float | None) -> Replay:
+    """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0."""
+    rep = Replay()
+    try:
+        _replay(model, x0, trace, t_end, rep)
+        rep.certified = True
+    except Uncertified as exc:
+        rep.reason = str(exc)
+    return rep
+
+
+def _supports_seq(trace):
+    """The trace's supports, one entry per arc, with the arc's float duration (a step hint)."""
+    out: list = []
+    for k, md in enumerate(trace.modes):
+        s = tuple(tuple(v) for v in md.supports)
+        dt = float(trace.times[k + 1]) - float(trace.times[k]) if k + 1 < len(trace.times) else 1.0
+        if not out or out[-1][0] != s:
+            out.append([s, dt, 0])
+        else:
+            out[-1][1] += dt
+        out[-1][2] += 1
+    return out
+
+
+def _replay(model, x0, trace, t_end, rep: Replay) -> None:
+    x = [arb(float(c)) for row in x0 for c in row]
+    seq = _supports_seq(trace)
+    tied = _initial_ties(model, x)
+    t = 0.0
+    tb = arb(0)  # the event time as a ball (t is its lower end, used for stepping)
+    budget = _Budget()
+    for k, (sup, dur, nknots) in enumerate(seq):
+        if all(0 in T for T in tied):
+            raise Uncertified("the trace continues in Psi")
+        _mode_check(model, x, sup, tied)
+        watch = [[c for c in range(len(model.actions[i])) if c not in sup[i]] for i in range(model.n)]
+        F = _field(model, sup, watch)
+        nw = F.n_weights
+        fresh = [nw + g for g, (i, c, _d, _s) in enumerate(F.gaps) if c in tied[i]]
+        off, a, b, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F))
+        if j is None:
+            rep.t_reached = None
+            if k != len(seq) - 1:
+                raise Uncertified("t_end reached before the trace's last mode")
+            return
+        tb = tb + off + arb((a + b) / 2, (b - a) / 2 * (1 + 1e-15) + 1e-300)
+        tau = tb
+        rep.event_times.append(tau)
+        t = float(tb.lower())
+        x = xe
+        tied = [tuple(s) for s in sup]
+        if j >= nw:  # a gap closed: action c becomes tied
+            i, c, _d, _s = F.gaps[j - nw]
+            tied[i] = tuple(sorted(set(tied[i]) | {c}))
+        if all(0 in T for T in tied):
+            if k != len(seq) - 1:
+                raise Uncertified("Psi reached (certified) before the trace's last mode")
+            rep.t_reached = tau
+            return
+    raise Uncertified("the trace ended before the validated run did")

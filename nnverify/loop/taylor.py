@@ -1,0 +1,244 @@
+"""Validated interval Taylor enclosures of formation arcs (private; python-flint ``arb``).
+
+On an arc of the formation loop (eq:cl_z_nnc) the supports S_i are fixed.  Agent i moves with
+u_i = s0_i + sum_{a in S_i, a != s0_i} lam_a (a - s0_i); non-sliding agents (card S_i = 1)
+have a constant action, sliding agents the equivalent control that keeps eta_i on the
+switching surfaces <a - s0_i, eta_i> = (|a|^2 - |s0_i|^2) / 2: with eta' = -H(x) u and, edge-wise,
+h_k = e_k v_k + 2 z_k <z_k, v_k> (v_k = u_p - u_q, e_k of eq:error_vec),
+
+    <a - s0_i, sum_k b_ik h_k> = 0     (each sliding agent i, each a in S_i \\ {s0_i}),
+
+a square linear system M(x) lam = r(x) whose entries are polynomial in x, so x' = u(x) is
+rational in x.  Everything below is written once for a scalar type with + - * / and used with
+
+* ``arb_series`` (Taylor coefficients in t, by Picard iteration: iteration j fixes order j),
+* ``arb`` (interval evaluation on boxes: the a-priori enclosure and the event functions).
+
+One validated step of length h (:meth:`ArcField.step`): Taylor coefficients c_0..c_K of the
+solutions through the ball x0; an a-priori box B with x0 + [0, h] f(B) inside B (then every
+solution from x0 stays in B on [0, h], Picard-Lindeloef); the Lagrange remainder
+c_{K+1}(B) t^{K+1} with c_{K+1} evaluated on B.  Then x(t) is in
+sum_k c_k t^k + c_{K+1}(B) t^{K+1} for every t in [0, h] (componentwise Taylor theorem).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import flint
+
+arb = flint.arb
+arb_series = flint.arb_series
+
+
+def _coeffs(f):
+    return f.coeffs() if isinstance(f, arb_series) else [f]
+
+
+class Uncertified(Exception):
+    """The enclosure could not decide something (the message says what)."""
+
+
+def dot(a, b):
+    acc = a[0] * b[0]
+    for p, q in zip(a[1:], b[1:]):
+        acc = acc + p * q
+    return acc
+
+
+def solve(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
+    """Gaussian elimination (no pivoting: arb/arb_series have no order); raises Uncertified."""
+    n = len(rhs)
+    A = [list(r) + [b] for r, b in zip(Mat, rhs)]
+    try:
+        for c in range(n):
+            piv = A[c][c]
+            for r in range(c + 1, n):
+                f = A[r][c] / piv
+                A[r] = [A[r][j] - f * A[c][j] if j >= c else A[r][j] for j in range(n + 1)]
+        x = [None] * n
+        for r in range(n - 1, -1, -1):
+            acc = A[r][n]
+            for j in range(r + 1, n):
+                acc = acc - A[r][j] * x[j]
+            x[r] = acc / A[r][r]
+    except (ValueError, ZeroDivisionError):
+        raise Uncertified("the equivalent-control system is not certifiably regular on the enclosure") from None
+    return x
+
+
+class ArcField:
+    """The right-hand side and event functions of one formation arc (fixed supports).
+
+    Parameters
+    ----------
+    n, m, edges
+        N, m and the edge list (edge k = (p, q), z_k = x_p - x_q).
+    actions
+        ``actions[i][a]``: action a of U_i (floats, taken exactly as binary numbers).
+    d2
+        d_k^2 per edge (floats, exact binary values).
+    supports
+        S_i per agent (S_i[0] is the reference action s0_i).
+    watch
+        Per agent, the actions whose gap g_{i,c} = |c|^2 - |s0|^2 - 2 <c - s0, eta_i> is watched.
+    """
+
+    def __init__(self, n: int, m: int, edges, actions, d2, supports, watch) -> None:
+        self.n, self.m = n, m
+        self.edges = [(int(p), int(q)) for p, q in edges]
+        self.A = [[[arb(float(c)) for c in a] for a in U] for U in actions]
+        self.d2 = [arb(float(v)) for v in d2]
+        self.supports = [tuple(s) for s in supports]
+        self.inc = [[] for _ in range(n)]  # (edge, sign b_ik)
+        for k, (p, q) in enumerate(self.edges):
+            self.inc[p].append((k, 1))
+            self.inc[q].append((k, -1))
+        self.u0 = [list(self.A[i][s[0]]) for i, s in enumerate(self.supports)]
+        self.unk = []  # (agent, action, direction a - s0)
+        for i, s in enumerate(self.supports):
+            for a in s[1:]:
+                self.unk.append((i, a, [p - q for p, q in zip(self.A[i][a], self.A[i][s[0]])]))
+        self.nl = len(self.unk)
+        v0 = [[self.u0[p][c] - self.u0[q][c] for c in range(m)] for p, q in self.edges]
+        self.v0 = v0
+        self.dd = [[dot(dr, dl) for (_j, _b, dl) in self.unk] for (_i, _a, dr) in self.unk]
+        self.dv0 = [[dot(dr, v0[k]) for k in range(len(self.edges))] for (_i, _a, dr) in self.unk]
+        self.gaps = []  # (agent, action, c - s0, |c|^2 - |s0|^2)
+        for i in range(n):
+            s0 = self.A[i][self.supports[i][0]]
+            for c in watch[i]:
+                a = self.A[i][c]
+                self.gaps.append((i, c, [p - q for p, q in zip(a, s0)], dot(a, a) - dot(s0, s0)))
+
+    # -- the field ------------------------------------------------------------------------
+    def _ze(self, x):
+        m = self.m
+        Z = [[x[p * m + c] - x[q * m + c] for c in range(m)] for p, q in self.edges]
+        E = [dot(z, z) - d for z, d in zip(Z, self.d2)]
+        return Z, E
+
+    def lam(self, Z, E):
+        """The sliding multipliers lam (empty when no agent slides)."""
+        if not self.nl:
+            return []
+        M = [[None] * self.nl for _ in range(self.nl)]
+        rhs = []
+        for r, (i, _a, dr) in enumerate(self.unk):
+            dz = {k: dot(dr, Z[k]) for k, _b in self.inc[i]}
+            acc = None
+            for k, b in self.inc[i]:
+                t = E[k] * self.dv0[r][k] + 2 * dz[k] * dot(Z[k], self.v0[k])
+                t = t if b > 0 else -t
+                acc = t if acc is None else acc + t
+            rhs.append(-acc)
+            for col, (j, _b2, dl) in enumerate(self.unk):
+                acc = None
+                for k, b in self.inc[i]:
+                    p, q = self.edges[k]
+                    if j != p and j != q:
+                        continue
+                    sgn = b * (1 if j == p else -1)
+                    t = E[k] * self.dd[r][col] + 2 * dz[k] * dot(Z[k], dl)
+                    t = t if sgn > 0 else -t
+                    acc = t if acc is None else acc + t
+                M[r][col] = acc if acc is not None else 0 * E[0]
+        return solve(M, rhs)
+
+    def velocity(self, x):
+        Z, E = self._ze(x)
+        lam = self.lam(Z, E)
+        u = [list(v) for v in self.u0]
+        for lv, (j, _a, dl) in zip(lam, self.unk):
+            u[j] = [u[j][c] + lv * dl[c] for c in range(self.m)]
+        return [c for v in u for c in v], lam, Z, E
+
+    def events(self, x):
+        """Event function values (positive inside the arc): weights, then watched gaps."""
+        u, lam, Z, E = self.velocity(x)
+        vals = list(lam)
+        k = 0
+        for i, s in enumerate(self.supports):
+            if len(s) > 1:
+                w0 = 1 - sum(lam[k:k + len(s) - 1], 0 * lam[0])
+                vals.append(w0)
+                k += len(s) - 1
+        for i, c, dc, cst in self.gaps:
+            acc = cst
+            for kk, b in self.inc[i]:
+                t = 2 * E[kk] * dot(dc, Z[kk])
+                acc = acc + t if b > 0 else acc - t
+            vals.append(acc)
+        return vals, u, Z, E
+
+    def gap_rates(self, x, which):
+        """d/dt of the watched gaps with indices ``which`` at x (interval)."""
+        u, _lam, Z, E = self.velocity(x)
+        m = self.m
+        out = []
+        for g in which:
+            i, _c, dc, _cst = self.gaps[g]
+            acc = 0 * E[0]
+            for k, b in self.inc[i]:
+                p, q = self.edges[k]
+                v = [u[p * m + c] - u[q * m + c] for c in range(m)]
+                t = 2 * (2 * dot(Z[k], v) * dot(dc, Z[k]) + E[k] * dot(dc, v))
+                acc = acc + t if b > 0 else acc - t
+            out.append(acc)
+        return out
+
+    @property
+    def n_weights(self) -> int:
+        return self.nl + sum(1 for s in self.supports if len(s) > 1)
+
+    # -- validated step -------------------------------------------------------------------
+    def taylor(self, x0, K: int):
+        """Taylor coefficients (orders 0..K) in t of the solutions through the ball x0."""
+        X = [arb_series([c], prec=1) for c in x0]
+        for j in range(K):
+            X = [arb_series([c], prec=j + 2) + arb_series(_coeffs(f), prec=j + 1).integral()
+                 for c, f in zip(x0, self.velocity(X)[0])]
+        return [[s.coeffs()[k] if k < len(s.coeffs()) else arb(0) for k in range(K + 1)] for s in X]
+
+    def step(self, x0, h: float, K: int):
+        """A validated step: (TaylorModel on [0, h], end ball) or raise Uncertified."""
+        T = arb(h / 2, h / 2)  # [0, h]
+        f0 = self.velocity(x0)[0]
+        B = [c + T * f for c, f in zip(x0, f0)]
+        for _ in range(6):
+            Bi = [b + arb(0, 0.1 * float(b.rad()) + 1e-12 * (1 + abs(float(b.mid())))) for b in B]
+            Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi)[0])]
+            if all(bi.contains_interior(bn) for bi, bn in zip(Bi, Bn)):
+                B = Bi
+                break
+            B = [b.union(bn) for b, bn in zip(Bi, Bn)]
+        else:
+            raise Uncertified(f"no a-priori enclosure for a step of length {h:.3g}")
+        coef = self.taylor(x0, K)
+        rem = self.taylor(B, K + 1)
+        for cf, r in zip(coef, rem):
+            cf.append(r[K + 1])
+        tm = TaylorModel(coef, h)
+        return tm, tm.at(arb(h))
+
+
+@dataclass
+class TaylorModel:
+    """x(t) in sum_k coef[j][k] t^k for t in [0, h] (the last coefficient carries the remainder)."""
+
+    coef: list[list[Any]]
+    h: float
+
+    def at(self, t):
+        out = []
+        for cs in self.coef:
+            acc = cs[-1]
+            for c in reversed(cs[:-1]):
+                acc = acc * t + c
+            out.append(acc)
+        return out
+
+    def on(self, a: float, b: float):
+        """Enclosure of x over [a, b] (subset of [0, h])."""
+        return self.at(arb((a + b) / 2, (b - a) / 2 * (1 + 1e-15) + 1e-300))
