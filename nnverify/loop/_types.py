@@ -416,6 +416,7 @@ class SimulationResult:
     exact_times: list | None = None
     exact_states: list | None = None
     message: str = ""
+    validation: Any = None  # formation, validated=True: the ball-arithmetic replay (sim_validate.Replay)
     _system: Any = field(default=None, repr=False)
 
     def state_at(self, t: float) -> np.ndarray:

@@ -16,6 +16,7 @@ from nnverify.loop.sim_core import Model
 from nnverify.loop._types import DEFAULT_T_END
 from nnverify.loop.sim_events import EventOptions, run
 from nnverify.loop.sim_result import assemble
+from nnverify.loop.sim_validate import replay
 from nnverify.loop.sim_sampled import sampled_single
 
 
@@ -143,7 +144,7 @@ def build_model(S: Any, problem: str, *, exact: bool):
 
 def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, step: Any, rng: Any,
                    exact: bool, max_events: int, atol: Any, time_atol: Any, slide_step: float,
-                   record_every: int):
+                   record_every: int, validated: bool = False):
     S = _check_system(S)
     problem = _check_problem(S, problem)
     if method not in ("event", "sampled"):
@@ -168,6 +169,11 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
                               atol=tolerances.resolve(atol, "tie_atol"), record_every=int(record_every))
     if step is not None:
         raise InvalidInput("simulate: step is only used with method 'sampled'")
+    if not isinstance(validated, bool):
+        raise InvalidInput(f"simulate: validated must be True or False, got {validated!r}")
+    if validated and (problem != "formation" or exact):
+        raise InvalidInput("simulate: validated=True is for problem 'formation' in float event mode "
+                           "(consensus runs are exact with exact=True)")
     ss = _check_time(slide_step, "slide_step", allow_inf=False)
 
     model, rationalised = build_model(S, problem, exact=exact)
@@ -192,5 +198,17 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
         slide_step=ss, slide_max_steps=200000,
     )
     trace = run(model, x_init, opts)
+    if validated:
+        _validate(model, x_init, trace, T_model)
 
     return assemble(S, problem, model, trace, T, seed=seed, rationalised=rationalised)
+
+
+def _validate(model: Model, x_init: list, trace: Any, T_model: Any) -> None:
+    """Replace the float run's certified flag by the ball-arithmetic replay's verdict."""
+    rep = replay(model, x_init, trace, T_model)
+    trace.validation = rep
+    trace.certified = rep.certified and trace.status in ("psi", "t_end")
+    if not trace.certified:
+        why = rep.reason or f"the run ended with status {trace.status!r}"
+        trace.message = (trace.message + "; " if trace.message else "") + f"not certified: {why}"

@@ -74,6 +74,6 @@ def assemble(S: Any, problem: str, model: Any, tr: Any, T: float, *, seed: int |
         seed=seed, certified=tr.certified, rationalised=rationalised,
         exact_times=list(tr.times) if model.exact else None,
         exact_states=[[list(v) for v in x] for x in tr.states] if model.exact else None,
-        message=tr.message, _system=S,
+        message=tr.message, validation=getattr(tr, "validation", None), _system=S,
     )
     return res

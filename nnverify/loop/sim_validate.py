@@ -19,7 +19,8 @@ from typing import Any
 from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
 
 ORDER = 8  # Taylor order of the sliding steps
-MAX_EVALS = 4000  # enclosure evaluations per run (a count budget, not a time limit)
+MAX_EVALS = 4000
+REM_ATOL, REM_RTOL = 1e-15, 0.05  # target width of the Taylor remainder per sliding step  # enclosure evaluations per run (a count budget, not a time limit)
 
 
 @dataclass
@@ -41,19 +42,30 @@ def _field(model, supports, watch):
     return ArcField(model.n, model.m, model.edges, model.actions, model.d2, supports, watch)
 
 
-def _mode_check(model, x, supports, tied):
-    """Certify that ``supports`` is consistent at the ball x with tie sets ``tied``."""
+def _mode_check(model, x, supports, tied, order):
+    """Certify that ``supports`` is consistent at the ball x with tie sets ``tied``.
+
+    Support weights > 0; every tied, unused action c is left: its gap's first nonzero Taylor
+    coefficient (order 1, or order 2 for the action whose weight just reached 0, whose gap rate
+    is 0 there by continuity of u) is > 0.  Returns the arc's field and its fresh gaps {j: order}.
+    """
     for i, s in enumerate(supports):
         if not set(s) <= set(tied[i]):
             raise Uncertified(f"agent {i}: support {s} is not among the certified ties {tied[i]}")
-    leave = [[c for c in tied[i] if c not in supports[i]] for i in range(model.n)]
-    F = _field(model, supports, leave)
-    vals, _u, _Z, _E = F.events(x)
+    watch = [[c for c in range(len(model.actions[i])) if c not in supports[i]] for i in range(model.n)]
+    F = _field(model, supports, watch)
+    vals = F.events(x)[0]
     if not all(_pos(v) for v in vals[: F.n_weights]):
         raise Uncertified("a sliding weight is not certifiably positive at an event state")
-    rates = F.gap_rates(x, range(len(F.gaps)))
-    if not all(_pos(r) for r in rates):
-        raise Uncertified("a tied, unused action is not certifiably left at an event state")
+    nw = F.n_weights
+    fresh = {nw + g: order.get((i, c), 1) for g, (i, c, _d, _s) in enumerate(F.gaps) if c in tied[i]}
+    coeff = {o: F.event_coeff(x, o) for o in set(fresh.values())}
+    for j, o in fresh.items():
+        if not _pos(coeff[o][j]):
+            i, c = F.gaps[j - nw][:2]
+            raise Uncertified(f"agent {i}: the tied, unused action {c} is not certifiably left "
+                              f"(order-{o} coefficient {coeff[o][j].str(3)}) at an event state")
+    return F, fresh
 
 
 def _initial_ties(model, x):
@@ -99,23 +111,24 @@ class _Budget:
             raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations")
 
 
-def _scan(F, tm: TaylorModel, h: float, fresh: list[int], budget: _Budget):
-    """First event on [0, h]: None, or (a, b, j) with all functions > 0 on [0, a], only j
-    failing on [a, b], and j(b) < 0 certified.  ``fresh`` gaps start at 0 (certified by rates)."""
-    nw = F.n_weights
+def _scan(F, tm: TaylorModel, h: float, fresh: dict, budget: _Budget):
+    """First event on [0, h]: None, (a, None, None) (cut the step at a: the event sits at its
+    end), or (a, b, j): every event function > 0 on [0, a], only j vanishes on [a, b], once
+    (j strictly decreasing there).  ``fresh`` functions start at 0 and are certified by rates."""
     eps = 0.0
     if fresh:
         e = h
         while e > h * 2.0 ** -30:
             budget.take()
             box = tm.on(0.0, e)
-            if all(_pos(r) for r in F.gap_rates(box, [g - nw for g in fresh])):
+            coeff = {o: F.event_coeff(box, o) for o in set(fresh.values())}
+            if all(_pos(coeff[o][j]) for j, o in fresh.items()):
                 eps = e
                 break
             e /= 2
         else:
             raise Uncertified("an action left at an event is not certifiably left on the next arc")
-    minw = h * 2.0 ** -44
+    minw = h * 2.0 ** -10
     stack = [(0.0, h)]
     while stack:
         a, b = stack.pop()
@@ -124,28 +137,76 @@ def _scan(F, tm: TaylorModel, h: float, fresh: list[int], budget: _Budget):
         bad = [j for j, v in enumerate(vals) if not _pos(v) and not (j in fresh and b <= eps)]
         if not bad:
             continue
-        if b - a > minw:
+        if b - a > minw or len(bad) > 1:
+            if b - a <= h * 2.0 ** -44:
+                raise Uncertified(f"the enclosure cannot separate the events {bad} near t+{a:.6g}")
             mid = 0.5 * (a + b)
             stack.append((mid, b))
             stack.append((a, mid))
             continue
-        for _ in range(60):
-            budget.take()
-            pv = F.events(tm.at(arb(b)))[0]
-            neg = [j for j in bad if bool(pv[j] < 0)]
-            if len(neg) == 1 and len(bad) == 1:
-                return a, b, neg[0]
-            b2 = min(h, b + 2 * (b - a))
-            if b2 <= b:  # the event sits at the step's end: end the step at a, look again
-                if a > 0.0:
-                    return a, None, None
-                break
-            vals = F.events(tm.on(a, b2))[0]
-            bad = [j for j, v in enumerate(vals) if not _pos(v) and not (j in fresh and b2 <= eps)]
-            b = b2
-        raise Uncertified(f"the enclosure cannot separate the events {bad} near t+{a:.6g} "
-                          f"(values {[pv[j].str(3) for j in bad]} at t+{b:.6g})")
+        got = _isolate(F, tm, h, a, b, bad[0], budget)
+        if got != "none":
+            return got
     return None
+
+
+def _isolate(F, tm: TaylorModel, h: float, a: float, b: float, j: int, budget: _Budget):
+    """Interval Newton on the cell [a, b] (all functions but j are > 0 there, f_j > 0 at a).
+
+    Returns "none" (f_j > 0 on [a, b] after all), (a, None, None) (cut the step at a) or
+    (lo, hi, j) with f_j(lo) > 0 > f_j(hi) certified and f_j' < 0 on [a, b] (one root).
+    """
+    def val(t: float):
+        budget.take()
+        return F.events(tm.at(arb(t)))[0][j]
+
+    fb = val(b)
+    while not bool(fb > 0) and not bool(fb < 0):  # the root is near b: widen the cell
+        if b >= h:
+            return _cut(a, b, h, j)
+        b = min(h, b + 2 * (b - a))
+        budget.take()
+        vals = F.events(tm.on(a, b))[0]
+        others = [i for i, v in enumerate(vals) if i != j and not _pos(v)]
+        if others:
+            raise Uncertified(f"the enclosure cannot separate the events {[j] + others} near t+{a:.6g}")
+        fb = val(b)
+    if bool(fb > 0):
+        budget.take()
+        rate = F.event_rates(tm.on(a, b))[j]
+        return "none" if bool(rate < 0) or bool(F.events(tm.on(a, b))[0][j] > 0) else _cut(a, b, h, j)
+    budget.take()
+    rate = F.event_rates(tm.on(a, b))[j]
+    if not bool(rate < 0):
+        raise Uncertified(f"event function {j} is not certifiably monotone near t+{a:.6g}")
+    rlo, rhi = -float(rate.lower()), -float(rate.upper())  # 0 < rhi <= |f'| <= rlo
+    lo, hi = a, b
+    for _ in range(30):
+        m = 0.5 * (lo + hi)
+        fm = val(m)
+        fl, fu = float(fm.lower()), float(fm.upper())
+        if fl > 0:
+            lo, hi = max(lo, m + fl / rlo), min(hi, m + fu / rhi)
+        elif fu < 0:
+            lo, hi = max(lo, m + fl / rhi), min(hi, m + fu / rlo)
+        else:
+            break
+        if hi - lo <= 4e-16 * (1.0 + abs(hi)):
+            break
+    # the Newton bounds were computed in floats: certify the final bracket by evaluation
+    d = 1e-15 * (1.0 + abs(lo))
+    while lo > a and not bool(val(lo) > 0):  # back off by doubling amounts (lo = a is certified)
+        lo, d = max(a, lo - d), 2 * d
+    d = 1e-15 * (1.0 + abs(hi))
+    while hi < b and not bool(val(hi) < 0):
+        hi, d = min(b, hi + d), 2 * d
+    return lo, hi, j
+
+
+def _cut(a: float, b: float, h: float, j: int):
+    if b >= h and a > 0.0:
+        return a, None, None
+    raise Uncertified(f"event function {j}: no certified sign change near t+{a:.6g}")
 
 
 def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
@@ -161,14 +222,21 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
             tm = TaylorModel([[xc, uc] for xc, uc in zip(x, u)], hs)
         else:
             hs = min(h, rem)
+            tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
             while True:
                 try:
                     tm, _end = F.step(x, hs, ORDER)
-                    break
                 except Uncertified:
+                    tm = None
+                if tm is not None:
+                    err = max(float(cs[-1].rad()) for cs in tm.coef) * hs ** (ORDER + 1)
+                    if err <= tol or hs < 1e-6:
+                        break
+                    hs *= max(0.1, 0.8 * (tol / err) ** (1.0 / (ORDER + 1)))
+                else:
                     hs /= 2
-                    if hs < 1e-9:
-                        raise
+                if hs < 1e-9:
+                    raise Uncertified(f"no validated Taylor step at t={t:.6g}")
         found = _scan(F, tm, hs, fresh, budget)
         if found is not None and found[1] is None:  # cut the step just before the event
             hs = found[0]
@@ -178,7 +246,7 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
         if found is not None:
             a, b, j = found
             return off, a, b, j, tm.on(a, b)
-        fresh = []
+        fresh = {}
         x = tm.at(arb(hs))
         t = t + hs
         off = off + hs
@@ -225,14 +293,12 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
     t = 0.0
     tb = arb(0)  # the event time as a ball (t is its lower end, used for stepping)
     budget = _Budget()
+    order: dict = {}
     for k, (sup, dur, nknots) in enumerate(seq):
         if all(0 in T for T in tied):
             raise Uncertified("the trace continues in Psi")
-        _mode_check(model, x, sup, tied)
-        watch = [[c for c in range(len(model.actions[i])) if c not in sup[i]] for i in range(model.n)]
-        F = _field(model, sup, watch)
+        F, fresh = _mode_check(model, x, sup, tied, order)
         nw = F.n_weights
-        fresh = [nw + g for g, (i, c, _d, _s) in enumerate(F.gaps) if c in tied[i]]
         off, a, b, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F))
         if j is None:
             rep.t_reached = None
@@ -245,9 +311,12 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
         t = float(tb.lower())
         x = xe
         tied = [tuple(s) for s in sup]
+        order = {}
         if j >= nw:  # a gap closed: action c becomes tied
             i, c, _d, _s = F.gaps[j - nw]
             tied[i] = tuple(sorted(set(tied[i]) | {c}))
+        else:  # a weight reached 0: the action stays tied, its gap starts at second order
+            order[F.weight_owner[j]] = 2
         if all(0 in T for T in tied):
             if k != len(seq) - 1:
                 raise Uncertified("Psi reached (certified) before the trace's last mode")

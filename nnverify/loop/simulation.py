@@ -89,7 +89,7 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
              t_end: float | None = None, step: float | None = None,
              rng: np.random.Generator | int | None = None, exact: bool = False,
              max_events: int = 20000, atol: float | None = None, time_atol: float | None = None,
-             slide_step: float = 0.02, record_every: int = 1) -> SimulationResult:
+             slide_step: float = 0.02, record_every: int = 1, validated: bool = False) -> SimulationResult:
     """Simulate the nearest-neighbor closed loop of system ``S`` (see the module docstring).
 
     Parameters
@@ -122,6 +122,12 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
         Formation sliding arcs: RK4 step relative to the local time scale 1 / ||H||.
     record_every : int
         Sampled mode: keep every k-th state in ``states`` (errors use every step).
+    validated : bool
+        Formation, float event mode: re-derive the run in ball arithmetic (interval Taylor
+        enclosures of the sliding arcs, certified event isolation, consistency of every mode;
+        see :mod:`nnverify.loop.sim_validate`).  ``certified`` is then True only when every arc
+        and every event is enclosed; the enclosures are in ``validation``, a refusal's reason in
+        ``message``.
 
     Returns
     -------
@@ -146,7 +152,7 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
 
     return run_simulation(S, x0, problem=problem, method=method, t_end=t_end, step=step, rng=rng,
                           exact=exact, max_events=max_events, atol=atol, time_atol=time_atol,
-                          slide_step=slide_step, record_every=record_every)
+                          slide_step=slide_step, record_every=record_every, validated=validated)
 
 
 

@@ -101,6 +101,9 @@ class ArcField:
             for a in s[1:]:
                 self.unk.append((i, a, [p - q for p, q in zip(self.A[i][a], self.A[i][s[0]])]))
         self.nl = len(self.unk)
+        # owner (agent, action) of each weight event function, in the order of events()
+        self.weight_owner = [(i, a) for (i, a, _d) in self.unk]
+        self.weight_owner += [(i, s[0]) for i, s in enumerate(self.supports) if len(s) > 1]
         v0 = [[self.u0[p][c] - self.u0[q][c] for c in range(m)] for p, q in self.edges]
         self.v0 = v0
         self.dd = [[dot(dr, dl) for (_j, _b, dl) in self.unk] for (_i, _a, dr) in self.unk]
@@ -187,6 +190,22 @@ class ArcField:
                 acc = acc + t if b > 0 else acc - t
             out.append(acc)
         return out
+
+    def event_coeff(self, x, order: int):
+        """Taylor coefficient ``order`` in t of every event function along the flow, enclosed
+        for all starting points y in the box x (E(x(t)) with x(t) the Taylor series through y;
+        an interval extension of y -> (d/dt)^order E / order!)."""
+        cs = self.taylor(x, order)
+        X = [arb_series(c, prec=order + 1) for c in cs]
+        out = []
+        for v in self.events(X)[0]:
+            c = _coeffs(v)
+            out.append(c[order] if len(c) > order else arb(0))
+        return out
+
+    def event_rates(self, x):
+        """d/dt of every event function along the flow, enclosed over the box x."""
+        return self.event_coeff(x, 1)
 
     @property
     def n_weights(self) -> int:
