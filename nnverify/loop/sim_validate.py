@@ -52,20 +52,50 @@ def _mode_check(model, x, supports, tied, order):
     for i, s in enumerate(supports):
         if not set(s) <= set(tied[i]):
             raise Uncertified(f"agent {i}: support {s} is not among the certified ties {tied[i]}")
-    watch = [[c for c in range(len(model.actions[i])) if c not in supports[i]] for i in range(model.n)]
+    frozen = [_frozen(model, supports, i) for i in range(model.n)]
+    watch = [[c for c in range(len(model.actions[i]))
+              if c not in supports[i] and not (frozen[i] and c in tied[i])] for i in range(model.n)]
     F = _field(model, supports, watch)
     vals = F.events(x)[0]
     if not all(_pos(v) for v in vals[: F.n_weights]):
         raise Uncertified("a sliding weight is not certifiably positive at an event state")
     nw = F.n_weights
-    fresh = {nw + g: order.get((i, c), 1) for g, (i, c, _d, _s) in enumerate(F.gaps) if c in tied[i]}
-    coeff = {o: F.event_coeff(x, o) for o in set(fresh.values())}
-    for j, o in fresh.items():
-        if not _pos(coeff[o][j]):
-            i, c = F.gaps[j - nw][:2]
-            raise Uncertified(f"agent {i}: the tied, unused action {c} is not certifiably left "
-                              f"(order-{o} coefficient {coeff[o][j].str(3)}) at an event state")
+    fresh = {}
+    for g, (i, c, _d, _s) in enumerate(F.gaps):
+        if c in tied[i]:
+            fresh[nw + g] = _leaving_order(F, x, nw + g, order.get((i, c), 1))
+    F.frozen = [tuple(c for c in tied[i] if c not in supports[i]) if frozen[i] else () for i in range(model.n)]
     return F, fresh
+
+
+def _frozen(model, supports, i: int) -> bool:
+    """eta_i is constant on the arc: agent i and its neighbours use one and the same action
+    (v_k = 0 exactly on every incident edge), so agent i's ties persist unchanged."""
+    for p, q in model.edges:
+        if i in (p, q):
+            if len(supports[p]) > 1 or len(supports[q]) > 1:
+                return False
+            if list(model.actions[p][supports[p][0]]) != list(model.actions[q][supports[q][0]]):
+                return False
+    return True
+
+
+def _leaving_order(F, x, j: int, first: int) -> int:
+    """The order of the first nonzero Taylor coefficient of the tied gap j at x (it must be > 0).
+
+    Coefficients below ``first`` vanish structurally; a coefficient enclosed by exactly {0}
+    vanishes for every point of the ball (e.g. eta_i does not move to first order).
+    """
+    for o in range(first, 5):
+        c = F.event_coeff(x, o)[j]
+        if c.is_zero() and c.is_exact():
+            continue
+        if _pos(c):
+            return o
+        break
+    i, a = F.gaps[j - F.n_weights][:2]
+    raise Uncertified(f"agent {i}: the tied, unused action {a} is not certifiably left at an event state "
+                      f"(order-{o} coefficient {c.str(3)}, weight exit: {first == 2})")
 
 
 def _initial_ties(model, x):
@@ -144,8 +174,14 @@ def _scan(F, tm: TaylorModel, h: float, fresh: dict, budget: _Budget):
             stack.append((mid, b))
             stack.append((a, mid))
             continue
-        got = _isolate(F, tm, h, a, b, bad[0], budget)
-        if got != "none":
+        got = _isolate(F, tm, h, a, b, bad[0], budget) if b - a > h * 2.0 ** -44 else None
+        if got is None:
+            raise Uncertified(f"event function {bad[0]}: no certified crossing near t+{a:.6g}")
+        if got == "split":
+            mid = 0.5 * (a + b)
+            stack.append((mid, b))
+            stack.append((a, mid))
+        elif got != "none":
             return got
     return None
 
@@ -174,7 +210,7 @@ def _isolate(F, tm: TaylorModel, h: float, a: float, b: float, j: int, budget: _
     if bool(fb > 0):
         budget.take()
         rate = F.event_rates(tm.on(a, b))[j]
-        return "none" if bool(rate < 0) or bool(F.events(tm.on(a, b))[0][j] > 0) else _cut(a, b, h, j)
+        return "none" if bool(rate < 0) or bool(F.events(tm.on(a, b))[0][j] > 0) else "split"
     budget.take()
     rate = F.event_rates(tm.on(a, b))[j]
     if not bool(rate < 0):
@@ -310,7 +346,7 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
         rep.event_times.append(tau)
         t = float(tb.lower())
         x = xe
-        tied = [tuple(s) for s in sup]
+        tied = [tuple(sorted(set(s) | set(fz))) for s, fz in zip(sup, F.frozen)]
         order = {}
         if j >= nw:  # a gap closed: action c becomes tied
             i, c, _d, _s = F.gaps[j - nw]
