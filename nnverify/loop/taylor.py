@@ -36,6 +36,16 @@ def _coeffs(f):
     return f.coeffs() if isinstance(f, arb_series) else [f]
 
 
+def _nonzero(v) -> bool:
+    """v (or its constant term) is certifiably nonzero."""
+    if isinstance(v, arb_series):
+        cs = v.coeffs()
+        v = cs[0] if cs else arb(0)
+    elif not isinstance(v, arb):
+        v = arb(v)
+    return bool(v.is_finite()) and not v.contains(0)
+
+
 class Uncertified(Exception):
     """The enclosure could not decide something (the message says what)."""
 
@@ -54,6 +64,8 @@ def solve(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
     try:
         for c in range(n):
             piv = A[c][c]
+            if not _nonzero(piv):
+                raise ZeroDivisionError
             for r in range(c + 1, n):
                 f = A[r][c] / piv
                 A[r] = [A[r][j] - f * A[c][j] if j >= c else A[r][j] for j in range(n + 1)]
@@ -62,6 +74,8 @@ def solve(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
             acc = A[r][n]
             for j in range(r + 1, n):
                 acc = acc - A[r][j] * x[j]
+            if not _nonzero(A[r][r]):
+                raise ZeroDivisionError
             x[r] = acc / A[r][r]
     except (ValueError, ZeroDivisionError):
         raise Uncertified("the equivalent-control system is not certifiably regular on the enclosure") from None
