@@ -1,0 +1,166 @@
+"""Benchmark: event-driven formation runs -- numerical (old) vs validated (new) vs solve_ivp.
+
+Samples: the paper's formation study (section IV), samples 0..K-1 of master seed 0
+(nnverify.study.design.draw_sample via study.sample.build_sample), run to Psi (t_end = inf).
+
+* ``old``: ``simulate(..., problem="formation")``, sliding arcs by DP5(4), ``certified=False``;
+* ``new``: ``simulate(..., validated=True)``: the same float run plus the ball-arithmetic replay
+  (interval Taylor enclosures, certified events); ``certified`` counted;
+* ``solve_ivp+events`` (first ``IVP_PER_N`` samples per N): RK45 on x' = Phi(eta(x)) with the
+  switching surfaces as terminal events, restarted after each, tolerances tightened
+  (1e-3, 1e-5, ..., 1e-11) until the state at T = min(1, 0.9 t_reached) is within ``TARGET`` of
+  the certified run's (whose enclosure there is far tighter); its CPU time at that tolerance.
+
+Times are CPU times (``time.process_time``).  Writes benchmarks/results/formation.md and .json.
+Usage: python benchmarks/bench_formation.py [K]
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT.parent))
+
+from nnverify.loop.simulation import simulate  # noqa: E402
+from nnverify.study.design import StudyDesign  # noqa: E402
+from nnverify.study.sample import build_sample  # noqa: E402
+
+TARGET = 1e-6
+IVP_PER_N = 2
+MAX_RESTARTS = 3000
+IVP_BUDGET_S = 5.0  # per sample and tolerance: report '>' beyond this (baseline only)
+
+
+def _cpu(fn):
+    t0 = time.process_time()
+    out = fn()
+    return time.process_time() - t0, out
+
+
+def _ivp_events(S, x0, T, rtol):
+    from scipy.integrate import solve_ivp
+
+    N, m = x0.shape
+    E = np.array(S.graph.edges, dtype=int)
+    d2 = np.asarray(S.distances, dtype=float) ** 2
+    U = [np.asarray(A.points, dtype=float) for A in S.action_sets]
+    sq = [np.sum(P * P, axis=1) for P in U]
+
+    def eta_of(y):
+        X = y.reshape(N, m)
+        Z = X[E[:, 0]] - X[E[:, 1]]
+        w = ((Z * Z).sum(1) - d2)[:, None] * Z
+        eta = np.zeros((N, m))
+        np.add.at(eta, E[:, 0], -w)
+        np.add.at(eta, E[:, 1], w)
+        return eta
+
+    t0 = time.process_time()
+    x, t, restarts = x0.reshape(-1).copy(), 0.0, 0
+    while t < T and restarts < MAX_RESTARTS and time.process_time() - t0 < IVP_BUDGET_S:
+        eta = eta_of(x)
+        idx = [int(np.argmin(sq[i] - 2 * U[i] @ eta[i])) for i in range(N)]
+        u = np.concatenate([U[i][idx[i]] for i in range(N)])
+
+        def make(i, c, cur):
+            def ev(_t, y):
+                g = sq[i] - 2 * U[i] @ eta_of(y)[i]
+                return g[c] - g[cur]
+            ev.terminal, ev.direction = True, -1
+            return ev
+
+        evs = [make(i, c, idx[i]) for i in range(N) for c in range(len(U[i])) if c != idx[i]]
+        sol = solve_ivp(lambda _t, _y: u, (t, T), x, method="RK45", rtol=rtol, atol=rtol, events=evs)
+        x, t = sol.y[:, -1].copy(), float(sol.t[-1])
+        restarts += 1
+        if sol.status == 1:
+            x = x + 1e-12 * u
+    return time.process_time() - t0, x.reshape(N, m), t >= T
+
+
+def _ivp_equal_accuracy(S, x0, T, ref):
+    total = 0.0
+    for rtol in (1e-3, 1e-5, 1e-7, 1e-9, 1e-11):
+        dt, xT, done = _ivp_events(S, x0, T, rtol)
+        total = dt
+        if done and float(np.max(np.abs(xT - ref))) <= TARGET:
+            return dt, rtol, True
+        if not done:
+            return total, rtol, False
+    return total, rtol, False
+
+
+def main() -> None:
+    K = int(sys.argv[1]) if len(sys.argv) > 1 else 40
+    design = StudyDesign()
+    rows = []
+    ivp_count: dict[int, int] = {}
+    for idx in range(K):
+        S, x0, _meta = build_sample("paper", "formation", idx, 0, design)
+        t_old, r_old = _cpu(lambda: simulate(S, x0, problem="formation", t_end=None))
+        t_new, r_new = _cpu(lambda: simulate(S, x0, problem="formation", t_end=None, validated=True))
+        row = {"index": idx, "N": S.n_agents, "old_s": t_old, "new_s": t_new, "certified": bool(r_new.certified),
+               "events": int(r_new.n_events), "reason": "" if r_new.certified else r_new.message.split("not certified: ")[-1]}
+        if ivp_count.get(S.n_agents, 0) < IVP_PER_N and r_new.t_reached is not None:
+            ivp_count[S.n_agents] = ivp_count.get(S.n_agents, 0) + 1
+            T = min(1.0, 0.9 * r_new.t_reached)
+            dt, rtol, ok = _ivp_equal_accuracy(S, x0, T, r_new.state_at(T))
+            row.update({"ivp_s": dt, "ivp_rtol": rtol, "ivp_ok": ok})
+        rows.append(row)
+        print(idx, S.n_agents, f"old {t_old*1e3:.0f} ms new {t_new*1e3:.0f} ms", r_new.certified, flush=True)
+    per_n = {}
+    for N in sorted({r["N"] for r in rows}):
+        rs = [r for r in rows if r["N"] == N]
+        old = np.array([r["old_s"] for r in rs])
+        new = np.array([r["new_s"] for r in rs])
+        ivp = [r for r in rs if "ivp_s" in r]
+        per_n[N] = {"samples": len(rs), "old_median_ms": float(np.median(old) * 1e3), "old_worst_ms": float(old.max() * 1e3),
+                    "new_median_ms": float(np.median(new) * 1e3), "new_worst_ms": float(new.max() * 1e3),
+                    "certified": sum(r["certified"] for r in rs),
+                    "ivp_median_ms": float(np.median([r["ivp_s"] for r in ivp]) * 1e3) if ivp else math.nan,
+                    "ivp_reached": sum(r["ivp_ok"] for r in ivp), "ivp_runs": len(ivp)}
+    new_all = np.array([r["new_s"] for r in rows])
+    summary = {"samples": len(rows), "certified": sum(r["certified"] for r in rows),
+               "new_median_ms": float(np.median(new_all) * 1e3), "new_worst_ms": float(new_all.max() * 1e3),
+               "old_median_ms": float(np.median([r["old_s"] for r in rows]) * 1e3),
+               "load": os.getloadavg()[0]}
+    out = {"target_accuracy": TARGET, "per_N": per_n, "summary": summary, "rows": rows}
+    res = ROOT / "results"
+    res.mkdir(exist_ok=True)
+    (res / "formation.json").write_text(json.dumps(out, indent=1))
+    lines = ["## Formation: validated event-driven runs", "",
+             f"Paper formation samples 0..{K - 1} (seed 0), run to Psi; CPU times; machine load "
+             f"(1-min average) {summary['load']:.1f} on 2 cores.  old = numerical sliding arcs "
+             "(certified=False); new = the same run plus the validated ball-arithmetic replay; "
+             f"solve_ivp = RK45 with the switching surfaces as events, to {TARGET:g} at "
+             f"T = min(1, 0.9 t_reached) ({IVP_PER_N} samples per N; '>' = budget or restart cap hit).", "",
+             "| N | samples | certified | old median / worst (ms) | new median / worst (ms) | new/old | solve_ivp median (ms), reached |",
+             "|---|---|---|---|---|---|---|"]
+    for N, p in per_n.items():
+        ivp = f"{p['ivp_median_ms']:.0f}, {p['ivp_reached']}/{p['ivp_runs']}" if p["ivp_runs"] else "-"
+        lines.append(f"| {N} | {p['samples']} | {p['certified']} | {p['old_median_ms']:.0f} / {p['old_worst_ms']:.0f} | "
+                     f"{p['new_median_ms']:.0f} / {p['new_worst_ms']:.0f} | {p['new_median_ms'] / p['old_median_ms']:.1f}x | {ivp} |")
+    lines += ["", f"All: {summary['certified']}/{summary['samples']} certified; new median "
+              f"{summary['new_median_ms']:.0f} ms, worst {summary['new_worst_ms']:.0f} ms (targets: 50 ms, 2 s; "
+              f"{'met' if summary['new_median_ms'] <= 50 and summary['new_worst_ms'] <= 2000 else 'NOT met'}).", ""]
+    reasons: dict[str, int] = {}
+    for r in rows:
+        if not r["certified"]:
+            key = r["reason"].split(" near ")[0].split(" (")[0]
+            reasons[key] = reasons.get(key, 0) + 1
+    if reasons:
+        lines += ["Refusals (reason: count): " + "; ".join(f"{k}: {v}" for k, v in sorted(reasons.items())), ""]
+    (res / "formation.md").write_text("\n".join(lines))
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
