@@ -115,6 +115,21 @@ class ArcField:
             for a in s[1:]:
                 self.unk.append((i, a, [p - q for p, q in zip(self.A[i][a], self.A[i][s[0]])]))
         self.nl = len(self.unk)
+        # sparsity of the equivalent-control system: edges incident to each unknown's agent
+        self._kl = sorted({(k, l) for l, (j, _a, _d) in enumerate(self.unk) for k, _b in self.inc[j]})
+        self._kz = sorted({k for (i, _a, _d) in self.unk for k, _b in self.inc[i]})
+        self._cols = []
+        for (i, _a, _d) in self.unk:
+            row = []
+            for col, (j, _b2, _dl) in enumerate(self.unk):
+                terms = []
+                for k, b in self.inc[i]:
+                    p, q = self.edges[k]
+                    if j in (p, q):
+                        terms.append((k, b * (1 if j == p else -1)))
+                if terms:
+                    row.append((col, terms))
+            self._cols.append(row)
         # owner (agent, action) of each weight event function, in the order of events()
         self.weight_owner = [(i, a) for (i, a, _d) in self.unk]
         self.weight_owner += [(i, s[0]) for i, s in enumerate(self.supports) if len(s) > 1]
@@ -140,27 +155,27 @@ class ArcField:
         """The sliding multipliers lam (empty when no agent slides)."""
         if not self.nl:
             return []
+        zd = {(k, l): dot(Z[k], self.unk[l][2]) for k, l in self._kl}  # <z_k, a_l - s0>
+        zv0 = {k: dot(Z[k], self.v0[k]) for k in self._kz}
         M = [[None] * self.nl for _ in range(self.nl)]
         rhs = []
-        for r, (i, _a, dr) in enumerate(self.unk):
-            dz = {k: dot(dr, Z[k]) for k, _b in self.inc[i]}
+        for r, (i, _a, _dr) in enumerate(self.unk):
             acc = None
             for k, b in self.inc[i]:
-                t = E[k] * self.dv0[r][k] + 2 * dz[k] * dot(Z[k], self.v0[k])
+                t = E[k] * self.dv0[r][k] + 2 * zd[k, r] * zv0[k]
                 t = t if b > 0 else -t
                 acc = t if acc is None else acc + t
             rhs.append(-acc)
-            for col, (j, _b2, dl) in enumerate(self.unk):
+            for col, terms in self._cols[r]:
                 acc = None
-                for k, b in self.inc[i]:
-                    p, q = self.edges[k]
-                    if j != p and j != q:
-                        continue
-                    sgn = b * (1 if j == p else -1)
-                    t = E[k] * self.dd[r][col] + 2 * dz[k] * dot(Z[k], dl)
+                for k, sgn in terms:
+                    t = E[k] * self.dd[r][col] + 2 * zd[k, r] * zd[k, col]
                     t = t if sgn > 0 else -t
                     acc = t if acc is None else acc + t
-                M[r][col] = acc if acc is not None else 0 * E[0]
+                M[r][col] = acc
+            for col in range(self.nl):
+                if M[r][col] is None:
+                    M[r][col] = 0 * E[0]
         return solve(M, rhs)
 
     def velocity(self, x):
