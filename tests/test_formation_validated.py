@@ -8,8 +8,6 @@ event-driven run against the zero-order hold as h -> 0.
 
 from __future__ import annotations
 
-import math
-
 import mpmath
 import numpy as np
 import pytest
@@ -43,7 +41,7 @@ def _run(idx: int, **kw):
 def _mp_velocity(F: ArcField, x: list) -> list:
     """u(x) of the arc with supports F.supports, in mpmath (50 digits), from the paper's equations:
     u_i = s0 + sum lam_a (a - s0); <a - s0, sum_k b_ik (e_k v_k + 2 z_k <z_k, v_k>)> = 0."""
-    n, m = F.n, F.m
+    m = F.m
     A = [[[mpmath.mpf(float(c.mid())) for c in a] for a in U] for U in F.A]
     d2 = [mpmath.mpf(float(v.mid())) for v in F.d2]
     unk = [(i, a) for i, s in enumerate(F.supports) for a in s[1:]]
@@ -159,8 +157,7 @@ def _J_nonincreasing_on(F: ArcField, tm: TaylorModel, depth: int = 10) -> bool:
 
 
 @pytest.mark.slow
-@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.sampled_from(CERTIFIED))
+@pytest.mark.parametrize("idx", CERTIFIED)
 def test_lyapunov_J_nonincreasing_on_every_enclosure(idx):
     _S, _x0, r = _run(idx)
     assert r.certified, r.message
@@ -192,6 +189,24 @@ def test_solve_refuses_a_singular_interval_matrix():
         solve([[arb(0, 1), arb(1)], [arb(1), arb(1)]], [arb(1), arb(2)])
     x = solve([[arb(2), arb(1)], [arb(1), arb(3)]], [arb(3), arb(5)])
     assert x[0].contains(arb(0.8)) and x[1].contains(arb(1.4))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(1, 4), st.integers(0, 2**32 - 1))
+def test_interval_solve_encloses_the_exact_solution(n, seed):
+    """solve() on a diagonally dominant matrix of dyadic balls contains the rational solution."""
+    import flint
+
+    rng = np.random.default_rng(seed)
+    Mq = [[flint.fmpq(int(v), 64) for v in row] for row in rng.integers(-64, 65, size=(n, n))]
+    for i in range(n):
+        Mq[i][i] = Mq[i][i] + n * 2  # dominant: nonsingular
+    bq = [flint.fmpq(int(v), 8) for v in rng.integers(-64, 65, size=n)]
+    xq = flint.fmpq_mat(Mq).solve(flint.fmpq_mat([[v] for v in bq]))
+    x = solve([[arb(float(v)) for v in row] for row in Mq], [arb(float(v)) for v in bq])
+    for i in range(n):
+        p, q = int(xq[i, 0].p), int(xq[i, 0].q)
+        assert x[i].contains(arb(p) / arb(q)) or (x[i] * q).contains(arb(p))
 
 
 def test_affine_taylor_model_is_exact():

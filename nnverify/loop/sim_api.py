@@ -16,8 +16,8 @@ from nnverify.loop.sim_core import Model
 from nnverify.loop._types import DEFAULT_T_END
 from nnverify.loop.sim_events import EventOptions, run
 from nnverify.loop.sim_result import assemble
-from nnverify.loop.sim_validate import replay
 from nnverify.loop.sim_sampled import sampled_single
+from nnverify.loop.sim_validate import replay
 
 
 def _check_system(S: Any):

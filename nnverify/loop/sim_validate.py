@@ -278,9 +278,12 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
             hs = found[0]
             tm = TaylorModel(tm.coef, hs)
             found = None
-        rep.steps.append((t, tm, F))
         if found is not None:
             a, b, j = found
+            rep.steps.append((t, TaylorModel(tm.coef, b), F))  # the arc ends at the event
+        else:
+            rep.steps.append((t, tm, F))
+        if found is not None:
             return off, a, b, j, tm.on(a, b)
         fresh = {}
         x = tm.at(arb(hs))
