@@ -232,5 +232,5 @@ def test_a_refusal_says_why(monkeypatch):
     monkeypatch.setattr(sim_validate, "MAX_EVALS", 5)
     r = simulate(S, x0, problem="formation", t_end=None, validated=True)
     assert not r.certified
-    assert "not certified: more than 5 enclosure evaluations" in r.message
+    assert "not certified: more than 5 enclosure evaluations on one arc" in r.message
     assert np.array_equal(r.times, full.times)

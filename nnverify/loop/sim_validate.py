@@ -138,7 +138,7 @@ class _Budget:
     def take(self) -> None:
         self.left -= 1
         if self.left < 0:
-            raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations")
+            raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations on one arc")
 
 
 def _scan(F, tm: TaylorModel, h: float, fresh: dict, budget: _Budget):
@@ -337,6 +337,7 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
         if all(0 in T for T in tied):
             raise Uncertified("the trace continues in Psi")
         F, fresh = _mode_check(model, x, sup, tied, order)
+        budget.left = MAX_EVALS
         nw = F.n_weights
         off, a, b, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F))
         if j is None:

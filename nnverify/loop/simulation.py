@@ -37,7 +37,10 @@ solution exactly:
   never stepped through.  In consensus the sliding weights are constant until the next event;
   in formation they vary with x and the sliding arc is integrated numerically (RK4 on the
   reduced ODE with projection onto the surfaces; the result is then flagged
-  ``certified=False``).
+  ``certified=False``).  With ``validated=True`` the run is re-derived in ball arithmetic
+  (:mod:`nnverify.loop.sim_validate`): interval Taylor enclosures of the sliding arcs, every
+  event isolated by a certified sign change, every mode checked consistent on the enclosure of
+  its event state; ``certified`` is then True exactly when all of that succeeded.
 * Arrival in Psi (every agent's consistent input is 0, i.e. -(b_i (x) I) z, resp.
   -(b_i (x) I) D_z e, lies in the closed Voronoi cell V_{U_i}(0) for all i) stops the run:
   x' = 0 from then on.  Zeno accumulation is guarded by ``max_events`` (status
