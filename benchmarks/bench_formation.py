@@ -145,7 +145,8 @@ def main() -> None:
              "| N | samples | certified | old median / worst (ms) | new median / worst (ms) | new/old | solve_ivp median (ms), reached |",
              "|---|---|---|---|---|---|---|"]
     for N, p in per_n.items():
-        ivp = f"{p['ivp_median_ms']:.0f}, {p['ivp_reached']}/{p['ivp_runs']}" if p["ivp_runs"] else "-"
+        gt = ">" if p["ivp_reached"] < p["ivp_runs"] else ""
+        ivp = f"{gt}{p['ivp_median_ms']:.0f}, {p['ivp_reached']}/{p['ivp_runs']}" if p["ivp_runs"] else "-"
         lines.append(f"| {N} | {p['samples']} | {p['certified']} | {p['old_median_ms']:.0f} / {p['old_worst_ms']:.0f} | "
                      f"{p['new_median_ms']:.0f} / {p['new_worst_ms']:.0f} | {p['new_median_ms'] / p['old_median_ms']:.1f}x | {ivp} |")
     lines += ["", f"All: {summary['certified']}/{summary['samples']} certified; new median "

@@ -249,3 +249,19 @@ EVENT_TIME_FLOOR: Final = 1e-15
 HERMITE_RTOL: Final = 1e-7
 #: ... so the root is bracketed by this (relative to h) with true steps
 HERMITE_BRACKET_RTOL: Final = 1e-6
+
+# validated formation replay (loop/taylor, loop/sim_validate): these choose step lengths and
+# where to look; every reported enclosure is certified by ball arithmetic whatever their values
+#: relative outward widening of a float time interval turned into a ball (covers its rounding)
+BALL_WIDEN_RTOL: Final = 1e-15
+#: target absolute width of one Taylor step's remainder term (state scale ~1)
+TAYLOR_REM_ATOL: Final = 1e-15
+#: smallest step length the remainder control may ask for, and the floor of any retry
+TAYLOR_MIN_STEP: Final = 1e-6
+TAYLOR_GIVE_UP_STEP: Final = 1e-9
+#: a-priori box: absolute inflation added to each radius, relative to the coordinate
+TAYLOR_BOX_INFLATE: Final = 1e-12
+#: interval Newton on an event time stops at this relative bracket width (a few ulp)
+EVENT_BRACKET_RTOL: Final = 4e-16
+#: smallest first step length taken from the float run's arc duration
+FIRST_STEP_FLOOR: Final = 1e-9

@@ -16,11 +16,12 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from nnverify.tolerances import BALL_WIDEN_RTOL, EVENT_BRACKET_RTOL, FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL, TINY
 from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
 
 ORDER = 8  # Taylor order of the sliding steps
 MAX_EVALS = 4000
-REM_ATOL, REM_RTOL = 1e-15, 0.05  # target width of the Taylor remainder per sliding step  # enclosure evaluations per run (a count budget, not a time limit)
+REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.05  # target width of the Taylor remainder per sliding step  # enclosure evaluations per run (a count budget, not a time limit)
 
 
 @dataclass
@@ -227,13 +228,13 @@ def _isolate(F, tm: TaylorModel, h: float, a: float, b: float, j: int, budget: _
             lo, hi = max(lo, m + fl / rhi), min(hi, m + fu / rlo)
         else:
             break
-        if hi - lo <= 4e-16 * (1.0 + abs(hi)):
+        if hi - lo <= EVENT_BRACKET_RTOL * (1.0 + abs(hi)):
             break
     # the Newton bounds were computed in floats: certify the final bracket by evaluation
-    d = 1e-15 * (1.0 + abs(lo))
+    d = BALL_WIDEN_RTOL * (1.0 + abs(lo))
     while lo > a and not bool(val(lo) > 0):  # back off by doubling amounts (lo = a is certified)
         lo, d = max(a, lo - d), 2 * d
-    d = 1e-15 * (1.0 + abs(hi))
+    d = BALL_WIDEN_RTOL * (1.0 + abs(hi))
     while hi < b and not bool(val(hi) < 0):
         hi, d = min(b, hi + d), 2 * d
     return lo, hi, j
@@ -266,12 +267,12 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
                     tm = None
                 if tm is not None:
                     err = max(float(cs[-1].rad()) for cs in tm.coef) * hs ** (ORDER + 1)
-                    if err <= tol or hs < 1e-6:
+                    if err <= tol or hs < TAYLOR_MIN_STEP:
                         break
                     hs *= max(0.1, 0.8 * (tol / err) ** (1.0 / (ORDER + 1)))
                 else:
                     hs /= 2
-                if hs < 1e-9:
+                if hs < TAYLOR_GIVE_UP_STEP:
                     raise Uncertified(f"no validated Taylor step at t={t:.6g}")
         found = _scan(F, tm, hs, fresh, budget)
         if found is not None and found[1] is None:  # cut the step just before the event
@@ -291,12 +292,12 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
         off = off + hs
         if t_end is not None and t >= t_end:
             return off, None, None, None, x
-        h = max(hs * 1.5, 1e-6)
+        h = max(hs * 1.5, TAYLOR_MIN_STEP)
 
 
 def _first_step(dur: float, nknots: int, F) -> float:
     """A first step length from the float run: the whole affine arc, a share of a sliding one."""
-    d = max(dur, 1e-9)
+    d = max(dur, FIRST_STEP_FLOOR)
     return 1.25 * d if F.nl == 0 else min(d / max(nknots, 1), 0.25) * 1.0
 
 
@@ -345,7 +346,7 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
             if k != len(seq) - 1:
                 raise Uncertified("t_end reached before the trace's last mode")
             return
-        tb = tb + off + arb((a + b) / 2, (b - a) / 2 * (1 + 1e-15) + 1e-300)
+        tb = tb + off + arb((a + b) / 2, (b - a) / 2 * (1 + BALL_WIDEN_RTOL) + TINY)
         tau = tb
         rep.event_times.append(tau)
         t = float(tb.lower())

@@ -28,6 +28,8 @@ from typing import Any
 
 import flint
 
+from nnverify.tolerances import BALL_WIDEN_RTOL, TAYLOR_BOX_INFLATE, TINY
+
 arb = flint.arb
 arb_series = flint.arb_series
 
@@ -255,7 +257,7 @@ class ArcField:
         f0 = self.velocity(x0)[0]
         B = [c + T * f for c, f in zip(x0, f0)]
         for _ in range(6):
-            Bi = [b + arb(0, 0.1 * float(b.rad()) + 1e-12 * (1 + abs(float(b.mid())))) for b in B]
+            Bi = [b + arb(0, 0.1 * float(b.rad()) + TAYLOR_BOX_INFLATE * (1 + abs(float(b.mid())))) for b in B]
             Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi)[0])]
             if all(bi.contains_interior(bn) for bi, bn in zip(Bi, Bn)):
                 B = Bi
@@ -289,4 +291,4 @@ class TaylorModel:
 
     def on(self, a: float, b: float):
         """Enclosure of x over [a, b] (subset of [0, h])."""
-        return self.at(arb((a + b) / 2, (b - a) / 2 * (1 + 1e-15) + 1e-300))
+        return self.at(arb((a + b) / 2, (b - a) / 2 * (1 + BALL_WIDEN_RTOL) + TINY))
