@@ -175,8 +175,8 @@ def _scan(F, tm: TaylorModel, h: float, fresh: dict, budget: _Budget):
             stack.append((mid, b))
             stack.append((a, mid))
             continue
-        got = _isolate(F, tm, h, a, b, bad[0], budget) if b - a > h * 2.0 ** -44 else None
-        if got is None:
+        got = _isolate(F, tm, h, a, b, bad[0], budget)
+        if got == "split" and b - a <= h * 2.0 ** -44:
             raise Uncertified(f"event function {bad[0]}: no certified crossing near t+{a:.6g}")
         if got == "split":
             mid = 0.5 * (a + b)
@@ -214,8 +214,8 @@ def _isolate(F, tm: TaylorModel, h: float, a: float, b: float, j: int, budget: _
         return "none" if bool(rate < 0) or bool(F.events(tm.on(a, b))[0][j] > 0) else "split"
     budget.take()
     rate = F.event_rates(tm.on(a, b))[j]
-    if not bool(rate < 0):
-        raise Uncertified(f"event function {j} is not certifiably monotone near t+{a:.6g}")
+    if not bool(rate < 0):  # not monotone on this cell: look closer
+        return "split"
     rlo, rhi = -float(rate.lower()), -float(rate.upper())  # 0 < rhi <= |f'| <= rlo
     lo, hi = a, b
     for _ in range(30):
@@ -243,7 +243,7 @@ def _isolate(F, tm: TaylorModel, h: float, a: float, b: float, j: int, budget: _
 def _cut(a: float, b: float, h: float, j: int):
     if b >= h and a > 0.0:
         return a, None, None
-    raise Uncertified(f"event function {j}: no certified sign change near t+{a:.6g}")
+    return "split"
 
 
 def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
