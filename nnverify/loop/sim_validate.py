@@ -8,6 +8,12 @@ enclosed by a sign change of exactly one event function, and at every event the 
 are checked to be a consistent (Krasovskii) velocity on the enclosure of the event state:
 support weights > 0, actions tied but unused strictly leaving (gap rate > 0).  Anything that
 cannot be decided raises :class:`Uncertified` with the reason; the run is then not certified.
+
+Known limitation: the state is carried as a box (no Lohner / affine correlation).  Widths grow
+little along the Taylor steps but by the factor |u| |grad f| / |f'| at each event (a slow,
+grazing crossing turns the state width into a wide event-time bracket and back into state
+width), so long runs with many grazing events end with enclosures too wide to separate two
+event functions; those runs are refused, never reported as certified.
 """
 
 from __future__ import annotations
