@@ -37,7 +37,10 @@ solution exactly:
   never stepped through.  In consensus the sliding weights are constant until the next event;
   in formation they vary with x and the sliding arc is integrated numerically (RK4 on the
   reduced ODE with projection onto the surfaces; the result is then flagged
-  ``certified=False``).
+  ``certified=False``).  With ``validated=True`` the run is re-derived in ball arithmetic
+  (:mod:`nnverify.loop.sim_validate`): interval Taylor enclosures of the sliding arcs, every
+  event isolated by a certified sign change, every mode checked consistent on the enclosure of
+  its event state; ``certified`` is then True exactly when all of that succeeded.
 * Arrival in Psi (every agent's consistent input is 0, i.e. -(b_i (x) I) z, resp.
   -(b_i (x) I) D_z e, lies in the closed Voronoi cell V_{U_i}(0) for all i) stops the run:
   x' = 0 from then on.  Zeno accumulation is guarded by ``max_events`` (status
@@ -89,7 +92,8 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
              t_end: float | None = None, step: float | None = None,
              rng: np.random.Generator | int | None = None, exact: bool = False,
              max_events: int = 20000, atol: float | None = None, time_atol: float | None = None,
-             slide_step: float = 0.02, record_every: int = 1, engine: str = "auto") -> SimulationResult:
+             slide_step: float = 0.02, record_every: int = 1, engine: str = "auto",
+             validated: bool = False) -> SimulationResult:
     """Simulate the nearest-neighbor closed loop of system ``S`` (see the module docstring).
 
     Parameters
@@ -127,6 +131,12 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
         array code and solves the sliding equations per group of tied agents with sparse
         factorisations (cost grows with the graph, not N^3); ``"dense"`` is the scalar reference
         implementation (always used for formation).  Both give the same solution.
+    validated : bool
+        Formation, float event mode: re-derive the run in ball arithmetic (interval Taylor
+        enclosures of the sliding arcs, certified event isolation, consistency of every mode;
+        see :mod:`nnverify.loop.sim_validate`).  ``certified`` is then True only when every arc
+        and every event is enclosed; the enclosures are in ``validation``, a refusal's reason in
+        ``message``.
 
     Returns
     -------
@@ -151,7 +161,7 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
 
     return run_simulation(S, x0, problem=problem, method=method, t_end=t_end, step=step, rng=rng,
                           exact=exact, max_events=max_events, atol=atol, time_atol=time_atol,
-                          slide_step=slide_step, record_every=record_every, engine=engine)
+                          slide_step=slide_step, record_every=record_every, engine=engine, validated=validated)
 
 
 

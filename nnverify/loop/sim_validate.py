@@ -1,0 +1,372 @@
+"""Validated replay of an event-driven formation run (private; see nnverify.loop.taylor).
+
+The float event loop proposes the sequence of supports; this module re-derives the trajectory
+in ball arithmetic and certifies it: on every arc the state is enclosed (affine arcs exactly,
+sliding arcs by validated Taylor steps), every event function (sliding weights, gaps
+g_{i,c} to not-yet-tied actions) is certified positive up to the event, the event time is
+enclosed by a sign change of exactly one event function, and at every event the next supports
+are checked to be a consistent (Krasovskii) velocity on the enclosure of the event state:
+support weights > 0, actions tied but unused strictly leaving (gap rate > 0).  Anything that
+cannot be decided raises :class:`Uncertified` with the reason; the run is then not certified.
+
+Known limitation: the state is carried as a box (no Lohner / affine correlation).  Widths grow
+little along the Taylor steps but by the factor |u| |grad f| / |f'| at each event (a slow,
+grazing crossing turns the state width into a wide event-time bracket and back into state
+width), so long runs with many grazing events end with enclosures too wide to separate two
+event functions; those runs are refused, never reported as certified.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from nnverify.tolerances import BALL_WIDEN_RTOL, EVENT_BRACKET_RTOL, FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL, TINY
+from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
+
+ORDER = 8  # Taylor order of the sliding steps
+MAX_EVALS = 4000
+REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.05  # target width of the Taylor remainder per sliding step  # enclosure evaluations per run (a count budget, not a time limit)
+
+
+@dataclass
+class Replay:
+    """Outcome: certified or not (with the reason), event-time balls, per-step models."""
+
+    certified: bool = False
+    reason: str = ""
+    event_times: list[Any] = field(default_factory=list)
+    steps: list[tuple[float, TaylorModel, ArcField]] = field(default_factory=list)  # (t0, model, field)
+    t_reached: Any = None
+
+
+def _pos(v) -> bool:
+    return bool(v > 0)
+
+
+def _field(model, supports, watch):
+    return ArcField(model.n, model.m, model.edges, model.actions, model.d2, supports, watch)
+
+
+def _mode_check(model, x, supports, tied, order):
+    """Certify that ``supports`` is consistent at the ball x with tie sets ``tied``.
+
+    Support weights > 0; every tied, unused action c is left: its gap's first nonzero Taylor
+    coefficient (order 1, or order 2 for the action whose weight just reached 0, whose gap rate
+    is 0 there by continuity of u) is > 0.  Returns the arc's field and its fresh gaps {j: order}.
+    """
+    for i, s in enumerate(supports):
+        if not set(s) <= set(tied[i]):
+            raise Uncertified(f"agent {i}: support {s} is not among the certified ties {tied[i]}")
+    frozen = [_frozen(model, supports, i) for i in range(model.n)]
+    watch = [[c for c in range(len(model.actions[i]))
+              if c not in supports[i] and not (frozen[i] and c in tied[i])] for i in range(model.n)]
+    F = _field(model, supports, watch)
+    vals = F.events(x)[0]
+    if not all(_pos(v) for v in vals[: F.n_weights]):
+        raise Uncertified("a sliding weight is not certifiably positive at an event state")
+    nw = F.n_weights
+    fresh = {}
+    for g, (i, c, _d, _s) in enumerate(F.gaps):
+        if c in tied[i]:
+            fresh[nw + g] = _leaving_order(F, x, nw + g, order.get((i, c), 1))
+    F.frozen = [tuple(c for c in tied[i] if c not in supports[i]) if frozen[i] else () for i in range(model.n)]
+    return F, fresh
+
+
+def _frozen(model, supports, i: int) -> bool:
+    """eta_i is constant on the arc: agent i and its neighbours use one and the same action
+    (v_k = 0 exactly on every incident edge), so agent i's ties persist unchanged."""
+    for p, q in model.edges:
+        if i in (p, q):
+            if len(supports[p]) > 1 or len(supports[q]) > 1:
+                return False
+            if list(model.actions[p][supports[p][0]]) != list(model.actions[q][supports[q][0]]):
+                return False
+    return True
+
+
+def _leaving_order(F, x, j: int, first: int) -> int:
+    """The order of the first nonzero Taylor coefficient of the tied gap j at x (it must be > 0).
+
+    Coefficients below ``first`` vanish structurally; a coefficient enclosed by exactly {0}
+    vanishes for every point of the ball (e.g. eta_i does not move to first order).
+    """
+    for o in range(first, 5):
+        c = F.event_coeff(x, o)[j]
+        if c.is_zero() and c.is_exact():
+            continue
+        if _pos(c):
+            return o
+        break
+    i, a = F.gaps[j - F.n_weights][:2]
+    raise Uncertified(f"agent {i}: the tied, unused action {a} is not certifiably left at an event state "
+                      f"(order-{o} coefficient {c.str(3)}, weight exit: {first == 2})")
+
+
+def _initial_ties(model, x):
+    ties = []
+    for i in range(model.n):
+        eta = _eta(model, x, i)
+        g = [dot_(a, a) - 2 * dot_(a, eta) for a in ([arb(float(c)) for c in a_] for a_ in model.actions[i])]
+        best = min(range(len(g)), key=lambda a: float(g[a].mid()))
+        tie = [a for a in range(len(g)) if not _pos(g[a] - g[best])]
+        if len(tie) > 1:
+            raise Uncertified(f"agent {i}: a tie at the initial state cannot be decided in ball arithmetic")
+        ties.append(tuple(tie))
+    return ties
+
+
+def dot_(a, b):
+    acc = a[0] * b[0]
+    for p, q in zip(a[1:], b[1:]):
+        acc = acc + p * q
+    return acc
+
+
+def _eta(model, x, i):
+    m = model.m
+    out = [arb(0)] * m
+    for k, (p, q) in enumerate(model.edges):
+        if i not in (p, q):
+            continue
+        z = [x[p * m + c] - x[q * m + c] for c in range(m)]
+        e = dot_(z, z) - arb(float(model.d2[k]))
+        s = -1 if i == p else 1
+        out = [out[c] + s * e * z[c] for c in range(m)]
+    return out
+
+
+class _Budget:
+    def __init__(self) -> None:
+        self.left = MAX_EVALS
+
+    def take(self) -> None:
+        self.left -= 1
+        if self.left < 0:
+            raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations on one arc")
+
+
+def _scan(F, tm: TaylorModel, h: float, fresh: dict, budget: _Budget):
+    """First event on [0, h]: None, (a, None, None) (cut the step at a: the event sits at its
+    end), or (a, b, j): every event function > 0 on [0, a], only j vanishes on [a, b], once
+    (j strictly decreasing there).  ``fresh`` functions start at 0 and are certified by rates."""
+    eps = 0.0
+    if fresh:
+        e = h
+        while e > h * 2.0 ** -30:
+            budget.take()
+            box = tm.on(0.0, e)
+            coeff = {o: F.event_coeff(box, o) for o in set(fresh.values())}
+            if all(_pos(coeff[o][j]) for j, o in fresh.items()):
+                eps = e
+                break
+            e /= 2
+        else:
+            raise Uncertified("an action left at an event is not certifiably left on the next arc")
+    minw = h * 2.0 ** -10
+    stack = [(0.0, h)]
+    while stack:
+        a, b = stack.pop()
+        budget.take()
+        vals = F.events(tm.on(a, b))[0]
+        bad = [j for j, v in enumerate(vals) if not _pos(v) and not (j in fresh and b <= eps)]
+        if not bad:
+            continue
+        if b - a > minw or len(bad) > 1:
+            if b - a <= h * 2.0 ** -44:
+                raise Uncertified(f"the enclosure cannot separate the events {bad} near t+{a:.6g}")
+            mid = 0.5 * (a + b)
+            stack.append((mid, b))
+            stack.append((a, mid))
+            continue
+        got = _isolate(F, tm, h, a, b, bad[0], budget)
+        if got == "split" and b - a <= h * 2.0 ** -44:
+            raise Uncertified(f"event function {bad[0]}: no certified crossing near t+{a:.6g}")
+        if got == "split":
+            mid = 0.5 * (a + b)
+            stack.append((mid, b))
+            stack.append((a, mid))
+        elif got != "none":
+            return got
+    return None
+
+
+def _isolate(F, tm: TaylorModel, h: float, a: float, b: float, j: int, budget: _Budget):
+    """Interval Newton on the cell [a, b] (all functions but j are > 0 there, f_j > 0 at a).
+
+    Returns "none" (f_j > 0 on [a, b] after all), (a, None, None) (cut the step at a) or
+    (lo, hi, j) with f_j(lo) > 0 > f_j(hi) certified and f_j' < 0 on [a, b] (one root).
+    """
+    def val(t: float):
+        budget.take()
+        return F.events(tm.at(arb(t)))[0][j]
+
+    fb = val(b)
+    while not bool(fb > 0) and not bool(fb < 0):  # the root is near b: widen the cell
+        if b >= h:
+            return _cut(a, b, h, j)
+        b = min(h, b + 2 * (b - a))
+        budget.take()
+        vals = F.events(tm.on(a, b))[0]
+        others = [i for i, v in enumerate(vals) if i != j and not _pos(v)]
+        if others:
+            raise Uncertified(f"the enclosure cannot separate the events {[j] + others} near t+{a:.6g}")
+        fb = val(b)
+    if bool(fb > 0):
+        budget.take()
+        rate = F.event_rates(tm.on(a, b))[j]
+        return "none" if bool(rate < 0) or bool(F.events(tm.on(a, b))[0][j] > 0) else "split"
+    budget.take()
+    rate = F.event_rates(tm.on(a, b))[j]
+    if not bool(rate < 0):  # not monotone on this cell: look closer
+        return "split"
+    rlo, rhi = -float(rate.lower()), -float(rate.upper())  # 0 < rhi <= |f'| <= rlo
+    lo, hi = a, b
+    for _ in range(30):
+        m = 0.5 * (lo + hi)
+        fm = val(m)
+        fl, fu = float(fm.lower()), float(fm.upper())
+        if fl > 0:
+            lo, hi = max(lo, m + fl / rlo), min(hi, m + fu / rhi)
+        elif fu < 0:
+            lo, hi = max(lo, m + fl / rhi), min(hi, m + fu / rlo)
+        else:
+            break
+        if hi - lo <= EVENT_BRACKET_RTOL * (1.0 + abs(hi)):
+            break
+    # the Newton bounds were computed in floats: certify the final bracket by evaluation
+    d = BALL_WIDEN_RTOL * (1.0 + abs(lo))
+    while lo > a and not bool(val(lo) > 0):  # back off by doubling amounts (lo = a is certified)
+        lo, d = max(a, lo - d), 2 * d
+    d = BALL_WIDEN_RTOL * (1.0 + abs(hi))
+    while hi < b and not bool(val(hi) < 0):
+        hi, d = min(b, hi + d), 2 * d
+    return lo, hi, j
+
+
+def _cut(a: float, b: float, h: float, j: int):
+    if b >= h and a > 0.0:
+        return a, None, None
+    return "split"
+
+
+def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
+    """Walk one arc from the ball x at time t (float lower end of the ball time)."""
+    sliding = F.nl > 0
+    h = h0
+    off = arb(0)  # elapsed time on this arc, exactly (sum of step lengths in ball arithmetic)
+    while True:
+        rem = math.inf if t_end is None else t_end - t
+        if not sliding:  # affine: x(t) = x + t u exactly
+            u = F.velocity(x)[0]
+            hs = min(h, rem)
+            tm = TaylorModel([[xc, uc] for xc, uc in zip(x, u)], hs)
+        else:
+            hs = min(h, rem)
+            tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
+            while True:
+                try:
+                    tm, _end = F.step(x, hs, ORDER)
+                except Uncertified:
+                    tm = None
+                if tm is not None:
+                    err = max(float(cs[-1].rad()) for cs in tm.coef) * hs ** (ORDER + 1)
+                    if err <= tol or hs < TAYLOR_MIN_STEP:
+                        break
+                    hs *= max(0.1, 0.8 * (tol / err) ** (1.0 / (ORDER + 1)))
+                else:
+                    hs /= 2
+                if hs < TAYLOR_GIVE_UP_STEP:
+                    raise Uncertified(f"no validated Taylor step at t={t:.6g}")
+        found = _scan(F, tm, hs, fresh, budget)
+        if found is not None and found[1] is None:  # cut the step just before the event
+            hs = found[0]
+            tm = TaylorModel(tm.coef, hs)
+            found = None
+        if found is not None:
+            a, b, j = found
+            rep.steps.append((t, TaylorModel(tm.coef, b), F))  # the arc ends at the event
+        else:
+            rep.steps.append((t, tm, F))
+        if found is not None:
+            return off, a, b, j, tm.on(a, b)
+        fresh = {}
+        x = tm.at(arb(hs))
+        t = t + hs
+        off = off + hs
+        if t_end is not None and t >= t_end:
+            return off, None, None, None, x
+        h = max(hs * 1.5, TAYLOR_MIN_STEP)
+
+
+def _first_step(dur: float, nknots: int, F) -> float:
+    """A first step length from the float run: the whole affine arc, a share of a sliding one."""
+    d = max(dur, FIRST_STEP_FLOOR)
+    return 1.25 * d if F.nl == 0 else min(d / max(nknots, 1), 0.25) * 1.0
+
+
+def replay(model, x0, trace, t_end: float | None) -> Replay:
+    """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0."""
+    rep = Replay()
+    try:
+        _replay(model, x0, trace, t_end, rep)
+        rep.certified = True
+    except Uncertified as exc:
+        rep.reason = str(exc)
+    return rep
+
+
+def _supports_seq(trace):
+    """The trace's supports, one entry per arc, with the arc's float duration (a step hint)."""
+    out: list = []
+    for k, md in enumerate(trace.modes):
+        s = tuple(tuple(v) for v in md.supports)
+        dt = float(trace.times[k + 1]) - float(trace.times[k]) if k + 1 < len(trace.times) else 1.0
+        if not out or out[-1][0] != s:
+            out.append([s, dt, 0])
+        else:
+            out[-1][1] += dt
+        out[-1][2] += 1
+    return out
+
+
+def _replay(model, x0, trace, t_end, rep: Replay) -> None:
+    x = [arb(float(c)) for row in x0 for c in row]
+    seq = _supports_seq(trace)
+    tied = _initial_ties(model, x)
+    t = 0.0
+    tb = arb(0)  # the event time as a ball (t is its lower end, used for stepping)
+    budget = _Budget()
+    order: dict = {}
+    for k, (sup, dur, nknots) in enumerate(seq):
+        if all(0 in T for T in tied):
+            raise Uncertified("the trace continues in Psi")
+        F, fresh = _mode_check(model, x, sup, tied, order)
+        budget.left = MAX_EVALS
+        nw = F.n_weights
+        off, a, b, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F))
+        if j is None:
+            rep.t_reached = None
+            if k != len(seq) - 1:
+                raise Uncertified("t_end reached before the trace's last mode")
+            return
+        tb = tb + off + arb((a + b) / 2, (b - a) / 2 * (1 + BALL_WIDEN_RTOL) + TINY)
+        tau = tb
+        rep.event_times.append(tau)
+        t = float(tb.lower())
+        x = xe
+        tied = [tuple(sorted(set(s) | set(fz))) for s, fz in zip(sup, F.frozen)]
+        order = {}
+        if j >= nw:  # a gap closed: action c becomes tied
+            i, c, _d, _s = F.gaps[j - nw]
+            tied[i] = tuple(sorted(set(tied[i]) | {c}))
+        else:  # a weight reached 0: the action stays tied, its gap starts at second order
+            order[F.weight_owner[j]] = 2
+        if all(0 in T for T in tied):
+            if k != len(seq) - 1:
+                raise Uncertified("Psi reached (certified) before the trace's last mode")
+            rep.t_reached = tau
+            return
+    raise Uncertified("the trace ended before the validated run did")
