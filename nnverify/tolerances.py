@@ -136,9 +136,8 @@ PRODUCT_FILTER_RTOL: Final = 1e-15
 ORIENTATION_FILTER_RTOL: Final = 1e-14
 #: relative outward rounding of a float enclosure that must contain the exact value
 ROUND_OUT_RTOL: Final = 1e-12
-#: float estimates within this (relative) of the maximum are all re-evaluated exactly
-NEAR_MAX_RTOL: Final = 1e-9
-#: ... the same for facet norms of the exact polar, where the float estimates are closer
+#: float facet-norm estimates of the exact polar within this (relative) of the maximum are all
+#: re-evaluated exactly
 FACET_NEAR_MAX_RTOL: Final = 1e-12
 #: a certificate's float copy of an exact number must agree with it to this (relative)
 REPORTED_FLOAT_RTOL: Final = 1e-9

@@ -15,6 +15,7 @@ import numpy as np
 
 from proofs._framework import Context, Obligation, Verdict
 from proofs.prop2_minimal import c2_zero_instance, check_realisable
+from proofs.prop2_common import cell_rows, exact_delta_sq, triangle_set
 
 Q = flint.fmpq
 
@@ -183,8 +184,6 @@ PSI = ("In Psi, ||(b_i ⊗ I) D_z e|| <= delta_i for every i, hence "
 
 def decide_psi(ctx: Context) -> Verdict:
     import sympy as sp
-
-    from proofs.prop2_common import cell_rows, exact_delta_sq, triangle_set
 
     a = sp.symbols("a0:5", nonnegative=True)
     # (sum a)^2 - sum a^2 = 2 sum_{i<j} a_i a_j >= 0 for a_i >= 0

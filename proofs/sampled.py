@@ -205,7 +205,7 @@ def decide_step(ctx: Context) -> Verdict:
         raise Inconclusive("sampled.consensus_step: the symbolic identity (1) did not verify")
     return Verdict("sampled.consensus_step", ST_STEP, "holds", method=(
         "sympy: identity (1) for a symmetric symbolic L; exact rational check of (2) for every selection of the "
-        "argmin sets on drawn graphs (path, cycle, complete, star), sets, states incl. ties and periods h < 1/Lambda; "
+        "argmin sets (up to 64 per state) on drawn graphs (path, cycle, complete, star), sets, states incl. ties and periods h < 1/Lambda; "
         "exact zero-order-hold runs stop in the closed Psi below the certified continuous worst case"),
         details={"selections_checked": checked, "exact_runs": runs, "runs_not_finished_within_cap": cap_hits})
 
@@ -264,8 +264,8 @@ def decide_ultimate(ctx: Context) -> Verdict:
                               "selected": [str(v) for v in pts[j]]}
                         return Verdict("sampled.consensus_ultimate", ST_ULT, "fails", method="ball arithmetic",
                                        counterexample=cx, details={"checked": checked})
-                    if not val < 0 and not val.contains(0):  # pragma: no cover - arb is either
-                        raise Inconclusive("sampled.consensus_ultimate: undecided sign")
+                    if not val < 0:  # the ball contains 0: the sign is not proven either way
+                        raise Inconclusive("sampled.consensus_ultimate: undecided sign (the ball contains 0)")
     # invariance of the level along exact runs with h Lambda >= 1
     for _ in range(4 if ctx.quick else 12):
         n = int(rng.integers(2, 5))

@@ -25,7 +25,10 @@ def test_every_graph_function_takes_networkx():
     H = nx.path_graph(4)
     assert np.array_equal(laplacian(H), laplacian(nv.from_networkx(H)))
     assert incidence(H).shape == (4, 3)
-    assert lambda2_exact(H) is not None
+    import sympy as sp
+
+    # lambda_2 of the path P4 is 2 - 2 cos(pi/4) = 2 - sqrt(2), exactly
+    assert sp.simplify(sp.sympify(lambda2_exact(H)) - (2 - sp.sqrt(2))) == 0
     enc = nv.lambda2_enclosure(H)
     assert float(enc.lower) <= nv.lambda2(H) <= float(enc.upper)
     S = nv.make_system(H, CROSS)

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import flint
+
+from nnverify.bounds.cells_ball import _ball_of_digits
 import numpy as np
 
 from nnverify.bounds.worst_case import psi_problem
@@ -107,7 +109,8 @@ def _arb_sqrt_of(q) -> flint.arb:
         return (flint.arb(q.p) / flint.arb(q.q)).sqrt()
     import sympy as sp
 
-    return flint.arb(f"{sp.N(q, 80)} +/- 1e-70").sqrt()
+    # radius relative to the value: 80 significant digits are accurate to 10^-70 |q|, not 10^-70
+    return _ball_of_digits(str(sp.N(q, 80)), 70).sqrt()
 
 
 def compare_sqrt_with_sum(a_sq, d_sq: list) -> int | None:
@@ -134,8 +137,7 @@ def compare_sqrt_with_sum(a_sq, d_sq: list) -> int | None:
     expr = sp.sqrt(s(a_sq)) - sum(sp.sqrt(s(d)) for d in d_sq)
     if sp.simplify(expr) == 0:
         return 0
-    val = sp.N(expr, 200)
-    return 1 if val > 0 else (-1 if val < 0 else None)
+    return None  # undecided: a 200-digit evaluation is not a proof of a sign (the balls overlapped)
 
 
 def compare_with_paper(a_sq, cells) -> int | None:

@@ -21,7 +21,7 @@ import numpy as np
 
 from nnverify.certify._types import PolygonCertificate
 from nnverify.errors import NotCertified
-from nnverify.tolerances import NEAR_MAX_RTOL, ORIENTATION_FILTER_RTOL, PRODUCT_FILTER_RTOL, UNDERFLOW_SLACK
+from nnverify.tolerances import ORIENTATION_FILTER_RTOL, PRODUCT_FILTER_RTOL, UNDERFLOW_SLACK
 
 __all__ = ["verify_polygon"]
 
@@ -140,15 +140,33 @@ def _check_points_in_wedges(pl: _Plane, ring: list[int], others: list[int]) -> N
 
 
 def _largest_normal_sq(pl: _Plane, hull: list[int], H: np.ndarray) -> Any:
-    """max over the hull's edges of the squared normal: float estimates, exact near the float max."""
+    """max over the hull's edges of the squared normal, exactly.
+
+    The float estimate of an edge's squared normal, n1^2 + n2^2 over a^2, is enclosed with a
+    forward error bound (inputs within a few ulp of the exact rows, a few roundings per product):
+    every edge whose upper end reaches the largest lower end is evaluated exactly, and so is every
+    edge whose determinant a is not separated from 0 by its error bound. The maximum is therefore
+    the exact maximum over all edges, whatever the cancellation in a.
+    """
     k = len(hull)
     N = np.roll(H, -1)
     x, y, hf = pl.x, pl.y, pl.hf
     a_ = x[H] * y[N] - y[H] * x[N]
     n1 = hf[H] * y[N] - hf[N] * y[H]
     n2 = hf[N] * x[H] - hf[H] * x[N]
-    est = (n1 * n1 + n2 * n2) / (a_ * a_)
-    cand = np.flatnonzero(~(est < est.max() * (1 - NEAR_MAX_RTOL))).tolist()
+    u = 2 * PRODUCT_FILTER_RTOL  # relative error of a float product of faithful images, with slack
+    ea = u * (np.abs(x[H] * y[N]) + np.abs(y[H] * x[N]))
+    e1 = u * (np.abs(hf[H] * y[N]) + np.abs(hf[N] * y[H]))
+    e2 = u * (np.abs(hf[N] * x[H]) + np.abs(hf[H] * x[N]))
+    a_lo = np.abs(a_) - ea
+    unsure = ~(a_lo > 0)  # the float determinant does not bound the exact one away from 0
+    safe_lo = np.where(unsure, 1.0, a_lo)
+    num_lo = np.maximum(np.abs(n1) - e1, 0.0) ** 2 + np.maximum(np.abs(n2) - e2, 0.0) ** 2
+    num_hi = (np.abs(n1) + e1) ** 2 + (np.abs(n2) + e2) ** 2
+    est_lo = num_lo / (np.abs(a_) + ea) ** 2 * (1 - 4 * u)
+    est_hi = num_hi / safe_lo ** 2 * (1 + 4 * u)
+    best_lo = float(np.max(np.where(unsure, 0.0, est_lo))) if k else 0.0
+    cand = np.flatnonzero(unsure | ~(est_hi < best_lo)).tolist()
     return max(pl.normal_sq(hull[i], hull[(i + 1) % k]) for i in cand)
 
 

@@ -14,7 +14,7 @@ import sys
 import textwrap
 
 from nnverify.audit.run import run_audit
-from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
+from nnverify.cli.common import EXIT_FAILS, EXIT_INTERNAL, EXIT_OK, emit_json, show_progress
 from nnverify.errors import InvalidInput
 from nnverify.progress import phase
 from nnverify.report.doc import typeset
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     if args.explain:
         if args.explain in res.errors:
             sys.stdout.write(f"{args.explain}: could not be decided: {res.errors[args.explain]}\n")
-            return EXIT_FAILS
+            return EXIT_INTERNAL
         text = res.explain(args.explain)
         if args.json:
             emit_json(res.cards[args.explain])
@@ -52,7 +52,11 @@ def run(args: argparse.Namespace) -> int:
         emit_json(res.as_json())
     else:
         _table(res)
-    return EXIT_FAILS if (res.failed or res.errors) else EXIT_OK
+    if res.errors:  # an obligation raised: a defect of nnverify or of proofs/, not a verdict (SPEC: 4)
+        sys.stderr.write(f"nnverify: internal error: {len(res.errors)} claim(s) could not be decided "
+                         f"({', '.join(sorted(res.errors))}); please report it\n")
+        return EXIT_INTERNAL
+    return EXIT_FAILS if res.failed else EXIT_OK
 
 
 def _table(res) -> None:

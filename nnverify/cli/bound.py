@@ -28,7 +28,7 @@ from nnverify.cli.common import (
 )
 from nnverify.errors import InvalidInput
 from nnverify.progress import phase
-from nnverify.geometry.assumption import check_a1
+from nnverify.geometry.assumption import check_a1, verify_a1
 from nnverify.loop.system import load_system
 
 
@@ -65,7 +65,11 @@ def _a1_failures(S: Any) -> list[int]:
             # algebraic sets: a ball-arithmetic proof of (A1) first (exact symbolic simplex takes minutes);
             # 'not proven' falls back on the exact decision
             proven = U.arithmetic == "algebraic" and a1_holds_ball(U.sympy_points(), U.points)
-            verdict[id(U)] = proven or check_a1(U, margin=False).holds
+            if not proven:
+                res = check_a1(U, margin=False)
+                verify_a1(U, res, raise_on_failure=True)  # the verdict decides exit 1: re-checked independently
+                proven = res.holds
+            verdict[id(U)] = proven
         if not verdict[id(U)]:
             failing.append(i)
     return failing

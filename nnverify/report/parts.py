@@ -147,6 +147,13 @@ def summary(doc: Any, studies: dict[str, Any], audit: dict[str, Any], a1: dict[s
         items.append(f"**audit**: {len(audit['claims'])} claims decided; fail as stated: "
                      + (", ".join(f) if f else "none") + ".")
         bad += [f"audit: claim {i} fails as stated" for i in f]
+        errors = audit.get("errors") or {}
+        if errors:  # an obligation that could not be decided is not a pass
+            items.append(f"**audit errors**: {len(errors)} claim(s) could not be decided: " + ", ".join(sorted(errors)) + ".")
+            bad += [f"audit: claim {i} could not be decided" for i in sorted(errors)]
+    elif audit.get("error") and "disabled" not in str(audit.get("error")):
+        items.append(f"**audit**: failed to run ({audit['error']}).")
+        bad.append(f"audit: failed to run ({audit['error']})")
     else:
         items.append("**audit**: not run (see its section).")
     if not a1.get("a1_all", True):
