@@ -43,6 +43,7 @@ from nnverify.study.progress import progress_bar
 from nnverify.study.run import cost, finish, plan
 from nnverify.study.sample import run_chunk
 from nnverify.study.user import user_source
+from nnverify.study.parts import part_json
 
 __all__ = [
     "DEFAULT_SAMPLES",
@@ -53,6 +54,7 @@ __all__ = [
     "draw_sample",
     "error_statistics",
     "run_montecarlo",
+    "run_part",
     "run_studies",
     "sample_system",
     "user_source",
@@ -154,6 +156,32 @@ def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2,
         problem -> MonteCarloResult, in the order given.
     """
 
+    plans, got, seconds = _execute(problems, workers, progress, executor, kwargs)
+    return {pl.problem: finish(pl, got.get((i, "val"), []), got.get((i, "run"), []), seconds)
+            for i, pl in enumerate(plans)}
+
+
+def run_part(problem: str = "consensus", *, samples_range: tuple[int, int], workers: int = 2,
+             progress: bool = False, executor: Executor | None = None,
+             **kwargs: Any) -> tuple[MonteCarloResult, dict[str, Any]]:
+    """Run samples A..B-1 of a study (``samples_range=(A, B)``) for a job of a split study.
+
+    Returns the part's own result (statistics over its samples only) and its part file
+    (:func:`nnverify.study.parts.part_json`); :func:`nnverify.study.parts.merge_parts` of the
+    parts covering 0..K-1 equals the unsplit study field by field. Arguments as
+    :func:`run_montecarlo`; sample k has the seed it has in the whole study.
+    """
+    plans, got, seconds = _execute([problem], workers, progress, executor,
+                                   dict(kwargs, samples_range=samples_range))
+    pl = plans[0]
+    exact = got.get((0, "val"), [])
+    res = finish(pl, exact, got.get((0, "run"), []), seconds)
+    return res, part_json(res, pl, exact)
+
+
+def _execute(problems: Any, workers: int, progress: bool, executor: Executor | None,
+             kwargs: dict[str, Any]) -> tuple[list[Any], dict[tuple[int, str], list[SampleOutcome]], float]:
+    """Plan the studies, run all their tasks on one executor; outcomes keyed (study, kind)."""
     check_executor(executor)
     probs = list(problems)
     if not probs or len(set(probs)) != len(probs):
@@ -166,7 +194,7 @@ def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2,
     keyed = [(i, "val", t) for i, pl in enumerate(plans) for t in pl.val_tasks] + \
             [(i, "run", t) for i, pl in enumerate(plans) for t in pl.tasks]
     order = sorted(range(len(keyed)), key=lambda q: -cost(keyed[q][2]))  # longest first
-    total = sum(pl.K for pl in plans)
+    total = sum(len(t[2]) for pl in plans for t in pl.tasks)
     t0 = time.perf_counter()
     label = "montecarlo " + "+".join(probs)
     with progress_bar(total, label, enabled=progress) as bar:
@@ -177,5 +205,4 @@ def run_studies(problems: Any = ("consensus", "formation"), *, workers: int = 2,
     for q, part in zip(order, parts):
         i, kind, _ = keyed[q]
         got.setdefault((i, kind), []).extend(part)
-    return {pl.problem: finish(pl, got.get((i, "val"), []), got.get((i, "run"), []), seconds)
-            for i, pl in enumerate(plans)}
+    return plans, got, seconds

@@ -67,6 +67,8 @@ class MonteCarloResult:
     notes: list[str] = field(default_factory=list)
     validation: dict[str, Any] | None = None
     horizon: float = math.nan
+    #: (A, B) when only samples A..B-1 of a larger study were run (a part), else None
+    samples_range: tuple[int, int] | None = None
 
     def column(self, name: str) -> np.ndarray:
         """Per-sample values of an outcome field (``"final_error"``, ``"paper_bound"``, ...)."""
@@ -98,6 +100,8 @@ class MonteCarloResult:
             "horizon": self.horizon if math.isfinite(self.horizon) else None,
             "validation": self.validation,
         }
+        if self.samples_range is not None:
+            out["samples_range"] = list(self.samples_range)
         if per_sample:
             out["per_sample"] = [o.as_json() for o in self.outcomes]
         if curves:

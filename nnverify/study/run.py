@@ -87,6 +87,7 @@ def plan(
     validate: int | None = None,
     bounds: bool = True,
     bound_effort: str = "fast",
+    samples_range: tuple[int, int] | None = None,
 ) -> "Plan":
     """Validate the arguments of one study and cut it into tasks (see :func:`run_montecarlo`).
 
@@ -123,6 +124,9 @@ def plan(
         Compute the per-sample bounds (paper, corrected, worst case).
     bound_effort : {"fast", "full"}
         Worst-case engine effort per sample ("fast" is meant for Monte Carlo).
+    samples_range : (int, int), optional
+        (A, B): run only samples A..B-1 of the K-sample study, with their usual seeds (a part of
+        a study split over jobs; :mod:`nnverify.study.parts` merges the parts).
 
     Returns
     -------
@@ -158,14 +162,32 @@ def plan(
     source, label = _source(system, problem, seed)
     cfg = SampleConfig(t_end=T, method=method, step=float(step), bounds=bool(bounds), design=design,
                        bound_effort=bound_effort)
-    tasks = _tasks(source, problem, K, seed, cfg, design)
+    lo, hi = check_range(samples_range, K)
+    tasks = _tasks(source, problem, K, seed, cfg, design, indices=list(range(lo, hi)))
     val_tasks: list[tuple] = []
-    if method == "sampled" and n_val:
+    val_idx = [k for k in range(min(n_val, K)) if lo <= k < hi]
+    if method == "sampled" and val_idx:
         vcfg = SampleConfig(t_end=math.inf if t_end is None else T, method="event", bounds=False, design=design,
                             delta_check_samples=0)
-        val_tasks = _tasks(source, problem, min(n_val, K), seed, vcfg, design)
+        val_tasks = _tasks(source, problem, K, seed, vcfg, design, indices=val_idx)
     return Plan(problem=problem, K=K, seed=seed, workers=workers, npts=npts, T=T, step=float(step),
-                 method=method, source=source, label=label, design=design, tasks=tasks, val_tasks=val_tasks)
+                method=method, source=source, label=label, design=design, tasks=tasks, val_tasks=val_tasks,
+                samples_range=None if samples_range is None else (lo, hi))
+
+
+def check_range(samples_range: Any, K: int) -> tuple[int, int]:
+    """(A, B) with 0 <= A < B <= K (the whole study when ``samples_range`` is None)."""
+    if samples_range is None:
+        return 0, K
+    try:
+        lo, hi = samples_range
+    except (TypeError, ValueError):
+        raise InvalidInput(f"samples_range must be a pair (A, B), got {samples_range!r}") from None
+    lo = _check_int(lo, "samples_range start", 0)
+    hi = _check_int(hi, "samples_range end", 1)
+    if not lo < hi <= K:
+        raise InvalidInput(f"samples_range {lo}:{hi} must satisfy 0 <= A < B <= samples = {K}")
+    return lo, hi
 
 
 def _positive_float(value: Any, name: str) -> float:
@@ -200,6 +222,9 @@ class Plan:
     design: StudyDesign
     tasks: list[tuple]
     val_tasks: list[tuple]
+    samples_range: tuple[int, int] | None = None
+    #: the study's design as JSON when it is rebuilt from parts (else taken from design/source)
+    design_json: dict | None = None
 
 
 def finish(plan: Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcome], seconds: float) -> MonteCarloResult:
@@ -212,20 +237,21 @@ def finish(plan: Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcome]
     stats = error_statistics(grid, curves)
     notes = sorted({n for o in outcomes for n in o.notes})
     validation = None
+    by_index = {o.index: k for k, o in enumerate(outcomes)}
     if exact:
         rows = []
-        for e in exact:
-            o = outcomes[e.index]
+        for e in sorted(exact, key=lambda o: o.index):
+            o = outcomes[by_index[e.index]]
             rows.append({
                 "index": e.index, "agents": e.n_agents, "final_event": e.final_error, "final_sampled": o.final_error,
                 "final_abs_diff": abs(e.final_error - o.final_error),
-                "curve_max_abs_diff": float(np.max(np.abs(curve_on_grid(e, grid) - curves[e.index]))),
+                "curve_max_abs_diff": float(np.max(np.abs(curve_on_grid(e, grid) - curves[by_index[e.index]]))),
                 "event_seconds": e.sim_seconds, "event_certified": e.certified,
             })
         validation = {"samples": rows, "max_final_abs_diff": max(r["final_abs_diff"] for r in rows),
                       "max_curve_abs_diff": max(r["curve_max_abs_diff"] for r in rows), "step": float(step)}
     source = plan.source
-    design_json = plan.design.as_json() if source == "paper" else {
+    design_json = plan.design_json if plan.design_json is not None else plan.design.as_json() if source == "paper" else {
         "initial_states": "random around base state", "base": source.base.tolist(), "scale": source.scale}
     if plan.method == "event":
         meth = ("exact event-driven (float mode); error curves evaluated exactly on the grid from the "
@@ -235,11 +261,12 @@ def finish(plan: Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcome]
                 f"t = {SAMPLED_UNTIL:g}, then event-driven for samples still moving; error curves interpolated "
                 "linearly between samples")
     res = MonteCarloResult(
-        problem=plan.problem, seed=plan.seed, samples=plan.K, source=plan.label, times=grid, curves=curves,
+        problem=plan.problem, seed=plan.seed, samples=len(outcomes), source=plan.label, times=grid, curves=curves,
         statistics=stats, outcomes=outcomes, counts=_counts(outcomes), design=design_json, method=meth,
         workers=plan.workers, seconds=seconds, notes=notes,
     )
     res.validation = validation
+    res.samples_range = plan.samples_range
     res.horizon = T
     res.counts["settled_after_grid_end"] = moving
     res.counts["latest_settle_time"] = max(_settle_time(o) for o in outcomes)
