@@ -13,9 +13,10 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+from contextlib import ExitStack
 
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
-from nnverify.cli.shared_study import add_study_arguments
+from nnverify.cli.shared_study import add_study_arguments, study_executor
 from nnverify.errors import InvalidInput
 from nnverify.report.write import write_report
 
@@ -53,11 +54,12 @@ def run(args: argparse.Namespace) -> int:
     if args.no_bounds:
 
         raise InvalidInput("nnverify report: --no-bounds is not supported (a report always shows the bounds)")
-    res = write_report(
-        args.out, samples=args.samples, seed=args.seed, system=args.system, workers=args.workers,
-        audit=not args.no_audit, t_end=args.t_end, grid_points=args.grid_points,
-        progress=show_progress(args), command=reproduce_command(args),
-    )
+    with ExitStack() as stack:  # --scheduler: the samples run on Dask, figures are drawn here
+        res = write_report(
+            args.out, samples=args.samples, seed=args.seed, system=args.system, workers=args.workers,
+            audit=not args.no_audit, t_end=args.t_end, grid_points=args.grid_points,
+            progress=show_progress(args), command=reproduce_command(args), executor=study_executor(args, stack),
+        )
     if args.json:
         emit_json(res.as_json())
     else:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from contextlib import ExitStack
 from typing import Any
 
 from nnverify.errors import InvalidInput
 from nnverify.loop.system import load_system
+from nnverify.study.cluster import DEFAULT_CONNECT_TIMEOUT, scheduler_executor
 
 
 def _number(name: str, cast: type, ok, requirement: str, noun: str | None = None):  # noqa: ANN202
@@ -50,6 +52,25 @@ def add_study_arguments(parser: argparse.ArgumentParser, *, default_samples: int
                         help="points of the common time grid (default 241)")
     parser.add_argument("--no-bounds", action="store_true", help="skip the per-sample bounds")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_scheduler_arguments(parser)
+
+
+def add_scheduler_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--scheduler ADDRESS`` and ``--connect-timeout SECONDS`` (montecarlo, report, sweep)."""
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="run the samples on this running Dask scheduler (e.g. tcp://127.0.0.1:8786; "
+                             "needs nnverify[dask]); default: local worker processes, nothing to start")
+    parser.add_argument("--connect-timeout", metavar="SECONDS", type=_positive_int("--connect-timeout"),
+                        default=DEFAULT_CONNECT_TIMEOUT,
+                        help=f"seconds to wait for the scheduler when connecting (default {DEFAULT_CONNECT_TIMEOUT}; "
+                             "the connection only)")
+
+
+def study_executor(args: argparse.Namespace, stack: ExitStack) -> Any:
+    """The Dask executor of ``--scheduler`` (closed with ``stack``), or None for the local pool."""
+    if getattr(args, "scheduler", None) is None:
+        return None
+    return stack.enter_context(scheduler_executor(args.scheduler, connect_timeout=args.connect_timeout))
 
 
 def study_source(args: argparse.Namespace) -> Any:
