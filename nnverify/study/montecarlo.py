@@ -191,12 +191,24 @@ def _execute(problems: Any, workers: int, progress: bool, executor: Executor | N
     for p in probs:
         sysp = systems.get(p) if isinstance(systems, dict) else systems
         plans.append(plan(p, workers=workers, system=sysp, **kwargs))
+    got, seconds = execute_plans(plans, workers=workers, progress=progress, executor=executor,
+                                 label="montecarlo " + "+".join(probs))
+    return plans, got, seconds
+
+
+def execute_plans(plans: list[Any], *, workers: int = 2, progress: bool = False, executor: Executor | None = None,
+                  label: str = "montecarlo") -> tuple[dict[tuple[int, str], list[SampleOutcome]], float]:
+    """Run the tasks of planned studies on one executor, longest first; outcomes keyed (study, kind).
+
+    ``plans`` come from :func:`nnverify.study.run.plan`; assemble study i with
+    ``finish(plans[i], got.get((i, "val"), []), got.get((i, "run"), []), seconds)``.
+    """
+    check_executor(executor)
     keyed = [(i, "val", t) for i, pl in enumerate(plans) for t in pl.val_tasks] + \
             [(i, "run", t) for i, pl in enumerate(plans) for t in pl.tasks]
     order = sorted(range(len(keyed)), key=lambda q: -cost(keyed[q][2]))  # longest first
     total = sum(len(t[2]) for pl in plans for t in pl.tasks)
     t0 = time.perf_counter()
-    label = "montecarlo " + "+".join(probs)
     with progress_bar(total, label, enabled=progress) as bar:
         parts = ordered_map(run_chunk, [keyed[q][2] for q in order], workers=workers, executor=executor, progress=bar,
                             weights=[0 if keyed[q][1] == "val" else len(keyed[q][2][2]) for q in order])
@@ -205,4 +217,4 @@ def _execute(problems: Any, workers: int, progress: bool, executor: Executor | N
     for q, part in zip(order, parts):
         i, kind, _ = keyed[q]
         got.setdefault((i, kind), []).extend(part)
-    return plans, got, seconds
+    return got, seconds

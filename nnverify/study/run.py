@@ -88,6 +88,7 @@ def plan(
     bounds: bool = True,
     bound_effort: str = "fast",
     samples_range: tuple[int, int] | None = None,
+    worst_case: bool = True,
 ) -> "Plan":
     """Validate the arguments of one study and cut it into tasks (see :func:`run_montecarlo`).
 
@@ -127,6 +128,8 @@ def plan(
     samples_range : (int, int), optional
         (A, B): run only samples A..B-1 of the K-sample study, with their usual seeds (a part of
         a study split over jobs; :mod:`nnverify.study.parts` merges the parts).
+    worst_case : bool
+        Consensus: False skips the worst-case engine (paper and corrected bounds only).
 
     Returns
     -------
@@ -161,7 +164,7 @@ def plan(
         raise InvalidInput(f"design must be a StudyDesign, got {type(design).__name__}")
     source, label = _source(system, problem, seed)
     cfg = SampleConfig(t_end=T, method=method, step=float(step), bounds=bool(bounds), design=design,
-                       bound_effort=bound_effort)
+                       bound_effort=bound_effort, worst_case=bool(worst_case))
     lo, hi = check_range(samples_range, K)
     tasks = _tasks(source, problem, K, seed, cfg, design, indices=list(range(lo, hi)))
     val_tasks: list[tuple] = []
@@ -274,8 +277,9 @@ def finish(plan: Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcome]
 
 
 def cost(task: tuple) -> float:
+    """Relative cost of a task, to start the longest first (never changes a result)."""
     cfg = task[4]
-    n = len(task[2])
+    n = len(task[2]) * (task[0].system.n_agents ** 2 if isinstance(task[0], UserSource) else 1)
     if not cfg.bounds:  # validation runs: event-driven formation is the slowest per sample
         return 20.0 * n
     return (3.0 if task[1] == "formation" else 1.0) * n

@@ -25,7 +25,8 @@ from nnverify.loop.simulation import simulate
 from nnverify.loop.simulation import batch_arrays, simulate_sampled_batch
 from nnverify.geometry.actionset import action_set
 from nnverify.loop.graphs import Graph
-from nnverify.bounds.consensus import consensus_bounds
+from nnverify.bounds.consensus import consensus_bounds, corrected_bound, paper_bound
+from nnverify.loop.graphs import lambda2
 from nnverify.bounds.formation import formation_bounds
 from nnverify.geometry.voronoi import delta
 
@@ -46,6 +47,9 @@ class SampleConfig:
     slide_step: float = 0.5
     bound_effort: str = "fast"
     sampled_until: float = 60.0
+    #: False: consensus bounds without the worst-case engine (paper and corrected bounds only;
+    #: for large N, where the engine is too slow for a study)
+    worst_case: bool = True
 
 
 @dataclass(frozen=True)
@@ -320,6 +324,20 @@ def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str,
     return out
 
 
+def _closed_form_bounds(S: Any, out: SampleOutcome) -> None:
+    """Consensus paper and corrected bounds only (no worst-case engine), with a note saying so."""
+    t0 = time.perf_counter()
+    try:
+        out.paper_bound = float(paper_bound(S))
+        out.corrected_bound = float(corrected_bound(S))
+        out.lambda2 = float(lambda2(S.graph))
+        out.notes.append("worst case over Psi not computed (paper and corrected bounds only)")
+    except NNVerifyError as exc:
+        out.notes.append(f"bounds failed: {type(exc).__name__}: {exc}")
+    finally:
+        out.bound_seconds = time.perf_counter() - t0
+
+
 def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effort: str) -> None:
     t0 = time.perf_counter()
     try:
@@ -390,6 +408,8 @@ def run_chunk(task: tuple) -> list[SampleOutcome]:
                                           for U, d in zip(S.action_sets, meta["deltas"]))
             except ImportError as exc:
                 out.notes.append(f"delta not checked: {exc}")
-        if cfg.bounds:
+        if cfg.bounds and problem == "consensus" and not cfg.worst_case:
+            _closed_form_bounds(S, out)
+        elif cfg.bounds:
             _bounds(S, problem, out.initial_error, out, cfg.bound_effort)
     return outs
