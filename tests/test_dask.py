@@ -11,6 +11,7 @@ from nnverify.errors import InvalidInput
 from nnverify.study.cluster import scheduler_executor
 from nnverify.study.montecarlo import run_part, run_studies
 from nnverify.study.parts import merge_parts
+from nnverify.study.sweep import run_sweep
 from test_dask_parts import assert_same_study
 
 distributed = pytest.importorskip("distributed")
@@ -67,3 +68,11 @@ def test_connect_timeout_must_be_a_count() -> None:
     with pytest.raises(InvalidInput, match="positive integer"):
         with scheduler_executor("tcp://127.0.0.1:9", connect_timeout=0.5):  # type: ignore[arg-type]
             pass
+
+
+def test_sweep_on_dask_matches_local(cluster) -> None:
+    kw = dict(families=("path", "star"), shapes=("triangle",), samples=2, seed=1)
+    local = run_sweep((4, 6), workers=1, **kw)
+    with scheduler_executor(cluster.scheduler_address, connect_timeout=30) as ex:
+        dask = run_sweep((4, 6), executor=ex, **kw)
+    assert [c.as_json() for c in dask.cells] == [c.as_json() for c in local.cells]

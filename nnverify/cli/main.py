@@ -52,6 +52,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("report", "write the Markdown + PDF report (default: reproduce the paper)"),
     "design": ("design", "design certified action sets (min delta/margin) or per-agent budgets for a target error"),
     "schema": ("schema", "print the JSON Schema of a file format (actions or system)"),
+    "sweep": ("sweep", "a grid of small studies over N, graphs, set scales and shapes: bound tightness"),
 }
 
 # --- exit 3: valid input, decision not certified --------------------------------------------
