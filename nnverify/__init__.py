@@ -85,6 +85,8 @@ _LAZY = {
 }
 # graphs from networkx (labels kept both ways)
 _LAZY.update({"as_graph": "loop", "from_networkx": "loop", "to_networkx": "loop"})
+# studies split over jobs, on a Dask cluster, and the sweep grid
+_LAZY.update({"run_part": "study", "merge_parts": "study", "scheduler_executor": "study", "run_sweep": "study"})
 
 if TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the names load lazily
     from nnverify.geometry import (
@@ -128,6 +130,12 @@ if TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the na
     )
     from nnverify.study import (
         run_montecarlo as run_montecarlo,
+    )
+    from nnverify.study import (
+        merge_parts as merge_parts,
+        run_part as run_part,
+        run_sweep as run_sweep,
+        scheduler_executor as scheduler_executor,
     )
     from nnverify.report import (
         write_report as write_report,

@@ -10,10 +10,15 @@ from nnverify.study.montecarlo import (
     draw_sample,
     error_statistics,
     run_montecarlo,
+    run_part,
     run_studies,
     sample_system,
     user_source,
 )
+from nnverify.study.cluster import scheduler_executor
+from nnverify.study.parts import merge_parts
+from nnverify.study.sweep import SweepCell, SweepResult, run_sweep
+from nnverify.study.sweep_report import write_sweep
 from nnverify.study.design import (
     triangle_actions,
 )
@@ -30,15 +35,22 @@ __all__ = [
     "MonteCarloResult",
     "StudyDesign",
     "StudySample",
+    "SweepCell",
+    "SweepResult",
     "draw_sample",
+    "merge_parts",
     "error_statistics",
     "plot_bounds_per_sample",
     "plot_error_statistics",
     "plot_trajectory",
     "plot_voronoi_cells",
     "run_montecarlo",
+    "run_part",
     "run_studies",
+    "run_sweep",
     "sample_system",
+    "scheduler_executor",
     "triangle_actions",
     "user_source",
+    "write_sweep",
 ]
