@@ -98,7 +98,8 @@ def main() -> None:
         lines.append(f"| {r['study']} | {r['local_s']:.1f} | {r['dask_s']:.1f} | {r['ratio']:.2f} | "
                      f"{r['overhead_ms_per_sample']:.2f} | {'yes' if r['identical'] else 'NO'} |")
     lines += ["", "The 10,000-sample row simulates only (bounds=False): with the per-sample bounds the same "
-              "study takes about four times longer, more than fits on this shared machine."]
+              "study takes about four times longer, more than fits on this shared machine. A negative "
+              "overhead means the difference is within the noise of the shared machine."]
     (OUT / "dask.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -76,3 +76,20 @@ def test_sweep_on_dask_matches_local(cluster) -> None:
     with scheduler_executor(cluster.scheduler_address, connect_timeout=30) as ex:
         dask = run_sweep((4, 6), executor=ex, **kw)
     assert [c.as_json() for c in dask.cells] == [c.as_json() for c in local.cells]
+
+
+def test_cli_report_on_scheduler_matches_local(cluster, tmp_path, capsys) -> None:
+    base = ["report", "--samples", "2", "--grid-points", "11", "--no-audit", "--json", "-q"]
+    assert main(base + ["--out", str(tmp_path / "local")]) == main(
+        base + ["--out", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address])
+    runs = [json.loads(x) for x in capsys.readouterr().out.replace("}\n{", "}\n\x00{").split("\x00")]
+    assert runs[0]["counts"] == runs[1]["counts"]
+
+    def per_sample(d):
+        data = json.loads((tmp_path / d / "data.json").read_text())
+        text = json.dumps(data)
+        assert "final_error" in text
+        return [{k: v for k, v in s.items() if not k.endswith("seconds")}
+                for p in sorted(data["studies"]) for s in data["studies"][p]["per_sample"]]
+
+    assert per_sample("local") == per_sample("dask")
