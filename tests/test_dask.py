@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from test_dask_parts import assert_same_study
 
 from nnverify.cli.main import main
 from nnverify.errors import InvalidInput
@@ -12,7 +13,6 @@ from nnverify.study.cluster import scheduler_executor
 from nnverify.study.montecarlo import run_part, run_studies
 from nnverify.study.parts import merge_parts
 from nnverify.study.sweep import run_sweep
-from test_dask_parts import assert_same_study
 
 distributed = pytest.importorskip("distributed")
 

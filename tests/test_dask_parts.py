@@ -58,7 +58,7 @@ def test_merged_parts_equal_unsplit(problem, K, cuts) -> None:
 
 def test_part_keeps_seeds_of_whole_study() -> None:
     whole = run_studies(["consensus"], samples=5, seed=1, workers=1, bounds=False)["consensus"]
-    res, part = run_part("consensus", samples_range=(2, 4), samples=5, seed=1, workers=1, bounds=False)
+    res, _ = run_part("consensus", samples_range=(2, 4), samples=5, seed=1, workers=1, bounds=False)
     assert [o.index for o in res.outcomes] == [2, 3] and res.samples == 2 and res.samples_range == (2, 4)
     assert_same_outcomes(res.outcomes, whole.outcomes[2:4])
 

@@ -27,7 +27,7 @@ def test_cell_system_is_seeded_per_cell() -> None:
     a = cell_system(6, "strip", "dirichlet", "square", seed=1)
     b = cell_system(6, "strip", "dirichlet", "square", seed=1)
     c = cell_system(6, "strip", "dirichlet", "square", seed=2)
-    pts = lambda S: np.concatenate([np.asarray(U.points, dtype=float) for U in S.action_sets])  # noqa: E731
+    pts = lambda S: np.concatenate([np.asarray(U.points, dtype=float) for U in S.action_sets])
     assert np.array_equal(pts(a), pts(b)) and not np.array_equal(pts(a), pts(c))
     assert a.n_agents == 6 and all(U.size == 5 for U in a.action_sets)
     # equal scales: every U_i is the same square up to rotation, so the same delta_i

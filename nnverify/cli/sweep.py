@@ -13,13 +13,25 @@ import sys
 from contextlib import ExitStack
 
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, show_progress
-from nnverify.cli.shared_study import _positive_int, _seed, add_scheduler_arguments, study_executor
-from nnverify.study.sweep import DEFAULT_N, DISTRIBUTIONS, FAMILIES, SHAPES, WORST_CASE_MAX_AGENTS, run_sweep
+from nnverify.cli.shared_study import (
+    _positive_int,
+    _seed,
+    add_scheduler_arguments,
+    study_executor,
+)
+from nnverify.study.sweep import (
+    DEFAULT_N,
+    DISTRIBUTIONS,
+    FAMILIES,
+    SHAPES,
+    WORST_CASE_MAX_AGENTS,
+    run_sweep,
+)
 from nnverify.study.sweep_report import write_sweep
 
 
-def _list(name: str, allowed: object = None, cast: type = str):  # noqa: ANN202
-    def parse(text: str):  # noqa: ANN202
+def _list(name: str, allowed: object = None, cast: type = str):
+    def parse(text: str):
         items = [t.strip() for t in text.split(",") if t.strip()]
         try:
             vals = [cast(t) for t in items]

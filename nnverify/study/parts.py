@@ -61,7 +61,7 @@ def outcome_to_json(o: SampleOutcome) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for f in dataclasses.fields(o):
         v = getattr(o, f.name)
-        if f.name in _ARRAYS:
+        if f.name in _ARRAYS or isinstance(v, np.ndarray):
             out[f.name] = _arr(v)
         elif f.name == "edges":
             out[f.name] = [[int(i), int(j)] for i, j in v]
@@ -85,10 +85,12 @@ def outcome_from_json(j: Any, where: str = "part") -> SampleOutcome:
     kw: dict[str, Any] = {}
     for f in dataclasses.fields(SampleOutcome):
         if f.name not in j:
+            if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING:
+                continue  # a field added after the part was written: its default
             raise InvalidInput(f"{where}: sample misses {f.name!r}")
         v = j[f.name]
         try:
-            if f.name in _ARRAYS:
+            if f.name in _ARRAYS or "ndarray" in str(f.type):
                 kw[f.name] = _unarr(v, f"{where}: {f.name}")
             elif f.name == "edges":
                 kw[f.name] = tuple((int(a), int(b)) for a, b in v)

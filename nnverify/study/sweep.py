@@ -43,7 +43,7 @@ from nnverify.study.result import MonteCarloResult, check_int, violations
 from nnverify.study.run import finish, plan
 from nnverify.study.user import user_source
 
-__all__ = ["FAMILIES", "SHAPES", "DISTRIBUTIONS", "SweepCell", "SweepResult", "cell_system", "run_sweep"]
+__all__ = ["DISTRIBUTIONS", "FAMILIES", "SHAPES", "SweepCell", "SweepResult", "cell_system", "run_sweep"]
 
 FAMILIES = {"path": path_graph, "cycle": cycle_graph, "star": star_graph, "strip": triangle_strip_graph,
             "complete": complete_graph}
