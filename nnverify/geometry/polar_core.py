@@ -213,8 +213,9 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
     if isinstance(res, tuple):
         ray = np.array([float(c) for c in res[1]])
         ray = ray / (np.linalg.norm(ray) or 1.0)
-        raise _unbounded(where, "(A1) fails: the polar set contains the ray with direction "
-                                f"({', '.join(f'{c:.6g}' for c in ray)}) (exact, PPL), it is unbounded")
+        raise _unbounded(where, "(A1) fails: 0 is not in the interior of conv(U) (all actions lie in a closed "
+                                "half-space through 0), so the cell is unbounded: it contains the ray with direction "
+                                f"({', '.join(f'{c:.6g}' for c in ray)}) (exact)")
     m = len(G[0])
     verts, tight = list(res.vertices), list(res.tight)
     if m == 2:  # counter-clockwise by exact angle
