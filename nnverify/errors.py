@@ -14,6 +14,7 @@ __all__ = [
     "NNVerifyError",
     "NotCertified",
     "SolverFailure",
+    "Undecided",
     "check_argument",
 ]
 
@@ -46,6 +47,28 @@ class SolverFailure(NNVerifyError, RuntimeError):
 
 class NotCertified(NNVerifyError, RuntimeError):
     """A certificate failed its exact re-verification, so no verified answer can be given."""
+
+
+class Undecided(NNVerifyError, ArithmeticError):
+    """Valid input whose decision cannot be certified exactly (SPEC exit code 3).
+
+    Raised when a sign or zero decision about a transcendental number (e.g. ``sin(1/2)``) is
+    needed that no exact method of nnverify settles: the ball enclosure still contains 0 at the
+    precision budget and no theorem reduces the zero test to an identity.
+
+    Attributes
+    ----------
+    reason : str
+        Why the decision is open.
+    enclosures : list of dict
+        Certified enclosures ``{"what": ..., "lower": ..., "upper": ...}`` of the numbers that
+        could not be decided (floats rounded outwards).
+    """
+
+    def __init__(self, reason: str, *, enclosures: list[dict] | None = None) -> None:
+        super().__init__(reason)
+        self.reason = reason
+        self.enclosures = list(enclosures or [])
 
 
 def check_argument(condition: bool, message: str, *args: object) -> None:

@@ -1,0 +1,474 @@
+"""Exact real algebraic numbers: elements of a real number field Q(theta).
+
+The one exact number type of nnverify for non-rational coordinates.  A field ``K = Q(theta)``
+is given by the minimal polynomial ``f`` of ``theta`` (monic, rational coefficients,
+irreducible over Q) and by a certified enclosure of ``theta`` at any working precision
+(an :class:`flint.arb` ball that contains ``theta``, shrinking as the precision grows).  An
+element is an :class:`flint.fmpq_poly` ``p`` of degree < deg f standing for ``p(theta)``:
+
+* ``+ - * /`` are polynomial operations modulo ``f`` (division by the extended Euclidean
+  algorithm; ``f`` irreducible makes every non-zero residue invertible);
+* **zero is decided exactly**: ``p(theta) = 0`` iff ``p = 0`` as a polynomial (``f`` is the
+  minimal polynomial and deg p < deg f);
+* the sign of a non-zero element is read from ``arb`` ball evaluation of ``p`` at the enclosure
+  of ``theta`` with doubling precision; the loop terminates because ``p(theta) != 0`` and the
+  balls shrink to the point ``p(theta)``.
+
+Results of degree 0 are returned as :class:`flint.fmpq`, so rationals stay on the fast
+rational type.  Elements of two different fields are combined in a common field (the larger
+cyclotomic field for trigonometric constants, otherwise a compositum computed by
+:mod:`nnverify.numbers.compositum`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import flint
+
+__all__ = ["CosField", "FieldElem", "GenField", "NumberField", "arb_at", "exact_sign_of", "is_field_elem"]
+
+Rational = flint.fmpq
+_PREC0 = 64
+
+
+class NumberField:
+    """A real number field Q(theta) (see the module docstring).
+
+    Attributes
+    ----------
+    modulus : flint.fmpq_poly
+        Monic minimal polynomial f of theta.
+    degree : int
+        deg f = [K : Q] (>= 2; degree-1 fields are never built, rationals are fmpq).
+    key : tuple
+        Identity used to cache embeddings.
+    """
+
+    modulus: flint.fmpq_poly
+    degree: int
+    key: tuple
+
+    def __init__(self) -> None:
+        self._theta: dict[int, flint.arb] = {}
+        self._numer = None
+
+    def _enclose(self, prec: int) -> flint.arb:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def theta(self, prec: int) -> flint.arb:
+        """A ball containing theta, computed at ``prec`` bits (cached)."""
+        hit = self._theta.get(prec)
+        if hit is None:
+            old = flint.ctx.prec
+            flint.ctx.prec = prec
+            try:
+                hit = self._enclose(prec)
+            finally:
+                flint.ctx.prec = old
+            self._theta[prec] = hit
+        return hit
+
+    def theta_sympy(self):  # pragma: no cover - abstract
+        """theta as a sympy expression (printing only)."""
+        raise NotImplementedError
+
+    def element(self, p: flint.fmpq_poly) -> "Rational | FieldElem":
+        """The number ``p(theta)``, reduced (a rational when it has degree 0)."""
+        if p.degree() >= self.degree:
+            p = p % self.modulus
+        if p.degree() <= 0:
+            return p[0] if p.degree() == 0 else Rational(0)
+        return FieldElem(self, p)
+
+    def gen(self) -> "FieldElem":
+        return FieldElem(self, flint.fmpq_poly([0, 1]))
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(degree={self.degree}, key={self.key!r})"
+
+
+def _dickson(n: int) -> list[flint.fmpq_poly]:
+    """D_0..D_n with D_k(z + 1/z) = z^k + z^-k (D_0 = 2, D_1 = x)."""
+    x = flint.fmpq_poly([0, 1])
+    out = [flint.fmpq_poly([2]), x]
+    for _ in range(2, n + 1):
+        out.append(x * out[-1] - out[-2])
+    return out[: n + 1]
+
+
+class CosField(NumberField):
+    """Q(2 cos(2 pi / M)), the maximal real subfield of the M-th cyclotomic field.
+
+    Its minimal polynomial comes from the reciprocal cyclotomic polynomial:
+    Phi_M(z) / z^d = a_d + sum_k a_{d+k} (z^k + z^-k) = a_d + sum_k a_{d+k} D_k(x) with
+    x = z + 1/z (D_k the Dickson polynomials), d = phi(M) / 2.
+    """
+
+    def __init__(self, M: int) -> None:
+        super().__init__()
+        self.M = M
+        phi = flint.fmpz_poly.cyclotomic(M)
+        coeffs = [int(c) for c in phi.coeffs()]
+        d = (len(coeffs) - 1) // 2
+        D = _dickson(d)
+        f = flint.fmpq_poly([coeffs[d]])
+        for k in range(1, d + 1):
+            f += coeffs[d + k] * D[k]
+        self.modulus = f
+        self.degree = d
+        self.key = ("cos", M)
+        self._cos: dict[int, Any] = {}
+
+    def _enclose(self, prec: int) -> flint.arb:
+        return 2 * flint.arb.cos_pi_fmpq(flint.fmpq(2, self.M))
+
+    def theta_sympy(self):
+        import sympy as sp
+
+        return 2 * sp.cos(2 * sp.pi / self.M)
+
+    def cos2pi(self, j: int):
+        """cos(2 pi j / M) as an element of this field: D_j(theta) / 2 reduced mod f."""
+        j %= self.M
+        hit = self._cos.get(j)
+        if hit is None:
+            x = flint.fmpq_poly([0, 1])
+            a, b = flint.fmpq_poly([2]), x  # D_0, D_1 (reduced as we go)
+            if j == 0:
+                p = a
+            else:
+                for _ in range(j - 1):
+                    a, b = b, (x * b - a) % self.modulus
+                p = b
+            hit = self.element(p / 2)
+            self._cos[j] = hit
+        return hit
+
+
+class GenField(NumberField):
+    """Q(theta) for a general real algebraic theta: minimal polynomial + enclosure function."""
+
+    _count = 0
+
+    def __init__(self, modulus: flint.fmpq_poly, enclose: Callable[[int], flint.arb], sym: Callable[[], Any]) -> None:
+        super().__init__()
+        lead = modulus[modulus.degree()]
+        self.modulus = modulus / lead
+        self.degree = modulus.degree()
+        GenField._count += 1
+        self.key = ("gen", GenField._count)
+        self._enc = enclose
+        self._sym = sym
+
+    def _enclose(self, prec: int) -> flint.arb:
+        return self._enc(prec)
+
+    def theta_sympy(self):
+        return self._sym()
+
+
+_COS_FIELDS: dict[int, CosField] = {}
+
+
+def cos_field(M: int) -> CosField:
+    """The (cached) field Q(2 cos(2 pi / M))."""
+    K = _COS_FIELDS.get(M)
+    if K is None:
+        K = CosField(M)
+        _COS_FIELDS[M] = K
+    return K
+
+
+def _poly_at(p: flint.fmpq_poly, K: NumberField, prec: int) -> flint.arb:
+    """A ball containing p(theta) (p's numerator at the theta ball, divided by its denominator)."""
+    old = flint.ctx.prec
+    flint.ctx.prec = prec
+    try:
+        num = flint.arb_poly([int(c) for c in p.numer().coeffs()])
+        return num(K.theta(prec)) / int(p.denom())
+    finally:
+        flint.ctx.prec = old
+
+
+# ---- combining fields -------------------------------------------------------------------------
+
+_EMBED: dict[tuple, tuple] = {}
+# hook set by nnverify.numbers.compositum (kept out of this module to stay small)
+_compositum: list[Callable] = []
+
+
+def _common(K1: NumberField, K2: NumberField):
+    """(L, e1, e2): a field containing both and the images e_i in L of theta_i (L-elements)."""
+    key = (K1.key, K2.key)
+    hit = _EMBED.get(key)
+    if hit is not None:
+        return hit
+    if isinstance(K1, CosField) and isinstance(K2, CosField) and _cos_degree(math.lcm(K1.M, K2.M)) <= _MAX_COS_DEGREE:
+        N = math.lcm(K1.M, K2.M)
+        L = cos_field(N)
+        hit = (L, 2 * L.cos2pi(N // K1.M), 2 * L.cos2pi(N // K2.M))
+    else:
+        hit = _compositum[0](K1, K2)
+    _EMBED[key] = hit
+    return hit
+
+
+_MAX_COS_DEGREE = 96
+
+
+def _cos_degree(M: int) -> int:
+    phi = M
+    n = M
+    p = 2
+    while p * p <= n:
+        if n % p == 0:
+            while n % p == 0:
+                n //= p
+            phi -= phi // p
+        p += 1
+    if n > 1:
+        phi -= phi // n
+    return max(phi // 2, 1)
+
+
+def _embed(x: "FieldElem", L: NumberField, image) -> "Rational | FieldElem":
+    """p(theta) with theta -> image (an element of L): Horner evaluation in L."""
+    acc: Any = Rational(0)
+    for c in reversed(x.p.coeffs()):
+        acc = acc * image + c
+    return acc
+
+
+def _lift(x: "FieldElem", K: NumberField) -> "Rational | FieldElem":
+    if x.K is K:
+        return x
+    L, e1, _ = _common(x.K, K)
+    return _embed(x, L, e1)
+
+
+# ---- elements ---------------------------------------------------------------------------------
+
+
+def is_field_elem(x: object) -> bool:
+    return isinstance(x, FieldElem)
+
+
+class FieldElem:
+    """p(theta) in K = Q(theta), p of degree 1 .. deg f - 1 (so never rational)."""
+
+    __slots__ = ("K", "p", "_sign")
+
+    def __init__(self, K: NumberField, p: flint.fmpq_poly) -> None:
+        self.K = K
+        self.p = p
+        self._sign: int | None = None
+
+    # coercion: returns (K, p_self, p_other) in one field
+    def _pair(self, other: Any):
+        if isinstance(other, FieldElem):
+            if other.K is self.K:
+                return self.K, self.p, other.p
+            L, e1, e2 = _common(self.K, other.K)
+            a = _embed(self, L, e1)
+            b = _embed(other, L, e2)
+            return L, _poly_of(a, L), _poly_of(b, L)
+        if isinstance(other, (int, Rational)) and not isinstance(other, bool):
+            return self.K, self.p, flint.fmpq_poly([other])
+        from fractions import Fraction
+
+        if isinstance(other, Fraction):
+            return self.K, self.p, flint.fmpq_poly([Rational(other.numerator, other.denominator)])
+        return None
+
+    def __add__(self, other):
+        t = self._pair(other)
+        if t is None:
+            return NotImplemented
+        K, a, b = t
+        return K.element(a + b)
+
+    __radd__ = __add__
+
+    def __sub__(self, other):
+        t = self._pair(other)
+        if t is None:
+            return NotImplemented
+        K, a, b = t
+        return K.element(a - b)
+
+    def __rsub__(self, other):
+        t = self._pair(other)
+        if t is None:
+            return NotImplemented
+        K, a, b = t
+        return K.element(b - a)
+
+    def __mul__(self, other):
+        t = self._pair(other)
+        if t is None:
+            return NotImplemented
+        K, a, b = t
+        return K.element((a * b) % K.modulus)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other):
+        t = self._pair(other)
+        if t is None:
+            return NotImplemented
+        K, a, b = t
+        return K.element((a * _inverse(b, K)) % K.modulus)
+
+    def __rtruediv__(self, other):
+        t = self._pair(other)
+        if t is None:
+            return NotImplemented
+        K, a, b = t
+        return K.element((b * _inverse(a, K)) % K.modulus)
+
+    def __neg__(self):
+        return FieldElem(self.K, -self.p)
+
+    def __pos__(self):
+        return self
+
+    def __abs__(self):
+        return -self if self.sign() < 0 else self
+
+    def __pow__(self, n):
+        if not isinstance(n, int) or isinstance(n, bool):
+            return NotImplemented
+        if n < 0:
+            return (1 / self) ** (-n)
+        K = self.K
+        result = flint.fmpq_poly([1])
+        base = self.p
+        while n:
+            if n & 1:
+                result = (result * base) % K.modulus
+            n >>= 1
+            if n:
+                base = (base * base) % K.modulus
+        return K.element(result)
+
+    def inverse(self):
+        return 1 / self
+
+    # exact comparisons
+    def __eq__(self, other):
+        t = self._pair(other)
+        if t is None:
+            return NotImplemented
+        K, a, b = t
+        return a == b  # both reduced mod the minimal polynomial
+
+    def __ne__(self, other):
+        r = self.__eq__(other)
+        return r if r is NotImplemented else not r
+
+    def __hash__(self) -> int:
+        # equal numbers may be represented in different fields: one hash for all of them
+        return 0x5EED
+
+    def _cmp(self, other) -> int | None:
+        d = self - other
+        if d is NotImplemented:
+            return None
+        return exact_sign_of(d)
+
+    def __lt__(self, other):
+        s = self._cmp(other)
+        return NotImplemented if s is None else s < 0
+
+    def __le__(self, other):
+        s = self._cmp(other)
+        return NotImplemented if s is None else s <= 0
+
+    def __gt__(self, other):
+        s = self._cmp(other)
+        return NotImplemented if s is None else s > 0
+
+    def __ge__(self, other):
+        s = self._cmp(other)
+        return NotImplemented if s is None else s >= 0
+
+    def __bool__(self) -> bool:
+        return True  # a FieldElem is never 0 (degree >= 1 residue)
+
+    def sign(self) -> int:
+        """The sign of p(theta) (-1 or 1; never 0): arb evaluation at doubling precision."""
+        if self._sign is None:
+            prec = _PREC0
+            while True:
+                v = _poly_at(self.p, self.K, prec)
+                if v > 0:
+                    self._sign = 1
+                    break
+                if v < 0:
+                    self._sign = -1
+                    break
+                prec *= 2
+        return self._sign
+
+    def arb(self, prec: int = _PREC0) -> flint.arb:
+        """A ball containing the value, computed at ``prec`` bits."""
+        return _poly_at(self.p, self.K, prec)
+
+    def __float__(self) -> float:
+        prec = _PREC0
+        while True:
+            v = _poly_at(self.p, self.K, prec)
+            if v.rad() < abs(v.mid()) * 2.0**-60 or prec > 4096:
+                return float(v.mid())
+            prec *= 2
+
+    def to_sympy(self):
+        """p(theta) as a sympy expression (for printing)."""
+        import sympy as sp
+
+        t = self.K.theta_sympy()
+        return sp.Add(*[sp.Rational(int(c.p), int(c.q)) * t**k for k, c in enumerate(self.p.coeffs()) if c != 0])
+
+    def __str__(self) -> str:
+        return str(self.to_sympy())
+
+    def __repr__(self) -> str:
+        return f"FieldElem({self.p}, {self.K!r}) ~ {float(self):.17g}"
+
+
+def _poly_of(x: Any, K: NumberField) -> flint.fmpq_poly:
+    if isinstance(x, FieldElem):
+        if x.K is not K:
+            x = _lift(x, K)
+            if not isinstance(x, FieldElem):
+                return flint.fmpq_poly([x])
+        return x.p
+    return flint.fmpq_poly([x])
+
+
+def _inverse(b: flint.fmpq_poly, K: NumberField) -> flint.fmpq_poly:
+    if b.is_zero():
+        raise ZeroDivisionError("division by zero in a number field")
+    g, s, _ = b.xgcd(K.modulus)
+    return s / g[0]
+
+
+def exact_sign_of(x: Any) -> int:
+    """Sign of a rational or of a field element (exact)."""
+    if isinstance(x, FieldElem):
+        return x.sign()
+    return int(x > 0) - int(x < 0)
+
+
+def arb_at(x: Any, prec: int = _PREC0) -> flint.arb:
+    """A ball containing the rational or field element ``x``."""
+    if isinstance(x, FieldElem):
+        return x.arb(prec)
+    old = flint.ctx.prec
+    flint.ctx.prec = prec
+    try:
+        return flint.arb(Rational(x) if not isinstance(x, Rational) else x)
+    finally:
+        flint.ctx.prec = old
