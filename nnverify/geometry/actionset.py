@@ -25,9 +25,12 @@ from nnverify.numbers.exact import (
     is_rational,
     json_repr,
     parse_coordinate,
+    to_exact,
     to_float,
     to_sympy,
 )
+from nnverify.numbers.field import unify
+from nnverify.numbers.sign import exact_sign
 
 __all__ = ["ActionSet", "Arithmetic", "action_set", "load_action_set", "parse_action_set"]
 
@@ -98,6 +101,12 @@ class ActionSet:
             raise InvalidInput(f"{self.label}: has non-rational coordinates; use the sympy path")
         return [list(row) for row in self.exact_points]
 
+    def field_points(self) -> list[list[Any]]:
+        """Exact coordinates as the package's exact reals (fmpq, FieldElem, TransReal)."""
+        if self.exact_points is None:
+            return [[fmpq_from_float(float(c)) for c in row] for row in self.points]
+        return [[to_exact(c) for c in row] for row in self.exact_points]
+
     def sympy_points(self) -> list[list[Any]]:
         """Exact coordinates as sympy expressions (floats as their exact binary values)."""
         if self.exact_points is None:
@@ -139,6 +148,9 @@ def _build(rows, *, exact: bool, name, source, where: str) -> ActionSet:
             )
     if exact:
         arithmetic: Arithmetic = "rational" if all(is_rational(c) for row in rows for c in row) else "algebraic"
+        if arithmetic == "algebraic":  # one common number field for the whole set
+            flat = unify([to_exact(c) for row in rows for c in row])
+            rows = [flat[k * m:(k + 1) * m] for k in range(len(rows))]
         floats = np.array([[to_float(c) for c in row] for row in rows], dtype=float)
     else:
         arithmetic = "float"
@@ -191,19 +203,12 @@ def _is_zero_row(row, *, exact: bool, arithmetic: str) -> bool:
         return all(float(c) == 0.0 for c in row)
     if arithmetic == "rational":
         return all(c == 0 for c in row)
-    return all((c == 0) if is_rational(c) else bool(to_sympy(c).equals(0)) for c in row)
+    return all(exact_sign(c) == 0 for c in row)
 
 
 def _exact_rows_equal(a, b) -> bool:
-    for x, y in zip(a, b):
-        if is_rational(x) and is_rational(y):
-            if x != y:
-                return False
-            continue
-        d = to_sympy(x) - to_sympy(y)
-        if not (d == 0 or d.equals(0)):
-            return False
-    return True
+    # exact: fmpq / FieldElem equality is exact, TransReal by its certified decision
+    return all(exact_sign(to_exact(x) - to_exact(y)) == 0 for x, y in zip(a, b))
 
 
 def action_set(points: Any, *, exact: bool | None = None, name: str | None = None) -> ActionSet:

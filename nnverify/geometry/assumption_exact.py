@@ -1,8 +1,8 @@
 """Exact arithmetic behind (A1): ranks, null vectors and a phase-I simplex over Q or Q-bar.
 
 Everything here works over a :class:`Field` that offers ``sign`` (exact) and ``simplify``; the
-rational field uses :class:`flint.fmpq`, the algebraic one sympy expressions whose signs are
-decided by :func:`nnverify.geometry.nearest_exact.exact_sign`.
+rational field uses :class:`flint.fmpq`, the algebraic one the exact reals of
+:mod:`nnverify.numbers.field` (signs by :func:`nnverify.numbers.sign.exact_sign`).
 
 The simplex decides  "exists mu >= 0 with sum_j mu_j v_j = b"  exactly (Bland's rule, so it
 terminates).  With ``b = -sum_j v_j`` feasibility means that ``lambda = mu + 1 > 0`` is a strictly
@@ -18,8 +18,7 @@ from typing import Any
 import flint
 
 from nnverify.numbers.sign import exact_sign
-from nnverify.numbers.exact import to_fmpq
-from nnverify.numbers.exact import to_sympy
+from nnverify.numbers.exact import to_exact, to_fmpq
 
 __all__ = [
     "ALGEBRAIC",
@@ -34,32 +33,29 @@ __all__ = [
 ]
 
 
-def _sympy_of(x: flint.fmpq):
-    import sympy as sp
-
-    return sp.Rational(int(x.p), int(x.q))
-
-
 class Field:
-    """Exact arithmetic: zero/one constants, sign and simplification of values."""
+    """Exact arithmetic: zero/one constants, sign and simplification of values.
+
+    "rational": :class:`flint.fmpq`; "algebraic": the package's exact reals (fmpq,
+    :class:`nnverify.numbers.field.FieldElem`, :class:`nnverify.numbers.trans.TransReal`), whose
+    arithmetic is exact and needs no simplification.
+    """
 
     def __init__(self, name: str) -> None:
         self.name = name
 
     def convert(self, x: Any) -> Any:
         if type(x) is flint.fmpq:
-            return x if self.name == "rational" else _sympy_of(x)
+            return x
         if self.name == "rational":
-
             return to_fmpq(x)
-
-        return to_sympy(x)
+        return to_exact(x)
 
     def zero(self) -> Any:
-        return flint.fmpq(0) if self.name == "rational" else self.convert(0)
+        return flint.fmpq(0)
 
     def one(self) -> Any:
-        return flint.fmpq(1) if self.name == "rational" else self.convert(1)
+        return flint.fmpq(1)
 
     def sign(self, x: Any) -> int:
         if self.name == "rational":
@@ -67,12 +63,7 @@ class Field:
         return exact_sign(x)
 
     def simplify(self, x: Any) -> Any:
-        if self.name == "rational":
-            return x
-        import sympy as sp
-
-        y = sp.radsimp(sp.expand(x))
-        return y if y.count_ops() <= x.count_ops() else x
+        return x
 
 
 RATIONAL = Field("rational")

@@ -66,7 +66,9 @@ def _margin(U, rows, holds: bool, exact: bool):
             raise NotCertified(f"{U.label}: (A1) was certified, but max_norm_polar reports an unbounded polar: {exc}") from None
         return None
     value = 1.0 / res.value
-    ex = sp.radsimp(1 / res.exact) if (exact and res.exact is not None) else None
+    ex = None
+    if exact and res.exact is not None:
+        ex = sp.radsimp(1 / res.exact) if res.exact.is_Pow and res.exact.base.is_Rational else 1 / res.exact
     return value, ex, (res.certificate if exact else res)
 
 

@@ -6,9 +6,10 @@ term ``||eta||^2`` leaves the *score*
 .. math:: s(v) = \\|v\\|^2 - 2 \\langle v, \\eta \\rangle ,
 
 which is linear in ``eta``; ``phi(eta)`` is the set of actions with the least score.  Rational
-inputs are compared in :class:`flint.fmpq`; algebraic inputs (sympy expressions) through
-:func:`exact_sign`, which decides the sign of a real constant rigorously or raises
-:class:`~nnverify.errors.NotCertified`.
+inputs are compared in :class:`flint.fmpq`; algebraic inputs as elements of a real number field
+(:mod:`nnverify.numbers.field`: exact zero test, sign by ball evaluation) through
+:func:`exact_sign`, which raises :class:`~nnverify.errors.Undecided` only for a transcendental
+tie it cannot settle.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.numbers.exact import to_float, to_fmpq, to_sympy
+from nnverify.numbers.exact import to_exact, to_float, to_fmpq
 from nnverify.numbers.sign import exact_sign
 
 __all__ = ["exact_minimisers", "exact_sign", "float_candidates"]
@@ -81,13 +82,14 @@ def exact_minimisers(exact_points: Sequence[Sequence[Any]], eta: Sequence[Any], 
             elif s == best:
                 winners.append(k)
         return tuple(sorted(winners))
-    import sympy as sp
-
-    q = [to_sympy(c) for c in eta]
+    q = [to_exact(c) for c in eta]
     scores = []
     for k in idx:
-        row = [to_sympy(c) for c in exact_points[k]]
-        scores.append((k, sp.expand(sum(c * (c - 2 * e) for c, e in zip(row, q)))))
+        row = [to_exact(c) for c in exact_points[k]]
+        s: Any = flint.fmpq(0)
+        for c, e in zip(row, q):
+            s = s + c * (c - 2 * e)
+        scores.append((k, s))
     # order by a float estimate, then settle the leading group exactly
     scores.sort(key=lambda ks: to_float(ks[1]))
     best_k, best_s = scores[0]

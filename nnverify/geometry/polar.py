@@ -22,7 +22,8 @@ from nnverify.tolerances import resolve
 from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate
 from nnverify.geometry.polar_core import solve_exact, solve_float
 from nnverify.numbers.exact import to_float
-from nnverify.numbers.exact import to_sympy
+from nnverify.numbers.exact import to_exact, to_sympy
+from nnverify.numbers.field import unify
 from nnverify.numbers.backends import make_arith
 from nnverify.geometry._types import UnboundedCell
 
@@ -108,6 +109,9 @@ def _exact_rows(Q: Any, where: str):
         if len(r) != m:
             raise InvalidInput(f"{where}: row {i} has {len(r)} coordinates, row 0 has {m}")
     kind = "rational" if all(is_rational(c) for r in rows for c in r) else "algebraic"
+    if kind == "algebraic":  # one common number field for the whole problem
+        flat = unify([to_exact(c) for r in rows for c in r])
+        rows = [flat[i * m:(i + 1) * m] for i in range(len(rows))]
     return rows, kind
 
 
@@ -220,7 +224,5 @@ def _closed_form(vsq: Any):
     import sympy as sp
 
 
-    s = to_sympy(vsq)
-    if not s.is_Rational:
-        s = sp.radsimp(sp.simplify(s))
+    s = to_sympy(vsq)  # exact; no sympy simplification (it is slow and not needed for exactness)
     return sp.sqrt(s)

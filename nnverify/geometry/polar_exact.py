@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.numbers.field import exact_key
+
 from nnverify.errors import InvalidInput, NotCertified
 from nnverify.geometry.polar_float import facet_lists, float_hull
 
@@ -233,8 +235,8 @@ def nkey(a: tuple) -> tuple:
     """Fast hashable key of an exact vector (fmpq hashing goes through fractions.Fraction)."""
     try:
         return tuple((int(c.p), int(c.q)) for c in a)
-    except AttributeError:  # sympy entries
-        return tuple(a)
+    except (AttributeError, TypeError):  # field elements (one common field per problem)
+        return tuple(exact_key(c) for c in a)
 
 
 def _lcm(a: int, b: int) -> int:

@@ -67,7 +67,7 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
         n = P.shape[0]
         if U.arithmetic == "algebraic":
             kind = "algebraic"
-            rows = U.sympy_points()
+            rows = U.field_points()
             G = [tuple(r) for r in rows[1:]]
             h = [sum((c * c for c in r), 0 * r[0]) / 2 for r in G]
             core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where)
@@ -175,7 +175,7 @@ def cell_halfspaces(U: Any, *, exact: bool = False, atol: float | None = None) -
     b = 0.5 * np.einsum("ij,ij->i", A, A)
     if not exact:
         return CellHRep(A, b, tuple(rows))
-    ex = U.sympy_points() if U.arithmetic == "algebraic" else U.exact_rational_points()
+    ex = U.field_points() if U.arithmetic == "algebraic" else U.exact_rational_points()
     Ae = tuple(tuple(ex[j]) for j in rows)
     be = tuple(sum((c * c for c in r), 0 * r[0]) / 2 for r in Ae)
     return CellHRep(A, b, tuple(rows), Ae, be)

@@ -13,7 +13,7 @@ from typing import Any
 
 import flint
 
-__all__ = ["Imprecise", "arb_eval", "enclosure"]
+__all__ = ["Imprecise", "apply_node", "arb_eval", "enclosure"]
 
 
 class Imprecise(ArithmeticError):
@@ -49,6 +49,17 @@ def arb_eval(e: Any, prec: int) -> flint.arb:
 def _ev(e: Any) -> flint.arb:
     import sympy as sp
 
+    if e.is_Rational or e is sp.pi or e is sp.E or not e.args:
+        return apply_node(e, [])
+    if hasattr(e, "_nnv_arb"):
+        return e._nnv_arb(flint.ctx.prec)
+    return apply_node(e, [_ev(a) for a in e.args])
+
+
+def apply_node(e: Any, vals: list) -> flint.arb:
+    """The ball of node ``e`` from the balls ``vals`` of its arguments (current precision)."""
+    import sympy as sp
+
     A = flint.arb
     if e.is_Rational:
         return A(flint.fmpq(int(e.p), int(e.q)))
@@ -56,56 +67,51 @@ def _ev(e: Any) -> flint.arb:
         return A.pi()
     if e is sp.E:
         return A.const_e()
+    if not e.args:
+        raise Imprecise(f"no ball evaluation for {e}")
     if isinstance(e, sp.Add):
         acc = A(0)
-        for a in e.args:
-            acc += _ev(a)
+        for v in vals:
+            acc += v
         return _chk(acc)
     if isinstance(e, sp.Mul):
         acc = A(1)
-        for a in e.args:
-            acc *= _ev(a)
+        for v in vals:
+            acc *= v
         return _chk(acc)
     if isinstance(e, sp.Pow):
-        return _pow(e)
-    if hasattr(e, "_nnv_arb"):
-        return e._nnv_arb(flint.ctx.prec)
+        return _pow(e, vals[0], vals[1])
     f = type(e)
     table = _fn_table()
+    x = vals[0]
     if f in table:
-        return _chk(table[f](_ev(e.args[0])))
+        return _chk(table[f](x))
     if f is sp.log:
-        x = _ev(e.args[0])
         if not x > 0:
             raise Imprecise("log of a ball that is not positive")
         return _chk(x.log())
     if f in (sp.asin, sp.acos):
-        x = _ev(e.args[0])
         if not (x > -1 and x < 1):
-            if x.contains(1) or x.contains(-1):
-                raise Imprecise("asin/acos at the end of its domain")
+            raise Imprecise("asin/acos at the end of its domain")
         return _chk(x.asin() if f is sp.asin else x.acos())
     if f is sp.atan2:
-        return _chk(A.atan2(_ev(e.args[0]), _ev(e.args[1])))
+        return _chk(A.atan2(vals[0], vals[1]))
     if f is sp.Abs:
-        return _chk(abs(_ev(e.args[0])))
+        return _chk(abs(x))
     if f in (sp.Min, sp.Max):
-        vals = [_ev(a) for a in e.args]
         out = vals[0]
         for v in vals[1:]:
             out = out.min(v) if f is sp.Min else out.max(v)
         return out
     if f in (sp.floor, sp.ceiling):
-        x = _ev(e.args[0])
         return _chk(x.floor() if f is sp.floor else x.ceil())
     raise Imprecise(f"no ball evaluation for {f.__name__}")
 
 
-def _pow(e: Any) -> flint.arb:
-    b, x = e.args
+def _pow(e: Any, v: flint.arb, xv: flint.arb) -> flint.arb:
+    x = e.args[1]
     if x.is_Integer:
         n = int(x)
-        v = _ev(b)
         if n < 0:
             if v.contains(0):
                 raise Imprecise("inverse of a ball containing 0")
@@ -113,22 +119,22 @@ def _pow(e: Any) -> flint.arb:
         return _chk(v**n)
     if x.is_Rational:
         p, q = int(x.p), int(x.q)
-        v = _ev(b)
         if v > 0:
-            return _chk(v.root(q) ** p if p > 0 else 1 / (v.root(q) ** (-p)))
-        if v < 0 and q % 2 == 1:
+            r = v.root(q)
+        elif v < 0 and q % 2 == 1:
             r = -((-v).root(q))
-            return _chk(r**p if p > 0 else 1 / (r ** (-p)))
-        if q % 2 == 1 or (v.contains(0) and p > 0):
-            # the ball touches 0: |b|^(p/q) <= |b|_max^(p/q)
-            if p > 0:
-                m = abs(v).upper()
-                return flint.arb(0, m.root(q) ** p) if q % 2 == 1 else flint.arb(0, m.root(q) ** p)
-        raise Imprecise("fractional power of a ball that is not positive")
-    v = _ev(b)
+        elif p > 0 and v.contains(0):
+            r = flint.arb(0, abs(v).upper().root(q))  # |b^(1/q)| <= |b|_max^(1/q)
+        else:
+            raise Imprecise("fractional power of a ball that is not positive")
+        if p < 0:
+            if r.contains(0):
+                raise Imprecise("inverse of a ball containing 0")
+            return _chk(1 / (r ** (-p)))
+        return _chk(r**p)
     if not v > 0:
         raise Imprecise("real power of a ball that is not positive")
-    return _chk((v.log() * _ev(x)).exp())
+    return _chk((v.log() * xv).exp())
 
 
 def enclosure(x: Any, prec: int = 128) -> tuple[float, float]:

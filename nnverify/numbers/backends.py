@@ -1,12 +1,10 @@
-"""Exact number back-ends for the polar-hull code: rationals (flint.fmpq) and sympy reals.
+"""Exact number back-ends for the polar-hull code: rationals (flint.fmpq) and real algebraic numbers.
 
 Private helper of :mod:`nnverify.geometry.polar`.  Both back-ends expose the same few operations
 (sign, float image, linear solve, rank, a null-space vector); numbers themselves are used with
-Python's operators.  The sympy back-end decides signs exactly for algebraic numbers (zero test
-through the minimal polynomial, then evaluation at increasing precision until the sign is
-clear); for non-algebraic constants (e.g. ``cos(1)``) a zero test is impossible in general, so
-such decisions are made by evaluation at 60 then 200 digits and recorded in
-``numeric_decisions`` (certificates built that way are flagged).
+Python's operators.  The algebraic back-end works with :class:`nnverify.numbers.field.FieldElem`
+(exact zero test, sign by ball evaluation) and :class:`nnverify.numbers.trans.TransReal`
+(certified enclosures, Lindemann–Weierstrass zero test, else ``Undecided``).
 """
 
 from __future__ import annotations
@@ -15,8 +13,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import flint
-from nnverify.numbers.exact import to_fmpq
-from nnverify.numbers.exact import to_sympy
+from nnverify.numbers.exact import to_exact, to_fmpq
+from nnverify.numbers.sign import exact_sign
 
 __all__ = ["AlgebraicArith", "RationalArith", "make_arith"]
 
@@ -95,92 +93,44 @@ def _gcd(a: int, b: int) -> int:
 
 
 class AlgebraicArith:
-    """sympy reals: exact sign decisions for algebraic numbers, flagged numerics otherwise."""
+    """Real algebraic (and transcendental) numbers: fmpq, FieldElem, TransReal.
+
+    Zero is decided exactly (field elements) or by the Lindemann–Weierstrass identity test;
+    an undecidable transcendental sign raises :class:`nnverify.errors.Undecided` — no decision is
+    ever made by a numerical cutoff, so ``numeric_decisions`` is always False.
+    """
 
     kind = "algebraic"
-
-    def __init__(self) -> None:
-        self.numeric_decisions = False
-        self._cache: dict[Any, int] = {}
+    numeric_decisions = False
 
     @staticmethod
     def convert(x: Any):
+        return to_exact(x)
 
-        return to_sympy(x)
-
-    def sign(self, x: Any) -> int:
-        import sympy as sp
-
-        x = sp.sympify(x)
-        if x.is_Rational:
-            return int(bool(x > 0)) - int(bool(x < 0))
-        hit = self._cache.get(x)
-        if hit is not None:
-            return hit
-        s = self._sign_uncached(x)
-        self._cache[x] = s
-        return s
-
-    def _sign_uncached(self, x: Any) -> int:
-        import sympy as sp
-
-        v = x.evalf(30)
-        if v.is_Number and abs(v) > sp.Float("1e-20"):
-            if not _is_algebraic_expr(x):
-                self.numeric_decisions = True
-            return 1 if v > 0 else -1
-        try:
-            t = sp.Dummy("t")
-            mp = sp.minimal_polynomial(x, t)
-            if sp.Poly(mp, t).degree() == 1 and sp.Poly(mp, t).nth(0) == 0:
-                return 0
-            algebraic = True
-        except (NotImplementedError, sp.polys.polyerrors.NotAlgebraic, ValueError, TypeError):
-            algebraic = False
-        for digits in (60, 200, 1000):
-            v = x.evalf(digits)
-            if v.is_Number and abs(v) > sp.Float(10) ** (-(digits - 10)):
-                if not algebraic:
-                    self.numeric_decisions = True
-                return 1 if v > 0 else -1
-        if algebraic:  # non-zero algebraic number smaller than 1e-990: keep refining
-            digits = 2000
-            while True:
-                v = x.evalf(digits)
-                if v.is_Number and abs(v) > sp.Float(10) ** (-(digits - 10)):
-                    return 1 if v > 0 else -1
-                digits *= 2
-        self.numeric_decisions = True
-        return 0
+    @staticmethod
+    def sign(x: Any) -> int:
+        return exact_sign(x)
 
     @staticmethod
     def to_float(x: Any) -> float:
-        return float(x.evalf(20))
-
-    def _simp(self, x: Any):
-        import sympy as sp
-
-        x = sp.nsimplify(x) if x.is_Float else x
-        return sp.radsimp(sp.expand(x))
+        return float(x)
 
     def _eliminate(self, rows: Sequence[Sequence[Any]], ncol: int):
-        """Row echelon form by Gaussian elimination with exact pivot tests."""
-        import sympy as sp
-
-        M = [[sp.sympify(c) for c in r] for r in rows]
+        """Reduced row echelon form by Gauss-Jordan elimination with exact pivot tests."""
+        M = [[to_exact(c) for c in r] for r in rows]
         piv: list[int] = []
         r = 0
         for c in range(ncol):
-            p = next((i for i in range(r, len(M)) if self.sign(M[i][c]) != 0), None)
+            p = next((i for i in range(r, len(M)) if exact_sign(M[i][c]) != 0), None)
             if p is None:
                 continue
             M[r], M[p] = M[p], M[r]
             inv = 1 / M[r][c]
-            M[r] = [self._simp(v * inv) for v in M[r]]
+            M[r] = [v * inv for v in M[r]]
             for i in range(len(M)):
-                if i != r and self.sign(M[i][c]) != 0:
+                if i != r and exact_sign(M[i][c]) != 0:
                     f = M[i][c]
-                    M[i] = [self._simp(M[i][k] - f * M[r][k]) for k in range(ncol)]
+                    M[i] = [M[i][k] - f * M[r][k] for k in range(ncol)]
             piv.append(c)
             r += 1
             if r == len(M):
@@ -206,33 +156,18 @@ class AlgebraicArith:
         return self._eliminate(rows, len(rows[0]))[1]
 
     def nullspace(self, rows, ncol: int) -> list[tuple]:
-        import sympy as sp
-
         if not rows:
-            return [tuple(sp.Integer(int(i == k)) for i in range(ncol)) for k in range(ncol)]
+            return [tuple(flint.fmpq(int(i == k)) for i in range(ncol)) for k in range(ncol)]
         M, piv = self._eliminate(rows, ncol)
         free = [c for c in range(ncol) if c not in piv]
         basis = []
         for f in free:
-            w = [sp.Integer(0)] * ncol
-            w[f] = sp.Integer(1)
+            w: list[Any] = [flint.fmpq(0)] * ncol
+            w[f] = flint.fmpq(1)
             for i, c in enumerate(piv):
-                w[c] = self._simp(-M[i][f])
+                w[c] = -M[i][f]
             basis.append(tuple(w))
         return basis
-
-
-def _is_algebraic_expr(x: Any) -> bool:
-    """True if ``x`` is built from rationals by +, *, and rational powers (so algebraic)."""
-    import sympy as sp
-
-    if x.is_Rational or isinstance(x, sp.AlgebraicNumber):
-        return True
-    if isinstance(x, (sp.Add, sp.Mul)):
-        return all(_is_algebraic_expr(a) for a in x.args)
-    if isinstance(x, sp.Pow):
-        return x.exp.is_Rational and _is_algebraic_expr(x.base)
-    return False
 
 
 def make_arith(kind: str):

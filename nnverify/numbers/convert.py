@@ -71,10 +71,10 @@ def _alg(e: Any):
     if isinstance(e, sp.Pow):
         return _power(e)
     if isinstance(e, (sp.cos, sp.sin, sp.tan)):
-        r = e.args[0] / sp.pi
-        if not r.is_Rational:
+        r = pi_multiple(e.args[0])
+        if r is None:
             raise NotAlgebraic(str(e))
-        return trig_value(type(e).__name__, flint.fmpq(int(r.p), int(r.q)))
+        return trig_value(type(e).__name__, r)
     if isinstance(e, sp.Abs):
         return abs(_alg(e.args[0]))
     if isinstance(e, (sp.Min, sp.Max)):
@@ -83,17 +83,67 @@ def _alg(e: Any):
     raise NotAlgebraic(str(e))
 
 
+def rational_value(x: Any) -> flint.fmpq | None:
+    """The exact value of a tree of rationals combined by + * and small integer powers, else None."""
+    import sympy as sp
+
+    if x.is_Rational:
+        return flint.fmpq(int(x.p), int(x.q))
+    if isinstance(x, (sp.Add, sp.Mul)):
+        vals = [rational_value(a) for a in x.args]
+        if any(v is None for v in vals):
+            return None
+        acc = flint.fmpq(0) if isinstance(x, sp.Add) else flint.fmpq(1)
+        for v in vals:
+            acc = acc + v if isinstance(x, sp.Add) else acc * v
+        return acc
+    if isinstance(x, sp.Pow):
+        b, n = rational_value(x.args[0]), rational_value(x.args[1])
+        if b is None or n is None or n.q != 1 or abs(int(n.p)) > 64 or (b == 0 and n < 0):
+            return None
+        return b ** int(n.p)
+    return None
+
+
+def pi_multiple(x: Any) -> flint.fmpq | None:
+    """r with x = r pi exactly (x a tree of rationals and pi), else None."""
+    import sympy as sp
+
+    if x is sp.pi:
+        return flint.fmpq(1)
+    if isinstance(x, sp.Add):
+        acc = flint.fmpq(0)
+        for a in x.args:
+            r = pi_multiple(a)
+            if r is None:
+                return None
+            acc += r
+        return acc
+    if isinstance(x, sp.Mul):
+        rs = [(pi_multiple(a), rational_value(a)) for a in x.args]
+        k = [i for i, (r, q) in enumerate(rs) if q is None]
+        if len(k) != 1 or rs[k[0]][0] is None:
+            return None
+        acc = rs[k[0]][0]
+        for i, (_, q) in enumerate(rs):
+            if i != k[0]:
+                acc = acc * q
+        return acc
+    return None
+
+
 def _power(e: Any):
     b, x = e.args
-    if x.is_Integer:
+    xr = rational_value(x)
+    if xr is not None and xr.q == 1:
         v = _alg(b)
-        n = int(x)
+        n = int(xr.p)
         if n < 0 and v == 0:
             raise ZeroDivisionError("0 to a negative power")
         return v**n
-    if not x.is_Rational:
+    if xr is None:
         raise NotAlgebraic(str(e))
-    p, q = int(x.p), int(x.q)
+    p, q = int(xr.p), int(xr.q)
     v = _alg(b)
     if isinstance(v, flint.fmpq):
         r = rational_root(v, q)

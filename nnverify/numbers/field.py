@@ -472,3 +472,46 @@ def arb_at(x: Any, prec: int = _PREC0) -> flint.arb:
         return flint.arb(Rational(x) if not isinstance(x, Rational) else x)
     finally:
         flint.ctx.prec = old
+
+
+def exact_key(x: Any) -> tuple:
+    """A hashable key of an exact number, equal for equal numbers of one field (or rationals)."""
+    if isinstance(x, FieldElem):
+        return ("f", x.K.key) + tuple((int(c.p), int(c.q)) for c in x.p.coeffs())
+    if isinstance(x, Rational):
+        return (int(x.p), int(x.q))
+    if isinstance(x, int):
+        return (x, 1)
+    return ("x", x)
+
+
+def unify(values: list) -> list:
+    """The same numbers, every field element lifted into one common field (rationals unchanged).
+
+    After unification equal numbers have equal :func:`exact_key` (a rational is an fmpq, an
+    irrational a residue modulo one minimal polynomial).
+    """
+    fields: list[NumberField] = []
+    for v in values:
+        if isinstance(v, FieldElem) and all(v.K is not K for K in fields):
+            fields.append(v.K)
+    if len(fields) <= 1:
+        return list(values)
+    L = fields[0]
+    images: dict[tuple, Any] = {L.key: L.gen()}
+    for K in fields[1:]:
+        if K.key in images:
+            continue
+        L2, e1, e2 = _common(L, K)
+        if L2 is not L:
+            images = {k: (_embed(im, L2, e1) if isinstance(im, FieldElem) else im) for k, im in images.items()}
+            images[L.key] = e1
+        images[K.key] = e2
+        L = L2
+    out = []
+    for v in values:
+        if isinstance(v, FieldElem) and v.K is not L:
+            out.append(_embed(v, L, images[v.K.key]))
+        else:
+            out.append(v)
+    return out
