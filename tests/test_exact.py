@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.trans import TransReal
 import math
 from fractions import Fraction
 
@@ -73,7 +75,7 @@ def test_rational_strings_become_fmpq(text, expected):
 ])
 def test_algebraic_and_transcendental_strings(text, value):
     v = P(text)
-    assert not is_rational(v) and isinstance(v, sp.Expr)
+    assert not is_rational(v) and isinstance(v, (FieldElem, TransReal))
     assert to_float(v) == pytest.approx(value, rel=1e-15)
 
 

@@ -305,14 +305,14 @@ def test_peer_case_json_values(peer_cases):
     assert json.loads((peer_cases / "cdd_cube6.json").read_text())["actions"][0] == [0] * 6
 
 
-def test_non_algebraic_input_is_flagged():
-    # cos(1), sin(1) are transcendental: signs are decided by high-precision evaluation and
-    # the result and its certificate say so
+def test_non_algebraic_input_is_decided_soundly():
+    # cos(1), sin(1) are transcendental: every sign is proved by a certified ball enclosure
+    # (or the Lindemann-Weierstrass zero test), never by a cutoff, so nothing is flagged
     from nnverify.geometry.voronoi import verify_delta_certificate
 
     U = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], ["cos(1)", "sin(1)"]])
     res = delta(U, exact=True)
-    assert res.numeric_decisions and res.certificate.numeric_decisions
+    assert not res.numeric_decisions and not res.certificate.numeric_decisions
     assert res.value == pytest.approx(delta(U).value, rel=1e-12)
     assert sp.N(res.exact - sp.sqrt(res.value_sq_exact), 30) == 0
     from nnverify.numbers.exact import to_sympy

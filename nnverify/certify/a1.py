@@ -1,9 +1,9 @@
 """Independent exact verifier of (A1) results (used by :func:`nnverify.geometry.assumption.verify_a1`).
 
 It shares no code with the search in ``assumption_exact`` / ``assumption_cert``: inner products
-are summed here, ranks come from ``flint.fmpq_mat.rank`` (rational) or from sympy's
-``Matrix.rank`` with an exact zero test (algebraic).  Only the sign oracle of exact constants
-(:func:`nnverify.geometry.nearest_exact.exact_sign`) is shared.
+are summed here, ranks come from ``flint.fmpq_mat.rank`` (rational) or from an elimination of its
+own with exact pivot tests (algebraic).  Only the exact number type and its sign
+(:func:`nnverify.numbers.sign.exact_sign`) are shared.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import flint
 import numpy as np
 
-from nnverify.numbers.exact import is_rational, to_fmpq, to_float, to_sympy
+from nnverify.numbers.exact import is_rational, to_exact, to_fmpq, to_float, to_sympy
 from nnverify.numbers.sign import exact_sign
 from nnverify.certify.delta import verify_polar_certificate
 from nnverify.errors import NotCertified
@@ -25,9 +25,10 @@ def _algebraic(values) -> bool:
 
 def _ip(a, b, alg: bool):
     if alg:
-        import sympy as sp
-
-        return sp.expand(sum((to_sympy(x) * to_sympy(y) for x, y in zip(a, b)), sp.Integer(0)))
+        acc = flint.fmpq(0)
+        for x, y in zip(a, b):
+            acc = acc + to_exact(x) * to_exact(y)
+        return acc
     s = flint.fmpq(0)
     for x, y in zip(a, b):
         s += to_fmpq(x) * to_fmpq(y)
@@ -44,10 +45,19 @@ def _rank(rows, m: int, alg: bool) -> int:
     if not alg:
         M = flint.fmpq_mat(len(rows), m, [to_fmpq(c) for r in rows for c in r])
         return int(M.rank())
-    import sympy as sp
-
-    M = sp.Matrix([[to_sympy(c) for c in r] for r in rows])
-    return int(M.rank(iszerofunc=lambda x: exact_sign(x) == 0))
+    M = [[to_exact(c) for c in r] for r in rows]
+    rk = 0
+    for c in range(m):
+        piv = next((i for i in range(rk, len(M)) if exact_sign(M[i][c]) != 0), None)
+        if piv is None:
+            continue
+        M[rk], M[piv] = M[piv], M[rk]
+        for i in range(rk + 1, len(M)):
+            if exact_sign(M[i][c]) != 0:
+                f = M[i][c] / M[rk][c]
+                M[i] = [M[i][k] - f * M[rk][k] for k in range(m)]
+        rk += 1
+    return rk
 
 
 def check(U, result) -> str | None:
@@ -82,9 +92,9 @@ def _check_holds(U, result, cert, pts, m) -> str | None:
             return f"weight of row {v} is not positive"
     for i in range(m):
         if alg:
-            import sympy as sp
-
-            s = sp.expand(sum((to_sympy(w) * to_sympy(r[i]) for w, r in zip(lam, rows)), sp.Integer(0)))
+            s = flint.fmpq(0)
+            for w, r in zip(lam, rows):
+                s = s + to_exact(w) * to_exact(r[i])
         else:
             s = sum((to_fmpq(w) * to_fmpq(r[i]) for w, r in zip(lam, rows)), flint.fmpq(0))
         if _sign(s) != 0:
@@ -119,7 +129,7 @@ def _check_margin(U, result, pts) -> str | None:
         v2 = verify_polar_certificate([list(r) for r in pts[1:]], cert, form="points")
     except NotCertified as exc:
         return f"margin certificate rejected: {exc}"
-    if sp.simplify(sp.expand(to_sympy(result.margin_exact) ** 2 * to_sympy(v2)) - 1) != 0:
+    if exact_sign(to_exact(to_sympy(result.margin_exact) ** 2) * to_exact(v2) - 1) != 0:
         return "margin_exact is not 1 / max ||x|| over the polar of conv(U)"
     if abs(result.margin - to_float(result.margin_exact)) > 1e-9 * max(1.0, abs(result.margin)):
         return "float margin differs from margin_exact"

@@ -12,7 +12,8 @@ import numpy as np
 
 from nnverify.errors import NotCertified
 from nnverify.errors import InvalidInput
-from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
+from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_exact
+from nnverify.numbers.sign import exact_sign
 
 __all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
 
@@ -95,7 +96,7 @@ _U = 2.0 ** -53
 
 
 class _Num:
-    """Exact arithmetic of the verifier: fmpq for rational data, sympy for algebraic data."""
+    """Exact arithmetic of the verifier: fmpq for rational data, the exact reals of nnverify.numbers otherwise."""
 
     def __init__(self, kind: str) -> None:
         self.kind = kind
@@ -104,51 +105,22 @@ class _Num:
     def zero(self):
         import flint
 
-        if self.kind == "rational":
-            return flint.fmpq(0)
-        import sympy as sp
-
-        return sp.Integer(0)
+        return flint.fmpq(0)
 
     def one(self):
         return self.zero() + 1
 
     def sign(self, x) -> int:
+        """Exact sign: fmpq directly; field elements by their exact zero test and ball sign;
+        transcendental numbers by enclosures / Lindemann-Weierstrass, else Undecided (raised)."""
         if self.kind == "rational":
             return (x > 0) - (x < 0)
-        import sympy as sp
-
-        x = sp.nsimplify(x) if getattr(x, "is_Float", False) else sp.sympify(x)
-        if x.is_Rational:
-            return int(bool(x > 0)) - int(bool(x < 0))
-        v = x.evalf(40)
-        if v.is_Number and abs(v) > sp.Float("1e-25"):
-            if x.atoms(sp.Function) or x.has(sp.pi, sp.E):  # transcendental: decided numerically
-                self.numeric = True
-            return 1 if v > 0 else -1
-        try:
-            z = sp.Dummy("z")
-            poly = sp.Poly(sp.minimal_polynomial(x, z), z)
-            if poly.degree() == 1 and poly.nth(0) == 0:
-                return 0
-            alg = True
-        except Exception:  # noqa: BLE001 - not algebraic: numeric decision, flagged
-            alg = False
-        digits = 80
-        while digits <= (10 ** 6 if alg else 400):
-            v = x.evalf(digits)
-            if v.is_Number and abs(v) > sp.Float(10) ** (10 - digits):
-                if not alg:
-                    self.numeric = True
-                return 1 if v > 0 else -1
-            digits *= 3
-        self.numeric = True
-        return 0
+        return exact_sign(to_exact(x))
 
     def to_float(self, x) -> float:
         if self.kind == "rational":
             return int(x.p) / int(x.q)
-        return float(x.evalf(20))
+        return float(to_exact(x))
 
     def rank(self, rows) -> int:
         """Rank by Gaussian elimination with exact pivot tests (flint's for rationals)."""
@@ -197,11 +169,7 @@ class _Num:
         return out
 
     def _s(self, x):
-        if self.kind == "rational":
-            return x
-        import sympy as sp
-
-        return sp.radsimp(sp.expand(x))
+        return x
 
 
 class _LazyMap:
@@ -410,7 +378,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     if kind != certificate.arithmetic:
         raise NotCertified(f"the certificate was built in {certificate.arithmetic} arithmetic, the data are {kind}")
     num = _Num(kind)
-    conv = (lambda c: c) if kind == "rational" else to_sympy
+    conv = (lambda c: c) if kind == "rational" else to_exact
     if kind == "rational":
         import flint
 
@@ -467,7 +435,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     a_star = facets[certificate.argmax][0]
     if num.sign(sum((c * c for c in a_star), num.zero()) - best) != 0:
         raise NotCertified("the certificate's argmax is not a vertex of largest norm")
-    if num.sign(conv(certificate.value_sq) - best) != 0 if kind == "rational" else num.sign(to_sympy(certificate.value_sq) - best) != 0:
+    if num.sign(conv(certificate.value_sq) - best) != 0 if kind == "rational" else num.sign(to_exact(certificate.value_sq) - best) != 0:
         raise NotCertified("the certificate's value does not equal the largest squared norm of the vertices")
     if num.numeric and not certificate.numeric_decisions:
         raise NotCertified("a sign was decided only numerically (non-algebraic data) but the certificate is not flagged")

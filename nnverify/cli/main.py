@@ -14,7 +14,7 @@ import textwrap
 from collections.abc import Sequence
 
 from nnverify import __version__
-from nnverify.errors import InvalidInput, NNVerifyError
+from nnverify.errors import InvalidInput, NNVerifyError, Undecided
 
 # sub-command name -> module under nnverify.cli and one-line help
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -61,6 +61,16 @@ def _say_error(message: str) -> None:
                                    break_long_words=False) + "\n")
 
 
+def _undecided(exc: Undecided, as_json: bool) -> int:
+    if as_json:
+        import json
+
+        sys.stdout.write(json.dumps({"undecided": True, "reason": exc.reason, "enclosures": exc.enclosures}) + "\n")
+    _say_error(f"undecided: {exc.reason}" + "".join(
+        f"; {e.get('what')} in [{e.get('lower')!r}, {e.get('upper')!r}]" for e in exc.enclosures[:3]))
+    return 3
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     args_list = list(sys.argv[1:] if argv is None else argv)
@@ -80,6 +90,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except InvalidInput as exc:
         _say_error(str(exc))
         return 2
+    except Undecided as exc:  # valid input, decision not certifiable (SPEC exit code 3)
+        return _undecided(exc, "--json" in args_list)
     except NNVerifyError as exc:
         _say_error(f"{type(exc).__name__}: {exc}")
         return 2

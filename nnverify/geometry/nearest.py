@@ -172,7 +172,7 @@ def phi(U: ActionSet | Any, eta: Sequence[Any] | np.ndarray, *, atol: float | No
         q = _exact_query(list(eta), m, "eta")
         rows = U.exact_points if U.exact_points is not None else U.exact_rational_points()
         rational = (U.arithmetic != "algebraic") and all(is_rational(c) for c in q)
-        qf = np.array([float(to_fmpq(c)) if is_rational(c) else float(c.evalf(20)) for c in q])
+        qf = np.array([float(to_fmpq(c)) if is_rational(c) else float(c) for c in q])
         cand = float_candidates(U.points, qf) if np.all(np.isfinite(qf)) else None
         return exact_minimisers(rows, q, rational=rational, candidates=cand)
     e = _float_query(eta, m, "eta", ndim=1)

@@ -287,3 +287,4 @@ def _elem_root(v: F.FieldElem, q: int):
 
 
 T._from_sympy.append(from_sympy)
+F._from_sympy_hook.append(from_sympy)

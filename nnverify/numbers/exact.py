@@ -188,9 +188,12 @@ MAX_EXP_ARG = 1024       # |x| for exp, sinh, cosh and for x*log(b) of b^x
 MAX_TRIG_ARG = 2**4096   # |x| for sin, cos, tan
 
 
+def _shorten(text: str) -> str:
+    return text if len(text) <= 60 else text[:40] + f"... ({len(text)} characters)"
+
+
 def _reject(where: str, text: str, why: str) -> InvalidInput:
-    short = text if len(text) <= 60 else text[:40] + f"... ({len(text)} characters)"
-    return InvalidInput(f"{where}: {short!r} {why}")
+    return InvalidInput(f"{where}: {_shorten(text)!r} {why}")
 
 
 _LITERAL_PARTS = re.compile(r"^[+-]?(\d*)\.?(\d*)(?:[eE]([+-]?\d+))?$")
@@ -249,7 +252,7 @@ def _parse_string(text: str, *, where: str) -> ExactNumber:
     if lowered in {"nan", "inf", "+inf", "-inf", "infinity", "-infinity", "oo", "-oo", "zoo"}:
         raise _reject(where, text, "is not a finite real number")
     if not _SAFE_CHARS.match(s):
-        raise _reject(where, text, "cannot be parsed as a number (unexpected characters)")
+        raise InvalidInput(f"{where}: cannot parse {_shorten(text)!r} as a number (unexpected characters)")
     _prescan(s, text, where)
     for name in _IDENT.findall(_NUMBER_LITERAL.sub(" ", s)):
         if name not in _ALLOWED_NAMES:
@@ -266,9 +269,8 @@ def _parse_string(text: str, *, where: str) -> ExactNumber:
     try:
         expr = parse_expr(s.replace("^", "**"), local_dict=_locals(), evaluate=False,
                           transformations=standard_transformations + (rationalize,))
-    except (sp.SympifyError, SyntaxError, TypeError, ValueError, ZeroDivisionError, AttributeError,
-            RecursionError, MemoryError, OverflowError, IndexError, KeyError, NameError):
-        raise _reject(where, text, "cannot be parsed as a number") from None
+    except Exception:  # noqa: BLE001 - any parser failure (incl. tokenize.TokenError) is bad input
+        raise InvalidInput(f"{where}: cannot parse {_shorten(text)!r} as a number") from None
     return _normalise_sympy(expr, where=where, text=text)
 
 
@@ -292,7 +294,7 @@ def _normalise_sympy(expr, *, where: str, text: str) -> ExactNumber:
     try:
         value = from_sympy(expr)
     except ZeroDivisionError:
-        raise _reject(where, text, "divides by zero") from None
+        raise _reject(where, text, "is not a finite number (division by zero)") from None
     except (ValueError, ArithmeticError) as exc:
         raise _reject(where, text, f"is not a real number ({str(exc)[:80]})") from None
     if isinstance(value, TransReal):

@@ -195,6 +195,7 @@ def _poly_at(p: flint.fmpq_poly, K: NumberField, prec: int) -> flint.arb:
 # ---- combining fields -------------------------------------------------------------------------
 
 _EMBED: dict[tuple, tuple] = {}
+_from_sympy_hook: list[Callable] = []  # set by nnverify.numbers.convert
 # hook set by nnverify.numbers.compositum (kept out of this module to stay small)
 _compositum: list[Callable] = []
 
@@ -280,6 +281,10 @@ class FieldElem:
 
         if isinstance(other, Fraction):
             return self.K, self.p, flint.fmpq_poly([Rational(other.numerator, other.denominator)])
+        if _from_sympy_hook and hasattr(other, "is_Number") and getattr(other, "is_number", False):
+            o = _from_sympy_hook[0](other)  # a sympy constant (boundary: tests, printing)
+            if isinstance(o, (FieldElem, Rational)):
+                return self._pair(o)
         return None
 
     def __add__(self, other):
