@@ -90,12 +90,46 @@ def _eval_poly(coeffs: list, x: Any, zero: Any = None) -> Any:
     return acc
 
 
+def _mult_matrices(f1: list, f2: list):
+    """Multiplication by y1 and y2 on A = Q[y1, y2] / (f1(y1), f2(y2)) (monic f_i), basis y1^i y2^j."""
+    n1, n2 = len(f1) - 1, len(f2) - 1
+    N = n1 * n2
+
+    def mat(which):
+        M = flint.fmpq_mat(N, N)
+        n, f = (n1, f1) if which == 1 else (n2, f2)
+        for i in range(n1):
+            for j in range(n2):
+                col = i * n2 + j
+                k = i if which == 1 else j
+                if k + 1 < n:
+                    row = (i + 1) * n2 + j if which == 1 else i * n2 + j + 1
+                    M[row, col] = 1
+                else:  # y^n = -sum_{l<n} f_l y^l
+                    for l in range(n):
+                        row = l * n2 + j if which == 1 else i * n2 + l
+                        M[row, col] = -f[l]
+        return M
+
+    return mat(1), mat(2), N
+
+
 def compositum(K1: F.NumberField, K2: F.NumberField):
-    """(L, theta1, theta2) with L = K1 K2 and theta_i the images of the generators in L."""
+    """(L, theta1, theta2) with L = K1 K2 and theta_i the images of the generators in L.
+
+    gamma = theta2 + t theta1; its minimal polynomial h is the factor of the resultant that
+    vanishes at gamma.  theta1 is expressed in the powers of gamma by exact linear algebra in
+    A = K1 (x) K2 = Q[y1, y2] / (f1, f2): find c with y1 - sum_k c_k gamma^k in the ideal
+    h(gamma) A (the column space of h(M_gamma)); then theta1 = sum_k c_k gamma^k in L, checked by
+    f1(theta1) = 0 and f2(gamma - t theta1) = 0 in L.
+    """
     ctx = flint.fmpz_mpoly_ctx.get(("x", "y"))
     x, y = ctx.gens()
     f1 = _to_zpoly(K1.modulus)
     f2 = _to_zpoly(K2.modulus)
+    q1 = [c for c in K1.modulus.coeffs()]
+    q2 = [c for c in K2.modulus.coeffs()]
+    My1, My2, N = _mult_matrices(q1, q2)
     zero = ctx.from_dict({(0, 0): 0})
     F1 = _eval_poly(f1, y, zero)
     for t in (1, -1, 2, -2, 3, -3, 5, 7, 11, 13):
@@ -114,23 +148,52 @@ def compositum(K1: F.NumberField, K2: F.NumberField):
         L, gamma = real_root_field(Rp, enclose, sym)
         if L is None:  # pragma: no cover - impossible: deg >= 2 fields
             continue
-        # f1(Y) and f2(gamma - t Y) over L
-        A = [flint.fmpq(c) for c in f1]
-        # expand f2(gamma - t Y) as a polynomial in Y with L coefficients
-        B: list = [flint.fmpq(0)]
-        lin = [gamma, flint.fmpq(-t)]
-        for c in reversed(f2):
-            B = _pmul(B, lin)
-            B[0] = B[0] + c
-        g = _poly_gcd(A, B)
-        if len(g) != 2:
+        c = _express_y1(My1, My2, N, len(q2) - 1, t, L.modulus)
+        if c is None:
             continue
-        th1 = -g[0]
+        th1 = L.element(flint.fmpq_poly(c))
         th2 = gamma - t * th1
         if _eval_poly(list(K1.modulus.coeffs()), th1) != 0 or _eval_poly(list(K2.modulus.coeffs()), th2) != 0:
-            continue  # pragma: no cover - defensive
+            continue
         return L, th1, th2
     raise ArithmeticError("no primitive element found for the compositum")
+
+
+def _express_y1(My1, My2, N: int, n2: int, t: int, h: flint.fmpq_poly):
+    """Coefficients c (length deg h) with y1 = sum c_k gamma^k modulo h(gamma) A, or None."""
+    M = My2 + t * My1
+    dh = h.degree()
+    pows = []
+    v = flint.fmpq_mat(N, 1)
+    v[0, 0] = 1
+    for _ in range(dh):
+        pows.append(v)
+        v = M * v
+    cols = [[p[i, 0] for i in range(N)] for p in pows]
+    if dh < N:
+        H = flint.fmpq_mat(N, N)
+        for co in reversed(h.coeffs()):
+            H = H * M
+            for i in range(N):
+                H[i, i] += co
+        cols += [[H[i, j] for i in range(N)] for j in range(N)]
+    target = [flint.fmpq(0)] * N
+    target[n2] = flint.fmpq(1)  # y1 is the basis vector of (i, j) = (1, 0)
+    ncol = len(cols)
+    A = flint.fmpq_mat(N, ncol + 1)
+    for j, col in enumerate(cols):
+        for i in range(N):
+            A[i, j] = col[i]
+    for i in range(N):
+        A[i, ncol] = target[i]
+    R, rk = A.rref()
+    sol = [flint.fmpq(0)] * ncol
+    for r in range(rk):
+        piv = next(j for j in range(ncol + 1) if R[r, j] != 0)
+        if piv == ncol:
+            return None  # inconsistent: y1 is not in Q(gamma) modulo the ideal
+        sol[piv] = R[r, ncol]
+    return sol[:dh]
 
 
 def _pmul(a: list, b: list) -> list:

@@ -45,12 +45,29 @@ def from_sympy(e: Any):
     hit = _CACHE.get(e)
     if hit is None:
         try:
+            if not _algebraic_tree(e):  # decided before any field arithmetic is done
+                raise NotAlgebraic(str(e))
             hit = _alg(e)
         except NotAlgebraic:
             hit = T.TransReal(e)
         if len(_CACHE) < 100_000:
             _CACHE[e] = hit
     return hit
+
+
+def _algebraic_tree(e: Any) -> bool:
+    """True when the tree is built only from what :func:`_alg` places in a number field."""
+    import sympy as sp
+
+    if e.is_Rational:
+        return True
+    if isinstance(e, (sp.Add, sp.Mul, sp.Abs, sp.Min, sp.Max)):
+        return all(_algebraic_tree(a) for a in e.args)
+    if isinstance(e, sp.Pow):
+        return rational_value(e.args[1]) is not None and _algebraic_tree(e.args[0])
+    if isinstance(e, (sp.cos, sp.sin, sp.tan)):
+        return pi_multiple(e.args[0]) is not None
+    return False
 
 
 def _alg(e: Any):
