@@ -394,8 +394,8 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     else:
         h = _LazyMap(index, lambda j: num.one())
     if isinstance(certificate, PolygonCertificate):
-        if m != 2 or kind != "rational":
-            raise NotCertified("a polygon certificate needs 2-D rational data")
+        if m != 2:
+            raise NotCertified("a polygon certificate needs 2-D data")
         return _verify_polygon(rows, h, certificate, floats)
     data = _Data(num, rows, h, floats)
     qcache: dict[int, tuple] = {}
@@ -505,8 +505,8 @@ def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
     if floats is not None:
         Gf, hf = floats
     else:
-        Gf = np.array([[int(c.p) / int(c.q) for c in rows[j]] for j in keys])
-        hf = np.array([int(h[j].p) / int(h[j].q) for j in keys])
+        Gf = np.array([[float(c) for c in rows[j]] for j in keys])
+        hf = np.array([float(h[j]) for j in keys])
 
     def d2(a, b):  # exact det(g_a, g_b)
         return rows[a][0] * rows[b][1] - rows[a][1] * rows[b][0]

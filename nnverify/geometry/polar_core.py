@@ -123,7 +123,7 @@ def solve_exact(
     m = sys.m
     if sys.n == 0:
         raise _unbounded(where, "(A1) fails: there is no non-zero point, the cell is all of R^m")
-    if m == 2 and kind == "rational":
+    if m == 2:  # exact predicates work for rationals and field elements alike
         res2 = _solve_polygon(sys, index, form=form, certify=certify)
         if res2 is not None:
             return res2
@@ -200,7 +200,7 @@ def solve_exact(
 
 
 def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None:
-    """2-D rational fast path; None when the float polygon does not verify exactly."""
+    """2-D fast path (rational or algebraic); None when the float polygon does not verify exactly."""
 
     Q = sys.Gf / sys.hf[:, None]
     if not np.all(np.isfinite(Q)):
@@ -229,9 +229,9 @@ def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None
 
         cert = PolygonCertificate(form=form, hull=tuple(idx[ring].tolist()), argmax=k, value_sq=vsq)
     return CoreResult(
-        value=float(np.sqrt(int(vsq.p) / int(vsq.q))),
+        value=float(np.sqrt(float(vsq))),
         value_sq_exact=vsq,
-        argmax=np.array([int(c.p) / int(c.q) for c in vex[k]]),
+        argmax=np.array([float(c) for c in vex[k]]),
         argmax_exact=vex[k],
         argmax_index=k,
         vertices=V,
