@@ -37,6 +37,7 @@ from nnverify.errors import InvalidInput as InvalidInput
 from nnverify.errors import NNVerifyError as NNVerifyError
 from nnverify.errors import NotCertified as NotCertified
 from nnverify.errors import SolverFailure as SolverFailure
+from nnverify.errors import Undecided as Undecided  # exit code 3: valid input, not decidable exactly
 
 # public name -> defining module (imported on first attribute access)
 _LAZY = {
@@ -126,7 +127,7 @@ if _TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the n
 _moved.install()
 
 __all__ = sorted(
-    ["InvalidInput", "NNVerifyError", "NotCertified", "SolverFailure", "__version__", *_LAZY]
+    ["InvalidInput", "NNVerifyError", "NotCertified", "SolverFailure", "Undecided", "__version__", *_LAZY]
 )
 
 

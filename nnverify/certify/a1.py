@@ -11,10 +11,10 @@ from __future__ import annotations
 import flint
 import numpy as np
 
-from nnverify.numbers.exact import is_rational, to_exact, to_fmpq, to_float, to_sympy
-from nnverify.numbers.sign import exact_sign
 from nnverify.certify.delta import verify_polar_certificate
 from nnverify.errors import NotCertified
+from nnverify.numbers.exact import is_rational, to_exact, to_float, to_fmpq, to_sympy
+from nnverify.numbers.sign import exact_sign
 
 __all__ = ["check"]
 
@@ -122,7 +122,6 @@ def _check_margin(U, result, pts) -> str | None:
     cert = result.margin_certificate
     if cert is None or result.margin_exact is None:
         return None
-    import sympy as sp
 
 
     try:

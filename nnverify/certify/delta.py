@@ -10,9 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from nnverify.errors import NotCertified
-from nnverify.errors import InvalidInput
-from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_exact
+from nnverify.errors import InvalidInput, NotCertified
+from nnverify.numbers.exact import (
+    fmpq_from_float,
+    is_rational,
+    parse_coordinate,
+    to_exact,
+)
 from nnverify.numbers.sign import exact_sign
 
 __all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
@@ -382,7 +386,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     if kind == "rational":
         import flint
 
-        conv = lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)  # noqa: E731
+        conv = lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)
     if not index:
         raise NotCertified("there is no non-zero point, so the polar set is unbounded")
     rows = _LazyMap(index, lambda j: tuple(conv(c) for c in exact_row(j)))
@@ -485,7 +489,7 @@ def _is_action_set(U: Any) -> bool:
     return all(hasattr(U, a) for a in ("points", "exact_points", "arithmetic", "size"))
 
 
-def _verify_polygon(rows, h, cert: "PolygonCertificate", floats=None):
+def _verify_polygon(rows, h, cert: PolygonCertificate, floats=None):
     """Exact check of a :class:`PolygonCertificate`; returns delta^2 (fmpq).
 
     Argument: if hull = v_0..v_{k-1} has det(v_i, v_{i+1}) > 0 for all i (0 strictly left of

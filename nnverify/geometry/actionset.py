@@ -118,7 +118,7 @@ class ActionSet:
         """How error messages name this set: its file, else its name, else 'action set'."""
         return self.source or self.name or "action set"
 
-    def scaled(self, factor: float | int | flint.fmpq) -> "ActionSet":
+    def scaled(self, factor: float | flint.fmpq) -> ActionSet:
         """Return c*U (exact when ``factor`` and the set are exact)."""
         if self.exact_points is not None and (is_rational(factor) or not isinstance(factor, float)):
             f = factor if not isinstance(factor, int) else flint.fmpq(factor)

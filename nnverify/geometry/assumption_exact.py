@@ -17,8 +17,8 @@ from typing import Any
 
 import flint
 
-from nnverify.numbers.sign import exact_sign
 from nnverify.numbers.exact import to_exact, to_fmpq
+from nnverify.numbers.sign import exact_sign
 
 __all__ = [
     "ALGEBRAIC",

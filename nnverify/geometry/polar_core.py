@@ -7,28 +7,33 @@ Q = {g_j / h_j}; rows are given with their indices in the caller's numbering.
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
+
+from nnverify.certify.delta import PolarCertificate, PolygonCertificate
+from nnverify.errors import SolverFailure
+from nnverify.geometry._types import UnboundedCell
+from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
+from nnverify.geometry.polar_dual import dual_enumerate
+from nnverify.geometry.polar_exact import (
+    ExactSystem,
+    ExactUnbounded,
+    HullResult,
+    argmax_norm,
+    exact_hull,
+)
 from nnverify.geometry.polar_float import (
     FloatQhullError,
     FloatUnbounded,
     LazyFacets,
     float_hull,
+    hull2d,
 )
-from nnverify.geometry._types import UnboundedCell
 from nnverify.numbers.backends import make_arith
-from nnverify.geometry.polar_exact import ExactSystem, ExactUnbounded, argmax_norm, exact_hull
-from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
-from nnverify.geometry.polar_float import hull2d
-from nnverify.errors import SolverFailure
-from nnverify.geometry.polar_dual import dual_enumerate
-from nnverify.geometry.polar_exact import HullResult
-from nnverify.certify.delta import PolarCertificate
-from nnverify.certify.delta import PolygonCertificate
 from nnverify.numbers.exact import fmpq_from_float
-
 
 __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
 
@@ -227,7 +232,8 @@ def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None
     cert = None
     if certify:
 
-        cert = PolygonCertificate(form=form, hull=tuple(idx[ring].tolist()), argmax=k, value_sq=vsq)
+        cert = PolygonCertificate(form=form, hull=tuple(idx[ring].tolist()), argmax=k, value_sq=vsq,
+                                  arithmetic=sys.arith.kind)
     return CoreResult(
         value=float(np.sqrt(float(vsq))),
         value_sq_exact=vsq,

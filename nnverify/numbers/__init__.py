@@ -1,5 +1,14 @@
 """Exact numbers: parsing of input literals and exact conversions (the bottom floor).
+
+The exact types: :class:`flint.fmpq` (rationals), :class:`FieldElem` (an element of a real
+number field Q(theta): exact zero test, sign by ball evaluation) and :class:`TransReal`
+(transcendental constants: certified enclosures, Lindemann–Weierstrass zero test, otherwise
+:class:`nnverify.errors.Undecided`).
 """
+
+from nnverify.numbers import compositum as _compositum  # noqa: F401 - registers the compositum
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.trans import TransReal
 
 from nnverify.numbers.exact import (
     ExactNumber,
@@ -8,12 +17,16 @@ from nnverify.numbers.exact import (
     is_rational,
     parse_coordinate,
     to_float,
+    to_exact,
     to_fmpq,
     to_sympy,
 )
 
 __all__ = [
     "ExactNumber",
+    "FieldElem",
+    "TransReal",
+    "to_exact",
     "JsonDecimal",
     "fmpq_from_float",
     "is_rational",

@@ -141,6 +141,6 @@ def enclosure(x: Any, prec: int = 128) -> tuple[float, float]:
     """(lower, upper) floats rounded outwards from a ball containing ``x`` (for reports)."""
     import math
 
-    v = x if isinstance(x, flint.arb) else x
+    v = x
     lo, hi = float(v.lower()), float(v.upper())
     return (math.nextafter(lo, -math.inf), math.nextafter(hi, math.inf))

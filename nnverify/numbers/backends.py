@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import flint
+
 from nnverify.numbers.exact import to_exact, to_fmpq
 from nnverify.numbers.sign import exact_sign
 

@@ -18,7 +18,6 @@ computation is called.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import flint
@@ -27,7 +26,7 @@ from nnverify.numbers import compositum as C
 from nnverify.numbers import field as F
 from nnverify.numbers import trans as T
 
-__all__ = ["NotAlgebraic", "from_sympy", "trig_value", "MAX_FIELD_DEGREE"]
+__all__ = ["MAX_FIELD_DEGREE", "NotAlgebraic", "from_sympy", "trig_value"]
 
 MAX_FIELD_DEGREE = 96  # larger fields (e.g. cos(pi/1000)) are handled as TransReal enclosures
 _SMALL_SQRT_PRIME = 97  # sqrt(p), p <= this, goes into a cyclotomic real field (Gauss sum)
@@ -198,7 +197,7 @@ def _sp_root(v, q):
 
 
 def _generic_root(coeffs: list[int], enclose, sym):
-    K, alpha = C.real_root_field(flint.fmpz_poly(coeffs), enclose, sym)
+    _, alpha = C.real_root_field(flint.fmpz_poly(coeffs), enclose, sym)
     return alpha
 
 
@@ -299,7 +298,7 @@ def _elem_root(v: F.FieldElem, q: int):
 
         return sp.root(v.to_sympy(), q) if s > 0 else -sp.root(-v.to_sympy(), q)
 
-    K2, alpha = C.real_root_field(Rp, enclose, sym)
+    _, alpha = C.real_root_field(Rp, enclose, sym)
     return alpha
 
 

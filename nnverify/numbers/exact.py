@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 import re
 from fractions import Fraction
-from typing import Any, Union
 
 import flint
 
@@ -30,13 +29,13 @@ __all__ = [
     "fmpq_from_float",
     "is_rational",
     "parse_coordinate",
+    "to_exact",
     "to_float",
     "to_fmpq",
-    "to_exact",
     "to_sympy",
 ]
 
-ExactNumber = Union[flint.fmpq, FieldElem, TransReal]
+ExactNumber = flint.fmpq | FieldElem | TransReal
 
 
 class JsonDecimal(str):
@@ -263,8 +262,11 @@ def _parse_string(text: str, *, where: str) -> ExactNumber:
             return _decimal_to_fmpq(s)
         except (ValueError, ZeroDivisionError):
             pass
-    sp = _sympy()
-    from sympy.parsing.sympy_parser import parse_expr, rationalize, standard_transformations
+    from sympy.parsing.sympy_parser import (
+        parse_expr,
+        rationalize,
+        standard_transformations,
+    )
 
     try:
         expr = parse_expr(s.replace("^", "**"), local_dict=_locals(), evaluate=False,
@@ -302,7 +304,7 @@ def _normalise_sympy(expr, *, where: str, text: str) -> ExactNumber:
     return value
 
 
-def _transcendental(value: "TransReal", *, where: str, text: str) -> ExactNumber:
+def _transcendental(value: TransReal, *, where: str, text: str) -> ExactNumber:
     """A transcendental coordinate: evaluated exactly to its tree, checked finite and real."""
     sp = _sympy()
     try:
@@ -356,7 +358,7 @@ def _walk(e, depth: int, count: list, where: str, text: str):
         return 2, _ball(e, [])
     if isinstance(e, sp.Pow):
         hb, vb = _walk(e.args[0], depth + 1, count, where, text)
-        hx, vx = _walk(e.args[1], depth + 1, count, where, text)
+        _, vx = _walk(e.args[1], depth + 1, count, where, text)
         bits = _pow_bits(e, hb, vb, vx, where, text)
         return bits, _ball(e, [vb, vx])
     res = [_walk(a, depth + 1, count, where, text) for a in e.args]
@@ -366,21 +368,14 @@ def _walk(e, depth: int, count: list, where: str, text: str):
     if f in (sp.exp, sp.sinh, sp.cosh):
         if vals[0] is None or not abs(vals[0]) < MAX_EXP_ARG:
             raise _reject(where, text, f"has {f.__name__} of an argument beyond +-{MAX_EXP_ARG} (limit MAX_EXP_ARG)")
-        bits = hb_cap(bits)
-    elif f in (sp.sin, sp.cos, sp.tan):
-        if vals[0] is None or not abs(vals[0]) < flint.arb(MAX_TRIG_ARG):
-            raise _reject(where, text, f"has {f.__name__} of an argument beyond 2^4096 (limit MAX_TRIG_ARG)")
+    elif f in (sp.sin, sp.cos, sp.tan) and (vals[0] is None or not abs(vals[0]) < flint.arb(MAX_TRIG_ARG)):
+        raise _reject(where, text, f"has {f.__name__} of an argument beyond 2^4096 (limit MAX_TRIG_ARG)")
     if bits > MAX_BITS:
         raise _reject(where, text, f"is too large to evaluate exactly (estimated {bits} bits > {MAX_BITS}, limit MAX_BITS)")
     return bits, _ball(e, vals)
 
 
-def hb_cap(bits: int) -> int:
-    return bits
-
-
 def _pow_bits(e, hb: int, vb, vx, where: str, text: str) -> int:
-    sp = _sympy()
     x = e.args[1]
     q = rational_value(x)
     if q is not None:
@@ -396,7 +391,7 @@ def _pow_bits(e, hb: int, vb, vx, where: str, text: str) -> int:
         raise _reject(where, text, "has a power b^x with x irrational and b not provably positive")
     if not abs(vx * vb.log()) < MAX_EXP_ARG:
         raise _reject(where, text, f"has a power b^x with |x log b| beyond {MAX_EXP_ARG} (limit MAX_EXP_ARG)")
-    return hb + 2 + (0 if sp else 0)
+    return hb + 2
 
 
 def _ball(e, vals):

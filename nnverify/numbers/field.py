@@ -23,7 +23,8 @@ cyclotomic field for trigonometric constants, otherwise a compositum computed by
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import flint
 
@@ -74,7 +75,7 @@ class NumberField:
         """theta as a sympy expression (printing only)."""
         raise NotImplementedError
 
-    def element(self, p: flint.fmpq_poly) -> "Rational | FieldElem":
+    def element(self, p: flint.fmpq_poly) -> Rational | FieldElem:
         """The number ``p(theta)``, reduced (a rational when it has degree 0)."""
         if p.degree() >= self.degree:
             p = p % self.modulus
@@ -82,7 +83,7 @@ class NumberField:
             return p[0] if p.degree() == 0 else Rational(0)
         return FieldElem(self, p)
 
-    def gen(self) -> "FieldElem":
+    def gen(self) -> FieldElem:
         return FieldElem(self, flint.fmpq_poly([0, 1]))
 
     def __repr__(self) -> str:
@@ -234,7 +235,7 @@ def _cos_degree(M: int) -> int:
     return max(phi // 2, 1)
 
 
-def _embed(x: "FieldElem", L: NumberField, image) -> "Rational | FieldElem":
+def _embed(x: FieldElem, L: NumberField, image) -> Rational | FieldElem:
     """p(theta) with theta -> image (an element of L): Horner evaluation in L."""
     acc: Any = Rational(0)
     for c in reversed(x.p.coeffs()):
@@ -242,7 +243,7 @@ def _embed(x: "FieldElem", L: NumberField, image) -> "Rational | FieldElem":
     return acc
 
 
-def _lift(x: "FieldElem", K: NumberField) -> "Rational | FieldElem":
+def _lift(x: FieldElem, K: NumberField) -> Rational | FieldElem:
     if x.K is K:
         return x
     L, e1, _ = _common(x.K, K)
@@ -259,7 +260,7 @@ def is_field_elem(x: object) -> bool:
 class FieldElem:
     """p(theta) in K = Q(theta), p of degree 1 .. deg f - 1 (so never rational)."""
 
-    __slots__ = ("K", "p", "_sign")
+    __slots__ = ("K", "_sign", "p")
 
     def __init__(self, K: NumberField, p: flint.fmpq_poly) -> None:
         self.K = K
@@ -366,7 +367,7 @@ class FieldElem:
         t = self._pair(other)
         if t is None:
             return NotImplemented
-        K, a, b = t
+        _, a, b = t
         return a == b  # both reduced mod the minimal polynomial
 
     def __ne__(self, other):

@@ -18,15 +18,16 @@ algebraic.  Its sign is decided
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import flint
 
 from nnverify.errors import Undecided
-from nnverify.numbers.arbeval import Imprecise, arb_eval
+from nnverify.numbers.arbeval import Imprecise, arb_eval, enclosure
 from nnverify.numbers.field import FieldElem
 
-__all__ = ["TransReal", "PREC_BUDGET"]
+__all__ = ["PREC_BUDGET", "TransReal"]
 
 PREC_BUDGET = 1 << 14  # bits; a count, so decisions do not depend on the machine's speed
 
@@ -57,7 +58,7 @@ def _wrap(e: Any):
 class TransReal:
     """A real constant not known to be algebraic; exact-or-Undecided sign (module docstring)."""
 
-    __slots__ = ("expr", "_sign")
+    __slots__ = ("_sign", "expr")
 
     def __init__(self, expr: Any) -> None:
         self.expr = expr
@@ -208,7 +209,8 @@ def _decide(expr: Any) -> int:
         return s  # type: ignore[return-value]
     enc = []
     if ball is not None:
-        enc.append({"what": _short(expr), "lower": float(ball.lower()), "upper": float(ball.upper())})
+        lo, hi = enclosure(ball)
+        enc.append({"what": _short(expr), "lower": lo, "upper": hi})
     raise Undecided(
         f"the sign of the transcendental number {_short(expr)} is not decided: its certified "
         f"enclosure contains 0 at {PREC_BUDGET} bits and no theorem of nnverify reduces its zero "
@@ -277,7 +279,7 @@ def lindemann_zero(expr: Any) -> bool | None:
         for part in (re, im):
             try:
                 v = conv(part)
-            except Exception:  # not reducible to the exact field: no decision
+            except (ArithmeticError, ValueError, TypeError):  # not placed in a field: no decision
                 return None
             if isinstance(v, TransReal):
                 return None
