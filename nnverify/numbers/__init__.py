@@ -7,30 +7,29 @@ number field Q(theta): exact zero test, sign by ball evaluation) and :class:`Tra
 """
 
 from nnverify.numbers import compositum as _compositum  # noqa: F401 - registers the compositum
-from nnverify.numbers.field import FieldElem
-from nnverify.numbers.trans import TransReal
-
 from nnverify.numbers.exact import (
     ExactNumber,
     JsonDecimal,
     fmpq_from_float,
     is_rational,
     parse_coordinate,
-    to_float,
     to_exact,
+    to_float,
     to_fmpq,
     to_sympy,
 )
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.trans import TransReal
 
 __all__ = [
     "ExactNumber",
     "FieldElem",
-    "TransReal",
-    "to_exact",
     "JsonDecimal",
+    "TransReal",
     "fmpq_from_float",
     "is_rational",
     "parse_coordinate",
+    "to_exact",
     "to_float",
     "to_fmpq",
     "to_sympy",
