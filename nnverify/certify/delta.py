@@ -43,6 +43,7 @@ class PolygonCertificate:
     argmax: int
     value_sq: Any
     arithmetic: str = "rational"
+    numeric_decisions: bool = False  # always False: every decision is exact (kept for symmetry)
     dimension: int = 2
 
 
