@@ -51,15 +51,25 @@ def cases() -> dict[str, list]:
     }
 
 
+_CPU: list[float] = []  # CPU seconds (user + sys) of the last run_check child
+
+
 def run_check(src: Path, file: Path, timeout: float) -> float | None:
+    """Wall seconds of one ``nnverify check`` process (None on timeout); its CPU time in _CPU."""
+    import resource
+
     env = dict(os.environ, PYTHONPATH=str(src))
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     try:
         subprocess.run([sys.executable, "-m", "nnverify", "check", str(file), "--json"], env=env, cwd=str(src),
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout, check=False)
     except subprocess.TimeoutExpired:
         return None
-    return time.perf_counter() - t
+    wall = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    _CPU[:] = [(r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)]
+    return wall
 
 
 def delta_rows(p: int, seed: int = 0):
@@ -94,23 +104,29 @@ def main() -> None:
     ap.add_argument("--old-timeout", type=float, default=30.0)
     args = ap.parse_args()
     load = os.getloadavg()[0]
+    cores = os.cpu_count()
     tmp = Path(tempfile.mkdtemp())
     old = tmp / "old"
     have_old = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(old), OLD_COMMIT],
-                              capture_output=True).returncode == 0
+                              capture_output=True, check=False).returncode == 0
     rows_out = []
     try:
         for name, pts in cases().items():
             f = tmp / (name.replace(" ", "_").replace("/", "_").replace("*", "") + ".json")
             f.write_text(json.dumps({"name": name, "actions": pts}))
-            runs = [run_check(ROOT, f, 120.0) for _ in range(1 if args.quick else 5)]
-            new = statistics.median([r for r in runs if r is not None]) if all(r is not None for r in runs) else None
+            runs, cpus = [], []
+            for _ in range(1 if args.quick else 5):
+                runs.append(run_check(ROOT, f, 120.0))
+                cpus.append(_CPU[0] if runs[-1] is not None else None)
+            ok = all(r is not None for r in runs)
+            new = statistics.median(runs) if ok else None
+            new_cpu = statistics.median(cpus) if ok else None
             oldt = run_check(old, f, args.old_timeout) if have_old else None
-            rows_out.append({"case": name, "actions": len(pts), "new_s": new,
+            rows_out.append({"case": name, "actions": len(pts), "new_s": new, "new_cpu_s": new_cpu,
                              "old_s": oldt, "old_timeout_s": args.old_timeout, "target_met": new is not None and new < 1.0})
     finally:
         if have_old:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], capture_output=True)
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(old)], capture_output=True, check=False)
     sys.path.insert(0, str(ROOT))
     deltas = []
     time_delta(delta_rows(100)[1])  # warm-up: imports (scipy, sympy) are not part of either time
@@ -129,15 +145,18 @@ def main() -> None:
         return f"> {to:.0f} s" if t is None else f"{t:.2f} s"
 
     lines = ["## Exact real-algebraic inputs (`bench_numbers.py`)", "",
-             f"Machine load (1-min average) at the start: {load:.2f}. Baseline: the code at commit {OLD_COMMIT} "
-             "(sympy expressions, evalf cutoffs), one run with a timeout.", "",
+             (f"Machine load (1-min average) at the start: {load:.2f} on {cores} cores (wall times scale with it; "
+              f"the CPU column is the process's own user+sys time). Baseline: the code at commit {OLD_COMMIT} "
+              "(sympy expressions, evalf cutoffs), one run with a timeout."), "",
              "`nnverify check FILE --json`, whole process (target < 1 s, median of 5):", "",
-             "| set | actions | now (median) | before | ratio | < 1 s |", "|---|---|---|---|---|---|"]
+             "| set | actions | now (median wall) | now (median CPU) | before (wall) | ratio | < 1 s wall |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows_out:
         ratio = "-" if (r["new_s"] is None or r["old_s"] is None) else f"{r['new_s'] / r['old_s']:.3f}"
         if r["old_s"] is None and r["new_s"] is not None:
             ratio = f"< {r['new_s'] / r['old_timeout_s']:.3f}"
-        lines.append(f"| {r['case']} | {r['actions']} | {fmt(r['new_s'], 120)} | {fmt(r['old_s'], r['old_timeout_s'])} | "
+        cpu = "-" if r["new_cpu_s"] is None else f"{r['new_cpu_s']:.2f} s"
+        lines.append(f"| {r['case']} | {r['actions']} | {fmt(r['new_s'], 120)} | {cpu} | {fmt(r['old_s'], r['old_timeout_s'])} | "
                      f"{ratio} | {'yes' if r['target_met'] else 'no'} |")
     lines += ["", "Exact delta, algebraic set vs the same set rounded to rationals (target ratio <= 5):", "",
               "| p | algebraic delta | rational delta | ratio | <= 5 | parse algebraic | parse rational |",

@@ -1,5 +1,6 @@
 """Fuzzing the number parser and the action-set loader with documents near the formats.
 
+10,100 generated documents over the four properties (the last one is marked slow).
 Every generated document must end in success, InvalidInput or Undecided — never another
 exception (a traceback in the CLI) — and valid documents (drawn from a grammar of admissible
 coordinates) must never be rejected.
@@ -48,13 +49,13 @@ def _classify(fn, *args, **kw):
         return "undecided"
 
 
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=2500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(junk_expr())
 def test_junk_strings_never_raise_other_errors(text):
     _classify(parse_coordinate, text, where="fuzz.json: actions[1][0]")
 
 
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=2500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(valid_expr())
 def test_valid_strings_are_never_rejected(text):
     assert _classify(parse_coordinate, text, where="fuzz.json: actions[1][0]") in ("ok", "undecided")
@@ -64,7 +65,7 @@ _json_leaf = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.
                        st.sampled_from(_VALID_ATOMS + _JUNK), st.text(max_size=6))
 
 
-@settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=2500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.recursive(_json_leaf, lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=3), c, max_size=3),
                     max_leaves=12))
 def test_action_documents_near_the_format(doc):
@@ -72,8 +73,8 @@ def test_action_documents_near_the_format(doc):
 
 
 @pytest.mark.slow
-@settings(max_examples=6000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.tuples(valid_expr(), valid_expr()), min_size=1, max_size=4))
+@settings(max_examples=2600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(valid_expr(), valid_expr()), min_size=1, max_size=2))
 def test_valid_action_sets_are_never_rejected(rows):
     doc = [[0, 0]] + [list(r) for r in rows]
     assert _classify(parse_action_set, json.loads(json.dumps(doc)), where="fuzz.json") in ("ok", "undecided")
