@@ -1,6 +1,6 @@
 """Fuzzing the number parser and the action-set loader with documents near the formats.
 
-10,100 generated documents over the four properties (the last one is marked slow).
+10,100 generated documents over the four properties (three are marked slow).
 Every generated document must end in success, InvalidInput or Undecided — never another
 exception (a traceback in the CLI) — and valid documents (drawn from a grammar of admissible
 coordinates) must never be rejected.
@@ -55,6 +55,7 @@ def test_junk_strings_never_raise_other_errors(text):
     _classify(parse_coordinate, text, where="fuzz.json: actions[1][0]")
 
 
+@pytest.mark.slow
 @settings(max_examples=2500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(valid_expr())
 def test_valid_strings_are_never_rejected(text):
@@ -65,6 +66,7 @@ _json_leaf = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.
                        st.sampled_from(_VALID_ATOMS + _JUNK), st.text(max_size=6))
 
 
+@pytest.mark.slow
 @settings(max_examples=2500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.recursive(_json_leaf, lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=3), c, max_size=3),
                     max_leaves=12))

@@ -1,7 +1,7 @@
-"""Exact (fmpq / sympy) versions of the quantities of nnverify.loop.system.
+"""Exact (fmpq / number-field) versions of the quantities of nnverify.loop.system.
 
 An exact state is N rows of m exact numbers. When every entry (and every d_k^2 used) is
-rational the computation runs in ``flint.fmpq``; otherwise everything is converted to sympy.
+rational the computation runs in ``flint.fmpq``; otherwise in the exact reals of nnverify.numbers.
 Floats are accepted as their exact binary values.
 """
 
@@ -19,8 +19,8 @@ from nnverify.numbers.exact import (
     fmpq_from_float,
     is_rational,
     parse_coordinate,
+    to_exact,
     to_fmpq,
-    to_sympy,
 )
 
 from nnverify.loop._types import System
@@ -79,10 +79,11 @@ def _all_rational(*groups: Any) -> bool:
 
 
 def _unify(rows: Rows, extra: tuple[Any, ...] = ()) -> tuple[Rows, tuple[Any, ...], bool]:
-    """Return rows/extra in one arithmetic: fmpq if all rational, else sympy."""
+    """Return rows/extra in one arithmetic: fmpq if all rational, else the exact reals of
+    :mod:`nnverify.numbers` (FieldElem / TransReal, exact arithmetic without simplification)."""
     if _all_rational(rows, extra):
         return rows, extra, True
-    return (tuple(tuple(to_sympy(c) for c in r) for r in rows), tuple(to_sympy(c) for c in extra), False)
+    return (tuple(tuple(to_exact(c) for c in r) for r in rows), tuple(to_exact(c) for c in extra), False)
 
 
 def squared_distances_exact(S: "System") -> tuple[Any, ...]:
@@ -96,10 +97,7 @@ def squared_distances_exact(S: "System") -> tuple[Any, ...]:
             q = to_fmpq(d)
             out.append(q * q)
         else:
-            import sympy as sp
-
-            v = sp.expand(sp.sympify(d) ** 2)
-            out.append(flint.fmpq(int(v.p), int(v.q)) if v.is_Rational else v)
+            out.append(to_exact(d) ** 2)
     return tuple(out)
 
 
@@ -110,11 +108,7 @@ def edge_vectors_exact(S: "System", x_exact: Any) -> Rows:
 
 
 def _zero(rational: bool) -> Any:
-    if rational:
-        return flint.fmpq(0)
-    import sympy as sp
-
-    return sp.Integer(0)
+    return flint.fmpq(0)
 
 
 def _error(S: "System", x_exact: Any) -> tuple[Rows, tuple[Any, ...], bool]:
@@ -123,10 +117,6 @@ def _error(S: "System", x_exact: Any) -> tuple[Rows, tuple[Any, ...], bool]:
     Z = tuple(tuple(a - b for a, b in zip(X[i], X[j])) for i, j in S.graph.edges)
     zero = _zero(rational)
     e = tuple(sum((c * c for c in z), zero) - d for z, d in zip(Z, d2))
-    if not rational:
-        import sympy as sp
-
-        e = tuple(sp.expand(v) for v in e)
     return Z, e, rational
 
 
@@ -156,12 +146,7 @@ def formation_request_exact(S: "System", x_exact: Any) -> Rows:
     """eta = -(B ⊗ I_m) D_z e exactly (N rows of m exact numbers)."""
     Z, e, rational = _error(S, x_exact)
     W = tuple(tuple(c * ek for c in z) for z, ek in zip(Z, e))
-    out = _scatter_exact(S, W, rational)
-    if not rational:
-        import sympy as sp
-
-        out = tuple(tuple(sp.expand(c) for c in r) for r in out)
-    return out
+    return _scatter_exact(S, W, rational)
 
 
 def lyapunov_V_exact(S: "System", x_exact: Any) -> Any:
@@ -169,14 +154,14 @@ def lyapunov_V_exact(S: "System", x_exact: Any) -> Any:
     Z = edge_vectors_exact(S, x_exact)
     rational = _all_rational(Z)
     total = sum((c * c for z in Z for c in z), _zero(rational))
-    return total / 2 if rational else (total / 2).expand()
+    return total / 2
 
 
 def lyapunov_J_exact(S: "System", x_exact: Any) -> Any:
     """J = 1/4 ||e||^2 exactly."""
     _, e, rational = _error(S, x_exact)
     total = sum((v * v for v in e), _zero(rational))
-    return total / 4 if rational else (total / 4).expand()
+    return total / 4
 
 
 def nn_phi_exact(S: "System", eta_exact: Any) -> tuple[tuple[int, ...], ...]:

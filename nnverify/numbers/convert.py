@@ -47,7 +47,7 @@ def from_sympy(e: Any):
             if not _algebraic_tree(e):  # decided before any field arithmetic is done
                 raise NotAlgebraic(str(e))
             hit = _alg(e)
-        except NotAlgebraic:
+        except (NotAlgebraic, F.FieldTooLarge):
             hit = T.TransReal(e)
         if len(_CACHE) < 100_000:
             _CACHE[e] = hit

@@ -212,12 +212,19 @@ def _common(K1: NumberField, K2: NumberField):
         L = cos_field(N)
         hit = (L, 2 * L.cos2pi(N // K1.M), 2 * L.cos2pi(N // K2.M))
     else:
+        if K1.degree * K2.degree > MAX_COMPOSITUM_DEGREE:
+            raise FieldTooLarge(f"compositum of degree up to {K1.degree * K2.degree} > {MAX_COMPOSITUM_DEGREE}")
         hit = _compositum[0](K1, K2)
     _EMBED[key] = hit
     return hit
 
 
 _MAX_COS_DEGREE = 96
+MAX_COMPOSITUM_DEGREE = 64  # [K1 K2 : Q] bound for a general compositum (dense linear algebra in it)
+
+
+class FieldTooLarge(ArithmeticError):
+    """Combining the two fields would exceed MAX_COMPOSITUM_DEGREE (callers fall back to enclosures)."""
 
 
 def _cos_degree(M: int) -> int:
@@ -503,6 +510,17 @@ def unify(values: list) -> list:
             fields.append(v.K)
     if len(fields) <= 1:
         return list(values)
+    try:
+        return _unify(values, fields)
+    except FieldTooLarge:
+        # no common field within the limit: certified enclosures instead (sound, maybe Undecided)
+        return [_hook_trans[0](v.to_sympy()) if isinstance(v, FieldElem) else v for v in values]
+
+
+_hook_trans: list[Callable] = []  # TransReal constructor, set by nnverify.numbers.trans
+
+
+def _unify(values: list, fields: list) -> list:
     L = fields[0]
     images: dict[tuple, Any] = {L.key: L.gen()}
     for K in fields[1:]:

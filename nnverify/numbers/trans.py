@@ -24,6 +24,7 @@ from typing import Any
 import flint
 
 from nnverify.errors import Undecided
+from nnverify.numbers import field as F
 from nnverify.numbers.arbeval import Imprecise, arb_eval, enclosure
 from nnverify.numbers.field import FieldElem
 
@@ -166,6 +167,9 @@ class TransReal:
         if self._sign is None:
             self._sign = _decide(self.expr)
         return self._sign
+
+
+F._hook_trans.append(TransReal)
 
 
 def _sign_any(x: Any) -> int:
