@@ -14,12 +14,23 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.geometry.actionset import ActionSet, action_set, parse_action_set, read_json_file
 from nnverify.errors import InvalidInput
-from nnverify.numbers.exact import JsonDecimal, is_rational, json_repr, parse_coordinate, to_float
-from nnverify.loop._types import Graph
-from nnverify.loop._types import System
+from nnverify.geometry.actionset import (
+    ActionSet,
+    action_set,
+    parse_action_set,
+    read_json_file,
+)
+from nnverify.loop._types import Graph, System
 from nnverify.loop.graphs import from_networkx
+from nnverify.numbers.exact import (
+    JsonDecimal,
+    is_rational,
+    json_repr,
+    parse_coordinate,
+    to_float,
+)
+from nnverify.numbers.sign import exact_sign
 
 KNOWN_KEYS = ("name", "dimension", "agents", "edges", "actions", "agent_actions", "distances", "x0")
 
@@ -66,12 +77,7 @@ def _positive(d: Any, where: str) -> None:
         if not d > 0:
             raise InvalidInput(f"{where} = {d} is not > 0 (desired distances must be positive)")
         return
-    pos = d.is_positive
-    if pos is None:
-        val = d.evalf(60)
-        pos = bool(val > 0) if abs(val) > 1e-40 else None
-    if pos is None:
-        raise InvalidInput(f"{where} = {d}: cannot decide that it is > 0")
+    pos = exact_sign(d) > 0  # exact (field element) or certified (enclosure); Undecided otherwise
     if not pos:
         raise InvalidInput(f"{where} = {d} is not > 0 (desired distances must be positive)")
 

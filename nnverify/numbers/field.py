@@ -447,8 +447,19 @@ class FieldElem:
     def __str__(self) -> str:
         return str(self.to_sympy())
 
+    def __reduce__(self):
+        coeffs = tuple((int(c.p), int(c.q)) for c in self.p.coeffs())
+        if isinstance(self.K, CosField):
+            return (_cos_element, (self.K.M, coeffs))
+        return (_from_sympy_hook[0], (self.to_sympy(),))  # a general field: rebuilt from its value
+
     def __repr__(self) -> str:
         return f"FieldElem({self.p}, {self.K!r}) ~ {float(self):.17g}"
+
+
+def _cos_element(M: int, coeffs: tuple):
+    """Unpickle an element of Q(2 cos(2 pi / M))."""
+    return cos_field(M).element(flint.fmpq_poly([flint.fmpq(p, q) for p, q in coeffs]))
 
 
 def _poly_of(x: Any, K: NumberField) -> flint.fmpq_poly:

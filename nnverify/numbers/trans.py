@@ -154,6 +154,9 @@ class TransReal:
     def to_sympy(self):
         return self.expr
 
+    def __reduce__(self):
+        return (TransReal, (self.expr,))
+
     def __str__(self) -> str:
         return str(self.expr)
 
