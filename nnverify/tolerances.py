@@ -147,10 +147,6 @@ FLOAT_EQ_RTOL: Final = 1e-12
 NEAREST_PREFILTER_RTOL: Final = 1e-6
 #: ... and is skipped (all actions compared exactly) when coordinates exceed this magnitude
 NEAREST_PREFILTER_MAX_ABS: Final = 1e100
-#: a high-precision evaluation below this in absolute value does not decide a sign
-EVALF_ZERO_ATOL: Final = 1e-40
-#: an imaginary part below this of a 30-digit evaluation is rounding (realness undecided by sympy)
-EVALF_IMAG_ATOL: Final = 1e-25
 
 # active-set guesses (an exact step verifies the guess)
 #: (A1) separation LP: an optimal value at most this (relative to the data scale) means "0 is

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from nnverify.errors import InvalidInput, NotCertified, SolverFailure
+from nnverify.errors import CertificateRejected, InvalidInput, NotCertified, SolverFailure
 from nnverify.bounds._types import CertifiedWitness
 from nnverify.bounds.wc_bnb import Node, branch_and_bound, tree_certificate
 from nnverify.bounds.wc_certificate import round_certificate
@@ -152,7 +152,7 @@ def _witness_stage(st: _Search, hint: np.ndarray | None = None) -> CertifiedWitn
             if alt is not None and alt.z_sq > wit.z_sq:
                 wit = alt
     if wit.z_sq > st.upper_sq:
-        raise NotCertified("internal inconsistency: the certified witness exceeds the certified upper bound")
+        raise CertificateRejected("internal inconsistency: the certified witness exceeds the certified upper bound")
     return wit
 
 

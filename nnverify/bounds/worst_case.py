@@ -35,7 +35,7 @@ import numpy as np
 from nnverify import tolerances
 from nnverify.tolerances import MU_BACKOFF
 from nnverify.bounds.wc_problem import EXACT_MINORS_MAX_N
-from nnverify.errors import InvalidInput, NotCertified
+from nnverify.errors import CertificateRejected, InvalidInput, NotCertified
 from nnverify.numbers.exact import to_float
 from nnverify.loop.system import System
 from nnverify.bounds.wc_problem import build_problem
@@ -359,7 +359,7 @@ def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
     if bound != result.upper_sq_exact:
         raise NotCertified("certificate proves a different bound than upper_sq_exact")
     if result.lower_sq_exact > bound:
-        raise NotCertified("witness exceeds the certified upper bound")
+        raise CertificateRejected("witness exceeds the certified upper bound")
     return bound
 
 

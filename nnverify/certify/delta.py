@@ -13,8 +13,9 @@ import numpy as np
 from nnverify.certify._types import PolarCertificate, PolygonCertificate
 from nnverify.certify.family import check_rational_family, max_norm_sq
 from nnverify.certify.polygon import verify_polygon
-from nnverify.errors import InvalidInput, NotCertified
-from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_sympy
+from nnverify.errors import CertificateRejected, InvalidInput
+from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_exact
+from nnverify.numbers.sign import exact_sign
 from nnverify.tolerances import UNDERFLOW_SLACK
 
 __all__ = ["PolarCertificate", "PolygonCertificate", "verify_delta_certificate", "verify_polar_certificate"]
@@ -30,7 +31,7 @@ _FMPQ = type(flint.fmpq(0))
 
 
 class _Num:
-    """Exact arithmetic of the verifier: fmpq for rational data, sympy for algebraic data."""
+    """Exact arithmetic of the verifier: fmpq for rational data, the exact reals of nnverify.numbers otherwise."""
 
     def __init__(self, kind: str) -> None:
         self.kind = kind
@@ -39,51 +40,22 @@ class _Num:
     def zero(self):
         import flint
 
-        if self.kind == "rational":
-            return flint.fmpq(0)
-        import sympy as sp
-
-        return sp.Integer(0)
+        return flint.fmpq(0)
 
     def one(self):
         return self.zero() + 1
 
     def sign(self, x) -> int:
+        """Exact sign: fmpq directly; field elements by their exact zero test and ball sign;
+        transcendental numbers by enclosures / Lindemann-Weierstrass, else Undecided (raised)."""
         if self.kind == "rational":
             return (x > 0) - (x < 0)
-        import sympy as sp
-
-        x = sp.nsimplify(x) if getattr(x, "is_Float", False) else sp.sympify(x)
-        if x.is_Rational:
-            return int(bool(x > 0)) - int(bool(x < 0))
-        v = x.evalf(40)
-        if v.is_Number and abs(v) > sp.Float("1e-25"):
-            if x.atoms(sp.Function) or x.has(sp.pi, sp.E):  # transcendental: decided numerically
-                self.numeric = True
-            return 1 if v > 0 else -1
-        try:
-            z = sp.Dummy("z")
-            poly = sp.Poly(sp.minimal_polynomial(x, z), z)
-            if poly.degree() == 1 and poly.nth(0) == 0:
-                return 0
-            alg = True
-        except Exception:  # noqa: BLE001 - not algebraic: numeric decision, flagged
-            alg = False
-        digits = 80
-        while digits <= (10 ** 6 if alg else 400):
-            v = x.evalf(digits)
-            if v.is_Number and abs(v) > sp.Float(10) ** (10 - digits):
-                if not alg:
-                    self.numeric = True
-                return 1 if v > 0 else -1
-            digits *= 3
-        self.numeric = True
-        return 0
+        return exact_sign(to_exact(x))
 
     def to_float(self, x) -> float:
         if self.kind == "rational":
             return int(x.p) / int(x.q)
-        return float(x.evalf(20))
+        return float(to_exact(x))
 
     def rank(self, rows) -> int:
         """Rank by Gaussian elimination with exact pivot tests (flint's for rationals)."""
@@ -117,11 +89,7 @@ class _Num:
         return out
 
     def _s(self, x):
-        if self.kind == "rational":
-            return x
-        import sympy as sp
-
-        return sp.radsimp(sp.expand(x))
+        return x
 
 
 class _LazyMap:
@@ -156,7 +124,6 @@ class _Data:
     """Constraints <g_j, x> <= h_j to be checked, with float images for the filter."""
 
     def __init__(self, num: _Num, rows, h, floats=None) -> None:
-        import numpy as np
 
         self.num = num
         self.keys = sorted(rows)
@@ -194,7 +161,7 @@ class _Data:
         bound = (2 * self.m + 10) * _U * (np.abs(self.hf) + np.abs(self.Gf) @ np.abs(af)) + UNDERFLOW_SLACK
         if np.any(val < -bound):
             j = self.keys[int(np.flatnonzero(val < -bound)[0])]
-            raise NotCertified(f"{where}: point {j} lies strictly outside the claimed facet")
+            raise CertificateRejected(f"{where}: point {j} lies strictly outside the claimed facet")
         out = []
         for i in np.flatnonzero(val <= bound).tolist():
             j = self.keys[i]
@@ -203,7 +170,7 @@ class _Data:
                 s = s - gk * ak
             sg = self.num.sign(s)
             if sg < 0:
-                raise NotCertified(f"{where}: point {j} lies strictly outside the claimed facet")
+                raise CertificateRejected(f"{where}: point {j} lies strictly outside the claimed facet")
             if sg == 0:
                 out.append(j)
         return tuple(out)
@@ -220,7 +187,7 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
     """
     m = data.m
     if not facets:
-        raise NotCertified(f"{where}: the certificate lists no facet")
+        raise CertificateRejected(f"{where}: the certificate lists no facet")
     if num.kind == "rational" and m >= 2 and (len(facets) >= 48 or len(data.keys) >= 256):
         # the same checks, on whole integer matrices
         return check_rational_family(data.keys, data.rows, data.h, facets, m, where,
@@ -230,22 +197,22 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
     tights = []
     for k, (a, T) in enumerate(facets):
         if len(a) != m:
-            raise NotCertified(f"{where}: facet {k} has a normal of length {len(a)}, expected {m}")
+            raise CertificateRejected(f"{where}: facet {k} has a normal of length {len(a)}, expected {m}")
         key = tuple(a)
         if key in seen:
-            raise NotCertified(f"{where}: facet {k} repeats the normal of an earlier facet")
+            raise CertificateRejected(f"{where}: facet {k} repeats the normal of an earlier facet")
         seen.add(key)
         got = data.tight_set(key, f"{where}: facet {k}")
         if tuple(sorted(T)) != got:
-            raise NotCertified(f"{where}: facet {k}: claimed tight set {tuple(T)} but the exact tight set is {got}")
+            raise CertificateRejected(f"{where}: facet {k}: claimed tight set {tuple(T)} but the exact tight set is {got}")
         if num.rank([data.rows[j] for j in got]) != m:
-            raise NotCertified(f"{where}: facet {k}: its tight points do not span a hyperplane (rank < {m})")
+            raise CertificateRejected(f"{where}: facet {k}: its tight points do not span a hyperplane (rank < {m})")
         tights.append(got)
     if not closure:
         return
     if m == 1:
         if len(facets) != 2 or num.sign(facets[0][0][0]) * num.sign(facets[1][0][0]) >= 0:
-            raise NotCertified(f"{where}: a segment needs exactly its two end points as facets")
+            raise CertificateRejected(f"{where}: a segment needs exactly its two end points as facets")
         return
     owner: dict[int, set[int]] = {}
     for k, T in enumerate(tights):
@@ -259,7 +226,7 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
         for R in ridges:
             others = set.intersection(*(owner.get(j, set()) for j in R)) - {k}
             if not others:
-                raise NotCertified(f"{where}: facet {k}: the ridge on points {R} lies in no other listed facet")
+                raise CertificateRejected(f"{where}: facet {k}: the ridge on points {R} lies in no other listed facet")
 
 
 def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
@@ -269,7 +236,7 @@ def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
         return memo[T]
     claimed = faces.get(T)
     if claimed is None:
-        raise NotCertified(f"{where}: the non-simplicial face on points {T} has no facet list in the certificate")
+        raise CertificateRejected(f"{where}: the non-simplicial face on points {T} has no facet list in the certificate")
     q = {t: q_of(t) for t in T}
     base = q[T[0]]
     K = num.pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
@@ -315,27 +282,27 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     """
 
     if not isinstance(certificate, (PolarCertificate, PolygonCertificate)):
-        raise NotCertified(f"expected a PolarCertificate or PolygonCertificate, got {type(certificate).__name__}")
+        raise CertificateRejected(f"expected a PolarCertificate or PolygonCertificate, got {type(certificate).__name__}")
     if certificate.form != form:
-        raise NotCertified(f"the certificate is for form {certificate.form!r}, not {form!r}")
+        raise CertificateRejected(f"the certificate is for form {certificate.form!r}, not {form!r}")
     kind, index, exact_row, floats = _read_data(Q, form)
     if kind != certificate.arithmetic:
-        raise NotCertified(f"the certificate was built in {certificate.arithmetic} arithmetic, the data are {kind}")
+        raise CertificateRejected(f"the certificate was built in {certificate.arithmetic} arithmetic, the data are {kind}")
     num = _Num(kind)
     conv = _converter(kind)
     if not index:
-        raise NotCertified("there is no non-zero point, so the polar set is unbounded")
+        raise CertificateRejected("there is no non-zero point, so the polar set is unbounded")
     rows = _LazyMap(index, lambda j: tuple(conv(c) for c in exact_row(j)))
     m = len(rows[index[0]])
     if certificate.dimension != m:
-        raise NotCertified(f"the certificate is for dimension {certificate.dimension}, the data have {m}")
+        raise CertificateRejected(f"the certificate is for dimension {certificate.dimension}, the data have {m}")
     if form == "voronoi":
         h = _LazyMap(index, lambda j: sum((c * c for c in rows[j]), num.zero()) / 2)
     else:
         h = _LazyMap(index, lambda j: num.one())
     if isinstance(certificate, PolygonCertificate):
-        if m != 2 or kind != "rational":
-            raise NotCertified("a polygon certificate needs 2-D rational data")
+        if m != 2:
+            raise CertificateRejected("a polygon certificate needs 2-D data")
         return verify_polygon(rows, h, certificate, floats)
     data = _Data(num, rows, h, floats)
     qcache: dict[int, tuple] = {}
@@ -360,7 +327,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         dual = []
         for j, S in certificate.dual:
             if j not in rows:
-                raise NotCertified(f"certificate (dual): row {j} is not a point of the data")
+                raise CertificateRejected(f"certificate (dual): row {j} is not a point of the data")
             dual.append((q_of(j), tuple(S)))
         dfaces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v]
                   for k, v in (certificate.dual_faces or {}).items()}
@@ -449,9 +416,10 @@ def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, tuple[np.ndarray
 
 
 def _converter(kind: str) -> Any:
-    """Coordinates into the verifier's arithmetic: fmpq (rational) or sympy (algebraic)."""
+    """Coordinates into the verifier's arithmetic: fmpq (rational) or the exact reals of
+    nnverify.numbers (algebraic: number-field elements, zero decided exactly)."""
     if kind != "rational":
-        return to_sympy
+        return to_exact
     import flint
 
     return lambda c: c if isinstance(c, flint.fmpq) else flint.fmpq(c)
@@ -469,12 +437,12 @@ def _checked_argmax(facets: list, certificate: PolarCertificate, num: _Num, conv
             if best is None or num.sign(v - best) > 0:
                 best = v
     if not (0 <= certificate.argmax < len(facets)):
-        raise NotCertified("the certificate's argmax index is out of range")
+        raise CertificateRejected("the certificate's argmax index is out of range")
     a_star = facets[certificate.argmax][0]
     if num.sign(sum((c * c for c in a_star), num.zero()) - best) != 0:
-        raise NotCertified("the certificate's argmax is not a vertex of largest norm")
-    if num.sign(conv(certificate.value_sq) - best) != 0 if kind == "rational" else num.sign(to_sympy(certificate.value_sq) - best) != 0:
-        raise NotCertified("the certificate's value does not equal the largest squared norm of the vertices")
+        raise CertificateRejected("the certificate's argmax is not a vertex of largest norm")
+    if num.sign(conv(certificate.value_sq) - best) != 0 if kind == "rational" else num.sign(to_exact(certificate.value_sq) - best) != 0:
+        raise CertificateRejected("the certificate's value does not equal the largest squared norm of the vertices")
     if num.numeric and not certificate.numeric_decisions:
-        raise NotCertified("a sign was decided only numerically (non-algebraic data) but the certificate is not flagged")
+        raise CertificateRejected("a sign was decided only numerically (non-algebraic data) but the certificate is not flagged")
     return best

@@ -27,7 +27,7 @@ import math
 import flint
 import numpy as np
 
-from nnverify.errors import NotCertified
+from nnverify.errors import CertificateRejected
 from nnverify.tolerances import UNDERFLOW_GUARD
 
 __all__ = ["check_rational_family", "max_norm_sq"]
@@ -87,7 +87,7 @@ def _products(A: list[list[int]], b: list[int], E: list[list[int]], d: list[int]
             D = En[s:s + step] @ An.T - np.outer(dn[s:s + step], bn)  # (facets, rows)
             bad = np.argwhere(D > 0)
             if bad.size:
-                raise NotCertified(f"{where}: facet {s + int(bad[0, 0])}: point position {int(bad[0, 1])} "
+                raise CertificateRejected(f"{where}: facet {s + int(bad[0, 0])}: point position {int(bad[0, 1])} "
                                    "lies strictly outside the claimed facet")
             ks, js = np.nonzero(D == 0)
             for k, j in zip(ks.tolist(), js.tolist()):
@@ -104,7 +104,7 @@ def _products(A: list[list[int]], b: list[int], E: list[list[int]], d: list[int]
         D = Am * flint.fmpz_mat(m, c, [Ec[k][i] for i in range(m) for k in range(c)]) - bm * flint.fmpz_mat(1, c, dc)
         for t, x in enumerate(D.entries()):
             if x > 0:
-                raise NotCertified(f"{where}: facet {s + t % c}: point position {t // c} lies strictly outside "
+                raise CertificateRejected(f"{where}: facet {s + t % c}: point position {t // c} lies strictly outside "
                                    "the claimed facet")
             if x == 0:
                 out[s + t % c].append(t // c)
@@ -127,12 +127,12 @@ def _products_filtered(A, b, E, d, where: str) -> list[list[int]]:
         bound = u * (np.abs(Ef) @ np.abs(Af).T + np.outer(df, np.abs(bf))) + UNDERFLOW_GUARD
         if np.any(val > bound):
             k, j = (int(x) for x in np.argwhere(val > bound)[0])
-            raise NotCertified(f"{where}: facet {s + k}: point position {j} lies strictly outside the claimed facet")
+            raise CertificateRejected(f"{where}: facet {s + k}: point position {j} lies strictly outside the claimed facet")
         for k, j in np.argwhere(val >= -bound).tolist():
             e = E[s + k]
             x = sum(p * q for p, q in zip(A[j], e)) - b[j] * d[s + k]
             if x > 0:
-                raise NotCertified(f"{where}: facet {s + k}: point position {j} lies strictly outside the claimed facet")
+                raise CertificateRejected(f"{where}: facet {s + k}: point position {j} lies strictly outside the claimed facet")
             if x == 0:
                 out[s + k].append(j)
     return out
@@ -224,7 +224,7 @@ def _ranks_full(A: list[list[int]], tights: list[list[int]], m: int, where: str)
     for k in exact:
         T = tights[k]
         if len(T) < m or flint.fmpz_mat(len(T), m, [x for j in T for x in A[j]]).rank() != m:
-            raise NotCertified(f"{where}: facet {k}: its tight points do not span a hyperplane (rank < {m})")
+            raise CertificateRejected(f"{where}: facet {k}: its tight points do not span a hyperplane (rank < {m})")
 
 
 def check_rational_family(keys, rows, h, facets, m: int, where: str, ridges_of, *, closure: bool = True):
@@ -236,27 +236,27 @@ def check_rational_family(keys, rows, h, facets, m: int, where: str, ridges_of, 
     with their denominators (for :func:`max_norm_sq`).
     """
     if not facets:
-        raise NotCertified(f"{where}: the certificate lists no facet")
+        raise CertificateRejected(f"{where}: the certificate lists no facet")
     Ab, _ = _scaled_rows([tuple(rows[j]) + (h[j],) for j in keys], m + 1)
     A = [r[:-1] for r in Ab]
     b = [r[-1] for r in Ab]
     for j, bj in zip(keys, b):
         if bj <= 0:
-            raise NotCertified(f"{where}: point {j} has a non-positive right-hand side")
+            raise CertificateRejected(f"{where}: point {j} has a non-positive right-hand side")
     for k, (a, _) in enumerate(facets):
         if len(a) != m:
-            raise NotCertified(f"{where}: facet {k} has a normal of length {len(a)}, expected {m}")
+            raise CertificateRejected(f"{where}: facet {k} has a normal of length {len(a)}, expected {m}")
     E, dd = _scaled_rows([a for a, _ in facets], m)
     pos = _products(A, b, E, dd, where)
     tights = []
     for k, ((_, T), got) in enumerate(zip(facets, pos)):
         gk = tuple(keys[i] for i in got)
         if tuple(sorted(T)) != gk:
-            raise NotCertified(f"{where}: facet {k}: claimed tight set {tuple(T)} but the exact tight set is {gk}")
+            raise CertificateRejected(f"{where}: facet {k}: claimed tight set {tuple(T)} but the exact tight set is {gk}")
         tights.append(gk)
     _ranks_full(A, pos, m, where)
     if len(set(tights)) != len(tights):
-        raise NotCertified(f"{where}: a facet repeats the normal of an earlier facet")
+        raise CertificateRejected(f"{where}: a facet repeats the normal of an earlier facet")
     if closure:
         _closure(tights, m, where, ridges_of)
     return E, dd
@@ -294,7 +294,7 @@ def _closure(tights: list[tuple], m: int, where: str, ridges_of) -> None:
             ridge = tuple(R[r].tolist())
             k = simp[owner_of[r]]
             if not in_big(ridge, k):
-                raise NotCertified(f"{where}: facet {k}: the ridge on points {ridge} lies in no other listed facet")
+                raise CertificateRejected(f"{where}: facet {k}: the ridge on points {ridge} lies in no other listed facet")
     simp_sets = None
     for k in big:
         for ridge in ridges_of(k, tights[k]):
@@ -307,7 +307,7 @@ def _closure(tights: list[tuple], m: int, where: str, ridges_of) -> None:
                         simp_sets.setdefault(j, []).append(s)
             cand = min((simp_sets.get(j, ()) for j in ridge), key=len) if ridge else ()
             if not any(all(x in tights[s] for x in ridge) for s in cand):
-                raise NotCertified(f"{where}: facet {k}: the ridge on points {ridge} lies in no other listed facet")
+                raise CertificateRejected(f"{where}: facet {k}: the ridge on points {ridge} lies in no other listed facet")
 
 
 def max_norm_sq(vecs, m: int, scaled=None):

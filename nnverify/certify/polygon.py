@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from nnverify.certify._types import PolygonCertificate
-from nnverify.errors import NotCertified
+from nnverify.errors import CertificateRejected
 from nnverify.tolerances import ORIENTATION_FILTER_RTOL, PRODUCT_FILTER_RTOL, UNDERFLOW_SLACK
 
 __all__ = ["verify_polygon"]
@@ -31,7 +31,7 @@ def _sgn(x: Any) -> int:
 
 
 class _Plane:
-    """The rows g_j (exact, fmpq) with h_j, their float images, and the filtered predicates."""
+    """The rows g_j (exact: fmpq, or number-field elements) with h_j, their float images, and the filtered predicates."""
 
     def __init__(self, rows: Any, h: Any, floats: tuple[np.ndarray, np.ndarray] | None) -> None:
         self.rows, self.h = rows, h
@@ -40,8 +40,8 @@ class _Plane:
         if floats is not None:
             Gf, hf = floats
         else:
-            Gf = np.array([[int(c.p) / int(c.q) for c in rows[j]] for j in self.keys])
-            hf = np.array([int(h[j].p) / int(h[j].q) for j in self.keys])
+            Gf = np.array([[float(c) for c in rows[j]] for j in self.keys])  # faithful images (fmpq or field)
+            hf = np.array([float(h[j]) for j in self.keys])
         self.x, self.y, self.hf = Gf[:, 0], Gf[:, 1], hf
 
     def d2(self, a: int, b: int) -> Any:
@@ -94,9 +94,9 @@ def _check_convex_around_zero(pl: _Plane, hull: list[int]) -> np.ndarray:
     H = np.array([pl.pos[j] for j in hull])
     N, P = np.roll(H, -1), np.roll(H, 1)
     if np.any(pl.d2_signs(H, N, lambda i: (hull[i], hull[(i + 1) % k])) <= 0):
-        raise NotCertified("polygon certificate: 0 is not strictly left of every hull edge")
+        raise CertificateRejected("polygon certificate: 0 is not strictly left of every hull edge")
     if np.any(pl.o3_signs(P, H, N, lambda i: (hull[i - 1], hull[i], hull[(i + 1) % k])) <= 0):
-        raise NotCertified("polygon certificate: the hull is not strictly convex at some vertex")
+        raise CertificateRejected("polygon certificate: the hull is not strictly convex at some vertex")
     return H
 
 
@@ -110,7 +110,7 @@ def _ring_from_winding(pl: _Plane, hull: list[int]) -> list[int]:
 
     hs = [half(j) for j in hull]
     if sum(1 for i in range(k) if hs[i] == 1 and hs[(i + 1) % k] == 0) != 1:
-        raise NotCertified("polygon certificate: the hull does not wind exactly once around 0")
+        raise CertificateRejected("polygon certificate: the hull does not wind exactly once around 0")
     r0 = next(i for i in range(k) if hs[i] == 0 and hs[i - 1] == 1)
     return hull[r0:] + hull[:r0]
 
@@ -131,12 +131,12 @@ def _check_points_in_wedges(pl: _Plane, ring: list[int], others: list[int]) -> N
         found = next((t for t in range(k) if _sgn(pl.d2(ring[t], j)) >= 0 and _sgn(pl.d2(j, ring[(t + 1) % k])) >= 0),
                      None)
         if found is None:
-            raise NotCertified(f"polygon certificate: point {j} lies in no wedge")
+            raise CertificateRejected(f"polygon certificate: point {j} lies in no wedge")
         w[i] = found
     s = pl.o3_signs(R[w], R[(w + 1) % k], O, lambda i: (ring[w[i]], ring[(w[i] + 1) % k], others[i]))
     if np.any(s < 0):
         j = others[int(np.flatnonzero(s < 0)[0])]
-        raise NotCertified(f"polygon certificate: point {j} lies outside the claimed hull")
+        raise CertificateRejected(f"polygon certificate: point {j} lies outside the claimed hull")
 
 
 def _largest_normal_sq(pl: _Plane, hull: list[int], H: np.ndarray) -> Any:
@@ -192,7 +192,7 @@ def verify_polygon(rows: Any, h: Any, cert: PolygonCertificate,
     hull = list(cert.hull)
     k = len(hull)
     if k < 3 or len(set(hull)) != k or any(j not in rows for j in hull):
-        raise NotCertified("polygon certificate: the hull must list at least 3 distinct valid rows")
+        raise CertificateRejected("polygon certificate: the hull must list at least 3 distinct valid rows")
     pl = _Plane(rows, h, floats)
     H = _check_convex_around_zero(pl, hull)
     ring = _ring_from_winding(pl, hull)
@@ -202,7 +202,7 @@ def verify_polygon(rows: Any, h: Any, cert: PolygonCertificate,
         _check_points_in_wedges(pl, ring, others)
     best = _largest_normal_sq(pl, hull, H)
     if not (0 <= cert.argmax < k) or pl.normal_sq(hull[cert.argmax], hull[(cert.argmax + 1) % k]) != best:
-        raise NotCertified("polygon certificate: the argmax edge is not one of largest normal")
+        raise CertificateRejected("polygon certificate: the argmax edge is not one of largest normal")
     if cert.value_sq != best:
-        raise NotCertified("polygon certificate: the value does not equal the largest squared normal")
+        raise CertificateRejected("polygon certificate: the value does not equal the largest squared normal")
     return best

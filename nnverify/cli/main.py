@@ -30,7 +30,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from nnverify import __version__
-from nnverify import errors as _errors
 from nnverify.cli.common import (
     EXIT_BAD_INPUT,
     EXIT_INTERNAL,
@@ -39,7 +38,7 @@ from nnverify.cli.common import (
     os_error_message,
     set_verbosity,
 )
-from nnverify.errors import InvalidInput, NotCertified, SolverFailure
+from nnverify.errors import CertificateRejected, InvalidInput, NotCertified, SolverFailure, Undecided
 from nnverify.lifecycle import run_cleanups
 
 # sub-command name -> module under nnverify.cli and one-line help
@@ -56,11 +55,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 # --- exit 3: valid input, decision not certified --------------------------------------------
-# ``Undecided`` is the dedicated exception for "the enclosure straddles the threshold"; it is
-# picked up here as soon as nnverify.errors defines it.
-UNDECIDED_ERRORS: tuple[type[BaseException], ...] = tuple(
-    c for c in (getattr(_errors, "Undecided", None), SolverFailure, NotCertified) if c is not None
-)
+# ``Undecided``: a sign or zero decision no exact method settles (transcendental input);
+# ``SolverFailure`` / ``NotCertified``: no certified answer could be built. A
+# ``CertificateRejected`` (a checker refused our own certificate) is a defect: exit 4.
+UNDECIDED_ERRORS: tuple[type[BaseException], ...] = (Undecided, SolverFailure, NotCertified)
 
 _ISSUE_TEXT = ("This is a defect of nnverify {version}, not of your input. Please report it with the "
                "command line, the input files and this message{hint}.")
@@ -117,6 +115,8 @@ def exit_code_for(exc: BaseException) -> int:
     """The SPEC exit code of an exception that ended a command (2, 3 or 4)."""
     if isinstance(exc, (_UsageError, InvalidInput)):
         return EXIT_BAD_INPUT
+    if isinstance(exc, CertificateRejected):
+        return EXIT_INTERNAL  # an independent checker rejected our own certificate: a defect, not the input
     if isinstance(exc, UNDECIDED_ERRORS):
         return EXIT_UNDECIDED
     if isinstance(exc, OSError) and exc.errno is not None:
@@ -132,6 +132,7 @@ def _undecided_json(exc: BaseException, command: str | None) -> dict[str, Any]:
         "command": command, "undecided": True, "error": type(exc).__name__, "reason": str(exc),
         "status": getattr(exc, "status", None),
         "enclosure": enclosure.as_json() if hasattr(enclosure, "as_json") else enclosure,
+        "enclosures": getattr(exc, "enclosures", None),
         "version": __version__,
     }
 

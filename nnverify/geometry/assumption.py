@@ -29,7 +29,7 @@ from typing import Any, Literal
 
 
 from nnverify.geometry.actionset import ActionSet, action_set
-from nnverify.errors import InvalidInput, NotCertified
+from nnverify.errors import CertificateRejected, InvalidInput
 from nnverify import tolerances
 import nnverify.geometry.assumption_run as run
 from nnverify.certify.a1 import check
@@ -132,5 +132,5 @@ def verify_a1(U: ActionSet | Any, result: A1Result, *, raise_on_failure: bool = 
     if reason is None:
         return True
     if raise_on_failure:
-        raise NotCertified(f"{U.label}: (A1) certificate rejected: {reason}")
+        raise CertificateRejected(f"{U.label}: (A1) certificate rejected: {reason}")
     return False

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from nnverify.errors import NotCertified
+from nnverify.errors import CertificateRejected, NotCertified
 from nnverify.geometry.assumption_cert import (
     certify_holds,
     exact_spanning,
@@ -64,10 +64,12 @@ def _margin(U, rows, holds: bool, exact: bool):
         res = max_norm_polar(rows, exact=exact, where=U.label)
     except UnboundedCell as exc:
         if exact:
-            raise NotCertified(f"{U.label}: (A1) was certified, but max_norm_polar reports an unbounded polar: {exc}") from None
+            raise CertificateRejected(f"{U.label}: (A1) was certified, but max_norm_polar reports an unbounded polar: {exc}") from None
         return None
     value = 1.0 / res.value
-    ex = sp.radsimp(1 / res.exact) if (exact and res.exact is not None) else None
+    ex = None
+    if exact and res.exact is not None:
+        ex = sp.radsimp(1 / res.exact) if res.exact.is_Pow and res.exact.base.is_Rational else 1 / res.exact
     return value, ex, (res.certificate if exact else res)
 
 

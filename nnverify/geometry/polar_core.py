@@ -7,31 +7,37 @@ Q = {g_j / h_j}; rows are given with their indices in the caller's numbering.
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import flint
 import numpy as np
+
+from nnverify.certify.delta import PolarCertificate, PolygonCertificate
+from nnverify.errors import SolverFailure
+from nnverify.geometry._types import UnboundedCell
+from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
+from nnverify.geometry.polar_dual import dual_enumerate
+from nnverify.geometry.polar_exact import (
+    ExactSystem,
+    ExactUnbounded,
+    HullResult,
+    argmax_norm,
+    exact_hull,
+)
 from nnverify.geometry.polar_float import (
     FloatQhullError,
     FloatUnbounded,
     LazyFacets,
     float_hull,
+    hull2d,
 )
-from nnverify.geometry._types import PolarMax, UnboundedCell
+from nnverify.geometry._types import PolarMax
 from nnverify.numbers.backends import make_arith
-from nnverify.geometry.polar_exact import ExactSystem, ExactUnbounded, argmax_norm, exact_hull
-from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
-from nnverify.geometry.polar_float import hull2d
-from nnverify.errors import SolverFailure
-from nnverify.geometry.polar_dual import dual_enumerate
-from nnverify.geometry.polar_exact import HullResult
-from nnverify.certify.delta import PolarCertificate
-from nnverify.certify.delta import PolygonCertificate
 from nnverify.numbers.exact import fmpq_from_float
 import nnverify.geometry.ppl as _ppl
 from nnverify.tolerances import ARGMAX_PREFILTER_RTOL
-
 
 __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
 
@@ -117,7 +123,7 @@ def solve_exact(
         raise _unbounded(where, "(A1) fails: there is no non-zero point, the cell is all of R^m")
     m = len(G[0])
     sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf) if (m == 2 or kind != "rational") else None
-    if m == 2 and kind == "rational":
+    if m == 2:  # exact predicates work for rationals and field elements alike
         res2 = _solve_polygon(sys, index, form=form, certify=certify)
         if res2 is not None:
             return res2
@@ -306,7 +312,7 @@ def _ppl_certificate(G, h, idx, verts, tight, facet_rows, *, form: str, k: int, 
 
 
 def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None:
-    """2-D rational fast path; None when the float polygon does not verify exactly."""
+    """2-D fast path (rational or algebraic); None when the float polygon does not verify exactly."""
 
     Q = sys.Gf / sys.hf[:, None]
     if not np.all(np.isfinite(Q)):
@@ -333,11 +339,12 @@ def _solve_polygon(sys, index, *, form: str, certify: bool) -> CoreResult | None
     cert = None
     if certify:
 
-        cert = PolygonCertificate(form=form, hull=tuple(idx[ring].tolist()), argmax=k, value_sq=vsq)
+        cert = PolygonCertificate(form=form, hull=tuple(idx[ring].tolist()), argmax=k, value_sq=vsq,
+                                  arithmetic=sys.arith.kind)
     return CoreResult(
-        value=float(np.sqrt(int(vsq.p) / int(vsq.q))),
+        value=float(np.sqrt(float(vsq))),
         value_sq_exact=vsq,
-        argmax=np.array([int(c.p) / int(c.q) for c in vex[k]]),
+        argmax=np.array([float(c) for c in vex[k]]),
         argmax_exact=vex[k],
         argmax_index=k,
         vertices=V,

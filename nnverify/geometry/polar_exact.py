@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 
 from nnverify.tolerances import FACET_NEAR_MAX_RTOL, UNDERFLOW_SLACK
-from nnverify.errors import InvalidInput, NotCertified
+from nnverify.numbers.field import exact_key
+from nnverify.errors import CertificateRejected, InvalidInput, NotCertified
 from nnverify.geometry.polar_float import facet_lists, float_hull
 
 U53 = 2.0 ** -53
@@ -234,8 +235,8 @@ def nkey(a: tuple) -> tuple:
     """Fast hashable key of an exact vector (fmpq hashing goes through fractions.Fraction)."""
     try:
         return tuple((int(c.p), int(c.q)) for c in a)
-    except AttributeError:  # sympy entries
-        return tuple(a)
+    except (AttributeError, TypeError):  # field elements (one common field per problem)
+        return tuple(exact_key(c) for c in a)
 
 
 def _lcm(a: int, b: int) -> int:
@@ -444,10 +445,10 @@ class HullBuilder:
             a = tuple(x + s * y for x, y in zip(a, w))
             ok, tight, _ = sys.classify(a)
             if not ok:  # pragma: no cover - line search keeps a feasible
-                raise NotCertified("internal error: initial facet search left P")
+                raise CertificateRejected("internal error: initial facet search left P")
             if sys.rank(tight) == m:
                 return Facet(a, np.array([self.arith.to_float(c) for c in a]), tight)
-        raise NotCertified("internal error: no initial facet found")  # pragma: no cover
+        raise CertificateRejected("internal error: no initial facet found")  # pragma: no cover
 
     def _wrap(self, sys: ExactSystem, F: Facet, R: tuple[int, ...]) -> Facet:
         self.wraps += 1
@@ -470,7 +471,7 @@ class HullBuilder:
         a = tuple(x + s * y for x, y in zip(F.normal, w))
         G = self._checked(sys, a)
         if G is None:  # pragma: no cover
-            raise NotCertified("internal error: gift-wrapping produced a non-facet")
+            raise CertificateRejected("internal error: gift-wrapping produced a non-facet")
         return G
 
 

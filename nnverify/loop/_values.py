@@ -16,7 +16,7 @@ import flint
 import numpy as np
 
 from nnverify.errors import InvalidInput
-from nnverify.numbers.exact import fmpq_from_float, is_rational, json_repr, parse_coordinate, to_fmpq, to_float
+from nnverify.numbers.exact import to_exact, fmpq_from_float, is_rational, json_repr, parse_coordinate, to_fmpq, to_float
 
 __all__ = ["api_number", "exact_like", "flatten", "parse_api_state", "readonly", "squared_distances_exact"]
 
@@ -82,7 +82,7 @@ def parse_api_state(x0: Any, n: int, m: int, *, where: str):
 
 
 def squared_distances_exact(S: Any) -> tuple[Any, ...]:
-    """d_k^2 exactly: fmpq for rational (or float) d_k, sympy (simplified) otherwise."""
+    """d_k^2 exactly: fmpq for rational (or float) d_k, an exact number-field element otherwise."""
     if S.distances is None:
         raise InvalidInput(f"{S.label}: no desired distances (a formation needs 'distances')")
     src = S.distances_exact if S.distances_exact is not None else tuple(fmpq_from_float(float(d)) for d in S.distances)
@@ -92,8 +92,5 @@ def squared_distances_exact(S: Any) -> tuple[Any, ...]:
             q = to_fmpq(d)
             out.append(q * q)
         else:
-            import sympy as sp
-
-            v = sp.expand(sp.sympify(d) ** 2)
-            out.append(flint.fmpq(int(v.p), int(v.q)) if v.is_Rational else v)
+            out.append(to_exact(d) ** 2)
     return tuple(out)

@@ -1,9 +1,9 @@
-"""Exact (fmpq / sympy) versions of the quantities of nnverify.loop.system (private).
+"""Exact (fmpq / number-field) versions of the quantities of nnverify.loop.system (private).
 
 Call them through the public functions with ``exact=True`` (``edge_vectors(S, x, exact=True)``).
 
 An exact state is N rows of m exact numbers. When every entry (and every d_k^2 used) is
-rational the computation runs in ``flint.fmpq``; otherwise everything is converted to sympy.
+rational the computation runs in ``flint.fmpq``; otherwise in the exact reals of nnverify.numbers.
 Floats are accepted as their exact binary values.
 """
 
@@ -22,7 +22,7 @@ from nnverify.numbers.exact import (
     fmpq_from_float,
     is_rational,
     parse_coordinate,
-    to_sympy,
+    to_exact,
 )
 
 from nnverify.loop._types import System
@@ -82,10 +82,11 @@ def _all_rational(*groups: Any) -> bool:
 
 
 def _unify(rows: Rows, extra: tuple[Any, ...] = ()) -> tuple[Rows, tuple[Any, ...], bool]:
-    """Return rows/extra in one arithmetic: fmpq if all rational, else sympy."""
+    """Return rows/extra in one arithmetic: fmpq if all rational, else the exact reals of
+    :mod:`nnverify.numbers` (FieldElem / TransReal, exact arithmetic without simplification)."""
     if _all_rational(rows, extra):
         return rows, extra, True
-    return (tuple(tuple(to_sympy(c) for c in r) for r in rows), tuple(to_sympy(c) for c in extra), False)
+    return (tuple(tuple(to_exact(c) for c in r) for r in rows), tuple(to_exact(c) for c in extra), False)
 
 
 def edge_vectors_exact(S: "System", x_exact: Any) -> Rows:
@@ -95,11 +96,7 @@ def edge_vectors_exact(S: "System", x_exact: Any) -> Rows:
 
 
 def _zero(rational: bool) -> Any:
-    if rational:
-        return flint.fmpq(0)
-    import sympy as sp
-
-    return sp.Integer(0)
+    return flint.fmpq(0)
 
 
 def _error(S: "System", x_exact: Any) -> tuple[Rows, tuple[Any, ...], bool]:
@@ -108,10 +105,6 @@ def _error(S: "System", x_exact: Any) -> tuple[Rows, tuple[Any, ...], bool]:
     Z = tuple(tuple(a - b for a, b in zip(X[i], X[j])) for i, j in S.graph.edges)
     zero = _zero(rational)
     e = tuple(sum((c * c for c in z), zero) - d for z, d in zip(Z, d2))
-    if not rational:
-        import sympy as sp
-
-        e = tuple(sp.expand(v) for v in e)
     return Z, e, rational
 
 
@@ -141,12 +134,7 @@ def formation_request_exact(S: "System", x_exact: Any) -> Rows:
     """eta = -(B ⊗ I_m) D_z e exactly (N rows of m exact numbers)."""
     Z, e, rational = _error(S, x_exact)
     W = tuple(tuple(c * ek for c in z) for z, ek in zip(Z, e))
-    out = _scatter_exact(S, W, rational)
-    if not rational:
-        import sympy as sp
-
-        out = tuple(tuple(sp.expand(c) for c in r) for r in out)
-    return out
+    return _scatter_exact(S, W, rational)
 
 
 def lyapunov_V_exact(S: "System", x_exact: Any) -> Any:
@@ -154,14 +142,14 @@ def lyapunov_V_exact(S: "System", x_exact: Any) -> Any:
     Z = edge_vectors_exact(S, x_exact)
     rational = _all_rational(Z)
     total = sum((c * c for z in Z for c in z), _zero(rational))
-    return total / 2 if rational else (total / 2).expand()
+    return total / 2
 
 
 def lyapunov_J_exact(S: "System", x_exact: Any) -> Any:
     """J = 1/4 ||e||^2 exactly."""
     _, e, rational = _error(S, x_exact)
     total = sum((v * v for v in e), _zero(rational))
-    return total / 4 if rational else (total / 4).expand()
+    return total / 4
 
 
 def nn_phi_exact(S: "System", eta_exact: Any) -> tuple[tuple[int, ...], ...]:

@@ -12,7 +12,6 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.tolerances import EVALF_ZERO_ATOL
 from nnverify.geometry.actionset import ActionSet, action_set, parse_action_set, read_json_file
 from nnverify.errors import InvalidInput
 from nnverify.schemas import check_structure
@@ -20,6 +19,7 @@ from nnverify.numbers.exact import JsonDecimal, is_rational, json_repr, parse_co
 from nnverify.loop._types import Graph, as_graph
 from nnverify.loop._values import api_number, exact_like, parse_api_state, readonly
 from nnverify.loop._types import System
+from nnverify.numbers.sign import exact_sign
 
 KNOWN_KEYS = ("name", "dimension", "agents", "edges", "actions", "agent_actions", "distances", "x0")
 
@@ -66,12 +66,7 @@ def _positive(d: Any, where: str) -> None:
         if not d > 0:
             raise InvalidInput(f"{where} = {d} is not > 0 (desired distances must be positive)")
         return
-    pos = d.is_positive
-    if pos is None:
-        val = d.evalf(60)
-        pos = bool(val > 0) if abs(val) > EVALF_ZERO_ATOL else None
-    if pos is None:
-        raise InvalidInput(f"{where} = {d}: cannot decide that it is > 0")
+    pos = exact_sign(d) > 0  # exact (field element) or certified (enclosure); Undecided otherwise
     if not pos:
         raise InvalidInput(f"{where} = {d} is not > 0 (desired distances must be positive)")
 

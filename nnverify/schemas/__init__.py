@@ -54,7 +54,9 @@ def _plain(obj: Any) -> Any:
     # schema sees it as the number it spells
     if isinstance(obj, str) and type(obj) is not str:
         text = str(obj)
-        return int(text) if _INT.fullmatch(text) else float(text)
+        # (a literal longer than Python's int-string limit is checked as a float: its size is
+        # judged, with a clear message, by the exact-number parser's limits)
+        return int(text) if _INT.fullmatch(text) and len(text) <= 4000 else float(text)
     if isinstance(obj, dict):
         return {k: _plain(v) for k, v in obj.items()}
     if isinstance(obj, list):
