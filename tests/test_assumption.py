@@ -371,3 +371,14 @@ def test_lemma1_cell_bounded_iff_a1(ms):
             x = [t * ci for ci in c]
             for u in U.exact_points:
                 assert sum(a * b for a, b in zip(u, x)) <= sum(a * a for a in u) / 2
+
+
+def test_exact_margin_without_its_certificate_is_rejected():
+    import dataclasses
+
+    from nnverify import action_set, check_a1, verify_a1
+
+    U = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
+    res = check_a1(U)
+    assert verify_a1(U, res)
+    assert not verify_a1(U, dataclasses.replace(res, margin_certificate=None))

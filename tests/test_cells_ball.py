@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import flint
+import pytest
 import numpy as np
 import sympy as sp
 
@@ -53,3 +54,19 @@ def test_cycle_with_pentagon_sets_is_bounded_and_decided():
     assert r.worst_case["lower"] <= r.worst_case["upper"] <= r.corrected_bound * (1 + 1e-12)
     assert r.paper_bound_holds is True  # sum_i delta_i = 4 * 0.618 is far above
     assert r.as_json()["delta_i_exact"] == [None] * 4
+
+
+@pytest.mark.parametrize("expr", ["sqrt(2)*10**7", "cos(2*pi/7)*10**12", "sqrt(3)/2", "sqrt(1/3)*10**-5"])
+def test_balls_of_sympy_values_contain_them_at_any_magnitude(expr):
+    """90 significant digits are accurate relative to the value: the ball's radius must be relative
+    too (an absolute 1e-85 radius missed values above ~1e5)."""
+    import flint
+    import sympy as sp
+
+    from nnverify.bounds.cells_ball import _arb
+
+    v = sp.sympify(expr)
+    b = _arb(v)
+    with flint.ctx.workprec(700):
+        assert b.overlaps(flint.arb(str(sp.N(v, 200))))
+    assert b.rad() <= abs(b.mid()) * flint.arb(10) ** -84 + flint.arb(10) ** -84

@@ -255,3 +255,55 @@ def test_peer_cross_polytopes(peer_cases):
         res = delta(U, exact=True)
         assert res.exact == 1 and len(res.vertices) == 2 * U.dimension
         assert verify_delta_certificate(U, res.certificate) == 1
+
+
+def test_checker_derives_its_floats_and_requires_the_origin_at_row_0():
+    """The checker trusts nothing the ActionSet computed: wrong float images change nothing, and a
+    set whose row 0 is not the zero action is refused."""
+    import types
+
+    from nnverify.certify.delta import verify_delta_certificate as checker
+    from nnverify.errors import CertificateRejected
+
+    U = action_set([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
+    cert = delta(U, exact=True).certificate
+    forged_floats = types.SimpleNamespace(points=U.points * 3.0, exact_points=U.exact_points,
+                                          arithmetic=U.arithmetic, size=U.size)
+    assert checker(forged_floats, cert) == flint.fmpq(1, 2)
+    shifted = types.SimpleNamespace(points=U.points[::-1], exact_points=tuple(reversed(U.exact_points)),
+                                    arithmetic=U.arithmetic, size=U.size)
+    with pytest.raises(CertificateRejected, match="row 0"):
+        checker(shifted, cert)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(3, 7), st.integers(0, 10**6), st.sampled_from([1e-7, 1e-10, 1e-13]))
+def test_polygon_argmax_is_exact_for_near_parallel_edges(k, seed, jitter):
+    """Nearly collinear neighbouring actions (badly cancelling determinants): the certified delta^2
+    equals the exact maximum over all vertices of V_U(0), found by brute force."""
+    import itertools
+    import math
+    import random
+
+    rnd = random.Random(seed)
+    pts = [[0, 0]]
+    for i in range(k):
+        a = 2 * math.pi * i / k + (jitter * rnd.uniform(-1, 1) if i % 2 else 0.0)
+        r = rnd.choice([1.0, 1.0 + 1e-9, 3.0])
+        pts.append([r * math.cos(a), r * math.sin(a)])
+    pts.append([pts[1][0] * (1 + jitter), pts[1][1] * (1 + jitter) + jitter])  # a near-duplicate direction
+    U = action_set(pts)
+    d = delta(U, exact=True)
+    assert verify_delta_certificate(U, d.certificate) == d.value_sq_exact
+    # brute force: every pair of bisector lines, keep the points inside the cell
+    Q = [tuple(flint.fmpq(*float(c).as_integer_ratio()) for c in p) for p in U.points[1:]]
+    best = flint.fmpq(0)
+    for a, b in itertools.combinations(Q, 2):
+        det = a[0] * b[1] - a[1] * b[0]
+        if det == 0:
+            continue
+        ha, hb = (a[0] ** 2 + a[1] ** 2) / 2, (b[0] ** 2 + b[1] ** 2) / 2
+        x = ((ha * b[1] - hb * a[1]) / det, (a[0] * hb - b[0] * ha) / det)
+        if all(q[0] * x[0] + q[1] * x[1] <= (q[0] ** 2 + q[1] ** 2) / 2 for q in Q):
+            best = max(best, x[0] ** 2 + x[1] ** 2)
+    assert best == d.value_sq_exact

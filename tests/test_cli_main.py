@@ -12,7 +12,7 @@ import pytest
 import nnverify.cli.check as check_cmd
 import nnverify.cli.simulate as simulate_cmd
 from nnverify.cli.main import exit_code_for, main
-from nnverify.errors import InvalidInput, NotCertified, SolverFailure
+from nnverify.errors import CertificateRejected, InvalidInput, NotCertified, SolverFailure, Undecided
 
 K3 = {"name": "k3", "dimension": 2, "agents": 3, "edges": [[0, 1], [1, 2], [0, 2]],
       "actions": [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]}
@@ -36,6 +36,8 @@ def test_exit_code_table():
     assert exit_code_for(InvalidInput("x")) == 2
     assert exit_code_for(SolverFailure("x")) == 3
     assert exit_code_for(NotCertified("x")) == 3
+    assert exit_code_for(Undecided("sign of sin(1) - x not decided", enclosures=[])) == 3
+    assert exit_code_for(CertificateRejected("a checker refused our own certificate")) == 4
     assert exit_code_for(OSError(errno.ENOSPC, "No space left on device", "f")) == 2
     assert exit_code_for(PermissionError(errno.EACCES, "Permission denied", "f")) == 2
     assert exit_code_for(ZeroDivisionError()) == 4
@@ -56,7 +58,7 @@ def test_internal_error_is_exit_4_one_paragraph_traceback_only_with_v(tmp_path, 
 
 
 @pytest.mark.parametrize("exc", [SolverFailure("HiGHS returned status INFEASIBLE", status="INFEASIBLE"),
-                                 NotCertified("the delta certificate did not re-verify")])
+                                 NotCertified("no certificate could be built for this set")])
 def test_undecided_is_exit_3_with_the_reason_in_json(tmp_path, capsys, monkeypatch, exc):
     f = _file(tmp_path, "tri.json", TRI)
     monkeypatch.setattr(check_cmd, "analyse", _boom(exc))
@@ -199,3 +201,11 @@ def test_show_progress_follows_quiet_and_the_terminal(monkeypatch):
     assert not show_progress(argparse.Namespace(no_progress=True))
     monkeypatch.setattr(sys, "stderr", io.StringIO())
     assert not show_progress(args)
+
+
+def test_a_rejected_certificate_is_an_internal_error_not_undecided(tmp_path, monkeypatch, capsys):
+    """A checker refusing nnverify's own certificate is a defect (exit 4), never 'undecided' (3)."""
+    f = _file(tmp_path, "tri.json", TRI)
+    monkeypatch.setattr(check_cmd, "analyse", _boom(CertificateRejected("forged for the test")))
+    assert main(["check", str(f)]) == 4
+    assert "internal error" in capsys.readouterr().err

@@ -8,6 +8,8 @@ own with exact pivot tests (algebraic).  Only the exact number type and its sign
 
 from __future__ import annotations
 
+import math
+
 import flint
 import numpy as np
 
@@ -122,6 +124,10 @@ def _check_margin(U, result, pts) -> str | None:
     """margin^2 * max{||x||^2 : <u_j, x> <= 1} = 1, through core-B's polar-hull verifier."""
     cert = result.margin_certificate
     if cert is None or result.margin_exact is None:
+        # float sets report a float margin by design; exact data must prove the margin it reports
+        reported = isinstance(result.margin, float) and math.isfinite(result.margin)
+        if result.holds and reported and getattr(U, "exact_points", None) is not None:
+            return "a margin is reported for exact data without an exact margin certificate"
         return None
 
 

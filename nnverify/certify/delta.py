@@ -398,8 +398,15 @@ def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, tuple[np.ndarray
 
             def exact_row(j):
                 return tuple(E[j])
-        if kind == "rational":  # float images within 1 ulp (points) and 3 ulps (h)
-            Pf = np.asarray(Q.points[1:], dtype=float)
+        # the checker trusts nothing the set computed: row 0 must be the origin, and the float
+        # images of the filters are derived here from the exact rows (each within 1 ulp; h within 3)
+        if Q.size < 1 or any(c != 0 for c in exact_row(0)):
+            raise CertificateRejected("verify_delta_certificate: row 0 of the action set is not the zero action")
+        if kind == "rational":
+            if Q.exact_points is None:
+                Pf = np.asarray(Q.points[1:], dtype=float)  # float sets: the floats are the exact data
+            else:
+                Pf = np.array([[float(c) for c in exact_row(j)] for j in index], dtype=float).reshape(len(index), -1)
             floats = (Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf))
         return kind, index, exact_row, floats
     pts = []
