@@ -156,7 +156,7 @@ def test_cli_fuzz_valid_files_reach_a_verdict(tmp_path, capsys, run):
     assert "Traceback" not in err and code != 4, (argv, doc, err)
     if code == 2:  # only what the format rules out beyond the generator (e.g. formation without distances)
         assert "distances" in err or "--exact" in err or "--step" in err or "disconnected" in err \
-            or "connected" in err, (argv, doc, err)
+            or "connected" in err or "--initial-error" in err, (argv, doc, err)
         return
     assert code in (0, 1, 3), (argv, err)
     if "--json" in argv:

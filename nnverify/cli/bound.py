@@ -77,6 +77,9 @@ def _a1_failures(S: Any) -> list[int]:
 
 def run(args: argparse.Namespace) -> int:
     S = load_system(args.system)
+    if args.problem == "formation" and S.x0 is None and args.initial_error is None:
+        raise InvalidInput(f"{args.system}: formation bounds hold on the sublevel set ||e|| <= r; give the initial "
+                           "state x0 in the file or the radius with --initial-error r")
     with phase("bound: (A1) of the action sets", enabled=show_progress(args)):
         failing = _a1_failures(S)
     if failing:

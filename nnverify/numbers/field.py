@@ -437,6 +437,10 @@ class FieldElem:
                 return float(v.mid())
             prec *= 2
 
+    def _sympy_(self):
+        """sympy's conversion hook: ``sympify(x)`` is the exact expression, never a float."""
+        return self.to_sympy()
+
     def to_sympy(self):
         """p(theta) as a sympy expression (for printing)."""
         import sympy as sp

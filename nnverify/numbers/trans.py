@@ -151,6 +151,10 @@ class TransReal:
             prec *= 2
         raise Undecided(f"cannot evaluate {_short(self.expr)} to float accuracy", enclosures=[])
 
+    def _sympy_(self):
+        """sympy's conversion hook: ``sympify(x)`` is the exact expression, never a float."""
+        return self.to_sympy()
+
     def to_sympy(self):
         return self.expr
 
