@@ -26,6 +26,7 @@ import numpy as np
 
 from nnverify.geometry import action_set
 from nnverify.loop import Graph, complete_graph, cycle_graph, make_system, path_graph, star_graph, triangle_strip_graph
+from nnverify.numbers import is_psd_rational  # noqa: F401 - re-exported to the proofs
 
 FAMILIES = ("path", "cycle", "star", "complete", "tree", "random", "barbell", "strip")
 
@@ -217,27 +218,6 @@ def shrink_profile(logs: np.ndarray, keep: Callable[[np.ndarray], bool]) -> np.n
         if keep(trial):
             cur = trial
     return cur
-
-
-def is_psd_rational(M: list[list[flint.fmpq]]) -> bool:
-    """Exact PSD test: symmetric LDL^T where a zero pivot needs a zero remaining column."""
-    n = len(M)
-    A = [[flint.fmpq(v) for v in row] for row in M]
-    for k in range(n):
-        d = A[k][k]
-        if d < 0:
-            return False
-        if d == 0:
-            if any(A[i][k] != 0 for i in range(k + 1, n)):
-                return False
-            continue
-        for i in range(k + 1, n):
-            if A[i][k] == 0:
-                continue
-            f = A[i][k] / d
-            for j in range(k + 1, n):
-                A[i][j] -= f * A[k][j]
-    return True
 
 
 def fmt_q(q) -> str:

@@ -27,6 +27,7 @@ import flint
 import numpy as np
 
 from ._framework import Context, Inconclusive, Obligation, Verdict
+from .lemma3 import _laplacian_int
 from nnverify import Graph, action_set, make_system, psi_worst_case
 from nnverify.bounds import (
     action_gain,
@@ -106,16 +107,6 @@ def _action_set(rng) -> list[list[flint.fmpq]]:
     return pts
 
 
-def _laplacian(n: int, edges) -> list[list[int]]:
-    L = [[0] * n for _ in range(n)]
-    for i, j in edges:
-        L[i][i] += 1
-        L[j][j] += 1
-        L[i][j] -= 1
-        L[j][i] -= 1
-    return L
-
-
 def _sq(v) -> flint.fmpq:
     return sum((c * c for c in v), Q(0))
 
@@ -176,7 +167,7 @@ def decide_step(ctx: Context) -> Verdict:
     for t in range(n_inst):
         n = int(rng.integers(2, 6))
         edges = _graph(rng, n)
-        L = _laplacian(n, edges)
+        L = _laplacian_int(n, edges)
         sets = [_action_set(rng) for _ in range(n)]
         Lam = _gain(L, sets) if t % 3 else _lam_upper(L)  # the action gain kappa, or lambda_max
         h = Q(int(rng.integers(1, 64)), 64) / Lam  # h Lambda < 1
@@ -270,7 +261,7 @@ def decide_ultimate(ctx: Context) -> Verdict:
     for _ in range(4 if ctx.quick else 12):
         n = int(rng.integers(2, 5))
         edges = _graph(rng, n)
-        L = _laplacian(n, edges)
+        L = _laplacian_int(n, edges)
         sets = [_action_set(rng) for _ in range(n)]
         S = make_system(Graph(n, edges), agent_actions=[[[v for v in p] for p in U] for U in sets])
         P = psi_problem(S)
@@ -309,7 +300,7 @@ def decide_formation(ctx: Context) -> Verdict:
     for _ in range(30 if ctx.quick else 150):
         n = int(rng.integers(2, 5))
         edges = _graph(rng, n)
-        L = _laplacian(n, edges)
+        L = _laplacian_int(n, edges)
         sets = [_action_set(rng) for _ in range(n)]
         p = [[Q(int(rng.integers(-16, 17)), 8) for _ in range(2)] for _ in range(n)]
         d2 = [_sq([p[i][k] - p[j][k] for k in range(2)]) for i, j in edges]

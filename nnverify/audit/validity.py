@@ -47,6 +47,7 @@ from nnverify.loop import (
     triangle_strip_graph,
 )
 from nnverify.tolerances import VALIDITY_RATIO_RTOL
+from nnverify.numbers import is_psd_rational
 
 __all__ = ["FAMILIES", "FormationRow", "ValidityMap", "ValidityRow", "validity_map"]
 
@@ -109,24 +110,9 @@ def _cross(scale: flint.fmpq):
 
 
 def _lemma3_exact(L: np.ndarray) -> bool:
-    """L^2 - L PSD, exactly (symmetric LDL^T over Q, zero pivots need a zero column)."""
+    """L^2 - L PSD, exactly (lambda_2 >= 1 on 1-perp, Lemma 3's condition)."""
     M = L @ L - L
-    A = [[flint.fmpq(int(v)) for v in row] for row in M.tolist()]
-    n = len(A)
-    for k in range(n):
-        d = A[k][k]
-        if d < 0:
-            return False
-        if d == 0:
-            if any(A[i][k] != 0 for i in range(k + 1, n)):
-                return False
-            continue
-        for i in range(k + 1, n):
-            if A[i][k] != 0:
-                f = A[i][k] / d
-                for j in range(k + 1, n):
-                    A[i][j] -= f * A[k][j]
-    return True
+    return is_psd_rational([[flint.fmpq(int(v)) for v in row] for row in M.tolist()])
 
 
 def _ratio(G: Graph, scales: list[flint.fmpq], restarts: int) -> float:

@@ -28,6 +28,7 @@ import numpy as np
 
 from nnverify.numbers.exact import fmpq_from_float
 from nnverify.tolerances import OUTWARD_ROUND_RTOL, UNDERFLOW_GUARD
+from nnverify.numbers.sign import ball
 
 __all__ = ["a1_holds_ball", "delta_sq_ball"]
 
@@ -45,20 +46,7 @@ def _arb(c: Any) -> flint.arb:
     v = sp.sympify(c)
     if v.is_Rational:
         return flint.arb(flint.fmpq(int(v.p), int(v.q)))
-    return _ball_of_digits(str(sp.N(v, 90)), 85)
-
-
-def _ball_of_digits(text: str, accurate: int) -> flint.arb:
-    """A ball around the decimal ``text`` (enough significant digits) whose radius is
-    10^-accurate relative to its value (plus 10^-accurate absolute): a relative, not an absolute,
-    error is what a fixed number of significant digits guarantees."""
-    prev = flint.ctx.prec
-    flint.ctx.prec = max(prev, 4 * len(text) + 64)  # the decimal is read without rounding it away
-    try:
-        mid = flint.arb(text)
-        return flint.arb(mid.mid(), (abs(mid.mid()) + 1) * flint.arb(10) ** (-accurate))
-    finally:
-        flint.ctx.prec = prev
+    return ball(v, 330)
 
 
 def _rows_arb(rows: list[list[Any]]) -> list[list[flint.arb]]:

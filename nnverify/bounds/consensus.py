@@ -20,7 +20,6 @@ from typing import Any
 
 import flint
 
-from nnverify.bounds.cells_ball import _ball_of_digits
 import numpy as np
 
 from nnverify.bounds.worst_case import psi_problem
@@ -32,6 +31,8 @@ from nnverify.bounds.worst_case import psi_worst_case, witness_json
 from nnverify.bounds.wc_certificate import EXACT_MAX_N
 from nnverify.bounds._determinism import single_threaded
 from nnverify.bounds.sampled import consensus_sampled_bound
+from nnverify.numbers.sign import ball, exact_sign
+from nnverify.errors import Undecided
 
 __all__ = ["BoundReport", "consensus_bounds", "corrected_bound", "paper_bound"]
 
@@ -107,10 +108,9 @@ class BoundReport:
 def _arb_sqrt_of(q) -> flint.arb:
     if isinstance(q, flint.fmpq):
         return (flint.arb(q.p) / flint.arb(q.q)).sqrt()
-    import sympy as sp
 
     # radius relative to the value: 80 significant digits are accurate to 10^-70 |q|, not 10^-70
-    return _ball_of_digits(str(sp.N(q, 80)), 70).sqrt()
+    return ball(q, 300).sqrt()
 
 
 def compare_sqrt_with_sum(a_sq, d_sq: list) -> int | None:
@@ -135,9 +135,10 @@ def compare_sqrt_with_sum(a_sq, d_sq: list) -> int | None:
         return sp.Rational(int(q.p), int(q.q)) if isinstance(q, flint.fmpq) else sp.sympify(q)
 
     expr = sp.sqrt(s(a_sq)) - sum(sp.sqrt(s(d)) for d in d_sq)
-    if sp.simplify(expr) == 0:
-        return 0
-    return None  # undecided: a 200-digit evaluation is not a proof of a sign (the balls overlapped)
+    try:  # the balls overlap: decide exactly in the number field of the data (0 included)
+        return exact_sign(expr)
+    except Undecided:
+        return None  # undecided: never a numerical cutoff
 
 
 def compare_with_paper(a_sq, cells) -> int | None:

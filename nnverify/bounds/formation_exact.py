@@ -17,6 +17,7 @@ import numpy as np
 from nnverify.errors import NotCertified
 from nnverify.numbers.exact import fmpq_from_float, is_rational, to_fmpq, to_sympy
 from nnverify.numbers.sign import exact_sign
+from nnverify.numbers.sign import ball
 
 Q = flint.fmpq
 
@@ -160,21 +161,14 @@ def positive_definite(A: Sequence[Sequence[flint.fmpq]]) -> bool:
 
 
 def arb_of(v: Any, prec_digits: int = 60) -> flint.arb:
-    """A rigorous ball containing the exact number ``v`` (rational exactly; sympy via evalf)."""
+    """A rigorous ball containing the exact number ``v`` (rational exactly; otherwise
+    :func:`nnverify.numbers.ball` at about ``prec_digits`` digits)."""
     if isinstance(v, flint.fmpq):
         return flint.arb(v)
     if isinstance(v, (int, np.integer)):
         return flint.arb(int(v))
-    import sympy as sp
-
-    s = to_sympy(v)
-    if s.is_Rational:
-        return flint.arb(Q(int(s.p), int(s.q)))
-    # sympy's evalf tracks its error; widen by 10^-(digits-5) relative to be safe
-    val = sp.N(s, prec_digits)
-    mid = Q(*[int(t) for t in sp.Rational(str(val)).as_numer_denom()])
-    rad = abs(mid) * Q(1, 10 ** (prec_digits - 8)) + Q(1, 10 ** (prec_digits - 8))
-    return flint.arb(mid, flint.arb(rad).upper())
+    # the one number type's rigorous enclosure (interval arithmetic, not a digit count)
+    return ball(v, max(64, int(prec_digits * 3.33) + 16))
 
 
 def float_down(a: flint.arb) -> float:

@@ -43,6 +43,7 @@ from nnverify.bounds.wc_witness import sqrt_up
 from nnverify.bounds.worst_case import psi_problem, spectral_upper
 from nnverify.loop.graphs import laplacian
 from nnverify.tolerances import BALL_PADS, OUTWARD_ROUND_RTOL
+from nnverify.numbers.sign import ball, exact_sign
 
 __all__ = ["action_gain", "action_norm_bounds", "consensus_sampled_bound", "formation_sampled_bound", "lambda_max_upper",
            "ultimate_bound_sq"]
@@ -126,16 +127,33 @@ def _norm_sq_exact(U: Any) -> list[tuple[flint.fmpq, flint.fmpq]]:
             if q != 0:
                 out.append((q, q))
         return out
-    import sympy as sp
-
     out = []
-    for row in U.sympy_points():
-        v = sp.N(sum(c * c for c in row), 40)
-        if v == 0:
+    for row in U.exact_points:
+        q = sum((c * c for c in row), flint.fmpq(0))  # exact in the set's number field
+        if exact_sign(q) == 0:
             continue
-        f = fmpq_from_float(float(v))
-        out.append((f * (1 - _PAD), f * (1 + _PAD)))
+        b = ball(q, 128)  # rigorous; its ends rounded outward by _PAD to short rationals
+        lo, hi = fmpq_from_float(float(b.mid())), fmpq_from_float(float(b.mid()))
+        out.append((min(lo * (1 - _PAD), _fmpq_down(b)), max(hi * (1 + _PAD), _fmpq_up(b))))
     return out
+
+
+def _fmpq_down(b: flint.arb) -> flint.fmpq:
+    """A rational <= every point of the ball b."""
+    lo = b.lower()
+    q = fmpq_from_float(float(lo.mid()))
+    while flint.arb(q) > lo:
+        q -= abs(q) * _PAD + _PAD
+    return q
+
+
+def _fmpq_up(b: flint.arb) -> flint.fmpq:
+    """A rational >= every point of the ball b."""
+    hi = b.upper()
+    q = fmpq_from_float(float(hi.mid()))
+    while flint.arb(q) < hi:
+        q += abs(q) * _PAD + _PAD
+    return q
 
 
 def action_norm_bounds(U: Any) -> tuple[flint.fmpq, flint.fmpq]:

@@ -24,6 +24,8 @@ from nnverify.geometry.actionset import ActionSet
 from nnverify.geometry.voronoi import cell_halfspaces, delta
 from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.cells_ball import a1_holds_ball, delta_sq_ball
+from nnverify.numbers.sign import ball, exact_sign
+from nnverify.errors import CertificateRejected
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,10 +183,9 @@ def _delta_sq_upper(d2):
     d2 = sp.sympify(d2)
     if d2.is_Rational:
         return flint.fmpq(int(d2.p), int(d2.q))
-    rho = fmpq_from_float(float(sp.N(d2, 30)) * (1 + ROUND_OUT_RTOL) + TINY)
-    diff = sp.Rational(int(rho.p), int(rho.q)) - d2
-    if not bool(sp.N(diff, 60) > 0):
-        raise InvalidInput("internal: could not bound delta^2 above by a rational exactly")
+    rho = fmpq_from_float(float(ball(d2, 128).mid()) * (1 + ROUND_OUT_RTOL) + TINY)
+    if exact_sign((sp.Rational(int(rho.p), int(rho.q)) - d2)) <= 0:
+        raise CertificateRejected("internal: could not bound delta^2 above by a rational exactly")
     return rho
 
 

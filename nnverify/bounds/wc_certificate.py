@@ -23,6 +23,7 @@ from nnverify.errors import NotCertified
 from nnverify.bounds.wc_problem import PsiProblem
 from nnverify.numbers.psd import is_pd_ldl, is_pd_rational
 from nnverify.bounds.wc_sdp import SdpSolution, ball_matrices
+from nnverify.numbers.sign import ball
 
 
 @dataclass(frozen=True)
@@ -91,9 +92,7 @@ class _Field:
             return flint.arb(x.p) / flint.arb(x.q)
         if isinstance(x, int):
             return flint.arb(x)
-        import sympy as sp
-
-        return flint.arb(f"{sp.N(x, 80)} +/- 1e-70")
+        return ball(x, 300)
 
     def zero(self):
         return flint.fmpq(0) if self.exact else flint.arb(0)

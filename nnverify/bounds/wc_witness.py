@@ -20,18 +20,14 @@ from nnverify.errors import InvalidInput, NotCertified
 from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.wc_problem import PsiProblem, rational_vector
 from nnverify.bounds._types import CertifiedWitness
+from nnverify.numbers.sign import exact_sign
 
 
 def _nonneg(expr) -> bool:
     """Exact sign test expr >= 0 for a sympy constant (fmpq fast path)."""
     if isinstance(expr, flint.fmpq):
         return expr >= 0
-    import sympy as sp
-
-    val = sp.N(expr, 50)
-    if abs(val) > sp.Float("1e-40", 50):
-        return bool(val > 0)
-    return sp.simplify(expr) == 0 or bool(sp.N(expr, 200) > 0)
+    return exact_sign(expr) >= 0  # exact zero test and certified sign (Undecided otherwise)
 
 
 def eta_exact(problem: PsiProblem, x: list[list[flint.fmpq]]) -> list[list[flint.fmpq]]:

@@ -21,12 +21,18 @@ from nnverify.numbers.exact import (
 from nnverify.numbers.field import FieldElem
 from nnverify.numbers.trans import TransReal
 
+from nnverify.numbers.psd import is_psd_rational
+from nnverify.numbers.sign import ball, exact_sign
+
 __all__ = [
     "ExactNumber",
     "FieldElem",
     "JsonDecimal",
     "TransReal",
+    "ball",
+    "exact_sign",
     "fmpq_from_float",
+    "is_psd_rational",
     "is_rational",
     "parse_coordinate",
     "to_exact",

@@ -91,3 +91,26 @@ def is_pd_by_factor(S: list[list[flint.fmpq]], *, prec: int = 128) -> bool:
         return bool(fro2 < t * t)
     finally:
         flint.ctx.prec = prev
+
+
+def is_psd_rational(M: list[list[Any]]) -> bool:
+    """Exact positive-SEMIdefiniteness of a symmetric rational matrix: symmetric LDL^T over Q,
+    where a zero pivot is admissible only with a zero remaining column (then the row and column
+    can be dropped; any other zero pivot hides a negative 2x2 minor)."""
+    n = len(M)
+    A = [[flint.fmpq(v) for v in row] for row in M]
+    for k in range(n):
+        d = A[k][k]
+        if d < 0:
+            return False
+        if d == 0:
+            if any(A[i][k] != 0 for i in range(k + 1, n)):
+                return False
+            continue
+        for i in range(k + 1, n):
+            if A[i][k] == 0:
+                continue
+            f = A[i][k] / d
+            for j in range(k + 1, n):
+                A[i][j] -= f * A[k][j]
+    return True

@@ -10,7 +10,7 @@ from nnverify.numbers.exact import to_exact
 from nnverify.numbers.field import FieldElem
 from nnverify.numbers.trans import TransReal
 
-__all__ = ["exact_sign"]
+__all__ = ["ball", "exact_sign"]
 
 
 def exact_sign(expr: Any) -> int:
@@ -31,3 +31,24 @@ def exact_sign(expr: Any) -> int:
     if isinstance(x, (FieldElem, TransReal)):
         return x.sign()
     return int(x > 0) - int(x < 0)
+
+
+def ball(x: Any, prec: int = 256) -> flint.arb:
+    """A ball (python-flint ``arb``) that provably contains the exact real ``x``.
+
+    ``x`` is an fmpq, int, :class:`~nnverify.numbers.field.FieldElem`,
+    :class:`~nnverify.numbers.trans.TransReal` or a sympy constant (converted first). The radius
+    comes from interval arithmetic at ``prec`` bits (the minimal polynomial's isolating interval
+    for field elements, arb's rigorous functions for transcendental constants), never from a
+    number of decimal digits.
+
+    Raises
+    ------
+    nnverify.errors.Undecided
+        If a transcendental constant cannot be enclosed at the precision budget.
+    """
+    v = x if isinstance(x, (flint.fmpq, FieldElem, TransReal)) else to_exact(x)
+    if isinstance(v, (FieldElem, TransReal)):
+        return v.arb(prec)
+    with flint.ctx.workprec(prec):
+        return flint.arb(v.p) / flint.arb(v.q)
