@@ -185,7 +185,7 @@ def test_unreachable_budget_is_undecided_exit_3(capsys, monkeypatch):
     from nnverify.design import budget
 
     # an engine whose certified upper end never gets below the target
-    monkeypatch.setattr(budget, "upper_end", lambda S, problem, initial_error=None: (1e9, nv.consensus_bounds(S)))
+    monkeypatch.setattr(budget, "upper_end", lambda S, problem, initial_error=None, period=None: (1e9, nv.consensus_bounds(S)))
     code = main(["design", "--system", str(EX / "k3.json"), "--target-error", "0.5", "--json"])
     d = json.loads(capsys.readouterr().out)
     assert code == 3 and d["certified"] is False and "no scaling" in d["reason"]
@@ -303,6 +303,21 @@ def test_consensus_budget_passes_bound_below_target(tmp_path, capsys):
     # the convex start is the corrected-bound optimum: sqrt(sum delta_i^2 / lambda2) = eps
     lam = nv.lambda2(nv.load_system(str(EX / "k3.json")).graph)
     assert math.sqrt(sum(x * x for x in d["convex_start"]) / lam) == pytest.approx(0.5, rel=1e-6)
+
+
+def test_sampled_data_budget_passes_bound_period_below_target(tmp_path, capsys):
+    """--period h: the designed system's sampled-data bound (bound --period h) is below the target."""
+    h = 0.02
+    code = main(["design", "--system", str(EX / "k3.json"), "--target-error", "0.5", "--period", str(h), "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0 and d["holds"] and d["certified_upper"] <= 0.5
+    f = tmp_path / "designed.json"
+    f.write_text(json.dumps(d["system"]))
+    assert main(["bound", str(f), "--period", str(h), "--json"]) in (0, 1)
+    b = json.loads(capsys.readouterr().out)
+    assert b["sampled_data"]["period"] == h and b["sampled_data"]["upper"] <= 0.5
+    with pytest.raises(InvalidInput):
+        design_budgets(nv.load_system(str(EX / "k3.json")), 0.5, period=-1.0)
 
 
 def test_budget_uses_the_engine_slack(tmp_path):

@@ -191,7 +191,7 @@ def test_sigterm_during_a_report_keeps_the_old_one_and_leaves_no_children(tmp_pa
     kids = _wait_for_workers(p, tmp_path)
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=120)
-    assert p.returncode == 143 and "Traceback" not in err, err
+    assert p.returncode == -signal.SIGTERM and "Traceback" not in err, err  # killed by the signal itself
     assert _wait_dead(kids) == set(), "orphan worker processes"
     assert _digest(out) == before  # the old report, whole
     assert sorted(q.name for q in tmp_path.iterdir()) == ["k3.json", "rep"]
@@ -245,7 +245,7 @@ def test_ctrl_c_during_a_report_keeps_the_old_one_and_leaves_no_children(tmp_pat
     kids = _wait_for_workers(p, tmp_path)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
-    assert p.returncode == 130 and "Traceback" not in err, err
+    assert p.returncode == -signal.SIGINT and "Traceback" not in err, err
     assert _wait_dead(kids) == set(), "orphan worker processes"
     assert _digest(out) == before
     assert sorted(q.name for q in tmp_path.iterdir()) == ["k3.json", "rep"]

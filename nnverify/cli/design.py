@@ -42,6 +42,8 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--weights", default=None, metavar="w1,w2,..",
                         help="--system: per-agent cost weights w_i (cost w_i / delta_i; default all 1)")
     parser.add_argument("--initial-error", type=float, default=None, metavar="r", help="formation: r (default ||e(x0)||)")
+    parser.add_argument("--period", type=float, default=None, metavar="h",
+                        help="--system: certify the sampled-data (zero-order-hold, period h) bound instead")
     parser.add_argument("--pareto", action="store_true", help="trade-off curve instead of one design")
     parser.add_argument("--max-p", type=int, default=32, help="--pareto: largest p (default 32)")
     parser.add_argument("--figure", default=None, metavar="PNG", help="--pareto: write the figure here")
@@ -120,7 +122,7 @@ def _run(args: argparse.Namespace) -> int:
         if args.target_error is None:
             raise InvalidInput("--system needs --target-error eps (or --pareto)")
         r = design_budgets(S, args.target_error, problem=args.problem, cost=args.cost,
-                           weights=_weights(args.weights), initial_error=args.initial_error)
+                           weights=_weights(args.weights), initial_error=args.initial_error, period=args.period)
         payload = _system_payload(r)
         if args.json:
             emit_json(payload)

@@ -13,8 +13,9 @@ Sub-commands live in :mod:`nnverify.cli` and are imported only when used, so tha
 - 4 internal error (any other exception): one paragraph asking to report it, the traceback
   only with ``-v``.
 
-No traceback ever escapes. An interrupt (Ctrl-C, SIGTERM) ends with 130 / 143, the shell's
-convention for a process stopped by a signal: it is not a result.
+No traceback ever escapes. An interrupt (Ctrl-C, SIGTERM) or a closed output pipe runs the
+clean-ups and then ends the process by that signal (the shell shows 130 / 143 / 141): a process
+killed by a signal has no exit code, so it can never be read as a verdict.
 """
 
 from __future__ import annotations
@@ -162,19 +163,30 @@ def _report(exc: BaseException, *, verbose: bool, json_out: bool, command: str |
     return code
 
 
-_SIGNAL_EXIT = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated (SIGTERM)")}
+_SIGNAL_EXIT = {signal.SIGINT: (130, "interrupted"), signal.SIGTERM: (143, "terminated (SIGTERM)")}  # shell status
 
 
 def _on_stop_signal(signum: int, frame: Any) -> None:
     # not an exception: one raised here can land in a __del__ or an at-fork hook and be
     # swallowed with an "Exception ignored" traceback (nnverify.lifecycle)
-    code, what = _SIGNAL_EXIT.get(signum, (143, "stopped"))
+    _, what = _SIGNAL_EXIT.get(signum, (143, "stopped"))
     run_cleanups()
     try:
         _say_error(what)
         sys.stderr.flush()
     finally:
-        os._exit(code)
+        _die_by(signum)
+
+
+def _die_by(signum: int) -> None:
+    """End the process by the signal itself (default action), after the clean-ups: the caller
+    sees "killed by SIGTERM" (or SIGINT, SIGPIPE), never an exit code that could be read as a
+    verdict (SPEC exit codes 0-4 are for commands that ran to an answer)."""
+    try:
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+    finally:
+        os._exit(4)  # only if the signal did not end the process
 
 
 def _safe_streams() -> None:
@@ -213,11 +225,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_BAD_INPUT
         code = int(args._run(args))
         sys.stdout.flush()
-    except KeyboardInterrupt:
-        _say_error("interrupted")
-        return 130
     except BrokenPipeError:
-        return 0
+        # the reader went away (`nnverify audit --json | head -1`): end as the pipe's writer
+        # does, by SIGPIPE, rather than with an exit code that could claim a verdict
+        run_cleanups()
+        _die_by(signal.SIGPIPE)
     except Exception as exc:  # noqa: BLE001 - every exception becomes an exit code, never a traceback
         return _report(exc, verbose=verbose, json_out=json_out, command=selected)
     finally:

@@ -72,10 +72,18 @@ def scale_system(S: System, scales: list) -> System:
                        name=(S.name + "-designed") if S.name else "designed")
 
 
-def upper_end(S: System, problem: str, initial_error: Any = None):
-    """(certified worst-case upper end, report) of the ``bound`` engine (inf when none applies)."""
-    rep = consensus_bounds(S) if problem == "consensus" else formation_bounds(S, initial_error=initial_error)
-    up = rep.worst_case.get("upper")
+def upper_end(S: System, problem: str, initial_error: Any = None, period: float | None = None):
+    """(certified upper end, report) of the ``bound`` engine (inf when none applies): the worst
+    case over Psi, or with ``period`` h the proven bound on limsup of the error of the
+    zero-order-hold loop (``sampled_data.upper``)."""
+    if problem == "consensus":
+        rep = consensus_bounds(S, period=period)
+    else:
+        rep = formation_bounds(S, initial_error=initial_error, period=period)
+    if period is None:
+        up = rep.worst_case.get("upper")
+    else:
+        up = (rep.as_json().get("sampled_data") or {}).get("upper")
     return (math.inf if up is None else float(up)), rep
 
 
@@ -88,7 +96,8 @@ def convex_start(eps: float, lam2: float, weights: Any, cost: str) -> np.ndarray
 
 
 def design_budgets(S: System, target_error: float, *, problem: str = "consensus", cost: str = "sum",
-                   weights: Any = None, initial_error: Any = None, rounds: int = 12) -> BudgetDesign:
+                   weights: Any = None, initial_error: Any = None, rounds: int = 12,
+                   period: float | None = None) -> BudgetDesign:
     """Scale each agent's action set so the certified worst-case error is <= ``target_error``.
 
     Parameters
@@ -106,6 +115,9 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
         Formation: r of the sublevel set (default ||e(x0)||).
     rounds : int
         Budget of engine calls after the start (count, not time).
+    period : float, optional
+        Sampling period h > 0 of a zero-order-hold implementation: the certified error is then
+        the sampled-data bound (``bound --period h``), not the continuous-time worst case.
 
     Returns
     -------
@@ -128,7 +140,9 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
         raise InvalidInput(f"--problem must be consensus or formation, got {problem!r}")
     if cost not in ("sum", "max"):
         raise InvalidInput(f"--cost must be sum or max, got {cost!r}")
-    u0, rep0 = upper_end(S, problem, initial_error)
+    if period is not None and not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+        raise InvalidInput(f"--period must be a finite number > 0, got {period!r}")
+    u0, rep0 = upper_end(S, problem, initial_error, period)
     d0 = np.asarray(rep0.delta_i, dtype=float)
     lam = float(lambda2_enclosure(S.graph).lower)
     N = S.n_agents
@@ -138,14 +152,14 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
     target_delta = convex_start(eps, lam, w, cost)  # the convex optimum of the corrected-bound relaxation
     shape = target_delta / d0
     if problem == "formation":
-        return _formation(S, eps, shape, target_delta, initial_error, rounds, cost, u0)
+        return _formation(S, eps, shape, target_delta, initial_error, rounds, cost, u0, period)
     notes: list[str] = []
     t = 1.0
     best = None
     for k in range(rounds + 1):
         scales = [_fmpq(float(c) * t) for c in shape]
         S2 = scale_system(S, scales)
-        u, rep = upper_end(S2, problem, initial_error)
+        u, rep = upper_end(S2, problem, initial_error, period)
         if u <= eps:
             best = (scales, S2, u, rep, k)
             if k > 0 or not (u < eps):
@@ -163,14 +177,14 @@ def design_budgets(S: System, target_error: float, *, problem: str = "consensus"
                         notes=notes)
 
 
-def _formation(S, eps, shape, target_delta, initial_error, rounds, cost, u0) -> BudgetDesign:
+def _formation(S, eps, shape, target_delta, initial_error, rounds, cost, u0, period=None) -> BudgetDesign:
     lo_t, hi_t = 0.0, None
     best = None
     t = 1.0
     for k in range(rounds + 1):
         scales = [_fmpq(float(c) * t) for c in shape]
         S2 = scale_system(S, scales)
-        u, rep = upper_end(S2, "formation", initial_error)
+        u, rep = upper_end(S2, "formation", initial_error, period)
         if u <= eps:
             lo_t, best = t, (scales, S2, u, rep, k)
         else:

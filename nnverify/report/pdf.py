@@ -120,6 +120,10 @@ def _table(pdf, b: Table, width: float) -> None:
     header = tuple(plain_text(c) for c in b.header)
     rows = tuple(tuple(plain_text(c) for c in r) for r in b.rows)
     if b.caption:
+        # keep the caption with its table: start a page when the caption, the header and a first
+        # row would not fit (layout heights in mm, not tolerances)
+        if pdf.get_y() + 5 + 3 * 7 > pdf.h - pdf.b_margin:
+            pdf.add_page()
         pdf.set_font("DejaVu", "I", 9)
         pdf.multi_cell(0, 5, plain_text(b.caption), align="L", new_x="LMARGIN", new_y="NEXT")
     size, widths, _ = column_layout(pdf, header, rows, width)
