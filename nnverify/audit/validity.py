@@ -1,7 +1,7 @@
 """Where the consensus claims break: Lemma 3 and Proposition 1 against N, lambda_2 and the graph family.
 
-:func:`validity_map` decides, for each graph family (paths, cycles, stars, triangle strips, complete
-graphs) and each N, three things:
+:func:`validity_map` decides, for each graph family (paths, cycles, stars, triangle strips, complete graphs,
+seeded random minimally rigid Henneberg graphs) and each N, three things:
 
 * Lemma 3 (lem:main) holds on the graph iff lambda_2(L) >= 1, decided exactly (L^2 - L PSD by an
   exact LDL^T of the integer matrix; lambda_2 is printed as a float);
@@ -40,6 +40,7 @@ from nnverify.loop import (
     circle_positions,
     complete_graph,
     cycle_graph,
+    henneberg_graph,
     laplacian,
     make_system,
     path_graph,
@@ -51,10 +52,18 @@ from nnverify.numbers import is_psd_rational
 
 __all__ = ["FAMILIES", "FormationRow", "ValidityMap", "ValidityRow", "validity_map"]
 
-FAMILIES = ("path", "cycle", "star", "strip", "complete")
+FAMILIES = ("path", "cycle", "star", "strip", "complete", "rigid")
+
+
+def _random_rigid(n: int):
+    """A random minimally rigid graph (Henneberg type-I construction), seeded by n: the map is
+    the same on every run."""
+    return henneberg_graph(n, rng=np.random.default_rng(np.random.SeedSequence(entropy=20261216, spawn_key=(n,))))
+
+
 _BUILD = {"path": path_graph, "cycle": cycle_graph, "star": star_graph, "strip": triangle_strip_graph,
-          "complete": complete_graph}
-_MIN_N = {"path": 2, "cycle": 3, "star": 2, "strip": 3, "complete": 2}
+          "complete": complete_graph, "rigid": _random_rigid}
+_MIN_N = {"path": 2, "cycle": 3, "star": 2, "strip": 3, "complete": 2, "rigid": 3}
 STUDY_DESIGN = ("strip", range(3, 8))
 
 
