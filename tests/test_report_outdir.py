@@ -249,3 +249,19 @@ def test_ctrl_c_during_a_report_keeps_the_old_one_and_leaves_no_children(tmp_pat
     assert _wait_dead(kids) == set(), "orphan worker processes"
     assert _digest(out) == before
     assert sorted(q.name for q in tmp_path.iterdir()) == ["k3.json", "rep"]
+
+
+def test_a_previous_report_with_audit_scripts_may_be_replaced(tmp_path):
+    """The audit writes audit_scripts/*.py beside the report: a re-run into the same folder must
+    accept it; a foreign file inside that sub-folder still protects the folder."""
+    from nnverify.errors import InvalidInput
+    from nnverify.report.outdir import check_output_folder
+
+    out = tmp_path / "rep"
+    (out / "audit_scripts").mkdir(parents=True)
+    (out / "report.md").write_text("old")
+    (out / "audit_scripts" / "lemma3.py").write_text("print('VIOLATED')\n")
+    assert check_output_folder(out) == out.resolve()
+    (out / "audit_scripts" / "notes.txt").write_text("mine")
+    with pytest.raises(InvalidInput, match="audit_scripts"):
+        check_output_folder(out)

@@ -33,6 +33,19 @@ __all__ = ["REPORT_FILES", "check_output_folder", "folder_lock", "staged_output"
 
 #: What a report folder may contain; a folder with anything else is never replaced.
 REPORT_FILES = ("report.md", "report.pdf", "data.json", "*.png")
+#: ... and the sub-folders a report writes (the audit's standalone confirmation scripts), which
+#: may hold only Python scripts
+REPORT_DIRS = {"audit_scripts": ("*.py",)}
+
+
+def _is_report_entry(p: Path) -> bool:
+    if p.is_file() and not p.is_symlink():
+        return any(fnmatch.fnmatch(p.name, pat) for pat in REPORT_FILES)
+    pats = REPORT_DIRS.get(p.name)
+    if pats is None or not p.is_dir() or p.is_symlink():
+        return False
+    return all(q.is_file() and not q.is_symlink() and any(fnmatch.fnmatch(q.name, pat) for pat in pats)
+               for q in p.iterdir())
 
 
 def check_output_folder(out: Path) -> Path:
@@ -48,8 +61,7 @@ def check_output_folder(out: Path) -> Path:
     if out.exists() and not out.is_dir():
         raise InvalidInput(f"output path {out} exists and is not a folder")
     if out.is_dir():
-        foreign = sorted(p.name for p in out.iterdir()
-                         if not any(fnmatch.fnmatch(p.name, pat) for pat in REPORT_FILES) or not p.is_file())
+        foreign = sorted(p.name for p in out.iterdir() if not _is_report_entry(p))
         if foreign:
             shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
             raise InvalidInput(f"output folder {out} holds files that are not from a report ({shown}); "
