@@ -133,3 +133,12 @@ def test_paper_style_strings_are_field_elements():
         v = P(s)
         assert isinstance(v, FieldElem)
         assert abs(float(v) - float(sp.N(sp.sympify(s), 30))) < 1e-15
+
+
+def test_floor_division_of_huge_powers_is_rejected_before_evaluation():
+    """sympy evaluates // eagerly even with evaluate=False: 9^9^9//9^9^9 would compute 9^(9^9)."""
+    from nnverify.errors import InvalidInput
+    from nnverify.numbers.exact import parse_coordinate
+
+    with pytest.raises(InvalidInput, match="//"):
+        parse_coordinate("9^9^9//9^9^9", where="t")

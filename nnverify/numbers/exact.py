@@ -218,9 +218,20 @@ def _decimal_checked(text: str, *, where: str) -> flint.fmpq:
     return _decimal_to_fmpq(text)
 
 
+_FORBIDDEN_CHARS = re.compile(r"[^0-9A-Za-z_\s.,+\-*/^()]")
+
+
 def _prescan(s: str, text: str, where: str) -> None:
     if len(s) > MAX_TEXT:
         raise _reject(where, text, f"is longer than {MAX_TEXT} characters (limit MAX_TEXT)")
+    # only the documented syntax reaches sympy's parser: Python operators outside it (//, %, @,
+    # comparisons, ...) are evaluated eagerly by sympy even with evaluate=False, before any limit
+    # is checked (e.g. 9^9^9//9^9^9 would compute 9^(9^9))
+    bad = _FORBIDDEN_CHARS.search(s)
+    if bad is not None or "//" in s:
+        what = "//" if bad is None else bad.group(0)
+        raise _reject(where, text, f"uses {what!r}, which is not part of the number syntax "
+                      "(numbers, + - * / ^, parentheses, sqrt, pi, E, exp, log, trigonometric functions)")
     depth = run = 0
     for ch in s:
         if ch == "(":
