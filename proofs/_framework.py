@@ -21,11 +21,11 @@ VerdictKind = Literal["holds", "fails", "holds-under"]
 
 @dataclass(frozen=True)
 class Context:
-    """What a decision procedure may use: a seed, a time budget and the quick flag."""
+    """What a decision procedure may use: a seed and the quick flag. There is deliberately no
+    time budget: every search is bounded by counts, so a verdict depends on the seed only."""
 
     seed: int = 0
     quick: bool = False
-    budget_seconds: float = 60.0
 
     def rng(self, salt: int = 0) -> np.random.Generator:
         return np.random.default_rng([self.seed, salt])

@@ -88,10 +88,18 @@ def test_cap_area_root_matches_closed_form_in_4d():
     """m = 4: sigma(alpha) = (alpha - sin alpha cos alpha) / pi; the root must agree."""
     from scipy.optimize import brentq
 
+    import flint
+
     for p in (6, 8, 12, 24):
         a = brentq(lambda x, p=p: (x - math.sin(x) * math.cos(x)) / math.pi - 1 / p, 1e-9, math.pi / 2)
         c = lower_bound_ratio(4, p).cos_alpha
-        assert math.cos(a) <= c <= math.cos(a) * (1 + 1e-11)
+        assert abs(c - math.cos(a)) <= 1e-11 * math.cos(a)  # the root, to float accuracy
+        # and a valid bound, checked in ball arithmetic with the closed form: arccos(c) <= alpha*,
+        # i.e. sigma(arccos c) <= 1/p (the ball must not lie above 1/p)
+        with flint.ctx.workprec(200):
+            x = flint.arb(c).acos()
+            sigma = (x - x.sin() * x.cos()) / flint.arb.pi()
+            assert not bool(sigma > flint.arb(1) / p)
 
 
 def test_lower_bound_closed_forms_and_monotone():

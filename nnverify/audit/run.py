@@ -119,7 +119,7 @@ def run_audit(seed: int = 0, quick: bool = False, *, only: list[str] | None = No
     """
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InvalidInput(f"seed must be a non-negative integer, got {seed!r}")
-    ctx = Context(seed=seed, quick=bool(quick), budget_seconds=20.0 if quick else 60.0)
+    ctx = Context(seed=seed, quick=bool(quick))
     claims, seconds, errors, paper, cards = [], {}, {}, set(), {}
     for ob in all_obligations():
         if only and not any(ob.id == o or ob.id.startswith(o + ".") for o in only):

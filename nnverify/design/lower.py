@@ -25,9 +25,9 @@ lower bounds used here (the largest applies):
   p * sigma(alpha) >= 1 with sigma the normalised cap area,
   sigma(alpha) = int_0^alpha sin^{m-2} / int_0^pi sin^{m-2}.  For m = 3,
   sigma = (1 - cos alpha) / 2, so cos alpha <= 1 - 2/p exactly; for m >= 4 the root of
-  p sigma(alpha) = 1 is found by bisection in 40-digit mpmath arithmetic (sigma through the
-  regularised incomplete beta function, sigma = I_{sin^2 alpha}((m-1)/2, 1/2) / 2) and cos alpha is
-  rounded up by a relative 1e-12 (far above the evaluation error), so the bound stays valid.
+  p sigma(alpha) = 1 is bracketed by a certified bisection in arb ball arithmetic (sigma through the
+  regularised incomplete beta function, sigma = I_{sin^2 alpha}((m-1)/2, 1/2) / 2): the lower end lo
+  of the bracket has sigma(lo) < 1/p proven, and cos alpha <= the upper end of the ball of cos(lo).
 * **simplex** (p = m + 1): write 0 = sum lambda_i w_i (lambda_i > 0, sum 1; (A1) holds).  The
   distance d_i from 0 to the facet of the simplex opposite w_i is lambda_i h_i with h_i <= 1 + d_i
   the height of w_i over that facet, so d_i <= lambda_i / (1 - lambda_i); the smallest lambda_i is
@@ -54,13 +54,15 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import flint
+
 from nnverify.design._types import LowerBound
 from nnverify.errors import InvalidInput
 from nnverify.tolerances import CAP_ROOT_RTOL, OUTWARD_ROUND_RTOL
 
 __all__ = ["lower_bound_kept_2d", "lower_bound_ratio"]
 
-_SAFETY = CAP_ROOT_RTOL  # relative rounding of the numerically evaluated cap-area root (m >= 4)
+_SAFETY = CAP_ROOT_RTOL  # relative rounding down of float evaluations of the bound (kept actions, 2-D)
 
 
 def _check(m: int, p: int) -> None:
@@ -71,25 +73,39 @@ def _check(m: int, p: int) -> None:
 
 
 def _cap_area_cos(m: int, p: int) -> float:
-    """Upper bound on cos(alpha) from p * sigma_m(alpha) >= 1 (m >= 4), rounded up."""
-    import mpmath
+    """Upper bound on cos(alpha) from p * sigma_m(alpha) >= 1 (m >= 4), proven in ball arithmetic.
 
-    with mpmath.workdps(40):
-        a, b = mpmath.mpf(m - 1) / 2, mpmath.mpf(1) / 2
+    sigma_m(x) = I_{sin^2 x}((m-1)/2, 1/2) / 2 (regularized incomplete beta, arb) is increasing
+    on [0, pi/2]. The bisection keeps lo with sigma(lo) < 1/p *certified* (the ball lies below
+    1/p); a midpoint whose ball is not below 1/p becomes hi. Then every alpha with
+    p sigma(alpha) >= 1 has alpha > lo, so cos(alpha) < cos(lo), and the returned float is an
+    upper end of the ball of cos(lo): a bound, not an evaluation.
+    """
+    with flint.ctx.workprec(200):
+        a, b = flint.arb(m - 1) / 2, flint.arb(1) / 2
+        target = flint.arb(1) / p
+        lo, hi = flint.arb(0), flint.arb.pi() / 2  # sigma(pi/2) = 1/2 >= 1/p
 
-        def sigma(x):  # normalised cap area, alpha <= pi/2: I_{sin^2 alpha}((m-1)/2, 1/2) / 2
-            return mpmath.betainc(a, b, 0, mpmath.sin(x) ** 2, regularized=True) / 2
+        def below(x) -> bool:
+            return bool((flint.arb.sin(x) ** 2).beta_lower(a, b, regularized=1) / 2 < target)
 
-        lo, hi = mpmath.mpf(0), mpmath.pi / 2  # sigma(pi/2) = 1/2 >= 1/p
-        target = mpmath.mpf(1) / p
-        for _ in range(70):  # width pi/2^71 < 1e-21, far below the 1e-12 safety margin
+        for _ in range(60):
             mid = (lo + hi) / 2
-            if sigma(mid) < target:
+            mid = flint.arb(mid.mid())  # an exact point, so lo stays exact
+            if below(mid):
                 lo = mid
             else:
                 hi = mid
-        c = float(mpmath.cos(lo))  # alpha >= lo, so cos(alpha) <= cos(lo)
-    return min(1.0, c * (1.0 + _SAFETY))
+        c_hi = flint.arb.cos(lo).upper()
+    return min(1.0, _float_up(c_hi))
+
+
+def _float_up(x) -> float:
+    """The smallest float >= the exact point x (an arb with zero radius)."""
+    f = float(x)
+    while flint.arb(f) < x:
+        f = math.nextafter(f, math.inf)
+    return f
 
 
 def lower_bound_ratio(m: int, p: int) -> LowerBound:
