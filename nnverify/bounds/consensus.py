@@ -203,9 +203,10 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     Parameters
     ----------
     S : System
-    mode : {"auto", "fast", "sdp", "exact"}
+    mode : {"auto", "fast", "sdp", "exact", "tight"}
         Worst-case engine mode (:func:`nnverify.bounds.worst_case.psi_worst_case`); "fast" (ascent +
-        spectral bound, ~10 ms for N <= 7) is meant for Monte Carlo over many systems.
+        spectral bound, ~10 ms for N <= 7); "tight" (the cheapest stages that certify
+        upper/lower <= ``gap_target``, ~30 ms for N <= 7) is meant for Monte Carlo over many systems.
     gap_target, time_budget, rng, max_nodes
         Passed to :func:`nnverify.bounds.worst_case.psi_worst_case` (``time_budget`` is deprecated
         and ignored: results depend on the input and the seed only).

@@ -135,35 +135,36 @@ def residual_matrix(problem: PsiProblem, cert: SdpCertificate, exact: bool | Non
     for val in list(cert.lam) + list(cert.nu) + list(cert.Mu.values()):
         if not isinstance(val, flint.fmpq) or val < 0:
             raise NotCertified(f"certificate multiplier {val!r} is not a nonnegative rational")
-    S = [[F.zero() for _ in range(n + 1)] for _ in range(n + 1)]
-    S[0][0] = F.num(cert.t)
+    d = n + 1
+    Mat = flint.fmpq_mat if F.exact else flint.arb_mat
+    Gm = Mat(G) if K else None
+    # the RLT term sum_{p<=q} mu_pq g_p g_q as G^T Mu G with the symmetric Mu (off-diagonal halves)
+    Msym = [[F.zero() for _ in range(K)] for _ in range(K)]
+    for (p, q), mu in cert.Mu.items():
+        if not (0 <= p <= q < K):
+            raise NotCertified(f"certificate RLT index ({p}, {q}) out of range")
+        w = F.num(mu)
+        if p == q:
+            Msym[p][p] += w
+        else:
+            Msym[p][q] += w / 2
+            Msym[q][p] += w / 2
+    GMG = (Gm.transpose() * Mat(Msym) * Gm) if K else None
+    lamG = (Mat([[F.num(x) for x in cert.lam]]) * Gm) if K else None
+    S = [[(-GMG[j, k] if K else F.zero()) for k in range(d)] for j in range(d)]
+    S[0][0] += F.num(cert.t)
     Li = problem.Lhat_inv_exact
     for a in range(N - 1):
         for b in range(N - 1):
             q = F.num(Li[a, b])
             if q == 0:
                 continue
-            for d in range(m):
-                S[1 + a * m + d][1 + b * m + d] -= q
-    for p in range(K):
-        lp = F.num(cert.lam[p])
-        if lp == 0:
-            continue
-        for j in range(n + 1):
-            S[0][j] -= lp * G[p][j] / 2
-            S[j][0] -= lp * G[p][j] / 2
-    for (p, q), mu in cert.Mu.items():
-        if not (0 <= p <= q < K):
-            raise NotCertified(f"certificate RLT index ({p}, {q}) out of range")
-        w = F.num(mu)
-        gp, gq = G[p], G[q]
-        nzp = [j for j in range(n + 1) if gp[j] != 0]
-        nzq = [j for j in range(n + 1) if gq[j] != 0]
-        for j in nzp:
-            for k in nzq:
-                term = w * gp[j] * gq[k] / 2
-                S[j][k] -= term
-                S[k][j] -= term
+            for dd in range(m):
+                S[1 + a * m + dd][1 + b * m + dd] -= q
+    if K:
+        for j in range(d):
+            S[0][j] -= lamG[0, j] / 2
+            S[j][0] -= lamG[0, j] / 2
     for i, c in enumerate(problem.cells):
         nui = F.num(cert.nu[i])
         if nui == 0:

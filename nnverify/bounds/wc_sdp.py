@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnverify.tolerances import TINY
+from nnverify.tolerances import SDP_RESCUE_REG, SDP_SOLVER_RTOL, TINY
 from nnverify.errors import SolverFailure
 from nnverify.bounds.wc_problem import PsiProblem
 
@@ -64,18 +64,50 @@ def rlt_pairs(problem: PsiProblem, G: np.ndarray, mode: str) -> np.ndarray:
     raise ValueError(mode)
 
 
+#: Clarabel settings tried in turn until the status is Solved: tolerances SDP_SOLVER_RTOL (the
+#: certificate is padded by the float residual and re-verified exactly), then the same with a larger
+#: static regularisation SDP_RESCUE_REG (rescues the rare step-length stalls that end in AlmostSolved).
+_SETTINGS: tuple[dict, ...] = (
+    {"tol_gap_abs": SDP_SOLVER_RTOL, "tol_gap_rel": SDP_SOLVER_RTOL, "tol_feas": SDP_SOLVER_RTOL},
+    {"tol_gap_abs": SDP_SOLVER_RTOL, "tol_gap_rel": SDP_SOLVER_RTOL, "tol_feas": SDP_SOLVER_RTOL,
+     "static_regularization_constant": SDP_RESCUE_REG},
+)
+
+
+def _svec_index(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows I, columns J (I <= J) of Clarabel's svec order (upper triangle, column by column) and
+    the weights (1 on the diagonal, sqrt 2 off it) with which tr(C X) = sum_k C_{I_k J_k} w_k x_k."""
+    J, I = np.nonzero(np.tril(np.ones((d, d), dtype=bool)))  # column-major upper triangle = row-major lower
+    w = np.where(I == J, 1.0, np.sqrt(2.0))
+    return I, J, w
+
+
+def _lifted_rows(Gs: np.ndarray, pairs: tuple[np.ndarray, np.ndarray], I: np.ndarray, J: np.ndarray,
+                 w: np.ndarray) -> np.ndarray:
+    """Rows of tr(sym(g_p g_q^T) X) in the svec variable, one per pair (p, q)."""
+    P, Qi = pairs
+    return 0.5 * (Gs[P][:, I] * Gs[Qi][:, J] + Gs[P][:, J] * Gs[Qi][:, I]) * w
+
+
 def solve_relaxation(problem: PsiProblem, *, extra: np.ndarray | None = None, rlt: str = "full",
-                     rho: np.ndarray | None = None) -> SdpSolution:
-    """Solve the Shor+RLT relaxation with cvxpy + Clarabel; only OPTIMAL is accepted.
+                     rho: np.ndarray | None = None, max_iter: int = 150) -> SdpSolution:
+    """Solve the Shor+RLT relaxation with Clarabel (conic form built here); only status Solved is accepted.
+
+    The variable is svec(X) (Clarabel's scaled upper triangle), constraints in the order: X_00 = 1
+    (zero cone), linear rows, RLT products g_p g_q (p <= q), ball rows (nonnegative cone), X >= 0
+    (PSD triangle cone). The multipliers of the nonnegative rows are Clarabel's dual z.
+    ``max_iter`` is an iteration count, never seconds.
 
     Raises
     ------
     SolverFailure
-        If the solver status is not OPTIMAL (e.g. infeasible branch, inaccurate solution).
+        If the solver status is not Solved (e.g. infeasible branch, inaccurate solution).
     """
-    import cvxpy as cp
+    import clarabel
+    import scipy.sparse as sps
 
     n = problem.n
+    d = n + 1
     G = problem.G if extra is None or len(extra) == 0 else np.vstack([problem.G, extra])
     if rho is None:
         rho = np.array([(int(c.delta_sq_upper.p) / int(c.delta_sq_upper.q)) for c in problem.cells])
@@ -83,41 +115,60 @@ def solve_relaxation(problem: PsiProblem, *, extra: np.ndarray | None = None, rl
     scale = float(max(np.sqrt(rho.max()), TINY))
     Gs = G.copy()
     Gs[:, 0] = G[:, 0] / scale
-    Qt = np.zeros((n + 1, n + 1))
-    Qt[1:, 1:] = problem.Q
-    X = cp.Variable((n + 1, n + 1), symmetric=True)
-    balls = ball_matrices(problem)
-    cons = [X >> 0, X[0, 0] == 1, Gs @ X[:, 0] >= 0]
-    mask = rlt_pairs(problem, G, rlt)
-    rlt_con = None
-    if mask.any():
-        rlt_con = Gs @ X @ Gs.T >= 0
-        cons.append(rlt_con)
-    ball_cons = [rho[i] / scale ** 2 - cp.trace(balls[i] @ X[1:, 1:]) >= 0 for i in range(problem.n_agents)]
-    cons.extend(ball_cons)
-    prob = cp.Problem(cp.Maximize(cp.trace(Qt @ X)), cons)
-    import warnings
-
-    try:
-        with warnings.catch_warnings():  # an inaccurate solve is rejected below by its status
-            warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL, max_iter=150)  # an iteration count, never seconds
-    except cp.error.SolverError as exc:
-        raise SolverFailure(f"Clarabel failed on the Psi relaxation: {exc}", status="SOLVER_ERROR") from None
-    if prob.status != cp.OPTIMAL:
-        raise SolverFailure(f"Psi relaxation: solver status {prob.status}, not OPTIMAL", status=str(prob.status))
     K = len(G)
+    I, J, w = _svec_index(d)
+    T = len(I)
+    Qt = np.zeros((d, d))
+    Qt[1:, 1:] = problem.Q
+    cost = -Qt[I, J] * w  # minimise -tr(Qt X)
+    e0 = np.zeros(T)
+    e0[(I == 0) & (J == 0)] = 1.0
+    e0v = np.zeros((1, d))
+    e0v[0, 0] = 1.0
+    GE = np.vstack([Gs, e0v])
+    lin = _lifted_rows(GE, (np.arange(K), np.full(K, K)), I, J, w)  # (Gs X e0)_p = tr(sym(g_p e0^T) X)
+    mask = rlt_pairs(problem, G, rlt)
+    pairs = np.nonzero(np.triu(mask))
+    rlt_rows = _lifted_rows(Gs, pairs, I, J, w) if len(pairs[0]) else np.zeros((0, T))
+    balls = ball_matrices(problem)
+    Bfull = np.zeros((problem.n_agents, T))
+    sel = (I > 0) & (J > 0)
+    for i, B in enumerate(balls):
+        Bfull[i, sel] = B[I[sel] - 1, J[sel] - 1] * w[sel]
+    # rows of A x + s = b: s = b - A x in the cone
+    A = np.vstack([e0[None, :], -lin, -rlt_rows, Bfull, -np.eye(T)])
+    b = np.concatenate([[1.0], np.zeros(K), np.zeros(len(rlt_rows)), rho / scale ** 2, np.zeros(T)])
+    cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(K + len(rlt_rows) + problem.n_agents),
+             clarabel.PSDTriangleConeT(d)]
+    sol = None
+    for attempt in _SETTINGS:  # a fixed sequence of settings (counts and constants, never seconds)
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.max_iter = int(max_iter)
+        settings.max_threads = 1
+        for key, val in attempt.items():
+            setattr(settings, key, val)
+        sol = clarabel.DefaultSolver(sps.csc_matrix((T, T)), cost, sps.csc_matrix(A), b, cones, settings).solve()
+        if str(sol.status) == "Solved":
+            break
+    status = str(sol.status)
+    if status != "Solved":
+        raise SolverFailure(f"Psi relaxation: Clarabel status {status}, not Solved", status=status)
+    z = np.asarray(sol.z, dtype=float)
+    x = np.asarray(sol.x, dtype=float)
     # multipliers in the unscaled problem: g_p scaled = g_p / scale (linear), products / scale^2
-    lam = np.maximum(np.asarray(cons[2].dual_value, dtype=float).ravel(), 0.0) * scale
+    lam = np.maximum(z[1:1 + K], 0.0) * scale
+    zr = np.maximum(z[1 + K:1 + K + len(rlt_rows)], 0.0)
     Mu = np.zeros((K, K))
-    if rlt_con is not None:
-        Md = np.maximum(np.asarray(rlt_con.dual_value, dtype=float), 0.0)
-        Mu = 0.5 * (Md + Md.T)
-    nu = np.array([max(float(c.dual_value), 0.0) for c in ball_cons])
-    Xv = np.asarray(X.value, dtype=float)
+    Mu[pairs] = zr
+    Mu = np.where(np.eye(K, dtype=bool), Mu, 0.5 * (Mu + Mu.T))
+    nu = np.maximum(z[1 + K + len(rlt_rows):1 + K + len(rlt_rows) + problem.n_agents], 0.0)
+    Xv = np.zeros((d, d))
+    Xv[I, J] = x / w
+    Xv = Xv + np.triu(Xv, 1).T
     Xu = Xv.copy()
     Xu[0, 1:] *= scale
     Xu[1:, 0] *= scale
     Xu[1:, 1:] *= scale ** 2
-    return SdpSolution(value=float(prob.value) * scale ** 2, lam=lam, Mu=Mu, nu=nu, X=Xu,
-                       status=str(prob.status), rlt=rlt)
+    return SdpSolution(value=-float(sol.obj_val) * scale ** 2, lam=lam, Mu=Mu, nu=nu, X=Xu,
+                       status=status, rlt=rlt)

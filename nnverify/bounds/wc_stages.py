@@ -16,7 +16,7 @@ from nnverify.errors import CertificateRejected, InvalidInput, NotCertified, Sol
 from nnverify.bounds._types import CertifiedWitness
 from nnverify.bounds.wc_bnb import Node, branch_and_bound, tree_certificate
 from nnverify.bounds.wc_certificate import round_certificate
-from nnverify.bounds.wc_enum import enumerate_max
+from nnverify.bounds.wc_enum import count_bases, enumerate_max
 from nnverify.bounds.wc_local import ascend
 from nnverify.bounds.wc_sdp import solve_relaxation
 from nnverify.bounds.wc_weighted import weighted_bound
@@ -25,13 +25,13 @@ from nnverify.bounds.wc_witness import certify_exact_v, certify_witness
 __all__ = ["BNB_MAX_NODES"]
 
 #: Branch-and-bound node budgets (counts, never seconds) per mode; each split solves two SDPs.
-BNB_MAX_NODES = {"auto": 9, "sdp": 33, "exact": 1, "fast": 1}
+BNB_MAX_NODES = {"auto": 9, "sdp": 33, "exact": 1, "fast": 1, "tight": 9}
 
 
 def _check_options(mode: Any, gap_target: Any, time_budget: Any, restarts: Any, max_nodes: Any) -> float:
     """Validate the options of :func:`psi_worst_case`; returns gap_target as a float."""
-    if mode not in ("auto", "fast", "sdp", "exact"):
-        raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp' or 'exact', got {mode!r}")
+    if mode not in ("auto", "fast", "sdp", "exact", "tight"):
+        raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp', 'exact' or 'tight', got {mode!r}")
     try:
         gap = float(gap_target)
     except (TypeError, ValueError):
@@ -124,6 +124,36 @@ def _sdp_stage(st: _Search, gap_target: float, max_nodes: int) -> None:
     st.offer_point(out.best_v, out.lower_sq)
     st.offer_upper(out.upper_sq, "sdp" if out.nodes == 1 else "sdp+bnb",
                    {"kind": "sdp", "tree": tree_certificate(root), "rlt": rlt})
+
+
+def _gap_reached(st: _Search, gap_target: float) -> bool:
+    """upper^2 <= gap_target^2 * lower^2 for the best certified upper and the best float point so far.
+
+    A decision on floats computed from the input and the seed only (never on the clock); the
+    exact witness of the last stage may sit a relative 2^-40 below the float point."""
+    return st.f_best > 0 and int(st.upper_sq.p) / int(st.upper_sq.q) <= gap_target ** 2 * st.f_best
+
+
+def _tight_stages(st: _Search, gap_target: float, max_nodes: int, max_enumeration: int, *,
+                  sdp_max_n: int, weighted_max_n: int) -> None:
+    """Mode "tight": the cheapest stage first, each later one only while upper/lower > gap_target.
+
+    Spectral bound (done by the caller) -> Shor+RLT SDP at the root -> branch-and-bound on it
+    (``max_nodes``, stops at the target) -> exact enumeration when at most ``max_enumeration``
+    bases -> the weighted bound when nothing but the spectral bound was certified.
+    """
+    P = st.P
+    if _gap_reached(st, gap_target):
+        return
+    if P.n <= sdp_max_n:
+        _sdp_stage(st, gap_target, max_nodes)
+        if _gap_reached(st, gap_target):
+            return
+    if P.arithmetic == "rational" and count_bases(P) <= max_enumeration:
+        _enumeration_stage(st, "auto", max_enumeration)
+        return
+    if st.method == "spectral" and P.n_agents <= weighted_max_n:
+        _weighted_stage(st)
 
 
 def _weighted_stage(st: _Search) -> None:

@@ -57,6 +57,7 @@ from nnverify.bounds.wc_stages import (
     _hint_state,
     _sdp_stage,
     _Search,
+    _tight_stages,
     _weighted_stage,
     _witness_stage,
 )
@@ -70,7 +71,7 @@ __all__ = [
     "verify_worst_case",
 ]
 
-Mode = Literal["auto", "fast", "sdp", "exact"]
+Mode = Literal["auto", "fast", "sdp", "exact", "tight"]
 
 #: Largest reduced dimension n = (N - 1) m given to the SDP in "auto" mode (twice that in "sdp"):
 #: beyond it Clarabel's interior point iterations on the lifted problem get slow (seconds to
@@ -244,12 +245,15 @@ def psi_worst_case(
     Parameters
     ----------
     S : System
-    mode : {"auto", "fast", "sdp", "exact"}
-        "fast": ascent (3 restarts) and the spectral bound only (for Monte Carlo);
+    mode : {"auto", "fast", "sdp", "exact", "tight"}
+        "fast": ascent (3 restarts) and the spectral bound only;
         "auto": adds exact enumeration when at most ``max_enumeration`` bases, else the SDP
         (for (N-1) m <= SDP_MAX_N) and branch-and-bound while upper/lower > ``gap_target``;
         "sdp": SDP (+ branch-and-bound), no enumeration; "exact": enumeration (raises when
-        too large).
+        too large); "tight" (for Monte Carlo): ascent (3 restarts, seeded with ``witness_hint``),
+        then each stage only while upper/lower > ``gap_target`` -- spectral bound, SDP at the
+        root, branch-and-bound, exact enumeration (at most ``max_enumeration`` bases), weighted
+        bound.
     gap_target : float
         Branch-and-bound stops once upper/lower <= gap_target (>= 1).
     time_budget : float, optional
@@ -262,7 +266,8 @@ def psi_worst_case(
     max_enumeration : int
         Largest number of bases "auto" enumerates.
     max_nodes : int, optional
-        Branch-and-bound nodes (default :data:`BNB_MAX_NODES` of the mode: 9 in "auto", 33 in "sdp").
+        Branch-and-bound nodes (default :data:`BNB_MAX_NODES` of the mode: 9 in "auto" and "tight",
+        33 in "sdp").
     witness_hint : array (N, m), optional
         A state believed to lie in the closed Psi (e.g. the end state of a simulation that reached
         Psi): it seeds the ascent and is certified exactly as a candidate witness.
@@ -294,16 +299,13 @@ def psi_worst_case(
         feasible = v_hint is not None and bool(np.all(
             P.slack(v_hint) >= -tolerances.get("geometry_atol") * (1.0 + np.abs(P.G).max())))
         seeds = [v_hint] if feasible and v_hint is not None else None
-        st.offer_point(*local_search(P, restarts=restarts if restarts is not None else (3 if mode == "fast" else 6),
+        st.offer_point(*local_search(P, restarts=restarts if restarts is not None else (3 if mode in ("fast", "tight") else 6),
                                      rng=gen, seeds=seeds))
-    use_enum = mode == "exact" or (mode == "auto" and P.arithmetic == "rational"
-                                   and count_bases(P) <= max_enumeration)
-    if use_enum:
-        _enumeration_stage(st, mode, max_enumeration)
-    elif (mode == "auto" and P.n <= SDP_MAX_N) or (mode == "sdp" and P.n <= 2 * SDP_MAX_N):
-        _sdp_stage(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode])
-    if mode in ("auto", "sdp") and st.method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
-        _weighted_stage(st)
+    if mode == "tight":
+        _tight_stages(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode],
+                      max_enumeration, sdp_max_n=SDP_MAX_N, weighted_max_n=WEIGHTED_MAX_N)
+    else:
+        _ordered_stages(st, mode, gap_target, max_nodes, max_enumeration)
     wit = _witness_stage(st, hint)
     upper = sqrt_up(st.upper_sq)
     st.timings["total"] = time.perf_counter() - t0
@@ -312,6 +314,19 @@ def psi_worst_case(
         witness=wit.x_float, witness_exact=tuple(tuple(r) for r in wit.x), upper_method=st.method,
         certificate=st.certificate, gap=(upper / wit.lower) if wit.lower > 0 else float("inf"),
         nodes=st.nodes, timings=st.timings, notes=tuple(st.notes))
+
+
+def _ordered_stages(st: _Search, mode: str, gap_target: float, max_nodes: int | None, max_enumeration: int) -> None:
+    """Modes "auto", "sdp", "exact": enumeration when affordable (auto) or asked (exact), else the SDP."""
+    P = st.P
+    use_enum = mode == "exact" or (mode == "auto" and P.arithmetic == "rational"
+                                   and count_bases(P) <= max_enumeration)
+    if use_enum:
+        _enumeration_stage(st, mode, max_enumeration)
+    elif (mode == "auto" and P.n <= SDP_MAX_N) or (mode == "sdp" and P.n <= 2 * SDP_MAX_N):
+        _sdp_stage(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode])
+    if mode in ("auto", "sdp") and st.method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
+        _weighted_stage(st)
 
 
 def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:

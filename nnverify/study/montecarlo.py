@@ -115,8 +115,9 @@ def run_montecarlo(problem: str = "consensus", *, workers: int = 2, progress: bo
         (default 4).
     bounds : bool, keyword
         Compute the per-sample paper / corrected / worst-case bounds (default True).
-    bound_effort : {"fast", "full"}, keyword
-        Worst-case engine effort per sample.
+    bound_effort : {"auto", "fast", "full"}, keyword
+        Worst-case engine effort per sample (default "auto": consensus "full", certified gap
+        <= 1.05, formation "fast"; :data:`nnverify.study.run.DEFAULT_BOUND_EFFORT`).
 
     Returns
     -------

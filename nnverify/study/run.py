@@ -21,7 +21,7 @@ from nnverify.loop.system import System
 from nnverify.study.sample import curve_on_grid
 from nnverify.study.user import user_source
 
-__all__ = ["Plan", "cost", "finish", "plan"]
+__all__ = ["DEFAULT_BOUND_EFFORT", "Plan", "cost", "finish", "plan"]
 
 #: K of section IV.
 DEFAULT_SAMPLES = 1000
@@ -33,6 +33,10 @@ DEFAULT_STEP = 0.01
 GRID_SETTLED_FRACTION = 0.99
 #: Default number of points of the common time grid.
 DEFAULT_GRID_POINTS = 241
+#: Worst-case engine effort per problem when ``bound_effort="auto"``: consensus runs the full
+#: (certified gap <= 1.05) engine, mode "tight" of :func:`nnverify.bounds.worst_case.psi_worst_case`;
+#: formation keeps its fast engine.
+DEFAULT_BOUND_EFFORT = {"consensus": "full", "formation": "fast"}
 
 
 def _tasks(source: Any, problem: str, K: int, seed: int, cfg: SampleConfig, design: StudyDesign,
@@ -86,7 +90,7 @@ def plan(
     step: float | None = None,
     validate: int | None = None,
     bounds: bool = True,
-    bound_effort: str = "fast",
+    bound_effort: str = "auto",
     samples_range: tuple[int, int] | None = None,
     worst_case: bool = True,
 ) -> "Plan":
@@ -123,8 +127,9 @@ def plan(
         event-driven method and report the differences (default 4; 0 disables).
     bounds : bool
         Compute the per-sample bounds (paper, corrected, worst case).
-    bound_effort : {"fast", "full"}
-        Worst-case engine effort per sample ("fast" is meant for Monte Carlo).
+    bound_effort : {"auto", "fast", "full"}
+        Worst-case engine effort per sample: "auto" is :data:`DEFAULT_BOUND_EFFORT` of the problem;
+        consensus "full" certifies upper/lower <= 1.05 (mode "tight"), "fast" only the spectral bound.
     samples_range : (int, int), optional
         (A, B): run only samples A..B-1 of the K-sample study, with their usual seeds (a part of
         a study split over jobs; :mod:`nnverify.study.parts` merges the parts).
@@ -154,8 +159,10 @@ def plan(
     if step is None:
         step = DEFAULT_STEP
     step = _positive_float(step, "step")
-    if bound_effort not in ("fast", "full"):
-        raise InvalidInput(f"bound_effort must be 'fast' or 'full', got {bound_effort!r}")
+    if bound_effort not in ("auto", "fast", "full"):
+        raise InvalidInput(f"bound_effort must be 'auto', 'fast' or 'full', got {bound_effort!r}")
+    if bound_effort == "auto":
+        bound_effort = DEFAULT_BOUND_EFFORT[problem]
     n_val = 4 if validate is None else _check_int(validate, "validate", 0)
     # without t_end, runs end in Psi (max_events guards Zeno in the event-driven simulator)
     T = math.inf if t_end is None else _positive_float(t_end, "t_end")

@@ -360,7 +360,9 @@ def _bounds(S: Any, problem: str, initial_error: float, out: SampleOutcome, effo
     try:
         if problem == "consensus":
 
-            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "auto", rng=rng, witness_hint=hint)
+            # "full": the cheapest stages that certify upper/lower <= 1.05 (SDP, branch-and-bound, exact
+            # enumeration only on what is left), seeded with the end state
+            rep = consensus_bounds(S, mode="fast" if effort == "fast" else "tight", rng=rng, witness_hint=hint)
         else:
 
             rep = formation_bounds(S, initial_error=initial_error, effort=effort, rng=rng, witness_hint=hint)
