@@ -87,7 +87,7 @@ def test_enclosure_contains_brute_force_maximum(t):
     S = _system(*t)
     P = psi_problem(S)
     exact = brute_force_max(P)
-    for mode in ("fast", "sdp", "exact"):
+    for mode in ("fast", "sdp", "exact", "tight"):
         r = psi_worst_case(S, mode=mode)
         assert r.lower_sq_exact <= exact <= r.upper_sq_exact, mode
         assert r.lower ** 2 <= float(exact) * (1 + 1e-12) + 1e-300

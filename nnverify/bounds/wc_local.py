@@ -91,6 +91,16 @@ class _LP:
         return np.array(h.getSolution().col_value, dtype=float)
 
 
+def cold_start() -> None:
+    """Forget the loaded LP, so that the next LP step reloads its model and solves from scratch.
+
+    HiGHS warm-starts from the basis of its previous solve; on degenerate LPs that basis picks
+    the optimal vertex, so without a cold start at the beginning of a computation its result
+    would depend on what the process solved before (a repeated call on the same system).
+    """
+    _LP._current = None
+
+
 def _lp_for(problem: PsiProblem, extra: np.ndarray | None) -> _LP:
     if extra is None or len(extra) == 0:
         lp = problem._cache.get("lp")

@@ -43,7 +43,7 @@ from nnverify.bounds.wc_witness import in_psi_problem as _in
 from nnverify.numbers.exact import to_fmpq
 from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
 from nnverify.bounds.wc_enum import count_bases
-from nnverify.bounds.wc_local import local_search
+from nnverify.bounds.wc_local import cold_start, local_search
 from nnverify.bounds.wc_witness import sqrt_up
 from nnverify.bounds.wc_bnb import verify_tree
 from nnverify.bounds.wc_witness import z_norm_sq_exact
@@ -287,6 +287,7 @@ def psi_worst_case(
     gap_target = _check_options(mode, gap_target, time_budget, restarts, max_nodes)
     gen = np.random.default_rng(0 if rng is None else rng)
     t0 = time.perf_counter()
+    cold_start()  # the LP steps' warm starts begin from nothing: the result is a function of the input
     P = psi_problem(S)
     spec_sq, mu = spectral_upper(P)
     st = _Search(P=P, upper_sq=spec_sq, method="spectral", v_best=np.zeros(P.n), f_best=0.0,
