@@ -201,8 +201,8 @@ SDP_PAD_RTOL: Final = 1e-12
 #: relative padding that keeps the rounded weighted-bound matrix positive definite
 WEIGHTED_PAD_RTOL: Final = 1e-10
 #: gap and feasibility tolerances asked of Clarabel for the Psi relaxation (the rounded certificate
-#: is padded by its float residual and re-verified exactly, so this costs ~1e-7 relative of the bound)
-SDP_SOLVER_RTOL: Final = 1e-7
+#: is padded by its float residual and re-verified exactly, so this costs ~1e-6 relative of the bound)
+SDP_SOLVER_RTOL: Final = 1e-6
 #: static regularisation of the second (rescue) Clarabel attempt after a status AlmostSolved
 SDP_RESCUE_REG: Final = 1e-7
 #: all d_k equal (c_2 = 0) when sum(d_k^2 - min d^2) is at most this times sum(d_k^2)

@@ -52,9 +52,10 @@ def test_conic_form_matches_independent_cvxpy_formulation(k):
     sol = solve_relaxation(P)
     assert sol.value == pytest.approx(_cvxpy_value(P), rel=1e-5)
     # the relaxation is an upper bound of the exact maximum, and its lifted point is (nearly) feasible
-    exact = float(enumerate_max(P).value_sq) if k != 2 else None
-    if exact is not None:
-        assert sol.value >= exact * (1 - 1e-7)
+    if k != 2:  # N = 7 has too many bases for a quick exact maximum
+        exact = enumerate_max(P).value_sq
+        assert sol.value >= float(exact) * (1 - 1e-5)  # solver accuracy SDP_SOLVER_RTOL
+        assert round_certificate(P, sol).t >= exact  # the certified bound, exactly
     assert np.linalg.eigvalsh(sol.X).min() > -1e-6 * np.abs(sol.X).max()
     assert sol.X[0, 0] == pytest.approx(1.0, abs=1e-6)
     assert np.all(P.slack(sol.X[1:, 0]) >= -1e-6)

@@ -128,7 +128,8 @@ def solve_relaxation(problem: PsiProblem, *, extra: np.ndarray | None = None, rl
     GE = np.vstack([Gs, e0v])
     lin = _lifted_rows(GE, (np.arange(K), np.full(K, K)), I, J, w)  # (Gs X e0)_p = tr(sym(g_p e0^T) X)
     mask = rlt_pairs(problem, G, rlt)
-    pairs = np.nonzero(np.triu(mask))
+    # the squares g_p^2 >= 0 are implied by X >= 0 (g_p^T X g_p >= 0): only the products p < q
+    pairs = np.nonzero(np.triu(mask, 1))
     rlt_rows = _lifted_rows(Gs, pairs, I, J, w) if len(pairs[0]) else np.zeros((0, T))
     balls = ball_matrices(problem)
     Bfull = np.zeros((problem.n_agents, T))

@@ -138,22 +138,23 @@ def _tight_stages(st: _Search, gap_target: float, max_nodes: int, max_enumeratio
                   sdp_max_n: int, weighted_max_n: int) -> None:
     """Mode "tight": the cheapest stage first, each later one only while upper/lower > gap_target.
 
-    Spectral bound (done by the caller) -> Shor+RLT SDP at the root -> branch-and-bound on it
-    (``max_nodes``, stops at the target) -> exact enumeration when at most ``max_enumeration``
-    bases -> the weighted bound when nothing but the spectral bound was certified.
+    Spectral bound (done by the caller) -> weighted bound (an N-weight SDP, ~1 ms) -> Shor+RLT SDP
+    at the root -> branch-and-bound on it (``max_nodes``, stops at the target) -> exact
+    enumeration when at most ``max_enumeration`` bases.
     """
     P = st.P
     if _gap_reached(st, gap_target):
         return
+    if P.n_agents <= weighted_max_n:
+        _weighted_stage(st)
+        if _gap_reached(st, gap_target):
+            return
     if P.n <= sdp_max_n:
         _sdp_stage(st, gap_target, max_nodes)
         if _gap_reached(st, gap_target):
             return
     if P.arithmetic == "rational" and count_bases(P) <= max_enumeration:
         _enumeration_stage(st, "auto", max_enumeration)
-        return
-    if st.method == "spectral" and P.n_agents <= weighted_max_n:
-        _weighted_stage(st)
 
 
 def _weighted_stage(st: _Search) -> None:

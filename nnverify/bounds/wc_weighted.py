@@ -6,8 +6,8 @@ For weights nu_i >= 0 with  M(nu) = diag(nu_1..nu_{N-1}) + nu_N 11^T - Lhat^{-1}
 .. math:: f(v) = v^T (\\hat L^{-1}\\otimes I) v \\le \\sum_i \\nu_i \\|w_i\\|^2 \\le \\sum_i \\nu_i \\rho_i,
 
 since w_i = E_i v lies in V_i, inside the ball of radius delta_i (rho_i >= delta_i^2). With all
-nu_i = 1/lambda_2 this is the corrected (spectral) bound; optimising nu (a small SDP, Clarabel,
-status OPTIMAL only) adapts the bound to non-uniform delta_i. The rounded nu is re-verified:
+nu_i = 1/lambda_2 this is the corrected (spectral) bound; optimising nu (a small SDP, Clarabel in
+its conic form, status Solved only) adapts the bound to non-uniform delta_i. The rounded nu is re-verified:
 nu >= 0 exactly and M(nu) > 0 by exact minors (N <= ``EXACT_MINORS_MAX_N`` of
 :mod:`nnverify.bounds.wc_problem`) or the factor test of :mod:`nnverify.numbers.psd` (ball
 arithmetic).
@@ -61,26 +61,34 @@ def weighted_bound(problem: PsiProblem, *, max_iter: int = 200, attempts: int = 
     NotCertified
         No padding of the weights passed :func:`verify_weighted`.
     """
-    import warnings
-
-    import cvxpy as cp
+    import clarabel
+    import scipy.sparse as sps
 
     N = problem.n_agents
     Li = problem.Q[:: problem.dimension, :: problem.dimension]
     rho = np.array([int(c.delta_sq_upper.p) / int(c.delta_sq_upper.q) for c in problem.cells])
     scale = float(rho.max()) or 1.0
-    nu = cp.Variable(N, nonneg=True)
-    M = cp.diag(nu[:-1]) + nu[-1] * np.ones((N - 1, N - 1)) - Li
-    prob = cp.Problem(cp.Minimize((rho / scale) @ nu), [(M + M.T) / 2 >> 0])
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            prob.solve(solver=cp.CLARABEL, max_iter=max_iter)  # an iteration count, never seconds
-    except cp.error.SolverError as exc:
-        raise SolverFailure(f"weighted spectral bound: {exc}", status="SOLVER_ERROR") from None
-    if prob.status != cp.OPTIMAL:
-        raise SolverFailure(f"weighted spectral bound: solver status {prob.status}", status=str(prob.status))
-    v = np.maximum(np.asarray(nu.value, dtype=float), 0.0)
+    # Clarabel's conic form: s = b - A nu with s = svec(M(nu)) in the PSD triangle cone (upper
+    # triangle column by column, off-diagonal entries times sqrt 2) and s = nu >= 0
+    d = N - 1
+    J, I = np.nonzero(np.tril(np.ones((d, d), dtype=bool)))
+    w = np.where(I == J, 1.0, np.sqrt(2.0))
+    T = len(I)
+    A_psd = np.zeros((T, N))
+    A_psd[I == J, I[I == J]] = -1.0  # diag(nu_1..nu_{N-1})
+    A_psd[:, N - 1] = -w  # nu_N 11^T
+    b_psd = -Li[I, J] * w
+    A = np.vstack([-np.eye(N), A_psd])
+    b = np.concatenate([np.zeros(N), b_psd])
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.max_iter = int(max_iter)  # an iteration count, never seconds
+    settings.max_threads = 1
+    sol = clarabel.DefaultSolver(sps.csc_matrix((N, N)), rho / scale, sps.csc_matrix(A), b,
+                                 [clarabel.NonnegativeConeT(N), clarabel.PSDTriangleConeT(d)], settings).solve()
+    if str(sol.status) != "Solved":
+        raise SolverFailure(f"weighted spectral bound: Clarabel status {sol.status}, not Solved", status=str(sol.status))
+    v = np.maximum(np.asarray(sol.x, dtype=float), 0.0)
     Mf = np.diag(v[:-1]) + v[-1] - Li
     eps = max(-float(np.linalg.eigvalsh(Mf)[0]) * 2.0, WEIGHTED_PAD_RTOL * float(np.abs(Li).max()))
     last = None

@@ -251,9 +251,9 @@ def psi_worst_case(
         (for (N-1) m <= SDP_MAX_N) and branch-and-bound while upper/lower > ``gap_target``;
         "sdp": SDP (+ branch-and-bound), no enumeration; "exact": enumeration (raises when
         too large); "tight" (for Monte Carlo): ascent (3 restarts, seeded with ``witness_hint``),
-        then each stage only while upper/lower > ``gap_target`` -- spectral bound, SDP at the
-        root, branch-and-bound, exact enumeration (at most ``max_enumeration`` bases), weighted
-        bound.
+        then each stage only while upper/lower > ``gap_target`` -- spectral bound, weighted
+        bound, SDP at the root, branch-and-bound, exact enumeration (at most
+        ``max_enumeration`` bases).
     gap_target : float
         Branch-and-bound stops once upper/lower <= gap_target (>= 1).
     time_budget : float, optional
