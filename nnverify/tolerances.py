@@ -205,6 +205,9 @@ WEIGHTED_PAD_RTOL: Final = 1e-10
 SDP_SOLVER_RTOL: Final = 1e-6
 #: static regularisation of the second (rescue) Clarabel attempt after a status AlmostSolved
 SDP_RESCUE_REG: Final = 1e-7
+#: a hinted worst-case state whose float ||z||^2 is below (1 - this) times the certified witness's
+#: cannot replace it (rounding moves its exact value far less) and is not certified exactly
+HINT_SKIP_RTOL: Final = 1e-6
 #: all d_k equal (c_2 = 0) when sum(d_k^2 - min d^2) is at most this times sum(d_k^2)
 EQUAL_DISTANCES_RTOL: Final = 1e-9
 

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import HINT_SKIP_RTOL
 from nnverify.errors import CertificateRejected, InvalidInput, NotCertified, SolverFailure
 from nnverify.bounds._types import CertifiedWitness
 from nnverify.bounds.wc_bnb import Node, branch_and_bound, tree_certificate
@@ -175,7 +176,9 @@ def _witness_stage(st: _Search, hint: np.ndarray | None = None) -> CertifiedWitn
         wit = certify_exact_v(st.P, st.exact_v) if st.exact_v is not None else None
         if wit is None:
             wit = certify_witness(st.P, st.P.state_from_v(st.v_best))
-        if hint is not None:
+        # the hint is certified only when its float value may beat the witness (f(hint) < lower^2
+        # by more than the rounding of the exact witness cannot: the float test decides nothing else)
+        if hint is not None and st.P.objective(st.P.v_from_state(hint)) > wit.lower ** 2 * (1 - HINT_SKIP_RTOL):
             try:
                 alt = certify_witness(st.P, hint)
             except NotCertified:
