@@ -49,6 +49,7 @@ print(json.dumps({"wall": wall, "cpu": cpu, "lower": [o.worst_lower for o in r.o
 
 
 def _old_tree(dst: Path) -> Path:
+    dst.mkdir(parents=True, exist_ok=True)
     arc = subprocess.run(["git", "-C", str(REPO), "archive", OLD_REV], capture_output=True, check=True).stdout
     subprocess.run(["tar", "-x", "-C", str(dst)], input=arc, check=True)
     return dst
