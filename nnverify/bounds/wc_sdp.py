@@ -14,6 +14,9 @@ The dual multipliers (lambda, Mu, nu) and value t give the quadratic identity
           - \\sum_i \\nu_i (\\rho_i - \\|E_i v\\|^2) = [1; v]^T S [1; v],
 
 and S >= 0 proves f <= t on P. :mod:`.wc_certificate` rebuilds S exactly and checks it.
+
+The relaxation is handed to Clarabel in its own conic form (the variable is svec(X)), built here
+with numpy: a modelling layer (cvxpy) cost 3-5x the solve itself on these small problems.
 """
 
 from __future__ import annotations

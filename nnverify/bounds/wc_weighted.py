@@ -87,7 +87,8 @@ def weighted_bound(problem: PsiProblem, *, max_iter: int = 200, attempts: int = 
     sol = clarabel.DefaultSolver(sps.csc_matrix((N, N)), rho / scale, sps.csc_matrix(A), b,
                                  [clarabel.NonnegativeConeT(N), clarabel.PSDTriangleConeT(d)], settings).solve()
     if str(sol.status) != "Solved":
-        raise SolverFailure(f"weighted spectral bound: Clarabel status {sol.status}, not Solved", status=str(sol.status))
+        raise SolverFailure(f"weighted spectral bound: Clarabel status {sol.status}, not Solved",
+                            status=str(sol.status))
     v = np.maximum(np.asarray(sol.x, dtype=float), 0.0)
     Mf = np.diag(v[:-1]) + v[-1] - Li
     eps = max(-float(np.linalg.eigvalsh(Mf)[0]) * 2.0, WEIGHTED_PAD_RTOL * float(np.abs(Li).max()))

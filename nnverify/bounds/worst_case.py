@@ -20,6 +20,10 @@ certified enclosure lower <= sup_{x in Psi} ||z|| <= upper, z = (B^T⊗I)x:
   rational systems, which makes lower = upper; (e) for larger systems, the weighted spectral
   bound sum_i nu_i rho_i (dual of the Shor relaxation with ball constraints, weights optimised
   by Clarabel and re-verified, :mod:`nnverify.bounds.wc_weighted`).
+
+Mode "tight" (the Monte Carlo study's default for consensus) runs these from the cheapest up --
+spectral, weighted, SDP, branch-and-bound, enumeration -- and stops as soon as upper/lower <=
+``gap_target`` is certified.
 """
 
 from __future__ import annotations
@@ -300,8 +304,8 @@ def psi_worst_case(
         feasible = v_hint is not None and bool(np.all(
             P.slack(v_hint) >= -tolerances.get("geometry_atol") * (1.0 + np.abs(P.G).max())))
         seeds = [v_hint] if feasible and v_hint is not None else None
-        st.offer_point(*local_search(P, restarts=restarts if restarts is not None else (3 if mode in ("fast", "tight") else 6),
-                                     rng=gen, seeds=seeds))
+        n_starts = restarts if restarts is not None else (3 if mode in ("fast", "tight") else 6)
+        st.offer_point(*local_search(P, restarts=n_starts, rng=gen, seeds=seeds))
     if mode == "tight":
         _tight_stages(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode],
                       max_enumeration, sdp_max_n=SDP_MAX_N, weighted_max_n=WEIGHTED_MAX_N)
