@@ -200,6 +200,14 @@ DROP_RTOL: Final = 1e-12
 SDP_PAD_RTOL: Final = 1e-12
 #: relative padding that keeps the rounded weighted-bound matrix positive definite
 WEIGHTED_PAD_RTOL: Final = 1e-10
+#: gap and feasibility tolerances asked of Clarabel for the Psi relaxation (the rounded certificate
+#: is padded by its float residual and re-verified exactly, so this costs ~1e-6 relative of the bound)
+SDP_SOLVER_RTOL: Final = 1e-6
+#: static regularisation of the second (rescue) Clarabel attempt after a status AlmostSolved
+SDP_RESCUE_REG: Final = 1e-7
+#: a hinted worst-case state whose float ||z||^2 is below (1 - this) times the certified witness's
+#: cannot replace it (rounding moves its exact value far less) and is not certified exactly
+HINT_SKIP_RTOL: Final = 1e-6
 #: all d_k equal (c_2 = 0) when sum(d_k^2 - min d^2) is at most this times sum(d_k^2)
 EQUAL_DISTANCES_RTOL: Final = 1e-9
 

@@ -12,11 +12,12 @@ from typing import Any
 
 import numpy as np
 
+from nnverify.tolerances import HINT_SKIP_RTOL
 from nnverify.errors import CertificateRejected, InvalidInput, NotCertified, SolverFailure
 from nnverify.bounds._types import CertifiedWitness
 from nnverify.bounds.wc_bnb import Node, branch_and_bound, tree_certificate
 from nnverify.bounds.wc_certificate import round_certificate
-from nnverify.bounds.wc_enum import enumerate_max
+from nnverify.bounds.wc_enum import count_bases, enumerate_max
 from nnverify.bounds.wc_local import ascend
 from nnverify.bounds.wc_sdp import solve_relaxation
 from nnverify.bounds.wc_weighted import weighted_bound
@@ -25,13 +26,13 @@ from nnverify.bounds.wc_witness import certify_exact_v, certify_witness
 __all__ = ["BNB_MAX_NODES"]
 
 #: Branch-and-bound node budgets (counts, never seconds) per mode; each split solves two SDPs.
-BNB_MAX_NODES = {"auto": 9, "sdp": 33, "exact": 1, "fast": 1}
+BNB_MAX_NODES = {"auto": 9, "sdp": 33, "exact": 1, "fast": 1, "tight": 9}
 
 
 def _check_options(mode: Any, gap_target: Any, time_budget: Any, restarts: Any, max_nodes: Any) -> float:
     """Validate the options of :func:`psi_worst_case`; returns gap_target as a float."""
-    if mode not in ("auto", "fast", "sdp", "exact"):
-        raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp' or 'exact', got {mode!r}")
+    if mode not in ("auto", "fast", "sdp", "exact", "tight"):
+        raise InvalidInput(f"mode must be 'auto', 'fast', 'sdp', 'exact' or 'tight', got {mode!r}")
     try:
         gap = float(gap_target)
     except (TypeError, ValueError):
@@ -126,6 +127,37 @@ def _sdp_stage(st: _Search, gap_target: float, max_nodes: int) -> None:
                    {"kind": "sdp", "tree": tree_certificate(root), "rlt": rlt})
 
 
+def _gap_reached(st: _Search, gap_target: float) -> bool:
+    """upper^2 <= gap_target^2 * lower^2 for the best certified upper and the best float point so far.
+
+    A decision on floats computed from the input and the seed only (never on the clock); the
+    exact witness of the last stage may sit a relative 2^-40 below the float point."""
+    return st.f_best > 0 and int(st.upper_sq.p) / int(st.upper_sq.q) <= gap_target ** 2 * st.f_best
+
+
+def _tight_stages(st: _Search, gap_target: float, max_nodes: int, max_enumeration: int, *,
+                  sdp_max_n: int, weighted_max_n: int) -> None:
+    """Mode "tight": the cheapest stage first, each later one only while upper/lower > gap_target.
+
+    Spectral bound (done by the caller) -> weighted bound (an N-weight SDP, ~1 ms) -> Shor+RLT SDP
+    at the root -> branch-and-bound on it (``max_nodes``, stops at the target) -> exact
+    enumeration when at most ``max_enumeration`` bases.
+    """
+    P = st.P
+    if _gap_reached(st, gap_target):
+        return
+    if P.n_agents <= weighted_max_n:
+        _weighted_stage(st)
+        if _gap_reached(st, gap_target):
+            return
+    if P.n <= sdp_max_n:
+        _sdp_stage(st, gap_target, max_nodes)
+        if _gap_reached(st, gap_target):
+            return
+    if P.arithmetic == "rational" and count_bases(P) <= max_enumeration:
+        _enumeration_stage(st, "auto", max_enumeration)
+
+
 def _weighted_stage(st: _Search) -> None:
     """Weighted spectral bound (dual of Shor with ball constraints), when nothing better was certified."""
     with st.timed("weighted"):
@@ -144,7 +176,9 @@ def _witness_stage(st: _Search, hint: np.ndarray | None = None) -> CertifiedWitn
         wit = certify_exact_v(st.P, st.exact_v) if st.exact_v is not None else None
         if wit is None:
             wit = certify_witness(st.P, st.P.state_from_v(st.v_best))
-        if hint is not None:
+        # the hint is certified only when its float value may beat the witness (f(hint) < lower^2
+        # by more than the rounding of the exact witness cannot: the float test decides nothing else)
+        if hint is not None and st.P.objective(st.P.v_from_state(hint)) > wit.lower ** 2 * (1 - HINT_SKIP_RTOL):
             try:
                 alt = certify_witness(st.P, hint)
             except NotCertified:

@@ -20,6 +20,10 @@ certified enclosure lower <= sup_{x in Psi} ||z|| <= upper, z = (B^T⊗I)x:
   rational systems, which makes lower = upper; (e) for larger systems, the weighted spectral
   bound sum_i nu_i rho_i (dual of the Shor relaxation with ball constraints, weights optimised
   by Clarabel and re-verified, :mod:`nnverify.bounds.wc_weighted`).
+
+Mode "tight" (the Monte Carlo study's default for consensus) runs these from the cheapest up --
+spectral, weighted, SDP, branch-and-bound, enumeration -- and stops as soon as upper/lower <=
+``gap_target`` is certified.
 """
 
 from __future__ import annotations
@@ -43,7 +47,7 @@ from nnverify.bounds.wc_witness import in_psi_problem as _in
 from nnverify.numbers.exact import to_fmpq
 from nnverify.numbers.psd import is_pd_by_factor, is_pd_rational
 from nnverify.bounds.wc_enum import count_bases
-from nnverify.bounds.wc_local import local_search
+from nnverify.bounds.wc_local import cold_start, local_search
 from nnverify.bounds.wc_witness import sqrt_up
 from nnverify.bounds.wc_bnb import verify_tree
 from nnverify.bounds.wc_witness import z_norm_sq_exact
@@ -57,6 +61,7 @@ from nnverify.bounds.wc_stages import (
     _hint_state,
     _sdp_stage,
     _Search,
+    _tight_stages,
     _weighted_stage,
     _witness_stage,
 )
@@ -70,7 +75,7 @@ __all__ = [
     "verify_worst_case",
 ]
 
-Mode = Literal["auto", "fast", "sdp", "exact"]
+Mode = Literal["auto", "fast", "sdp", "exact", "tight"]
 
 #: Largest reduced dimension n = (N - 1) m given to the SDP in "auto" mode (twice that in "sdp"):
 #: beyond it Clarabel's interior point iterations on the lifted problem get slow (seconds to
@@ -244,12 +249,15 @@ def psi_worst_case(
     Parameters
     ----------
     S : System
-    mode : {"auto", "fast", "sdp", "exact"}
-        "fast": ascent (3 restarts) and the spectral bound only (for Monte Carlo);
+    mode : {"auto", "fast", "sdp", "exact", "tight"}
+        "fast": ascent (3 restarts) and the spectral bound only;
         "auto": adds exact enumeration when at most ``max_enumeration`` bases, else the SDP
         (for (N-1) m <= SDP_MAX_N) and branch-and-bound while upper/lower > ``gap_target``;
         "sdp": SDP (+ branch-and-bound), no enumeration; "exact": enumeration (raises when
-        too large).
+        too large); "tight" (for Monte Carlo): ascent (3 restarts, seeded with ``witness_hint``),
+        then each stage only while upper/lower > ``gap_target`` -- spectral bound, weighted
+        bound, SDP at the root, branch-and-bound, exact enumeration (at most
+        ``max_enumeration`` bases).
     gap_target : float
         Branch-and-bound stops once upper/lower <= gap_target (>= 1).
     time_budget : float, optional
@@ -262,7 +270,8 @@ def psi_worst_case(
     max_enumeration : int
         Largest number of bases "auto" enumerates.
     max_nodes : int, optional
-        Branch-and-bound nodes (default :data:`BNB_MAX_NODES` of the mode: 9 in "auto", 33 in "sdp").
+        Branch-and-bound nodes (default :data:`BNB_MAX_NODES` of the mode: 9 in "auto" and "tight",
+        33 in "sdp").
     witness_hint : array (N, m), optional
         A state believed to lie in the closed Psi (e.g. the end state of a simulation that reached
         Psi): it seeds the ascent and is certified exactly as a candidate witness.
@@ -282,6 +291,7 @@ def psi_worst_case(
     gap_target = _check_options(mode, gap_target, time_budget, restarts, max_nodes)
     gen = np.random.default_rng(0 if rng is None else rng)
     t0 = time.perf_counter()
+    cold_start()  # the LP steps' warm starts begin from nothing: the result is a function of the input
     P = psi_problem(S)
     spec_sq, mu = spectral_upper(P)
     st = _Search(P=P, upper_sq=spec_sq, method="spectral", v_best=np.zeros(P.n), f_best=0.0,
@@ -294,16 +304,13 @@ def psi_worst_case(
         feasible = v_hint is not None and bool(np.all(
             P.slack(v_hint) >= -tolerances.get("geometry_atol") * (1.0 + np.abs(P.G).max())))
         seeds = [v_hint] if feasible and v_hint is not None else None
-        st.offer_point(*local_search(P, restarts=restarts if restarts is not None else (3 if mode == "fast" else 6),
-                                     rng=gen, seeds=seeds))
-    use_enum = mode == "exact" or (mode == "auto" and P.arithmetic == "rational"
-                                   and count_bases(P) <= max_enumeration)
-    if use_enum:
-        _enumeration_stage(st, mode, max_enumeration)
-    elif (mode == "auto" and P.n <= SDP_MAX_N) or (mode == "sdp" and P.n <= 2 * SDP_MAX_N):
-        _sdp_stage(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode])
-    if mode in ("auto", "sdp") and st.method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
-        _weighted_stage(st)
+        n_starts = restarts if restarts is not None else (3 if mode in ("fast", "tight") else 6)
+        st.offer_point(*local_search(P, restarts=n_starts, rng=gen, seeds=seeds))
+    if mode == "tight":
+        _tight_stages(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode],
+                      max_enumeration, sdp_max_n=SDP_MAX_N, weighted_max_n=WEIGHTED_MAX_N)
+    else:
+        _ordered_stages(st, mode, gap_target, max_nodes, max_enumeration)
     wit = _witness_stage(st, hint)
     upper = sqrt_up(st.upper_sq)
     st.timings["total"] = time.perf_counter() - t0
@@ -312,6 +319,19 @@ def psi_worst_case(
         witness=wit.x_float, witness_exact=tuple(tuple(r) for r in wit.x), upper_method=st.method,
         certificate=st.certificate, gap=(upper / wit.lower) if wit.lower > 0 else float("inf"),
         nodes=st.nodes, timings=st.timings, notes=tuple(st.notes))
+
+
+def _ordered_stages(st: _Search, mode: str, gap_target: float, max_nodes: int | None, max_enumeration: int) -> None:
+    """Modes "auto", "sdp", "exact": enumeration when affordable (auto) or asked (exact), else the SDP."""
+    P = st.P
+    use_enum = mode == "exact" or (mode == "auto" and P.arithmetic == "rational"
+                                   and count_bases(P) <= max_enumeration)
+    if use_enum:
+        _enumeration_stage(st, mode, max_enumeration)
+    elif (mode == "auto" and P.n <= SDP_MAX_N) or (mode == "sdp" and P.n <= 2 * SDP_MAX_N):
+        _sdp_stage(st, gap_target, int(max_nodes) if max_nodes is not None else BNB_MAX_NODES[mode])
+    if mode in ("auto", "sdp") and st.method == "spectral" and P.n_agents <= WEIGHTED_MAX_N:
+        _weighted_stage(st)
 
 
 def verify_worst_case(S, result: WorstCaseResult) -> flint.fmpq:
