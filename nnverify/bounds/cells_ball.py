@@ -14,7 +14,7 @@ falls back on the exact path.
   proven infeasible (some slack < 0) are dropped; the rest enclose every vertex, so
   hi = max of their upper ends >= delta^2, and lo = max of the lower ends over candidates proven
   feasible (a point of the cell) <= delta^2. A subset whose determinant ball contains 0 must be
-  proven singular exactly (sympy) or the path gives up.
+  proven singular exactly (exact elimination in the number field) or the path gives up.
 """
 
 from __future__ import annotations
@@ -28,7 +28,10 @@ import numpy as np
 
 from nnverify.numbers.exact import fmpq_from_float
 from nnverify.tolerances import OUTWARD_ROUND_RTOL, UNDERFLOW_GUARD
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.linalg import exact_rank
 from nnverify.numbers.sign import ball
+from nnverify.numbers.trans import TransReal
 
 __all__ = ["a1_holds_ball", "delta_sq_ball"]
 
@@ -41,6 +44,8 @@ def _arb(c: Any) -> flint.arb:
         return flint.arb(c)
     if isinstance(c, int):
         return flint.arb(c)
+    if isinstance(c, (FieldElem, TransReal)):
+        return ball(c, 330)
     import sympy as sp
 
     v = sp.sympify(c)
@@ -58,9 +63,8 @@ def _det(M: list[list[flint.arb]]) -> flint.arb:
 
 
 def _proven_singular(rows_exact: list[list[Any]]) -> bool:
-    import sympy as sp
-
-    return sp.simplify(sp.Matrix(rows_exact).det()) == 0
+    """det = 0 decided exactly in the rows' number field (exact Gaussian elimination)."""
+    return exact_rank(rows_exact) < len(rows_exact)
 
 
 def a1_holds_ball(points_exact: list[list[Any]], points_float: np.ndarray) -> bool:

@@ -74,7 +74,7 @@ def _exact_rows(U) -> tuple[list[list[Any]], str]:
         return [[fmpq_from_float(float(c)) for c in row] for row in U.points], "rational"
     if U.arithmetic == "rational":
         return [list(row) for row in U.exact_points], "rational"
-    return U.sympy_points(), "algebraic"
+    return U.field_points(), "algebraic"  # one number field per set (FieldElem), no sympy
 
 
 def _facet_indices(U) -> list[int]:

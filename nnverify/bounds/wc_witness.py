@@ -24,7 +24,7 @@ from nnverify.numbers.sign import exact_sign
 
 
 def _nonneg(expr) -> bool:
-    """Exact sign test expr >= 0 for a sympy constant (fmpq fast path)."""
+    """Exact sign test expr >= 0 for an exact real (fmpq fast path)."""
     if isinstance(expr, flint.fmpq):
         return expr >= 0
     return exact_sign(expr) >= 0  # exact zero test and certified sign (Undecided otherwise)
@@ -48,25 +48,15 @@ def eta_exact(problem: PsiProblem, x: list[list[flint.fmpq]]) -> list[list[flint
 
 
 def agent_in_psi(U, eta: list[flint.fmpq]) -> bool:
-    """0 in phi_U(eta), decided exactly against every action of U."""
+    """0 in phi_U(eta), decided exactly against every action of U (in U's number field)."""
     if U.exact_points is None:
         pts = [[fmpq_from_float(float(c)) for c in row] for row in U.points[1:]]
-    elif U.arithmetic == "rational":
-        pts = [list(r) for r in U.exact_points[1:]]
     else:
-        pts = U.sympy_points()[1:]
+        pts = [list(r) for r in U.exact_points[1:]]  # fmpq or one field's elements (no sympy)
     for u in pts:
-        if all(isinstance(c, flint.fmpq) for c in u):
-            val = sum((c * c for c in u), flint.fmpq(0)) / 2 - sum((c * e for c, e in zip(u, eta)), flint.fmpq(0))
-            if val < 0:
-                return False
-        else:
-            import sympy as sp
-
-            e_s = [sp.Rational(int(e.p), int(e.q)) for e in eta]
-            val = sum(c * c for c in u) / 2 - sum(c * e for c, e in zip(u, e_s))
-            if not _nonneg(val):
-                return False
+        val = sum((c * c for c in u), flint.fmpq(0)) / 2 - sum((c * e for c, e in zip(u, eta)), flint.fmpq(0))
+        if not _nonneg(val):
+            return False
     return True
 
 

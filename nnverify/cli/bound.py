@@ -64,7 +64,7 @@ def _a1_failures(S: Any) -> list[int]:
         if id(U) not in verdict:
             # algebraic sets: a ball-arithmetic proof of (A1) first (exact symbolic simplex takes minutes);
             # 'not proven' falls back on the exact decision
-            proven = U.arithmetic == "algebraic" and a1_holds_ball(U.sympy_points(), U.points)
+            proven = U.arithmetic == "algebraic" and a1_holds_ball(U.field_points(), U.points)
             if not proven:
                 res = check_a1(U, margin=False)
                 verify_a1(U, res, raise_on_failure=True)  # the verdict decides exit 1: re-checked independently
