@@ -83,11 +83,12 @@ class SimulationResult:
         the knots (for consensus ||z(t)||^2 is convex on each affine piece, so this is the
         maximum over the whole trajectory).
     exact_times, exact_states : list or None
-        fmpq knots in exact mode.
+        Exact knots in exact mode (fmpq, or FieldElem of the run's number field).
     certified : bool
         False when some part was integrated numerically (formation sliding arcs) or sampled.
     rationalised : bool
-        True when exact mode replaced irrational data by binary floats.
+        True when exact mode replaced irrational data by binary floats (exact formation runs and
+        transcendental data only; exact consensus runs on algebraic data stay in Q(theta)).
     seed : int or None
         Seed of the random initial state (None when x0 was given).
     t_end : float

@@ -5,13 +5,18 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from fractions import Fraction
+
+import flint
 import numpy as np
 
 from nnverify import tolerances
 from nnverify.errors import InvalidInput
 from nnverify.loop._types import System
 from nnverify.loop.system_exact import exact_state
-from nnverify.numbers.exact import fmpq_from_float, to_float
+from nnverify.numbers.exact import fmpq_from_float, to_exact, to_float, to_fmpq
+from nnverify.numbers.field import unify
+from nnverify.numbers.trans import TransReal
 from nnverify.loop.sim_core import Model
 from nnverify.loop._results import DEFAULT_T_END
 from nnverify.loop.sim_events import EventOptions, run
@@ -93,58 +98,86 @@ def initial_state(S: Any, x0: Any, rng: Any) -> tuple[np.ndarray, tuple | None, 
 
 def _rational(c: Any) -> tuple[Any, bool]:
     """fmpq for c (exactly if rational, else its float's binary value) and a 'rationalised' flag."""
-    import flint
-
-
     if isinstance(c, flint.fmpq):
         return c, False
-    if isinstance(c, int):
-        return flint.fmpq(c), False
+    if isinstance(c, (int, Fraction)) and not isinstance(c, bool):
+        return to_fmpq(c), False
     if isinstance(c, float):
         return fmpq_from_float(c), False
-    try:
-        import sympy as sp
+    v = to_exact(c)
+    if isinstance(v, flint.fmpq):
+        return v, False
+    return fmpq_from_float(to_float(v)), True
 
-        e = sp.nsimplify(c) if not isinstance(c, sp.Basic) else c
-        if e.is_Rational:
-            return flint.fmpq(int(e.p), int(e.q)), False
-    except Exception:  # noqa: BLE001 - not a sympy rational: fall back to its float image
-        pass
-    return fmpq_from_float(to_float(c)), True
+
+def _exact_rows(U: Any) -> list[list[Any]]:
+    """U's actions as exact scalars: fmpq, or elements of U's number field (floats: binary values)."""
+    if U.arithmetic == "rational" or U.exact_points is None:
+        return U.exact_rational_points()
+    return U.field_points()
+
+
+def _one_field(groups: list[list[Any]]) -> list[list[Any]] | None:
+    """The groups' values lifted into ONE number field Q(theta) (rationals stay fmpq), or None.
+
+    None when some value is transcendental (a TransReal: its zero test may be undecidable, so
+    the event loop cannot run on it) or no common field exists within the degree limit.
+    """
+    flat = [to_exact(c) for g in groups for c in g]
+    if any(isinstance(v, TransReal) for v in flat):
+        return None
+    flat = unify(flat)  # one minimal polynomial for the whole run: ties are exact residue tests
+    if any(isinstance(v, TransReal) for v in flat):
+        return None
+    out, k = [], 0
+    for g in groups:
+        out.append(flat[k:k + len(g)])
+        k += len(g)
+    return out
+
+
+def exact_data(S: Any, problem: str, xe: Any, xf: np.ndarray) -> tuple[Model, list[list[Any]], bool]:
+    """(model, x_init, rationalised) of an exact event run.
+
+    Consensus: actions, x0 (and nothing else) in one number field Q(theta) of the system's
+    constants: every tie in phi and every event time (a linear equation) exact, nothing rounded.
+    Formation (cubic event equations, roots certified in fmpq) and transcendental data: the
+    irrational values are replaced by their binary floats and the run is flagged rationalised.
+    """
+    formation = problem == "formation"
+    acts = [_exact_rows(U) for U in S.action_sets]
+    if xe is not None:
+        x0 = [list(row) for row in xe]
+    else:
+        x0 = [[fmpq_from_float(float(c)) for c in row] for row in xf]
+    d2 = list(S.distances_squared_exact) if formation else []
+    N, m = S.n_agents, S.dimension
+    groups = [[c for row in rows for c in row] for rows in acts] + [[c for row in x0 for c in row], d2]
+    lifted = None if formation else _one_field(groups)
+    rationalised = False
+    if lifted is None:  # rationalise: exact rationals kept, irrational values -> binary floats
+        conv = [[_rational(c) for c in g] for g in groups]
+        rationalised = any(f for g in conv for _, f in g)
+        lifted = [[v for v, _ in g] for g in conv]
+    sets = []
+    for U, vals in zip(S.action_sets, lifted[:len(acts)]):
+        sets.append([tuple(vals[r * m:(r + 1) * m]) for r in range(U.size)])
+    xv = lifted[len(acts)]
+    x_init = [list(xv[i * m:(i + 1) * m]) for i in range(N)]
+    model = Model(N, m, S.graph.edges, sets, lifted[-1] if formation else None, exact=True, zero=flint.fmpq(0))
+    return model, x_init, rationalised
 
 
 def build_model(S: Any, problem: str, *, exact: bool):
-
-    formation = problem == "formation"
-    rationalised = False
+    """The float Model (exact=False) or the exact one with the system's own x0 (see exact_data)."""
     if not exact:
+        formation = problem == "formation"
         acts = [[tuple(float(c) for c in row) for row in U.points] for U in S.action_sets]
         d2 = [float(d) ** 2 for d in S.distances] if formation else None
         return Model(S.n_agents, S.dimension, S.graph.edges, acts, d2, exact=False, zero=0.0), False
-    import flint
-
-    acts = []
-    for U in S.action_sets:
-        if U.arithmetic == "rational":
-            rows = [tuple(flint.fmpq(c) for c in row) for row in U.exact_rational_points()]
-        else:
-            rows = []
-            for r, row in enumerate(U.points):
-                if U.exact_points is not None and U.arithmetic == "algebraic":
-                    conv = [_rational(c) for c in U.exact_points[r]]
-                    rationalised |= any(f for _, f in conv)
-                    rows.append(tuple(v for v, _ in conv))
-                else:
-                    rows.append(tuple(_rational(float(c))[0] for c in row))
-        acts.append(rows)
-    d2 = None
-    if formation:
-        d2 = []
-        for v in S.distances_squared_exact:
-            q, f = _rational(v)
-            rationalised |= f
-            d2.append(q)
-    return Model(S.n_agents, S.dimension, S.graph.edges, acts, d2, exact=True, zero=flint.fmpq(0)), rationalised
+    xf = np.zeros((S.n_agents, S.dimension)) if S.x0 is None else np.array(S.x0, dtype=float)
+    model, _, rationalised = exact_data(S, problem, S.x0_exact, xf)
+    return model, rationalised
 
 
 def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, step: Any, rng: Any,
@@ -186,15 +219,13 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
                            "(consensus runs are exact with exact=True)")
     ss = _check_time(slide_step, "slide_step", allow_inf=False)
 
-    model, rationalised = build_model(S, problem, exact=exact)
     if exact:
-        if xe is not None:
-            x_init = [[_rational(c)[0] for c in row] for row in xe]
-            rationalised |= any(_rational(c)[1] for row in xe for c in row)
-        else:
-            x_init = [[_rational(float(c))[0] for c in row] for row in xf]
-        T_model: Any = _rational(T)[0] if math.isfinite(T) else None
+        model, x_init, rationalised = exact_data(S, problem, xe, xf)
+        T_model: Any = None
+        if math.isfinite(T):  # an exact rational t_end is kept exactly, a float as its binary value
+            T_model = to_fmpq(t_end) if isinstance(t_end, (flint.fmpq, int, Fraction)) else _rational(T)[0]
     else:
+        model, rationalised = build_model(S, problem, exact=False)
         x_init = xf.tolist()
         T_model = T if math.isfinite(T) else None
     # consensus in exact mode decides every tie exactly; formation event times are irrational

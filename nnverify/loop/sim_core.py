@@ -1,8 +1,10 @@
 """Scalar-generic building blocks of the event-driven simulator (private).
 
 Everything here works on plain Python lists of scalars, where a scalar is either a Python
-``float`` (float mode, decisions with tolerances) or a :class:`flint.fmpq` (exact mode, every
-decision exact, tolerances zero).  Systems in the paper are tiny (N <= 7, m = 2, card U_i = 4),
+``float`` (float mode, decisions with tolerances) or an exact number (exact mode, every decision
+exact, tolerances zero): a :class:`flint.fmpq`, or for algebraic data (sqrt(3)/2, cos(2 pi/5))
+an element of the one number field Q(theta) of the run
+(:class:`nnverify.numbers.field.FieldElem`: exact zero test of the residue, sign by balls).  Systems in the paper are tiny (N <= 7, m = 2, card U_i = 4),
 so pure-Python loops beat numpy call overhead here and one code path serves both modes.
 
 The closed loop is x' in K(Phi(eta(x))) with eta = -grad W(x), where
@@ -22,6 +24,10 @@ from __future__ import annotations
 import operator
 from collections.abc import Sequence
 from typing import Any
+
+import flint
+
+from nnverify.numbers.field import FieldElem
 
 Vec = list  # list of m scalars
 
@@ -50,7 +56,7 @@ class Model:
     d2
         Squared desired distances d_k^2 (formation) or None (consensus).
     exact
-        True when every scalar is an fmpq.
+        True when every scalar is exact (fmpq, or FieldElem of one field).
     """
 
     def __init__(self, n_agents: int, dim: int, edges: Sequence[tuple[int, int]],
@@ -183,16 +189,18 @@ class Model:
         return [self.sq[i][a] - 2 * dot(act, eta_i) for a, act in enumerate(self.actions[i])]
 
 
+def _exact(v: Any) -> Any:
+    return v if isinstance(v, (flint.fmpq, FieldElem)) else flint.fmpq(v)
+
+
 def solve_linear(A: list[list[Any]], b: list[Any], *, exact: bool, pivot_tol: float = 0.0) -> list[Any] | None:
     """Solve the square system A w = b by Gaussian elimination (partial pivoting in float).
 
     Returns None when A is singular (exactly, or to the relative pivot tolerance in float).
     """
     n = len(b)
-    if exact:
-        import flint
-
-        M = [[flint.fmpq(v) for v in A[r]] + [flint.fmpq(b[r])] for r in range(n)]
+    if exact:  # fmpq or elements of the run's number field Q(theta): every pivot test is exact
+        M = [[_exact(v) for v in A[r]] + [_exact(b[r])] for r in range(n)]
     else:
         M = [[float(v) for v in A[r]] + [float(b[r])] for r in range(n)]
     scale = 0.0

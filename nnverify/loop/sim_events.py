@@ -109,6 +109,8 @@ def run(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
         if model.formation and mode.sliding_agents:
             tr.certified = False
             t, x, forced, done = slide_arc(model, x, t, A, mode, opts, tr)
+            if exact and isinstance(t, float):  # the numerical arc ends at a float time: its binary value
+                t = fmpq_from_float(t)
             prev = None
             if done:
                 return tr

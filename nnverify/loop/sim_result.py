@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import flint
 import numpy as np
 from nnverify.loop._results import SlidingInterval
 from nnverify.loop._results import SimulationResult
@@ -14,7 +15,9 @@ def _f(v: Any) -> float:
         return v
     if isinstance(v, int):
         return float(v)
-    return int(v.p) / int(v.q) if hasattr(v, "p") else float(v)
+    if isinstance(v, flint.fmpq):
+        return int(v.p) / int(v.q)
+    return float(v)  # FieldElem: nearest float from its ball
 
 
 def count_switches(supports: list[tuple[tuple[int, ...], ...]]) -> int:

@@ -46,9 +46,14 @@ solution exactly:
   x' = 0 from then on.  Zeno accumulation is guarded by ``max_events`` (status
   ``"max_events"``, never a silent wrong answer).
 
-With ``exact=True`` the consensus loop runs entirely in rational arithmetic (fmpq states and
-event times; float inputs are rationalised exactly, algebraic action coordinates such as
-sqrt(3)/2 are replaced by their binary floats, flagged ``rationalised=True``).
+With ``exact=True`` the consensus loop runs entirely in exact arithmetic: float inputs are taken
+as their exact binary values, and all the system's constants (actions such as sqrt(3)/2 or
+cos(2 pi/5), an exact x0) are lifted into ONE real number field Q(theta)
+(:class:`nnverify.numbers.field.FieldElem`; fmpq when everything is rational).  States and event
+times (roots of linear equations) are elements of that field, every tie in phi_i is an exact
+residue test; nothing is rounded (``rationalised=False``).  Only exact *formation* runs (cubic
+event equations, roots certified in fmpq to 2^-200) and transcendental data (e.g. sin(1)) still
+replace irrational values by their binary floats, flagged ``rationalised=True``.
 
 The *sampled-data* simulator (zero-order hold with period h:
 x_{k+1} = x_k + h Phi(eta(x_k))) is :func:`simulate` with ``method="sampled"`` or, vectorised

@@ -25,6 +25,8 @@ from nnverify.numbers.exact import (
     to_exact,
 )
 
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.trans import TransReal
 from nnverify.loop._types import System
 from nnverify.loop._values import squared_distances_exact as squared_distances_exact  # re-exported
 
@@ -34,8 +36,8 @@ Rows = tuple[tuple[Any, ...], ...]
 def _coord(c: Any, where: str) -> Any:
     if isinstance(c, bool) or c is None:
         raise InvalidInput(f"{where} is {c!r}, not a number")
-    if isinstance(c, flint.fmpq):
-        return c
+    if isinstance(c, (flint.fmpq, FieldElem, TransReal)):
+        return c  # already one of the package's exact reals
     if isinstance(c, (int, np.integer)):
         return flint.fmpq(int(c))
     if isinstance(c, Fraction):
