@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from nnverify.numbers.field import fused_dot
 from nnverify.tolerances import ROUND_OUT_RTOL, UNDERFLOW_SLACK
 
 U53 = 2.0 ** -53
@@ -35,12 +36,16 @@ class _Pred:
         self.gy = sys.Gf[:, 1]
         self.h = sys.hf
         self.exact_calls = 0
+        self.fused = getattr(sys.arith, "kind", "rational") == "algebraic"  # field data: one reduction
 
     # exact evaluations ---------------------------------------------------------------
     def det2_exact(self, a: int, b: int) -> int:
         self.exact_calls += 1
         ga, gb = self.sys.G[a], self.sys.G[b]
-        v = ga[0] * gb[1] - ga[1] * gb[0]
+        if self.fused:  # exactly 0 (collinear directions) is decided by the residue alone
+            v = fused_dot((ga[0], ga[1]), (gb[1], -gb[0]))
+        else:
+            v = ga[0] * gb[1] - ga[1] * gb[0]
         return (v > 0) - (v < 0)
 
     def orient_exact(self, a: int, b: int, c: int) -> int:
@@ -58,8 +63,10 @@ class _Pred:
         err = 8 * U53 * (np.abs(p1) + np.abs(p2)) + TINY
         s = np.sign(v).astype(np.int8)
         und = np.flatnonzero(np.abs(v) <= err)
-        for i in und.tolist():
-            s[i] = self.det2_exact(int(np.broadcast_to(a, v.shape)[i]), int(np.broadcast_to(b, v.shape)[i]))
+        if und.size:
+            A, B = np.broadcast_to(a, v.shape), np.broadcast_to(b, v.shape)
+            for i in und.tolist():
+                s[i] = self.det2_exact(int(A[i]), int(B[i]))
         return s
 
     def orient(self, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:

@@ -22,6 +22,7 @@ from nnverify.geometry.polar import _closed_form
 from nnverify.tolerances import resolve
 from nnverify.geometry.polar_core import LazyRows
 from nnverify.numbers.exact import fmpq_from_float
+from nnverify.numbers.field import FieldElem, fused_dot
 from nnverify.geometry._types import UnboundedCell, CellHRep, DeltaResult
 
 __all__ = [
@@ -65,12 +66,21 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
 
         P = U.points[1:]
         n = P.shape[0]
-        if U.arithmetic == "algebraic":
-            kind = "algebraic"
+        if U.arithmetic == "algebraic" and all(type(c) in (flint.fmpq, FieldElem) for r in U.exact_points for c in r):
+            # one number field: rows and ||u||^2/2 (reduced once) computed lazily, like rationals;
+            # the float images are U.points (within 0.504 ulp of the field elements, see
+            # FieldElem.__float__) and 1/2 ||u_f||^2 (within ~2 ulps), inside the filters' bounds
+            ex = U.exact_points
+            G = LazyRows(n, lambda j: tuple(ex[j + 1]))
+            h = LazyRows(n, lambda j: fused_dot(G[j], G[j]) / 2)
+            hf = 0.5 * np.einsum("ij,ij->i", P, P)
+            core = solve_exact(G, h, idx, kind="algebraic", form="voronoi", certify=certify, where=where,
+                               Gf=P, hf=hf)
+        elif U.arithmetic == "algebraic":  # transcendental coordinates (TransReal): eager rows
             rows = U.field_points()
             G = [tuple(r) for r in rows[1:]]
             h = [sum((c * c for c in r), 0 * r[0]) / 2 for r in G]
-            core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where)
+            core = solve_exact(G, h, idx, kind="algebraic", form="voronoi", certify=certify, where=where)
         else:
             kind = "rational"
             if U.exact_points is not None:

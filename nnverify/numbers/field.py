@@ -28,7 +28,7 @@ from typing import Any
 
 import flint
 
-__all__ = ["CosField", "FieldElem", "GenField", "NumberField", "arb_at", "exact_sign_of", "is_field_elem"]
+__all__ = ["CosField", "FieldElem", "GenField", "NumberField", "arb_at", "exact_sign_of", "fused_dot", "is_field_elem"]
 
 Rational = flint.fmpq
 _PREC0 = 64
@@ -187,8 +187,7 @@ def _poly_at(p: flint.fmpq_poly, K: NumberField, prec: int) -> flint.arb:
     old = flint.ctx.prec
     flint.ctx.prec = prec
     try:
-        num = flint.arb_poly([int(c) for c in p.numer().coeffs()])
-        return num(K.theta(prec)) / int(p.denom())
+        return flint.arb_poly(p.numer())(K.theta(prec)) / int(p.denom())
     finally:
         flint.ctx.prec = old
 
@@ -260,6 +259,42 @@ def _lift(x: FieldElem, K: NumberField) -> Rational | FieldElem:
 # ---- elements ---------------------------------------------------------------------------------
 
 
+def fused_dot(xs: Any, ys: Any) -> Any:
+    """sum_i xs[i] * ys[i] exactly, reduced modulo the minimal polynomial ONCE.
+
+    Entries are rationals (fmpq, int) and elements of one field; then the products are summed
+    as polynomials and reduced at the end (deg < 2 deg f before the reduction).  Entries of
+    several fields fall back on the generic operators.
+    """
+    K = None
+    acc: Any = 0
+    for a, b in zip(xs, ys):
+        if type(a) is FieldElem:
+            if K is None:
+                K = a.K
+            elif a.K is not K:
+                return sum((u * v for u, v in zip(xs, ys)), Rational(0))
+            a = a.p
+        if type(b) is FieldElem:
+            if K is None:
+                K = b.K
+            elif b.K is not K:
+                return sum((u * v for u, v in zip(xs, ys)), Rational(0))
+            b = b.p
+        acc = acc + a * b
+    if K is None:
+        return Rational(acc)
+    if type(acc) is not flint.fmpq_poly:
+        return Rational(acc)
+    d = acc.degree()
+    if d >= K.degree:
+        acc = acc % K.modulus
+        d = acc.degree()
+    if d <= 0:
+        return acc[0] if d == 0 else Rational(0)
+    return FieldElem(K, acc)
+
+
 def is_field_elem(x: object) -> bool:
     return isinstance(x, FieldElem)
 
@@ -267,12 +302,13 @@ def is_field_elem(x: object) -> bool:
 class FieldElem:
     """p(theta) in K = Q(theta), p of degree 1 .. deg f - 1 (so never rational)."""
 
-    __slots__ = ("K", "_sign", "p")
+    __slots__ = ("K", "_float", "_sign", "p")
 
     def __init__(self, K: NumberField, p: flint.fmpq_poly) -> None:
         self.K = K
         self.p = p
         self._sign: int | None = None
+        self._float: float | None = None
 
     # coercion: returns (K, p_self, p_other) in one field
     def _pair(self, other: Any):
@@ -295,7 +331,12 @@ class FieldElem:
                 return self._pair(o)
         return None
 
+    # fast paths (same field, or a rational: no coercion, no reduction needed for + - and q*x)
     def __add__(self, other):
+        if type(other) is FieldElem and other.K is self.K:
+            return self.K.element(self.p + other.p)
+        if type(other) is Rational or type(other) is int:
+            return FieldElem(self.K, self.p + other)
         t = self._pair(other)
         if t is None:
             return NotImplemented
@@ -305,6 +346,10 @@ class FieldElem:
     __radd__ = __add__
 
     def __sub__(self, other):
+        if type(other) is FieldElem and other.K is self.K:
+            return self.K.element(self.p - other.p)
+        if type(other) is Rational or type(other) is int:
+            return FieldElem(self.K, self.p - other)
         t = self._pair(other)
         if t is None:
             return NotImplemented
@@ -319,6 +364,10 @@ class FieldElem:
         return K.element(b - a)
 
     def __mul__(self, other):
+        if type(other) is FieldElem and other.K is self.K:
+            return self.K.element((self.p * other.p) % self.K.modulus)
+        if type(other) is Rational or type(other) is int:
+            return FieldElem(self.K, self.p * other) if other != 0 else Rational(0)
         t = self._pair(other)
         if t is None:
             return NotImplemented
@@ -328,6 +377,10 @@ class FieldElem:
     __rmul__ = __mul__
 
     def __truediv__(self, other):
+        if (type(other) is Rational or type(other) is int) and other != 0:
+            return FieldElem(self.K, self.p / other)
+        if type(other) is FieldElem and other.K is self.K:
+            return self.K.element((self.p * _inverse(other.p, self.K)) % self.K.modulus)
         t = self._pair(other)
         if t is None:
             return NotImplemented
@@ -342,7 +395,10 @@ class FieldElem:
         return K.element((b * _inverse(a, K)) % K.modulus)
 
     def __neg__(self):
-        return FieldElem(self.K, -self.p)
+        out = FieldElem(self.K, -self.p)
+        if self._sign is not None:
+            out._sign = -self._sign
+        return out
 
     def __pos__(self):
         return self
@@ -386,6 +442,8 @@ class FieldElem:
         return 0x5EED
 
     def _cmp(self, other) -> int | None:
+        if (type(other) is Rational or type(other) is int) and other == 0:
+            return self.sign()
         d = self - other
         if d is NotImplemented:
             return None
@@ -430,12 +488,15 @@ class FieldElem:
         return _poly_at(self.p, self.K, prec)
 
     def __float__(self) -> float:
-        prec = _PREC0
-        while True:
-            v = _poly_at(self.p, self.K, prec)
-            if v.rad() < abs(v.mid()) * 2.0**-60 or prec > 4096:
-                return float(v.mid())
-            prec *= 2
+        if self._float is None:
+            prec = 2 * _PREC0
+            while True:
+                v = _poly_at(self.p, self.K, prec)
+                if v.rad() < abs(v.mid()) * 2.0**-60 or prec > 4096:
+                    self._float = float(v.mid())
+                    break
+                prec *= 2
+        return self._float
 
     def _sympy_(self):
         """sympy's conversion hook: ``sympify(x)`` is the exact expression, never a float."""

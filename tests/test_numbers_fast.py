@@ -1,0 +1,86 @@
+"""Fast paths of the number field type: fused dot products, cached floats, exact linear algebra
+(nnverify.numbers.field, nnverify.numbers.linalg) agree with the generic operators."""
+
+from __future__ import annotations
+
+import math
+
+import flint
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from nnverify.numbers.exact import parse_coordinate
+from nnverify.numbers.field import FieldElem, fused_dot, unify
+from nnverify.numbers.linalg import exact_det, exact_rank, exact_solve
+
+ATOMS = ["sqrt(3)/2", "cos(2*pi/5)", "sin(2*pi/5)", "3*cos(pi/5)", "sqrt(2)", "1/3", "cos(2*pi*7/24)"]
+
+
+def P(s):
+    return parse_coordinate(s, where="t")
+
+
+rationals = st.builds(flint.fmpq, st.integers(-20, 20), st.integers(1, 9))
+
+
+@st.composite
+def values(draw, n):
+    """n exact numbers of ONE field (combinations of atoms, lifted together) or rationals."""
+    raw = []
+    for _ in range(n):
+        a, b = P(draw(st.sampled_from(ATOMS))), P(draw(st.sampled_from(ATOMS)))
+        raw.append(draw(rationals) * a + draw(rationals) * b + draw(rationals))
+    return unify(raw)
+
+
+@settings(max_examples=80, deadline=None)
+@given(values(6))
+def test_fused_dot_equals_the_generic_sum(v):
+    xs, ys = v[:3], v[3:]
+    assert fused_dot(xs, ys) == sum((a * b for a, b in zip(xs, ys)), flint.fmpq(0))
+    assert fused_dot(xs, xs) == xs[0] * xs[0] + xs[1] * xs[1] + xs[2] * xs[2]
+
+
+def test_fused_dot_of_a_vanishing_determinant_is_exactly_zero():
+    c, s = P("cos(2*pi*7/24)"), P("sin(2*pi*7/24)")
+    r = flint.fmpq(3, 2)
+    assert fused_dot((c, s), (r * s, -r * c)) == 0  # collinear (c, s) and r (c, s)
+    assert fused_dot((c, s), (c, s)) == 1  # cos^2 + sin^2 reduces to the rational 1
+
+
+@settings(max_examples=80, deadline=None)
+@given(values(1))
+def test_float_is_within_half_an_ulp_and_cached(v):
+    x = v[0]
+    f = float(x)
+    assert float(x) is f or float(x) == f
+    if isinstance(x, FieldElem):
+        err = abs(x.arb(400) - flint.arb(f))
+        assert err <= flint.arb(0.504 * math.ulp(f))  # the bound the filtered predicates rely on
+
+
+@settings(max_examples=60, deadline=None)
+@given(values(4), st.integers(0, 1))
+def test_exact_rank_det_and_solve(v, singular):
+    a, b, c, d = v
+    if singular:  # second row a multiple of the first: det 0, rank <= 1, no solution
+        rows = [[a, b], [a * c, b * c]]
+    else:
+        rows = [[a, b], [c, d]]
+    det = a * d - b * c if not singular else flint.fmpq(0)
+    assert exact_det(rows) == det
+    assert exact_rank(rows) == (2 if det != 0 else (0 if all(x == 0 for r in rows for x in r) else 1))
+    w = exact_solve(rows, [flint.fmpq(1), flint.fmpq(2)])
+    if det == 0:
+        assert w is None
+    else:
+        assert rows[0][0] * w[0] + rows[0][1] * w[1] == 1
+        assert rows[1][0] * w[0] + rows[1][1] * w[1] == 2
+
+
+def test_fast_operators_match_coercion_results():
+    x = P("3*cos(pi/5)")
+    q = flint.fmpq(2, 7)
+    assert x + q - q == x and x * q / q == x and (x * 0) == 0 and isinstance(x * 0, flint.fmpq)
+    assert (x / 2) * 2 == x and x - x == 0 and isinstance(x - x, flint.fmpq)
+    assert (-x).sign() == -x.sign() and (x > 0) == (float(x) > 0)
