@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnverify.numbers.exact import parse_coordinate
-from nnverify.numbers.field import FieldElem, fused_dot, unify
-from nnverify.numbers.linalg import exact_det, exact_rank, exact_solve
+from nnverify.numbers.field import FieldElem, unify
+from nnverify.numbers.linalg import exact_det, exact_rank, exact_solve, fused_dot
 
 ATOMS = ["sqrt(3)/2", "cos(2*pi/5)", "sin(2*pi/5)", "3*cos(pi/5)", "sqrt(2)", "1/3", "cos(2*pi*7/24)"]
 

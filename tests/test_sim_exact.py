@@ -113,3 +113,16 @@ def test_exact_formation_on_algebraic_data_is_flagged(problem):
     S = make_system(path_graph(2), actions=action_set(TRI), distances=[1])
     r = simulate(S, [[0, 0], [3, 1]], exact=True, problem=problem, t_end=2.0)
     assert r.rationalised is True
+
+
+def test_phi_on_number_field_queries_is_exact():
+    # eta on the irrational bisector of 0 and (sqrt 3/2, -1/2), then 10^-30 beyond it: field-element
+    # queries are decided exactly (they were taken for float queries with a tolerance before)
+    from nnverify.geometry.nearest import phi
+
+    U = action_set(TRI)
+    s3 = U.exact_points[2][0] * 2
+    q = flint.fmpq(1, 4)
+    assert phi(U, [s3 * q, -q]) == (0, 2)
+    eps = 1 + flint.fmpq(1, 10**30)
+    assert phi(U, [s3 * q * eps, -q * eps]) == (2,)

@@ -1,7 +1,9 @@
 """Exact re-checks for the formation bounds (bounds-B): states, e, y, cell membership, PD tests.
 
-Exact numbers are ``flint.fmpq`` when the desired squared distances d_k^2 are rational (the
-common case, including binary floats), and sympy expressions otherwise. Interval bounds of
+Exact numbers are the package's exact reals: ``flint.fmpq`` when the desired squared distances
+d_k^2 are rational (the common case, including binary floats), otherwise elements of a real
+number field (:class:`nnverify.numbers.field.FieldElem`) or, for transcendental data,
+:class:`nnverify.numbers.trans.TransReal` — never sympy arithmetic. Interval bounds of
 square roots are computed with ``flint.arb`` (rigorous ball arithmetic), never with floats.
 """
 
@@ -15,7 +17,7 @@ import flint
 import numpy as np
 
 from nnverify.errors import NotCertified
-from nnverify.numbers.exact import fmpq_from_float, is_rational, to_fmpq, to_sympy
+from nnverify.numbers.exact import fmpq_from_float, is_rational, to_exact, to_fmpq
 from nnverify.numbers.sign import exact_sign
 from nnverify.numbers.sign import ball
 
@@ -28,14 +30,10 @@ def q_vec(x: np.ndarray) -> list[flint.fmpq]:
 
 
 def exact_num(v: Any) -> Any:
-    """fmpq for rationals, sympy otherwise."""
+    """fmpq for rationals, else the number-field element (or TransReal) of v."""
     if is_rational(v):
         return to_fmpq(v)
-
-    s = to_sympy(v)
-    if s.is_Rational:
-        return Q(int(s.p), int(s.q))
-    return s
+    return to_exact(v)
 
 
 def all_rational(values: Sequence[Any]) -> bool:
@@ -43,15 +41,11 @@ def all_rational(values: Sequence[Any]) -> bool:
 
 
 def _zero_like(rational: bool) -> Any:
-    if rational:
-        return Q(0)
-    import sympy as sp
-
-    return sp.Integer(0)
+    return Q(0)
 
 
 def _conv(v: Any, rational: bool) -> Any:
-    return v if rational else to_sympy(v)
+    return v if rational else exact_num(v)
 
 
 def error_and_force(n: int, m: int, edges: Sequence[tuple[int, int]], d2: Sequence[Any],
@@ -89,7 +83,7 @@ def sq_norm(v: Sequence[Any]) -> Any:
 
 
 def sign(v: Any) -> int:
-    """Rigorous sign of an exact number (fmpq directly, sympy through core-A's exact_sign)."""
+    """Rigorous sign of an exact number (fmpq directly, otherwise nnverify.numbers' exact_sign)."""
     if isinstance(v, flint.fmpq):
         return (v > 0) - (v < 0)
 
@@ -97,35 +91,23 @@ def sign(v: Any) -> int:
 
 
 def add(a: Any, b: Any) -> Any:
-    """a + b exactly (fmpq when both are rational, sympy otherwise)."""
-    a, b = exact_num(a), exact_num(b)
-    if isinstance(a, flint.fmpq) and isinstance(b, flint.fmpq):
-        return a + b
-    return exact_num(to_sympy(a) + to_sympy(b))
+    """a + b exactly (fmpq, or in the number field of the operands)."""
+    return exact_num(a) + exact_num(b)
 
 
 def sub(a: Any, b: Any) -> Any:
     """a - b exactly."""
-    a, b = exact_num(a), exact_num(b)
-    if isinstance(a, flint.fmpq) and isinstance(b, flint.fmpq):
-        return a - b
-    return exact_num(to_sympy(a) - to_sympy(b))
+    return exact_num(a) - exact_num(b)
 
 
 def mul(a: Any, b: Any) -> Any:
     """a * b exactly."""
-    a, b = exact_num(a), exact_num(b)
-    if isinstance(a, flint.fmpq) and isinstance(b, flint.fmpq):
-        return a * b
-    return exact_num(to_sympy(a) * to_sympy(b))
+    return exact_num(a) * exact_num(b)
 
 
 def diff_sign(a: Any, b: Any) -> int:
     """Rigorous sign of a - b for exact numbers a, b."""
-    a, b = exact_num(a), exact_num(b)
-    if isinstance(a, flint.fmpq) and isinstance(b, flint.fmpq):
-        return sign(a - b)
-    return sign(to_sympy(a) - to_sympy(b))
+    return sign(exact_num(a) - exact_num(b))
 
 
 def strictly_inside_cell(A_exact: Sequence[Sequence[Any]], b_exact: Sequence[Any], eta: Sequence[Any]) -> bool:

@@ -22,7 +22,7 @@ from nnverify import tolerances
 from nnverify.errors import InvalidInput, SolverFailure
 from nnverify.geometry.actionset import ActionSet
 from nnverify.geometry.voronoi import cell_halfspaces, delta
-from nnverify.numbers.exact import fmpq_from_float, to_float
+from nnverify.numbers.exact import fmpq_from_float, to_exact, to_float
 from nnverify.bounds.cells_ball import a1_holds_ball, delta_sq_ball
 from nnverify.numbers.sign import ball, exact_sign
 from nnverify.errors import CertificateRejected
@@ -178,13 +178,11 @@ def _delta_sq_upper(d2):
     """A short rational rho >= delta^2 (equal to it when delta^2 is a short dyadic), exact test."""
     if isinstance(d2, flint.fmpq):
         return _dyadic_up(d2)
-    import sympy as sp
-
-    d2 = sp.sympify(d2)
-    if d2.is_Rational:
-        return flint.fmpq(int(d2.p), int(d2.q))
+    d2 = to_exact(d2)  # the number-field element (or TransReal) of delta^2: no sympy arithmetic
+    if isinstance(d2, flint.fmpq):
+        return _dyadic_up(d2)
     rho = fmpq_from_float(float(ball(d2, 128).mid()) * (1 + ROUND_OUT_RTOL) + TINY)
-    if exact_sign((sp.Rational(int(rho.p), int(rho.q)) - d2)) <= 0:
+    if exact_sign(rho - d2) <= 0:
         raise CertificateRejected("internal: could not bound delta^2 above by a rational exactly")
     return rho
 

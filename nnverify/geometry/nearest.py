@@ -40,6 +40,8 @@ from nnverify import tolerances
 from nnverify.geometry.actionset import ActionSet, action_set
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import is_rational, parse_coordinate, to_fmpq
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.trans import TransReal
 from nnverify.geometry.nearest_batch import brute_select, resolve_workers, tree_select
 from nnverify.geometry.nearest_exact import exact_minimisers, float_candidates
 
@@ -60,8 +62,8 @@ def _as_set(U: Any) -> ActionSet:
 def _is_exact_entry(c: Any) -> bool:
     if isinstance(c, (bool, float, np.floating)):
         return False
-    if isinstance(c, (int, np.integer, flint.fmpq, Fraction, str)):
-        return True
+    if isinstance(c, (int, np.integer, flint.fmpq, Fraction, str, FieldElem, TransReal)):
+        return True  # the package's exact reals (number-field elements included) are exact queries
     try:
         import sympy as sp
     except ImportError:  # pragma: no cover

@@ -20,7 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from nnverify.numbers.field import fused_dot
+from nnverify.numbers.linalg import fused_dot
 from nnverify.tolerances import ROUND_OUT_RTOL, UNDERFLOW_SLACK
 
 U53 = 2.0 ** -53

@@ -22,7 +22,8 @@ from nnverify.geometry.polar import _closed_form
 from nnverify.tolerances import resolve
 from nnverify.geometry.polar_core import LazyRows
 from nnverify.numbers.exact import fmpq_from_float
-from nnverify.numbers.field import FieldElem, fused_dot
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.linalg import fused_dot
 from nnverify.geometry._types import UnboundedCell, CellHRep, DeltaResult
 
 __all__ = [

@@ -28,7 +28,7 @@ from typing import Any
 
 import flint
 
-__all__ = ["CosField", "FieldElem", "GenField", "NumberField", "arb_at", "exact_sign_of", "fused_dot", "is_field_elem"]
+__all__ = ["CosField", "FieldElem", "GenField", "NumberField", "arb_at", "exact_sign_of", "is_field_elem"]
 
 Rational = flint.fmpq
 _PREC0 = 64
@@ -257,42 +257,6 @@ def _lift(x: FieldElem, K: NumberField) -> Rational | FieldElem:
 
 
 # ---- elements ---------------------------------------------------------------------------------
-
-
-def fused_dot(xs: Any, ys: Any) -> Any:
-    """sum_i xs[i] * ys[i] exactly, reduced modulo the minimal polynomial ONCE.
-
-    Entries are rationals (fmpq, int) and elements of one field; then the products are summed
-    as polynomials and reduced at the end (deg < 2 deg f before the reduction).  Entries of
-    several fields fall back on the generic operators.
-    """
-    K = None
-    acc: Any = 0
-    for a, b in zip(xs, ys):
-        if type(a) is FieldElem:
-            if K is None:
-                K = a.K
-            elif a.K is not K:
-                return sum((u * v for u, v in zip(xs, ys)), Rational(0))
-            a = a.p
-        if type(b) is FieldElem:
-            if K is None:
-                K = b.K
-            elif b.K is not K:
-                return sum((u * v for u, v in zip(xs, ys)), Rational(0))
-            b = b.p
-        acc = acc + a * b
-    if K is None:
-        return Rational(acc)
-    if type(acc) is not flint.fmpq_poly:
-        return Rational(acc)
-    d = acc.degree()
-    if d >= K.degree:
-        acc = acc % K.modulus
-        d = acc.degree()
-    if d <= 0:
-        return acc[0] if d == 0 else Rational(0)
-    return FieldElem(K, acc)
 
 
 def is_field_elem(x: object) -> bool:

@@ -14,9 +14,9 @@ from typing import Any
 import flint
 
 from nnverify.numbers.exact import to_exact
-from nnverify.numbers.field import unify
+from nnverify.numbers.field import FieldElem, unify
 
-__all__ = ["exact_det", "exact_rank", "exact_solve"]
+__all__ = ["exact_det", "exact_rank", "exact_solve", "fused_dot"]
 
 
 def _matrix(rows: Sequence[Sequence[Any]]) -> list[list[Any]]:
@@ -79,3 +79,39 @@ def exact_solve(A: Sequence[Sequence[Any]], b: Sequence[Any]) -> list[Any] | Non
     if rank < n:
         return None
     return [M[r][n] / M[r][r] for r in range(n)]
+
+
+def fused_dot(xs: Any, ys: Any) -> Any:
+    """sum_i xs[i] * ys[i] exactly, reduced modulo the minimal polynomial ONCE.
+
+    Entries are rationals (fmpq, int) and elements of one field; then the products are summed
+    as polynomials and reduced at the end (deg < 2 deg f before the reduction).  Entries of
+    several fields fall back on the generic operators.
+    """
+    K = None
+    acc: Any = 0
+    for a, b in zip(xs, ys):
+        if type(a) is FieldElem:
+            if K is None:
+                K = a.K
+            elif a.K is not K:
+                return sum((u * v for u, v in zip(xs, ys)), flint.fmpq(0))
+            a = a.p
+        if type(b) is FieldElem:
+            if K is None:
+                K = b.K
+            elif b.K is not K:
+                return sum((u * v for u, v in zip(xs, ys)), flint.fmpq(0))
+            b = b.p
+        acc = acc + a * b
+    if K is None:
+        return flint.fmpq(acc)
+    if type(acc) is not flint.fmpq_poly:
+        return flint.fmpq(acc)
+    d = acc.degree()
+    if d >= K.degree:
+        acc = acc % K.modulus
+        d = acc.degree()
+    if d <= 0:
+        return acc[0] if d == 0 else flint.fmpq(0)
+    return FieldElem(K, acc)

@@ -19,6 +19,8 @@ from nnverify.errors import NNVerifyError
 from nnverify.geometry.actionset import parse_action_set
 from nnverify.geometry.assumption import check_a1
 from nnverify.geometry.voronoi import delta, verify_delta_certificate
+from nnverify.numbers.exact import to_exact
+from nnverify.numbers.sign import exact_sign
 from nnverify.report.audit_section import (
     audit_data,
     audit_section,
@@ -79,9 +81,11 @@ def compute_a1_delta(sets: list[tuple[str, Any, Any]]) -> dict[str, Any]:
                 checked = "verified"
                 if expected is not None and d.exact is not None:
                     # the verifier returns delta or delta^2 exactly; compare both with the radius
-                    e = sp.sympify(expected)
-                    same = sp.simplify(sp.sympify(d.exact) - e) == 0 and (
-                        sp.simplify(val - e) == 0 or sp.simplify(val - e**2) == 0)
+                    # exact zero tests in the number field (no symbolic simplification)
+                    e = to_exact(sp.sympify(expected))
+                    v = to_exact(val)
+                    same = exact_sign(to_exact(sp.sympify(d.exact)) - e) == 0 and (
+                        exact_sign(v - e) == 0 or exact_sign(v - e * e) == 0)
                     checked += "; δ = radius exactly" if same else "; δ ≠ radius"
                     facts["delta_all_certified"] &= bool(same)
             except (ImportError, NNVerifyError) as exc:
