@@ -84,3 +84,24 @@ def test_fast_operators_match_coercion_results():
     assert x + q - q == x and x * q / q == x and (x * 0) == 0 and isinstance(x * 0, flint.fmpq)
     assert (x / 2) * 2 == x and x - x == 0 and isinstance(x - x, flint.fmpq)
     assert (-x).sign() == -x.sign() and (x > 0) == (float(x) > 0)
+
+
+def test_a_constant_met_twice_gets_the_same_field():
+    a, b = P("2^(1/3)"), P("cbrt(2)")
+    c, d = P("(1 + 2^(1/3))^(1/2)"), P("sqrt(1 + cbrt(2))")
+    assert a.K is b.K and c.K is d.K  # one field per constant: no compositum between copies
+    assert a - b == 0 and c * c - 1 - a == 0
+
+
+def test_distinct_real_roots_of_one_polynomial_get_distinct_fields():
+    from nnverify.numbers.compositum import real_root_field
+
+    f = flint.fmpz_poly([-1, -3, 0, 1])  # x^3 - 3x - 1: three real roots
+    fields = []
+    for r in (1.8793852415718169, -0.3472963553338607, -1.532088886237956):
+        K, alpha = real_root_field(f, lambda prec, r=r: flint.arb(r, 1e-9), lambda: None)
+        assert abs(float(alpha) - r) < 1e-12
+        fields.append(K)
+    assert len({id(K) for K in fields}) == 3
+    K2, _ = real_root_field(f, lambda prec: flint.arb(-0.3472963553338607, 1e-9), lambda: None)
+    assert K2 is fields[1]

@@ -46,13 +46,47 @@ def select_factor(poly: flint.fmpz_poly, enclose: Callable[[int], flint.arb]) ->
     return cands[0]
 
 
+_GEN_FIELDS: dict[tuple, F.GenField] = {}  # (minimal polynomial, index of the real root) -> field
+
+
+def _root_index(h: flint.fmpz_poly, enclose: Callable[[int], flint.arb]) -> int | None:
+    """Index of the enclosed number among h's real roots (flint's isolating balls), or None."""
+    roots = [r.real for r, _ in h.complex_roots() if r.imag.is_zero()]
+    prec = 64
+    while prec <= _PREC_MAX:
+        old = flint.ctx.prec
+        flint.ctx.prec = prec
+        try:
+            z = enclose(prec)
+        finally:
+            flint.ctx.prec = old
+        hits = [i for i, r in enumerate(roots) if r.overlaps(z)]
+        if len(hits) == 1:
+            return hits[0]
+        if not hits:
+            return None
+        prec *= 2
+    return None
+
+
 def real_root_field(poly: flint.fmpz_poly, enclose: Callable[[int], flint.arb], sym: Callable[[], Any]):
-    """(K or None, alpha): the field Q(alpha) and alpha in it (a rational when deg 1)."""
+    """(K or None, alpha): the field Q(alpha) and alpha in it (a rational when deg 1).
+
+    Fields are cached by (minimal polynomial, which real root): the same constant met again
+    (another coordinate, another agent, a second conversion) gets the SAME field object, so
+    arithmetic between them needs no compositum and the embeddings are computed once.
+    """
     h = select_factor(poly, enclose)
     if h.degree() == 1:
         c = h.coeffs()
         return None, flint.fmpq(-int(c[0]), int(c[1]))
-    K = F.GenField(flint.fmpq_poly([int(c) for c in h.coeffs()]), enclose, sym)
+    idx = _root_index(h, enclose) if h.degree() <= 64 else None
+    key = None if idx is None else (tuple(int(c) for c in h.coeffs()), idx)
+    K = _GEN_FIELDS.get(key) if key is not None else None
+    if K is None:
+        K = F.GenField(flint.fmpq_poly([int(c) for c in h.coeffs()]), enclose, sym)
+        if key is not None and len(_GEN_FIELDS) < 10_000:
+            _GEN_FIELDS[key] = K
     return K, K.gen()
 
 
