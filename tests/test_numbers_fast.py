@@ -105,3 +105,59 @@ def test_distinct_real_roots_of_one_polynomial_get_distinct_fields():
     assert len({id(K) for K in fields}) == 3
     K2, _ = real_root_field(f, lambda prec: flint.arb(-0.3472963553338607, 1e-9), lambda: None)
     assert K2 is fields[1]
+
+
+# ---- the sympy-free fast parser agrees with the general (sympy) parser --------------------------
+
+_FAST_ATOMS = ["1", "2", "3", "1/2", "0.25", "sqrt(2)", "sqrt(3)", "sqrt(5)/2", "cos(pi/5)", "sin(2*pi/3)",
+               "cos(pi/7)", "3*cos(pi/5 + 2*pi/3)", "sin(pi/5 - 2*pi/3)", "tan(pi/8)", "2^(1/3)", "(-8)^(1/3)",
+               "cos(2*pi*7/24)", "-sin(pi/12)"]
+
+
+@st.composite
+def fast_expr(draw, depth=0):
+    if depth > 2 or draw(st.booleans()):
+        return draw(st.sampled_from(_FAST_ATOMS))
+    op = draw(st.sampled_from(["+", "-", "*", "/", "^2", "^(1/2)"]))
+    a = draw(fast_expr(depth + 1))
+    if op.startswith("^"):
+        return f"({a}){op}"
+    return f"({a}){op}({draw(fast_expr(depth + 1))})"
+
+
+def _general(text):
+    import nnverify.numbers.exact as E
+
+    saved = E.parse_fast
+    E.parse_fast = lambda s: None
+    try:
+        return E._parse_string(text, where="t")
+    finally:
+        E.parse_fast = saved
+
+
+@settings(max_examples=60, deadline=None)
+@given(fast_expr())
+def test_fast_parser_equals_the_general_parser(text):
+    from nnverify.errors import InvalidInput
+    from nnverify.numbers.parse_fast import parse_fast
+
+    try:
+        want = _general(text)
+    except (InvalidInput, ZeroDivisionError):
+        want = None
+    got = parse_fast(text)
+    if got is None:
+        return  # outside the fast subset (or an error): the general path decides, as before
+    assert want is not None, f"{text!r}: the fast path accepted what the general path rejects"
+    assert got == want
+
+
+def test_fast_parser_leaves_the_rest_to_the_general_parser():
+    from nnverify.numbers.parse_fast import parse_fast
+
+    for s in ["pi", "1 + pi", "cos(1)", "E", "exp(1)", "log(2)", "sqrt(-1)", "1/0", "2 3", "1e5", "x",
+              "cos(0*pi)", "tan(pi/2)", "2^(1/100)", "2^999", "(" * 40 + "1" + ")" * 40]:
+        assert parse_fast(s) is None, s
+    assert parse_fast("3*cos(pi/5)") == 3 * parse_fast("cos(pi/5)")
+    assert parse_fast("-2^2") == -4 and parse_fast("2^3^2") == 512 and parse_fast("2**-1") == flint.fmpq(1, 2)

@@ -21,6 +21,7 @@ from nnverify.errors import InvalidInput
 from nnverify.numbers.arbeval import Imprecise, apply_node, arb_eval
 from nnverify.numbers.convert import from_sympy, rational_value
 from nnverify.numbers.field import FieldElem
+from nnverify.numbers.parse_fast import parse_fast
 from nnverify.numbers.trans import TransReal
 
 __all__ = [
@@ -273,6 +274,9 @@ def _parse_string(text: str, *, where: str) -> ExactNumber:
             return _decimal_to_fmpq(s)
         except (ValueError, ZeroDivisionError):
             pass
+    fast = parse_fast(s)  # the algebraic subset (sqrt, trig of rational multiples of pi): no sympy
+    if fast is not None:
+        return fast
     from sympy.parsing.sympy_parser import (
         parse_expr,
         rationalize,
