@@ -126,3 +126,12 @@ def test_phi_on_number_field_queries_is_exact():
     assert phi(U, [s3 * q, -q]) == (0, 2)
     eps = 1 + flint.fmpq(1, 10**30)
     assert phi(U, [s3 * q * eps, -q * eps]) == (2,)
+
+
+def test_system_x0_of_field_elements_is_kept_exactly():
+    U = action_set(TRI)
+    s3 = U.exact_points[2][0] * 2
+    S = make_system(path_graph(2), actions=U, x0=[[s3, 1], [0, 0]])
+    assert S.x0_exact is not None and S.x0_exact[0][0] == s3
+    r = simulate(S, exact=True, t_end=math.inf)
+    assert r.rationalised is False and r.exact_states[0][0][0] == s3

@@ -38,7 +38,7 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", choices=("event", "sampled"), default="event",
                         help="exact event-driven Krasovskii solution (default) or zero-order hold")
     parser.add_argument("--step", type=float, default=None, metavar="h", help="sampling period (sampled method)")
-    parser.add_argument("--exact", action="store_true", help="event method in exact rational arithmetic")
+    parser.add_argument("--exact", action="store_true", help="event method in exact arithmetic (rationals, or the number field of algebraic data)")
     parser.add_argument("--max-events", type=int, default=20000, metavar="K", help="Zeno guard (default 20000)")
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument("--plot", metavar="PNG", help="draw the trajectories with the actions taken")

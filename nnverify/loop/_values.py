@@ -17,6 +17,8 @@ import numpy as np
 
 from nnverify.errors import InvalidInput
 from nnverify.numbers.exact import to_exact, fmpq_from_float, is_rational, json_repr, parse_coordinate, to_fmpq, to_float
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.trans import TransReal
 
 __all__ = ["api_number", "exact_like", "flatten", "parse_api_state", "readonly", "squared_distances_exact"]
 
@@ -28,10 +30,11 @@ def readonly(a: np.ndarray) -> np.ndarray:
 
 
 def exact_like(c: Any) -> bool:
-    """True for an entry given exactly (int, fmpq, Fraction, decimal text, sympy number)."""
+    """True for an entry given exactly (int, fmpq, Fraction, decimal text, number-field element,
+    TransReal, sympy number)."""
     if isinstance(c, bool):
         return False
-    if isinstance(c, (int, np.integer, flint.fmpq, Fraction, str)):
+    if isinstance(c, (int, np.integer, flint.fmpq, Fraction, str, FieldElem, TransReal)):
         return True
     return type(c).__module__.startswith("sympy")
 

@@ -120,8 +120,9 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
     rng : numpy.random.Generator or int or None
         Randomness for the initial state (used only when no x0 is available).
     exact : bool
-        Event mode in rational arithmetic (consensus: exact; formation: certified event times
-        to 2^-200, sliding arcs numerical).
+        Event mode in exact arithmetic (consensus: exact, in fmpq or the number field of the
+        system's algebraic constants; formation: certified event times to 2^-200, sliding
+        arcs numerical).
     max_events : int
         Zeno guard: at most this many events (status ``"max_events"`` when hit).
     atol, time_atol : float, optional
