@@ -194,10 +194,12 @@ def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
     for rational cells each candidate is solved and checked for feasibility exactly (a float
     solve only skips candidates violating a row by a wide margin), so delta^2 is exact.
     """
+    if arith != "rational":  # algebraic cells take the number-field delta (_delta_voronoi)
+        raise RuntimeError(f"{where}: internal: the enumeration fallback is for rational cells only")
     _check_bounded(A, where=where)
     K, m = A.shape
     scale = 1.0 + float(np.abs(b).max())
-    best_f, best_sub, best_q = -1.0, None, None
+    best_sub, best_q = None, None
     for sub in itertools.combinations(range(K), m):
         M = A[list(sub)]
         try:
@@ -206,10 +208,6 @@ def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
                 continue
         except np.linalg.LinAlgError:
             pass
-        if arith != "rational":
-            if np.all(A @ x <= b + tolerances.get("geometry_atol") * scale) and float(x @ x) > best_f:
-                best_f, best_sub = float(x @ x), sub
-            continue
         Me = flint.fmpq_mat([list(A_ex[k]) for k in sub])
         if Me.rank() < m:
             continue
@@ -221,13 +219,7 @@ def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
                 best_q, best_sub = q, sub
     if best_sub is None:
         raise InvalidInput(f"{where}: the Voronoi cell V_U(0) has no vertex: (A1) fails")
-    if arith == "rational":
-        return float(np.sqrt(to_float(best_q))), best_q
-    import sympy as sp
-
-    M = sp.Matrix([A_ex[k] for k in best_sub])
-    x = M.LUsolve(sp.Matrix([b_ex[k] for k in best_sub]))
-    return float(np.sqrt(best_f)), sp.simplify(sum(c ** 2 for c in x))
+    return float(np.sqrt(to_float(best_q))), best_q
 
 
 def _check_bounded(A: np.ndarray, *, where: str) -> None:
