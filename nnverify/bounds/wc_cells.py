@@ -22,7 +22,7 @@ from nnverify import tolerances
 from nnverify.errors import InvalidInput, SolverFailure
 from nnverify.geometry.actionset import ActionSet
 from nnverify.geometry.voronoi import cell_halfspaces, delta
-from nnverify.numbers.exact import fmpq_from_float, to_float
+from nnverify.numbers.exact import fmpq_from_float, to_exact, to_float
 from nnverify.bounds.cells_ball import a1_holds_ball, delta_sq_ball
 from nnverify.numbers.sign import ball, exact_sign
 from nnverify.errors import CertificateRejected
@@ -74,7 +74,7 @@ def _exact_rows(U) -> tuple[list[list[Any]], str]:
         return [[fmpq_from_float(float(c)) for c in row] for row in U.points], "rational"
     if U.arithmetic == "rational":
         return [list(row) for row in U.exact_points], "rational"
-    return U.sympy_points(), "algebraic"
+    return U.field_points(), "algebraic"  # one number field per set (FieldElem), no sympy
 
 
 def _facet_indices(U) -> list[int]:
@@ -178,13 +178,11 @@ def _delta_sq_upper(d2):
     """A short rational rho >= delta^2 (equal to it when delta^2 is a short dyadic), exact test."""
     if isinstance(d2, flint.fmpq):
         return _dyadic_up(d2)
-    import sympy as sp
-
-    d2 = sp.sympify(d2)
-    if d2.is_Rational:
-        return flint.fmpq(int(d2.p), int(d2.q))
+    d2 = to_exact(d2)  # the number-field element (or TransReal) of delta^2: no sympy arithmetic
+    if isinstance(d2, flint.fmpq):
+        return _dyadic_up(d2)
     rho = fmpq_from_float(float(ball(d2, 128).mid()) * (1 + ROUND_OUT_RTOL) + TINY)
-    if exact_sign((sp.Rational(int(rho.p), int(rho.q)) - d2)) <= 0:
+    if exact_sign(rho - d2) <= 0:
         raise CertificateRejected("internal: could not bound delta^2 above by a rational exactly")
     return rho
 
@@ -196,10 +194,12 @@ def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
     for rational cells each candidate is solved and checked for feasibility exactly (a float
     solve only skips candidates violating a row by a wide margin), so delta^2 is exact.
     """
+    if arith != "rational":  # algebraic cells take the number-field delta (_delta_voronoi)
+        raise RuntimeError(f"{where}: internal: the enumeration fallback is for rational cells only")
     _check_bounded(A, where=where)
     K, m = A.shape
     scale = 1.0 + float(np.abs(b).max())
-    best_f, best_sub, best_q = -1.0, None, None
+    best_sub, best_q = None, None
     for sub in itertools.combinations(range(K), m):
         M = A[list(sub)]
         try:
@@ -208,10 +208,6 @@ def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
                 continue
         except np.linalg.LinAlgError:
             pass
-        if arith != "rational":
-            if np.all(A @ x <= b + tolerances.get("geometry_atol") * scale) and float(x @ x) > best_f:
-                best_f, best_sub = float(x @ x), sub
-            continue
         Me = flint.fmpq_mat([list(A_ex[k]) for k in sub])
         if Me.rank() < m:
             continue
@@ -223,13 +219,7 @@ def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
                 best_q, best_sub = q, sub
     if best_sub is None:
         raise InvalidInput(f"{where}: the Voronoi cell V_U(0) has no vertex: (A1) fails")
-    if arith == "rational":
-        return float(np.sqrt(to_float(best_q))), best_q
-    import sympy as sp
-
-    M = sp.Matrix([A_ex[k] for k in best_sub])
-    x = M.LUsolve(sp.Matrix([b_ex[k] for k in best_sub]))
-    return float(np.sqrt(best_f)), sp.simplify(sum(c ** 2 for c in x))
+    return float(np.sqrt(to_float(best_q))), best_q
 
 
 def _check_bounded(A: np.ndarray, *, where: str) -> None:
