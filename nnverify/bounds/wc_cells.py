@@ -1,31 +1,27 @@
 """Per-agent cell data for the Psi worst case: V_U(0) as H-polytope, float and exact, and delta.
 
-The irredundant facets come from :mod:`nnverify.geometry.voronoi`; delta comes from its exact path
-for algebraic or large cells, and from a brute-force exact vertex enumeration of the facet
-description otherwise (small rational cells, where that is faster). Exact numbers are
+The irredundant facets come from :mod:`nnverify.geometry.voronoi`, and so does delta (its exact
+path: PPL's vertex enumeration for rational cells, exact field arithmetic for algebraic ones, or a
+ball-arithmetic enclosure, see below). Exact numbers are
 ``flint.fmpq`` for rational (and float, by their binary value) sets and sympy expressions for
 algebraic sets.
 """
 
 from __future__ import annotations
 
-import itertools
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import flint
 import numpy as np
 
-from nnverify.tolerances import ANGLE_GAP_ATOL, ROUND_OUT_RTOL, TINY
-from nnverify import tolerances
-from nnverify.errors import InvalidInput, SolverFailure
+from nnverify.bounds.cells_ball import a1_holds_ball, delta_sq_ball
+from nnverify.errors import CertificateRejected, InvalidInput
 from nnverify.geometry.actionset import ActionSet
 from nnverify.geometry.voronoi import cell_halfspaces, delta
 from nnverify.numbers.exact import fmpq_from_float, to_float
-from nnverify.bounds.cells_ball import a1_holds_ball, delta_sq_ball
 from nnverify.numbers.sign import ball, exact_sign
-from nnverify.errors import CertificateRejected
+from nnverify.tolerances import ROUND_OUT_RTOL, TINY
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,10 +116,7 @@ def _cell_data(U, *, where: str) -> CellData:
             return CellData(A=A, b=b, A_exact=A_ex, b_exact=b_ex, arithmetic=arith,
                             delta=float(np.sqrt(to_float(hi))), delta_sq_exact=None, delta_sq_upper=hi, U=U,
                             delta_sq_lower=lo)
-    if arith != "rational" or math.comb(len(A), U.dimension) > 400:
-        dval, d2 = _delta_voronoi(U)
-    else:
-        dval, d2 = _delta_fallback(A, b, A_ex, b_ex, arith, where=where)
+    dval, d2 = _delta_voronoi(U)
     rho = _delta_sq_upper(d2)
     return CellData(A=A, b=b, A_exact=A_ex, b_exact=b_ex, arithmetic=arith, delta=dval,
                     delta_sq_exact=d2, delta_sq_upper=rho, U=U,
@@ -184,75 +177,6 @@ def _delta_sq_upper(d2):
     if d2.is_Rational:
         return flint.fmpq(int(d2.p), int(d2.q))
     rho = fmpq_from_float(float(ball(d2, 128).mid()) * (1 + ROUND_OUT_RTOL) + TINY)
-    if exact_sign((sp.Rational(int(rho.p), int(rho.q)) - d2)) <= 0:
+    if exact_sign(sp.Rational(int(rho.p), int(rho.q)) - d2) <= 0:
         raise CertificateRejected("internal: could not bound delta^2 above by a rational exactly")
     return rho
-
-
-def _delta_fallback(A, b, A_ex, b_ex, arith, *, where: str):
-    """Max ||eta||^2 over {A eta <= b} by enumerating every m-subset of rows.
-
-    Every vertex is the solution of m independent active rows, so the enumeration is complete;
-    for rational cells each candidate is solved and checked for feasibility exactly (a float
-    solve only skips candidates violating a row by a wide margin), so delta^2 is exact.
-    """
-    _check_bounded(A, where=where)
-    K, m = A.shape
-    scale = 1.0 + float(np.abs(b).max())
-    best_f, best_sub, best_q = -1.0, None, None
-    for sub in itertools.combinations(range(K), m):
-        M = A[list(sub)]
-        try:
-            x = np.linalg.solve(M, b[list(sub)])
-            if np.linalg.cond(M) < tolerances.get("enum_prefilter_max_cond") and np.any(A @ x > b + tolerances.get("enum_prefilter_rtol") * scale * (1 + np.abs(x).max())):
-                continue
-        except np.linalg.LinAlgError:
-            pass
-        if arith != "rational":
-            if np.all(A @ x <= b + tolerances.get("geometry_atol") * scale) and float(x @ x) > best_f:
-                best_f, best_sub = float(x @ x), sub
-            continue
-        Me = flint.fmpq_mat([list(A_ex[k]) for k in sub])
-        if Me.rank() < m:
-            continue
-        xe = Me.solve(flint.fmpq_mat([[b_ex[k]] for k in sub]))
-        xs = [xe[i, 0] for i in range(m)]
-        if all(sum((r[i] * xs[i] for i in range(m)), flint.fmpq(0)) <= bb for r, bb in zip(A_ex, b_ex)):
-            q = sum((c * c for c in xs), flint.fmpq(0))
-            if best_q is None or q > best_q:
-                best_q, best_sub = q, sub
-    if best_sub is None:
-        raise InvalidInput(f"{where}: the Voronoi cell V_U(0) has no vertex: (A1) fails")
-    if arith == "rational":
-        return float(np.sqrt(to_float(best_q))), best_q
-    import sympy as sp
-
-    M = sp.Matrix([A_ex[k] for k in best_sub])
-    x = M.LUsolve(sp.Matrix([b_ex[k] for k in best_sub]))
-    return float(np.sqrt(best_f)), sp.simplify(sum(c ** 2 for c in x))
-
-
-def _check_bounded(A: np.ndarray, *, where: str) -> None:
-    """{eta : A eta <= b} is bounded iff its recession cone {d : A d <= 0} is {0}."""
-    m = A.shape[1]
-    if m == 1:
-        if not (np.any(A[:, 0] > 0) and np.any(A[:, 0] < 0)):
-            raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")
-        return
-    if m == 2:
-        ang = np.sort(np.arctan2(A[:, 1], A[:, 0]))
-        gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
-        if gaps.max() >= np.pi - ANGLE_GAP_ATOL:
-            raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded (or nearly): (A1) fails")
-        return
-    from scipy.optimize import linprog
-
-    for s in range(m):
-        for sign in (1.0, -1.0):
-            c = np.zeros(m)
-            c[s] = -sign
-            r = linprog(c, A_ub=A, b_ub=np.zeros(len(A)), bounds=[(-1, 1)] * m, method="highs")
-            if r.status != 0:
-                raise SolverFailure(f"{where}: boundedness LP of the Voronoi cell: {r.message}", status=str(r.status))
-            if -r.fun > tolerances.get("lp_feasibility"):
-                raise InvalidInput(f"{where}: the Voronoi cell V_U(0) is unbounded: (A1) fails")

@@ -1,40 +1,26 @@
 """Exact vertex enumeration of P = {w : w_i in V_i, sum_i w_i = 0} (small systems).
 
 f is convex, so max f over the polytope P is attained at a vertex. In the reduced coordinates v
-(n = (N-1) m unknowns) a vertex is the unique solution of n linearly independent active
-constraints. Constraints of one agent act on an m-dimensional block (w_i), so at most m of them
-are independent: a basis picks, for each agent, an independent subset S_i of its cell's rows with
-|S_i| <= m and sum |S_i| = n. Every such basis is solved (float first, to discard systems that are
-clearly infeasible by a wide margin; every survivor exactly in ``fmpq``) and every exactly
-feasible solution is evaluated exactly. The largest value is max f over P, exactly.
+(n = (N-1) m unknowns) P = {v : g_p(v) = G_p [1; v] >= 0}; its vertices come from PPL's double
+description (exact GMP integers, :func:`nnverify.geometry.ppl.bounded_vertices`) and f is
+evaluated at every one of them in exact integers. The largest value is max f over P, exactly.
+
+PPL cannot be interrupted, so the call is budgeted by a count first: the number of candidate
+bases (for each agent an independent subset S_i of its cell's rows, |S_i| <= m, sum |S_i| = n),
+an upper bound on the number of vertices (:func:`count_bases`).
 """
 
 from __future__ import annotations
 
-import itertools
-
+import math
 
 import flint
 import numpy as np
 
-from nnverify import tolerances
-from nnverify.errors import InvalidInput
-from nnverify.bounds.wc_problem import PsiProblem
 from nnverify.bounds._types import EnumerationResult
-
-
-def _agent_subsets(A: np.ndarray, A_ex: list, m: int) -> list[tuple[int, ...]]:
-    out: list[tuple[int, ...]] = []
-    K = len(A)
-    for size in range(0, m + 1):
-        for sub in itertools.combinations(range(K), size):
-            if size == 0:
-                out.append(sub)
-                continue
-            M = flint.fmpq_mat([list(A_ex[k]) for k in sub])
-            if M.rank() == size:
-                out.append(sub)
-    return out
+from nnverify.bounds.wc_problem import PsiProblem
+from nnverify.errors import InvalidInput, SolverFailure
+from nnverify.geometry.ppl import PplBudget, bounded_vertices
 
 
 def count_bases(problem: PsiProblem) -> int:
@@ -43,7 +29,7 @@ def count_bases(problem: PsiProblem) -> int:
     counts = []
     for c in problem.cells:
         K = len(c.A)
-        counts.append([sum(1 for _ in itertools.combinations(range(K), s)) for s in range(m + 1)])
+        counts.append([math.comb(K, s) for s in range(m + 1)])
     # dynamic programming over agents on the total size
     n = (N - 1) * m
     ways = {0: 1}
@@ -58,18 +44,21 @@ def count_bases(problem: PsiProblem) -> int:
 
 
 def enumerate_max(problem: PsiProblem, *, max_bases: int = 200_000) -> EnumerationResult:
-    """Exact max of f over P by vertex enumeration.
+    """Exact max of f over P by vertex enumeration (PPL's double description).
 
     Returns
     -------
     EnumerationResult
         ``value_sq`` (fmpq, max ||z||^2), ``v`` (exact maximiser, list of fmpq), ``v_float``,
-        ``vertices`` (number of feasible bases found), ``bases`` (number solved).
+        ``vertices`` (number of vertices of P), ``bases`` (the candidate-basis count that
+        budgeted the call).
 
     Raises
     ------
     InvalidInput
         For algebraic cells (rational data needed) or more than ``max_bases`` bases.
+    SolverFailure
+        PPL reports P empty or unbounded (impossible for bounded cells containing 0).
     """
     if problem.arithmetic != "rational":
         raise InvalidInput("exact vertex enumeration needs rational (or float) action sets")
@@ -77,59 +66,58 @@ def enumerate_max(problem: PsiProblem, *, max_bases: int = 200_000) -> Enumerati
     total = count_bases(problem)
     if total > max_bases:
         raise InvalidInput(f"vertex enumeration would solve {total} bases (> max_bases={max_bases})")
-    subsets = [_agent_subsets(c.A, c.A_exact, m) for c in problem.cells]
-    # exact reduced rows per agent
-    offs = np.cumsum([0] + [len(c.A) for c in problem.cells])
-    Gex = _exact_rows(problem)
-    Gf = problem.G
-    best_val, best_v, feasible, solved = flint.fmpq(0), [flint.fmpq(0)] * n, 0, 0
-    Qex = problem.Lhat_inv_exact
-    scale = float(np.abs(Gf).max()) or 1.0
+    A, b = _int_system(_exact_rows(problem))
+    try:
+        E, d = bounded_vertices(A, b, n)
+    except PplBudget as exc:
+        raise SolverFailure(f"vertex enumeration of the consensus polytope: {exc}", status="ppl") from None
+    vals = _f_numerators(problem.Lhat_inv_exact, E, N, m)
+    qden = _lhat_den(problem.Lhat_inv_exact)
+    best_k, best_val = 0, None
+    for k, (num, dk) in enumerate(zip(vals, d)):
+        val = flint.fmpq(num, qden * dk * dk)
+        if best_val is None or val > best_val:
+            best_k, best_val = k, val
+    v = [flint.fmpq(x, d[best_k]) for x in E[best_k]]
+    return EnumerationResult(value_sq=best_val, v=v, v_float=np.array([(int(x.p) / int(x.q)) for x in v]),
+                             vertices=len(E), bases=total)
 
-    def rec(i: int, chosen: list[int], size: int):
-        nonlocal best_val, best_v, feasible, solved
-        if i == N:
-            if size != n:
-                return
-            solved += 1
-            rows = chosen
-            Mf = Gf[rows, 1:]
-            try:
-                vf = np.linalg.solve(Mf, -Gf[rows, 0])
-                cond = np.linalg.cond(Mf)
-            except np.linalg.LinAlgError:
-                vf, cond = None, np.inf
-            if vf is not None and cond < tolerances.get("enum_prefilter_max_cond"):
-                slack = Gf[:, 0] + Gf[:, 1:] @ vf
-                if slack.min() < -tolerances.get("enum_prefilter_rtol") * scale * (1 + np.abs(vf).max()):
-                    return
-            M = flint.fmpq_mat([Gex[r][1:] for r in rows])
-            if M.rank() < n:
-                return
-            v = M.solve(flint.fmpq_mat([[-Gex[r][0]] for r in rows]))
-            vv = [v[k, 0] for k in range(n)]
-            for r in Gex:
-                s = r[0]
-                for k in range(n):
-                    if r[k + 1] != 0:
-                        s += r[k + 1] * vv[k]
-                if s < 0:
-                    return
-            feasible += 1
-            val = _f_exact(Qex, vv, N, m)
-            if val > best_val:
-                best_val, best_v = val, vv
-            return
-        remaining = (N - 1 - i) * m
-        for sub in subsets[i]:
-            ns = size + len(sub)
-            if ns > n or ns + remaining < n:
-                continue
-            rec(i + 1, chosen + [int(offs[i] + k) for k in sub], ns)
 
-    rec(0, [], 0)
-    return EnumerationResult(value_sq=best_val, v=best_v, v_float=np.array([(int(x.p) / int(x.q)) for x in best_v]),
-                             vertices=feasible, bases=solved)
+def _int_system(rows: list[list[flint.fmpq]]) -> tuple[list[list[int]], list[int]]:
+    """Integer rows (a, beta) with a . v <= beta iff r[0] + r[1:] . v >= 0."""
+    A, b = [], []
+    for r in rows:
+        den = 1
+        for c in r:
+            den = math.lcm(den, int(c.q))
+        ints = [int(c.p) * (den // int(c.q)) for c in r]
+        A.append([-x for x in ints[1:]])
+        b.append(ints[0])
+    return A, b
+
+
+def _lhat_den(Q) -> int:
+    den = 1
+    for i in range(Q.nrows()):
+        for j in range(Q.ncols()):
+            den = math.lcm(den, int(Q[i, j].q))
+    return den
+
+
+def _f_numerators(Q, E: list[tuple[int, ...]], N: int, m: int) -> list[int]:
+    """For each vertex e / d: den(Q) d^2 f(e / d) = sum_{a,b} (den Q)_{ab} <e_a, e_b>, as integers."""
+    k = N - 1
+    den = _lhat_den(Q)
+    Qi = flint.fmpz_mat(k, k, [int(Q[i, j] * den) for i in range(k) for j in range(k)])
+    F = len(E)
+    out = [0] * F
+    for dd in range(m):  # coordinate dd of every block: Y (F x k), contribution rowsum(Y Qi * Y)
+        Y = flint.fmpz_mat(F, k, [e[a * m + dd] for e in E for a in range(k)])
+        Z = (Y * Qi).entries()
+        Ye = Y.entries()
+        for t in range(F):
+            out[t] += sum(int(Z[t * k + a]) * int(Ye[t * k + a]) for a in range(k))
+    return out
 
 
 def _exact_rows(problem: PsiProblem) -> list[list[flint.fmpq]]:
@@ -146,15 +134,3 @@ def _exact_rows(problem: PsiProblem) -> list[list[flint.fmpq]]:
                     r[1 + k * m + d] = -flint.fmpq(a[d]) if i < N - 1 else flint.fmpq(a[d])
             rows.append(r)
     return rows
-
-
-def _f_exact(Qex, v: list, N: int, m: int) -> flint.fmpq:
-    s = flint.fmpq(0)
-    for a in range(N - 1):
-        for b in range(N - 1):
-            q = Qex[a, b]
-            if q == 0:
-                continue
-            for d in range(m):
-                s += q * v[a * m + d] * v[b * m + d]
-    return s

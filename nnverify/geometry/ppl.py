@@ -34,6 +34,7 @@ __all__ = [
     "PPL_MAX_FACES",
     "PplBudget",
     "PplPolar",
+    "bounded_vertices",
     "cone_direction",
     "minimal_spanning",
     "polar",
@@ -169,6 +170,29 @@ def recession(A: list[list[int]], b: list[int], m: int):
             raise PplBudget("PPL returned an equality for a full-dimensional polyhedron")
         facets.add((tuple(-int(x) for x in c.coefficients()), int(c.inhomogeneous_term())))
     return "bounded", pts, facets
+
+
+def bounded_vertices(A: list[list[int]], b: list[int], m: int) -> tuple[list[tuple[int, ...]], list[int]]:
+    """Vertices e_k / d_k (integer numerators, divisors d_k > 0) of the polytope {x : A x <= b}.
+
+    Integer rows; the caller budgets the call by size first (PPL cannot be interrupted).
+
+    Raises
+    ------
+    PplBudget
+        No row (never handed to PPL), or the polyhedron is empty or unbounded.
+    """
+    if not A or len(A[0]) != m:
+        raise PplBudget("no constraint")
+    E, d = [], []
+    for g in _generators(A, b, m):
+        if not g.is_point():
+            raise PplBudget("the polyhedron is unbounded (PPL returned a ray or line)")
+        E.append(tuple(int(c) for c in g.coefficients()))
+        d.append(int(g.divisor()))
+    if not E:
+        raise PplBudget("the polyhedron is empty")
+    return E, d
 
 
 def _fmpq_rows(E: list[tuple[int, ...]], d: list[int], m: int) -> list[tuple]:
