@@ -12,9 +12,20 @@ import numpy as np
 
 from nnverify.certify._types import PolarCertificate, PolygonCertificate
 from nnverify.certify.family import check_rational_family, max_norm_sq
+from nnverify.certify.family_int import (
+    check_int_family,
+    int_normals,
+    int_rows,
+    max_norm_sq_int,
+)
 from nnverify.certify.polygon import verify_polygon
 from nnverify.errors import CertificateRejected, InvalidInput
-from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_exact
+from nnverify.numbers.exact import (
+    fmpq_from_float,
+    is_rational,
+    parse_coordinate,
+    to_exact,
+)
 from nnverify.numbers.sign import exact_sign
 from nnverify.tolerances import UNDERFLOW_SLACK
 
@@ -303,8 +314,8 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     if isinstance(certificate, PolygonCertificate):
         if m != 2:
             raise CertificateRejected("a polygon certificate needs 2-D data")
-        return verify_polygon(rows, h, certificate, floats)
-    data = _Data(num, rows, h, floats)
+        return verify_polygon(rows, h, certificate, floats() if callable(floats) else floats)
+    data = _Data(num, rows, h, floats() if callable(floats) and not (kind == "rational" and m >= 2) else None)
     qcache: dict[int, tuple] = {}
 
     def q_of(j: int) -> tuple:
@@ -314,6 +325,10 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
             qcache[j] = v
         return v
 
+    if kind == "rational" and m >= 2:
+        got = _verify_rational(certificate, index, exact_row, q_of, num, conv, form, m)
+        if got is not None:
+            return got
     facets = [(tuple(map(conv, a)), tuple(T)) for a, T in certificate.facets]
     faces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in certificate.faces.items()}
     if certificate.dual is None:
@@ -333,6 +348,62 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
                   for k, v in (certificate.dual_faces or {}).items()}
         _check_family(ddata, dual, dfaces, lambda k: A[k], num, {}, "certificate (dual)")
     best = _checked_argmax(facets, certificate, num, conv, kind, m=m, scaled=scaled)
+    return best
+
+
+def _verify_rational(certificate: PolarCertificate, index, exact_row, q_of, num: _Num, conv, form: str, m: int):
+    """The rational certificate on integer matrices (:mod:`nnverify.certify.family_int`): the
+    data and the normals are turned into integers once, the dual family reuses both (its
+    points are the normals, its normals the q_j of the data).  None when a number is not an
+    fmpq or int (the generic path converts it)."""
+    for k, (a, _) in enumerate(certificate.facets):
+        if len(a) != m:
+            raise CertificateRejected(f"certificate: facet {k} has a normal of length {len(a)}, expected {m}")
+    normals = [a for a, _ in certificate.facets]
+    try:
+        R = int_rows([exact_row(j) for j in index], m, voronoi=form == "voronoi")
+        N = int_normals(normals, m)
+    except TypeError:
+        return None
+    if not normals:
+        raise CertificateRejected("certificate: the certificate lists no facet")
+    keys = np.asarray(index, dtype=np.int64)
+
+    def local(faces_in):
+        return {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in (faces_in or {}).items()}
+
+    faces, memo = local(certificate.faces), {}
+    check_int_family(R, keys, N, [T for _, T in certificate.facets], m, "certificate",
+                     lambda k, T: _face_ridges(T, faces, q_of, num, memo, f"certificate: facet {k}"),
+                     closure=certificate.dual is None)
+    if certificate.dual is not None:
+        # dual proof: conv(A) (A = listed normals) has facets with normals q_j, so
+        # {q : <a, q> <= 1, a in A} = conv{q_j} = conv(Q) and A is every vertex of P; the
+        # points of that family are the normals e_k / d_k, its normals the q_j = a_j / b_j
+        pos = {int(j): i for i, j in enumerate(index)}
+        sel = []
+        for j, _ in certificate.dual:
+            if j not in pos:
+                raise CertificateRejected(f"certificate (dual): row {j} is not a point of the data")
+            sel.append(pos[j])
+        dfaces, dmemo, acache = local(certificate.dual_faces), {}, {}
+
+        def a_of(k):
+            if k not in acache:
+                acache[k] = tuple(map(conv, normals[k]))
+            return acache[k]
+
+        check_int_family(N, np.arange(N.n, dtype=np.int64), R.take(sel), [S for _, S in certificate.dual], m,
+                         "certificate (dual)",
+                         lambda k, T: _face_ridges(T, dfaces, a_of, num, dmemo, f"certificate (dual): facet {k}"))
+    best = max_norm_sq_int(N)
+    if not (0 <= certificate.argmax < N.n):
+        raise CertificateRejected("the certificate's argmax index is out of range")
+    e, dk = N.A[certificate.argmax] if N.An is None else N.An[certificate.argmax].tolist(), int(N.b[certificate.argmax]) if N.bn is None else int(N.bn[certificate.argmax])
+    if flint.fmpq(sum(x * x for x in e), dk * dk) != best:
+        raise CertificateRejected("the certificate's argmax is not a vertex of largest norm")
+    if conv(certificate.value_sq) != best:
+        raise CertificateRejected("the certificate's value does not equal the largest squared norm of the vertices")
     return best
 
 
@@ -379,8 +450,9 @@ def _is_action_set(U: Any) -> bool:
     return all(hasattr(U, a) for a in ("points", "exact_points", "arithmetic", "size"))
 
 
-def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, tuple[np.ndarray, np.ndarray] | None]:
-    """(arithmetic, indices of the non-zero rows, exact row j -> tuple, float images or None)."""
+def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, Any]:
+    """(arithmetic, indices of the non-zero rows, exact row j -> tuple, float images: None or a
+    function making them)."""
     floats = None
     if form == "voronoi":
         if not _is_action_set(Q):
@@ -403,11 +475,12 @@ def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, tuple[np.ndarray
         if Q.size < 1 or any(c != 0 for c in exact_row(0)):
             raise CertificateRejected("verify_delta_certificate: row 0 of the action set is not the zero action")
         if kind == "rational":
-            if Q.exact_points is None:
-                Pf = np.asarray(Q.points[1:], dtype=float)  # float sets: the floats are the exact data
-            else:
-                Pf = np.array([[float(c) for c in exact_row(j)] for j in index], dtype=float).reshape(len(index), -1)
-            floats = (Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf))
+            def floats():  # made only when a float filter is used (not by the integer checks)
+                if Q.exact_points is None:
+                    Pf = np.asarray(Q.points[1:], dtype=float)  # float sets: the floats are the exact data
+                else:
+                    Pf = np.array([[float(c) for c in exact_row(j)] for j in index], dtype=float).reshape(len(index), -1)
+                return Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf)
         return kind, index, exact_row, floats
     pts = []
     for i, r in enumerate(Q):

@@ -14,9 +14,10 @@ from typing import Any
 import flint
 import numpy as np
 
+import nnverify.geometry.ppl as _ppl
 from nnverify.certify.delta import PolarCertificate, PolygonCertificate
 from nnverify.errors import SolverFailure
-from nnverify.geometry._types import UnboundedCell
+from nnverify.geometry._types import PolarMax, UnboundedCell
 from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
 from nnverify.geometry.polar_dual import dual_enumerate
 from nnverify.geometry.polar_exact import (
@@ -33,10 +34,8 @@ from nnverify.geometry.polar_float import (
     float_hull,
     hull2d,
 )
-from nnverify.geometry._types import PolarMax
 from nnverify.numbers.backends import make_arith
 from nnverify.numbers.exact import fmpq_from_float
-import nnverify.geometry.ppl as _ppl
 from nnverify.tolerances import ARGMAX_PREFILTER_RTOL
 
 __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
@@ -111,11 +110,13 @@ def solve_exact(
     where: str,
     Gf: np.ndarray | None = None,
     hf: np.ndarray | None = None,
+    ints: tuple | None = None,
 ) -> CoreResult:
     """Exact path: float-guided facets, exact verification, exact gift-wrapping closure.
 
     ``G``, ``h`` hold numbers of the back-end's type (fmpq for "rational", sympy otherwise)
-    and may be lazy sequences (see :class:`LazyRows`).
+    and may be lazy sequences (see :class:`LazyRows`); ``ints``: the rational system as
+    primitive integer rows, when the caller has them (handed to PPL).
     """
 
     arith = make_arith(kind)
@@ -130,7 +131,7 @@ def solve_exact(
     if kind == "rational" and _ppl.within_budget(len(G), m):
         # rational data: PPL's double description proposes, the certificate checker proves
         try:
-            return _solve_ppl(G, h, index, form=form, certify=certify, where=where)
+            return _solve_ppl(G, h, index, form=form, certify=certify, where=where, ints=ints)
         except _ppl.PplBudget:
             pass  # beyond PPL's count budget (faces): the exact gift-wrapping below decides
     if sys is None:
@@ -211,11 +212,12 @@ def _fmpq_float(c) -> float:
     return int(c.p) / int(c.q)
 
 
-def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResult:
+def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str, ints: tuple | None = None) -> CoreResult:
     """Rational path through PPL (:mod:`nnverify.geometry.ppl`): vertices of the polar from the
     double description, the certificate in the cheapest form the checker accepts."""
 
-    res = _ppl.polar(G, h)
+    idx = list(index)
+    res = _ppl.polar(G, h, ints=ints, labels=idx)
     if isinstance(res, tuple):
         ray = np.array([float(c) for c in res[1]])
         ray = ray / (np.linalg.norm(ray) or 1.0)
@@ -223,12 +225,13 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
                                 "half-space through 0), so the cell is unbounded: it contains the ray with direction "
                                 f"({', '.join(f'{c:.6g}' for c in ray)}) (exact)")
     m = len(G[0])
-    verts, tight = list(res.vertices), list(res.tight)
+    verts, tight, labeled = list(res.vertices), list(res.tight), list(res.tight_labels)
     if m == 2:  # counter-clockwise by exact angle
         order = [f.k for f in _ccw([_Tagged(v, k) for k, v in enumerate(verts)], make_arith("rational"))]
         pos = {k: i for i, k in enumerate(order)}
         verts = [verts[k] for k in order]
         tight = [tight[k] for k in order]
+        labeled = [labeled[k] for k in order]
         facet_rows = tuple((j, tuple(sorted(pos[k] for k in S))) for j, S in res.facet_rows)
     else:
         facet_rows = res.facet_rows
@@ -242,11 +245,10 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
         v2 = sum((c * c for c in verts[i]), flint.fmpq(0))
         if vsq is None or v2 > vsq:
             k, vsq = i, v2
-    idx = list(index)
-    facet_sets = tuple(tuple(idx[j] for j in T) for T in tight)
+    facet_sets = tuple(labeled)
     cert, how = None, "primal"
     if certify:
-        cert, how = _ppl_certificate(G, h, idx, verts, tight, facet_rows, form=form, k=k, vsq=vsq)
+        cert, how = _ppl_certificate(G, h, idx, verts, tight, facet_sets, facet_rows, form=form, k=k, vsq=vsq)
     return CoreResult(
         value=float(np.sqrt(_fmpq_float(vsq))),
         value_sq_exact=vsq,
@@ -265,18 +267,18 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
 
 
 class _Tagged:
-    __slots__ = ("normal", "k")
+    __slots__ = ("k", "normal")
 
     def __init__(self, normal, k) -> None:
         self.normal, self.k = normal, k
 
 
-def _ppl_certificate(G, h, idx, verts, tight, facet_rows, *, form: str, k: int, vsq):
+def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str, k: int, vsq):
     """PolarCertificate from PPL's vertices: primal when conv(Q) is simplicial, else dual when
     conv(vertices) is, else primal with the face lists of the non-simplicial facets."""
 
     m = len(G[0])
-    facets = tuple((v, tuple(sorted(idx[j] for j in T))) for v, T in zip(verts, tight))
+    facets = tuple(zip(verts, labeled))  # labels increase with the positions: tight sets stay sorted
     big = [T for T in tight if len(T) > m]
     dual = dual_faces = None
     faces: dict = {}

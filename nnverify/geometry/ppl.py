@@ -19,6 +19,7 @@ count, never a time); beyond the budget the caller falls back to its own exact c
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,7 +27,6 @@ from typing import Any
 
 import flint
 import numpy as np
-from nnverify.tolerances import UNDERFLOW_GUARD
 
 __all__ = [
     "PPL_MAX_DIM",
@@ -40,6 +40,7 @@ __all__ = [
     "polar",
     "positive_weights",
     "spanning_candidates",
+    "voronoi_ints",
     "within_budget",
 ]
 
@@ -80,6 +81,8 @@ class PplPolar:
         ``vertices``) on it: the facets of conv(vertices), for the dual certificate.
     vertices_float : ndarray (F, m)
         Float images of the vertices.
+    tight_labels : tuple of tuple of int or None
+        ``tight`` with every position j replaced by ``labels[j]`` (when labels were given).
     """
 
     vertices: list
@@ -87,6 +90,7 @@ class PplPolar:
     active: tuple
     facet_rows: tuple
     vertices_float: np.ndarray
+    tight_labels: tuple | None = None
 
 
 def _lcm_den(vals) -> int:
@@ -132,6 +136,31 @@ def _int_rows(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> tuple[list[list[i
     return A, b
 
 
+def voronoi_ints(points: Sequence[Sequence[Any]], m: int) -> tuple[list[list[int]], list[int]] | None:
+    """Primitive integer rows (a_j, b_j) of V_U(0): <u_j, x> <= ||u_j||^2 / 2, from fmpq points
+    u_j (none zero), through one common denominator D (u_j = c_j / D: 2 D c_j . x <= ||c_j||^2);
+    None when the numbers are too large for int64 (then :func:`_int_rows` converts)."""
+    n = len(points)
+    if not n:
+        return None
+    N, D = flint.fmpq_mat(n, m, [c for r in points for c in r]).numer_denom()
+    C = _as_int64(list(map(int, N.entries())))
+    D = int(D)
+    if C is None or D.bit_length() > 28:
+        return None
+    C = C.reshape(n, m)
+    if int(np.abs(C).max()) >= (1 << 28):
+        return None
+    Ab = np.empty((n, m + 1), dtype=np.int64)
+    Ab[:, :m] = 2 * D * C
+    Ab[:, m] = np.einsum("ij,ij->i", C, C)
+    g = np.gcd.reduce(np.abs(Ab), axis=1)
+    if np.any(Ab[:, m] <= 0):
+        return None
+    Ab //= g[:, None]
+    return Ab[:, :m].tolist(), Ab[:, m].tolist()
+
+
 def _ppl():
     import ppl  # heavy C extension: imported only when a rational polyhedron is computed
 
@@ -155,108 +184,97 @@ def _generators(A: list[list[int]], b: list[int], m: int):
 
 
 def recession(A: list[list[int]], b: list[int], m: int):
-    """("bounded", vertices (e, d), irredundant constraints as primitive (a, b)) of {A x <= b},
-    or ("ray", c) for a recession direction c (A c <= 0, c != 0)."""
+    """("bounded", vertices, irredundant constraints as primitive (a, b)) of {A x <= b}, or
+    ("ray", c) for a recession direction c (A c <= 0, c != 0).  The vertices are (E, d): the
+    integer numerators as one flat list (F * m entries, row-major) and the divisors."""
     P = _polyhedron(A, b, m)
-    pts = []
+    coef, divs = [], []
     for g in P.minimized_generators():
         if g.is_point():
-            pts.append((tuple(int(c) for c in g.coefficients()), int(g.divisor())))
+            coef.append(g.coefficients())
+            divs.append(g.divisor())
         elif g.is_ray() or g.is_line():
-            return "ray", tuple(int(c) for c in g.coefficients())
+            return "ray", tuple(map(int, g.coefficients()))
     facets = set()
     for c in P.minimized_constraints():
         if not c.is_inequality():  # 0 is interior (b > 0): no equality can appear
             raise PplBudget("PPL returned an equality for a full-dimensional polyhedron")
-        facets.add((tuple(-int(x) for x in c.coefficients()), int(c.inhomogeneous_term())))
-    return "bounded", pts, facets
+        facets.add((tuple(-x for x in map(int, c.coefficients())), int(c.inhomogeneous_term())))
+    flat = list(map(int, itertools.chain.from_iterable(coef)))  # map(int): gmpy2 mpz -> int in C
+    return "bounded", (flat, list(map(int, divs))), facets
 
 
-def bounded_vertices(A: list[list[int]], b: list[int], m: int) -> tuple[list[tuple[int, ...]], list[int]]:
-    """Vertices e_k / d_k (integer numerators, divisors d_k > 0) of the polytope {x : A x <= b}.
-
-    Integer rows; the caller budgets the call by size first (PPL cannot be interrupted).
-
-    Raises
-    ------
-    PplBudget
-        No row (never handed to PPL), or the polyhedron is empty or unbounded.
-    """
-    if not A or len(A[0]) != m:
-        raise PplBudget("no constraint")
-    E, d = [], []
-    for g in _generators(A, b, m):
-        if not g.is_point():
-            raise PplBudget("the polyhedron is unbounded (PPL returned a ray or line)")
-        E.append(tuple(int(c) for c in g.coefficients()))
-        d.append(int(g.divisor()))
-    if not E:
-        raise PplBudget("the polyhedron is empty")
-    return E, d
+def _as_int64(vals: list[int]) -> np.ndarray | None:
+    """The integers as an int64 array, or None when one does not fit."""
+    try:
+        return np.fromiter(vals, dtype=np.int64, count=len(vals))
+    except OverflowError:
+        return None
 
 
-def _fmpq_rows(E: list[tuple[int, ...]], d: list[int], m: int) -> list[tuple]:
-    """The rows e_k / d_k as fmpq tuples (flint's matrix division when d is common)."""
-    if E and len(set(d)) == 1:
-        flat = (flint.fmpq_mat(flint.fmpz_mat(len(E), m, [x for e in E for x in e])) / d[0]).entries()
-        return [tuple(flat[i:i + m]) for i in range(0, len(flat), m)]
-    return [tuple(flint.fmpq(x, dd) for x in e) for e, dd in zip(E, d)]
+def _fmpq_rows(E: list[int], d: list[int], m: int) -> list[tuple]:
+    """The rows e_k / d_k (E flat, row-major) as fmpq tuples (flint's matrix division)."""
+    F = len(d)
+    if F and len(set(d)) == 1:
+        flat = (flint.fmpq_mat(flint.fmpz_mat(F, m, E)) / d[0]).entries()
+    else:
+        flat = [flint.fmpq(x, d[i // m]) for i, x in enumerate(E)]
+    return [tuple(flat[i:i + m]) for i in range(0, F * m, m)]
 
 
-def _tight(A: list[list[int]], b: list[int], E: list[tuple[int, ...]], d: list[int]) -> list[list[int]]:
-    """For each vertex e_k / d_k the rows j with a_j . e_k = b_j d_k (exact integers)."""
-    n, F = len(A), len(E)
-    amax = max((abs(x) for r in A for x in r), default=0)
-    emax = max((abs(x) for r in E for x in r), default=0)
-    bmax, dmax = max(abs(x) for x in b), max(d)
-    m = len(A[0])
-    out: list[list[int]] = [[] for _ in range(F)]
-    if amax * emax * m < _I64 and bmax * dmax < _I64:
-        An = np.array(A, dtype=np.int64)
-        En = np.array(E, dtype=np.int64).reshape(F, m)
-        bn = np.array(b, dtype=np.int64)
-        dn = np.array(d, dtype=np.int64)
+def _pairs(A: list[list[int]], b: list[int], E: list[int], d: list[int], m: int) -> tuple[np.ndarray, np.ndarray]:
+    """All (vertex k, row j) with a_j . e_k = b_j d_k, sorted by k then j (exact integers)."""
+    n, F = len(A), len(d)
+    An, bn, En, dn = _as_int64([x for r in A for x in r]), _as_int64(b), _as_int64(E), _as_int64(d)
+    small = all(x is not None for x in (An, bn, En, dn))
+    if small:
+        amax, emax = int(np.abs(An).max()), int(np.abs(En).max()) if F else 0
+        small = amax * emax * m < _I64 and int(np.abs(bn).max()) * int(dn.max()) < _I64
+    ks, js = [], []
+    if small:
+        An, En = An.reshape(n, m), En.reshape(F, m)
         step = max(1, 4_000_000 // max(n, 1))
         for s in range(0, F, step):
-            Z = (An @ En[s:s + step].T) == np.outer(bn, dn[s:s + step])
-            rows, cols = np.nonzero(Z.T)
-            for k, j in zip(rows.tolist(), cols.tolist()):
-                out[s + k].append(j)
-        return out
-    if (amax * emax * m).bit_length() < 1000 and (bmax * dmax).bit_length() < 1000:
-        # floats with an error bound sort out the clearly slack pairs; ints decide the rest
-        Af = np.array([[float(x) for x in r] for r in A])
-        bf = np.array([float(x) for x in b])
-        Ef = np.array([[float(x) for x in r] for r in E]).reshape(F, m)
-        df = np.array([float(x) for x in d])
-        step = max(1, 4_000_000 // max(n, 1))
+            k, j = np.nonzero((En[s:s + step] @ An.T) == np.outer(dn[s:s + step], bn))
+            ks.append(k + s)
+            js.append(j)
+    else:
+        Am = flint.fmpz_mat(n, m, [x for r in A for x in r])
+        bm = flint.fmpz_mat(n, 1, b)
+        step = max(1, 500_000 // max(n, 1))
         for s in range(0, F, step):
-            val = Ef[s:s + step] @ Af.T - np.outer(df[s:s + step], bf)
-            bound = (2 * m + 16) * 2.0 ** -53 * (np.abs(Ef[s:s + step]) @ np.abs(Af).T + np.outer(df[s:s + step], np.abs(bf)))
-            for k, j in np.argwhere(np.abs(val) <= bound + UNDERFLOW_GUARD).tolist():
-                if sum(p * q for p, q in zip(A[j], E[s + k])) == b[j] * d[s + k]:
-                    out[s + k].append(j)
-        return out
-    Am = flint.fmpz_mat(n, m, [x for r in A for x in r])
-    bm = flint.fmpz_mat(n, 1, b)
-    step = max(1, 500_000 // max(n, 1))
-    for s in range(0, F, step):
-        Ec = E[s:s + step]
-        c = len(Ec)
-        Em = flint.fmpz_mat(m, c, [Ec[k][i] for i in range(m) for k in range(c)])
-        D = Am * Em - bm * flint.fmpz_mat(1, c, d[s:s + step])
-        ent = D.entries()
-        for t, x in enumerate(ent):
-            if x == 0:
-                out[s + t % c].append(t // c)
-    return out
+            c = min(step, F - s)
+            Em = flint.fmpz_mat(c, m, E[s * m:(s + c) * m]).transpose()
+            D = Am * Em - bm * flint.fmpz_mat(1, c, d[s:s + c])
+            t = np.flatnonzero(np.array([x == 0 for x in D.entries()], dtype=bool))
+            k, j = t % c + s, t // c
+            o = np.lexsort((j, k))
+            ks.append(k[o])
+            js.append(j[o])
+    if not ks:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    return np.concatenate(ks), np.concatenate(js)
 
 
-def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
+def _groups(keys: np.ndarray, vals: np.ndarray, count: int) -> list[list[int]]:
+    """vals grouped by keys (keys sorted, 0 <= key < count) as lists."""
+    cnt = np.bincount(keys, minlength=count)
+    v = vals.tolist()
+    if count and cnt.min() == cnt.max():
+        c = int(cnt[0])
+        return [v[i:i + c] for i in range(0, count * c, c)]
+    off = np.concatenate([[0], np.cumsum(cnt)]).tolist()
+    return [v[off[i]:off[i + 1]] for i in range(count)]
+
+
+def polar(G: Sequence[Sequence[Any]], h: Sequence[Any], *, ints: tuple | None = None,
+          labels: Sequence[int] | None = None) -> PplPolar | tuple:
     """Vertices and tight sets of P = {x : <g_j, x> <= h_j}, or ("ray", c) when P is unbounded.
 
     ``G`` rows of fmpq (no zero row), ``h`` fmpq > 0; c is an exact integer direction with
     <g_j, c> <= 0 for every j (a recession ray or line of P), so 0 is not in int conv(Q).
+    ``ints``: the same system already as primitive integer rows (A, b), when at hand;
+    ``labels``: increasing labels of the rows, for :attr:`PplPolar.tight_labels`.
 
     Raises
     ------
@@ -267,21 +285,17 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
     m = len(G[0]) if n else 0
     if not within_budget(n, m):
         raise PplBudget(f"{n} constraints in dimension {m} exceed the PPL budget")
-    A, b = _int_rows(G, h)
+    A, b = ints if ints is not None else _int_rows(G, h)
     if any(x <= 0 for x in b):
         raise PplBudget("a right-hand side is not positive")
     got = recession(A, b, m)
     if got[0] == "ray":
         return got
-    _, res, irredundant = got
-    E = [e for e, _ in res]
-    d = [dd for _, dd in res]
-    tight = _tight(A, b, E, d)
+    _, (E, d), irredundant = got
+    F = len(d)
+    ks, js = _pairs(A, b, E, d, m)
+    tight = _groups(ks, js, F)
     verts = _fmpq_rows(E, d, m)
-    on: dict[int, list[int]] = {}
-    for k, T in enumerate(tight):
-        for j in T:
-            on.setdefault(j, []).append(k)
     first: dict[tuple, int] = {}
     active = []
     for j in range(n):  # rows are primitive, as are PPL's constraints: equal keys, equal facets
@@ -291,13 +305,21 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
             first.setdefault(key, j)
     if len(first) != len(irredundant):
         raise PplBudget("an irredundant constraint of PPL matches no row")
-    facet_rows = tuple(sorted((j, tuple(on.get(j, ()))) for j in first.values()))
-    emax = max((abs(x) for e in E for x in e), default=0)
-    if emax < (1 << 53) and max(d) < (1 << 53):
-        Vf = np.array(E, dtype=float).reshape(len(E), m) / np.array(d, dtype=float)[:, None]
+    o = np.argsort(js, kind="stable")
+    on = _groups(js[o], ks[o], n)
+    facet_rows = tuple((j, tuple(on[j])) for j in sorted(first.values()))
+    En = _as_int64(E)
+    if En is not None and F and int(np.abs(En).max()) < (1 << 53) and max(d) < (1 << 53):
+        Vf = En.reshape(F, m).astype(float) / np.array(d, dtype=float)[:, None]
     else:
-        Vf = np.array([[int(x) / dd for x in e] for e, dd in res], dtype=float).reshape(len(E), m)
-    return PplPolar(verts, tight, tuple(active), facet_rows, Vf)
+        Vf = np.array([int(x) / d[i // m] for i, x in enumerate(E)], dtype=float).reshape(F, m)
+    tl = None
+    if labels is not None:
+        lab = np.asarray(labels, dtype=np.int64)
+        if lab.shape != (n,) or (n > 1 and np.any(np.diff(lab) <= 0)):
+            raise PplBudget("row labels must be increasing, one per row")
+        tl = tuple(map(tuple, _groups(ks, lab[js], F)))
+    return PplPolar(verts, tight, tuple(active), facet_rows, Vf, tl)
 
 
 def _pivots(rows: list[tuple]) -> list[int]:

@@ -14,15 +14,15 @@ from typing import Any
 import flint
 import numpy as np
 
+import nnverify.geometry.ppl as _ppl
 from nnverify.certify.delta import verify_delta_certificate as _verify_cell_certificate
 from nnverify.errors import InvalidInput
+from nnverify.geometry._types import CellHRep, DeltaResult, UnboundedCell
 from nnverify.geometry.actionset import ActionSet, action_set
-from nnverify.geometry.polar_core import solve_exact, solve_float
 from nnverify.geometry.polar import _closed_form
-from nnverify.tolerances import resolve
-from nnverify.geometry.polar_core import LazyRows
+from nnverify.geometry.polar_core import LazyRows, solve_exact, solve_float
 from nnverify.numbers.exact import fmpq_from_float
-from nnverify.geometry._types import UnboundedCell, CellHRep, DeltaResult
+from nnverify.tolerances import resolve
 
 __all__ = [
     "CellHRep",
@@ -73,15 +73,19 @@ def _solve(U: Any, exact: bool, certify: bool, atol: float | None):
             core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where)
         else:
             kind = "rational"
+            ints = None
             if U.exact_points is not None:
                 ex = U.exact_points
                 G = LazyRows(n, lambda j: tuple(ex[j + 1]))
+                if _ppl.within_budget(n, U.dimension) and U.dimension > 2:
+                    ints = _ppl.voronoi_ints(ex[1:], U.dimension)
             else:
 
                 G = LazyRows(n, lambda j: tuple(fmpq_from_float(float(c)) for c in P[j]))
             h = LazyRows(n, lambda j: sum((c * c for c in G[j]), flint.fmpq(0)) / 2)
             hf = 0.5 * np.einsum("ij,ij->i", P, P)
-            core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where, Gf=P, hf=hf)
+            core = solve_exact(G, h, idx, kind=kind, form="voronoi", certify=certify, where=where, Gf=P, hf=hf,
+                               ints=ints)
         U.memo(key, lambda: core)
         return U, core, _closed_form(core.value_sq_exact)
     tol = resolve(atol, "geometry_atol")
