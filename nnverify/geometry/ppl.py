@@ -204,6 +204,29 @@ def recession(A: list[list[int]], b: list[int], m: int):
     return "bounded", (flat, list(map(int, divs))), facets
 
 
+def bounded_vertices(A: list[list[int]], b: list[int], m: int) -> tuple[list[tuple[int, ...]], list[int]]:
+    """Vertices e_k / d_k (integer numerators, divisors d_k > 0) of the polytope {x : A x <= b}.
+
+    Integer rows; the caller budgets the call by size first (PPL cannot be interrupted).
+
+    Raises
+    ------
+    PplBudget
+        No row (never handed to PPL), or the polyhedron is empty or unbounded.
+    """
+    if not A or len(A[0]) != m:
+        raise PplBudget("no constraint")
+    E, d = [], []
+    for g in _generators(A, b, m):
+        if not g.is_point():
+            raise PplBudget("the polyhedron is unbounded (PPL returned a ray or line)")
+        E.append(tuple(map(int, g.coefficients())))
+        d.append(int(g.divisor()))
+    if not E:
+        raise PplBudget("the polyhedron is empty")
+    return E, d
+
+
 def _as_int64(vals: list[int]) -> np.ndarray | None:
     """The integers as an int64 array, or None when one does not fit."""
     try:
