@@ -248,6 +248,11 @@ def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
     claimed = faces.get(T)
     if claimed is None:
         raise CertificateRejected(f"{where}: the non-simplicial face on points {T} has no facet list in the certificate")
+    if num.kind == "rational":
+        got = _face_ridges_rational(T, claimed, faces, q_of, num, memo, where)
+        if got is not None:
+            memo[T] = got
+            return got
     q = {t: q_of(t) for t in T}
     base = q[T[0]]
     K = num.pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
@@ -258,6 +263,38 @@ def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
     _check_family(data, [(tuple(b), tuple(S)) for b, S in claimed], faces, q_of, num, memo, f"{where} > face {T[:6]}...")
     memo[T] = [tuple(sorted(S)) for _, S in claimed]
     return memo[T]
+
+
+def _face_ridges_rational(T, claimed, faces, q_of, num: _Num, memo: dict, where: str):
+    """The rational face check on integer matrices: the local chart (pivot columns of the
+    differences to q_{T[0]}, centred at the centroid) by flint's exact matrices, then the
+    face's facet family by :func:`nnverify.certify.family_int.check_int_family`.  None for a
+    face of dimension < 2 or non-fmpq numbers (the generic path decides)."""
+    q = [q_of(t) for t in T]
+    m = len(q[0])
+    try:
+        Q = flint.fmpq_mat(len(T), m, [c for r in q for c in r])
+    except TypeError:
+        return None
+    Dm = flint.fmpq_mat(len(T) - 1, m, [Q[i, k] - Q[0, k] for i in range(1, len(T)) for k in range(m)])
+    R, rk = Dm.rref()
+    K = [next(c for c in range(m) if R[i, c] != 0) for i in range(rk)]
+    if len(K) < 2:
+        return None
+    cnt = flint.fmpq(len(T))
+    cen = [sum((Q[i, k] for i in range(len(T))), flint.fmpq(0)) / cnt for k in K]
+    Y = [tuple(Q[i, k] - c for k, c in zip(K, cen)) for i in range(len(T))]
+    normals = [b for b, _ in claimed]
+    if any(len(b) != len(K) for b in normals):
+        raise CertificateRejected(f"{where} > face {T[:6]}...: a local normal has the wrong length")
+    try:
+        N = int_normals(normals, len(K))
+    except TypeError:
+        return None
+    check_int_family(int_rows(Y, len(K), voronoi=False), np.asarray(T, dtype=np.int64), N, [S for _, S in claimed],
+                     len(K), f"{where} > face {T[:6]}...",
+                     lambda k, S: _face_ridges(S, faces, q_of, num, memo, f"{where} > face {T[:6]}...: facet {k}"))
+    return [tuple(sorted(S)) for _, S in claimed]
 
 
 def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str = "points"):

@@ -15,6 +15,7 @@ import flint
 import numpy as np
 
 import nnverify.geometry.ppl as _ppl
+import nnverify.geometry.ppl_faces as _ppl_faces
 from nnverify.certify.delta import PolarCertificate, PolygonCertificate
 from nnverify.errors import SolverFailure
 from nnverify.geometry._types import PolarMax, UnboundedCell
@@ -291,7 +292,7 @@ def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str,
             how = "dual, conv(vertices) simplicial"
         elif len(dbig) < len(big):
             dual = tuple((idx[j], tuple(S)) for j, S in facet_rows)
-            dual_faces = _ppl.face_lists(dbig, lambda t: verts[t], m)
+            dual_faces = _ppl_faces.face_lists(dbig, lambda t: verts[t], m)
             how = f"dual, {len(dual_faces)} face lists"
         else:
             qcache: dict = {}
@@ -302,7 +303,7 @@ def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str,
                     q = qcache[j] = tuple(c / h[j] for c in G[j])
                 return q
 
-            loc = _ppl.face_lists(big, q_of, m)
+            loc = _ppl_faces.face_lists(big, q_of, m)
             faces = {tuple(sorted(idx[t] for t in key)): tuple((b, tuple(sorted(idx[t] for t in S))) for b, S in val)
                      for key, val in loc.items()}
             how = f"primal, {len(faces)} face lists"

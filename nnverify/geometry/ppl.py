@@ -345,69 +345,6 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any], *, ints: tuple | None = 
     return PplPolar(verts, tight, tuple(active), facet_rows, Vf, tl)
 
 
-def _pivots(rows: list[tuple]) -> list[int]:
-    """Pivot columns of the row echelon form (the leftmost independent columns)."""
-    if not rows:
-        return []
-    ncol = len(rows[0])
-    R, rk = flint.fmpq_mat(len(rows), ncol, [c for r in rows for c in r]).rref()
-    out = []
-    for i in range(rk):
-        out.append(next(c for c in range(ncol) if R[i, c] != 0))
-    return out
-
-
-def _local_facets(T: tuple, q_of) -> tuple[int, list]:
-    """Facets of the face conv{q_t : t in T} in the checker's local chart (pivot coordinates of
-    the differences to q_{T[0]}, centred at the centroid): (dimension, [(normal, tight)])."""
-    q = {t: tuple(q_of(t)) for t in T}
-    base = q[T[0]]
-    K = _pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
-    cnt = flint.fmpq(len(T))
-    cen = [sum((q[t][k] for t in T), flint.fmpq(0)) / cnt for k in K]
-    loc = {t: tuple(q[t][k] - c for k, c in zip(K, cen)) for t in T}
-    dim = len(K)
-    ppl = _ppl()
-    gs = ppl.Generator_System()
-    for t in T:
-        y = loc[t]
-        den = _lcm_den(y)
-        gs.insert(ppl.point(ppl.Linear_Expression([int(c.p) * (den // int(c.q)) for c in y], 0), den))
-    out = []
-    for c in ppl.C_Polyhedron(gs).minimized_constraints():
-        if not c.is_inequality():
-            raise PplBudget("a face's local chart is not full-dimensional")
-        c0 = int(c.inhomogeneous_term())
-        if c0 <= 0:
-            raise PplBudget("the centroid of a face is not interior in its chart")
-        bvec = tuple(flint.fmpq(-int(x), c0) for x in c.coefficients())
-        S = tuple(t for t in T if sum((bb * yy for bb, yy in zip(bvec, loc[t])), flint.fmpq(0)) == 1)
-        out.append((bvec, S))
-    return dim, out
-
-
-def face_lists(big: Sequence[tuple], q_of, dim: int) -> dict:
-    """Facet lists (checker's local charts) of every non-simplicial face met below ``big``.
-
-    ``big``: sorted point sets of the non-simplicial facets of a ``dim``-dimensional family
-    (more than ``dim`` points); keys and tight sets use the same point labels as ``q_of``.
-    """
-    faces: dict = {}
-    todo = [(tuple(sorted(T)), dim) for T in big]
-    while todo:
-        T, d = todo.pop()
-        if T in faces or len(T) <= d:
-            continue
-        if len(faces) >= PPL_MAX_FACES:
-            raise PplBudget(f"more than {PPL_MAX_FACES} non-simplicial faces")
-        dloc, claimed = _local_facets(T, q_of)
-        faces[T] = tuple(claimed)
-        for _, S in claimed:
-            if len(S) > dloc:
-                todo.append((tuple(sorted(S)), dloc))
-    return faces
-
-
 def cone_direction(rows: Sequence[Sequence[Any]], m: int):
     """Exact c != 0 with <c, u_j> <= 0 for every row (a ray or line of the cone {c : U c <= 0}),
     or None when that cone is {0}, i.e. 0 is in int conv(U) (cone(U) = R^m).
