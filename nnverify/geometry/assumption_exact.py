@@ -5,7 +5,8 @@ rational field uses :class:`flint.fmpq`, the algebraic one the exact reals of
 :mod:`nnverify.numbers.field` (signs by :func:`nnverify.numbers.sign.exact_sign`).
 
 The simplex decides  "exists mu >= 0 with sum_j mu_j v_j = b"  exactly (Bland's rule, so it
-terminates).  With ``b = -sum_j v_j`` feasibility means that ``lambda = mu + 1 > 0`` is a strictly
+terminates); for rational data PPL's exact MIP solver decides instead
+(:func:`nnverify.geometry.ppl_lp.phase1`), the field simplex only beyond PPL's count budget.  With ``b = -sum_j v_j`` feasibility means that ``lambda = mu + 1 > 0`` is a strictly
 positive combination ``sum_j lambda_j v_j = 0``; infeasibility comes with a Farkas vector y,
 ``<y, v_j> <= 0`` for all j and ``<y, b> > 0``, hence ``sum_j <y, v_j> < 0`` and ``y != 0``.
 """
@@ -17,6 +18,8 @@ from typing import Any
 
 import flint
 
+from nnverify.geometry import ppl_lp
+from nnverify.geometry.ppl import PplBudget
 from nnverify.numbers.exact import to_exact, to_fmpq
 from nnverify.numbers.sign import exact_sign
 
@@ -136,8 +139,11 @@ def phase1(cols: Sequence[Sequence[Any]], b: Sequence[Any], F: Field):
     <y, b> > 0.
     """
     m, k = len(b), len(cols)
-    if F.name == "rational":
-        return _phase1_rational(cols, b)
+    if F.name == "rational":  # PPL's exact MIP solver; the field simplex below beyond its budget
+        try:
+            return ppl_lp.phase1(cols, b)
+        except PplBudget:
+            pass
     flip = [F.sign(bi) < 0 for bi in b]
     # tableau rows: [a_i1 .. a_ik | e_i | b_i], all rows with b_i >= 0
     T = []
@@ -194,85 +200,6 @@ def phase1(cols: Sequence[Sequence[Any]], b: Sequence[Any], F: Field):
         return "feasible", mu
     # y_i = 1 - (reduced cost of artificial i), undo the row flips
     y = [F.simplify((F.one() - r[k + i]) * (-1 if flip[i] else 1)) for i in range(m)]
-    return "infeasible", y
-
-
-def _phase1_rational(cols: Sequence[Sequence[Any]], b: Sequence[Any]):
-    """Revised simplex over fmpq: pricing is one fmpq_mat product (in C) per pivot.
-
-    Dantzig's rule, switching to Bland's rule (which cannot cycle) after 50 pivots without
-    progress of the objective.
-    """
-
-    m, k = len(b), len(cols)
-    q0, q1 = flint.fmpq(0), flint.fmpq(1)
-    sgn = [-1 if to_fmpq(bi) < 0 else 1 for bi in b]
-    A = flint.fmpq_mat(m, k, [to_fmpq(cols[j][i]) for i in range(m) for j in range(k)])
-    A = flint.fmpq_mat(m, m, [flint.fmpq(sgn[i]) if i == t else q0 for i in range(m) for t in range(m)]) * A
-    xB = [to_fmpq(b[i]) * sgn[i] for i in range(m)]
-    Binv = [[q1 if i == t else q0 for t in range(m)] for i in range(m)]
-    basis = [k + i for i in range(m)]  # artificial i has column e_i and cost 1
-    stall, bland = 0, False
-    obj = sum(xB, q0)
-
-    def column(j):
-        if j >= k:
-            return [q1 if i == j - k else q0 for i in range(m)]
-        return [A[i, j] for i in range(m)]
-
-    while True:
-        cB = [q1 if bj >= k else q0 for bj in basis]
-        y = [sum((cB[t] * Binv[t][i] for t in range(m)), q0) for i in range(m)]
-        yA = (flint.fmpq_mat(1, m, y) * A).entries()
-        # reduced costs: structural -y.A_j, artificial i: 1 - y_i
-        enter, best = None, q0
-        for j in range(k):
-            rj = -yA[j]
-            if rj < 0 and (enter is None or (rj < best and not bland)):
-                enter, best = j, rj
-                if bland:
-                    break
-        if enter is None or not bland:
-            for i in range(m):
-                ri = q1 - y[i]
-                if ri < 0 and (enter is None or (ri < best and not bland)):
-                    enter, best = k + i, ri
-                    if bland:
-                        break
-        if enter is None:
-            break
-        col = column(enter)
-        d = [sum((Binv[i][t] * col[t] for t in range(m)), q0) for i in range(m)]
-        leave = None
-        for i in range(m):
-            if d[i] > 0:
-                ratio = xB[i] / d[i]
-                if leave is None or ratio < lr or (ratio == lr and basis[i] < basis[leave]):
-                    leave, lr = i, ratio
-        if leave is None:  # pragma: no cover - phase I is bounded below
-            raise AssertionError("phase-I simplex unbounded")
-        piv = d[leave]
-        Binv[leave] = [x / piv for x in Binv[leave]]
-        xB[leave] = xB[leave] / piv
-        for i in range(m):
-            if i != leave and d[i] != 0:
-                f = d[i]
-                Binv[i] = [x - f * z for x, z in zip(Binv[i], Binv[leave])]
-                xB[i] = xB[i] - f * xB[leave]
-        basis[leave] = enter
-        new_obj = sum((xB[i] for i in range(m) if basis[i] >= k), q0)
-        stall = stall + 1 if new_obj == obj else 0
-        obj = new_obj
-        if stall > 50:
-            bland = True
-    if obj == 0:
-        mu = [q0] * k
-        for i, bj in enumerate(basis):
-            if bj < k:
-                mu[bj] = xB[i]
-        return "feasible", mu
-    cB = [q1 if bj >= k else q0 for bj in basis]
-    y = [sum((cB[t] * Binv[t][i] for t in range(m)), q0) * sgn[i] for i in range(m)]
     return "infeasible", y
 
 

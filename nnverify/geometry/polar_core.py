@@ -17,14 +17,11 @@ import numpy as np
 import nnverify.geometry.ppl as _ppl
 import nnverify.geometry.ppl_faces as _ppl_faces
 from nnverify.certify.delta import PolarCertificate, PolygonCertificate
-from nnverify.errors import SolverFailure
 from nnverify.geometry._types import PolarMax, UnboundedCell
 from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
-from nnverify.geometry.polar_dual import dual_enumerate
 from nnverify.geometry.polar_exact import (
     ExactSystem,
     ExactUnbounded,
-    HullResult,
     argmax_norm,
     exact_hull,
 )
@@ -137,36 +134,14 @@ def solve_exact(
             pass  # beyond PPL's count budget (faces): the exact gift-wrapping below decides
     if sys is None:
         sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf)
-    dual = None
-    if kind == "rational" and m >= 7 and sys.n > 8 * m:
-        # highly degenerate high-dimensional inputs: LP-proposed vertices + polar-hull proof
-
-        try:
-            dual = dual_enumerate(sys)
-        except (SolverFailure, ExactUnbounded, ValueError, IndexError):
-            dual = None
-    if dual is not None:
-
-        res = HullResult(dual["facets"])
-    else:
-        try:
-            res = exact_hull(sys)
-        except ExactUnbounded as exc:
-            raise _unbounded(where, str(exc)) from None
+    try:
+        res = exact_hull(sys)
+    except ExactUnbounded as exc:
+        raise _unbounded(where, str(exc)) from None
     facets = res.facets
     if m == 2:
         facets = _ccw(facets, arith)
     k, vsq, _ = argmax_norm(facets, arith)
-    dual_cert = None
-    if dual is not None:
-        pos = {id(f): i for i, f in enumerate(facets)}
-        old = dual["facets"]
-        remap = [pos[id(f)] for f in old]
-        dual_cert = (
-            tuple((idx_j, tuple(sorted(remap[t] for t in S))) for idx_j, S in dual["dual"]),
-            {tuple(sorted(remap[t] for t in key)): tuple((nrm, tuple(sorted(remap[t] for t in tg))) for nrm, tg in val)
-             for key, val in dual["dual_faces"].items()},
-        )
     idx = list(index)
     V = np.array([f.normal_f for f in facets])
     facet_sets = tuple(tuple(idx[j] for j in f.tight) for f in facets)
@@ -187,10 +162,8 @@ def solve_exact(
             value_sq=vsq,
             arithmetic=kind,
             numeric_decisions=bool(arith.numeric_decisions),
-            dual=None if dual_cert is None else tuple((idx[j], S) for j, S in dual_cert[0]),
-            dual_faces=None if dual_cert is None else dual_cert[1],
         )
-    float_agrees = (res.guide_rejected == 0 and res.wraps == 0) if dual is None else None
+    float_agrees = res.guide_rejected == 0 and res.wraps == 0
     return CoreResult(
         value=float(np.sqrt(arith.to_float(vsq))),
         value_sq_exact=vsq,
@@ -202,8 +175,7 @@ def solve_exact(
         facets=facet_sets,
         active=tuple(sorted(idx[j] for j in active)),
         certificate=cert,
-        method=(f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)"
-                if dual is None else f"exact (LP-proposed vertices verified exactly, completeness by the polar hull: {len(dual['dual'])} facets of conv(vertices))"),
+        method=f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)",
         float_agrees=float_agrees,
         numeric_decisions=bool(arith.numeric_decisions),
     )

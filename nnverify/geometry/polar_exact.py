@@ -76,18 +76,6 @@ class ExactSystem:
         self.absh = np.abs(self.hf)
         self.c = (2 * self.m + 8) * U53
         self._q: dict[int, tuple] = {}
-        self._ints: dict[int, tuple] | None = {} if arith.kind == "rational" else None
-
-    def _int_row(self, j: int) -> tuple:
-        v = self._ints.get(j)
-        if v is None:
-            r, hj = self.G[j], self.h[j]
-            den = int(hj.q)
-            for c in r:
-                den = _lcm(den, int(c.q))
-            v = (tuple(int(c.p) * (den // int(c.q)) for c in r), int(hj.p) * (den // int(hj.q)))
-            self._ints[j] = v
-        return v
 
     # -- exact helpers -------------------------------------------------------------------
     def q(self, j: int) -> tuple:
@@ -99,23 +87,11 @@ class ExactSystem:
             self._q[j] = v
         return v
 
-    def exact_slack_sign(self, j: int, a: tuple, a_int: tuple | None = None) -> int:
-        if a_int is not None:
-            num, den = a_int
-            gi, hi = self._int_row(j)
-            return _sgn(hi * den - sum(x * y for x, y in zip(gi, num)))
+    def exact_slack_sign(self, j: int, a: tuple) -> int:
         s = self.h[j]
         for gk, ak in zip(self.G[j], a):
             s = s - gk * ak
         return self.arith.sign(s)
-
-    def _a_int(self, a: tuple):
-        if self._ints is None:
-            return None
-        den = 1
-        for c in a:
-            den = _lcm(den, int(c.q))
-        return tuple(int(c.p) * (den // int(c.q)) for c in a), den
 
     # -- filtered predicates -------------------------------------------------------------
     def classify(self, a: tuple, af: np.ndarray | None = None) -> tuple[bool, tuple[int, ...], int | None]:
@@ -131,10 +107,9 @@ class ExactSystem:
         if bad.size:
             return False, (), int(bad[0])
         und = np.flatnonzero(v <= e)
-        a_int = self._a_int(a)
         tight = []
         for j in und.tolist():
-            s = self.exact_slack_sign(j, a, a_int)
+            s = self.exact_slack_sign(j, a)
             if s < 0:
                 return False, (), j
             if s == 0:
@@ -168,7 +143,6 @@ class ExactSystem:
                     out.append((False, ()))
                     continue
                 a = normals[s0 + c]
-                a_int = self._a_int(a)
                 tight = []
                 ok = True
                 kn = set(known[s0 + c]) if known is not None else ()
@@ -176,7 +150,7 @@ class ExactSystem:
                     if j in kn:
                         tight.append(j)
                         continue
-                    sg = self.exact_slack_sign(j, a, a_int)
+                    sg = self.exact_slack_sign(j, a)
                     if sg < 0:
                         ok = False
                         break
@@ -237,16 +211,6 @@ def nkey(a: tuple) -> tuple:
         return tuple((int(c.p), int(c.q)) for c in a)
     except (AttributeError, TypeError):  # field elements (one common field per problem)
         return tuple(exact_key(c) for c in a)
-
-
-def _lcm(a: int, b: int) -> int:
-    import math
-
-    return a * b // math.gcd(a, b)
-
-
-def _sgn(x: int) -> int:
-    return (x > 0) - (x < 0)
 
 
 @dataclass
