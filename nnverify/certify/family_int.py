@@ -114,6 +114,10 @@ def int_normals(vecs, m: int) -> IntRows:
     F = len(vecs)
     if not F:
         return IntRows([], [], m)
+    sample = [tuple(_fq(c) for c in v) for v in vecs[:: max(1, F // 8)]]
+    if math.lcm(*_per_row(sample)[1]).bit_length() > 40:  # a long common denominator: per row
+        E, d = _per_row([tuple(_fq(c) for c in v) for v in vecs])
+        return IntRows(E, d, m)
     M = flint.fmpq_mat(F, m, list(itertools.chain.from_iterable(vecs)))
     N, D = M.numer_denom()
     D = int(D)
@@ -124,8 +128,17 @@ def int_normals(vecs, m: int) -> IntRows:
             return IntRows(None, None, m, En.reshape(F, m), np.full(F, D, dtype=np.int64))
         flat = list(map(int, ent))
         return IntRows([flat[i:i + m] for i in range(0, F * m, m)], [D] * F, m)
-    E, d = _per_row([tuple(M[k, i] for i in range(m)) for k in range(F)])
+    E, d = _per_row([tuple(_fq(c) for c in v) for v in vecs])
     return IntRows(E, d, m)
+
+
+def _fq(c) -> flint.fmpq:
+    """fmpq or int as fmpq; TypeError for anything else (the generic path converts it)."""
+    if isinstance(c, flint.fmpq):
+        return c
+    if isinstance(c, (int, flint.fmpz)) and not isinstance(c, bool):
+        return flint.fmpq(c)
+    raise TypeError(f"not an exact rational: {type(c).__name__}")
 
 
 def int_rows(raw, m: int, *, voronoi: bool) -> IntRows:
@@ -174,24 +187,46 @@ def _pairs(R: IntRows, N: IntRows, where: str) -> tuple[np.ndarray, np.ndarray]:
             ks.append(k + s)
             js.append(j)
     else:
-        Am = flint.fmpz_mat(n, m, [x for r in R.A for x in r])
-        bm = flint.fmpz_mat(n, 1, R.b)
-        E, d = N.A, N.b
-        step = max(1, 200_000 // max(n, 1))
-        for s in range(0, F, step):
-            Ec, dc = E[s:s + step], d[s:s + step]
-            c = len(Ec)
-            D = Am * flint.fmpz_mat(m, c, [Ec[k][i] for i in range(m) for k in range(c)]) - bm * flint.fmpz_mat(1, c, dc)
-            sg = np.array([(x > 0) - (x < 0) for x in D.entries()], dtype=np.int8).reshape(n, c)
-            if np.any(sg > 0):
-                j, k = (int(x) for x in np.argwhere(sg > 0)[0])
-                raise CertificateRejected(f"{where}: facet {s + k}: point position {j} lies strictly outside the claimed facet")
-            k, j = np.nonzero(sg.T == 0)
-            ks.append(k + s)
-            js.append(j)
+        return _pairs_filtered(R, N, where)
     if not ks:
         return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
     return np.concatenate(ks), np.concatenate(js)
+
+
+def _pairs_filtered(R: IntRows, N: IntRows, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_pairs` for large integers: floats with a rigorous error bound decide every
+    entry whose sign they fix, Python integers decide the rest (the tight pairs among them)."""
+    n, F, m = R.n, N.n, R.m
+    A, b, E, d = R.A, R.b, N.A, N.b
+    with np.errstate(all="ignore"):
+        Af = np.array([[float(x) for x in r] for r in A], dtype=float).reshape(n, m)
+        bf = np.array([float(x) for x in b], dtype=float)
+        Ef = np.array([[float(x) for x in r] for r in E], dtype=float).reshape(F, m)
+        df = np.array([float(x) for x in d], dtype=float)
+    finite = all(np.isfinite(X).all() for X in (Af, bf, Ef, df))
+    u = (2 * m + 10) * _U
+    ks, js = [], []
+    step = max(1, 2_000_000 // max(n, 1))
+    for s in range(0, F, step):
+        if finite:
+            with np.errstate(all="ignore"):
+                val = Ef[s:s + step] @ Af.T - np.outer(df[s:s + step], bf)
+                bound = u * (np.abs(Ef[s:s + step]) @ np.abs(Af).T + np.outer(np.abs(df[s:s + step]), np.abs(bf)))
+            if not np.isfinite(bound).all():
+                val, bound = np.zeros((min(step, F - s), n)), np.full((min(step, F - s), n), np.inf)
+        else:
+            val, bound = np.zeros((min(step, F - s), n)), np.full((min(step, F - s), n), np.inf)
+        if np.any(val > bound):
+            k, j = (int(x) for x in np.argwhere(val > bound)[0])
+            raise CertificateRejected(f"{where}: facet {s + k}: point position {j} lies strictly outside the claimed facet")
+        for k, j in np.argwhere(val >= -bound).tolist():
+            x = sum(p * q for p, q in zip(A[j], E[s + k])) - b[j] * d[s + k]
+            if x > 0:
+                raise CertificateRejected(f"{where}: facet {s + k}: point position {j} lies strictly outside the claimed facet")
+            if x == 0:
+                ks.append(s + k)
+                js.append(j)
+    return np.array(ks, dtype=np.intp), np.array(js, dtype=np.intp)
 
 
 def _claimed(claims, keys: np.ndarray, where: str) -> tuple[np.ndarray, np.ndarray]:

@@ -11,7 +11,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import flint
 import numpy as np
 
 import nnverify.geometry.ppl as _ppl
@@ -34,7 +33,6 @@ from nnverify.geometry.polar_float import (
 )
 from nnverify.numbers.backends import make_arith
 from nnverify.numbers.exact import fmpq_from_float
-from nnverify.tolerances import ARGMAX_PREFILTER_RTOL
 
 __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
 
@@ -210,14 +208,9 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str, ints: tuple
         facet_rows = res.facet_rows
     F = len(verts)
     V = res.vertices_float if m != 2 else res.vertices_float[order]
-    est = np.einsum("ij,ij->i", V, V)
-    top = float(est.max()) if F else 0.0
-    cand = range(F) if not (np.isfinite(top) and top > 0) else np.flatnonzero(est >= top * (1 - ARGMAX_PREFILTER_RTOL)).tolist()
-    k, vsq = None, None
-    for i in cand:
-        v2 = sum((c * c for c in verts[i]), flint.fmpq(0))
-        if vsq is None or v2 > vsq:
-            k, vsq = i, v2
+    k, vsq = res.argmax, res.value_sq
+    if m == 2:
+        k = pos[k]
     facet_sets = tuple(labeled)
     cert, how = None, "primal"
     if certify:

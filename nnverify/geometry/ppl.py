@@ -83,6 +83,10 @@ class PplPolar:
         Float images of the vertices.
     tight_labels : tuple of tuple of int or None
         ``tight`` with every position j replaced by ``labels[j]`` (when labels were given).
+    argmax : int
+        The first vertex of largest norm (exact integer comparison).
+    value_sq : fmpq or None
+        Its squared norm.
     """
 
     vertices: list
@@ -91,6 +95,8 @@ class PplPolar:
     facet_rows: tuple
     vertices_float: np.ndarray
     tight_labels: tuple | None = None
+    argmax: int = 0
+    value_sq: Any = None
 
 
 def _lcm_den(vals) -> int:
@@ -261,19 +267,27 @@ def _pairs(A: list[list[int]], b: list[int], E: list[int], d: list[int], m: int)
             k, j = np.nonzero((En[s:s + step] @ An.T) == np.outer(dn[s:s + step], bn))
             ks.append(k + s)
             js.append(j)
-    else:
-        Am = flint.fmpz_mat(n, m, [x for r in A for x in r])
-        bm = flint.fmpz_mat(n, 1, b)
-        step = max(1, 500_000 // max(n, 1))
+    else:  # large integers: floats with a rigorous error bound sort out the clearly slack pairs
+        with np.errstate(all="ignore"):
+            Af = np.array([[float(x) for x in r] for r in A], dtype=float).reshape(n, m)
+            bf = np.array([float(x) for x in b], dtype=float)
+            Ef = np.array([float(x) for x in E], dtype=float).reshape(F, m)
+            df = np.array([float(x) for x in d], dtype=float)
+        u = (2 * m + 16) * 2.0 ** -53
+        step = max(1, 2_000_000 // max(n, 1))
         for s in range(0, F, step):
-            c = min(step, F - s)
-            Em = flint.fmpz_mat(c, m, E[s * m:(s + c) * m]).transpose()
-            D = Am * Em - bm * flint.fmpz_mat(1, c, d[s:s + c])
-            t = np.flatnonzero(np.array([x == 0 for x in D.entries()], dtype=bool))
-            k, j = t % c + s, t // c
-            o = np.lexsort((j, k))
-            ks.append(k[o])
-            js.append(j[o])
+            with np.errstate(all="ignore"):
+                val = Ef[s:s + step] @ Af.T - np.outer(df[s:s + step], bf)
+                bound = u * (np.abs(Ef[s:s + step]) @ np.abs(Af).T + np.outer(df[s:s + step], np.abs(bf)))
+            near = np.abs(val) <= bound
+            near |= ~np.isfinite(bound) | ~np.isfinite(val)
+            k_, j_ = [], []
+            for k, j in np.argwhere(near).tolist():
+                if sum(p * q for p, q in zip(A[j], E[(s + k) * m:(s + k + 1) * m])) == b[j] * d[s + k]:
+                    k_.append(s + k)
+                    j_.append(j)
+            ks.append(np.array(k_, dtype=np.intp))
+            js.append(np.array(j_, dtype=np.intp))
     if not ks:
         return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
     return np.concatenate(ks), np.concatenate(js)
@@ -342,7 +356,25 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any], *, ints: tuple | None = 
         if lab.shape != (n,) or (n > 1 and np.any(np.diff(lab) <= 0)):
             raise PplBudget("row labels must be increasing, one per row")
         tl = tuple(map(tuple, _groups(ks, lab[js], F)))
-    return PplPolar(verts, tight, tuple(active), facet_rows, Vf, tl)
+    k, vsq = _largest(En, E, d, m)
+    return PplPolar(verts, tight, tuple(active), facet_rows, Vf, tl, k, vsq)
+
+
+def _largest(En: np.ndarray | None, E: list[int], d: list[int], m: int) -> tuple[int, Any]:
+    """(first k maximising ||e_k||^2 / d_k^2, that value) in exact integers."""
+    F = len(d)
+    if not F:
+        return 0, None
+    if En is not None and len(set(d)) == 1 and int(np.abs(En).max()) ** 2 * m < _I64:
+        n2 = np.einsum("ij,ij->i", En.reshape(F, m), En.reshape(F, m))
+        k = int(np.argmax(n2))
+        return k, flint.fmpq(int(n2[k]), d[0] * d[0])
+    best_k, best = 0, None
+    for k in range(F):
+        v = flint.fmpq(sum(x * x for x in E[k * m:(k + 1) * m]), d[k] * d[k])
+        if best is None or v > best:
+            best_k, best = k, v
+    return best_k, best
 
 
 def cone_direction(rows: Sequence[Sequence[Any]], m: int):
