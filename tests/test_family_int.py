@@ -147,3 +147,17 @@ def _field_phase1(cols, b, field):
         return phase1(cols, b, field)
     finally:
         engine.PPL_MAX_ENTRIES = old
+
+
+def test_greedy_pick_stays_inside_each_set():
+    # a rank-1 set (all rows parallel) and a full set: the pick for the first must not borrow
+    # rows of the data outside it, else a singular tight set could be "proven" regular
+    Af = np.array([[1.0, 0.0], [2.0, 0.0], [0.0, 1.0], [3.0, 0.0], [np.nan, 0.0]])
+    sets = [[1, 3], [0, 1, 2, 3], [2, 4]]  # different lengths: the shorter ones are padded
+    sub = fi._greedy_batched(Af, sets, 2)
+    for S, pick in zip(sets, sub.tolist()):
+        assert set(pick) <= set(S)
+    assert not fi._nonsingular_float(Af[sub[:1]])[0]
+    R = fi.IntRows([[1, 0], [2, 0], [0, 1], [3, 0]], [1, 1, 1, 1], 2)
+    with pytest.raises(fi.CertificateRejected, match="do not span"):
+        fi._full_rank(R, [[0, 1, 3]], [0], 2, "t")

@@ -295,7 +295,10 @@ def _greedy_batched(Af: np.ndarray, sets: list[list[int]], m: int) -> np.ndarray
             v = Z[B, k] / np.sqrt(np.where(top > 0, top, 1.0))[:, None]
             Z = Z - np.einsum("bl,bm->blm", np.einsum("blm,bm->bl", Z, v), v)
             Z[B, k] = 0.0
-    return np.take_along_axis(idx, out, axis=1)
+    got = np.take_along_axis(idx, out, axis=1)
+    # a pad picked (the set has rank < m in floats): use the set's first row instead, so that
+    # only rows OF the set are ever tested (a repeated row makes the matrix singular)
+    return np.where(got < 0, idx[:, :1], got)
 
 
 def _full_rank(R: IntRows, tights: list[list[int]], which: list[int], m: int, where: str) -> None:
