@@ -95,15 +95,12 @@ def _int64(vals) -> np.ndarray | None:
 
 
 def _per_row(vecs) -> tuple[list[list[int]], list[int]]:
+    """Integer rows and denominators, one fmpq vector at a time (flint's lcm and scaling)."""
     E, d = [], []
     for v in vecs:
-        dk = 1
-        for c in v:
-            q = int(c.q)
-            if q != 1:
-                dk = dk * q // math.gcd(dk, q)
-        E.append([int(c.p) * (dk // int(c.q)) for c in v])
-        d.append(dk)
+        N, D = flint.fmpq_mat(1, len(v), list(v)).numer_denom()
+        E.append(list(map(int, N.entries())))
+        d.append(int(D))
     return E, d
 
 
@@ -159,13 +156,26 @@ def int_rows(raw, m: int, *, voronoi: bool) -> IntRows:
 
 
 def max_norm_sq_int(N: IntRows):
-    """max ||e_k / d_k||^2 over the normals, exactly (an fmpq)."""
+    """max ||e_k / d_k||^2 over the normals, exactly (an fmpq).  Large integers: float
+    estimates (relative error < 2^-40, checked finite and normal) discard every k more than
+    1e-9 below the largest estimate, which cannot be the maximum; the rest compare exactly."""
     if N.An is not None and N.n and int(N.bn.min()) == int(N.bn.max()) and int(np.abs(N.An).max()) ** 2 * N.m < _I62:
         n2 = np.einsum("ij,ij->i", N.An, N.An)
         return flint.fmpq(int(n2.max()), int(N.bn[0]) ** 2)
+    E, d = N.A, N.b
+    cand = range(N.n)
+    try:
+        Ef = np.array([[float(x) for x in e] for e in E], dtype=float).reshape(N.n, N.m)
+        Ef /= np.array([float(x) for x in d], dtype=float)[:, None]
+        with np.errstate(all="ignore"):
+            est = np.einsum("ij,ij->i", Ef, Ef)
+        if est.size and np.all(np.isfinite(est)) and 1e-250 < est.max() < 1e250:
+            cand = np.flatnonzero(est >= est.max() * (1 - 1e-9)).tolist()
+    except OverflowError:  # an integer beyond the float range: compare all exactly
+        pass
     best = None
-    for e, dk in zip(N.A, N.b):
-        v = flint.fmpq(sum(x * x for x in e), dk * dk)
+    for k in cand:
+        v = flint.fmpq(sum(x * x for x in E[k]), d[k] * d[k])
         if best is None or v > best:
             best = v
     return best

@@ -369,8 +369,17 @@ def _largest(En: np.ndarray | None, E: list[int], d: list[int], m: int) -> tuple
         n2 = np.einsum("ij,ij->i", En.reshape(F, m), En.reshape(F, m))
         k = int(np.argmax(n2))
         return k, flint.fmpq(int(n2[k]), d[0] * d[0])
+    cand = range(F)  # float estimates discard the clearly smaller ones (relative error < 2^-40)
+    try:
+        Ef = np.array([float(x) for x in E], dtype=float).reshape(F, m) / np.array([float(x) for x in d])[:, None]
+        with np.errstate(all="ignore"):
+            est = np.einsum("ij,ij->i", Ef, Ef)
+        if np.all(np.isfinite(est)) and 1e-250 < est.max() < 1e250:
+            cand = np.flatnonzero(est >= est.max() * (1 - 1e-9)).tolist()
+    except OverflowError:  # an integer beyond the float range: compare all exactly
+        pass
     best_k, best = 0, None
-    for k in range(F):
+    for k in cand:
         v = flint.fmpq(sum(x * x for x in E[k * m:(k + 1) * m]), d[k] * d[k])
         if best is None or v > best:
             best_k, best = k, v
