@@ -20,6 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import nnverify.geometry.ppl as engine
+import nnverify.geometry.ppl_lp as ppl_lp
 from nnverify.certify.delta import verify_delta_certificate, verify_polar_certificate
 from nnverify.errors import NotCertified
 from nnverify.geometry.actionset import action_set, load_action_set
@@ -228,11 +229,11 @@ def test_budget_is_a_count():
     with pytest.raises(engine.PplBudget):
         engine.polar(rows * (engine.PPL_MAX_ENTRIES // 4), [flint.fmpq(1)] * (len(rows) * (engine.PPL_MAX_ENTRIES // 4)))
     with pytest.raises(engine.PplBudget):
-        engine.cone_direction([], 2)
+        ppl_lp.cone_direction([], 2)
 
 
 def test_zero_rows_give_a_direction_without_calling_ppl():
-    c = engine.cone_direction([(flint.fmpq(0), flint.fmpq(0))], 2)
+    c = ppl_lp.cone_direction([(flint.fmpq(0), flint.fmpq(0))], 2)
     assert c == (flint.fmpq(1), flint.fmpq(0))
 
 

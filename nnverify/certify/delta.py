@@ -12,12 +12,7 @@ import numpy as np
 
 from nnverify.certify._types import PolarCertificate, PolygonCertificate
 from nnverify.certify.family import check_rational_family, max_norm_sq
-from nnverify.certify.family_int import (
-    check_int_family,
-    int_normals,
-    int_rows,
-    max_norm_sq_int,
-)
+from nnverify.certify.delta_int import face_ridges_rational, verify_rational
 from nnverify.certify.polygon import verify_polygon
 from nnverify.errors import CertificateRejected, InvalidInput
 from nnverify.numbers.exact import (
@@ -240,6 +235,11 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
                 raise CertificateRejected(f"{where}: facet {k}: the ridge on points {R} lies in no other listed facet")
 
 
+def _recurse(num: _Num):
+    """The face recursion for :mod:`nnverify.certify.delta_int` (ridges of a face, verified)."""
+    return lambda T, faces, q_of, memo, where: _face_ridges(T, faces, q_of, num, memo, where)
+
+
 def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
     """Facets (as point sets) of the face conv{q_t : t in T}, verified from ``faces``."""
     T = tuple(sorted(T))
@@ -249,7 +249,7 @@ def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
     if claimed is None:
         raise CertificateRejected(f"{where}: the non-simplicial face on points {T} has no facet list in the certificate")
     if num.kind == "rational":
-        got = _face_ridges_rational(T, claimed, faces, q_of, num, memo, where)
+        got = face_ridges_rational(T, claimed, faces, q_of, memo, where, _recurse(num))
         if got is not None:
             memo[T] = got
             return got
@@ -263,38 +263,6 @@ def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
     _check_family(data, [(tuple(b), tuple(S)) for b, S in claimed], faces, q_of, num, memo, f"{where} > face {T[:6]}...")
     memo[T] = [tuple(sorted(S)) for _, S in claimed]
     return memo[T]
-
-
-def _face_ridges_rational(T, claimed, faces, q_of, num: _Num, memo: dict, where: str):
-    """The rational face check on integer matrices: the local chart (pivot columns of the
-    differences to q_{T[0]}, centred at the centroid) by flint's exact matrices, then the
-    face's facet family by :func:`nnverify.certify.family_int.check_int_family`.  None for a
-    face of dimension < 2 or non-fmpq numbers (the generic path decides)."""
-    q = [q_of(t) for t in T]
-    m = len(q[0])
-    try:
-        Q = flint.fmpq_mat(len(T), m, [c for r in q for c in r])
-    except TypeError:
-        return None
-    Dm = flint.fmpq_mat(len(T) - 1, m, [Q[i, k] - Q[0, k] for i in range(1, len(T)) for k in range(m)])
-    R, rk = Dm.rref()
-    K = [next(c for c in range(m) if R[i, c] != 0) for i in range(rk)]
-    if len(K) < 2:
-        return None
-    cnt = flint.fmpq(len(T))
-    cen = [sum((Q[i, k] for i in range(len(T))), flint.fmpq(0)) / cnt for k in K]
-    Y = [tuple(Q[i, k] - c for k, c in zip(K, cen)) for i in range(len(T))]
-    normals = [b for b, _ in claimed]
-    if any(len(b) != len(K) for b in normals):
-        raise CertificateRejected(f"{where} > face {T[:6]}...: a local normal has the wrong length")
-    try:
-        N = int_normals(normals, len(K))
-    except TypeError:
-        return None
-    check_int_family(int_rows(Y, len(K), voronoi=False), np.asarray(T, dtype=np.int64), N, [S for _, S in claimed],
-                     len(K), f"{where} > face {T[:6]}...",
-                     lambda k, S: _face_ridges(S, faces, q_of, num, memo, f"{where} > face {T[:6]}...: facet {k}"))
-    return [tuple(sorted(S)) for _, S in claimed]
 
 
 def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str = "points"):
@@ -363,7 +331,7 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
         return v
 
     if kind == "rational" and m >= 2:
-        got = _verify_rational(certificate, index, exact_row, q_of, num, conv, form, m)
+        got = verify_rational(certificate, index, exact_row, q_of, conv, form, m, _recurse(num))
         if got is not None:
             return got
     facets = [(tuple(map(conv, a)), tuple(T)) for a, T in certificate.facets]
@@ -385,62 +353,6 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
                   for k, v in (certificate.dual_faces or {}).items()}
         _check_family(ddata, dual, dfaces, lambda k: A[k], num, {}, "certificate (dual)")
     best = _checked_argmax(facets, certificate, num, conv, kind, m=m, scaled=scaled)
-    return best
-
-
-def _verify_rational(certificate: PolarCertificate, index, exact_row, q_of, num: _Num, conv, form: str, m: int):
-    """The rational certificate on integer matrices (:mod:`nnverify.certify.family_int`): the
-    data and the normals are turned into integers once, the dual family reuses both (its
-    points are the normals, its normals the q_j of the data).  None when a number is not an
-    fmpq or int (the generic path converts it)."""
-    for k, (a, _) in enumerate(certificate.facets):
-        if len(a) != m:
-            raise CertificateRejected(f"certificate: facet {k} has a normal of length {len(a)}, expected {m}")
-    normals = [a for a, _ in certificate.facets]
-    try:
-        R = int_rows([exact_row(j) for j in index], m, voronoi=form == "voronoi")
-        N = int_normals(normals, m)
-    except TypeError:
-        return None
-    if not normals:
-        raise CertificateRejected("certificate: the certificate lists no facet")
-    keys = np.asarray(index, dtype=np.int64)
-
-    def local(faces_in):
-        return {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in (faces_in or {}).items()}
-
-    faces, memo = local(certificate.faces), {}
-    check_int_family(R, keys, N, [T for _, T in certificate.facets], m, "certificate",
-                     lambda k, T: _face_ridges(T, faces, q_of, num, memo, f"certificate: facet {k}"),
-                     closure=certificate.dual is None)
-    if certificate.dual is not None:
-        # dual proof: conv(A) (A = listed normals) has facets with normals q_j, so
-        # {q : <a, q> <= 1, a in A} = conv{q_j} = conv(Q) and A is every vertex of P; the
-        # points of that family are the normals e_k / d_k, its normals the q_j = a_j / b_j
-        pos = {int(j): i for i, j in enumerate(index)}
-        sel = []
-        for j, _ in certificate.dual:
-            if j not in pos:
-                raise CertificateRejected(f"certificate (dual): row {j} is not a point of the data")
-            sel.append(pos[j])
-        dfaces, dmemo, acache = local(certificate.dual_faces), {}, {}
-
-        def a_of(k):
-            if k not in acache:
-                acache[k] = tuple(map(conv, normals[k]))
-            return acache[k]
-
-        check_int_family(N, np.arange(N.n, dtype=np.int64), R.take(sel), [S for _, S in certificate.dual], m,
-                         "certificate (dual)",
-                         lambda k, T: _face_ridges(T, dfaces, a_of, num, dmemo, f"certificate (dual): facet {k}"))
-    best = max_norm_sq_int(N)
-    if not (0 <= certificate.argmax < N.n):
-        raise CertificateRejected("the certificate's argmax index is out of range")
-    e, dk = N.A[certificate.argmax] if N.An is None else N.An[certificate.argmax].tolist(), int(N.b[certificate.argmax]) if N.bn is None else int(N.bn[certificate.argmax])
-    if flint.fmpq(sum(x * x for x in e), dk * dk) != best:
-        raise CertificateRejected("the certificate's argmax is not a vertex of largest norm")
-    if conv(certificate.value_sq) != best:
-        raise CertificateRejected("the certificate's value does not equal the largest squared norm of the vertices")
     return best
 
 

@@ -6,8 +6,9 @@ rational field uses :class:`flint.fmpq`, the algebraic one the exact reals of
 
 The simplex decides  "exists mu >= 0 with sum_j mu_j v_j = b"  exactly (Bland's rule, so it
 terminates); for rational data PPL's exact MIP solver decides instead
-(:func:`nnverify.geometry.ppl_lp.phase1`), the field simplex only beyond PPL's count budget.  With ``b = -sum_j v_j`` feasibility means that ``lambda = mu + 1 > 0`` is a strictly
-positive combination ``sum_j lambda_j v_j = 0``; infeasibility comes with a Farkas vector y,
+(:func:`nnverify.geometry.ppl_lp.phase1`), the field simplex only beyond PPL's count budget.
+With ``b = -sum_j v_j`` feasibility means that ``lambda = mu + 1 > 0`` is a strictly positive
+combination ``sum_j lambda_j v_j = 0``; infeasibility comes with a Farkas vector y,
 ``<y, v_j> <= 0`` for all j and ``<y, b> > 0``, hence ``sum_j <y, v_j> < 0`` and ``y != 0``.
 """
 
@@ -18,7 +19,7 @@ from typing import Any
 
 import flint
 
-from nnverify.geometry import ppl_lp
+import nnverify.geometry.ppl_lp as ppl_lp  # noqa: PLR0402 - a package import would be a circle
 from nnverify.geometry.ppl import PplBudget
 from nnverify.numbers.exact import to_exact, to_fmpq
 from nnverify.numbers.sign import exact_sign

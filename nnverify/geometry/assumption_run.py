@@ -28,6 +28,7 @@ from nnverify.geometry.assumption_exact import rank
 from nnverify.geometry._types import A1Certificate, A1Result
 from nnverify.numbers.exact import fmpq_from_float
 import nnverify.geometry.ppl as ppl
+import nnverify.geometry.ppl_lp as ppl_lp
 
 __all__ = ["EXACT_ONLY_MAX", "run_exact", "run_float"]
 
@@ -131,7 +132,7 @@ def _run_ppl(U, S, *, solver: str, want_margin: bool, t0: float):
     """Rational (A1) through PPL: the cone {c : <c, u_j> <= 0} is {0} iff (A1) holds (else any
     of its rays separates); a minimal spanning subset from candidates (all points of a small
     set; for a large one, positive dependencies over extreme points, see
-    :func:`nnverify.geometry.ppl.spanning_candidates`), reduced greedily with exact cone tests,
+    :func:`nnverify.geometry.ppl_lp.spanning_candidates`), reduced greedily with exact cone tests,
     weights by PPL's exact MIP.  None when beyond PPL's budget (the general path decides)."""
     m, n = U.dimension, len(S)
     if n == 0 or not ppl.within_budget(n, m):
@@ -145,18 +146,18 @@ def _run_ppl(U, S, *, solver: str, want_margin: bool, t0: float):
             # most m exact LPs collect positive dependencies that span R^m: (A1) holds
             P = np.asarray(U.points[1:], dtype=float)
             cand = np.unique(np.argmax(P @ _directions(m).T, axis=0)).tolist()
-            W = ppl.spanning_candidates(rows, cand, m)
+            W = ppl_lp.spanning_candidates(rows, cand, m)
             method = "float-guided (extreme points) + PPL"
         if W is None:
-            c = ppl.cone_direction(rows, m)  # the exact decision over all of U
+            c = ppl_lp.cone_direction(rows, m)  # the exact decision over all of U
             if c is None:
-                W = list(range(n)) if n <= EXACT_ONLY_MAX else ppl.spanning_candidates(rows, list(range(n)), m)
+                W = list(range(n)) if n <= EXACT_ONLY_MAX else ppl_lp.spanning_candidates(rows, list(range(n)), m)
                 if W is None:  # pragma: no cover - cone(U) = R^m, so all of U spans
                     return None
             else:
                 method = "PPL"
         if c is None:
-            cert = ppl.minimal_spanning(rows, W, m)
+            cert = ppl_lp.minimal_spanning(rows, W, m)
             if cert is None:  # pragma: no cover - cone(U) = R^m
                 return None
     except ppl.PplBudget:

@@ -1,0 +1,106 @@
+"""Rational delta certificates checked on integer matrices (for :mod:`nnverify.certify.delta`).
+
+The primal family, the dual family and every non-simplicial face are checked by
+:func:`nnverify.certify.family_int.check_int_family`; ``recurse(T, faces, q_of, memo, where)``
+is the caller's verified face recursion (ridges of the face on points T).  Shares no code with
+the construction.
+"""
+
+from __future__ import annotations
+
+import flint
+import numpy as np
+
+from nnverify.certify._types import PolarCertificate
+from nnverify.certify.family_int import check_int_family, int_normals, int_rows, max_norm_sq_int
+from nnverify.errors import CertificateRejected
+
+__all__ = ["face_ridges_rational", "verify_rational"]
+
+
+def verify_rational(certificate: PolarCertificate, index, exact_row, q_of, conv, form: str, m: int, recurse):
+    """The rational certificate on integer matrices (:mod:`nnverify.certify.family_int`): the
+    data and the normals are turned into integers once, the dual family reuses both (its
+    points are the normals, its normals the q_j of the data).  None when a number is not an
+    fmpq or int (the generic path converts it)."""
+    for k, (a, _) in enumerate(certificate.facets):
+        if len(a) != m:
+            raise CertificateRejected(f"certificate: facet {k} has a normal of length {len(a)}, expected {m}")
+    normals = [a for a, _ in certificate.facets]
+    try:
+        R = int_rows([exact_row(j) for j in index], m, voronoi=form == "voronoi")
+        N = int_normals(normals, m)
+    except TypeError:
+        return None
+    if not normals:
+        raise CertificateRejected("certificate: the certificate lists no facet")
+    keys = np.asarray(index, dtype=np.int64)
+
+    def local(faces_in):
+        return {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in (faces_in or {}).items()}
+
+    faces, memo = local(certificate.faces), {}
+    check_int_family(R, keys, N, [T for _, T in certificate.facets], m, "certificate",
+                     lambda k, T: recurse(T, faces, q_of, memo, f"certificate: facet {k}"),
+                     closure=certificate.dual is None)
+    if certificate.dual is not None:
+        # dual proof: conv(A) (A = listed normals) has facets with normals q_j, so
+        # {q : <a, q> <= 1, a in A} = conv{q_j} = conv(Q) and A is every vertex of P; the
+        # points of that family are the normals e_k / d_k, its normals the q_j = a_j / b_j
+        pos = {int(j): i for i, j in enumerate(index)}
+        sel = []
+        for j, _ in certificate.dual:
+            if j not in pos:
+                raise CertificateRejected(f"certificate (dual): row {j} is not a point of the data")
+            sel.append(pos[j])
+        dfaces, dmemo, acache = local(certificate.dual_faces), {}, {}
+
+        def a_of(k):
+            if k not in acache:
+                acache[k] = tuple(map(conv, normals[k]))
+            return acache[k]
+
+        check_int_family(N, np.arange(N.n, dtype=np.int64), R.take(sel), [S for _, S in certificate.dual], m,
+                         "certificate (dual)",
+                         lambda k, T: recurse(T, dfaces, a_of, dmemo, f"certificate (dual): facet {k}"))
+    best = max_norm_sq_int(N)
+    if not (0 <= certificate.argmax < N.n):
+        raise CertificateRejected("the certificate's argmax index is out of range")
+    e, dk = N.A[certificate.argmax] if N.An is None else N.An[certificate.argmax].tolist(), int(N.b[certificate.argmax]) if N.bn is None else int(N.bn[certificate.argmax])
+    if flint.fmpq(sum(x * x for x in e), dk * dk) != best:
+        raise CertificateRejected("the certificate's argmax is not a vertex of largest norm")
+    if conv(certificate.value_sq) != best:
+        raise CertificateRejected("the certificate's value does not equal the largest squared norm of the vertices")
+    return best
+
+
+def face_ridges_rational(T, claimed, faces, q_of, memo: dict, where: str, recurse):
+    """The rational face check on integer matrices: the local chart (pivot columns of the
+    differences to q_{T[0]}, centred at the centroid) by flint's exact matrices, then the
+    face's facet family by :func:`nnverify.certify.family_int.check_int_family`.  None for a
+    face of dimension < 2 or non-fmpq numbers (the generic path decides)."""
+    q = [q_of(t) for t in T]
+    m = len(q[0])
+    try:
+        Q = flint.fmpq_mat(len(T), m, [c for r in q for c in r])
+    except TypeError:
+        return None
+    Dm = flint.fmpq_mat(len(T) - 1, m, [Q[i, k] - Q[0, k] for i in range(1, len(T)) for k in range(m)])
+    R, rk = Dm.rref()
+    K = [next(c for c in range(m) if R[i, c] != 0) for i in range(rk)]
+    if len(K) < 2:
+        return None
+    cnt = flint.fmpq(len(T))
+    cen = [sum((Q[i, k] for i in range(len(T))), flint.fmpq(0)) / cnt for k in K]
+    Y = [tuple(Q[i, k] - c for k, c in zip(K, cen)) for i in range(len(T))]
+    normals = [b for b, _ in claimed]
+    if any(len(b) != len(K) for b in normals):
+        raise CertificateRejected(f"{where} > face {T[:6]}...: a local normal has the wrong length")
+    try:
+        N = int_normals(normals, len(K))
+    except TypeError:
+        return None
+    check_int_family(int_rows(Y, len(K), voronoi=False), np.asarray(T, dtype=np.int64), N, [S for _, S in claimed],
+                     len(K), f"{where} > face {T[:6]}...",
+                     lambda k, S: recurse(S, faces, q_of, memo, f"{where} > face {T[:6]}...: facet {k}"))
+    return [tuple(sorted(S)) for _, S in claimed]
