@@ -31,13 +31,16 @@ import numpy as np
 
 from nnverify.certify.family import _P, _nonsingular_mod_p, _rank_mod_p
 from nnverify.errors import CertificateRejected
-from nnverify.tolerances import UNDERFLOW_GUARD
+from nnverify.tolerances import ARGMAX_PREFILTER_RTOL, UNDERFLOW_GUARD
 
 __all__ = ["IntRows", "check_int_family", "int_normals", "int_rows", "max_norm_sq_int"]
 
 _I62 = 1 << 62
 _U = 2.0 ** -53
 _HASH = np.random.default_rng(20_240_917)  # fixed: the hash only orders, equality is exact
+# the squared-norm estimates are trusted (relative error far below ARGMAX_PREFILTER_RTOL) only
+# well inside the normal float range
+_NORMAL_LO, _NORMAL_HI = np.sqrt(np.finfo(float).tiny), np.sqrt(np.finfo(float).max)
 
 
 class IntRows:
@@ -169,8 +172,8 @@ def max_norm_sq_int(N: IntRows):
         Ef /= np.array([float(x) for x in d], dtype=float)[:, None]
         with np.errstate(all="ignore"):
             est = np.einsum("ij,ij->i", Ef, Ef)
-        if est.size and np.all(np.isfinite(est)) and 1e-250 < est.max() < 1e250:
-            cand = np.flatnonzero(est >= est.max() * (1 - 1e-9)).tolist()
+        if est.size and np.all(np.isfinite(est)) and _NORMAL_LO < est.max() < _NORMAL_HI:
+            cand = np.flatnonzero(est >= est.max() * (1 - ARGMAX_PREFILTER_RTOL)).tolist()
     except OverflowError:  # an integer beyond the float range: compare all exactly
         pass
     best = None

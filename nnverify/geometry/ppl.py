@@ -28,6 +28,8 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.tolerances import ARGMAX_PREFILTER_RTOL
+
 __all__ = [
     "PPL_MAX_DIM",
     "PPL_MAX_ENTRIES",
@@ -47,6 +49,9 @@ PPL_MAX_DIM = 16
 PPL_MAX_FACES = 2_000
 
 _I64 = 1 << 62
+# the squared-norm estimates are trusted (relative error far below ARGMAX_PREFILTER_RTOL) only
+# well inside the normal float range
+_NORMAL_LO, _NORMAL_HI = np.sqrt(np.finfo(float).tiny), np.sqrt(np.finfo(float).max)
 
 
 class PplBudget(Exception):
@@ -370,8 +375,8 @@ def _largest(En: np.ndarray | None, E: list[int], d: list[int], m: int) -> tuple
         Ef = np.array([float(x) for x in E], dtype=float).reshape(F, m) / np.array([float(x) for x in d])[:, None]
         with np.errstate(all="ignore"):
             est = np.einsum("ij,ij->i", Ef, Ef)
-        if np.all(np.isfinite(est)) and 1e-250 < est.max() < 1e250:
-            cand = np.flatnonzero(est >= est.max() * (1 - 1e-9)).tolist()
+        if np.all(np.isfinite(est)) and _NORMAL_LO < est.max() < _NORMAL_HI:
+            cand = np.flatnonzero(est >= est.max() * (1 - ARGMAX_PREFILTER_RTOL)).tolist()
     except OverflowError:  # an integer beyond the float range: compare all exactly
         pass
     best_k, best = 0, None
