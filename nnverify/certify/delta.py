@@ -12,9 +12,15 @@ import numpy as np
 
 from nnverify.certify._types import PolarCertificate, PolygonCertificate
 from nnverify.certify.family import check_rational_family, max_norm_sq
+from nnverify.certify.delta_int import face_ridges_rational, verify_rational
 from nnverify.certify.polygon import verify_polygon
 from nnverify.errors import CertificateRejected, InvalidInput
-from nnverify.numbers.exact import fmpq_from_float, is_rational, parse_coordinate, to_exact
+from nnverify.numbers.exact import (
+    fmpq_from_float,
+    is_rational,
+    parse_coordinate,
+    to_exact,
+)
 from nnverify.numbers.sign import exact_sign
 from nnverify.tolerances import UNDERFLOW_SLACK
 
@@ -229,6 +235,11 @@ def _check_family(data: _Data, facets, faces, q_of, num: _Num, memo: dict, where
                 raise CertificateRejected(f"{where}: facet {k}: the ridge on points {R} lies in no other listed facet")
 
 
+def _recurse(num: _Num):
+    """The face recursion for :mod:`nnverify.certify.delta_int` (ridges of a face, verified)."""
+    return lambda T, faces, q_of, memo, where: _face_ridges(T, faces, q_of, num, memo, where)
+
+
 def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
     """Facets (as point sets) of the face conv{q_t : t in T}, verified from ``faces``."""
     T = tuple(sorted(T))
@@ -237,6 +248,11 @@ def _face_ridges(T, faces, q_of, num: _Num, memo: dict, where: str):
     claimed = faces.get(T)
     if claimed is None:
         raise CertificateRejected(f"{where}: the non-simplicial face on points {T} has no facet list in the certificate")
+    if num.kind == "rational":
+        got = face_ridges_rational(T, claimed, faces, q_of, memo, where, _recurse(num))
+        if got is not None:
+            memo[T] = got
+            return got
     q = {t: q_of(t) for t in T}
     base = q[T[0]]
     K = num.pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
@@ -303,8 +319,8 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
     if isinstance(certificate, PolygonCertificate):
         if m != 2:
             raise CertificateRejected("a polygon certificate needs 2-D data")
-        return verify_polygon(rows, h, certificate, floats)
-    data = _Data(num, rows, h, floats)
+        return verify_polygon(rows, h, certificate, floats() if callable(floats) else floats)
+    data = _Data(num, rows, h, floats() if callable(floats) and not (kind == "rational" and m >= 2) else None)
     qcache: dict[int, tuple] = {}
 
     def q_of(j: int) -> tuple:
@@ -314,6 +330,10 @@ def verify_polar_certificate(Q: Any, certificate: PolarCertificate, *, form: str
             qcache[j] = v
         return v
 
+    if kind == "rational" and m >= 2:
+        got = verify_rational(certificate, index, exact_row, q_of, conv, form, m, _recurse(num))
+        if got is not None:
+            return got
     facets = [(tuple(map(conv, a)), tuple(T)) for a, T in certificate.facets]
     faces = {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in certificate.faces.items()}
     if certificate.dual is None:
@@ -379,8 +399,9 @@ def _is_action_set(U: Any) -> bool:
     return all(hasattr(U, a) for a in ("points", "exact_points", "arithmetic", "size"))
 
 
-def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, tuple[np.ndarray, np.ndarray] | None]:
-    """(arithmetic, indices of the non-zero rows, exact row j -> tuple, float images or None)."""
+def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, Any]:
+    """(arithmetic, indices of the non-zero rows, exact row j -> tuple, float images: None or a
+    function making them)."""
     floats = None
     if form == "voronoi":
         if not _is_action_set(Q):
@@ -403,11 +424,12 @@ def _read_data(Q: Any, form: str) -> tuple[str, list[int], Any, tuple[np.ndarray
         if Q.size < 1 or any(c != 0 for c in exact_row(0)):
             raise CertificateRejected("verify_delta_certificate: row 0 of the action set is not the zero action")
         if kind == "rational":
-            if Q.exact_points is None:
-                Pf = np.asarray(Q.points[1:], dtype=float)  # float sets: the floats are the exact data
-            else:
-                Pf = np.array([[float(c) for c in exact_row(j)] for j in index], dtype=float).reshape(len(index), -1)
-            floats = (Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf))
+            def floats():  # made only when a float filter is used (not by the integer checks)
+                if Q.exact_points is None:
+                    Pf = np.asarray(Q.points[1:], dtype=float)  # float sets: the floats are the exact data
+                else:
+                    Pf = np.array([[float(c) for c in exact_row(j)] for j in index], dtype=float).reshape(len(index), -1)
+                return Pf, 0.5 * np.einsum("ij,ij->i", Pf, Pf)
         return kind, index, exact_row, floats
     pts = []
     for i, r in enumerate(Q):

@@ -11,18 +11,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import flint
 import numpy as np
 
+import nnverify.geometry.ppl as _ppl
+import nnverify.geometry.ppl_faces as _ppl_faces
 from nnverify.certify.delta import PolarCertificate, PolygonCertificate
-from nnverify.errors import SolverFailure
-from nnverify.geometry._types import UnboundedCell
+from nnverify.geometry._types import PolarMax, UnboundedCell
 from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
-from nnverify.geometry.polar_dual import dual_enumerate
 from nnverify.geometry.polar_exact import (
     ExactSystem,
     ExactUnbounded,
-    HullResult,
     argmax_norm,
     exact_hull,
 )
@@ -33,11 +31,8 @@ from nnverify.geometry.polar_float import (
     float_hull,
     hull2d,
 )
-from nnverify.geometry._types import PolarMax
 from nnverify.numbers.backends import make_arith
 from nnverify.numbers.exact import fmpq_from_float
-import nnverify.geometry.ppl as _ppl
-from nnverify.tolerances import ARGMAX_PREFILTER_RTOL
 
 __all__ = ["CoreResult", "LazyRows", "solve_exact", "solve_float"]
 
@@ -111,11 +106,13 @@ def solve_exact(
     where: str,
     Gf: np.ndarray | None = None,
     hf: np.ndarray | None = None,
+    ints: tuple | None = None,
 ) -> CoreResult:
     """Exact path: float-guided facets, exact verification, exact gift-wrapping closure.
 
     ``G``, ``h`` hold numbers of the back-end's type (fmpq for "rational", sympy otherwise)
-    and may be lazy sequences (see :class:`LazyRows`).
+    and may be lazy sequences (see :class:`LazyRows`); ``ints``: the rational system as
+    primitive integer rows, when the caller has them (handed to PPL).
     """
 
     arith = make_arith(kind)
@@ -130,41 +127,19 @@ def solve_exact(
     if kind == "rational" and _ppl.within_budget(len(G), m):
         # rational data: PPL's double description proposes, the certificate checker proves
         try:
-            return _solve_ppl(G, h, index, form=form, certify=certify, where=where)
+            return _solve_ppl(G, h, index, form=form, certify=certify, where=where, ints=ints)
         except _ppl.PplBudget:
             pass  # beyond PPL's count budget (faces): the exact gift-wrapping below decides
     if sys is None:
         sys = ExactSystem(G, h, arith, Gf=Gf, hf=hf)
-    dual = None
-    if kind == "rational" and m >= 7 and sys.n > 8 * m:
-        # highly degenerate high-dimensional inputs: LP-proposed vertices + polar-hull proof
-
-        try:
-            dual = dual_enumerate(sys)
-        except (SolverFailure, ExactUnbounded, ValueError, IndexError):
-            dual = None
-    if dual is not None:
-
-        res = HullResult(dual["facets"])
-    else:
-        try:
-            res = exact_hull(sys)
-        except ExactUnbounded as exc:
-            raise _unbounded(where, str(exc)) from None
+    try:
+        res = exact_hull(sys)
+    except ExactUnbounded as exc:
+        raise _unbounded(where, str(exc)) from None
     facets = res.facets
     if m == 2:
         facets = _ccw(facets, arith)
     k, vsq, _ = argmax_norm(facets, arith)
-    dual_cert = None
-    if dual is not None:
-        pos = {id(f): i for i, f in enumerate(facets)}
-        old = dual["facets"]
-        remap = [pos[id(f)] for f in old]
-        dual_cert = (
-            tuple((idx_j, tuple(sorted(remap[t] for t in S))) for idx_j, S in dual["dual"]),
-            {tuple(sorted(remap[t] for t in key)): tuple((nrm, tuple(sorted(remap[t] for t in tg))) for nrm, tg in val)
-             for key, val in dual["dual_faces"].items()},
-        )
     idx = list(index)
     V = np.array([f.normal_f for f in facets])
     facet_sets = tuple(tuple(idx[j] for j in f.tight) for f in facets)
@@ -185,10 +160,8 @@ def solve_exact(
             value_sq=vsq,
             arithmetic=kind,
             numeric_decisions=bool(arith.numeric_decisions),
-            dual=None if dual_cert is None else tuple((idx[j], S) for j, S in dual_cert[0]),
-            dual_faces=None if dual_cert is None else dual_cert[1],
         )
-    float_agrees = (res.guide_rejected == 0 and res.wraps == 0) if dual is None else None
+    float_agrees = res.guide_rejected == 0 and res.wraps == 0
     return CoreResult(
         value=float(np.sqrt(arith.to_float(vsq))),
         value_sq_exact=vsq,
@@ -200,8 +173,7 @@ def solve_exact(
         facets=facet_sets,
         active=tuple(sorted(idx[j] for j in active)),
         certificate=cert,
-        method=(f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)"
-                if dual is None else f"exact (LP-proposed vertices verified exactly, completeness by the polar hull: {len(dual['dual'])} facets of conv(vertices))"),
+        method=f"exact ({res.guide_used} facets from the float hull, {res.guide_rejected} rejected, {res.wraps} by exact gift-wrapping)",
         float_agrees=float_agrees,
         numeric_decisions=bool(arith.numeric_decisions),
     )
@@ -211,11 +183,12 @@ def _fmpq_float(c) -> float:
     return int(c.p) / int(c.q)
 
 
-def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResult:
+def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str, ints: tuple | None = None) -> CoreResult:
     """Rational path through PPL (:mod:`nnverify.geometry.ppl`): vertices of the polar from the
     double description, the certificate in the cheapest form the checker accepts."""
 
-    res = _ppl.polar(G, h)
+    idx = list(index)
+    res = _ppl.polar(G, h, ints=ints, labels=idx)
     if isinstance(res, tuple):
         ray = np.array([float(c) for c in res[1]])
         ray = ray / (np.linalg.norm(ray) or 1.0)
@@ -223,30 +196,25 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
                                 "half-space through 0), so the cell is unbounded: it contains the ray with direction "
                                 f"({', '.join(f'{c:.6g}' for c in ray)}) (exact)")
     m = len(G[0])
-    verts, tight = list(res.vertices), list(res.tight)
+    verts, tight, labeled = list(res.vertices), list(res.tight), list(res.tight_labels)
     if m == 2:  # counter-clockwise by exact angle
         order = [f.k for f in _ccw([_Tagged(v, k) for k, v in enumerate(verts)], make_arith("rational"))]
         pos = {k: i for i, k in enumerate(order)}
         verts = [verts[k] for k in order]
         tight = [tight[k] for k in order]
+        labeled = [labeled[k] for k in order]
         facet_rows = tuple((j, tuple(sorted(pos[k] for k in S))) for j, S in res.facet_rows)
     else:
         facet_rows = res.facet_rows
     F = len(verts)
     V = res.vertices_float if m != 2 else res.vertices_float[order]
-    est = np.einsum("ij,ij->i", V, V)
-    top = float(est.max()) if F else 0.0
-    cand = range(F) if not (np.isfinite(top) and top > 0) else np.flatnonzero(est >= top * (1 - ARGMAX_PREFILTER_RTOL)).tolist()
-    k, vsq = None, None
-    for i in cand:
-        v2 = sum((c * c for c in verts[i]), flint.fmpq(0))
-        if vsq is None or v2 > vsq:
-            k, vsq = i, v2
-    idx = list(index)
-    facet_sets = tuple(tuple(idx[j] for j in T) for T in tight)
+    k, vsq = res.argmax, res.value_sq
+    if m == 2:
+        k = pos[k]
+    facet_sets = tuple(labeled)
     cert, how = None, "primal"
     if certify:
-        cert, how = _ppl_certificate(G, h, idx, verts, tight, facet_rows, form=form, k=k, vsq=vsq)
+        cert, how = _ppl_certificate(G, h, idx, verts, tight, facet_sets, facet_rows, form=form, k=k, vsq=vsq)
     return CoreResult(
         value=float(np.sqrt(_fmpq_float(vsq))),
         value_sq_exact=vsq,
@@ -265,18 +233,18 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str) -> CoreResu
 
 
 class _Tagged:
-    __slots__ = ("normal", "k")
+    __slots__ = ("k", "normal")
 
     def __init__(self, normal, k) -> None:
         self.normal, self.k = normal, k
 
 
-def _ppl_certificate(G, h, idx, verts, tight, facet_rows, *, form: str, k: int, vsq):
+def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str, k: int, vsq):
     """PolarCertificate from PPL's vertices: primal when conv(Q) is simplicial, else dual when
     conv(vertices) is, else primal with the face lists of the non-simplicial facets."""
 
     m = len(G[0])
-    facets = tuple((v, tuple(sorted(idx[j] for j in T))) for v, T in zip(verts, tight))
+    facets = tuple(zip(verts, labeled))  # labels increase with the positions: tight sets stay sorted
     big = [T for T in tight if len(T) > m]
     dual = dual_faces = None
     faces: dict = {}
@@ -289,7 +257,7 @@ def _ppl_certificate(G, h, idx, verts, tight, facet_rows, *, form: str, k: int, 
             how = "dual, conv(vertices) simplicial"
         elif len(dbig) < len(big):
             dual = tuple((idx[j], tuple(S)) for j, S in facet_rows)
-            dual_faces = _ppl.face_lists(dbig, lambda t: verts[t], m)
+            dual_faces = _ppl_faces.face_lists(dbig, lambda t: verts[t], m)
             how = f"dual, {len(dual_faces)} face lists"
         else:
             qcache: dict = {}
@@ -300,7 +268,7 @@ def _ppl_certificate(G, h, idx, verts, tight, facet_rows, *, form: str, k: int, 
                     q = qcache[j] = tuple(c / h[j] for c in G[j])
                 return q
 
-            loc = _ppl.face_lists(big, q_of, m)
+            loc = _ppl_faces.face_lists(big, q_of, m)
             faces = {tuple(sorted(idx[t] for t in key)): tuple((b, tuple(sorted(idx[t] for t in S))) for b, S in val)
                      for key, val in loc.items()}
             how = f"primal, {len(faces)} face lists"

@@ -19,6 +19,7 @@ count, never a time); beyond the budget the caller falls back to its own exact c
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -26,7 +27,8 @@ from typing import Any
 
 import flint
 import numpy as np
-from nnverify.tolerances import UNDERFLOW_GUARD
+
+from nnverify.tolerances import ARGMAX_PREFILTER_RTOL
 
 __all__ = [
     "PPL_MAX_DIM",
@@ -34,11 +36,9 @@ __all__ = [
     "PPL_MAX_FACES",
     "PplBudget",
     "PplPolar",
-    "cone_direction",
-    "minimal_spanning",
+    "bounded_vertices",
     "polar",
-    "positive_weights",
-    "spanning_candidates",
+    "voronoi_ints",
     "within_budget",
 ]
 
@@ -49,6 +49,9 @@ PPL_MAX_DIM = 16
 PPL_MAX_FACES = 2_000
 
 _I64 = 1 << 62
+# the squared-norm estimates are trusted (relative error far below ARGMAX_PREFILTER_RTOL) only
+# well inside the normal float range
+_NORMAL_LO, _NORMAL_HI = np.sqrt(np.finfo(float).tiny), np.sqrt(np.finfo(float).max)
 
 
 class PplBudget(Exception):
@@ -79,6 +82,12 @@ class PplPolar:
         ``vertices``) on it: the facets of conv(vertices), for the dual certificate.
     vertices_float : ndarray (F, m)
         Float images of the vertices.
+    tight_labels : tuple of tuple of int or None
+        ``tight`` with every position j replaced by ``labels[j]`` (when labels were given).
+    argmax : int
+        The first vertex of largest norm (exact integer comparison).
+    value_sq : fmpq or None
+        Its squared norm.
     """
 
     vertices: list
@@ -86,6 +95,9 @@ class PplPolar:
     active: tuple
     facet_rows: tuple
     vertices_float: np.ndarray
+    tight_labels: tuple | None = None
+    argmax: int = 0
+    value_sq: Any = None
 
 
 def _lcm_den(vals) -> int:
@@ -131,6 +143,31 @@ def _int_rows(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> tuple[list[list[i
     return A, b
 
 
+def voronoi_ints(points: Sequence[Sequence[Any]], m: int) -> tuple[list[list[int]], list[int]] | None:
+    """Primitive integer rows (a_j, b_j) of V_U(0): <u_j, x> <= ||u_j||^2 / 2, from fmpq points
+    u_j (none zero), through one common denominator D (u_j = c_j / D: 2 D c_j . x <= ||c_j||^2);
+    None when the numbers are too large for int64 (then :func:`_int_rows` converts)."""
+    n = len(points)
+    if not n:
+        return None
+    N, D = flint.fmpq_mat(n, m, [c for r in points for c in r]).numer_denom()
+    C = _as_int64(list(map(int, N.entries())))
+    D = int(D)
+    if C is None or D.bit_length() > 28:
+        return None
+    C = C.reshape(n, m)
+    if int(np.abs(C).max()) >= (1 << 28):
+        return None
+    Ab = np.empty((n, m + 1), dtype=np.int64)
+    Ab[:, :m] = 2 * D * C
+    Ab[:, m] = np.einsum("ij,ij->i", C, C)
+    g = np.gcd.reduce(np.abs(Ab), axis=1)
+    if np.any(Ab[:, m] <= 0):
+        return None
+    Ab //= g[:, None]
+    return Ab[:, :m].tolist(), Ab[:, m].tolist()
+
+
 def _ppl():
     import ppl  # heavy C extension: imported only when a rational polyhedron is computed
 
@@ -154,85 +191,128 @@ def _generators(A: list[list[int]], b: list[int], m: int):
 
 
 def recession(A: list[list[int]], b: list[int], m: int):
-    """("bounded", vertices (e, d), irredundant constraints as primitive (a, b)) of {A x <= b},
-    or ("ray", c) for a recession direction c (A c <= 0, c != 0)."""
+    """("bounded", vertices, irredundant constraints as primitive (a, b)) of {A x <= b}, or
+    ("ray", c) for a recession direction c (A c <= 0, c != 0).  The vertices are (E, d): the
+    integer numerators as one flat list (F * m entries, row-major) and the divisors."""
     P = _polyhedron(A, b, m)
-    pts = []
+    coef, divs = [], []
     for g in P.minimized_generators():
         if g.is_point():
-            pts.append((tuple(int(c) for c in g.coefficients()), int(g.divisor())))
+            coef.append(g.coefficients())
+            divs.append(g.divisor())
         elif g.is_ray() or g.is_line():
-            return "ray", tuple(int(c) for c in g.coefficients())
+            return "ray", tuple(map(int, g.coefficients()))
     facets = set()
     for c in P.minimized_constraints():
         if not c.is_inequality():  # 0 is interior (b > 0): no equality can appear
             raise PplBudget("PPL returned an equality for a full-dimensional polyhedron")
-        facets.add((tuple(-int(x) for x in c.coefficients()), int(c.inhomogeneous_term())))
-    return "bounded", pts, facets
+        facets.add((tuple(-x for x in map(int, c.coefficients())), int(c.inhomogeneous_term())))
+    flat = list(map(int, itertools.chain.from_iterable(coef)))  # map(int): gmpy2 mpz -> int in C
+    return "bounded", (flat, list(map(int, divs))), facets
 
 
-def _fmpq_rows(E: list[tuple[int, ...]], d: list[int], m: int) -> list[tuple]:
-    """The rows e_k / d_k as fmpq tuples (flint's matrix division when d is common)."""
-    if E and len(set(d)) == 1:
-        flat = (flint.fmpq_mat(flint.fmpz_mat(len(E), m, [x for e in E for x in e])) / d[0]).entries()
-        return [tuple(flat[i:i + m]) for i in range(0, len(flat), m)]
-    return [tuple(flint.fmpq(x, dd) for x in e) for e, dd in zip(E, d)]
+def bounded_vertices(A: list[list[int]], b: list[int], m: int) -> tuple[list[tuple[int, ...]], list[int]]:
+    """Vertices e_k / d_k (integer numerators, divisors d_k > 0) of the polytope {x : A x <= b}.
+
+    Integer rows; the caller budgets the call by size first (PPL cannot be interrupted).
+
+    Raises
+    ------
+    PplBudget
+        No row (never handed to PPL), or the polyhedron is empty or unbounded.
+    """
+    if not A or len(A[0]) != m:
+        raise PplBudget("no constraint")
+    E, d = [], []
+    for g in _generators(A, b, m):
+        if not g.is_point():
+            raise PplBudget("the polyhedron is unbounded (PPL returned a ray or line)")
+        E.append(tuple(map(int, g.coefficients())))
+        d.append(int(g.divisor()))
+    if not E:
+        raise PplBudget("the polyhedron is empty")
+    return E, d
 
 
-def _tight(A: list[list[int]], b: list[int], E: list[tuple[int, ...]], d: list[int]) -> list[list[int]]:
-    """For each vertex e_k / d_k the rows j with a_j . e_k = b_j d_k (exact integers)."""
-    n, F = len(A), len(E)
-    amax = max((abs(x) for r in A for x in r), default=0)
-    emax = max((abs(x) for r in E for x in r), default=0)
-    bmax, dmax = max(abs(x) for x in b), max(d)
-    m = len(A[0])
-    out: list[list[int]] = [[] for _ in range(F)]
-    if amax * emax * m < _I64 and bmax * dmax < _I64:
-        An = np.array(A, dtype=np.int64)
-        En = np.array(E, dtype=np.int64).reshape(F, m)
-        bn = np.array(b, dtype=np.int64)
-        dn = np.array(d, dtype=np.int64)
+def _as_int64(vals: list[int]) -> np.ndarray | None:
+    """The integers as an int64 array, or None when one does not fit."""
+    try:
+        return np.fromiter(vals, dtype=np.int64, count=len(vals))
+    except OverflowError:
+        return None
+
+
+def _fmpq_rows(E: list[int], d: list[int], m: int) -> list[tuple]:
+    """The rows e_k / d_k (E flat, row-major) as fmpq tuples (flint's matrix division)."""
+    F = len(d)
+    if F and len(set(d)) == 1:
+        flat = (flint.fmpq_mat(flint.fmpz_mat(F, m, E)) / d[0]).entries()
+    else:
+        flat = [flint.fmpq(x, d[i // m]) for i, x in enumerate(E)]
+    return [tuple(flat[i:i + m]) for i in range(0, F * m, m)]
+
+
+def _pairs(A: list[list[int]], b: list[int], E: list[int], d: list[int], m: int) -> tuple[np.ndarray, np.ndarray]:
+    """All (vertex k, row j) with a_j . e_k = b_j d_k, sorted by k then j (exact integers)."""
+    n, F = len(A), len(d)
+    An, bn, En, dn = _as_int64([x for r in A for x in r]), _as_int64(b), _as_int64(E), _as_int64(d)
+    small = all(x is not None for x in (An, bn, En, dn))
+    if small:
+        amax, emax = int(np.abs(An).max()), int(np.abs(En).max()) if F else 0
+        small = amax * emax * m < _I64 and int(np.abs(bn).max()) * int(dn.max()) < _I64
+    ks, js = [], []
+    if small:
+        An, En = An.reshape(n, m), En.reshape(F, m)
         step = max(1, 4_000_000 // max(n, 1))
         for s in range(0, F, step):
-            Z = (An @ En[s:s + step].T) == np.outer(bn, dn[s:s + step])
-            rows, cols = np.nonzero(Z.T)
-            for k, j in zip(rows.tolist(), cols.tolist()):
-                out[s + k].append(j)
-        return out
-    if (amax * emax * m).bit_length() < 1000 and (bmax * dmax).bit_length() < 1000:
-        # floats with an error bound sort out the clearly slack pairs; ints decide the rest
-        Af = np.array([[float(x) for x in r] for r in A])
-        bf = np.array([float(x) for x in b])
-        Ef = np.array([[float(x) for x in r] for r in E]).reshape(F, m)
-        df = np.array([float(x) for x in d])
-        step = max(1, 4_000_000 // max(n, 1))
+            k, j = np.nonzero((En[s:s + step] @ An.T) == np.outer(dn[s:s + step], bn))
+            ks.append(k + s)
+            js.append(j)
+    else:  # large integers: floats with a rigorous error bound sort out the clearly slack pairs
+        with np.errstate(all="ignore"):
+            Af = np.array([[float(x) for x in r] for r in A], dtype=float).reshape(n, m)
+            bf = np.array([float(x) for x in b], dtype=float)
+            Ef = np.array([float(x) for x in E], dtype=float).reshape(F, m)
+            df = np.array([float(x) for x in d], dtype=float)
+        u = (2 * m + 16) * 2.0 ** -53
+        step = max(1, 2_000_000 // max(n, 1))
         for s in range(0, F, step):
-            val = Ef[s:s + step] @ Af.T - np.outer(df[s:s + step], bf)
-            bound = (2 * m + 16) * 2.0 ** -53 * (np.abs(Ef[s:s + step]) @ np.abs(Af).T + np.outer(df[s:s + step], np.abs(bf)))
-            for k, j in np.argwhere(np.abs(val) <= bound + UNDERFLOW_GUARD).tolist():
-                if sum(p * q for p, q in zip(A[j], E[s + k])) == b[j] * d[s + k]:
-                    out[s + k].append(j)
-        return out
-    Am = flint.fmpz_mat(n, m, [x for r in A for x in r])
-    bm = flint.fmpz_mat(n, 1, b)
-    step = max(1, 500_000 // max(n, 1))
-    for s in range(0, F, step):
-        Ec = E[s:s + step]
-        c = len(Ec)
-        Em = flint.fmpz_mat(m, c, [Ec[k][i] for i in range(m) for k in range(c)])
-        D = Am * Em - bm * flint.fmpz_mat(1, c, d[s:s + step])
-        ent = D.entries()
-        for t, x in enumerate(ent):
-            if x == 0:
-                out[s + t % c].append(t // c)
-    return out
+            with np.errstate(all="ignore"):
+                val = Ef[s:s + step] @ Af.T - np.outer(df[s:s + step], bf)
+                bound = u * (np.abs(Ef[s:s + step]) @ np.abs(Af).T + np.outer(df[s:s + step], np.abs(bf)))
+            near = np.abs(val) <= bound
+            near |= ~np.isfinite(bound) | ~np.isfinite(val)
+            k_, j_ = [], []
+            for k, j in np.argwhere(near).tolist():
+                if sum(p * q for p, q in zip(A[j], E[(s + k) * m:(s + k + 1) * m])) == b[j] * d[s + k]:
+                    k_.append(s + k)
+                    j_.append(j)
+            ks.append(np.array(k_, dtype=np.intp))
+            js.append(np.array(j_, dtype=np.intp))
+    if not ks:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    return np.concatenate(ks), np.concatenate(js)
 
 
-def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
+def _groups(keys: np.ndarray, vals: np.ndarray, count: int) -> list[list[int]]:
+    """vals grouped by keys (keys sorted, 0 <= key < count) as lists."""
+    cnt = np.bincount(keys, minlength=count)
+    v = vals.tolist()
+    if count and cnt.min() == cnt.max():
+        c = int(cnt[0])
+        return [v[i:i + c] for i in range(0, count * c, c)]
+    off = np.concatenate([[0], np.cumsum(cnt)]).tolist()
+    return [v[off[i]:off[i + 1]] for i in range(count)]
+
+
+def polar(G: Sequence[Sequence[Any]], h: Sequence[Any], *, ints: tuple | None = None,
+          labels: Sequence[int] | None = None) -> PplPolar | tuple:
     """Vertices and tight sets of P = {x : <g_j, x> <= h_j}, or ("ray", c) when P is unbounded.
 
     ``G`` rows of fmpq (no zero row), ``h`` fmpq > 0; c is an exact integer direction with
     <g_j, c> <= 0 for every j (a recession ray or line of P), so 0 is not in int conv(Q).
+    ``ints``: the same system already as primitive integer rows (A, b), when at hand;
+    ``labels``: increasing labels of the rows, for :attr:`PplPolar.tight_labels`.
 
     Raises
     ------
@@ -243,21 +323,17 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
     m = len(G[0]) if n else 0
     if not within_budget(n, m):
         raise PplBudget(f"{n} constraints in dimension {m} exceed the PPL budget")
-    A, b = _int_rows(G, h)
+    A, b = ints if ints is not None else _int_rows(G, h)
     if any(x <= 0 for x in b):
         raise PplBudget("a right-hand side is not positive")
     got = recession(A, b, m)
     if got[0] == "ray":
         return got
-    _, res, irredundant = got
-    E = [e for e, _ in res]
-    d = [dd for _, dd in res]
-    tight = _tight(A, b, E, d)
+    _, (E, d), irredundant = got
+    F = len(d)
+    ks, js = _pairs(A, b, E, d, m)
+    tight = _groups(ks, js, F)
     verts = _fmpq_rows(E, d, m)
-    on: dict[int, list[int]] = {}
-    for k, T in enumerate(tight):
-        for j in T:
-            on.setdefault(j, []).append(k)
     first: dict[tuple, int] = {}
     active = []
     for j in range(n):  # rows are primitive, as are PPL's constraints: equal keys, equal facets
@@ -267,209 +343,45 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any]) -> PplPolar | tuple:
             first.setdefault(key, j)
     if len(first) != len(irredundant):
         raise PplBudget("an irredundant constraint of PPL matches no row")
-    facet_rows = tuple(sorted((j, tuple(on.get(j, ()))) for j in first.values()))
-    emax = max((abs(x) for e in E for x in e), default=0)
-    if emax < (1 << 53) and max(d) < (1 << 53):
-        Vf = np.array(E, dtype=float).reshape(len(E), m) / np.array(d, dtype=float)[:, None]
+    o = np.argsort(js, kind="stable")
+    on = _groups(js[o], ks[o], n)
+    facet_rows = tuple((j, tuple(on[j])) for j in sorted(first.values()))
+    En = _as_int64(E)
+    if En is not None and F and int(np.abs(En).max()) < (1 << 53) and max(d) < (1 << 53):
+        Vf = En.reshape(F, m).astype(float) / np.array(d, dtype=float)[:, None]
     else:
-        Vf = np.array([[int(x) / dd for x in e] for e, dd in res], dtype=float).reshape(len(E), m)
-    return PplPolar(verts, tight, tuple(active), facet_rows, Vf)
+        Vf = np.array([int(x) / d[i // m] for i, x in enumerate(E)], dtype=float).reshape(F, m)
+    tl = None
+    if labels is not None:
+        lab = np.asarray(labels, dtype=np.int64)
+        if lab.shape != (n,) or (n > 1 and np.any(np.diff(lab) <= 0)):
+            raise PplBudget("row labels must be increasing, one per row")
+        tl = tuple(map(tuple, _groups(ks, lab[js], F)))
+    k, vsq = _largest(En, E, d, m)
+    return PplPolar(verts, tight, tuple(active), facet_rows, Vf, tl, k, vsq)
 
 
-def _pivots(rows: list[tuple]) -> list[int]:
-    """Pivot columns of the row echelon form (the leftmost independent columns)."""
-    if not rows:
-        return []
-    ncol = len(rows[0])
-    R, rk = flint.fmpq_mat(len(rows), ncol, [c for r in rows for c in r]).rref()
-    out = []
-    for i in range(rk):
-        out.append(next(c for c in range(ncol) if R[i, c] != 0))
-    return out
-
-
-def _local_facets(T: tuple, q_of) -> tuple[int, list]:
-    """Facets of the face conv{q_t : t in T} in the checker's local chart (pivot coordinates of
-    the differences to q_{T[0]}, centred at the centroid): (dimension, [(normal, tight)])."""
-    q = {t: tuple(q_of(t)) for t in T}
-    base = q[T[0]]
-    K = _pivots([tuple(x - y for x, y in zip(q[t], base)) for t in T[1:]])
-    cnt = flint.fmpq(len(T))
-    cen = [sum((q[t][k] for t in T), flint.fmpq(0)) / cnt for k in K]
-    loc = {t: tuple(q[t][k] - c for k, c in zip(K, cen)) for t in T}
-    dim = len(K)
-    ppl = _ppl()
-    gs = ppl.Generator_System()
-    for t in T:
-        y = loc[t]
-        den = _lcm_den(y)
-        gs.insert(ppl.point(ppl.Linear_Expression([int(c.p) * (den // int(c.q)) for c in y], 0), den))
-    out = []
-    for c in ppl.C_Polyhedron(gs).minimized_constraints():
-        if not c.is_inequality():
-            raise PplBudget("a face's local chart is not full-dimensional")
-        c0 = int(c.inhomogeneous_term())
-        if c0 <= 0:
-            raise PplBudget("the centroid of a face is not interior in its chart")
-        bvec = tuple(flint.fmpq(-int(x), c0) for x in c.coefficients())
-        S = tuple(t for t in T if sum((bb * yy for bb, yy in zip(bvec, loc[t])), flint.fmpq(0)) == 1)
-        out.append((bvec, S))
-    return dim, out
-
-
-def face_lists(big: Sequence[tuple], q_of, dim: int) -> dict:
-    """Facet lists (checker's local charts) of every non-simplicial face met below ``big``.
-
-    ``big``: sorted point sets of the non-simplicial facets of a ``dim``-dimensional family
-    (more than ``dim`` points); keys and tight sets use the same point labels as ``q_of``.
-    """
-    faces: dict = {}
-    todo = [(tuple(sorted(T)), dim) for T in big]
-    while todo:
-        T, d = todo.pop()
-        if T in faces or len(T) <= d:
-            continue
-        if len(faces) >= PPL_MAX_FACES:
-            raise PplBudget(f"more than {PPL_MAX_FACES} non-simplicial faces")
-        dloc, claimed = _local_facets(T, q_of)
-        faces[T] = tuple(claimed)
-        for _, S in claimed:
-            if len(S) > dloc:
-                todo.append((tuple(sorted(S)), dloc))
-    return faces
-
-
-def cone_direction(rows: Sequence[Sequence[Any]], m: int):
-    """Exact c != 0 with <c, u_j> <= 0 for every row (a ray or line of the cone {c : U c <= 0}),
-    or None when that cone is {0}, i.e. 0 is in int conv(U) (cone(U) = R^m).
-
-    Raises
-    ------
-    PplBudget
-        Beyond :func:`within_budget` or no rows.
-    """
-    n = len(rows)
-    if not within_budget(n, m):
-        raise PplBudget(f"{n} constraints in dimension {m} exceed the PPL budget")
-    A = []
-    for r in rows:
-        den = _lcm_den(r)
-        a = [int(c.p) * (den // int(c.q)) for c in r]
-        if any(a):
-            A.append(a)
-    if not A:
-        return tuple(flint.fmpq(int(k == 0)) for k in range(m))
-    for g in _generators(A, [0] * len(A), m):
-        if g.is_ray() or g.is_line():
-            return tuple(flint.fmpq(int(c)) for c in g.coefficients())
-    return None
-
-
-def positive_weights(rows: Sequence[Sequence[Any]], m: int):
-    """Exact lambda > 0 summing to 1 with sum lambda_j rows[j] = 0 (PPL's exact MIP solver:
-    lambda_j >= 1, then normalised), or None when there is none.
-
-    Raises
-    ------
-    PplBudget
-        No rows or beyond the budget.
-    """
-    n = len(rows)
-    if not within_budget(n, m):
-        raise PplBudget(f"{n} variables in dimension {m} exceed the PPL budget")
-    ppl = _ppl()
-    ints, dens = [], []
-    for r in rows:  # row j scaled by den_j: weight lambda_j of the scaled row is lambda_j den_j of r_j
-        den = _lcm_den(r)
-        dens.append(den)
-        ints.append([int(c.p) * (den // int(c.q)) for c in r])
-    mip = ppl.MIP_Problem(n)
-    for i in range(m):
-        mip.add_constraint(ppl.Linear_Expression([a[i] for a in ints], 0) == 0)
-    for j in range(n):
-        mip.add_constraint(ppl.Variable(j) >= 1)
-    if mip.solve()["status"] != "optimized":
-        return None
-    pt = mip.optimizing_point()
-    lam = [flint.fmpq(int(c) * dj, int(pt.divisor())) for c, dj in zip(pt.coefficients(), dens)]
-    tot = sum(lam, flint.fmpq(0))
-    return [x / tot for x in lam]
-
-
-def minimal_spanning(rows: Sequence[Sequence[Any]], W: Sequence[int], m: int):
-    """Inclusion-minimal V (subset of W) with 0 in int conv(rows[V]), its weights and for each v
-    a direction c_v != 0 with <c_v, w> <= 0 on V minus v; None when rows[W] do not span.
-
-    Greedy: drop w while the cone {c : <c, u> <= 0, u in V minus w} stays {0} (PPL).
-    """
-    V = list(W)
-    if cone_direction([rows[j] for j in V], m) is not None:
-        return None
-    for w in list(V):
-        trial = [j for j in V if j != w]
-        if len(trial) > m and cone_direction([rows[j] for j in trial], m) is None:
-            V = trial
-    lam = positive_weights([rows[j] for j in V], m)
-    if lam is None:  # pragma: no cover - cone(V) = R^m implies positive weights
-        return None
-    mini = []
-    for t, v in enumerate(V):
-        c = cone_direction([rows[j] for j in V if j != v], m)
-        if c is None:  # pragma: no cover - V is minimal by construction
-            return None
-        mini.append((v, c))
-    return V, tuple(lam), tuple(mini)
-
-
-def _basic_support(ints: list[list[int]], target: list[int], m: int) -> list[int] | None:
-    """Support of a basic solution lambda >= 0 of sum lambda_j ints[j] = target (PPL's exact
-    simplex), or None when infeasible."""
-    ppl = _ppl()
-    n = len(ints)
-    mip = ppl.MIP_Problem(n)
-    for i in range(m):
-        mip.add_constraint(ppl.Linear_Expression([a[i] for a in ints], -target[i]) == 0)
-    for j in range(n):
-        mip.add_constraint(ppl.Variable(j) >= 0)
-    if mip.solve()["status"] != "optimized":
-        return None
-    return [j for j, c in enumerate(mip.optimizing_point().coefficients()) if c != 0]
-
-
-def spanning_candidates(rows: Sequence[Sequence[Any]], W: Sequence[int], m: int) -> list[int] | None:
-    """A small V (subset of W) with 0 in int conv(rows[V]), or None (then W may not span).
-
-    Positive dependencies are collected until they span R^m: for a row w outside the span so
-    far, a basic solution of sum lambda_j u_j = -w over W (lambda >= 0, at most m non-zeros)
-    gives {w} and its support with 0 = w + sum lambda_j u_j, all weights positive.  The sum of
-    these dependencies is a positive combination of V equal to 0, and V spans R^m, so cone(V)
-    = R^m.  At most m exact LPs on |W| variables.
-    """
-    W = list(W)
-    if not within_budget(len(W), m):
-        raise PplBudget(f"{len(W)} variables in dimension {m} exceed the PPL budget")
-    ints = []
-    for j in W:
-        r = rows[j]
-        den = _lcm_den(r)
-        ints.append([int(c.p) * (den // int(c.q)) for c in r])
-    V: list[int] = []
-    span = 0
-    for t in range(len(W)):
-        if span == m:
-            break
-        a = ints[t]
-        if not any(a) or (V and _rank_int([ints[i] for i in V] + [a], m) == span):
-            continue
-        S = _basic_support(ints, [-x for x in a], m)
-        if S is None:
-            return None
-        V = sorted(set(V) | {t} | set(S))
-        span = _rank_int([ints[i] for i in V], m)
-    if span < m:
-        return None
-    return [W[i] for i in V]
-
-
-def _rank_int(rows: list[list[int]], m: int) -> int:
-    return int(flint.fmpz_mat(len(rows), m, [x for r in rows for x in r]).rank())
+def _largest(En: np.ndarray | None, E: list[int], d: list[int], m: int) -> tuple[int, Any]:
+    """(first k maximising ||e_k||^2 / d_k^2, that value) in exact integers."""
+    F = len(d)
+    if not F:
+        return 0, None
+    if En is not None and len(set(d)) == 1 and int(np.abs(En).max()) ** 2 * m < _I64:
+        n2 = np.einsum("ij,ij->i", En.reshape(F, m), En.reshape(F, m))
+        k = int(np.argmax(n2))
+        return k, flint.fmpq(int(n2[k]), d[0] * d[0])
+    cand = range(F)  # float estimates discard the clearly smaller ones (relative error < 2^-40)
+    try:
+        Ef = np.array([float(x) for x in E], dtype=float).reshape(F, m) / np.array([float(x) for x in d])[:, None]
+        with np.errstate(all="ignore"):
+            est = np.einsum("ij,ij->i", Ef, Ef)
+        if np.all(np.isfinite(est)) and _NORMAL_LO < est.max() < _NORMAL_HI:
+            cand = np.flatnonzero(est >= est.max() * (1 - ARGMAX_PREFILTER_RTOL)).tolist()
+    except OverflowError:  # an integer beyond the float range: compare all exactly
+        pass
+    best_k, best = 0, None
+    for k in cand:
+        v = flint.fmpq(sum(x * x for x in E[k * m:(k + 1) * m]), d[k] * d[k])
+        if best is None or v > best:
+            best_k, best = k, v
+    return best_k, best
