@@ -293,3 +293,7 @@ TAYLOR_BOX_INFLATE: Final = 1e-12
 EVENT_BRACKET_RTOL: Final = 4e-16
 #: smallest first step length taken from the float run's arc duration
 FIRST_STEP_FLOOR: Final = 1e-9
+
+# formation worst case over the whole sublevel set (bounds/formation.py)
+#: r counts as a tight corrected bound when an exactly verified equilibrium has ||e|| >= r / this
+FORMATION_TIGHT_GAP: Final = 1.10

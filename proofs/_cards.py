@@ -155,6 +155,10 @@ INFO: dict[str, ClaimInfo] = {
     "prop2.corrected_rigid": ClaimInfo("Proposition 2, corrected bound for minimally rigid frameworks (the audit's)",
                                        "(not in the paper) ‖e‖ ≤ √(Σ δ_i²) / s_lo in Ψ near a realisation.",
                                        evidence=("symbolic proof", "certified enclosure", "bounded search")),
+    "prop2.corrected_gram": ClaimInfo("Proposition 2, corrected bound for triangulated graphs (the audit's)",
+                                      "(not in the paper) ‖e‖ ≤ √(Σ δ_i² / (s_0² − κ r)) on all of Ψ ∩ {‖e‖ ≤ r} "
+                                      "(every flip and mirror image) when adjacent edges close triangles.",
+                                      evidence=("symbolic proof", "certified enclosure", "bounded search")),
     "prop2.self_stress": ClaimInfo("over-braced graphs (the audit's)",
                                    "(not in the paper) over-braced graphs have self-stress equilibria for every "
                                    "action set (for desired distances chosen to make them so).",

@@ -24,6 +24,17 @@
   m(m+1)/2 dimensions at any configuration with two distinct points.) The identity for e(p' + h)
   and the Frobenius norm of R(h) are checked with sympy below.
 
+``prop2.corrected_gram`` -- graphs whose adjacent edges close triangles (the triangle K_3; K_n):
+  with s0^2 <= lambda_min(G(d^2)), kappa^2 >= lambda_max(H) (certificate of
+  :mod:`nnverify.bounds.formation_gram`), on ALL of Psi ∩ {||e|| <= beta} (every flip, mirror image
+  and rotation; no neighbourhood) with s0^2 > kappa beta,
+      ||e|| <= sqrt(sum_i delta_i^2 / (s0^2 - kappa beta)).
+  Proof. G = R R^T has G_kk = 2 l_k and, for edges (i, a), (i, b), G_kl = <x_i - x_a, x_i - x_b>
+  = (l_k + l_l - l_m)/2 with m = (a, b) (checked with sympy below), so G(x) = G(d^2) + L(e(x)) with
+  L linear; Weyl: lambda_min(G(x)) >= s0^2 - ||L(e)||_2 >= s0^2 - sqrt(e^T H e) >= s0^2 - kappa ||e||.
+  R^T is injective when lambda_min(G) > 0, so ||e||^2 lambda_min(G) <= ||R^T e||^2 = sum_i ||y_i||^2
+  <= sum_i delta_i^2 in Psi (prop2.psi). Each iterate beta' of the bound is again a bound.
+
 Decision: the symbolic steps with sympy, then a search -- many systems per family with
 formation_bounds' witness optimisation; a violation is certified when the exactly verified witness
 exceeds the (rigorously rounded up) bound; every certificate is re-checked independently.
@@ -36,9 +47,11 @@ import numpy as np
 
 from nnverify.bounds import (
     FormationData,
+    GramCertificate,
     RigidCertificate,
     TreeCertificate,
     formation_bounds,
+    verify_gram,
     verify_rigid,
     verify_tree,
 )
@@ -49,6 +62,8 @@ from proofs._framework import Context, Inconclusive, Obligation, Verdict
 
 TREE = ("Corrected bound (trees, r < c_1): in Psi ∩ {||e|| <= r}, "
         "||e|| <= sqrt(sum_i delta_i^2 / (lambda_2 (c_1 - r))).")
+GRAM = ("Corrected bound (graphs whose adjacent edges close triangles, e.g. the triangle): on all of "
+        "Psi ∩ {||e|| <= r}, ||e|| <= sqrt(sum_i delta_i^2 / (s0^2 - kappa r)), iterated.")
 RIGID = ("Corrected bound (minimally rigid frameworks, certified neighbourhood of a realisation p~ of d): "
          "in Psi, ||e|| <= sqrt(sum_i delta_i^2) / s_lo with s_lo = s - sqrt(2 Lam) rho_-.")
 
@@ -80,6 +95,33 @@ def _expansion_identity() -> bool:
         # ||R(h)||_F^2 = 2 ||z_k(h)||^2 for one edge (row (z^T, -z^T))
         row = list(zh) + [-c for c in zh]
         ok = ok and sp.expand(sum(c**2 for c in row) - 2 * sum(c**2 for c in zh)) == 0
+    return ok
+
+
+def _gram_identity() -> bool:
+    """R R^T = G(l) with G_kk = 2 l_k, G_kl = (l_k + l_l - l_m) / 2, for K_3 and K_4 (m = 2)."""
+    import sympy as sp
+
+    ok = True
+    for n in (3, 4):
+        edges = [(i, j) for i in range(n) for j in range(i + 1, n)]
+        x = sp.symbols(f"x0:{2 * n}", real=True)
+        P = [sp.Matrix([x[2 * i], x[2 * i + 1]]) for i in range(n)]
+        R = sp.zeros(len(edges), 2 * n)
+        for k, (i, j) in enumerate(edges):
+            z = P[i] - P[j]
+            R[k, 2 * i:2 * i + 2] = z.T
+            R[k, 2 * j:2 * j + 2] = -z.T
+        ell = [((P[i] - P[j]).T * (P[i] - P[j]))[0] for i, j in edges]
+        G = sp.zeros(len(edges))
+        for k, ek in enumerate(edges):
+            for l, el in enumerate(edges):
+                if k == l:
+                    G[k, l] = 2 * ell[k]
+                elif set(ek) & set(el):
+                    a, b = sorted(set(ek) ^ set(el))
+                    G[k, l] = (ell[k] + ell[l] - ell[edges.index((a, b))]) / 2
+        ok = ok and sp.expand(R * R.T - G) == sp.zeros(len(edges))
     return ok
 
 
@@ -122,19 +164,23 @@ def _search(ctx: Context, kind: str) -> dict:
         n = int(rng.choice(sizes))
         if kind == "tree":
             edges = _random_tree(n, rng)
+        elif kind == "gram":
+            n, edges = 3, [(0, 1), (0, 2), (1, 2)]
         else:
             edges = [(0, 1)]
             for v in range(2, n):
                 a, b = sorted(int(t) for t in rng.choice(v, 2, replace=False))
                 edges += [(a, v), (b, v)]
         S = _system(n, edges, rng, float(rng.choice([0.3, 0.1, 0.03])),
-                    float(rng.choice([0.02, 0.05, 0.1]) if kind == "tree" else rng.choice([0.002, 0.01, 0.03])))
+                    float(rng.choice([0.02, 0.05, 0.1]) if kind == "tree" else rng.choice([0.02, 0.1, 0.2])
+                          if kind == "gram" else rng.choice([0.002, 0.01, 0.03])))
         if S is None:
             continue
         rep = formation_bounds(S, effort="fast" if ctx.quick else "full", rng=rng)
         stats["systems"] += 1
-        cert = rep.certificate
-        want = TreeCertificate if kind == "tree" else RigidCertificate
+        # the rigid bound holds on one realisation's neighbourhood only (not the report's whole-set bound)
+        cert = rep.neighbourhood_certificate if kind == "rigid" else rep.certificate
+        want = {"tree": TreeCertificate, "gram": GramCertificate, "rigid": RigidCertificate}[kind]
         if not isinstance(cert, want):
             continue
         stats["certified"] += 1
@@ -143,10 +189,15 @@ def _search(ctx: Context, kind: str) -> dict:
                           B=np.asarray(S.incidence, float), d2=np.asarray(S.distances) ** 2)
         if kind == "tree":
             verify_tree(F, cert)
+        elif kind == "gram":
+            verify_gram(F, cert, d2_exact=[_exact_num(v) for v in S.distances_squared_exact])
         else:
             d2 = [_exact_num(v) for v in S.distances_squared_exact]
             x0 = [fmpq_from_float(float(c)) for c in np.asarray(S.x0).reshape(-1)]
             verify_rigid(F, cert, d2_exact=d2, x0_exact=x0)
+        if kind == "rigid" and rep.witness is not None and np.linalg.norm(
+                np.asarray(rep.witness).reshape(-1) - np.array([float(v) for v in cert.anchor])) >= cert.rho_plus:
+            continue  # a witness of another component: outside the certified neighbourhood
         if rep.lower is not None:
             ratio = rep.lower / cert.bound
             stats["max_lower_over_bound"] = max(stats["max_lower_over_bound"], ratio)
@@ -189,6 +240,19 @@ def decide_tree(ctx: Context) -> Verdict:
                    details={"spectral_relation": spectral, **{k: v for k, v in stats.items() if k != "violation"}})
 
 
+def decide_gram(ctx: Context) -> Verdict:
+    ident = _gram_identity()
+    stats = _search(ctx, "gram")
+    _require_decided("prop2.corrected_gram", ident, stats)
+    return Verdict(id="prop2.corrected_gram", statement=GRAM, verdict="holds",
+                   method=("proof in module docstring; sympy: R R^T = G(l) for K_3 and K_4; exact LDL^T "
+                           "certificates of s0^2 and kappa^2, ball arithmetic for the iteration; search over "
+                           "triangles with large initial errors: witnesses from every component (flips, "
+                           "singular frameworks) never exceed the bound"),
+                   counterexample=stats["violation"],
+                   details={"gram_identity": ident, **{k: v for k, v in stats.items() if k != "violation"}})
+
+
 def decide_rigid(ctx: Context) -> Verdict:
     ident = _expansion_identity()
     stats = _search(ctx, "rigid")
@@ -205,4 +269,5 @@ def decide_rigid(ctx: Context) -> Verdict:
 OBLIGATIONS = [
     Obligation(id="prop2.corrected_tree", statement=TREE, decide=decide_tree),
     Obligation(id="prop2.corrected_rigid", statement=RIGID, decide=decide_rigid),
+    Obligation(id="prop2.corrected_gram", statement=GRAM, decide=decide_gram),
 ]

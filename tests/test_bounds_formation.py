@@ -198,12 +198,10 @@ def test_enclosure_contains_sampled_equilibria(G):
     r_sq = sum((v * v for v in formation_error(S, S.x0.tolist(), exact=True)), flint.fmpq(0))
     _witness_is_exact(S, rep, r_sq)
     assert 0 <= rep.lower <= rep.upper <= rep.initial_error
-    # brute force: random states near the witness and the realisation; those in Psi ∩ {||e|| <= r}
-    # (and, for the rigid certificate, in its neighbourhood) must not exceed upper
+    # brute force: random states near the witness; those in Psi ∩ {||e|| <= r} must not exceed upper
     F = _fdata(S)
     rng = np.random.default_rng(0)
     anchor = np.asarray(rep.witness, dtype=float).reshape(-1)
-    cert = rep.certificate
     from nnverify.bounds.wc_cells import cell_data
 
     cells = [cell_data(U, where="t") for U in S.action_sets]
@@ -215,10 +213,6 @@ def test_enclosure_contains_sampled_equilibria(G):
             if e @ e > rep.initial_error ** 2:
                 continue
             if all(np.all(c.A @ (-y[i]) < c.b) for i, c in enumerate(cells)):
-                if isinstance(cert, fb_cert.RigidCertificate):
-                    p = np.array([float(v) for v in cert.anchor])
-                    if np.linalg.norm(x - p) >= cert.rho_plus:
-                        continue
                 best = max(best, float(np.sqrt(e @ e)))
     assert best <= rep.upper
 
@@ -227,16 +221,20 @@ def test_fast_and_full_agree_on_certified_upper():
     S = _circle_system(triangle_strip_graph(5), noise=0.005, seed=5)
     a, b = formation_bounds(S, effort="fast"), formation_bounds(S, effort="full")
     # the certified side does not depend on the effort; the witnesses of both are valid lower bounds
-    assert a.upper == b.upper and a.corrected_bound == b.corrected_bound
+    assert a.upper == b.upper
+    if a.extra["corrected_method"] != "sublevel (tight)":  # the tightness of r depends on the witness found
+        assert a.corrected_bound == b.corrected_bound
     assert max(a.lower, b.lower) <= a.upper
 
 
 def test_rigid_certificate_applies_near_shape_and_verifies():
     S = _circle_system(triangle_strip_graph(5), noise=0.003, seed=1)
     rep = formation_bounds(S)
-    cert = rep.certificate
+    cert = rep.neighbourhood_certificate
     assert isinstance(cert, fb_cert.RigidCertificate)
-    assert rep.corrected_bound == cert.bound and rep.upper <= rep.corrected_bound
+    # the rigid bound covers one realisation's neighbourhood only: it is not the whole-set bound
+    assert rep.certificate is None and rep.extra["neighbourhood_bound"] == cert.bound
+    assert "only near the realisation" in (rep.corrected_reason or "") or rep.extra["corrected_method"] == "sublevel (tight)"
     assert rep.lower <= rep.upper
     F = _fdata(S)
     d2 = [fb_exact.exact_num(v) for v in S.distances_squared_exact]
@@ -278,8 +276,9 @@ def test_over_braced_self_stress_equilibrium():
     for a in ("1/10", "1/1000"):
         S = make_system(G, SQUARE(a), distances=d, x0=x)
         rep = formation_bounds(S, effort="fast")
-        assert rep.corrected_bound is None and "self-stress" in rep.corrected_reason
         assert rep.lower >= 0.999 * rep.initial_error  # the witness is x* itself (or better)
+        # no bound decreasing with delta_i: the corrected bound is r itself, shown tight by the witness
+        assert rep.corrected_bound == rep.initial_error and rep.extra["corrected_method"] == "sublevel (tight)"
         if rep.paper_bound is not None and rep.paper_bound < rep.lower:
             assert rep.paper_bound_holds is False
 

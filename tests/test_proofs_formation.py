@@ -184,7 +184,7 @@ def test_instance_json_roundtrip():
 
 @pytest.mark.slow
 def test_corrected_obligations_hold_quick():
-    for decide in (prop2_corrected.decide_tree, prop2_corrected.decide_rigid):
+    for decide in (prop2_corrected.decide_tree, prop2_corrected.decide_rigid, prop2_corrected.decide_gram):
         v = decide(QUICK)
         assert v.verdict == "holds", v.details
         assert v.details["certified"] > 0 and v.details["violations"] == 0
@@ -192,6 +192,7 @@ def test_corrected_obligations_hold_quick():
 
 def test_symbolic_steps_of_corrected_bounds():
     assert prop2_corrected._expansion_identity()
+    assert prop2_corrected._gram_identity()
     rng = np.random.default_rng(0)
     for n in (3, 5):
         assert prop2_corrected._charpoly_relation(n, prop2_corrected._random_tree(n, rng))

@@ -52,11 +52,17 @@ from nnverify.bounds.formation_cert import (
     verify_rigid,
     verify_tree,
 )
+from nnverify.bounds.formation_gram import (
+    GramCertificate,
+    gram_certificate,
+    verify_gram,
+)
 
 __all__ = [
     "BoundReport",
     "FormationBoundReport",
     "FormationData",
+    "GramCertificate",
     "RigidCertificate",
     "SampledDataBound",
     "TreeCertificate",
@@ -72,6 +78,7 @@ __all__ = [
     "formation_bounds",
     "formation_sampled_bound",
     "gauss_newton_realisation",
+    "gram_certificate",
     "in_psi",
     "lambda_max_upper",
     "lp_candidates",
@@ -83,6 +90,7 @@ __all__ = [
     "spectral_upper",
     "starts_near",
     "ultimate_bound_sq",
+    "verify_gram",
     "verify_rigid",
     "verify_tree",
     "verify_worst_case",

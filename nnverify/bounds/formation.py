@@ -9,15 +9,21 @@ steady states lie in Psi = {x : -(b_i ⊗ I) D_z e in int V_{U_i}(0) for all i}.
 
 * ``paper_bound`` = delta / c_2 as the proof of Proposition 2 states it (delta = sum_i delta_i,
   c_1 = min_k d_k^2, c_2 = sqrt(sum_k (d_k^2 - c_1))), null when c_2 = 0 or r >= c_1;
-* ``corrected_bound``: a bound proven in ``proofs/prop2_corrected.py`` — the tree bound
-  sqrt(sum delta_i^2 / (lambda_2 (c_1 - r))) or, for minimally rigid frameworks, the certified
-  singular-value bound sqrt(sum delta_i^2) / s_lo (see :mod:`nnverify.bounds.formation_cert`);
-  null with ``corrected_reason`` otherwise (e.g. over-braced graphs, whose self-stresses give
-  equilibria e = t w(x) in Psi whatever the action sets);
-* ``worst_case`` = {lower, upper} for sup ||e|| over Psi ∩ {||e|| <= r} (intersected with the
-  certified neighbourhood of the realisation p~ of d when the rigid bound is used): ``lower`` from
-  an optimised equilibrium re-checked exactly (``witness``), ``upper`` = min(r, refined corrected
-  bound).
+* ``corrected_bound``: a proven bound on ||e|| over ALL of Psi ∩ {||e|| <= r} (every component:
+  flips, mirror images, singular frameworks), with its method in ``extra.corrected_method``:
+  ``tree`` — sqrt(sum delta_i^2 / (lambda_2 (c_1 - r))) (``proofs/prop2_corrected.py``);
+  ``gram`` — sqrt(sum delta_i^2 / (s_0^2 - kappa r)) for graphs whose adjacent edges close
+  triangles (the triangle, K_4; :mod:`nnverify.bounds.formation_gram`); ``sublevel (tight)`` — r
+  itself, when an exactly verified equilibrium has ||e|| >= r / FORMATION_TIGHT_GAP, so that no
+  bound below that holds (the sublevel set contains near-singular stressed frameworks that are
+  equilibria). Null with ``corrected_reason`` otherwise. The rigid singular-value bound
+  sqrt(sum delta_i^2) / s_lo of :mod:`nnverify.bounds.formation_cert` holds only on the certified
+  neighbourhood of one realisation p~; it is reported as ``extra.neighbourhood_bound``, not as a
+  bound on the steady state;
+* ``worst_case`` = {lower, upper} for sup ||e|| over Psi ∩ {||e|| <= r} (the whole set):
+  ``lower`` from an optimised equilibrium re-checked exactly (``witness``; the search starts from
+  every flip class reached by random realisations, from singular frameworks and from the
+  ``witness_hint``), ``upper`` = min(r, refined whole-set bound).
 """
 
 from __future__ import annotations
@@ -29,28 +35,34 @@ from typing import Any, Literal
 import flint
 import numpy as np
 
-from nnverify.tolerances import BOUND_MARGIN_RTOL, INSIDE_SHRINK, WITNESS_MARGIN
-from nnverify.bounds.consensus import BoundReport
-from nnverify.errors import InvalidInput
-from nnverify.loop.system import System
-import nnverify.bounds.formation_exact as X
-from nnverify.numbers.exact import parse_coordinate
 import nnverify.bounds.formation_cert as fb_cert
+import nnverify.bounds.formation_exact as X
 import nnverify.bounds.formation_geom as fb_geom
+import nnverify.bounds.formation_gram as fb_gram
 import nnverify.bounds.formation_witness as fb_witness
-from nnverify.bounds.formation_geom import FormationData
-from nnverify.bounds.wc_cells import cell_data
-from nnverify.loop.graphs import lambda2 as graph_lambda2
-from nnverify.bounds.formation_geom import gauss_newton_realisation
 from nnverify.bounds._determinism import single_threaded
+from nnverify.bounds.consensus import BoundReport
+from nnverify.bounds.formation_geom import FormationData, gauss_newton_realisation
 from nnverify.bounds.sampled import formation_sampled_bound
-from nnverify.tolerances import OUTWARD_ROUND_RTOL
+from nnverify.bounds.wc_cells import cell_data
+from nnverify.errors import InvalidInput
+from nnverify.loop.graphs import lambda2 as graph_lambda2
+from nnverify.loop.system import System
+from nnverify.numbers.exact import parse_coordinate
+from nnverify.tolerances import (
+    BOUND_MARGIN_RTOL,
+    FORMATION_TIGHT_GAP,
+    OUTWARD_ROUND_RTOL,
+    WITNESS_MARGIN,
+)
 
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
 Effort = Literal["fast", "full"]
-_EFFORT = {"fast": {"samples": 400, "lp": 0, "starts": 1, "rays": False, "maxiter": 25, "stages": (1.0,)},
-           "full": {"samples": 8000, "lp": 24, "starts": 2, "rays": True, "maxiter": 100, "stages": (0.1, 1.0)}}
+_EFFORT = {"fast": {"samples": 400, "lp": 0, "starts": 1, "rays": False, "maxiter": 25, "stages": (1.0,),
+                    "components": 8, "component_maxiter": 40},
+           "full": {"samples": 8000, "lp": 24, "starts": 2, "rays": True, "maxiter": 100, "stages": (0.1, 1.0),
+                    "components": 24, "component_maxiter": 100}}
 
 
 @dataclass(frozen=True)
@@ -69,8 +81,11 @@ class FormationBoundReport(BoundReport):
     paper_reason : str or None
         Why ``paper_bound`` (delta / c_2) is null: c_2 = 0, or r >= c_1.
     certificate : object or None
-        :class:`~nnverify.bounds.formation_cert.TreeCertificate` or ``RigidCertificate`` behind
-        ``corrected_bound``.
+        :class:`~nnverify.bounds.formation_cert.TreeCertificate` or
+        :class:`~nnverify.bounds.formation_gram.GramCertificate` behind ``corrected_bound`` (whole set).
+    neighbourhood_certificate : object or None
+        :class:`~nnverify.bounds.formation_cert.RigidCertificate`: the bound on the certified
+        neighbourhood of one realisation only (``extra.neighbourhood_bound``).
     witness_exact : tuple or None
         The witness state exactly (flat, fmpq).
 
@@ -88,6 +103,7 @@ class FormationBoundReport(BoundReport):
     paper_reason: str | None = None
     certificate: Any = None
     witness_exact: tuple | None = None
+    neighbourhood_certificate: Any = None
 
     @property
     def lower(self) -> float | None:
@@ -249,6 +265,12 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
 
     lower = wit.lower if wit is not None else None
     upper = r_up if refined is None else min(r_up, refined)
+    if corrected is None and lower is not None and lower * FORMATION_TIGHT_GAP >= r_up:
+        # r is proven (sublevel set of J) and, up to FORMATION_TIGHT_GAP, attained by an exact witness
+        corrected, cor = r_up, replace(cor, method="sublevel (tight)")
+    elif corrected is None:
+        corrected_reason = (f"{corrected_reason}; the best exactly verified equilibrium has ||e|| = {lower} < "
+                            f"r / {FORMATION_TIGHT_GAP} (r = {r_up:.6g}), so r is not shown tight either")
     holds = None
     if paper_bound is not None:
         if wit is not None and _exceeds_paper(wit.e_sq, paper.c2_sq_exact, cells):
@@ -261,13 +283,20 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
                                           continuous_upper=upper).as_json()
     timings["total"] = time.perf_counter() - t_start
     extra = _report_extra(effort, set_desc, delta, cert, refined, r_up, timings, wit, sampled)
+    extra["corrected_method"] = cor.method if corrected is not None else None
+    if cor.neighbourhood is not None:
+        nb = cor.neighbourhood
+        extra.update({"neighbourhood_bound": nb.bound, "neighbourhood_set":
+                      "Psi ∩ {||e|| <= r} ∩ {dist(x, orbit of p~) < rho_+} (one realisation's component only)",
+                      "rho_minus": nb.rho_minus, "rho_plus": nb.rho_plus, "sigma_lower": nb.s_lo,
+                      "x0_distance": nb.x0_distance})
     return FormationBoundReport(
         problem="formation", agents=n, edges=M, dimension=m, lambda2=lam2, delta_i=list(deltas),
         paper_bound=paper_bound, corrected_bound=corrected, worst_case={"lower": lower, "upper": upper},
         witness=None if wit is None else wit.x.tolist(), paper_bound_holds=holds,
         corrected_reason=None if corrected is not None else corrected_reason, extra=extra,
         initial_error=r_up, c1=c1, c2=c2, paper_reason=paper_reason, certificate=cert,
-        witness_exact=None if wit is None else wit.x_exact)
+        witness_exact=None if wit is None else wit.x_exact, neighbourhood_certificate=cor.neighbourhood)
 
 
 
@@ -316,52 +345,59 @@ class _Corrected:
     refined: float | None = None
     certificate: Any = None
     set_desc: str = "Psi ∩ {||e|| <= r}"
-    anchor_q: Any = None
     anchor_f: np.ndarray | None = None
-    anchor_radius: float | None = None
+    method: str | None = None
+    neighbourhood: Any = None
 
 
 def _corrected_bound(S: Any, F: FormationData, lam2: float, c1_exact: Any, r_sq: Any, delta_sq_sum: Any,
                      d2: list[Any], x0_exact: Any) -> _Corrected:
+    """A bound over the whole set Psi ∩ {||e|| <= r} (tree or Gram), or the reasons there is none."""
     n, m, M = S.n_agents, S.dimension, S.n_edges
     if M == n - 1:
         cert, reason = fb_cert.tree_certificate(F, lam2, c1_exact, r_sq, delta_sq_sum)
         if cert is None:
             return _Corrected(reason=reason)
-        return _Corrected(bound=cert.bound, reason=reason, refined=cert.refined, certificate=cert)
-    if S.x0 is None:
-        reason = ("no initial state x0: the rigid bound is certified on the neighbourhood of the "
-                  "realisation of d that x0 starts in")
-        out = _Corrected(reason=reason)
-    else:
-        rc, reason = fb_cert.rigid_certificate(F, np.asarray(S.x0, dtype=float), r_sq, delta_sq_sum,
-                                               d2_exact=d2, x0_exact=x0_exact)
+        return _Corrected(bound=cert.bound, reason=reason, refined=cert.refined, certificate=cert, method="tree")
+    gram, reason = fb_gram.gram_certificate(F, r_sq, delta_sq_sum, d2_exact=d2)
+    if gram is not None:
+        return _Corrected(bound=gram.bound, refined=gram.refined, certificate=gram, method="gram")
+    reasons = [f"Gram bound: {reason}"]
+    neighbourhood, anchor_f = None, None
+    if S.x0 is not None:
+        rc, rreason = fb_cert.rigid_certificate(F, np.asarray(S.x0, dtype=float), r_sq, delta_sq_sum,
+                                                d2_exact=d2, x0_exact=x0_exact)
         if rc is not None:
-            out = _Corrected(bound=rc.bound, reason=reason, refined=rc.bound, certificate=rc,
-                             set_desc="Psi ∩ {||e|| <= r} ∩ {dist(x, orbit of p~) < rho_+}", anchor_q=rc.anchor,
-                             anchor_f=np.array([float(v) for v in rc.anchor]),
-                             anchor_radius=rc.rho_plus * (1 - INSIDE_SHRINK))
+            neighbourhood = rc
+            anchor_f = np.array([float(v) for v in rc.anchor])
+            reasons.append(f"the rigid singular-value bound {rc.bound:.6g} holds only near the realisation p~ of d "
+                           "that x0 starts at (other flips and singular frameworks of the sublevel set are outside "
+                           "its certified neighbourhood); it is extra.neighbourhood_bound")
         else:
-            out = _Corrected(reason=reason)
-    if out.reason is not None and n * m - M < m * (m + 1) // 2:
-        reason = (f"over-braced graph (M = {M} > N m - m(m+1)/2 = {n * m - m * (m + 1) // 2}): every "
-                  "configuration has a self-stress w(x), and states with e = t w(x) are equilibria in Psi "
-                  "for any action sets, so no bound decreasing with delta_i holds; only r is proven")
-        out = replace(out, reason=reason)
-    return out
+            reasons.append(f"rigid bound: {rreason}")
+    if n * m - M < m * (m + 1) // 2:
+        reasons.append(f"over-braced graph (M = {M} > N m - m(m+1)/2 = {n * m - m * (m + 1) // 2}): every "
+                       "configuration has a self-stress w(x), and states with e = t w(x) are equilibria in Psi "
+                       "for any action sets, so no bound decreasing with delta_i holds; only r is proven")
+    return _Corrected(reason="; ".join(reasons), anchor_f=anchor_f, neighbourhood=neighbourhood)
 
 
 def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: Any, r_float: float, effort: Effort,
              gen: np.random.Generator, cor: _Corrected, x0_exact: Any, witness_hint: Any = None) -> Any:
     """The best exactly checked state of Psi ∩ {||e|| <= r} (a lower bound on the worst case), or None."""
     n, m = S.n_agents, S.dimension
-    anchor_q, anchor_f, anchor_radius = cor.anchor_q, cor.anchor_f, cor.anchor_radius
+    anchor_f = cor.anchor_f
     if anchor_f is None:
         base = np.asarray(S.x0, dtype=float).reshape(-1) if S.x0 is not None else None
         if base is None:
             base = gen.standard_normal(n * m)
         anchor_f, _res = gauss_newton_realisation(F, base)
     opts = _EFFORT[effort]
+    hint = None
+    if witness_hint is not None:
+        hint = np.asarray(witness_hint, dtype=float).reshape(-1)
+        if hint.size != n * m or not np.all(np.isfinite(hint)):
+            raise InvalidInput(f"formation_bounds: witness_hint must be a finite ({n}, {m}) state")
     extra_starts = [np.asarray(S.x0, dtype=float).reshape(-1)] if S.x0 is not None and effort == "full" else []
     # 1) vertices of the linearised worst case, realised and shrunk to feasibility
     cand = fb_witness.lp_candidates(F, cells, anchor_f, r_float, opts["lp"], gen, margin=WITNESS_MARGIN)
@@ -369,32 +405,30 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
     cand += fb_witness.sample_candidates(F, cells, anchor_f, r_float, opts["samples"], gen, margin=WITNESS_MARGIN)
     if opts["starts"] and (effort == "full" or n <= 20):  # fast: polish small systems only (SLSQP is O(N^3))
         # 2) SLSQP on the true constraints from the best LP candidates and from rays
-        #    (rotated starts leave the certified neighbourhood as the witness check measures it)
         cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
         starts = cand[: opts["starts"]]
         if opts["rays"]:
-            starts += fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts,
-                                             rotations=anchor_q is None)
+            starts += fb_witness.starts_near(F, cells, anchor_f, r_float, opts["starts"], gen, extra_starts)
         cand += fb_witness.optimise(F, cells, r_float, starts, margin=WITNESS_MARGIN, maxiter=opts["maxiter"],
-                                    centre=anchor_f, stages=opts["stages"],
-                                    anchor=anchor_f if anchor_q is not None else None, anchor_radius=anchor_radius)
+                                    centre=anchor_f, stages=opts["stages"])
+        # 3) the other components of the sublevel set: every flip class and the singular frameworks
+        #    near which the large-||e|| equilibria sit; and the simulation's end state (a point of the
+        #    closed Psi up to the sampling error), polished into the open Psi by the same search
+        comp = ([hint] if hint is not None else []) + fb_witness.component_starts(F, opts["components"], gen)
+        cand += fb_witness.optimise(F, cells, r_float, comp, margin=WITNESS_MARGIN,
+                                    maxiter=opts["component_maxiter"], centre=anchor_f, stages=(1.0,))
     if S.x0 is not None:
         cand.append(np.asarray(S.x0, dtype=float).reshape(-1))  # x0 itself, when it lies in Psi
-    if witness_hint is not None:
-        hint = np.asarray(witness_hint, dtype=float).reshape(-1)
-        if hint.size != n * m or not np.all(np.isfinite(hint)):
-            raise InvalidInput(f"formation_bounds: witness_hint must be a finite ({n}, {m}) state")
+    if hint is not None:
         cand.append(hint)
     cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
     cand.append(anchor_f)
-    wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f, anchor=anchor_q,
-                                  anchor_radius=anchor_radius)
+    wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f)
     if wit is None and x0_exact is not None:
         # x0 itself, exactly (e.g. algebraic coordinates whose float image leaves the sublevel set)
         wit = fb_witness.exact_check(F, cells, d2, r_sq, np.asarray(S.x0, dtype=float).reshape(-1),
                                      anchor=None, x_exact=x0_exact)
     return wit
-
 
 
 def _report_extra(effort: str, set_desc: str, delta: float, cert: Any, refined: float | None, r_up: float,
@@ -413,9 +447,8 @@ def _report_extra(effort: str, set_desc: str, delta: float, cert: Any, refined: 
     if wit is None:
         extra["witness_reason"] = ("no candidate state passed the exact check (Psi membership, ||e|| <= r); "
                                    "the realisation search or the optimiser failed")
-    if cert is not None and hasattr(cert, "rho_minus"):
-        extra.update({"rho_minus": cert.rho_minus, "rho_plus": cert.rho_plus, "sigma_lower": cert.s_lo,
-                      "x0_distance": cert.x0_distance})
+    if cert is not None and hasattr(cert, "kappa_sq"):
+        extra.update({"gram_s0_sq": float(cert.s0_sq), "gram_kappa": float(cert.kappa_sq) ** 0.5})
     return extra
 
 

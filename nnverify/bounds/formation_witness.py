@@ -15,14 +15,23 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.tolerances import CHORD_RTOL, FLOAT_EQ_RTOL, JITTER, SOLVER_FTOL, TINY, WITNESS_PULL_IN
 import nnverify.bounds.formation_exact as X
 from nnverify.bounds.formation_geom import (
     FormationData,
     error,
     force_jacobian,
+    gauss_newton_realisation,
     rigidity_matrix,
     stress_force,
+)
+from nnverify.tolerances import (
+    CHORD_RTOL,
+    FLOAT_EQ_RTOL,
+    JITTER,
+    REALISATION_RTOL,
+    SOLVER_FTOL,
+    TINY,
+    WITNESS_PULL_IN,
 )
 
 
@@ -308,3 +317,48 @@ def sample_candidates(F: FormationData, cells: list[Any], anchor: np.ndarray, r:
             best.append((float(n2[k]), X[k]))
     best.sort(key=lambda t: -t[0])
     return [x for _, x in best[:keep]]
+
+
+def graph_triangles(F: FormationData) -> list[tuple[int, int, int]]:
+    """The 3-cycles (a < b < c) of the graph, sorted."""
+    E = {(min(a, b), max(a, b)) for a, b in zip(F.tails.tolist(), F.heads.tolist())}
+    return sorted((a, b, c) for a, b in E for c in range(b + 1, F.n) if (a, c) in E and (b, c) in E)
+
+
+def _collapse(F: FormationData, x: np.ndarray, tri: tuple[int, int, int]) -> np.ndarray:
+    """x with the vertex of ``tri`` opposite its longest side moved onto the line of the other two."""
+    P = x.reshape(F.n, F.m).copy()
+    a, b, c = tri
+    sides = [np.linalg.norm(P[b] - P[c]), np.linalg.norm(P[a] - P[c]), np.linalg.norm(P[a] - P[b])]
+    o = (a, b, c)[int(np.argmax(sides))]
+    p, q = [v for v in (a, b, c) if v != o]
+    u = P[q] - P[p]
+    uu = float(u @ u)
+    if uu > TINY:
+        P[o] = P[p] + (float((P[o] - P[p]) @ u) / uu) * u
+    return P.reshape(-1)
+
+
+def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
+                     max_draws: int = 4) -> list[np.ndarray]:
+    """Start points spread over the components of the sublevel set (flips and singular frameworks).
+
+    Each start is a realisation of d reached by Gauss-Newton from a random state (a random flip
+    class), with one triangle of the graph collapsed onto a line when the graph has triangles: the
+    large-||e|| equilibria of Psi sit near such singular frameworks (e in the left kernel of R). The
+    number of random draws is bounded by ``max_draws * count`` (a count, not a time).
+    """
+    tris = graph_triangles(F)
+    out: list[np.ndarray] = []
+    for _ in range(max_draws * count):
+        if len(out) >= count:
+            break
+        x, res = gauss_newton_realisation(F, rng.standard_normal(F.n * F.m))
+        if not np.isfinite(res) or res > REALISATION_RTOL * (1.0 + float(np.max(F.d2))):
+            continue
+        if tris:
+            x = _collapse(F, x, tris[int(rng.integers(len(tris)))])
+        else:
+            x = x + (0.3 * np.sqrt(float(np.max(F.d2)))) * rng.standard_normal(x.size)
+        out.append(x)
+    return out

@@ -77,7 +77,9 @@ CORRECTED_RESULTS = [
     "Proposition 2: ‖e(t)‖ ≤ ‖e(0)‖ (prop2.sublevel), so some δ̄ exists as stated; the proof's δ/c_2 is false. "
     "Proven replacements: trees, in Ψ ∩ {‖e‖ ≤ r} with r < c_1: ‖e‖ ≤ √(Σ_i δ_i² / (λ₂ (c_1 − r))) "
     "(prop2.corrected_tree); minimally rigid frameworks near a realisation: ‖e‖ ≤ √(Σ_i δ_i²) / s_lo, s_lo a "
-    "certified lower bound of the smallest singular value of the rigidity matrix there (prop2.corrected_rigid).",
+    "certified lower bound of the smallest singular value of the rigidity matrix there (prop2.corrected_rigid); "
+    "the triangle, on the whole sublevel set (every flip and mirror image): ‖e‖ ≤ √(Σ_i δ_i² / (s_0² − κ r)) "
+    "(prop2.corrected_gram).",
     "The proof step ‖D_z e‖ ≥ c_2‖e‖ holds with c_2² replaced by c_1 − ‖e‖: ‖D_z e‖² ≥ (c_1 − ‖e‖)‖e‖² "
     "(prop2.dze_lower_corrected).",
 ]
