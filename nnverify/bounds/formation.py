@@ -28,6 +28,7 @@ steady states lie in Psi = {x : -(b_i ⊗ I) D_z e in int V_{U_i}(0) for all i}.
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, replace
 from typing import Any, Literal
@@ -414,9 +415,13 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
         # 3) the other components of the sublevel set: every flip class and the singular frameworks
         #    near which the large-||e|| equilibria sit; and the simulation's end state (a point of the
         #    closed Psi up to the sampling error), polished into the open Psi by the same search
-        comp = ([hint] if hint is not None else []) + fb_witness.component_starts(F, opts["components"], gen)
+        #    (in order; it stops at the first result within FORMATION_TIGHT_GAP of the proven upper end)
+        comp = itertools.chain([hint] if hint is not None else [],
+                               fb_witness.component_starts(F, opts["components"], gen))
+        known = r_float if cor.refined is None else min(r_float, cor.refined)
         cand += fb_witness.optimise(F, cells, r_float, comp, margin=WITNESS_MARGIN,
-                                    maxiter=opts["component_maxiter"], centre=anchor_f, stages=(1.0,))
+                                    maxiter=opts["component_maxiter"], centre=anchor_f, stages=(1.0,),
+                                    stop_at=known / FORMATION_TIGHT_GAP * (1 + 2 * WITNESS_MARGIN))
     if S.x0 is not None:
         cand.append(np.asarray(S.x0, dtype=float).reshape(-1))  # x0 itself, when it lies in Psi
     if hint is not None:

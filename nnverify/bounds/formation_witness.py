@@ -10,6 +10,7 @@ membership, exact ||e||^2 <= r^2); only an exactly verified state becomes a witn
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Iterator
 from typing import Any
 
 import flint
@@ -58,8 +59,13 @@ def _stack_cells(F: FormationData, cells: list[Any]) -> tuple[np.ndarray, np.nda
 
 def optimise(F: FormationData, cells: list[Any], r: float, starts: list[np.ndarray], *, margin: float,
              maxiter: int, centre: np.ndarray, anchor: np.ndarray | None = None,
-             anchor_radius: float | None = None, stages: tuple[float, ...] = (0.05, 0.25, 1.0)) -> list[np.ndarray]:
-    """Local maxima of ||e|| over the (shrunk) feasible set from each start; float states, best first."""
+             anchor_radius: float | None = None, stages: tuple[float, ...] = (0.05, 0.25, 1.0),
+             stop_at: float | None = None) -> list[np.ndarray]:
+    """Local maxima of ||e|| over the (shrunk) feasible set from each start; float states, best first.
+
+    With ``stop_at``, the starts are taken in order and the search ends after the first one whose
+    result is feasible (float, shrunk constraints) with ||e|| >= stop_at (a value test, never a time).
+    """
     from scipy.optimize import minimize
 
     Abig, bbig = _stack_cells(F, cells)
@@ -123,6 +129,9 @@ def optimise(F: FormationData, cells: list[Any], r: float, starts: list[np.ndarr
                 break  # interior optimum: no need to enlarge the box
         if best is not None:
             found.append(best)
+            if stop_at is not None and np.all(cons_f(best) >= 0) and \
+                    float(np.sum(error(F, best) ** 2)) >= stop_at * stop_at:
+                break
     found.sort(key=lambda x: -float(np.sum(error(F, x) ** 2)))
     return found
 
@@ -340,19 +349,20 @@ def _collapse(F: FormationData, x: np.ndarray, tri: tuple[int, int, int]) -> np.
 
 
 def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
-                     max_draws: int = 4) -> list[np.ndarray]:
+                     max_draws: int = 4) -> Iterator[np.ndarray]:
     """Start points spread over the components of the sublevel set (flips and singular frameworks).
 
     Each start is a realisation of d reached by Gauss-Newton from a random state (a random flip
     class), with one triangle of the graph collapsed onto a line when the graph has triangles: the
-    large-||e|| equilibria of Psi sit near such singular frameworks (e in the left kernel of R). The
-    number of random draws is bounded by ``max_draws * count`` (a count, not a time).
+    large-||e|| equilibria of Psi sit near such singular frameworks (e in the left kernel of R).
+    A generator (the caller may stop early; the draws then depend on the values seen only); at most
+    ``count`` starts from at most ``max_draws * count`` random draws (counts, not times).
     """
     tris = graph_triangles(F)
-    out: list[np.ndarray] = []
+    made = 0
     for _ in range(max_draws * count):
-        if len(out) >= count:
-            break
+        if made >= count:
+            return
         x, res = gauss_newton_realisation(F, rng.standard_normal(F.n * F.m))
         if not np.isfinite(res) or res > REALISATION_RTOL * (1.0 + float(np.max(F.d2))):
             continue
@@ -360,5 +370,5 @@ def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
             x = _collapse(F, x, tris[int(rng.integers(len(tris)))])
         else:
             x = x + (0.3 * np.sqrt(float(np.max(F.d2)))) * rng.standard_normal(x.size)
-        out.append(x)
-    return out
+        made += 1
+        yield x
