@@ -35,6 +35,10 @@
   R^T is injective when lambda_min(G) > 0, so ||e||^2 lambda_min(G) <= ||R^T e||^2 = sum_i ||y_i||^2
   <= sum_i delta_i^2 in Psi (prop2.psi). Each iterate beta' of the bound is again a bound.
 
+In all three, sum_i delta_i^2 may be replaced by Y^2 = max sum_i ||eta_i||^2 over eta_i in cl V_i with
+sum_i eta_i = 0 (:mod:`nnverify.bounds.formation_balance`): 1^T B = 0 gives sum_i y_i = 0 at every
+state, so in Psi ||y||^2 <= Y^2 <= sum_i delta_i^2; the certificates carry whichever is smaller.
+
 Decision: the symbolic steps with sympy, then a search -- many systems per family with
 formation_bounds' witness optimisation; a violation is certified when the exactly verified witness
 exceeds the (rigorously rounded up) bound; every certificate is re-checked independently.

@@ -39,6 +39,7 @@ import numpy as np
 import nnverify.bounds.formation_cert as fb_cert
 import nnverify.bounds.formation_exact as X
 import nnverify.bounds.formation_geom as fb_geom
+import nnverify.bounds.formation_balance as fb_balance
 import nnverify.bounds.formation_gram as fb_gram
 import nnverify.bounds.formation_witness as fb_witness
 from nnverify.bounds._determinism import single_threaded
@@ -251,6 +252,10 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     lam2 = float(graph_lambda2(S.graph))
     deltas = tuple(float(c.delta) for c in cells)
     delta_sq_sum = sum((c.delta_sq_upper for c in cells), flint.fmpq(0))
+    # the force balance sum_i y_i = 0 sharpens sum_i delta_i^2 when the vertex enumeration is small
+    balanced = fb_balance.balanced_force_sq(cells, m)
+    if balanced is not None and balanced < delta_sq_sum:
+        delta_sq_sum = balanced
     timings: dict[str, float] = {}
 
     paper = _paper_bound(d2, r_sq, r_float, deltas)
@@ -285,6 +290,8 @@ def formation_bounds(S: Any, initial_error: Any = None, *, effort: Effort = "ful
     timings["total"] = time.perf_counter() - t_start
     extra = _report_extra(effort, set_desc, delta, cert, refined, r_up, timings, wit, sampled)
     extra["corrected_method"] = cor.method if corrected is not None else None
+    extra["force_sq_bound"] = {"value": float(delta_sq_sum), "source": "force balance (exact vertex enumeration)"
+                               if balanced is not None and balanced == delta_sq_sum else "sum_i delta_i^2"}
     if cor.neighbourhood is not None:
         nb = cor.neighbourhood
         extra.update({"neighbourhood_bound": nb.bound, "neighbourhood_set":
