@@ -62,7 +62,7 @@ __all__ = ["FormationBoundReport", "formation_bounds"]
 
 Effort = Literal["fast", "full"]
 _EFFORT = {"fast": {"samples": 400, "lp": 0, "starts": 1, "rays": False, "maxiter": 25, "stages": (1.0,),
-                    "components": 8, "component_maxiter": 40},
+                    "components": 5, "component_maxiter": 30},
            "full": {"samples": 8000, "lp": 24, "starts": 2, "rays": True, "maxiter": 100, "stages": (0.1, 1.0),
                     "components": 24, "component_maxiter": 100}}
 
