@@ -112,13 +112,13 @@ def _markdown(res: dict) -> str:
     lines = [
         "## Formation enclosures of the report's Monte Carlo (old vs new, same run)",
         "",
-        f"Samples 0..{res['K'] - 1} of the default `nnverify report` formation study (seed 0, sampled-data "
-        f"simulation, fast bound effort, 2 workers); baseline `{res['baseline']}` (git archive) vs this tree. "
-        f"Gap = certified upper / exactly verified lower of sup ||e|| over Psi ∩ {{||e|| <= r}}. "
-        f"Machine load before/after: {res['load_before']} / {res['load_after']}.",
+        (f"Samples 0..{res['K'] - 1} of the default `nnverify report` formation study (seed 0, sampled-data "
+         f"simulation, fast bound effort, 2 workers); baseline `{res['baseline']}` (git archive) vs this tree. "
+         f"Gap = certified upper / exactly verified lower of sup ||e|| over Psi ∩ {{||e|| <= r}}. "
+         f"Machine load before/after: {res['load_before']} / {res['load_after']}."),
         "",
-        "| version | gap <= 1.10 | median gap | corrected bound | upper < r | final > lower | bound s (sum) | "
-        "study wall s |",
+        ("| version | gap <= 1.10 | median gap | corrected bound | upper < r | final > lower | bound s (sum) | "
+         "study wall s |"),
         "|---|---|---|---|---|---|---|---|",
     ]
     for name, v in (("old", o), ("new", n)):

@@ -74,9 +74,7 @@ def balanced_force_sq(cells: list[Any], m: int, *, max_subsets: int = MAX_SUBSET
         eta = [sol[t, 0] for t in range(n * m)]
         if not verify_balanced_point(rows, rhs, eta, m):
             continue
-        val = sum((v * v for v in eta), flint.fmpq(0))
-        if val > best:
-            best = val
+        best = max(best, sum((v * v for v in eta), flint.fmpq(0)))
     return best
 
 
