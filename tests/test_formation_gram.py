@@ -225,3 +225,19 @@ def test_witness_hint_outside_psi_is_polished_into_it():
     hint = w * (1 + 1e-3)  # scaled: off Psi or off the sublevel set in general
     rep2 = formation_bounds(S, effort="fast", rng=0, witness_hint=hint)
     assert rep2.lower >= 0.95 * np.sqrt(e @ e) and rep2.lower <= rep2.upper
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from([1e-4, 1e-3, 1e-2]))
+def test_pull_requests_in_scales_the_request(seed, shrink):
+    """Newton steps reach y(x') = (1 - shrink) y(x) near a realisation (where the validated end states are)."""
+    G = triangle_strip_graph(5)
+    P = circle_points(5)
+    d2 = ((P[np.array(G.tails)] - P[np.array(G.heads)]) ** 2).sum(1)
+    F = _fdata(G, d2=d2)
+    rng = np.random.default_rng(seed)
+    x = P.reshape(-1) + 0.05 * rng.standard_normal(10)
+    _, _, y = fb_geom.stress_force(F, x)
+    xp = fb_witness.pull_requests_in(F, x, shrink)
+    _, _, yp = fb_geom.stress_force(F, xp)
+    assert np.allclose(yp, (1 - shrink) * y, atol=1e-9 * (1 + np.abs(y).max()))

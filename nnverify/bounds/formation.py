@@ -36,10 +36,10 @@ from typing import Any, Literal
 import flint
 import numpy as np
 
+import nnverify.bounds.formation_balance as fb_balance
 import nnverify.bounds.formation_cert as fb_cert
 import nnverify.bounds.formation_exact as X
 import nnverify.bounds.formation_geom as fb_geom
-import nnverify.bounds.formation_balance as fb_balance
 import nnverify.bounds.formation_gram as fb_gram
 import nnverify.bounds.formation_witness as fb_witness
 from nnverify.bounds._determinism import single_threaded
@@ -56,6 +56,7 @@ from nnverify.tolerances import (
     FORMATION_TIGHT_GAP,
     OUTWARD_ROUND_RTOL,
     WITNESS_MARGIN,
+    WITNESS_PULL_IN,
 )
 
 __all__ = ["FormationBoundReport", "formation_bounds"]
@@ -436,6 +437,15 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
     cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
     cand.append(anchor_f)
     wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f)
+    if hint is not None:
+        # the end state validated: its request shrunk by 1 - f (Newton steps; an end state slides on
+        # cell boundaries, the closed Psi) until the exact check puts it strictly inside Psi
+        for f in WITNESS_PULL_IN[1:]:
+            w = fb_witness.exact_check(F, cells, d2, r_sq, fb_witness.pull_requests_in(F, hint, 1.0 - f))
+            if w is not None:
+                if wit is None or X.diff_sign(w.e_sq, wit.e_sq) > 0:
+                    wit = w
+                break
     if wit is None and x0_exact is not None:
         # x0 itself, exactly (e.g. algebraic coordinates whose float image leaves the sublevel set)
         wit = fb_witness.exact_check(F, cells, d2, r_sq, np.asarray(S.x0, dtype=float).reshape(-1),

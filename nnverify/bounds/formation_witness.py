@@ -9,8 +9,8 @@ membership, exact ||e||^2 <= r^2); only an exactly verified state becomes a witn
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import Any
 
 import flint
@@ -372,3 +372,24 @@ def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
             x = x + (0.3 * np.sqrt(float(np.max(F.d2)))) * rng.standard_normal(x.size)
         made += 1
         yield x
+
+
+def pull_requests_in(F: FormationData, x: np.ndarray, shrink: float, *, iters: int = 4) -> np.ndarray:
+    """A state near x whose request is (1 - shrink) times that of x (Newton steps on y(x') = y_t).
+
+    For x in the closed Psi (a simulation's end state, sliding on cell boundaries), the target
+    request -(1 - shrink) y(x) lies strictly inside every V_i (0 is interior, V_i convex); the exact
+    check decides whether the Newton iterate is in Psi.
+    """
+    x = np.asarray(x, dtype=float).reshape(-1).copy()
+    _, e, y = stress_force(F, x)
+    target = (1.0 - shrink) * y.reshape(-1)
+    with np.errstate(all="ignore"):
+        for _ in range(iters):
+            z, e, y = stress_force(F, x)
+            res = target - y.reshape(-1)
+            if not np.all(np.isfinite(res)):
+                break
+            step, *_ = np.linalg.lstsq(force_jacobian(F, z, e), res, rcond=None)
+            x = x + step
+    return x
