@@ -7,7 +7,8 @@ default ``main``) and with this working tree. Reported per version and per N:
 
 * share of samples whose certified gap (worst-case upper / exactly verified lower) is <= 1.10;
 * share with a corrected bound (any method), and with a non-trivial one (upper < r);
-* how many simulation end states exceed the witness (``final > lower``);
+* how many simulation end states exceed the witness (``final > lower``; and by more than 0.1 %:
+  the validated end state itself is a witness only after its request is shrunk by 1e-4);
 * time: the summed per-sample bound seconds (the bound call only) and the study's wall time.
 
 Usage: ``python benchmarks/bench_formation_bounds.py [K] [baseline-ref]`` (K default 200).
@@ -73,6 +74,7 @@ def _summary(rows: list[dict]) -> dict:
         "corrected": sum(_fin(r["corrected"]) for r in rows) / n,
         "nontrivial_upper": sum(_fin(r["upper"]) and r["upper"] < r["r"] * (1 - 1e-9) for r in rows) / n,
         "final_above_lower": sum(_fin(r["lower"]) and r["final"] > r["lower"] for r in rows),
+        "final_above_lower_1e3": sum(_fin(r["lower"]) and r["final"] > 1.001 * r["lower"] for r in rows),
         "bound_seconds": sum(r["seconds"] for r in rows),
     }
 
@@ -117,14 +119,15 @@ def _markdown(res: dict) -> str:
          f"Gap = certified upper / exactly verified lower of sup ||e|| over Psi ∩ {{||e|| <= r}}. "
          f"Machine load before/after: {res['load_before']} / {res['load_after']}."),
         "",
-        ("| version | gap <= 1.10 | median gap | corrected bound | upper < r | final > lower | bound s (sum) | "
-         "study wall s |"),
-        "|---|---|---|---|---|---|---|---|",
+        ("| version | gap <= 1.10 | median gap | corrected bound | upper < r | final > lower | final > 1.001 lower | "
+         "bound s (sum) | study wall s |"),
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, v in (("old", o), ("new", n)):
         a = v["all"]
         lines.append(f"| {name} | {a['gap_le']:.3f} | {a['median_gap']:.3f} | {a['corrected']:.3f} | "
-                     f"{a['nontrivial_upper']:.3f} | {a['final_above_lower']} | {a['bound_seconds']:.1f} | "
+                     f"{a['nontrivial_upper']:.3f} | {a['final_above_lower']} | {a['final_above_lower_1e3']} | "
+                     f"{a['bound_seconds']:.1f} | "
                      f"{v['wall']:.1f} |")
     ratio = n["all"]["bound_seconds"] / max(o["all"]["bound_seconds"], 1e-9)
     lines += ["", f"Bound time new/old: {ratio:.2f}; study wall new/old: {n['wall'] / max(o['wall'], 1e-9):.2f}.",

@@ -421,11 +421,13 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
         cand += fb_witness.optimise(F, cells, r_float, starts, margin=WITNESS_MARGIN, maxiter=opts["maxiter"],
                                     centre=anchor_f, stages=opts["stages"])
         # 3) the other components of the sublevel set: every flip class and the singular frameworks
-        #    near which the large-||e|| equilibria sit; and the simulation's end state (a point of the
+        #    near which the large-||e|| equilibria sit (none when the Gram bound holds: then perturbed
+        #    realisations); and the simulation's end state (a point of the
         #    closed Psi up to the sampling error), polished into the open Psi by the same search
         #    (in order; it stops at the first result within FORMATION_TIGHT_GAP of the proven upper end)
         comp = itertools.chain([hint] if hint is not None else [],
-                               fb_witness.component_starts(F, opts["components"], gen))
+                               fb_witness.component_starts(F, opts["components"], gen,
+                                                           collapse=cor.method != "gram"))
         known = r_float if cor.refined is None else min(r_float, cor.refined)
         cand += fb_witness.optimise(F, cells, r_float, comp, margin=WITNESS_MARGIN,
                                     maxiter=opts["component_maxiter"], centre=anchor_f, stages=(1.0,),

@@ -349,7 +349,7 @@ def _collapse(F: FormationData, x: np.ndarray, tri: tuple[int, int, int]) -> np.
 
 
 def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
-                     max_draws: int = 4) -> Iterator[np.ndarray]:
+                     max_draws: int = 4, collapse: bool = True) -> Iterator[np.ndarray]:
     """Start points spread over the components of the sublevel set (flips and singular frameworks).
 
     Each start is a realisation of d reached by Gauss-Newton from a random state (a random flip
@@ -357,6 +357,8 @@ def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
     large-||e|| equilibria of Psi sit near such singular frameworks (e in the left kernel of R).
     A generator (the caller may stop early; the draws then depend on the values seen only); at most
     ``count`` starts from at most ``max_draws * count`` random draws (counts, not times).
+    ``collapse=False`` (the caller proved that the sublevel set holds no singular framework):
+    randomly perturbed realisations instead.
     """
     tris = graph_triangles(F)
     made = 0
@@ -366,10 +368,10 @@ def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
         x, res = gauss_newton_realisation(F, rng.standard_normal(F.n * F.m))
         if not np.isfinite(res) or res > REALISATION_RTOL * (1.0 + float(np.max(F.d2))):
             continue
-        if tris:
+        if tris and collapse:
             x = _collapse(F, x, tris[int(rng.integers(len(tris)))])
         else:
-            x = x + (0.3 * np.sqrt(float(np.max(F.d2)))) * rng.standard_normal(x.size)
+            x = x + (0.3 * np.sqrt(float(np.max(F.d2))) * rng.uniform()) * rng.standard_normal(x.size)
         made += 1
         yield x
 
