@@ -165,7 +165,10 @@ def test_paper_bound_formula_and_reasons():
     # r >= c_1: Proposition 2 does not apply
     rep2 = formation_bounds(S, initial_error=1, effort="fast")
     assert rep2.paper_bound is None and "does not apply" in rep2.paper_reason
-    assert rep2.corrected_bound is None and rep2.upper == pytest.approx(1.0)
+    assert rep2.upper == pytest.approx(1.0)
+    # no tree bound (r = c_1); r itself only when an exact witness shows it tight
+    assert rep2.corrected_bound is None or (rep2.extra["corrected_method"] == "sublevel (tight)"
+                                            and rep2.corrected_bound == rep2.upper <= 1.1 * rep2.lower)
 
 
 def test_json_keys_and_values():
