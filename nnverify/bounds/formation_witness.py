@@ -376,7 +376,7 @@ def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
         yield x
 
 
-def pull_requests_in(F: FormationData, x: np.ndarray, shrink: float, *, iters: int = 4) -> np.ndarray:
+def pull_requests_in(F: FormationData, x: np.ndarray, shrink: float, *, iters: int = 8) -> np.ndarray:
     """A state near x whose request is (1 - shrink) times that of x (Newton steps on y(x') = y_t).
 
     For x in the closed Psi (a simulation's end state, sliding on cell boundaries), the target
