@@ -9,20 +9,30 @@ membership, exact ||e||^2 <= r^2); only an exactly verified state becomes a witn
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
 import flint
 import numpy as np
 
-from nnverify.tolerances import CHORD_RTOL, FLOAT_EQ_RTOL, JITTER, SOLVER_FTOL, TINY, WITNESS_PULL_IN
 import nnverify.bounds.formation_exact as X
 from nnverify.bounds.formation_geom import (
     FormationData,
     error,
     force_jacobian,
+    gauss_newton_realisation,
     rigidity_matrix,
     stress_force,
+)
+from nnverify.tolerances import (
+    CHORD_RTOL,
+    FLOAT_EQ_RTOL,
+    JITTER,
+    REALISATION_RTOL,
+    SOLVER_FTOL,
+    TINY,
+    WITNESS_PULL_IN,
 )
 
 
@@ -49,8 +59,13 @@ def _stack_cells(F: FormationData, cells: list[Any]) -> tuple[np.ndarray, np.nda
 
 def optimise(F: FormationData, cells: list[Any], r: float, starts: list[np.ndarray], *, margin: float,
              maxiter: int, centre: np.ndarray, anchor: np.ndarray | None = None,
-             anchor_radius: float | None = None, stages: tuple[float, ...] = (0.05, 0.25, 1.0)) -> list[np.ndarray]:
-    """Local maxima of ||e|| over the (shrunk) feasible set from each start; float states, best first."""
+             anchor_radius: float | None = None, stages: tuple[float, ...] = (0.05, 0.25, 1.0),
+             stop_at: float | None = None) -> list[np.ndarray]:
+    """Local maxima of ||e|| over the (shrunk) feasible set from each start; float states, best first.
+
+    With ``stop_at``, the starts are taken in order and the search ends after the first one whose
+    result is feasible (float, shrunk constraints) with ||e|| >= stop_at (a value test, never a time).
+    """
     from scipy.optimize import minimize
 
     Abig, bbig = _stack_cells(F, cells)
@@ -114,6 +129,9 @@ def optimise(F: FormationData, cells: list[Any], r: float, starts: list[np.ndarr
                 break  # interior optimum: no need to enlarge the box
         if best is not None:
             found.append(best)
+            if stop_at is not None and np.all(cons_f(best) >= 0) and \
+                    float(np.sum(error(F, best) ** 2)) >= stop_at * stop_at:
+                break
     found.sort(key=lambda x: -float(np.sum(error(F, x) ** 2)))
     return found
 
@@ -308,3 +326,72 @@ def sample_candidates(F: FormationData, cells: list[Any], anchor: np.ndarray, r:
             best.append((float(n2[k]), X[k]))
     best.sort(key=lambda t: -t[0])
     return [x for _, x in best[:keep]]
+
+
+def graph_triangles(F: FormationData) -> list[tuple[int, int, int]]:
+    """The 3-cycles (a < b < c) of the graph, sorted."""
+    E = {(min(a, b), max(a, b)) for a, b in zip(F.tails.tolist(), F.heads.tolist())}
+    return sorted((a, b, c) for a, b in E for c in range(b + 1, F.n) if (a, c) in E and (b, c) in E)
+
+
+def _collapse(F: FormationData, x: np.ndarray, tri: tuple[int, int, int]) -> np.ndarray:
+    """x with the vertex of ``tri`` opposite its longest side moved onto the line of the other two."""
+    P = x.reshape(F.n, F.m).copy()
+    a, b, c = tri
+    sides = [np.linalg.norm(P[b] - P[c]), np.linalg.norm(P[a] - P[c]), np.linalg.norm(P[a] - P[b])]
+    o = (a, b, c)[int(np.argmax(sides))]
+    p, q = [v for v in (a, b, c) if v != o]
+    u = P[q] - P[p]
+    uu = float(u @ u)
+    if uu > TINY:
+        P[o] = P[p] + (float((P[o] - P[p]) @ u) / uu) * u
+    return P.reshape(-1)
+
+
+def component_starts(F: FormationData, count: int, rng: np.random.Generator, *,
+                     max_draws: int = 4, collapse: bool = True) -> Iterator[np.ndarray]:
+    """Start points spread over the components of the sublevel set (flips and singular frameworks).
+
+    Each start is a realisation of d reached by Gauss-Newton from a random state (a random flip
+    class), with one triangle of the graph collapsed onto a line when the graph has triangles: the
+    large-||e|| equilibria of Psi sit near such singular frameworks (e in the left kernel of R).
+    A generator (the caller may stop early; the draws then depend on the values seen only); at most
+    ``count`` starts from at most ``max_draws * count`` random draws (counts, not times).
+    ``collapse=False`` (the caller proved that the sublevel set holds no singular framework):
+    randomly perturbed realisations instead.
+    """
+    tris = graph_triangles(F)
+    made = 0
+    for _ in range(max_draws * count):
+        if made >= count:
+            return
+        x, res = gauss_newton_realisation(F, rng.standard_normal(F.n * F.m))
+        if not np.isfinite(res) or res > REALISATION_RTOL * (1.0 + float(np.max(F.d2))):
+            continue
+        if tris and collapse:
+            x = _collapse(F, x, tris[int(rng.integers(len(tris)))])
+        else:
+            x = x + (0.3 * np.sqrt(float(np.max(F.d2))) * rng.uniform()) * rng.standard_normal(x.size)
+        made += 1
+        yield x
+
+
+def pull_requests_in(F: FormationData, x: np.ndarray, shrink: float, *, iters: int = 8) -> np.ndarray:
+    """A state near x whose request is (1 - shrink) times that of x (Newton steps on y(x') = y_t).
+
+    For x in the closed Psi (a simulation's end state, sliding on cell boundaries), the target
+    request -(1 - shrink) y(x) lies strictly inside every V_i (0 is interior, V_i convex); the exact
+    check decides whether the Newton iterate is in Psi.
+    """
+    x = np.asarray(x, dtype=float).reshape(-1).copy()
+    _, e, y = stress_force(F, x)
+    target = (1.0 - shrink) * y.reshape(-1)
+    with np.errstate(all="ignore"):
+        for _ in range(iters):
+            z, e, y = stress_force(F, x)
+            res = target - y.reshape(-1)
+            if not np.all(np.isfinite(res)):
+                break
+            step, *_ = np.linalg.lstsq(force_jacobian(F, z, e), res, rcond=None)
+            x = x + step
+    return x
