@@ -88,9 +88,15 @@ def _mp_velocity(F: ArcField, x: list) -> list:
     return [c for v in vel(lam) for c in v]
 
 
+def _exact(v) -> mpmath.mpf:
+    """The exact binary value of an exact arb (a ball's midpoint or radius) as an mpmath number."""
+    man, exp = v.man_exp()
+    return mpmath.mpf(int(man)) * mpmath.mpf(2) ** int(exp)
+
+
 def _inside(ball, ref) -> bool:
-    mid, rad = mpmath.mpf(float(ball.mid())), mpmath.mpf(float(ball.rad()))
-    return abs(mid - ref) <= rad * (1 + mpmath.mpf(2) ** -40) + mpmath.mpf(10) ** -40
+    mid, rad = _exact(ball.mid()), _exact(ball.rad())
+    return abs(mid - ref) <= rad * (1 + mpmath.mpf(2) ** -40) + mpmath.mpf(10) ** -45
 
 
 @pytest.mark.slow
@@ -103,7 +109,7 @@ def test_sliding_enclosures_contain_a_50_digit_reference(idx):
     checked = 0
     with mpmath.workdps(50):
         for _t0, tm, F in sliding[:6]:
-            x0 = [mpmath.mpf(float(cs[0].mid())) for cs in tm.coef]  # a point of the start ball
+            x0 = [_exact(cs[0].mid()) for cs in tm.coef]  # a point of the start ball
             sol = mpmath.odefun(lambda _t, y, F=F: _mp_velocity(F, y), 0, x0)
             for t in sorted(rng.uniform(0.0, tm.h, size=2)) + [tm.h]:
                 ref = sol(mpmath.mpf(float(t)))

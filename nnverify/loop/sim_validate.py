@@ -22,10 +22,16 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from nnverify.tolerances import BALL_WIDEN_RTOL, EVENT_BRACKET_RTOL, FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL, TINY
+import flint
+
+from nnverify.tolerances import FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL
 from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
+from nnverify.loop.taylor_events import EventModel, first_event
 
 ORDER = 8  # Taylor order of the sliding steps
+#: working precision (bits) of the replay: the box enclosures widen at every grazing event by
+#: |u| |grad g| / |g'|; starting 75 bits below the float run leaves room for long runs
+PREC = 128
 MAX_EVALS = 4000
 REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.05  # target width of the Taylor remainder per sliding step  # enclosure evaluations per run (a count budget, not a time limit)
 
@@ -148,157 +154,63 @@ class _Budget:
             raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations on one arc")
 
 
-def _scan(F, tm: TaylorModel, h: float, fresh: dict, budget: _Budget):
-    """First event on [0, h]: None, (a, None, None) (cut the step at a: the event sits at its
-    end), or (a, b, j): every event function > 0 on [0, a], only j vanishes on [a, b], once
-    (j strictly decreasing there).  ``fresh`` functions start at 0 and are certified by rates."""
-    eps = 0.0
-    if fresh:
-        e = h
-        while e > h * 2.0 ** -30:
-            budget.take()
-            box = tm.on(0.0, e)
-            coeff = {o: F.event_coeff(box, o) for o in set(fresh.values())}
-            if all(_pos(coeff[o][j]) for j, o in fresh.items()):
-                eps = e
-                break
-            e /= 2
+def _sliding_step(F, x, hs: float, t: float):
+    """A validated Taylor step from the ball x, its length shrunk until the remainder is small."""
+    tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
+    while True:
+        try:
+            tm, _end = F.step(x, hs, ORDER)
+        except Uncertified:
+            tm = None
+        if tm is not None:
+            err = max(float(cs[-1].rad()) for cs in tm.coef) * hs ** (ORDER + 1)
+            if err <= tol or hs < TAYLOR_MIN_STEP:
+                return tm, hs
+            hs *= max(0.1, 0.8 * (tol / err) ** (1.0 / (ORDER + 1)))
         else:
-            raise Uncertified("an action left at an event is not certifiably left on the next arc")
-    minw = h * 2.0 ** -10
-    stack = [(0.0, h)]
-    while stack:
-        a, b = stack.pop()
-        budget.take()
-        vals = F.events(tm.on(a, b))[0]
-        bad = [j for j, v in enumerate(vals) if not _pos(v) and not (j in fresh and b <= eps)]
-        if not bad:
-            continue
-        if b - a > minw or len(bad) > 1:
-            if b - a <= h * 2.0 ** -44:
-                raise Uncertified(f"the enclosure cannot separate the events {bad} near t+{a:.6g}")
-            mid = 0.5 * (a + b)
-            stack.append((mid, b))
-            stack.append((a, mid))
-            continue
-        got = _isolate(F, tm, h, a, b, bad[0], budget)
-        if got == "split" and b - a <= h * 2.0 ** -44:
-            raise Uncertified(f"event function {bad[0]}: no certified crossing near t+{a:.6g}")
-        if got == "split":
-            mid = 0.5 * (a + b)
-            stack.append((mid, b))
-            stack.append((a, mid))
-        elif got != "none":
-            return got
-    return None
-
-
-def _isolate(F, tm: TaylorModel, h: float, a: float, b: float, j: int, budget: _Budget):
-    """Interval Newton on the cell [a, b] (all functions but j are > 0 there, f_j > 0 at a).
-
-    Returns "none" (f_j > 0 on [a, b] after all), (a, None, None) (cut the step at a) or
-    (lo, hi, j) with f_j(lo) > 0 > f_j(hi) certified and f_j' < 0 on [a, b] (one root).
-    """
-    def val(t: float):
-        budget.take()
-        return F.events(tm.at(arb(t)))[0][j]
-
-    fb = val(b)
-    while not bool(fb > 0) and not bool(fb < 0):  # the root is near b: widen the cell
-        if b >= h:
-            return _cut(a, b, h, j)
-        b = min(h, b + 2 * (b - a))
-        budget.take()
-        vals = F.events(tm.on(a, b))[0]
-        others = [i for i, v in enumerate(vals) if i != j and not _pos(v)]
-        if others:
-            raise Uncertified(f"the enclosure cannot separate the events {[j] + others} near t+{a:.6g}")
-        fb = val(b)
-    if bool(fb > 0):
-        budget.take()
-        rate = F.event_rates(tm.on(a, b))[j]
-        return "none" if bool(rate < 0) or bool(F.events(tm.on(a, b))[0][j] > 0) else "split"
-    budget.take()
-    rate = F.event_rates(tm.on(a, b))[j]
-    if not bool(rate < 0):  # not monotone on this cell: look closer
-        return "split"
-    rlo, rhi = -float(rate.lower()), -float(rate.upper())  # 0 < rhi <= |f'| <= rlo
-    lo, hi = a, b
-    for _ in range(30):
-        m = 0.5 * (lo + hi)
-        fm = val(m)
-        fl, fu = float(fm.lower()), float(fm.upper())
-        if fl > 0:
-            lo, hi = max(lo, m + fl / rlo), min(hi, m + fu / rhi)
-        elif fu < 0:
-            lo, hi = max(lo, m + fl / rhi), min(hi, m + fu / rlo)
-        else:
-            break
-        if hi - lo <= EVENT_BRACKET_RTOL * (1.0 + abs(hi)):
-            break
-    # the Newton bounds were computed in floats: certify the final bracket by evaluation
-    d = BALL_WIDEN_RTOL * (1.0 + abs(lo))
-    while lo > a and not bool(val(lo) > 0):  # back off by doubling amounts (lo = a is certified)
-        lo, d = max(a, lo - d), 2 * d
-    d = BALL_WIDEN_RTOL * (1.0 + abs(hi))
-    while hi < b and not bool(val(hi) < 0):
-        hi, d = min(b, hi + d), 2 * d
-    return lo, hi, j
-
-
-def _cut(a: float, b: float, h: float, j: int):
-    if b >= h and a > 0.0:
-        return a, None, None
-    return "split"
+            hs /= 2
+        if hs < TAYLOR_GIVE_UP_STEP:
+            raise Uncertified(f"no validated Taylor step at t={t:.6g}")
 
 
 def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
-    """Walk one arc from the ball x at time t (float lower end of the ball time)."""
-    sliding = F.nl > 0
+    """Walk one arc from the ball x at time t (float lower end of the ball time).
+
+    Returns (elapsed time ball, event offset ball X or None, event function j or None, state ball).
+    """
     h = h0
     off = arb(0)  # elapsed time on this arc, exactly (sum of step lengths in ball arithmetic)
     while True:
-        rem = math.inf if t_end is None else t_end - t
-        if not sliding:  # affine: x(t) = x + t u exactly
+        hs = min(h, math.inf if t_end is None else t_end - t)
+        if F.nl == 0:  # affine: x(t) = x + t u exactly, the event functions cubic in t
             u = F.velocity(x)[0]
-            hs = min(h, rem)
             tm = TaylorModel([[xc, uc] for xc, uc in zip(x, u)], hs)
+            ev = EventModel.from_series(F, tm.coef, None, 1, hs, fresh)
         else:
-            hs = min(h, rem)
-            tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
-            while True:
-                try:
-                    tm, _end = F.step(x, hs, ORDER)
-                except Uncertified:
-                    tm = None
-                if tm is not None:
-                    err = max(float(cs[-1].rad()) for cs in tm.coef) * hs ** (ORDER + 1)
-                    if err <= tol or hs < TAYLOR_MIN_STEP:
-                        break
-                    hs *= max(0.1, 0.8 * (tol / err) ** (1.0 / (ORDER + 1)))
-                else:
-                    hs /= 2
-                if hs < TAYLOR_GIVE_UP_STEP:
-                    raise Uncertified(f"no validated Taylor step at t={t:.6g}")
-        found = _scan(F, tm, hs, fresh, budget)
-        if found is not None and found[1] is None:  # cut the step just before the event
-            hs = found[0]
+            tm, hs = _sliding_step(F, x, hs, t)
+            ev = EventModel.from_series(F, tm.series[0], tm.series[1], ORDER, hs, fresh)
+        found = first_event(ev, budget)
+        if found is not None and found[0] == "cut":  # cut the step just before the event
+            hs = found[1]
             tm = TaylorModel(tm.coef, hs)
             found = None
         if found is not None:
-            a, b, j = found
-            rep.steps.append((t, TaylorModel(tm.coef, b), F))  # the arc ends at the event
-        else:
-            rep.steps.append((t, tm, F))
-        if found is not None:
-            return off, a, b, j, tm.on(a, b)
+            _kind, X, j = found
+            rep.steps.append((t, TaylorModel(tm.coef, min(hs, _up(X))), F))  # the arc ends at the event
+            return off, X, j, tm.at(X)
+        rep.steps.append((t, tm, F))
         fresh = {}
         x = tm.at(arb(hs))
         t = t + hs
         off = off + hs
         if t_end is not None and t >= t_end:
-            return off, None, None, None, x
+            return off, None, None, x
         h = max(hs * 1.5, TAYLOR_MIN_STEP)
+
+
+def _up(X) -> float:
+    """A float >= every point of the ball X."""
+    return math.nextafter(float(X.upper()), math.inf)
 
 
 def _first_step(dur: float, nknots: int, F) -> float:
@@ -310,11 +222,15 @@ def _first_step(dur: float, nknots: int, F) -> float:
 def replay(model, x0, trace, t_end: float | None) -> Replay:
     """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0."""
     rep = Replay()
+    prec = flint.ctx.prec
+    flint.ctx.prec = PREC
     try:
         _replay(model, x0, trace, t_end, rep)
         rep.certified = True
     except Uncertified as exc:
         rep.reason = str(exc)
+    finally:
+        flint.ctx.prec = prec
     return rep
 
 
@@ -346,13 +262,13 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
         F, fresh = _mode_check(model, x, sup, tied, order)
         budget.left = MAX_EVALS
         nw = F.n_weights
-        off, a, b, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F))
+        off, X, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F))
         if j is None:
             rep.t_reached = None
             if k != len(seq) - 1:
                 raise Uncertified("t_end reached before the trace's last mode")
             return
-        tb = tb + off + arb((a + b) / 2, (b - a) / 2 * (1 + BALL_WIDEN_RTOL) + TINY)
+        tb = tb + off + X
         tau = tb
         rep.event_times.append(tau)
         t = float(tb.lower())

@@ -27,8 +27,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import flint
+import numpy as np
 
-from nnverify.tolerances import BALL_WIDEN_RTOL, TAYLOR_BOX_INFLATE, TINY
+from nnverify.tolerances import TAYLOR_BOX_INFLATE
 
 arb = flint.arb
 arb_series = flint.arb_series
@@ -48,6 +49,17 @@ def _nonzero(v) -> bool:
     return bool(v.is_finite()) and not v.contains(0)
 
 
+def _lin(c: list[Any], v: list[Any]):
+    """sum_k c_k v_k, skipping exact zeros of c."""
+    acc = None
+    for ck, vk in zip(c, v):
+        if ck.is_zero():
+            continue
+        t = ck * vk
+        acc = t if acc is None else acc + t
+    return acc if acc is not None else 0 * v[0]
+
+
 class Uncertified(Exception):
     """The enclosure could not decide something (the message says what)."""
 
@@ -59,9 +71,39 @@ def dot(a, b):
     return acc
 
 
+def _mid(v) -> float:
+    if isinstance(v, arb_series):
+        cs = v.coeffs()
+        v = cs[0] if cs else arb(0)
+    return float(v.mid()) if isinstance(v, arb) else float(v)
+
+
+def _preconditioner(Mat: list[list[Any]]):
+    """C ~ mid(M)^-1 in floats (None when mid(M) is numerically singular)."""
+    M = np.array([[_mid(v) for v in row] for row in Mat])
+    if not np.all(np.isfinite(M)):
+        return None
+    try:
+        C = np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        return None
+    return C if np.all(np.isfinite(C)) else None
+
+
 def solve(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
-    """Gaussian elimination (no pivoting: arb/arb_series have no order); raises Uncertified."""
+    """Preconditioned Gaussian elimination; raises Uncertified.
+
+    The system is first multiplied by a float matrix C ~ mid(M)^-1 (exact binary entries, so
+    C M lam = C r has the same solutions when C is regular, which the certified nonzero pivots of
+    C M ~ I prove); interval elimination on C M then stays tight.  No pivoting: arb/arb_series
+    have no order.
+    """
     n = len(rhs)
+    C = _preconditioner(Mat) if n > 1 else None
+    if C is not None:
+        Cq = [[arb(float(c)) for c in row] for row in C]
+        Mat = [[_lin(Cq[r], [Mat[k][j] for k in range(n)]) for j in range(n)] for r in range(n)]
+        rhs = [_lin(Cq[r], rhs) for r in range(n)]
     A = [list(r) + [b] for r, b in zip(Mat, rhs)]
     try:
         for c in range(n):
@@ -267,9 +309,11 @@ class ArcField:
             raise Uncertified(f"no a-priori enclosure for a step of length {h:.3g}")
         coef = self.taylor(x0, K)
         rem = self.taylor(B, K + 1)
+        series = ([list(c) for c in coef], rem)
         for cf, r in zip(coef, rem):
             cf.append(r[K + 1])
         tm = TaylorModel(coef, h)
+        tm.series = series
         return tm, tm.at(arb(h))
 
 
@@ -279,6 +323,8 @@ class TaylorModel:
 
     coef: list[list[Any]]
     h: float
+    #: (orders 0..K through x0, orders 0..K+1 through the a-priori box) of a sliding step
+    series: Any = None
 
     def at(self, t):
         out = []
@@ -291,4 +337,4 @@ class TaylorModel:
 
     def on(self, a: float, b: float):
         """Enclosure of x over [a, b] (subset of [0, h])."""
-        return self.at(arb((a + b) / 2, (b - a) / 2 * (1 + BALL_WIDEN_RTOL) + TINY))
+        return self.at(arb(a).union(arb(b)))
