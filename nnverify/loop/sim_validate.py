@@ -28,10 +28,12 @@ from nnverify.tolerances import FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MI
 from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
 from nnverify.loop.taylor_events import EventModel, first_event
 
-ORDER = 8  # Taylor order of the sliding steps
+ORDER = 12  # Taylor order of the sliding steps
 #: working precision (bits) of the replay: the box enclosures widen at every grazing event by
 #: |u| |grad g| / |g'|; starting 75 bits below the float run leaves room for long runs
 PREC = 128
+#: longest first step of a sliding arc (the remainder control shrinks it)
+SLIDE_FIRST_STEP = 1.0
 MAX_EVALS = 4000
 REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.05  # target width of the Taylor remainder per sliding step  # enclosure evaluations per run (a count budget, not a time limit)
 
@@ -173,7 +175,7 @@ def _sliding_step(F, x, hs: float, t: float):
             raise Uncertified(f"no validated Taylor step at t={t:.6g}")
 
 
-def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
+def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None):
     """Walk one arc from the ball x at time t (float lower end of the ball time).
 
     Returns (elapsed time ball, event offset ball X or None, event function j or None, state ball).
@@ -187,6 +189,8 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
             tm = TaylorModel([[xc, uc] for xc, uc in zip(x, u)], hs)
             ev = EventModel.from_series(F, tm.coef, None, 1, hs, fresh)
         else:
+            if goal is not None and goal - t > 0:  # aim just past the float run's event
+                hs = min(hs, 1.02 * (goal - t) + FIRST_STEP_FLOOR)
             tm, hs = _sliding_step(F, x, hs, t)
             ev = EventModel.from_series(F, tm.series[0], tm.series[1], ORDER, hs, fresh)
         found = first_event(ev, budget)
@@ -205,7 +209,7 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
         off = off + hs
         if t_end is not None and t >= t_end:
             return off, None, None, x
-        h = max(hs * 1.5, TAYLOR_MIN_STEP)
+        h = max(hs * 2.0, TAYLOR_MIN_STEP)
 
 
 def _up(X) -> float:
@@ -216,7 +220,7 @@ def _up(X) -> float:
 def _first_step(dur: float, nknots: int, F) -> float:
     """A first step length from the float run: the whole affine arc, a share of a sliding one."""
     d = max(dur, FIRST_STEP_FLOOR)
-    return 1.25 * d if F.nl == 0 else min(d / max(nknots, 1), 0.25) * 1.0
+    return 1.25 * d if F.nl == 0 else min(1.02 * d, SLIDE_FIRST_STEP)
 
 
 def replay(model, x0, trace, t_end: float | None) -> Replay:
@@ -262,7 +266,7 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
         F, fresh = _mode_check(model, x, sup, tied, order)
         budget.left = MAX_EVALS
         nw = F.n_weights
-        off, X, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F))
+        off, X, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F), t + dur)
         if j is None:
             rep.t_reached = None
             if k != len(seq) - 1:

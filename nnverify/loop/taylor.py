@@ -78,7 +78,7 @@ def _mid(v) -> float:
     return float(v.mid()) if isinstance(v, arb) else float(v)
 
 
-def _preconditioner(Mat: list[list[Any]]):
+def preconditioner(Mat: list[list[Any]]):
     """C ~ mid(M)^-1 in floats (None when mid(M) is numerically singular)."""
     M = np.array([[_mid(v) for v in row] for row in Mat])
     if not np.all(np.isfinite(M)):
@@ -87,10 +87,12 @@ def _preconditioner(Mat: list[list[Any]]):
         C = np.linalg.inv(M)
     except np.linalg.LinAlgError:
         return None
-    return C if np.all(np.isfinite(C)) else None
+    if not np.all(np.isfinite(C)):
+        return None
+    return [[arb(float(c)) for c in row] for row in C]
 
 
-def solve(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
+def solve(Mat: list[list[Any]], rhs: list[Any], C: list[list[Any]] | None = None) -> list[Any]:
     """Preconditioned Gaussian elimination; raises Uncertified.
 
     The system is first multiplied by a float matrix C ~ mid(M)^-1 (exact binary entries, so
@@ -99,9 +101,10 @@ def solve(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
     have no order.
     """
     n = len(rhs)
-    C = _preconditioner(Mat) if n > 1 else None
+    if C is None and n > 1:
+        C = preconditioner(Mat)
     if C is not None:
-        Cq = [[arb(float(c)) for c in row] for row in C]
+        Cq = C
         Mat = [[_lin(Cq[r], [Mat[k][j] for k in range(n)]) for j in range(n)] for r in range(n)]
         rhs = [_lin(Cq[r], rhs) for r in range(n)]
     A = [list(r) + [b] for r, b in zip(Mat, rhs)]
@@ -159,6 +162,7 @@ class ArcField:
             for a in s[1:]:
                 self.unk.append((i, a, [p - q for p, q in zip(self.A[i][a], self.A[i][s[0]])]))
         self.nl = len(self.unk)
+        self._C = None  # preconditioner of the equivalent-control system (reset per step)
         # sparsity of the equivalent-control system: edges incident to each unknown's agent
         self._kl = sorted({(k, l) for l, (j, _a, _d) in enumerate(self.unk) for k, _b in self.inc[j]})
         self._kz = sorted({k for (i, _a, _d) in self.unk for k, _b in self.inc[i]})
@@ -189,10 +193,15 @@ class ArcField:
                 self.gaps.append((i, c, [p - q for p, q in zip(a, s0)], dot(a, a) - dot(s0, s0)))
 
     # -- the field ------------------------------------------------------------------------
-    def _ze(self, x):
+    def _ze(self, x, ks=None):
+        """z_k and e_k (eq:error_vec) for the edges ks (all edges when None), keyed by edge."""
         m = self.m
-        Z = [[x[p * m + c] - x[q * m + c] for c in range(m)] for p, q in self.edges]
-        E = [dot(z, z) - d for z, d in zip(Z, self.d2)]
+        Z, E = {}, {}
+        for k in (range(len(self.edges)) if ks is None else ks):
+            p, q = self.edges[k]
+            z = [x[p * m + c] - x[q * m + c] for c in range(m)]
+            Z[k] = z
+            E[k] = dot(z, z) - self.d2[k]
         return Z, E
 
     def lam(self, Z, E):
@@ -219,11 +228,20 @@ class ArcField:
                 M[r][col] = acc
             for col in range(self.nl):
                 if M[r][col] is None:
-                    M[r][col] = 0 * E[0]
-        return solve(M, rhs)
+                    M[r][col] = 0 * rhs[0]
+        if self.nl == 1:
+            return solve(M, rhs)
+        if self._C is not None:  # the step's preconditioner, else a fresh one
+            try:
+                return solve(M, rhs, self._C)
+            except Uncertified:
+                pass
+        self._C = preconditioner(M)
+        return solve(M, rhs, self._C)
 
-    def velocity(self, x):
-        Z, E = self._ze(x)
+    def velocity(self, x, full: bool = True):
+        """u(x) (flattened), lam, z, e; ``full=False``: z and e only on the edges lam needs."""
+        Z, E = self._ze(x, None if full else self._kz)
         lam = self.lam(Z, E)
         u = [list(v) for v in self.u0]
         for lv, (j, _a, dl) in zip(lam, self.unk):
@@ -255,7 +273,7 @@ class ArcField:
         out = []
         for g in which:
             i, _c, dc, _cst = self.gaps[g]
-            acc = 0 * E[0]
+            acc = 0 * x[0]
             for k, b in self.inc[i]:
                 p, q = self.edges[k]
                 v = [u[p * m + c] - u[q * m + c] for c in range(m)]
@@ -290,17 +308,18 @@ class ArcField:
         X = [arb_series([c], prec=1) for c in x0]
         for j in range(K):
             X = [arb_series([c], prec=j + 2) + arb_series(_coeffs(f), prec=j + 1).integral()
-                 for c, f in zip(x0, self.velocity(X)[0])]
+                 for c, f in zip(x0, self.velocity(X, full=False)[0])]
         return [[s.coeffs()[k] if k < len(s.coeffs()) else arb(0) for k in range(K + 1)] for s in X]
 
     def step(self, x0, h: float, K: int):
         """A validated step: (TaylorModel on [0, h], end ball) or raise Uncertified."""
-        T = arb(h / 2, h / 2)  # [0, h]
-        f0 = self.velocity(x0)[0]
+        T = arb(0).union(arb(h))  # [0, h]
+        self._C = None
+        f0 = self.velocity(x0, full=False)[0]
         B = [c + T * f for c, f in zip(x0, f0)]
         for _ in range(6):
             Bi = [b + arb(0, 0.1 * float(b.rad()) + TAYLOR_BOX_INFLATE * (1 + abs(float(b.mid())))) for b in B]
-            Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi)[0])]
+            Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi, full=False)[0])]
             if all(bi.contains_interior(bn) for bi, bn in zip(Bi, Bn)):
                 B = Bi
                 break
