@@ -28,7 +28,7 @@ from nnverify.tolerances import FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MI
 from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
 from nnverify.loop.taylor_events import EventModel, first_event
 
-ORDER = 12  # Taylor order of the sliding steps
+ORDER = 10  # Taylor order of the sliding steps
 #: working precision (bits) of the replay: the box enclosures widen at every grazing event by
 #: |u| |grad g| / |g'|; starting 75 bits below the float run leaves room for long runs
 PREC = 128
@@ -159,20 +159,14 @@ class _Budget:
 def _sliding_step(F, x, hs: float, t: float):
     """A validated Taylor step from the ball x, its length shrunk until the remainder is small."""
     tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
-    while True:
+    try:
+        tm = F.step(x, hs, ORDER, tol=tol, h_min=TAYLOR_MIN_STEP)
+    except Uncertified:  # accept a larger remainder rather than a tiny step
         try:
-            tm, _end = F.step(x, hs, ORDER)
+            tm = F.step(x, TAYLOR_MIN_STEP, ORDER, h_min=TAYLOR_GIVE_UP_STEP)
         except Uncertified:
-            tm = None
-        if tm is not None:
-            err = max(float(cs[-1].rad()) for cs in tm.coef) * hs ** (ORDER + 1)
-            if err <= tol or hs < TAYLOR_MIN_STEP:
-                return tm, hs
-            hs *= max(0.1, 0.8 * (tol / err) ** (1.0 / (ORDER + 1)))
-        else:
-            hs /= 2
-        if hs < TAYLOR_GIVE_UP_STEP:
-            raise Uncertified(f"no validated Taylor step at t={t:.6g}")
+            raise Uncertified(f"no validated Taylor step at t={t:.6g}") from None
+    return tm, tm.h
 
 
 def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None):

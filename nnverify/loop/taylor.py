@@ -26,6 +26,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import math
+
 import flint
 import numpy as np
 
@@ -92,18 +94,24 @@ def preconditioner(Mat: list[list[Any]]):
     return [[arb(float(c)) for c in row] for row in C]
 
 
+#: pass as ``C`` to :func:`solve` for plain elimination
+NO_PRECONDITIONER: list = []
+
+
 def solve(Mat: list[list[Any]], rhs: list[Any], C: list[list[Any]] | None = None) -> list[Any]:
     """Preconditioned Gaussian elimination; raises Uncertified.
 
     The system is first multiplied by a float matrix C ~ mid(M)^-1 (exact binary entries, so
     C M lam = C r has the same solutions when C is regular, which the certified nonzero pivots of
     C M ~ I prove); interval elimination on C M then stays tight.  No pivoting: arb/arb_series
-    have no order.
+    have no order.  n <= 2: division or Cramer's rule.
     """
     n = len(rhs)
-    if C is None and n > 1:
+    if n <= 2:
+        return _solve_small(Mat, rhs)
+    if C is None:
         C = preconditioner(Mat)
-    if C is not None:
+    if C is not None and C is not NO_PRECONDITIONER:
         Cq = C
         Mat = [[_lin(Cq[r], [Mat[k][j] for k in range(n)]) for j in range(n)] for r in range(n)]
         rhs = [_lin(Cq[r], rhs) for r in range(n)]
@@ -127,6 +135,19 @@ def solve(Mat: list[list[Any]], rhs: list[Any], C: list[list[Any]] | None = None
     except (ValueError, ZeroDivisionError):
         raise Uncertified("the equivalent-control system is not certifiably regular on the enclosure") from None
     return x
+
+
+def _solve_small(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
+    """n = 1 or 2: division, Cramer's rule (the determinant certified nonzero)."""
+    if len(rhs) == 1:
+        if not _nonzero(Mat[0][0]):
+            raise Uncertified("the equivalent-control system is not certifiably regular on the enclosure")
+        return [rhs[0] / Mat[0][0]]
+    (a, b), (c, d) = Mat
+    det = a * d - b * c
+    if not _nonzero(det):
+        raise Uncertified("the equivalent-control system is not certifiably regular on the enclosure")
+    return [(rhs[0] * d - b * rhs[1]) / det, (a * rhs[1] - c * rhs[0]) / det]
 
 
 class ArcField:
@@ -229,8 +250,12 @@ class ArcField:
             for col in range(self.nl):
                 if M[r][col] is None:
                     M[r][col] = 0 * rhs[0]
-        if self.nl == 1:
+        if self.nl <= 2:
             return solve(M, rhs)
+        try:  # plain elimination first (cheap; M is well conditioned on the paper's arcs)
+            return solve(M, rhs, NO_PRECONDITIONER)
+        except Uncertified:
+            pass
         if self._C is not None:  # the step's preconditioner, else a fresh one
             try:
                 return solve(M, rhs, self._C)
@@ -311,29 +336,66 @@ class ArcField:
                  for c, f in zip(x0, self.velocity(X, full=False)[0])]
         return [[s.coeffs()[k] if k < len(s.coeffs()) else arb(0) for k in range(K + 1)] for s in X]
 
-    def step(self, x0, h: float, K: int):
-        """A validated step: (TaylorModel on [0, h], end ball) or raise Uncertified."""
+    def apriori(self, x0, h: float):
+        """A box B with x0 + [0, h] f(B) inside B (every solution from x0 stays in B on [0, h]),
+        or None."""
         T = arb(0).union(arb(h))  # [0, h]
-        self._C = None
         f0 = self.velocity(x0, full=False)[0]
         B = [c + T * f for c, f in zip(x0, f0)]
         for _ in range(6):
             Bi = [b + arb(0, 0.1 * float(b.rad()) + TAYLOR_BOX_INFLATE * (1 + abs(float(b.mid())))) for b in B]
-            Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi, full=False)[0])]
+            try:
+                Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi, full=False)[0])]
+            except Uncertified:
+                return None
             if all(bi.contains_interior(bn) for bi, bn in zip(Bi, Bn)):
-                B = Bi
-                break
+                return Bi
             B = [b.union(bn) for b, bn in zip(Bi, Bn)]
-        else:
-            raise Uncertified(f"no a-priori enclosure for a step of length {h:.3g}")
+        return None
+
+    def step(self, x0, h: float, K: int, tol: float | None = None, h_min: float = 0.0):
+        """A validated step of length <= h: a TaylorModel on [0, h'] (h' in ``tm.h``).
+
+        The coefficients through x0 are computed once; the length is proposed from their decay
+        (remainder ~ tol) and shrunk, reusing them, until the a-priori box exists and the
+        remainder's width is <= tol (no control when tol is None).  Raises Uncertified when
+        no length >= h_min works.
+        """
+        self._C = None
         coef = self.taylor(x0, K)
-        rem = self.taylor(B, K + 1)
-        series = ([list(c) for c in coef], rem)
-        for cf, r in zip(coef, rem):
-            cf.append(r[K + 1])
-        tm = TaylorModel(coef, h)
-        tm.series = series
-        return tm, tm.at(arb(h))
+        if tol is not None:
+            h = min(h, _proposal(coef, K, tol))
+        while h >= h_min and h > 0.0:
+            B = self.apriori(x0, h)
+            if B is None:
+                h /= 2
+                continue
+            try:
+                rem = self.taylor(B, K + 1)
+            except Uncertified:
+                h /= 2
+                continue
+            err = max(float(r[K + 1].rad()) for r in rem) * h ** (K + 1)
+            if tol is not None and err > tol:
+                h *= max(0.1, 0.8 * (tol / err) ** (1.0 / (K + 1)))
+                continue
+            out = [list(c) + [r[K + 1]] for c, r in zip(coef, rem)]
+            tm = TaylorModel(out, h)
+            tm.series = (coef, rem)
+            return tm
+        raise Uncertified(f"no validated Taylor step of length >= {h_min:.3g}")
+
+
+def _proposal(coef, K: int, tol: float) -> float:
+    """A step length whose remainder should be ~ tol: radius of convergence estimated from the
+    decay of the coefficients' magnitudes (orders 1..K)."""
+    mags = [max(abs(float(c[k].mid())) + float(c[k].rad()) for c in coef) for k in range(1, K + 1)]
+    top = mags[-1]
+    if top <= 0.0:
+        return math.inf
+    lo = next((k for k, v in enumerate(mags, start=1) if v > 0.0), K)
+    rho = (mags[lo - 1] / top) ** (1.0 / (K - lo)) if K > lo else 1.0
+    return 0.9 * (tol * rho / top) ** (1.0 / (K + 1))  # c_{K+1} ~ c_K / rho
 
 
 @dataclass

@@ -344,6 +344,14 @@ def _settling_text(result: Any, sym: str) -> str:
     return text
 
 
+def _certified_text(result: Any, uncert: int) -> str:
+    """Formation, event-driven: how many runs the validated replay certified."""
+    n = result.samples
+    return (f". Certified (validated replay in ball arithmetic: interval Taylor models of every arc, every "
+            f"event time isolated, each mode re-checked on the enclosure of its event state): {n - uncert} of {n}"
+            + (f"; the other {uncert} are float runs only (reasons in the data's notes)." if uncert else "."))
+
+
 def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: str, paper_fig: str) -> None:
     """Append the 'simulation against bounds' section of one study."""
     c = result.counts
@@ -360,7 +368,8 @@ def study_section(doc: Document, result: Any, figs: dict[str, Any], *, title: st
         f"{c['reached_psi']} of {result.samples} runs reached the invariant set Ψ (every agent's action 0); "
         f"the common grid of the figure ends at t = {g(result.times[-1])}; run end states: "
         + ", ".join(f"{k or 'unknown'}: {v}" for k, v in sorted(status.items()))
-        + (f"; {uncert} runs contain numerically integrated sliding arcs (not certified)." if uncert else ".")
+        + (_certified_text(result, uncert) if result.problem == "formation" and not sampled else
+           f"; {uncert} runs contain numerically integrated sliding arcs (not certified)." if uncert else ".")
     )
     doc.para(_settling_text(result, sym))
     v = getattr(result, "validation", None)

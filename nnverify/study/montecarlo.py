@@ -106,8 +106,9 @@ def run_montecarlo(problem: str = "consensus", *, workers: int = 2, progress: bo
     grid_points : int, keyword
         Points of the common time grid (it ends when 99 % of the samples have settled).
     method : {"auto", "event", "sampled"}, keyword
-        "auto": exact event-driven for consensus, batched sampled-data (h = ``step``) with
-        event-driven continuation after t = 60 for formation.
+        "auto" and "event": event-driven (formation: with the validated ball-arithmetic replay,
+        ``certified`` per sample); "sampled": batched sampled-data (h = ``step``) with
+        event-driven continuation after t = 60.
     step : float, keyword, optional
         Sampling period h (default 0.01).
     validate : int, keyword, optional

@@ -112,10 +112,11 @@ def plan(
     grid_points : int
         n, points of the common grid.
     method : {"auto", "event", "sampled"}
-        "event": the exact event-driven simulator (float mode); "sampled": zero-order hold with
-        period ``step`` (default :data:`DEFAULT_STEP`), batched per number of agents; "auto":
-        event for consensus, sampled for formation (the event-driven formation simulator
-        integrates sliding arcs numerically and is too slow for 1000 samples).
+        "event": the event-driven simulator (float mode; formation runs are re-derived in ball
+        arithmetic, validated interval Taylor models of the sliding arcs and certified events,
+        and count as certified only when every arc and event is enclosed); "sampled": zero-order
+        hold with period ``step`` (default :data:`DEFAULT_STEP`), batched per number of agents;
+        "auto" (the default): event for both problems.
     step : float, optional
         Sampling period h of the sampled method.
     validate : int, optional
@@ -149,8 +150,8 @@ def plan(
     npts = _check_int(grid_points, "grid_points", 2)
     if method not in ("auto", "event", "sampled"):
         raise InvalidInput(f"method must be 'auto', 'event' or 'sampled', got {method!r}")
-    if method == "auto":
-        method = "event" if problem == "consensus" else "sampled"
+    if method == "auto":  # formation: event-driven with the validated (ball-arithmetic) replay
+        method = "event"
     if step is None:
         step = DEFAULT_STEP
     step = _positive_float(step, "step")
@@ -256,7 +257,13 @@ def finish(plan: Plan, exact: list[SampleOutcome], outcomes: list[SampleOutcome]
     source = plan.source
     design_json = plan.design_json if plan.design_json is not None else plan.design.as_json() if source == "paper" else {
         "initial_states": "random around base state", "base": source.base.tolist(), "scale": source.scale}
-    if plan.method == "event":
+    if plan.method == "event" and plan.problem == "formation":
+        cert = sum(1 for o in outcomes if o.certified)
+        meth = ("event-driven, validated (float event loop, sliding arcs by DP5(4); every run re-derived in "
+                "128-bit ball arithmetic: interval Taylor models of the arcs, event times isolated by interval "
+                f"Newton; {cert} of {len(outcomes)} runs certified); error curves from the float run's knots, "
+                "affine between knots")
+    elif plan.method == "event":
         meth = ("exact event-driven (float mode); error curves evaluated exactly on the grid from the "
                 "piecewise-affine solution")
     else:

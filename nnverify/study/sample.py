@@ -234,7 +234,8 @@ def _event(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: Sa
 
     e0 = _initial_error(S, x0, problem)
     t0 = time.perf_counter()
-    res = simulate(S, x0, problem=problem, method="event", t_end=cfg.t_end, slide_step=cfg.slide_step)
+    res = simulate(S, x0, problem=problem, method="event", t_end=cfg.t_end, slide_step=cfg.slide_step,
+                   validated=problem == "formation")
     t_reached = res.t_reached
     return _outcome(
         S, problem, index, meta, e0,
@@ -245,7 +246,14 @@ def _event(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: Sa
         sliding_intervals=_count(res.sliding_intervals), certified=bool(res.certified), status=str(res.status),
         n_events=int(res.n_events), sim_seconds=time.perf_counter() - t0,
         final_state=np.asarray(res.final_state, dtype=float),
+        notes=[] if res.certified or problem != "formation" else [_refusal(res.message)],
     )
+
+
+def _refusal(message: str) -> str:
+    """The validated replay's reason for not certifying a formation run (one short note)."""
+    reason = message.split("not certified: ")[-1].split(" near ")[0]
+    return f"formation run not certified: {reason}"
 
 
 def _sampled_group(items: list[tuple[Any, np.ndarray, int, dict]], problem: str, cfg: SampleConfig) -> list[SampleOutcome]:
