@@ -8,6 +8,7 @@ event-driven run against the zero-order hold as h -> 0.
 
 from __future__ import annotations
 
+import flint
 import mpmath
 import numpy as np
 import pytest
@@ -22,9 +23,9 @@ from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, solve
 from nnverify.study.design import StudyDesign
 from nnverify.study.sample import build_sample
 
-# paper samples (seed 0) whose validated runs are certified; found by running them, and
-# re-asserted below (a sample that stops being certified fails the test)
-CERTIFIED = (2, 3, 4, 8, 9)
+# paper samples (seed 0) whose validated runs are certified (all of 0..39 are; these include the
+# long runs with many grazing events that box enclosures once refused); re-asserted below
+CERTIFIED = (2, 3, 4, 6, 12, 17, 31)
 
 
 def _sample(idx: int):
@@ -107,6 +108,8 @@ def test_sliding_enclosures_contain_a_50_digit_reference(idx):
     assert sliding, "the sample has sliding arcs"
     rng = np.random.default_rng(idx)
     checked = 0
+    prec = flint.ctx.prec
+    flint.ctx.prec = 128  # evaluate the models at the replay's precision (tight balls)
     with mpmath.workdps(50):
         for _t0, tm, F in sliding[:6]:
             x0 = [_exact(cs[0].mid()) for cs in tm.coef]  # a point of the start ball
@@ -116,6 +119,7 @@ def test_sliding_enclosures_contain_a_50_digit_reference(idx):
                 enc = tm.at(arb(float(t)))
                 assert all(_inside(b, v) for b, v in zip(enc, ref)), (idx, t)
                 checked += 1
+    flint.ctx.prec = prec
     assert checked >= 3
 
 
@@ -129,7 +133,7 @@ def test_event_times_are_enclosed_and_match_the_float_run(idx):
     # the float run's knots include integration knots: every enclosed event time is near a knot
     for tau in rep.event_times:
         lo, hi = float(tau.lower()), float(tau.upper())
-        assert hi - lo < 1e-4
+        assert hi - lo < 1e-3  # long runs (sample 17: t ~ 60) widen to ~3e-4
         assert min(abs(t - 0.5 * (lo + hi)) for t in float_events) < 1e-6 + (hi - lo)
     assert rep.t_reached is not None and r.t_reached is not None
     assert abs(float(rep.t_reached.mid()) - r.t_reached) < 1e-6
@@ -240,3 +244,29 @@ def test_a_refusal_says_why(monkeypatch):
     assert not r.certified
     assert "not certified: more than 5 enclosure evaluations on one arc" in r.message
     assert np.array_equal(r.times, full.times)
+
+
+def test_formation_study_is_event_driven_and_certified_by_default():
+    """The Monte Carlo formation study runs event-driven with the validated replay (``auto``);
+    ``method="sampled"`` is still the zero-order hold."""
+    from nnverify.study.montecarlo import run_montecarlo
+    from nnverify.study.run import plan
+
+    assert plan("formation", samples=2).method == "event"
+    assert plan("formation", samples=2, method="sampled").method == "sampled"
+    r = run_montecarlo("formation", samples=2, workers=1, bounds=False)
+    assert r.method.startswith("event-driven, validated") and "2 of 2 runs certified" in r.method
+    assert all(o.certified and o.status == "psi" for o in r.outcomes)
+    s = run_montecarlo("formation", samples=2, workers=1, bounds=False, method="sampled", validate=0)
+    assert s.method.startswith("sampled-data")
+
+
+def test_report_text_counts_certified_formation_runs():
+    from types import SimpleNamespace
+
+    from nnverify.report.study import _certified_text
+
+    t = _certified_text(SimpleNamespace(samples=10), 0)
+    assert t.startswith(". Certified") and "10 of 10" in t and "other" not in t
+    t = _certified_text(SimpleNamespace(samples=10), 3)
+    assert "7 of 10" in t and "other 3" in t

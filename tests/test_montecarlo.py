@@ -274,7 +274,8 @@ def test_formation_sampled_curves_match_batch_simulator():
     from nnverify.study.montecarlo import run_montecarlo, sample_system
     from nnverify.loop.simulation import batch_arrays, simulate_sampled_batch
 
-    r = run_montecarlo("formation", samples=3, seed=1, workers=1, bounds=False, validate=0, t_end=20.0)
+    r = run_montecarlo("formation", samples=3, seed=1, workers=1, bounds=False, validate=0, t_end=20.0,
+                       method="sampled")
     for o in r.outcomes:
         S, x0 = sample_system("formation", o.index, seed=1)
         A = batch_arrays([S], problem="formation")

@@ -32,10 +32,14 @@ ORDER = 10  # Taylor order of the sliding steps
 #: working precision (bits) of the replay: the box enclosures widen at every grazing event by
 #: |u| |grad g| / |g'|; starting 75 bits below the float run leaves room for long runs
 PREC = 128
+#: length cap of arb_series inside the replay (python-flint truncates every series at ctx.cap,
+#: default 10; the steps need orders 0..ORDER+1 of the event functions)
+SERIES_CAP = 32
 #: longest first step of a sliding arc (the remainder control shrinks it)
 SLIDE_FIRST_STEP = 1.0
-MAX_EVALS = 4000
-REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.05  # target width of the Taylor remainder per sliding step  # enclosure evaluations per run (a count budget, not a time limit)
+MAX_EVALS = 4000  # enclosure evaluations per arc (a count budget, not a time limit)
+#: target width of the Taylor remainder per sliding step: absolute + relative to the state's width
+REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.3
 
 
 @dataclass
@@ -190,11 +194,11 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None):
         found = first_event(ev, budget)
         if found is not None and found[0] == "cut":  # cut the step just before the event
             hs = found[1]
-            tm = TaylorModel(tm.coef, hs)
+            tm = TaylorModel(tm.coef, hs, tm.series)
             found = None
         if found is not None:
             _kind, X, j = found
-            rep.steps.append((t, TaylorModel(tm.coef, min(hs, _up(X))), F))  # the arc ends at the event
+            rep.steps.append((t, TaylorModel(tm.coef, min(hs, _up(X)), tm.series), F))  # the arc ends at the event
             return off, X, j, tm.at(X)
         rep.steps.append((t, tm, F))
         fresh = {}
@@ -220,15 +224,16 @@ def _first_step(dur: float, nknots: int, F) -> float:
 def replay(model, x0, trace, t_end: float | None) -> Replay:
     """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0."""
     rep = Replay()
-    prec = flint.ctx.prec
+    prec, cap = flint.ctx.prec, flint.ctx.cap
     flint.ctx.prec = PREC
+    flint.ctx.cap = max(cap, SERIES_CAP)
     try:
         _replay(model, x0, trace, t_end, rep)
         rep.certified = True
     except Uncertified as exc:
         rep.reason = str(exc)
     finally:
-        flint.ctx.prec = prec
+        flint.ctx.prec, flint.ctx.cap = prec, cap
     return rep
 
 

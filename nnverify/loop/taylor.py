@@ -361,6 +361,8 @@ class ArcField:
         remainder's width is <= tol (no control when tol is None).  Raises Uncertified when
         no length >= h_min works.
         """
+        if flint.ctx.cap < K + 2:  # arb_series would silently drop the remainder's order
+            raise ValueError(f"flint.ctx.cap = {flint.ctx.cap} < {K + 2}: raise it for an order-{K} step")
         self._C = None
         coef = self.taylor(x0, K)
         if tol is not None:
@@ -395,7 +397,7 @@ def _proposal(coef, K: int, tol: float) -> float:
         return math.inf
     lo = next((k for k, v in enumerate(mags, start=1) if v > 0.0), K)
     rho = (mags[lo - 1] / top) ** (1.0 / (K - lo)) if K > lo else 1.0
-    return 0.9 * (tol * rho / top) ** (1.0 / (K + 1))  # c_{K+1} ~ c_K / rho
+    return 0.7 * (tol * rho / top) ** (1.0 / (K + 1))  # c_{K+1} ~ c_K / rho; over B somewhat wider
 
 
 @dataclass

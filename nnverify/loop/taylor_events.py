@@ -28,6 +28,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import flint
+
 from nnverify.loop.taylor import Uncertified, arb, arb_series
 
 #: interval Newton stops when the bracket is this narrow relative to its position (or stalls)
@@ -70,6 +72,8 @@ class EventModel:
     def from_series(cls, F, X0: list[Any], XB: list[Any] | None, K: int, h: float, fresh: dict[int, int]):
         """Models from the Taylor series X0 of x through x0 (orders 0..K) and XB through the box B
         (orders 0..K+1); XB None: x is affine (X0 exact of order 1), the models are exact."""
+        if flint.ctx.cap < K + 2:  # arb_series would silently drop the remainder's order
+            raise ValueError(f"flint.ctx.cap = {flint.ctx.cap} < {K + 2}: raise it for order-{K} event models")
         if XB is None:
             vals = F.events([arb_series(c, prec=4) for c in X0])[0]
             return cls([_coeffs(v, 4) for v in vals], None, h, fresh)

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from nnverify.tolerances import EQUAL_DISTANCES_RTOL, TINY
-from nnverify.errors import InvalidInput, NNVerifyError
+from nnverify.errors import InvalidInput, NNVerifyError, SolverFailure
 from nnverify.study.design import PROBLEM_CODES, StudyDesign, draw_sample, sample_rng
 from nnverify.loop.system import make_system
 from nnverify.loop.system import edge_vectors, formation_error
@@ -31,6 +31,10 @@ from nnverify.bounds.formation import formation_bounds
 from nnverify.geometry.voronoi import delta
 
 __all__ = ["SampleConfig", "SampleOutcome", "UserSource", "build_sample", "curve_on_grid", "run_chunk"]
+
+
+#: sampling period of a formation sample whose event-driven run failed (see _event_or_sampled)
+FALLBACK_STEP = 0.01
 
 
 @dataclass(frozen=True)
@@ -250,6 +254,22 @@ def _event(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: Sa
     )
 
 
+def _event_or_sampled(S: Any, x0: np.ndarray, problem: str, index: int, meta: dict, cfg: SampleConfig) -> SampleOutcome:
+    """The event-driven run; formation runs the float simulator cannot continue (a singular
+    equivalent-control system, e.g. symmetric sliding of a user's system) fall back to the
+    sampled-data method for that sample (not certified, with a note)."""
+    try:
+        return _event(S, x0, problem, index, meta, cfg)
+    except SolverFailure as exc:
+        if problem != "formation":
+            raise
+        h = cfg.step if cfg.step is not None else FALLBACK_STEP
+        out = _sampled_group([(S, x0, index, meta)], problem, replace(cfg, method="sampled", step=h))[0]
+        out.certified = False
+        out.notes.append(f"event-driven run failed ({exc}); sampled-data run with h = {h:g}")
+        return out
+
+
 def _refusal(message: str) -> str:
     """The validated replay's reason for not certifying a formation run (one short note)."""
     reason = message.split("not certified: ")[-1].split(" near ")[0]
@@ -421,7 +441,7 @@ def run_chunk(task: tuple) -> list[SampleOutcome]:
     built = [build_sample(source, problem, k, seed, cfg.design) + (k,) for k in indices]
     items = [(S, x0, k, meta) for S, x0, meta, k in built]
     if cfg.method == "event":
-        outs = [_event(S, x0, problem, k, meta, cfg) for S, x0, k, meta in items]
+        outs = [_event_or_sampled(S, x0, problem, k, meta, cfg) for S, x0, k, meta in items]
     else:
         outs = _sampled_group(items, problem, cfg)
     for (S, x0, k, meta), out in zip(items, outs):
