@@ -270,3 +270,20 @@ def test_report_text_counts_certified_formation_runs():
     assert t.startswith(". Certified") and "10 of 10" in t and "other" not in t
     t = _certified_text(SimpleNamespace(samples=10), 3)
     assert "7 of 10" in t and "other 3" in t
+
+
+def test_cli_montecarlo_method_option(capsys):
+    """``nnverify montecarlo --method sampled`` keeps the zero-order hold; the default is event-driven."""
+    import json
+
+    from nnverify.cli.main import main
+
+    base = ["montecarlo", "--problem", "formation", "--samples", "2", "--workers", "1", "--no-bounds", "--json",
+            "--no-progress"]
+    assert main(base + ["--method", "sampled", "--step", "0.02"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["studies"]["formation"]["method"].startswith("sampled-data (zero-order hold, h = 0.02")
+    assert main(base) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["studies"]["formation"]["method"].startswith("event-driven, validated")
+    assert main(base + ["--method", "sampled", "--step", "-1"]) == 2

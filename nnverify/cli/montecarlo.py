@@ -54,6 +54,11 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
                              "output is a part for --merge")
     parser.add_argument("--merge", metavar="PART", nargs="+", default=None,
                         help="merge the --json outputs of --samples-range runs into the whole study")
+    parser.add_argument("--method", choices=["auto", "event", "sampled"], default="auto",
+                        help="trajectories: event-driven (formation with the validated replay, certified per "
+                             "sample; the default, 'auto') or sampled-data (zero-order hold, period --step)")
+    parser.add_argument("--step", type=float, default=None,
+                        help="sampling period h of --method sampled (default 0.01)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -72,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
             for p in study_problems(args.problem, system):
                 kw = dict(samples=args.samples, seed=args.seed, workers=args.workers, system=system,
                           t_end=args.t_end, grid_points=args.grid_points, bounds=not args.no_bounds,
-                          progress=show_progress(args) and args.samples >= 20, executor=executor)
+                          progress=show_progress(args) and args.samples >= 20, executor=executor,
+                          method=args.method, step=args.step)
                 if args.samples_range is None:
                     results[p] = run_montecarlo(p, **kw)
                 else:

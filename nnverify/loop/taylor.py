@@ -51,6 +51,10 @@ def _nonzero(v) -> bool:
     return bool(v.is_finite()) and not v.contains(0)
 
 
+#: working precision (bits) of the Taylor coefficients through the a-priori box (remainder only)
+REMAINDER_PREC = 64
+
+
 def _lin(c: list[Any], v: list[Any]):
     """sum_k c_k v_k, skipping exact zeros of c."""
     acc = None
@@ -332,8 +336,9 @@ class ArcField:
         """Taylor coefficients (orders 0..K) in t of the solutions through the ball x0."""
         X = [arb_series([c], prec=1) for c in x0]
         for j in range(K):
-            X = [arb_series([c], prec=j + 2) + arb_series(_coeffs(f), prec=j + 1).integral()
-                 for c, f in zip(x0, self.velocity(X, full=False)[0])]
+            fs = self.velocity(X, full=False)[0]
+            X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([0 * c, f], prec=j + 2))
+                 for c, f in zip(x0, fs)]
         return [[s.coeffs()[k] if k < len(s.coeffs()) else arb(0) for k in range(K + 1)] for s in X]
 
     def apriori(self, x0, h: float):
@@ -372,11 +377,15 @@ class ArcField:
             if B is None:
                 h /= 2
                 continue
+            prec = flint.ctx.prec
+            flint.ctx.prec = REMAINDER_PREC  # only the remainder's order is used: a wide ball anyway
             try:
                 rem = self.taylor(B, K + 1)
             except Uncertified:
                 h /= 2
                 continue
+            finally:
+                flint.ctx.prec = prec
             err = max(float(r[K + 1].rad()) for r in rem) * h ** (K + 1)
             if tol is not None and err > tol:
                 h *= max(0.1, 0.8 * (tol / err) ** (1.0 / (K + 1)))

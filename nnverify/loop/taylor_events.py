@@ -30,7 +30,7 @@ from typing import Any
 
 import flint
 
-from nnverify.loop.taylor import Uncertified, arb, arb_series
+from nnverify.loop.taylor import REMAINDER_PREC, Uncertified, arb, arb_series
 
 #: interval Newton stops when the bracket is this narrow relative to its position (or stalls)
 NEWTON_RTOL = 2.0 ** -100
@@ -78,7 +78,12 @@ class EventModel:
             vals = F.events([arb_series(c, prec=4) for c in X0])[0]
             return cls([_coeffs(v, 4) for v in vals], None, h, fresh)
         vals = F.events([arb_series(c, prec=K + 1) for c in X0])[0]
-        rems = F.events([arb_series(c, prec=K + 2) for c in XB])[0]
+        prec = flint.ctx.prec
+        flint.ctx.prec = REMAINDER_PREC
+        try:
+            rems = F.events([arb_series(c, prec=K + 2) for c in XB])[0]
+        finally:
+            flint.ctx.prec = prec
         return cls([_coeffs(v, K + 1) for v in vals], [_coeffs(v, K + 2)[K + 1] for v in rems], h, fresh)
 
     @property
