@@ -51,6 +51,9 @@ def _nonzero(v) -> bool:
     return bool(v.is_finite()) and not v.contains(0)
 
 
+#: first step length proposed / the estimate from the coefficients' decay (the remainder over
+#: the a-priori box is wider than that estimate)
+PROPOSAL_FACTOR = 0.7
 #: working precision (bits) of the Taylor coefficients through the a-priori box (remainder only)
 REMAINDER_PREC = 64
 
@@ -210,6 +213,8 @@ class ArcField:
         self.v0 = v0
         self.dd = [[dot(dr, dl) for (_j, _b, dl) in self.unk] for (_i, _a, dr) in self.unk]
         self.dv0 = [[dot(dr, v0[k]) for k in range(len(self.edges))] for (_i, _a, dr) in self.unk]
+        self.hdd = [[v / 2 for v in row] for row in self.dd]  # halves: exact (dyadic)
+        self.hdv0 = [[v / 2 for v in row] for row in self.dv0]
         self.gaps = []  # (agent, action, c - s0, |c|^2 - |s0|^2)
         for i in range(n):
             s0 = self.A[i][self.supports[i][0]]
@@ -233,27 +238,29 @@ class ArcField:
         """The sliding multipliers lam (empty when no agent slides)."""
         if not self.nl:
             return []
+        # each row r halved: sum_k b_ik (e_k <d_r, v_k> / 2 + <d_r, z_k> <z_k, v_k>) = 0 (no factor 2)
         zd = {(k, l): dot(Z[k], self.unk[l][2]) for k, l in self._kl}  # <z_k, a_l - s0>
         zv0 = {k: dot(Z[k], self.v0[k]) for k in self._kz}
-        M = [[None] * self.nl for _ in range(self.nl)]
+        zero = 0 * E[self._kz[0]]
+        M = [[zero] * self.nl for _ in range(self.nl)]
         rhs = []
         for r, (i, _a, _dr) in enumerate(self.unk):
-            acc = None
+            acc = zero
+            hdv = self.hdv0[r]
             for k, b in self.inc[i]:
-                t = E[k] * self.dv0[r][k] + 2 * zd[k, r] * zv0[k]
-                t = t if b > 0 else -t
-                acc = t if acc is None else acc + t
-            rhs.append(-acc)
+                t = zd[k, r] * zv0[k]
+                if not hdv[k].is_zero():
+                    t = t + E[k] * hdv[k]
+                acc = acc - t if b > 0 else acc + t  # rhs = -sum
+            rhs.append(acc)
             for col, terms in self._cols[r]:
-                acc = None
+                se, sz = zero, zero
                 for k, sgn in terms:
-                    t = E[k] * self.dd[r][col] + 2 * zd[k, r] * zd[k, col]
-                    t = t if sgn > 0 else -t
-                    acc = t if acc is None else acc + t
-                M[r][col] = acc
-            for col in range(self.nl):
-                if M[r][col] is None:
-                    M[r][col] = 0 * rhs[0]
+                    if sgn > 0:
+                        se, sz = se + E[k], sz + zd[k, r] * zd[k, col]
+                    else:
+                        se, sz = se - E[k], sz - zd[k, r] * zd[k, col]
+                M[r][col] = sz + se * self.hdd[r][col] if not self.hdd[r][col].is_zero() else sz
         if self.nl <= 2:
             return solve(M, rhs)
         try:  # plain elimination first (cheap; M is well conditioned on the paper's arcs)
@@ -362,9 +369,9 @@ class ArcField:
         """A validated step of length <= h: a TaylorModel on [0, h'] (h' in ``tm.h``).
 
         The coefficients through x0 are computed once; the length is proposed from their decay
-        (remainder ~ tol) and shrunk, reusing them, until the a-priori box exists and the
-        remainder's width is <= tol (no control when tol is None).  Raises Uncertified when
-        no length >= h_min works.
+        (remainder ~ tol), halved until the a-priori box exists and shortened (with a new box)
+        until the remainder's width is <= tol (no control when tol is None).  Raises Uncertified when no length >= h_min
+        works.
         """
         if flint.ctx.cap < K + 2:  # arb_series would silently drop the remainder's order
             raise ValueError(f"flint.ctx.cap = {flint.ctx.cap} < {K + 2}: raise it for an order-{K} step")
@@ -388,6 +395,8 @@ class ArcField:
                 flint.ctx.prec = prec
             err = max(float(r[K + 1].rad()) for r in rem) * h ** (K + 1)
             if tol is not None and err > tol:
+                # a new, tighter box for the shorter step (reusing the wider one for it is valid but
+                # widens the event functions' remainders, which costs certified runs)
                 h *= max(0.1, 0.8 * (tol / err) ** (1.0 / (K + 1)))
                 continue
             out = [list(c) + [r[K + 1]] for c, r in zip(coef, rem)]
@@ -406,7 +415,7 @@ def _proposal(coef, K: int, tol: float) -> float:
         return math.inf
     lo = next((k for k, v in enumerate(mags, start=1) if v > 0.0), K)
     rho = (mags[lo - 1] / top) ** (1.0 / (K - lo)) if K > lo else 1.0
-    return 0.7 * (tol * rho / top) ** (1.0 / (K + 1))  # c_{K+1} ~ c_K / rho; over B somewhat wider
+    return PROPOSAL_FACTOR * (tol * rho / top) ** (1.0 / (K + 1))  # c_{K+1} ~ c_K / rho
 
 
 @dataclass
