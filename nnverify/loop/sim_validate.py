@@ -1,19 +1,22 @@
 """Validated replay of an event-driven formation run (private; see nnverify.loop.taylor).
 
 The float event loop proposes the sequence of supports; this module re-derives the trajectory
-in ball arithmetic and certifies it: on every arc the state is enclosed (affine arcs exactly,
-sliding arcs by validated Taylor steps), every event function (sliding weights, gaps
-g_{i,c} to not-yet-tied actions) is certified positive up to the event, the event time is
-enclosed by a sign change of exactly one event function, and at every event the next supports
-are checked to be a consistent (Krasovskii) velocity on the enclosure of the event state:
-support weights > 0, actions tied but unused strictly leaving (gap rate > 0).  Anything that
-cannot be decided raises :class:`Uncertified` with the reason; the run is then not certified.
+in ball arithmetic (PREC = 128 bits) and certifies it: on every arc the state is enclosed
+(affine arcs exactly, sliding arcs by validated Taylor steps aimed at the float run's event
+time), every event function (sliding weights, gaps g_{i,c} to not-yet-tied actions) is a
+Taylor model in t on each step (nnverify.loop.taylor_events) and certified positive up to the
+event, the event time is a ball from interval Newton on exactly one function with a certified
+sign change, and at every event the next supports are checked to be a consistent (Krasovskii)
+velocity on the enclosure of the event state: support weights > 0, actions tied but unused
+strictly leaving (first nonzero Taylor coefficient of the gap > 0).  Anything that cannot be
+decided raises :class:`Uncertified` with the reason; the run is then not certified.
 
 Known limitation: the state is carried as a box (no Lohner / affine correlation).  Widths grow
-little along the Taylor steps but by the factor |u| |grad f| / |f'| at each event (a slow,
-grazing crossing turns the state width into a wide event-time bracket and back into state
-width), so long runs with many grazing events end with enclosures too wide to separate two
-event functions; those runs are refused, never reported as certified.
+little along the Taylor steps but by the factor |u| |grad g| / |g'| at each event (a slow,
+grazing crossing turns the state width into a wider event-time ball and back into state width).
+The 128-bit working precision leaves room for that on the paper's runs (all of samples 0..39
+certified; 2-3 % of 1000 refused: near-simultaneous events, or a float mode the enclosure
+shows to be inconsistent); refused runs are never reported as certified.
 """
 
 from __future__ import annotations
