@@ -1,19 +1,22 @@
 """Validated replay of an event-driven formation run (private; see nnverify.loop.taylor).
 
 The float event loop proposes the sequence of supports; this module re-derives the trajectory
-in ball arithmetic and certifies it: on every arc the state is enclosed (affine arcs exactly,
-sliding arcs by validated Taylor steps), every event function (sliding weights, gaps
-g_{i,c} to not-yet-tied actions) is certified positive up to the event, the event time is
-enclosed by a sign change of exactly one event function, and at every event the next supports
-are checked to be a consistent (Krasovskii) velocity on the enclosure of the event state:
-support weights > 0, actions tied but unused strictly leaving (gap rate > 0).  Anything that
-cannot be decided raises :class:`Uncertified` with the reason; the run is then not certified.
+in ball arithmetic (PREC = 128 bits) and certifies it: on every arc the state is enclosed
+(affine arcs exactly, sliding arcs by validated Taylor steps aimed at the float run's event
+time), every event function (sliding weights, gaps g_{i,c} to not-yet-tied actions) is a
+Taylor model in t on each step (nnverify.loop.taylor_events) and certified positive up to the
+event, the event time is a ball from interval Newton on exactly one function with a certified
+sign change, and at every event the next supports are checked to be a consistent (Krasovskii)
+velocity on the enclosure of the event state: support weights > 0, actions tied but unused
+strictly leaving (first nonzero Taylor coefficient of the gap > 0).  Anything that cannot be
+decided raises :class:`Uncertified` with the reason; the run is then not certified.
 
 Known limitation: the state is carried as a box (no Lohner / affine correlation).  Widths grow
-little along the Taylor steps but by the factor |u| |grad f| / |f'| at each event (a slow,
-grazing crossing turns the state width into a wide event-time bracket and back into state
-width), so long runs with many grazing events end with enclosures too wide to separate two
-event functions; those runs are refused, never reported as certified.
+little along the Taylor steps but by the factor |u| |grad g| / |g'| at each event (a slow,
+grazing crossing turns the state width into a wider event-time ball and back into state width).
+The 128-bit working precision leaves room for that on the paper's runs (all of samples 0..39
+certified; 2-3 % of 1000 refused: near-simultaneous events, or a float mode the enclosure
+shows to be inconsistent); refused runs are never reported as certified.
 """
 
 from __future__ import annotations
@@ -22,12 +25,24 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from nnverify.tolerances import BALL_WIDEN_RTOL, EVENT_BRACKET_RTOL, FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL, TINY
-from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
+import flint
 
-ORDER = 8  # Taylor order of the sliding steps
-MAX_EVALS = 4000
-REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.05  # target width of the Taylor remainder per sliding step  # enclosure evaluations per run (a count budget, not a time limit)
+from nnverify.tolerances import FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL
+from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
+from nnverify.loop.taylor_events import EventModel, first_event
+
+ORDER = 10  # Taylor order of the sliding steps
+#: working precision (bits) of the replay: the box enclosures widen at every grazing event by
+#: |u| |grad g| / |g'|; starting 75 bits below the float run leaves room for long runs
+PREC = 128
+#: length cap of arb_series inside the replay (python-flint truncates every series at ctx.cap,
+#: default 10; the steps need orders 0..ORDER+1 of the event functions)
+SERIES_CAP = 32
+#: longest first step of a sliding arc (the remainder control shrinks it)
+SLIDE_FIRST_STEP = 1.0
+MAX_EVALS = 4000  # enclosure evaluations per arc (a count budget, not a time limit)
+#: target width of the Taylor remainder per sliding step: absolute + relative to the state's width
+REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.3
 
 
 @dataclass
@@ -148,173 +163,80 @@ class _Budget:
             raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations on one arc")
 
 
-def _scan(F, tm: TaylorModel, h: float, fresh: dict, budget: _Budget):
-    """First event on [0, h]: None, (a, None, None) (cut the step at a: the event sits at its
-    end), or (a, b, j): every event function > 0 on [0, a], only j vanishes on [a, b], once
-    (j strictly decreasing there).  ``fresh`` functions start at 0 and are certified by rates."""
-    eps = 0.0
-    if fresh:
-        e = h
-        while e > h * 2.0 ** -30:
-            budget.take()
-            box = tm.on(0.0, e)
-            coeff = {o: F.event_coeff(box, o) for o in set(fresh.values())}
-            if all(_pos(coeff[o][j]) for j, o in fresh.items()):
-                eps = e
-                break
-            e /= 2
-        else:
-            raise Uncertified("an action left at an event is not certifiably left on the next arc")
-    minw = h * 2.0 ** -10
-    stack = [(0.0, h)]
-    while stack:
-        a, b = stack.pop()
-        budget.take()
-        vals = F.events(tm.on(a, b))[0]
-        bad = [j for j, v in enumerate(vals) if not _pos(v) and not (j in fresh and b <= eps)]
-        if not bad:
-            continue
-        if b - a > minw or len(bad) > 1:
-            if b - a <= h * 2.0 ** -44:
-                raise Uncertified(f"the enclosure cannot separate the events {bad} near t+{a:.6g}")
-            mid = 0.5 * (a + b)
-            stack.append((mid, b))
-            stack.append((a, mid))
-            continue
-        got = _isolate(F, tm, h, a, b, bad[0], budget)
-        if got == "split" and b - a <= h * 2.0 ** -44:
-            raise Uncertified(f"event function {bad[0]}: no certified crossing near t+{a:.6g}")
-        if got == "split":
-            mid = 0.5 * (a + b)
-            stack.append((mid, b))
-            stack.append((a, mid))
-        elif got != "none":
-            return got
-    return None
+def _sliding_step(F, x, hs: float, t: float):
+    """A validated Taylor step from the ball x, its length shrunk until the remainder is small."""
+    tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
+    try:
+        tm = F.step(x, hs, ORDER, tol=tol, h_min=TAYLOR_MIN_STEP)
+    except Uncertified:  # accept a larger remainder rather than a tiny step
+        try:
+            tm = F.step(x, TAYLOR_MIN_STEP, ORDER, h_min=TAYLOR_GIVE_UP_STEP)
+        except Uncertified:
+            raise Uncertified(f"no validated Taylor step at t={t:.6g}") from None
+    return tm, tm.h
 
 
-def _isolate(F, tm: TaylorModel, h: float, a: float, b: float, j: int, budget: _Budget):
-    """Interval Newton on the cell [a, b] (all functions but j are > 0 there, f_j > 0 at a).
+def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None):
+    """Walk one arc from the ball x at time t (float lower end of the ball time).
 
-    Returns "none" (f_j > 0 on [a, b] after all), (a, None, None) (cut the step at a) or
-    (lo, hi, j) with f_j(lo) > 0 > f_j(hi) certified and f_j' < 0 on [a, b] (one root).
+    Returns (elapsed time ball, event offset ball X or None, event function j or None, state ball).
     """
-    def val(t: float):
-        budget.take()
-        return F.events(tm.at(arb(t)))[0][j]
-
-    fb = val(b)
-    while not bool(fb > 0) and not bool(fb < 0):  # the root is near b: widen the cell
-        if b >= h:
-            return _cut(a, b, h, j)
-        b = min(h, b + 2 * (b - a))
-        budget.take()
-        vals = F.events(tm.on(a, b))[0]
-        others = [i for i, v in enumerate(vals) if i != j and not _pos(v)]
-        if others:
-            raise Uncertified(f"the enclosure cannot separate the events {[j] + others} near t+{a:.6g}")
-        fb = val(b)
-    if bool(fb > 0):
-        budget.take()
-        rate = F.event_rates(tm.on(a, b))[j]
-        return "none" if bool(rate < 0) or bool(F.events(tm.on(a, b))[0][j] > 0) else "split"
-    budget.take()
-    rate = F.event_rates(tm.on(a, b))[j]
-    if not bool(rate < 0):  # not monotone on this cell: look closer
-        return "split"
-    rlo, rhi = -float(rate.lower()), -float(rate.upper())  # 0 < rhi <= |f'| <= rlo
-    lo, hi = a, b
-    for _ in range(30):
-        m = 0.5 * (lo + hi)
-        fm = val(m)
-        fl, fu = float(fm.lower()), float(fm.upper())
-        if fl > 0:
-            lo, hi = max(lo, m + fl / rlo), min(hi, m + fu / rhi)
-        elif fu < 0:
-            lo, hi = max(lo, m + fl / rhi), min(hi, m + fu / rlo)
-        else:
-            break
-        if hi - lo <= EVENT_BRACKET_RTOL * (1.0 + abs(hi)):
-            break
-    # the Newton bounds were computed in floats: certify the final bracket by evaluation
-    d = BALL_WIDEN_RTOL * (1.0 + abs(lo))
-    while lo > a and not bool(val(lo) > 0):  # back off by doubling amounts (lo = a is certified)
-        lo, d = max(a, lo - d), 2 * d
-    d = BALL_WIDEN_RTOL * (1.0 + abs(hi))
-    while hi < b and not bool(val(hi) < 0):
-        hi, d = min(b, hi + d), 2 * d
-    return lo, hi, j
-
-
-def _cut(a: float, b: float, h: float, j: int):
-    if b >= h and a > 0.0:
-        return a, None, None
-    return "split"
-
-
-def _arc(model, F, x, t, t_end, fresh, budget, rep, h0):
-    """Walk one arc from the ball x at time t (float lower end of the ball time)."""
-    sliding = F.nl > 0
     h = h0
     off = arb(0)  # elapsed time on this arc, exactly (sum of step lengths in ball arithmetic)
     while True:
-        rem = math.inf if t_end is None else t_end - t
-        if not sliding:  # affine: x(t) = x + t u exactly
+        hs = min(h, math.inf if t_end is None else t_end - t)
+        if F.nl == 0:  # affine: x(t) = x + t u exactly, the event functions cubic in t
             u = F.velocity(x)[0]
-            hs = min(h, rem)
             tm = TaylorModel([[xc, uc] for xc, uc in zip(x, u)], hs)
+            ev = EventModel.from_series(F, tm.coef, None, 1, hs, fresh)
         else:
-            hs = min(h, rem)
-            tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
-            while True:
-                try:
-                    tm, _end = F.step(x, hs, ORDER)
-                except Uncertified:
-                    tm = None
-                if tm is not None:
-                    err = max(float(cs[-1].rad()) for cs in tm.coef) * hs ** (ORDER + 1)
-                    if err <= tol or hs < TAYLOR_MIN_STEP:
-                        break
-                    hs *= max(0.1, 0.8 * (tol / err) ** (1.0 / (ORDER + 1)))
-                else:
-                    hs /= 2
-                if hs < TAYLOR_GIVE_UP_STEP:
-                    raise Uncertified(f"no validated Taylor step at t={t:.6g}")
-        found = _scan(F, tm, hs, fresh, budget)
-        if found is not None and found[1] is None:  # cut the step just before the event
-            hs = found[0]
-            tm = TaylorModel(tm.coef, hs)
+            if goal is not None and goal - t > 0:  # aim just past the float run's event
+                hs = min(hs, 1.02 * (goal - t) + FIRST_STEP_FLOOR)
+            tm, hs = _sliding_step(F, x, hs, t)
+            ev = EventModel.from_series(F, tm.series[0], tm.series[1], ORDER, hs, fresh)
+        found = first_event(ev, budget)
+        if found is not None and found[0] == "cut":  # cut the step just before the event
+            hs = found[1]
+            tm = TaylorModel(tm.coef, hs, tm.series)
             found = None
         if found is not None:
-            a, b, j = found
-            rep.steps.append((t, TaylorModel(tm.coef, b), F))  # the arc ends at the event
-        else:
-            rep.steps.append((t, tm, F))
-        if found is not None:
-            return off, a, b, j, tm.on(a, b)
+            _kind, X, j = found
+            rep.steps.append((t, TaylorModel(tm.coef, min(hs, _up(X)), tm.series), F))  # the arc ends at the event
+            return off, X, j, tm.at(X)
+        rep.steps.append((t, tm, F))
         fresh = {}
         x = tm.at(arb(hs))
         t = t + hs
         off = off + hs
         if t_end is not None and t >= t_end:
-            return off, None, None, None, x
-        h = max(hs * 1.5, TAYLOR_MIN_STEP)
+            return off, None, None, x
+        h = max(hs * 2.0, TAYLOR_MIN_STEP)
+
+
+def _up(X) -> float:
+    """A float >= every point of the ball X."""
+    return math.nextafter(float(X.upper()), math.inf)
 
 
 def _first_step(dur: float, nknots: int, F) -> float:
     """A first step length from the float run: the whole affine arc, a share of a sliding one."""
     d = max(dur, FIRST_STEP_FLOOR)
-    return 1.25 * d if F.nl == 0 else min(d / max(nknots, 1), 0.25) * 1.0
+    return 1.25 * d if F.nl == 0 else min(1.02 * d, SLIDE_FIRST_STEP)
 
 
 def replay(model, x0, trace, t_end: float | None) -> Replay:
     """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0."""
     rep = Replay()
+    prec, cap = flint.ctx.prec, flint.ctx.cap
+    flint.ctx.prec = PREC
+    flint.ctx.cap = max(cap, SERIES_CAP)
     try:
         _replay(model, x0, trace, t_end, rep)
         rep.certified = True
     except Uncertified as exc:
         rep.reason = str(exc)
+    finally:
+        flint.ctx.prec, flint.ctx.cap = prec, cap
     return rep
 
 
@@ -346,13 +268,13 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
         F, fresh = _mode_check(model, x, sup, tied, order)
         budget.left = MAX_EVALS
         nw = F.n_weights
-        off, a, b, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F))
+        off, X, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F), t + dur)
         if j is None:
             rep.t_reached = None
             if k != len(seq) - 1:
                 raise Uncertified("t_end reached before the trace's last mode")
             return
-        tb = tb + off + arb((a + b) / 2, (b - a) / 2 * (1 + BALL_WIDEN_RTOL) + TINY)
+        tb = tb + off + X
         tau = tb
         rep.event_times.append(tau)
         t = float(tb.lower())

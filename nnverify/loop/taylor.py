@@ -26,9 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import flint
+import math
 
-from nnverify.tolerances import BALL_WIDEN_RTOL, TAYLOR_BOX_INFLATE, TINY
+import flint
+import numpy as np
+
+from nnverify.tolerances import TAYLOR_BOX_INFLATE
 
 arb = flint.arb
 arb_series = flint.arb_series
@@ -48,6 +51,24 @@ def _nonzero(v) -> bool:
     return bool(v.is_finite()) and not v.contains(0)
 
 
+#: first step length proposed / the estimate from the coefficients' decay (the remainder over
+#: the a-priori box is wider than that estimate)
+PROPOSAL_FACTOR = 0.7
+#: working precision (bits) of the Taylor coefficients through the a-priori box (remainder only)
+REMAINDER_PREC = 64
+
+
+def _lin(c: list[Any], v: list[Any]):
+    """sum_k c_k v_k, skipping exact zeros of c."""
+    acc = None
+    for ck, vk in zip(c, v):
+        if ck.is_zero():
+            continue
+        t = ck * vk
+        acc = t if acc is None else acc + t
+    return acc if acc is not None else 0 * v[0]
+
+
 class Uncertified(Exception):
     """The enclosure could not decide something (the message says what)."""
 
@@ -59,9 +80,48 @@ def dot(a, b):
     return acc
 
 
-def solve(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
-    """Gaussian elimination (no pivoting: arb/arb_series have no order); raises Uncertified."""
+def _mid(v) -> float:
+    if isinstance(v, arb_series):
+        cs = v.coeffs()
+        v = cs[0] if cs else arb(0)
+    return float(v.mid()) if isinstance(v, arb) else float(v)
+
+
+def preconditioner(Mat: list[list[Any]]):
+    """C ~ mid(M)^-1 in floats (None when mid(M) is numerically singular)."""
+    M = np.array([[_mid(v) for v in row] for row in Mat])
+    if not np.all(np.isfinite(M)):
+        return None
+    try:
+        C = np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(C)):
+        return None
+    return [[arb(float(c)) for c in row] for row in C]
+
+
+#: pass as ``C`` to :func:`solve` for plain elimination
+NO_PRECONDITIONER: list = []
+
+
+def solve(Mat: list[list[Any]], rhs: list[Any], C: list[list[Any]] | None = None) -> list[Any]:
+    """Preconditioned Gaussian elimination; raises Uncertified.
+
+    The system is first multiplied by a float matrix C ~ mid(M)^-1 (exact binary entries, so
+    C M lam = C r has the same solutions when C is regular, which the certified nonzero pivots of
+    C M ~ I prove); interval elimination on C M then stays tight.  No pivoting: arb/arb_series
+    have no order.  n <= 2: division or Cramer's rule.
+    """
     n = len(rhs)
+    if n <= 2:
+        return _solve_small(Mat, rhs)
+    if C is None:
+        C = preconditioner(Mat)
+    if C is not None and C is not NO_PRECONDITIONER:
+        Cq = C
+        Mat = [[_lin(Cq[r], [Mat[k][j] for k in range(n)]) for j in range(n)] for r in range(n)]
+        rhs = [_lin(Cq[r], rhs) for r in range(n)]
     A = [list(r) + [b] for r, b in zip(Mat, rhs)]
     try:
         for c in range(n):
@@ -82,6 +142,19 @@ def solve(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
     except (ValueError, ZeroDivisionError):
         raise Uncertified("the equivalent-control system is not certifiably regular on the enclosure") from None
     return x
+
+
+def _solve_small(Mat: list[list[Any]], rhs: list[Any]) -> list[Any]:
+    """n = 1 or 2: division, Cramer's rule (the determinant certified nonzero)."""
+    if len(rhs) == 1:
+        if not _nonzero(Mat[0][0]):
+            raise Uncertified("the equivalent-control system is not certifiably regular on the enclosure")
+        return [rhs[0] / Mat[0][0]]
+    (a, b), (c, d) = Mat
+    det = a * d - b * c
+    if not _nonzero(det):
+        raise Uncertified("the equivalent-control system is not certifiably regular on the enclosure")
+    return [(rhs[0] * d - b * rhs[1]) / det, (a * rhs[1] - c * rhs[0]) / det]
 
 
 class ArcField:
@@ -117,6 +190,7 @@ class ArcField:
             for a in s[1:]:
                 self.unk.append((i, a, [p - q for p, q in zip(self.A[i][a], self.A[i][s[0]])]))
         self.nl = len(self.unk)
+        self._C = None  # preconditioner of the equivalent-control system (reset per step)
         # sparsity of the equivalent-control system: edges incident to each unknown's agent
         self._kl = sorted({(k, l) for l, (j, _a, _d) in enumerate(self.unk) for k, _b in self.inc[j]})
         self._kz = sorted({k for (i, _a, _d) in self.unk for k, _b in self.inc[i]})
@@ -139,6 +213,8 @@ class ArcField:
         self.v0 = v0
         self.dd = [[dot(dr, dl) for (_j, _b, dl) in self.unk] for (_i, _a, dr) in self.unk]
         self.dv0 = [[dot(dr, v0[k]) for k in range(len(self.edges))] for (_i, _a, dr) in self.unk]
+        self.hdd = [[v / 2 for v in row] for row in self.dd]  # halves: exact (dyadic)
+        self.hdv0 = [[v / 2 for v in row] for row in self.dv0]
         self.gaps = []  # (agent, action, c - s0, |c|^2 - |s0|^2)
         for i in range(n):
             s0 = self.A[i][self.supports[i][0]]
@@ -147,41 +223,61 @@ class ArcField:
                 self.gaps.append((i, c, [p - q for p, q in zip(a, s0)], dot(a, a) - dot(s0, s0)))
 
     # -- the field ------------------------------------------------------------------------
-    def _ze(self, x):
+    def _ze(self, x, ks=None):
+        """z_k and e_k (eq:error_vec) for the edges ks (all edges when None), keyed by edge."""
         m = self.m
-        Z = [[x[p * m + c] - x[q * m + c] for c in range(m)] for p, q in self.edges]
-        E = [dot(z, z) - d for z, d in zip(Z, self.d2)]
+        Z, E = {}, {}
+        for k in (range(len(self.edges)) if ks is None else ks):
+            p, q = self.edges[k]
+            z = [x[p * m + c] - x[q * m + c] for c in range(m)]
+            Z[k] = z
+            E[k] = dot(z, z) - self.d2[k]
         return Z, E
 
     def lam(self, Z, E):
         """The sliding multipliers lam (empty when no agent slides)."""
         if not self.nl:
             return []
+        # each row r halved: sum_k b_ik (e_k <d_r, v_k> / 2 + <d_r, z_k> <z_k, v_k>) = 0 (no factor 2)
         zd = {(k, l): dot(Z[k], self.unk[l][2]) for k, l in self._kl}  # <z_k, a_l - s0>
         zv0 = {k: dot(Z[k], self.v0[k]) for k in self._kz}
-        M = [[None] * self.nl for _ in range(self.nl)]
+        zero = 0 * E[self._kz[0]]
+        M = [[zero] * self.nl for _ in range(self.nl)]
         rhs = []
         for r, (i, _a, _dr) in enumerate(self.unk):
-            acc = None
+            acc = zero
+            hdv = self.hdv0[r]
             for k, b in self.inc[i]:
-                t = E[k] * self.dv0[r][k] + 2 * zd[k, r] * zv0[k]
-                t = t if b > 0 else -t
-                acc = t if acc is None else acc + t
-            rhs.append(-acc)
+                t = zd[k, r] * zv0[k]
+                if not hdv[k].is_zero():
+                    t = t + E[k] * hdv[k]
+                acc = acc - t if b > 0 else acc + t  # rhs = -sum
+            rhs.append(acc)
             for col, terms in self._cols[r]:
-                acc = None
+                se, sz = zero, zero
                 for k, sgn in terms:
-                    t = E[k] * self.dd[r][col] + 2 * zd[k, r] * zd[k, col]
-                    t = t if sgn > 0 else -t
-                    acc = t if acc is None else acc + t
-                M[r][col] = acc
-            for col in range(self.nl):
-                if M[r][col] is None:
-                    M[r][col] = 0 * E[0]
-        return solve(M, rhs)
+                    if sgn > 0:
+                        se, sz = se + E[k], sz + zd[k, r] * zd[k, col]
+                    else:
+                        se, sz = se - E[k], sz - zd[k, r] * zd[k, col]
+                M[r][col] = sz + se * self.hdd[r][col] if not self.hdd[r][col].is_zero() else sz
+        if self.nl <= 2:
+            return solve(M, rhs)
+        try:  # plain elimination first (cheap; M is well conditioned on the paper's arcs)
+            return solve(M, rhs, NO_PRECONDITIONER)
+        except Uncertified:
+            pass
+        if self._C is not None:  # the step's preconditioner, else a fresh one
+            try:
+                return solve(M, rhs, self._C)
+            except Uncertified:
+                pass
+        self._C = preconditioner(M)
+        return solve(M, rhs, self._C)
 
-    def velocity(self, x):
-        Z, E = self._ze(x)
+    def velocity(self, x, full: bool = True):
+        """u(x) (flattened), lam, z, e; ``full=False``: z and e only on the edges lam needs."""
+        Z, E = self._ze(x, None if full else self._kz)
         lam = self.lam(Z, E)
         u = [list(v) for v in self.u0]
         for lv, (j, _a, dl) in zip(lam, self.unk):
@@ -213,7 +309,7 @@ class ArcField:
         out = []
         for g in which:
             i, _c, dc, _cst = self.gaps[g]
-            acc = 0 * E[0]
+            acc = 0 * x[0]
             for k, b in self.inc[i]:
                 p, q = self.edges[k]
                 v = [u[p * m + c] - u[q * m + c] for c in range(m)]
@@ -247,30 +343,79 @@ class ArcField:
         """Taylor coefficients (orders 0..K) in t of the solutions through the ball x0."""
         X = [arb_series([c], prec=1) for c in x0]
         for j in range(K):
-            X = [arb_series([c], prec=j + 2) + arb_series(_coeffs(f), prec=j + 1).integral()
-                 for c, f in zip(x0, self.velocity(X)[0])]
+            fs = self.velocity(X, full=False)[0]
+            X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([0 * c, f], prec=j + 2))
+                 for c, f in zip(x0, fs)]
         return [[s.coeffs()[k] if k < len(s.coeffs()) else arb(0) for k in range(K + 1)] for s in X]
 
-    def step(self, x0, h: float, K: int):
-        """A validated step: (TaylorModel on [0, h], end ball) or raise Uncertified."""
-        T = arb(h / 2, h / 2)  # [0, h]
-        f0 = self.velocity(x0)[0]
+    def apriori(self, x0, h: float):
+        """A box B with x0 + [0, h] f(B) inside B (every solution from x0 stays in B on [0, h]),
+        or None."""
+        T = arb(0).union(arb(h))  # [0, h]
+        f0 = self.velocity(x0, full=False)[0]
         B = [c + T * f for c, f in zip(x0, f0)]
         for _ in range(6):
             Bi = [b + arb(0, 0.1 * float(b.rad()) + TAYLOR_BOX_INFLATE * (1 + abs(float(b.mid())))) for b in B]
-            Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi)[0])]
+            try:
+                Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi, full=False)[0])]
+            except Uncertified:
+                return None
             if all(bi.contains_interior(bn) for bi, bn in zip(Bi, Bn)):
-                B = Bi
-                break
+                return Bi
             B = [b.union(bn) for b, bn in zip(Bi, Bn)]
-        else:
-            raise Uncertified(f"no a-priori enclosure for a step of length {h:.3g}")
+        return None
+
+    def step(self, x0, h: float, K: int, tol: float | None = None, h_min: float = 0.0):
+        """A validated step of length <= h: a TaylorModel on [0, h'] (h' in ``tm.h``).
+
+        The coefficients through x0 are computed once; the length is proposed from their decay
+        (remainder ~ tol), halved until the a-priori box exists and shortened (with a new box)
+        until the remainder's width is <= tol (no control when tol is None).  Raises Uncertified when no length >= h_min
+        works.
+        """
+        if flint.ctx.cap < K + 2:  # arb_series would silently drop the remainder's order
+            raise ValueError(f"flint.ctx.cap = {flint.ctx.cap} < {K + 2}: raise it for an order-{K} step")
+        self._C = None
         coef = self.taylor(x0, K)
-        rem = self.taylor(B, K + 1)
-        for cf, r in zip(coef, rem):
-            cf.append(r[K + 1])
-        tm = TaylorModel(coef, h)
-        return tm, tm.at(arb(h))
+        if tol is not None:
+            h = min(h, _proposal(coef, K, tol))
+        while h >= h_min and h > 0.0:
+            B = self.apriori(x0, h)
+            if B is None:
+                h /= 2
+                continue
+            prec = flint.ctx.prec
+            flint.ctx.prec = REMAINDER_PREC  # only the remainder's order is used: a wide ball anyway
+            try:
+                rem = self.taylor(B, K + 1)
+            except Uncertified:
+                h /= 2
+                continue
+            finally:
+                flint.ctx.prec = prec
+            err = max(float(r[K + 1].rad()) for r in rem) * h ** (K + 1)
+            if tol is not None and err > tol:
+                # a new, tighter box for the shorter step (reusing the wider one for it is valid but
+                # widens the event functions' remainders, which costs certified runs)
+                h *= max(0.1, 0.8 * (tol / err) ** (1.0 / (K + 1)))
+                continue
+            out = [list(c) + [r[K + 1]] for c, r in zip(coef, rem)]
+            tm = TaylorModel(out, h)
+            tm.series = (coef, rem)
+            return tm
+        raise Uncertified(f"no validated Taylor step of length >= {h_min:.3g}")
+
+
+def _proposal(coef, K: int, tol: float) -> float:
+    """A step length whose remainder should be ~ tol: radius of convergence estimated from the
+    decay of the coefficients' magnitudes (orders 1..K)."""
+    mags = [max(abs(float(c[k].mid())) + float(c[k].rad()) for c in coef) for k in range(1, K + 1)]
+    top = mags[-1]
+    if top <= 0.0:
+        return math.inf
+    lo = next((k for k, v in enumerate(mags, start=1) if v > 0.0), K)
+    rho = (mags[lo - 1] / top) ** (1.0 / (K - lo)) if K > lo else 1.0
+    return PROPOSAL_FACTOR * (tol * rho / top) ** (1.0 / (K + 1))  # c_{K+1} ~ c_K / rho
 
 
 @dataclass
@@ -279,6 +424,8 @@ class TaylorModel:
 
     coef: list[list[Any]]
     h: float
+    #: (orders 0..K through x0, orders 0..K+1 through the a-priori box) of a sliding step
+    series: Any = None
 
     def at(self, t):
         out = []
@@ -291,4 +438,4 @@ class TaylorModel:
 
     def on(self, a: float, b: float):
         """Enclosure of x over [a, b] (subset of [0, h])."""
-        return self.at(arb((a + b) / 2, (b - a) / 2 * (1 + BALL_WIDEN_RTOL) + TINY))
+        return self.at(arb(a).union(arb(b)))
