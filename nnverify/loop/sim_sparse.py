@@ -27,6 +27,7 @@ import numpy as np
 from nnverify.loop.sim_core import Model
 from nnverify.loop.sim_events import EventOptions, Trace
 from nnverify.loop.sim_modes import Mode, consistent_mode
+from nnverify.loop.sim_sparse_global import GlobalSystem, global_mode
 from nnverify.loop.sim_sparse_mode import ArrayMode, GroupCache, consistent_mode_arrays
 
 
@@ -211,6 +212,7 @@ def run_sparse(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
     prevA: np.ndarray | None = None
     wtol = 0.0 if exact else opts.geometry_atol
     cache = GroupCache()
+    gs = GlobalSystem(sm)
     rec = _Recorder(sm)
     while True:
         eta = sm.accumulate(X)
@@ -224,7 +226,12 @@ def run_sparse(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
             else:
                 ch = np.any(A != prevA, axis=1).astype(float)
                 dirty = (ch + sm.adj @ ch) > 0
-            am = consistent_mode_arrays(sm, A, prev, dirty, cache, wtol=wtol, gtol=wtol)
+            am = global_mode(sm, gs, A, prev, wtol=wtol, gtol=wtol)
+            if am is None:
+                am = consistent_mode_arrays(sm, A, prev, dirty, cache, wtol=wtol, gtol=wtol)
+            else:
+                cache.store(am.sup, am.W, None)  # not reusable by the per-group code's next event
+                gs.events += 1
         prevA = A
         if am.is_zero():
             tr.status = "psi"
@@ -264,7 +271,8 @@ def run_sparse(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
         forced = hits
         prev = am.sup
     tr.codes = rec.codes
-    tr.stats = {"groups_solved": cache.solved, "groups_reused": cache.reused}
+    tr.stats = {"groups_solved": cache.solved, "groups_reused": cache.reused, "global_events": gs.events,
+                "global_solves": gs.solved}
     return tr
 
 
