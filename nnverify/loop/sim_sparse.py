@@ -7,9 +7,13 @@ The same solution as the event loop of :mod:`nnverify.loop.sim_events` (read its
   A_i = phi_i(eta_i) with the tie tolerance, the next event time of every agent and action)
   are O(N + M) vector operations in the same floating-point order as the scalar code, so the
   decisions are bit-for-bit those of the scalar engine given the same velocities;
-* the consistent velocity is computed per group of tied agents with sparse linear algebra,
-  and a group whose inputs did not change since the previous event keeps its solution
-  (:mod:`nnverify.loop.sim_sparse_mode`);
+* the consistent velocity of all groups of tied agents comes from one block-diagonal banded
+  system over all agents in a fixed layout (:mod:`nnverify.loop.sim_sparse_global`); the
+  cases it leaves (singular or degenerate systems, every agent tied, wide bands) are solved
+  per group with sparse linear algebra, where a group whose inputs did not change since the
+  previous event keeps its solution (:mod:`nnverify.loop.sim_sparse_mode`);
+* the per-agent row reductions over action sets use integer bit codes
+  (:mod:`nnverify.loop.sim_sparse_bits`);
 * nothing of size N x N is formed.
 
 Float mode uses float64 arrays.  Exact mode (consensus, every tie decided exactly) runs the same
@@ -27,8 +31,12 @@ import numpy as np
 from nnverify.loop.sim_core import Model
 from nnverify.loop.sim_events import EventOptions, Trace
 from nnverify.loop.sim_modes import Mode, consistent_mode
+from nnverify.loop.sim_sparse_bits import MAX_BITS, RowCodes
 from nnverify.loop.sim_sparse_global import GlobalSystem, global_mode
 from nnverify.loop.sim_sparse_mode import ArrayMode, GroupCache, consistent_mode_arrays
+
+
+GLOBAL_SYSTEM = True  # all groups in one banded system (sim_sparse_global); False: per-group code only
 
 
 class SparseModel:
@@ -55,6 +63,7 @@ class SparseModel:
                 sq[i, a] = model.sq[i][b]
             self.valid[i, : len(U)] = True
         self.P, self.sq = P, sq
+        self.Pc = [np.ascontiguousarray(P[:, :, c]) for c in range(m)]  # action components, (N, p) each
         self.padded = not bool(np.all(self.valid))
         self.ar = np.arange(n)
         self.sqmax = np.array(model.sqmax, dtype=self.dtype)
@@ -177,7 +186,13 @@ def next_event(sm: SparseModel, G: np.ndarray, A: np.ndarray, s0: np.ndarray, D:
                opts: EventOptions) -> tuple[Any, np.ndarray]:
     """sim_events._next_event (consensus): smallest tau > 0 and the hit mask (N, p)."""
     P0 = sm.P[sm.ar, s0]
-    rate = -2 * sm.dot_actions(D, P0[:, None, :] - sm.P)
+    if sm.exact:
+        rate = -2 * sm.dot_actions(D, P0[:, None, :] - sm.P)
+    else:  # the same products and sums per component planes (contiguous (N, p) arrays)
+        acc = (P0[:, 0, None] - sm.Pc[0]) * D[:, 0, None]
+        for c in range(1, sm.m):
+            acc = acc + (P0[:, c, None] - sm.Pc[c]) * D[:, c, None]
+        rate = -2 * acc
     cand = sm.valid & ~A & (rate > 0)
     hits = np.zeros_like(A)
     if not np.any(cand):
@@ -221,13 +236,13 @@ def run_sparse(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
         if exact:
             am = _exact_mode(sm, A, prev, wtol)
         else:
-            if prevA is None:
-                dirty = np.ones(sm.n, dtype=bool)
-            else:
-                ch = np.any(A != prevA, axis=1).astype(float)
-                dirty = (ch + sm.adj @ ch) > 0
-            am = global_mode(sm, gs, A, prev, wtol=wtol, gtol=wtol)
+            am = global_mode(sm, gs, A, prev, wtol=wtol, gtol=wtol) if GLOBAL_SYSTEM else None
             if am is None:
+                if prevA is None:
+                    dirty = np.ones(sm.n, dtype=bool)
+                else:
+                    ch = np.any(A != prevA, axis=1).astype(float)
+                    dirty = (ch + sm.adj @ ch) > 0
                 am = consistent_mode_arrays(sm, A, prev, dirty, cache, wtol=wtol, gtol=wtol)
             else:
                 cache.store(am.sup, am.W, None)  # not reusable by the per-group code's next event
@@ -244,9 +259,9 @@ def run_sparse(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
             tr.message = (f"stopped after max_events={opts.max_events} events at t={float(t):.6g} "
                           "(possible Zeno accumulation of switches); the trajectory is valid up to there")
             break
-        s0 = np.argmax(am.sup, axis=1)
-        tau, hits = next_event(sm, G, A, s0, am.D, opts)
         tr.modes.append(rec.mode(am))
+        s0 = np.argmax(am.sup, axis=1) if rec.rc is None else rec.rc.low[rec.codes[-1]]
+        tau, hits = next_event(sm, G, A, s0, am.D, opts)
         infinite = opts.t_end is None
         if tau is None or (not infinite and t + tau >= opts.t_end):
             if infinite:
@@ -302,9 +317,9 @@ class WeightRow(Sequence):
 
     __slots__ = ("_W", "_single", "_sup")
 
-    def __init__(self, W: np.ndarray, sup: np.ndarray, recentred: bool) -> None:
+    def __init__(self, W: np.ndarray, sup: np.ndarray, recentred: bool, single: np.ndarray | None = None) -> None:
         self._W, self._sup = W, sup
-        self._single = (sup.sum(axis=1) == 1) & (not recentred)
+        self._single = ((sup.sum(axis=1) == 1) if single is None else single) & (not recentred)
 
     def __len__(self) -> int:
         return self._W.shape[0]
@@ -333,10 +348,12 @@ class _Recorder:
         self.sup: list[tuple[int, ...]] = []
         self.last: np.ndarray | None = None
         self.bits = (1 << np.arange(sm.p)).astype(np.int64)
+        self.rc = RowCodes(sm.p) if sm.p <= MAX_BITS else None
         self.codes: list[np.ndarray] = []  # per interval: bit mask of each agent's support
 
     def mode(self, am: ArrayMode) -> Mode:
-        self.codes.append((am.sup * self.bits).sum(axis=1))
+        code = (am.sup * self.bits).sum(axis=1) if self.rc is None else self.rc.code(am.sup)
+        self.codes.append(code)
         scalar = getattr(am, "scalar", None)
         if scalar is not None:
             return Mode(scalar.supports, scalar.weights, am.U, am.D, scalar.tied)
@@ -344,8 +361,9 @@ class _Recorder:
             rows = range(self.sm.n)
             self.sup = [()] * self.sm.n
         else:
-            rows = np.nonzero(np.any(am.sup != self.last, axis=1))[0]
+            rows = np.nonzero(code != self.last)[0]
         for i in rows:
             self.sup[i] = tuple(int(a) for a in np.nonzero(am.sup[i])[0])
-        self.last = am.sup
-        return Mode(tuple(self.sup), WeightRow(am.W, am.sup, am.recentred), am.U, am.D, ())
+        self.last = code
+        single = None if self.rc is None else self.rc.pop[code] == 1
+        return Mode(tuple(self.sup), WeightRow(am.W, am.sup, am.recentred, single), am.U, am.D, ())

@@ -31,7 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from nnverify.loop.sim_sparse_mode import BAND_MAX, PIVOT_TOL, ArrayMode, _clean
+from nnverify.loop.sim_sparse_bits import MAX_BITS, RowCodes
+from nnverify.loop.sim_sparse_mode import BAND_MAX, PIVOT_TOL, ArrayMode
 
 
 class GlobalSystem:
@@ -46,10 +47,27 @@ class GlobalSystem:
         up = pos[L.row] <= pos[L.col]  # each unordered pair once, oriented along the band order
         self.I1, self.I2, self.co = L.row[up], L.col[up], L.data[up].astype(float)
         self.Lcsr = sm.L.tocsr()
+        o = np.argsort(sm.tails, kind="stable")  # edges by tail: the rows of a CSR adjacency
+        self.et, self.eh = sm.tails[o], sm.heads[o]
+        self.eh32 = self.eh.astype(np.int32)
+        self.rc = RowCodes(sm.p) if sm.p <= MAX_BITS else None  # None: always the per-group code
         self.Pc = [np.ascontiguousarray(sm.P[:, :, c]) for c in range(sm.m)]  # action components, (N, p) each
         self.layouts: dict[int, tuple] = {}
         self.solved = 0  # factorisations
         self.events = 0  # events whose velocity this path computed
+
+    def labels(self, free: np.ndarray) -> np.ndarray:
+        """Component label of every free agent in the graph induced on the free agents (-1: fixed)."""
+        import scipy.sparse as sp
+        from scipy.sparse.csgraph import connected_components
+
+        both = free[self.et] & free[self.eh]
+        indptr = np.zeros(self.n + 1, dtype=np.int32)
+        np.cumsum(np.bincount(self.et[both], minlength=self.n), out=indptr[1:])
+        ind = self.eh32[both]
+        g = sp.csr_matrix((np.ones(ind.size), ind, indptr), shape=(self.n, self.n))
+        _nc, lab = connected_components(g, directed=True, connection="weak")
+        return np.where(free, lab, -1)
 
     def layout(self, k: int):
         """Flat band positions (k, k, pairs) of the block entries (s, t) of every pair (the lower
@@ -116,93 +134,95 @@ def global_mode(sm: Any, gs: GlobalSystem, A: np.ndarray, prefer: np.ndarray | N
                 gtol: float) -> ArrayMode | None:
     """sim_sparse_mode.consistent_mode_arrays on all groups at once (float); None: use that code."""
     n, p = A.shape
-    nA = A.sum(axis=1)
+    rc = gs.rc
+    if rc is None:
+        return None
+    cA = rc.code(A)
+    nA = rc.pop[cA]
     free = nA > 1
-    if np.all(A[:, 0]) or not np.any(free) or np.all(free):
+    if np.all(cA & 1) or not np.any(free) or np.all(free):
         return None  # Psi, no sliding, or the whole graph one group (recentring): the general code
-    first = np.argmax(A, axis=1)
+    first = rc.low[cA]
     ar = sm.ar
     fixed_u = sm.P[ar, first] * (~free)[:, None]
     D0 = -(gs.Lcsr @ fixed_u)
     if prefer is None:
-        combo = A.copy()
+        cc = cA
     else:
-        same = np.all(prefer == A, axis=1)
-        subset = np.all(~prefer | A, axis=1) & (nA > 3)
-        combo = np.where(((same | subset) & free)[:, None], prefer, A)
+        cP = rc.code(prefer)
+        keep = ((cP == cA) | (((cP & ~cA) == 0) & (nA > 3))) & free
+        cc = np.where(keep, cP, cA)
+    combo = rc.mask(cc)
     lab = None
     seen: set[bytes] = set()
-    done = np.zeros(n, dtype=bool)  # agents of groups found consistent (their combo frozen)
-    Wout = np.zeros((n, p))
     for _ in range(8 * int(free.sum()) + 8):
-        key = combo.tobytes()
+        key = cc.tobytes()
         if key in seen:
             return None
         seen.add(key)
-        ev = _evaluate(sm, gs, A, combo, free, D0, wtol=wtol, gtol=gtol)
+        ev = _evaluate(sm, gs, A, combo, cc, free, D0, wtol=wtol, gtol=gtol)
         if ev is None:
             return None
-        Wc, bad, piv = ev
-        if piv is None:
-            newly = free & ~done
-            Wout[newly] = Wc[newly]
-            done |= newly
+        Wc, piv = ev
+        if piv is None:  # every group consistent (a group's numbers do not depend on the others)
             break
-        if lab is None:
-            idx, _order, _starts, lg = sm.free_components(free)
-            lab = np.full(n, -1)
-            lab[idx] = lg
-            nlab = int(lg.max()) + 1
-        badg = np.zeros(nlab + 1, dtype=bool)
-        badg[lab[bad]] = True
-        newly = free & ~done & ~badg[lab]
-        Wout[newly] = Wc[newly]
-        done |= newly
         kind, r, a, sev = piv
-        live = ~done[r]
-        kind, r, a, sev = kind[live], r[live], a[live], sev[live]
-        # one pivot per inconsistent group: its largest (severity, kind, agent, action)
-        order = np.lexsort((a, r, kind, sev, lab[r]))
-        gl = lab[r][order]
-        last = order[np.nonzero(np.append(gl[1:] != gl[:-1], True))[0]]
+        if np.all(r == r[0]):  # one agent: one group
+            last = np.lexsort((a, r, kind, sev))[-1:]
+        else:  # one pivot per inconsistent group: its largest (severity, kind, agent, action)
+            if lab is None:
+                lab = gs.labels(free)
+            order = np.lexsort((a, r, kind, sev, lab[r]))
+            gl = lab[r][order]
+            last = order[np.nonzero(np.append(gl[1:] != gl[:-1], True))[0]]
         kk, rr, aa = kind[last], r[last], a[last]
         drop = kk == 0
-        if np.any(combo[rr[drop]].sum(axis=1) == 1):
+        if np.any(rc.pop[cc[rr[drop]]] == 1):
             return None
+        cc = cc.copy()
+        cc[rr] ^= 1 << aa  # drop (kind 0) clears a set bit, add (kind 1) sets a clear one
         combo = combo.copy()
-        combo[rr[drop], aa[drop]] = False
-        combo[rr[~drop], aa[~drop]] = True
+        combo[rr, aa] = ~drop
     else:
         return None
-    if not np.all(done[free]):
-        return None
-    sup = np.zeros_like(A)
-    sup[ar, first] = True
-    W = sup.astype(float)
-    keep, Wf = _clean(combo[free], Wout[free], wtol)
-    sup[free], W[free] = keep, Wf
+    return _finish(sm, rc, cA, cc, combo, Wc, free, wtol)
+
+
+def _finish(sm, rc, cA, cc, combo, Wout, free, wtol) -> ArrayMode:
+    """Supports and weights (sim_sparse_mode._clean on the free agents), u and eta'."""
+    n, p = combo.shape
+    multi = (rc.pop[cc] > 1)[:, None]
+    keep = combo & ~(multi & (Wout <= wtol))
+    Wk = np.where(keep, Wout, 0.0)
+    tot = Wk @ np.ones(p)
+    Wk = np.where(multi, Wk / np.where(tot > 0, tot, 1.0)[:, None], Wk)
+    first = rc.low[cA]
+    fixed = ~free
+    sup = np.where(free[:, None], keep, False)
+    sup[sm.ar[fixed], first[fixed]] = True
+    W = np.where(free[:, None], Wk, 0.0)
+    W[sm.ar[fixed], first[fixed]] = 1.0
     U = np.zeros((n, sm.m))
     for a in range(p):  # acc = 0 + w_1 a_1 + w_2 a_2 + ... in the support order (as sim_modes)
         U = U + W[:, a, None] * sm.P[:, a]
     return ArrayMode(sup, W, U, sm.accumulate(U))
 
 
-def _evaluate(sm, gs: GlobalSystem, A, combo, free, D0, *, wtol, gtol):
-    """sim_sparse_mode._evaluate_arrays for every group: (clipped weights, bad agents, pivots).
+def _evaluate(sm, gs: GlobalSystem, A, combo, cc, free, D0, *, wtol, gtol):
+    """sim_sparse_mode._evaluate_arrays for every group: (clipped weights, pivots).
 
-    ``bad`` marks the agents with a violation (their group is not consistent); the pivots are
-    the arrays (kind, agent, action, severity) of all violations, or None when there is none.
+    The pivots are the arrays (kind, agent, action, severity) of all violations (kind 0 a
+    negative weight, kind 1 a violating action), or None when there is none.
     """
     n, p = combo.shape
     m = sm.m
     ar = sm.ar
-    s0 = np.argmax(combo, axis=1)
+    rc = gs.rc
+    s0 = rc.low[cc]
     S0 = sm.P[ar, s0]
     dbase = D0 - gs.Lcsr @ (S0 * free[:, None])
     diff = [gs.Pc[c] - S0[:, c, None] for c in range(m)]  # a - s_0 per component, (N, p)
-    vm = combo.copy()
-    vm[ar, s0] = False
-    vr, va = np.nonzero(vm)
+    vr, va = np.nonzero(rc.mask(cc & ~(1 << s0)))
     W = np.zeros((n, p))
     W[ar, s0] = 1.0
     d = dbase
@@ -222,23 +242,23 @@ def _evaluate(sm, gs: GlobalSystem, A, combo, free, D0, *, wtol, gtol):
         for c in range(m):
             y[:, c] = np.bincount(vr, weights=lam * nd[c], minlength=n)
         d = dbase - gs.Lcsr @ y
-    multi = (combo.sum(axis=1) > 1)[:, None]
+    multi = (rc.pop[cc] > 1)[:, None]
     cm = combo & multi
     negm = cm & (W < -wtol)
     Wp = np.where(cm, np.maximum(W, 0.0), W)
-    tot = Wp.sum(axis=1)
+    tot = Wp @ np.ones(p)
     Wc = np.where(multi, Wp / np.where(tot > 0, tot, 1.0)[:, None], Wp)
-    cand = A & ~combo
     gv = diff[0] * d[:, 0, None]
+    absd = np.abs(d[:, 0])
     for c in range(1, m):
         gv += diff[c] * d[:, c, None]
-    lim = gtol * (1.0 + sm.amax1 * np.abs(d).sum(axis=1))
-    viol = cand & (gv > lim[:, None])
-    bad = negm.any(axis=1) | viol.any(axis=1)
-    if not np.any(bad):
-        return Wc, bad, None
+        absd += np.abs(d[:, c])
+    lim = gtol * (1.0 + sm.amax1 * absd)
+    viol = A & ~combo & (gv > lim[:, None])
     r0, a0 = np.nonzero(negm)
     r1, a1 = np.nonzero(viol)
+    if r0.size == 0 and r1.size == 0:
+        return Wc, None
     piv = (np.concatenate([np.zeros(r0.size, int), np.ones(r1.size, int)]), np.concatenate([r0, r1]),
            np.concatenate([a0, a1]), np.concatenate([-W[r0, a0], gv[r1, a1]]))
-    return Wc, bad, piv
+    return Wc, piv

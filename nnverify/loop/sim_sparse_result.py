@@ -17,12 +17,7 @@ CHUNK = 256  # states per block of the error-norm evaluation
 
 
 def _popcount(codes: np.ndarray) -> np.ndarray:
-    c = codes.copy()
-    out = np.zeros_like(c)
-    while np.any(c):
-        out += c & 1
-        c >>= 1
-    return out
+    return np.bitwise_count(codes).astype(codes.dtype)
 
 
 def _episodes(times: np.ndarray, codes: np.ndarray, supports, weights) -> list[SlidingInterval]:
