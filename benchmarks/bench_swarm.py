@@ -5,7 +5,11 @@ Systems (:func:`triangle_strip_system`): the triangle strip on N agents (edges (
 (nnverify.study.design.triangle_actions), x0 ~ N(0, I) i.i.d. from the seed (simulate's default
 initial state).  Each run goes to Psi (t_end = inf).
 
-Both engines run on the same systems and seeds in this run.  The dense engine is timed in
+Three engines run on the same systems and seeds in this run: the scalar engine ("dense", the
+reference), the sparse engine with the per-group sliding solves of the previous release
+("per-group", ``sim_sparse.GLOBAL_SYSTEM = False``) and the sparse engine with all groups in
+one banded system ("global", the default).  The two sparse runs are compared event for event at
+every N (same supports on every interval, times and final states to rounding).  The dense engine is timed in
 full up to ``DENSE_FULL_MAX`` agents.  Beyond, its full time is extrapolated by the power law
 t(N) = t(200) (N / 200)^alpha fitted to its full runs at N = 100 and 200, and it is also run for
 ``DENSE_BOUNDED_EVENTS`` events (max_events) to check that its supports agree with the sparse
@@ -49,10 +53,24 @@ def triangle_strip_system(N: int):
     return make_system(triangle_strip_graph(N), agent_actions=[acts] * N, name=f"strip{N}")
 
 
-def _run(S, engine: str, max_events: int = 10 ** 7):
-    t0 = time.process_time()
-    r = simulate(S, rng=SEED, t_end=math.inf, engine=engine, max_events=max_events)
-    return r, time.process_time() - t0
+def _run(S, engine: str, max_events: int = 10 ** 7, global_system: bool = True):
+    from nnverify.loop import sim_sparse
+
+    sim_sparse.GLOBAL_SYSTEM = global_system
+    try:
+        t0 = time.process_time()
+        r = simulate(S, rng=SEED, t_end=math.inf, engine=engine, max_events=max_events)
+        return r, time.process_time() - t0
+    finally:
+        sim_sparse.GLOBAL_SYSTEM = True
+
+
+def _agree(a, b) -> dict:
+    """Event-for-event comparison of two runs of the same system."""
+    same = a.n_events == b.n_events and a.status == b.status and a.supports == b.supports
+    return {"same": bool(same),
+            "max_time_diff": float(np.abs(a.times - b.times).max()) if same else None,
+            "max_final_state_diff": float(np.abs(a.final_state - b.final_state).max()) if same else None}
 
 
 def sampled_rows() -> list[dict]:
@@ -87,8 +105,14 @@ def main() -> None:
     for N in SIZES:
         S = triangle_strip_system(N)
         new, t_new = _run(S, "sparse")
+        grp, t_grp = _run(S, "sparse", global_system=False)
+        ag = _agree(grp, new)
         row = {"N": N, "events": new.n_events, "status": new.status, "sparse_s": t_new,
-               "sparse_ms_per_event": 1e3 * t_new / max(new.n_events, 1)}
+               "sparse_ms_per_event": 1e3 * t_new / max(new.n_events, 1),
+               "pergroup_s": t_grp, "pergroup_ms_per_event": 1e3 * t_grp / max(grp.n_events, 1),
+               "global_vs_pergroup_speedup": t_grp / t_new, "same_as_pergroup": ag["same"],
+               "pergroup_max_time_diff": ag["max_time_diff"],
+               "pergroup_max_final_state_diff": ag["max_final_state_diff"]}
         if N <= DENSE_FULL_MAX:
             old, t_old = _run(S, "dense")
             same = (old.n_events == new.n_events and old.supports == new.supports)
@@ -110,15 +134,18 @@ def main() -> None:
         row["speedup"] = row["dense_s"] / t_new
         rows.append(row)
         print(json.dumps(row), flush=True)
-    srows = sampled_rows()
+    srows = sampled_rows() if os.environ.get("SWARM_SKIP_SAMPLED") is None else []
     load1 = os.getloadavg()
     by = {r["N"]: r for r in rows}
-    ratio = by[1000]["sparse_s"] / by[100]["sparse_s"]
-    ev_ratio = by[1000]["events"] / by[100]["events"]
+    BIG = max(SIZES)
+    ratio = by[BIG]["sparse_s"] / by[100]["sparse_s"]
+    gratio = by[BIG]["pergroup_s"] / by[100]["pergroup_s"]
+    ev_ratio = by[BIG]["events"] / by[100]["events"]
     out = {"rows": rows, "sampled": srows, "cost_ratio_1000_100": ratio, "event_ratio_1000_100": ev_ratio,
-           "per_event_ratio_1000_100": by[1000]["sparse_ms_per_event"] / by[100]["sparse_ms_per_event"],
+           "pergroup_cost_ratio_1000_100": gratio,
+           "per_event_ratio_1000_100": by[BIG]["sparse_ms_per_event"] / by[100]["sparse_ms_per_event"],
            "load_avg_start": load0, "load_avg_end": load1, "cpus": os.cpu_count(),
-           "targets": {"N1000_under_60s": by[1000]["sparse_s"] < 60.0, "cost_ratio_le_15": ratio <= 15.0}}
+           "targets": {"N1000_under_60s": by[BIG]["sparse_s"] < 60.0, "cost_ratio_le_15": ratio <= 15.0}}
     res = ROOT / "results"
     res.mkdir(exist_ok=True)
     (res / "swarm.json").write_text(json.dumps(out, indent=2) + "\n")
@@ -126,11 +153,13 @@ def main() -> None:
         "## Swarm-scale event-driven consensus (sparse engine vs dense scalar engine)",
         "",
         "Triangle strip, U_i = triangle set of radius 1/N (theta = 0), x0 ~ N(0, I) with seed 0, run to Psi.",
-        (f"Baseline: the scalar engine (`engine=\"dense\"`) on the same systems in the same run; CPU seconds. "
+        (f"Baselines: the scalar engine (`engine=\"dense\"`) and the previous sparse engine (per-group sliding "
+        f"solves) on the same systems in the same run; CPU seconds. "
         f"Machine: {os.cpu_count()} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared)."),
         "",
-        "| N | events | dense s | dense ms/event | sparse s | sparse ms/event | speed-up | same supports |",
-        "|---|---|---|---|---|---|---|---|",
+        ("| N | events | dense s | dense ms/event | per-group s | per-group ms/event | global s | global ms/event "
+        "| global vs dense | global vs per-group | same supports (dense; per-group) |"),
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         x = r["dense_extrapolated"]
@@ -138,8 +167,11 @@ def main() -> None:
         same = ("yes" if r["same_supports"] else "NO") + (f" (first {r['dense_events']} events)" if x else "")
         dms = f"~{r['dense_ms_per_event']:.1f} (first {r['dense_events']}: {r['dense_prefix_ms_per_event']:.1f})" if x \
             else f"{r['dense_ms_per_event']:.2f}"
+        same += "; " + ("yes" if r["same_as_pergroup"] else "NO")
         lines.append(f"| {r['N']} | {r['events']} | {mark}{r['dense_s']:.2f} | {dms} | "
-                     f"{r['sparse_s']:.2f} | {r['sparse_ms_per_event']:.2f} | {mark}{r['speedup']:.1f} | {same} |")
+                     f"{r['pergroup_s']:.2f} | {r['pergroup_ms_per_event']:.2f} | "
+                     f"{r['sparse_s']:.2f} | {r['sparse_ms_per_event']:.2f} | {mark}{r['speedup']:.1f} | "
+                     f"{r['global_vs_pergroup_speedup']:.2f} | {same} |")
     alpha = next((r["dense_alpha"] for r in rows if r["dense_extrapolated"]), float("nan"))
     lines += [
         "",
@@ -147,10 +179,11 @@ def main() -> None:
         f"N = 100 and 200; the dense engine ran only its first {DENSE_BOUNDED_EVENTS} events there (their ms/event "
         "in parentheses, a lower bound: the per-event cost grows along a run)."),
         "",
-        (f"cost(N=1000) / cost(N=100), sparse: **{ratio:.1f}** (events x{ev_ratio:.1f}, per event "
-        f"x{out['per_event_ratio_1000_100']:.2f}); target <= 15: {'met' if ratio <= 15 else 'NOT met'}. "
-        f"N = 1000 to Psi: {by[1000]['sparse_s']:.1f} s (target < 60 s: "
-        f"{'met' if by[1000]['sparse_s'] < 60 else 'NOT met'})."),
+        (f"cost(N=1000) / cost(N=100), global sparse: **{ratio:.1f}** (per-group: {gratio:.1f}; events "
+        f"x{ev_ratio:.1f}, per event x{out['per_event_ratio_1000_100']:.2f}); target <= 15: "
+        f"{'met' if ratio <= 15 else 'NOT met'}. "
+        f"N = 1000 to Psi: {by[BIG]['sparse_s']:.1f} s (target < 60 s: "
+        f"{'met' if by[BIG]['sparse_s'] < 60 else 'NOT met'})."),
         "",
         (f"Sampled (zero-order hold, h = {SAMPLED_STEP:g}, same strips and x0, a fixed number of steps): incidence as a dense "
         "matmul (baseline) vs indexing + sparse product."),

@@ -35,7 +35,6 @@ from nnverify.loop.sim_sparse_bits import MAX_BITS, RowCodes
 from nnverify.loop.sim_sparse_global import GlobalSystem, global_mode
 from nnverify.loop.sim_sparse_mode import ArrayMode, GroupCache, consistent_mode_arrays
 
-
 GLOBAL_SYSTEM = True  # all groups in one banded system (sim_sparse_global); False: per-group code only
 
 

@@ -133,7 +133,6 @@ class GlobalSystem:
 def global_mode(sm: Any, gs: GlobalSystem, A: np.ndarray, prefer: np.ndarray | None, *, wtol: float,
                 gtol: float) -> ArrayMode | None:
     """sim_sparse_mode.consistent_mode_arrays on all groups at once (float); None: use that code."""
-    n, p = A.shape
     rc = gs.rc
     if rc is None:
         return None
