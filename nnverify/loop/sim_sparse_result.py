@@ -13,7 +13,6 @@ import numpy as np
 from nnverify.loop._results import SimulationResult, SlidingInterval
 from nnverify.loop.sim_result import _f, assemble
 
-CHUNK = 256  # states per block of the error-norm evaluation
 
 
 def _popcount(codes: np.ndarray) -> np.ndarray:
@@ -43,13 +42,14 @@ def _episodes(times: np.ndarray, codes: np.ndarray, supports, weights) -> list[S
     return out
 
 
-def _error_norms(model: Any, states: np.ndarray) -> np.ndarray:
+def _error_norms(model: Any, states: list) -> np.ndarray:
+    """||z|| = ||(B^T (x) I) x|| of every knot, state by state (contiguous (N, m) rows gather fast)."""
     tails = np.array([p for p, _ in model.edges], dtype=int)
     heads = np.array([q for _, q in model.edges], dtype=int)
-    out = np.empty(states.shape[0])
-    for a in range(0, states.shape[0], CHUNK):
-        Z = states[a:a + CHUNK, tails] - states[a:a + CHUNK, heads]
-        out[a:a + CHUNK] = np.sum(Z * Z, axis=(1, 2))
+    out = np.empty(len(states))
+    for k, x in enumerate(states):
+        z = (x[tails] - x[heads]).reshape(-1)
+        out[k] = z @ z
     return np.sqrt(np.maximum(out, 0.0))
 
 
@@ -59,20 +59,21 @@ def assemble_sparse(S: Any, problem: str, model: Any, tr: Any, T: float, *, seed
         return assemble(S, problem, model, tr, T, seed=seed, rationalised=rationalised)
     n, m = model.n, model.m
     times = np.array([float(t) for t in tr.times])
-    states = np.stack([np.asarray(x, dtype=float) for x in tr.states])
+    xs = [np.asarray(x, dtype=float) for x in tr.states]
+    states = np.stack(xs)
     K = len(tr.modes)
-    vel = np.stack([md.u for md in tr.modes]).astype(float) if K else np.zeros((0, n, m))
+    vel = np.asarray(np.stack([md.u for md in tr.modes]), dtype=float) if K else np.zeros((0, n, m))
     supports = [md.supports for md in tr.modes]
     weights = [md.weights for md in tr.modes]
     codes = np.stack(tr.codes) if K else np.zeros((0, n), dtype=np.int64)
     single = _popcount(codes) == 1
-    actions = np.where(single, np.log2(np.maximum(codes, 1)).astype(int), -1).reshape(K, n)
+    actions = np.where(single, _popcount(np.maximum(codes, 1) - 1), -1).astype(int).reshape(K, n)  # 2^a - 1 has a bits
     allc = codes
     if tr.final_supports is not None:
         allc = np.vstack([codes, np.ones((1, n), dtype=codes.dtype)])
     switches = int(np.count_nonzero(allc[1:] != allc[:-1])) if allc.shape[0] > 1 else 0
     slides = _episodes(times, codes, supports, weights)
-    errs = _error_norms(model, states)
+    errs = _error_norms(model, xs)
     reached = tr.status == "psi"
     return SimulationResult(
         problem=problem, method="event", times=times, states=states, velocities=vel,
