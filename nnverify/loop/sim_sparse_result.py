@@ -14,7 +14,6 @@ from nnverify.loop._results import SimulationResult, SlidingInterval
 from nnverify.loop.sim_result import _f, assemble
 
 
-
 def _popcount(codes: np.ndarray) -> np.ndarray:
     return np.bitwise_count(codes).astype(codes.dtype)
 
