@@ -65,6 +65,15 @@ def _run(S, engine: str, max_events: int = 10 ** 7, global_system: bool = True):
         sim_sparse.GLOBAL_SYSTEM = True
 
 
+def _locality(r) -> float:
+    """Mean number of agents whose velocity changes (beyond 1e-12 relative) from one interval to the next."""
+    V = r.velocities
+    if V.shape[0] < 2:
+        return 0.0
+    dv = np.abs(np.diff(V, axis=0)).max(axis=2)
+    return float((dv > 1e-12 * (1.0 + np.abs(V).max())).sum(axis=1).mean())
+
+
 def _agree(a, b) -> dict:
     """Event-for-event comparison of two runs of the same system."""
     same = a.n_events == b.n_events and a.status == b.status and a.supports == b.supports
@@ -111,6 +120,7 @@ def main() -> None:
                "sparse_ms_per_event": 1e3 * t_new / max(new.n_events, 1),
                "pergroup_s": t_grp, "pergroup_ms_per_event": 1e3 * t_grp / max(grp.n_events, 1),
                "global_vs_pergroup_speedup": t_grp / t_new, "same_as_pergroup": ag["same"],
+               "velocities_changed_per_event": _locality(new),
                "pergroup_max_time_diff": ag["max_time_diff"],
                "pergroup_max_final_state_diff": ag["max_final_state_diff"]}
         if N <= DENSE_FULL_MAX:
@@ -173,6 +183,8 @@ def main() -> None:
                      f"{r['sparse_s']:.2f} | {r['sparse_ms_per_event']:.2f} | {mark}{r['speedup']:.1f} | "
                      f"{r['global_vs_pergroup_speedup']:.2f} | {same} |")
     alpha = next((r["dense_alpha"] for r in rows if r["dense_extrapolated"]), float("nan"))
+    loc = ", ".join(f"N = {r['N']}: {r['velocities_changed_per_event']:.0f} "
+                    f"({100 * r['velocities_changed_per_event'] / r['N']:.0f} %)" for r in rows)
     lines += [
         "",
         (f"~ extrapolated: dense total t(200) (N/200)^{alpha:.2f}, the exponent fitted to the full dense runs at "
@@ -184,6 +196,11 @@ def main() -> None:
         f"{'met' if ratio <= 15 else 'NOT met'}. "
         f"N = 1000 to Psi: {by[BIG]['sparse_s']:.1f} s (target < 60 s: "
         f"{'met' if by[BIG]['sparse_s'] < 60 else 'NOT met'})."),
+        "",
+        ("Both sparse engines do O(N) array work per event (state scans, one factorisation of the sliding "
+        "equations of all groups per pivot step), so the per-event cost grows with N. Agents whose velocity "
+        f"changes from one interval to the next (mean per event): {loc}: a solver that touches only those "
+        "agents would be needed for a per-event cost independent of N."),
         "",
         (f"Sampled (zero-order hold, h = {SAMPLED_STEP:g}, same strips and x0, a fixed number of steps): incidence as a dense "
         "matmul (baseline) vs indexing + sparse product."),
