@@ -110,3 +110,34 @@ def test_row_codes_equal_the_boolean_reductions(p, rows, seed):
 def test_row_codes_refuse_wide_sets():
     with pytest.raises(ValueError, match="at most"):
         RowCodes(17)
+
+
+def test_cli_simulate_on_a_swarm_file_uses_the_sparse_engine(tmp_path, capsys, monkeypatch):
+    """`nnverify simulate` on a system file of 60 agents runs the sparse engine (engine "auto")
+    through the one-system path, and reports the scalar reference's run."""
+    import json
+
+    from nnverify.cli.main import main
+    from nnverify.loop.system_file import load_system
+
+    N = 60
+    acts = [[float(v) for v in a] for a in triangle_actions(1.0 / N, 0.0)]
+    edges = [[i, i + 1] for i in range(N - 1)] + [[i, i + 2] for i in range(N - 2)]
+    path = tmp_path / "strip60.json"
+    path.write_text(json.dumps({"name": "strip60", "dimension": 2, "agents": N, "edges": edges,
+                                "agent_actions": [acts] * N}))
+    stats = {}
+
+    def spy(*a, **k):
+        tr = sim_sparse.run_sparse(*a, **k)
+        stats.update(tr.stats)
+        return tr
+
+    monkeypatch.setattr(sim_api, "run_sparse", spy)
+    code = main(["simulate", str(path), "--seed", "3", "--t-end", "1e6", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and stats["global_events"] > 0
+    ref = simulate(load_system(path), rng=3, t_end=1e6, engine="dense")
+    assert out["reached_psi"] is True and ref.reached_psi
+    assert (out["switches"], out["sliding_intervals"]) == (ref.switches, ref.sliding_intervals)
+    assert out["t_reached"] == pytest.approx(ref.t_reached, rel=1e-9)
