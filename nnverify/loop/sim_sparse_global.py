@@ -52,6 +52,7 @@ class GlobalSystem:
         self.eh32 = self.eh.astype(np.int32)
         self.rc = RowCodes(sm.p) if sm.p <= MAX_BITS else None  # None: always the per-group code
         self.Pc = [np.ascontiguousarray(sm.P[:, :, c]) for c in range(sm.m)]  # action components, (N, p) each
+        self.Pflat = np.ascontiguousarray(sm.P.reshape(-1, sm.m))  # row i p + a: action a of agent i
         self.layouts: dict[int, tuple] = {}
         self.solved = 0  # factorisations
         self.events = 0  # events whose velocity this path computed
@@ -143,7 +144,7 @@ def global_mode(sm: Any, gs: GlobalSystem, A: np.ndarray, prefer: np.ndarray | N
         return None  # Psi, no sliding, or the whole graph one group (recentring): the general code
     first = rc.low[cA]
     ar = sm.ar
-    fixed_u = sm.P[ar, first] * (~free)[:, None]
+    fixed_u = gs.Pflat[ar * A.shape[1] + first] * (~free)[:, None]
     D0 = -(gs.Lcsr @ fixed_u)
     if prefer is None:
         cc = cA
@@ -218,10 +219,14 @@ def _evaluate(sm, gs: GlobalSystem, A, combo, cc, free, D0, *, wtol, gtol):
     ar = sm.ar
     rc = gs.rc
     s0 = rc.low[cc]
-    S0 = sm.P[ar, s0]
+    s0f = ar * p + s0  # flat (agent, action) index of s_0
+    S0 = gs.Pflat[s0f]
     dbase = D0 - gs.Lcsr @ (S0 * free[:, None])
     diff = [gs.Pc[c] - S0[:, c, None] for c in range(m)]  # a - s_0 per component, (N, p)
-    vr, va = np.nonzero(rc.mask(cc & ~(1 << s0)))
+    vm = combo.copy()
+    vm.reshape(-1)[s0f] = False
+    flat = np.flatnonzero(vm)
+    vr, va = flat // p, flat % p
     W = np.zeros((n, p))
     W[ar, s0] = 1.0
     d = dbase
@@ -241,12 +246,12 @@ def _evaluate(sm, gs: GlobalSystem, A, combo, cc, free, D0, *, wtol, gtol):
         for c in range(m):
             y[:, c] = np.bincount(vr, weights=lam * nd[c], minlength=n)
         d = dbase - gs.Lcsr @ y
-    multi = (rc.pop[cc] > 1)[:, None]
-    cm = combo & multi
+    multi = rc.pop[cc] > 1
+    cm = combo & multi[:, None]
     negm = cm & (W < -wtol)
     Wp = np.where(cm, np.maximum(W, 0.0), W)
     tot = Wp @ np.ones(p)
-    Wc = np.where(multi, Wp / np.where(tot > 0, tot, 1.0)[:, None], Wp)
+    Wc = Wp / np.where(multi & (tot > 0), tot, 1.0)[:, None]  # x / 1.0 == x: single rows unchanged
     gv = diff[0] * d[:, 0, None]
     absd = np.abs(d[:, 0])
     for c in range(1, m):
