@@ -293,3 +293,11 @@ TAYLOR_BOX_INFLATE: Final = 1e-12
 EVENT_BRACKET_RTOL: Final = 4e-16
 #: smallest first step length taken from the float run's arc duration
 FIRST_STEP_FLOOR: Final = 1e-9
+
+# --- large-N consensus bound (nnverify.bounds.large_n) ----------------------------------------------
+#: Relative margin of the modal weights tau, d_k over their float values (raised x10 per retry
+#: when the exact inertia test fails); it loosens the certified bound by about this much.
+LARGE_N_MARGIN_RTOL: Final = 1e-6
+#: The direction branch and bound stops when its largest leaf bound is within this relative
+#: distance of its best LP value (squared norms); the bound is certified whatever it is.
+LARGE_N_BNB_RTOL: Final = 2e-3
