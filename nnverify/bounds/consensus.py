@@ -33,6 +33,9 @@ from nnverify.bounds._determinism import single_threaded
 from nnverify.bounds.sampled import consensus_sampled_bound
 from nnverify.numbers.sign import ball, exact_sign
 from nnverify.errors import Undecided
+from nnverify.bounds.large_n import large_n_applies, large_n_worst_case
+from nnverify.bounds.large_n_lp import build_sparse_psi
+from nnverify.errors import NotCertified
 
 __all__ = ["BoundReport", "consensus_bounds", "corrected_bound", "paper_bound"]
 
@@ -235,6 +238,12 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     """
 
     t0 = time.perf_counter()
+    large_note = None
+    if mode == "auto" and period is None and large_n_applies(S):
+        try:
+            return _large_n_report(S, large_n_worst_case(S), t0)
+        except NotCertified as exc:  # reported, then the dense engine's fallback
+            large_note = f"large-N engine not certified: {exc}"
     P = psi_problem(S)
     wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng, max_nodes=max_nodes,
                         witness_hint=witness_hint)
@@ -267,8 +276,8 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
                         **({"mu": _q(mu_note)} if mu_note is not None else {})},
         "mode": mode,
     }
-    if wc.notes:
-        extra["worst_case_notes"] = list(wc.notes)
+    if wc.notes or large_note:
+        extra["worst_case_notes"] = list(wc.notes) + ([large_note] if large_note else [])
     if period is not None:
         extra["sampled_data"] = consensus_sampled_bound(S, period, continuous_upper_sq=wc.upper_sq_exact).as_json()
     extra["timings"] = dict(wc.timings) | {"total": time.perf_counter() - t0}
@@ -287,6 +296,37 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
         extra=extra,
         result=wc,
     )
+
+
+# --- large N (nnverify.bounds.large_n), used in "auto" mode above LARGE_N_MIN_AGENTS agents ---------
+
+
+def _large_n_report(S, r, t0: float) -> BoundReport:
+    """The BoundReport of a :class:`nnverify.bounds.large_n.LargeNResult` (modal certificate)."""
+    D = build_sparse_psi(S)
+    cells = [D.cells[t] for t in D.cell_of]
+    cmp_low = compare_with_paper(r.lower_sq_exact, cells)
+    cmp_up = compare_with_paper(r.upper_sq_exact, cells)
+    holds = False if cmp_low == 1 else (True if cmp_up is not None and cmp_up <= 0 else None)
+    delta_f = [float(c.delta) for c in cells]
+    extra = {
+        "version": __version__,
+        "delta_i_exact": [None if c.delta_sq_exact is None else _sqrt_str(c.delta_sq_exact) for c in cells],
+        "corrected_bound_formula": float(np.sqrt(sum(d * d for d in delta_f) / r.lambda2)),
+        "worst_case_method": f"modal (K = {r.modes})",
+        "worst_case_gap": r.gap,
+        "worst_case_exact": {"lower_sq": _q(r.lower_sq_exact), "upper_sq": _q(r.upper_sq_exact)},
+        "witness_exact": witness_json(r)["x_exact"],
+        "invariant_set": "closed Psi = {x : 0 in phi_i(-(L x)_i) for all i}",
+        "certificate": {"kind": "modal", "nodes": r.nodes, "leaves": r.leaves, "lp_solves": r.lp_solves,
+                        "verified": "exact rationals (banded fraction-free elimination, weak LP duality)"},
+        "mode": "auto",
+        "timings": dict(r.timings) | {"total": time.perf_counter() - t0},
+    }
+    return BoundReport(problem="consensus", agents=D.n_agents, edges=len(D.edges), dimension=D.dimension,
+                       lambda2=r.lambda2, delta_i=delta_f, paper_bound=float(sum(delta_f)),
+                       corrected_bound=sqrt_up(r.corrected_sq_exact), worst_case={"lower": r.lower, "upper": r.upper},
+                       witness=r.witness.tolist(), paper_bound_holds=holds, extra=extra, result=r)
 
 
 def _verified_how(P, kind) -> str:

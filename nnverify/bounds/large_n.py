@@ -37,9 +37,15 @@ from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.large_n_cert import ModalCertificate, modal_matrix_pd, verify_modal
 from nnverify.bounds.large_n_lp import SparsePsi, build_sparse_psi
 from nnverify.bounds.wc_witness import agent_in_psi, sqrt_up
+from nnverify.bounds.worst_case import WEIGHTED_MAX_N
+from nnverify.loop.system import System
 from nnverify.tolerances import LARGE_N_BNB_RTOL, LARGE_N_MARGIN_RTOL
 
-__all__ = ["LargeNResult", "large_n_worst_case", "verify_large_n"]
+__all__ = ["LARGE_N_MIN_AGENTS", "LargeNResult", "large_n_applies", "large_n_worst_case", "verify_large_n"]
+
+#: :func:`nnverify.bounds.consensus.consensus_bounds` ("auto" mode) uses this engine above this
+#: many agents, where the dense engine has fallen back to the closed form.
+LARGE_N_MIN_AGENTS = WEIGHTED_MAX_N
 
 #: Default number of slow modes bounded geometrically.
 DEFAULT_MODES = 1
@@ -69,6 +75,8 @@ class LargeNResult:
     certificate : ModalCertificate
     modes : int
         K.
+    lambda2 : float
+        Algebraic connectivity of L (float, informative; the proven tau_0 carries the rigour).
     gap : float
         upper / lower.
     nodes, leaves, lp_solves : int
@@ -86,11 +94,19 @@ class LargeNResult:
     witness_exact: tuple
     certificate: ModalCertificate
     modes: int
+    lambda2: float
     gap: float
     nodes: int
     leaves: int
     lp_solves: int
     timings: dict = field(default_factory=dict)
+
+
+def large_n_applies(S) -> bool:
+    """True if ``S`` is a system this engine handles and the dense engine would fall back:
+    more than :data:`LARGE_N_MIN_AGENTS` agents and no algebraic action set."""
+    return (isinstance(S, System) and S.graph.n_agents > LARGE_N_MIN_AGENTS
+            and all(U.arithmetic != "algebraic" for U in S.action_sets))
 
 
 # --- spectral data ---------------------------------------------------------------------------------
@@ -114,10 +130,11 @@ def _dyadic(x: float, bits: int) -> flint.fmpq:
     return flint.fmpq(int(round(x * (1 << bits))), 1 << bits)
 
 
-def _up(x: float) -> flint.fmpq:
-    """A rational >= x (x > 0), 40 significant bits."""
+def _up(x: float, bits: int = 24) -> flint.fmpq:
+    """A dyadic rational >= x (x > 0) with ``bits`` significant bits (few bits keep the exact
+    elimination's numbers small)."""
     e = math.frexp(x)[1]
-    return flint.fmpq(int(math.ceil(x * 2.0 ** (40 - e))), 1) * flint.fmpq(2) ** (e - 40)
+    return flint.fmpq(int(math.ceil(x * 2.0 ** (bits - e))), 1) * flint.fmpq(2) ** (e - bits)
 
 
 def _order(D: SparsePsi) -> tuple[int, ...]:
@@ -129,7 +146,7 @@ def _order(D: SparsePsi) -> tuple[int, ...]:
     return tuple(int(i) for i in p)
 
 
-def _certificate_data(D: SparsePsi, K: int, order: tuple) -> tuple[Any, tuple, tuple, Any]:
+def _certificate_data(D: SparsePsi, K: int, order: tuple) -> tuple[Any, tuple, tuple, Any, float]:
     """(tau, d, phi) for K modes with a proven matrix inequality, and the K = 0 tau_0.
 
     Raises
@@ -153,7 +170,7 @@ def _certificate_data(D: SparsePsi, K: int, order: tuple) -> tuple[Any, tuple, t
         phi = tuple(tuple(_dyadic(float(vec[i, k]), PHI_BITS) for i in range(N)) for k in range(1, K + 1))
         probe = ModalCertificate(tau=tau, d=d, phi=phi, order=order, scale=(), tree=())
         if modal_matrix_pd(N, D.edges, probe):
-            return tau, d, phi, tau0
+            return tau, d, phi, tau0, float(lam[1])
         last = "modal"
     raise NotCertified(f"large-N bound: the {last} matrix inequality could not be proven")
 
@@ -369,7 +386,7 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
     timings: dict[str, float] = {"setup": time.perf_counter() - t0}
     t = time.perf_counter()
     order = _order(D)
-    tau, d, phi, tau0 = _certificate_data(D, K, order)
+    tau, d, phi, tau0, lam2 = _certificate_data(D, K, order)
     timings["matrix_inequality"] = time.perf_counter() - t
     t = time.perf_counter()
     d_f = np.array([to_float(x) for x in d])
@@ -409,7 +426,7 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
     xf = np.array([[to_float(v) for v in row] for row in x])
     return LargeNResult(lower=lower, upper=upper, lower_sq_exact=lower_sq, upper_sq_exact=upper_sq,
                         corrected_sq_exact=corrected_sq, witness=xf, witness_exact=tuple(tuple(r) for r in x),
-                        certificate=cert, modes=K, gap=upper / lower if lower > 0 else math.inf, nodes=nodes,
+                        certificate=cert, modes=K, lambda2=lam2, gap=upper / lower if lower > 0 else math.inf, nodes=nodes,
                         leaves=leaves, lp_solves=D.lp_solves, timings=timings)
 
 

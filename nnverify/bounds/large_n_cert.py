@@ -289,20 +289,40 @@ def modal_matrix_pd(n_agents: int, edges, cert: ModalCertificate) -> bool:
     arrow = []
     for a in order[:n]:
         arrow.append([sum((v * cert.phi[q][k] for k, v in L[a].items()), _Q0) for q in range(K)])
-    # congruence diag(1, .., 1, d_k) on the arrow (corner -d_k, columns d_k psi_k), then one common
-    # positive integer scale: neither changes the inertia
-    d = list(cert.d)
-    arrow = [[row[q] * d[q] for q in range(K)] for row in arrow]
-    corner = [[-d[q] if q == r else _Q0 for r in range(K)] for q in range(K)]
+    return bareiss_negatives(*_integer_arrow(band, arrow, list(cert.d))) == K
+
+
+def _lcm_den(values) -> flint.fmpz:
     den = flint.fmpz(1)
-    for v in itertools.chain(itertools.chain.from_iterable(band), itertools.chain.from_iterable(arrow), d):
+    for v in values:
         q = flint.fmpq(v).q
         if den % q != 0:
             den = den * q // flint.fmpz.gcd(den, q)
-    def as_int(rows):
-        return [[int((flint.fmpq(v) * den).p) for v in row] for row in rows]
-    negs = bareiss_negatives(as_int(band), as_int(arrow), as_int(corner))
-    return negs == K
+    return den
+
+
+def _integer_arrow(band: list, arrow: list, d: list) -> tuple[list, list, list]:
+    """Integer arrow matrix with the inertia of [[B, Psi], [Psi^T, -D^{-1}]].
+
+    One positive scale s (the band's common denominator) for the whole matrix and the congruence
+    diag(1, ..., 1, c_q) with c_q = num(d_q) den(psi_q): column q becomes s c_q psi_q and the corner
+    -s c_q^2 / d_q = -s num(d_q) den(d_q) den(psi_q)^2, all integers; the band keeps its own
+    (small) denominator, which is what the bit growth of the elimination depends on.
+    """
+    K = len(d)
+    s = _lcm_den(itertools.chain.from_iterable(band))
+    band_i = [[int((v * s).p) for v in row] for row in band]
+    arrow_i = [[0] * K for _ in arrow]
+    corner = [[0] * K for _ in range(K)]
+    for q in range(K):
+        dq = flint.fmpq(d[q])
+        dpsi = _lcm_den(row[q] for row in arrow)
+        cq = dq.p * dpsi
+        for i, row in enumerate(arrow):
+            v = flint.fmpq(row[q]) * s * cq
+            arrow_i[i][q] = int(v.p)
+        corner[q][q] = -int(s * dq.p * dq.q * dpsi * dpsi)
+    return band_i, arrow_i, corner
 
 
 # --- 2. the modal part -----------------------------------------------------------------------------

@@ -125,7 +125,6 @@ class SparsePsi:
             os.close(saved)
             os.close(devnull)
         h.setOptionValue("output_flag", False)
-        h.setOptionValue("threads", 1)
         N, m = self.n_agents, self.dimension
         rr, cc, vv, up = [], [], [], []
         r = 0
@@ -180,9 +179,12 @@ class SparsePsi:
         h = self._model()
         N, m = self.n_agents, self.dimension
         h.changeColsCost(N * m, np.arange(N * m, dtype=np.int32), np.ascontiguousarray(g, dtype=float).ravel())
-        h.run()
+        run_status = h.run()
         self.lp_solves += 1
         st = h.getModelStatus()
+        if run_status == highspy.HighsStatus.kError:
+            raise SolverFailure(f"large-N bound: HiGHS run failed (model status {h.modelStatusToString(st)})",
+                                status=h.modelStatusToString(st))
         if st != highspy.HighsModelStatus.kOptimal:
             raise SolverFailure(f"large-N bound: LP status {h.modelStatusToString(st)}", status=h.modelStatusToString(st))
         sol = h.getSolution()
@@ -219,7 +221,7 @@ def build_sparse_psi(S, *, where: str = "system") -> SparsePsi:
     for i, U in enumerate(sets):
         if U.dimension != m:
             raise InvalidInput(f"{where}: agent {i}'s action set has dimension {U.dimension}, agent 0's has {m}")
-        key = id(U) if U.exact_points is None else ("x", tuple(tuple(r) for r in U.exact_points))
+        key = ("f", U.points.tobytes()) if U.exact_points is None else ("x", tuple(tuple(r) for r in U.exact_points))
         if key not in keys:
             keys[key] = len(cells)
             cells.append(cell_data(U, where=f"{where}: agent {i}"))
