@@ -166,7 +166,7 @@ def _certificate_data(D: SparsePsi, K: int, order: tuple) -> tuple[Any, tuple, t
             last = "tau_0"
             continue
         tau = _up((1.0 + eps) / lam[K + 1]) if K else tau0
-        d = tuple(_up(1.0 / lam[k] - to_float(tau) + eps / lam[k]) for k in range(1, K + 1))
+        d = tuple(_up(max(1.0 / lam[k] - to_float(tau), 0.0) + eps / lam[k]) for k in range(1, K + 1))
         phi = tuple(tuple(_dyadic(float(vec[i, k]), PHI_BITS) for i in range(N)) for k in range(1, K + 1))
         probe = ModalCertificate(tau=tau, d=d, phi=phi, order=order, scale=(), tree=())
         if modal_matrix_pd(N, D.edges, probe):
