@@ -62,10 +62,20 @@ def test_arrow_pd_matches_bareiss(n, bw, K, vals, dvals):
     M = A.astype(float) + (P * np.array([float(x) for x in d])) @ P.T if K else A.astype(float)
     ev = np.linalg.eigvalsh(M)
     ok = arrow_pd([list(r) for r in band_q], [list(r) for r in arrow_q], d)
-    if abs(ev).min() > 1e-9:
-        assert ok == bool(ev.min() > 0)
+    full = flint.fmpq_mat(n + K, n + K)
+    for i in range(n):
+        for j in range(n):
+            full[i, j] = int(A[i, j])
+        for q in range(K):
+            full[i, n + q] = full[n + q, i] = int(P[i, q])
+    for q in range(K):
+        full[n + q, n + q] = -1 / d[q]
+    minors_nonzero = all(flint.fmpq_mat([[full[i, j] for j in range(k)] for i in range(k)]).det() != 0
+                         for k in range(1, n + K + 1))
     if ok:
-        assert ev.min() > -1e-9
+        assert ev.min() > 0
+    if minors_nonzero and ev.min() > 1e-9:
+        assert ok
 
 
 def _laplacian(G):
