@@ -71,6 +71,10 @@ _LAZY = {
     "formation_bounds": "bounds",
     "psi_worst_case": "bounds",
     "verify_worst_case": "bounds",
+    # large-N consensus worst case (modal certificate)
+    "LargeNResult": "bounds",
+    "large_n_worst_case": "bounds",
+    "verify_large_n": "bounds",
     # sampled-data (zero-order-hold) bounds
     "SampledDataBound": "bounds",
     "consensus_sampled_bound": "bounds",
@@ -129,6 +133,9 @@ if TYPE_CHECKING:  # the real API for type checkers and IDEs; at run time the na
         formation_bounds as formation_bounds,
         psi_worst_case as psi_worst_case,
         verify_worst_case as verify_worst_case,
+        LargeNResult as LargeNResult,
+        large_n_worst_case as large_n_worst_case,
+        verify_large_n as verify_large_n,
         SampledDataBound as SampledDataBound,
         consensus_sampled_bound as consensus_sampled_bound,
         formation_sampled_bound as formation_sampled_bound,

@@ -22,6 +22,11 @@ from nnverify.bounds.sampled import (
     lambda_max_upper,
     ultimate_bound_sq,
 )
+from nnverify.bounds.large_n import (
+    LargeNResult,
+    large_n_worst_case,
+    verify_large_n,
+)
 from nnverify.bounds.worst_case import (
     WorstCaseResult,
     in_psi,
@@ -57,6 +62,7 @@ __all__ = [
     "BoundReport",
     "FormationBoundReport",
     "FormationData",
+    "LargeNResult",
     "RigidCertificate",
     "SampledDataBound",
     "TreeCertificate",
@@ -74,6 +80,7 @@ __all__ = [
     "gauss_newton_realisation",
     "in_psi",
     "lambda_max_upper",
+    "large_n_worst_case",
     "lp_candidates",
     "optimise_witnesses",
     "paper_bound",
@@ -84,6 +91,7 @@ __all__ = [
     "starts_near",
     "ultimate_bound_sq",
     "verify_rigid",
+    "verify_large_n",
     "verify_tree",
     "verify_worst_case",
     "z_norm_sq_exact",
