@@ -27,11 +27,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT.parent))
 
-from nnverify.bounds.large_n import large_n_worst_case  # noqa: E402
-from nnverify.bounds.worst_case import psi_worst_case  # noqa: E402
-from nnverify.loop.graphs import triangle_strip_graph  # noqa: E402
-from nnverify.loop.system import make_system  # noqa: E402
-from nnverify.study.design import triangle_actions  # noqa: E402
+from nnverify.bounds.large_n import large_n_worst_case
+from nnverify.bounds.worst_case import psi_worst_case
+from nnverify.loop.graphs import triangle_strip_graph
+from nnverify.loop.system import make_system
+from nnverify.study.design import triangle_actions
 
 SIZES = (100, 200, 500, 1000)
 
@@ -80,13 +80,13 @@ def main(argv: list[str] | None = None) -> None:
     lines = [
         "## Certified consensus worst case at large N (modal certificate vs the dense engine's closed-form fallback)",
         "",
-        "Triangle strip, U_i = triangle set of radius 1/N (theta = 0). sup ||z|| over Psi: certified lower (exact "
-        "witness in Psi) and upper bounds. Baseline: `psi_worst_case` (\"auto\") in the same run, which above 60 agents "
-        "uses the closed form sqrt(sum delta_i^2 / lambda_2) as its upper bound. Wall seconds; "
-        f"machine: {os.cpu_count()} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared).",
+        ("Triangle strip, U_i = triangle set of radius 1/N (theta = 0). sup ||z|| over Psi: certified lower (exact "
+         "witness in Psi) and upper bounds. Baseline: `psi_worst_case` (\"auto\") in the same run, which above 60 "
+         "agents uses the closed form sqrt(sum delta_i^2 / lambda_2) as its upper bound. Wall seconds; "
+         f"machine: {os.cpu_count()} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared)."),
         "",
-        "| N | lower | upper K=1 | gap K=1 | s K=1 | upper K=2 | gap K=2 | s K=2 | baseline upper | baseline gap | "
-        "baseline s | upper: baseline / K=1 |",
+        ("| N | lower | upper K=1 | gap K=1 | s K=1 | upper K=2 | gap K=2 | s K=2 | baseline upper | baseline gap | "
+         "baseline s | upper: baseline / K=1 |"),
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -97,11 +97,11 @@ def main(argv: list[str] | None = None) -> None:
                      f"{a['seconds']:.1f} | {b['upper']:.4f} | {b['gap']:.3f} | {b['seconds']:.1f} | {base} |")
     lines += [
         "",
-        "Targets at N = 1000 (K = 1): gap <= 1.2 "
-        f"{'met' if out['targets']['N1000_gap_le_1.2'] else 'NOT met'}, under 2 minutes "
-        f"{'met' if out['targets']['N1000_under_120s'] else 'NOT met'}.",
-        "Stages of the K = 1 run at the largest N (s): "
-        + ", ".join(f"{k} {v}" for k, v in rows[-1]["modal1"]["stages"].items()) + ".",
+        ("Targets at N = 1000 (K = 1): gap <= 1.2 "
+         f"{'met' if out['targets']['N1000_gap_le_1.2'] else 'NOT met'}, under 2 minutes "
+         f"{'met' if out['targets']['N1000_under_120s'] else 'NOT met'}."),
+        ("Stages of the K = 1 run at the largest N (s): "
+         + ", ".join(f"{k} {v}" for k, v in rows[-1]["modal1"]["stages"].items()) + "."),
         "",
     ]
     (res / "large_n.md").write_text("\n".join(lines))

@@ -8,10 +8,10 @@ import flint
 import numpy as np
 import pytest
 
-from nnverify.errors import InvalidInput, NotCertified
 from nnverify.bounds.consensus import consensus_bounds, corrected_bound
 from nnverify.bounds.large_n import large_n_applies, large_n_worst_case, verify_large_n
 from nnverify.bounds.worst_case import psi_worst_case
+from nnverify.errors import InvalidInput, NotCertified
 from nnverify.loop.graphs import cycle_graph, path_graph, triangle_strip_graph
 from nnverify.loop.system import in_psi, make_system
 from nnverify.study.design import triangle_actions

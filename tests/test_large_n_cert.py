@@ -10,7 +10,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnverify.errors import NotCertified
 from nnverify.bounds.large_n_cert import (
     ModalCertificate,
     arrow_pd,
@@ -18,6 +17,7 @@ from nnverify.bounds.large_n_cert import (
     modal_matrix_pd,
     verify_modal,
 )
+from nnverify.errors import NotCertified
 from nnverify.loop.graphs import cycle_graph, path_graph, triangle_strip_graph
 
 
@@ -106,7 +106,7 @@ def test_modal_matrix_needs_enough_weight():
     G = triangle_strip_graph(14)
     lam, vec = np.linalg.eigh(_laplacian(G))
     tau = flint.fmpq(int(1.001 / lam[2] * 2 ** 30), 2 ** 30)
-    phi = (tuple(flint.fmpq(int(round(v * 2 ** 40)), 2 ** 40) for v in vec[:, 1]),)
+    phi = (tuple(flint.fmpq(round(v * 2 ** 40), 2 ** 40) for v in vec[:, 1]),)
     order = tuple(range(G.n_agents))
 
     def cert(dv):

@@ -32,13 +32,13 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.errors import InvalidInput, NotCertified
-from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.bounds.large_n_cert import ModalCertificate, modal_matrix_pd, verify_modal
 from nnverify.bounds.large_n_lp import SparsePsi, build_sparse_psi
 from nnverify.bounds.wc_witness import agent_in_psi, sqrt_up
 from nnverify.bounds.worst_case import WEIGHTED_MAX_N
+from nnverify.errors import InvalidInput, NotCertified
 from nnverify.loop.system import System
+from nnverify.numbers.exact import fmpq_from_float, to_float
 from nnverify.tolerances import LARGE_N_BNB_RTOL, LARGE_N_MARGIN_RTOL
 
 __all__ = ["LARGE_N_MIN_AGENTS", "LargeNResult", "large_n_applies", "large_n_worst_case", "verify_large_n"]
@@ -127,14 +127,14 @@ def _low_modes(D: SparsePsi, k: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _dyadic(x: float, bits: int) -> flint.fmpq:
-    return flint.fmpq(int(round(x * (1 << bits))), 1 << bits)
+    return flint.fmpq(round(x * (1 << bits)), 1 << bits)
 
 
 def _up(x: float, bits: int = 24) -> flint.fmpq:
     """A dyadic rational >= x (x > 0) with ``bits`` significant bits (few bits keep the exact
     elimination's numbers small)."""
     e = math.frexp(x)[1]
-    return flint.fmpq(int(math.ceil(x * 2.0 ** (bits - e))), 1) * flint.fmpq(2) ** (e - bits)
+    return flint.fmpq(math.ceil(x * 2.0 ** (bits - e)), 1) * flint.fmpq(2) ** (e - bits)
 
 
 def _order(D: SparsePsi) -> tuple[int, ...]:
@@ -213,10 +213,12 @@ def _evaluate(D: SparsePsi, node: _Node, phi_f: np.ndarray, d_f: np.ndarray, s_f
     node.lb = max(val, 0.0) ** 2 / float((dd * p0 * p0).sum())
 
 
-def _bnb(D: SparsePsi, phi_f, d_f, s_f, max_nodes: int) -> tuple[list, float, np.ndarray, int, int]:
+def _bnb(D: SparsePsi, phi_f, d_f, s_f, max_nodes: int) -> tuple[list[_Node], float, Any, int, int]:
     """Float branch and bound; (face roots, best lower value, its LP vertex w, nodes, leaves)."""
     dim = D.dimension * len(d_f)
-    roots, heap, count = [], [], 0
+    roots: list[_Node] = []
+    heap: list[tuple[float, int, _Node]] = []
+    count = 0
     best_lb, best_w = -1.0, None
     for a in range(dim):
         for sg in (1.0, -1.0):
@@ -261,7 +263,8 @@ def _tokens(root: _Node) -> tuple:
             stack.append(nd.kids[1])
             stack.append(nd.kids[0])
         else:
-            out.append(("leaf", tuple(fmpq_from_float(float(x)) for x in nd.c)))
+            c = nd.c if nd.c is not None else np.zeros(0)
+            out.append(("leaf", tuple(fmpq_from_float(float(x)) for x in c)))
     return tuple(out)
 
 
@@ -292,7 +295,7 @@ def _witness(D: SparsePsi, w: np.ndarray) -> tuple[list[list[flint.fmpq]], Any]:
     scale = max(float(np.abs(y).max()), 1e-300)
     bits = 50 - math.frexp(scale)[1]
     den = flint.fmpz(2) ** bits if bits >= 0 else flint.fmpz(1)
-    x = [[flint.fmpq(int(round(y[i, c] * 2.0 ** bits)), 1) / den if bits >= 0 else flint.fmpq(int(round(y[i, c])))
+    x = [[flint.fmpq(round(y[i, c] * 2.0 ** bits), 1) / den if bits >= 0 else flint.fmpq(round(y[i, c]))
           for c in range(m)] for i in range(N)]
     eta = _eta(D, x)
     s = flint.fmpq(1)
@@ -397,9 +400,9 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
     nodes = leaves = 0
     tree: tuple = ()
     if K:
-        roots, _, best_w, nodes, leaves = _bnb(D, phi_f, d_f, s_f, max_nodes)
+        roots, _, bnb_w, nodes, leaves = _bnb(D, phi_f, d_f, s_f, max_nodes)
         tree = tuple(_tokens(r) for r in roots)
-        seeds.append(best_w)
+        seeds.append(bnb_w)
     timings["bnb"] = time.perf_counter() - t
     cert = ModalCertificate(tau=tau, d=d, phi=phi, order=order, scale=scale, tree=tree)
     t = time.perf_counter()
@@ -412,7 +415,8 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
     for j in range(6):
         a = math.pi * j / 6
         seeds.append(D.lp_max(np.outer(vec[:, 1], [math.cos(a), math.sin(a)] + [0.0] * (m - 2)))[1])
-    best_w, best_f = None, -1.0
+    best_w: Any = None
+    best_f = -1.0
     for w0 in seeds:
         w, f = _ascent(D, w0, ASCENT_STEPS)
         if f > best_f:

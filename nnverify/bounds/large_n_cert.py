@@ -238,7 +238,7 @@ def bareiss_negatives(band: list[list[int]], arrow: list[list[int]], corner: lis
 
 def _neighbours(n_agents: int, edges) -> list[dict[int, int]]:
     """Rows of the integer Laplacian L = B B^T as dicts (rebuilt here from the edges)."""
-    rows: list[dict[int, int]] = [dict() for _ in range(n_agents)]
+    rows: list[dict[int, int]] = [{} for _ in range(n_agents)]
     for i, j in edges:
         if i == j:
             continue
@@ -263,11 +263,11 @@ def modal_matrix_pd(n_agents: int, edges, cert: ModalCertificate) -> bool:
     n = N - 1
     L2: list[dict[int, int]] = []
     for a in order[:n]:
-        row: dict[int, int] = {}
+        acc: dict[int, int] = {}
         for j, lij in L[a].items():
             for k, ljk in L[j].items():
-                row[k] = row.get(k, 0) + lij * ljk
-        L2.append(row)
+                acc[k] = acc.get(k, 0) + lij * ljk
+        L2.append(acc)
     bw = 0
     for t, a in enumerate(order[:n]):
         for k in L2[t]:
@@ -276,7 +276,7 @@ def modal_matrix_pd(n_agents: int, edges, cert: ModalCertificate) -> bool:
     tau = cert.tau
     band = []
     for t, a in enumerate(order[:n]):
-        row = [_Q0] * min(bw + 1, n - t)
+        row: list[Any] = [_Q0] * min(bw + 1, n - t)
         for k, v in L2[t].items():
             s = pos[k] - t
             if 0 <= s < len(row):
@@ -366,15 +366,11 @@ def leaf_bound_sq(box_lo: list, box_hi: list, c: list, cert: ModalCertificate, v
         beta.append([sum((eta[c_] * c[c_] for c_ in range(m)), _Q0) for eta in verts])
     h = _Q0
     for i, t in enumerate(cell_of):
-        best = None
-        for al, be in zip(alpha[t], beta[t]):
-            v = sum((cert.phi[k][i] * al[k] for k in range(K)), _Q0) - be
-            if best is None or v > best:
-                best = v
-        h += best
+        vals = [sum((cert.phi[k][i] * al[k] for k in range(K)), _Q0) - be for al, be in zip(alpha[t], beta[t])]
+        h += max(vals)
     if h < 0:
         raise NotCertified("modal certificate: negative support bound (impossible for 0 in P)")
-    return h * h * worst
+    return None if worst is None else h * h * worst
 
 
 def _leaves(tree_face: tuple, lo: list, hi: list):
@@ -420,7 +416,7 @@ def modal_part_sq(cert: ModalCertificate, vertices: list, cell_of: list, m: int)
             if b is None:
                 raise NotCertified("modal certificate: a leaf spans 90 degrees or more")
             count += 1
-            best = b if b > best else best
+            best = max(best, b)
     return best, count
 
 

@@ -20,8 +20,8 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.errors import InvalidInput, NotCertified, SolverFailure
 from nnverify.bounds.wc_cells import CellData, cell_data
+from nnverify.errors import InvalidInput, NotCertified, SolverFailure
 from nnverify.loop.graphs import as_graph
 from nnverify.loop.system import System
 
@@ -217,7 +217,8 @@ def build_sparse_psi(S, *, where: str = "system") -> SparsePsi:
         raise InvalidInput(f"{where}: {len(sets)} action sets for {N} agents")
     m = sets[0].dimension
     keys: dict[Any, int] = {}
-    cells, cell_of = [], []
+    cells: list[CellData] = []
+    cell_of: list[int] = []
     for i, U in enumerate(sets):
         if U.dimension != m:
             raise InvalidInput(f"{where}: agent {i}'s action set has dimension {U.dimension}, agent 0's has {m}")
