@@ -123,3 +123,13 @@ def test_strip_1000_gap():
     r = large_n_worst_case(strip(1000))
     assert r.gap <= 1.2
     assert r.upper < 0.8 * float(r.corrected_sq_exact) ** 0.5
+
+
+def test_witness_hint(strip40):
+    S, r = strip40
+    again = large_n_worst_case(S, witness_hint=r.witness)
+    assert again.lower_sq_exact >= r.lower_sq_exact * flint.fmpq(999_999, 1_000_000)
+    with pytest.raises(InvalidInput):
+        large_n_worst_case(S, witness_hint=[[0.0, 0.0]])
+    with pytest.raises(InvalidInput):
+        large_n_worst_case(S, witness_hint=np.full((40, 2), np.nan))

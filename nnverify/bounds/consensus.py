@@ -19,23 +19,24 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import flint
-
 import numpy as np
 
-from nnverify.bounds.worst_case import psi_problem
-from nnverify.bounds.wc_witness import sqrt_up
-from nnverify.bounds.worst_case import spectral_upper
 from nnverify import __version__
-from nnverify.loop.graphs import lambda2
-from nnverify.bounds.worst_case import psi_worst_case, witness_json
-from nnverify.bounds.wc_certificate import EXACT_MAX_N
 from nnverify.bounds._determinism import single_threaded
-from nnverify.bounds.sampled import consensus_sampled_bound
-from nnverify.numbers.sign import ball, exact_sign
-from nnverify.errors import Undecided
 from nnverify.bounds.large_n import large_n_applies, large_n_worst_case
 from nnverify.bounds.large_n_lp import build_sparse_psi
-from nnverify.errors import NotCertified
+from nnverify.bounds.sampled import consensus_sampled_bound
+from nnverify.bounds.wc_certificate import EXACT_MAX_N
+from nnverify.bounds.wc_witness import sqrt_up
+from nnverify.bounds.worst_case import (
+    psi_problem,
+    psi_worst_case,
+    spectral_upper,
+    witness_json,
+)
+from nnverify.errors import NotCertified, Undecided
+from nnverify.loop.graphs import lambda2
+from nnverify.numbers.sign import ball, exact_sign
 
 __all__ = ["BoundReport", "consensus_bounds", "corrected_bound", "paper_bound"]
 
@@ -214,6 +215,10 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
         and ignored: results depend on the input and the seed only).
     witness_hint : array (N, m), optional
         A state believed to lie in Psi (a simulation's end state), tried as a witness.
+        In "auto" mode above :data:`nnverify.bounds.large_n.LARGE_N_MIN_AGENTS` agents (rational
+        sets, no ``period``) the worst case comes from the sparse modal certificate of
+        :mod:`nnverify.bounds.large_n` instead (``gap_target``, ``rng``, ``max_nodes`` apply to the
+        dense engine only); if it is not certified, the dense engine runs, with a note.
     period : float, optional
         Sampling period h > 0: adds ``sampled_data`` (a proven bound on limsup ||z(t)|| of the
         zero-order-hold loop, :func:`nnverify.bounds.sampled.consensus_sampled_bound`).
@@ -241,7 +246,7 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     large_note = None
     if mode == "auto" and period is None and large_n_applies(S):
         try:
-            return _large_n_report(S, large_n_worst_case(S), t0)
+            return _large_n_report(S, large_n_worst_case(S, witness_hint=witness_hint), t0)
         except NotCertified as exc:  # reported, then the dense engine's fallback
             large_note = f"large-N engine not certified: {exc}"
     P = psi_problem(S)

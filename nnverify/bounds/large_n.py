@@ -341,7 +341,8 @@ def _lower_from(q: Any) -> float:
 # --- driver ----------------------------------------------------------------------------------------
 
 
-def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAULT_MAX_NODES) -> LargeNResult:
+def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAULT_MAX_NODES,
+                       witness_hint: Any = None) -> LargeNResult:
     """Certified enclosure of sup_{x in Psi} ||z|| for a consensus system with many agents.
 
     Parameters
@@ -352,6 +353,9 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
         K >= 0, the number of slow modes bounded geometrically (0: the corrected bound only).
     max_nodes : int
         Branch-and-bound budget (LP solves), >= 2 m K.
+    witness_hint : array (N, m), optional
+        A state believed to lie in Psi (a simulation's end state): its input w = -(L⊗I)x seeds the
+        ascent (the witness is certified exactly whatever the hint).
 
     Returns
     -------
@@ -411,6 +415,14 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
     upper_sq = min(upper_sq, corrected_sq)
     timings["verify"] = time.perf_counter() - t
     t = time.perf_counter()
+    if witness_hint is not None:
+        try:
+            xh = np.asarray(witness_hint, dtype=float).reshape(N, m)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"witness_hint must be an array of shape ({N}, {m})") from None
+        if not np.all(np.isfinite(xh)):
+            raise InvalidInput("witness_hint has non-finite entries")
+        seeds.append(-(D.laplacian @ xh))
     _, vec = _low_modes(D, 2)
     for j in range(6):
         a = math.pi * j / 6
