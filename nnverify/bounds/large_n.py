@@ -146,6 +146,16 @@ def _order(D: SparsePsi) -> tuple[int, ...]:
     return tuple(int(i) for i in p)
 
 
+def _modes_with_gap(lam: np.ndarray, K: int, extra: int) -> int:
+    """K, raised (by at most ``extra``) while lambda_{K+2} equals lambda_{K+1} to 1e-6 relative: a
+    degenerate eigenvalue (a cycle's lambda_2 = lambda_3) is split between the modal part and the
+    ball part only at a loss, so the whole cluster goes into the modal part."""
+    k = K
+    while 0 < k < K + extra and k + 2 < len(lam) and lam[k + 1] <= lam[k] * (1.0 + 1e-6):
+        k += 1
+    return k
+
+
 def _certificate_data(D: SparsePsi, K: int, order: tuple) -> tuple[Any, tuple, tuple, Any, float]:
     """(tau, d, phi) for K modes with a proven matrix inequality, and the K = 0 tau_0.
 
@@ -350,7 +360,8 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
     S : System
         Connected graph, rational action sets (float sets count by their binary values).
     modes : int
-        K >= 0, the number of slow modes bounded geometrically (0: the corrected bound only).
+        K >= 0, the number of slow modes bounded geometrically (0: the corrected bound only); raised
+        by up to 2 to keep a degenerate eigenvalue cluster whole (``result.modes`` is the K used).
     max_nodes : int
         Branch-and-bound budget (LP solves), >= 2 m K.
     witness_hint : array (N, m), optional
@@ -388,6 +399,8 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
     if N < 3:
         raise InvalidInput("large-N bound: needs at least 3 agents")
     K = min(modes, N - 2)
+    if K:
+        K = min(_modes_with_gap(_low_modes(D, min(K + 4, N))[0], K, 2), N - 2)
     if isinstance(max_nodes, bool) or not isinstance(max_nodes, int) or max_nodes < 2 * m * K:
         raise InvalidInput(f"max_nodes must be an int >= 2 m K = {2 * m * K}, got {max_nodes!r}")
     timings: dict[str, float] = {"setup": time.perf_counter() - t0}
