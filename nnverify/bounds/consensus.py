@@ -243,12 +243,9 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     """
 
     t0 = time.perf_counter()
-    large_note = None
-    if mode == "auto" and period is None and large_n_applies(S):
-        try:
-            return _large_n_report(S, large_n_worst_case(S, witness_hint=witness_hint), t0)
-        except NotCertified as exc:  # reported, then the dense engine's fallback
-            large_note = f"large-N engine not certified: {exc}"
+    large, large_note = _try_large_n(S, mode, period, witness_hint, t0)
+    if large is not None:
+        return large
     P = psi_problem(S)
     wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng, max_nodes=max_nodes,
                         witness_hint=witness_hint)
@@ -304,6 +301,16 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
 
 
 # --- large N (nnverify.bounds.large_n), used in "auto" mode above LARGE_N_MIN_AGENTS agents ---------
+
+
+def _try_large_n(S, mode: str, period, witness_hint, t0: float) -> tuple[BoundReport | None, str | None]:
+    """The large-N report when it applies and is certified; else (None, note or None)."""
+    if mode != "auto" or period is not None or not large_n_applies(S):
+        return None, None
+    try:
+        return _large_n_report(S, large_n_worst_case(S, witness_hint=witness_hint), t0), None
+    except NotCertified as exc:  # reported, then the dense engine's fallback
+        return None, f"large-N engine not certified: {exc}"
 
 
 def _large_n_report(S, r, t0: float) -> BoundReport:

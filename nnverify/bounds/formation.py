@@ -45,6 +45,7 @@ from nnverify.bounds.formation_geom import gauss_newton_realisation
 from nnverify.bounds._determinism import single_threaded
 from nnverify.bounds.sampled import formation_sampled_bound
 from nnverify.tolerances import OUTWARD_ROUND_RTOL
+from nnverify.bounds.formation_large_n import SPARSE_RIGID_MIN_AGENTS, rigid_certificate_sparse
 
 __all__ = ["FormationBoundReport", "formation_bounds"]
 
@@ -334,8 +335,9 @@ def _corrected_bound(S: Any, F: FormationData, lam2: float, c1_exact: Any, r_sq:
                   "realisation of d that x0 starts in")
         out = _Corrected(reason=reason)
     else:
-        rc, reason = fb_cert.rigid_certificate(F, np.asarray(S.x0, dtype=float), r_sq, delta_sq_sum,
-                                               d2_exact=d2, x0_exact=x0_exact)
+        # many agents: the same certificate, built sparse and checked by banded exact elimination
+        rigid = fb_cert.rigid_certificate if n < SPARSE_RIGID_MIN_AGENTS else rigid_certificate_sparse
+        rc, reason = rigid(F, np.asarray(S.x0, dtype=float), r_sq, delta_sq_sum, d2_exact=d2, x0_exact=x0_exact)
         if rc is not None:
             out = _Corrected(bound=rc.bound, reason=reason, refined=rc.bound, certificate=rc,
                              set_desc="Psi ∩ {||e|| <= r} ∩ {dist(x, orbit of p~) < rho_+}", anchor_q=rc.anchor,

@@ -348,6 +348,30 @@ def _lower_from(q: Any) -> float:
     return max(v, 0.0)
 
 
+def _best_ascent(D: SparsePsi, seeds: list, witness_hint: Any) -> np.ndarray:
+    """The best end point of the ascent over the seeds, the hint's input and six Fiedler directions."""
+    N, m = D.n_agents, D.dimension
+    if witness_hint is not None:
+        try:
+            xh = np.asarray(witness_hint, dtype=float).reshape(N, m)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"witness_hint must be an array of shape ({N}, {m})") from None
+        if not np.all(np.isfinite(xh)):
+            raise InvalidInput("witness_hint has non-finite entries")
+        seeds.append(-(D.laplacian @ xh))
+    _, vec = _low_modes(D, 2)
+    for j in range(6):
+        a = math.pi * j / 6
+        seeds.append(D.lp_max(np.outer(vec[:, 1], [math.cos(a), math.sin(a)] + [0.0] * (m - 2)))[1])
+    best_w: Any = None
+    best_f = -1.0
+    for w0 in seeds:
+        w, f = _ascent(D, w0, ASCENT_STEPS)
+        if f > best_f:
+            best_w, best_f = w, f
+    return best_w
+
+
 # --- driver ----------------------------------------------------------------------------------------
 
 
@@ -428,24 +452,7 @@ def large_n_worst_case(S, *, modes: int = DEFAULT_MODES, max_nodes: int = DEFAUL
     upper_sq = min(upper_sq, corrected_sq)
     timings["verify"] = time.perf_counter() - t
     t = time.perf_counter()
-    if witness_hint is not None:
-        try:
-            xh = np.asarray(witness_hint, dtype=float).reshape(N, m)
-        except (TypeError, ValueError):
-            raise InvalidInput(f"witness_hint must be an array of shape ({N}, {m})") from None
-        if not np.all(np.isfinite(xh)):
-            raise InvalidInput("witness_hint has non-finite entries")
-        seeds.append(-(D.laplacian @ xh))
-    _, vec = _low_modes(D, 2)
-    for j in range(6):
-        a = math.pi * j / 6
-        seeds.append(D.lp_max(np.outer(vec[:, 1], [math.cos(a), math.sin(a)] + [0.0] * (m - 2)))[1])
-    best_w: Any = None
-    best_f = -1.0
-    for w0 in seeds:
-        w, f = _ascent(D, w0, ASCENT_STEPS)
-        if f > best_f:
-            best_w, best_f = w, f
+    best_w = _best_ascent(D, seeds, witness_hint)
     x, lower_sq = _witness(D, best_w)
     timings["witness"] = time.perf_counter() - t
     if lower_sq > upper_sq:

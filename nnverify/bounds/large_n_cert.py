@@ -39,7 +39,8 @@ import flint
 
 from nnverify.errors import NotCertified
 
-__all__ = ["ModalCertificate", "arrow_pd", "bareiss_negatives", "leaf_bound_sq", "modal_matrix_pd", "verify_modal"]
+__all__ = ["ModalCertificate", "arrow_pd", "bareiss_negatives", "leaf_bound_sq", "modal_matrix_pd", "sparse_pd",
+           "verify_modal"]
 
 _Q0 = flint.fmpq(0)
 
@@ -323,6 +324,39 @@ def _integer_arrow(band: list, arrow: list, d: list) -> tuple[list, list, list]:
             arrow_i[i][q] = int(v.p)
         corner[q][q] = -int(s * dq.p * dq.q * dpsi * dpsi)
     return band_i, arrow_i, corner
+
+
+def sparse_pd(n: int, rows: list[dict[int, Any]]) -> bool:
+    """Exact test that a sparse symmetric rational matrix is positive definite.
+
+    ``rows[i]`` maps column j to the (rational) entry (i, j); both triangles must be given. The
+    matrix is reordered by reverse Cuthill-McKee (congruence by a permutation), scaled by the
+    common denominator and tested by :func:`bareiss_negatives` (zero negative eigenvalues and no
+    vanishing leading minor). False means "not proven" (singular leading minor or not PD).
+    """
+    import numpy as np
+    import scipy.sparse as sps
+    import scipy.sparse.csgraph as csg
+
+    if n == 0:
+        return True
+    r = [i for i in range(n) for _ in rows[i]]
+    c = [j for i in range(n) for j in rows[i]]
+    pat = sps.csr_matrix((np.ones(len(r)), (r, c)), shape=(n, n))
+    order = [int(t) for t in csg.reverse_cuthill_mckee(pat, symmetric_mode=True)]
+    pos = {a: t for t, a in enumerate(order)}
+    bw = max((abs(pos[j] - pos[i]) for i in range(n) for j in rows[i]), default=0)
+    band = []
+    for t, a in enumerate(order):
+        row: list[Any] = [_Q0] * min(bw + 1, n - t)
+        for j, v in rows[a].items():
+            off = pos[j] - t
+            if 0 <= off < len(row):
+                row[off] = flint.fmpq(v)
+        band.append(row)
+    s = _lcm_den(itertools.chain.from_iterable(band))
+    band_i = [[int((v * s).p) for v in row] for row in band]
+    return bareiss_negatives(band_i, [[] for _ in range(n)], []) == 0
 
 
 # --- 2. the modal part -----------------------------------------------------------------------------
