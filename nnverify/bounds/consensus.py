@@ -324,6 +324,8 @@ def _large_n_report(S, r, t0: float) -> BoundReport:
     extra = {
         "version": __version__,
         "delta_i_exact": [None if c.delta_sq_exact is None else _sqrt_str(c.delta_sq_exact) for c in cells],
+        "paper_bound_exact": (None if any(c.delta_sq_exact is None for c in cells)
+                              else " + ".join(_sqrt_str(c.delta_sq_exact) for c in cells)),
         "corrected_bound_formula": float(np.sqrt(sum(d * d for d in delta_f) / r.lambda2)),
         "worst_case_method": f"modal (K = {r.modes})",
         "worst_case_gap": r.gap,
