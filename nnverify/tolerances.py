@@ -301,3 +301,6 @@ LARGE_N_MARGIN_RTOL: Final = 1e-6
 #: The direction branch and bound stops when its largest leaf bound is within this relative
 #: distance of its best LP value (squared norms); the bound is certified whatever it is.
 LARGE_N_BNB_RTOL: Final = 2e-3
+#: Two float eigenvalues of L within this relative distance are one cluster (all of it goes into the
+#: modal part); only the choice of K depends on it, the certificate is exact either way.
+LARGE_N_CLUSTER_RTOL: Final = 1e-6

@@ -39,7 +39,15 @@ from nnverify.bounds.worst_case import WEIGHTED_MAX_N
 from nnverify.errors import InvalidInput, NotCertified
 from nnverify.loop.system import System
 from nnverify.numbers.exact import fmpq_from_float, to_float
-from nnverify.tolerances import LARGE_N_BNB_RTOL, LARGE_N_MARGIN_RTOL
+from nnverify.tolerances import (
+    EIGSH_SHIFT,
+    FLOAT_EQ_RTOL,
+    LARGE_N_BNB_RTOL,
+    LARGE_N_CLUSTER_RTOL,
+    LARGE_N_MARGIN_RTOL,
+    OUTWARD_ROUND_RTOL,
+    TINY,
+)
 
 __all__ = ["LARGE_N_MIN_AGENTS", "LargeNResult", "large_n_applies", "large_n_worst_case", "verify_large_n"]
 
@@ -121,7 +129,7 @@ def _low_modes(D: SparsePsi, k: int) -> tuple[np.ndarray, np.ndarray]:
     import scipy.sparse.linalg as spla
 
     v0 = np.cos(0.7 * np.arange(N)) + 0.1
-    lam, vec = spla.eigsh(D.laplacian, k=k, sigma=-1e-3, which="LM", v0=v0)
+    lam, vec = spla.eigsh(D.laplacian, k=k, sigma=-EIGSH_SHIFT, which="LM", v0=v0)
     o = np.argsort(lam)
     return lam[o], vec[:, o]
 
@@ -147,11 +155,12 @@ def _order(D: SparsePsi) -> tuple[int, ...]:
 
 
 def _modes_with_gap(lam: np.ndarray, K: int, extra: int) -> int:
-    """K, raised (by at most ``extra``) while lambda_{K+2} equals lambda_{K+1} to 1e-6 relative: a
+    """K, raised (by at most ``extra``) while lambda_{K+2} equals lambda_{K+1} (relative
+    LARGE_N_CLUSTER_RTOL): a
     degenerate eigenvalue (a cycle's lambda_2 = lambda_3) is split between the modal part and the
     ball part only at a loss, so the whole cluster goes into the modal part."""
     k = K
-    while 0 < k < K + extra and k + 2 < len(lam) and lam[k + 1] <= lam[k] * (1.0 + 1e-6):
+    while 0 < k < K + extra and k + 2 < len(lam) and lam[k + 1] <= lam[k] * (1.0 + LARGE_N_CLUSTER_RTOL):
         k += 1
     return k
 
@@ -287,7 +296,7 @@ def _ascent(D: SparsePsi, w: np.ndarray, steps: int) -> tuple[np.ndarray, float]
     for _ in range(steps):
         _, w2, _ = D.lp_max(D.potential(w))
         f2 = D.objective(w2)
-        if not f2 > f * (1.0 + 1e-12):
+        if not f2 > f * (1.0 + FLOAT_EQ_RTOL):
             break
         w, f = w2, f2
     return w, f
@@ -302,7 +311,7 @@ def _witness(D: SparsePsi, w: np.ndarray) -> tuple[list[list[flint.fmpq]], Any]:
     """
     N, m = D.n_agents, D.dimension
     y = -D.potential(w)
-    scale = max(float(np.abs(y).max()), 1e-300)
+    scale = max(float(np.abs(y).max()), TINY)
     bits = 50 - math.frexp(scale)[1]
     den = flint.fmpz(2) ** bits if bits >= 0 else flint.fmpz(1)
     x = [[flint.fmpq(round(y[i, c] * 2.0 ** bits), 1) / den if bits >= 0 else flint.fmpq(round(y[i, c]))
@@ -342,7 +351,7 @@ def _eta(D: SparsePsi, x: list) -> list[list[flint.fmpq]]:
 
 def _lower_from(q: Any) -> float:
     """A float a with a^2 <= q (q >= 0 rational)."""
-    v = math.sqrt(max(to_float(q), 0.0)) * (1.0 - 1e-15)
+    v = math.sqrt(max(to_float(q), 0.0)) * (1.0 - OUTWARD_ROUND_RTOL)
     while v > 0 and fmpq_from_float(v) * fmpq_from_float(v) > q:
         v = math.nextafter(v, 0.0)
     return max(v, 0.0)
