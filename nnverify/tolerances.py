@@ -305,3 +305,14 @@ FIRST_STEP_FLOOR: Final = 1e-9
 # formation worst case over the whole sublevel set (bounds/formation.py)
 #: r counts as a tight corrected bound when an exactly verified equilibrium has ||e|| >= r / this
 FORMATION_TIGHT_GAP: Final = 1.10
+
+# --- large-N consensus bound (nnverify.bounds.large_n) ----------------------------------------------
+#: Relative margin of the modal weights tau, d_k over their float values (raised x10 per retry
+#: when the exact inertia test fails); it loosens the certified bound by about this much.
+LARGE_N_MARGIN_RTOL: Final = 1e-6
+#: The direction branch and bound stops when its largest leaf bound is within this relative
+#: distance of its best LP value (squared norms); the bound is certified whatever it is.
+LARGE_N_BNB_RTOL: Final = 2e-3
+#: Two float eigenvalues of L within this relative distance are one cluster (all of it goes into the
+#: modal part); only the choice of K depends on it, the certificate is exact either way.
+LARGE_N_CLUSTER_RTOL: Final = 1e-6

@@ -19,20 +19,24 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import flint
-
 import numpy as np
 
-from nnverify.bounds.worst_case import psi_problem
-from nnverify.bounds.wc_witness import sqrt_up
-from nnverify.bounds.worst_case import spectral_upper
 from nnverify import __version__
-from nnverify.loop.graphs import lambda2
-from nnverify.bounds.worst_case import psi_worst_case, witness_json
-from nnverify.bounds.wc_certificate import EXACT_MAX_N
 from nnverify.bounds._determinism import single_threaded
+from nnverify.bounds.large_n import large_n_applies, large_n_worst_case
+from nnverify.bounds.large_n_lp import build_sparse_psi
 from nnverify.bounds.sampled import consensus_sampled_bound
+from nnverify.bounds.wc_certificate import EXACT_MAX_N
+from nnverify.bounds.wc_witness import sqrt_up
+from nnverify.bounds.worst_case import (
+    psi_problem,
+    psi_worst_case,
+    spectral_upper,
+    witness_json,
+)
+from nnverify.errors import NotCertified, Undecided
+from nnverify.loop.graphs import lambda2
 from nnverify.numbers.sign import ball, exact_sign
-from nnverify.errors import Undecided
 
 __all__ = ["BoundReport", "consensus_bounds", "corrected_bound", "paper_bound"]
 
@@ -212,6 +216,10 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
         and ignored: results depend on the input and the seed only).
     witness_hint : array (N, m), optional
         A state believed to lie in Psi (a simulation's end state), tried as a witness.
+        In "auto" mode above :data:`nnverify.bounds.large_n.LARGE_N_MIN_AGENTS` agents (rational
+        sets, no ``period``) the worst case comes from the sparse modal certificate of
+        :mod:`nnverify.bounds.large_n` instead (``gap_target``, ``rng``, ``max_nodes`` apply to the
+        dense engine only); if it is not certified, the dense engine runs, with a note.
     period : float, optional
         Sampling period h > 0: adds ``sampled_data`` (a proven bound on limsup ||z(t)|| of the
         zero-order-hold loop, :func:`nnverify.bounds.sampled.consensus_sampled_bound`).
@@ -236,6 +244,9 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
     """
 
     t0 = time.perf_counter()
+    large, large_note = _try_large_n(S, mode, period, witness_hint, t0)
+    if large is not None:
+        return large
     P = psi_problem(S)
     wc = psi_worst_case(S, mode=mode, gap_target=gap_target, time_budget=time_budget, rng=rng, max_nodes=max_nodes,
                         witness_hint=witness_hint)
@@ -268,8 +279,8 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
                         **({"mu": _q(mu_note)} if mu_note is not None else {})},
         "mode": mode,
     }
-    if wc.notes:
-        extra["worst_case_notes"] = list(wc.notes)
+    if wc.notes or large_note:
+        extra["worst_case_notes"] = list(wc.notes) + ([large_note] if large_note else [])
     if period is not None:
         extra["sampled_data"] = consensus_sampled_bound(S, period, continuous_upper_sq=wc.upper_sq_exact).as_json()
     extra["timings"] = dict(wc.timings) | {"total": time.perf_counter() - t0}
@@ -288,6 +299,49 @@ def consensus_bounds(S, *, mode: str = "auto", gap_target: float = 1.05, time_bu
         extra=extra,
         result=wc,
     )
+
+
+# --- large N (nnverify.bounds.large_n), used in "auto" mode above LARGE_N_MIN_AGENTS agents ---------
+
+
+def _try_large_n(S, mode: str, period, witness_hint, t0: float) -> tuple[BoundReport | None, str | None]:
+    """The large-N report when it applies and is certified; else (None, note or None)."""
+    if mode != "auto" or period is not None or not large_n_applies(S):
+        return None, None
+    try:
+        return _large_n_report(S, large_n_worst_case(S, witness_hint=witness_hint), t0), None
+    except NotCertified as exc:  # reported, then the dense engine's fallback
+        return None, f"large-N engine not certified: {exc}"
+
+
+def _large_n_report(S, r, t0: float) -> BoundReport:
+    """The BoundReport of a :class:`nnverify.bounds.large_n.LargeNResult` (modal certificate)."""
+    D = build_sparse_psi(S)
+    cells = [D.cells[t] for t in D.cell_of]
+    cmp_low = compare_with_paper(r.lower_sq_exact, cells)
+    cmp_up = compare_with_paper(r.upper_sq_exact, cells)
+    holds = False if cmp_low == 1 else (True if cmp_up is not None and cmp_up <= 0 else None)
+    delta_f = [float(c.delta) for c in cells]
+    extra = {
+        "version": __version__,
+        "delta_i_exact": [None if c.delta_sq_exact is None else _sqrt_str(c.delta_sq_exact) for c in cells],
+        "paper_bound_exact": (None if any(c.delta_sq_exact is None for c in cells)
+                              else " + ".join(_sqrt_str(c.delta_sq_exact) for c in cells)),
+        "corrected_bound_formula": float(np.sqrt(sum(d * d for d in delta_f) / r.lambda2)),
+        "worst_case_method": f"modal (K = {r.modes})",
+        "worst_case_gap": r.gap,
+        "worst_case_exact": {"lower_sq": _q(r.lower_sq_exact), "upper_sq": _q(r.upper_sq_exact)},
+        "witness_exact": witness_json(r)["x_exact"],
+        "invariant_set": "closed Psi = {x : 0 in phi_i(-(L x)_i) for all i}",
+        "certificate": {"kind": "modal", "nodes": r.nodes, "leaves": r.leaves, "lp_solves": r.lp_solves,
+                        "verified": "exact rationals (banded fraction-free elimination, weak LP duality)"},
+        "mode": "auto",
+        "timings": dict(r.timings) | {"total": time.perf_counter() - t0},
+    }
+    return BoundReport(problem="consensus", agents=D.n_agents, edges=len(D.edges), dimension=D.dimension,
+                       lambda2=r.lambda2, delta_i=delta_f, paper_bound=float(sum(delta_f)),
+                       corrected_bound=sqrt_up(r.corrected_sq_exact), worst_case={"lower": r.lower, "upper": r.upper},
+                       witness=r.witness.tolist(), paper_bound_holds=holds, extra=extra, result=r)
 
 
 def _verified_how(P, kind) -> str:

@@ -45,6 +45,10 @@ import nnverify.bounds.formation_witness as fb_witness
 from nnverify.bounds._determinism import single_threaded
 from nnverify.bounds.consensus import BoundReport
 from nnverify.bounds.formation_geom import FormationData, gauss_newton_realisation
+from nnverify.bounds.formation_large_n import (
+    SPARSE_RIGID_MIN_AGENTS,
+    rigid_certificate_sparse,
+)
 from nnverify.bounds.sampled import formation_sampled_bound
 from nnverify.bounds.wc_cells import cell_data
 from nnverify.errors import InvalidInput
@@ -374,8 +378,9 @@ def _corrected_bound(S: Any, F: FormationData, lam2: float, c1_exact: Any, r_sq:
     reasons = [f"Gram bound: {reason}"]
     neighbourhood, anchor_f = None, None
     if S.x0 is not None:
-        rc, rreason = fb_cert.rigid_certificate(F, np.asarray(S.x0, dtype=float), r_sq, delta_sq_sum,
-                                                d2_exact=d2, x0_exact=x0_exact)
+        # many agents: the same certificate, built sparse and checked by banded exact elimination
+        rigid = fb_cert.rigid_certificate if n < SPARSE_RIGID_MIN_AGENTS else rigid_certificate_sparse
+        rc, rreason = rigid(F, np.asarray(S.x0, dtype=float), r_sq, delta_sq_sum, d2_exact=d2, x0_exact=x0_exact)
         if rc is not None:
             neighbourhood = rc
             anchor_f = np.array([float(v) for v in rc.anchor])
