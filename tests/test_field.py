@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import flint
+import mpmath
 import pytest
 import sympy as sp
 from hypothesis import given, settings
@@ -96,6 +97,19 @@ def test_transcendental_lindemann_weierstrass_zero():
     assert exact_sign(z) == 1
 
 
+def test_lindemann_zero_test_with_huge_rational_arguments_is_sparse():
+    # cos(10^400) puts z^(10^400) into the reduction; a dense polynomial of that degree exhausted
+    # memory (found by the fuzz benchmark on a 3-D set). The sparse collection decides it exactly.
+    x = from_sympy(sp.sympify("cos(10^400)**2 + sin(10^400)**2 - 1"))
+    assert exact_sign(x) == 0
+    y = from_sympy(sp.sympify("2*cos(10^400)**2 - 1 - cos(2*10^400)"))
+    assert exact_sign(y) == 0
+    w = from_sympy(sp.sympify("(3*sqrt(3)/2 - cos(10^400)) - (1 + sqrt(2 + sqrt(3)))"))
+    with mpmath.workdps(500):  # 10^400 mod 2 pi needs ~400 digits
+        ref = 3 * mpmath.sqrt(3) / 2 - mpmath.cos(mpmath.mpf(10) ** 400) - 1 - mpmath.sqrt(2 + mpmath.sqrt(3))
+    assert exact_sign(w) == (1 if ref > 0 else -1)
+
+
 def test_undecided_transcendental_tie():
     # pi - (pi + tiny transcendental difference not covered by a theorem): E*pi vs itself rewritten
     x = TransReal(sp.pi * sp.E - sp.E * sp.pi + sp.Rational(0))  # sympy cancels this to 0
@@ -142,3 +156,32 @@ def test_floor_division_of_huge_powers_is_rejected_before_evaluation():
 
     with pytest.raises(InvalidInput, match="//"):
         parse_coordinate("9^9^9//9^9^9", where="t")
+
+
+def test_same_field_from_two_routes_is_merged_exactly():
+    # the fast parser and the sympy route build Q(2^(1/3), sqrt 2, sqrt 3) (degree 12) with different
+    # primitive elements; combining them needs the proven subfield embedding, not a degree-144 compositum
+    import nnverify.numbers.exact as E
+
+    text = "(((1)+(2^(1/3)))+((sqrt(2))+(sqrt(3))))^2"
+    fast = P(text)
+    saved = E.parse_fast
+    E.parse_fast = lambda s: None
+    try:
+        general = E._parse_string(text, where="t")
+    finally:
+        E.parse_fast = saved
+    assert isinstance(fast, FieldElem) and isinstance(general, FieldElem) and fast.K is not general.K
+    assert exact_sign(fast - general) == 0 and fast == general
+    assert exact_sign(fast - general + P("sqrt(2)") * flint.fmpq(1, 10**60)) == 1
+
+
+def test_subfield_image_is_proven_or_refused():
+    from nnverify.numbers.compositum import subfield_image
+
+    big = P("2^(1/3) + sqrt(2) + sqrt(3)").K
+    assert big.degree == 12
+    s2 = P("sqrt(2)")
+    img = subfield_image(big, s2.K)
+    assert img is not None and exact_sign(img * img - 2) == 0 and float(img) > 0
+    assert subfield_image(big, P("sqrt(5)").K) is None  # sqrt 5 is not in the field

@@ -239,4 +239,68 @@ def _pmul(a: list, b: list) -> list:
     return out
 
 
+def subfield_image(K: F.NumberField, k: F.NumberField, *, precisions=(256, 1024, 4096)):
+    """The image of k's generator in K when k is a subfield of K (as real fields), else None.
+
+    Two fields of degree 12 built from the same constants by different routes (so with different
+    primitive elements) would otherwise need a compositum of degree up to 144 and be given up.
+    An integer relation b theta_k = sum_i a_i theta_K^i is proposed by LLL on a lattice of
+    rounded powers (python-flint fmpz_mat.lll); it is then *proven*: the candidate c in K
+    satisfies f_k(c) = 0 exactly, and |c - theta_k| is below the separation of f_k's complex roots,
+    so c is theta_k itself. A failed proof returns None (the caller gives up as before).
+    """
+    n = K.degree
+    if n % k.degree:
+        return None
+    fk = list(k.modulus.coeffs())
+    sep = _root_separation(k)
+    if sep is None:
+        return None
+    for prec in precisions:
+        old = flint.ctx.prec
+        flint.ctx.prec = prec + 64
+        try:
+            tK, tk = K.theta(prec + 64), k.theta(prec + 64)
+            vals = [tK**i for i in range(n)] + [-tk]
+            scale = flint.arb(2) ** prec
+            ints = [(v * scale).mid().floor().unique_fmpz() for v in vals]
+        finally:
+            flint.ctx.prec = old
+        if any(v is None for v in ints):
+            continue
+        rows = [[int(i == j) for j in range(n + 1)] + [int(ints[i])] for i in range(n + 1)]
+        red = flint.fmpz_mat(rows).lll()
+        for r in range(red.nrows()):
+            a = [int(red[r, j]) for j in range(n + 1)]
+            if a[n] == 0:
+                continue
+            cand = K.element(flint.fmpq_poly([flint.fmpq(a[i], a[n]) for i in range(n)]))
+            if isinstance(cand, flint.fmpq) or _eval_poly(fk, cand) != 0:
+                continue
+            old = flint.ctx.prec
+            flint.ctx.prec = prec
+            try:
+                diff = abs(F.arb_at(cand, prec) - k.theta(prec))
+            finally:
+                flint.ctx.prec = old
+            if diff < sep:
+                return cand
+    return None
+
+
+def _root_separation(k: F.NumberField) -> flint.arb | None:
+    """A certified lower bound on the distance between two complex roots of k's minimal polynomial."""
+    roots = flint.fmpq_poly(list(k.modulus.coeffs())).complex_roots()
+    best = None
+    for i in range(len(roots)):
+        for j in range(i):
+            d = abs(roots[i][0] - roots[j][0])
+            lo = d.lower()
+            if not lo > 0:
+                return None
+            best = lo if best is None or lo < best else best
+    return flint.arb(best) / 2 if best is not None else None
+
+
 F._compositum.append(compositum)
+F._subfield.append(subfield_image)

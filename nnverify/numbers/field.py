@@ -198,6 +198,7 @@ _EMBED: dict[tuple, tuple] = {}
 _from_sympy_hook: list[Callable] = []  # set by nnverify.numbers.convert
 # hook set by nnverify.numbers.compositum (kept out of this module to stay small)
 _compositum: list[Callable] = []
+_subfield: list[Callable] = []  # nnverify.numbers.compositum.subfield_image
 
 
 def _common(K1: NumberField, K2: NumberField):
@@ -212,10 +213,26 @@ def _common(K1: NumberField, K2: NumberField):
         hit = (L, 2 * L.cos2pi(N // K1.M), 2 * L.cos2pi(N // K2.M))
     else:
         if K1.degree * K2.degree > MAX_COMPOSITUM_DEGREE:
-            raise FieldTooLarge(f"compositum of degree up to {K1.degree * K2.degree} > {MAX_COMPOSITUM_DEGREE}")
-        hit = _compositum[0](K1, K2)
+            hit = _nested(K1, K2)
+            if hit is None:
+                raise FieldTooLarge(f"compositum of degree up to {K1.degree * K2.degree} > {MAX_COMPOSITUM_DEGREE}")
+        else:
+            hit = _compositum[0](K1, K2)
     _EMBED[key] = hit
     return hit
+
+
+def _nested(K1: NumberField, K2: NumberField):
+    """(L, e1, e2) when one field contains the other (proven in compositum.subfield_image), else None."""
+    if K1.degree >= K2.degree:
+        img = _subfield[0](K1, K2)
+        if img is not None:
+            return K1, K1.gen(), img
+    if K2.degree >= K1.degree:
+        img = _subfield[0](K2, K1)
+        if img is not None:
+            return K2, img, K2.gen()
+    return None
 
 
 _MAX_COS_DEGREE = 96

@@ -31,6 +31,9 @@ from nnverify.numbers.field import FieldElem
 __all__ = ["PREC_BUDGET", "TransReal"]
 
 PREC_BUDGET = 1 << 14  # bits; a count, so decisions do not depend on the machine's speed
+#: Size budgets (counts) of the Lindemann-Weierstrass reduction; beyond them the sign is undecided.
+LINDEMANN_MAX_OPS = 400
+LINDEMANN_MAX_TERMS = 5000
 
 # set by nnverify.numbers.convert (conversion sympy -> exact number)
 _from_sympy: list[Callable[[Any], Any]] = []
@@ -282,10 +285,28 @@ def lindemann_zero(expr: Any) -> bool | None:
             rep[a] = (W + 1 / W) / 2
         else:
             rep[a] = (W - 1 / W) / (W + 1 / W)
+    if sp.count_ops(expr) > LINDEMANN_MAX_OPS:
+        return None  # the expansion below could grow combinatorially: no decision, never a hang
     num, _ = sp.together(expr.xreplace(rep)).as_numer_denom()
-    poly = sp.Poly(sp.expand(num), z, w)
+    # Sparse coefficient collection, not sp.Poly: a dense polynomial of degree 10^400 (from
+    # cos(10^400)) would exhaust memory, while its sparse form has a handful of terms.
+    terms = sp.Add.make_args(sp.expand(num))
+    if len(terms) > LINDEMANN_MAX_TERMS:
+        return None
+    coeffs: dict[tuple[Any, Any], Any] = {}
+    for t in terms:
+        if t == 0:
+            continue
+        c, mono = t.as_independent(z, w, as_Add=False)
+        powers = dict(mono.as_powers_dict())
+        key = (powers.pop(z, 0), powers.pop(w, 0))
+        if powers and powers != {sp.Integer(1): 1}:
+            return None  # not a monomial in z, w: outside the theorem's reduction
+        if not all(getattr(e, "is_Integer", isinstance(e, int)) for e in key):
+            return None
+        coeffs[key] = coeffs.get(key, 0) + c
     conv = _from_sympy[0]
-    for c in poly.coeffs():
+    for c in coeffs.values():
         re, im = sp.expand_complex(c).as_real_imag()
         for part in (re, im):
             try:
