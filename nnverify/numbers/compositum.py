@@ -239,7 +239,10 @@ def _pmul(a: list, b: list) -> list:
     return out
 
 
-def subfield_image(K: F.NumberField, k: F.NumberField, *, precisions=(256, 1024, 4096)):
+SUBFIELD_MAX_DEGREE = 48  # a count: the degree of the larger field
+
+
+def subfield_image(K: F.NumberField, k: F.NumberField, *, precisions=(256, 1024, 4096, 16384)):
     """The image of k's generator in K when k is a subfield of K (as real fields), else None.
 
     Two fields of degree 12 built from the same constants by different routes (so with different
@@ -250,8 +253,8 @@ def subfield_image(K: F.NumberField, k: F.NumberField, *, precisions=(256, 1024,
     so c is theta_k itself. A failed proof returns None (the caller gives up as before).
     """
     n = K.degree
-    if n % k.degree:
-        return None
+    if n % k.degree or n > SUBFIELD_MAX_DEGREE:
+        return None  # the lattice has n + 1 rows: beyond this size LLL at these precisions is slow
     fk = list(k.modulus.coeffs())
     sep = _root_separation(k)
     if sep is None:
