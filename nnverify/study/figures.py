@@ -300,6 +300,14 @@ def plot_bounds_per_sample(
         "worst-case lower": arr(worst_lower, "worst_lower"),
         "worst-case upper": arr(worst_upper, "worst_upper"),
     }
+    labels_of = {name: name for name in series}
+    c, u = series["corrected"], series["worst-case upper"]
+    if c is not None and u is not None and np.array_equal(np.isfinite(c), np.isfinite(u)) \
+            and np.any(np.isfinite(c)) and np.array_equal(c[np.isfinite(c)], u[np.isfinite(u)]):
+        # the best proven bound of a sample is its certified worst-case upper end (consensus):
+        # one series, named twice, instead of markers hidden under each other
+        series["corrected"] = None
+        labels_of["worst-case upper"] = "worst-case upper (= corrected)"
     order = np.argsort(f, kind="stable")
     plt = _plt()
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(10.5, 3.9), gridspec_kw=dict(width_ratios=[1.6, 1]))
@@ -312,7 +320,7 @@ def plot_bounds_per_sample(
         if a is None or not np.any(np.isfinite(a)):
             continue
         ax.scatter(k, a[order], s=msize, marker=markers[name], color=_BOUND_STYLES[name]["color"], lw=0.6,
-                   label=name, zorder=2)
+                   label=labels_of[name], zorder=2)
         if name != "worst-case lower":
             tops.append(np.nanmax(a))
     ax.scatter(k, f[order], s=msize, color="tab:blue", label="simulated final error", zorder=3)
@@ -332,7 +340,7 @@ def plot_bounds_per_sample(
         ok = np.isfinite(a) & (a > 0)
         if np.any(ok):
             ratios.append(f[ok] / a[ok])
-            labels.append(f"final / {name}\n({int(ok.sum())} samples)")
+            labels.append(f"final / {labels_of[name]}\n({int(ok.sum())} samples)".replace(" (= ", "\n(= "))
     if ratios:
         ax2.boxplot(ratios, whis=(0, 100))
         ax2.set_xticks(range(1, len(labels) + 1), labels, fontsize=7.5)
