@@ -150,3 +150,20 @@ def test_paper_report_end_to_end(tmp_path):
     js = res.as_json()
     assert js["seed"] == 5 and js["samples"] == 4 and js["version"]
     json.dumps(js)
+
+
+def test_bounds_figure_names_an_identical_corrected_series_once():
+    import matplotlib.pyplot as plt
+
+    from nnverify.study.figures import plot_bounds_per_sample
+
+    f = np.array([0.1, 0.2, 0.3])
+    up = np.array([0.5, 0.6, np.nan])
+    fig = plot_bounds_per_sample(f, corrected=up.copy(), worst_upper=up, worst_lower=f)
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "worst-case upper (= corrected)" in legend and "corrected" not in legend
+    plt.close(fig)
+    fig = plot_bounds_per_sample(f, corrected=up * 1.5, worst_upper=up, worst_lower=f)
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "corrected" in legend and "worst-case upper" in legend
+    plt.close(fig)
