@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnverify.errors import InvalidInput, Undecided
-from nnverify.geometry.actionset import load_action_set
+from nnverify.geometry.actionset import load_action_set, parse_action_set
 from nnverify.numbers.convert import from_sympy
 from nnverify.numbers.exact import JsonDecimal, parse_coordinate
 from nnverify.numbers.field import FieldElem
@@ -185,3 +185,13 @@ def test_subfield_image_is_proven_or_refused():
     img = subfield_image(big, s2.K)
     assert img is not None and exact_sign(img * img - 2) == 0 and float(img) > 0
     assert subfield_image(big, P("sqrt(5)").K) is None  # sqrt 5 is not in the field
+
+
+def test_regular_11_gon_of_radius_sqrt2_rotated_by_8pi_9_is_decided_exactly():
+    # Q(zeta_792)^+ (degree 120): refused before as a 'too large' compositum, hence undecided (exit 3)
+    pts = [[0, 0]] + [[f"sqrt(2)*cos(8*pi/9 + 2*pi*{j}/11)", f"sqrt(2)*sin(8*pi/9 + 2*pi*{j}/11)"] for j in range(11)]
+    from nnverify.geometry.assumption import check_a1
+
+    U = parse_action_set(pts, where="t")
+    res = check_a1(U, exact=True)
+    assert res.holds

@@ -235,7 +235,9 @@ def _nested(K1: NumberField, K2: NumberField):
     return None
 
 
-_MAX_COS_DEGREE = 96
+# real cyclotomic fields stay in their family up to this degree (an 11-gon of radius sqrt 2 rotated
+# by 8 pi/9 lives in Q(zeta_792)^+, degree 120; a general compositum of its parts is refused)
+_MAX_COS_DEGREE = 128
 MAX_COMPOSITUM_DEGREE = 64  # [K1 K2 : Q] bound for a general compositum (dense linear algebra in it)
 
 
