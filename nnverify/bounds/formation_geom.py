@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from nnverify.tolerances import MIN_DAMPING, NEWTON_RTOL
 
 
@@ -72,19 +73,27 @@ def force_jacobian(F: FormationData, z: np.ndarray, e: np.ndarray) -> np.ndarray
 
 
 def gauss_newton_realisation(F: FormationData, x0: np.ndarray, *, iters: int = 60,
-                             tol: float = NEWTON_RTOL) -> tuple[np.ndarray, float]:
-    """Solve e(x) = 0 from x0 by minimum-norm Gauss-Newton steps; return (x, ||e(x)||)."""
+                             tol: float = NEWTON_RTOL, step=None) -> tuple[np.ndarray, float]:
+    """Solve e(x) = 0 from x0 by damped minimum-norm Gauss-Newton steps; return (x, ||e(x)||).
+
+    ``step(x, e)`` gives the step dx with 2 R(x) dx = -e (None: no step, stop); the default is a
+    dense least-squares solve, the large-N bound passes a sparse one.
+    """
+    if step is None:
+        def step(x: np.ndarray, e: np.ndarray) -> np.ndarray:
+            return np.linalg.lstsq(2.0 * rigidity_matrix(F, edge_vectors(F, x)), -e, rcond=None)[0]
     x = np.asarray(x0, dtype=float).reshape(-1).copy()
     e = error(F, x)
     best = float(np.linalg.norm(e))
     for _ in range(iters):
         if best <= tol * (1.0 + float(np.max(F.d2))):
             break
-        R = rigidity_matrix(F, edge_vectors(F, x))
-        step, *_ = np.linalg.lstsq(2.0 * R, -e, rcond=None)
+        dx = step(x, e)
+        if dx is None:
+            break
         lam = 1.0
         while lam > MIN_DAMPING:
-            xn = x + lam * step
+            xn = x + lam * dx
             en = error(F, xn)
             nn = float(np.linalg.norm(en))
             if nn < best:

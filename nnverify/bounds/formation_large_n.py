@@ -25,10 +25,14 @@ import numpy as np
 
 import nnverify.bounds.formation_exact as X
 from nnverify.bounds.formation_cert import PREC, RigidCertificate, _rigid_chain
-from nnverify.bounds.formation_geom import FormationData, edge_vectors, error
+from nnverify.bounds.formation_geom import (
+    FormationData,
+    edge_vectors,
+    gauss_newton_realisation,
+)
 from nnverify.bounds.large_n_cert import sparse_pd
 from nnverify.numbers.exact import fmpq_from_float, to_float
-from nnverify.tolerances import EIG_BACKOFF, MIN_DAMPING, NEWTON_RTOL, REALISATION_RTOL
+from nnverify.tolerances import EIG_BACKOFF, NEWTON_RTOL, REALISATION_RTOL
 
 __all__ = ["SPARSE_RIGID_MIN_AGENTS", "rigid_certificate_sparse", "verify_rigid_sparse"]
 
@@ -51,30 +55,14 @@ def _realise(F: FormationData, x0: np.ndarray, iters: int = 60) -> tuple[np.ndar
     """Minimum-norm Gauss-Newton steps 2 R dx = -e with a sparse solve of R R^T (damped)."""
     import scipy.sparse.linalg as spla
 
-    x = np.asarray(x0, dtype=float).reshape(-1).copy()
-    e = error(F, x)
-    best = float(np.linalg.norm(e))
-    for _ in range(iters):
-        if best <= NEWTON_RTOL * (1.0 + float(np.max(F.d2))):
-            break
+    def sparse_step(x: np.ndarray, e: np.ndarray) -> np.ndarray | None:
         R = _rigidity_sparse(F, edge_vectors(F, x))
         try:
-            y = spla.splu((R @ R.T).tocsc()).solve(-e / 2.0)
+            return R.T @ spla.splu((R @ R.T).tocsc()).solve(-e / 2.0)
         except RuntimeError:  # singular Gram matrix: not infinitesimally rigid here
-            break
-        step = R.T @ y
-        lam = 1.0
-        while lam > MIN_DAMPING:
-            xn = x + lam * step
-            en = error(F, xn)
-            nn = float(np.linalg.norm(en))
-            if nn < best:
-                x, e, best = xn, en, nn
-                break
-            lam *= 0.5
-        else:
-            break
-    return x, best
+            return None
+
+    return gauss_newton_realisation(F, x0, iters=iters, tol=NEWTON_RTOL, step=sparse_step)
 
 
 def _gram_rows(F: FormationData, anchor: list) -> list[dict[int, Any]]:
