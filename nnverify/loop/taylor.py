@@ -221,17 +221,45 @@ class ArcField:
             for c in watch[i]:
                 a = self.A[i][c]
                 self.gaps.append((i, c, [p - q for p, q in zip(a, s0)], dot(a, a) - dot(s0, s0)))
+        self._series_consts: dict = {}
+
+    def _consts(self, x):
+        """The arc's constants in the scalar type of x: the arbs themselves, or (x series) the
+        arb_series that python-flint's operators would coerce them to (same precision and cap, so
+        every result is bit-identical; converted once per precision instead of once per op)."""
+        if not isinstance(x[0], arb_series):
+            return None
+        key = (flint.ctx.prec, flint.ctx.cap)
+        c = self._series_consts.get(key)
+        if c is None:
+            S = arb_series
+            c = _SeriesConsts(
+                d2=[S(v) for v in self.d2],
+                dl=[[S(v) for v in dl] for (_i, _a, dl) in self.unk],
+                v0=[[S(v) for v in row] for row in self.v0],
+                hdv0=[[S(v) for v in row] for row in self.hdv0],
+                hdd=[[S(v) for v in row] for row in self.hdd],
+                u0=[[S(v) for v in row] for row in self.u0],
+                gdc=[[S(v) for v in dc] for (_i, _c, dc, _cst) in self.gaps],
+                gcst=[S(cst) for (_i, _c, _dc, cst) in self.gaps],
+                zero=S(0), one=S(1), two=S(2))
+            self._series_consts[key] = c
+        return c
 
     # -- the field ------------------------------------------------------------------------
     def _ze(self, x, ks=None):
         """z_k and e_k (eq:error_vec) for the edges ks (all edges when None), keyed by edge."""
         m = self.m
         Z, E = {}, {}
-        for k in (range(len(self.edges)) if ks is None else ks):
-            p, q = self.edges[k]
-            z = [x[p * m + c] - x[q * m + c] for c in range(m)]
+        sc = self._consts(x)
+        d2 = self.d2 if sc is None else sc.d2
+        edges = self.edges
+        for k in (range(len(edges)) if ks is None else ks):
+            p, q = edges[k]
+            p, q = p * m, q * m
+            z = [x[p + c] - x[q + c] for c in range(m)]
             Z[k] = z
-            E[k] = dot(z, z) - self.d2[k]
+            E[k] = dot(z, z) - d2[k]
         return Z, E
 
     def lam(self, Z, E):
@@ -239,20 +267,28 @@ class ArcField:
         if not self.nl:
             return []
         # each row r halved: sum_k b_ik (e_k <d_r, v_k> / 2 + <d_r, z_k> <z_k, v_k>) = 0 (no factor 2)
-        zd = {(k, l): dot(Z[k], self.unk[l][2]) for k, l in self._kl}  # <z_k, a_l - s0>
-        zv0 = {k: dot(Z[k], self.v0[k]) for k in self._kz}
-        zero = 0 * E[self._kz[0]]
+        # the constants in the scalar type of Z (the same values python-flint would coerce to)
+        sc = self._consts(Z[self._kz[0]])
+        if sc is None:
+            dls, v0, hdv0, hdd = [d for (_j, _a, d) in self.unk], self.v0, self.hdv0, self.hdd
+            zero = 0 * E[self._kz[0]]
+        else:
+            dls, v0, hdv0, hdd = sc.dl, sc.v0, sc.hdv0, sc.hdd
+            zero = sc.zero * E[self._kz[0]]
+        zd = {(k, l): dot(Z[k], dls[l]) for k, l in self._kl}  # <z_k, a_l - s0>
+        zv0 = {k: dot(Z[k], v0[k]) for k in self._kz}
         M = [[zero] * self.nl for _ in range(self.nl)]
         rhs = []
         for r, (i, _a, _dr) in enumerate(self.unk):
             acc = zero
-            hdv = self.hdv0[r]
+            hdv, hdv_c = self.hdv0[r], hdv0[r]
             for k, b in self.inc[i]:
                 t = zd[k, r] * zv0[k]
                 if not hdv[k].is_zero():
-                    t = t + E[k] * hdv[k]
+                    t = t + E[k] * hdv_c[k]
                 acc = acc - t if b > 0 else acc + t  # rhs = -sum
             rhs.append(acc)
+            hddr, hddr_c = self.hdd[r], hdd[r]
             for col, terms in self._cols[r]:
                 se, sz = zero, zero
                 for k, sgn in terms:
@@ -260,7 +296,7 @@ class ArcField:
                         se, sz = se + E[k], sz + zd[k, r] * zd[k, col]
                     else:
                         se, sz = se - E[k], sz - zd[k, r] * zd[k, col]
-                M[r][col] = sz + se * self.hdd[r][col] if not self.hdd[r][col].is_zero() else sz
+                M[r][col] = sz + se * hddr_c[col] if not hddr[col].is_zero() else sz
         if self.nl <= 2:
             return solve(M, rhs)
         try:  # plain elimination first (cheap; M is well conditioned on the paper's arcs)
@@ -280,24 +316,39 @@ class ArcField:
         Z, E = self._ze(x, None if full else self._kz)
         lam = self.lam(Z, E)
         u = [list(v) for v in self.u0]
-        for lv, (j, _a, dl) in zip(lam, self.unk):
-            u[j] = [u[j][c] + lv * dl[c] for c in range(self.m)]
+        sc = self._consts(x)
+        if sc is None:
+            for lv, (j, _a, dl) in zip(lam, self.unk):
+                u[j] = [u[j][c] + lv * dl[c] for c in range(self.m)]
+        else:  # u0 arb + series coerces u0 to its series; the later sums are series + series
+            moved = set()
+            for lv, (j, _a, _dl), dl in zip(lam, self.unk, sc.dl):
+                base = u[j] if j in moved else sc.u0[j]
+                u[j] = [base[c] + lv * dl[c] for c in range(self.m)]
+                moved.add(j)
         return [c for v in u for c in v], lam, Z, E
 
     def events(self, x):
         """Event function values (positive inside the arc): weights, then watched gaps."""
         u, lam, Z, E = self.velocity(x)
+        sc = self._consts(x)
         vals = list(lam)
         k = 0
         for i, s in enumerate(self.supports):
             if len(s) > 1:
-                w0 = 1 - sum(lam[k:k + len(s) - 1], 0 * lam[0])
+                if sc is None:
+                    w0 = 1 - sum(lam[k:k + len(s) - 1], 0 * lam[0])
+                else:
+                    w0 = sc.one - sum(lam[k:k + len(s) - 1], sc.zero * lam[0])
                 vals.append(w0)
                 k += len(s) - 1
-        for i, c, dc, cst in self.gaps:
-            acc = cst
+        for g, (i, c, dc, cst) in enumerate(self.gaps):
+            if sc is None:
+                acc, two = cst, 2
+            else:  # cst + series and dc . z coerce the constants (left operand) to series
+                acc, two, dc = sc.gcst[g], sc.two, sc.gdc[g]
             for kk, b in self.inc[i]:
-                t = 2 * E[kk] * dot(dc, Z[kk])
+                t = two * E[kk] * dot(dc, Z[kk])
                 acc = acc + t if b > 0 else acc - t
             vals.append(acc)
         return vals, u, Z, E
@@ -342,10 +393,12 @@ class ArcField:
     def taylor(self, x0, K: int):
         """Taylor coefficients (orders 0..K) in t of the solutions through the ball x0."""
         X = [arb_series([c], prec=1) for c in x0]
+        x0s = [arb_series(c) for c in x0]  # what c + series coerces c to (same prec and cap)
+        zs = [0 * c for c in x0]
         for j in range(K):
             fs = self.velocity(X, full=False)[0]
-            X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([0 * c, f], prec=j + 2))
-                 for c, f in zip(x0, fs)]
+            X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([z, f], prec=j + 2))
+                 for c, z, f in zip(x0s, zs, fs)]
         return [[s.coeffs()[k] if k < len(s.coeffs()) else arb(0) for k in range(K + 1)] for s in X]
 
     def apriori(self, x0, h: float):
@@ -416,6 +469,23 @@ def _proposal(coef, K: int, tol: float) -> float:
     lo = next((k for k, v in enumerate(mags, start=1) if v > 0.0), K)
     rho = (mags[lo - 1] / top) ** (1.0 / (K - lo)) if K > lo else 1.0
     return PROPOSAL_FACTOR * (tol * rho / top) ** (1.0 / (K + 1))  # c_{K+1} ~ c_K / rho
+
+
+@dataclass
+class _SeriesConsts:
+    """An arc's constants as arb_series at one (precision, cap); see ArcField._consts."""
+
+    d2: list
+    dl: list
+    v0: list
+    hdv0: list
+    hdd: list
+    u0: list
+    gdc: list
+    gcst: list
+    zero: Any
+    one: Any
+    two: Any
 
 
 @dataclass
