@@ -32,6 +32,7 @@ import flint
 import numpy as np
 
 from nnverify.tolerances import TAYLOR_BOX_INFLATE
+from nnverify.loop.taylor_fast import velocity_function
 
 arb = flint.arb
 arb_series = flint.arb_series
@@ -41,11 +42,15 @@ def _coeffs(f):
     return f.coeffs() if isinstance(f, arb_series) else [f]
 
 
+def _padded(cs: list[Any], n: int) -> list[Any]:
+    """The coefficient list cs cut or padded with zeros to length n."""
+    return cs[:n] + [arb(0) for _ in range(n - len(cs))]
+
+
 def _nonzero(v) -> bool:
     """v (or its constant term) is certifiably nonzero."""
     if isinstance(v, arb_series):
-        cs = v.coeffs()
-        v = cs[0] if cs else arb(0)
+        v = v[0]  # the constant term (0 for the empty series)
     elif not isinstance(v, arb):
         v = arb(v)
     return bool(v.is_finite()) and not v.contains(0)
@@ -222,6 +227,9 @@ class ArcField:
                 a = self.A[i][c]
                 self.gaps.append((i, c, [p - q for p, q in zip(a, s0)], dot(a, a) - dot(s0, s0)))
         self._series_consts: dict = {}
+        self._vfn: dict = {}
+        self._arb_args = (self.d2, [dl for (_i, _a, dl) in self.unk], self.v0, self.hdv0, self.hdd,
+                          self.u0, self.u0, 0)
 
     def _consts(self, x):
         """The arc's constants in the scalar type of x: the arbs themselves, or (x series) the
@@ -297,6 +305,10 @@ class ArcField:
                     else:
                         se, sz = se - E[k], sz - zd[k, r] * zd[k, col]
                 M[r][col] = sz + se * hddr_c[col] if not hddr[col].is_zero() else sz
+        return self._solve_lam(M, rhs)
+
+    def _solve_lam(self, M, rhs):
+        """lam from the equivalent-control system M lam = rhs."""
         if self.nl <= 2:
             return solve(M, rhs)
         try:  # plain elimination first (cheap; M is well conditioned on the paper's arcs)
@@ -312,7 +324,25 @@ class ArcField:
         return solve(M, rhs, self._C)
 
     def velocity(self, x, full: bool = True):
-        """u(x) (flattened), lam, z, e; ``full=False``: z and e only on the edges lam needs."""
+        """u(x) (flattened), lam, z, e; ``full=False``: z and e only on the edges lam needs.
+
+        Evaluated by the arc's straight-line function (nnverify.loop.taylor_fast): the same
+        operations as :meth:`velocity_loops`, bit for bit.
+        """
+        if full:  # events and checks only: not worth a compiled function
+            return self.velocity_loops(x, full)
+        fn = self._vfn.get(full)
+        if fn is None:
+            fn = self._vfn[full] = velocity_function(self, full)
+        sc = self._consts(x)
+        if sc is None:
+            C = self._arb_args
+        else:
+            C = (sc.d2, sc.dl, sc.v0, sc.hdv0, sc.hdd, self.u0, sc.u0, sc.zero)
+        return fn(x, C, self._solve_lam)
+
+    def velocity_loops(self, x, full: bool = True):
+        """:meth:`velocity` by the loops of :meth:`_ze` and :meth:`lam` (the reference)."""
         Z, E = self._ze(x, None if full else self._kz)
         lam = self.lam(Z, E)
         u = [list(v) for v in self.u0]
@@ -399,7 +429,7 @@ class ArcField:
             fs = self.velocity(X, full=False)[0]
             X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([z, f], prec=j + 2))
                  for c, z, f in zip(x0s, zs, fs)]
-        return [[s.coeffs()[k] if k < len(s.coeffs()) else arb(0) for k in range(K + 1)] for s in X]
+        return [_padded(s.coeffs(), K + 1) for s in X]
 
     def apriori(self, x0, h: float):
         """A box B with x0 + [0, h] f(B) inside B (every solution from x0 stays in B on [0, h]),
