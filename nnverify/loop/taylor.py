@@ -32,7 +32,7 @@ import flint
 import numpy as np
 
 from nnverify.tolerances import TAYLOR_BOX_INFLATE
-from nnverify.loop.taylor_fast import velocity_function
+from nnverify.loop.taylor_fast import Plan
 
 arb = flint.arb
 arb_series = flint.arb_series
@@ -227,9 +227,9 @@ class ArcField:
                 a = self.A[i][c]
                 self.gaps.append((i, c, [p - q for p, q in zip(a, s0)], dot(a, a) - dot(s0, s0)))
         self._series_consts: dict = {}
-        self._vfn: dict = {}
-        self._arb_args = (self.d2, [dl for (_i, _a, dl) in self.unk], self.v0, self.hdv0, self.hdd,
-                          self.u0, self.u0, 0)
+        self.dl = [dl for (_i, _a, dl) in self.unk]
+        self._plan = None  # the compiled velocity (full=False) of the arc's shape, on first use
+        self._plan_args: dict = {}
 
     def _consts(self, x):
         """The arc's constants in the scalar type of x: the arbs themselves, or (x series) the
@@ -331,15 +331,30 @@ class ArcField:
         """
         if full:  # events and checks only: not worth a compiled function
             return self.velocity_loops(x, full)
-        fn = self._vfn.get(full)
-        if fn is None:
-            fn = self._vfn[full] = velocity_function(self, full)
+        if not self.nl:
+            return self.velocity_loops(x, full)
+        if self._plan is None:
+            self._plan = Plan(self)
         sc = self._consts(x)
         if sc is None:
-            C = self._arb_args
+            C = self._plan_args.get(None)
+            if C is None:
+                C = self._plan_args[None] = self._plan_consts(self.d2, self.dl, self.v0, self.hdv0, self.hdd, self.u0, 0)
         else:
-            C = (sc.d2, sc.dl, sc.v0, sc.hdv0, sc.hdd, self.u0, sc.u0, sc.zero)
-        return fn(x, C, self._solve_lam)
+            C = self._plan_args.get(id(sc))
+            if C is None:
+                C = self._plan_args[id(sc)] = self._plan_consts(sc.d2, sc.dl, sc.v0, sc.hdv0, sc.hdd, sc.u0, sc.zero)
+        return self._plan(x, C, self._solve_lam)
+
+    def _plan_consts(self, d2, dl, v0, hdv0, hdd, u0, zf):
+        """The constants for the velocity plan: per-edge ones in its local edge order, u0 of the
+        sliding agents in the plan's agent order."""
+        d2l, v0l, hdv0l = self._plan.local(d2, v0, hdv0)
+        agents = []
+        for (i, _a, _d) in self.unk:
+            if i not in agents:
+                agents.append(i)
+        return (d2l, dl, v0l, hdv0l, hdd, [u0[i] for i in agents], zf)
 
     def velocity_loops(self, x, full: bool = True):
         """:meth:`velocity` by the loops of :meth:`_ze` and :meth:`lam` (the reference)."""
