@@ -230,6 +230,7 @@ class ArcField:
         self.dl = [dl for (_i, _a, dl) in self.unk]
         self._plan = None  # the compiled velocity (full=False) of the arc's shape, on first use
         self._plan_args: dict = {}
+        self._rest = [k for k in range(len(self.edges)) if k not in set(self._kz)]
 
     def _consts(self, x):
         """The arc's constants in the scalar type of x: the arbs themselves, or (x series) the
@@ -329,8 +330,6 @@ class ArcField:
         Evaluated by the arc's straight-line function (nnverify.loop.taylor_fast): the same
         operations as :meth:`velocity_loops`, bit for bit.
         """
-        if full:  # events and checks only: not worth a compiled function
-            return self.velocity_loops(x, full)
         if not self.nl:
             return self.velocity_loops(x, full)
         if self._plan is None:
@@ -344,7 +343,12 @@ class ArcField:
             C = self._plan_args.get(id(sc))
             if C is None:
                 C = self._plan_args[id(sc)] = self._plan_consts(sc.d2, sc.dl, sc.v0, sc.hdv0, sc.hdd, sc.u0, sc.zero)
-        return self._plan(x, C, self._solve_lam)
+        u, lam, Z, E = self._plan(x, C, self._solve_lam)
+        if full:  # z and e on the other edges too (the events need them), by the loops
+            Z2, E2 = self._ze(x, self._rest)
+            Z.update(Z2)
+            E.update(E2)
+        return u, lam, Z, E
 
     def _plan_consts(self, d2, dl, v0, hdv0, hdd, u0, zf):
         """The constants for the velocity plan: per-edge ones in its local edge order, u0 of the
@@ -378,6 +382,7 @@ class ArcField:
         u, lam, Z, E = self.velocity(x)
         sc = self._consts(x)
         vals = list(lam)
+        E2: dict = {}
         k = 0
         for i, s in enumerate(self.supports):
             if len(s) > 1:
@@ -393,7 +398,10 @@ class ArcField:
             else:  # cst + series and dc . z coerce the constants (left operand) to series
                 acc, two, dc = sc.gcst[g], sc.two, sc.gdc[g]
             for kk, b in self.inc[i]:
-                t = two * E[kk] * dot(dc, Z[kk])
+                e2 = E2.get(kk)
+                if e2 is None:  # two * e_k is the same product for every gap of the edge
+                    e2 = E2[kk] = two * E[kk]
+                t = e2 * dot(dc, Z[kk])
                 acc = acc + t if b > 0 else acc - t
             vals.append(acc)
         return vals, u, Z, E
