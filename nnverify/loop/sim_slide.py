@@ -101,6 +101,8 @@ class _Arc:
         self.tails = np.ascontiguousarray(self.edges[:, 0])
         self.heads = np.ascontiguousarray(self.edges[:, 1])
         self.rhs1 = np.ones(self.Ssum.shape[0])
+        self._Mt = np.vstack([np.zeros((self.C.shape[0], self.nw)), self.Ssum])
+        self._bt = np.concatenate([np.zeros(self.C.shape[0]), self.rhs1])
         self._M_edges = M_
         # event bookkeeping: actions not in each agent's support
         self.others = [[c for c in range(self.P[i].shape[0]) if c not in self.supports[i]] for i in range(n)]
@@ -131,8 +133,11 @@ class _Arc:
         proj = np.einsum("kc,kcj->kj", Z, self.Ve)  # <z_k, v_k>
         CZ = np.einsum("rkc,kc->rk", self.Cedge, Z)
         CH = self.A0t @ E + 2.0 * (CZ @ proj)  # C H [G | u_fixed]
-        M = np.vstack([CH[:, :-1], self.Ssum])
-        b = np.concatenate([-CH[:, -1], self.rhs1])
+        nc = CH.shape[0]  # [CH[:, :-1]; Ssum] lam = [-CH[:, -1]; 1], filled into copies of templates
+        M = self._Mt.copy()
+        M[:nc] = CH[:, :-1]
+        b = self._bt.copy()
+        np.negative(CH[:, -1], out=b[:nc])
         try:
             return np.linalg.solve(M, b)
         except np.linalg.LinAlgError:
