@@ -15,7 +15,8 @@ results are bit-identical in ball arithmetic; tests/test_taylor_fast.py checks t
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 _CACHE: dict[tuple, Callable[..., Any]] = {}
 
