@@ -311,7 +311,7 @@ class ArcField:
     def _solve_lam(self, M, rhs):
         """lam from the equivalent-control system M lam = rhs."""
         if self.nl <= 2:
-            return solve(M, rhs)
+            return _solve_small(M, rhs)  # what solve() does for n <= 2
         try:  # plain elimination first (cheap; M is well conditioned on the paper's arcs)
             return solve(M, rhs, NO_PRECONDITIONER)
         except Uncertified:
@@ -332,6 +332,23 @@ class ArcField:
         """
         if not self.nl:
             return self.velocity_loops(x, full)
+        C = self._plan_args_for(x)  # makes the plan on first use
+        u, lam, Z, E = self._plan(x, C, self._solve_lam)
+        if full:  # z and e on the other edges too (the events need them), by the loops
+            Z2, E2 = self._ze(x, self._rest)
+            Z.update(Z2)
+            E.update(E2)
+        return u, lam, Z, E
+
+    def _u(self, x):
+        """u(x) alone (as ``velocity(x, full=False)[0]``)."""
+        if not self.nl:
+            return self.velocity_loops(x, False)[0]
+        C = self._plan_args_for(x)
+        return self._plan.raw(x, C, self._solve_lam)[0]
+
+    def _plan_args_for(self, x):
+        """The compiled velocity's constants in the scalar type of x (the plan made on first use)."""
         if self._plan is None:
             self._plan = Plan(self)
         sc = self._consts(x)
@@ -343,12 +360,7 @@ class ArcField:
             C = self._plan_args.get(id(sc))
             if C is None:
                 C = self._plan_args[id(sc)] = self._plan_consts(sc.d2, sc.dl, sc.v0, sc.hdv0, sc.hdd, sc.u0, sc.zero)
-        u, lam, Z, E = self._plan(x, C, self._solve_lam)
-        if full:  # z and e on the other edges too (the events need them), by the loops
-            Z2, E2 = self._ze(x, self._rest)
-            Z.update(Z2)
-            E.update(E2)
-        return u, lam, Z, E
+        return C
 
     def _plan_consts(self, d2, dl, v0, hdv0, hdd, u0, zf):
         """The constants for the velocity plan: per-edge ones in its local edge order, u0 of the
@@ -449,7 +461,7 @@ class ArcField:
         x0s = [arb_series(c) for c in x0]  # what c + series coerces c to (same prec and cap)
         zs = [0 * c for c in x0]
         for j in range(K):
-            fs = self.velocity(X, full=False)[0]
+            fs = self._u(X)
             X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([z, f], prec=j + 2))
                  for c, z, f in zip(x0s, zs, fs)]
         return [_padded(s.coeffs(), K + 1) for s in X]
@@ -458,12 +470,12 @@ class ArcField:
         """A box B with x0 + [0, h] f(B) inside B (every solution from x0 stays in B on [0, h]),
         or None."""
         T = arb(0).union(arb(h))  # [0, h]
-        f0 = self.velocity(x0, full=False)[0]
+        f0 = self._u(x0)
         B = [c + T * f for c, f in zip(x0, f0)]
         for _ in range(6):
             Bi = [b + arb(0, 0.1 * float(b.rad()) + TAYLOR_BOX_INFLATE * (1 + abs(float(b.mid())))) for b in B]
             try:
-                Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi, full=False)[0])]
+                Bn = [c + T * f for c, f in zip(x0, self._u(Bi))]
             except Uncertified:
                 return None
             if all(bi.contains_interior(bn) for bi, bn in zip(Bi, Bn)):

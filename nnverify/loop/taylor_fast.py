@@ -57,11 +57,16 @@ class Plan:
     def __call__(self, x: list, C: tuple, solve_lam: Callable[..., Any]):
         """(u, lam, Z, E) as ArcField.velocity(x, full=False); C = (d2, dl, v0, hdv0, hdd, u0c, zf)
         with d2, v0, hdv0 local (:meth:`local`)."""
+        u, lam, zs, es = self.raw(x, C, solve_lam)
+        return u, lam, dict(zip(self.ks, zs)), dict(zip(self.ks, es))
+
+    def raw(self, x: list, C: tuple, solve_lam: Callable[..., Any]):
+        """As :meth:`__call__` with z and e as lists in local edge order."""
         zs, es, lam, us = self.fn(x, self.xidx, C, solve_lam)
         u = list(self.u0flat)
         for pos, v in zip(self.uidx, us):
             u[pos] = v
-        return u, lam, dict(zip(self.ks, zs)), dict(zip(self.ks, es))
+        return u, lam, zs, es
 
 
 def _dot(a: list[str], b: list[str]) -> str:
