@@ -32,6 +32,7 @@ import flint
 import numpy as np
 
 from nnverify.tolerances import TAYLOR_BOX_INFLATE
+from nnverify.loop.taylor_fast import Plan
 
 arb = flint.arb
 arb_series = flint.arb_series
@@ -41,11 +42,15 @@ def _coeffs(f):
     return f.coeffs() if isinstance(f, arb_series) else [f]
 
 
+def _padded(cs: list[Any], n: int) -> list[Any]:
+    """The coefficient list cs cut or padded with zeros to length n."""
+    return cs[:n] + [arb(0) for _ in range(n - len(cs))]
+
+
 def _nonzero(v) -> bool:
     """v (or its constant term) is certifiably nonzero."""
     if isinstance(v, arb_series):
-        cs = v.coeffs()
-        v = cs[0] if cs else arb(0)
+        v = v[0]  # the constant term (0 for the empty series)
     elif not isinstance(v, arb):
         v = arb(v)
     return bool(v.is_finite()) and not v.contains(0)
@@ -221,17 +226,49 @@ class ArcField:
             for c in watch[i]:
                 a = self.A[i][c]
                 self.gaps.append((i, c, [p - q for p, q in zip(a, s0)], dot(a, a) - dot(s0, s0)))
+        self._series_consts: dict = {}
+        self.dl = [dl for (_i, _a, dl) in self.unk]
+        self._plan = None  # the compiled velocity (full=False) of the arc's shape, on first use
+        self._plan_args: dict = {}
+        self._rest = [k for k in range(len(self.edges)) if k not in set(self._kz)]
+
+    def _consts(self, x):
+        """The arc's constants in the scalar type of x: the arbs themselves, or (x series) the
+        arb_series that python-flint's operators would coerce them to (same precision and cap, so
+        every result is bit-identical; converted once per precision instead of once per op)."""
+        if not isinstance(x[0], arb_series):
+            return None
+        key = (flint.ctx.prec, flint.ctx.cap)
+        c = self._series_consts.get(key)
+        if c is None:
+            S = arb_series
+            c = _SeriesConsts(
+                d2=[S(v) for v in self.d2],
+                dl=[[S(v) for v in dl] for (_i, _a, dl) in self.unk],
+                v0=[[S(v) for v in row] for row in self.v0],
+                hdv0=[[S(v) for v in row] for row in self.hdv0],
+                hdd=[[S(v) for v in row] for row in self.hdd],
+                u0=[[S(v) for v in row] for row in self.u0],
+                gdc=[[S(v) for v in dc] for (_i, _c, dc, _cst) in self.gaps],
+                gcst=[S(cst) for (_i, _c, _dc, cst) in self.gaps],
+                zero=S(0), one=S(1), two=S(2))
+            self._series_consts[key] = c
+        return c
 
     # -- the field ------------------------------------------------------------------------
     def _ze(self, x, ks=None):
         """z_k and e_k (eq:error_vec) for the edges ks (all edges when None), keyed by edge."""
         m = self.m
         Z, E = {}, {}
-        for k in (range(len(self.edges)) if ks is None else ks):
-            p, q = self.edges[k]
-            z = [x[p * m + c] - x[q * m + c] for c in range(m)]
+        sc = self._consts(x)
+        d2 = self.d2 if sc is None else sc.d2
+        edges = self.edges
+        for k in (range(len(edges)) if ks is None else ks):
+            p, q = edges[k]
+            p, q = p * m, q * m
+            z = [x[p + c] - x[q + c] for c in range(m)]
             Z[k] = z
-            E[k] = dot(z, z) - self.d2[k]
+            E[k] = dot(z, z) - d2[k]
         return Z, E
 
     def lam(self, Z, E):
@@ -239,20 +276,28 @@ class ArcField:
         if not self.nl:
             return []
         # each row r halved: sum_k b_ik (e_k <d_r, v_k> / 2 + <d_r, z_k> <z_k, v_k>) = 0 (no factor 2)
-        zd = {(k, l): dot(Z[k], self.unk[l][2]) for k, l in self._kl}  # <z_k, a_l - s0>
-        zv0 = {k: dot(Z[k], self.v0[k]) for k in self._kz}
-        zero = 0 * E[self._kz[0]]
+        # the constants in the scalar type of Z (the same values python-flint would coerce to)
+        sc = self._consts(Z[self._kz[0]])
+        if sc is None:
+            dls, v0, hdv0, hdd = [d for (_j, _a, d) in self.unk], self.v0, self.hdv0, self.hdd
+            zero = 0 * E[self._kz[0]]
+        else:
+            dls, v0, hdv0, hdd = sc.dl, sc.v0, sc.hdv0, sc.hdd
+            zero = sc.zero * E[self._kz[0]]
+        zd = {(k, l): dot(Z[k], dls[l]) for k, l in self._kl}  # <z_k, a_l - s0>
+        zv0 = {k: dot(Z[k], v0[k]) for k in self._kz}
         M = [[zero] * self.nl for _ in range(self.nl)]
         rhs = []
         for r, (i, _a, _dr) in enumerate(self.unk):
             acc = zero
-            hdv = self.hdv0[r]
+            hdv, hdv_c = self.hdv0[r], hdv0[r]
             for k, b in self.inc[i]:
                 t = zd[k, r] * zv0[k]
                 if not hdv[k].is_zero():
-                    t = t + E[k] * hdv[k]
+                    t = t + E[k] * hdv_c[k]
                 acc = acc - t if b > 0 else acc + t  # rhs = -sum
             rhs.append(acc)
+            hddr, hddr_c = self.hdd[r], hdd[r]
             for col, terms in self._cols[r]:
                 se, sz = zero, zero
                 for k, sgn in terms:
@@ -260,9 +305,13 @@ class ArcField:
                         se, sz = se + E[k], sz + zd[k, r] * zd[k, col]
                     else:
                         se, sz = se - E[k], sz - zd[k, r] * zd[k, col]
-                M[r][col] = sz + se * self.hdd[r][col] if not self.hdd[r][col].is_zero() else sz
+                M[r][col] = sz + se * hddr_c[col] if not hddr[col].is_zero() else sz
+        return self._solve_lam(M, rhs)
+
+    def _solve_lam(self, M, rhs):
+        """lam from the equivalent-control system M lam = rhs."""
         if self.nl <= 2:
-            return solve(M, rhs)
+            return _solve_small(M, rhs)  # what solve() does for n <= 2
         try:  # plain elimination first (cheap; M is well conditioned on the paper's arcs)
             return solve(M, rhs, NO_PRECONDITIONER)
         except Uncertified:
@@ -276,28 +325,95 @@ class ArcField:
         return solve(M, rhs, self._C)
 
     def velocity(self, x, full: bool = True):
-        """u(x) (flattened), lam, z, e; ``full=False``: z and e only on the edges lam needs."""
+        """u(x) (flattened), lam, z, e; ``full=False``: z and e only on the edges lam needs.
+
+        Evaluated by the arc's straight-line function (nnverify.loop.taylor_fast): the same
+        operations as :meth:`velocity_loops`, bit for bit.
+        """
+        if not self.nl:
+            return self.velocity_loops(x, full)
+        C = self._plan_args_for(x)  # makes the plan on first use
+        u, lam, Z, E = self._plan(x, C, self._solve_lam)
+        if full:  # z and e on the other edges too (the events need them), by the loops
+            Z2, E2 = self._ze(x, self._rest)
+            Z.update(Z2)
+            E.update(E2)
+        return u, lam, Z, E
+
+    def _u(self, x):
+        """u(x) alone (as ``velocity(x, full=False)[0]``)."""
+        if not self.nl:
+            return self.velocity_loops(x, False)[0]
+        C = self._plan_args_for(x)
+        return self._plan.raw(x, C, self._solve_lam)[0]
+
+    def _plan_args_for(self, x):
+        """The compiled velocity's constants in the scalar type of x (the plan made on first use)."""
+        if self._plan is None:
+            self._plan = Plan(self)
+        sc = self._consts(x)
+        if sc is None:
+            C = self._plan_args.get(None)
+            if C is None:
+                C = self._plan_args[None] = self._plan_consts(self.d2, self.dl, self.v0, self.hdv0, self.hdd, self.u0, 0)
+        else:
+            C = self._plan_args.get(id(sc))
+            if C is None:
+                C = self._plan_args[id(sc)] = self._plan_consts(sc.d2, sc.dl, sc.v0, sc.hdv0, sc.hdd, sc.u0, sc.zero)
+        return C
+
+    def _plan_consts(self, d2, dl, v0, hdv0, hdd, u0, zf):
+        """The constants for the velocity plan: per-edge ones in its local edge order, u0 of the
+        sliding agents in the plan's agent order."""
+        d2l, v0l, hdv0l = self._plan.local(d2, v0, hdv0)
+        agents = []
+        for (i, _a, _d) in self.unk:
+            if i not in agents:
+                agents.append(i)
+        return (d2l, dl, v0l, hdv0l, hdd, [u0[i] for i in agents], zf)
+
+    def velocity_loops(self, x, full: bool = True):
+        """:meth:`velocity` by the loops of :meth:`_ze` and :meth:`lam` (the reference)."""
         Z, E = self._ze(x, None if full else self._kz)
         lam = self.lam(Z, E)
         u = [list(v) for v in self.u0]
-        for lv, (j, _a, dl) in zip(lam, self.unk):
-            u[j] = [u[j][c] + lv * dl[c] for c in range(self.m)]
+        sc = self._consts(x)
+        if sc is None:
+            for lv, (j, _a, dl) in zip(lam, self.unk):
+                u[j] = [u[j][c] + lv * dl[c] for c in range(self.m)]
+        else:  # u0 arb + series coerces u0 to its series; the later sums are series + series
+            moved = set()
+            for lv, (j, _a, _dl), dl in zip(lam, self.unk, sc.dl):
+                base = u[j] if j in moved else sc.u0[j]
+                u[j] = [base[c] + lv * dl[c] for c in range(self.m)]
+                moved.add(j)
         return [c for v in u for c in v], lam, Z, E
 
     def events(self, x):
         """Event function values (positive inside the arc): weights, then watched gaps."""
         u, lam, Z, E = self.velocity(x)
+        sc = self._consts(x)
         vals = list(lam)
+        E2: dict = {}
         k = 0
         for i, s in enumerate(self.supports):
             if len(s) > 1:
-                w0 = 1 - sum(lam[k:k + len(s) - 1], 0 * lam[0])
+                if sc is None:
+                    w0 = 1 - sum(lam[k:k + len(s) - 1], 0 * lam[0])
+                else:
+                    w0 = sc.one - sum(lam[k:k + len(s) - 1], sc.zero * lam[0])
                 vals.append(w0)
                 k += len(s) - 1
-        for i, c, dc, cst in self.gaps:
-            acc = cst
+        for g, (i, c, dc, cst) in enumerate(self.gaps):
+            if sc is None:
+                acc, two = cst, 2
+            else:  # cst + series and dc . z coerce the constants (left operand) to series
+                acc, two, dc = sc.gcst[g], sc.two, sc.gdc[g]
             for kk, b in self.inc[i]:
-                t = 2 * E[kk] * dot(dc, Z[kk])
+                e2 = E2.get(kk)
+                if e2 is None:  # two * e_k is the same product for every gap of the edge
+                    e2 = E2[kk] = two * E[kk]
+                t = e2 * dot(dc, Z[kk])
                 acc = acc + t if b > 0 else acc - t
             vals.append(acc)
         return vals, u, Z, E
@@ -342,22 +458,24 @@ class ArcField:
     def taylor(self, x0, K: int):
         """Taylor coefficients (orders 0..K) in t of the solutions through the ball x0."""
         X = [arb_series([c], prec=1) for c in x0]
+        x0s = [arb_series(c) for c in x0]  # what c + series coerces c to (same prec and cap)
+        zs = [0 * c for c in x0]
         for j in range(K):
-            fs = self.velocity(X, full=False)[0]
-            X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([0 * c, f], prec=j + 2))
-                 for c, f in zip(x0, fs)]
-        return [[s.coeffs()[k] if k < len(s.coeffs()) else arb(0) for k in range(K + 1)] for s in X]
+            fs = self._u(X)
+            X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([z, f], prec=j + 2))
+                 for c, z, f in zip(x0s, zs, fs)]
+        return [_padded(s.coeffs(), K + 1) for s in X]
 
     def apriori(self, x0, h: float):
         """A box B with x0 + [0, h] f(B) inside B (every solution from x0 stays in B on [0, h]),
         or None."""
         T = arb(0).union(arb(h))  # [0, h]
-        f0 = self.velocity(x0, full=False)[0]
+        f0 = self._u(x0)
         B = [c + T * f for c, f in zip(x0, f0)]
         for _ in range(6):
             Bi = [b + arb(0, 0.1 * float(b.rad()) + TAYLOR_BOX_INFLATE * (1 + abs(float(b.mid())))) for b in B]
             try:
-                Bn = [c + T * f for c, f in zip(x0, self.velocity(Bi, full=False)[0])]
+                Bn = [c + T * f for c, f in zip(x0, self._u(Bi))]
             except Uncertified:
                 return None
             if all(bi.contains_interior(bn) for bi, bn in zip(Bi, Bn)):
@@ -416,6 +534,23 @@ def _proposal(coef, K: int, tol: float) -> float:
     lo = next((k for k, v in enumerate(mags, start=1) if v > 0.0), K)
     rho = (mags[lo - 1] / top) ** (1.0 / (K - lo)) if K > lo else 1.0
     return PROPOSAL_FACTOR * (tol * rho / top) ** (1.0 / (K + 1))  # c_{K+1} ~ c_K / rho
+
+
+@dataclass
+class _SeriesConsts:
+    """An arc's constants as arb_series at one (precision, cap); see ArcField._consts."""
+
+    d2: list
+    dl: list
+    v0: list
+    hdv0: list
+    hdd: list
+    u0: list
+    gdc: list
+    gcst: list
+    zero: Any
+    one: Any
+    two: Any
 
 
 @dataclass
