@@ -21,6 +21,7 @@ import flint
 import numpy as np
 
 from nnverify.bounds.wc_cells import CellData, cell_data
+from nnverify.bounds.wc_local import quiet_highs
 from nnverify.errors import InvalidInput, NotCertified, SolverFailure
 from nnverify.loop.graphs import as_graph
 from nnverify.loop.system import System
@@ -109,22 +110,10 @@ class SparsePsi:
     def _model(self):
         if self._highs is not None:
             return self._highs
-        import os
-        import sys
-
         import highspy
         import scipy.sparse as sps
 
-        sys.stdout.flush()
-        saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, 1)
-        try:
-            h = highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-            os.close(devnull)
-        h.setOptionValue("output_flag", False)
+        h = quiet_highs()
         N, m = self.n_agents, self.dimension
         rr, cc, vv, up = [], [], [], []
         r = 0

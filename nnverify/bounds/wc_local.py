@@ -18,26 +18,31 @@ from nnverify.bounds.wc_problem import PsiProblem
 _HIGHS = None
 
 
+def quiet_highs():
+    """A fresh HiGHS instance with its output off (the constructor prints a banner on fd 1)."""
+    import os
+    import sys
+
+    import highspy
+
+    sys.stdout.flush()
+    saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        h = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 def _highs():
-    """One quiet HiGHS instance per process (its constructor prints a banner on fd 1)."""
+    """One quiet HiGHS instance per process."""
     global _HIGHS
     if _HIGHS is None:
-        import os
-        import sys
-
-        import highspy
-
-        sys.stdout.flush()
-        saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, 1)
-        try:
-            h = highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-            os.close(devnull)
-        h.setOptionValue("output_flag", False)
-        _HIGHS = h
+        _HIGHS = quiet_highs()
     return _HIGHS
 
 
