@@ -18,6 +18,7 @@ from nnverify.certify.delta import verify_polar_certificate
 from nnverify.errors import NotCertified
 from nnverify.numbers.exact import is_rational, to_exact, to_float, to_fmpq, to_sympy
 from nnverify.numbers.sign import exact_sign
+from nnverify.numbers.surd import Deferred, raw_field
 
 __all__ = ["check"]
 
@@ -123,7 +124,8 @@ def _check_holds(U, result, cert, pts, m) -> str | None:
 def _check_margin(U, result, pts) -> str | None:
     """margin^2 * max{||x||^2 : <u_j, x> <= 1} = 1, through core-B's polar-hull verifier."""
     cert = result.margin_certificate
-    if cert is None or result.margin_exact is None:
+    raw = raw_field(result, "margin_exact")  # a deferred closed form is checked without sympy
+    if cert is None or raw is None:
         # float sets report a float margin by design; exact data must prove the margin it reports
         reported = isinstance(result.margin, float) and math.isfinite(result.margin)
         if result.holds and reported and getattr(U, "exact_points", None) is not None:
@@ -135,9 +137,13 @@ def _check_margin(U, result, pts) -> str | None:
         v2 = verify_polar_certificate([list(r) for r in pts[1:]], cert, form="points")
     except NotCertified as exc:
         return f"margin certificate rejected: {exc}"
-    if exact_sign(to_exact(to_sympy(result.margin_exact) ** 2) * to_exact(v2) - 1) != 0:
+    if isinstance(raw, Deferred):  # margin_exact = sqrt(s) exactly, s = raw.square() rational
+        sq, mf = raw.square(), raw.to_float()
+    else:
+        sq, mf = to_sympy(result.margin_exact) ** 2, to_float(result.margin_exact)
+    if exact_sign(to_exact(sq) * to_exact(v2) - 1) != 0:
         return "margin_exact is not 1 / max ||x|| over the polar of conv(U)"
-    if abs(result.margin - to_float(result.margin_exact)) > REPORTED_FLOAT_RTOL * max(1.0, abs(result.margin)):
+    if abs(result.margin - mf) > REPORTED_FLOAT_RTOL * max(1.0, abs(result.margin)):
         return "float margin differs from margin_exact"
     return None
 

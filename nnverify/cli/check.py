@@ -13,7 +13,7 @@ import sys
 from typing import Any
 
 from nnverify.cli.common import EXIT_FAILS, EXIT_OK, emit_json, fmt, show_progress
-from nnverify.numbers.exact import to_sympy
+from nnverify.numbers.surd import exact_text
 from nnverify.progress import phase
 from nnverify import __version__
 from nnverify.geometry.actionset import load_action_set
@@ -29,11 +29,10 @@ def add_parser(parser: argparse.ArgumentParser) -> None:
                         help="LP solver guiding the exact (A1) decision (default auto = highs)")
 
 
-def _exact_str(x: Any) -> str | None:
-    if x is None:
-        return None
-
-    return str(to_sympy(x))
+def _field_str(obj: Any, name: str) -> str | None:
+    """The text of an exact result field (its sympy form), without importing sympy when the
+    field holds a deferred closed form whose text is decidable directly."""
+    return exact_text(obj, name)
 
 
 def analyse(path: str, *, solver: str = "auto") -> tuple[dict[str, Any], Any]:
@@ -58,7 +57,7 @@ def analyse(path: str, *, solver: str = "auto") -> tuple[dict[str, Any], Any]:
         "file": str(path),
         "arithmetic": U.arithmetic,
         "input_points": sum(len(ix) for ix in U.input_indices),
-        "a1_margin_exact": _exact_str(r.margin_exact),
+        "a1_margin_exact": _field_str(r, "margin_exact"),
         "a1_certified": True,
         "delta_certified": None,
     }
@@ -69,7 +68,7 @@ def analyse(path: str, *, solver: str = "auto") -> tuple[dict[str, Any], Any]:
         verify_delta_certificate(U, d.certificate)  # raises NotCertified if it does not re-verify
         payload.update(
             delta=float(d.value),
-            delta_exact=_exact_str(d.exact),
+            delta_exact=_field_str(d, "exact"),
             argmax_vertex=[float(c) for c in d.argmax],
             cell_vertices=[[float(c) for c in v] for v in d.vertices],
             delta_certified=True,

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 import numpy as np
 from nnverify.errors import InvalidInput
+from nnverify.numbers.surd import DeferredField
 
 
 
@@ -94,7 +95,7 @@ class DeltaResult(PolarMax):
         certificate is flagged likewise).
     """
 
-    exact: Any
+    exact: Any = DeferredField()  # a sympy expression, built on first access (numbers/surd.py)
     action_indices: tuple[int, ...]
 
 
@@ -163,7 +164,7 @@ class A1Result:
 
     holds: bool
     margin: float
-    margin_exact: Any
+    margin_exact: Any = DeferredField()  # a sympy expression, built on first access (numbers/surd.py)
     spanning_subset: tuple[int, ...] | None
     spanning_subset_input: tuple[int, ...] | None
     separating_direction: np.ndarray | None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+import flint
 import numpy as np
 
 from nnverify.errors import CertificateRejected, NotCertified
@@ -27,6 +28,7 @@ from nnverify.geometry._types import UnboundedCell
 from nnverify.geometry.assumption_exact import rank
 from nnverify.geometry._types import A1Certificate, A1Result
 from nnverify.numbers.exact import fmpq_from_float
+from nnverify.numbers.surd import Deferred
 import nnverify.geometry.ppl as ppl
 import nnverify.geometry.ppl_lp as ppl_lp
 
@@ -55,11 +57,11 @@ def _unit(c) -> np.ndarray:
 
 
 def _margin(U, rows, holds: bool, exact: bool):
-    """(margin float, margin exact, polar certificate) through core-B's max_norm_polar."""
-    import sympy as sp
-
+    """(margin float, margin exact, polar certificate) through core-B's max_norm_polar.  The
+    exact margin of rational data is a :class:`~nnverify.numbers.surd.Deferred` (the result
+    field builds the sympy expression on first access)."""
     if not holds:
-        return 0.0, (sp.Integer(0) if exact else None), None
+        return 0.0, (Deferred("sqrt", 0) if exact else None), None
 
     try:
         res = max_norm_polar(rows, exact=exact, where=U.label)
@@ -69,7 +71,11 @@ def _margin(U, rows, holds: bool, exact: bool):
         return None
     value = 1.0 / res.value
     ex = None
-    if exact and res.exact is not None:
+    if exact and isinstance(res.value_sq_exact, flint.fmpq):
+        ex = Deferred("inv_sqrt", res.value_sq_exact)
+    elif exact and res.exact is not None:
+        import sympy as sp
+
         ex = sp.radsimp(1 / res.exact) if res.exact.is_Pow and res.exact.base.is_Rational else 1 / res.exact
     return value, ex, (res.certificate if exact else res)
 

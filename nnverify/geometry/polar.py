@@ -25,6 +25,7 @@ from nnverify.geometry.polar_core import solve_exact, solve_float
 from nnverify.numbers.exact import to_float
 from nnverify.numbers.exact import to_exact, to_sympy
 from nnverify.numbers.field import unify
+from nnverify.numbers.surd import Deferred, DeferredField
 from nnverify.numbers.backends import make_arith
 from nnverify.geometry._types import PolarMax, UnboundedCell
 
@@ -65,7 +66,7 @@ class PolarMaxResult(PolarMax):
         True if some sign of a non-algebraic constant was decided by high-precision evaluation.
     """
 
-    exact: Any
+    exact: Any = DeferredField()  # a sympy expression, built on first access (numbers/surd.py)
     active: tuple[int, ...]
 
 
@@ -196,9 +197,13 @@ def _wrap(core) -> PolarMaxResult:
 
 
 def _closed_form(vsq: Any):
-    """sqrt of an exact square as a simplified sympy expression (None for None)."""
+    """sqrt of an exact square as a simplified sympy expression (None for None); for a
+    rational, a :class:`~nnverify.numbers.surd.Deferred` that the result fields turn into the
+    same expression on first access (sympy is imported only then)."""
     if vsq is None:
         return None
+    if isinstance(vsq, flint.fmpq):
+        return Deferred("sqrt", vsq)
     import sympy as sp
 
 
