@@ -12,7 +12,8 @@ import flint
 import numpy as np
 
 from nnverify.certify._types import PolarCertificate
-from nnverify.certify.family_int import check_int_family, int_normals, int_rows, max_norm_sq_int
+from nnverify.certify.family_int import IntRows, check_int_family, int_normals, int_rows, max_norm_sq_int
+from nnverify.certify.family_small import SMALL_FAMILY_ENTRIES, check_small_family, small_rows
 from nnverify.errors import CertificateRejected
 
 __all__ = ["face_ridges_rational", "verify_rational"]
@@ -34,15 +35,14 @@ def verify_rational(certificate: PolarCertificate, index, exact_row, q_of, conv,
         return None
     if not normals:
         raise CertificateRejected("certificate: the certificate lists no facet")
-    keys = np.asarray(index, dtype=np.int64)
 
     def local(faces_in):
         return {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in (faces_in or {}).items()}
 
     faces, memo = local(certificate.faces), {}
-    check_int_family(R, keys, N, [T for _, T in certificate.facets], m, "certificate",
-                     lambda k, T: recurse(T, faces, q_of, memo, f"certificate: facet {k}"),
-                     closure=certificate.dual is None)
+    _family(R, index, N, [T for _, T in certificate.facets], m, "certificate",
+            lambda k, T: recurse(T, faces, q_of, memo, f"certificate: facet {k}"),
+            closure=certificate.dual is None)
     if certificate.dual is not None:
         # dual proof: conv(A) (A = listed normals) has facets with normals q_j, so
         # {q : <a, q> <= 1, a in A} = conv{q_j} = conv(Q) and A is every vertex of P; the
@@ -60,9 +60,8 @@ def verify_rational(certificate: PolarCertificate, index, exact_row, q_of, conv,
                 acache[k] = tuple(map(conv, normals[k]))
             return acache[k]
 
-        check_int_family(N, np.arange(N.n, dtype=np.int64), R.take(sel), [S for _, S in certificate.dual], m,
-                         "certificate (dual)",
-                         lambda k, T: recurse(T, dfaces, a_of, dmemo, f"certificate (dual): facet {k}"))
+        _family(N, range(N.n), R.take(sel), [S for _, S in certificate.dual], m, "certificate (dual)",
+                lambda k, T: recurse(T, dfaces, a_of, dmemo, f"certificate (dual): facet {k}"))
     best = max_norm_sq_int(N)
     if not (0 <= certificate.argmax < N.n):
         raise CertificateRejected("the certificate's argmax index is out of range")
@@ -96,11 +95,28 @@ def face_ridges_rational(T, claimed, faces, q_of, memo: dict, where: str, recurs
     normals = [b for b, _ in claimed]
     if any(len(b) != len(K) for b in normals):
         raise CertificateRejected(f"{where} > face {T[:6]}...: a local normal has the wrong length")
+    claims = [S for _, S in claimed]
+    here = f"{where} > face {T[:6]}..."
+
+    def ridges_of(k, S):
+        return recurse(S, faces, q_of, memo, f"{here}: facet {k}")
+
     try:
+        if len(T) * len(normals) * len(K) <= SMALL_FAMILY_ENTRIES:  # a small face: Python integers
+            (A, b), (E, d) = small_rows(Y), small_rows(normals)
+            check_small_family(A, b, T, E, d, claims, len(K), here, ridges_of)
+            return [tuple(sorted(S)) for S in claims]
         N = int_normals(normals, len(K))
     except TypeError:
         return None
-    check_int_family(int_rows(Y, len(K), voronoi=False), np.asarray(T, dtype=np.int64), N, [S for _, S in claimed],
-                     len(K), f"{where} > face {T[:6]}...",
-                     lambda k, S: recurse(S, faces, q_of, memo, f"{where} > face {T[:6]}...: facet {k}"))
-    return [tuple(sorted(S)) for _, S in claimed]
+    check_int_family(int_rows(Y, len(K), voronoi=False), np.asarray(T, dtype=np.int64), N, claims, len(K), here,
+                     ridges_of)
+    return [tuple(sorted(S)) for S in claims]
+
+
+def _family(R: IntRows, keys, N: IntRows, claims, m: int, where: str, ridges_of, *, closure: bool = True) -> None:
+    """The family check on integer rows: Python integers for a small family, else batched."""
+    if R.n * N.n * m <= SMALL_FAMILY_ENTRIES:
+        check_small_family(R.A, R.b, list(keys), N.A, N.b, claims, m, where, ridges_of, closure=closure)
+        return
+    check_int_family(R, np.asarray(keys, dtype=np.int64), N, claims, m, where, ridges_of, closure=closure)

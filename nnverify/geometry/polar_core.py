@@ -241,7 +241,8 @@ class _Tagged:
 
 def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str, k: int, vsq):
     """PolarCertificate from PPL's vertices: primal when conv(Q) is simplicial, else dual when
-    conv(vertices) is, else primal with the face lists of the non-simplicial facets."""
+    conv(vertices) is, else the side whose non-simplicial facets carry fewer points beyond m,
+    with the face lists of those facets."""
 
     m = len(G[0])
     facets = tuple(zip(verts, labeled))  # labels increase with the positions: tight sets stay sorted
@@ -255,7 +256,10 @@ def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str,
             dual = tuple((idx[j], tuple(S)) for j, S in facet_rows)
             dual_faces = {}
             how = "dual, conv(vertices) simplicial"
-        elif len(dbig) < len(big):
+        elif sum(len(S) - m for S in dbig) < sum(len(T) - m for T in big):
+            # the side with fewer surplus points on its non-simplicial facets: their face
+            # lattices are what costs (cdd's project1: 96 primal surplus points, 324 face lists;
+            # 552 dual ones, 880 face lists)
             dual = tuple((idx[j], tuple(S)) for j, S in facet_rows)
             dual_faces = _ppl_faces.face_lists(dbig, lambda t: verts[t], m)
             how = f"dual, {len(dual_faces)} face lists"
