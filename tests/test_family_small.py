@@ -5,6 +5,7 @@ certificates, and closed cases of each rejection."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import flint
 import numpy as np
@@ -28,11 +29,11 @@ def _cross(m, a=6):
 def _tampered(draw):
     m = draw(st.integers(3, 4))
     extra = draw(st.lists(st.tuples(*[st.integers(-5, 5)] * m), max_size=8))
-    cube = draw(st.booleans())  # cube corners give non-simplicial facets (face lists)
-    pts = _cross(m) + [list(p) for p in extra] + ([[s1 * 3, s2 * 3] + [3] * (m - 2) for s1 in (1, -1) for s2 in (1, -1)] if cube else [])
+    c = draw(st.sampled_from([0, 2, 3, 6]))  # cube corners: non-simplicial facets (primal or dual face lists)
+    pts = _cross(m) + [list(p) for p in extra] + ([list(v) for v in itertools.product((c, -c), repeat=m)] if c else [])
     U = action_set(pts)
     cert = delta(U, exact=True).certificate
-    how = draw(st.sampled_from(["none", "drop", "normal", "tight", "dup", "face"]))
+    how = draw(st.sampled_from(["none", "drop", "normal", "tight", "dup", "face", "dual_face"]))
     k = draw(st.integers(0, len(cert.facets) - 1))
     a, T = cert.facets[k]
     if how == "drop":
@@ -49,6 +50,12 @@ def _tampered(draw):
         faces = dict(cert.faces)
         faces[key] = faces[key][:-1]
         cert = dataclasses.replace(cert, faces=faces)
+    elif how == "dual_face" and cert.dual_faces:
+        key = sorted(cert.dual_faces)[k % len(cert.dual_faces)]
+        faces = dict(cert.dual_faces)
+        b, S = faces[key][0]
+        faces[key] = ((b, S[:-1]),) + tuple(faces[key][1:])
+        cert = dataclasses.replace(cert, dual_faces=faces)
     return U, cert
 
 
