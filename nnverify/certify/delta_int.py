@@ -11,6 +11,7 @@ from __future__ import annotations
 import flint
 import numpy as np
 
+from nnverify.certify._rows import FacetList, RationalRows
 from nnverify.certify._types import PolarCertificate
 from nnverify.certify.family_int import IntRows, check_int_family, int_normals, int_rows, max_norm_sq_int
 from nnverify.certify.family_small import SMALL_FAMILY_ENTRIES, check_small_family, small_rows
@@ -24,23 +25,27 @@ def verify_rational(certificate: PolarCertificate, index, exact_row, q_of, conv,
     data and the normals are turned into integers once, the dual family reuses both (its
     points are the normals, its normals the q_j of the data).  None when a number is not an
     fmpq or int (the generic path converts it)."""
-    for k, (a, _) in enumerate(certificate.facets):
-        if len(a) != m:
-            raise CertificateRejected(f"certificate: facet {k} has a normal of length {len(a)}, expected {m}")
-    normals = [a for a, _ in certificate.facets]
+    stored = isinstance(certificate.facets, FacetList) and isinstance(certificate.facets.normals, RationalRows)
+    if stored:  # the normals as integers already (numerators, divisors): read, not converted
+        normals, claims = certificate.facets.normals, list(certificate.facets.tights)
+    else:
+        for k, (a, _) in enumerate(certificate.facets):
+            if len(a) != m:
+                raise CertificateRejected(f"certificate: facet {k} has a normal of length {len(a)}, expected {m}")
+        normals, claims = [a for a, _ in certificate.facets], [T for _, T in certificate.facets]
     try:
         R = int_rows([exact_row(j) for j in index], m, voronoi=form == "voronoi")
-        N = int_normals(normals, m)
+        N = _stored_normals(normals, m) if stored else int_normals(normals, m)
     except TypeError:
         return None
-    if not normals:
+    if not len(normals):
         raise CertificateRejected("certificate: the certificate lists no facet")
 
     def local(faces_in):
         return {tuple(sorted(k)): [(tuple(conv(c) for c in b), tuple(S)) for b, S in v] for k, v in (faces_in or {}).items()}
 
     faces, memo = local(certificate.faces), {}
-    _family(R, index, N, [T for _, T in certificate.facets], m, "certificate",
+    _family(R, index, N, claims, m, "certificate",
             lambda k, T: recurse(T, faces, q_of, memo, f"certificate: facet {k}"),
             closure=certificate.dual is None)
     if certificate.dual is not None:
@@ -71,6 +76,28 @@ def verify_rational(certificate: PolarCertificate, index, exact_row, q_of, conv,
     if conv(certificate.value_sq) != best:
         raise CertificateRejected("the certificate's value does not equal the largest squared norm of the vertices")
     return best
+
+
+def _stored_normals(rows: RationalRows, m: int) -> IntRows:
+    """The normals e_k / d_k of a :class:`RationalRows` as :class:`IntRows`, after checking
+    their shape and d_k > 0 (TypeError for entries that are not integers)."""
+    got = rows.int64()
+    if got is not None:
+        E, d = got
+        if E.ndim != 2 or E.shape != (d.shape[0], m) or d.ndim != 1:
+            raise CertificateRejected(f"certificate: the stored normals do not have shape (F, {m})")
+        if d.size and int(d.min()) <= 0:
+            raise CertificateRejected("certificate: a stored normal has a divisor <= 0")
+        return IntRows(None, None, m, E, d)
+    E, d = rows.int_lists()
+    if len(E) != len(d):
+        raise CertificateRejected("certificate: the stored normals and divisors differ in number")
+    for k, e in enumerate(E):
+        if len(e) != m:
+            raise CertificateRejected(f"certificate: facet {k} has a normal of length {len(e)}, expected {m}")
+    if any(x <= 0 for x in d):
+        raise CertificateRejected("certificate: a stored normal has a divisor <= 0")
+    return IntRows(E, d, m)
 
 
 def face_ridges_rational(T, claimed, faces, q_of, memo: dict, where: str, recurse):

@@ -15,6 +15,7 @@ import numpy as np
 
 import nnverify.geometry.ppl as _ppl
 import nnverify.geometry.ppl_faces as _ppl_faces
+from nnverify.certify._rows import FacetList, RationalRows
 from nnverify.certify.delta import PolarCertificate, PolygonCertificate
 from nnverify.geometry._types import PolarMax, UnboundedCell
 from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
@@ -196,8 +197,9 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str, ints: tuple
                                 "half-space through 0), so the cell is unbounded: it contains the ray with direction "
                                 f"({', '.join(f'{c:.6g}' for c in ray)}) (exact)")
     m = len(G[0])
-    verts, tight, labeled = list(res.vertices), list(res.tight), list(res.tight_labels)
+    verts, tight, labeled = res.vertices, list(res.tight), list(res.tight_labels)
     if m == 2:  # counter-clockwise by exact angle
+        verts = list(verts)
         order = [f.k for f in _ccw([_Tagged(v, k) for k, v in enumerate(verts)], make_arith("rational"))]
         pos = {k: i for i, k in enumerate(order)}
         verts = [verts[k] for k in order]
@@ -222,7 +224,7 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str, ints: tuple
         argmax_exact=verts[k],
         argmax_index=k,
         vertices=V,
-        vertices_exact=tuple(verts),
+        vertices_exact=verts if isinstance(verts, RationalRows) else tuple(verts),
         facets=facet_sets,
         active=tuple(sorted(idx[j] for j in res.active)),
         certificate=cert,
@@ -245,7 +247,8 @@ def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str,
     with the face lists of those facets."""
 
     m = len(G[0])
-    facets = tuple(zip(verts, labeled))  # labels increase with the positions: tight sets stay sorted
+    # labels increase with the positions: tight sets stay sorted; PPL's integers kept as such
+    facets = FacetList(verts, labeled) if isinstance(verts, RationalRows) else tuple(zip(verts, labeled))
     big = [T for T in tight if len(T) > m]
     dual = dual_faces = None
     faces: dict = {}

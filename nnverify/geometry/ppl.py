@@ -28,6 +28,7 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.certify._rows import RationalRows
 from nnverify.tolerances import ARGMAX_PREFILTER_RTOL
 
 __all__ = [
@@ -70,8 +71,9 @@ class PplPolar:
 
     Attributes
     ----------
-    vertices : list of tuple of fmpq
-        Vertices of P (= facet normals a_F of conv(Q), Q = {g_j / h_j}), in PPL's order.
+    vertices : RationalRows
+        Vertices of P (= facet normals a_F of conv(Q), Q = {g_j / h_j}), in PPL's order: a
+        sequence of fmpq tuples kept as PPL's integers (numerators, divisors).
     tight : list of tuple of int
         For vertex k, the rows j (positions) with <g_j, a_k> = h_j, sorted.
     active : tuple of int
@@ -242,16 +244,6 @@ def _as_int64(vals: list[int]) -> np.ndarray | None:
         return None
 
 
-def _fmpq_rows(E: list[int], d: list[int], m: int) -> list[tuple]:
-    """The rows e_k / d_k (E flat, row-major) as fmpq tuples (flint's matrix division)."""
-    F = len(d)
-    if F and len(set(d)) == 1:
-        flat = (flint.fmpq_mat(flint.fmpz_mat(F, m, E)) / d[0]).entries()
-    else:
-        flat = [flint.fmpq(x, d[i // m]) for i, x in enumerate(E)]
-    return [tuple(flat[i:i + m]) for i in range(0, F * m, m)]
-
-
 def _pairs(A: list[list[int]], b: list[int], E: list[int], d: list[int], m: int) -> tuple[np.ndarray, np.ndarray]:
     """All (vertex k, row j) with a_j . e_k = b_j d_k, sorted by k then j (exact integers)."""
     n, F = len(A), len(d)
@@ -333,7 +325,6 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any], *, ints: tuple | None = 
     F = len(d)
     ks, js = _pairs(A, b, E, d, m)
     tight = _groups(ks, js, F)
-    verts = _fmpq_rows(E, d, m)
     first: dict[tuple, int] = {}
     active = []
     for j in range(n):  # rows are primitive, as are PPL's constraints: equal keys, equal facets
@@ -347,6 +338,11 @@ def polar(G: Sequence[Sequence[Any]], h: Sequence[Any], *, ints: tuple | None = 
     on = _groups(js[o], ks[o], n)
     facet_rows = tuple((j, tuple(on[j])) for j in sorted(first.values()))
     En = _as_int64(E)
+    dn = _as_int64(d)
+    if En is not None and dn is not None:  # the vertices stay integers (fmpq tuples made on access)
+        verts = RationalRows(En.reshape(F, m), dn, m)
+    else:
+        verts = RationalRows([E[i:i + m] for i in range(0, F * m, m)], list(d), m)
     if En is not None and F and int(np.abs(En).max()) < (1 << 53) and max(d) < (1 << 53):
         Vf = En.reshape(F, m).astype(float) / np.array(d, dtype=float)[:, None]
     else:
