@@ -111,16 +111,19 @@ def face_ridges_rational(T, claimed, faces, q_of, memo: dict, where: str, recurs
         Q = flint.fmpq_mat(len(T), m, [c for r in q for c in r])
     except TypeError:
         return None
-    Dm = flint.fmpq_mat(len(T) - 1, m, [Q[i, k] - Q[0, k] for i in range(1, len(T)) for k in range(m)])
-    R, rk = Dm.rref()
+    t = len(T)
+    # differences q_i - q_0 (rows 1..t-1) and the centred chart, as products of exact matrices
+    diff = flint.fmpz_mat(t - 1, t, [(-1 if c == 0 else int(c == i + 1)) for i in range(t - 1) for c in range(t)])
+    R, rk = (flint.fmpq_mat(diff) * Q).rref()
     K = [next(c for c in range(m) if R[i, c] != 0) for i in range(rk)]
     if len(K) < 2:
         return None
-    cnt = flint.fmpq(len(T))
-    cen = [sum((Q[i, k] for i in range(len(T))), flint.fmpq(0)) / cnt for k in K]
-    Y = [tuple(Q[i, k] - c for k, c in zip(K, cen)) for i in range(len(T))]
+    dim = len(K)
+    sel = flint.fmpz_mat(m, dim, [int(K[c] == r) for r in range(m) for c in range(dim)])
+    centre = flint.fmpz_mat(t, t, [t * int(i == j) - 1 for i in range(t) for j in range(t)])
+    Ym = flint.fmpq_mat(centre) * (Q * flint.fmpq_mat(sel)) / t  # row i: q_i[K] - centroid[K]
     normals = [b for b, _ in claimed]
-    if any(len(b) != len(K) for b in normals):
+    if any(len(b) != dim for b in normals):
         raise CertificateRejected(f"{where} > face {T[:6]}...: a local normal has the wrong length")
     claims = [S for _, S in claimed]
     here = f"{where} > face {T[:6]}..."
@@ -129,15 +132,19 @@ def face_ridges_rational(T, claimed, faces, q_of, memo: dict, where: str, recurs
         return recurse(S, faces, q_of, memo, f"{here}: facet {k}")
 
     try:
-        if len(T) * len(normals) * len(K) <= SMALL_FAMILY_ENTRIES:  # a small face: Python integers
-            (A, b), (E, d) = small_rows(Y), small_rows(normals)
-            check_small_family(A, b, T, E, d, claims, len(K), here, ridges_of)
+        if t * len(normals) * dim <= SMALL_FAMILY_ENTRIES:  # a small face: Python integers
+            C, D = Ym.numer_denom()  # y_i = C_i / D
+            ent = list(map(int, C.entries()))
+            E, d = small_rows(normals)
+            check_small_family([ent[i * dim:(i + 1) * dim] for i in range(t)], [int(D)] * t, T, E, d, claims, dim,
+                               here, ridges_of)
             return [tuple(sorted(S)) for S in claims]
-        N = int_normals(normals, len(K))
+        N = int_normals(normals, dim)
     except TypeError:
         return None
-    check_int_family(int_rows(Y, len(K), voronoi=False), np.asarray(T, dtype=np.int64), N, claims, len(K), here,
-                     ridges_of)
+    ye = Ym.entries()
+    Y = [tuple(ye[i * dim:(i + 1) * dim]) for i in range(t)]
+    check_int_family(int_rows(Y, dim, voronoi=False), np.asarray(T, dtype=np.int64), N, claims, dim, here, ridges_of)
     return [tuple(sorted(S)) for S in claims]
 
 

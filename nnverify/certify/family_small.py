@@ -70,19 +70,22 @@ def check_small_family(A: list[list[int]], b: list[int], keys: Sequence[int], E:
         raise CertificateRejected(f"{where}: the certificate lists no facet")
     if any(x <= 0 for x in b) or any(x <= 0 for x in d):
         raise CertificateRejected(f"{where}: a right-hand side or a denominator is not positive")
-    tights: list[tuple] = []
-    for k in range(F):
-        e, dk = E[k], d[k]
+    for k, e in enumerate(E):
         if len(e) != m:
             raise CertificateRejected(f"{where}: facet {k} has a normal of length {len(e)}, expected {m}")
-        tight = []
-        for j, a in enumerate(A):
-            s = sum(x * y for x, y in zip(a, e)) - b[j] * dk
-            if s > 0:
-                raise CertificateRejected(f"{where}: facet {k}: point {keys[j]} lies strictly outside the claimed facet")
-            if s == 0:
-                tight.append(keys[j])
-        T = tuple(tight)
+    n = len(A)
+    if any(len(a) != m for a in A) or len(b) != n or len(keys) != n or len(d) != F:
+        raise CertificateRejected(f"{where}: the data or the normals have inconsistent sizes")
+    # Z[k, j] = e_k . a_j - d_k b_j (flint's exact integer matrices, row-major in k then j)
+    Em, Am = flint.fmpz_mat(F, m, [x for e in E for x in e]), flint.fmpz_mat(n, m, [x for a in A for x in a])
+    Z = list(map(int, (Em * Am.transpose() - flint.fmpz_mat(F, 1, d) * flint.fmpz_mat(1, n, b)).entries()))
+    tights: list[tuple] = []
+    for k in range(F):
+        z = Z[k * n:(k + 1) * n]
+        if max(z) > 0:
+            j = next(j for j, v in enumerate(z) if v > 0)
+            raise CertificateRejected(f"{where}: facet {k}: point {keys[j]} lies strictly outside the claimed facet")
+        T = tuple(keys[j] for j, v in enumerate(z) if v == 0)
         if T != tuple(sorted(claims[k])):
             raise CertificateRejected(f"{where}: facet {k}: claimed tight set {tuple(claims[k])} but the exact tight set is {T}")
         tights.append(T)
@@ -108,6 +111,7 @@ def _closure(tights: list[tuple], m: int, where: str, ridges_of) -> None:
         for R in ridges:
             if not R:
                 raise CertificateRejected(f"{where}: facet {k}: an empty ridge")
+            Rs = frozenset(R)
             cand = min((owner.get(t, ()) for t in R), key=len)
-            if not any(k2 != k and all(t in sets[k2] for t in R) for k2 in cand):
+            if not any(k2 != k and Rs <= sets[k2] for k2 in cand):
                 raise CertificateRejected(f"{where}: facet {k}: the ridge on points {tuple(R)} lies in no other listed facet")
