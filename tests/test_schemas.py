@@ -123,3 +123,17 @@ def test_the_reduction_keeps_the_schema_verdict(doc, name):
     v = _validator(name)
     assert v.is_valid(reduced(doc)) == v.is_valid(doc)
     assert (schema_errors(doc, name) == []) == v.is_valid(doc)
+
+
+@given(SYS, st.one_of(st.none(), LEAF))
+def test_plain_action_files_are_schema_valid(doc, name):
+    """The fast acceptance of action-set files (no jsonschema import) only accepts documents
+    the schema accepts, and accepts the plain ones."""
+    from nnverify.schemas import _plain_action_file, _validator
+
+    if name is not None:
+        doc = {**doc, "name": name}
+    if _plain_action_file(doc):
+        assert _validator("actions").is_valid(doc)
+    plain = {"name": "n", "actions": [[0, 0.5, "1/3"], [1, -2, "x" * 1000]], "other": None}
+    assert _plain_action_file(plain) and _validator("actions").is_valid(plain)

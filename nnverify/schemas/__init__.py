@@ -78,12 +78,37 @@ def schema_errors(data: Any, name: str) -> list[str]:
     when it accepts ``data``), so a system of thousands of agents is checked in milliseconds;
     only a document that fails is walked in full for the messages.
     """
-    v = _validator(name)
     plain = _plain(data)
-    if v.is_valid(reduced(plain)):
+    small = reduced(plain)
+    if name == "actions" and _plain_action_file(small):  # decided without importing jsonschema
+        return []
+    v = _validator(name)
+    if v.is_valid(small):
         return []
     errs = sorted(v.iter_errors(plain), key=lambda e: (list(map(str, e.absolute_path)), e.message))
     return [f"{_path(e.absolute_path)}: {e.message}" for e in errs]
+
+
+def _plain_action_file(doc: Any) -> bool:
+    """True for an action-set document that the "actions" schema plainly accepts: an object
+    whose "name" (if any) is a string and whose "actions" is a non-empty list of non-empty lists
+    of integers, finite floats and strings of 1 to 1000 characters.  False means "ask the
+    schema" (jsonschema then decides and words the message); it never means invalid."""
+    if not isinstance(doc, dict) or not isinstance(doc.get("name", ""), str):
+        return False
+    pts = doc.get("actions")
+    if not isinstance(pts, list) or not pts:
+        return False
+    for p in pts:
+        if not isinstance(p, list) or not p:
+            return False
+        for c in p:
+            if type(c) is int or (type(c) is float and math.isfinite(c)):
+                continue
+            if type(c) is str and 1 <= len(c) <= 1000:
+                continue
+            return False
+    return True
 
 
 # --- the reduction --------------------------------------------------------------------------
