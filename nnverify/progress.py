@@ -1,4 +1,5 @@
-"""Progress on stderr through tqdm (bottom floor: imports only tqdm, so the CLI starts fast).
+"""Progress on stderr through tqdm (bottom floor: imports only tqdm, and only when a bar is made,
+so the CLI starts fast).
 
 :func:`progress_bar` is a counted bar (Monte Carlo samples); :func:`phase` shows one long step
 whose progress cannot be counted (the worst case of ``bound``, the audit, the PDF) as a line with
@@ -13,9 +14,10 @@ import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
-from tqdm import tqdm
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 __all__ = ["phase", "progress_bar"]
 
@@ -27,6 +29,8 @@ def progress_bar(total: int, label: str = "", *, enabled: bool = True, stream: T
     ``enabled=True`` still leaves the bar off when the stream is not a terminal (tqdm's
     ``disable=None``); use it as a context manager.
     """
+    from tqdm import tqdm
+
     return tqdm(total=max(int(total), 0), desc=label or None, unit=unit, file=stream or sys.stderr,
                 disable=None if enabled else True, dynamic_ncols=True, leave=False)
 
@@ -35,6 +39,11 @@ def progress_bar(total: int, label: str = "", *, enabled: bool = True, stream: T
 def phase(label: str, *, enabled: bool = True, stream: TextIO | None = None,
           refresh: float = 0.5) -> Iterator[Any]:
     """Show ``label`` with a running clock while the body runs (one unit, done at the end)."""
+    if not enabled:  # nothing to show: no bar (and no tqdm import)
+        yield _Off()
+        return
+    from tqdm import tqdm
+
     bar = tqdm(total=1, desc=label, file=stream or sys.stderr, disable=None if enabled else True,
                bar_format="{desc}: {elapsed}{postfix}", leave=False)
     stop = threading.Event()
@@ -54,3 +63,24 @@ def phase(label: str, *, enabled: bool = True, stream: TextIO | None = None,
         if ticker is not None:
             ticker.join()
         bar.close()
+
+
+class _Off:
+    """The bar of a disabled :func:`phase`: accepts tqdm's calls and shows nothing."""
+
+    disable = True
+
+    def update(self, n: float = 1) -> None:
+        pass
+
+    def refresh(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def set_postfix_str(self, s: str = "", refresh: bool = True) -> None:
+        pass
+
+    def set_description(self, desc: str | None = None, refresh: bool = True) -> None:
+        pass
