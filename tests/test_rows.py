@@ -60,3 +60,12 @@ def test_tampered_stored_normals_rejected():
     lists = RationalRows([list(r) for r in E.tolist()], [0] + dv.tolist()[1:], E.shape[1])  # Python-int storage
     with pytest.raises(NotCertified, match="divisor"):
         verify_delta_certificate(U, dataclasses.replace(cert, facets=FacetList(lists, cert.facets.tights)))
+
+
+def test_stored_normals_that_are_not_integers_take_the_generic_path():
+    # float numerators: the checker does not read them as integers; it verifies the fmpq view
+    U, d = _cube_cert()
+    cert = d.certificate
+    E, dv = cert.facets.normals.int64()
+    rows = RationalRows(E.astype(float).tolist(), dv.tolist(), E.shape[1])
+    assert verify_delta_certificate(U, dataclasses.replace(cert, facets=FacetList(rows, cert.facets.tights))) == d.value_sq_exact

@@ -90,6 +90,8 @@ def _stored_normals(rows: RationalRows, m: int) -> IntRows:
             raise CertificateRejected("certificate: a stored normal has a divisor <= 0")
         return IntRows(None, None, m, E, d)
     E, d = rows.int_lists()
+    if not all(type(x) is int for e in E for x in e) or not all(type(x) is int for x in d):
+        raise TypeError("stored normals that are not Python integers")  # the generic path converts
     if len(E) != len(d):
         raise CertificateRejected("certificate: the stored normals and divisors differ in number")
     for k, e in enumerate(E):
