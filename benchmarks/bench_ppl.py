@@ -155,14 +155,17 @@ def cli_times(names, reps: int = 3):
     out = []
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     for name in names:
-        ts = []
+        ts, cpu = [], []
         for _ in range(reps):
-            p = subprocess.run(["/usr/bin/time", "-f", "%e", sys.executable, "-m", "nnverify", "check",
+            p = subprocess.run(["/usr/bin/time", "-f", "%e %U %S", sys.executable, "-m", "nnverify", "check",
                                 str(PEERS / f"{name}.json")], check=False, capture_output=True, text=True, env=env)
             if p.returncode != 0:
                 raise RuntimeError(f"nnverify check {name}: exit {p.returncode}: {p.stderr[-300:]}")
-            ts.append(float(p.stderr.strip().splitlines()[-1]))
-        out.append({"case": name, "median_s": statistics.median(ts), "runs_s": ts, "under_3s": statistics.median(ts) < 3})
+            wall, user, sys_ = map(float, p.stderr.strip().splitlines()[-1].split())
+            ts.append(wall)
+            cpu.append(user + sys_)  # CPU seconds: what the run costs, less dependent on the shared machine's load
+        out.append({"case": name, "median_s": statistics.median(ts), "runs_s": ts, "under_3s": statistics.median(ts) < 3,
+                    "median_cpu_s": statistics.median(cpu)})
         print(f"nnverify check {name}: {ts}", flush=True)
     return out
 
@@ -213,10 +216,12 @@ def _markdown(meta, peer, rand, cons, cli) -> str:
           "| system | n | rows | bases | vertices | max ||z||^2 | s |", "|---|---|---|---|---|---|---|"]
     for c in cons:
         L.append(f"| {c['case']} | {c['n']} | {c['rows']} | {c['bases']} | {c['vertices']} | {c['value_sq']} | {c['s']:.4f} |")
-    L += ["", "Whole-process `nnverify check` (`/usr/bin/time`, median of 3; target < 3 s):", "",
-          "| case | median s | runs s | < 3 s |", "|---|---|---|---|"]
+    L += ["", ("Whole-process `nnverify check` (`/usr/bin/time`, median of 3; target < 3 s; CPU = user + system "
+               "seconds, the cost of the run, less dependent on the machine's load than the wall time):"), "",
+          "| case | median s | runs s | < 3 s | median CPU s |", "|---|---|---|---|---|"]
     for c in cli:
-        L.append(f"| {c['case']} | {c['median_s']:.2f} | {', '.join(f'{t:.2f}' for t in c['runs_s'])} | {c['under_3s']} |")
+        L.append(f"| {c['case']} | {c['median_s']:.2f} | {', '.join(f'{t:.2f}' for t in c['runs_s'])} | {c['under_3s']} | "
+                 f"{c['median_cpu_s']:.2f} |")
     lb, la = meta["load_before"], meta["load_after"]
     L += ["", f"Load average before / after the run: {lb[0]:.1f}, {lb[1]:.1f}, {lb[2]:.1f} / "
           f"{la[0]:.1f}, {la[1]:.1f}, {la[2]:.1f} (2 cores, shared).", ""]
