@@ -15,6 +15,7 @@ import numpy as np
 
 import nnverify.geometry.ppl as _ppl
 import nnverify.geometry.ppl_faces as _ppl_faces
+from nnverify.certify._rows import FacetList, RationalRows
 from nnverify.certify.delta import PolarCertificate, PolygonCertificate
 from nnverify.geometry._types import PolarMax, UnboundedCell
 from nnverify.geometry.polar_2d import argmax_edge, edge_normal, exact_polygon
@@ -196,8 +197,9 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str, ints: tuple
                                 "half-space through 0), so the cell is unbounded: it contains the ray with direction "
                                 f"({', '.join(f'{c:.6g}' for c in ray)}) (exact)")
     m = len(G[0])
-    verts, tight, labeled = list(res.vertices), list(res.tight), list(res.tight_labels)
+    verts, tight, labeled = res.vertices, list(res.tight), list(res.tight_labels)
     if m == 2:  # counter-clockwise by exact angle
+        verts = list(verts)
         order = [f.k for f in _ccw([_Tagged(v, k) for k, v in enumerate(verts)], make_arith("rational"))]
         pos = {k: i for i, k in enumerate(order)}
         verts = [verts[k] for k in order]
@@ -222,7 +224,7 @@ def _solve_ppl(G, h, index, *, form: str, certify: bool, where: str, ints: tuple
         argmax_exact=verts[k],
         argmax_index=k,
         vertices=V,
-        vertices_exact=tuple(verts),
+        vertices_exact=verts if isinstance(verts, RationalRows) else tuple(verts),
         facets=facet_sets,
         active=tuple(sorted(idx[j] for j in res.active)),
         certificate=cert,
@@ -241,10 +243,12 @@ class _Tagged:
 
 def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str, k: int, vsq):
     """PolarCertificate from PPL's vertices: primal when conv(Q) is simplicial, else dual when
-    conv(vertices) is, else primal with the face lists of the non-simplicial facets."""
+    conv(vertices) is, else the side whose non-simplicial facets carry fewer points beyond m,
+    with the face lists of those facets."""
 
     m = len(G[0])
-    facets = tuple(zip(verts, labeled))  # labels increase with the positions: tight sets stay sorted
+    # labels increase with the positions: tight sets stay sorted; PPL's integers kept as such
+    facets = FacetList(verts, labeled) if isinstance(verts, RationalRows) else tuple(zip(verts, labeled))
     big = [T for T in tight if len(T) > m]
     dual = dual_faces = None
     faces: dict = {}
@@ -255,7 +259,10 @@ def _ppl_certificate(G, h, idx, verts, tight, labeled, facet_rows, *, form: str,
             dual = tuple((idx[j], tuple(S)) for j, S in facet_rows)
             dual_faces = {}
             how = "dual, conv(vertices) simplicial"
-        elif len(dbig) < len(big):
+        elif sum(len(S) - m for S in dbig) < sum(len(T) - m for T in big):
+            # the side with fewer surplus points on its non-simplicial facets: their face
+            # lattices are what costs (cdd's project1: 96 primal surplus points, 324 face lists;
+            # 552 dual ones, 880 face lists)
             dual = tuple((idx[j], tuple(S)) for j, S in facet_rows)
             dual_faces = _ppl_faces.face_lists(dbig, lambda t: verts[t], m)
             how = f"dual, {len(dual_faces)} face lists"
