@@ -26,9 +26,12 @@ from typing import Any
 import flint
 import numpy as np
 
+from nnverify.certify.spd import verified_pd
 from nnverify.tolerances import EIG_BACKOFF, EIG_RTOL, REALISATION_RTOL
 from nnverify.numbers.exact import fmpq_from_float
 import nnverify.bounds.formation_exact as X
+from nnverify.bounds._determinism import single_threaded
+from nnverify.bounds.large_n_cert import sparse_pd
 from nnverify.bounds.formation_geom import (
     FormationData,
     edge_vectors,
@@ -154,30 +157,6 @@ def verify_tree(F: FormationData, cert: TreeCertificate) -> float:
     return cert.refined
 
 
-def _exact_gram(F: FormationData, anchor: list[flint.fmpq]) -> list[list[flint.fmpq]]:
-    """R(p) R(p)^T exactly: (B^T B)_{kl} <z_k, z_l>."""
-    m = F.m
-    z = []
-    for i, j in zip(F.tails.tolist(), F.heads.tolist()):
-        z.append([anchor[i * m + a] - anchor[j * m + a] for a in range(m)])
-    G = np.rint(F.B.T @ F.B).astype(np.int64)
-    M = F.n_edges
-    out = [[flint.fmpq(0)] * M for _ in range(M)]
-    for k in range(M):
-        for l in range(k, M):
-            if G[k, l] == 0:
-                continue
-            v = sum((z[k][a] * z[l][a] for a in range(m)), flint.fmpq(0)) * int(G[k, l])
-            out[k][l] = v
-            out[l][k] = v
-    return out
-
-
-def _laplacian_q(F: FormationData) -> list[list[flint.fmpq]]:
-    L = np.rint(F.B @ F.B.T).astype(np.int64)
-    return [[flint.fmpq(int(v)) for v in row] for row in L]
-
-
 def _rigid_chain(cert_s_sq, lam, eps_sq, r_sq, dsum, x0_dist_sq):
     s = flint.arb(cert_s_sq).sqrt()
     rp = X.arb_of(r_sq).sqrt() + flint.arb(eps_sq).sqrt()
@@ -200,11 +179,151 @@ def _rigid_chain(cert_s_sq, lam, eps_sq, r_sq, dsum, x0_dist_sq):
     return rho_minus, rho_plus, s_lo, bound, x0_dist
 
 
+# --- the minimally rigid bound: one construction and one checker for every size ------------------
+#
+# Both sizes build the exact Gram matrix R(p~) R(p~)^T and the Laplacian as sparse rational rows
+# (edges meet only at shared agents). Below SPARSE_RIGID_MIN_AGENTS agents the realisation is a
+# dense least-squares Gauss-Newton, the eigenvalue guesses are dense, and positive definiteness is
+# decided exactly (fraction-free banded elimination, large_n_cert.sparse_pd). From that size on the
+# steps are sparse (a sparse solve of R R^T, shift-invert Lanczos) and positive definiteness is
+# proven by the verified float Cholesky of nnverify.certify.spd (an a-posteriori residual bound,
+# decided over Q), whose cost does not grow with the size of the rationals.
+
+#: From this many agents the rigid bound uses sparse steps and the verified float PD test.
+SPARSE_RIGID_MIN_AGENTS = 60
+
+
+def _is_large(F: FormationData, large: bool | None) -> bool:
+    return F.n >= SPARSE_RIGID_MIN_AGENTS if large is None else bool(large)
+
+
+def _rigidity_sparse(F: FormationData, z: np.ndarray):
+    import scipy.sparse as sps
+
+    M, m = F.n_edges, F.m
+    rows = np.repeat(np.arange(M), 2 * m)
+    ar = np.arange(m)
+    cols = np.hstack([F.tails[:, None] * m + ar, F.heads[:, None] * m + ar]).ravel()
+    vals = np.hstack([z, -z]).ravel()
+    return sps.csr_matrix((vals, (rows, cols)), shape=(M, F.n * m))
+
+
+def _sparse_step(F: FormationData):
+    """The minimum-norm Gauss-Newton step 2 R dx = -e by a sparse LU of R R^T (None: singular)."""
+    import scipy.sparse.linalg as spla
+
+    def step(x: np.ndarray, e: np.ndarray) -> np.ndarray | None:
+        R = _rigidity_sparse(F, edge_vectors(F, x))
+        try:
+            return R.T @ spla.splu((R @ R.T).tocsc()).solve(-e / 2.0)
+        except RuntimeError:  # singular Gram matrix: not infinitesimally rigid here
+            return None
+
+    return step
+
+
+def _gram_rows(F: FormationData, anchor: list) -> list[dict[int, Any]]:
+    """R(p) R(p)^T exactly, sparse: (k, l) = (B^T B)_{kl} <z_k, z_l> for edges sharing an agent."""
+    m = F.m
+    ends = list(zip(F.tails.tolist(), F.heads.tolist()))
+    z = [[anchor[i * m + a] - anchor[j * m + a] for a in range(m)] for i, j in ends]
+    at: dict[int, list[tuple[int, int]]] = {}
+    for k, (i, j) in enumerate(ends):
+        at.setdefault(i, []).append((k, 1))
+        at.setdefault(j, []).append((k, -1))
+    rows: list[dict[int, Any]] = [{} for _ in range(F.n_edges)]
+    for inc in at.values():
+        for k, sk in inc:
+            for l, sl in inc:
+                v = sum((z[k][a] * z[l][a] for a in range(m)), flint.fmpq(0)) * (sk * sl)
+                rows[k][l] = rows[k].get(l, flint.fmpq(0)) + v
+    return rows
+
+
+def _laplacian_rows(F: FormationData) -> list[dict[int, Any]]:
+    rows: list[dict[int, Any]] = [{} for _ in range(F.n)]
+    for i, j in zip(F.tails.tolist(), F.heads.tolist()):
+        for a, b in ((i, j), (j, i)):
+            rows[a][a] = rows[a].get(a, flint.fmpq(0)) + 1
+            rows[a][b] = rows[a].get(b, flint.fmpq(0)) - 1
+    return rows
+
+
+def _pd_shifted(rows: list[dict[int, Any]], t: Any, sign: int, large: bool) -> bool:
+    """Proof that A - t I (sign = +1) or t I - A (sign = -1) is positive definite."""
+    if large:
+        return verified_pd(rows if sign > 0 else [{j: -v for j, v in r.items()} for r in rows], t * sign)
+    shifted = []
+    for i, r in enumerate(rows):
+        nr = {j: (v if sign > 0 else -v) for j, v in r.items()}
+        nr[i] = nr.get(i, flint.fmpq(0)) - t * sign
+        shifted.append(nr)
+    return sparse_pd(len(rows), shifted)
+
+
+def _eig_guesses(F: FormationData, p: np.ndarray, large: bool) -> tuple[float, float, float]:
+    """Float (lambda_min, lambda_max) of R(p) R(p)^T and lambda_max(L): starting guesses only."""
+    if not large:
+        R = rigidity_matrix(F, edge_vectors(F, p))
+        ev = np.linalg.eigvalsh(R @ R.T)
+        return float(ev[0]), float(ev[-1]), float(np.linalg.eigvalsh(F.B @ F.B.T)[-1])
+    import scipy.sparse as sps
+    import scipy.sparse.linalg as spla
+
+    R = _rigidity_sparse(F, edge_vectors(F, p))
+    G = (R @ R.T).tocsc()
+    n = G.shape[0]
+    v0 = np.cos(0.3 * np.arange(n)) + 0.2
+    try:
+        lo = float(spla.eigsh(G, k=1, sigma=0.0, which="LM", v0=v0)[0][0])
+    except RuntimeError:  # exactly singular factorisation
+        lo = 0.0
+    hi = float(np.max(np.asarray(abs(G).sum(axis=1))))  # Gershgorin: lambda_max <= max row sum
+    Bs = sps.csr_matrix(F.B)
+    lmax = float(spla.eigsh((Bs @ Bs.T).tocsc(), k=1, which="LA", v0=np.cos(0.7 * np.arange(F.n)) + 0.2)[0][0])
+    return lo, hi, lmax
+
+
+def _lower_s_sq(G: list[dict[int, Any]], guess: float, large: bool) -> flint.fmpq | None:
+    """A rational s^2 <= lambda_min(G) with G - s^2 I proven positive definite, or None."""
+    for shrink in EIG_BACKOFF:
+        ell = fmpq_from_float(guess * (1 - shrink))
+        if ell > 0 and _pd_shifted(G, ell, +1, large):
+            return ell
+    return None
+
+
+def _upper_lam(Lr: list[dict[int, Any]], guess: float, large: bool) -> flint.fmpq:
+    """A rational Lam >= lambda_max(L) with Lam I - L proven positive definite."""
+    for grow in (*EIG_BACKOFF, 1.0):
+        lam = fmpq_from_float(guess * (1 + grow) + grow)
+        if _pd_shifted(Lr, lam, -1, large):
+            return lam
+    return max(sum((abs(v) for v in r.values()), flint.fmpq(0)) for r in Lr) + 1  # Gershgorin
+
+
+def _exact_errors(F: FormationData, anchor: list, d2_exact: list[Any], x0_exact: list[Any] | None) -> tuple[Any, Any]:
+    """(||e(p~)||^2, ||x0 - p~||^2 or None), exactly."""
+    e, _, _ = X.error_and_force(F.n, F.m, list(zip(F.tails.tolist(), F.heads.tolist())), d2_exact, anchor)
+    x0_dist_sq = None
+    if x0_exact is not None:
+        x0_dist_sq = X.sq_norm([X.exact_num(a) - b for a, b in zip(x0_exact, anchor)])
+    return X.sq_norm(e), x0_dist_sq
+
+
+@single_threaded
 def rigid_certificate(F: FormationData, start: np.ndarray, r_sq: Any, delta_sq_sum: flint.fmpq, *,
-                      d2_exact: list[Any], x0_exact: list[Any] | None) -> tuple[RigidCertificate | None, str | None]:
-    """Compute the minimally-rigid bound anchored at the realisation nearest ``start``."""
+                      d2_exact: list[Any], x0_exact: list[Any] | None, large: bool | None = None
+                      ) -> tuple[RigidCertificate | None, str | None]:
+    """The minimally-rigid bound anchored at the realisation nearest ``start``, or (None, reason).
+
+    ``large`` selects the sparse steps and the verified float PD test (default: from
+    :data:`SPARSE_RIGID_MIN_AGENTS` agents on); the certificate is re-checked by
+    :func:`verify_rigid` with the same test before it is returned.
+    """
     n, m, M = F.n, F.m, F.n_edges
     trivial = m * (m + 1) // 2
+    big = _is_large(F, large)
     if m > 2:
         return None, "the rigid bound is implemented for m <= 2 (trivial motions must span m(m+1)/2 dimensions)"
     if n < m + 1 or n * m - M != trivial:
@@ -212,25 +331,18 @@ def rigid_certificate(F: FormationData, start: np.ndarray, r_sq: Any, delta_sq_s
                       "(the rigid bound needs independent edges that make the framework rigid)")
     if not all(isinstance(v, flint.fmpq) for v in d2_exact):
         return None, "the rigid bound needs rational d_k^2"
-    p, res = gauss_newton_realisation(F, start)
+    p, res = gauss_newton_realisation(F, start, step=_sparse_step(F) if big else None)
     if not np.isfinite(res) or res > REALISATION_RTOL * (1.0 + float(np.max(F.d2))):
         return None, f"no realisation of the distances d found near the initial state (residual {res:.3g})"
-    R = rigidity_matrix(F, edge_vectors(F, p))
-    ev = np.linalg.eigvalsh(R @ R.T)
-    if ev[0] <= EIG_RTOL * max(1.0, ev[-1]):
+    lo, hi, lmax = _eig_guesses(F, p, big)
+    if lo <= EIG_RTOL * max(1.0, hi):
         return None, "the framework is not infinitesimally rigid at the realisation found (R R^T singular)"
     anchor = X.q_vec(p)
-    s_sq = certified_lower_eig(_exact_gram(F, anchor), float(ev[0]))
+    s_sq = _lower_s_sq(_gram_rows(F, anchor), lo, big)
     if s_sq is None:
         return None, "could not certify the smallest singular value of R at the realisation exactly"
-    Lq = _laplacian_q(F)
-    lam = certified_upper_eig(Lq, float(np.linalg.eigvalsh(F.B @ F.B.T)[-1]))
-    e, _, _ = X.error_and_force(n, m, list(zip(F.tails.tolist(), F.heads.tolist())), d2_exact, anchor)
-    eps_sq = X.sq_norm(e)
-    x0_dist_sq = None
-    if x0_exact is not None:
-        diff = [X.exact_num(a) - b for a, b in zip(x0_exact, anchor)]
-        x0_dist_sq = X.sq_norm(diff)
+    lam = _upper_lam(_laplacian_rows(F), lmax, big)
+    eps_sq, x0_dist_sq = _exact_errors(F, anchor, d2_exact, x0_exact)
     with flint.ctx.workprec(PREC):
         out = _rigid_chain(s_sq, lam, eps_sq, r_sq, delta_sq_sum, x0_dist_sq)
         if out is None:
@@ -242,13 +354,19 @@ def rigid_certificate(F: FormationData, start: np.ndarray, r_sq: Any, delta_sq_s
                                 rho_plus=X.float_down(rho_plus), s_lo=X.float_down(s_lo),
                                 bound=X.float_up(bound),
                                 x0_distance=None if x0_dist is None else X.float_up(x0_dist))
-    verify_rigid(F, cert, d2_exact=d2_exact, x0_exact=x0_exact)
+    verify_rigid(F, cert, d2_exact=d2_exact, x0_exact=x0_exact, large=big)
     return cert, None
 
 
+@single_threaded
 def verify_rigid(F: FormationData, cert: RigidCertificate, *, d2_exact: list[Any],
-                 x0_exact: list[Any] | None) -> float:
+                 x0_exact: list[Any] | None, large: bool | None = None) -> float:
     """Independent re-check of a :class:`RigidCertificate`; returns its bound.
+
+    The two matrix inequalities are proven exactly (small systems) or by the verified float
+    Cholesky of :func:`nnverify.certify.spd.verified_pd` (``large``, default from
+    :data:`SPARSE_RIGID_MIN_AGENTS` agents); e(p~) and ||x0 - p~|| are exact, the chain is in
+    ball arithmetic.
 
     Raises
     ------
@@ -256,18 +374,16 @@ def verify_rigid(F: FormationData, cert: RigidCertificate, *, d2_exact: list[Any
         If any condition fails.
     """
     n, m, M = F.n, F.m, F.n_edges
+    big = _is_large(F, large)
     X.require(n * m - M == m * (m + 1) // 2 and n >= m + 1, "rigid certificate: wrong edge count")
     anchor = list(cert.anchor)
-    G = _exact_gram(F, anchor)
-    X.require(cert.s_sq > 0 and X.positive_definite(_shifted(G, cert.s_sq, +1)),
-              "rigid certificate: R R^T - s^2 I is not positive definite at the anchor")
-    X.require(X.positive_definite(_shifted(_laplacian_q(F), cert.lam, -1)),
-              "rigid certificate: Lam I - L is not positive definite")
-    e, _, _ = X.error_and_force(n, m, list(zip(F.tails.tolist(), F.heads.tolist())), d2_exact, anchor)
-    X.require(X.sq_norm(e) == cert.eps_sq, "rigid certificate: ||e(anchor)||^2 differs")
-    x0_dist_sq = None
-    if x0_exact is not None:
-        x0_dist_sq = X.sq_norm([X.exact_num(a) - b for a, b in zip(x0_exact, anchor)])
+    X.require(len(anchor) == n * m, "rigid certificate: the anchor has the wrong length")
+    X.require(cert.s_sq > 0 and _pd_shifted(_gram_rows(F, anchor), cert.s_sq, +1, big),
+              "rigid certificate: R R^T - s^2 I is not proven positive definite at the anchor")
+    X.require(_pd_shifted(_laplacian_rows(F), cert.lam, -1, big),
+              "rigid certificate: Lam I - L is not proven positive definite")
+    eps_sq, x0_dist_sq = _exact_errors(F, anchor, d2_exact, x0_exact)
+    X.require(eps_sq == cert.eps_sq, "rigid certificate: ||e(anchor)||^2 differs")
     with flint.ctx.workprec(PREC):
         out = _rigid_chain(cert.s_sq, cert.lam, cert.eps_sq, cert.r_sq, cert.delta_sq_sum, x0_dist_sq)
         X.require(out is not None, "rigid certificate: the neighbourhood conditions fail")
