@@ -54,11 +54,12 @@ def _up(d: flint.fmpq) -> float:
 
 def _entries(rows: list[dict[int, Any]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """(rows, cols, float values, float upper bounds of |exact - float|), or None if not symmetric."""
+    n = len(rows)
     r, c, v, err = [], [], [], []
     for i, row in enumerate(rows):
         for j, q in row.items():
             q = flint.fmpq(q)
-            if rows[j].get(i) != q:
+            if not (isinstance(j, (int, np.integer)) and 0 <= j < n) or rows[j].get(i) != q:
                 return None
             f = float(q)
             if not math.isfinite(f) or abs(f) > 1e300:
