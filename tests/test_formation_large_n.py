@@ -71,9 +71,9 @@ def test_sparse_rejects_tampering():
     S, F, d2, x0e, r_sq, dsum = _setup(16)
     c, _ = rigid_certificate_sparse(F, np.asarray(S.x0, float), r_sq, dsum, d2_exact=d2, x0_exact=x0e)
     lam_true = float(np.linalg.eigvalsh(F.B @ F.B.T)[-1])
-    bad = [dict(s_sq=c.s_sq * 2), dict(lam=flint.fmpq(*float(lam_true * 0.999).as_integer_ratio())),
-           dict(bound=c.bound / 2), dict(s_lo=c.s_lo * 1.01), dict(eps_sq=c.eps_sq + flint.fmpq(1, 10**30)),
-           dict(anchor=c.anchor[:-1])]
+    bad = [{"s_sq": c.s_sq * 2}, {"lam": flint.fmpq(*float(lam_true * 0.999).as_integer_ratio())},
+           {"bound": c.bound / 2}, {"s_lo": c.s_lo * 1.01}, {"eps_sq": c.eps_sq + flint.fmpq(1, 10**30)},
+           {"anchor": c.anchor[:-1]}]
     for change in bad:
         with pytest.raises(NotCertified):
             verify_rigid_sparse(F, dataclasses.replace(c, **change), d2_exact=d2, x0_exact=x0e)

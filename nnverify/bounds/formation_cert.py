@@ -26,18 +26,18 @@ from typing import Any
 import flint
 import numpy as np
 
-from nnverify.certify.spd import verified_pd
-from nnverify.tolerances import EIG_BACKOFF, EIG_RTOL, REALISATION_RTOL
-from nnverify.numbers.exact import fmpq_from_float
 import nnverify.bounds.formation_exact as X
 from nnverify.bounds._determinism import single_threaded
-from nnverify.bounds.large_n_cert import sparse_pd
 from nnverify.bounds.formation_geom import (
     FormationData,
     edge_vectors,
     gauss_newton_realisation,
     rigidity_matrix,
 )
+from nnverify.bounds.large_n_cert import sparse_pd
+from nnverify.certify.spd import verified_pd
+from nnverify.numbers.exact import fmpq_from_float
+from nnverify.tolerances import EIG_BACKOFF, EIG_RTOL, REALISATION_RTOL
 
 PREC = 256
 

@@ -26,7 +26,7 @@ _NEIGHBOURS = ((1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1))
 
 
 def _patch_points(n: int) -> list[tuple[int, int]]:
-    radius = int(math.isqrt(n)) + 2
+    radius = math.isqrt(n) + 2
     pts = [(a, b) for a in range(-radius, radius + 1) for b in range(-radius, radius + 1)]
 
     def key(p: tuple[int, int]) -> tuple[int, float]:
