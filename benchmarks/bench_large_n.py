@@ -9,8 +9,11 @@ of radius 1/N (theta = 0), as in bench_swarm.py. For each N:
   "auto"), which above 60 agents falls back to the closed form sqrt(sum_i delta_i^2 / lambda_2)
   for the upper bound and its ascent witness for the lower bound.
 
+Second section (``--part formation``, in benchmarks/bench_large_n_formation.py): the certified
+minimally rigid formation bound at large N (:func:`nnverify.bounds.formation_cert.rigid_certificate`).
+
 Times are wall seconds of this process (the machine is shared; load noted). Writes
-benchmarks/results/large_n.md and large_n.json. ``--no-dense-above N`` skips the baseline above N
+benchmarks/results/large_n.md and large_n.json (a part not re-run keeps its stored rows). ``--no-dense-above N`` skips the baseline above N
 agents (its exact problem set-up, an exact inverse of the grounded Laplacian, takes minutes at
 N = 1000).
 """
@@ -26,6 +29,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT.parent))
+
+from bench_large_n_formation import formation_lines, formation_rows
 
 from nnverify.bounds.large_n import large_n_worst_case
 from nnverify.bounds.worst_case import psi_worst_case
@@ -56,34 +61,31 @@ def _dense(N: int) -> dict:
     return {"lower": r.lower, "upper": r.upper, "gap": r.gap, "seconds": s, "method": r.upper_method}
 
 
-def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--no-dense-above", type=int, default=None)
-    ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES))
-    args = ap.parse_args(argv)
-    load0 = os.getloadavg()
+def _consensus_rows(sizes: list[int], no_dense_above: int | None) -> list[dict]:
     large_n_worst_case(strip_system(20))  # warm-up: imports, caches
     rows = []
-    for N in args.sizes:
+    for N in sizes:
         row = {"N": N, "modal1": _modal(N, 1), "modal2": _modal(N, 2)}
-        if args.no_dense_above is None or N <= args.no_dense_above:
+        if no_dense_above is None or N <= no_dense_above:
             row["dense"] = _dense(N)
         rows.append(row)
         print(json.dumps(row), flush=True)
-    load1 = os.getloadavg()
-    out = {"rows": rows, "load_avg_start": load0, "load_avg_end": load1, "cpus": os.cpu_count(),
-           "targets": {"N1000_gap_le_1.2": all(r["modal1"]["gap"] <= 1.2 for r in rows if r["N"] == 1000),
-                       "N1000_under_120s": all(r["modal1"]["seconds"] < 120 for r in rows if r["N"] == 1000)}}
-    res = ROOT / "results"
-    res.mkdir(exist_ok=True)
-    (res / "large_n.json").write_text(json.dumps(out, indent=2) + "\n")
+    return rows
+
+
+def _consensus_lines(out: dict) -> list[str]:
+    rows = out["rows"]
+    load0, load1 = out["load_avg_start"], out["load_avg_end"]
+    targets = {"N1000_gap_le_1.2": all(r["modal1"]["gap"] <= 1.2 for r in rows if r["N"] == 1000),
+               "N1000_under_120s": all(r["modal1"]["seconds"] < 120 for r in rows if r["N"] == 1000)}
+    out["targets"] = targets
     lines = [
         "## Certified consensus worst case at large N (modal certificate vs the dense engine's closed-form fallback)",
         "",
         ("Triangle strip, U_i = triangle set of radius 1/N (theta = 0). sup ||z|| over Psi: certified lower (exact "
          "witness in Psi) and upper bounds. Baseline: `psi_worst_case` (\"auto\") in the same run, which above 60 "
          "agents uses the closed form sqrt(sum delta_i^2 / lambda_2) as its upper bound. Wall seconds; "
-         f"machine: {os.cpu_count()} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared)."),
+         f"machine: {out['cpus']} cores, load average {load0[0]:.1f} at start, {load1[0]:.1f} at end (shared)."),
         "",
         ("| N | lower | upper K=1 | gap K=1 | s K=1 | upper K=2 | gap K=2 | s K=2 | baseline upper | baseline gap | "
          "baseline s | upper: baseline / K=1 |"),
@@ -98,12 +100,38 @@ def main(argv: list[str] | None = None) -> None:
     lines += [
         "",
         ("Targets at N = 1000 (K = 1): gap <= 1.2 "
-         f"{'met' if out['targets']['N1000_gap_le_1.2'] else 'NOT met'}, under 2 minutes "
-         f"{'met' if out['targets']['N1000_under_120s'] else 'NOT met'}."),
+         f"{'met' if targets['N1000_gap_le_1.2'] else 'NOT met'}, under 2 minutes "
+         f"{'met' if targets['N1000_under_120s'] else 'NOT met'}."),
         ("Stages of the K = 1 run at the largest N (s): "
          + ", ".join(f"{k} {v}" for k, v in rows[-1]["modal1"]["stages"].items()) + "."),
         "",
     ]
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=["consensus", "formation", "all"], default="all")
+    ap.add_argument("--no-dense-above", type=int, default=None)
+    ap.add_argument("--sizes", type=int, nargs="*", default=list(SIZES))
+    ap.add_argument("--formation-sizes", type=int, nargs="*", default=[100, 300, 1000])
+    ap.add_argument("--exact-up-to", type=int, default=100,
+                    help="formation: run the exact-elimination baseline up to this many agents")
+    args = ap.parse_args(argv)
+    res = ROOT / "results"
+    res.mkdir(exist_ok=True)
+    path = res / "large_n.json"
+    out = json.loads(path.read_text()) if path.exists() else {}
+    if args.part in ("consensus", "all"):
+        load0 = os.getloadavg()
+        rows = _consensus_rows(args.sizes, args.no_dense_above)
+        out.update({"rows": rows, "load_avg_start": load0, "load_avg_end": os.getloadavg(), "cpus": os.cpu_count()})
+    if args.part in ("formation", "all"):
+        out["formation"] = formation_rows(args.formation_sizes, args.exact_up_to)
+    lines = _consensus_lines(out) if "rows" in out else []
+    if "formation" in out:
+        lines += formation_lines(out["formation"])
+    path.write_text(json.dumps(out, indent=2) + "\n")
     (res / "large_n.md").write_text("\n".join(lines))
     print("\n".join(lines))
 

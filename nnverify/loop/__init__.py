@@ -29,6 +29,7 @@ from nnverify.loop.graphs import (
     to_networkx,
     triangle_strip_graph,
 )
+from nnverify.loop.lattice import lattice_patch_graph
 from nnverify.loop.system import (
     System,
     consensus_request,
@@ -98,6 +99,7 @@ __all__ = [
     "as_graph",
     "from_networkx",
     "henneberg_graph",
+    "lattice_patch_graph",
     "in_psi",
     "in_psi_exact",
     "incidence",
