@@ -8,14 +8,17 @@ Two proven bounds on ||e|| over Psi ∩ {||e|| <= r} (proofs: ``proofs/prop2_cor
   beta <- sqrt(sum delta_i^2 / (ell (c_1 - beta))) from beta = r (each iterate is a bound).
 * **Minimally rigid** (N m - M = m(m+1)/2 and R(p~) of full row rank at a rational
   near-realisation p~ of d): with s^2 <= lambda_min(R R^T)(p~) and Lam >= lambda_max(L)
-  (both certified exactly), eps = ||e(p~)||, r' = r + eps, every x with ||e(x)|| <= r lies at
+  (both proven: exact elimination over Q below 60 agents, the verified float Cholesky of
+  :mod:`nnverify.certify.spd` from 60 on), eps = ||e(p~)||, r' = r + eps, every x with ||e(x)|| <= r lies at
   distance F(x) <= rho_- or >= rho_+ from the orbit of p~ under rigid motions, where rho_-+ are
   the roots of Lam rho^2 - 2 s rho + r' = 0; on {F <= rho_-} the smallest singular value of
   R(x) is >= s_lo = s - sqrt(2 Lam) rho_- (||R(h)||_2 <= ||R(h)||_F = sqrt(2 h^T (L ⊗ I) h)),
   hence ``||e|| <= sqrt(sum_i delta_i^2) / s_lo``. Only m <= 2, where the trivial motions
   span m(m+1)/2 dimensions at every configuration with two distinct points.
 
-Every inequality of the final chain is evaluated in ``flint.arb`` ball arithmetic.
+Every inequality of the final chain is evaluated in ``flint.arb`` ball arithmetic. One
+construction and one checker serve every size (:func:`rigid_certificate`, :func:`verify_rigid`,
+``large=`` picks the steps); :mod:`nnverify.bounds.formation_large_n` is its large-N face.
 """
 
 from __future__ import annotations
