@@ -316,3 +316,11 @@ LARGE_N_BNB_RTOL: Final = 2e-3
 #: Two float eigenvalues of L within this relative distance are one cluster (all of it goes into the
 #: modal part); only the choice of K depends on it, the certificate is exact either way.
 LARGE_N_CLUSTER_RTOL: Final = 1e-6
+
+# --- verified float positive definiteness (nnverify.certify.spd) --------------------------------------
+#: Entries larger than this are refused ("not proven"): no product or sum of the residual bound can
+#: overflow. A guard of the proof's error model, not a tolerance of the verdict.
+SPD_OVERFLOW_GUARD: Final = 1e300
+#: Floor of the a-priori margin tau - c (and of the diagonal scale that sizes it), so tau > c even for
+#: a zero matrix; it only chooses the shift tau, the residual bound decides.
+SPD_MARGIN_FLOOR: Final = 1e-290

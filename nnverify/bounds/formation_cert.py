@@ -283,7 +283,11 @@ def _eig_guesses(F: FormationData, p: np.ndarray, large: bool) -> tuple[float, f
         lo = 0.0
     hi = float(np.max(np.asarray(abs(G).sum(axis=1))))  # Gershgorin: lambda_max <= max row sum
     Bs = sps.csr_matrix(F.B)
-    lmax = float(spla.eigsh((Bs @ Bs.T).tocsc(), k=1, which="LA", v0=np.cos(0.7 * np.arange(F.n)) + 0.2)[0][0])
+    Lf = (Bs @ Bs.T).tocsc()
+    try:
+        lmax = float(spla.eigsh(Lf, k=1, which="LA", v0=np.cos(0.7 * np.arange(F.n)) + 0.2)[0][0])
+    except RuntimeError:  # no convergence: Gershgorin (2 max degree), certified like any guess
+        lmax = float(np.max(np.asarray(abs(Lf).sum(axis=1))))
     return lo, hi, lmax
 
 

@@ -37,6 +37,7 @@ import flint
 import numpy as np
 
 from nnverify.numbers.exact import fmpq_from_float
+from nnverify.tolerances import SPD_MARGIN_FLOOR, SPD_OVERFLOW_GUARD
 
 __all__ = ["verified_pd"]
 
@@ -62,7 +63,7 @@ def _entries(rows: list[dict[int, Any]]) -> tuple[np.ndarray, np.ndarray, np.nda
             if not (isinstance(j, (int, np.integer)) and 0 <= j < n) or rows[j].get(i) != q:
                 return None
             f = float(q)
-            if not math.isfinite(f) or abs(f) > 1e300:
+            if not math.isfinite(f) or abs(f) > SPD_OVERFLOW_GUARD:
                 return None
             r.append(i)
             c.append(j)
@@ -109,9 +110,9 @@ def verified_pd(rows: list[dict[int, Any]], shift: Any = 0) -> bool:
     dmask = pr == pc
     diag[pr[dmask]] = v[dmask]
     # tau = c + g, g twice an a-priori bound of the residual (|L||L|^T)_ij <= sqrt(a_ii a_jj)
-    dmax = float(np.max(np.abs(diag - float(c_ex)))) + 1e-300
+    dmax = float(np.max(np.abs(diag - float(c_ex)))) + SPD_MARGIN_FLOOR
     eA_row = np.bincount(pr, weights=err, minlength=n)
-    g = 16.0 * U * ((bw + 3) * (2 * bw + 3) * dmax + abs(float(c_ex))) + 2.0 * float(np.max(eA_row)) + 1e-290
+    g = 16.0 * U * ((bw + 3) * (2 * bw + 3) * dmax + abs(float(c_ex))) + 2.0 * float(np.max(eA_row)) + SPD_MARGIN_FLOOR
     tau = float(c_ex) + g
     gap = fmpq_from_float(tau) - c_ex
     if not gap > 0:
