@@ -171,6 +171,16 @@ class _Arc:
         err = h * (K @ (_B5 - _B4))
         return self.project(xn), err
 
+    def gap_rates(self, x: np.ndarray, keys: list) -> np.ndarray:
+        """d/dt of the event functions ``keys`` along the arc at x (weights: 0, not used):
+        g_{i,c}' = 2 <c - s_0, (H u)_i>."""
+        Hu = self.hess_apply(x, self.velocity(x)[:, None]).reshape(self.n, self.m)
+        out = np.zeros(len(keys))
+        for r, (kind, i, c) in enumerate(keys):
+            if kind == "g":
+                out[r] = 2.0 * float((self.P[i][c] - self.P[i][self.supports[i][0]]) @ Hu[i])
+        return out
+
     def _event_setup(self) -> None:
         keys = [("w", j, -1) for j in range(self.nw)]
         rows, cols, refs = [], [], []
@@ -222,6 +232,13 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
     # positive at the start by construction and always watched
     armed = f0 > SLIDE_ARM_RTOL * scale
     armed[: arc.nw] = True
+    # unarmed gaps that leave at first order (an action tied at the arc's start and left, rate
+    # r > 0) may rise past the arming level and come back within one step, an event that the
+    # step ends miss: a step after which such a gap is still unarmed although r * (elapsed
+    # time) is well past the arming level is halved
+    t_arc = t
+    rates = arc.gap_rates(x, keys)
+    leaving = ~armed & (rates > SLIDE_ARM_RTOL * scale)
     steps = 0
     forced = [set() for _ in range(model.n)]
     hv = arc.velocity(x)
@@ -241,6 +258,10 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
         f1, _ = arc.events(x1)
         armed_now = armed | (f1 > SLIDE_ARM_RTOL * scale)
         armed_now[: arc.nw] = True
+        if np.any(leaving & ~armed_now & (rates * (t + h - t_arc) > 4.0 * SLIDE_ARM_RTOL * scale)) \
+                and h > STEP_FLOOR_RTOL * (1.0 + t):
+            h *= 0.5
+            continue
         hit = armed & (f1 <= 0.0)
         if np.any(hit):
             # locate the first zero of the armed event functions on the step: first on the cubic
@@ -248,9 +269,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             v0, v1 = arc.velocity(x), arc.velocity(x1)
 
             def phi_herm(c, x=x, x1=x1, v0=v0, v1=v1, h=h):
-                s_ = c / h
-                xc = ((2 * s_ - 3) * s_ * s_ + 1) * x + ((s_ - 2) * s_ + 1) * s_ * h * v0 \
-                    + (3 - 2 * s_) * s_ * s_ * x1 + (s_ - 1) * s_ * s_ * h * v1
+                xc = _hermite(x, x1, v0, v1, h, c)
                 fv, _ = arc.events(xc)
                 return float(np.min(np.where(armed, fv, np.inf))), xc, fv
 
@@ -277,6 +296,12 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             for val, (kind, i, c) in zip(f1, keys):
                 if kind == "g" and val <= tol:
                     forced[i].add(c)
+            # the root is located from the far side (f1 <= 0), so an agent's own actions may sit
+            # beyond the tie tolerance of the action just reached: they are nearest up to the
+            # event and stay candidates of the next mode (within the geometry tolerance)
+            for i in range(model.n):
+                if forced[i]:
+                    forced[i].update(mode.supports[i])
             _append(model, tr, arc, x, x1, t, h, exact, "event")
             tr.n_events += 1
             return t + h, _to_model(model, x1), forced, False
@@ -291,6 +316,13 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             tr.message = f"formation sliding arc exceeded {opts.slide_max_steps} integration steps at t={t:.6g}"
             return t, _to_model(model, x), forced, True
         h *= min(5.0, max(0.2, 0.9 * (en if en > 0 else TINY) ** -0.2))
+
+
+def _hermite(x, x1, v0, v1, h: float, c: float):
+    """The cubic Hermite interpolant of a step [0, h] (ends x, x1, slopes v0, v1) at c."""
+    s_ = c / h
+    return ((2 * s_ - 3) * s_ * s_ + 1) * x + ((s_ - 2) * s_ + 1) * s_ * h * v0 \
+        + (3 - 2 * s_) * s_ * s_ * x1 + (s_ - 1) * s_ * s_ * h * v1
 
 
 def _illinois(fun, a, b, fa, fb, xb, vb, tol, scale):
