@@ -43,6 +43,10 @@ SLIDE_FIRST_STEP = 1.0
 MAX_EVALS = 4000  # enclosure evaluations per arc (a count budget, not a time limit)
 #: target width of the Taylor remainder per sliding step: absolute + relative to the state's width
 REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.3
+#: a refused run is replayed again with these absolute remainder targets (tighter first steps:
+#: the box widths, which every slow crossing amplifies, start 5, 10, 15 orders lower; costs
+#: 1.5-3x the steps, so only runs the default target cannot certify pay for it)
+RETRY_REM_ATOLS = (1e-20, 1e-25, 1e-30)
 
 
 @dataclass
@@ -163,9 +167,9 @@ class _Budget:
             raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations on one arc")
 
 
-def _sliding_step(F, x, hs: float, t: float):
+def _sliding_step(F, x, hs: float, t: float, rem_atol: float):
     """A validated Taylor step from the ball x, its length shrunk until the remainder is small."""
-    tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
+    tol = rem_atol + REM_RTOL * max(float(c.rad()) for c in x)
     try:
         tm = F.step(x, hs, ORDER, tol=tol, h_min=TAYLOR_MIN_STEP)
     except Uncertified:  # accept a larger remainder rather than a tiny step
@@ -176,7 +180,7 @@ def _sliding_step(F, x, hs: float, t: float):
     return tm, tm.h
 
 
-def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None):
+def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None, rem_atol=REM_ATOL):
     """Walk one arc from the ball x at time t (float lower end of the ball time).
 
     Returns (elapsed time ball, event offset ball X or None, event function j or None, state ball).
@@ -192,7 +196,7 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None):
         else:
             if goal is not None and goal - t > 0:  # aim just past the float run's event
                 hs = min(hs, 1.02 * (goal - t) + FIRST_STEP_FLOOR)
-            tm, hs = _sliding_step(F, x, hs, t)
+            tm, hs = _sliding_step(F, x, hs, t, rem_atol)
             ev = EventModel.from_series(F, tm.series[0], tm.series[1], ORDER, hs, fresh)
         found = first_event(ev, budget)
         if found is not None and found[0] == "cut":  # cut the step just before the event
@@ -225,16 +229,23 @@ def _first_step(dur: float, nknots: int, F) -> float:
 
 
 def replay(model, x0, trace, t_end: float | None) -> Replay:
-    """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0."""
-    rep = Replay()
+    """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0.
+
+    Each attempt is a complete replay; a refused one is repeated with the tighter remainder
+    targets RETRY_REM_ATOLS (the first certified attempt is returned, else the last refusal).
+    """
     prec, cap = flint.ctx.prec, flint.ctx.cap
     flint.ctx.prec = PREC
     flint.ctx.cap = max(cap, SERIES_CAP)
     try:
-        _replay(model, x0, trace, t_end, rep)
-        rep.certified = True
-    except Uncertified as exc:
-        rep.reason = str(exc)
+        for rem_atol in (REM_ATOL, *RETRY_REM_ATOLS):
+            rep = Replay()
+            try:
+                _replay(model, x0, trace, t_end, rep, rem_atol)
+                rep.certified = True
+                break
+            except Uncertified as exc:
+                rep.reason = str(exc)
     finally:
         flint.ctx.prec, flint.ctx.cap = prec, cap
     return rep
@@ -254,7 +265,7 @@ def _supports_seq(trace):
     return out
 
 
-def _replay(model, x0, trace, t_end, rep: Replay) -> None:
+def _replay(model, x0, trace, t_end, rep: Replay, rem_atol: float = REM_ATOL) -> None:
     x = [arb(float(c)) for row in x0 for c in row]
     seq = _supports_seq(trace)
     tied = _initial_ties(model, x)
@@ -268,7 +279,8 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
         F, fresh = _mode_check(model, x, sup, tied, order)
         budget.left = MAX_EVALS
         nw = F.n_weights
-        off, X, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F), t + dur)
+        off, X, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F), t + dur,
+                            rem_atol)
         if j is None:
             rep.t_reached = None
             if k != len(seq) - 1:
