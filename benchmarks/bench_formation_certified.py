@@ -12,6 +12,7 @@ Usage: python benchmarks/bench_formation_certified.py [STOP] [START] [--out NAME
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import time
@@ -33,7 +34,7 @@ SLIDE_STEP = SampleConfig.__dataclass_fields__["slide_step"].default
 def run_one(idx: int, design: StudyDesign) -> dict:
     S, x0, _meta = build_sample("paper", "formation", idx, 0, design)
     t0 = time.process_time()
-    r = simulate(S, x0, problem="formation", t_end=None, slide_step=SLIDE_STEP, validated=True)
+    r = simulate(S, x0, problem="formation", method="event", t_end=math.inf, slide_step=SLIDE_STEP, validated=True)
     dt = time.process_time() - t0
     return {"index": idx, "N": S.n_agents, "certified": bool(r.certified), "cpu_s": dt,
             "reason": "" if r.certified else r.message.split("not certified: ")[-1],

@@ -58,6 +58,8 @@ class Replay:
     event_times: list[Any] = field(default_factory=list)
     steps: list[tuple[float, TaylorModel, ArcField]] = field(default_factory=list)  # (t0, model, field)
     t_reached: Any = None
+    #: the absolute remainder target of the sliding steps of this (the last) attempt
+    rem_atol: float = 0.0
 
 
 def _pos(v) -> bool:
@@ -239,7 +241,7 @@ def replay(model, x0, trace, t_end: float | None) -> Replay:
     flint.ctx.cap = max(cap, SERIES_CAP)
     try:
         for rem_atol in (REM_ATOL, *RETRY_REM_ATOLS):
-            rep = Replay()
+            rep = Replay(rem_atol=rem_atol)
             try:
                 _replay(model, x0, trace, t_end, rep, rem_atol)
                 rep.certified = True
