@@ -242,6 +242,9 @@ SLIDE_RTOL: Final = 1e-10
 SLIDE_ATOL: Final = 1e-12
 #: a gap function counts as positive (armed, or left) beyond this, relative to the state scale
 SLIDE_ARM_RTOL: Final = 1e-9
+#: a gap that left at first order with rate r and is unarmed after time s although
+#: r s > this * (arming level) came back within the step: the step is halved
+SLIDE_LEAVE_FACTOR: Final = 4.0
 #: projection back onto the sliding surface stops at this relative constraint residual
 PROJECT_RTOL: Final = 1e-14
 #: smallest step (relative to 1 + t), and root-finder value (relative to the scale), that count
@@ -292,6 +295,8 @@ DESIGN_SCALE_BACKOFF: Final = 1e-6
 BALL_WIDEN_RTOL: Final = 1e-15
 #: target absolute width of one Taylor step's remainder term (state scale ~1)
 TAYLOR_REM_ATOL: Final = 1e-15
+#: the same targets of the repeated replays of a refused run, tightest last (128-bit balls)
+TAYLOR_RETRY_REM_ATOLS: Final = (1e-20, 1e-25, 1e-30)
 #: smallest step length the remainder control may ask for, and the floor of any retry
 TAYLOR_MIN_STEP: Final = 1e-6
 TAYLOR_GIVE_UP_STEP: Final = 1e-9

@@ -287,3 +287,94 @@ def test_cli_montecarlo_method_option(capsys):
     d = json.loads(capsys.readouterr().out)
     assert d["studies"]["formation"]["method"].startswith("event-driven, validated")
     assert main(base + ["--method", "sampled", "--step", "-1"]) == 2
+
+
+# -- regressions of the refusal classes of the paper study (seed 0, run as the study runs them) --
+def _study_run(idx: int):
+    """The study's run of paper sample idx: to Psi, slide_step 0.5 (SampleConfig's)."""
+    S, x0 = _sample(idx)
+    return simulate(S, x0, problem="formation", method="event", t_end=float("inf"), slide_step=0.5, validated=True)
+
+
+def _float_trace(idx: int):
+    """The float event loop's raw trace of the study's run (knot kinds included)."""
+    from nnverify.loop import sim_api
+    from nnverify.loop.sim_events import EventOptions, run
+
+    S, x0 = _sample(idx)
+    model, _r = sim_api.build_model(S, "formation", exact=False)
+    opts = EventOptions(t_end=None, max_events=10000, tie_atol=1e-12, geometry_atol=1e-9, time_atol=1e-12,
+                        slide_step=0.5, slide_max_steps=200000)
+    return model, run(model, [list(map(float, v)) for v in x0], opts)
+
+
+def _events_agree(idx: int, r) -> None:
+    """The replay's enclosed event times are the float run's event knots, one to one."""
+    _model, tr = _float_trace(idx)
+    knots = [float(t) for t, k in zip(tr.times, tr.kinds) if k in ("event", "psi")]
+    assert np.array_equal(np.asarray(tr.times, dtype=float), r.times)  # the same float run
+    taus = r.validation.event_times
+    assert len(taus) == len(knots)
+    for tau, t in zip(taus, knots):
+        lo, hi = float(tau.lower()), float(tau.upper())
+        assert abs(t - 0.5 * (lo + hi)) < 1e-6 + (hi - lo), (t, lo, hi)
+
+
+@pytest.mark.parametrize("idx, why", [
+    (207, "a left action came back within one float step (support not among the certified ties)"),
+    (27, "the same, support class"),
+    (26, "the same, seen as an unused tied action entering"),
+    (24, "the sliding event's root is approached from beyond: own actions dropped from the ties"),
+    (743, "a mode left too late (Psi reached before the trace's last mode)"),
+])
+def test_float_trace_that_once_disagreed_with_the_enclosures_is_certified(idx, why):
+    r = _study_run(idx)
+    assert r.certified, (why, r.message)
+    _events_agree(idx, r)
+    assert r.validation.rem_atol == sim_validate.REM_ATOL  # the first attempt certifies
+
+
+@pytest.mark.parametrize("idx, reason", [
+    (738, "is not certifiably positive at the start of an arc"),
+    pytest.param(281, "no certified crossing", marks=pytest.mark.slow),
+])
+def test_refusal_by_width_is_certified_by_a_tighter_remainder_target(monkeypatch, idx, reason):
+    """Box widths amplified at slow crossings: the default target refuses, a tighter one certifies."""
+    r = _study_run(idx)
+    assert r.certified, r.message
+    assert r.validation.rem_atol < sim_validate.REM_ATOL
+    _events_agree(idx, r)
+    monkeypatch.setattr(sim_validate, "RETRY_REM_ATOLS", ())
+    r0 = _study_run(idx)
+    assert not r0.certified and reason in r0.message
+    assert np.array_equal(r0.times, r.times)  # the float run does not depend on the replay
+
+
+def test_simultaneous_weight_exits_stay_uncertified():
+    """Sample 837: three sliding weights reach 0 together (float run too); undecidable in balls."""
+    r = _study_run(837)
+    assert not r.certified
+    assert "the enclosure cannot separate the events" in r.message
+
+
+def test_float_gap_rates_are_the_derivative_along_the_sliding_flow():
+    """sim_slide._Arc.gap_rates (the first-order leaving test of the float run) is d/dt of the gap
+    functions along x' = u(x): central differences of events() along the flow agree."""
+    from nnverify.loop import sim_slide
+
+    model, tr = _float_trace(207)
+    checked = 0
+    for k, md in enumerate(tr.modes):
+        if not md.sliding_agents or tr.kinds[k] != "event":
+            continue
+        arc = sim_slide._Arc(model, md)
+        x = np.array(tr.states[k], dtype=float).reshape(-1)
+        f, keys = arc.events(x)
+        rates = arc.gap_rates(x, keys)
+        v = arc.velocity(x)
+        dt = 1e-6
+        fd = (arc.events(x + dt * v)[0] - arc.events(x - dt * v)[0]) / (2 * dt)
+        g = [j for j, key in enumerate(keys) if key[0] == "g"]
+        assert np.allclose(rates[g], fd[g], rtol=1e-4, atol=1e-6), k
+        checked += 1
+    assert checked >= 3

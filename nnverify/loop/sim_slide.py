@@ -10,8 +10,13 @@ sum(w_i) = 1)
 and x' = u(w(x)) is integrated with classical RK4 (step ``slide_step / ||H||_F``), each step
 projected back onto the surfaces by a minimum-norm Gauss-Newton correction.  The arc ends at
 the first step where a weight leaves [0, 1], a new action becomes as near as the current ones,
-or t_end; that instant is located by Illinois iteration on the step length.  The result is a
-numerical (not certified) solution of the sliding dynamics.
+or t_end; that instant is located by Illinois iteration on the step length.  A gap that starts
+at ~0 (an action tied at the arc's start) is watched once it is positive (armed); one leaving at
+first order that is still unarmed when its rate says it should be armed came back within the
+step, which is then halved (else that return, an event, would be missed).  At an event the
+agents' own actions stay candidates of the next nearest-action sets (the root is approached
+from the far side, slightly beyond the tie tolerance).  The result is a numerical (not
+certified) solution of the sliding dynamics; the validated replay certifies it or says why not.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
+from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_LEAVE_FACTOR, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
 from nnverify.errors import SolverFailure
 from nnverify.loop.sim_modes import Mode
 from nnverify.numbers.exact import fmpq_from_float
@@ -258,7 +263,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
         f1, _ = arc.events(x1)
         armed_now = armed | (f1 > SLIDE_ARM_RTOL * scale)
         armed_now[: arc.nw] = True
-        if np.any(leaving & ~armed_now & (rates * (t + h - t_arc) > 4.0 * SLIDE_ARM_RTOL * scale)) \
+        if np.any(leaving & ~armed_now & (rates * (t + h - t_arc) > SLIDE_LEAVE_FACTOR * SLIDE_ARM_RTOL * scale)) \
                 and h > STEP_FLOOR_RTOL * (1.0 + t):
             h *= 0.5
             continue

@@ -14,9 +14,13 @@ decided raises :class:`Uncertified` with the reason; the run is then not certifi
 Known limitation: the state is carried as a box (no Lohner / affine correlation).  Widths grow
 little along the Taylor steps but by the factor |u| |grad g| / |g'| at each event (a slow,
 grazing crossing turns the state width into a wider event-time ball and back into state width).
-The 128-bit working precision leaves room for that on the paper's runs (all of samples 0..39
-certified; 2-3 % of 1000 refused: near-simultaneous events, or a float mode the enclosure
-shows to be inconsistent); refused runs are never reported as certified.
+The widths start at the sliding steps' absolute remainder target; a run refused with the default
+target (1e-15) is replayed from the start with tighter ones (TAYLOR_RETRY_REM_ATOLS, down to
+1e-30, inside the 128-bit working precision), which leaves 5-15 more orders of magnitude for
+the amplification and certifies long runs with many slow crossings (at 1.5-3x the steps, paid
+only by those runs).  What stays refused on the paper's 1000 runs is, apart from one, sliding
+weights of different agents reaching 0 together (the float run sees the same): simultaneous
+events that no enclosure can order.  Refused runs are never reported as certified.
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ from typing import Any
 
 import flint
 
-from nnverify.tolerances import FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL
+from nnverify.tolerances import (FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL,
+                                 TAYLOR_RETRY_REM_ATOLS)
 from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
 from nnverify.loop.taylor_events import EventModel, first_event
 
@@ -46,7 +51,7 @@ REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.3
 #: a refused run is replayed again with these absolute remainder targets (tighter first steps:
 #: the box widths, which every slow crossing amplifies, start 5, 10, 15 orders lower; costs
 #: 1.5-3x the steps, so only runs the default target cannot certify pay for it)
-RETRY_REM_ATOLS = (1e-20, 1e-25, 1e-30)
+RETRY_REM_ATOLS = TAYLOR_RETRY_REM_ATOLS
 
 
 @dataclass
