@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_LEAVE_FACTOR, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
+from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_LEAVE_FACTOR, SLIDE_LEAVE_HALVINGS, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
 from nnverify.errors import SolverFailure
 from nnverify.loop.sim_modes import Mode
 from nnverify.numbers.exact import fmpq_from_float
@@ -244,6 +244,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
     t_arc = t
     rates = arc.gap_rates(x, keys)
     leaving = ~armed & (rates > SLIDE_ARM_RTOL * scale)
+    halvings = SLIDE_LEAVE_HALVINGS  # a count: a gap whose excursion stays below arming is let go
     steps = 0
     forced = [set() for _ in range(model.n)]
     hv = arc.velocity(x)
@@ -263,10 +264,12 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
         f1, _ = arc.events(x1)
         armed_now = armed | (f1 > SLIDE_ARM_RTOL * scale)
         armed_now[: arc.nw] = True
-        if np.any(leaving & ~armed_now & (rates * (t + h - t_arc) > SLIDE_LEAVE_FACTOR * SLIDE_ARM_RTOL * scale)) \
-                and h > STEP_FLOOR_RTOL * (1.0 + t):
-            h *= 0.5
-            continue
+        if np.any(leaving & ~armed_now & (rates * (t + h - t_arc) > SLIDE_LEAVE_FACTOR * SLIDE_ARM_RTOL * scale)):
+            if halvings > 0 and h > STEP_FLOOR_RTOL * (1.0 + t):
+                halvings -= 1
+                h *= 0.5
+                continue
+            leaving &= armed_now  # never armed: its excursion is below the arming level
         hit = armed & (f1 <= 0.0)
         if np.any(hit):
             # locate the first zero of the armed event functions on the step: first on the cubic
