@@ -94,9 +94,10 @@ def _mode_check(model, x, supports, tied, order):
         raise Uncertified("a sliding weight is not certifiably positive at an event state")
     nw = F.n_weights
     fresh = {}
+    coeffs: dict = {}  # order -> every event function's coefficient at x (shared by the tied gaps)
     for g, (i, c, _d, _s) in enumerate(F.gaps):
         if c in tied[i]:
-            fresh[nw + g] = _leaving_order(F, x, nw + g, order.get((i, c), 1))
+            fresh[nw + g] = _leaving_order(F, x, nw + g, order.get((i, c), 1), coeffs)
     F.frozen = [tuple(c for c in tied[i] if c not in supports[i]) if frozen[i] else () for i in range(model.n)]
     return F, fresh
 
@@ -113,14 +114,16 @@ def _frozen(model, supports, i: int) -> bool:
     return True
 
 
-def _leaving_order(F, x, j: int, first: int) -> int:
+def _leaving_order(F, x, j: int, first: int, coeffs: dict) -> int:
     """The order of the first nonzero Taylor coefficient of the tied gap j at x (it must be > 0).
 
     Coefficients below ``first`` vanish structurally; a coefficient enclosed by exactly {0}
     vanishes for every point of the ball (e.g. eta_i does not move to first order).
     """
     for o in range(first, 5):
-        c = F.event_coeff(x, o)[j]
+        if o not in coeffs:
+            coeffs[o] = F.event_coeff(x, o)
+        c = coeffs[o][j]
         if c.is_zero() and c.is_exact():
             continue
         if _pos(c):
