@@ -242,7 +242,7 @@ SLIDE_RTOL: Final = 1e-10
 SLIDE_ATOL: Final = 1e-12
 #: a gap function counts as positive (armed, or left) beyond this, relative to the state scale
 SLIDE_ARM_RTOL: Final = 1e-9
-#: a gap that left at first order with rate r and is unarmed after time s although
+#: a gap that left at first order with rate r and is unarmed and <= 0 after time s although
 #: r s > this * (arming level) came back within the step: the step is halved
 SLIDE_LEAVE_FACTOR: Final = 4.0
 #: at most this many such halvings per arc (a count), then the gap is watched as before

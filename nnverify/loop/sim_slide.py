@@ -12,8 +12,9 @@ projected back onto the surfaces by a minimum-norm Gauss-Newton correction.  The
 the first step where a weight leaves [0, 1], a new action becomes as near as the current ones,
 or t_end; that instant is located by Illinois iteration on the step length.  A gap that starts
 at ~0 (an action tied at the arc's start) is watched once it is positive (armed); one leaving at
-first order that is still unarmed when its rate says it should be armed came back within the
-step, which is then halved (else that return, an event, would be missed).  At an event the
+first order that is still unarmed and <= 0 at the step's end (or at the event located in the
+step) when its rate says it should be armed came back within the step, which is then halved
+(else that return, an event, would be missed).  At an event the
 agents' own actions stay candidates of the next nearest-action sets (the root is approached
 from the far side, slightly beyond the tie tolerance).  The result is a numerical (not
 certified) solution of the sliding dynamics; the validated replay certifies it or says why not.
@@ -239,7 +240,7 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
     armed[: arc.nw] = True
     # unarmed gaps that leave at first order (an action tied at the arc's start and left, rate
     # r > 0) may rise past the arming level and come back within one step, an event that the
-    # step ends miss: a step after which such a gap is still unarmed although r * (elapsed
+    # step ends miss: a step after which such a gap is unarmed and <= 0 although r * (elapsed
     # time) is well past the arming level is halved
     t_arc = t
     rates = arc.gap_rates(x, keys)
@@ -264,13 +265,16 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
         f1, _ = arc.events(x1)
         armed_now = armed | (f1 > SLIDE_ARM_RTOL * scale)
         armed_now[: arc.nw] = True
-        if np.any(leaving & ~armed_now & (rates * (t + h - t_arc) > SLIDE_LEAVE_FACTOR * SLIDE_ARM_RTOL * scale)):
-            if halvings > 0 and h > STEP_FLOOR_RTOL * (1.0 + t):
+        # left at first order, yet <= 0 at the step's end although it should have armed: it came back
+        back = leaving & ~armed_now & (f1 <= 0.0) & (rates * (t + h - t_arc) > SLIDE_LEAVE_FACTOR * SLIDE_ARM_RTOL * scale)
+        can_halve = halvings > 0 and h > STEP_FLOOR_RTOL * (1.0 + t)
+        hit = armed & (f1 <= 0.0)
+        if np.any(back) and not np.any(hit):
+            if can_halve:
                 halvings -= 1
                 h *= 0.5
                 continue
             leaving &= armed_now  # never armed: its excursion is below the arming level
-        hit = armed & (f1 <= 0.0)
         if np.any(hit):
             # locate the first zero of the armed event functions on the step: first on the cubic
             # Hermite interpolant (cheap), then with true DP5 sub-steps on the narrowed bracket
@@ -298,8 +302,12 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             if not (flo > 0.0 >= hi_f):  # the interpolant misled us: bracket the whole step
                 lo, flo = 0.0, fa
                 b, hi_f, hi_x, hi_v = h, fb, x1, f1
-            _a, b, _fa, fb, xb, f1 = _illinois(phi_true, lo, b, flo, hi_f, hi_x, hi_v, tol_t, scale)
-            h, x1 = b, xb
+            _a, b, _fa, fb, xb, fbv = _illinois(phi_true, lo, b, flo, hi_f, hi_x, hi_v, tol_t, scale)
+            if np.any(back & (fbv <= 0.0)) and can_halve:  # it came back before the located event
+                halvings -= 1
+                h *= 0.5
+                continue
+            h, x1, f1 = b, xb, fbv
             tol = SLIDE_ARM_RTOL * scale
             for val, (kind, i, c) in zip(f1, keys):
                 if kind == "g" and val <= tol:
