@@ -29,9 +29,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT.parent))
 
-from nnverify.loop.simulation import simulate  # noqa: E402
-from nnverify.study.design import StudyDesign  # noqa: E402
-from nnverify.study.sample import SampleConfig, build_sample  # noqa: E402
+from nnverify.loop.simulation import simulate
+from nnverify.study.design import StudyDesign
+from nnverify.study.sample import SampleConfig, build_sample
 
 #: the study's sliding first-step scale (SampleConfig.slide_step), as the report runs the samples
 SLIDE_STEP = SampleConfig.__dataclass_fields__["slide_step"].default
@@ -73,8 +73,8 @@ def _compare(rows: list[dict], base: list[dict]) -> list[str]:
 
     (mo, wo), (mn, wn) = med([old[r["index"]] for r in both]), med(both)
     return ["", "| | baseline | this run | ratio |", "|---|---|---|---|",
-            f"| certified | {sum(old[r['index']]['certified'] for r in both)}/{len(both)} | "
-            f"{sum(r['certified'] for r in both)}/{len(both)} | |",
+            (f"| certified | {sum(old[r['index']]['certified'] for r in both)}/{len(both)} | "
+             f"{sum(r['certified'] for r in both)}/{len(both)} | |"),
             f"| median CPU 0..39 (ms) | {mo:.0f} | {mn:.0f} | {mn / mo:.2f}x |",
             f"| worst CPU 0..39 (ms) | {wo:.0f} | {wn:.0f} | {wn / wo:.2f}x |", "",
             f"Newly certified: {gained}; no longer certified: {lost or 'none'}.  Per-sample values "
@@ -120,10 +120,10 @@ def main() -> None:
             key = re.sub(r"\d+", "k", re.sub(r" *(\([^)]*\)|\[[^\]]*\])", "", r["reason"].split(" near ")[0]))
             reasons[key] = reasons.get(key, 0) + 1
     lines = ["## Formation: certified validated runs", "",
-             f"Paper formation samples {start}..{stop - 1} (seed 0), event-driven to Psi with the validated "
-             f"replay, as the study runs them; CPU times; machine load (1-min average) {load:.1f} on 2 cores.", "",
-             f"Certified: {cert}/{len(rows)}; CPU time per sample: median {summary['median_ms_all']:.0f} ms, "
-             f"worst {summary['worst_ms_all']:.0f} ms over all."]
+             (f"Paper formation samples {start}..{stop - 1} (seed 0), event-driven to Psi with the validated "
+              f"replay, as the study runs them; CPU times; machine load (1-min average) {load:.1f} on 2 cores."), "",
+             (f"Certified: {cert}/{len(rows)}; CPU time per sample: median {summary['median_ms_all']:.0f} ms, "
+              f"worst {summary['worst_ms_all']:.0f} ms over all.")]
     if first.size:
         lines.append(f"On samples 0..39: median {summary['median_ms_0_39']:.0f} ms, worst "
                      f"{summary['worst_ms_0_39']:.0f} ms (targets 50 ms, 2 s).")

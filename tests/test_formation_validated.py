@@ -369,7 +369,7 @@ def test_float_gap_rates_are_the_derivative_along_the_sliding_flow():
             continue
         arc = sim_slide._Arc(model, md)
         x = np.array(tr.states[k], dtype=float).reshape(-1)
-        f, keys = arc.events(x)
+        _f, keys = arc.events(x)
         rates = arc.gap_rates(x, keys)
         v = arc.velocity(x)
         dt = 1e-6
