@@ -245,8 +245,6 @@ SLIDE_ARM_RTOL: Final = 1e-9
 #: a gap that left at first order with rate r and is unarmed and <= 0 after time s although
 #: r s > this * (arming level) came back within the step: the step is halved
 SLIDE_LEAVE_FACTOR: Final = 4.0
-#: at most this many such halvings per arc (a count), then the gap is watched as before
-SLIDE_LEAVE_HALVINGS: Final = 40
 #: projection back onto the sliding surface stops at this relative constraint residual
 PROJECT_RTOL: Final = 1e-14
 #: smallest step (relative to 1 + t), and root-finder value (relative to the scale), that count

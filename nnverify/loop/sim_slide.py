@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_LEAVE_FACTOR, SLIDE_LEAVE_HALVINGS, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
+from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_LEAVE_FACTOR, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
 from nnverify.errors import SolverFailure
 from nnverify.loop.sim_modes import Mode
 from nnverify.numbers.exact import fmpq_from_float
@@ -46,6 +46,9 @@ _A = (
 _B5 = np.array((35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0))
 _B4 = np.array((5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40))
 RTOL = SLIDE_RTOL
+#: at most this many halvings per arc for a gap that came back (a count, not a tolerance); then
+#: the gap is watched as before
+SLIDE_LEAVE_HALVINGS = 40
 
 
 class _Arc:
