@@ -10,8 +10,14 @@ sum(w_i) = 1)
 and x' = u(w(x)) is integrated with classical RK4 (step ``slide_step / ||H||_F``), each step
 projected back onto the surfaces by a minimum-norm Gauss-Newton correction.  The arc ends at
 the first step where a weight leaves [0, 1], a new action becomes as near as the current ones,
-or t_end; that instant is located by Illinois iteration on the step length.  The result is a
-numerical (not certified) solution of the sliding dynamics.
+or t_end; that instant is located by Illinois iteration on the step length.  A gap that starts
+at ~0 (an action tied at the arc's start) is watched once it is positive (armed); one leaving at
+first order that is still unarmed and <= 0 at the step's end (or at the event located in the
+step) when its rate says it should be armed came back within the step, which is then halved
+(else that return, an event, would be missed).  At an event the
+agents' own actions stay candidates of the next nearest-action sets (the root is approached
+from the far side, slightly beyond the tie tolerance).  The result is a numerical (not
+certified) solution of the sliding dynamics; the validated replay certifies it or says why not.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
+from nnverify.tolerances import EVENT_TIME_FLOOR, HERMITE_BRACKET_RTOL, HERMITE_RTOL, PROJECT_RTOL, SLIDE_ARM_RTOL, SLIDE_ATOL, SLIDE_LEAVE_FACTOR, SLIDE_RTOL, STEP_FLOOR_RTOL, TINY
 from nnverify.errors import SolverFailure
 from nnverify.loop.sim_modes import Mode
 from nnverify.numbers.exact import fmpq_from_float
@@ -40,6 +46,9 @@ _A = (
 _B5 = np.array((35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0))
 _B4 = np.array((5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40))
 RTOL = SLIDE_RTOL
+#: at most this many halvings per arc for a gap that came back (a count, not a tolerance); then
+#: the gap is watched as before
+SLIDE_LEAVE_HALVINGS = 40
 
 
 class _Arc:
@@ -171,6 +180,16 @@ class _Arc:
         err = h * (K @ (_B5 - _B4))
         return self.project(xn), err
 
+    def gap_rates(self, x: np.ndarray, keys: list) -> np.ndarray:
+        """d/dt of the event functions ``keys`` along the arc at x (weights: 0, not used):
+        g_{i,c}' = 2 <c - s_0, (H u)_i>."""
+        Hu = self.hess_apply(x, self.velocity(x)[:, None]).reshape(self.n, self.m)
+        out = np.zeros(len(keys))
+        for r, (kind, i, c) in enumerate(keys):
+            if kind == "g":
+                out[r] = 2.0 * float((self.P[i][c] - self.P[i][self.supports[i][0]]) @ Hu[i])
+        return out
+
     def _event_setup(self) -> None:
         keys = [("w", j, -1) for j in range(self.nw)]
         rows, cols, refs = [], [], []
@@ -222,6 +241,14 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
     # positive at the start by construction and always watched
     armed = f0 > SLIDE_ARM_RTOL * scale
     armed[: arc.nw] = True
+    # unarmed gaps that leave at first order (an action tied at the arc's start and left, rate
+    # r > 0) may rise past the arming level and come back within one step, an event that the
+    # step ends miss: a step after which such a gap is unarmed and <= 0 although r * (elapsed
+    # time) is well past the arming level is halved
+    t_arc = t
+    rates = arc.gap_rates(x, keys)
+    leaving = ~armed & (rates > SLIDE_ARM_RTOL * scale)
+    halvings = SLIDE_LEAVE_HALVINGS  # a count: a gap whose excursion stays below arming is let go
     steps = 0
     forced = [set() for _ in range(model.n)]
     hv = arc.velocity(x)
@@ -241,16 +268,23 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
         f1, _ = arc.events(x1)
         armed_now = armed | (f1 > SLIDE_ARM_RTOL * scale)
         armed_now[: arc.nw] = True
+        # left at first order, yet <= 0 at the step's end although it should have armed: it came back
+        back = leaving & ~armed_now & (f1 <= 0.0) & (rates * (t + h - t_arc) > SLIDE_LEAVE_FACTOR * SLIDE_ARM_RTOL * scale)
+        can_halve = halvings > 0 and h > STEP_FLOOR_RTOL * (1.0 + t)
         hit = armed & (f1 <= 0.0)
+        if np.any(back) and not np.any(hit):
+            if can_halve:
+                halvings -= 1
+                h *= 0.5
+                continue
+            leaving &= armed_now  # never armed: its excursion is below the arming level
         if np.any(hit):
             # locate the first zero of the armed event functions on the step: first on the cubic
             # Hermite interpolant (cheap), then with true DP5 sub-steps on the narrowed bracket
             v0, v1 = arc.velocity(x), arc.velocity(x1)
 
             def phi_herm(c, x=x, x1=x1, v0=v0, v1=v1, h=h):
-                s_ = c / h
-                xc = ((2 * s_ - 3) * s_ * s_ + 1) * x + ((s_ - 2) * s_ + 1) * s_ * h * v0 \
-                    + (3 - 2 * s_) * s_ * s_ * x1 + (s_ - 1) * s_ * s_ * h * v1
+                xc = _hermite(x, x1, v0, v1, h, c)
                 fv, _ = arc.events(xc)
                 return float(np.min(np.where(armed, fv, np.inf))), xc, fv
 
@@ -271,12 +305,22 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             if not (flo > 0.0 >= hi_f):  # the interpolant misled us: bracket the whole step
                 lo, flo = 0.0, fa
                 b, hi_f, hi_x, hi_v = h, fb, x1, f1
-            _a, b, _fa, fb, xb, f1 = _illinois(phi_true, lo, b, flo, hi_f, hi_x, hi_v, tol_t, scale)
-            h, x1 = b, xb
+            _a, b, _fa, fb, xb, fbv = _illinois(phi_true, lo, b, flo, hi_f, hi_x, hi_v, tol_t, scale)
+            if np.any(back & (fbv <= 0.0)) and can_halve:  # it came back before the located event
+                halvings -= 1
+                h *= 0.5
+                continue
+            h, x1, f1 = b, xb, fbv
             tol = SLIDE_ARM_RTOL * scale
             for val, (kind, i, c) in zip(f1, keys):
                 if kind == "g" and val <= tol:
                     forced[i].add(c)
+            # the root is located from the far side (f1 <= 0), so an agent's own actions may sit
+            # beyond the tie tolerance of the action just reached: they are nearest up to the
+            # event and stay candidates of the next mode (within the geometry tolerance)
+            for i in range(model.n):
+                if forced[i]:
+                    forced[i].update(mode.supports[i])
             _append(model, tr, arc, x, x1, t, h, exact, "event")
             tr.n_events += 1
             return t + h, _to_model(model, x1), forced, False
@@ -291,6 +335,13 @@ def slide_arc(model: Any, x_in: list, t_in: Any, A: list, mode: Mode, opts: Any,
             tr.message = f"formation sliding arc exceeded {opts.slide_max_steps} integration steps at t={t:.6g}"
             return t, _to_model(model, x), forced, True
         h *= min(5.0, max(0.2, 0.9 * (en if en > 0 else TINY) ** -0.2))
+
+
+def _hermite(x, x1, v0, v1, h: float, c: float):
+    """The cubic Hermite interpolant of a step [0, h] (ends x, x1, slopes v0, v1) at c."""
+    s_ = c / h
+    return ((2 * s_ - 3) * s_ * s_ + 1) * x + ((s_ - 2) * s_ + 1) * s_ * h * v0 \
+        + (3 - 2 * s_) * s_ * s_ * x1 + (s_ - 1) * s_ * s_ * h * v1
 
 
 def _illinois(fun, a, b, fa, fb, xb, vb, tol, scale):

@@ -14,9 +14,13 @@ decided raises :class:`Uncertified` with the reason; the run is then not certifi
 Known limitation: the state is carried as a box (no Lohner / affine correlation).  Widths grow
 little along the Taylor steps but by the factor |u| |grad g| / |g'| at each event (a slow,
 grazing crossing turns the state width into a wider event-time ball and back into state width).
-The 128-bit working precision leaves room for that on the paper's runs (all of samples 0..39
-certified; 2-3 % of 1000 refused: near-simultaneous events, or a float mode the enclosure
-shows to be inconsistent); refused runs are never reported as certified.
+The widths start at the sliding steps' absolute remainder target; a run refused with the default
+target (1e-15) is replayed from the start with tighter ones (TAYLOR_RETRY_REM_ATOLS, down to
+1e-30, inside the 128-bit working precision), which leaves 5-15 more orders of magnitude for
+the amplification and certifies long runs with many slow crossings (at 1.5-3x the steps, paid
+only by those runs).  What stays refused on the paper's 1000 runs is, apart from one, sliding
+weights of different agents reaching 0 together (the float run sees the same): simultaneous
+events that no enclosure can order.  Refused runs are never reported as certified.
 """
 
 from __future__ import annotations
@@ -27,7 +31,8 @@ from typing import Any
 
 import flint
 
-from nnverify.tolerances import FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL
+from nnverify.tolerances import (FIRST_STEP_FLOOR, TAYLOR_GIVE_UP_STEP, TAYLOR_MIN_STEP, TAYLOR_REM_ATOL,
+                                 TAYLOR_RETRY_REM_ATOLS)
 from nnverify.loop.taylor import ArcField, TaylorModel, Uncertified, arb
 from nnverify.loop.taylor_events import EventModel, first_event
 
@@ -43,6 +48,10 @@ SLIDE_FIRST_STEP = 1.0
 MAX_EVALS = 4000  # enclosure evaluations per arc (a count budget, not a time limit)
 #: target width of the Taylor remainder per sliding step: absolute + relative to the state's width
 REM_ATOL, REM_RTOL = TAYLOR_REM_ATOL, 0.3
+#: a refused run is replayed again with these absolute remainder targets (tighter first steps:
+#: the box widths, which every slow crossing amplifies, start 5, 10, 15 orders lower; costs
+#: 1.5-3x the steps, so only runs the default target cannot certify pay for it)
+RETRY_REM_ATOLS = TAYLOR_RETRY_REM_ATOLS
 
 
 @dataclass
@@ -54,6 +63,8 @@ class Replay:
     event_times: list[Any] = field(default_factory=list)
     steps: list[tuple[float, TaylorModel, ArcField]] = field(default_factory=list)  # (t0, model, field)
     t_reached: Any = None
+    #: the absolute remainder target of the sliding steps of this (the last) attempt
+    rem_atol: float = 0.0
 
 
 def _pos(v) -> bool:
@@ -83,9 +94,10 @@ def _mode_check(model, x, supports, tied, order):
         raise Uncertified("a sliding weight is not certifiably positive at an event state")
     nw = F.n_weights
     fresh = {}
+    coeffs: dict = {}  # order -> every event function's coefficient at x (shared by the tied gaps)
     for g, (i, c, _d, _s) in enumerate(F.gaps):
         if c in tied[i]:
-            fresh[nw + g] = _leaving_order(F, x, nw + g, order.get((i, c), 1))
+            fresh[nw + g] = _leaving_order(F, x, nw + g, order.get((i, c), 1), coeffs)
     F.frozen = [tuple(c for c in tied[i] if c not in supports[i]) if frozen[i] else () for i in range(model.n)]
     return F, fresh
 
@@ -102,14 +114,16 @@ def _frozen(model, supports, i: int) -> bool:
     return True
 
 
-def _leaving_order(F, x, j: int, first: int) -> int:
+def _leaving_order(F, x, j: int, first: int, coeffs: dict) -> int:
     """The order of the first nonzero Taylor coefficient of the tied gap j at x (it must be > 0).
 
     Coefficients below ``first`` vanish structurally; a coefficient enclosed by exactly {0}
     vanishes for every point of the ball (e.g. eta_i does not move to first order).
     """
     for o in range(first, 5):
-        c = F.event_coeff(x, o)[j]
+        if o not in coeffs:
+            coeffs[o] = F.event_coeff(x, o)
+        c = coeffs[o][j]
         if c.is_zero() and c.is_exact():
             continue
         if _pos(c):
@@ -163,9 +177,9 @@ class _Budget:
             raise Uncertified(f"more than {MAX_EVALS} enclosure evaluations on one arc")
 
 
-def _sliding_step(F, x, hs: float, t: float):
+def _sliding_step(F, x, hs: float, t: float, rem_atol: float):
     """A validated Taylor step from the ball x, its length shrunk until the remainder is small."""
-    tol = REM_ATOL + REM_RTOL * max(float(c.rad()) for c in x)
+    tol = rem_atol + REM_RTOL * max(float(c.rad()) for c in x)
     try:
         tm = F.step(x, hs, ORDER, tol=tol, h_min=TAYLOR_MIN_STEP)
     except Uncertified:  # accept a larger remainder rather than a tiny step
@@ -176,7 +190,7 @@ def _sliding_step(F, x, hs: float, t: float):
     return tm, tm.h
 
 
-def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None):
+def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None, rem_atol=REM_ATOL):
     """Walk one arc from the ball x at time t (float lower end of the ball time).
 
     Returns (elapsed time ball, event offset ball X or None, event function j or None, state ball).
@@ -192,7 +206,7 @@ def _arc(model, F, x, t, t_end, fresh, budget, rep, h0, goal=None):
         else:
             if goal is not None and goal - t > 0:  # aim just past the float run's event
                 hs = min(hs, 1.02 * (goal - t) + FIRST_STEP_FLOOR)
-            tm, hs = _sliding_step(F, x, hs, t)
+            tm, hs = _sliding_step(F, x, hs, t, rem_atol)
             ev = EventModel.from_series(F, tm.series[0], tm.series[1], ORDER, hs, fresh)
         found = first_event(ev, budget)
         if found is not None and found[0] == "cut":  # cut the step just before the event
@@ -225,16 +239,23 @@ def _first_step(dur: float, nknots: int, F) -> float:
 
 
 def replay(model, x0, trace, t_end: float | None) -> Replay:
-    """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0."""
-    rep = Replay()
+    """Certify the float trace ``trace`` (sim_events.Trace) of the formation run from x0.
+
+    Each attempt is a complete replay; a refused one is repeated with the tighter remainder
+    targets RETRY_REM_ATOLS (the first certified attempt is returned, else the last refusal).
+    """
     prec, cap = flint.ctx.prec, flint.ctx.cap
     flint.ctx.prec = PREC
     flint.ctx.cap = max(cap, SERIES_CAP)
     try:
-        _replay(model, x0, trace, t_end, rep)
-        rep.certified = True
-    except Uncertified as exc:
-        rep.reason = str(exc)
+        for rem_atol in (REM_ATOL, *RETRY_REM_ATOLS):
+            rep = Replay(rem_atol=rem_atol)
+            try:
+                _replay(model, x0, trace, t_end, rep, rem_atol)
+                rep.certified = True
+                break
+            except Uncertified as exc:
+                rep.reason = str(exc)
     finally:
         flint.ctx.prec, flint.ctx.cap = prec, cap
     return rep
@@ -254,7 +275,7 @@ def _supports_seq(trace):
     return out
 
 
-def _replay(model, x0, trace, t_end, rep: Replay) -> None:
+def _replay(model, x0, trace, t_end, rep: Replay, rem_atol: float = REM_ATOL) -> None:
     x = [arb(float(c)) for row in x0 for c in row]
     seq = _supports_seq(trace)
     tied = _initial_ties(model, x)
@@ -268,7 +289,8 @@ def _replay(model, x0, trace, t_end, rep: Replay) -> None:
         F, fresh = _mode_check(model, x, sup, tied, order)
         budget.left = MAX_EVALS
         nw = F.n_weights
-        off, X, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F), t + dur)
+        off, X, j, xe = _arc(model, F, x, t, t_end, fresh, budget, rep, _first_step(dur, nknots, F), t + dur,
+                            rem_atol)
         if j is None:
             rep.t_reached = None
             if k != len(seq) - 1:
