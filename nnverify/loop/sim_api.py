@@ -21,6 +21,7 @@ from nnverify.loop.sim_core import Model
 from nnverify.loop._results import DEFAULT_T_END
 from nnverify.loop.sim_events import EventOptions, run
 from nnverify.loop.sim_result import assemble
+from nnverify.loop.sim_queue import run_queue
 from nnverify.loop.sim_sparse import run_sparse
 from nnverify.loop.sim_sparse_result import assemble_sparse
 from nnverify.loop.sim_sampled import sampled_single
@@ -187,10 +188,10 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
     problem = _check_problem(S, problem)
     if method not in ("event", "sampled"):
         raise InvalidInput(f"simulate: method must be 'event' or 'sampled', got {method!r}")
-    if engine not in ("auto", "sparse", "dense"):
-        raise InvalidInput(f"simulate: engine must be 'auto', 'sparse' or 'dense', got {engine!r}")
-    if engine == "sparse" and (method != "event" or problem != "consensus"):
-        raise InvalidInput("simulate: engine 'sparse' is the event-driven consensus simulator "
+    if engine not in ("auto", "sparse", "queue", "dense"):
+        raise InvalidInput(f"simulate: engine must be 'auto', 'sparse', 'queue' or 'dense', got {engine!r}")
+    if engine in ("sparse", "queue") and (method != "event" or problem != "consensus"):
+        raise InvalidInput(f"simulate: engine {engine!r} is an event-driven consensus simulator "
                            f"(got method {method!r}, problem {problem!r})")
 
     T = DEFAULT_T_END if t_end is None else _check_time(t_end, "t_end", allow_inf=(method == "event"))
@@ -238,6 +239,9 @@ def run_simulation(S: Any, x0: Any, *, problem: str, method: str, t_end: Any, st
         time_atol=0.0 if exact_ties else tolerances.resolve(time_atol, "event_time_atol"),
         slide_step=ss, slide_max_steps=200000,
     )
+    if problem == "consensus" and engine == "queue":
+        trace = run_queue(model, x_init, opts)
+        return assemble_sparse(S, problem, model, trace, T, seed=seed, rationalised=rationalised)
     if problem == "consensus" and (engine == "sparse" or (engine == "auto" and S.n_agents >= SPARSE_MIN_AGENTS)):
         trace = run_sparse(model, x_init, opts)
         return assemble_sparse(S, problem, model, trace, T, seed=seed, rationalised=rationalised)
