@@ -4,9 +4,9 @@ The "queue" engine computes the solution of the "sparse" engine (:func:`nnverify
 read its docstring and :mod:`nnverify.loop.sim_sparse_global`) without scanning all agents at an event:
 
 * every agent's next event time (the first action c not in A_i whose gap to s_0 closes,
-  t_i + f_c / rate_c) sits in a heap keyed by time, with lazy invalidation (a version per agent).
-  It is recomputed only when the agent's eta', first support action s_0 or nearest set A_i changed.
-  The heap only proposes: the agents whose key is within a margin of the smallest are re-evaluated
+  t_i + f_c / rate_c) is a key of a two-level tournament (:mod:`nnverify.loop.sim_queue_keys`),
+  recomputed only when the agent's eta', first support action s_0 or nearest set A_i changed.
+  The keys only propose: the agents whose key is within a margin of the smallest are re-evaluated
   at the event with the sparse engine's formulas (f_c / rate_c from the state at the last event,
   the same ``time_atol`` for simultaneous hits), so the event time and the hit set are the ones of
   a full scan;
@@ -27,7 +27,6 @@ the queue is rebuilt, so those cases are the sparse engine's.  Float mode with a
 
 from __future__ import annotations
 
-import heapq
 from typing import Any
 
 import numpy as np
@@ -35,13 +34,14 @@ import numpy as np
 from nnverify.loop.sim_core import Model
 from nnverify.loop.sim_events import EventOptions, Trace
 from nnverify.loop.sim_modes import Mode
-from nnverify.loop.sim_queue_slide import local_mode, normalise_row
+from nnverify.loop.sim_queue_keys import EventKeys
+from nnverify.loop.sim_queue_slide import local_mode, normalise_rows
 from nnverify.loop.sim_sparse import SparseModel, WeightRow, nearest_masks, run_sparse
 from nnverify.loop.sim_sparse_bits import MAX_BITS, RowCodes
 from nnverify.loop.sim_sparse_global import GlobalSystem, global_mode
 from nnverify.loop.sim_sparse_mode import GroupCache, consistent_mode_arrays
 
-NEAR_RTOL = 1e-6  # heap keys within this (relative to the time to the event) of the smallest are re-evaluated
+NEAR_RTOL = 1e-6  # keys within this (relative to the time to the event) of the smallest are re-evaluated
 CHECK_FULL = False  # tests: compare every event's nearest sets and event time with a full scan
 
 
@@ -88,8 +88,7 @@ class QueueState:
         self.Wf = np.zeros((n, p))
         self.U = np.zeros((n, sm.m))
         self.D = np.zeros((n, sm.m))
-        self.ver = np.zeros(n, dtype=np.int64)
-        self.heap: list[tuple[float, int, int]] = []
+        self.keys = EventKeys(n)
         self.opening: set[int] = set()  # cS_i != cA_i (restarted from A_i, or a tie that opens)
         self.cleaned: set[int] = set()  # comb_i != cS_i (actions dropped by the clean-up)
         self.recentred = False
@@ -170,16 +169,8 @@ class QueueState:
         self.cleaned.update(R[cl].tolist())
 
     def push(self, R: np.ndarray, t: float, X: np.ndarray) -> None:
-        if R.size == 0:
-            return
-        key = t + self.times_rows(R, X).min(axis=1)
-        self.ver[R] += 1
-        for i, k, v in zip(R.tolist(), key.tolist(), self.ver[R].tolist()):
-            if k < np.inf:
-                heapq.heappush(self.heap, (k, v, i))
-        if len(self.heap) > 8 * self.n + 64:  # drop stale entries
-            self.heap = [e for e in self.heap if e[1] == self.ver[e[2]]]
-            heapq.heapify(self.heap)
+        if R.size:
+            self.keys.set(R, t + self.times_rows(R, X).min(axis=1))
 
     def finish(self, F: np.ndarray, wtol: float) -> np.ndarray:
         """Supports, weights and u of the agents F from their raw weights (global_mode's _finish);
@@ -266,7 +257,7 @@ def run_queue(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
             break
         # eta' of the neighbours of agents whose u changed; new event times where anything moved
         if resync:  # after a full step (eta' set there)
-            q.heap = []
+            q.keys.reset()
             Th = everyone
         else:
             Dset = np.unique(np.concatenate([Uchg, q.Lnb[Uchg].reshape(-1)]))
@@ -335,9 +326,8 @@ def _mode(q: QueueState, X, forced, changed, started, resync, wtol, opts):
     if resync:
         new[:] = True
     seeds = cand[new]
-    for i, c in zip(seeds.tolist(), cc[new].tolist()):
-        q.comb[i] = c
-        normalise_row(q, i)
+    q.comb[seeds] = cc[new]
+    normalise_rows(q, seeds)
     touched = local_mode(q, seeds, changed, wtol=wtol, gtol=wtol)
     if touched is not None:
         q.stats["queue_events"] += 1
@@ -379,33 +369,22 @@ def _full(q: QueueState, X, forced, started, wtol, opts) -> None:
 
 def _select(q: QueueState, t: float, X, opts):
     """(tau, hits {agent: mask}, re-evaluated agents) of the next event; tau None when there is none."""
-    heap, ver = q.heap, q.ver
-    got: list[int] = []
-    best = None
+    ref = q.keys.smallest()
     while True:
-        while heap and heap[0][1] != ver[heap[0][2]]:
-            heapq.heappop(heap)
-        if not heap:
-            break
-        ref = heap[0][0] if best is None else t + best
-        lim = ref + NEAR_RTOL * (1.0 + abs(ref - t)) + 64 * np.finfo(float).eps * (1.0 + abs(t))
-        if heap[0][0] > lim and best is not None:
-            break
-        while heap and (heap[0][1] != ver[heap[0][2]] or heap[0][0] <= lim):
-            _k, v, i = heapq.heappop(heap)
-            if v == ver[i]:
-                got.append(i)
-                ver[i] += 1  # popped: re-pushed when its time is recomputed
-        R = np.array(got, dtype=int)
+        if ref == np.inf:
+            return None, {}, np.zeros(0, dtype=int)
+        margin = NEAR_RTOL * (1.0 + abs(ref - t)) + 64 * np.finfo(float).eps * (1.0 + abs(t))
+        R = q.keys.below(ref + margin)
         tc = q.times_rows(R, X)
         fin = tc[np.isfinite(tc)]
-        best = float(fin.min()) if fin.size else None
-        if best is None and not heap:
+        if fin.size == 0:  # keys without an event any more: drop them
+            q.keys.set(R, np.full(R.size, np.inf))
+            ref = q.keys.smallest()
+            continue
+        best = float(fin.min())
+        if t + best + 0.5 * margin <= ref + margin:
             break
-    R = np.array(got, dtype=int)
-    if best is None:
-        return None, {}, R
-    tc = q.times_rows(R, X)
+        ref = t + best  # the exact time is later than the keys said: widen around it
     lim = best + opts.time_atol * (1.0 + abs(best))
     sel = tc <= lim
     hits = {int(i): sel[r] for r, i in enumerate(R.tolist()) if sel[r].any()}

@@ -68,26 +68,28 @@ def local_mode(q: Any, seeds: np.ndarray, check: np.ndarray, *, wtol: float, gto
         rr, aa, drop = _choose(q, *piv)
         if np.any(rc.pop[q.comb[rr[drop]]] == 1):
             return None
-        for i, a, dr in zip(rr.tolist(), aa.tolist(), drop.tolist()):
-            q.comb[i] ^= 1 << a
-            if dr:
-                q.Wr[i, a] = 0.0
-            normalise_row(q, i)
+        q.comb[rr] ^= np.left_shift(1, aa)
+        q.Wr[rr[drop], aa[drop]] = 0.0
+        normalise_rows(q, rr)
         touched.append(rr)
         moved.update(rr.tolist())
         work = rr
     return None
 
 
-def normalise_row(q, i: int) -> None:
-    """Raw weights of agent i restricted to its combination, s_0's weight 1 - the others (u follows)."""
-    c = int(q.comb[i])
-    s0 = int(q.rc.low[c])
-    row = q.Wr[i]
-    row[~q.rc.mask(np.array([c]))[0]] = 0.0
-    row[s0] = 0.0
-    row[s0] = 1.0 - row.sum()
-    q.Uw[i] = row @ q.sm.P[i]
+def normalise_rows(q, R: np.ndarray) -> None:
+    """Raw weights of the agents R restricted to their combinations, s_0's weight 1 - the others
+    (u follows)."""
+    if R.size == 0:
+        return
+    c = q.comb[R]
+    s0 = q.rc.low[c]
+    ar = np.arange(R.size)
+    W = np.where(q.rc.mask(c), q.Wr[R], 0.0)
+    W[ar, s0] = 0.0
+    W[ar, s0] = 1.0 - W.sum(axis=1)
+    q.Wr[R] = W
+    q.Uw[R] = np.einsum("rp,rpm->rm", W, q.sm.P[R])
 
 
 def _lap_rows(q, R: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -132,93 +134,89 @@ def _window_solve(q, seeds: np.ndarray):
             return None
         vr, va, delta, ok = res
         if ok:
+            before = q.Wr[wa]
             q.Wr[wa[vr], va] += delta
             ar = np.arange(wa.size)
             s0 = rc.low[cc]
             q.Wr[wa, s0[ar]] = 0.0
             q.Wr[wa, s0[ar]] = 1.0 - q.Wr[wa].sum(axis=1)
-            W = q.Wr[wa]
-            q.Uw[wa] = np.einsum("wp,wpm->wm", W, q.sm.P[wa])
+            moved = np.any(q.Wr[wa] != before, axis=1)  # corrections below the weights' rounding leave them as they are
+            wa = wa[moved]
+            q.Uw[wa] = np.einsum("wp,wpm->wm", q.Wr[wa], q.sm.P[wa])
             break
         half *= 2
         grown = True
-    q.half = half if grown else max(WINDOW_MIN, half - half // 8)
+    q.half = half if grown else max(WINDOW_MIN, half - half // 64)
     ch = np.concatenate([seeds, wa])
     ev = np.unique(np.concatenate([ch, q.Lnb[ch].reshape(-1)]))
     return ch, ev
 
 
 def _solve_window(q, wa, cc, k, hot):
-    """(rows, actions, delta, accepted) of M delta = r on the window ``wa``; None: singular/wide."""
+    """(rows, actions, delta, accepted) of M delta = r on the window ``wa``; None: singular/wide.
+
+    M = N^T (L_WW (x) I) N in k x k blocks per agent (missing unknowns padded with a unit
+    diagonal), upper band storage in the window's position order; r = N^T d on the hot agents.
+    """
     from scipy.linalg.lapack import dpbtrf, dpbtrs
 
-    rc = q.rc
-    sm = q.sm
+    rc, sm = q.rc, q.sm
     w = wa.size
+    ar = np.arange(w)
     s0 = rc.low[cc]
     msk = rc.mask(cc)
-    msk[np.arange(w), s0] = False
+    msk[ar, s0] = False
     vr, va = np.nonzero(msk)
-    cnt = np.bincount(vr, minlength=w)
-    slot = np.arange(vr.size) - (np.cumsum(cnt) - cnt)[vr]
-    m = sm.m
-    ND = np.zeros((w, k, m))
-    ND[vr, slot] = sm.P[wa[vr], va] - sm.P[wa[vr], s0[vr]]
-    q.rank[wa] = np.arange(w)
-    try:
-        nb = q.Lnb[wa]
-        lw = q.Lw[wa]
-        rj = q.rank[nb]
-        ri = np.arange(w)[:, None]
-        up = (rj >= ri) & (lw != 0)
-        I1 = np.broadcast_to(ri, rj.shape)[up]
-        I2 = rj[up]
-        co = lw[up]
-        # residual rows: hot agents only (elsewhere the previous solution satisfies its equations)
-        ishot = np.zeros(w, dtype=bool)
-        hr = q.rank[hot]
-        ishot[hr[hr >= 0]] = True
-        outside = (rj < 0) & (lw != 0) & q.free[nb]
-        bnd = np.any(outside, axis=1)
-    finally:
-        q.rank[wa] = -1
-    d = -_lap_rows(q, wa[ishot], q.Uw)
-    rhs_full = np.zeros((w, k))
-    rhs_full[ishot] = np.einsum("hkm,hm->hk", ND[ishot], d)
-    V = co[:, None, None] * np.einsum("psc,ptc->pst", ND[I1], ND[I2])
-    s = np.arange(k)
-    R = (I1[:, None, None] * k + s[:, None])
-    C = (I2[:, None, None] * k + s[None, :])
-    R, C = np.broadcast_to(R, V.shape).reshape(-1), np.broadcast_to(C, V.shape).reshape(-1)
-    V = V.reshape(-1)
-    keep = R <= C
-    R, C, V = R[keep], C[keep], V[keep]
+    slot = np.arange(vr.size) - np.searchsorted(vr, vr)
+    P = sm.P[wa]
+    ND = np.zeros((w, k, sm.m))
+    ND[vr, slot] = P[vr, va] - P[vr, s0[vr]]
+    rank = q.rank
+    rank[wa] = ar
+    nb = q.Lnb[wa]
+    rj = rank[nb]
+    hr = rank[hot]
+    rank[wa] = -1
+    lw = q.Lw[wa]
+    live = lw != 0
+    I1, col = np.nonzero((rj >= ar[:, None]) & live)
+    I2 = rj[I1, col]
+    bnd = np.any((rj < 0) & live & q.free[nb], axis=1)
+    V = lw[I1, col][:, None, None] * np.einsum("psc,ptc->pst", ND[I1], ND[I2])
     scale = float(np.abs(V).max(initial=0.0))
     if scale == 0.0:
         return None
-    bw = int((C - R).max(initial=0))
+    bw = (int((I2 - I1).max(initial=0)) + 1) * k - 1
     if bw > BAND_MAX:
         return None
     size = w * k
-    ab = np.zeros((bw + 1, size))
-    ab[bw + R - C, C] = V
+    st = np.arange(k)
+    rows = (bw + (I1 - I2) * k)[:, None, None] + (st[:, None] - st[None, :])
+    cols = (I2 * k)[:, None, None] + st[None, :]
+    ab = np.zeros((bw + k, size))  # rows past bw: the lower triangle of diagonal blocks (unused)
+    ab[rows, cols] = V
     upos = vr * k + slot
     pad = np.ones(size, dtype=bool)
     pad[upos] = False
     ab[bw, pad] = scale
-    cb, info = dpbtrf(ab, lower=0, overwrite_ab=1)
+    cb, info = dpbtrf(ab[: bw + 1], lower=0, overwrite_ab=1)
     if info != 0 or float((cb[bw] ** 2).min()) <= PIVOT_TOL * scale:
         return None
-    x, info = dpbtrs(cb, rhs_full.reshape(-1), lower=0, overwrite_b=1)
+    ishot = np.zeros(w, dtype=bool)
+    ishot[hr[hr >= 0]] = True
+    hv = np.nonzero(ishot[vr])[0]  # unknowns of hot agents: the only nonzero residuals
+    rhs = np.zeros(size)
+    if hv.size:
+        d = -_lap_rows(q, wa[vr[hv]], q.Uw)
+        rhs[upos[hv]] = np.einsum("hm,hm->h", ND[vr[hv], slot[hv]], d)
+    x, info = dpbtrs(cb, rhs, lower=0, overwrite_b=1)
     if info != 0:
         return None
     delta = x[upos]
     ok = True
     if np.any(bnd):
         shell = bnd.copy()
-        q.rank[wa] = np.arange(w)
-        inner = q.rank[q.Lnb[wa[bnd]]]
-        q.rank[wa] = -1
+        inner = rj[bnd]
         shell[inner[inner >= 0]] = True
         big = float(np.abs(delta).max(initial=0.0))
         edge = float(np.abs(delta[shell[vr]]).max(initial=0.0))
