@@ -212,7 +212,7 @@ def _markdown(rows, out, srows, skip_dense: bool) -> list[str]:
          "end (shared; a load above the core count slows every column, the ratios within a row are comparable)."),
         "",
         ("| N | events | global s | global ms/event | queue s | queue ms/event | queue vs global | same supports "
-         "| max time diff / (1 + max t) | agents re-solved per event | full events |"),
+         "| max time diff / (1 + max t) | agents with new weights per event | full events |"),
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -230,8 +230,9 @@ def _markdown(rows, out, srows, skip_dense: bool) -> list[str]:
          f"x{out['per_event_ratio_1000_100']:.2f}); target <= 15: {'met' if qratio <= 15 else 'NOT met'}. "
          f"N = 1000 to Psi: {by[BIG]['queue_s']:.1f} s (target < 60 s: {'met' if by[BIG]['queue_s'] < 60 else 'NOT met'})."),
         "",
-        ("Agents re-solved per event: the window of the sliding correction (it ends where the correction is below "
-         "2^-60 of its largest entry, or holds whole groups), counted over an event's pivot steps. Full events: "
+        ("Agents with new weights per event: the agents of the windows of the sliding correction (a window ends where "
+         "the correction is below 2^-60 of its largest entry, or holds whole groups) whose raw weights changed, over an "
+         "event's pivot steps. Full events: "
          "events the queue engine hands to the sparse engine's full per-event code (every agent tied, where the "
          f"velocity is recentred globally). Agents whose velocity changes by more than 1e-12 per event: {loc}."),
     ]

@@ -155,8 +155,9 @@ def _window_solve(q, seeds: np.ndarray):
 def _solve_window(q, wa, cc, k, hot):
     """(rows, actions, delta, accepted) of M delta = r on the window ``wa``; None: singular/wide.
 
-    M = N^T (L_WW (x) I) N in k x k blocks per agent (missing unknowns padded with a unit
-    diagonal), upper band storage in the window's position order; r = N^T d on the hot agents.
+    M = N^T (L_WW (x) I) N over the unknowns (agent, action != s_0) in the window's position
+    order (one unknown per slot, no padding), upper band storage; r = N^T d on the hot agents.
+    ``k`` (the most unknowns of one agent) only bounds the bandwidth.
     """
     from scipy.linalg.lapack import dpbtrf, dpbtrs
 
@@ -167,10 +168,11 @@ def _solve_window(q, wa, cc, k, hot):
     msk = rc.mask(cc)
     msk[ar, s0] = False
     vr, va = np.nonzero(msk)
-    slot = np.arange(vr.size) - np.searchsorted(vr, vr)
+    nv = vr.size
+    cnt = np.bincount(vr, minlength=w)
+    start = np.cumsum(cnt) - cnt
     P = sm.P[wa]
-    ND = np.zeros((w, k, sm.m))
-    ND[vr, slot] = P[vr, va] - P[vr, s0[vr]]
+    ND = P[vr, va] - P[vr, s0[vr]]  # (nv, m): a - s_0 of every unknown
     rank = q.rank
     rank[wa] = ar
     nb = q.Lnb[wa]
@@ -182,37 +184,37 @@ def _solve_window(q, wa, cc, k, hot):
     I1, col = np.nonzero((rj >= ar[:, None]) & live)
     I2 = rj[I1, col]
     bnd = np.any((rj < 0) & live & q.free[nb], axis=1)
-    V = lw[I1, col][:, None, None] * np.einsum("psc,ptc->pst", ND[I1], ND[I2])
+    c1, c2 = cnt[I1], cnt[I2]
+    ne = c1 * c2
+    pid = np.repeat(np.arange(I1.size), ne)
+    off = np.arange(pid.size) - np.repeat(np.cumsum(ne) - ne, ne)
+    c2p = c2[pid]
+    u = start[I1][pid] + off // c2p
+    v = start[I2][pid] + off % c2p
+    up = u <= v
+    u, v, pid = u[up], v[up], pid[up]
+    V = lw[I1, col][pid] * np.einsum("em,em->e", ND[u], ND[v])
     scale = float(np.abs(V).max(initial=0.0))
     if scale == 0.0:
         return None
-    bw = (int((I2 - I1).max(initial=0)) + 1) * k - 1
+    bw = int((v - u).max(initial=0))
     if bw > BAND_MAX:
         return None
-    size = w * k
-    st = np.arange(k)
-    rows = (bw + (I1 - I2) * k)[:, None, None] + (st[:, None] - st[None, :])
-    cols = (I2 * k)[:, None, None] + st[None, :]
-    ab = np.zeros((bw + k, size))  # rows past bw: the lower triangle of diagonal blocks (unused)
-    ab[rows, cols] = V
-    upos = vr * k + slot
-    pad = np.ones(size, dtype=bool)
-    pad[upos] = False
-    ab[bw, pad] = scale
-    cb, info = dpbtrf(ab[: bw + 1], lower=0, overwrite_ab=1)
+    ab = np.zeros((bw + 1, nv))
+    ab[bw + u - v, v] = V
+    cb, info = dpbtrf(ab, lower=0, overwrite_ab=1)
     if info != 0 or float((cb[bw] ** 2).min()) <= PIVOT_TOL * scale:
         return None
     ishot = np.zeros(w, dtype=bool)
     ishot[hr[hr >= 0]] = True
     hv = np.nonzero(ishot[vr])[0]  # unknowns of hot agents: the only nonzero residuals
-    rhs = np.zeros(size)
+    rhs = np.zeros(nv)
     if hv.size:
         d = -_lap_rows(q, wa[vr[hv]], q.Uw)
-        rhs[upos[hv]] = np.einsum("hm,hm->h", ND[vr[hv], slot[hv]], d)
-    x, info = dpbtrs(cb, rhs, lower=0, overwrite_b=1)
+        rhs[hv] = np.einsum("hm,hm->h", ND[hv], d)
+    delta, info = dpbtrs(cb, rhs, lower=0, overwrite_b=1)
     if info != 0:
         return None
-    delta = x[upos]
     ok = True
     if np.any(bnd):
         shell = bnd.copy()

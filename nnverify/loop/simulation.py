@@ -132,11 +132,13 @@ def simulate(S: Any, x0: Any = None, *, problem: Problem = "consensus", method: 
         Formation sliding arcs: RK4 step relative to the local time scale 1 / ||H||.
     record_every : int
         Sampled mode: keep every k-th state in ``states`` (errors use every step).
-    engine : {"auto", "sparse", "dense"}
+    engine : {"auto", "sparse", "queue", "dense"}
         Event-driven consensus: ``"sparse"`` (chosen by ``"auto"`` from 24 agents on) scans the state with
         array code and solves the sliding equations per group of tied agents with sparse
-        factorisations (cost grows with the graph, not N^3); ``"dense"`` is the scalar reference
-        implementation (always used for formation).  Both give the same solution.
+        factorisations (cost grows with the graph, not N^3); ``"queue"`` computes the same run
+        with per-agent event keys and re-solves the sliding velocity only around the agents whose
+        combination changed (float mode; exact runs are the sparse engine's); ``"dense"`` is the
+        scalar reference implementation (always used for formation).  All give the same solution.
     validated : bool
         Formation, float event mode: re-derive the run in ball arithmetic (interval Taylor
         enclosures of the sliding arcs, certified event isolation, consistency of every mode;
