@@ -151,3 +151,16 @@ def test_engine_argument_names_queue():
         simulate(S, engine="fast")
     with pytest.raises(InvalidInput, match="queue"):
         simulate(S, engine="queue", method="sampled", step=0.1)
+
+
+def test_disconnected_graphs_and_isolated_agents(checked):
+    """Two strips and an isolated agent: windows never cross components, groups may be whole
+    components (their solution not unique), and the run is the sparse engine's."""
+    from nnverify.loop._types import Graph
+
+    edges = [(0, 1), (0, 2), (1, 2), (2, 3), (4, 5), (4, 6), (5, 6), (6, 7)]
+    G = Graph(9, edges, require_connected=False)
+    for seed in range(4):
+        rng = np.random.default_rng(seed)
+        S = make_system(G, agent_actions=[triangle_actions(0.2, float(rng.uniform(0, 6))) for _ in range(9)])
+        _same_run(*_pair(S, seed))
