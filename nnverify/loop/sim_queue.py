@@ -41,7 +41,9 @@ from nnverify.loop.sim_sparse_bits import MAX_BITS, RowCodes
 from nnverify.loop.sim_sparse_global import GlobalSystem, global_mode
 from nnverify.loop.sim_sparse_mode import GroupCache, consistent_mode_arrays
 
-NEAR_RTOL = 1e-6  # keys within this (relative to the time to the event) of the smallest are re-evaluated
+# keys within NEAR_RTOL (relative to the time to the event) of the smallest are re-evaluated exactly;
+# not a tolerance: a search margin over the keys' rounding (any value far above it gives the same run)
+NEAR_RTOL = 1e-6
 CHECK_FULL = False  # tests: compare every event's nearest sets and event time with a full scan
 
 
