@@ -305,6 +305,12 @@ FIRST_STEP_FLOOR: Final = 1e-9
 # formation worst case over the whole sublevel set (bounds/formation.py)
 #: r counts as a tight corrected bound when an exactly verified equilibrium has ||e|| >= r / this
 FORMATION_TIGHT_GAP: Final = 1.10
+#: relative size (times max_k d_k) of the random kicks that move a self-stressed critical point of J
+#: (a saddle, where the optimiser's gradient vanishes) before it is polished into a larger equilibrium
+STRESS_KICK: Final = 2e-3
+#: ... polished only when the best designed critical point reaches this fraction of the target ||e||
+#: (below it a local polish did not bridge the gap on the paper's study: 1 of 37 samples)
+STRESS_POLISH_FROM: Final = 0.8
 
 # --- large-N consensus bound (nnverify.bounds.large_n) ----------------------------------------------
 #: Relative margin of the modal weights tau, d_k over their float values (raised x10 per retry

@@ -23,7 +23,9 @@ steady states lie in Psi = {x : -(b_i ⊗ I) D_z e in int V_{U_i}(0) for all i}.
 * ``worst_case`` = {lower, upper} for sup ||e|| over Psi ∩ {||e|| <= r} (the whole set):
   ``lower`` from an optimised equilibrium re-checked exactly (``witness``; the search starts from
   every flip class reached by random realisations, from singular frameworks and from the
-  ``witness_hint``), ``upper`` = min(r, refined whole-set bound).
+  ``witness_hint``; then the collinear self-stressed critical points of J, where y = 0, and their
+  polished neighbours, :mod:`nnverify.bounds.formation_stress`), ``upper`` = min(r, refined
+  whole-set bound).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ import nnverify.bounds.formation_cert as fb_cert
 import nnverify.bounds.formation_exact as X
 import nnverify.bounds.formation_geom as fb_geom
 import nnverify.bounds.formation_gram as fb_gram
+import nnverify.bounds.formation_stress as fb_stress
 import nnverify.bounds.formation_witness as fb_witness
 from nnverify.bounds._determinism import single_threaded
 from nnverify.bounds.consensus import BoundReport
@@ -67,9 +70,9 @@ __all__ = ["FormationBoundReport", "formation_bounds"]
 
 Effort = Literal["fast", "full"]
 _EFFORT = {"fast": {"samples": 400, "lp": 0, "starts": 1, "rays": False, "maxiter": 25, "stages": (1.0,),
-                    "components": 5, "component_maxiter": 30},
+                    "components": 5, "component_maxiter": 30, "stress_points": 3, "stress_kicks": 2},
            "full": {"samples": 8000, "lp": 24, "starts": 2, "rays": True, "maxiter": 100, "stages": (0.1, 1.0),
-                    "components": 24, "component_maxiter": 100}}
+                    "components": 24, "component_maxiter": 100, "stress_points": 6, "stress_kicks": 4}}
 
 
 @dataclass(frozen=True)
@@ -408,6 +411,7 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
         anchor_f, _res = gauss_newton_realisation(F, base)
     opts = _EFFORT[effort]
     hint = None
+    stressed: list[np.ndarray] = []
     if witness_hint is not None:
         hint = np.asarray(witness_hint, dtype=float).reshape(-1)
         if hint.size != n * m or not np.all(np.isfinite(hint)):
@@ -434,9 +438,18 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
                                fb_witness.component_starts(F, opts["components"], gen,
                                                            collapse=cor.method != "gram"))
         known = r_float if cor.refined is None else min(r_float, cor.refined)
+        stop = known / FORMATION_TIGHT_GAP * (1 + 2 * WITNESS_MARGIN)
         cand += fb_witness.optimise(F, cells, r_float, comp, margin=WITNESS_MARGIN,
                                     maxiter=opts["component_maxiter"], centre=anchor_f, stages=(1.0,),
-                                    stop_at=known / FORMATION_TIGHT_GAP * (1 + 2 * WITNESS_MARGIN))
+                                    stop_at=stop)
+        # 4) collinear self-stressed critical points of J (y = 0 at the designed state) and kicked
+        #    copies polished by the optimiser: the saddles near which the large-||e|| equilibria sit
+        #    (:mod:`nnverify.bounds.formation_stress`); a spawned generator, so the draws above are
+        #    those of the search without this step, and checked after it: the witness can only improve
+        x0_f = None if S.x0 is None else np.asarray(S.x0, dtype=float).reshape(-1)
+        stressed = fb_stress.stress_candidates(F, cells, r_float, anchor_f, x0_f, fb_stress.spawned(gen), stop,
+                                               points=opts["stress_points"], kicks=opts["stress_kicks"],
+                                               maxiter=opts["component_maxiter"])
     if S.x0 is not None:
         cand.append(np.asarray(S.x0, dtype=float).reshape(-1))  # x0 itself, when it lies in Psi
     if hint is not None:
@@ -444,6 +457,11 @@ def _witness(S: Any, F: FormationData, cells: list[Any], d2: list[Any], r_sq: An
     cand.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
     cand.append(anchor_f)
     wit = fb_witness.best_witness(F, cells, d2, r_sq, cand, anchor_float=anchor_f)
+    better = [x for x in stressed if wit is None or float(np.linalg.norm(fb_geom.error(F, x))) > wit.lower]
+    better.sort(key=lambda x: -float(np.sum(fb_geom.error(F, x) ** 2)))
+    w = fb_witness.best_witness(F, cells, d2, r_sq, better, anchor_float=anchor_f) if better else None
+    if w is not None and (wit is None or X.diff_sign(w.e_sq, wit.e_sq) > 0):
+        wit = w
     if hint is not None:
         # the end state validated: its request shrunk by 1 - f (Newton steps; an end state slides on
         # cell boundaries, the closed Psi) until the exact check puts it strictly inside Psi
