@@ -28,6 +28,10 @@ from nnverify.bounds.formation_gram import (
     gram_certificate,
     verify_gram,
 )
+from nnverify.bounds.formation_stress import (
+    collinear_stress_roots,
+    stress_points,
+)
 from nnverify.bounds.formation_witness import (
     lp_candidates,
     ray_candidates,
@@ -75,6 +79,7 @@ __all__ = [
     "WorstCaseResult",
     "action_gain",
     "cell_data",
+    "collinear_stress_roots",
     "compare_sqrt_with_sum",
     "consensus_bounds",
     "consensus_sampled_bound",
@@ -96,6 +101,7 @@ __all__ = [
     "ray_candidates",
     "spectral_upper",
     "starts_near",
+    "stress_points",
     "ultimate_bound_sq",
     "verify_gram",
     "verify_large_n",
