@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import nnverify.bounds.formation_exact as fb_exact
@@ -14,18 +14,20 @@ import nnverify.bounds.formation_witness as fb_witness
 from nnverify.bounds.formation import formation_bounds
 from nnverify.bounds.wc_cells import cell_data
 from nnverify.loop.graphs import path_graph, triangle_strip_graph
+from nnverify.loop.simulation import simulate
 from nnverify.loop.system import make_system
 from nnverify.study.design import circle_points, triangle_actions
 
 
-def _strip_system(n: int, seed: int, r_scale: float = 1.0):
+def _strip_system(n: int, seed: int, x0=None):
     rng = np.random.default_rng(seed)
     G = triangle_strip_graph(n)
     shape = circle_points(n)
     d = np.linalg.norm(shape[np.array(G.tails)] - shape[np.array(G.heads)], axis=1)
     deltas = rng.dirichlet(np.ones(n))
     acts = [triangle_actions(float(dl), rng.uniform(0, 2 * np.pi)) for dl in deltas]
-    S = make_system(G, agent_actions=acts, distances=d, x0=shape + 0.05 * rng.standard_normal((n, 2)))
+    start = shape + 0.05 * rng.standard_normal((n, 2)) if x0 is None else np.asarray(x0).reshape(n, 2)
+    S = make_system(G, agent_actions=acts, distances=d, x0=start)
     F = fb_geom.FormationData(n=n, m=2, tails=np.asarray(G.tails), heads=np.asarray(G.heads),
                               B=np.asarray(S.incidence, float), d2=d ** 2)
     return S, F
@@ -102,4 +104,37 @@ def test_formation_bounds_finds_the_stressed_equilibrium():
     S, _F = _strip_system(5, 3)
     rep = formation_bounds(S, initial_error="0.85", effort="fast", rng=0)
     assert rep.lower >= 0.6366
+    assert rep.lower <= rep.upper
+
+
+# --- against the closed loop --------------------------------------------------------------------------
+@settings(max_examples=15, deadline=None)
+@given(st.integers(4, 7), st.integers(0, 10_000))
+def test_stress_point_is_a_rest_point_of_the_closed_loop(n, seed):
+    """Started at a stress point, the simulated closed loop (eq:cl_z_nnc) stays there: limsup ||e|| is
+    the designed value, so sup ||e|| over Psi ∩ {J <= J(x0)} is at least that for every r above it."""
+    S, F = _strip_system(n, seed)
+    pts = fb_stress.stress_points(F, 2.0, x0=np.asarray(S.x0))
+    assume(pts)
+    p = pts[0]
+    res = simulate(S, p.x.reshape(n, 2), problem="formation", t_end=5.0)
+    assert res.reached_psi
+    assert abs(res.final_error - float(np.linalg.norm(p.e_target))) <= 1e-8
+
+
+@pytest.mark.slow
+@settings(max_examples=6, deadline=None)
+@given(st.integers(4, 6), st.integers(0, 10_000), st.floats(1e-3, 5e-2))
+def test_simulated_limit_from_kicked_stress_points_lies_below_the_upper_end(n, seed, kick):
+    """From a kicked stress point (r = ||e(x0)||), the simulated end state's ||e|| lies below the proven
+    upper end, and the witness below that too (the end state is a point of Psi ∩ {J <= J(x0)})."""
+    _S, F = _strip_system(n, seed)
+    pts = fb_stress.stress_points(F, 2.0)
+    assume(pts)
+    x0 = pts[0].x + kick * np.random.default_rng(seed).standard_normal(pts[0].x.size)
+    S, _F = _strip_system(n, seed, x0=x0)
+    res = simulate(S, problem="formation", t_end=200.0)
+    assume(res.reached_psi)
+    rep = formation_bounds(S, effort="fast", rng=0)
+    assert res.final_error <= rep.upper * (1 + 1e-9)
     assert rep.lower <= rep.upper
