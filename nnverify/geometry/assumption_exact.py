@@ -165,22 +165,21 @@ def phase1(cols: Sequence[Sequence[Any]], b: Sequence[Any], F: Field):
                      None)  # Bland
         if enter is None:
             break
-        best = None
+        best = None  # ratio test without divisions: b_i / a_i < b_j / a_j iff b_i a_j < b_j a_i (a > 0)
         for i in range(m):
             a = T[i][enter]
             if not _is_zero(a) and F.sign(a) > 0:
-                ratio = F.simplify(T[i][-1] / a)
                 if best is None:
-                    best = (ratio, basis[i], i)
+                    best = (T[i][-1], a, basis[i], i)
                 else:
-                    d = F.sign(ratio - best[0])
-                    if d < 0 or (d == 0 and basis[i] < best[1]):
-                        best = (ratio, basis[i], i)
+                    d = F.sign(F.simplify(T[i][-1] * best[1] - best[0] * a))
+                    if d < 0 or (d == 0 and basis[i] < best[2]):
+                        best = (T[i][-1], a, basis[i], i)
         if best is None:  # cannot happen: phase I is bounded below by 0
             raise AssertionError("phase-I simplex unbounded")
-        i = best[2]
-        piv = T[i][enter]
-        T[i] = [F.simplify(x / piv) for x in T[i]]
+        i = best[3]
+        inv = F.one() / T[i][enter]  # one inverse per pivot
+        T[i] = [F.simplify(x * inv) for x in T[i]]
         T[i][enter] = F.one()
         for t in range(m):
             if t != i:
@@ -214,6 +213,6 @@ def positive_combination(rows: Sequence[Sequence[Any]], m: int, F: Field):
     status, sol = phase1(rows, b, F)
     if status == "feasible":
         lam = [F.simplify(x + 1) for x in sol]
-        tot = F.simplify(sum(lam, F.zero()))
-        return "positive", [F.simplify(x / tot) for x in lam]
+        inv = F.one() / F.simplify(sum(lam, F.zero()))
+        return "positive", [F.simplify(x * inv) for x in lam]
     return "separated", sol

@@ -6,8 +6,9 @@ irreducible over Q) and by a certified enclosure of ``theta`` at any working pre
 (an :class:`flint.arb` ball that contains ``theta``, shrinking as the precision grows).  An
 element is an :class:`flint.fmpq_poly` ``p`` of degree < deg f standing for ``p(theta)``:
 
-* ``+ - * /`` are polynomial operations modulo ``f`` (division by the extended Euclidean
-  algorithm; ``f`` irreducible makes every non-zero residue invertible);
+* ``+ - * /`` are polynomial operations modulo ``f`` (division by a verified multi-modular
+  inverse, :mod:`nnverify.numbers.modinv`; ``f`` irreducible makes every non-zero residue
+  invertible);
 * **zero is decided exactly**: ``p(theta) = 0`` iff ``p = 0`` as a polynomial (``f`` is the
   minimal polynomial and deg p < deg f);
 * the sign of a non-zero element is read from ``arb`` ball evaluation of ``p`` at the enclosure
@@ -27,6 +28,8 @@ from collections.abc import Callable
 from typing import Any
 
 import flint
+
+from nnverify.numbers.modinv import poly_inverse
 
 __all__ = ["CosField", "FieldElem", "GenField", "NumberField", "arb_at", "exact_sign_of", "is_field_elem"]
 
@@ -523,8 +526,7 @@ def _poly_of(x: Any, K: NumberField) -> flint.fmpq_poly:
 def _inverse(b: flint.fmpq_poly, K: NumberField) -> flint.fmpq_poly:
     if b.is_zero():
         raise ZeroDivisionError("division by zero in a number field")
-    g, s, _ = b.xgcd(K.modulus)
-    return s / g[0]
+    return poly_inverse(b, K.modulus)  # multi-modular, verified exactly (b s = 1 mod f)
 
 
 def exact_sign_of(x: Any) -> int:

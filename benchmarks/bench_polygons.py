@@ -1,0 +1,248 @@
+"""Regular polygons with sin/cos/sqrt coordinates: a sweep for the worst ``nnverify check`` times.
+
+Writes benchmarks/results/polygons.md and polygons.json.
+
+The sets are the regular p-gons (p = 3..12) of radius r in {1, 1/7, sqrt(2), sqrt(3)/2}, rotated
+by k pi/q (q in 5, 7, 9, 11, 13, 17, 24; k in 1, 3; plus 8 pi/9), written as
+``(r)*cos(k*pi/q + 2*pi*j/p)``, with the action 0 at the centre ((A1) holds), and translated so
+that its vertex j = 0 is the action 0 ((A1) fails: 0 is on the boundary of the hull).
+
+Two stages, for the current tree and for the baseline commit BASE_COMMIT (checked out into a
+temporary git worktree), measured in the same run:
+
+1. screen: every set of the grid, in a child forked from a process that has imported nnverify
+   (fresh caches per set; the time excludes the interpreter start and the imports), the
+   analysis of ``nnverify check`` (``nnverify.cli.check.analyse``); the JSON payloads of the two
+   trees are compared (they must be identical: exact results are unchanged);
+2. whole process: for the TOP worst sets of either tree, ``nnverify check FILE --json`` as a
+   subprocess, median wall and CPU of ``--runs`` runs (target < 1 s).
+
+Usage: python benchmarks/bench_polygons.py [--quick] [--runs N] [--top N] [--no-base]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE_COMMIT = "eb815b8"
+RADII = ["1", "1/7", "sqrt(2)", "sqrt(3)/2"]
+QS = [5, 7, 9, 11, 13, 17, 24]
+
+
+def polygon(p: int, rot: str, radius: str, centred: bool) -> list:
+    """The p-gon around 0 plus the action 0 (centred), or translated so that vertex 0 is at 0."""
+    pts: list = [[0, 0]]
+    for j in range(p):
+        ang = f"{rot} + 2*pi*{j}/{p}"
+        if centred:
+            pts.append([f"({radius})*cos({ang})", f"({radius})*sin({ang})"])
+        elif j:
+            pts.append([f"({radius})*cos({ang}) - ({radius})*cos({rot})",
+                        f"({radius})*sin({ang}) - ({radius})*sin({rot})"])
+    return pts
+
+
+def grid(quick: bool) -> list[dict]:
+    rots = [(k, q) for q in QS for k in (1, 3)] + [(8, 9)]
+    ps = range(3, 13)
+    if quick:
+        rots, ps = [(1, 5), (3, 11), (8, 9)], [3, 7, 11]
+    out = []
+    for p in ps:
+        for k, q in rots:
+            for r in RADII:
+                for centred in (True, False):
+                    name = f"{p}-gon r={r} rot {k}pi/{q}" + ("" if centred else " at a vertex")
+                    out.append({"case": name, "p": p, "rot": f"{k}*pi/{q}", "radius": r, "centred": centred,
+                                "actions": p + int(centred), "points": polygon(p, f"{k}*pi/{q}", r, centred)})
+    return out
+
+
+# stage 1, run with the tree on PYTHONPATH: read cases (file paths) from argv[1], one fork per case
+_SCREEN = r'''
+import json, os, sys, time, hashlib
+import sympy, numpy, flint  # noqa: F401 - imported before forking, as in every process
+import nnverify.cli.check as check
+cases = json.loads(open(sys.argv[1]).read())
+out = []
+for path in cases:
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        t = time.perf_counter(); c = time.process_time()
+        try:
+            payload, _ = check.analyse(path)
+            payload.pop("file", None)
+            payload.pop("version", None)
+            h = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+            res = {"ok": True, "hash": h, "a1": payload["a1"]}
+        except Exception as exc:  # noqa: BLE001
+            res = {"ok": False, "error": type(exc).__name__ + ": " + str(exc)[:200]}
+        res["wall_s"] = time.perf_counter() - t
+        res["cpu_s"] = time.process_time() - c
+        os.write(w, json.dumps(res).encode())
+        os.close(w)
+        os._exit(0)
+    os.close(w)
+    data = b""
+    while True:
+        chunk = os.read(r, 65536)
+        if not chunk:
+            break
+        data += chunk
+    os.close(r)
+    os.waitpid(pid, 0)
+    out.append(json.loads(data))
+print(json.dumps(out))
+'''
+
+
+def screen(src: Path, files: list[str], tmp: Path) -> list[dict]:
+    lst = tmp / "cases.json"
+    lst.write_text(json.dumps(files))
+    env = dict(os.environ, PYTHONPATH=str(src))
+    r = subprocess.run([sys.executable, "-c", _SCREEN, str(lst)], env=env, cwd=str(src), capture_output=True,
+                       text=True, timeout=7200, check=False)
+    if r.returncode != 0:
+        print(r.stderr[-3000:], file=sys.stderr)
+        raise SystemExit(1)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def run_cmd(src: Path, args: list[str]) -> tuple[float, float, int]:
+    """(wall s, CPU s, exit code) of ``python -m nnverify ARGS``."""
+    import resource
+    import time
+
+    env = dict(os.environ, PYTHONPATH=str(src))
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "nnverify", *args], env=env, cwd=str(src),
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=600, check=False)
+    wall = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), p.returncode
+
+
+def whole(src: Path, f: str, runs: int) -> dict:
+    got = [run_cmd(src, ["check", f, "--json"]) for _ in range(runs)]
+    return {"wall_s": statistics.median(g[0] for g in got), "cpu_s": statistics.median(g[1] for g in got),
+            "exit": got[0][2], "runs": runs}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="a small grid")
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--top", type=int, default=12, help="whole-process runs for this many worst sets")
+    ap.add_argument("--no-base", action="store_true", help="the current tree only")
+    ap.add_argument("--src", default=str(ROOT), help="the tree measured as `now` (default: this one)")
+    ap.add_argument("--render", action="store_true", help="only re-render polygons.md from polygons.json")
+    args = ap.parse_args()
+    res = ROOT / "benchmarks" / "results"
+    if args.render:
+        text = render(json.loads((res / "polygons.json").read_text()))
+        (res / "polygons.md").write_text(text)
+        print(text)
+        return
+    tmp = Path(tempfile.mkdtemp())
+    cases = grid(args.quick)
+    files = []
+    for i, c in enumerate(cases):
+        f = tmp / f"case{i}.json"
+        f.write_text(json.dumps({"name": c["case"], "actions": c["points"]}))
+        files.append(str(f))
+    trees = {"now": Path(args.src)}
+    made = []
+    if not args.no_base:
+        path = tmp / "base"
+        if subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), BASE_COMMIT],
+                          capture_output=True, check=False).returncode == 0:
+            trees["base"] = path
+            made.append(path)
+    out: dict = {"load_1min_start": os.getloadavg()[0], "cores": os.cpu_count(), "base_commit": BASE_COMMIT,
+                 "cases": len(cases), "screen": {}, "whole": []}
+    try:
+        for tree, src in trees.items():
+            out["screen"][tree] = screen(src, files, tmp)
+        worst: list[int] = []
+        for tree in trees:
+            order = sorted(range(len(cases)), key=lambda i: -out["screen"][tree][i]["wall_s"])
+            worst += [i for i in order[: args.top] if i not in worst]
+        for i in worst:
+            row = {"case": cases[i]["case"], "actions": cases[i]["actions"], "index": i}
+            for tree, src in trees.items():
+                row[tree] = whole(src, files[i], args.runs)
+                row[tree]["screen_s"] = out["screen"][tree][i]["wall_s"]
+            out["whole"].append(row)
+    finally:
+        for p in made:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(p)],
+                           capture_output=True, check=False)
+    out["load_1min_end"] = os.getloadavg()[0]
+    out["names"] = [c["case"] for c in cases]
+    res.mkdir(parents=True, exist_ok=True)
+    (res / "polygons.json").write_text(json.dumps(out, indent=1))
+    text = render(out)
+    (res / "polygons.md").write_text(text)
+    print(text)
+
+
+def _stats(rows: list[dict]) -> tuple[float, float, float]:
+    w = sorted(r["wall_s"] for r in rows)
+    return statistics.median(w), w[int(0.9 * (len(w) - 1))], w[-1]
+
+
+def render(out: dict) -> str:
+    sc = out["screen"]
+    names = out["names"]
+    trees = list(sc)
+    lines = ["## Regular polygons with sin/cos/sqrt coordinates (`bench_polygons.py`)", "",
+             (f"Machine load (1-min average): {out['load_1min_start']:.2f} at the start, {out['load_1min_end']:.2f} at "
+              f"the end, on {out['cores']} cores. Grid: {out['cases']} sets (p = 3..12; radius 1, 1/7, sqrt(2), "
+              "sqrt(3)/2; rotation k pi/q for q in 5, 7, 9, 11, 13, 17, 24, k in 1, 3, and 8 pi/9; centred at the "
+              f"action 0, or with a vertex at 0). Baseline `base`: commit {out['base_commit']}, measured in the same run."), ""]
+    if "base" in sc:
+        same = sum(1 for a, b in zip(sc["now"], sc["base"]) if a.get("hash") == b.get("hash") and a["ok"] and b["ok"])
+        lines += [f"Exact results: the `check` JSON payloads (all keys but `file`, `version`) of `now` and `base` "
+                  f"are identical on {same} of {out['cases']} sets.", ""]
+    errors = [(names[i], r["error"]) for i, r in enumerate(sc["now"]) if not r["ok"]]
+    lines += ["Screen (analysis only, forked after the imports; seconds):", "",
+              "| tree | median | 90th percentile | max | sets > 0.5 s | errors |", "|---|---|---|---|---|---|"]
+    for t in trees:
+        med, p90, mx = _stats(sc[t])
+        n5 = sum(1 for r in sc[t] if r["wall_s"] > 0.5)
+        nerr = sum(1 for r in sc[t] if not r["ok"])
+        lines.append(f"| {t} | {med:.3f} | {p90:.3f} | {mx:.3f} | {n5} | {nerr} |")
+    lines += ["", "`nnverify check FILE --json`, whole process, median of "
+              f"{out['whole'][0]['now']['runs'] if out['whole'] else '-'} runs, the worst sets of the screen "
+              "(target < 1 s):", ""]
+    head = "| set | actions | now wall | now CPU |"
+    sep = "|---|---|---|---|"
+    if "base" in trees:
+        head += " base wall | base CPU | base/now (wall) |"
+        sep += "---|---|---|"
+    lines += [head + " < 1 s (now) |", sep + "---|"]
+    for r in sorted(out["whole"], key=lambda r: -r["now"]["wall_s"]):
+        now = r["now"]
+        s = f"| {r['case']} | {r['actions']} | {now['wall_s']:.2f} s | {now['cpu_s']:.2f} s |"
+        if "base" in r:
+            b = r["base"]
+            s += f" {b['wall_s']:.2f} s | {b['cpu_s']:.2f} s | {b['wall_s'] / now['wall_s']:.2f} |"
+        lines.append(s + f" {'yes' if now['wall_s'] < 1.0 else 'no'} |")
+    if errors:
+        lines += ["", "Errors (now): " + "; ".join(f"{n}: {e}" for n, e in errors[:10])]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()
