@@ -163,7 +163,20 @@ def test_fast_parser_leaves_the_rest_to_the_general_parser():
     from nnverify.numbers.parse_fast import parse_fast
 
     for s in ["pi", "1 + pi", "cos(1)", "E", "exp(1)", "log(2)", "sqrt(-1)", "1/0", "2 3", "1e5", "x",
-              "cos(0*pi)", "tan(pi/2)", "2^(1/100)", "2^999", "(" * 40 + "1" + ")" * 40]:
+              "tan(pi/2)", "2^(1/100)", "2^999", "(" * 40 + "1" + ")" * 40]:
         assert parse_fast(s) is None, s
     assert parse_fast("3*cos(pi/5)") == 3 * parse_fast("cos(pi/5)")
     assert parse_fast("-2^2") == -4 and parse_fast("2^3^2") == 512 and parse_fast("2**-1") == flint.fmpq(1, 2)
+
+
+def test_a_rotation_written_as_zero_stays_algebraic():
+    # "0 + 2*pi*j/p" (a polygon rotated by 0*pi/q) is read as 2*pi*j/p: the same field element
+    # as without the 0 (the general path turned it into nested radicals, and (A1) was undecided)
+    from nnverify.numbers.parse_fast import parse_fast
+
+    assert parse_fast("(1)*cos(0 + 2*pi*1/10)") == parse_fast("cos(pi/5)")
+    assert isinstance(parse_fast("cos(0 + 2*pi*1/10)"), FieldElem)
+    assert parse_fast("sin(0 - 2*pi*3/7)") == -parse_fast("sin(2*pi*3/7)")
+    assert parse_fast("cos(0*pi)") == 1 == _general("cos(0*pi)")
+    assert parse_fast("sin(0)") == 0 == _general("sin(0)")
+    assert parse_fast("0 + pi") is None  # pi outside a trigonometric argument

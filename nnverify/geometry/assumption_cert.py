@@ -15,7 +15,7 @@ import numpy as np
 
 from nnverify.tolerances import ACTIVE_RTOL, TIGHT_GUESS_RTOL, TINY
 from nnverify.errors import NotCertified
-from nnverify.geometry.assumption_exact import Field, dot, null_vector, positive_combination, rank
+from nnverify.geometry.assumption_exact import CrossSigns, Field, dot, null_vector, plane_signs_apply, positive_combination, rank, spans
 from nnverify.geometry.assumption_lp import separation_lp, support_lp
 from nnverify.geometry.assumption_exact import row_basis
 
@@ -70,8 +70,11 @@ def certify_holds(rows: Sequence[Sequence[Any]], V: Sequence[int], m: int, F: Fi
     and for each v a nonzero c_v with <c_v, w> <= 0 on V minus v; or None when rows[V] fails.
     """
     V = list(V)
+    cross = CrossSigns(F)
     while True:
         pts = [rows[j] for j in V]
+        if plane_signs_apply(m, F) and not spans(pts, m, F, cross):
+            return None
         if len(V) <= m or rank(pts, m, F) < m:
             return None
         status, lam = positive_combination(pts, m, F)
@@ -83,11 +86,16 @@ def certify_holds(rows: Sequence[Sequence[Any]], V: Sequence[int], m: int, F: Fi
             rest = pts[:t] + pts[t + 1:]
             c = null_vector(rest, m, F)
             if c is None:
-                st, c = positive_combination(rest, m, F)
+                # rest has rank m: it works iff spans() / the simplex says "positive"
+                st = None if plane_signs_apply(m, F) and not spans(rest, m, F, cross) else "?"
+                if st is not None:
+                    st, c = positive_combination(rest, m, F)
                 if st == "positive":  # V minus v still works: not minimal, shrink and redo
                     V = V[:t] + V[t + 1:]
                     shrunk = True
                     break
+                if st is None:
+                    c = positive_combination(rest, m, F)[1]  # the Farkas vector of the failing rest
             minimality.append((v, tuple(c)))
         if not shrunk:
             return V, tuple(lam), tuple(minimality)
@@ -100,10 +108,10 @@ def exact_spanning(rows: Sequence[Sequence[Any]], idx: Sequence[int], m: int, F:
             f"(A1) holds exactly, but the float search for a spanning subset failed and {len(idx)} points "
             f"are too many for the exact greedy reduction (limit {_EXACT_GREEDY_MAX})")
     V = list(idx)
+    cross = CrossSigns(F)
     for j in list(V):
         trial = [i for i in V if i != j]
-        pts = [rows[i] for i in trial]
-        if len(trial) > m and rank(pts, m, F) == m and positive_combination(pts, m, F)[0] == "positive":
+        if spans([rows[i] for i in trial], m, F, cross):
             V = trial
     return V
 

@@ -22,18 +22,22 @@ import flint
 import nnverify.geometry.ppl_lp as ppl_lp  # noqa: PLR0402 - a package import would be a circle
 from nnverify.geometry.ppl import PplBudget
 from nnverify.numbers.exact import to_exact, to_fmpq
-from nnverify.numbers.sign import exact_sign
+from nnverify.numbers.field import FieldElem
+from nnverify.numbers.sign import ball, exact_sign
 
 __all__ = [
     "ALGEBRAIC",
     "RATIONAL",
+    "CrossSigns",
     "Field",
     "dot",
     "null_vector",
     "phase1",
+    "plane_signs_apply",
     "positive_combination",
     "rank",
     "row_basis",
+    "spans",
 ]
 
 
@@ -216,3 +220,85 @@ def positive_combination(rows: Sequence[Sequence[Any]], m: int, F: Field):
         inv = F.one() / F.simplify(sum(lam, F.zero()))
         return "positive", [F.simplify(x * inv) for x in lam]
     return "separated", sol
+
+
+class CrossSigns:
+    """Exact signs of the 2-D cross products u x v = u_0 v_1 - u_1 v_0, cached per pair of rows.
+
+    A sign is read from 128-bit ball arithmetic when the ball excludes 0, and decided exactly
+    (``F.sign`` of the exact cross product: a zero test and the field's sign) otherwise.  Rows
+    are identified by object identity; the cache keeps them alive, so identities stay unique.
+    """
+
+    def __init__(self, F: Field) -> None:
+        self.F = F
+        self._balls: dict[int, tuple] = {}
+        self._signs: dict[tuple[int, int], int] = {}
+
+    def _ball(self, u) -> tuple | None:
+        hit = self._balls.get(id(u))
+        if hit is None:
+            try:
+                hit = (u, ball(u[0], 128), ball(u[1], 128))
+            except Exception:  # noqa: BLE001 - no enclosure (an undecidable constant): exact only
+                hit = (u, None, None)
+            self._balls[id(u)] = hit
+        return hit
+
+    def sign(self, u, v) -> int:
+        key = (id(u), id(v))
+        s = self._signs.get(key)
+        if s is None:
+            _, u0, u1 = self._ball(u)
+            _, v0, v1 = self._ball(v)
+            s = 0
+            if u0 is not None and v0 is not None:
+                c = u0 * v1 - u1 * v0
+                s = 1 if c > 0 else (-1 if c < 0 else 0)
+            if s == 0:
+                F = self.F
+                s = F.sign(F.simplify(u[0] * v[1] - u[1] * v[0]))
+            self._signs[key] = s
+            self._signs[(id(v), id(u))] = -s
+        return s
+
+
+def plane_signs_apply(m: int, F: Field) -> bool:
+    """Whether :func:`spans` decides by cross-product signs (m = 2 over the algebraic field)."""
+    return m == 2 and F.name == "algebraic"
+
+
+def _one_field(rows: Sequence[Sequence[Any]]) -> bool:
+    """All entries rationals or elements of one number field (no transcendental, no mixed fields)."""
+    K = None
+    for r in rows:
+        for c in r:
+            if type(c) is flint.fmpq or type(c) is int:
+                continue
+            if type(c) is not FieldElem or (K is not None and c.K is not K):
+                return False
+            K = c.K
+    return True
+
+
+def spans(rows: Sequence[Sequence[Any]], m: int, F: Field, cross: CrossSigns | None = None) -> bool:
+    """Whether 0 is in int conv(rows), i.e. the rows positively span R^m (exact).
+
+    The same predicate as ``len(rows) > m and rank(rows) == m and positive_combination(rows)
+    is "positive"``.  For m = 2 it is decided from cross-product signs alone (no division): the
+    rows lie in a closed half-plane {x : <c, x> >= 0} (c != 0) iff they lie in one whose boundary
+    passes through a row u (turn c until its boundary meets a row), i.e. iff for some row u
+    and side s, s (u x v) >= 0 for every row v.  Only rows of rationals and elements of one
+    number field take this path (their signs are always decidable); others go to the simplex.
+    """
+    if not plane_signs_apply(m, F) or not _one_field(rows):
+        return len(rows) > m and rank(rows, m, F) == m and positive_combination(rows, m, F)[0] == "positive"
+    if len(rows) <= m:
+        return False
+    cross = cross or CrossSigns(F)
+    nonzero = [u for u in rows if any(F.sign(c) != 0 for c in u)]
+    for u in nonzero:
+        signs = [cross.sign(u, v) for v in nonzero if v is not u]
+        if all(t >= 0 for t in signs) or all(t <= 0 for t in signs):
+            return False
+    return bool(nonzero)

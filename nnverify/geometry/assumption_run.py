@@ -18,13 +18,14 @@ from nnverify.geometry.assumption_exact import (
     ALGEBRAIC,
     RATIONAL,
     null_vector,
+    plane_signs_apply,
     positive_combination,
+    spans,
 )
 from nnverify.geometry.assumption_lp import separation_lp
 from nnverify.numbers.exact import to_float
 from nnverify.geometry.polar import max_norm_polar
 from nnverify.geometry._types import UnboundedCell
-from nnverify.geometry.assumption_exact import rank
 from nnverify.geometry._types import A1Certificate, A1Result
 from nnverify.numbers.exact import fmpq_from_float
 import nnverify.geometry.ppl as ppl
@@ -76,7 +77,7 @@ def _margin(U, rows, holds: bool, exact: bool):
 
 def _exact_holds(rows, m, F) -> bool:
 
-    return len(rows) > m and rank(rows, m, F) == m and positive_combination(rows, m, F)[0] == "positive"
+    return spans(rows, m, F)
 
 
 class _ExactRows:
@@ -191,9 +192,11 @@ def run_exact(U, *, solver: str, want_margin: bool, t0: float):
         # small sets: exact arithmetic alone is fast, and no LP solver (scipy) needs importing
         te = time.perf_counter()
         method = "exact-simplex"
-        status, sol = positive_combination(S, m, F)
-        if status == "separated":
-            c = sol
+        # S has rank m here (no null vector): in the plane, cross-product signs decide and the
+        # simplex runs only for the Farkas vector of a failing set
+        holds = spans(S, m, F) if plane_signs_apply(m, F) else positive_combination(S, m, F)[0] == "positive"
+        if not holds:
+            c = positive_combination(S, m, F)[1]
         else:
             cert = certify_holds(S, exact_spanning(S, list(range(len(S))), m, F), m, F)
         timings["exact"] = time.perf_counter() - te

@@ -199,7 +199,14 @@ def _check(bits: int) -> int:
     return bits
 
 
+def _as_pi(a: Any) -> Any:
+    """The rational 0 as 0 * pi (so that ``0 + 2*pi/5`` and ``cos(0)`` stay on the fast path)."""
+    return _Pi(flint.fmpq(0)) if type(a) is flint.fmpq and a == 0 else a
+
+
 def _add(a: Any, b: Any, minus: bool) -> Any:
+    if isinstance(a, _Pi) or isinstance(b, _Pi):
+        a, b = _as_pi(a), _as_pi(b)
     if isinstance(a, _Pi) and isinstance(b, _Pi):
         return _Pi(a.r - b.r if minus else a.r + b.r)
     if isinstance(a, _Pi) or isinstance(b, _Pi):
@@ -235,6 +242,7 @@ def _call(name: str, a: Any) -> Any:
         if isinstance(a, _Pi):
             raise _Fallback
         return _pow(a, 1, 2)
-    if not isinstance(a, _Pi) or a.r == 0 or abs(a.r) > (1 << 64):
+    a = _as_pi(a)
+    if not isinstance(a, _Pi) or abs(a.r) > (1 << 64):
         raise _Fallback  # trigonometric values of non-multiples of pi are transcendental
     return C.trig_value(name, a.r)
