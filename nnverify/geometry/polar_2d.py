@@ -207,8 +207,17 @@ def edge_normal(sys, a: int, b: int) -> tuple:
     """Exact x with <g_a, x> = h_a and <g_b, x> = h_b."""
     (ax, ay), (bx, by) = sys.G[a], sys.G[b]
     ha, hb = sys.h[a], sys.h[b]
+    inv = 1 / (ax * by - ay * bx)  # one inverse for both coordinates
+    return ((ha * by - hb * ay) * inv, (hb * ax - ha * bx) * inv)
+
+
+def _edge_normal_projective(sys, a: int, b: int) -> tuple:
+    """(n1^2 + n2^2, d^2) with ||x||^2 = (n1^2 + n2^2) / d^2 for x = edge_normal(a, b) (no division)."""
+    (ax, ay), (bx, by) = sys.G[a], sys.G[b]
+    ha, hb = sys.h[a], sys.h[b]
     d = ax * by - ay * bx
-    return ((ha * by - hb * ay) / d, (hb * ax - ha * bx) / d)
+    n1, n2 = ha * by - hb * ay, hb * ax - ha * bx
+    return n1 * n1 + n2 * n2, d * d
 
 
 def argmax_edge(sys, ring: np.ndarray) -> tuple[int, Any, list[int]]:
@@ -232,13 +241,15 @@ def argmax_edge(sys, ring: np.ndarray) -> tuple[int, Any, list[int]]:
         hi = np.where(dl > 0, num_hi / np.where(dl > 0, dl, 1.0) ** 2, np.inf) * (1 + ROUND_OUT_RTOL)
     lo = num_lo / (d + ed) ** 2 * (1 - ROUND_OUT_RTOL)
     cand = np.flatnonzero(hi >= lo.max()).tolist()
+    # exact comparison of N_i / D_i against N_best / D_best as N_i D_best vs N_best D_i (D = d^2 > 0)
     best = None
     arg: list[int] = []
     for i in cand:
-        x = edge_normal(sys, int(a[i]), int(b[i]))
-        v = x[0] * x[0] + x[1] * x[1]
-        if best is None or v > best:
-            best, arg = v, [i]
-        elif v == best:
+        N, D = _edge_normal_projective(sys, int(a[i]), int(b[i]))
+        if best is not None:
+            c = N * best[1] - best[0] * D
+        if best is None or c > 0:
+            best, arg = (N, D), [i]
+        elif c == 0:
             arg.append(i)
-    return arg[0], best, arg
+    return arg[0], best[0] / best[1], arg

@@ -74,6 +74,9 @@ def _alg(e: Any):
 
     if e.is_Rational:
         return flint.fmpq(int(e.p), int(e.q))
+    seen = F.SYMPY_SEEN.get(e)
+    if seen is not None:  # printed by FieldElem.to_sympy: that exact element
+        return seen
     if isinstance(e, sp.Add):
         acc: Any = flint.fmpq(0)
         for a in e.args:

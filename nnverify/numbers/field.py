@@ -198,6 +198,9 @@ def _poly_at(p: flint.fmpq_poly, K: NumberField, prec: int) -> flint.arb:
 # ---- combining fields -------------------------------------------------------------------------
 
 _EMBED: dict[tuple, tuple] = {}
+# sympy expressions printed by FieldElem.to_sympy -> the element (an exact inverse of the printing:
+# a sympy value converted back, e.g. by a checker, needs no field arithmetic on nested radicals)
+SYMPY_SEEN: dict[Any, FieldElem] = {}
 _from_sympy_hook: list[Callable] = []  # set by nnverify.numbers.convert
 # hook set by nnverify.numbers.compositum (kept out of this module to stay small)
 _compositum: list[Callable] = []
@@ -493,7 +496,10 @@ class FieldElem:
         import sympy as sp
 
         t = self.K.theta_sympy()
-        return sp.Add(*[sp.Rational(int(c.p), int(c.q)) * t**k for k, c in enumerate(self.p.coeffs()) if c != 0])
+        e = sp.Add(*[sp.Rational(int(c.p), int(c.q)) * t**k for k, c in enumerate(self.p.coeffs()) if c != 0])
+        if len(SYMPY_SEEN) < 20_000:
+            SYMPY_SEEN[e] = self  # read back by convert.from_sympy without re-deriving the field
+        return e
 
     def __str__(self) -> str:
         return str(self.to_sympy())
