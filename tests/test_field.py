@@ -195,3 +195,21 @@ def test_regular_11_gon_of_radius_sqrt2_rotated_by_8pi_9_is_decided_exactly():
     U = parse_action_set(pts, where="t")
     res = check_a1(U, exact=True)
     assert res.holds
+
+
+def test_regular_7_gon_of_radius_sqrt2_rotated_by_pi_13_stays_in_the_cyclotomic_field():
+    # Q(zeta_728)^+ (degree 144 > the former cyclotomic limit 128): was unified as enclosures
+    # (TransReal, ~25 s); now exact field elements, and (A1) and delta are decided exactly
+    from nnverify.geometry.assumption import check_a1
+    from nnverify.geometry.voronoi import delta
+
+    pts = [[0, 0]] + [[f"(sqrt(2))*cos(1*pi/13 + 2*pi*{j}/7)", f"(sqrt(2))*sin(1*pi/13 + 2*pi*{j}/7)"]
+                      for j in range(7)]
+    U = parse_action_set(pts, where="t")
+    assert all(isinstance(c, FieldElem) and c.K.degree == 144 for r in U.exact_points[1:] for c in r)
+    assert check_a1(U, exact=True).holds
+    d = delta(U, exact=True)
+    # V_U(0) of a regular p-gon of circumradius r around 0: a regular p-gon of inradius r / 2, so
+    # delta = r / (2 cos(pi / p))
+    want = mpmath.sqrt(2) / 2 / mpmath.cos(mpmath.pi / 7)
+    assert abs(float(d.value) - float(want)) < 1e-12

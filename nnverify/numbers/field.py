@@ -242,8 +242,10 @@ def _nested(K1: NumberField, K2: NumberField):
 
 
 # real cyclotomic fields stay in their family up to this degree (an 11-gon of radius sqrt 2 rotated
-# by 8 pi/9 lives in Q(zeta_792)^+, degree 120; a general compositum of its parts is refused)
-_MAX_COS_DEGREE = 128
+# by 8 pi/9 lives in Q(zeta_792)^+, degree 120, a 7-gon of radius sqrt 2 rotated by pi/13 in
+# Q(zeta_728)^+, degree 144; a general compositum of their parts is refused, and the enclosure
+# fallback took ~100 times longer than the field arithmetic at degree 144)
+_MAX_COS_DEGREE = 256
 MAX_COMPOSITUM_DEGREE = 64  # [K1 K2 : Q] bound for a general compositum (dense linear algebra in it)
 
 
