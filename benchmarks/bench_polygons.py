@@ -3,7 +3,7 @@
 Writes benchmarks/results/polygons.md and polygons.json.
 
 The sets are the regular p-gons (p = 3..12) of radius r in {1, 1/7, sqrt(2), sqrt(3)/2}, rotated
-by k pi/q (q in 5, 7, 9, 11, 13, 17, 24; k in 1, 3; plus 8 pi/9), written as
+by k pi/q (pi/5, 3 pi/7, pi/9, 8 pi/9, 3 pi/11, pi/13, pi/17, 5 pi/24), written as
 ``(r)*cos(k*pi/q + 2*pi*j/p)``, with the action 0 at the centre ((A1) holds), and translated so
 that its vertex j = 0 is the action 0 ((A1) fails: 0 is on the boundary of the hull).
 
@@ -34,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 BASE_COMMIT = "eb815b8"
 RADII = ["1", "1/7", "sqrt(2)", "sqrt(3)/2"]
-QS = [5, 7, 9, 11, 13, 17, 24]
+ROTATIONS = [(1, 5), (3, 7), (1, 9), (8, 9), (3, 11), (1, 13), (1, 17), (5, 24)]  # k pi / q
 
 
 def polygon(p: int, rot: str, radius: str, centred: bool) -> list:
@@ -51,7 +51,7 @@ def polygon(p: int, rot: str, radius: str, centred: bool) -> list:
 
 
 def grid(quick: bool) -> list[dict]:
-    rots = [(k, q) for q in QS for k in (1, 3)] + [(8, 9)]
+    rots = ROTATIONS
     ps = range(3, 13)
     if quick:
         rots, ps = [(1, 5), (3, 11), (8, 9)], [3, 7, 11]
@@ -68,10 +68,12 @@ def grid(quick: bool) -> list[dict]:
 
 # stage 1, run with the tree on PYTHONPATH: read cases (file paths) from argv[1], one fork per case
 _SCREEN = r'''
-import json, os, sys, time, hashlib
+import json, os, sys, time, hashlib, select, signal
+TIMEOUT = float(sys.argv[2])
 import sympy, numpy, flint  # noqa: F401 - imported before forking, as in every process
 import nnverify.cli.check as check
 cases = json.loads(open(sys.argv[1]).read())
+log = open(sys.argv[1] + ".log", "w")  # progress, one line per set
 out = []
 for path in cases:
     r, w = os.pipe()
@@ -94,23 +96,33 @@ for path in cases:
         os._exit(0)
     os.close(w)
     data = b""
+    t = time.perf_counter()
     while True:
+        left = TIMEOUT - (time.perf_counter() - t)
+        ready = select.select([r], [], [], max(left, 0))[0]
+        if not ready:  # too slow: stopped, recorded as the timeout
+            os.kill(pid, signal.SIGKILL)
+            data = None
+            break
         chunk = os.read(r, 65536)
         if not chunk:
             break
         data += chunk
     os.close(r)
     os.waitpid(pid, 0)
-    out.append(json.loads(data))
+    out.append(json.loads(data) if data is not None else
+               {"ok": False, "error": f"timeout > {TIMEOUT:.0f} s", "wall_s": TIMEOUT, "cpu_s": None, "timeout": True})
+    log.write(f"{path} {out[-1]['wall_s']:.3f} {out[-1]['cpu_s']}\n")
+    log.flush()
 print(json.dumps(out))
 '''
 
 
-def screen(src: Path, files: list[str], tmp: Path) -> list[dict]:
-    lst = tmp / "cases.json"
+def screen(src: Path, files: list[str], tmp: Path, timeout: float) -> list[dict]:
+    lst = tmp / f"cases_{src.name}.json"
     lst.write_text(json.dumps(files))
     env = dict(os.environ, PYTHONPATH=str(src))
-    r = subprocess.run([sys.executable, "-c", _SCREEN, str(lst)], env=env, cwd=str(src), capture_output=True,
+    r = subprocess.run([sys.executable, "-c", _SCREEN, str(lst), str(timeout)], env=env, cwd=str(src), capture_output=True,
                        text=True, timeout=7200, check=False)
     if r.returncode != 0:
         print(r.stderr[-3000:], file=sys.stderr)
@@ -118,7 +130,7 @@ def screen(src: Path, files: list[str], tmp: Path) -> list[dict]:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def run_cmd(src: Path, args: list[str]) -> tuple[float, float, int]:
+def run_cmd(src: Path, args: list[str], timeout: float) -> tuple[float, float, int]:
     """(wall s, CPU s, exit code) of ``python -m nnverify ARGS``."""
     import resource
     import time
@@ -126,17 +138,22 @@ def run_cmd(src: Path, args: list[str]) -> tuple[float, float, int]:
     env = dict(os.environ, PYTHONPATH=str(src))
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    p = subprocess.run([sys.executable, "-m", "nnverify", *args], env=env, cwd=str(src),
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=600, check=False)
+    try:
+        p = subprocess.run([sys.executable, "-m", "nnverify", *args], env=env, cwd=str(src),
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired:
+        return timeout, float("nan"), -1
     wall = time.perf_counter() - t
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime), p.returncode
 
 
-def whole(src: Path, f: str, runs: int) -> dict:
-    got = [run_cmd(src, ["check", f, "--json"]) for _ in range(runs)]
+def whole(src: Path, f: str, runs: int, timeout: float) -> dict:
+    got = [run_cmd(src, ["check", f, "--json"], timeout)]
+    if got[0][2] != -1:  # a run that timed out is not repeated
+        got += [run_cmd(src, ["check", f, "--json"], timeout) for _ in range(runs - 1)]
     return {"wall_s": statistics.median(g[0] for g in got), "cpu_s": statistics.median(g[1] for g in got),
-            "exit": got[0][2], "runs": runs}
+            "exit": got[0][2], "runs": len(got)}
 
 
 def main() -> None:
@@ -146,6 +163,7 @@ def main() -> None:
     ap.add_argument("--top", type=int, default=12, help="whole-process runs for this many worst sets")
     ap.add_argument("--no-base", action="store_true", help="the current tree only")
     ap.add_argument("--src", default=str(ROOT), help="the tree measured as `now` (default: this one)")
+    ap.add_argument("--timeout", type=float, default=40.0, help="screen: stop a set after this many seconds")
     ap.add_argument("--render", action="store_true", help="only re-render polygons.md from polygons.json")
     args = ap.parse_args()
     res = ROOT / "benchmarks" / "results"
@@ -173,7 +191,7 @@ def main() -> None:
                  "cases": len(cases), "screen": {}, "whole": []}
     try:
         for tree, src in trees.items():
-            out["screen"][tree] = screen(src, files, tmp)
+            out["screen"][tree] = screen(src, files, tmp, args.timeout)
         worst: list[int] = []
         for tree in trees:
             order = sorted(range(len(cases)), key=lambda i: -out["screen"][tree][i]["wall_s"])
@@ -181,7 +199,7 @@ def main() -> None:
         for i in worst:
             row = {"case": cases[i]["case"], "actions": cases[i]["actions"], "index": i}
             for tree, src in trees.items():
-                row[tree] = whole(src, files[i], args.runs)
+                row[tree] = whole(src, files[i], args.runs, 3 * args.timeout)
                 row[tree]["screen_s"] = out["screen"][tree][i]["wall_s"]
             out["whole"].append(row)
     finally:
@@ -209,13 +227,23 @@ def render(out: dict) -> str:
     lines = ["## Regular polygons with sin/cos/sqrt coordinates (`bench_polygons.py`)", "",
              (f"Machine load (1-min average): {out['load_1min_start']:.2f} at the start, {out['load_1min_end']:.2f} at "
               f"the end, on {out['cores']} cores. Grid: {out['cases']} sets (p = 3..12; radius 1, 1/7, sqrt(2), "
-              "sqrt(3)/2; rotation k pi/q for q in 5, 7, 9, 11, 13, 17, 24, k in 1, 3, and 8 pi/9; centred at the "
+              "sqrt(3)/2; rotation pi/5, 3 pi/7, pi/9, 8 pi/9, 3 pi/11, pi/13, pi/17, 5 pi/24; centred at the "
               f"action 0, or with a vertex at 0). Baseline `base`: commit {out['base_commit']}, measured in the same run."), ""]
     if "base" in sc:
         same = sum(1 for a, b in zip(sc["now"], sc["base"]) if a.get("hash") == b.get("hash") and a["ok"] and b["ok"])
+        diff = [(names[i], a, b) for i, (a, b) in enumerate(zip(sc["now"], sc["base"]))
+                if not (a.get("hash") == b.get("hash") and a["ok"] and b["ok"])]
         lines += [f"Exact results: the `check` JSON payloads (all keys but `file`, `version`) of `now` and `base` "
-                  f"are identical on {same} of {out['cases']} sets.", ""]
-    errors = [(names[i], r["error"]) for i, r in enumerate(sc["now"]) if not r["ok"]]
+                  f"are identical on {same} of {out['cases']} sets."]
+        if diff:
+            lines += ["Sets where they differ (base: error/timeout, or another representation of the same value):", "",
+                      "| set | now | base | same (A1) verdict |", "|---|---|---|---|"]
+            for n, a, b in diff:
+                def _d(r):
+                    return "ok" if r["ok"] else r["error"][:60].replace("|", "/")
+                lines.append(f"| {n} | {_d(a)} | {_d(b)} | {a.get('a1') == b.get('a1') if a['ok'] and b['ok'] else '-'} |")
+        lines.append("")
+    errors = [(names[i], r["error"][:120]) for i, r in enumerate(sc["now"]) if not r["ok"]]
     lines += ["Screen (analysis only, forked after the imports; seconds):", "",
               "| tree | median | 90th percentile | max | sets > 0.5 s | errors |", "|---|---|---|---|---|---|"]
     for t in trees:
@@ -223,6 +251,11 @@ def render(out: dict) -> str:
         n5 = sum(1 for r in sc[t] if r["wall_s"] > 0.5)
         nerr = sum(1 for r in sc[t] if not r["ok"])
         lines.append(f"| {t} | {med:.3f} | {p90:.3f} | {mx:.3f} | {n5} | {nerr} |")
+    for t in trees:
+        order = sorted(range(len(names)), key=lambda i: -sc[t][i]["wall_s"])[:8]
+        lines += ["", f"Worst sets of the screen, `{t}` (wall / CPU seconds): " + "; ".join(
+            f"{names[i]} {sc[t][i]['wall_s']:.2f} / " + (f"{sc[t][i]['cpu_s']:.2f}" if sc[t][i]["cpu_s"] is not None
+                                                       else "-") for i in order)]
     lines += ["", "`nnverify check FILE --json`, whole process, median of "
               f"{out['whole'][0]['now']['runs'] if out['whole'] else '-'} runs, the worst sets of the screen "
               "(target < 1 s):", ""]
