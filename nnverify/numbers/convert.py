@@ -167,6 +167,10 @@ def _power(e: Any):
     if isinstance(v, flint.fmpq):
         r = rational_root(v, q)
     else:
+        if v.K.degree * q > MAX_FIELD_DEGREE:
+            # the root's field may have degree deg K * q: beyond the limit it is an enclosure, and
+            # the resultant of degree deg K * q (seconds at degree 240) is not computed
+            raise NotAlgebraic(f"a {q}-th root in a field of degree {v.K.degree}")
         r = _elem_root(v, q)
     return r**p
 
