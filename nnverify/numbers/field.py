@@ -241,10 +241,8 @@ def _nested(K1: NumberField, K2: NumberField):
     return None
 
 
-# real cyclotomic fields stay in their family up to this degree (an 11-gon of radius sqrt 2 rotated
-# by 8 pi/9 lives in Q(zeta_792)^+, degree 120, a 7-gon of radius sqrt 2 rotated by pi/13 in
-# Q(zeta_728)^+, degree 144; a general compositum of their parts is refused, and the enclosure
-# fallback took ~100 times longer than the field arithmetic at degree 144)
+# real cyclotomic fields stay in their family up to this degree (a 7-gon of radius sqrt 2 rotated by
+# pi/13: Q(zeta_728)^+, degree 144; the enclosure fallback took ~100 times as long)
 _MAX_COS_DEGREE = 256
 MAX_COMPOSITUM_DEGREE = 64  # [K1 K2 : Q] bound for a general compositum (dense linear algebra in it)
 
@@ -254,18 +252,8 @@ class FieldTooLarge(ArithmeticError):
 
 
 def _cos_degree(M: int) -> int:
-    phi = M
-    n = M
-    p = 2
-    while p * p <= n:
-        if n % p == 0:
-            while n % p == 0:
-                n //= p
-            phi -= phi // p
-        p += 1
-    if n > 1:
-        phi -= phi // n
-    return max(phi // 2, 1)
+    """[Q(2 cos(2 pi / M)) : Q] = max(phi(M) / 2, 1)."""
+    return max(int(flint.fmpz(M).euler_phi()) // 2, 1)
 
 
 def _embed(x: FieldElem, L: NumberField, image) -> Rational | FieldElem:
