@@ -213,3 +213,19 @@ def test_regular_7_gon_of_radius_sqrt2_rotated_by_pi_13_stays_in_the_cyclotomic_
     # delta = r / (2 cos(pi / p))
     want = mpmath.sqrt(2) / 2 / mpmath.cos(mpmath.pi / 7)
     assert abs(float(d.value) - float(want)) < 1e-12
+
+
+def test_sines_of_degree_120_are_field_elements_and_a_vertex_at_0_is_decided():
+    # sin(pi/13 + 2 pi j/11) = cos(2 pi (1/4 - 1/26 - j/11)) lies in Q(zeta_572)^+, degree 120: a
+    # field element (it was an enclosure, and (A1) with 0 on the hull's boundary was undecided)
+    from nnverify.geometry.assumption import check_a1
+
+    r = "sqrt(3)/2"
+    pts = [[0, 0]] + [[f"({r})*cos(pi/13 + 2*pi*{j}/11) - ({r})*cos(pi/13)",
+                       f"({r})*sin(pi/13 + 2*pi*{j}/11) - ({r})*sin(pi/13)"] for j in range(1, 11)]
+    U = parse_action_set(pts, where="t")
+    assert all(isinstance(c, FieldElem) for row in U.exact_points[1:] for c in row)
+    res = check_a1(U, exact=True)
+    assert not res.holds  # 0 is a vertex of conv(U)
+    c = res.separating_direction_exact
+    assert all(exact_sign(c[0] * u[0] + c[1] * u[1]) <= 0 for u in U.exact_points)

@@ -28,7 +28,9 @@ import nnverify.numbers.trans as T
 
 __all__ = ["MAX_FIELD_DEGREE", "NotAlgebraic", "from_sympy", "trig_value"]
 
-MAX_FIELD_DEGREE = 96  # larger fields (e.g. cos(pi/1000)) are handled as TransReal enclosures
+MAX_FIELD_DEGREE = 128  # larger fields (e.g. cos(pi/1000)) are handled as TransReal enclosures
+# (128, not 96: sin(pi/13 + 2 pi j/11) lies in Q(zeta_572)^+ of degree 120; as enclosures, an
+# 11-gon rotated by pi/13 with a vertex at 0 was undecided after 6 s, in the field 0.2 s)
 _SMALL_SQRT_PRIME = 97  # sqrt(p), p <= this, goes into a cyclotomic real field (Gauss sum)
 
 
