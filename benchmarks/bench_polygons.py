@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -112,7 +113,7 @@ for path in cases:
     os.waitpid(pid, 0)
     out.append(json.loads(data) if data is not None else
                {"ok": False, "error": f"timeout > {TIMEOUT:.0f} s", "wall_s": TIMEOUT, "cpu_s": None, "timeout": True})
-    log.write(f"{path} {out[-1]['wall_s']:.3f} {out[-1]['cpu_s']}\n")
+    log.write(f"{path} {out[-1]['wall_s']:.3f} {out[-1]['cpu_s']} {out[-1].get('hash', out[-1].get('error', '?')[:9]).replace(' ', '_')}\n")
     log.flush()
 print(json.dumps(out))
 '''
@@ -165,8 +166,21 @@ def main() -> None:
     ap.add_argument("--src", default=str(ROOT), help="the tree measured as `now` (default: this one)")
     ap.add_argument("--timeout", type=float, default=40.0, help="screen: stop a set after this many seconds")
     ap.add_argument("--render", action="store_true", help="only re-render polygons.md from polygons.json")
+    ap.add_argument("--from-logs", metavar="DIR", help="render polygons.md from the screen logs of an interrupted run")
+    ap.add_argument("--now-commit", default="this tree", help="--from-logs: the commit measured as `now`")
     args = ap.parse_args()
     res = ROOT / "benchmarks" / "results"
+    if args.from_logs:
+        text = render_logs(Path(args.from_logs), args.now_commit)
+        d = Path(args.from_logs)
+        raw = {p.name[len("cases_"):-len(".json.log")]: {json.loads(Path(f).read_text())["name"]: v
+                                                          for f, v in _read_log(p).items()}
+               for p in sorted(d.glob("cases_*.json.log"))}
+        (res / "polygons.json").write_text(json.dumps({"now_commit": args.now_commit, "base_commit": BASE_COMMIT,
+                                                       "screen_wall_cpu_hash": raw}, indent=1))
+        (res / "polygons.md").write_text(text)
+        print(text)
+        return
     if args.render:
         text = render(json.loads((res / "polygons.json").read_text()))
         (res / "polygons.md").write_text(text)
@@ -233,8 +247,8 @@ def render(out: dict) -> str:
         same = sum(1 for a, b in zip(sc["now"], sc["base"]) if a.get("hash") == b.get("hash") and a["ok"] and b["ok"])
         diff = [(names[i], a, b) for i, (a, b) in enumerate(zip(sc["now"], sc["base"]))
                 if not (a.get("hash") == b.get("hash") and a["ok"] and b["ok"])]
-        lines += [f"Exact results: the `check` JSON payloads (all keys but `file`, `version`) of `now` and `base` "
-                  f"are identical on {same} of {out['cases']} sets."]
+        lines += [(f"Exact results: the `check` JSON payloads (all keys but `file`, `version`) of `now` and `base` "
+                   f"are identical on {same} of {out['cases']} sets.")]
         if diff:
             lines += ["Sets where they differ (base: error/timeout, or another representation of the same value):", "",
                       "| set | now | base | same (A1) verdict |", "|---|---|---|---|"]
@@ -256,9 +270,9 @@ def render(out: dict) -> str:
         lines += ["", f"Worst sets of the screen, `{t}` (wall / CPU seconds): " + "; ".join(
             f"{names[i]} {sc[t][i]['wall_s']:.2f} / " + (f"{sc[t][i]['cpu_s']:.2f}" if sc[t][i]["cpu_s"] is not None
                                                        else "-") for i in order)]
-    lines += ["", "`nnverify check FILE --json`, whole process, median of "
-              f"{out['whole'][0]['now']['runs'] if out['whole'] else '-'} runs, the worst sets of the screen "
-              "(target < 1 s):", ""]
+    lines += ["", ("`nnverify check FILE --json`, whole process, median of "
+                   f"{out['whole'][0]['now']['runs'] if out['whole'] else '-'} runs, the worst sets of the screen "
+                   "(target < 1 s):"), ""]
     head = "| set | actions | now wall | now CPU |"
     sep = "|---|---|---|---|"
     if "base" in trees:
@@ -274,6 +288,50 @@ def render(out: dict) -> str:
         lines.append(s + f" {'yes' if now['wall_s'] < 1.0 else 'no'} |")
     if errors:
         lines += ["", "Errors (now): " + "; ".join(f"{n}: {e}" for n, e in errors[:10])]
+    return "\n".join(lines) + "\n"
+
+
+def _read_log(path: Path) -> dict[str, tuple]:
+    out = {}
+    for line in path.read_text().splitlines():
+        f, w, c, *h = line.split()
+        out[f] = (float(w), None if c == "None" else float(c), h[0] if h else None)
+    return out
+
+
+def render_logs(d: Path, now_commit: str) -> str:
+    """The screen statistics of a run stopped before its whole-process stage (from the logs)."""
+    logs = {p.name[len("cases_"):-len(".json.log")]: _read_log(p) for p in sorted(d.glob("cases_*.json.log"))}
+    trees = sorted(logs, key=lambda t: t == "base")
+    files = list(logs[trees[0]])
+    names = {f: json.loads(Path(f).read_text())["name"] for f in files}
+    lines = ["## Regular polygons with sin/cos/sqrt coordinates (`bench_polygons.py`)", "",
+             (f"Screen of {len(files)} sets (p = 3..12; radius 1, 1/7, sqrt(2), sqrt(3)/2; rotation pi/5, 3 pi/7, pi/9, "
+              "8 pi/9, 3 pi/11, pi/13, pi/17, 5 pi/24; centred at the action 0, or with a vertex at 0), analysis only, "
+              f"forked after the imports, stopped at 40 s wall; trees: `now` = {now_commit}, `base` = commit "
+              f"{BASE_COMMIT}. Rendered from the screen logs (the run was stopped before its whole-process stage); "
+              "the machine was heavily loaded (1-min load 9-14 on 2 cores), so CPU seconds are the guide."), "",
+             "| tree | sets | median wall | 90th pct wall | max wall | median CPU | 90th pct CPU | max CPU | CPU > 0.5 s | stopped |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for t in trees:
+        tab = logs[t]
+        w = sorted(x[0] for x in tab.values())
+        c = sorted(x[1] if x[1] is not None else math.inf for x in tab.values())
+        q = int(0.9 * (len(w) - 1))
+        stopped = sum(1 for x in tab.values() if x[1] is None)
+        mx = f"{c[-1]:.2f}" if math.isfinite(c[-1]) else "stopped"
+        lines.append(f"| {t} | {len(tab)} | {statistics.median(w):.2f} | {w[q]:.2f} | {w[-1]:.2f} | "
+                     f"{statistics.median(c):.2f} | {c[q]:.2f} | {mx} | {sum(1 for v in c if v > 0.5)} | {stopped} |")
+    for t in trees:
+        tab = logs[t]
+        order = sorted(files, key=lambda f: -(tab[f][1] if tab[f][1] is not None else math.inf))[:10]
+        lines += ["", f"Worst 10 sets of `{t}` by CPU seconds (the other trees in brackets):", ""]
+        for f in order:
+            other = ", ".join(f"{u}: " + (f"{logs[u][f][1]:.2f}" if logs[u][f][1] is not None else "stopped")
+                              for u in trees if u != t)
+            v = tab[f][1]
+            lines.append(f"- {names[f]}: " + (f"{v:.2f}" if v is not None else "stopped") + f" s CPU, "
+                         f"{tab[f][0]:.2f} s wall ({other})")
     return "\n".join(lines) + "\n"
 
 

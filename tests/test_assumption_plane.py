@@ -6,8 +6,14 @@ import flint
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnverify.geometry.assumption_exact import ALGEBRAIC, CrossSigns, positive_combination, rank, spans
 from nnverify.geometry.actionset import action_set
+from nnverify.geometry.assumption_exact import (
+    ALGEBRAIC,
+    CrossSigns,
+    positive_combination,
+    rank,
+    spans,
+)
 from nnverify.numbers.exact import parse_coordinate
 
 RADII = ["1", "1/7", "sqrt(2)", "sqrt(3)/2"]

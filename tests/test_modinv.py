@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import nnverify.numbers.modinv as modinv
+from nnverify.numbers import modinv
 from nnverify.numbers.field import cos_field
 from nnverify.numbers.modinv import poly_inverse
 
