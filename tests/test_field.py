@@ -195,3 +195,37 @@ def test_regular_11_gon_of_radius_sqrt2_rotated_by_8pi_9_is_decided_exactly():
     U = parse_action_set(pts, where="t")
     res = check_a1(U, exact=True)
     assert res.holds
+
+
+def test_regular_7_gon_of_radius_sqrt2_rotated_by_pi_13_stays_in_the_cyclotomic_field():
+    # Q(zeta_728)^+ (degree 144 > the former cyclotomic limit 128): was unified as enclosures
+    # (TransReal, ~25 s); now exact field elements, and (A1) and delta are decided exactly
+    from nnverify.geometry.assumption import check_a1
+    from nnverify.geometry.voronoi import delta
+
+    pts = [[0, 0]] + [[f"(sqrt(2))*cos(1*pi/13 + 2*pi*{j}/7)", f"(sqrt(2))*sin(1*pi/13 + 2*pi*{j}/7)"]
+                      for j in range(7)]
+    U = parse_action_set(pts, where="t")
+    assert all(isinstance(c, FieldElem) and c.K.degree == 144 for r in U.exact_points[1:] for c in r)
+    assert check_a1(U, exact=True).holds
+    d = delta(U, exact=True)
+    # V_U(0) of a regular p-gon of circumradius r around 0: a regular p-gon of inradius r / 2, so
+    # delta = r / (2 cos(pi / p))
+    want = mpmath.sqrt(2) / 2 / mpmath.cos(mpmath.pi / 7)
+    assert abs(float(d.value) - float(want)) < 1e-12
+
+
+def test_sines_of_degree_120_are_field_elements_and_a_vertex_at_0_is_decided():
+    # sin(pi/13 + 2 pi j/11) = cos(2 pi (1/4 - 1/26 - j/11)) lies in Q(zeta_572)^+, degree 120: a
+    # field element (it was an enclosure, and (A1) with 0 on the hull's boundary was undecided)
+    from nnverify.geometry.assumption import check_a1
+
+    r = "sqrt(3)/2"
+    pts = [[0, 0]] + [[f"({r})*cos(pi/13 + 2*pi*{j}/11) - ({r})*cos(pi/13)",
+                       f"({r})*sin(pi/13 + 2*pi*{j}/11) - ({r})*sin(pi/13)"] for j in range(1, 11)]
+    U = parse_action_set(pts, where="t")
+    assert all(isinstance(c, FieldElem) for row in U.exact_points[1:] for c in row)
+    res = check_a1(U, exact=True)
+    assert not res.holds  # 0 is a vertex of conv(U)
+    c = res.separating_direction_exact
+    assert all(exact_sign(c[0] * u[0] + c[1] * u[1]) <= 0 for u in U.exact_points)

@@ -28,7 +28,9 @@ import nnverify.numbers.trans as T
 
 __all__ = ["MAX_FIELD_DEGREE", "NotAlgebraic", "from_sympy", "trig_value"]
 
-MAX_FIELD_DEGREE = 96  # larger fields (e.g. cos(pi/1000)) are handled as TransReal enclosures
+MAX_FIELD_DEGREE = 128  # larger fields (e.g. cos(pi/1000)) are handled as TransReal enclosures
+# (128, not 96: sin(pi/13 + 2 pi j/11) lies in Q(zeta_572)^+ of degree 120; as enclosures, an
+# 11-gon rotated by pi/13 with a vertex at 0 was undecided after 6 s, in the field 0.2 s)
 _SMALL_SQRT_PRIME = 97  # sqrt(p), p <= this, goes into a cyclotomic real field (Gauss sum)
 
 
@@ -74,6 +76,9 @@ def _alg(e: Any):
 
     if e.is_Rational:
         return flint.fmpq(int(e.p), int(e.q))
+    seen = F.SYMPY_SEEN.get(e)
+    if seen is not None:  # printed by FieldElem.to_sympy: that exact element
+        return seen
     if isinstance(e, sp.Add):
         acc: Any = flint.fmpq(0)
         for a in e.args:
@@ -164,6 +169,10 @@ def _power(e: Any):
     if isinstance(v, flint.fmpq):
         r = rational_root(v, q)
     else:
+        if v.K.degree * q > MAX_FIELD_DEGREE:
+            # the root's field may have degree deg K * q: beyond the limit it is an enclosure, and
+            # the resultant of degree deg K * q (seconds at degree 240) is not computed
+            raise NotAlgebraic(f"a {q}-th root in a field of degree {v.K.degree}")
         r = _elem_root(v, q)
     return r**p
 

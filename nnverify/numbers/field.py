@@ -6,8 +6,9 @@ irreducible over Q) and by a certified enclosure of ``theta`` at any working pre
 (an :class:`flint.arb` ball that contains ``theta``, shrinking as the precision grows).  An
 element is an :class:`flint.fmpq_poly` ``p`` of degree < deg f standing for ``p(theta)``:
 
-* ``+ - * /`` are polynomial operations modulo ``f`` (division by the extended Euclidean
-  algorithm; ``f`` irreducible makes every non-zero residue invertible);
+* ``+ - * /`` are polynomial operations modulo ``f`` (division by a verified multi-modular
+  inverse, :mod:`nnverify.numbers.modinv`; ``f`` irreducible makes every non-zero residue
+  invertible);
 * **zero is decided exactly**: ``p(theta) = 0`` iff ``p = 0`` as a polynomial (``f`` is the
   minimal polynomial and deg p < deg f);
 * the sign of a non-zero element is read from ``arb`` ball evaluation of ``p`` at the enclosure
@@ -27,6 +28,8 @@ from collections.abc import Callable
 from typing import Any
 
 import flint
+
+from nnverify.numbers.modinv import poly_inverse
 
 __all__ = ["CosField", "FieldElem", "GenField", "NumberField", "arb_at", "exact_sign_of", "is_field_elem"]
 
@@ -195,6 +198,9 @@ def _poly_at(p: flint.fmpq_poly, K: NumberField, prec: int) -> flint.arb:
 # ---- combining fields -------------------------------------------------------------------------
 
 _EMBED: dict[tuple, tuple] = {}
+# sympy expressions printed by FieldElem.to_sympy -> the element (an exact inverse of the printing:
+# a sympy value converted back, e.g. by a checker, needs no field arithmetic on nested radicals)
+SYMPY_SEEN: dict[Any, FieldElem] = {}
 _from_sympy_hook: list[Callable] = []  # set by nnverify.numbers.convert
 # hook set by nnverify.numbers.compositum (kept out of this module to stay small)
 _compositum: list[Callable] = []
@@ -235,9 +241,9 @@ def _nested(K1: NumberField, K2: NumberField):
     return None
 
 
-# real cyclotomic fields stay in their family up to this degree (an 11-gon of radius sqrt 2 rotated
-# by 8 pi/9 lives in Q(zeta_792)^+, degree 120; a general compositum of its parts is refused)
-_MAX_COS_DEGREE = 128
+# real cyclotomic fields stay in their family up to this degree (a 7-gon of radius sqrt 2 rotated by
+# pi/13: Q(zeta_728)^+, degree 144; the enclosure fallback took ~100 times as long)
+_MAX_COS_DEGREE = 256
 MAX_COMPOSITUM_DEGREE = 64  # [K1 K2 : Q] bound for a general compositum (dense linear algebra in it)
 
 
@@ -246,18 +252,8 @@ class FieldTooLarge(ArithmeticError):
 
 
 def _cos_degree(M: int) -> int:
-    phi = M
-    n = M
-    p = 2
-    while p * p <= n:
-        if n % p == 0:
-            while n % p == 0:
-                n //= p
-            phi -= phi // p
-        p += 1
-    if n > 1:
-        phi -= phi // n
-    return max(phi // 2, 1)
+    """[Q(2 cos(2 pi / M)) : Q] = max(phi(M) / 2, 1)."""
+    return max(int(flint.fmpz(M).euler_phi()) // 2, 1)
 
 
 def _embed(x: FieldElem, L: NumberField, image) -> Rational | FieldElem:
@@ -490,7 +486,10 @@ class FieldElem:
         import sympy as sp
 
         t = self.K.theta_sympy()
-        return sp.Add(*[sp.Rational(int(c.p), int(c.q)) * t**k for k, c in enumerate(self.p.coeffs()) if c != 0])
+        e = sp.Add(*[sp.Rational(int(c.p), int(c.q)) * t**k for k, c in enumerate(self.p.coeffs()) if c != 0])
+        if len(SYMPY_SEEN) < 20_000:
+            SYMPY_SEEN[e] = self  # read back by convert.from_sympy without re-deriving the field
+        return e
 
     def __str__(self) -> str:
         return str(self.to_sympy())
@@ -523,8 +522,7 @@ def _poly_of(x: Any, K: NumberField) -> flint.fmpq_poly:
 def _inverse(b: flint.fmpq_poly, K: NumberField) -> flint.fmpq_poly:
     if b.is_zero():
         raise ZeroDivisionError("division by zero in a number field")
-    g, s, _ = b.xgcd(K.modulus)
-    return s / g[0]
+    return poly_inverse(b, K.modulus)  # multi-modular, verified exactly (b s = 1 mod f)
 
 
 def exact_sign_of(x: Any) -> int:
