@@ -46,6 +46,31 @@ _A = (
 _B5 = np.array((35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0))
 _B4 = np.array((5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40))
 RTOL = SLIDE_RTOL
+
+try:  # numpy.linalg.solve's own gufunc (the same LAPACK gesv call, bit for bit), without the
+    # wrapper's per-call type checks, which cost more than the solve on these tiny systems
+    from numpy.linalg import _umath_linalg as _ULA
+except ImportError:  # pragma: no cover - a numpy without the private module
+    _ULA = None
+
+
+try:  # what np.einsum calls (optimize=False, the default), without its dispatch wrapper
+    from numpy._core.multiarray import c_einsum as _einsum
+except ImportError:  # pragma: no cover - an older numpy layout
+    _einsum = np.einsum
+
+
+def _raise_singular(_err: Any, _flag: Any) -> None:
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """np.linalg.solve(M, b) for a float square M and a float vector b (same result, same
+    LinAlgError on a singular M): its gufunc under its error state."""
+    if _ULA is None:  # pragma: no cover
+        return np.linalg.solve(M, b)
+    with np.errstate(call=_raise_singular, invalid="call", over="ignore", divide="ignore", under="ignore"):
+        return _ULA.solve1(M, b, signature="dd->d")
 #: at most this many halvings per arc for a gap that came back (a count, not a tolerance); then
 #: the gap is watched as before
 SLIDE_LEAVE_HALVINGS = 40
@@ -133,14 +158,14 @@ class _Arc:
         K = V.shape[1]
         V3 = V.reshape(n, m, K)
         Ve = V3[self.edges[:, 0]] - V3[self.edges[:, 1]]  # (M, m, K)
-        proj = np.einsum("km,kmj->kj", Z, Ve)  # <z_k, v_k>
+        proj = _einsum("km,kmj->kj", Z, Ve)  # <z_k, v_k>
         Hk = E[:, None, None] * Ve + 2.0 * Z[:, :, None] * proj[:, None, :]
         return (self.B @ Hk.reshape(Hk.shape[0], m * K)).reshape(n * m, K)
 
     def weights(self, x: np.ndarray) -> np.ndarray:
         Z, E = self.zeta(x)
-        proj = np.einsum("kc,kcj->kj", Z, self.Ve)  # <z_k, v_k>
-        CZ = np.einsum("rkc,kc->rk", self.Cedge, Z)
+        proj = _einsum("kc,kcj->kj", Z, self.Ve)  # <z_k, v_k>
+        CZ = _einsum("rkc,kc->rk", self.Cedge, Z)
         CH = self.A0t @ E + 2.0 * (CZ @ proj)  # C H [G | u_fixed]
         nc = CH.shape[0]  # [CH[:, :-1]; Ssum] lam = [-CH[:, -1]; 1], filled into copies of templates
         M = self._Mt.copy()
@@ -148,7 +173,7 @@ class _Arc:
         b = self._bt.copy()
         np.negative(CH[:, -1], out=b[:nc])
         try:
-            return np.linalg.solve(M, b)
+            return _solve(M, b)
         except np.linalg.LinAlgError:
             raise SolverFailure("formation sliding: the equivalent-control system is singular "
                                 "(the sliding surfaces are not transversal here)") from None
@@ -164,7 +189,7 @@ class _Arc:
                 break
             J = 2.0 * self.hess_apply(x, self.C.T).T  # dg/dx = 2 C H (H symmetric)
             try:
-                x = x - J.T @ np.linalg.solve(J @ J.T, g)
+                x = x - J.T @ _solve(J @ J.T, g)
             except np.linalg.LinAlgError:
                 break
         return x
@@ -214,7 +239,7 @@ class _Arc:
         eta = self.eta(x)
         if self._stacked is not None:
             P, sq, rows, cols, refs = self._stacked
-            g = sq - 2.0 * np.einsum("npm,nm->np", P, eta)
+            g = sq - 2.0 * _einsum("npm,nm->np", P, eta)
             return np.concatenate([w, g[rows, cols] - g[rows, refs]]), self._keys
         vals = [w]
         keys = [("w", j, -1) for j in range(w.size)]

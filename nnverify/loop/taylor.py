@@ -79,6 +79,8 @@ class Uncertified(Exception):
 
 
 def dot(a, b):
+    if len(a) == 2:  # m = 2 (the paper's plane): the same two products and sum, without the loop
+        return a[0] * b[0] + a[1] * b[1]
     acc = a[0] * b[0]
     for p, q in zip(a[1:], b[1:]):
         acc = acc + p * q
@@ -135,7 +137,9 @@ def solve(Mat: list[list[Any]], rhs: list[Any], C: list[list[Any]] | None = None
                 raise ZeroDivisionError
             for r in range(c + 1, n):
                 f = A[r][c] / piv
-                A[r] = [A[r][j] - f * A[c][j] if j >= c else A[r][j] for j in range(n + 1)]
+                # entry (r, c) itself (~0) is never read again: columns > c only
+                Ar, Ac = A[r], A[c]
+                A[r] = Ar[:c + 1] + [Ar[j] - f * Ac[j] for j in range(c + 1, n + 1)]
         x = [None] * n
         for r in range(n - 1, -1, -1):
             acc = A[r][n]
@@ -460,10 +464,22 @@ class ArcField:
         X = [arb_series([c], prec=1) for c in x0]
         x0s = [arb_series(c) for c in x0]  # what c + series coerces c to (same prec and cap)
         zs = [0 * c for c in x0]
+        const: dict = {}  # components with a constant velocity f (a non-sliding agent's action)
         for j in range(K):
             fs = self._u(X)
-            X = [c + (f.integral() if isinstance(f, arb_series) else arb_series([z, f], prec=j + 2))
-                 for c, z, f in zip(x0s, zs, fs)]
+            nxt = []
+            for r, (c, z, f) in enumerate(zip(x0s, zs, fs)):
+                if isinstance(f, arb_series):
+                    nxt.append(c + f.integral())
+                    continue
+                # c + [0, f] t: the same coefficients at every iteration (python-flint adds
+                # coefficient-wise), made once at the final length K + 1; the velocity combines
+                # it only with sliding components, whose shorter length the results keep
+                s_ = const.get(r)
+                if s_ is None:
+                    s_ = const[r] = c + arb_series([z, f], prec=K + 1)
+                nxt.append(s_)
+            X = nxt
         return [_padded(s.coeffs(), K + 1) for s in X]
 
     def apriori(self, x0, h: float):
