@@ -74,6 +74,8 @@ def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
 #: at most this many halvings per arc for a gap that came back (a count, not a tolerance); then
 #: the gap is watched as before
 SLIDE_LEAVE_HALVINGS = 40
+#: states whose weights an arc remembers (a count; the memo is emptied when full)
+_WMEMO = 16
 
 
 class _Arc:
@@ -140,6 +142,7 @@ class _Arc:
         self._M_edges = M_
         # event bookkeeping: actions not in each agent's support
         self.others = [[c for c in range(self.P[i].shape[0]) if c not in self.supports[i]] for i in range(n)]
+        self._wmemo: dict[bytes, np.ndarray] = {}
 
     def zeta(self, x: np.ndarray):
         X = x.reshape(self.n, self.m)
@@ -163,6 +166,18 @@ class _Arc:
         return (self.B @ Hk.reshape(Hk.shape[0], m * K)).reshape(n * m, K)
 
     def weights(self, x: np.ndarray) -> np.ndarray:
+        """The support weights at x (remembered for the last few states: a step's start state is
+        asked again by its retries, the event location and the trace; the same numbers)."""
+        key = x.tobytes()
+        w = self._wmemo.get(key)
+        if w is None:
+            w = self._weights(x)
+            if len(self._wmemo) >= _WMEMO:
+                self._wmemo.clear()
+            self._wmemo[key] = w
+        return w
+
+    def _weights(self, x: np.ndarray) -> np.ndarray:
         Z, E = self.zeta(x)
         proj = _einsum("kc,kcj->kj", Z, self.Ve)  # <z_k, v_k>
         CZ = _einsum("rkc,kc->rk", self.Cedge, Z)
