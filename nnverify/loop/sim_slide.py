@@ -51,7 +51,7 @@ try:  # numpy.linalg.solve's own gufunc (the same LAPACK gesv call, bit for bit)
     # wrapper's per-call type checks, which cost more than the solve on these tiny systems
     from numpy.linalg import _umath_linalg as _ULA
 except ImportError:  # pragma: no cover - a numpy without the private module
-    _ULA = None
+    _ULA = None  # type: ignore[assignment]
 
 
 try:  # what np.einsum calls (optimize=False, the default), without its dispatch wrapper
