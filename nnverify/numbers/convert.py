@@ -25,6 +25,7 @@ import flint
 import nnverify.numbers.compositum as C
 import nnverify.numbers.field as F
 import nnverify.numbers.trans as T
+import nnverify.numbers.trans_poly as P
 
 __all__ = ["MAX_FIELD_DEGREE", "NotAlgebraic", "from_sympy", "trig_value"]
 
@@ -48,7 +49,7 @@ def from_sympy(e: Any):
                 raise NotAlgebraic(str(e))
             hit = _alg(e)
         except (NotAlgebraic, F.FieldTooLarge):
-            hit = T.TransReal(e)
+            hit = T.trans_value(e)
         if len(_CACHE) < 100_000:
             _CACHE[e] = hit
     return hit
@@ -303,4 +304,17 @@ def _elem_root(v: F.FieldElem, q: int):
 
 
 T._from_sympy.append(from_sympy)
+
+
+def algebraic_value(e: Any):
+    """The fmpq / FieldElem of an algebraic subtree, or None (the atoms of a TransReal)."""
+    try:
+        if not _algebraic_tree(e):
+            return None
+        return _alg(e)
+    except (NotAlgebraic, F.FieldTooLarge):
+        return None
+
+
+P._alg_hook.append(algebraic_value)
 F._from_sympy_hook.append(from_sympy)

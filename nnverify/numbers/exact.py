@@ -18,7 +18,7 @@ from fractions import Fraction
 import flint
 
 from nnverify.errors import InvalidInput
-from nnverify.numbers.arbeval import Imprecise, apply_node, arb_eval
+from nnverify.numbers.arbeval import Imprecise, apply_node
 from nnverify.numbers.convert import from_sympy, rational_value
 from nnverify.numbers.field import FieldElem
 from nnverify.numbers.parse_fast import parse_fast
@@ -123,7 +123,7 @@ def _check_magnitude(value: ExactNumber, *, where: str, text: str) -> None:
     ball = None
     for prec in (64, 256, 1024):
         try:
-            ball = abs(arb_eval(value.expr, prec))
+            ball = abs(value.arb(prec))
             break
         except Imprecise:
             continue
@@ -320,32 +320,14 @@ def _normalise_sympy(expr, *, where: str, text: str) -> ExactNumber:
 
 
 def _transcendental(value: TransReal, *, where: str, text: str) -> ExactNumber:
-    """A transcendental coordinate: evaluated exactly to its tree, checked finite and real."""
-    sp = _sympy()
-    try:
-        ev = _rebuild(value.expr)
-    except (ZeroDivisionError, ValueError, OverflowError, RecursionError):
-        raise _reject(where, text, "does not evaluate to a number") from None
-    if ev.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
-        raise _reject(where, text, "is not a finite real number")
-    if ev.is_Rational:
-        return flint.fmpq(int(ev.p), int(ev.q))
-    if ev.has(sp.I) or ev.is_real is False:
-        raise _reject(where, text, "is not real")
-    t = TransReal(ev)
+    """A transcendental coordinate (a polynomial quotient in atoms): checked to have a real ball."""
     for prec in (64, 256, 1024, 4096, 8192):
         try:
-            arb_eval(ev, prec)
-            return t
-        except Imprecise:
+            value.arb(prec)
+            return value
+        except (Imprecise, ZeroDivisionError, ValueError):
             continue
     raise _reject(where, text, "cannot be evaluated as a real number (no certified enclosure)")
-
-
-def _rebuild(e):
-    if not e.args:
-        return e
-    return e.func(*[_rebuild(a) for a in e.args])
 
 
 def limits_check(expr, *, where: str, text: str) -> None:

@@ -1,11 +1,15 @@
 """Transcendental real constants (e.g. ``sin(1/2)``, ``log(2)``, ``pi``): sound signs or Undecided.
 
-A :class:`TransReal` wraps a real constant sympy expression that is not (known to be)
-algebraic.  Its sign is decided
+A :class:`TransReal` is a quotient ``num / den`` of polynomials over a real number field K in
+named transcendental atoms (:mod:`nnverify.numbers.trans_poly`: python-flint ``fmpq_mpoly``, no
+sympy trees).  Arithmetic is polynomial arithmetic modulo the minimal polynomial of K.  Its sign
+is decided
 
-1. by certified ball evaluation (:func:`nnverify.numbers.arbeval.arb_eval`) at doubling
-   precision up to a bit budget (a count, not a time): a ball that excludes 0 proves the sign;
-2. when the ball still contains 0, by the Lindemann–Weierstrass theorem where it applies:
+1. exactly 0 when the numerator is the zero polynomial (an identity: sound whatever relations the
+   atoms satisfy), e.g. ``sin(1/2) - sin(1/2)`` or a pivot that cancels in elimination;
+2. otherwise by certified ball evaluation of num and den at doubling precision up to the bit
+   budget :data:`PREC_BUDGET` (a count, not a time): a ball that excludes 0 proves the sign;
+3. when the ball still contains 0, by the Lindemann–Weierstrass theorem where it applies:
    if every transcendental atom is ``sin``, ``cos``, ``tan``, ``exp``, ``sinh``, ``cosh`` or
    ``tanh`` of a *rational* argument, write them with z = e^{i/L} and w = e^{1/L} (L the common
    denominator).  Since 1/L and i/L are algebraic and linearly independent over Q, z and w are
@@ -13,110 +17,160 @@ algebraic.  Its sign is decided
    0 iff the numerator of the resulting rational function in (z, w) is the zero polynomial, i.e.
    iff each of its (algebraic) coefficients is 0 — decided exactly in the number field.  A
    non-zero number then gets its sign from evaluation without a budget (it terminates);
-3. otherwise :class:`nnverify.errors.Undecided` is raised with the enclosure.
+4. otherwise :class:`nnverify.errors.Undecided` is raised with the enclosure.
+
+Size budgets are counts: a polynomial of more than :data:`MAX_TERMS` terms is frozen into a new
+atom (its value, with its ball; exact identities through it are then no longer seen, which can
+only turn a decision into Undecided), and the Lindemann reduction has its own budgets.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from typing import Any
 
 import flint
 
-from nnverify.errors import Undecided
 import nnverify.numbers.field as F
+import nnverify.numbers.trans_poly as P
+from nnverify.errors import Undecided
 from nnverify.numbers.arbeval import Imprecise, arb_eval, enclosure
 from nnverify.numbers.field import FieldElem
+from nnverify.numbers.trans_lw import lindemann_zero
 
-__all__ = ["PREC_BUDGET", "TransReal"]
+__all__ = ["EXACT_BUDGET", "MAX_TERMS", "PREC_BUDGET", "TransReal", "trans_value"]
 
 PREC_BUDGET = 1 << 14  # bits; a count, so decisions do not depend on the machine's speed
-#: Size budgets (counts) of the Lindemann-Weierstrass reduction; beyond them the sign is undecided.
-LINDEMANN_MAX_OPS = 400
-LINDEMANN_MAX_TERMS = 5000
+#: terms of a numerator or denominator beyond which the value is frozen into an atom (a count)
+MAX_TERMS = 5000
 
 # set by nnverify.numbers.convert (conversion sympy -> exact number)
 _from_sympy: list[Callable[[Any], Any]] = []
 
 
-def _sym(x: Any):
-    import sympy as sp
-
-    if isinstance(x, TransReal):
-        return x.expr
-    if isinstance(x, FieldElem):
-        return x.to_sympy()
-    if isinstance(x, flint.fmpq):
-        return sp.Rational(int(x.p), int(x.q))
-    if isinstance(x, int) and not isinstance(x, bool):
-        return sp.Integer(x)
-    return None
-
-
-def _wrap(e: Any):
-    if e.is_Rational:
-        return flint.fmpq(int(e.p), int(e.q))
-    return TransReal(e)
-
-
 class TransReal:
-    """A real constant not known to be algebraic; exact-or-Undecided sign (module docstring)."""
+    """A real constant num/den, polynomials over Q in atoms; exact-or-Undecided sign.
 
-    __slots__ = ("_sign", "expr")
+    A result of arithmetic on operands that are not both small is a *lazy* node (the operation
+    and its operands): its sign is first read from certified balls of the expression DAG, and the
+    exact polynomials are built only when the ball cannot decide (module docstring).
+    """
+
+    __slots__ = ("_args", "_balls", "_den", "_expr", "_num", "_op", "_sign")
 
     def __init__(self, expr: Any) -> None:
-        self.expr = expr
+        v = _as_trans(trans_value(expr))
+        self._num, self._den = v.num, v.den
+        self._op = self._args = None
+        self._balls: dict[int, Any] = {}
         self._sign: int | None = None
+        self._expr = expr
 
-    def _op(self, other, f):
-        o = _sym(other)
-        if o is None:
+    @classmethod
+    def _make(cls, num, den) -> TransReal:
+        self = object.__new__(cls)
+        self._num, self._den = num, den
+        self._op = self._args = None
+        self._balls = {}
+        self._sign = None
+        self._expr = None
+        return self
+
+    @classmethod
+    def _lazy(cls, op: str, a: Any, b: Any) -> TransReal:
+        self = cls._make(None, None)
+        self._op, self._args = op, (a, b)
+        return self
+
+    @property
+    def num(self):
+        if self._num is None:
+            _force(self)
+        return self._num
+
+    @property
+    def den(self):
+        if self._den is None:
+            _force(self)
+        return self._den
+
+    # ---- arithmetic ----------------------------------------------------------------------------
+
+    def _bin(self, o, op: str, rev: bool = False):
+        if isinstance(o, bool) or not isinstance(o, (TransReal, int, flint.fmpq, FieldElem)):
             return NotImplemented
-        return _wrap(f(self.expr, o))
+        a, b = (o, self) if rev else (self, o)
+        if op == "/" and _sign_any(b) == 0:
+            raise ZeroDivisionError("division by zero")
+        if _small(a) and _small(b):
+            return _exact_op(op, a, b)
+        return TransReal._lazy(op, a, b)
 
     def __add__(self, o):
-        return self._op(o, lambda a, b: a + b)
+        return self._bin(o, "+")
 
     __radd__ = __add__
 
     def __sub__(self, o):
-        return self._op(o, lambda a, b: a - b)
+        return self._bin(o, "-")
 
     def __rsub__(self, o):
-        return self._op(o, lambda a, b: b - a)
+        return self._bin(o, "-", True)
 
     def __mul__(self, o):
-        return self._op(o, lambda a, b: a * b)
+        return self._bin(o, "*")
 
     __rmul__ = __mul__
 
     def __truediv__(self, o):
-        if _sign_any(o) == 0:
-            raise ZeroDivisionError("division by zero")
-        return self._op(o, lambda a, b: a / b)
+        return self._bin(o, "/")
 
     def __rtruediv__(self, o):
-        if self.sign() == 0:
-            raise ZeroDivisionError("division by zero")
-        return self._op(o, lambda a, b: b / a)
+        return self._bin(o, "/", True)
 
     def __neg__(self):
-        return TransReal(-self.expr)
+        if self._num is not None:
+            out = TransReal._make(-self._num, self._den)
+        else:
+            out = TransReal._lazy("*", self, flint.fmpq(-1))
+        if self._sign is not None:
+            out._sign = -self._sign
+        return out
+
+    def __pos__(self):
+        return self
 
     def __pow__(self, n):
-        if not isinstance(n, int):
+        if not isinstance(n, int) or isinstance(n, bool):
             return NotImplemented
-        return _wrap(self.expr**n)
+        if n < 0:
+            return (1 / self) ** (-n)
+        acc: Any = flint.fmpq(1)
+        base: Any = self
+        while n:
+            if n & 1:
+                acc = base * acc
+            n >>= 1
+            if n:
+                base = base * base
+        return acc
 
     def __abs__(self):
         return -self if self.sign() < 0 else self
 
+    # ---- comparisons ---------------------------------------------------------------------------
+
     def _cmp(self, other) -> int:
+        if (type(other) is flint.fmpq or type(other) is int) and other == 0:
+            return self.sign()
         d = self - other
+        if d is NotImplemented:
+            raise TypeError(f"cannot compare a TransReal with {type(other).__name__}")
         return _sign_any(d)
 
     def __eq__(self, other):
-        if _sym(other) is None:
+        if isinstance(other, bool) or not isinstance(other, (TransReal, int, flint.fmpq, FieldElem)):
             return NotImplemented
         return self._cmp(other) == 0
 
@@ -142,17 +196,33 @@ class TransReal:
     def __bool__(self) -> bool:
         return self.sign() != 0
 
+    # ---- evaluation ----------------------------------------------------------------------------
+
+    def arb(self, prec: int = 64) -> flint.arb:
+        """A ball containing the value at ``prec`` bits (Imprecise when it cannot be evaluated)."""
+        v = _ball(self, prec)
+        if v is None:
+            raise Imprecise("no ball at this precision")
+        return v
+
     def __float__(self) -> float:
         prec = 64
         while prec <= PREC_BUDGET:
             try:
-                v = arb_eval(self.expr, prec)
+                v = self.arb(prec)
                 if v.rad() <= abs(v.mid()) * 2.0**-60 or (v.rad() < 2.0**-1100):
                     return float(v.mid())
             except Imprecise:
                 pass
             prec *= 2
-        raise Undecided(f"cannot evaluate {_short(self.expr)} to float accuracy", enclosures=[])
+        raise Undecided(f"cannot evaluate {self.describe()} to float accuracy", enclosures=[])
+
+    @property
+    def expr(self):
+        """The value as a sympy expression (printing, the Lindemann reduction)."""
+        if self._expr is None:
+            self._expr = P.poly_to_sympy(self.num) / P.poly_to_sympy(self.den)
+        return self._expr
 
     def _sympy_(self):
         """sympy's conversion hook: ``sympify(x)`` is the exact expression, never a float."""
@@ -162,24 +232,170 @@ class TransReal:
         return self.expr
 
     def __reduce__(self):
-        return (TransReal, (self.expr,))
+        return (TransReal, (self.to_sympy(),))
 
     def __str__(self) -> str:
         return str(self.expr)
 
-    def __repr__(self) -> str:
-        return f"TransReal({_short(self.expr)})"
+    def describe(self) -> str:
+        """A short description (no sympy printing: a large expression prints slowly)."""
+        used = [i for i, e in enumerate(self.num.degrees()) if e] + [
+            i for i, e in enumerate(self.den.degrees()) if e]
+        names = ", ".join(sorted({P.ATOMS[i].label() for i in used}))
+        if len(self.num) + len(self.den) <= 6:
+            s = str(self.expr)
+            if len(s) <= 120:
+                return s
+        return f"a quotient of polynomials with {len(self.num)} + {len(self.den)} terms in {names or 'no atoms'}"
 
-    def arb(self, prec: int = 64) -> flint.arb:
-        return arb_eval(self.expr, prec)
+    def __repr__(self) -> str:
+        return f"TransReal({self.describe()})" if self._num is not None else "TransReal(<lazy>)"
 
     def sign(self) -> int:
         if self._sign is None:
-            self._sign = _decide(self.expr)
+            self._sign = _decide(self)
         return self._sign
 
 
 F._hook_trans.append(TransReal)
+
+
+#: term products of one exact operation beyond which the sign is Undecided (a count, not a time)
+EXACT_BUDGET = 40_000
+#: operands with at most this many terms (num + den) are combined exactly at once (a count)
+SMALL_TERMS = 24
+
+
+def _small(x: Any) -> bool:
+    if isinstance(x, TransReal):
+        return x._num is not None and len(x._num) + len(x._den) <= SMALL_TERMS
+    return True
+
+
+def _pd(x: Any):
+    if isinstance(x, TransReal):
+        return x.num, x.den
+    n = P.elem_poly(x)
+    return n, n.context().constant(1)
+
+
+def _exact_op(op: str, a: Any, b: Any):
+    """a op b on the exact polynomial forms (operands forced)."""
+    n1, d1, n2, d2 = P.same_ctx(*_pd(a), *_pd(b))
+    if (len(n1) + len(d1)) * (len(n2) + len(d2)) > EXACT_BUDGET:
+        raise Undecided(f"the exact form of a transcendental number exceeds the budget EXACT_BUDGET = "
+                        f"{EXACT_BUDGET} term products ({len(n1)} + {len(d1)} by {len(n2)} + {len(d2)} terms)",
+                        enclosures=[])
+    if op == "*":
+        return _norm(n1 * n2, d1 * d2)
+    if op == "/":
+        return _norm(n1 * d2, d1 * n2)
+    sg = 1 if op == "+" else -1
+    if d1 == d2:
+        return _norm(n1 + sg * n2, d1)
+    return _norm(n1 * d2 + sg * n2 * d1, d1 * d2)
+
+
+def _force(x: TransReal) -> None:
+    """Build the exact form of a lazy node (iteratively: a DAG may be deep)."""
+    stack = [x]
+    while stack:
+        y = stack[-1]
+        if y._num is not None:
+            stack.pop()
+            continue
+        pending = [a for a in y._args if isinstance(a, TransReal) and a._num is None]
+        if pending:
+            stack.extend(pending)
+            continue
+        r = _exact_op(y._op, *y._args)
+        stack.pop()
+        if isinstance(r, TransReal):
+            y._num, y._den = r.num, r.den
+        else:
+            y._num, y._den = _pd(r)
+        y._op = y._args = None
+
+
+def _leaf_ball(x: Any, prec: int):
+    if isinstance(x, TransReal):
+        n, d = P.ball_of(x._num, prec), P.ball_of(x._den, prec)
+        if n is None or d is None:
+            return None
+        if x._num.is_zero():
+            return flint.arb(0)
+        if d.contains(0):
+            return None
+        with flint.ctx.workprec(prec):
+            return n / d
+    if isinstance(x, FieldElem):
+        return x.arb(prec)
+    with flint.ctx.workprec(prec):
+        return flint.arb(x)
+
+
+def _ball(x: TransReal, prec: int):
+    """A ball of x at ``prec`` bits from its DAG (cached per node), or None."""
+    stack = [x]
+    while stack:
+        y = stack[-1]
+        if prec in y._balls:
+            stack.pop()
+            continue
+        if y._num is not None:
+            y._balls[prec] = _leaf_ball(y, prec)
+            stack.pop()
+            continue
+        pending = [a for a in y._args if isinstance(a, TransReal) and prec not in a._balls]
+        if pending:
+            stack.extend(pending)
+            continue
+        vals = [a._balls[prec] if isinstance(a, TransReal) else _leaf_ball(a, prec) for a in y._args]
+        stack.pop()
+        if any(v is None for v in vals):
+            y._balls[prec] = None
+            continue
+        u, w = vals
+        with flint.ctx.workprec(prec):
+            if y._op == "+":
+                r = u + w
+            elif y._op == "-":
+                r = u - w
+            elif y._op == "*":
+                r = u * w
+            else:
+                r = None if w.contains(0) else u / w
+        y._balls[prec] = r if r is not None and r.is_finite() else None
+    return x._balls[prec]
+
+
+def _norm(num, den):
+    """num/den with the common factor cancelled (a rational as fmpq; algebraic values stay TransReal,
+    so that exact keys of one problem stay in one common field)."""
+    if num.is_zero():
+        return flint.fmpq(0)
+    if not den.is_constant():
+        g = num.gcd(den)
+        if not g.is_constant():
+            num, den = num / g, den / g
+    lc = den.leading_coefficient()
+    if lc != 1:
+        num, den = num / lc, den / lc
+    if den.is_one() and num.is_constant():
+        return num.leading_coefficient()
+    if len(num) > MAX_TERMS or len(den) > MAX_TERMS:
+        return _freeze(TransReal._make(num, den))
+    return TransReal._make(num, den)
+
+
+def _freeze(x: TransReal) -> TransReal:
+    """x as a new atom (its ball from x; exact identities through it are no longer seen)."""
+    key = ("node", next(_NODE_IDS))
+    var = P.atom_var(key, lambda prec: x.arb(prec), lambda: x.expr)
+    return TransReal._make(var, var.context().constant(1))
+
+
+_NODE_IDS = itertools.count()
 
 
 def _sign_any(x: Any) -> int:
@@ -188,133 +404,192 @@ def _sign_any(x: Any) -> int:
     return int(x > 0) - int(x < 0)
 
 
-def _short(e: Any, n: int = 120) -> str:
-    s = str(e)
-    return s if len(s) <= n else s[: n - 3] + "..."
-
-
-def _ball_sign(expr: Any, limit: int | None) -> tuple[int | None, Any]:
-    prec, last = 64, None
+def _ball_sign(p, limit: int | None, start: int = 64) -> tuple[int | None, Any]:
+    prec, last = start, None
     while limit is None or prec <= limit:
-        try:
-            v = arb_eval(expr, prec)
+        v = P.ball_of(p, prec)
+        if v is not None:
             last = v
             if v > 0:
                 return 1, v
             if v < 0:
                 return -1, v
-            if v.is_exact() and v.is_zero():
-                return 0, v
-        except Imprecise:
-            pass
         prec *= 2
     return None, last
 
 
-def _decide(expr: Any) -> int:
-    s, ball = _ball_sign(expr, PREC_BUDGET)
+def _lw_atoms_only(p) -> bool:
+    """Every atom of p is exp / sin / cos of a rational, algebraic, or a parsed subexpression."""
+    return all(P.ATOMS[i].key[0] in ("exp", "sin", "cos", "alg", "sym") for i, e in enumerate(p.degrees()) if e)
+
+
+def _decide(x: TransReal) -> int:
+    if x._num is None:  # a lazy node: balls of the DAG first, the exact form only if they cannot decide
+        for prec in (64, 128):
+            v = _ball(x, prec)
+            if v is not None and (v > 0 or v < 0):
+                return 1 if v > 0 else -1
+    num = x.num
+    if num.is_zero():
+        return 0
+    sd, _ = _ball_sign(x.den, 4 * PREC_BUDGET)  # den != 0 (built from non-zero divisors)
+    if sd is None:
+        raise Undecided(f"the sign of the denominator of {x.describe()} is not decided", enclosures=[])
+    s, ball = _ball_sign(num, 128)
     if s is not None:
-        return s
-    z = lindemann_zero(expr)
+        return s * sd
+    if P.field_zero(num):  # 0 once the algebraic atoms are placed in one field (exact)
+        return 0
+    s, ball = _ball_sign(num, PREC_BUDGET, 256)
+    if s is not None:
+        return s * sd
+    z = lindemann_zero(P.poly_to_sympy(num), _from_sympy[0]) if _lw_atoms_only(num) else None
     if z is True:
         return 0
     if z is False:
-        s, _ = _ball_sign(expr, None)  # non-zero: terminates
-        return s  # type: ignore[return-value]
+        s, _ = _ball_sign(num, None)  # non-zero: terminates
+        return s * sd  # type: ignore[operator]
     enc = []
     if ball is not None:
-        lo, hi = enclosure(ball)
-        enc.append({"what": _short(expr), "lower": lo, "upper": hi})
+        lo, hi = enclosure(ball * sd)
+        enc.append({"what": x.describe()[:120], "lower": lo, "upper": hi})
     raise Undecided(
-        f"the sign of the transcendental number {_short(expr)} is not decided: its certified "
+        f"the sign of the transcendental number {x.describe()} is not decided: its certified "
         f"enclosure contains 0 at {PREC_BUDGET} bits and no theorem of nnverify reduces its zero "
         "test to an identity",
         enclosures=enc,
     )
 
 
-def lindemann_zero(expr: Any) -> bool | None:
-    """True / False: ``expr`` is / is not 0, by Lindemann–Weierstrass; None: not applicable."""
+# ---- from sympy ------------------------------------------------------------------------------------
+
+
+def trans_value(e: Any):
+    """The exact number (fmpq, FieldElem or TransReal) of a real constant sympy expression."""
     import sympy as sp
 
-    trig = (sp.sin, sp.cos, sp.tan, sp.exp, sp.sinh, sp.cosh, sp.tanh)
-    atoms = [a for a in expr.atoms(sp.Function) if isinstance(a, trig)]
-    if expr.has(sp.pi) and any(not (a.args[0] / sp.pi).is_Rational for a in atoms if a.has(sp.pi)):
-        return None
-    args = []
-    for a in atoms:
-        r = a.args[0]
-        if r.has(sp.pi) and (r / sp.pi).is_Rational and isinstance(a, (sp.sin, sp.cos, sp.tan)):
-            continue  # algebraic atom
-        if not r.is_Rational:
-            return None
-        args.append(r)
-    other = [a for a in expr.atoms(sp.Function) if not isinstance(a, trig)]
-    if other or expr.has(sp.E):
-        return None
-    if expr.has(sp.pi):
-        # pi only inside algebraic trigonometric atoms is fine; pi elsewhere is not covered
-        bare = expr.subs({a: sp.Dummy() for a in atoms if a.has(sp.pi)})
-        if bare.has(sp.pi):
-            return None
-    if not args:
-        return None
-    Lden = 1
-    for r in args:
-        Lden = Lden * int(r.q) // __import__("math").gcd(Lden, int(r.q))
-    z, w = sp.symbols("z w")
-    I = sp.I
-    rep = {}
-    for a in atoms:
-        r = a.args[0]
-        if not r.is_Rational:
-            continue
-        k = int(r * Lden)
-        Z, W = z**k, w**k
-        if isinstance(a, sp.sin):
-            rep[a] = (Z - 1 / Z) / (2 * I)
-        elif isinstance(a, sp.cos):
-            rep[a] = (Z + 1 / Z) / 2
-        elif isinstance(a, sp.tan):
-            rep[a] = (Z - 1 / Z) / (I * (Z + 1 / Z))
-        elif isinstance(a, sp.exp):
-            rep[a] = W
-        elif isinstance(a, sp.sinh):
-            rep[a] = (W - 1 / W) / 2
-        elif isinstance(a, sp.cosh):
-            rep[a] = (W + 1 / W) / 2
-        else:
-            rep[a] = (W - 1 / W) / (W + 1 / W)
-    if sp.count_ops(expr) > LINDEMANN_MAX_OPS:
-        return None  # the expansion below could grow combinatorially: no decision, never a hang
-    num, _ = sp.together(expr.xreplace(rep)).as_numer_denom()
-    # Sparse coefficient collection, not sp.Poly: a dense polynomial of degree 10^400 (from
-    # cos(10^400)) would exhaust memory, while its sparse form has a handful of terms.
-    terms = sp.Add.make_args(sp.expand(num))
-    if len(terms) > LINDEMANN_MAX_TERMS:
-        return None
-    coeffs: dict[tuple[Any, Any], Any] = {}
-    for t in terms:
-        if t == 0:
-            continue
-        c, mono = t.as_independent(z, w, as_Add=False)
-        powers = dict(mono.as_powers_dict())
-        key = (powers.pop(z, 0), powers.pop(w, 0))
-        if powers and powers != {sp.Integer(1): 1}:
-            return None  # not a monomial in z, w: outside the theorem's reduction
-        if not all(getattr(e, "is_Integer", isinstance(e, int)) for e in key):
-            return None
-        coeffs[key] = coeffs.get(key, 0) + c
-    conv = _from_sympy[0]
-    for c in coeffs.values():
-        re, im = sp.expand_complex(c).as_real_imag()
-        for part in (re, im):
+    if isinstance(e, (TransReal, FieldElem, flint.fmpq)):
+        return e
+    alg = P._alg_hook[0](e) if P._alg_hook else None
+    if alg is not None:
+        return alg
+    if isinstance(e, (sp.Add, sp.Mul)):
+        add = isinstance(e, sp.Add)
+        acc: Any = flint.fmpq(0 if add else 1)
+        for a in e.args:
+            v = trans_value(a)
             try:
-                v = conv(part)
-            except (ArithmeticError, ValueError, TypeError):  # not placed in a field: no decision
-                return None
-            if isinstance(v, TransReal):
-                return None
-            if v != 0:
-                return False
-    return True
+                acc = acc + v if add else acc * v
+            except F.FieldTooLarge:  # no common field: one generator becomes an atom
+                acc = _as_trans(acc)
+                acc = acc + v if add else acc * v
+        return acc
+    n = _q(e.args[1]) if isinstance(e, sp.Pow) else None
+    if n is not None and n.q == 1 and abs(int(n.p)) <= 1 << 16:
+        n = int(n.p)
+        b = trans_value(e.args[0])
+        if n >= 0:
+            return b**n
+        try:
+            if _sign_any(b) != 0:
+                return (1 / b) ** (-n)
+        except Undecided:
+            pass
+        return _generic(e)
+    return _atom(e)
+
+
+def _as_trans(x: Any) -> TransReal:
+    """A rational or field element as a TransReal (a constant polynomial)."""
+    if isinstance(x, TransReal):
+        return x
+    n = P.elem_poly(x)
+    return TransReal._make(n, n.context().constant(1))
+
+
+def _var(key: tuple, ball_fn, sym_fn) -> TransReal:
+    v = P.atom_var(key, ball_fn, sym_fn)
+    return TransReal._make(v, v.context().constant(1))
+
+
+def _q(x: Any) -> flint.fmpq | None:
+    """The rational value of an (unevaluated) sympy tree, else None."""
+    if getattr(x, "is_Rational", False):
+        return flint.fmpq(int(x.p), int(x.q))
+    v = P._alg_hook[0](x) if P._alg_hook else None
+    return v if isinstance(v, flint.fmpq) else None
+
+
+def _exp(r: flint.fmpq):
+    """exp(r) for a rational r: the atom exp(|r|), inverted for r < 0."""
+    import sympy as sp
+
+    if r == 0:
+        return flint.fmpq(1)
+    a = abs(r)
+    x = _var(("exp", a), lambda prec: flint.arb(a).exp(), lambda: sp.exp(sp.Rational(int(a.p), int(a.q))))
+    return x if r > 0 else 1 / x
+
+
+def _atom(e: Any):
+    """An atom (pi, exp/log/sin/cos of a rational, rewritten by identities), else a generic one."""
+    import sympy as sp
+
+    if e is sp.pi:
+        return _var(("pi",), lambda prec: flint.arb.pi(), lambda: sp.pi)
+    if e is sp.E:
+        return _exp(flint.fmpq(1))
+    if not isinstance(e, sp.Function) or len(e.args) != 1:
+        return _generic(e)
+    r = _q(e.args[0])
+    if r is None:
+        return _generic(e)
+    if isinstance(e, sp.exp):
+        return _exp(r)
+    if isinstance(e, (sp.sinh, sp.cosh, sp.tanh)) and r != 0:
+        w = _exp(r)
+        s, c = (w - 1 / w) / 2, (w + 1 / w) / 2
+        return s if isinstance(e, sp.sinh) else c if isinstance(e, sp.cosh) else s / c
+    if isinstance(e, sp.log) and r > 0:
+        return _log(r)
+    if isinstance(e, (sp.sin, sp.cos, sp.tan)) and r != 0:
+        a = abs(r)
+        sy = sp.Rational(int(a.p), int(a.q))
+        s = _var(("sin", a), lambda prec: flint.arb(a).sin(), lambda: sp.sin(sy))
+        c = _var(("cos", a), lambda prec: flint.arb(a).cos(), lambda: sp.cos(sy))
+        if isinstance(e, sp.cos):
+            return c
+        sgn = 1 if r > 0 else -1
+        return sgn * s if isinstance(e, sp.sin) else sgn * s / c
+    return _generic(e)
+
+
+def _log(r: flint.fmpq):
+    """log(r), r > 0 rational: sum of e_p log(p) over its prime factors (when they are small)."""
+    import sympy as sp
+
+    if r == 1:
+        return flint.fmpq(0)
+    p, q = int(r.p), int(r.q)
+    if max(p, q).bit_length() > 64:
+        return _generic(sp.log(sp.Rational(p, q)))
+    acc: Any = flint.fmpq(0)
+    for n, sgn in ((p, 1), (q, -1)):
+        if n > 1:
+            for pr, ex in flint.fmpz(n).factor():
+                pr = int(pr)
+                acc = acc + sgn * int(ex) * _var(("log", pr), lambda prec, pr=pr: flint.arb(pr).log(),
+                                                 lambda pr=pr: sp.log(pr))
+    return acc
+
+
+def _generic(e: Any) -> TransReal:
+    """Any other real subexpression: an atom with arb_eval's certified ball."""
+
+    def ball(prec, e=e):
+        try:
+            return arb_eval(e, prec)
+        except Imprecise:
+            return flint.arb("nan")
+
+    return _var(("sym", e), ball, lambda: e)
