@@ -111,12 +111,16 @@ def test_lindemann_zero_test_with_huge_rational_arguments_is_sparse():
 
 
 def test_undecided_transcendental_tie():
-    # pi - (pi + tiny transcendental difference not covered by a theorem): E*pi vs itself rewritten
-    x = TransReal(sp.pi * sp.E - sp.E * sp.pi + sp.Rational(0))  # sympy cancels this to 0
-    assert x.expr == 0 or exact_sign(x) == 0
+    # pi E - E pi and log 6 - log 2 - log 3 are identities of the polynomial form (logs of a rational
+    # are written through the logs of its primes): exactly 0
+    x = TransReal(sp.pi * sp.E - sp.E * sp.pi + sp.Rational(0))
+    assert exact_sign(x) == 0
     t = TransReal(sp.log(2) * sp.log(3) - sp.log(3) * sp.log(2) + (sp.log(6) - sp.log(2) - sp.log(3)))
+    assert exact_sign(t) == 0
+    # Machin-type identity atan(1/2) + atan(1/3) = pi/4: true, but no theorem of nnverify proves it
+    u = TransReal(sp.atan(sp.Rational(1, 2)) + sp.atan(sp.Rational(1, 3)) - sp.pi / 4)
     with pytest.raises(Undecided) as exc:
-        exact_sign(t)
+        exact_sign(u)
     assert exc.value.enclosures and exc.value.enclosures[0]["lower"] <= 0 <= exc.value.enclosures[0]["upper"]
 
 

@@ -315,11 +315,11 @@ def _normalise_sympy(expr, *, where: str, text: str) -> ExactNumber:
     except (ValueError, ArithmeticError) as exc:
         raise _reject(where, text, f"is not a real number ({str(exc)[:80]})") from None
     if isinstance(value, TransReal):
-        value = _transcendental(value, where=where, text=text)
+        value = _transcendental(value, expr, where=where, text=text)
     return value
 
 
-def _transcendental(value: TransReal, *, where: str, text: str) -> ExactNumber:
+def _transcendental(value: TransReal, expr, *, where: str, text: str) -> ExactNumber:
     """A transcendental coordinate (a polynomial quotient in atoms): checked to have a real ball."""
     for prec in (64, 256, 1024, 4096, 8192):
         try:
@@ -327,7 +327,21 @@ def _transcendental(value: TransReal, *, where: str, text: str) -> ExactNumber:
             return value
         except (Imprecise, ZeroDivisionError, ValueError):
             continue
+    sp = _sympy()
+    try:  # only to name the reason in the message
+        ev = _rebuild(expr)
+        not_real = bool(ev.has(sp.I)) or ev.is_real is False
+    except (ZeroDivisionError, ValueError, OverflowError, RecursionError, TypeError):
+        not_real = False
+    if not_real:
+        raise _reject(where, text, "is not real")
     raise _reject(where, text, "cannot be evaluated as a real number (no certified enclosure)")
+
+
+def _rebuild(e):
+    if not e.args:
+        return e
+    return e.func(*[_rebuild(a) for a in e.args])
 
 
 def limits_check(expr, *, where: str, text: str) -> None:

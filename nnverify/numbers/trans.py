@@ -282,7 +282,8 @@ def _pd(x: Any):
 def _exact_op(op: str, a: Any, b: Any):
     """a op b on the exact polynomial forms (operands forced)."""
     n1, d1, n2, d2 = P.same_ctx(*_pd(a), *_pd(b))
-    if (len(n1) + len(d1)) * (len(n2) + len(d2)) > EXACT_BUDGET:
+    size = (len(n1) + len(d1)) * (len(n2) + len(d2))
+    if size > EXACT_BUDGET and size > SMALL_TERMS**2:  # small operands are always combined
         raise Undecided(f"the exact form of a transcendental number exceeds the budget EXACT_BUDGET = "
                         f"{EXACT_BUDGET} term products ({len(n1)} + {len(d1)} by {len(n2)} + {len(d2)} terms)",
                         enclosures=[])
@@ -521,14 +522,14 @@ def _q(x: Any) -> flint.fmpq | None:
 
 
 def _exp(r: flint.fmpq):
-    """exp(r) for a rational r: the atom exp(|r|), inverted for r < 0."""
+    """exp(r) = exp(1/q)^p for r = p/q: one atom per denominator (so exp(2) = E^2 exactly)."""
     import sympy as sp
 
     if r == 0:
         return flint.fmpq(1)
-    a = abs(r)
-    x = _var(("exp", a), lambda prec: flint.arb(a).exp(), lambda: sp.exp(sp.Rational(int(a.p), int(a.q))))
-    return x if r > 0 else 1 / x
+    a = flint.fmpq(1, int(r.q))
+    x = _var(("exp", a), lambda prec: flint.arb(a).exp(), lambda: sp.exp(sp.Rational(1, int(a.q))))
+    return x ** int(r.p) if abs(int(r.p)) <= 1 << 12 else _generic(sp.exp(sp.Rational(int(r.p), int(r.q))))
 
 
 def _atom(e: Any):
@@ -541,6 +542,10 @@ def _atom(e: Any):
         return _exp(flint.fmpq(1))
     if not isinstance(e, sp.Function) or len(e.args) != 1:
         return _generic(e)
+    if isinstance(e, sp.log) and (e.args[0] is sp.E or isinstance(e.args[0], sp.exp)):
+        r = flint.fmpq(1) if e.args[0] is sp.E else _q(e.args[0].args[0])
+        if r is not None:
+            return r  # log(exp(r)) = r
     r = _q(e.args[0])
     if r is None:
         return _generic(e)
