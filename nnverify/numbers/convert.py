@@ -25,6 +25,7 @@ import flint
 import nnverify.numbers.compositum as C
 import nnverify.numbers.field as F
 import nnverify.numbers.trans as T
+import nnverify.numbers.trans_parse  # noqa: F401 - registers the sympy-tree parser of TransReal
 import nnverify.numbers.trans_poly as P
 
 __all__ = ["MAX_FIELD_DEGREE", "NotAlgebraic", "from_sympy", "trig_value"]
