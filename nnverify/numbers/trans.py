@@ -43,7 +43,7 @@ __all__ = ["EXACT_BUDGET", "MAX_TERMS", "PREC_BUDGET", "TransReal", "trans_value
 
 PREC_BUDGET = 1 << 14  # bits; a count, so decisions do not depend on the machine's speed
 #: terms of a numerator or denominator beyond which the value is frozen into an atom (a count)
-MAX_TERMS = 5000
+MAX_TERMS = 2000
 
 # set by nnverify.numbers.convert (conversion sympy -> exact number)
 _from_sympy: list[Callable[[Any], Any]] = []
@@ -421,6 +421,17 @@ def _ball_sign(p, limit: int | None, start: int = 64) -> tuple[int | None, Any]:
     return None, last
 
 
+#: bits x terms of one ball evaluation of a zero candidate (a count): large polynomials stop earlier
+BALL_WORK = 1 << 18
+
+
+def _prec_limit(p) -> int:
+    """The precision budget for p: PREC_BUDGET bits, fewer for polynomials with many terms (and
+    frozen atoms, each counted at MAX_TERMS)."""
+    size = len(p) + sum(MAX_TERMS for i, e in enumerate(p.degrees()) if e and P.ATOMS[i].key[0] == "node")
+    return max(256, min(PREC_BUDGET, BALL_WORK // max(size, 1)))
+
+
 def _lw_atoms_only(p) -> bool:
     """Every atom of p is exp / sin / cos of a rational, algebraic, or a parsed subexpression."""
     return all(P.ATOMS[i].key[0] in ("exp", "sin", "cos", "alg", "sym") for i, e in enumerate(p.degrees()) if e)
@@ -443,7 +454,7 @@ def _decide(x: TransReal) -> int:
         return s * sd
     if P.field_zero(num):  # 0 once the algebraic atoms are placed in one field (exact)
         return 0
-    s, ball = _ball_sign(num, PREC_BUDGET, 256)
+    s, ball = _ball_sign(num, _prec_limit(num), 256)
     if s is not None:
         return s * sd
     z = lindemann_zero(P.poly_to_sympy(num), _from_sympy[0]) if _lw_atoms_only(num) else None
@@ -458,7 +469,7 @@ def _decide(x: TransReal) -> int:
         enc.append({"what": x.describe()[:120], "lower": lo, "upper": hi})
     raise Undecided(
         f"the sign of the transcendental number {x.describe()} is not decided: its certified "
-        f"enclosure contains 0 at {PREC_BUDGET} bits and no theorem of nnverify reduces its zero "
+        f"enclosure contains 0 at {_prec_limit(num)} bits and no theorem of nnverify reduces its zero "
         "test to an identity",
         enclosures=enc,
     )
