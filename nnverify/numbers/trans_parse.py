@@ -39,6 +39,8 @@ def parse_value(e: Any):
         acc: Any = flint.fmpq(0 if add else 1)
         for a in e.args:
             v = parse_value(a)
+            if isinstance(acc, FieldElem) and isinstance(v, FieldElem) and acc.K is not v.K:
+                acc = _as_trans(acc)  # no compositum here: the fields meet only in a zero test
             try:
                 acc = acc + v if add else acc * v
             except F.FieldTooLarge:  # no common field: one generator becomes an atom
