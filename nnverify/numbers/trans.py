@@ -244,7 +244,7 @@ class TransReal:
         used = [i for i, e in enumerate(self.num.degrees()) if e] + [
             i for i, e in enumerate(self.den.degrees()) if e]
         names = ", ".join(sorted({P.ATOMS[i].label() for i in used}))
-        if len(self.num) + len(self.den) <= 6:
+        if len(self.num) + len(self.den) <= 6 and all(P.ATOMS[i].key[0] != "node" for i in used):
             s = str(self.expr)
             if len(s) <= 120:
                 return s
