@@ -217,6 +217,8 @@ class TransReal:
             except Imprecise:
                 pass
             prec *= 2
+        if self.sign() == 0:  # exactly 0 (Undecided if not decided)
+            return 0.0
         raise Undecided(f"cannot evaluate {self.describe()} to float accuracy", enclosures=[])
 
     @property
@@ -386,6 +388,13 @@ def _norm(num, den):
         num, den = num / lc, den / lc
     if den.is_one() and num.is_constant():
         return num.leading_coefficient()
+    used = [i for i, e in enumerate(num.degrees()) if e] + [i for i, e in enumerate(den.degrees()) if e]
+    if used and all(P.ATOMS[i].key[0] == "alg" for i in used):  # algebraic: rational if it is one
+        vn, vd = P.field_value(num), P.field_value(den)
+        if vn is not None and vd is not None and len(vd) == 1 and len(vn) <= 1:
+            q = (next(iter(vn.values())) if vn else flint.fmpq(0)) / next(iter(vd.values()))
+            if isinstance(q, flint.fmpq):
+                return q
     if len(num) > MAX_TERMS or len(den) > MAX_TERMS:
         return _freeze(TransReal._make(num, den))
     return TransReal._make(num, den)
