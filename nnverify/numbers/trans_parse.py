@@ -19,6 +19,7 @@ import nnverify.numbers.trans as T
 import nnverify.numbers.trans_poly as P
 from nnverify.errors import Undecided
 from nnverify.numbers.arbeval import Imprecise, arb_eval
+from nnverify.numbers.compositum import real_root_field
 from nnverify.numbers.field import FieldElem
 from nnverify.numbers.trans import TransReal, _as_trans, _sign_any
 
@@ -59,7 +60,28 @@ def parse_value(e: Any):
         except Undecided:
             pass
         return _generic(e)
+    if n is not None and n.q > 1:
+        r = _rational_root(e.args[0], n)
+        if r is not None:
+            return r
     return _atom(e)
+
+
+def _rational_root(base: Any, x: flint.fmpq):
+    """b^(p/q) for a rational b > 0 outside the cyclotomic fields: alpha^p in Q(alpha), alpha^q = b."""
+    import sympy as sp
+
+    b = _q(base)
+    q, p = int(x.q), int(x.p)
+    if b is None or b <= 0 or q > 64 or abs(p) > 64:
+        return None
+    poly = flint.fmpz_poly([-int(b.p)] + [0] * (q - 1) + [int(b.q)])
+    try:
+        _, alpha = real_root_field(poly, lambda prec: flint.arb(b).root(q),
+                                   lambda: sp.root(sp.Rational(int(b.p), int(b.q)), q))
+    except ArithmeticError:
+        return None
+    return alpha**p
 
 
 def _var(key: tuple, ball_fn, sym_fn) -> TransReal:
