@@ -184,3 +184,15 @@ def test_delta_of_a_transcendental_set_matches_floats(tmp_path):
         if np.all(U @ x <= h + 1e-9):
             best = max(best, float(np.linalg.norm(x)))
     assert abs(res["delta"] - best) < 1e-9 and res["delta_certified"]
+
+
+#: algebraic-only sets whose fields have no common field within the limits (a 9-gon at 9 pi/10 with
+#: one coordinate sqrt(2+sqrt(3)); a 5-gon at pi/11 with one coordinate cbrt(2)): the quotient
+#: test for rational values once divided elements of two fields and raised FieldTooLarge (exit 4)
+FIELD_CLASH_DOCUMENTS = [{"actions": [[0, 0], ["(1/7)*cos(9*pi/10 + 2*pi*0/9)", "(1/7)*sin(9*pi/10 + 2*pi*0/9)"], ["(1/7)*cos(9*pi/10 + 2*pi*1/9)", "(1/7)*sin(9*pi/10 + 2*pi*1/9)"], ["(1/7)*cos(9*pi/10 + 2*pi*2/9)", "(1/7)*sin(9*pi/10 + 2*pi*2/9)"], ["(1/7)*cos(9*pi/10 + 2*pi*3/9)", "(1/7)*sin(9*pi/10 + 2*pi*3/9)"], ["(1/7)*cos(9*pi/10 + 2*pi*4/9)", "(1/7)*sin(9*pi/10 + 2*pi*4/9)"], ["(1/7)*cos(9*pi/10 + 2*pi*5/9)", "(1/7)*sin(9*pi/10 + 2*pi*5/9)"], ["(1/7)*cos(9*pi/10 + 2*pi*6/9)", "(1/7)*sin(9*pi/10 + 2*pi*6/9)"], ["sqrt(2+sqrt(3))", "(1/7)*sin(9*pi/10 + 2*pi*7/9)"], ["(1/7)*cos(9*pi/10 + 2*pi*8/9)", "(1/7)*sin(9*pi/10 + 2*pi*8/9)"]]}, {"actions": [[0, 0], ["cbrt(2)", "(1)*sin(1*pi/11 + 2*pi*0/5)"], ["(1)*cos(1*pi/11 + 2*pi*1/5)", "(1)*sin(1*pi/11 + 2*pi*1/5)"], ["(1)*cos(1*pi/11 + 2*pi*2/5)", "(1)*sin(1*pi/11 + 2*pi*2/5)"], ["(1)*cos(1*pi/11 + 2*pi*3/5)", "(1)*sin(1*pi/11 + 2*pi*3/5)"], ["(1)*cos(1*pi/11 + 2*pi*4/5)", "(1)*sin(1*pi/11 + 2*pi*4/5)"]]}]
+
+
+@pytest.mark.parametrize("k", range(len(FIELD_CLASH_DOCUMENTS)))
+def test_fields_without_a_common_field_end_undecided_not_internal_error(tmp_path, k):
+    code, err = _check(tmp_path, FIELD_CLASH_DOCUMENTS[k])
+    assert code == 3 and "Traceback" not in err and "internal error" not in err

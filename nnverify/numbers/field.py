@@ -198,6 +198,9 @@ def _poly_at(p: flint.fmpq_poly, K: NumberField, prec: int) -> flint.arb:
 # ---- combining fields -------------------------------------------------------------------------
 
 _EMBED: dict[tuple, tuple] = {}
+#: pairs of fields already shown to have no common field within the limits (the subfield search
+#: behind that answer costs an LLL reduction; a problem asks for the same pair many times)
+_NO_COMMON: set[tuple] = set()
 # sympy expressions printed by FieldElem.to_sympy -> the element (an exact inverse of the printing:
 # a sympy value converted back, e.g. by a checker, needs no field arithmetic on nested radicals)
 SYMPY_SEEN: dict[Any, FieldElem] = {}
@@ -219,8 +222,9 @@ def _common(K1: NumberField, K2: NumberField):
         hit = (L, 2 * L.cos2pi(N // K1.M), 2 * L.cos2pi(N // K2.M))
     else:
         if K1.degree * K2.degree > MAX_COMPOSITUM_DEGREE:
-            hit = _nested(K1, K2)
+            hit = None if key in _NO_COMMON else _nested(K1, K2)
             if hit is None:
+                _NO_COMMON.add(key)
                 raise FieldTooLarge(f"compositum of degree up to {K1.degree * K2.degree} > {MAX_COMPOSITUM_DEGREE}")
         else:
             hit = _compositum[0](K1, K2)

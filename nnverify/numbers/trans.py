@@ -392,7 +392,15 @@ def _norm(num, den):
     if used and all(P.ATOMS[i].key[0] == "alg" for i in used):  # algebraic: rational if it is one
         vn, vd = P.field_value(num), P.field_value(den)
         if vn is not None and vd is not None and len(vd) == 1 and len(vn) <= 1:
-            q = (next(iter(vn.values())) if vn else flint.fmpq(0)) / next(iter(vd.values()))
+            a, b = (next(iter(vn.values())) if vn else flint.fmpq(0)), next(iter(vd.values()))
+            q = None
+            # coefficients in two different fields are left alone: meeting them costs a subfield
+            # search per call, and the value then simply stays a TransReal (never unsound)
+            if not (isinstance(a, FieldElem) and isinstance(b, FieldElem) and a.K is not b.K):
+                try:
+                    q = a / b
+                except F.FieldTooLarge:
+                    q = None
             if isinstance(q, flint.fmpq):
                 return q
     if len(num) > MAX_TERMS or len(den) > MAX_TERMS:
