@@ -198,9 +198,7 @@ def _poly_at(p: flint.fmpq_poly, K: NumberField, prec: int) -> flint.arb:
 # ---- combining fields -------------------------------------------------------------------------
 
 _EMBED: dict[tuple, tuple] = {}
-#: pairs of fields already shown to have no common field within the limits (the subfield search
-#: behind that answer costs an LLL reduction; a problem asks for the same pair many times)
-_NO_COMMON: set[tuple] = set()
+_NO_COMMON: set[tuple] = set()  # pairs shown to have no common field (each answer cost an LLL search)
 # sympy expressions printed by FieldElem.to_sympy -> the element (an exact inverse of the printing:
 # a sympy value converted back, e.g. by a checker, needs no field arithmetic on nested radicals)
 SYMPY_SEEN: dict[Any, FieldElem] = {}
