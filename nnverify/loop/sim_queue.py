@@ -36,7 +36,7 @@ from nnverify.loop.sim_events import EventOptions, Trace
 from nnverify.loop.sim_modes import Mode
 from nnverify.loop.sim_queue_keys import EventKeys
 from nnverify.loop.sim_queue_slide import local_mode, normalise_rows
-from nnverify.loop.sim_sparse import SparseModel, WeightRow, nearest_masks, run_sparse
+from nnverify.loop.sim_sparse import SparseModel, WeightRow, advance, nearest_masks, run_sparse
 from nnverify.loop.sim_sparse_bits import MAX_BITS, RowCodes
 from nnverify.loop.sim_sparse_global import GlobalSystem, global_mode
 from nnverify.loop.sim_sparse_mode import GroupCache, consistent_mode_arrays
@@ -278,27 +278,9 @@ def run_queue(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
                              q.U.copy(), q.D.copy(), ()))
         q.push(Th, t, X)
         tau, hits, collected = _select(q, t, X, opts)
-        infinite = opts.t_end is None
-        if tau is None or (not infinite and t + tau >= opts.t_end):
-            if infinite:
-                tr.status = "stationary"
-                tr.message = "no further event: eta is constant from here on (the agents translate together)"
-                tr.times.append(t)
-                tr.states.append(X)
-                tr.kinds.append("t_end")
-                break
-            X = X + (opts.t_end - t) * q.U
-            tr.times.append(opts.t_end)
-            tr.states.append(X)
-            tr.kinds.append("t_end")
-            tr.status = "t_end"
+        X, t, stop = advance(tr, X, t, tau, q.U, opts.t_end)
+        if stop:
             break
-        X = X + tau * q.U
-        t = t + tau
-        tr.times.append(t)
-        tr.states.append(X)
-        tr.kinds.append("event")
-        tr.n_events += 1
         nf = list(hits)
         Ra = np.unique(np.array(nf + prev_forced + list(q.opening) + collected.tolist(), dtype=int))
         prev_forced = nf

@@ -261,27 +261,9 @@ def run_sparse(model: Model, x0: list[list[Any]], opts: EventOptions) -> Trace:
         tr.modes.append(rec.mode(am))
         s0 = np.argmax(am.sup, axis=1) if rec.rc is None else rec.rc.low[rec.codes[-1]]
         tau, hits = next_event(sm, G, A, s0, am.D, opts)
-        infinite = opts.t_end is None
-        if tau is None or (not infinite and t + tau >= opts.t_end):
-            if infinite:
-                tr.status = "stationary"
-                tr.message = "no further event: eta is constant from here on (the agents translate together)"
-                tr.times.append(t)
-                tr.states.append(X)
-                tr.kinds.append("t_end")
-                break
-            X = X + (opts.t_end - t) * am.U
-            tr.times.append(opts.t_end)
-            tr.states.append(X)
-            tr.kinds.append("t_end")
-            tr.status = "t_end"
+        X, t, stop = advance(tr, X, t, tau, am.U, opts.t_end)
+        if stop:
             break
-        X = X + tau * am.U
-        t = t + tau
-        tr.times.append(t)
-        tr.states.append(X)
-        tr.kinds.append("event")
-        tr.n_events += 1
         forced = hits
         prev = am.sup
     tr.codes = rec.codes
@@ -366,3 +348,30 @@ class _Recorder:
         self.last = code
         single = None if self.rc is None else self.rc.pop[code] == 1
         return Mode(tuple(self.sup), WeightRow(am.W, am.sup, am.recentred, single), am.U, am.D, ())
+
+
+def advance(tr: Trace, X, t, tau, U, t_end):
+    """Move the state X(t) along the velocity U to the next event (after tau) or to t_end, and
+    record it in the trace; returns (X, t, stop) with stop True when the run ends there."""
+    infinite = t_end is None
+    if tau is None or (not infinite and t + tau >= t_end):
+        if infinite:
+            tr.status = "stationary"
+            tr.message = "no further event: eta is constant from here on (the agents translate together)"
+            tr.times.append(t)
+            tr.states.append(X)
+            tr.kinds.append("t_end")
+            return X, t, True
+        X = X + (t_end - t) * U
+        tr.times.append(t_end)
+        tr.states.append(X)
+        tr.kinds.append("t_end")
+        tr.status = "t_end"
+        return X, t, True
+    X = X + tau * U
+    t = t + tau
+    tr.times.append(t)
+    tr.states.append(X)
+    tr.kinds.append("event")
+    tr.n_events += 1
+    return X, t, False
