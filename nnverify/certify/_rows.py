@@ -20,7 +20,28 @@ import numpy as np
 __all__ = ["FacetList", "RationalRows"]
 
 
-class RationalRows(Sequence):
+class _TupleLike(Sequence):
+    """Compares, hashes and concatenates like the tuple of its items (lazy sequences below)."""
+
+    def __iter__(self):
+        return (self[k] for k in range(len(self)))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Sequence) or isinstance(other, (str, bytes)):
+            return NotImplemented
+        return len(self) == len(other) and all(a == b for a, b in zip(self, other))
+
+    def __hash__(self) -> int:
+        return hash(tuple(self))
+
+    def __add__(self, other):
+        return tuple(self) + tuple(other)
+
+    def __radd__(self, other):
+        return tuple(other) + tuple(self)
+
+
+class RationalRows(_TupleLike):
     """Rows e_k / d_k: ``numerators`` an int64 array (F, m) or a list of F lists of Python ints,
     ``divisors`` an int64 array (F,) or a list of ints.  Item k is a tuple of fmpq."""
 
@@ -47,23 +68,6 @@ class RationalRows(Sequence):
             v = self._cache[k] = tuple(flint.fmpq(int(x), d) for x in e)
         return v
 
-    def __iter__(self):
-        return (self[k] for k in range(len(self)))
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, Sequence) or isinstance(other, (str, bytes)):
-            return NotImplemented
-        return len(self) == len(other) and all(a == b for a, b in zip(self, other))
-
-    def __hash__(self) -> int:
-        return hash(tuple(self))
-
-    def __add__(self, other):
-        return tuple(self) + tuple(other)
-
-    def __radd__(self, other):
-        return tuple(other) + tuple(self)
-
     def __repr__(self) -> str:
         return f"RationalRows({len(self)} rows of dimension {self.m})"
 
@@ -84,7 +88,7 @@ class RationalRows(Sequence):
                 d.tolist() if isinstance(d, np.ndarray) else list(map(int, d)))
 
 
-class FacetList(Sequence):
+class FacetList(_TupleLike):
     """The (normal, tight set) pairs of a certificate with the normals as :class:`RationalRows`."""
 
     __slots__ = ("normals", "tights")
@@ -99,23 +103,6 @@ class FacetList(Sequence):
         if isinstance(k, slice):
             return tuple(self[i] for i in range(*k.indices(len(self))))
         return (self.normals[k], self.tights[k])
-
-    def __iter__(self):
-        return (self[k] for k in range(len(self)))
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, Sequence) or isinstance(other, (str, bytes)):
-            return NotImplemented
-        return len(self) == len(other) and all(a == b for a, b in zip(self, other))
-
-    def __hash__(self) -> int:
-        return hash(tuple(self))
-
-    def __add__(self, other):
-        return tuple(self) + tuple(other)
-
-    def __radd__(self, other):
-        return tuple(other) + tuple(self)
 
     def __repr__(self) -> str:
         return f"FacetList({len(self)} facets)"
